@@ -1,0 +1,66 @@
+#pragma once
+// Value types exchanged with a robot, in SI units and ROS conventions (REP 103: x forward, z up,
+// yaw counter-clockwise). They mirror the ROS messages a real robot publishes so that a DDS
+// backend can fill them field by field.
+
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+namespace vemx::robot {
+
+/// A planar pose in the world (or odometry) frame.
+struct Pose2 {
+  double x_m = 0.0;
+  double y_m = 0.0;
+  double yaw_rad = 0.0;  ///< counter-clockwise from +x, normalised to (-pi, pi]
+};
+
+/// Body-frame velocity command or measurement of a differential-drive robot.
+struct Twist {
+  double linear_mps = 0.0;    ///< forward speed
+  double angular_radps = 0.0; ///< counter-clockwise turn rate
+};
+
+/// A planar laser scan, as sensor_msgs/LaserScan. A beam without a return holds +inf, as in ROS.
+struct LaserScan {
+  double stamp_s = 0.0;
+  double angle_min_rad = 0.0;
+  double angle_increment_rad = 0.0;
+  double range_min_m = 0.12;  ///< TurtleBot3 LDS-01
+  double range_max_m = 3.5;   ///< TurtleBot3 LDS-01
+  std::vector<float> ranges_m;
+
+  static constexpr float no_return = std::numeric_limits<float>::infinity();
+  /// Bearing of beam `i` in the robot frame.
+  double angle_of(std::size_t i) const { return angle_min_rad + angle_increment_rad * double(i); }
+};
+
+/// A camera frame: row-major, top row first, channels interleaved (1 = grey, 3 = RGB), 8 bits each.
+struct Image {
+  int width = 0;
+  int height = 0;
+  int channels = 0;
+  double stamp_s = 0.0;
+  std::vector<std::uint8_t> pixels;
+
+  std::size_t size_bytes() const { return std::size_t(width) * std::size_t(height) * std::size_t(channels); }
+  std::uint8_t at(int row, int col, int channel = 0) const {
+    return pixels[(std::size_t(row) * std::size_t(width) + std::size_t(col)) * std::size_t(channels) + std::size_t(channel)];
+  }
+};
+
+/// Everything the robot sensed at one instant.
+struct Observation {
+  double stamp_s = 0.0;
+  Pose2 odom_pose;      ///< odometry estimate (ground truth in simulation unless drift is enabled)
+  Twist twist;          ///< measured body velocity
+  LaserScan scan;
+  Image image;
+  std::uint32_t bumps = 0;  ///< collisions since start (bumper events)
+};
+
+/// Normalises an angle to (-pi, pi].
+double normalize_angle(double angle_rad);
+
+}  // namespace vemx::robot

@@ -1,0 +1,277 @@
+// vemx-sim: look at simulated worlds (render, map, drive) and measure the simulator (bench).
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <spdlog/spdlog.h>
+
+#include <charconv>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <random>
+
+#include "drawing.hpp"
+#include "vemx/sim/sim_robot.hpp"
+
+namespace fs = std::filesystem;
+using namespace vemx;
+
+namespace {
+
+constexpr int kExitUsage = 2;
+constexpr int kExitFailure = 1;
+constexpr double kTickPeriod_s = 0.1;  // the explorer's 10 Hz
+
+/// A usage error: the message is shown with a pointer to --help, exit code 2.
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+robot::Pose2 parse_pose(const std::string& text) {
+  double v[3];
+  const char* p = text.data();
+  const char* end = text.data() + text.size();
+  for (int i = 0; i < 3; ++i) {
+    auto [next, ec] = std::from_chars(p, end, v[i]);
+    if (ec != std::errc() || !std::isfinite(v[i])) break;
+    p = next;
+    if (i < 2) {
+      if (p == end || *p != ',') break;
+      ++p;
+    } else if (p == end) {
+      return {v[0], v[1], robot::normalize_angle(v[2])};
+    }
+  }
+  throw UsageError("--pose: expected X,Y,YAW (metres, metres, radians), e.g. --pose 0,0,1.57; got '" + text + "'");
+}
+
+void write_png(const fs::path& path, const cv::Mat& image) {
+  if (path.has_parent_path()) fs::create_directories(path.parent_path());
+  if (!cv::imwrite(path.string(), image)) throw std::runtime_error("cannot write " + path.string());
+}
+
+/// Wanders without a map: forward with a slowly changing turn, turning away from anything close ahead.
+class RandomWalk {
+ public:
+  explicit RandomWalk(std::uint64_t seed) : rng_(seed) {}
+  robot::Twist next(const robot::Observation& obs, const robot::MotionLimits& limits) {
+    const auto& scan = obs.scan;
+    double front = 1e9, left = 0, right = 0;
+    for (std::size_t i = 0; i < scan.ranges_m.size(); ++i) {
+      const double a = robot::normalize_angle(scan.angle_of(i));
+      const double r = std::isinf(scan.ranges_m[i]) ? (scan.ranges_m[i] > 0 ? scan.range_max_m : 0.0) : scan.ranges_m[i];
+      if (std::abs(a) < 0.6) front = std::min(front, r);
+      if (a > 0.3 && a < 1.6) left += r;
+      if (a < -0.3 && a > -1.6) right += r;
+    }
+    if (--hold_ticks_ <= 0) {
+      turn_ = std::uniform_real_distribution<double>(-0.8, 0.8)(rng_);
+      hold_ticks_ = std::uniform_int_distribution<int>(10, 30)(rng_);
+    }
+    if (front < 0.45 || escaping_ > 0) {
+      if (escaping_ <= 0) {
+        escaping_ = 12;
+        escape_turn_ = left >= right ? 1.5 : -1.5;
+      }
+      --escaping_;
+      return {0.0, escape_turn_};
+    }
+    return {limits.max_linear_mps, turn_};
+  }
+
+ private:
+  std::mt19937_64 rng_;
+  double turn_ = 0.0, escape_turn_ = 0.0;
+  int hold_ticks_ = 0, escaping_ = 0;
+};
+
+sim::SimConfig camera_config(int size, bool rgb) {
+  sim::SimConfig config;
+  config.camera.width = config.camera.height = size;
+  config.camera.channels = rgb ? 3 : 1;
+  return config;
+}
+
+int cmd_render(const std::string& world_name, const std::string& pose_text, int size, bool rgb, const fs::path& out) {
+  const robot::Pose2 pose = parse_pose(pose_text);
+  sim::SimConfig config = camera_config(size, rgb);
+  config.start_pose = sim::sample_spawn_pose(sim::load_world(world_name), 0, config.drive.limits.radius_m);
+  sim::SimRobot robot(sim::load_world(world_name), config);
+  write_png(out, sim::tools::to_mat(robot.render_from(pose)));
+  const sim::Room* room = robot.world().room_at({pose.x_m, pose.y_m});
+  std::cout << "wrote " << out.string() << " (" << size << "x" << size << (rgb ? " RGB" : " grey") << ", pose " << pose.x_m << ","
+            << pose.y_m << "," << pose.yaw_rad << ", room " << (room ? room->id : "none") << ")\n";
+  return 0;
+}
+
+int cmd_map(const std::string& world_name, const fs::path& out, double px_per_m) {
+  const sim::World world = sim::load_world(world_name);
+  write_png(out, sim::tools::draw_world_map(world, px_per_m).image);
+  std::cout << "wrote " << out.string() << " (" << world.name << ": " << world.rooms.size() << " rooms, " << world.actors.size()
+            << " actors)\n";
+  return 0;
+}
+
+int cmd_drive(const std::string& world_name, std::uint64_t seed, double seconds, int size, bool rgb, const fs::path& out) {
+  if (!(seconds > 0) || seconds > 36000) throw UsageError("--seconds: must be in (0, 36000]");
+  sim::SimConfig config = camera_config(size, rgb);
+  config.seed = seed;
+  sim::SimRobot robot(sim::load_world(world_name), config);
+  RandomWalk walk(seed);
+  std::vector<robot::Pose2> path;
+  std::vector<robot::Image> frames;
+  std::vector<std::string> rooms;
+  const int ticks = int(std::lround(seconds / kTickPeriod_s));
+  const int frame_every = std::max(1, ticks / 40);  // at most ~40 frames in the strip
+  for (int tick = 0; tick <= ticks; ++tick) {
+    const robot::Observation obs = robot.observe();
+    path.push_back(robot.true_pose());
+    if (tick % frame_every == 0) frames.push_back(obs.image);
+    if (const sim::Room* room = robot.current_room(); room && (rooms.empty() || rooms.back() != room->id)) rooms.push_back(room->id);
+    if (tick == ticks) break;
+    robot.command(walk.next(obs, robot.limits()));
+    robot.advance(kTickPeriod_s);
+  }
+  fs::create_directories(out);
+  write_png(out / "strip.png", sim::tools::frame_strip(frames, 10));
+  sim::tools::MapCanvas canvas = sim::tools::draw_world_map(robot.world());
+  sim::tools::draw_path(canvas, path);
+  write_png(out / "trace.png", canvas.image);
+  double length = 0;
+  for (std::size_t i = 1; i < path.size(); ++i) length += std::hypot(path[i].x_m - path[i - 1].x_m, path[i].y_m - path[i - 1].y_m);
+  nlohmann::json summary = {{"world", robot.world().name}, {"seed", seed},       {"sim_time_s", robot.now_s()},
+                            {"path_length_m", length},     {"bumps", robot.bumps()}, {"rooms_entered", rooms},
+                            {"frames", frames.size()},     {"frame_period_s", frame_every * kTickPeriod_s}};
+  std::ofstream(out / "drive.json") << summary.dump(2) << "\n";
+  std::cout << "drove " << robot.now_s() << " s in " << robot.world().name << ": " << length << " m, " << robot.bumps()
+            << " bumps, rooms entered " << rooms.size() << "; wrote " << (out / "strip.png").string() << " and "
+            << (out / "trace.png").string() << "\n";
+  return 0;
+}
+
+template <typename F>
+double rate_hz(int count, F&& body) {
+  const auto start = std::chrono::steady_clock::now();
+  for (int i = 0; i < count; ++i) body(i);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return count / seconds;
+}
+
+/// Poses a random walk visits, so that sensor benchmarks look at realistic scenes.
+std::vector<robot::Pose2> sample_poses(const std::string& world_name, int count) {
+  sim::SimConfig config;
+  config.camera.enabled = false;
+  sim::SimRobot robot(sim::load_world(world_name), config);
+  RandomWalk walk(7);
+  std::vector<robot::Pose2> poses;
+  for (int i = 0; i < count; ++i) {
+    const robot::Observation obs = robot.observe();
+    poses.push_back(robot.true_pose());
+    robot.command(walk.next(obs, robot.limits()));
+    robot.advance(kTickPeriod_s);
+  }
+  return poses;
+}
+
+int cmd_bench(const std::string& world_name, int ticks, bool json_only) {
+  if (ticks < 10) throw UsageError("--ticks: must be at least 10");
+  const std::vector<robot::Pose2> poses = sample_poses(world_name, ticks);
+  nlohmann::json result = {{"world", world_name}, {"ticks", ticks}};
+  for (int size : {64, 128}) {
+    sim::SimRobot robot(sim::load_world(world_name), camera_config(size, false));
+    robot.render_from(poses[0]);  // warm-up: shader compilation, first texture use
+    result["render_fps_" + std::to_string(size)] = rate_hz(ticks * 2, [&](int i) { robot.render_from(poses[std::size_t(i) % poses.size()]); });
+  }
+  {
+    sim::SimConfig config;
+    config.camera.enabled = false;
+    sim::SimRobot robot(sim::load_world(world_name), config);
+    result["scan_hz"] = rate_hz(ticks, [&](int i) { robot.scan_from(poses[std::size_t(i)]); });
+  }
+  for (int size : {64, 128}) {
+    sim::SimRobot robot(sim::load_world(world_name), camera_config(size, false));
+    RandomWalk walk(11);
+    robot.observe();
+    result["tick_hz_" + std::to_string(size)] = rate_hz(ticks, [&](int) {
+      const robot::Observation obs = robot.observe();
+      robot.command(walk.next(obs, robot.limits()));
+      robot.advance(kTickPeriod_s);
+    });
+  }
+  result["real_time_factor_64"] = result["tick_hz_64"].get<double>() * kTickPeriod_s;
+  if (!json_only) {
+    std::cout << "vemx-sim bench (" << world_name << ", " << ticks << " ticks, one thread)\n";
+    for (const char* key : {"tick_hz_64", "tick_hz_128", "render_fps_64", "render_fps_128", "scan_hz", "real_time_factor_64"})
+      std::cout << "  " << key << ": " << result[key].get<double>() << "\n";
+  }
+  std::cout << result.dump() << std::endl;
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  spdlog::set_level(spdlog::level::warn);
+  CLI::App app{"vemx-sim: render, map and drive the simulated worlds, and benchmark the simulator"};
+  app.require_subcommand(1);
+  const std::string world_help = "a shipped world (eight_rooms, eight_rooms_empty, noisy_tv) or the path of a world file";
+
+  std::string world = "eight_rooms", pose_text, out;
+  int size = 64, ticks = 1000;
+  bool rgb = false, json_only = false;
+  std::uint64_t seed = 0;
+  double seconds = 60.0, px_per_m = 40.0;
+  auto size_check = CLI::Range(8, 4096);
+
+  auto* render = app.add_subcommand("render", "render one camera frame from a pose");
+  render->add_option("--world", world, world_help)->required();
+  render->add_option("--pose", pose_text, "X,Y,YAW in metres and radians")->required();
+  render->add_option("--size", size, "square image size in pixels (default 64)")->check(size_check);
+  render->add_flag("--rgb", rgb, "colour instead of grey");
+  render->add_option("--out", out, "PNG file to write")->required();
+
+  auto* map = app.add_subcommand("map", "draw the world from above, rooms labelled with id and kind");
+  map->add_option("--world", world, world_help)->required();
+  map->add_option("--out", out, "PNG file to write")->required();
+  map->add_option("--px-per-m", px_per_m, "resolution (default 40)")->check(CLI::Range(5.0, 400.0));
+
+  auto* drive = app.add_subcommand("drive", "a seeded random-walk drive: writes strip.png, trace.png and drive.json");
+  drive->add_option("--world", world, world_help)->required();
+  drive->add_option("--seed", seed, "non-negative integer seed (start pose, walk)");
+  drive->add_option("--seconds", seconds, "robot time to drive (default 60)");
+  drive->add_option("--size", size, "camera image size (default 64)")->check(size_check);
+  drive->add_flag("--rgb", rgb, "colour frames");
+  drive->add_option("--out", out, "output directory")->required();
+
+  auto* bench = app.add_subcommand("bench", "measure tick, render and scan rates on one core");
+  bench->add_option("--world", world, world_help);
+  bench->add_option("--ticks", ticks, "ticks per measurement (default 1000)");
+  bench->add_flag("--json", json_only, "print only the JSON object");
+
+  try {
+    app.parse(argc, argv);
+    if (render->parsed()) return cmd_render(world, pose_text, size, rgb, out);
+    if (map->parsed()) return cmd_map(world, out, px_per_m);
+    if (drive->parsed()) return cmd_drive(world, seed, seconds, size, rgb, out);
+    if (bench->parsed()) return cmd_bench(world, ticks, json_only);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "vemx-sim: " << e.what() << "\nRun with --help for usage.\n";
+    return kExitUsage;
+  } catch (const UsageError& e) {
+    std::cerr << "vemx-sim: " << e.what() << "\nRun with --help for usage.\n";
+    return kExitUsage;
+  } catch (const sim::WorldError& e) {
+    std::cerr << "vemx-sim: " << e.what() << "\n";
+    return kExitUsage;
+  } catch (const std::exception& e) {
+    std::cerr << "vemx-sim: error: " << e.what() << "\n";
+    return kExitFailure;
+  }
+  return kExitFailure;
+}

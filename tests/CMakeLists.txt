@@ -1,0 +1,14 @@
+add_executable(vemx_sim_tests
+  sim_backend/world_test.cpp
+  sim_backend/physics_test.cpp
+  sim_backend/sim_robot_test.cpp
+  sim_backend/camera_test.cpp)
+target_link_libraries(vemx_sim_tests PRIVATE vemx_sim GTest::gtest_main)
+target_include_directories(vemx_sim_tests PRIVATE ${PROJECT_SOURCE_DIR}/sim_backend/src)
+gtest_discover_tests(vemx_sim_tests DISCOVERY_TIMEOUT 60)
+
+add_executable(vemx_robot_tests robot/types_test.cpp)
+target_link_libraries(vemx_robot_tests PRIVATE vemx_robot GTest::gtest_main)
+gtest_discover_tests(vemx_robot_tests)
+
+add_test(NAME vemx_sim_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_backend/cli_test.sh $<TARGET_FILE:vemx-sim>)
