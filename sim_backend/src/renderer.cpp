@@ -21,36 +21,47 @@ namespace {
 constexpr const char* kInstallHint =
     "headless rendering needs EGL and the Mesa driver: apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0";
 
-constexpr const char* kVertexShader = R"(#version 330 core
+// Faces are flat, so diffuse lighting per vertex equals lighting per fragment and costs far less under
+// llvmpipe, where fragment work dominates. The fragment stage only multiplies in the texture, if any.
+constexpr const char* kVertexShader = R"(
 layout(location = 0) in vec3 a_position;
 layout(location = 1) in vec3 a_normal;
 layout(location = 2) in vec2 a_uv;
 uniform mat4 u_model;
 uniform mat4 u_view_projection;
-out vec3 v_normal;
+uniform vec3 u_color;
+uniform vec3 u_light_direction;
+uniform float u_ambient;
+out vec3 v_shade;
 out vec2 v_uv;
 void main() {
-  v_normal = mat3(u_model) * a_normal;  // models only rotate about z and translate
+  vec3 normal = mat3(u_model) * a_normal;  // models only rotate about z and translate
+  float diffuse = max(dot(normal, u_light_direction), 0.0);
+  v_shade = u_color * (u_ambient + (1.0 - u_ambient) * diffuse);
   v_uv = a_uv;
   gl_Position = u_view_projection * (u_model * vec4(a_position, 1.0));
 }
 )";
 
-// Diffuse shading from one fixed directional light plus ambient; grey output is Rec. 601 luma.
-constexpr const char* kFragmentShader = R"(#version 330 core
-in vec3 v_normal;
+// Grey output is Rec. 601 luma of the shaded colour.
+constexpr const char* kFragmentShader = R"(
+in vec3 v_shade;
 in vec2 v_uv;
+#ifdef TEXTURED
 uniform sampler2D u_texture;
-uniform vec3 u_color;
-uniform vec3 u_light_direction;
-uniform float u_ambient;
-uniform int u_grey;
+#endif
 out vec4 o_color;
 void main() {
-  vec3 albedo = u_color * texture(u_texture, v_uv).rgb;
-  float diffuse = max(dot(normalize(v_normal), u_light_direction), 0.0);
-  vec3 c = albedo * (u_ambient + (1.0 - u_ambient) * diffuse);
-  o_color = u_grey == 1 ? vec4(vec3(dot(c, vec3(0.299, 0.587, 0.114))), 1.0) : vec4(c, 1.0);
+#ifdef TEXTURED
+  vec3 c = v_shade * texture(u_texture, v_uv).rgb;
+#else
+  vec3 c = v_shade;
+#endif
+#ifdef GREY
+  o_color = vec4(vec3(dot(c, vec3(0.299, 0.587, 0.114))), 1.0);
+#else
+  o_color = vec4(c, 1.0);
+#endif
 }
 )";
 
@@ -98,9 +109,11 @@ EGLDisplay shared_display() {
   return display;
 }
 
-GLuint compile(GLenum type, const char* source) {
+GLuint compile(GLenum type, const std::string& prelude, const char* source) {
   const GLuint shader = glCreateShader(type);
-  glShaderSource(shader, 1, &source, nullptr);
+  const std::string text = "#version 330 core\n" + prelude + source;
+  const char* text_ptr = text.c_str();
+  glShaderSource(shader, 1, &text_ptr, nullptr);
   glCompileShader(shader);
   GLint ok = 0;
   glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
@@ -202,10 +215,14 @@ struct Renderer::Impl {
   EGLDisplay display = EGL_NO_DISPLAY;
   EGLContext context = EGL_NO_CONTEXT;
   GLuint framebuffer = 0, color_buffer = 0, depth_buffer = 0;
-  GLuint program = 0;
-  GLint u_model = -1, u_view_projection = -1, u_texture = -1, u_color = -1, u_light = -1, u_ambient = -1, u_grey = -1;
+  /// One shader program per pass: plain surfaces, then textured ones (so walls occlude textures early).
+  struct Program {
+    GLuint id = 0;
+    GLint u_model = -1, u_view_projection = -1, u_texture = -1, u_color = -1, u_light = -1, u_ambient = -1;
+  };
+  Program programs[2];  // [0] plain, [1] textured
   GLuint static_vao = 0, static_vbo = 0, actor_vao = 0, actor_vbo = 0;
-  std::vector<DrawRange> static_ranges;
+  std::vector<DrawRange> solid_ranges, floor_ranges;
   std::vector<std::vector<DrawRange>> actor_ranges;
   struct ActorPlacement {
     double x = 0, y = 0, z = 0, yaw = 0;
@@ -253,24 +270,28 @@ struct Renderer::Impl {
       throw RenderError("camera framebuffer of " + std::to_string(camera.width) + "x" + std::to_string(camera.height) + " is incomplete");
   }
 
-  void create_program() {
-    const GLuint vs = compile(GL_VERTEX_SHADER, kVertexShader), fs = compile(GL_FRAGMENT_SHADER, kFragmentShader);
-    program = glCreateProgram();
-    glAttachShader(program, vs);
-    glAttachShader(program, fs);
-    glLinkProgram(program);
-    glDeleteShader(vs);
-    glDeleteShader(fs);
-    GLint ok = 0;
-    glGetProgramiv(program, GL_LINK_STATUS, &ok);
-    if (!ok) throw RenderError("camera shader program does not link");
-    u_model = glGetUniformLocation(program, "u_model");
-    u_view_projection = glGetUniformLocation(program, "u_view_projection");
-    u_texture = glGetUniformLocation(program, "u_texture");
-    u_color = glGetUniformLocation(program, "u_color");
-    u_light = glGetUniformLocation(program, "u_light_direction");
-    u_ambient = glGetUniformLocation(program, "u_ambient");
-    u_grey = glGetUniformLocation(program, "u_grey");
+  void create_programs() {
+    const std::string grey = camera.channels == 1 ? "#define GREY 1\n" : "";
+    for (int textured = 0; textured < 2; ++textured) {
+      const std::string prelude = grey + (textured ? "#define TEXTURED 1\n" : "");
+      const GLuint vs = compile(GL_VERTEX_SHADER, "", kVertexShader), fs = compile(GL_FRAGMENT_SHADER, prelude, kFragmentShader);
+      Program& program = programs[textured];
+      program.id = glCreateProgram();
+      glAttachShader(program.id, vs);
+      glAttachShader(program.id, fs);
+      glLinkProgram(program.id);
+      glDeleteShader(vs);
+      glDeleteShader(fs);
+      GLint ok = 0;
+      glGetProgramiv(program.id, GL_LINK_STATUS, &ok);
+      if (!ok) throw RenderError("camera shader program does not link");
+      program.u_model = glGetUniformLocation(program.id, "u_model");
+      program.u_view_projection = glGetUniformLocation(program.id, "u_view_projection");
+      program.u_texture = glGetUniformLocation(program.id, "u_texture");
+      program.u_color = glGetUniformLocation(program.id, "u_color");
+      program.u_light = glGetUniformLocation(program.id, "u_light_direction");
+      program.u_ambient = glGetUniformLocation(program.id, "u_ambient");
+    }
   }
 
   void create_textures() {
@@ -291,7 +312,7 @@ struct Renderer::Impl {
         const auto texels = make_texture(surface.texture, name_hash(surface.name));
         glTexImage2D(GL_TEXTURE_2D, 0, GL_RGBA8, kTextureSize, kTextureSize, 0, GL_RGBA, GL_UNSIGNED_BYTE, texels.data());
         glGenerateMipmap(GL_TEXTURE_2D);
-        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+        glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_NEAREST);
         glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
       }
       textures.push_back(texture);
@@ -300,9 +321,8 @@ struct Renderer::Impl {
 
   void create_geometry() {
     std::vector<Vertex> vertices;
-    static_ranges = append_batches(build_floor(world), vertices);
-    const auto solids = append_batches(build_static_solids(world), vertices);
-    static_ranges.insert(static_ranges.end(), solids.begin(), solids.end());
+    solid_ranges = append_batches(build_static_solids(world), vertices);
+    floor_ranges = append_batches(build_floor(world), vertices);
     static_vao = make_vertex_array(vertices, static_vbo);
 
     std::vector<Vertex> actor_vertices;
@@ -313,11 +333,13 @@ struct Renderer::Impl {
     if (!actor_vertices.empty()) actor_vao = make_vertex_array(actor_vertices, actor_vbo);
   }
 
-  void draw(const std::vector<DrawRange>& ranges) {
+  /// Draws the ranges whose surfaces belong to this pass (textured or not).
+  void draw(const Program& program, bool textured, const std::vector<DrawRange>& ranges) {
     for (const DrawRange& range : ranges) {
       const Surface& surface = world.surfaces[std::size_t(range.surface)];
-      glBindTexture(GL_TEXTURE_2D, textures[std::size_t(range.surface)]);
-      glUniform3f(u_color, surface.color[0], surface.color[1], surface.color[2]);
+      if ((surface.texture != TextureKind::plain) != textured) continue;
+      if (textured) glBindTexture(GL_TEXTURE_2D, textures[std::size_t(range.surface)]);
+      glUniform3f(program.u_color, surface.color[0], surface.color[1], surface.color[2]);
       glDrawArrays(GL_TRIANGLES, range.first, range.count);
     }
   }
@@ -332,7 +354,7 @@ struct Renderer::Impl {
       glDeleteBuffers(1, &actor_vbo);
       glDeleteVertexArrays(1, &actor_vao);
     }
-    glDeleteProgram(program);
+    for (const Program& program : programs) glDeleteProgram(program.id);
     glDeleteRenderbuffers(1, &color_buffer);
     glDeleteRenderbuffers(1, &depth_buffer);
     glDeleteFramebuffers(1, &framebuffer);
@@ -350,7 +372,7 @@ Renderer::Renderer(const World& world, const CameraConfig& camera, std::uint64_t
   try {
     impl_->create_context();
     impl_->create_framebuffer();
-    impl_->create_program();
+    impl_->create_programs();
     impl_->create_textures();
     impl_->create_geometry();
   } catch (...) {
@@ -381,13 +403,6 @@ void Renderer::render(const robot::Pose2& pose, robot::Image& out) {
   }
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
 
-  glUseProgram(r.program);
-  glActiveTexture(GL_TEXTURE0);
-  glUniform1i(r.u_texture, 0);
-  glUniform3fv(r.u_light, 1, kLightDirection);
-  glUniform1f(r.u_ambient, kAmbient);
-  glUniform1i(r.u_grey, cam.channels == 1 ? 1 : 0);
-
   if (r.has_noise) {
     make_noise_frame(r.seed, r.frame_index, r.noise_rgba);
     for (std::size_t i = 0; i < r.world.surfaces.size(); ++i) {
@@ -398,27 +413,38 @@ void Renderer::render(const robot::Pose2& pose, robot::Image& out) {
   }
   ++r.frame_index;
 
-  float projection[16], view[16], view_projection[16], model[16];
+  float projection[16], view[16], view_projection[16], identity[16], model[16];
   perspective(projection, cam.hfov_rad, double(cam.width) / double(cam.height), cam.near_m, cam.far_m);
   const double ex = pose.x_m + cam.mount_forward_m * std::cos(pose.yaw_rad);
   const double ey = pose.y_m + cam.mount_forward_m * std::sin(pose.yaw_rad);
   look_along(view, ex, ey, cam.mount_height_m, pose.yaw_rad);
   multiply(projection, view, view_projection);
-  glUniformMatrix4fv(r.u_view_projection, 1, GL_FALSE, view_projection);
+  planar_model(identity, 0, 0, 0, 0);
 
-  planar_model(model, 0, 0, 0, 0);
-  glUniformMatrix4fv(r.u_model, 1, GL_FALSE, model);
-  glBindVertexArray(r.static_vao);
-  r.draw(r.static_ranges);
-
-  if (r.actor_vao) {
-    glBindVertexArray(r.actor_vao);
-    for (std::size_t i = 0; i < r.actor_ranges.size(); ++i) {
-      const auto& p = r.actor_poses[i];
-      planar_model(model, p.x, p.y, p.z, p.yaw);
-      glUniformMatrix4fv(r.u_model, 1, GL_FALSE, model);
-      r.draw(r.actor_ranges[i]);
+  glActiveTexture(GL_TEXTURE0);
+  for (int textured = 0; textured < 2; ++textured) {
+    const Impl::Program& program = r.programs[textured];
+    glUseProgram(program.id);
+    if (textured) glUniform1i(program.u_texture, 0);
+    glUniform3fv(program.u_light, 1, kLightDirection);
+    glUniform1f(program.u_ambient, kAmbient);
+    glUniformMatrix4fv(program.u_view_projection, 1, GL_FALSE, view_projection);
+    glUniformMatrix4fv(program.u_model, 1, GL_FALSE, identity);
+    glBindVertexArray(r.static_vao);
+    r.draw(program, textured, r.solid_ranges);
+    if (r.actor_vao) {
+      glBindVertexArray(r.actor_vao);
+      for (std::size_t i = 0; i < r.actor_ranges.size(); ++i) {
+        const auto& p = r.actor_poses[i];
+        planar_model(model, p.x, p.y, p.z, p.yaw);
+        glUniformMatrix4fv(program.u_model, 1, GL_FALSE, model);
+        r.draw(program, textured, r.actor_ranges[i]);
+      }
+      glUniformMatrix4fv(program.u_model, 1, GL_FALSE, identity);
+      glBindVertexArray(r.static_vao);
     }
+    // The floor last: where walls and objects already cover it, the depth test rejects it before shading.
+    r.draw(program, textured, r.floor_ranges);
   }
 
   // Read back and flip: GL's first row is the bottom one, images start at the top.

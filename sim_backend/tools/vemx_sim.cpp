@@ -47,6 +47,14 @@ robot::Pose2 parse_pose(const std::string& text) {
   throw UsageError("--pose: expected X,Y,YAW (metres, metres, radians), e.g. --pose 0,0,1.57; got '" + text + "'");
 }
 
+std::uint64_t parse_seed(const std::string& text) {
+  std::uint64_t seed = 0;
+  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), seed);
+  if (ec != std::errc() || end != text.data() + text.size())
+    throw UsageError("--seed: expected a non-negative integer, got '" + text + "'");
+  return seed;
+}
+
 void write_png(const fs::path& path, const cv::Mat& image) {
   if (path.has_parent_path()) fs::create_directories(path.parent_path());
   if (!cv::imwrite(path.string(), image)) throw std::runtime_error("cannot write " + path.string());
@@ -221,7 +229,7 @@ int main(int argc, char** argv) {
   std::string world = "eight_rooms", pose_text, out;
   int size = 64, ticks = 1000;
   bool rgb = false, json_only = false;
-  std::uint64_t seed = 0;
+  std::string seed_text = "0";
   double seconds = 60.0, px_per_m = 40.0;
   auto size_check = CLI::Range(8, 4096);
 
@@ -239,7 +247,7 @@ int main(int argc, char** argv) {
 
   auto* drive = app.add_subcommand("drive", "a seeded random-walk drive: writes strip.png, trace.png and drive.json");
   drive->add_option("--world", world, world_help)->required();
-  drive->add_option("--seed", seed, "non-negative integer seed (start pose, walk)");
+  drive->add_option("--seed", seed_text, "non-negative integer seed (start pose, walk)");
   drive->add_option("--seconds", seconds, "robot time to drive (default 60)");
   drive->add_option("--size", size, "camera image size (default 64)")->check(size_check);
   drive->add_flag("--rgb", rgb, "colour frames");
@@ -254,7 +262,7 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
     if (render->parsed()) return cmd_render(world, pose_text, size, rgb, out);
     if (map->parsed()) return cmd_map(world, out, px_per_m);
-    if (drive->parsed()) return cmd_drive(world, seed, seconds, size, rgb, out);
+    if (drive->parsed()) return cmd_drive(world, parse_seed(seed_text), seconds, size, rgb, out);
     if (bench->parsed()) return cmd_bench(world, ticks, json_only);
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);

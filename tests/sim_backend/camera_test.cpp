@@ -1,1 +1,131 @@
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "../support/test_worlds.hpp"
+#include "vemx/sim/sim_robot.hpp"
+
+using namespace vemx;
+using robot::Pose2;
+
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+sim::SimConfig camera(Pose2 start, int size = 64, int channels = 1) {
+  sim::SimConfig config;
+  config.start_pose = start;
+  config.camera.width = config.camera.height = size;
+  config.camera.channels = channels;
+  return config;
+}
+
+/// Mean absolute difference of horizontally adjacent pixels: texture and edges, not brightness.
+double gradient_energy(const robot::Image& image) {
+  double sum = 0;
+  for (int r = 0; r < image.height; ++r)
+    for (int c = 1; c < image.width; ++c) sum += std::abs(int(image.at(r, c)) - int(image.at(r, c - 1)));
+  return sum / double(image.height * (image.width - 1));
+}
+
+int changed_pixels(const robot::Image& a, const robot::Image& b) {
+  int n = 0;
+  for (std::size_t i = 0; i < a.pixels.size(); ++i) n += a.pixels[i] != b.pixels[i];
+  return n;
+}
+
+/// How many of `pairs` consecutive 10 Hz frames differ, the robot standing still.
+int changing_frame_pairs(sim::SimRobot& robot, int pairs) {
+  robot::Image previous = robot.observe().image;
+  int changed = 0;
+  for (int i = 0; i < pairs; ++i) {
+    robot.advance(0.1);
+    const robot::Image current = robot.observe().image;
+    changed += changed_pixels(previous, current) > 0;
+    previous = current;
+  }
+  return changed;
+}
+
+}  // namespace
+
+TEST(Camera, GreyFrameShadesFloorSkyAndWallAsTheLightingModelSays) {
+  // From the hall's centre looking north: sky above the 1.5 m wall 4 m away, the wall, then the floor.
+  sim::SimRobot robot(sim::load_world("eight_rooms_empty"), camera({0, 0, kPi / 2}));
+  const robot::Image image = robot.observe().image;
+  ASSERT_EQ(image.width, 64);
+  ASSERT_EQ(image.height, 64);
+  ASSERT_EQ(image.channels, 1);
+  ASSERT_EQ(image.pixels.size(), 64u * 64u);
+  // Expected 8-bit levels: sky luma 0.299 * 0.55 + 0.587 * 0.6 + 0.114 * 0.65 = 0.5907; floor 0.5 * (0.45 + 0.55 * 0.8419) = 0.4565; wall facing -y gets
+  // no diffuse light: 0.78 * 0.45 = 0.351.
+  EXPECT_NEAR(image.at(0, 32), 151, 1);
+  EXPECT_NEAR(image.at(63, 32), 116, 1);
+  EXPECT_NEAR(image.at(30, 10), 90, 1);
+  // The row order is top first: the horizon (camera at 0.1 m) lies just below the middle row.
+  EXPECT_NE(image.at(0, 32), image.at(63, 32));
+}
+
+TEST(Camera, RgbFramesHaveThreeChannelsAndConfigurableSize) {
+  sim::SimRobot robot(sim::load_world("eight_rooms"), camera({2.0, 5.5, kPi / 2}, 256, 3));
+  const robot::Image image = robot.observe().image;
+  EXPECT_EQ(image.width, 256);
+  EXPECT_EQ(image.height, 256);
+  EXPECT_EQ(image.channels, 3);
+  ASSERT_EQ(image.pixels.size(), 256u * 256u * 3u);
+  // Vegetation is green: somewhere green clearly dominates red and blue.
+  int green = 0;
+  for (int r = 0; r < 256; ++r)
+    for (int c = 0; c < 256; ++c) green += image.at(r, c, 1) > image.at(r, c, 0) + 20 && image.at(r, c, 1) > image.at(r, c, 2) + 20;
+  EXPECT_GT(green, 1000);
+}
+
+TEST(Camera, FrameFacingAnAnomalyDiffersFromOneFacingAPlainWall) {
+  sim::SimRobot robot(sim::load_world("eight_rooms"), camera({0, 0, 0}));
+  // Inside the vegetation room facing its trees, and inside the plain room beside it facing its back wall.
+  const robot::Image trees = robot.render_from({2.0, 5.0, kPi / 2});
+  const robot::Image plain = robot.render_from({-2.0, 5.0, kPi / 2});
+  EXPECT_GT(changed_pixels(trees, plain), 64 * 64 / 4);
+  EXPECT_GT(gradient_energy(trees), 4.0 * gradient_energy(plain))
+      << "trees " << gradient_energy(trees) << " plain " << gradient_energy(plain);
+  // Each anomaly kind looks unlike the plain room.
+  const robot::Image people = robot.render_from({-4.6, 2.0, kPi});
+  const robot::Image objects = robot.render_from({-2.0, -5.0, -kPi / 2});
+  EXPECT_GT(gradient_energy(people), 2.0 * gradient_energy(plain));
+  EXPECT_GT(gradient_energy(objects), 2.0 * gradient_energy(plain));
+}
+
+TEST(Camera, MovingActorsChangeConsecutiveFramesAStaticSceneDoesNot) {
+  // Looking into the room with the moving people, standing still.
+  sim::SimRobot people(sim::load_world("eight_rooms"), camera({-4.6, 2.0, kPi}));
+  EXPECT_GE(changing_frame_pairs(people, 20), 18);
+  sim::SimRobot objects(sim::load_world("eight_rooms"), camera({4.6, -2.0, 0}));
+  EXPECT_EQ(changing_frame_pairs(objects, 20), 20);
+  // The plain room and the vegetation room hold still.
+  sim::SimRobot plain(sim::load_world("eight_rooms"), camera({-2.0, 5.0, kPi / 2}));
+  EXPECT_EQ(changing_frame_pairs(plain, 20), 0);
+  sim::SimRobot trees(sim::load_world("eight_rooms"), camera({2.0, 5.0, kPi / 2}));
+  EXPECT_EQ(changing_frame_pairs(trees, 20), 0);
+}
+
+TEST(Camera, NoisyTvShowsNewNoiseEveryFrame) {
+  sim::SimRobot robot(sim::load_world("noisy_tv"), camera({2.0, 5.5, kPi / 2}));
+  EXPECT_EQ(changing_frame_pairs(robot, 10), 10);
+  // Seeded: another robot with the same seed sees the same noise.
+  sim::SimRobot a(sim::load_world("noisy_tv"), camera({2.0, 5.5, kPi / 2}));
+  sim::SimRobot b(sim::load_world("noisy_tv"), camera({2.0, 5.5, kPi / 2}));
+  EXPECT_EQ(a.observe().image.pixels, b.observe().image.pixels);
+  sim::SimConfig other = camera({2.0, 5.5, kPi / 2});
+  other.seed = 1;
+  sim::SimRobot c(sim::load_world("noisy_tv"), other);
+  EXPECT_GT(changed_pixels(a.render_from({2.0, 5.5, kPi / 2}), c.render_from({2.0, 5.5, kPi / 2})), 100);
+}
+
+TEST(Camera, SeveralRobotsRenderIndependently) {
+  sim::SimRobot a(sim::load_world("eight_rooms"), camera({0, 0, 0}));
+  sim::SimRobot b(sim::load_world("eight_rooms_empty"), camera({0, 0, 0}));
+  const robot::Image first = a.render_from({2.0, 5.0, kPi / 2});
+  b.render_from({2.0, 5.0, kPi / 2});
+  EXPECT_EQ(a.render_from({2.0, 5.0, kPi / 2}).pixels, first.pixels);
+}

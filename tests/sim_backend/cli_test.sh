@@ -1,2 +1,69 @@
 #!/usr/bin/env bash
-exit 0
+# vemx-sim as a person uses it: each tool writes what it says, bad input gets a usage message and exit code 2.
+set -u
+sim="$1"
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+failures=0
+
+expect() {  # expect NAME EXIT_CODE PATTERN -- command...
+  local name=$1 code=$2 pattern=$3
+  shift 4
+  local out rc
+  out=$("$@" 2>&1)
+  rc=$?
+  if [ "$rc" -ne "$code" ] || ! grep -q -- "$pattern" <<<"$out"; then
+    echo "FAIL $name: exit $rc (wanted $code), output:"
+    echo "$out" | sed 's/^/    /'
+    failures=$((failures + 1))
+  else
+    echo "ok   $name"
+  fi
+}
+
+is_png() { head -c 8 "$1" | od -An -tx1 | tr -d ' \n' | grep -q '^89504e470d0a1a0a$'; }
+check_png() {
+  if [ -f "$1" ] && is_png "$1"; then echo "ok   $1 is a PNG"; else echo "FAIL $1 is not a PNG"; failures=$((failures + 1)); fi
+}
+
+expect render 0 "wrote .*128x128 grey.*room north_east" -- "$sim" render --world eight_rooms --pose 2,5.5,1.57 --size 128 --out "$work/frame.png"
+check_png "$work/frame.png"
+expect render-rgb 0 "64x64 RGB" -- "$sim" render --world eight_rooms --pose 0,0,0 --rgb --out "$work/rgb.png"
+expect map 0 "8 rooms, 5 actors" -- "$sim" map --world eight_rooms --out "$work/map.png"
+check_png "$work/map.png"
+expect drive 0 "drove 20 s in eight_rooms" -- "$sim" drive --world eight_rooms --seed 3 --seconds 20 --out "$work/drive"
+check_png "$work/drive/strip.png"
+check_png "$work/drive/trace.png"
+grep -q '"sim_time_s": 20' "$work/drive/drive.json" && echo "ok   drive.json" || { echo "FAIL drive.json"; failures=$((failures + 1)); }
+
+# A world file given by path works like a shipped name.
+cat >"$work/tiny.yaml" <<'YAML'
+name: tiny
+floor_surface: floor
+surfaces: [{name: wall, shade: 0.8}, {name: floor, shade: 0.5}]
+walls:
+  - {from: [-1, -1], to: [1, -1]}
+  - {from: [1, -1], to: [1, 1]}
+  - {from: [1, 1], to: [-1, 1]}
+  - {from: [-1, 1], to: [-1, -1]}
+rooms: []
+spawn: [[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5], [-0.5, -0.5]]
+YAML
+expect world-file 0 "tiny: 0 rooms" -- "$sim" map --world "$work/tiny.yaml" --out "$work/tiny.png"
+
+# Bad input: usage errors and refused worlds exit 2 with the reason.
+expect bad-pose 2 "pose: expected X,Y,YAW" -- "$sim" render --world eight_rooms --pose 1,2 --out "$work/x.png"
+expect bad-pose-text 2 "pose: expected X,Y,YAW" -- "$sim" render --world eight_rooms --pose a,b,c --out "$work/x.png"
+expect bad-pose-trailing 2 "pose: expected X,Y,YAW" -- "$sim" render --world eight_rooms --pose 1,2,3,4 --out "$work/x.png"
+expect bad-size 2 "size" -- "$sim" render --world eight_rooms --pose 0,0,0 --size 0 --out "$work/x.png"
+expect bad-size-text 2 "size" -- "$sim" render --world eight_rooms --pose 0,0,0 --size big --out "$work/x.png"
+expect no-subcommand 2 "help" -- "$sim"
+expect unknown-world 2 "no shipped world of that name" -- "$sim" map --world atlantis --out "$work/x.png"
+sed 's/to: \[1, 1\]}/to: [1, 1], height_m: -1}/' "$work/tiny.yaml" >"$work/bad.yaml"
+expect bad-world 2 "bad.yaml:6: field 'height_m': must be positive" -- "$sim" map --world "$work/bad.yaml" --out "$work/x.png"
+expect bad-seconds 2 "seconds" -- "$sim" drive --world eight_rooms --seconds -3 --out "$work/d"
+expect bad-seed 2 "seed" -- "$sim" drive --world eight_rooms --seed -1 --out "$work/d"
+[ ! -e "$work/x.png" ] && echo "ok   nothing written on refusal" || { echo "FAIL a refused command wrote output"; failures=$((failures + 1)); }
+
+echo "$failures failure(s)"
+[ "$failures" -eq 0 ]
