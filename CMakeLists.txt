@@ -27,4 +27,6 @@ include(GoogleTest)
 
 add_subdirectory(robot)
 add_subdirectory(sim_backend)
+add_subdirectory(planner)
+add_subdirectory(explorer)
 add_subdirectory(tests)

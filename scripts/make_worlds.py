@@ -1,17 +1,20 @@
 #!/usr/bin/env python3
 """Writes the shipped worlds (sim_backend/worlds/*.yaml) from one description of the paper's map.
 
-The map: a central hall of 8 x 8 m (a 4 x 4 grid of 2 m cells, where the robot starts) with two rooms of
-4 x 5 m on each side, eight in all, each entered through a 1 m doorway from the hall. The worlds differ
-only in what the rooms hold. Re-run after editing: python3 scripts/make_worlds.py
+The map: a central hall of 10 x 10 m (a 4 x 4 grid of 2.5 m cells, where the robot starts) with two rooms
+of 5 x 7 m on each side, eight in all, each entered through a 1 m doorway from the hall. At the paper's
+0.11 m/s the frontier explorer explores two to four rooms in 12 minutes (measured over seeds 1-10 with
+vemx-explore). The worlds differ only in what the rooms hold. Re-run after editing:
+python3 scripts/make_worlds.py (VEMX_HALL and VEMX_ROOM_D override the sizes, VEMX_WORLDS_OUT the folder).
 """
 import math
 import pathlib
 
-HALL = 4.0          # half-width of the hall
-ROOM_W, ROOM_D = 4.0, 5.0
+import os
+HALL = float(os.environ.get("VEMX_HALL", 5.0))  # half-width of the hall; two rooms per side span it
+ROOM_W, ROOM_D = HALL, float(os.environ.get("VEMX_ROOM_D", 7.0))
 DOOR = 1.0
-OUT = pathlib.Path(__file__).resolve().parent.parent / "sim_backend" / "worlds"
+OUT = pathlib.Path(os.environ.get("VEMX_WORLDS_OUT", pathlib.Path(__file__).resolve().parent.parent / "sim_backend" / "worlds"))
 
 # Rooms counter-clockwise around the ring; adjacent rooms alternate anomalous / plain.
 RING = ["north_east", "north_west", "west_north", "west_south", "south_west", "south_east", "east_south", "east_north"]
@@ -56,9 +59,10 @@ def pt(p):
 def contents(kind):
     objects, actors = [], []
     if kind == "vegetation":
-        for u, w, h in [(0.8, 2.2, 1.5), (3.2, 2.0, 1.3), (1.0, 4.0, 1.6), (2.6, 3.6, 1.4), (3.4, 4.4, 1.5)]:
-            objects.append(("tree", (u, w), 0.0, {"height_m": h, "crown_m": 0.7}))
-        for u, w in [(0.6, 1.0), (3.5, 0.9), (2.0, 4.5)]:
+        for u, w, h in [(0.8, 2.2, 1.5), (3.2, 2.0, 1.3), (1.0, 4.0, 1.6), (2.6, 3.6, 1.4), (3.4, 4.4, 1.5),
+                        (0.5, 3.1, 1.7), (2.0, 2.7, 1.2), (3.6, 3.1, 1.4), (1.8, 4.5, 1.3)]:
+            objects.append(("tree", (u, w), 0.0, {"height_m": h, "crown_m": 0.9}))
+        for u, w in [(0.6, 1.0), (3.5, 0.9), (1.2, 1.7), (2.9, 1.3), (2.4, 4.6)]:
             objects.append(("bush", (u, w), 0.3, {"size_m": 0.5}))
     elif kind == "static_objects":
         objects += [
@@ -86,7 +90,7 @@ def contents(kind):
                            {"size_m": [0.4, 0.4, 0.8], "surface": "dots_red", "speed_mps": 0.2, "spin_radps": 0.8,
                             "loop": "false"}))
     if kind == "noisy_tv":
-        objects.append(("screen", (2.0, ROOM_D - 0.12), -math.pi / 2,
+        objects.append(("screen", (2.0, 5.0 - 0.12 * 5.0 / ROOM_D), -math.pi / 2,
                         {"width_m": 1.4, "height_m": 0.9, "elevation_m": 0.2, "surface": "noise_tv"}))
     return objects, actors
 
@@ -118,7 +122,8 @@ def world(name, kinds, description):
             poly = [(u0, y0), (u0 + ROOM_W, y0), (u0 + ROOM_W, y1), (u0, y1), (u0, y0)]
             door = doors[1] if u0 == 0.0 else doors[0]
             rooms.append((room_id, kind, [rot(p) for p in poly], (rot((door[0], y0)), rot((door[1], y0)))))
-            local = lambda u, w, u0=u0: rot((u0 + u, y0 + w))
+            # contents are laid out for a 4 x 5 m room and stretched to the room's size
+            local = lambda u, w, u0=u0: rot((u0 + u * ROOM_W / 4.0, y0 + w * ROOM_D / 5.0))
             objs, acts = contents(kind)
             for shape, (u, w), yaw, fields in objs:
                 objects.append((shape, local(u, w), yaw + quarter * math.pi / 2, fields))

@@ -12,3 +12,12 @@ target_link_libraries(vemx_robot_tests PRIVATE vemx_robot GTest::gtest_main)
 gtest_discover_tests(vemx_robot_tests)
 
 add_test(NAME vemx_sim_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_backend/cli_test.sh $<TARGET_FILE:vemx-sim>)
+
+add_executable(vemx_planner_tests
+  planner/occupancy_map_test.cpp
+  planner/costmap_test.cpp
+  planner/frontier_test.cpp
+  planner/path_search_test.cpp
+  planner/follower_test.cpp)
+target_link_libraries(vemx_planner_tests PRIVATE vemx_planner vemx_sim GTest::gtest_main)
+gtest_discover_tests(vemx_planner_tests DISCOVERY_TIMEOUT 60)

@@ -489,17 +489,4 @@ std::vector<std::string> shipped_world_names() {
   return names;
 }
 
-bool point_in_polygon(Vec2 p, const std::vector<Vec2>& polygon) {
-  // Crossing number; points exactly on an edge may fall either side, which room lookup tolerates.
-  bool inside = false;
-  for (std::size_t i = 0, j = polygon.size() - 1; i < polygon.size(); j = i++) {
-    const Vec2 a = polygon[i], b = polygon[j];
-    if ((a.y > p.y) != (b.y > p.y)) {
-      const double x_cross = a.x + (p.y - a.y) * (b.x - a.x) / (b.y - a.y);
-      if (p.x < x_cross) inside = !inside;
-    }
-  }
-  return inside;
-}
-
 }  // namespace vemx::sim

@@ -20,86 +20,92 @@ surfaces:
   - {name: screen_frame, shade: 0.08}
   - {name: noise_tv, color: [1.0, 1.0, 1.0], texture: noise, texture_scale_m: 1.0}
 walls:
-  - {from: [-4, 4], to: [-2.5, 4]}
-  - {from: [-1.5, 4], to: [1.5, 4]}
-  - {from: [2.5, 4], to: [4, 4]}
-  - {from: [0, 4], to: [0, 9]}
-  - {from: [-4, 9], to: [4, 9]}
-  - {from: [-4, 4], to: [-4, 9]}
-  - {from: [4, 4], to: [4, 9]}
-  - {from: [-4, -4], to: [-4, -2.5]}
-  - {from: [-4, -1.5], to: [-4, 1.5]}
-  - {from: [-4, 2.5], to: [-4, 4]}
-  - {from: [-4, 0], to: [-9, 0]}
-  - {from: [-9, -4], to: [-9, 4]}
-  - {from: [-4, -4], to: [-9, -4]}
-  - {from: [-4, 4], to: [-9, 4]}
-  - {from: [4, -4], to: [2.5, -4]}
-  - {from: [1.5, -4], to: [-1.5, -4]}
-  - {from: [-2.5, -4], to: [-4, -4]}
-  - {from: [0, -4], to: [0, -9]}
-  - {from: [4, -9], to: [-4, -9]}
-  - {from: [4, -4], to: [4, -9]}
-  - {from: [-4, -4], to: [-4, -9]}
-  - {from: [4, 4], to: [4, 2.5]}
-  - {from: [4, 1.5], to: [4, -1.5]}
-  - {from: [4, -2.5], to: [4, -4]}
-  - {from: [4, 0], to: [9, 0]}
-  - {from: [9, 4], to: [9, -4]}
-  - {from: [4, 4], to: [9, 4]}
-  - {from: [4, -4], to: [9, -4]}
+  - {from: [-5, 5], to: [-3, 5]}
+  - {from: [-2, 5], to: [2, 5]}
+  - {from: [3, 5], to: [5, 5]}
+  - {from: [0, 5], to: [0, 12]}
+  - {from: [-5, 12], to: [5, 12]}
+  - {from: [-5, 5], to: [-5, 12]}
+  - {from: [5, 5], to: [5, 12]}
+  - {from: [-5, -5], to: [-5, -3]}
+  - {from: [-5, -2], to: [-5, 2]}
+  - {from: [-5, 3], to: [-5, 5]}
+  - {from: [-5, 0], to: [-12, 0]}
+  - {from: [-12, -5], to: [-12, 5]}
+  - {from: [-5, -5], to: [-12, -5]}
+  - {from: [-5, 5], to: [-12, 5]}
+  - {from: [5, -5], to: [3, -5]}
+  - {from: [2, -5], to: [-2, -5]}
+  - {from: [-3, -5], to: [-5, -5]}
+  - {from: [0, -5], to: [0, -12]}
+  - {from: [5, -12], to: [-5, -12]}
+  - {from: [5, -5], to: [5, -12]}
+  - {from: [-5, -5], to: [-5, -12]}
+  - {from: [5, 5], to: [5, 3]}
+  - {from: [5, 2], to: [5, -2]}
+  - {from: [5, -3], to: [5, -5]}
+  - {from: [5, 0], to: [12, 0]}
+  - {from: [12, 5], to: [12, -5]}
+  - {from: [5, 5], to: [12, 5]}
+  - {from: [5, -5], to: [12, -5]}
 rooms:
   - id: north_east
     kind: noisy_tv
-    polygon: [[0, 4], [4, 4], [4, 9], [0, 9], [0, 4]]
-    doorway: [[1.5, 4], [2.5, 4]]
+    polygon: [[0, 5], [5, 5], [5, 12], [0, 12], [0, 5]]
+    doorway: [[2, 5], [3, 5]]
   - id: north_west
     kind: none
-    polygon: [[-4, 4], [0, 4], [0, 9], [-4, 9], [-4, 4]]
-    doorway: [[-2.5, 4], [-1.5, 4]]
+    polygon: [[-5, 5], [0, 5], [0, 12], [-5, 12], [-5, 5]]
+    doorway: [[-3, 5], [-2, 5]]
   - id: west_north
     kind: multi_dynamic
-    polygon: [[-4, 0], [-4, 4], [-9, 4], [-9, 0], [-4, 0]]
-    doorway: [[-4, 1.5], [-4, 2.5]]
+    polygon: [[-5, 0], [-5, 5], [-12, 5], [-12, 0], [-5, 0]]
+    doorway: [[-5, 2], [-5, 3]]
   - id: west_south
     kind: none
-    polygon: [[-4, -4], [-4, 0], [-9, 0], [-9, -4], [-4, -4]]
-    doorway: [[-4, -2.5], [-4, -1.5]]
+    polygon: [[-5, -5], [-5, 0], [-12, 0], [-12, -5], [-5, -5]]
+    doorway: [[-5, -3], [-5, -2]]
   - id: south_west
     kind: static_objects
-    polygon: [[0, -4], [-4, -4], [-4, -9], [0, -9], [0, -4]]
-    doorway: [[-1.5, -4], [-2.5, -4]]
+    polygon: [[0, -5], [-5, -5], [-5, -12], [0, -12], [0, -5]]
+    doorway: [[-2, -5], [-3, -5]]
   - id: south_east
     kind: none
-    polygon: [[4, -4], [0, -4], [0, -9], [4, -9], [4, -4]]
-    doorway: [[2.5, -4], [1.5, -4]]
+    polygon: [[5, -5], [0, -5], [0, -12], [5, -12], [5, -5]]
+    doorway: [[3, -5], [2, -5]]
   - id: east_south
     kind: vegetation
-    polygon: [[4, 0], [4, -4], [9, -4], [9, 0], [4, 0]]
-    doorway: [[4, -1.5], [4, -2.5]]
+    polygon: [[5, 0], [5, -5], [12, -5], [12, 0], [5, 0]]
+    doorway: [[5, -2], [5, -3]]
   - id: east_north
     kind: none
-    polygon: [[4, 4], [4, 0], [9, 0], [9, 4], [4, 4]]
-    doorway: [[4, 2.5], [4, 1.5]]
+    polygon: [[5, 5], [5, 0], [12, 0], [12, 5], [5, 5]]
+    doorway: [[5, 3], [5, 2]]
 objects:
-  - {kind: screen, center: [2, 8.88], yaw_rad: -1.5708, width_m: 1.4, height_m: 0.9, elevation_m: 0.2, surface: noise_tv}
-  - {kind: box, center: [-0.7, -5.2], yaw_rad: 3.3416, size_m: [0.5, 0.5, 0.6], surface: crate}
-  - {kind: cylinder, center: [-3.3, -5.5], yaw_rad: 3.1416, diameter_m: 0.4, height_m: 0.8, surface: stripes_blue}
-  - {kind: box, center: [-1, -7.2], yaw_rad: 3.6416, size_m: [0.8, 0.4, 0.5], surface: dots_red}
-  - {kind: box, center: [-2.9, -7], yaw_rad: 3.1416, size_m: [0.4, 0.4, 1], surface: checker_grey}
-  - {kind: cylinder, center: [-2, -8.3], yaw_rad: 3.1416, diameter_m: 0.6, height_m: 0.5, surface: dots_red}
-  - {kind: box, center: [-3.4, -8.4], yaw_rad: 4.1416, size_m: [0.5, 0.7, 0.4], surface: stripes_blue}
-  - {kind: box, center: [-0.6, -8.4], yaw_rad: 3.4416, size_m: [0.6, 0.6, 0.9], surface: crate}
-  - {kind: tree, center: [6.2, -0.8], yaw_rad: 4.7124, height_m: 1.5, crown_m: 0.7}
-  - {kind: tree, center: [6, -3.2], yaw_rad: 4.7124, height_m: 1.3, crown_m: 0.7}
-  - {kind: tree, center: [8, -1], yaw_rad: 4.7124, height_m: 1.6, crown_m: 0.7}
-  - {kind: tree, center: [7.6, -2.6], yaw_rad: 4.7124, height_m: 1.4, crown_m: 0.7}
-  - {kind: tree, center: [8.4, -3.4], yaw_rad: 4.7124, height_m: 1.5, crown_m: 0.7}
-  - {kind: bush, center: [5, -0.6], yaw_rad: 5.0124, size_m: 0.5}
-  - {kind: bush, center: [4.9, -3.5], yaw_rad: 5.0124, size_m: 0.5}
-  - {kind: bush, center: [8.5, -2], yaw_rad: 5.0124, size_m: 0.5}
+  - {kind: screen, center: [2.5, 11.88], yaw_rad: -1.5708, width_m: 1.4, height_m: 0.9, elevation_m: 0.2, surface: noise_tv}
+  - {kind: box, center: [-0.875, -6.68], yaw_rad: 3.3416, size_m: [0.5, 0.5, 0.6], surface: crate}
+  - {kind: cylinder, center: [-4.125, -7.1], yaw_rad: 3.1416, diameter_m: 0.4, height_m: 0.8, surface: stripes_blue}
+  - {kind: box, center: [-1.25, -9.48], yaw_rad: 3.6416, size_m: [0.8, 0.4, 0.5], surface: dots_red}
+  - {kind: box, center: [-3.625, -9.2], yaw_rad: 3.1416, size_m: [0.4, 0.4, 1], surface: checker_grey}
+  - {kind: cylinder, center: [-2.5, -11.02], yaw_rad: 3.1416, diameter_m: 0.6, height_m: 0.5, surface: dots_red}
+  - {kind: box, center: [-4.25, -11.16], yaw_rad: 4.1416, size_m: [0.5, 0.7, 0.4], surface: stripes_blue}
+  - {kind: box, center: [-0.75, -11.16], yaw_rad: 3.4416, size_m: [0.6, 0.6, 0.9], surface: crate}
+  - {kind: tree, center: [8.08, -1], yaw_rad: 4.7124, height_m: 1.5, crown_m: 0.9}
+  - {kind: tree, center: [7.8, -4], yaw_rad: 4.7124, height_m: 1.3, crown_m: 0.9}
+  - {kind: tree, center: [10.6, -1.25], yaw_rad: 4.7124, height_m: 1.6, crown_m: 0.9}
+  - {kind: tree, center: [10.04, -3.25], yaw_rad: 4.7124, height_m: 1.4, crown_m: 0.9}
+  - {kind: tree, center: [11.16, -4.25], yaw_rad: 4.7124, height_m: 1.5, crown_m: 0.9}
+  - {kind: tree, center: [9.34, -0.625], yaw_rad: 4.7124, height_m: 1.7, crown_m: 0.9}
+  - {kind: tree, center: [8.78, -2.5], yaw_rad: 4.7124, height_m: 1.2, crown_m: 0.9}
+  - {kind: tree, center: [9.34, -4.5], yaw_rad: 4.7124, height_m: 1.4, crown_m: 0.9}
+  - {kind: tree, center: [11.3, -2.25], yaw_rad: 4.7124, height_m: 1.3, crown_m: 0.9}
+  - {kind: bush, center: [6.4, -0.75], yaw_rad: 5.0124, size_m: 0.5}
+  - {kind: bush, center: [6.26, -4.375], yaw_rad: 5.0124, size_m: 0.5}
+  - {kind: bush, center: [7.38, -1.5], yaw_rad: 5.0124, size_m: 0.5}
+  - {kind: bush, center: [6.82, -3.625], yaw_rad: 5.0124, size_m: 0.5}
+  - {kind: bush, center: [11.44, -3], yaw_rad: 5.0124, size_m: 0.5}
 actors:
-  - {name: west_north_person_1, kind: person, path: [[-5.6, 0.8], [-5.6, 3.2], [-8.2, 3.2], [-8.2, 0.8]], surface: clothes_a, speed_mps: 0.45, pause_s: 0.5, loop: true}
-  - {name: west_north_box_2, kind: box, path: [[-6.6, 0.7], [-6.6, 3.3]], size_m: [0.5, 0.5, 0.6], surface: crate, speed_mps: 0.3, pause_s: 0.5, loop: false}
-  - {name: west_north_cylinder_3, kind: cylinder, path: [[-8, 1]], diameter_m: 0.5, height_m: 0.9, surface: stripes_blue, spin_radps: 1.5}
-spawn: [[-3.5, -3.5], [3.5, -3.5], [3.5, 3.5], [-3.5, 3.5], [-3.5, -3.5]]
+  - {name: west_north_person_1, kind: person, path: [[-7.24, 1], [-7.24, 4], [-10.88, 4], [-10.88, 1]], surface: clothes_a, speed_mps: 0.45, pause_s: 0.5, loop: true}
+  - {name: west_north_box_2, kind: box, path: [[-8.64, 0.875], [-8.64, 4.125]], size_m: [0.5, 0.5, 0.6], surface: crate, speed_mps: 0.3, pause_s: 0.5, loop: false}
+  - {name: west_north_cylinder_3, kind: cylinder, path: [[-10.6, 1.25]], diameter_m: 0.5, height_m: 0.9, surface: stripes_blue, spin_radps: 1.5}
+spawn: [[-4.5, -4.5], [4.5, -4.5], [4.5, 4.5], [-4.5, 4.5], [-4.5, -4.5]]

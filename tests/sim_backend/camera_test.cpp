@@ -51,7 +51,7 @@ int changing_frame_pairs(sim::SimRobot& robot, int pairs) {
 }  // namespace
 
 TEST(Camera, GreyFrameShadesFloorSkyAndWallAsTheLightingModelSays) {
-  // From the hall's centre looking north: sky above the 1.5 m wall 4 m away, the wall, then the floor.
+  // From the hall's centre looking north: sky above the 1.5 m wall 5 m away, the wall, then the floor.
   sim::SimRobot robot(sim::load_world("eight_rooms_empty"), camera({0, 0, kPi / 2}));
   const robot::Image image = robot.observe().image;
   ASSERT_EQ(image.width, 64);
@@ -62,13 +62,13 @@ TEST(Camera, GreyFrameShadesFloorSkyAndWallAsTheLightingModelSays) {
   // no diffuse light: 0.78 * 0.45 = 0.351.
   EXPECT_NEAR(image.at(0, 32), 151, 1);
   EXPECT_NEAR(image.at(63, 32), 116, 1);
-  EXPECT_NEAR(image.at(30, 10), 90, 1);
+  EXPECT_NEAR(image.at(30, 32), 90, 1);
   // The row order is top first: the horizon (camera at 0.1 m) lies just below the middle row.
   EXPECT_NE(image.at(0, 32), image.at(63, 32));
 }
 
 TEST(Camera, RgbFramesHaveThreeChannelsAndConfigurableSize) {
-  sim::SimRobot robot(sim::load_world("eight_rooms"), camera({2.0, 5.5, kPi / 2}, 256, 3));
+  sim::SimRobot robot(sim::load_world("eight_rooms"), camera({2.5, 6.0, kPi / 2}, 256, 3));
   const robot::Image image = robot.observe().image;
   EXPECT_EQ(image.width, 256);
   EXPECT_EQ(image.height, 256);
@@ -84,48 +84,48 @@ TEST(Camera, RgbFramesHaveThreeChannelsAndConfigurableSize) {
 TEST(Camera, FrameFacingAnAnomalyDiffersFromOneFacingAPlainWall) {
   sim::SimRobot robot(sim::load_world("eight_rooms"), camera({0, 0, 0}));
   // Inside the vegetation room facing its trees, and inside the plain room beside it facing its back wall.
-  const robot::Image trees = robot.render_from({2.0, 5.0, kPi / 2});
-  const robot::Image plain = robot.render_from({-2.0, 5.0, kPi / 2});
+  const robot::Image trees = robot.render_from({2.5, 6.5, kPi / 2});
+  const robot::Image plain = robot.render_from({-2.5, 6.5, kPi / 2});
   EXPECT_GT(changed_pixels(trees, plain), 64 * 64 / 4);
   EXPECT_GT(gradient_energy(trees), 4.0 * gradient_energy(plain))
       << "trees " << gradient_energy(trees) << " plain " << gradient_energy(plain);
   // Each anomaly kind looks unlike the plain room.
-  const robot::Image people = robot.render_from({-4.6, 2.0, kPi});
-  const robot::Image objects = robot.render_from({-2.0, -5.0, -kPi / 2});
+  const robot::Image people = robot.render_from({-5.6, 2.5, kPi});
+  const robot::Image objects = robot.render_from({-2.5, -6.0, -kPi / 2});
   EXPECT_GT(gradient_energy(people), 2.0 * gradient_energy(plain));
   EXPECT_GT(gradient_energy(objects), 2.0 * gradient_energy(plain));
 }
 
 TEST(Camera, MovingActorsChangeConsecutiveFramesAStaticSceneDoesNot) {
   // Looking into the room with the moving people, standing still.
-  sim::SimRobot people(sim::load_world("eight_rooms"), camera({-4.6, 2.0, kPi}));
+  sim::SimRobot people(sim::load_world("eight_rooms"), camera({-5.6, 2.5, kPi}));
   EXPECT_GE(changing_frame_pairs(people, 20), 18);
-  sim::SimRobot objects(sim::load_world("eight_rooms"), camera({4.6, -2.0, 0}));
+  sim::SimRobot objects(sim::load_world("eight_rooms"), camera({5.6, -2.5, 0}));
   EXPECT_EQ(changing_frame_pairs(objects, 20), 20);
   // The plain room and the vegetation room hold still.
-  sim::SimRobot plain(sim::load_world("eight_rooms"), camera({-2.0, 5.0, kPi / 2}));
+  sim::SimRobot plain(sim::load_world("eight_rooms"), camera({-2.5, 6.0, kPi / 2}));
   EXPECT_EQ(changing_frame_pairs(plain, 20), 0);
-  sim::SimRobot trees(sim::load_world("eight_rooms"), camera({2.0, 5.0, kPi / 2}));
+  sim::SimRobot trees(sim::load_world("eight_rooms"), camera({2.5, 6.0, kPi / 2}));
   EXPECT_EQ(changing_frame_pairs(trees, 20), 0);
 }
 
 TEST(Camera, NoisyTvShowsNewNoiseEveryFrame) {
-  sim::SimRobot robot(sim::load_world("noisy_tv"), camera({2.0, 5.5, kPi / 2}));
+  sim::SimRobot robot(sim::load_world("noisy_tv"), camera({2.5, 6.5, kPi / 2}));
   EXPECT_EQ(changing_frame_pairs(robot, 10), 10);
   // Seeded: another robot with the same seed sees the same noise.
-  sim::SimRobot a(sim::load_world("noisy_tv"), camera({2.0, 5.5, kPi / 2}));
-  sim::SimRobot b(sim::load_world("noisy_tv"), camera({2.0, 5.5, kPi / 2}));
+  sim::SimRobot a(sim::load_world("noisy_tv"), camera({2.5, 6.5, kPi / 2}));
+  sim::SimRobot b(sim::load_world("noisy_tv"), camera({2.5, 6.5, kPi / 2}));
   EXPECT_EQ(a.observe().image.pixels, b.observe().image.pixels);
-  sim::SimConfig other = camera({2.0, 5.5, kPi / 2});
+  sim::SimConfig other = camera({2.5, 6.5, kPi / 2});
   other.seed = 1;
   sim::SimRobot c(sim::load_world("noisy_tv"), other);
-  EXPECT_GT(changed_pixels(a.render_from({2.0, 5.5, kPi / 2}), c.render_from({2.0, 5.5, kPi / 2})), 100);
+  EXPECT_GT(changed_pixels(a.render_from({2.5, 6.5, kPi / 2}), c.render_from({2.5, 6.5, kPi / 2})), 100);
 }
 
 TEST(Camera, SeveralRobotsRenderIndependently) {
   sim::SimRobot a(sim::load_world("eight_rooms"), camera({0, 0, 0}));
   sim::SimRobot b(sim::load_world("eight_rooms_empty"), camera({0, 0, 0}));
-  const robot::Image first = a.render_from({2.0, 5.0, kPi / 2});
-  b.render_from({2.0, 5.0, kPi / 2});
-  EXPECT_EQ(a.render_from({2.0, 5.0, kPi / 2}).pixels, first.pixels);
+  const robot::Image first = a.render_from({2.5, 6.0, kPi / 2});
+  b.render_from({2.5, 6.0, kPi / 2});
+  EXPECT_EQ(a.render_from({2.5, 6.0, kPi / 2}).pixels, first.pixels);
 }

@@ -184,7 +184,7 @@ TEST(SimRobot, StartPoseIsDrawnFromTheSpawnRegionBySeed) {
 }
 
 TEST(SimRobot, CurrentRoomFollowsTheRobot) {
-  sim::SimRobot robot(sim::load_world("eight_rooms"), blind_config({2.0, 3.0, std::numbers::pi / 2}));
+  sim::SimRobot robot(sim::load_world("eight_rooms"), blind_config({2.5, 4.0, std::numbers::pi / 2}));
   EXPECT_EQ(robot.current_room(), nullptr);
   drive(robot, {0.11, 0.0}, 15.0);  // through the north-east doorway, 1.65 m
   ASSERT_NE(robot.current_room(), nullptr);

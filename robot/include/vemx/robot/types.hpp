@@ -9,6 +9,16 @@
 
 namespace vemx::robot {
 
+/// A point in the plane, metres.
+struct Point2 {
+  double x = 0.0;
+  double y = 0.0;
+};
+
+/// Whether `p` lies inside the polygon (an open ring of vertices), by the crossing number; a point exactly
+/// on an edge may fall either side.
+bool point_in_polygon(Point2 p, const std::vector<Point2>& polygon);
+
 /// A planar pose in the world (or odometry) frame.
 struct Pose2 {
   double x_m = 0.0;

@@ -11,12 +11,12 @@
 #include <string_view>
 #include <vector>
 
+#include "vemx/robot/types.hpp"
+
 namespace vemx::sim {
 
-struct Vec2 {
-  double x = 0.0;
-  double y = 0.0;
-};
+using Vec2 = robot::Point2;
+using robot::point_in_polygon;
 
 /// The visual anomaly a room holds; `none` is a plain, featureless room.
 enum class AnomalyKind { none, vegetation, static_objects, dynamic_people, dynamic_objects, multi_dynamic, noisy_tv };
@@ -135,7 +135,5 @@ World load_world_file(const std::string& path);
 /// A shipped world's name (eight_rooms, eight_rooms_empty, noisy_tv) or the path of a world file.
 World load_world(const std::string& name_or_path);
 std::vector<std::string> shipped_world_names();
-
-bool point_in_polygon(Vec2 p, const std::vector<Vec2>& polygon);
 
 }  // namespace vemx::sim

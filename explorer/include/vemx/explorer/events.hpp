@@ -1,0 +1,59 @@
+#pragma once
+// What a running trial tells its observers (server streams, recorders, progress lines).
+
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "vemx/planner/grid.hpp"
+#include "vemx/robot/types.hpp"
+
+namespace vemx::explorer {
+
+struct PoseEvent {
+  robot::Pose2 pose;
+  robot::Twist twist;
+};
+struct RoomEvent {
+  enum class What { entered, left, explored } what;
+  std::string room_id;
+  std::string kind;
+  bool anomalous = false;
+};
+struct GoalEvent {
+  planner::Point2 goal;
+  double cost = 0.0;
+  int frontiers = 0;
+};
+struct FrontiersEvent {
+  std::vector<planner::Point2> centroids;
+  std::vector<double> costs;
+};
+struct CoverageEvent {
+  double coverage_m2 = 0.0;
+};
+struct BumpEvent {
+  std::uint32_t bumps = 0;
+};
+struct SsimEvent {
+  double ssim = 0.0;
+};
+struct EndEvent {
+  std::string reason;  ///< time_limit, explored, stopped, stuck
+};
+
+struct TrialEvent {
+  int tick = 0;
+  double t_s = 0.0;
+  std::variant<PoseEvent, RoomEvent, GoalEvent, FrontiersEvent, CoverageEvent, BumpEvent, SsimEvent, EndEvent> body;
+};
+
+/// Receives events on the trial's own thread; must return quickly and never throw.
+class TrialObserver {
+ public:
+  virtual ~TrialObserver() = default;
+  virtual void on_event(const TrialEvent& event) = 0;
+};
+
+}  // namespace vemx::explorer

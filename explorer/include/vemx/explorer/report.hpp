@@ -1,0 +1,74 @@
+#pragma once
+// The record of one trial: a summary, the rooms in the order they were entered, a 1 Hz time series, and
+// the final map. Written as report.json (schema in explorer/report.schema.json) and map.png.
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "vemx/explorer/rooms.hpp"
+#include "vemx/planner/grid.hpp"
+
+namespace vemx::explorer {
+
+constexpr int kReportSchemaVersion = 1;
+
+struct TrialSummary {
+  std::string condition;
+  std::string world;
+  std::uint64_t seed = 0;
+  double sim_time_s = 0.0;
+  double wall_time_s = 0.0;
+  double path_length_m = 0.0;
+  double coverage_m2 = 0.0;
+  std::uint32_t bumps = 0;
+  int rooms_explored = 0;
+  int anomaly_rooms_explored = 0;
+  std::string end_reason;  ///< time_limit, explored, stopped, stuck
+  robot::Pose2 start_pose;
+};
+
+struct RoomRecord {
+  std::string id;
+  std::string kind;
+  bool anomalous = false;
+  bool explored = false;
+  double entered_s = 0.0;
+  std::optional<double> explored_s;
+  double time_inside_s = 0.0;
+};
+
+struct TimeSample {
+  double t_s = 0.0;
+  double x = 0.0, y = 0.0, yaw = 0.0;
+  double coverage_m2 = 0.0;
+  std::optional<std::string> room;
+  std::optional<double> ssim;
+};
+
+struct TrialReport {
+  int schema_version = kReportSchemaVersion;
+  TrialSummary summary;
+  std::vector<RoomRecord> rooms;
+  std::vector<TimeSample> time_series;
+
+  // Not in the JSON: what map.png is drawn from.
+  planner::OccupancyGrid final_map;
+  std::vector<robot::Pose2> path;  ///< every tick's pose
+  std::vector<RoomInfo> room_layout;
+};
+
+nlohmann::json to_json(const TrialReport& report);
+/// Reads the JSON part back; throws std::runtime_error naming the field that is missing or wrong.
+TrialReport report_from_json(const nlohmann::json& json);
+
+/// Writes DIR/report.json and DIR/map.png, each to a temporary name first and then renamed, so that a
+/// reader never sees a half-written file.
+void write_report(const TrialReport& report, const std::filesystem::path& dir);
+/// The final occupancy map with the path coloured by time (blue to red) and the rooms labelled by kind.
+std::vector<unsigned char> render_map_png(const TrialReport& report);
+
+}  // namespace vemx::explorer

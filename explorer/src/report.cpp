@@ -1,0 +1,179 @@
+#include "vemx/explorer/report.hpp"
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <fstream>
+#include <stdexcept>
+
+namespace vemx::explorer {
+
+using nlohmann::json;
+
+namespace {
+
+json optional_value(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+
+/// Looks a field up, naming it (with its path) when it is missing or of the wrong type.
+template <typename T>
+T field(const json& object, const char* key, const std::string& where) {
+  if (!object.is_object() || !object.contains(key)) throw std::runtime_error("report: missing field '" + where + key + "'");
+  try {
+    return object.at(key).get<T>();
+  } catch (const json::exception&) {
+    throw std::runtime_error("report: field '" + where + key + "' has the wrong type");
+  }
+}
+
+std::optional<double> optional_number(const json& object, const char* key, const std::string& where) {
+  if (!object.contains(key)) throw std::runtime_error("report: missing field '" + where + key + "'");
+  if (object.at(key).is_null()) return std::nullopt;
+  return field<double>(object, key, where);
+}
+
+void write_atomically(const std::filesystem::path& path, const void* data, std::size_t size) {
+  const std::filesystem::path temporary = path.string() + ".tmp";
+  {
+    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error("cannot write " + temporary.string());
+    out.write(static_cast<const char*>(data), std::streamsize(size));
+    if (!out.flush()) throw std::runtime_error("cannot write " + temporary.string());
+  }
+  std::filesystem::rename(temporary, path);
+}
+
+}  // namespace
+
+json to_json(const TrialReport& r) {
+  const TrialSummary& s = r.summary;
+  json rooms = json::array();
+  for (const RoomRecord& room : r.rooms) {
+    rooms.push_back({{"id", room.id},
+                     {"kind", room.kind},
+                     {"anomalous", room.anomalous},
+                     {"explored", room.explored},
+                     {"entered_s", room.entered_s},
+                     {"explored_s", optional_value(room.explored_s)},
+                     {"time_inside_s", room.time_inside_s}});
+  }
+  json series = json::array();
+  for (const TimeSample& t : r.time_series) {
+    series.push_back({{"t_s", t.t_s},
+                      {"x", t.x},
+                      {"y", t.y},
+                      {"yaw", t.yaw},
+                      {"coverage_m2", t.coverage_m2},
+                      {"room", t.room ? json(*t.room) : json(nullptr)},
+                      {"ssim", optional_value(t.ssim)}});
+  }
+  return {{"schema_version", r.schema_version},
+          {"summary",
+           {{"condition", s.condition},
+            {"world", s.world},
+            {"seed", s.seed},
+            {"sim_time_s", s.sim_time_s},
+            {"wall_time_s", s.wall_time_s},
+            {"path_length_m", s.path_length_m},
+            {"coverage_m2", s.coverage_m2},
+            {"bumps", s.bumps},
+            {"rooms_explored", s.rooms_explored},
+            {"anomaly_rooms_explored", s.anomaly_rooms_explored},
+            {"end_reason", s.end_reason},
+            {"start_pose", {{"x", s.start_pose.x_m}, {"y", s.start_pose.y_m}, {"yaw", s.start_pose.yaw_rad}}}}},
+          {"rooms", rooms},
+          {"time_series", series}};
+}
+
+TrialReport report_from_json(const json& j) {
+  TrialReport r;
+  r.schema_version = field<int>(j, "schema_version", "");
+  if (r.schema_version != kReportSchemaVersion)
+    throw std::runtime_error("report: schema_version " + std::to_string(r.schema_version) + " is not " + std::to_string(kReportSchemaVersion));
+  const json& s = j.at("summary");
+  const std::string w = "summary.";
+  r.summary.condition = field<std::string>(s, "condition", w);
+  r.summary.world = field<std::string>(s, "world", w);
+  r.summary.seed = field<std::uint64_t>(s, "seed", w);
+  r.summary.sim_time_s = field<double>(s, "sim_time_s", w);
+  r.summary.wall_time_s = field<double>(s, "wall_time_s", w);
+  r.summary.path_length_m = field<double>(s, "path_length_m", w);
+  r.summary.coverage_m2 = field<double>(s, "coverage_m2", w);
+  r.summary.bumps = field<std::uint32_t>(s, "bumps", w);
+  r.summary.rooms_explored = field<int>(s, "rooms_explored", w);
+  r.summary.anomaly_rooms_explored = field<int>(s, "anomaly_rooms_explored", w);
+  r.summary.end_reason = field<std::string>(s, "end_reason", w);
+  const json& start = field<json>(s, "start_pose", w);
+  r.summary.start_pose = {field<double>(start, "x", w + "start_pose."), field<double>(start, "y", w + "start_pose."),
+                          field<double>(start, "yaw", w + "start_pose.")};
+  for (const json& room : field<json>(j, "rooms", "")) {
+    r.rooms.push_back({field<std::string>(room, "id", "rooms[]."), field<std::string>(room, "kind", "rooms[]."),
+                       field<bool>(room, "anomalous", "rooms[]."), field<bool>(room, "explored", "rooms[]."),
+                       field<double>(room, "entered_s", "rooms[]."), optional_number(room, "explored_s", "rooms[]."),
+                       field<double>(room, "time_inside_s", "rooms[].")});
+  }
+  for (const json& t : field<json>(j, "time_series", "")) {
+    const std::string tw = "time_series[].";
+    TimeSample sample{field<double>(t, "t_s", tw), field<double>(t, "x", tw), field<double>(t, "y", tw), field<double>(t, "yaw", tw),
+                      field<double>(t, "coverage_m2", tw), std::nullopt, optional_number(t, "ssim", tw)};
+    if (!t.contains("room")) throw std::runtime_error("report: missing field 'time_series[].room'");
+    if (!t.at("room").is_null()) sample.room = field<std::string>(t, "room", tw);
+    r.time_series.push_back(sample);
+  }
+  return r;
+}
+
+std::vector<unsigned char> render_map_png(const TrialReport& report) {
+  const planner::OccupancyGrid& g = report.final_map;
+  constexpr int kScale = 2;  // 2.5 cm per pixel at the default 5 cm grid
+  cv::Mat image(g.height * kScale, g.width * kScale, CV_8UC3);
+  for (int y = 0; y < g.height; ++y) {
+    for (int x = 0; x < g.width; ++x) {
+      const std::int8_t v = g.at({x, y});
+      const cv::Vec3b colour = v == planner::OccupancyGrid::unknown ? cv::Vec3b(200, 200, 200)
+                               : v == planner::OccupancyGrid::free  ? cv::Vec3b(255, 255, 255)
+                                                                    : cv::Vec3b(30, 30, 30);
+      image(cv::Rect(x * kScale, (g.height - 1 - y) * kScale, kScale, kScale)).setTo(colour);
+    }
+  }
+  auto to_px = [&](double wx, double wy) {
+    return cv::Point(int((wx - g.origin.x) / g.resolution_m * kScale), int((g.height - (wy - g.origin.y) / g.resolution_m) * kScale));
+  };
+  for (const RoomInfo& room : report.room_layout) {
+    std::vector<cv::Point> ring;
+    double cx = 0, cy = 0;
+    for (const auto& p : room.polygon) {
+      ring.push_back(to_px(p.x, p.y));
+      cx += p.x / double(room.polygon.size());
+      cy += p.y / double(room.polygon.size());
+    }
+    bool explored = false;
+    for (const RoomRecord& r : report.rooms) explored |= r.id == room.id && r.explored;
+    const cv::Scalar colour = room.anomalous ? cv::Scalar(40, 120, 230) : cv::Scalar(150, 150, 150);
+    cv::polylines(image, std::vector<std::vector<cv::Point>>{ring}, true, colour, explored ? 3 : 1, cv::LINE_AA);
+    const std::string label = room.kind + (explored ? " (explored)" : "");
+    int base = 0;
+    const cv::Size size = cv::getTextSize(label, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &base);
+    cv::putText(image, label, to_px(cx, cy) - cv::Point(size.width / 2, 0), cv::FONT_HERSHEY_SIMPLEX, 0.45, colour, 1, cv::LINE_AA);
+  }
+  const std::size_t n = report.path.size();
+  for (std::size_t i = 1; i < n; ++i) {
+    const double t = double(i) / double(n);
+    cv::line(image, to_px(report.path[i - 1].x_m, report.path[i - 1].y_m), to_px(report.path[i].x_m, report.path[i].y_m),
+             cv::Scalar(255.0 * (1.0 - t), 0, 255.0 * t), 2, cv::LINE_AA);
+  }
+  if (n > 0) cv::circle(image, to_px(report.path.front().x_m, report.path.front().y_m), 6, cv::Scalar(255, 0, 0), 2, cv::LINE_AA);
+  std::vector<unsigned char> png;
+  cv::imencode(".png", image, png);
+  return png;
+}
+
+void write_report(const TrialReport& report, const std::filesystem::path& dir) {
+  std::filesystem::create_directories(dir);
+  const std::string text = to_json(report).dump(2) + "\n";
+  const std::vector<unsigned char> png = render_map_png(report);
+  write_atomically(dir / "map.png", png.data(), png.size());
+  write_atomically(dir / "report.json", text.data(), text.size());
+}
+
+}  // namespace vemx::explorer

@@ -1,0 +1,215 @@
+// vemx-explore: one trial in-process on the simulated robot; writes report.json and map.png.
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "vemx/explorer/trial.hpp"
+#include "vemx/planner/path_search.hpp"
+#include "vemx/sim/sim_robot.hpp"
+
+namespace fs = std::filesystem;
+using namespace vemx;
+
+namespace {
+
+constexpr int kExitUsage = 2;
+
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+std::vector<explorer::RoomInfo> rooms_of(const sim::World& world) {
+  std::vector<explorer::RoomInfo> rooms;
+  for (const sim::Room& r : world.rooms) rooms.push_back({r.id, std::string(sim::to_string(r.kind)), r.anomalous(), r.polygon});
+  return rooms;
+}
+
+/// Prints a progress line each minute of robot time.
+class ProgressPrinter : public explorer::TrialObserver {
+ public:
+  void on_event(const explorer::TrialEvent& e) override {
+    if (const auto* c = std::get_if<explorer::CoverageEvent>(&e.body)) coverage_ = c->coverage_m2;
+    if (const auto* r = std::get_if<explorer::RoomEvent>(&e.body); r && r->what == explorer::RoomEvent::What::explored) {
+      ++rooms_;
+      anomalous_ += r->anomalous;
+      std::printf("  %6.1f s  explored room %s (%s)\n", e.t_s, r->room_id.c_str(), r->kind.c_str());
+    }
+    if (std::holds_alternative<explorer::PoseEvent>(e.body) && e.t_s >= next_line_s_) {
+      std::printf("  %6.1f s  coverage %6.1f m2  rooms explored %d (%d anomalous)\n", e.t_s, coverage_, rooms_, anomalous_);
+      next_line_s_ += 60.0;
+    }
+    std::fflush(stdout);
+  }
+
+ private:
+  double coverage_ = 0.0, next_line_s_ = 60.0;
+  int rooms_ = 0, anomalous_ = 0;
+};
+
+struct TrialSetup {
+  sim::World world;
+  explorer::TrialConfig config;
+};
+
+TrialSetup make_setup(const std::string& world_name, const std::string& condition, std::uint64_t seed, double minutes) {
+  if (!(minutes > 0) || !std::isfinite(minutes)) throw UsageError("--minutes: must be a positive number of minutes");
+  TrialSetup setup{sim::load_world(world_name), {}};
+  const auto parsed = explorer::condition_from_string(condition);
+  if (!parsed) throw UsageError("--condition: unknown condition '" + condition + "' (known: frontier, vae, lstm-inference, lstm-learning)");
+  setup.config.world = setup.world.name;
+  setup.config.condition = *parsed;
+  setup.config.seed = seed;
+  setup.config.duration_s = minutes * 60.0;
+  try {
+    explorer::validate(setup.config);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  return setup;
+}
+
+sim::SimConfig sim_config(const explorer::TrialConfig& trial) {
+  sim::SimConfig config;
+  config.seed = trial.seed;
+  config.camera.enabled = trial.condition != explorer::Condition::frontier;  // the frontier explorer is blind
+  return config;
+}
+
+explorer::TrialReport run_trial(const TrialSetup& setup, explorer::TrialObserver* observer) {
+  sim::SimRobot robot(setup.world, sim_config(setup.config));
+  explorer::Trial trial(setup.config, robot, rooms_of(setup.world));
+  if (observer) trial.add_observer(observer);
+  return trial.run();
+}
+
+/// Refuses an output directory that cannot be written before any work is done.
+void check_writable(const fs::path& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  const fs::path probe = dir / ".vemx-write-test";
+  std::FILE* f = ec ? nullptr : std::fopen(probe.c_str(), "w");
+  if (!f) throw UsageError("--out: cannot write to '" + dir.string() + "'");
+  std::fclose(f);
+  fs::remove(probe);
+}
+
+int cmd_run(const std::string& world, const std::string& condition, std::uint64_t seed, double minutes, const fs::path& out) {
+  const TrialSetup setup = make_setup(world, condition, seed, minutes);
+  check_writable(out);
+  std::printf("vemx-explore: %s, condition %s, seed %llu, %.1f min of robot time\n", setup.world.name.c_str(), condition.c_str(),
+              static_cast<unsigned long long>(seed), minutes);
+  ProgressPrinter progress;
+  const explorer::TrialReport report = run_trial(setup, &progress);
+  explorer::write_report(report, out);
+  const auto& s = report.summary;
+  std::printf("%s seed %llu: %.1f min, %d rooms explored (%d anomalous), coverage %.1f m2, path %.1f m, %u bumps, end %s, "
+              "wall %.2f s (%.0fx real time); wrote %s and %s\n",
+              s.condition.c_str(), static_cast<unsigned long long>(s.seed), s.sim_time_s / 60.0, s.rooms_explored,
+              s.anomaly_rooms_explored, s.coverage_m2, s.path_length_m, s.bumps, s.end_reason.c_str(), s.wall_time_s,
+              s.sim_time_s / std::max(1e-9, s.wall_time_s), (out / "report.json").c_str(), (out / "map.png").c_str());
+  return 0;
+}
+
+int cmd_bench(const std::string& world, std::uint64_t seed, bool json_only) {
+  const TrialSetup setup = make_setup(world, "frontier", seed, 12.0);
+  const explorer::TrialReport report = run_trial(setup, nullptr);
+
+  // One replan on the trial's final map: costmap, Dijkstra from the robot, frontier search, A* to the best.
+  const planner::OccupancyGrid& grid = report.final_map;
+  const robot::Pose2 pose = report.path.back();
+  const int repeats = 50;
+  std::size_t frontiers = 0;
+  double costmap_ms = 0, dijkstra_ms = 0, frontier_ms = 0, astar_ms = 0;
+  using clock = std::chrono::steady_clock;
+  auto ms_since = [](clock::time_point t) { return std::chrono::duration<double, std::milli>(clock::now() - t).count(); };
+  for (int i = 0; i < repeats; ++i) {
+    auto t = clock::now();
+    const planner::Costmap costmap(grid, setup.config.exploration.costmap);
+    costmap_ms += ms_since(t);
+    t = clock::now();
+    const planner::Cell cell = grid.cell_at({pose.x_m, pose.y_m});
+    const auto field = planner::dijkstra(costmap, cell);
+    dijkstra_ms += ms_since(t);
+    t = clock::now();
+    const auto found = planner::find_frontiers(costmap, field, pose, setup.config.exploration.frontier);
+    frontier_ms += ms_since(t);
+    frontiers = found.size();
+    t = clock::now();
+    if (!found.empty()) planner::astar(costmap, cell, found.front().goal_cell);
+    astar_ms += ms_since(t);
+  }
+  costmap_ms /= repeats;
+  dijkstra_ms /= repeats;
+  frontier_ms /= repeats;
+  astar_ms /= repeats;
+  const double replan_ms = costmap_ms + dijkstra_ms + frontier_ms + astar_ms;
+
+  nlohmann::json result = {{"world", setup.world.name},
+                           {"seed", seed},
+                           {"trial_sim_s", report.summary.sim_time_s},
+                           {"trial_wall_s", report.summary.wall_time_s},
+                           {"real_time_factor", report.summary.sim_time_s / report.summary.wall_time_s},
+                           {"end_reason", report.summary.end_reason},
+                           {"replan_ms", replan_ms},
+                           {"replan_split_ms", {{"costmap", costmap_ms}, {"dijkstra", dijkstra_ms}, {"frontiers", frontier_ms}, {"astar", astar_ms}}},
+                           {"replan_map_m", {grid.width * grid.resolution_m, grid.height * grid.resolution_m}},
+                           {"replan_frontiers", frontiers}};
+  if (!json_only) {
+    std::printf("vemx-explore bench: 12-minute frontier trial in %.2f s (%.0fx real time); replan (costmap + frontier search + A*) "
+                "%.2f ms on a %.1f x %.1f m map\n",
+                report.summary.wall_time_s, report.summary.sim_time_s / report.summary.wall_time_s, replan_ms,
+                grid.width * grid.resolution_m, grid.height * grid.resolution_m);
+  }
+  std::cout << result.dump() << std::endl;
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  spdlog::set_level(spdlog::level::warn);
+  CLI::App app{"vemx-explore: run one exploration trial on the simulated robot and write report.json and map.png"};
+  std::string world = "eight_rooms", condition = "frontier", seed_text = "0", out;
+  double minutes = 12.0;
+  bool json_only = false, verbose = false;
+  const auto non_negative_integer = CLI::Validator(
+      [](std::string& s) { return !s.empty() && s.find_first_not_of("0123456789") == std::string::npos ? "" : "must be a non-negative integer"; },
+      "UINT");
+  app.add_option("--world", world, "a shipped world (eight_rooms, eight_rooms_empty, noisy_tv) or a world file");
+  app.add_option("--condition", condition, "frontier, vae, lstm-inference or lstm-learning");
+  app.add_option("--seed", seed_text, "non-negative integer: start pose and sensor noise")->check(non_negative_integer);
+  app.add_option("--minutes", minutes, "robot time (default 12, the paper's)");
+  app.add_option("--out", out, "directory for report.json and map.png");
+  app.add_flag("--verbose", verbose, "log the planner's decisions (goals, blacklist, recoveries)");
+  auto* bench = app.add_subcommand("bench", "time a 12-minute frontier trial and one replan");
+  bench->add_flag("--json", json_only, "print only the JSON object");
+
+  try {
+    app.parse(argc, argv);
+    if (verbose) spdlog::set_level(spdlog::level::debug);
+    const std::uint64_t seed = std::stoull(seed_text);
+    if (bench->parsed()) return cmd_bench(world, seed, json_only);
+    if (out.empty()) throw UsageError("--out: required (the directory for report.json and map.png)");
+    return cmd_run(world, condition, seed, minutes, out);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "vemx-explore: " << e.what() << "\nRun with --help for usage.\n";
+    return kExitUsage;
+  } catch (const UsageError& e) {
+    std::cerr << "vemx-explore: " << e.what() << "\nRun with --help for usage.\n";
+    return kExitUsage;
+  } catch (const sim::WorldError& e) {
+    std::cerr << "vemx-explore: " << e.what() << "\n";
+    return kExitUsage;
+  } catch (const std::exception& e) {
+    std::cerr << "vemx-explore: error: " << e.what() << "\n";
+    return 1;
+  }
+}

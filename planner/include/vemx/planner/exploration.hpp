@@ -1,0 +1,116 @@
+#pragma once
+// Frontier exploration as a closed loop: map every scan, replan at planner_frequency (frontier search,
+// then A* to the chosen frontier), follow the path, recover when stuck, blacklist goals that make no
+// progress, and finish when no reachable frontier is left (optionally back at the start).
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "vemx/planner/costmap.hpp"
+#include "vemx/planner/follower.hpp"
+#include "vemx/planner/frontier.hpp"
+#include "vemx/planner/occupancy_map.hpp"
+#include "vemx/robot/robot.hpp"
+
+namespace vemx::planner {
+
+/// Every planner tunable; explore_lite's names and defaults where it has them.
+struct ExplorationConfig {
+  double planner_frequency = 1.0;    ///< Hz, explore_lite's default
+  double map_update_frequency = 5.0; ///< Hz: scans inserted into the map (the LDS-01 turns at 5 Hz)
+  double progress_timeout = 30.0;    ///< s without getting closer to the goal before it is blacklisted (explore_lite)
+  double progress_epsilon_m = 0.1;   ///< getting this much closer to the goal counts as progress
+  double blacklist_radius_m = 0.5;   ///< frontiers whose goal lies this close to a failed goal are skipped
+  double blacklist_duration_s = 120.0;  ///< then they may be tried again
+  double goal_hysteresis = 1.0;      ///< keep the current goal unless another frontier is cheaper by this much
+  double goal_match_radius_m = 1.0;  ///< a frontier passing this close to the current goal is still its frontier
+  bool return_to_start = false;      ///< drive back to the start pose once everything is explored
+  double stall_timeout_s = 8.0;      ///< no motion (or blocked) this long while following a path: recover
+  double stall_distance_m = 0.05;
+  int max_recoveries = 6;            ///< recoveries in a row without progress before giving up as stuck
+  double recovery_backoff_s = 1.5;   ///< reverse this long (if the way behind is clear), then turn a full circle
+  double recovery_backoff_mps = 0.06;
+  double recovery_turn_radps = 1.5;
+  MapConfig map;
+  CostmapConfig costmap;
+  FrontierConfig frontier;
+  FollowerConfig follower;
+};
+
+/// Validates a configuration; throws std::invalid_argument naming the field.
+void validate(const ExplorationConfig& config);
+
+enum class ExplorationStatus { exploring, recovering, returning, finished, stuck };
+const char* to_string(ExplorationStatus status);
+
+/// What happened during one update, for observers and reports.
+struct ExplorationStep {
+  robot::Twist command;
+  bool replanned = false;
+  bool goal_changed = false;
+  bool goal_blacklisted = false;
+  bool recovery_started = false;
+};
+
+class ExplorationController {
+ public:
+  ExplorationController(ExplorationConfig config, robot::MotionLimits limits);
+
+  /// One control tick: insert the scan, replan when due, and return the command to send.
+  ExplorationStep update(const robot::Observation& observation);
+  void set_bonus(const FrontierBonus* bonus) { bonus_ = bonus; }
+
+  ExplorationStatus status() const { return status_; }
+  const OccupancyMap& map() const { return map_; }
+  /// The grid of the last replan.
+  const OccupancyGrid& grid() const { return grid_; }
+  const std::vector<Frontier>& frontiers() const { return frontiers_; }
+  std::optional<Point2> goal() const { return goal_; }
+  const Path& path() const { return follower_.path(); }
+  std::size_t blacklisted() const { return blacklist_.size(); }
+  int replans() const { return replans_; }
+  const ExplorationConfig& config() const { return config_; }
+
+ private:
+  void replan(const robot::Observation& obs, ExplorationStep& step);
+  bool choose_goal(const robot::Observation& obs, const Costmap& costmap, ExplorationStep& step);
+  void blacklist_goal(double now_s, ExplorationStep& step);
+  void start_recovery(const robot::Observation& obs, ExplorationStep& step);
+  robot::Twist recovery_command(const robot::Observation& obs, double dt_s);
+  void set_goal(Point2 goal, double now_s, ExplorationStep& step);
+
+  ExplorationConfig config_;
+  robot::MotionLimits limits_;
+  OccupancyMap map_;
+  OccupancyGrid grid_;
+  std::vector<Frontier> frontiers_;
+  PathFollower follower_;
+  GoalBlacklist blacklist_;
+  const FrontierBonus* bonus_ = nullptr;
+
+  ExplorationStatus status_ = ExplorationStatus::exploring;
+  std::optional<Point2> goal_;
+  double goal_cost_ = 0.0;
+  std::optional<robot::Pose2> start_pose_;
+  double last_replan_s_ = -1e9;
+  double last_map_update_s_ = -1e9;
+  double last_stamp_s_ = 0.0;
+  bool replan_now_ = true;
+  int replans_ = 0;
+
+  // Progress towards the goal (explore_lite's progress_timeout).
+  double best_goal_distance_m_ = 0.0;
+  double last_progress_s_ = 0.0;
+  // Stall detection and recovery.
+  robot::Pose2 stall_anchor_;
+  double stall_anchor_s_ = 0.0;
+  std::uint32_t bumps_seen_ = 0;
+  int recoveries_in_a_row_ = 0;
+  double recovery_started_s_ = 0.0;
+  double recovery_turned_rad_ = 0.0;
+  bool recovery_backing_ = false;
+  bool confirming_finish_ = false;
+};
+
+}  // namespace vemx::planner

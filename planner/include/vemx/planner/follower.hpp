@@ -1,0 +1,48 @@
+#pragma once
+// Pure-pursuit path follower within the robot's speed and acceleration limits. It stops short of
+// anything the laser shows close ahead and reports itself blocked, so the caller can recover.
+
+#include "vemx/planner/path_search.hpp"
+#include "vemx/robot/robot.hpp"
+
+namespace vemx::planner {
+
+struct FollowerConfig {
+  double lookahead_m = 0.35;
+  double goal_tolerance_m = 0.15;
+  double rotate_in_place_rad = 0.8;  ///< heading error above which the robot turns on the spot
+  double angular_gain = 2.5;         ///< turn rate per radian of heading error while turning on the spot
+  double stop_distance_m = 0.1;      ///< free space kept between the robot's edge and anything ahead
+};
+
+class PathFollower {
+ public:
+  PathFollower(FollowerConfig config, robot::MotionLimits limits) : config_(config), limits_(limits) {}
+
+  void set_path(Path path);
+  void clear();
+  bool has_path() const { return !path_.points.empty(); }
+  const Path& path() const { return path_; }
+  bool reached(const robot::Pose2& pose) const;
+  /// True when the last command was held back by an obstacle ahead.
+  bool blocked() const { return blocked_; }
+  /// The command for one control period of `dt_s`, changing the last one no faster than the limits allow.
+  robot::Twist compute(const robot::Pose2& pose, const robot::LaserScan& scan, double dt_s);
+  /// Turns on the spot or backs off (recovery), within the same limits.
+  robot::Twist direct(robot::Twist wanted, double dt_s);
+
+ private:
+  FollowerConfig config_;
+  robot::MotionLimits limits_;
+  Path path_;
+  std::size_t progress_ = 0;  ///< index of the path point nearest the robot so far (never moves back)
+  robot::Twist last_;
+  bool blocked_ = false;
+};
+
+/// Whether the laser shows something within `distance_m` ahead of a robot of `radius_m`, in the strip it sweeps.
+bool obstacle_ahead(const robot::LaserScan& scan, double radius_m, double distance_m);
+/// Shortest laser range in the sector [center - half_angle, center + half_angle] of the robot frame.
+double min_range_in_sector(const robot::LaserScan& scan, double center_rad, double half_angle_rad);
+
+}  // namespace vemx::planner
