@@ -21,3 +21,10 @@ add_executable(vemx_planner_tests
   planner/follower_test.cpp)
 target_link_libraries(vemx_planner_tests PRIVATE vemx_planner vemx_sim GTest::gtest_main)
 gtest_discover_tests(vemx_planner_tests DISCOVERY_TIMEOUT 60)
+
+add_executable(vemx_explorer_tests explorer/rooms_test.cpp explorer/report_test.cpp explorer/trial_test.cpp)
+target_link_libraries(vemx_explorer_tests PRIVATE vemx_explorer vemx_sim GTest::gtest_main)
+gtest_discover_tests(vemx_explorer_tests DISCOVERY_TIMEOUT 60)
+
+add_test(NAME vemx_explore_cli
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/explorer/cli_test.sh $<TARGET_FILE:vemx-explore> ${PROJECT_SOURCE_DIR}/explorer/report.schema.json)

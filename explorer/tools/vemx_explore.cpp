@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -193,7 +194,9 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
     if (verbose) spdlog::set_level(spdlog::level::debug);
-    const std::uint64_t seed = std::stoull(seed_text);
+    std::uint64_t seed = 0;
+    if (std::from_chars(seed_text.data(), seed_text.data() + seed_text.size(), seed).ec != std::errc())
+      throw UsageError("--seed: '" + seed_text + "' is out of range");
     if (bench->parsed()) return cmd_bench(world, seed, json_only);
     if (out.empty()) throw UsageError("--out: required (the directory for report.json and map.png)");
     return cmd_run(world, condition, seed, minutes, out);

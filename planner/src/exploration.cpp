@@ -42,6 +42,7 @@ void validate(const ExplorationConfig& c) {
   require(c.goal_match_radius_m >= 0, "goal_match_radius_m", "must not be negative");
   require(c.stall_timeout_s > 0, "stall_timeout_s", "must be positive");
   require(c.max_recoveries >= 1, "max_recoveries", "must be at least 1");
+  require(c.max_blacklist_resets >= 0, "max_blacklist_resets", "must not be negative");
   require(c.map.resolution_m >= 0.01 && c.map.resolution_m <= 1.0, "map.resolution_m", "must be in [0.01, 1] m");
   require(c.map.band_max_m > c.map.band_min_m, "map.band_max_m", "must exceed map.band_min_m");
   require(c.costmap.robot_radius_m > 0, "costmap.robot_radius_m", "must be positive");
@@ -124,6 +125,7 @@ ExplorationStep ExplorationController::update(const robot::Observation& obs) {
       blacklist_.add(*goal_, now);
     }
     recoveries_in_a_row_ = 0;
+    blacklist_resets_ = 0;
     replan_now_ = true;
   }
   if (replan_now_ || now - last_replan_s_ >= 1.0 / config_.planner_frequency) replan(obs, step);
@@ -158,15 +160,20 @@ void ExplorationController::replan(const robot::Observation& obs, ExplorationSte
     confirming_finish_ = false;
     return;
   }
+  // Every frontier left is blacklisted: rather than stop early, forget the blacklist and try them again,
+  // a few times; only frontiers that keep failing are given up on.
+  if (!frontiers_.empty() && blacklist_resets_ < config_.max_blacklist_resets) {
+    spdlog::debug("t={:.1f} all {} frontiers blacklisted: clearing the blacklist", now, frontiers_.size());
+    ++blacklist_resets_;
+    blacklist_.clear();
+    if (choose_goal(obs, costmap, step)) return;
+  }
   follower_.clear();
   goal_.reset();
-  const bool waiting_for_blacklist = !frontiers_.empty();
-  if (waiting_for_blacklist || !confirming_finish_) {
-    // Before giving up, look around once: a full turn maps what the last scans missed. Frontiers that are
-    // only blacklisted for now are retried after the turn, once their entries expire.
-    confirming_finish_ = !waiting_for_blacklist;
-    start_recovery(obs, step);
-    recovery_backing_ = false;  // turn only
+  if (!confirming_finish_) {
+    // Before finishing, look around once: a full turn maps what the last scans missed.
+    confirming_finish_ = true;
+    start_turn(obs, step);
     return;
   }
   if (config_.return_to_start && distance({start_pose_->x_m, start_pose_->y_m}, obs.odom_pose) > config_.follower.goal_tolerance_m) {
@@ -245,19 +252,25 @@ void ExplorationController::blacklist_goal(double now_s, ExplorationStep& step) 
 void ExplorationController::start_recovery(const robot::Observation& obs, ExplorationStep& step) {
   ++recoveries_in_a_row_;
   if (recoveries_in_a_row_ > config_.max_recoveries) {
+    spdlog::debug("t={:.1f} stuck after {} recoveries without progress", obs.stamp_s, config_.max_recoveries);
     status_ = ExplorationStatus::stuck;
     follower_.clear();
     return;
   }
-  status_ = ExplorationStatus::recovering;
-  step.recovery_started = true;
   spdlog::debug("t={:.1f} recovery {} (bumps {})", obs.stamp_s, recoveries_in_a_row_, obs.bumps);
-  recovery_started_s_ = obs.stamp_s;
-  recovery_turned_rad_ = 0.0;
-  // Back off only where the laser shows room behind.
+  start_turn(obs, step);
+  // Back off first, where the laser shows room behind.
   recovery_backing_ = min_range_in_sector(obs.scan, std::numbers::pi, 0.6) - limits_.radius_m > 0.2;
   // A goal that keeps needing recoveries is given up on.
   if (recoveries_in_a_row_ >= 2) blacklist_goal(obs.stamp_s, step);
+}
+
+void ExplorationController::start_turn(const robot::Observation& obs, ExplorationStep& step) {
+  status_ = ExplorationStatus::recovering;
+  step.recovery_started = true;
+  recovery_started_s_ = obs.stamp_s;
+  recovery_turned_rad_ = 0.0;
+  recovery_backing_ = false;
 }
 
 robot::Twist ExplorationController::recovery_command(const robot::Observation& obs, double dt_s) {
@@ -269,7 +282,7 @@ robot::Twist ExplorationController::recovery_command(const robot::Observation& o
   }
   recovery_turned_rad_ += std::abs(obs.twist.angular_radps) * dt_s;
   if (recovery_turned_rad_ < 2.0 * std::numbers::pi) return follower_.direct({0.0, config_.recovery_turn_radps}, dt_s);
-  status_ = goal_ || !confirming_finish_ ? ExplorationStatus::exploring : ExplorationStatus::exploring;
+  status_ = ExplorationStatus::exploring;
   replan_now_ = true;
   stall_anchor_ = obs.odom_pose;
   stall_anchor_s_ = obs.stamp_s;

@@ -29,6 +29,7 @@ struct ExplorationConfig {
   double stall_timeout_s = 8.0;      ///< no motion (or blocked) this long while following a path: recover
   double stall_distance_m = 0.05;
   int max_recoveries = 6;            ///< recoveries in a row without progress before giving up as stuck
+  int max_blacklist_resets = 3;      ///< when only blacklisted frontiers are left, clear the list this often before finishing
   double recovery_backoff_s = 1.5;   ///< reverse this long (if the way behind is clear), then turn a full circle
   double recovery_backoff_mps = 0.06;
   double recovery_turn_radps = 1.5;
@@ -76,7 +77,10 @@ class ExplorationController {
   void replan(const robot::Observation& obs, ExplorationStep& step);
   bool choose_goal(const robot::Observation& obs, const Costmap& costmap, ExplorationStep& step);
   void blacklist_goal(double now_s, ExplorationStep& step);
+  /// Recovery from a bump or stall: back off if there is room, then turn a full circle. Counted towards stuck.
   void start_recovery(const robot::Observation& obs, ExplorationStep& step);
+  /// A full turn on the spot to look around (not counted as a recovery).
+  void start_turn(const robot::Observation& obs, ExplorationStep& step);
   robot::Twist recovery_command(const robot::Observation& obs, double dt_s);
   void set_goal(Point2 goal, double now_s, ExplorationStep& step);
 
@@ -111,6 +115,7 @@ class ExplorationController {
   double recovery_turned_rad_ = 0.0;
   bool recovery_backing_ = false;
   bool confirming_finish_ = false;
+  int blacklist_resets_ = 0;
 };
 
 }  // namespace vemx::planner

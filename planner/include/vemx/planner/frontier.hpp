@@ -57,6 +57,7 @@ class GoalBlacklist {
   /// Drops expired entries; returns how many remain.
   std::size_t expire(double now_s);
   std::size_t size() const { return entries_.size(); }
+  void clear() { entries_.clear(); }
 
  private:
   struct Entry {

@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# vemx-explore end to end: a short trial writes a report that an independent JSON Schema validator
+# (Debian's python3-jsonschema) accepts; bad input exits 2 and writes nothing.
+set -u
+explore="$1"
+schema="$2"
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+failures=0
+fail() { echo "FAIL $*"; failures=$((failures + 1)); }
+
+expect() {  # expect NAME EXIT_CODE PATTERN -- command...
+  local name=$1 code=$2 pattern=$3
+  shift 4
+  local out rc
+  out=$("$@" 2>&1)
+  rc=$?
+  if [ "$rc" -ne "$code" ] || ! grep -q -- "$pattern" <<<"$out"; then
+    fail "$name: exit $rc (wanted $code), output:"
+    echo "$out" | sed 's/^/    /'
+  else
+    echo "ok   $name"
+  fi
+}
+
+expect run 0 "frontier seed 2: 2.0 min, 1 rooms explored" -- "$explore" --world eight_rooms --condition frontier --seed 2 --minutes 2 --out "$work/trial"
+/usr/bin/python3 - "$schema" "$work/trial/report.json" <<'PY' && echo "ok   report.json matches its schema" || fail "report.json does not match its schema"
+import json, sys
+import jsonschema
+schema = json.load(open(sys.argv[1]))
+report = json.load(open(sys.argv[2]))
+jsonschema.Draft202012Validator.check_schema(schema)
+jsonschema.validate(report, schema, cls=jsonschema.Draft202012Validator)
+s = report["summary"]
+assert s["sim_time_s"] == 120.0 and s["condition"] == "frontier" and s["seed"] == 2, s
+assert len(report["time_series"]) == 121
+assert report["rooms"] and report["rooms"][0]["explored"], report["rooms"]
+PY
+head -c 8 "$work/trial/map.png" | od -An -tx1 | tr -d ' \n' | grep -q '^89504e470d0a1a0a$' && echo "ok   map.png" || fail "map.png is not a PNG"
+
+expect unknown-world 2 "no shipped world of that name" -- "$explore" --world atlantis --out "$work/a"
+expect unknown-condition 2 "unknown condition 'random'" -- "$explore" --condition random --out "$work/a"
+expect condition-needs-memory 2 "needs the episodic memory" -- "$explore" --condition lstm-inference --out "$work/a"
+expect zero-minutes 2 "minutes: must be a positive" -- "$explore" --minutes 0 --out "$work/a"
+expect negative-minutes 2 "minutes: must be a positive" -- "$explore" --minutes -3 --out "$work/a"
+expect negative-seed 2 "seed" -- "$explore" --seed -1 --out "$work/a"
+expect text-seed 2 "seed" -- "$explore" --seed three --out "$work/a"
+expect huge-seed 2 "seed" -- "$explore" --seed 99999999999999999999999 --out "$work/a"
+expect no-out 2 "out: required" -- "$explore" --seed 1
+touch "$work/file"
+expect unwritable-out 2 "out: cannot write" -- "$explore" --minutes 1 --out "$work/file/trial"
+[ ! -e "$work/a" ] && echo "ok   nothing written on refusal" || fail "a refused run wrote $work/a"
+
+echo "$failures failure(s)"
+[ "$failures" -eq 0 ]

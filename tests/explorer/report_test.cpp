@@ -1,0 +1,74 @@
+#include "vemx/explorer/report.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <fstream>
+
+using namespace vemx;
+
+namespace {
+
+explorer::TrialReport sample_report() {
+  explorer::TrialReport r;
+  r.summary = {"frontier", "eight_rooms", 7, 720.0, 9.5, 66.1, 180.25, 1, 2, 1, "time_limit", {0.5, -1.25, 0.75}};
+  r.rooms.push_back({"east_north", "none", false, true, 92.6, 97.6, 27.4});
+  r.rooms.push_back({"east_south", "dynamic_objects", true, false, 300.0, std::nullopt, 3.0});
+  r.time_series.push_back({0.0, 0.5, -1.25, 0.75, 0.0, std::nullopt, std::nullopt});
+  r.time_series.push_back({1.0, 0.6, -1.2, 0.7, 12.5, std::string("east_north"), 0.93});
+  r.final_map = planner::OccupancyGrid(0.05, {-1, -1}, 40, 30, planner::OccupancyGrid::free);
+  r.path = {{0.5, -1.25, 0.75}, {0.6, -1.2, 0.7}};
+  r.room_layout = {{"east_north", "none", false, {{0, 0}, {1, 0}, {1, 1}, {0, 1}}}};
+  return r;
+}
+
+}  // namespace
+
+TEST(Report, JsonRoundTrips) {
+  const explorer::TrialReport original = sample_report();
+  const nlohmann::json j = explorer::to_json(original);
+  EXPECT_EQ(j["schema_version"], 1);
+  EXPECT_EQ(j["summary"]["end_reason"], "time_limit");
+  EXPECT_TRUE(j["rooms"][1]["explored_s"].is_null());
+  EXPECT_TRUE(j["time_series"][0]["room"].is_null());
+  EXPECT_DOUBLE_EQ(j["time_series"][1]["ssim"].get<double>(), 0.93);
+  const explorer::TrialReport back = explorer::report_from_json(nlohmann::json::parse(j.dump()));
+  EXPECT_EQ(explorer::to_json(back), j);
+  EXPECT_EQ(back.summary.seed, 7u);
+  EXPECT_EQ(back.rooms[1].kind, "dynamic_objects");
+  EXPECT_FALSE(back.rooms[1].explored_s.has_value());
+  EXPECT_EQ(*back.time_series[1].room, "east_north");
+}
+
+TEST(Report, ReadingRefusesMissingOrWrongFieldsByName) {
+  nlohmann::json j = explorer::to_json(sample_report());
+  j["summary"].erase("bumps");
+  try {
+    explorer::report_from_json(j);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(), "report: missing field 'summary.bumps'");
+  }
+  j = explorer::to_json(sample_report());
+  j["rooms"][0]["anomalous"] = "yes";
+  EXPECT_THROW(explorer::report_from_json(j), std::runtime_error);
+  j = explorer::to_json(sample_report());
+  j["schema_version"] = 2;
+  EXPECT_THROW(explorer::report_from_json(j), std::runtime_error);
+}
+
+TEST(Report, WritesJsonAndPngAtomically) {
+  const auto dir = std::filesystem::temp_directory_path() / "vemx_report_test";
+  std::filesystem::remove_all(dir);
+  explorer::write_report(sample_report(), dir);
+  EXPECT_TRUE(std::filesystem::exists(dir / "report.json"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "report.json.tmp"));
+  std::ifstream png(dir / "map.png", std::ios::binary);
+  char magic[8] = {};
+  png.read(magic, 8);
+  EXPECT_EQ(std::string(magic + 1, 3), "PNG");
+  std::ifstream json(dir / "report.json");
+  EXPECT_EQ(nlohmann::json::parse(json), explorer::to_json(sample_report()));
+  std::filesystem::remove_all(dir);
+}

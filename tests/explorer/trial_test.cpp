@@ -1,0 +1,137 @@
+// Trials end to end on the simulated robot.
+#include "vemx/explorer/trial.hpp"
+
+#include <gtest/gtest.h>
+
+#include "vemx/sim/sim_robot.hpp"
+
+using namespace vemx;
+
+namespace {
+
+std::vector<explorer::RoomInfo> rooms_of(const sim::World& world) {
+  std::vector<explorer::RoomInfo> rooms;
+  for (const sim::Room& r : world.rooms) rooms.push_back({r.id, std::string(sim::to_string(r.kind)), r.anomalous(), r.polygon});
+  return rooms;
+}
+
+struct Recorder : explorer::TrialObserver {
+  int poses = 0, goals = 0, coverage = 0, ends = 0;
+  std::vector<std::string> rooms_entered;
+  std::string end_reason;
+  void on_event(const explorer::TrialEvent& e) override {
+    if (std::holds_alternative<explorer::PoseEvent>(e.body)) ++poses;
+    if (std::holds_alternative<explorer::GoalEvent>(e.body)) ++goals;
+    if (std::holds_alternative<explorer::CoverageEvent>(e.body)) ++coverage;
+    if (const auto* r = std::get_if<explorer::RoomEvent>(&e.body); r && r->what == explorer::RoomEvent::What::entered)
+      rooms_entered.push_back(r->room_id);
+    if (const auto* end = std::get_if<explorer::EndEvent>(&e.body)) {
+      ++ends;
+      end_reason = end->reason;
+    }
+  }
+};
+
+explorer::TrialReport run(std::uint64_t seed, double minutes, Recorder* recorder, const std::string& world_name = "eight_rooms") {
+  const sim::World world = sim::load_world(world_name);
+  sim::SimConfig sim_config;
+  sim_config.seed = seed;
+  sim_config.camera.enabled = false;
+  sim::SimRobot robot(world, sim_config);
+  explorer::TrialConfig config;
+  config.world = world.name;
+  config.seed = seed;
+  config.duration_s = minutes * 60.0;
+  explorer::Trial trial(config, robot, rooms_of(world));
+  if (recorder) trial.add_observer(recorder);
+  return trial.run();
+}
+
+}  // namespace
+
+TEST(Trial, TwoMinutesInEightRoomsEntersARoom) {
+  Recorder recorder;
+  // Seed 2 starts near the east doorways; the trial is deterministic.
+  const explorer::TrialReport report = run(2, 2.0, &recorder);
+  EXPECT_DOUBLE_EQ(report.summary.sim_time_s, 120.0);
+  EXPECT_EQ(report.summary.end_reason, "time_limit");
+  ASSERT_FALSE(report.rooms.empty());
+  EXPECT_FALSE(recorder.rooms_entered.empty());
+  EXPECT_EQ(recorder.rooms_entered.front(), report.rooms.front().id);
+  EXPECT_EQ(report.summary.bumps, 0u);
+  EXPECT_GT(report.summary.path_length_m, 5.0);
+  EXPECT_GT(report.summary.coverage_m2, 40.0);
+  EXPECT_EQ(report.time_series.size(), 121u) << "1 Hz, both ends included";
+  EXPECT_EQ(recorder.poses, 1201);
+  EXPECT_GT(recorder.goals, 0);
+  EXPECT_GE(recorder.coverage, 100) << "a replan a second";
+  EXPECT_EQ(recorder.ends, 1);
+  EXPECT_EQ(recorder.end_reason, "time_limit");
+}
+
+TEST(Trial, SameSeedSameTrial) {
+  const auto a = run(4, 0.5, nullptr), b = run(4, 0.5, nullptr);
+  ASSERT_EQ(a.path.size(), b.path.size());
+  for (std::size_t i = 0; i < a.path.size(); ++i) {
+    EXPECT_EQ(a.path[i].x_m, b.path[i].x_m);
+    EXPECT_EQ(a.path[i].y_m, b.path[i].y_m);
+  }
+  EXPECT_EQ(a.final_map.cells, b.final_map.cells);
+}
+
+TEST(Trial, ASmallClosedWorldIsExploredCompletely) {
+  // The plain square room of the tests: nothing to explore once seen, so the trial ends early as explored.
+  const std::string yaml =
+      "name: box\nfloor_surface: floor\nsurfaces: [{name: wall, shade: 0.8}, {name: floor, shade: 0.5}]\n"
+      "walls:\n  - {from: [-2, -2], to: [2, -2]}\n  - {from: [2, -2], to: [2, 2]}\n  - {from: [2, 2], to: [-2, 2]}\n"
+      "  - {from: [-2, 2], to: [-2, -2]}\nrooms: []\nspawn: [[-1, -1], [1, -1], [1, 1], [-1, 1], [-1, -1]]\n";
+  const sim::World world = sim::parse_world(yaml, "box.yaml");
+  sim::SimConfig sim_config;
+  sim_config.camera.enabled = false;
+  sim::SimRobot robot(world, sim_config);
+  explorer::TrialConfig config;
+  config.duration_s = 300.0;
+  explorer::Trial trial(config, robot, {});
+  const explorer::TrialReport report = trial.run();
+  EXPECT_EQ(report.summary.end_reason, "explored");
+  EXPECT_LT(report.summary.sim_time_s, 120.0);
+  EXPECT_NEAR(report.summary.coverage_m2, 3.9 * 3.9, 1.0);
+}
+
+TEST(Trial, StopRequestEndsItAsStopped) {
+  const sim::World world = sim::load_world("eight_rooms");
+  sim::SimConfig sim_config;
+  sim_config.camera.enabled = false;
+  sim::SimRobot robot(world, sim_config);
+  explorer::Trial trial({}, robot, rooms_of(world));
+  struct Stopper : explorer::TrialObserver {
+    explorer::Trial* trial = nullptr;
+    void on_event(const explorer::TrialEvent& e) override {
+      if (e.t_s >= 3.0) trial->request_stop();
+    }
+  } stopper;
+  stopper.trial = &trial;
+  trial.add_observer(&stopper);
+  const explorer::TrialReport report = trial.run();
+  EXPECT_EQ(report.summary.end_reason, "stopped");
+  EXPECT_NEAR(report.summary.sim_time_s, 3.1, 0.11);
+}
+
+TEST(TrialConfig, RefusesBadValuesByName) {
+  explorer::TrialConfig config;
+  config.duration_s = 0;
+  EXPECT_THROW(explorer::validate(config), std::invalid_argument);
+  config = {};
+  config.condition = explorer::Condition::vae;
+  try {
+    explorer::validate(config);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("condition: 'vae' needs the episodic memory", 0), 0u) << e.what();
+  }
+  config = {};
+  config.exploration.planner_frequency = -1;
+  EXPECT_THROW(explorer::validate(config), std::invalid_argument);
+  EXPECT_EQ(explorer::condition_from_string("lstm-inference"), explorer::Condition::lstm_inference);
+  EXPECT_FALSE(explorer::condition_from_string("random").has_value());
+}
