@@ -58,7 +58,8 @@ struct TrialSetup {
   explorer::TrialConfig config;
 };
 
-TrialSetup make_setup(const std::string& world_name, const std::string& condition, std::uint64_t seed, double minutes) {
+TrialSetup make_setup(const std::string& world_name, const std::string& condition, std::uint64_t seed, double minutes,
+                      bool return_to_start = false) {
   if (!(minutes > 0) || !std::isfinite(minutes)) throw UsageError("--minutes: must be a positive number of minutes");
   TrialSetup setup{sim::load_world(world_name), {}};
   const auto parsed = explorer::condition_from_string(condition);
@@ -67,6 +68,7 @@ TrialSetup make_setup(const std::string& world_name, const std::string& conditio
   setup.config.condition = *parsed;
   setup.config.seed = seed;
   setup.config.duration_s = minutes * 60.0;
+  setup.config.exploration.return_to_start = return_to_start;
   try {
     explorer::validate(setup.config);
   } catch (const std::invalid_argument& e) {
@@ -100,8 +102,9 @@ void check_writable(const fs::path& dir) {
   fs::remove(probe);
 }
 
-int cmd_run(const std::string& world, const std::string& condition, std::uint64_t seed, double minutes, const fs::path& out) {
-  const TrialSetup setup = make_setup(world, condition, seed, minutes);
+int cmd_run(const std::string& world, const std::string& condition, std::uint64_t seed, double minutes, bool return_to_start,
+            const fs::path& out) {
+  const TrialSetup setup = make_setup(world, condition, seed, minutes, return_to_start);
   check_writable(out);
   std::printf("vemx-explore: %s, condition %s, seed %llu, %.1f min of robot time\n", setup.world.name.c_str(), condition.c_str(),
               static_cast<unsigned long long>(seed), minutes);
@@ -121,35 +124,61 @@ int cmd_bench(const std::string& world, std::uint64_t seed, bool json_only) {
   const TrialSetup setup = make_setup(world, "frontier", seed, 12.0);
   const explorer::TrialReport report = run_trial(setup, nullptr);
 
-  // One replan on the trial's final map: costmap, Dijkstra from the robot, frontier search, A* to the best.
-  const planner::OccupancyGrid& grid = report.final_map;
-  const robot::Pose2 pose = report.path.back();
-  const int repeats = 50;
-  std::size_t frontiers = 0;
-  double costmap_ms = 0, dijkstra_ms = 0, frontier_ms = 0, astar_ms = 0;
-  using clock = std::chrono::steady_clock;
-  auto ms_since = [](clock::time_point t) { return std::chrono::duration<double, std::milli>(clock::now() - t).count(); };
-  for (int i = 0; i < repeats; ++i) {
-    auto t = clock::now();
-    const planner::Costmap costmap(grid, setup.config.exploration.costmap);
-    costmap_ms += ms_since(t);
-    t = clock::now();
-    const planner::Cell cell = grid.cell_at({pose.x_m, pose.y_m});
-    const auto field = planner::dijkstra(costmap, cell);
-    dijkstra_ms += ms_since(t);
-    t = clock::now();
-    const auto found = planner::find_frontiers(costmap, field, pose, setup.config.exploration.frontier);
-    frontier_ms += ms_since(t);
-    frontiers = found.size();
-    t = clock::now();
-    if (!found.empty()) planner::astar(costmap, cell, found.front().goal_cell);
-    astar_ms += ms_since(t);
-  }
-  costmap_ms /= repeats;
-  dijkstra_ms /= repeats;
-  frontier_ms /= repeats;
-  astar_ms /= repeats;
-  const double replan_ms = costmap_ms + dijkstra_ms + frontier_ms + astar_ms;
+  // One replan on a whole-building map (the final map of a 40-minute trial, which has seen nearly every
+  // room), as the exploration loop does it: costmap, Dijkstra from the robot, frontier search, and the path to
+  // the best frontier read off the Dijkstra tree.
+  const explorer::TrialReport long_trial = run_trial(make_setup(world, "frontier", seed, 40.0), nullptr);
+  const robot::Pose2 pose = long_trial.path.back();
+  const planner::OccupancyGrid& full = long_trial.final_map;
+  // The benchmark map is 20 x 20 m; the building is larger, so it is also timed on a 20 x 20 m crop
+  // centred on the hall.
+  const double crop_m = 20.0;
+  const int side = int(std::lround(crop_m / full.resolution_m));
+  planner::OccupancyGrid crop(full.resolution_m, {-crop_m / 2, -crop_m / 2}, side, side);
+  for (int y = 0; y < side; ++y)
+    for (int x = 0; x < side; ++x) {
+      const planner::Cell c = full.cell_at(crop.center({x, y}));
+      if (full.contains(c)) crop.at({x, y}) = full.at(c);
+    }
+  const robot::Pose2 crop_pose{0.0, 0.0, 0.0};  // the hall's centre
+
+  struct Split {
+    double costmap = 0, dijkstra = 0, frontiers = 0, path = 0, total = 0;
+    std::size_t found = 0;
+  };
+  auto time_replan = [&](const planner::OccupancyGrid& grid, const robot::Pose2& from) {
+    using clock = std::chrono::steady_clock;
+    auto ms_since = [](clock::time_point t) { return std::chrono::duration<double, std::milli>(clock::now() - t).count(); };
+    const int repeats = 50;
+    Split split;
+    for (int i = 0; i < repeats; ++i) {
+      auto t = clock::now();
+      const planner::Costmap costmap(grid, setup.config.exploration.costmap);
+      split.costmap += ms_since(t);
+      t = clock::now();
+      const planner::Cell cell = grid.cell_at({from.x_m, from.y_m});
+      const auto field = planner::dijkstra(costmap, cell);
+      split.dijkstra += ms_since(t);
+      t = clock::now();
+      const auto found = planner::find_frontiers(costmap, field, from, setup.config.exploration.frontier);
+      split.frontiers += ms_since(t);
+      split.found = found.size();
+      t = clock::now();
+      if (!found.empty()) planner::path_to(grid, field, found.front().goal_cell);
+      split.path += ms_since(t);
+    }
+    for (double* v : {&split.costmap, &split.dijkstra, &split.frontiers, &split.path}) *v /= repeats;
+    split.total = split.costmap + split.dijkstra + split.frontiers + split.path;
+    return split;
+  };
+  auto to_json = [&](const Split& s, const planner::OccupancyGrid& grid) {
+    return nlohmann::json{{"ms", s.total},
+                          {"split_ms", {{"costmap", s.costmap}, {"dijkstra", s.dijkstra}, {"frontiers", s.frontiers}, {"path", s.path}}},
+                          {"map_m", {grid.width * grid.resolution_m, grid.height * grid.resolution_m}},
+                          {"free_m2", grid.free_area_m2()},
+                          {"frontiers", s.found}};
+  };
+  const Split on_crop = time_replan(crop, crop_pose), on_full = time_replan(full, pose);
 
   nlohmann::json result = {{"world", setup.world.name},
                            {"seed", seed},
@@ -157,15 +186,14 @@ int cmd_bench(const std::string& world, std::uint64_t seed, bool json_only) {
                            {"trial_wall_s", report.summary.wall_time_s},
                            {"real_time_factor", report.summary.sim_time_s / report.summary.wall_time_s},
                            {"end_reason", report.summary.end_reason},
-                           {"replan_ms", replan_ms},
-                           {"replan_split_ms", {{"costmap", costmap_ms}, {"dijkstra", dijkstra_ms}, {"frontiers", frontier_ms}, {"astar", astar_ms}}},
-                           {"replan_map_m", {grid.width * grid.resolution_m, grid.height * grid.resolution_m}},
-                           {"replan_frontiers", frontiers}};
+                           {"replan_ms", on_crop.total},
+                           {"replan_20m", to_json(on_crop, crop)},
+                           {"replan_full_map", to_json(on_full, full)}};
   if (!json_only) {
-    std::printf("vemx-explore bench: 12-minute frontier trial in %.2f s (%.0fx real time); replan (costmap + frontier search + A*) "
-                "%.2f ms on a %.1f x %.1f m map\n",
-                report.summary.wall_time_s, report.summary.sim_time_s / report.summary.wall_time_s, replan_ms,
-                grid.width * grid.resolution_m, grid.height * grid.resolution_m);
+    std::printf("vemx-explore bench: 12-minute frontier trial in %.2f s (%.0fx real time); one replan (costmap + Dijkstra + "
+                "frontier search + path) %.2f ms on a 20 x 20 m map, %.2f ms on the whole %.1f x %.1f m building\n",
+                report.summary.wall_time_s, report.summary.sim_time_s / report.summary.wall_time_s, on_crop.total, on_full.total,
+                full.width * full.resolution_m, full.height * full.resolution_m);
   }
   std::cout << result.dump() << std::endl;
   return 0;
@@ -178,7 +206,7 @@ int main(int argc, char** argv) {
   CLI::App app{"vemx-explore: run one exploration trial on the simulated robot and write report.json and map.png"};
   std::string world = "eight_rooms", condition = "frontier", seed_text = "0", out;
   double minutes = 12.0;
-  bool json_only = false, verbose = false;
+  bool json_only = false, verbose = false, return_to_start = false;
   const auto non_negative_integer = CLI::Validator(
       [](std::string& s) { return !s.empty() && s.find_first_not_of("0123456789") == std::string::npos ? "" : "must be a non-negative integer"; },
       "UINT");
@@ -187,8 +215,9 @@ int main(int argc, char** argv) {
   app.add_option("--seed", seed_text, "non-negative integer: start pose and sensor noise")->check(non_negative_integer);
   app.add_option("--minutes", minutes, "robot time (default 12, the paper's)");
   app.add_option("--out", out, "directory for report.json and map.png");
+  app.add_flag("--return-to-start", return_to_start, "drive back to the start once everything is explored");
   app.add_flag("--verbose", verbose, "log the planner's decisions (goals, blacklist, recoveries)");
-  auto* bench = app.add_subcommand("bench", "time a 12-minute frontier trial and one replan");
+  auto* bench = app.add_subcommand("bench", "time a 12-minute frontier trial and one replan on a whole-building map");
   bench->add_flag("--json", json_only, "print only the JSON object");
 
   try {
@@ -199,7 +228,7 @@ int main(int argc, char** argv) {
       throw UsageError("--seed: '" + seed_text + "' is out of range");
     if (bench->parsed()) return cmd_bench(world, seed, json_only);
     if (out.empty()) throw UsageError("--out: required (the directory for report.json and map.png)");
-    return cmd_run(world, condition, seed, minutes, out);
+    return cmd_run(world, condition, seed, minutes, return_to_start, out);
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {

@@ -92,9 +92,11 @@ Costmap::Costmap(OccupancyGrid grid, const CostmapConfig& config) : grid_(std::m
       multiplier_[i] = kLethal;
     } else {
       const double d2 = double(cells) * double(cells);
-      multiplier_[i] = d2 < double(table_size) - 0.5 ? by_squared_distance[std::size_t(std::lround(d2))] : 1.0f;
+      multiplier_[i] = d2 < double(table_size) - 0.5 ? by_squared_distance[std::size_t(d2 + 0.5)] : 1.0f;
     }
   }
+  for (int x = 0; x < grid_.width; ++x) multiplier_[grid_.index({x, 0})] = multiplier_[grid_.index({x, grid_.height - 1})] = kLethal;
+  for (int y = 0; y < grid_.height; ++y) multiplier_[grid_.index({0, y})] = multiplier_[grid_.index({grid_.width - 1, y})] = kLethal;
 }
 
 }  // namespace vemx::planner

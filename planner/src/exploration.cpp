@@ -92,7 +92,9 @@ ExplorationStep ExplorationController::update(const robot::Observation& obs) {
   }
 
   if (goal_) {
-    const double d = distance(*goal_, obs.odom_pose);
+    // Progress is measured along the planned path (refreshed at every replan), not in a straight line: a
+    // path that first leads away from the goal, out of a room, still counts as getting closer.
+    const double d = follower_.has_path() ? follower_.path().length_m : distance(*goal_, obs.odom_pose);
     if (d < best_goal_distance_m_ - config_.progress_epsilon_m) {
       best_goal_distance_m_ = d;
       last_progress_s_ = now;
@@ -156,7 +158,7 @@ void ExplorationController::replan(const robot::Observation& obs, ExplorationSte
     }
     return;
   }
-  if (choose_goal(obs, costmap, step)) {
+  if (choose_goal(obs, costmap, from_robot, step)) {
     confirming_finish_ = false;
     return;
   }
@@ -166,7 +168,7 @@ void ExplorationController::replan(const robot::Observation& obs, ExplorationSte
     spdlog::debug("t={:.1f} all {} frontiers blacklisted: clearing the blacklist", now, frontiers_.size());
     ++blacklist_resets_;
     blacklist_.clear();
-    if (choose_goal(obs, costmap, step)) return;
+    if (choose_goal(obs, costmap, from_robot, step)) return;
   }
   follower_.clear();
   goal_.reset();
@@ -188,9 +190,9 @@ void ExplorationController::replan(const robot::Observation& obs, ExplorationSte
   status_ = ExplorationStatus::finished;
 }
 
-bool ExplorationController::choose_goal(const robot::Observation& obs, const Costmap& costmap, ExplorationStep& step) {
+bool ExplorationController::choose_goal(const robot::Observation& obs, const Costmap& costmap, const DistanceField& from_robot,
+                                        ExplorationStep& step) {
   const double now = obs.stamp_s;
-  const Cell robot_cell = costmap.grid().cell_at({obs.odom_pose.x_m, obs.odom_pose.y_m});
   std::vector<const Frontier*> candidates;
   for (const Frontier& f : frontiers_)
     if (!blacklist_.contains(f.goal, now)) candidates.push_back(&f);
@@ -216,13 +218,13 @@ bool ExplorationController::choose_goal(const robot::Observation& obs, const Cos
   int attempts = 0;
   for (const Frontier* f : candidates) {
     if (++attempts > kMaxGoalAttempts) break;
-    if (auto path = astar(costmap, robot_cell, f->goal_cell)) {
+    // The Dijkstra tree that measured the frontier distances already holds the optimal path to each.
+    if (auto path = path_to(costmap.grid(), from_robot, f->goal_cell)) {
       set_goal(f->goal, now, step);
-      goal_cost_ = f->cost;
       follower_.set_path(std::move(*path));
       return true;
     }
-    blacklist_.add(f->goal, now);  // reachable by Dijkstra but not by A*: only through an escape move
+    blacklist_.add(f->goal, now);
     step.goal_blacklisted = true;
   }
   return false;

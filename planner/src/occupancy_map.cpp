@@ -7,6 +7,10 @@
 
 namespace vemx::planner {
 
+namespace {
+constexpr double kSurfaceNudge = 0.25;  ///< of a cell, along the beam
+}  // namespace
+
 double OccupancyGrid::free_area_m2() const {
   return double(std::count(cells.begin(), cells.end(), free)) * cell_area_m2();
 }
@@ -104,7 +108,10 @@ void OccupancyMap::insert(const robot::LaserScan& scan, const robot::Pose2& pose
     const float r = scan.ranges_m[i];
     if (std::isnan(r) || (std::isinf(r) && r < 0) || (std::isfinite(r) && r < scan.range_min_m)) continue;
     const bool hit = std::isfinite(r) && r <= max_range;  // no return: free space up to the maximum range only
-    const double reach = hit ? double(r) : max_range;
+    // A return marks the cell just behind the surface it hit: a wall face lying on a cell boundary would
+    // otherwise be marked on either side from beam to beam, leaving unknown cells beside free ones inside the
+    // wall, frontiers no scan can ever clear.
+    const double reach = hit ? double(r) + kSurfaceNudge * res : max_range;
     const double a = pose.yaw_rad + scan.angle_of(i);
     const Beam b{pose.x_m + reach * std::cos(a), pose.y_m + reach * std::sin(a), hit};
     lo = {std::min(lo.x, b.x), std::min(lo.y, b.y)};

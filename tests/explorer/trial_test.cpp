@@ -98,6 +98,26 @@ TEST(Trial, ASmallClosedWorldIsExploredCompletely) {
   EXPECT_NEAR(report.summary.coverage_m2, 3.9 * 3.9, 1.0);
 }
 
+TEST(Trial, ReturnsToTheStartWhenAsked) {
+  const std::string yaml =
+      "name: box\nfloor_surface: floor\nsurfaces: [{name: wall, shade: 0.8}, {name: floor, shade: 0.5}]\n"
+      "walls:\n  - {from: [-3, -2], to: [3, -2]}\n  - {from: [3, -2], to: [3, 2]}\n  - {from: [3, 2], to: [-3, 2]}\n"
+      "  - {from: [-3, 2], to: [-3, -2]}\nrooms: []\nspawn: [[-2.5, -1], [-1.5, -1], [-1.5, 1], [-2.5, 1], [-2.5, -1]]\n";
+  const sim::World world = sim::parse_world(yaml, "box.yaml");
+  sim::SimConfig sim_config;
+  sim_config.camera.enabled = false;
+  sim::SimRobot robot(world, sim_config);
+  explorer::TrialConfig config;
+  config.duration_s = 600.0;
+  config.exploration.return_to_start = true;
+  explorer::Trial trial(config, robot, {});
+  const explorer::TrialReport report = trial.run();
+  EXPECT_EQ(report.summary.end_reason, "explored");
+  const robot::Pose2 start = report.summary.start_pose, end = report.path.back();
+  EXPECT_LT(std::hypot(end.x_m - start.x_m, end.y_m - start.y_m), 0.2);
+  EXPECT_GT(report.summary.path_length_m, 1.0) << "it went somewhere first";
+}
+
 TEST(Trial, StopRequestEndsItAsStopped) {
   const sim::World world = sim::load_world("eight_rooms");
   sim::SimConfig sim_config;

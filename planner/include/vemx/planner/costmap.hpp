@@ -36,7 +36,7 @@ class Costmap {
   /// Whether a search may step from `from` into `to`: into traversable cells, or, to escape after the robot
   /// ended up inside the lethal zone, into known free cells with no less clearance.
   bool enterable(Cell from, Cell to) const {
-    if (!grid_.contains(to)) return false;
+    if (to.x <= 0 || to.y <= 0 || to.x >= grid_.width - 1 || to.y >= grid_.height - 1) return false;
     const std::size_t t = grid_.index(to);
     if (multiplier_[t] < kLethal) return true;
     const std::size_t f = grid_.index(from);

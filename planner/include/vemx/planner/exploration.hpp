@@ -11,6 +11,7 @@
 #include "vemx/planner/follower.hpp"
 #include "vemx/planner/frontier.hpp"
 #include "vemx/planner/occupancy_map.hpp"
+#include "vemx/planner/path_search.hpp"
 #include "vemx/robot/robot.hpp"
 
 namespace vemx::planner {
@@ -20,7 +21,7 @@ struct ExplorationConfig {
   double planner_frequency = 1.0;    ///< Hz, explore_lite's default
   double map_update_frequency = 5.0; ///< Hz: scans inserted into the map (the LDS-01 turns at 5 Hz)
   double progress_timeout = 30.0;    ///< s without getting closer to the goal before it is blacklisted (explore_lite)
-  double progress_epsilon_m = 0.1;   ///< getting this much closer to the goal counts as progress
+  double progress_epsilon_m = 0.1;   ///< getting this much closer to the goal, along the planned path, counts as progress
   double blacklist_radius_m = 0.5;   ///< frontiers whose goal lies this close to a failed goal are skipped
   double blacklist_duration_s = 120.0;  ///< then they may be tried again
   double goal_hysteresis = 1.0;      ///< keep the current goal unless another frontier is cheaper by this much
@@ -75,7 +76,7 @@ class ExplorationController {
 
  private:
   void replan(const robot::Observation& obs, ExplorationStep& step);
-  bool choose_goal(const robot::Observation& obs, const Costmap& costmap, ExplorationStep& step);
+  bool choose_goal(const robot::Observation& obs, const Costmap& costmap, const DistanceField& from_robot, ExplorationStep& step);
   void blacklist_goal(double now_s, ExplorationStep& step);
   /// Recovery from a bump or stall: back off if there is room, then turn a full circle. Counted towards stuck.
   void start_recovery(const robot::Observation& obs, ExplorationStep& step);
@@ -95,7 +96,6 @@ class ExplorationController {
 
   ExplorationStatus status_ = ExplorationStatus::exploring;
   std::optional<Point2> goal_;
-  double goal_cost_ = 0.0;
   std::optional<robot::Pose2> start_pose_;
   double last_replan_s_ = -1e9;
   double last_map_update_s_ = -1e9;
