@@ -28,3 +28,9 @@ gtest_discover_tests(vemx_explorer_tests DISCOVERY_TIMEOUT 60)
 
 add_test(NAME vemx_explore_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/explorer/cli_test.sh $<TARGET_FILE:vemx-explore> ${PROJECT_SOURCE_DIR}/explorer/report.schema.json)
+
+add_executable(vemx_memory_tests memory/memory_test.cpp)
+target_link_libraries(vemx_memory_tests PRIVATE vemx_memory GTest::gtest_main)
+gtest_discover_tests(vemx_memory_tests DISCOVERY_TIMEOUT 120)
+add_test(NAME vemx_memory_ssim_peer
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/memory/ssim_peer_test.sh $<TARGET_FILE:vemx-memory> $<TARGET_FILE:vemx-sim>)

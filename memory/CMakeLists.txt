@@ -1,0 +1,17 @@
+# Episodic memory: SSIM, clips, the ConvLSTM autoencoder and the VAE baseline. The only folder that sees
+# LibTorch, and only in its .cpp files: each of those takes ~18 s and 1.1 GB to compile.
+find_package(Torch REQUIRED)
+add_library(vemx_memory
+  src/ssim.cpp
+  src/clip_buffer.cpp
+  src/torch_common.cpp
+  src/convlstm_model.cpp
+  src/vae_model.cpp)
+target_include_directories(vemx_memory PUBLIC include)
+target_link_libraries(vemx_memory PUBLIC vemx_robot PRIVATE ${TORCH_LIBRARIES})
+# Torch's headers are not warning-clean: keep our warnings for our code only.
+target_include_directories(vemx_memory SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
+
+add_executable(vemx-memory tools/vemx_memory.cpp)
+target_link_libraries(vemx-memory PRIVATE vemx_memory CLI11::CLI11 nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)
+target_include_directories(vemx-memory SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -1,0 +1,103 @@
+#pragma once
+// The episodic memory's networks, behind a torch-free interface (LibTorch stays in memory/src):
+//  - ConvLstmAutoencoder: reconstructs a clip of T grey frames through a convolutional encoder, a stack of
+//    ConvLSTMs with a bottleneck, and a transposed-convolution decoder; MSE loss, Adam 1e-4 (the paper).
+//  - VaeBaseline: the paper code's CVAE baseline, one frame through a convolutional VAE with a 200-d latent;
+//    loss 1000 * MSE + KL, Adam 5e-4.
+// Both run on one CPU thread (DESIGN.md: LibTorch is fastest that way beside a busy core).
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "vemx/memory/ssim.hpp"
+
+namespace vemx::memory {
+
+using Clip = std::vector<GreyImage>;
+
+struct ConvLstmConfig {
+  int frames = 10;             ///< T, the paper's clip length
+  int size = 64;               ///< square input in pixels: 64 (default), 128 or 256
+  bool layer_norm = true;      ///< LayerNorm after each layer, as the paper's code has it
+  int encoder_channels = 64;   ///< the spatial encoder's output, at size / 8
+  int lstm_channels = 48;      ///< outer ConvLSTMs
+  int bottleneck_channels = 24;  ///< the middle ConvLSTM
+  double learning_rate = 1e-4;   ///< Adam, the paper
+};
+
+struct VaeConfig {
+  int size = 64;
+  int latent = 200;            ///< the paper code's latent size
+  double mse_weight = 1000.0;  ///< loss = mse_weight * MSE + KL
+  double learning_rate = 5e-4; ///< Adam, the paper's code
+};
+
+/// Time spent per layer by the last forward passes, for the benchmark's split.
+struct LayerTime {
+  std::string layer;
+  double seconds = 0.0;
+  double gflop = 0.0;  ///< per call, multiply-adds counted as two
+};
+
+class ConvLstmAutoencoder {
+ public:
+  explicit ConvLstmAutoencoder(ConvLstmConfig config = {}, std::uint64_t seed = 0);
+  ~ConvLstmAutoencoder();
+  ConvLstmAutoencoder(ConvLstmAutoencoder&&) noexcept;
+  ConvLstmAutoencoder& operator=(ConvLstmAutoencoder&&) noexcept;
+
+  const ConvLstmConfig& config() const;
+  /// The reconstruction of all T frames, in clip order. Throws std::invalid_argument on a wrong clip.
+  Clip reconstruct(const Clip& clip);
+  /// One Adam step on the clip; returns the MSE before the step.
+  double train_step(const Clip& clip);
+  /// Copies every weight from `other` (same configuration), leaving its optimizer state alone.
+  void copy_weights_from(const ConvLstmAutoencoder& other);
+  std::size_t parameter_count() const;
+  /// Multiply-adds of one clip's forward pass, as FLOPs (x2).
+  double forward_gflop() const;
+
+  /// Per-layer timing of forward passes (off by default: it synchronises every layer).
+  void set_profiling(bool on);
+  std::vector<LayerTime> layer_times() const;
+
+  /// The weights as a PyTorch-readable archive (torch.load gives a dict of name -> tensor).
+  std::vector<char> save_weights() const;
+  /// Loads weights saved by save_weights; refuses missing, extra or mis-shaped tensors with a message naming
+  /// the tensor, leaving the current weights untouched.
+  void load_weights(const std::vector<char>& archive);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+class VaeBaseline {
+ public:
+  explicit VaeBaseline(VaeConfig config = {}, std::uint64_t seed = 0);
+  ~VaeBaseline();
+  VaeBaseline(VaeBaseline&&) noexcept;
+  VaeBaseline& operator=(VaeBaseline&&) noexcept;
+
+  const VaeConfig& config() const;
+  /// The reconstruction of one frame from the latent mean (deterministic).
+  GreyImage reconstruct(const GreyImage& frame);
+  /// One Adam step; returns the loss (mse_weight * MSE + KL) before the step.
+  double train_step(const GreyImage& frame);
+  void copy_weights_from(const VaeBaseline& other);
+  std::size_t parameter_count() const;
+  double forward_gflop() const;
+  std::vector<char> save_weights() const;
+  void load_weights(const std::vector<char>& archive);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Once per process: one LibTorch thread and the allocator settings DESIGN.md measured (1.3-2x).
+void configure_torch_runtime();
+
+}  // namespace vemx::memory

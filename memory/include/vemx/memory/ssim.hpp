@@ -1,0 +1,43 @@
+#pragma once
+// Structural similarity (Wang et al. 2004), the episodic memory's novelty signal, in the two modes of
+// DESIGN.md. Each is defined as a scikit-image 0.19.3 call, so each has a peer to be checked against:
+//   skimage:  structural_similarity(a, b, data_range=1)  (what the paper's code ran: 7x7 uniform window,
+//             sample covariance, borders cropped)
+//   gaussian: structural_similarity(a, b, data_range=1, gaussian_weights=True, sigma=1.5,
+//             use_sample_covariance=False)  (11x11 Gaussian window, borders cropped)
+
+#include <string_view>
+#include <vector>
+
+#include "vemx/robot/types.hpp"
+
+namespace vemx::memory {
+
+enum class SsimMode { gaussian, skimage };
+std::string_view to_string(SsimMode mode);
+/// Parses "gaussian" or "skimage"; throws std::invalid_argument naming the value otherwise.
+SsimMode ssim_mode_from_string(std::string_view name);
+
+/// A grey image with pixels in [0, 1], row-major.
+struct GreyImage {
+  int width = 0;
+  int height = 0;
+  std::vector<float> pixels;
+};
+
+/// 8-bit grey pixels scaled to [0, 1]. Refuses images that are not single-channel.
+GreyImage to_grey(const robot::Image& image);
+
+struct SsimConfig {
+  SsimMode mode = SsimMode::gaussian;
+  double k1 = 0.01;
+  double k2 = 0.03;
+  double gaussian_sigma = 1.5;
+  int uniform_window = 7;
+};
+
+/// Mean SSIM over the image, borders cropped by the window's radius. Throws std::invalid_argument when the
+/// sizes differ or the images are smaller than the window.
+double ssim(const GreyImage& a, const GreyImage& b, const SsimConfig& config = {});
+
+}  // namespace vemx::memory

@@ -1,0 +1,191 @@
+#include <chrono>
+#include <stdexcept>
+
+#include "torch_common.hpp"
+
+namespace vemx::memory {
+
+namespace {
+
+using detail::ChannelNorm;
+namespace nn = torch::nn;
+
+/// A convolutional LSTM cell (Shi et al. 2015): all four gates from one convolution over [input, hidden].
+struct ConvLstmCellImpl : nn::Module {
+  ConvLstmCellImpl(int in, int hidden, int kernel)
+      : hidden_channels(hidden), gates(register_module("gates", nn::Conv2d(nn::Conv2dOptions(in + hidden, 4 * hidden, kernel).padding(kernel / 2)))) {}
+  std::pair<torch::Tensor, torch::Tensor> forward(const torch::Tensor& x, const torch::Tensor& h, const torch::Tensor& c) {
+    const auto g = gates(torch::cat({x, h}, 1)).chunk(4, 1);
+    const auto i = torch::sigmoid(g[0]), f = torch::sigmoid(g[1]), o = torch::sigmoid(g[2]), candidate = torch::tanh(g[3]);
+    const auto c_next = f * c + i * candidate;
+    return {o * torch::tanh(c_next), c_next};
+  }
+  int hidden_channels;
+  nn::Conv2d gates;
+};
+TORCH_MODULE(ConvLstmCell);
+
+struct Layer {
+  const char* name;
+  double mac_per_frame;
+};
+
+/// Encoder: three halvings to size/8; temporal encoder-decoder: three ConvLSTMs with a bottleneck;
+/// decoder: three doublings back to full size, the last one producing the frame through a sigmoid.
+struct NetworkImpl : nn::Module {
+  explicit NetworkImpl(const ConvLstmConfig& c) : config(c) {
+    const int e = c.encoder_channels, l = c.lstm_channels, b = c.bottleneck_channels;
+    // The first layer sees the frame as 2x2 blocks (pixel unshuffle: 4 channels at half size), which the
+    // convolution kernels handle far better than a single input channel.
+    enc1 = register_module("enc1", nn::Conv2d(nn::Conv2dOptions(4, 32, 3).padding(1)));
+    enc2 = register_module("enc2", nn::Conv2d(nn::Conv2dOptions(32, e, 3).stride(2).padding(1)));
+    enc3 = register_module("enc3", nn::Conv2d(nn::Conv2dOptions(e, e, 3).stride(2).padding(1)));
+    lstm1 = register_module("lstm1", ConvLstmCell(e, l, 3));
+    lstm2 = register_module("lstm2", ConvLstmCell(l, b, 3));
+    lstm3 = register_module("lstm3", ConvLstmCell(b, l, 3));
+    // Upsampling by sub-pixel convolution (a 3x3 convolution to 4x the channels, then pixel shuffle): the
+    // same job as a stride-2 transposed convolution, but through the fast convolution kernels.
+    dec1 = register_module("dec1", nn::Conv2d(nn::Conv2dOptions(l, 4 * e, 3).padding(1)));
+    dec2 = register_module("dec2", nn::Conv2d(nn::Conv2dOptions(e, 4 * 32, 3).padding(1)));
+    // The last upsampling writes the frame itself: 4 channels at half size, shuffled into one at full size.
+    out = register_module("out", nn::Conv2d(nn::Conv2dOptions(32, 4, 3).padding(1)));
+    if (c.layer_norm) {
+      const int channels[] = {32, e, e, l, b, l, e, 32};
+      for (int i = 0; i < 8; ++i) norms.push_back(register_module("norm" + std::to_string(i + 1), ChannelNorm(channels[i])));
+    }
+    const double s = c.size;
+    auto px = [&](double d) { return (s / d) * (s / d); };
+    layers = {{"enc1", px(2) * 32 * 4 * 9},       {"enc2", px(4) * e * 32 * 9},      {"enc3", px(8) * e * e * 9},
+              {"lstm1", px(8) * 4 * l * (e + l) * 9}, {"lstm2", px(8) * 4 * b * (l + b) * 9}, {"lstm3", px(8) * 4 * l * (b + l) * 9},
+              {"dec1", px(8) * l * 4 * e * 9},      {"dec2", px(4) * e * 4 * 32 * 9},  {"out", px(2) * 32 * 4 * 9}};
+    seconds.assign(layers.size(), 0.0);
+  }
+
+  torch::Tensor norm(int i, const torch::Tensor& x) { return config.layer_norm ? norms[std::size_t(i)]->forward(x) : x; }
+
+  template <typename F>
+  torch::Tensor timed(int layer, F&& f) {
+    if (!profiling) return f();
+    const auto start = std::chrono::steady_clock::now();
+    torch::Tensor r = f();
+    seconds[std::size_t(layer)] += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return r;
+  }
+
+  /// clip: [T, 1, S, S] -> reconstruction [T, 1, S, S]. Spatial layers take all frames as one batch.
+  torch::Tensor forward(const torch::Tensor& clip) {
+    // Channels-last throughout: the LayerNorms reduce over channels, which is then the contiguous dimension.
+    const auto blocks = torch::pixel_unshuffle(clip, 2).contiguous(torch::MemoryFormat::ChannelsLast);
+    auto x = timed(0, [&] { return torch::relu(norm(0, enc1(blocks))); });
+    x = timed(1, [&] { return torch::relu(norm(1, enc2(x))); });
+    x = timed(2, [&] { return torch::relu(norm(2, enc3(x))); });
+    const auto T = x.size(0), H = x.size(2), W = x.size(3);
+    auto zeros = [&](int channels) { return torch::zeros({1, channels, H, W}); };
+    auto h1 = zeros(config.lstm_channels), c1 = h1.clone(), h2 = zeros(config.bottleneck_channels), c2 = h2.clone(),
+         h3 = zeros(config.lstm_channels), c3 = h3.clone();
+    std::vector<torch::Tensor> outputs;
+    for (std::int64_t t = 0; t < T; ++t) {
+      const auto xt = x.narrow(0, t, 1);
+      timed(3, [&] { std::tie(h1, c1) = lstm1(xt, h1, c1); return h1; });
+      const auto n1 = norm(3, h1);
+      timed(4, [&] { std::tie(h2, c2) = lstm2(n1, h2, c2); return h2; });
+      const auto n2 = norm(4, h2);
+      timed(5, [&] { std::tie(h3, c3) = lstm3(n2, h3, c3); return h3; });
+      outputs.push_back(norm(5, h3));
+    }
+    auto y = torch::cat(outputs, 0);
+    y = timed(6, [&] { return torch::relu(norm(6, torch::pixel_shuffle(dec1(y), 2))); });
+    y = timed(7, [&] { return torch::relu(norm(7, torch::pixel_shuffle(dec2(y), 2))); });
+    return timed(8, [&] { return torch::sigmoid(torch::pixel_shuffle(out(y), 2)); });
+  }
+
+  ConvLstmConfig config;
+  nn::Conv2d enc1{nullptr}, enc2{nullptr}, enc3{nullptr}, out{nullptr};
+  ConvLstmCell lstm1{nullptr}, lstm2{nullptr}, lstm3{nullptr};
+  nn::Conv2d dec1{nullptr}, dec2{nullptr};
+  std::vector<ChannelNorm> norms;
+  std::vector<Layer> layers;
+  std::vector<double> seconds;
+  bool profiling = false;
+};
+TORCH_MODULE(Network);
+
+void validate(const ConvLstmConfig& c) {
+  if (c.frames < 1 || c.frames > 1000) throw std::invalid_argument("frames: must be between 1 and 1000");
+  if (c.size < 16 || c.size > 1024 || c.size % 8 != 0) throw std::invalid_argument("size: must be a multiple of 8 in [16, 1024]");
+  if (c.encoder_channels < 1 || c.lstm_channels < 1 || c.bottleneck_channels < 1) throw std::invalid_argument("channels: must be positive");
+  if (!(c.learning_rate > 0)) throw std::invalid_argument("learning_rate: must be positive");
+}
+
+}  // namespace
+
+struct ConvLstmAutoencoder::Impl {
+  explicit Impl(const ConvLstmConfig& c, std::uint64_t seed) : config((validate(c), c)), network((torch::manual_seed(seed), Network(c))),
+        optimizer(network->parameters(), torch::optim::AdamOptions(c.learning_rate)) {}
+  ConvLstmConfig config;
+  Network network;
+  torch::optim::Adam optimizer;
+
+  torch::Tensor input(const Clip& clip) {
+    if (int(clip.size()) != config.frames)
+      throw std::invalid_argument("clip: " + std::to_string(clip.size()) + " frames, the model takes " + std::to_string(config.frames));
+    return detail::frames_to_tensor(clip, config.size, "clip");
+  }
+};
+
+ConvLstmAutoencoder::ConvLstmAutoencoder(ConvLstmConfig config, std::uint64_t seed) : impl_(std::make_unique<Impl>(config, seed)) {
+  configure_torch_runtime();
+}
+ConvLstmAutoencoder::~ConvLstmAutoencoder() = default;
+ConvLstmAutoencoder::ConvLstmAutoencoder(ConvLstmAutoencoder&&) noexcept = default;
+ConvLstmAutoencoder& ConvLstmAutoencoder::operator=(ConvLstmAutoencoder&&) noexcept = default;
+const ConvLstmConfig& ConvLstmAutoencoder::config() const { return impl_->config; }
+
+Clip ConvLstmAutoencoder::reconstruct(const Clip& clip) {
+  const torch::Tensor x = impl_->input(clip);
+  torch::NoGradGuard no_grad;
+  return detail::tensor_to_frames(impl_->network->forward(x));
+}
+
+double ConvLstmAutoencoder::train_step(const Clip& clip) {
+  const torch::Tensor x = impl_->input(clip);
+  impl_->optimizer.zero_grad();
+  const torch::Tensor loss = torch::mse_loss(impl_->network->forward(x), x);
+  loss.backward();
+  impl_->optimizer.step();
+  return loss.item<double>();
+}
+
+void ConvLstmAutoencoder::copy_weights_from(const ConvLstmAutoencoder& other) {
+  const ConvLstmConfig &a = impl_->config, &b = other.impl_->config;
+  if (a.size != b.size || a.frames != b.frames || a.layer_norm != b.layer_norm || a.encoder_channels != b.encoder_channels ||
+      a.lstm_channels != b.lstm_channels || a.bottleneck_channels != b.bottleneck_channels)
+    throw std::invalid_argument("copy_weights_from: the two models have different architectures");
+  detail::copy_state(*impl_->network, *other.impl_->network);
+}
+
+std::size_t ConvLstmAutoencoder::parameter_count() const { return detail::count_parameters(*impl_->network); }
+
+double ConvLstmAutoencoder::forward_gflop() const {
+  double mac = 0;
+  for (const Layer& l : impl_->network->layers) mac += l.mac_per_frame;
+  return 2.0 * mac * impl_->config.frames / 1e9;
+}
+
+void ConvLstmAutoencoder::set_profiling(bool on) {
+  impl_->network->profiling = on;
+  std::fill(impl_->network->seconds.begin(), impl_->network->seconds.end(), 0.0);
+}
+
+std::vector<LayerTime> ConvLstmAutoencoder::layer_times() const {
+  std::vector<LayerTime> times;
+  const auto& net = *impl_->network;
+  for (std::size_t i = 0; i < net.layers.size(); ++i)
+    times.push_back({net.layers[i].name, net.seconds[i], 2.0 * net.layers[i].mac_per_frame * impl_->config.frames / 1e9});
+  return times;
+}
+
+std::vector<char> ConvLstmAutoencoder::save_weights() const { return detail::save_state(*impl_->network); }
+void ConvLstmAutoencoder::load_weights(const std::vector<char>& archive) { detail::load_state(*impl_->network, archive, "convlstm"); }
+
+}  // namespace vemx::memory

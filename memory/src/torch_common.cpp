@@ -1,0 +1,110 @@
+#include "torch_common.hpp"
+
+#include <malloc.h>
+
+#include <mutex>
+#include <stdexcept>
+
+namespace vemx::memory {
+
+void configure_torch_runtime() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    // glibc returns large freed blocks to the kernel by default; LibTorch then pays page faults on every
+    // step. Keeping them mapped is 1.3-2x faster (DESIGN.md).
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+    torch::set_num_threads(1);
+  });
+}
+
+namespace detail {
+
+torch::Tensor frames_to_tensor(const std::vector<GreyImage>& frames, int size, const char* what) {
+  auto t = torch::empty({std::int64_t(frames.size()), 1, size, size}, torch::kFloat32);
+  float* out = t.data_ptr<float>();
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const GreyImage& f = frames[i];
+    if (f.width != size || f.height != size || f.pixels.size() != std::size_t(size) * std::size_t(size))
+      throw std::invalid_argument(std::string(what) + ": frame " + std::to_string(i) + " is " + std::to_string(f.width) + "x" +
+                                  std::to_string(f.height) + ", the model takes " + std::to_string(size) + "x" + std::to_string(size));
+    std::copy(f.pixels.begin(), f.pixels.end(), out + i * std::size_t(size) * std::size_t(size));
+  }
+  return t;
+}
+
+std::vector<GreyImage> tensor_to_frames(const torch::Tensor& batch) {
+  const torch::Tensor t = batch.detach().contiguous().to(torch::kFloat32);
+  const int n = int(t.size(0)), h = int(t.size(2)), w = int(t.size(3));
+  std::vector<GreyImage> frames(static_cast<std::size_t>(n));
+  const float* p = t.data_ptr<float>();
+  for (int i = 0; i < n; ++i) {
+    frames[std::size_t(i)] = {w, h, std::vector<float>(p + std::size_t(i) * std::size_t(w * h), p + std::size_t(i + 1) * std::size_t(w * h))};
+  }
+  return frames;
+}
+
+std::vector<char> save_state(const torch::nn::Module& module) {
+  c10::Dict<std::string, torch::Tensor> dict;
+  for (const auto& item : module.named_parameters()) dict.insert(item.key(), item.value().detach().clone());
+  for (const auto& item : module.named_buffers()) dict.insert(item.key(), item.value().detach().clone());
+  return torch::pickle_save(c10::IValue(dict));
+}
+
+void load_state(torch::nn::Module& module, const std::vector<char>& archive, const char* model_name) {
+  c10::IValue value;
+  try {
+    value = torch::pickle_load(archive);
+  } catch (const std::exception& e) {
+    throw std::invalid_argument(std::string(model_name) + " weights: not a readable archive (" + std::string(e.what()).substr(0, 120) + ")");
+  }
+  if (!value.isGenericDict()) throw std::invalid_argument(std::string(model_name) + " weights: the archive holds no dict of tensors");
+  const auto dict = value.toGenericDict();
+  auto params = module.named_parameters();
+  auto buffers = module.named_buffers();
+  std::size_t expected = params.size() + buffers.size();
+  auto check = [&](const std::string& name, const torch::Tensor& target) {
+    const auto it = dict.find(name);
+    if (it == dict.end()) throw std::invalid_argument(std::string(model_name) + " weights: tensor '" + name + "' is missing");
+    if (!it->value().isTensor()) throw std::invalid_argument(std::string(model_name) + " weights: '" + name + "' is not a tensor");
+    const torch::Tensor t = it->value().toTensor();
+    if (t.sizes() != target.sizes())
+      throw std::invalid_argument(std::string(model_name) + " weights: tensor '" + name + "' has shape " + c10::str(t.sizes()) +
+                                  ", the model needs " + c10::str(target.sizes()));
+  };
+  for (const auto& item : params) check(item.key(), item.value());
+  for (const auto& item : buffers) check(item.key(), item.value());
+  if (dict.size() != expected)
+    throw std::invalid_argument(std::string(model_name) + " weights: the archive holds " + std::to_string(dict.size()) +
+                                " tensors, the model has " + std::to_string(expected));
+  torch::NoGradGuard no_grad;
+  for (auto& item : params) item.value().copy_(dict.at(item.key()).toTensor());
+  for (auto& item : buffers) item.value().copy_(dict.at(item.key()).toTensor());
+}
+
+void copy_state(torch::nn::Module& to, const torch::nn::Module& from) {
+  torch::NoGradGuard no_grad;
+  auto target = to.named_parameters();
+  for (const auto& item : from.named_parameters()) target[item.key()].copy_(item.value());
+  auto target_buffers = to.named_buffers();
+  for (const auto& item : from.named_buffers()) target_buffers[item.key()].copy_(item.value());
+}
+
+std::size_t count_parameters(const torch::nn::Module& module) {
+  std::size_t n = 0;
+  for (const auto& p : module.parameters()) n += std::size_t(p.numel());
+  return n;
+}
+
+ChannelNormImpl::ChannelNormImpl(int channels) {
+  weight = register_parameter("weight", torch::ones({1, channels, 1, 1}));
+  bias = register_parameter("bias", torch::zeros({1, channels, 1, 1}));
+}
+
+torch::Tensor ChannelNormImpl::forward(const torch::Tensor& x) {
+  const auto [var, mean] = torch::var_mean(x, 1, /*unbiased=*/false, /*keepdim=*/true);
+  return (x - mean) * torch::rsqrt(var + 1e-3) * weight + bias;  // Keras' epsilon
+}
+
+}  // namespace detail
+}  // namespace vemx::memory

@@ -1,0 +1,31 @@
+#pragma once
+// Shared LibTorch plumbing for the models (only memory/src includes torch).
+
+#include <torch/torch.h>
+
+#include <string>
+#include <vector>
+
+#include "vemx/memory/models.hpp"
+
+namespace vemx::memory::detail {
+
+/// Frames as a [N, 1, size, size] float tensor; refuses frames of another size.
+torch::Tensor frames_to_tensor(const std::vector<GreyImage>& frames, int size, const char* what);
+std::vector<GreyImage> tensor_to_frames(const torch::Tensor& batch);
+
+std::vector<char> save_state(const torch::nn::Module& module);
+/// Checks every tensor of the archive against the module (names and shapes) before changing anything.
+void load_state(torch::nn::Module& module, const std::vector<char>& archive, const char* model_name);
+void copy_state(torch::nn::Module& to, const torch::nn::Module& from);
+std::size_t count_parameters(const torch::nn::Module& module);
+
+/// Layer normalisation over channels at each position (Keras' LayerNormalization(axis=-1) on NHWC).
+struct ChannelNormImpl : torch::nn::Module {
+  explicit ChannelNormImpl(int channels);
+  torch::Tensor forward(const torch::Tensor& x);
+  torch::Tensor weight, bias;
+};
+TORCH_MODULE(ChannelNorm);
+
+}  // namespace vemx::memory::detail

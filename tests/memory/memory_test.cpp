@@ -1,0 +1,164 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "vemx/memory/clip_buffer.hpp"
+#include "vemx/memory/models.hpp"
+
+using namespace vemx::memory;
+
+namespace {
+
+GreyImage constant(int size, float value) { return {size, size, std::vector<float>(std::size_t(size * size), value)}; }
+
+/// A bright square moving across a dark frame: a little clip with motion to learn.
+Clip moving_square(int size, int frames, int start) {
+  Clip clip;
+  for (int t = 0; t < frames; ++t) {
+    GreyImage f = constant(size, 0.2f);
+    for (int y = size / 4; y < size / 2; ++y)
+      for (int x = start + 2 * t; x < start + 2 * t + size / 4; ++x) f.pixels[std::size_t(y * size + (x % size))] = 0.9f;
+    clip.push_back(f);
+  }
+  return clip;
+}
+
+double max_difference(const Clip& a, const Clip& b) {
+  double worst = 0;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    for (std::size_t j = 0; j < a[i].pixels.size(); ++j) worst = std::max(worst, double(std::abs(a[i].pixels[j] - b[i].pixels[j])));
+  return worst;
+}
+
+}  // namespace
+
+TEST(ClipBuffer, KeepsTheLastFramesOldestFirst) {
+  ClipBuffer buffer(3);
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_EQ(buffer.full(), i >= 3);
+    buffer.push(constant(8, float(i)));
+  }
+  const Clip clip = buffer.clip();
+  ASSERT_EQ(clip.size(), 3u);
+  EXPECT_EQ(clip[0].pixels[0], 2.0f) << "oldest first (the paper's code reversed them)";
+  EXPECT_EQ(clip[2].pixels[0], 4.0f);
+}
+
+TEST(ClipBuffer, StrideKeepsEveryNthFrame) {
+  ClipBuffer buffer(3, 2);
+  for (int i = 0; i < 7; ++i) buffer.push(constant(8, float(i)));
+  const Clip clip = buffer.clip();
+  EXPECT_EQ(clip[0].pixels[0], 2.0f);
+  EXPECT_EQ(clip[1].pixels[0], 4.0f);
+  EXPECT_EQ(clip[2].pixels[0], 6.0f);
+}
+
+TEST(ClipBuffer, RefusesMixedSizesAndEarlyClips) {
+  ClipBuffer buffer(10);
+  buffer.push(constant(8, 0));
+  EXPECT_THROW(buffer.push(constant(16, 0)), std::invalid_argument);
+  EXPECT_THROW(buffer.clip(), std::logic_error);
+  EXPECT_THROW(ClipBuffer(0), std::invalid_argument);
+}
+
+TEST(Ssim, IdenticalImagesScoreOneAndSizesMustMatch) {
+  GreyImage a = constant(32, 0.3f);
+  for (std::size_t i = 0; i < a.pixels.size(); ++i) a.pixels[i] = float(i % 7) / 7.0f;
+  EXPECT_NEAR(ssim(a, a), 1.0, 1e-12);
+  EXPECT_NEAR(ssim(a, a, {.mode = SsimMode::skimage}), 1.0, 1e-12);
+  GreyImage b = a;
+  for (float& p : b.pixels) p = 1.0f - p;
+  EXPECT_LT(ssim(a, b), 0.0) << "an inverted image is anti-correlated";
+  EXPECT_THROW(ssim(a, constant(16, 0)), std::invalid_argument);
+  EXPECT_THROW(ssim(constant(8, 0), constant(8, 0)), std::invalid_argument) << "8 px is under the 11 px window";
+  EXPECT_EQ(ssim_mode_from_string("skimage"), SsimMode::skimage);
+  EXPECT_THROW(ssim_mode_from_string("ms-ssim"), std::invalid_argument);
+}
+
+TEST(ConvLstm, ReconstructsAllFramesInShape) {
+  ConvLstmAutoencoder model;
+  const Clip out = model.reconstruct(moving_square(64, 10, 0));
+  ASSERT_EQ(out.size(), 10u);
+  for (const GreyImage& f : out) {
+    EXPECT_EQ(f.width, 64);
+    EXPECT_EQ(f.height, 64);
+    for (float p : f.pixels) ASSERT_TRUE(p > 0.0f && p < 1.0f) << "sigmoid output";
+  }
+  EXPECT_THROW(model.reconstruct(moving_square(64, 9, 0)), std::invalid_argument) << "9 frames";
+  EXPECT_THROW(model.reconstruct(moving_square(32, 10, 0)), std::invalid_argument) << "32 px";
+  ConvLstmConfig big;
+  big.size = 128;
+  EXPECT_EQ(ConvLstmAutoencoder(big).reconstruct(moving_square(128, 10, 0)).front().width, 128);
+}
+
+TEST(ConvLstm, TrainingStepsLowerTheLoss) {
+  ConvLstmConfig config;
+  config.learning_rate = 1e-3;  // faster than the paper's 1e-4, to show learning in a few steps
+  ConvLstmAutoencoder model(config, 1);
+  const Clip a = moving_square(64, 10, 0), b = moving_square(64, 10, 20);
+  const double first = model.train_step(a);
+  double last = 0;
+  for (int i = 0; i < 15; ++i) last = model.train_step(i % 2 ? a : b);
+  last = model.train_step(a);
+  EXPECT_LT(last, 0.5 * first) << first << " -> " << last;
+}
+
+TEST(ConvLstm, CheckpointRoundTripIsBitIdentical) {
+  ConvLstmAutoencoder trained(ConvLstmConfig{}, 3);
+  trained.train_step(moving_square(64, 10, 4));
+  const std::vector<char> archive = trained.save_weights();
+  ConvLstmAutoencoder loaded(ConvLstmConfig{}, 99);
+  const Clip clip = moving_square(64, 10, 8);
+  EXPECT_GT(max_difference(trained.reconstruct(clip), loaded.reconstruct(clip)), 0.0) << "different seeds differ";
+  loaded.load_weights(archive);
+  EXPECT_EQ(max_difference(trained.reconstruct(clip), loaded.reconstruct(clip)), 0.0);
+}
+
+TEST(ConvLstm, MismatchedOrCorruptCheckpointsAreRefusedAndTheModelStillAnswers) {
+  ConvLstmAutoencoder model(ConvLstmConfig{}, 5);
+  const Clip clip = moving_square(64, 10, 0);
+  const Clip before = model.reconstruct(clip);
+  ConvLstmConfig other;
+  other.lstm_channels = 32;
+  try {
+    model.load_weights(ConvLstmAutoencoder(other).save_weights());
+    FAIL() << "accepted another architecture";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("has shape"), std::string::npos) << e.what();
+  }
+  std::vector<char> truncated = model.save_weights();
+  truncated.resize(truncated.size() / 2);
+  EXPECT_THROW(model.load_weights(truncated), std::invalid_argument);
+  EXPECT_THROW(model.load_weights(VaeBaseline().save_weights()), std::invalid_argument);
+  EXPECT_EQ(max_difference(before, model.reconstruct(clip)), 0.0) << "nothing changed";
+}
+
+TEST(ConvLstm, TheInferenceTwinSeesNewWeightsOnlyAfterACopy) {
+  ConvLstmAutoencoder learner(ConvLstmConfig{}, 1), inference(ConvLstmConfig{}, 2);
+  inference.copy_weights_from(learner);
+  const Clip clip = moving_square(64, 10, 0);
+  const Clip at_copy = inference.reconstruct(clip);
+  EXPECT_EQ(max_difference(at_copy, learner.reconstruct(clip)), 0.0);
+  learner.train_step(clip);
+  EXPECT_EQ(max_difference(at_copy, inference.reconstruct(clip)), 0.0) << "the learner's step did not reach the twin";
+  EXPECT_GT(max_difference(at_copy, learner.reconstruct(clip)), 0.0);
+  inference.copy_weights_from(learner);
+  EXPECT_EQ(max_difference(inference.reconstruct(clip), learner.reconstruct(clip)), 0.0);
+}
+
+TEST(Vae, ReconstructsAFrameAndLearns) {
+  VaeBaseline vae(VaeConfig{}, 1);
+  const GreyImage frame = moving_square(64, 1, 10).front();
+  const GreyImage out = vae.reconstruct(frame);
+  EXPECT_EQ(out.width, 64);
+  EXPECT_EQ(out.pixels.size(), 64u * 64u);
+  const double first = vae.train_step(frame);
+  double last = first;
+  for (int i = 0; i < 30; ++i) last = vae.train_step(frame);
+  EXPECT_LT(last, 0.5 * first) << first << " -> " << last;
+  VaeBaseline copy(VaeConfig{}, 2);
+  copy.load_weights(vae.save_weights());
+  EXPECT_EQ(copy.reconstruct(frame).pixels, vae.reconstruct(frame).pixels);
+  EXPECT_THROW(vae.reconstruct(constant(32, 0.5f)), std::invalid_argument);
+}
