@@ -4,6 +4,7 @@ find_package(Torch REQUIRED)
 add_library(vemx_memory
   src/ssim.cpp
   src/clip_buffer.cpp
+  src/episodic_memory.cpp
   src/torch_common.cpp
   src/convlstm_model.cpp
   src/vae_model.cpp)
@@ -15,3 +16,7 @@ target_include_directories(vemx_memory SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
 add_executable(vemx-memory tools/vemx_memory.cpp)
 target_link_libraries(vemx-memory PRIVATE vemx_memory CLI11::CLI11 nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)
 target_include_directories(vemx-memory SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+
+# vemx-train drives the simulator for its training data: a tool that brings the libraries together.
+add_executable(vemx-train tools/vemx_train.cpp)
+target_link_libraries(vemx-train PRIVATE vemx_memory vemx_sim vemx_store CLI11::CLI11 spdlog::spdlog)

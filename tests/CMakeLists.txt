@@ -34,3 +34,7 @@ target_link_libraries(vemx_memory_tests PRIVATE vemx_memory GTest::gtest_main)
 gtest_discover_tests(vemx_memory_tests DISCOVERY_TIMEOUT 120)
 add_test(NAME vemx_memory_ssim_peer
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/memory/ssim_peer_test.sh $<TARGET_FILE:vemx-memory> $<TARGET_FILE:vemx-sim>)
+
+add_executable(vemx_store_tests model_store/store_test.cpp)
+target_link_libraries(vemx_store_tests PRIVATE vemx_store GTest::gtest_main)
+gtest_discover_tests(vemx_store_tests)

@@ -10,10 +10,10 @@
 #include <cmath>
 #include <filesystem>
 #include <iostream>
-#include <random>
 
 #include "drawing.hpp"
 #include "vemx/sim/sim_robot.hpp"
+#include "vemx/sim/wander.hpp"
 
 namespace fs = std::filesystem;
 using namespace vemx;
@@ -60,41 +60,6 @@ void write_png(const fs::path& path, const cv::Mat& image) {
   if (!cv::imwrite(path.string(), image)) throw std::runtime_error("cannot write " + path.string());
 }
 
-/// Wanders without a map: forward with a slowly changing turn, turning away from anything close ahead.
-class RandomWalk {
- public:
-  explicit RandomWalk(std::uint64_t seed) : rng_(seed) {}
-  robot::Twist next(const robot::Observation& obs, const robot::MotionLimits& limits) {
-    const auto& scan = obs.scan;
-    double front = 1e9, left = 0, right = 0;
-    for (std::size_t i = 0; i < scan.ranges_m.size(); ++i) {
-      const double a = robot::normalize_angle(scan.angle_of(i));
-      const double r = std::isinf(scan.ranges_m[i]) ? (scan.ranges_m[i] > 0 ? scan.range_max_m : 0.0) : scan.ranges_m[i];
-      if (std::abs(a) < 0.6) front = std::min(front, r);
-      if (a > 0.3 && a < 1.6) left += r;
-      if (a < -0.3 && a > -1.6) right += r;
-    }
-    if (--hold_ticks_ <= 0) {
-      turn_ = std::uniform_real_distribution<double>(-0.8, 0.8)(rng_);
-      hold_ticks_ = std::uniform_int_distribution<int>(10, 30)(rng_);
-    }
-    if (front < 0.45 || escaping_ > 0) {
-      if (escaping_ <= 0) {
-        escaping_ = 12;
-        escape_turn_ = left >= right ? 1.5 : -1.5;
-      }
-      --escaping_;
-      return {0.0, escape_turn_};
-    }
-    return {limits.max_linear_mps, turn_};
-  }
-
- private:
-  std::mt19937_64 rng_;
-  double turn_ = 0.0, escape_turn_ = 0.0;
-  int hold_ticks_ = 0, escaping_ = 0;
-};
-
 sim::SimConfig camera_config(int size, bool rgb) {
   sim::SimConfig config;
   config.camera.width = config.camera.height = size;
@@ -127,7 +92,7 @@ int cmd_drive(const std::string& world_name, std::uint64_t seed, double seconds,
   sim::SimConfig config = camera_config(size, rgb);
   config.seed = seed;
   sim::SimRobot robot(sim::load_world(world_name), config);
-  RandomWalk walk(seed);
+  sim::Wander walk(seed);
   std::vector<robot::Pose2> path;
   std::vector<robot::Image> frames;
   std::vector<std::string> rooms;
@@ -172,7 +137,7 @@ std::vector<robot::Pose2> sample_poses(const std::string& world_name, int count)
   sim::SimConfig config;
   config.camera.enabled = false;
   sim::SimRobot robot(sim::load_world(world_name), config);
-  RandomWalk walk(7);
+  sim::Wander walk(7);
   std::vector<robot::Pose2> poses;
   for (int i = 0; i < count; ++i) {
     const robot::Observation obs = robot.observe();
@@ -200,7 +165,7 @@ int cmd_bench(const std::string& world_name, int ticks, bool json_only) {
   }
   for (int size : {64, 128}) {
     sim::SimRobot robot(sim::load_world(world_name), camera_config(size, false));
-    RandomWalk walk(11);
+    sim::Wander walk(11);
     robot.observe();
     result["tick_hz_" + std::to_string(size)] = rate_hz(ticks, [&](int) {
       const robot::Observation obs = robot.observe();

@@ -4,6 +4,7 @@
 #include <random>
 
 #include "vemx/memory/clip_buffer.hpp"
+#include "vemx/memory/episodic_memory.hpp"
 #include "vemx/memory/models.hpp"
 
 using namespace vemx::memory;
@@ -161,4 +162,48 @@ TEST(Vae, ReconstructsAFrameAndLearns) {
   copy.load_weights(vae.save_weights());
   EXPECT_EQ(copy.reconstruct(frame).pixels, vae.reconstruct(frame).pixels);
   EXPECT_THROW(vae.reconstruct(constant(32, 0.5f)), std::invalid_argument);
+}
+
+TEST(EpisodicMemory, ScoresAClipFrameByFrame) {
+  EpisodicMemory memory;
+  const Clip clip = moving_square(64, 10, 0);
+  const ClipScore score = memory.score(clip);
+  ASSERT_EQ(score.frame_ssim.size(), 10u);
+  ASSERT_EQ(score.reconstruction.size(), 10u);
+  double sum = 0;
+  for (std::size_t i = 0; i < 10; ++i) {
+    EXPECT_NEAR(score.frame_ssim[i], ssim(clip[i], score.reconstruction[i]), 1e-12);
+    sum += score.frame_ssim[i];
+  }
+  EXPECT_NEAR(score.ssim, sum / 10, 1e-12);
+  EXPECT_THROW(memory.learn(clip), std::logic_error) << "inference only";
+}
+
+TEST(EpisodicMemory, TheInferenceTwinGetsTheLearnersWeightsEveryNFrames) {
+  EpisodicMemoryConfig config;
+  config.learning = true;
+  config.copy_every_frames = 3;
+  EpisodicMemory memory(config, 4);
+  const Clip clip = moving_square(64, 10, 0);
+  const double before = memory.score(clip).ssim;
+  memory.learn(clip);
+  memory.learn(clip);
+  EXPECT_EQ(memory.frames_since_copy(), 2);
+  EXPECT_EQ(memory.score(clip).ssim, before) << "no copy yet";
+  memory.learn(clip);
+  EXPECT_EQ(memory.frames_since_copy(), 0);
+  EXPECT_NE(memory.score(clip).ssim, before) << "copied after the third frame";
+}
+
+TEST(EpisodicMemory, RefusedWeightsChangeNeitherTwin) {
+  EpisodicMemory memory;
+  const Clip clip = moving_square(64, 10, 0);
+  const double before = memory.score(clip).ssim;
+  ConvLstmConfig other;
+  other.bottleneck_channels = 8;
+  EXPECT_THROW(memory.load_weights(ConvLstmAutoencoder(other).save_weights()), std::invalid_argument);
+  EXPECT_EQ(memory.score(clip).ssim, before);
+  ConvLstmAutoencoder trained(ConvLstmConfig{}, 9);
+  memory.load_weights(trained.save_weights());
+  EXPECT_EQ(memory.score(clip).reconstruction[3].pixels, trained.reconstruct(clip)[3].pixels);
 }

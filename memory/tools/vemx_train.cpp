@@ -1,0 +1,190 @@
+// vemx-train: drives the simulated robot through a world with exploratory motion, trains the episodic
+// memory on its camera clips until held-out clips reach an SSIM (the paper: 0.95 in an empty world), and
+// saves the checkpoint with its manifest.
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "vemx/memory/clip_buffer.hpp"
+#include "vemx/memory/episodic_memory.hpp"
+#include "vemx/model_store/sha256.hpp"
+#include "vemx/model_store/store.hpp"
+#include "vemx/sim/sim_robot.hpp"
+#include "vemx/sim/wander.hpp"
+
+namespace fs = std::filesystem;
+using namespace vemx;
+
+namespace {
+
+constexpr int kExitUsage = 2;
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// Clips from a seeded drive, one every `every` ticks once the buffer is full.
+std::vector<memory::Clip> collect_clips(const sim::World& world, std::uint64_t seed, int count, int every, int size) {
+  sim::SimConfig config;
+  config.seed = seed;
+  config.camera.width = config.camera.height = size;
+  sim::SimRobot robot(world, config);
+  sim::Wander wander(seed);
+  memory::ClipBuffer buffer(10);
+  std::vector<memory::Clip> clips;
+  for (int tick = 0; int(clips.size()) < count; ++tick) {
+    const robot::Observation obs = robot.observe();
+    buffer.push(memory::to_grey(obs.image));
+    if (buffer.full() && tick % every == 0) clips.push_back(buffer.clip());
+    robot.command(wander.next(obs, robot.limits()));
+    robot.advance(0.1);
+  }
+  return clips;
+}
+
+void write_atomically(const fs::path& path, const std::string& bytes) {
+  const fs::path temporary = path.string() + ".tmp";
+  {
+    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
+    out.write(bytes.data(), std::streamsize(bytes.size()));
+    if (!out.flush()) throw std::runtime_error("cannot write " + temporary.string());
+  }
+  fs::rename(temporary, path);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  spdlog::set_level(spdlog::level::warn);
+  CLI::App app{"vemx-train: train the episodic memory on clips of a simulated drive and save a checkpoint"};
+  std::string world_name = "eight_rooms_empty", model = "convlstm", out, store_dir, tag;
+  double until_ssim = 0.95, learning_rate = 0.0;
+  int max_steps = 20000, eval_every = 200, held_out = 40, size = 64;
+  std::uint64_t seed = 0;
+  app.add_option("--world", world_name, "shipped world or world file (default eight_rooms_empty, the paper's training world)");
+  app.add_option("--model", model, "convlstm or vae")->check(CLI::IsMember({"convlstm", "vae"}));
+  app.add_option("--until-ssim", until_ssim, "stop once held-out clips reach this mean SSIM (default 0.95)")->check(CLI::Range(0.0, 1.0));
+  app.add_option("--max-steps", max_steps, "stop after this many training steps")->check(CLI::Range(1, 10000000));
+  app.add_option("--seed", seed, "seed of the training drive (the held-out drive uses seed + 1000)");
+  app.add_option("--size", size, "square frame size (default 64)")->check(CLI::IsMember({64, 128, 256}));
+  app.add_option("--learning-rate", learning_rate, "Adam's learning rate (default: the paper's, 1e-4 for convlstm, 5e-4 for vae)");
+  app.add_option("--eval-every", eval_every, "steps between held-out evaluations")->check(CLI::Range(1, 1000000));
+  app.add_option("--held-out", held_out, "held-out clips")->check(CLI::Range(1, 10000));
+  app.add_option("--out", out, "checkpoint file to write (the manifest goes beside it as .json)")->required();
+  app.add_option("--store", store_dir, "also put the checkpoint into this model store");
+  app.add_option("--tag", tag, "tag it there (e.g. baseline-convlstm)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);
+    std::cerr << "vemx-train: " << e.what() << "\nRun with --help for usage.\n";
+    return kExitUsage;
+  }
+  try {
+    if (!tag.empty() && store_dir.empty()) throw UsageError("--tag: needs --store");
+    if (fs::path(out).has_parent_path()) fs::create_directories(fs::path(out).parent_path());
+    const sim::World world = sim::load_world(world_name);
+    std::string command;
+    for (int i = 0; i < argc; ++i) command += (i ? " " : "") + std::string(i == 0 ? fs::path(argv[0]).filename().string() : argv[i]);
+
+    const std::vector<memory::Clip> evaluation = collect_clips(world, seed + 1000, held_out, 25, size);
+    memory::ConvLstmConfig lstm_config;
+    lstm_config.size = size;
+    if (learning_rate > 0) lstm_config.learning_rate = learning_rate;
+    memory::VaeConfig vae_config;
+    vae_config.size = size;
+    if (learning_rate > 0) vae_config.learning_rate = learning_rate;
+    std::optional<memory::ConvLstmAutoencoder> lstm;
+    std::optional<memory::VaeBaseline> vae;
+    if (model == "convlstm") lstm.emplace(lstm_config, seed); else vae.emplace(vae_config, seed);
+
+    auto held_out_ssim = [&] {
+      double sum = 0.0;
+      int n = 0;
+      for (const memory::Clip& clip : evaluation) {
+        if (lstm) {
+          sum += memory::score_reconstruction(clip, lstm->reconstruct(clip), {}).ssim;
+        } else {
+          sum += memory::ssim(clip.back(), vae->reconstruct(clip.back()));
+        }
+        ++n;
+      }
+      return sum / n;
+    };
+
+    sim::SimConfig sim_config;
+    sim_config.seed = seed;
+    sim_config.camera.width = sim_config.camera.height = size;
+    sim::SimRobot robot(world, sim_config);
+    sim::Wander wander(seed);
+    memory::ClipBuffer buffer(10);
+    const auto start = std::chrono::steady_clock::now();
+    int step = 0;
+    double loss = 0.0, score = held_out_ssim();
+    std::printf("vemx-train: %s on %s, held-out SSIM %.4f before training, until %.3f or %d steps\n", model.c_str(), world.name.c_str(),
+                score, until_ssim, max_steps);
+    while (step < max_steps && score < until_ssim) {
+      const robot::Observation obs = robot.observe();
+      buffer.push(memory::to_grey(obs.image));
+      robot.command(wander.next(obs, robot.limits()));
+      robot.advance(0.1);
+      if (!buffer.full()) continue;
+      const memory::Clip clip = buffer.clip();
+      loss = lstm ? lstm->train_step(clip) : vae->train_step(clip.back());
+      ++step;
+      if (step % eval_every == 0 || step == max_steps) {
+        score = held_out_ssim();
+        const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        const int filled = int(30.0 * step / max_steps);
+        std::printf("\r  [%-30s] step %6d  loss %.5f  held-out SSIM %.4f  %.1f clips/s ", std::string(std::size_t(filled), '#').c_str(), step,
+                    loss, score, step / elapsed);
+        std::fflush(stdout);
+      }
+    }
+    std::printf("\n");
+
+    model_store::Manifest manifest;
+    manifest.architecture = model;
+    manifest.input_size = size;
+    manifest.training_world = world.name;
+    manifest.steps = step;
+    manifest.final_ssim = score;
+    manifest.created_utc = model_store::utc_now();
+    manifest.command = command;
+    if (lstm) {
+      manifest.hyperparameters = {{"frames", lstm_config.frames},         {"size", size},
+                                  {"layer_norm", lstm_config.layer_norm}, {"encoder_channels", lstm_config.encoder_channels},
+                                  {"lstm_channels", lstm_config.lstm_channels}, {"bottleneck_channels", lstm_config.bottleneck_channels},
+                                  {"learning_rate", lstm_config.learning_rate}};
+    } else {
+      manifest.hyperparameters = {{"size", size}, {"latent", vae_config.latent}, {"mse_weight", vae_config.mse_weight},
+                                  {"learning_rate", vae_config.learning_rate}};
+    }
+    const std::vector<char> weights = lstm ? lstm->save_weights() : vae->save_weights();
+    manifest.id = model_store::sha256_hex(weights.data(), weights.size());
+    if (!store_dir.empty()) {
+      model_store::ModelStore store(store_dir);
+      store.put(weights, manifest);
+      if (!tag.empty()) store.tag(manifest.id, tag);
+    }
+    write_atomically(out, std::string(weights.begin(), weights.end()));
+    write_atomically(out + ".json", model_store::to_json(manifest).dump(2) + "\n");
+    std::printf("vemx-train: %d steps, held-out SSIM %.4f%s; wrote %s\n", step, score, score >= until_ssim ? " (reached)" : " (not reached)",
+                out.c_str());
+    return 0;
+  } catch (const UsageError& e) {
+    std::cerr << "vemx-train: " << e.what() << "\n";
+    return kExitUsage;
+  } catch (const sim::WorldError& e) {
+    std::cerr << "vemx-train: " << e.what() << "\n";
+    return kExitUsage;
+  } catch (const std::exception& e) {
+    std::cerr << "vemx-train: error: " << e.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,72 @@
+#pragma once
+// Checkpoints, content-addressed: DIR/objects/<sha256>.pt holds the weights (a PyTorch-readable archive,
+// torch.load gives a dict of name -> tensor) and DIR/objects/<sha256>.json its manifest; DIR/index.sqlite
+// (WAL) indexes them and their tags. Reads verify the digest, so a corrupt or truncated file is refused.
+
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace vemx::model_store {
+
+constexpr int kManifestFormatVersion = 1;
+
+struct Manifest {
+  int format_version = kManifestFormatVersion;
+  std::string id;                  ///< sha256 of the weights file
+  std::string architecture;        ///< "convlstm" or "vae"
+  nlohmann::json hyperparameters;  ///< the model configuration's fields
+  int input_size = 0;              ///< square input, pixels
+  std::string training_world;
+  std::int64_t steps = 0;
+  std::optional<double> final_ssim;
+  std::string parent;              ///< the checkpoint training started from, or empty
+  std::string created_utc;         ///< ISO 8601
+  std::string command;             ///< the command line that made it
+};
+
+nlohmann::json to_json(const Manifest& m);
+/// Throws StoreError naming the field that is missing or wrong.
+Manifest manifest_from_json(const nlohmann::json& j);
+
+/// A refused operation: unknown reference, corrupt file, bad manifest. The store is left as it was.
+class StoreError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+class ModelStore {
+ public:
+  /// Opens (creating if needed) the store in `dir`.
+  explicit ModelStore(const std::filesystem::path& dir);
+  ~ModelStore();
+
+  /// Stores weights with their manifest (its id is set here) and returns the id. Storing the same weights
+  /// again is a no-op that returns the same id.
+  std::string put(const std::vector<char>& weights, Manifest manifest);
+  /// A tag, a full id or a unique prefix of at least 8 hex digits -> the id. Throws StoreError.
+  std::string resolve(const std::string& reference) const;
+  Manifest manifest(const std::string& reference) const;
+  /// The weights, after checking that their sha256 is the id. Throws StoreError when it is not.
+  std::vector<char> weights(const std::string& reference) const;
+  /// Points `tag` at the model (moving it if it pointed elsewhere).
+  void tag(const std::string& reference, const std::string& tag);
+  std::vector<Manifest> list() const;
+  /// Tags of one model, sorted.
+  std::vector<std::string> tags_of(const std::string& id) const;
+  const std::filesystem::path& directory() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Current time as ISO 8601 UTC, for manifests.
+std::string utc_now();
+
+}  // namespace vemx::model_store

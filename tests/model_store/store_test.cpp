@@ -1,0 +1,119 @@
+#include "vemx/model_store/store.hpp"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "vemx/model_store/sha256.hpp"
+
+using namespace vemx::model_store;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct TempDir {
+  fs::path path = fs::temp_directory_path() / ("vemx_store_test_" + std::to_string(::getpid()) + "_" +
+                                               ::testing::UnitTest::GetInstance()->current_test_info()->name());
+  TempDir() { fs::remove_all(path); }
+  ~TempDir() { fs::remove_all(path); }
+};
+
+Manifest sample(const std::string& world = "eight_rooms_empty") {
+  Manifest m;
+  m.architecture = "convlstm";
+  m.hyperparameters = {{"frames", 10}, {"size", 64}};
+  m.input_size = 64;
+  m.training_world = world;
+  m.steps = 1200;
+  m.final_ssim = 0.951;
+  m.created_utc = "2026-12-12T12:00:00Z";
+  m.command = "vemx-train --model convlstm";
+  return m;
+}
+
+}  // namespace
+
+TEST(Sha256, MatchesTheStandardVectors) {
+  EXPECT_EQ(sha256_hex("", 0), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+  EXPECT_EQ(sha256_hex("abc", 3), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  const std::string two_blocks = "abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq";
+  EXPECT_EQ(sha256_hex(two_blocks.data(), two_blocks.size()), "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
+  const std::string million(1000000, 'a');
+  EXPECT_EQ(sha256_hex(million.data(), million.size()), "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
+}
+
+TEST(ModelStore, PutResolveTagAndReopen) {
+  TempDir dir;
+  const std::vector<char> weights = {'w', 'e', 'i', 'g', 'h', 't', 's'};
+  std::string id;
+  {
+    ModelStore store(dir.path);
+    id = store.put(weights, sample());
+    EXPECT_EQ(id, sha256_hex(weights.data(), weights.size()));
+    EXPECT_EQ(store.put(weights, sample()), id) << "the same content is stored once";
+    store.tag(id, "baseline-convlstm");
+    EXPECT_EQ(store.resolve("baseline-convlstm"), id);
+    EXPECT_EQ(store.resolve(id.substr(0, 10)), id);
+    EXPECT_TRUE(fs::exists(dir.path / "objects" / (id + ".pt")));
+    EXPECT_TRUE(fs::exists(dir.path / "objects" / (id + ".json")));
+  }
+  ModelStore reopened(dir.path);
+  EXPECT_EQ(reopened.weights("baseline-convlstm"), weights);
+  const Manifest m = reopened.manifest(id);
+  EXPECT_EQ(m.id, id);
+  EXPECT_EQ(m.steps, 1200);
+  EXPECT_DOUBLE_EQ(*m.final_ssim, 0.951);
+  EXPECT_EQ(reopened.tags_of(id), std::vector<std::string>{"baseline-convlstm"});
+  ASSERT_EQ(reopened.list().size(), 1u);
+
+  // A tag moves when pointed elsewhere.
+  const std::vector<char> other = {'o', 't', 'h', 'e', 'r'};
+  const std::string id2 = reopened.put(other, sample("eight_rooms"));
+  reopened.tag(id2, "baseline-convlstm");
+  EXPECT_EQ(reopened.resolve("baseline-convlstm"), id2);
+  EXPECT_TRUE(reopened.tags_of(id).empty());
+}
+
+TEST(ModelStore, RefusesUnknownReferencesAndBadTags) {
+  TempDir dir;
+  ModelStore store(dir.path);
+  EXPECT_THROW(store.resolve("baseline-vae"), StoreError);
+  EXPECT_THROW(store.resolve("abc"), StoreError) << "prefixes need 8 digits";
+  const std::string id = store.put({'x'}, sample());
+  EXPECT_THROW(store.tag(id, "Bad Tag!"), StoreError);
+  EXPECT_THROW(store.tag("nonexistent", "ok"), StoreError);
+}
+
+TEST(ModelStore, CorruptOrTruncatedWeightsAreRefused) {
+  TempDir dir;
+  ModelStore store(dir.path);
+  const std::string id = store.put(std::vector<char>(1000, 'a'), sample());
+  {
+    std::ofstream truncate(dir.path / "objects" / (id + ".pt"), std::ios::binary | std::ios::trunc);
+    truncate << "aaaa";
+  }
+  try {
+    store.weights(id);
+    FAIL() << "read a truncated file";
+  } catch (const StoreError& e) {
+    EXPECT_NE(std::string(e.what()).find("corrupt"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ModelStore, ManifestsAreValidatedBeforeAnythingIsWritten) {
+  TempDir dir;
+  ModelStore store(dir.path);
+  Manifest bad = sample();
+  bad.architecture = "transformer";
+  EXPECT_THROW(store.put({'x', 'y'}, bad), StoreError);
+  EXPECT_TRUE(store.list().empty());
+  EXPECT_TRUE(fs::is_empty(dir.path / "objects"));
+  nlohmann::json j = to_json(sample());
+  j.erase("steps");
+  try {
+    manifest_from_json(j);
+    FAIL();
+  } catch (const StoreError& e) {
+    EXPECT_STREQ(e.what(), "manifest: missing field 'steps'");
+  }
+}
