@@ -164,7 +164,7 @@ int cmd_bench(const std::string& world, std::uint64_t seed, bool json_only) {
       split.frontiers += ms_since(t);
       split.found = found.size();
       t = clock::now();
-      if (!found.empty()) planner::path_to(grid, field, found.front().goal_cell);
+      if (!found.empty()) planner::path_to(costmap, field, found.front().goal_cell);
       split.path += ms_since(t);
     }
     for (double* v : {&split.costmap, &split.dijkstra, &split.frontiers, &split.path}) *v /= repeats;

@@ -219,7 +219,7 @@ bool ExplorationController::choose_goal(const robot::Observation& obs, const Cos
   for (const Frontier* f : candidates) {
     if (++attempts > kMaxGoalAttempts) break;
     // The Dijkstra tree that measured the frontier distances already holds the optimal path to each.
-    if (auto path = path_to(costmap.grid(), from_robot, f->goal_cell)) {
+    if (auto path = path_to(costmap, from_robot, f->goal_cell)) {
       set_goal(f->goal, now, step);
       follower_.set_path(std::move(*path));
       return true;

@@ -72,10 +72,9 @@ DistanceField dijkstra(const Costmap& costmap, Cell start) {
   // Dijkstra with O(1) queue operations. Steps span at most a few buckets, so a small ring of reused
   // buckets holds every queued cell.
   const OccupancyGrid& grid = costmap.grid();
-  DistanceField field{std::vector<float>(grid.cells.size(), DistanceField::kUnreached), std::vector<std::int32_t>(grid.cells.size(), -1)};
+  DistanceField field{std::vector<float>(grid.cells.size(), DistanceField::kUnreached), grid.index(start)};
   if (!can_start(grid, start)) return field;
   std::vector<float>& cost = field.cost;
-  std::vector<std::int32_t>& parent = field.parent;
   const double inverse_width = 1.0 / grid.resolution_m;  // buckets one cheapest step wide
   const double max_multiplier = 1.0 + 2.0 * costmap.config().inflation_weight;  // the escape multiplier is the largest
   std::size_t ring = 1;  // a power of two, so that the slot is a mask, not a division
@@ -89,7 +88,6 @@ DistanceField dijkstra(const Costmap& costmap, Cell start) {
   std::size_t queued = 1;
   const float* m = costmap.multipliers().data();
   float* c = cost.data();
-  std::int32_t* from = parent.data();
   const std::ptrdiff_t w = grid.width;
   const std::ptrdiff_t offset[8] = {1, -1, w, -w, w + 1, -w + 1, w - 1, -w - 1};
   const float res = float(grid.resolution_m), diagonal = float(M_SQRT2) * res;
@@ -97,7 +95,6 @@ DistanceField dijkstra(const Costmap& costmap, Cell start) {
     const float candidate = c[i] + step;
     if (candidate < c[n]) {
       c[n] = candidate;
-      from[n] = std::int32_t(i);
       buckets[bucket_of(candidate) & mask].push_back(std::uint32_t(n));
       ++queued;
     }
@@ -168,9 +165,41 @@ std::optional<Path> astar(const Costmap& costmap, Cell start, Cell goal) {
   return trace(grid, parent, goal_index, cost[goal_index]);
 }
 
-std::optional<Path> path_to(const OccupancyGrid& grid, const DistanceField& field, Cell goal) {
+std::optional<Path> path_to(const Costmap& costmap, const DistanceField& field, Cell goal) {
+  const OccupancyGrid& grid = costmap.grid();
   if (!field.reached(grid, goal)) return std::nullopt;
-  return trace(grid, field.parent, grid.index(goal), field.cost[grid.index(goal)]);
+  // Walk back from the goal through predecessors on a shortest path: neighbours n from which Dijkstra could
+  // step here, with cost[n] + step least (equal to cost[here], the field being exact). Their costs fall
+  // strictly, so the walk ends at the start.
+  const std::size_t goal_index = grid.index(goal);
+  const std::ptrdiff_t w = grid.width;
+  const std::ptrdiff_t offset[8] = {1, -1, w, -w, w + 1, -w + 1, w - 1, -w - 1};
+  std::vector<std::size_t> cells{goal_index};
+  for (std::size_t here = goal_index; here != field.start;) {
+    std::size_t best = here;
+    float best_cost = DistanceField::kUnreached;
+    for (const std::ptrdiff_t o : offset) {
+      const std::ptrdiff_t candidate = std::ptrdiff_t(here) - o;
+      if (candidate < 0 || std::size_t(candidate) >= grid.cells.size()) continue;
+      const std::size_t n = std::size_t(candidate);
+      if (!(field.cost[n] < field.cost[here])) continue;
+      for_each_step(costmap, n, [&](std::size_t to, float step) {
+        if (to == here && field.cost[n] + step < best_cost) {
+          best_cost = field.cost[n] + step;
+          best = n;
+        }
+      });
+    }
+    if (best == here || cells.size() > grid.cells.size()) return std::nullopt;  // cannot happen on a Dijkstra field
+    cells.push_back(best);
+    here = best;
+  }
+  Path path;
+  path.cost = field.cost[goal_index];
+  for (auto it = cells.rbegin(); it != cells.rend(); ++it) path.points.push_back(grid.center(grid.cell_of(*it)));
+  for (std::size_t i = 1; i < path.points.size(); ++i)
+    path.length_m += std::hypot(path.points[i].x - path.points[i - 1].x, path.points[i].y - path.points[i - 1].y);
+  return path;
 }
 
 }  // namespace vemx::planner

@@ -6,22 +6,7 @@ explore="$1"
 schema="$2"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-failures=0
-fail() { echo "FAIL $*"; failures=$((failures + 1)); }
-
-expect() {  # expect NAME EXIT_CODE PATTERN -- command...
-  local name=$1 code=$2 pattern=$3
-  shift 4
-  local out rc
-  out=$("$@" 2>&1)
-  rc=$?
-  if [ "$rc" -ne "$code" ] || ! grep -q -- "$pattern" <<<"$out"; then
-    fail "$name: exit $rc (wanted $code), output:"
-    echo "$out" | sed 's/^/    /'
-  else
-    echo "ok   $name"
-  fi
-}
+. "$(dirname "$0")/../support/expect.sh"
 
 expect run 0 "frontier seed 2: 2.0 min, 1 rooms explored" -- "$explore" --world eight_rooms --condition frontier --seed 2 --minutes 2 --out "$work/trial"
 /usr/bin/python3 - "$schema" "$work/trial/report.json" <<'PY' && echo "ok   report.json matches its schema" || fail "report.json does not match its schema"

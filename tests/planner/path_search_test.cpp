@@ -40,6 +40,22 @@ std::vector<double> bellman_ford(const planner::Costmap& map, Cell start) {
   return d;
 }
 
+/// The cost of a path of adjacent cell centres under the same model, checking each step is a legal one.
+double path_cost(const planner::Costmap& map, const planner::Path& path) {
+  const auto& g = map.grid();
+  double total = 0;
+  for (std::size_t k = 1; k < path.points.size(); ++k) {
+    const Cell a = g.cell_at(path.points[k - 1]), b = g.cell_at(path.points[k]);
+    const int dx = b.x - a.x, dy = b.y - a.y;
+    EXPECT_TRUE(std::abs(dx) <= 1 && std::abs(dy) <= 1 && (dx || dy)) << "not adjacent";
+    if (dx && dy) {
+      EXPECT_TRUE(map.traversable({a.x + dx, a.y}) && map.traversable({a.x, a.y + dy})) << "cut a corner";
+    }
+    total += std::hypot(dx, dy) * g.resolution_m * 0.5 * (map.multiplier(a) + map.multiplier(b));
+  }
+  return total;
+}
+
 planner::OccupancyGrid random_grid(std::uint32_t seed) {
   std::mt19937 rng(seed);
   planner::OccupancyGrid g(0.05, {0, 0}, 30, 24, planner::OccupancyGrid::free);
@@ -75,6 +91,11 @@ TEST(AStar, IsOptimalOnSmallGrids) {
       ASSERT_TRUE(path.has_value());
       EXPECT_NEAR(path->cost, reference[i], 1e-4) << "seed " << seed;
       EXPECT_NEAR(field.cost[i], reference[i], 1e-4) << "Dijkstra, seed " << seed;
+      // The path read off the Dijkstra field is a real path of that cost.
+      const auto walked = planner::path_to(map, field, goal);
+      ASSERT_TRUE(walked.has_value());
+      EXPECT_NEAR(path_cost(map, *walked), reference[i], 1e-3) << "seed " << seed;
+      EXPECT_NEAR(walked->points.front().x, g.center(start).x, 1e-12);
       ++compared;
     }
   }
@@ -120,4 +141,9 @@ TEST(AStar, EscapesFromInsideTheLethalZone) {
   const auto path = planner::astar(map, {1, 10}, {15, 10});
   ASSERT_TRUE(path.has_value());
   EXPECT_NEAR(path->points.back().x, 15.5 * 0.05, 1e-9);
+  const auto field = planner::dijkstra(map, {1, 10});
+  const auto walked = planner::path_to(map, field, {15, 10});
+  ASSERT_TRUE(walked.has_value());
+  EXPECT_NEAR(walked->cost, path->cost, 1e-4);
+  EXPECT_NEAR(walked->points.front().x, 1.5 * 0.05, 1e-9) << "it starts inside the lethal zone";
 }

@@ -4,26 +4,11 @@ set -u
 sim="$1"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
-failures=0
-
-expect() {  # expect NAME EXIT_CODE PATTERN -- command...
-  local name=$1 code=$2 pattern=$3
-  shift 4
-  local out rc
-  out=$("$@" 2>&1)
-  rc=$?
-  if [ "$rc" -ne "$code" ] || ! grep -q -- "$pattern" <<<"$out"; then
-    echo "FAIL $name: exit $rc (wanted $code), output:"
-    echo "$out" | sed 's/^/    /'
-    failures=$((failures + 1))
-  else
-    echo "ok   $name"
-  fi
-}
+. "$(dirname "$0")/../support/expect.sh"
 
 is_png() { head -c 8 "$1" | od -An -tx1 | tr -d ' \n' | grep -q '^89504e470d0a1a0a$'; }
 check_png() {
-  if [ -f "$1" ] && is_png "$1"; then echo "ok   $1 is a PNG"; else echo "FAIL $1 is not a PNG"; failures=$((failures + 1)); fi
+  if [ -f "$1" ] && is_png "$1"; then echo "ok   $1 is a PNG"; else fail "$1 is not a PNG"; fi
 }
 
 expect render 0 "wrote .*128x128 grey.*room north_east" -- "$sim" render --world eight_rooms --pose 2,5.5,1.57 --size 128 --out "$work/frame.png"
@@ -34,7 +19,7 @@ check_png "$work/map.png"
 expect drive 0 "drove 20 s in eight_rooms" -- "$sim" drive --world eight_rooms --seed 3 --seconds 20 --out "$work/drive"
 check_png "$work/drive/strip.png"
 check_png "$work/drive/trace.png"
-grep -q '"sim_time_s": 20' "$work/drive/drive.json" && echo "ok   drive.json" || { echo "FAIL drive.json"; failures=$((failures + 1)); }
+grep -q '"sim_time_s": 20' "$work/drive/drive.json" && echo "ok   drive.json" || fail "drive.json"
 
 # A world file given by path works like a shipped name.
 cat >"$work/tiny.yaml" <<'YAML'
@@ -63,7 +48,7 @@ sed 's/to: \[1, 1\]}/to: [1, 1], height_m: -1}/' "$work/tiny.yaml" >"$work/bad.y
 expect bad-world 2 "bad.yaml:6: field 'height_m': must be positive" -- "$sim" map --world "$work/bad.yaml" --out "$work/x.png"
 expect bad-seconds 2 "seconds" -- "$sim" drive --world eight_rooms --seconds -3 --out "$work/d"
 expect bad-seed 2 "seed" -- "$sim" drive --world eight_rooms --seed -1 --out "$work/d"
-[ ! -e "$work/x.png" ] && echo "ok   nothing written on refusal" || { echo "FAIL a refused command wrote output"; failures=$((failures + 1)); }
+[ ! -e "$work/x.png" ] && echo "ok   nothing written on refusal" || fail "a refused command wrote output"
 
 echo "$failures failure(s)"
 [ "$failures" -eq 0 ]

@@ -15,17 +15,17 @@ struct Path {
   double length_m = 0.0;
 };
 
-/// Path cost from `start` to every cell (infinity where unreachable), and the shortest-path tree.
+/// Path cost from `start` to every cell (infinity where unreachable).
 struct DistanceField {
   std::vector<float> cost;
-  std::vector<std::int32_t> parent;  ///< the previous cell on a shortest path, -1 at the start and where unreached
+  std::size_t start = 0;  ///< index of the start cell
   bool reached(const OccupancyGrid& grid, Cell c) const { return grid.contains(c) && cost[grid.index(c)] < kUnreached; }
   static constexpr float kUnreached = std::numeric_limits<float>::infinity();
 };
 
 DistanceField dijkstra(const Costmap& costmap, Cell start);
-/// The shortest path to `goal` read off a Dijkstra tree (no second search); nullopt where unreached.
-std::optional<Path> path_to(const OccupancyGrid& grid, const DistanceField& field, Cell goal);
+/// The shortest path to `goal` read off a Dijkstra distance field (no second search); nullopt where unreached.
+std::optional<Path> path_to(const Costmap& costmap, const DistanceField& field, Cell goal);
 std::optional<Path> astar(const Costmap& costmap, Cell start, Cell goal);
 
 }  // namespace vemx::planner
