@@ -66,6 +66,7 @@ int main(int argc, char** argv) {
   double until_ssim = 0.95, learning_rate = 0.0;
   int max_steps = 20000, eval_every = 200, held_out = 40, size = 64;
   std::uint64_t seed = 0;
+  bool no_layer_norm = false;
   app.add_option("--world", world_name, "shipped world or world file (default eight_rooms_empty, the paper's training world)");
   app.add_option("--model", model, "convlstm or vae")->check(CLI::IsMember({"convlstm", "vae"}));
   app.add_option("--until-ssim", until_ssim, "stop once held-out clips reach this mean SSIM (default 0.95)")->check(CLI::Range(0.0, 1.0));
@@ -75,6 +76,7 @@ int main(int argc, char** argv) {
   app.add_option("--learning-rate", learning_rate, "Adam's learning rate (default: the paper's, 1e-4 for convlstm, 5e-4 for vae)");
   app.add_option("--eval-every", eval_every, "steps between held-out evaluations")->check(CLI::Range(1, 1000000));
   app.add_option("--held-out", held_out, "held-out clips")->check(CLI::Range(1, 10000));
+  app.add_flag("--no-layer-norm", no_layer_norm, "ConvLSTM without its LayerNorms");
   app.add_option("--out", out, "checkpoint file to write (the manifest goes beside it as .json)")->required();
   app.add_option("--store", store_dir, "also put the checkpoint into this model store");
   app.add_option("--tag", tag, "tag it there (e.g. baseline-convlstm)");
@@ -95,6 +97,7 @@ int main(int argc, char** argv) {
     const std::vector<memory::Clip> evaluation = collect_clips(world, seed + 1000, held_out, 25, size);
     memory::ConvLstmConfig lstm_config;
     lstm_config.size = size;
+    lstm_config.layer_norm = !no_layer_norm;
     if (learning_rate > 0) lstm_config.learning_rate = learning_rate;
     memory::VaeConfig vae_config;
     vae_config.size = size;
