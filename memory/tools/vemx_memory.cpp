@@ -2,14 +2,22 @@
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+#include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include <chrono>
 #include <cstdio>
 #include <iostream>
 #include <random>
 
-#include "vemx/memory/models.hpp"
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+
+#include "checkpoint.hpp"
+#include "vemx/memory/episodic_memory.hpp"
 
 using namespace vemx;
 
@@ -39,6 +47,96 @@ int cmd_ssim(const std::string& a, const std::string& b, const std::string& mode
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }
+  return 0;
+}
+
+/// Frames of a video file or a folder of images (sorted by name), grey and resized to the model's input.
+std::vector<memory::GreyImage> read_frames(const std::string& video, const std::string& folder, int size) {
+  std::vector<cv::Mat> raw;
+  if (!video.empty()) {
+    cv::VideoCapture capture(video);
+    if (!capture.isOpened()) throw UsageError("--video: cannot open '" + video + "'");
+    for (cv::Mat frame; capture.read(frame);) raw.push_back(frame.clone());
+  } else {
+    std::vector<std::filesystem::path> files;
+    std::error_code ec;
+    for (const auto& entry : std::filesystem::directory_iterator(folder, ec)) {
+      const std::string ext = entry.path().extension().string();
+      if (ext == ".png" || ext == ".jpg" || ext == ".jpeg") files.push_back(entry.path());
+    }
+    if (ec) throw UsageError("--frames: cannot read the folder '" + folder + "'");
+    std::sort(files.begin(), files.end());
+    for (const auto& f : files) {
+      cv::Mat m = cv::imread(f.string(), cv::IMREAD_UNCHANGED);
+      if (m.empty()) throw UsageError("--frames: cannot read '" + f.string() + "'");
+      raw.push_back(m);
+    }
+  }
+  std::vector<memory::GreyImage> frames;
+  for (const cv::Mat& m : raw) {
+    cv::Mat grey = m, small;
+    if (m.channels() == 3) cv::cvtColor(m, grey, cv::COLOR_BGR2GRAY);
+    if (m.channels() == 4) cv::cvtColor(m, grey, cv::COLOR_BGRA2GRAY);
+    cv::resize(grey, small, {size, size}, 0, 0, cv::INTER_AREA);
+    memory::GreyImage g{size, size, std::vector<float>(std::size_t(size) * std::size_t(size))};
+    for (int r = 0; r < size; ++r)
+      for (int c = 0; c < size; ++c) g.pixels[std::size_t(r) * std::size_t(size) + std::size_t(c)] = small.at<std::uint8_t>(r, c) / 255.0f;
+    frames.push_back(std::move(g));
+  }
+  return frames;
+}
+
+/// SSIM over the windows as a line chart, 0 to 1 on the vertical axis.
+cv::Mat plot_ssim(const std::vector<double>& values, const std::string& title) {
+  const int w = 900, h = 360, left = 60, right = 20, top = 40, bottom = 40;
+  cv::Mat image(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::rectangle(image, {left, top}, {w - right, h - bottom}, {0, 0, 0}, 1);
+  for (double v : {0.0, 0.25, 0.5, 0.75, 1.0}) {
+    const int y = int(top + (1.0 - v) * (h - top - bottom));
+    cv::line(image, {left, y}, {w - right, y}, {220, 220, 220}, 1);
+    cv::putText(image, cv::format("%.2f", v), {8, y + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
+  }
+  const double n = std::max<double>(1.0, double(values.size()) - 1.0);
+  for (std::size_t i = 1; i < values.size(); ++i) {
+    auto at = [&](std::size_t k) {
+      return cv::Point(int(left + k / n * (w - left - right)), int(top + (1.0 - std::clamp(values[k], 0.0, 1.0)) * (h - top - bottom)));
+    };
+    cv::line(image, at(i - 1), at(i), {200, 80, 20}, 2, cv::LINE_AA);
+  }
+  cv::putText(image, title, {left, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {0, 0, 0}, 1, cv::LINE_AA);
+  cv::putText(image, "10-frame window", {w / 2 - 60, h - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
+  return image;
+}
+
+int cmd_eval(const std::string& checkpoint, const std::string& video, const std::string& folder, const std::string& csv,
+             const std::string& plot) {
+  if (video.empty() == folder.empty()) throw UsageError("eval: give exactly one of --video and --frames");
+  memory::ConvLstmAutoencoder model = [&] {
+    try {
+      return memory::tools::load_convlstm_checkpoint(checkpoint);
+    } catch (const memory::tools::CheckpointError& e) {
+      throw UsageError(e.what());
+    }
+  }();
+  const int frames_per_clip = model.config().frames;
+  const std::vector<memory::GreyImage> frames = read_frames(video, folder, model.config().size);
+  if (int(frames.size()) < frames_per_clip)
+    throw UsageError("eval: " + std::to_string(frames.size()) + " frames, a clip needs " + std::to_string(frames_per_clip));
+  std::ofstream out(csv);
+  if (!out) throw UsageError("--csv: cannot write '" + csv + "'");
+  out << "window,first_frame,last_frame,ssim\n";
+  std::vector<double> values;
+  for (std::size_t first = 0; first + std::size_t(frames_per_clip) <= frames.size(); ++first) {
+    const memory::Clip clip(frames.begin() + std::ptrdiff_t(first), frames.begin() + std::ptrdiff_t(first) + frames_per_clip);
+    const double ssim = memory::score_reconstruction(clip, model.reconstruct(clip), {}).ssim;
+    values.push_back(ssim);
+    out << values.size() - 1 << "," << first << "," << first + std::size_t(frames_per_clip) - 1 << "," << ssim << "\n";
+  }
+  if (!plot.empty() && !cv::imwrite(plot, plot_ssim(values, "SSIM of each 10-frame window: " + std::filesystem::path(checkpoint).filename().string())))
+    throw UsageError("--plot: cannot write '" + plot + "'");
+  double mean = 0;
+  for (double v : values) mean += v / double(values.size());
+  std::printf("%zu windows of %zu frames, mean SSIM %.4f; wrote %s\n", values.size(), frames.size(), mean, csv.c_str());
   return 0;
 }
 
@@ -108,7 +206,8 @@ int cmd_bench(bool json_only, bool layer_norm) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"vemx-memory: SSIM of two images, and the episodic memory's speed"};
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);  // our own messages say what failed
+  CLI::App app{"vemx-memory: SSIM of two images, scoring recorded video with a checkpoint, and the memory's speed"};
   app.require_subcommand(1);
   std::string a, b, mode = "gaussian";
   bool json_only = false, no_layer_norm = false;
@@ -119,10 +218,18 @@ int main(int argc, char** argv) {
   auto* bench = app.add_subcommand("bench", "time the ConvLSTM autoencoder and the VAE at 64x64 on one thread");
   bench->add_flag("--json", json_only, "print only the JSON object");
   bench->add_flag("--no-layer-norm", no_layer_norm, "time the ConvLSTM without its LayerNorms");
+  std::string checkpoint, video, folder, csv, plot;
+  auto* eval = app.add_subcommand("eval", "score every 10-frame window of a recorded video or a folder of frames");
+  eval->add_option("--model", checkpoint, "checkpoint file (its manifest beside it, as vemx-train writes them)")->required();
+  eval->add_option("--video", video, "video file (OpenCV)");
+  eval->add_option("--frames", folder, "folder of .png/.jpg frames, in name order");
+  eval->add_option("--csv", csv, "CSV to write: window, first_frame, last_frame, ssim")->required();
+  eval->add_option("--plot", plot, "PNG chart of the SSIM over the windows");
   try {
     app.parse(argc, argv);
     if (ssim->parsed()) return cmd_ssim(a, b, mode);
     if (bench->parsed()) return cmd_bench(json_only, !no_layer_norm);
+    if (eval->parsed()) return cmd_eval(checkpoint, video, folder, csv, plot);
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {

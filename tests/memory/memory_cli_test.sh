@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# vemx-train and vemx-memory eval as a person uses them: a short training run writes a checkpoint and its
+# manifest (and puts it into a store); eval scores every 10-frame window; bad checkpoints and inputs exit 2.
+set -u
+train="$1"
+memory="$2"
+sim="$3"
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+. "$(dirname "$0")/../support/expect.sh"
+
+expect train 0 "3 steps" -- "$train" --model convlstm --max-steps 3 --eval-every 1 --held-out 1 --out "$work/c.pt" --store "$work/store" --tag baseline-convlstm
+[ -f "$work/c.pt.json" ] && grep -q '"architecture": "convlstm"' "$work/c.pt.json" && echo "ok   manifest" || fail "manifest"
+id=$(/usr/bin/python3 -c "import json; print(json.load(open('$work/c.pt.json'))['id'])")
+[ -f "$work/store/objects/$id.pt" ] && echo "ok   stored as $id" || fail "not in the store"
+expect train-vae 0 "2 steps" -- "$train" --model vae --max-steps 2 --eval-every 1 --held-out 1 --out "$work/v.pt"
+expect train-tag-needs-store 2 "needs --store" -- "$train" --model convlstm --tag x --out "$work/y.pt"
+expect train-bad-model 2 "model" -- "$train" --model transformer --out "$work/y.pt"
+expect train-bad-world 2 "no shipped world" -- "$train" --world atlantis --out "$work/y.pt"
+
+mkdir -p "$work/frames" "$work/few"
+for i in $(seq 0 11); do
+  yaw=$(/usr/bin/python3 -c "print(3.14159 - 0.02 * $i)")
+  "$sim" render --world eight_rooms --pose "-5.6,2.5,$yaw" --out "$work/frames/f$(printf %02d "$i").png" >/dev/null
+done
+cp "$work/frames/f0"[0-4].png "$work/few/"
+expect eval 0 "3 windows of 12 frames" -- "$memory" eval --model "$work/c.pt" --frames "$work/frames" --csv "$work/out.csv" --plot "$work/plot.png"
+[ "$(wc -l <"$work/out.csv")" -eq 4 ] && head -1 "$work/out.csv" | grep -q "window,first_frame,last_frame,ssim" && echo "ok   csv" || fail "csv"
+head -c 8 "$work/plot.png" | od -An -tx1 | tr -d ' \n' | grep -q '^89504e470d0a1a0a$' && echo "ok   plot" || fail "plot"
+
+expect eval-few-frames 2 "5 frames, a clip needs 10" -- "$memory" eval --model "$work/c.pt" --frames "$work/few" --csv "$work/x.csv"
+expect eval-no-video 2 "cannot open" -- "$memory" eval --model "$work/c.pt" --video "$work/none.mp4" --csv "$work/x.csv"
+expect eval-both-inputs 2 "exactly one of --video and --frames" -- "$memory" eval --model "$work/c.pt" --video a.mp4 --frames "$work/frames" --csv "$work/x.csv"
+expect eval-vae-checkpoint 2 "a vae model, not a convlstm" -- "$memory" eval --model "$work/v.pt" --frames "$work/frames" --csv "$work/x.csv"
+cp "$work/c.pt" "$work/t.pt"
+cp "$work/c.pt.json" "$work/t.pt.json"
+truncate -s 1000 "$work/t.pt"
+expect eval-truncated 2 "sha256 does not match" -- "$memory" eval --model "$work/t.pt" --frames "$work/frames" --csv "$work/x.csv"
+cp "$work/c.pt" "$work/n.pt"
+expect eval-no-manifest 2 "manifest" -- "$memory" eval --model "$work/n.pt" --frames "$work/frames" --csv "$work/x.csv"
+
+echo "$failures failure(s)"
+[ "$failures" -eq 0 ]
