@@ -90,12 +90,6 @@ double VaeBaseline::train_step(const GreyImage& frame) {
   return loss.item<double>();
 }
 
-void VaeBaseline::copy_weights_from(const VaeBaseline& other) {
-  if (impl_->config.size != other.impl_->config.size || impl_->config.latent != other.impl_->config.latent)
-    throw std::invalid_argument("copy_weights_from: the two models have different architectures");
-  detail::copy_state(*impl_->network, *other.impl_->network);
-}
-
 std::size_t VaeBaseline::parameter_count() const { return detail::count_parameters(*impl_->network); }
 double VaeBaseline::forward_gflop() const { return 2.0 * impl_->network->mac() / 1e9; }
 std::vector<char> VaeBaseline::save_weights() const { return detail::save_state(*impl_->network); }

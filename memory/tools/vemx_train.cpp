@@ -28,21 +28,38 @@ struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// Clips from a seeded drive, one every `every` ticks once the buffer is full.
+/// A seeded exploratory drive, producing at each 10 Hz tick the clip of the last ten camera frames.
+class DriveClips {
+ public:
+  DriveClips(const sim::World& world, std::uint64_t seed, int size) : robot_(world, config(seed, size)), wander_(seed) {}
+  /// Advances one tick; the clip ending at it once ten frames are in.
+  std::optional<memory::Clip> tick() {
+    const robot::Observation obs = robot_.observe();
+    buffer_.push(memory::to_grey(obs.image));
+    robot_.command(wander_.next(obs, robot_.limits()));
+    robot_.advance(0.1);
+    return buffer_.full() ? std::optional<memory::Clip>(buffer_.clip()) : std::nullopt;
+  }
+
+ private:
+  static sim::SimConfig config(std::uint64_t seed, int size) {
+    sim::SimConfig c;
+    c.seed = seed;
+    c.camera.width = c.camera.height = size;
+    return c;
+  }
+  sim::SimRobot robot_;
+  sim::Wander wander_;
+  memory::ClipBuffer buffer_{10};
+};
+
+/// `count` clips of a drive, one every `every` ticks.
 std::vector<memory::Clip> collect_clips(const sim::World& world, std::uint64_t seed, int count, int every, int size) {
-  sim::SimConfig config;
-  config.seed = seed;
-  config.camera.width = config.camera.height = size;
-  sim::SimRobot robot(world, config);
-  sim::Wander wander(seed);
-  memory::ClipBuffer buffer(10);
+  DriveClips drive(world, seed, size);
   std::vector<memory::Clip> clips;
   for (int tick = 0; int(clips.size()) < count; ++tick) {
-    const robot::Observation obs = robot.observe();
-    buffer.push(memory::to_grey(obs.image));
-    if (buffer.full() && tick % every == 0) clips.push_back(buffer.clip());
-    robot.command(wander.next(obs, robot.limits()));
-    robot.advance(0.1);
+    auto clip = drive.tick();
+    if (clip && tick % every == 0) clips.push_back(std::move(*clip));
   }
   return clips;
 }
@@ -120,24 +137,16 @@ int main(int argc, char** argv) {
       return sum / n;
     };
 
-    sim::SimConfig sim_config;
-    sim_config.seed = seed;
-    sim_config.camera.width = sim_config.camera.height = size;
-    sim::SimRobot robot(world, sim_config);
-    sim::Wander wander(seed);
-    memory::ClipBuffer buffer(10);
+    DriveClips drive(world, seed, size);
     const auto start = std::chrono::steady_clock::now();
     int step = 0;
     double loss = 0.0, score = held_out_ssim();
     std::printf("vemx-train: %s on %s, held-out SSIM %.4f before training, until %.3f or %d steps\n", model.c_str(), world.name.c_str(),
                 score, until_ssim, max_steps);
     while (step < max_steps && score < until_ssim) {
-      const robot::Observation obs = robot.observe();
-      buffer.push(memory::to_grey(obs.image));
-      robot.command(wander.next(obs, robot.limits()));
-      robot.advance(0.1);
-      if (!buffer.full()) continue;
-      const memory::Clip clip = buffer.clip();
+      const std::optional<memory::Clip> next = drive.tick();
+      if (!next) continue;
+      const memory::Clip& clip = *next;
       loss = lstm ? lstm->train_step(clip) : vae->train_step(clip.back());
       ++step;
       if (step % eval_every == 0 || step == max_steps) {

@@ -143,7 +143,6 @@ void ExplorationController::replan(const robot::Observation& obs, ExplorationSte
   const double now = obs.stamp_s;
   last_replan_s_ = now;
   replan_now_ = false;
-  ++replans_;
   step.replanned = true;
   blacklist_.expire(now);
   grid_ = map_.project();

@@ -88,7 +88,6 @@ OccupancyMap::~OccupancyMap() = default;
 OccupancyMap::OccupancyMap(OccupancyMap&&) noexcept = default;
 OccupancyMap& OccupancyMap::operator=(OccupancyMap&&) noexcept = default;
 const MapConfig& OccupancyMap::config() const { return impl_->config; }
-std::size_t OccupancyMap::leaf_count() const { return impl_->tree.getNumLeafNodes(); }
 
 void OccupancyMap::insert(const robot::LaserScan& scan, const robot::Pose2& pose) {
   Impl& m = *impl_;

@@ -429,11 +429,6 @@ std::optional<AnomalyKind> anomaly_kind_from_string(std::string_view name) {
   return std::nullopt;
 }
 
-bool is_dynamic(AnomalyKind kind) {
-  return kind == AnomalyKind::dynamic_people || kind == AnomalyKind::dynamic_objects ||
-         kind == AnomalyKind::multi_dynamic || kind == AnomalyKind::noisy_tv;
-}
-
 std::string_view to_string(TextureKind kind) {
   for (const auto& entry : kTextureNames)
     if (entry.kind == kind) return entry.name;

@@ -86,7 +86,6 @@ class VaeBaseline {
   GreyImage reconstruct(const GreyImage& frame);
   /// One Adam step; returns the loss (mse_weight * MSE + KL) before the step.
   double train_step(const GreyImage& frame);
-  void copy_weights_from(const VaeBaseline& other);
   std::size_t parameter_count() const;
   double forward_gflop() const;
   std::vector<char> save_weights() const;

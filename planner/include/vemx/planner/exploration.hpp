@@ -70,8 +70,6 @@ class ExplorationController {
   const std::vector<Frontier>& frontiers() const { return frontiers_; }
   std::optional<Point2> goal() const { return goal_; }
   const Path& path() const { return follower_.path(); }
-  std::size_t blacklisted() const { return blacklist_.size(); }
-  int replans() const { return replans_; }
   const ExplorationConfig& config() const { return config_; }
 
  private:
@@ -101,7 +99,6 @@ class ExplorationController {
   double last_map_update_s_ = -1e9;
   double last_stamp_s_ = 0.0;
   bool replan_now_ = true;
-  int replans_ = 0;
 
   // Progress towards the goal (explore_lite's progress_timeout).
   double best_goal_distance_m_ = 0.0;

@@ -34,7 +34,6 @@ class OccupancyMap {
   /// The 2D grid: a column is occupied if any voxel of the height band is, free if any is known free.
   OccupancyGrid project() const;
   const MapConfig& config() const;
-  std::size_t leaf_count() const;
 
  private:
   struct Impl;

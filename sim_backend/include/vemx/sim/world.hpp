@@ -23,8 +23,6 @@ enum class AnomalyKind { none, vegetation, static_objects, dynamic_people, dynam
 
 std::string_view to_string(AnomalyKind kind);
 std::optional<AnomalyKind> anomaly_kind_from_string(std::string_view name);
-/// Dynamic kinds change over time with the camera still; the others change only with the viewpoint.
-bool is_dynamic(AnomalyKind kind);
 
 /// Procedural textures; `noise` is re-drawn every frame (the noisy TV).
 enum class TextureKind { plain, leaves, bark, checker, stripes, dots, noise };
