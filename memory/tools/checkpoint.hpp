@@ -18,7 +18,8 @@ struct CheckpointError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-inline ConvLstmAutoencoder load_convlstm_checkpoint(const std::filesystem::path& file) {
+/// `learning_rate` > 0 overrides the manifest's (it only matters for training on).
+inline ConvLstmAutoencoder load_convlstm_checkpoint(const std::filesystem::path& file, double learning_rate = 0.0) {
   std::ifstream weights_in(file, std::ios::binary), manifest_in(file.string() + ".json");
   if (!weights_in) throw CheckpointError("checkpoint '" + file.string() + "': cannot be read");
   if (!manifest_in) throw CheckpointError("checkpoint '" + file.string() + "': its manifest " + file.string() + ".json is missing");
@@ -41,6 +42,7 @@ inline ConvLstmAutoencoder load_convlstm_checkpoint(const std::filesystem::path&
   config.encoder_channels = h.value("encoder_channels", config.encoder_channels);
   config.lstm_channels = h.value("lstm_channels", config.lstm_channels);
   config.bottleneck_channels = h.value("bottleneck_channels", config.bottleneck_channels);
+  config.learning_rate = learning_rate > 0 ? learning_rate : h.value("learning_rate", config.learning_rate);
   ConvLstmAutoencoder model(config);
   try {
     model.load_weights(weights);

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <iostream>
 
+#include "checkpoint.hpp"
 #include "vemx/memory/clip_buffer.hpp"
 #include "vemx/memory/episodic_memory.hpp"
 #include "vemx/model_store/sha256.hpp"
@@ -79,7 +80,7 @@ void write_atomically(const fs::path& path, const std::string& bytes) {
 int main(int argc, char** argv) {
   spdlog::set_level(spdlog::level::warn);
   CLI::App app{"vemx-train: train the episodic memory on clips of a simulated drive and save a checkpoint"};
-  std::string world_name = "eight_rooms_empty", model = "convlstm", out, store_dir, tag;
+  std::string world_name = "eight_rooms_empty", model = "convlstm", out, store_dir, tag, init;
   double until_ssim = 0.95, learning_rate = 0.0;
   int max_steps = 20000, eval_every = 200, held_out = 40, size = 64;
   std::uint64_t seed = 0;
@@ -94,6 +95,7 @@ int main(int argc, char** argv) {
   app.add_option("--eval-every", eval_every, "steps between held-out evaluations")->check(CLI::Range(1, 1000000));
   app.add_option("--held-out", held_out, "held-out clips")->check(CLI::Range(1, 10000));
   app.add_flag("--no-layer-norm", no_layer_norm, "ConvLSTM without its LayerNorms");
+  app.add_option("--init", init, "continue from this convlstm checkpoint (its architecture; recorded as the parent)");
   app.add_option("--out", out, "checkpoint file to write (the manifest goes beside it as .json)")->required();
   app.add_option("--store", store_dir, "also put the checkpoint into this model store");
   app.add_option("--tag", tag, "tag it there (e.g. baseline-convlstm)");
@@ -121,7 +123,23 @@ int main(int argc, char** argv) {
     if (learning_rate > 0) vae_config.learning_rate = learning_rate;
     std::optional<memory::ConvLstmAutoencoder> lstm;
     std::optional<memory::VaeBaseline> vae;
-    if (model == "convlstm") lstm.emplace(lstm_config, seed); else vae.emplace(vae_config, seed);
+    std::string parent;
+    if (!init.empty()) {
+      if (model != "convlstm") throw UsageError("--init: only for --model convlstm");
+      try {
+        lstm.emplace(memory::tools::load_convlstm_checkpoint(init, learning_rate));
+      } catch (const memory::tools::CheckpointError& e) {
+        throw UsageError(e.what());
+      }
+      std::ifstream manifest_in(init + ".json");
+      parent = model_store::manifest_from_json(nlohmann::json::parse(manifest_in)).id;
+      lstm_config = lstm->config();
+      if (lstm_config.size != size) throw UsageError("--size: the --init checkpoint takes " + std::to_string(lstm_config.size));
+    } else if (model == "convlstm") {
+      lstm.emplace(lstm_config, seed);
+    } else {
+      vae.emplace(vae_config, seed);
+    }
 
     auto held_out_ssim = [&] {
       double sum = 0.0;
@@ -165,6 +183,7 @@ int main(int argc, char** argv) {
     manifest.input_size = size;
     manifest.training_world = world.name;
     manifest.steps = step;
+    manifest.parent = parent;
     manifest.final_ssim = score;
     manifest.created_utc = model_store::utc_now();
     manifest.command = command;
