@@ -13,11 +13,15 @@
 #include <random>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
+#include <map>
 #include <fstream>
 
 #include "checkpoint.hpp"
+#include "vemx/memory/clip_buffer.hpp"
 #include "vemx/memory/episodic_memory.hpp"
+#include "vemx/sim/sim_robot.hpp"
 
 using namespace vemx;
 
@@ -140,6 +144,71 @@ int cmd_eval(const std::string& checkpoint, const std::string& video, const std:
   return 0;
 }
 
+/// Clips seen from inside each room: the robot stands just past the doorway and sweeps its view across the
+/// room; every `every` ticks after the first ten frames one clip is scored. Per room and per anomaly kind:
+/// mean and standard deviation of the clip SSIM.
+int cmd_rooms(const std::string& checkpoint, const std::string& world_name, int clips_per_room, bool json_only) {
+  memory::ConvLstmAutoencoder model = [&] {
+    try {
+      return memory::tools::load_convlstm_checkpoint(checkpoint);
+    } catch (const memory::tools::CheckpointError& e) {
+      throw UsageError(e.what());
+    }
+  }();
+  const sim::World world = sim::load_world(world_name);
+  struct Stats {
+    std::vector<double> values;
+    double mean() const {
+      double s = 0;
+      for (double v : values) s += v;
+      return values.empty() ? 0.0 : s / double(values.size());
+    }
+    double stddev() const {
+      double m = mean(), s = 0;
+      for (double v : values) s += (v - m) * (v - m);
+      return values.size() < 2 ? 0.0 : std::sqrt(s / double(values.size() - 1));
+    }
+  };
+  std::map<std::string, Stats> by_kind;
+  nlohmann::json rooms = nlohmann::json::array();
+  const int every = 5;
+  for (const sim::Room& room : world.rooms) {
+    // Just past the doorway, facing into the room.
+    const sim::Vec2 mid{(room.doorway_from.x + room.doorway_to.x) / 2, (room.doorway_from.y + room.doorway_to.y) / 2};
+    const double along = std::atan2(room.doorway_to.y - room.doorway_from.y, room.doorway_to.x - room.doorway_from.x);
+    double inward = along + M_PI / 2;
+    if (!room.contains({mid.x + 0.6 * std::cos(inward), mid.y + 0.6 * std::sin(inward)})) inward += M_PI;
+    sim::SimConfig config;
+    config.camera.width = config.camera.height = model.config().size;
+    config.start_pose = robot::Pose2{mid.x + 0.6 * std::cos(inward), mid.y + 0.6 * std::sin(inward), robot::normalize_angle(inward)};
+    sim::SimRobot robot(world, config);
+    memory::ClipBuffer buffer(std::size_t(model.config().frames));
+    Stats stats;
+    for (int tick = 0; int(stats.values.size()) < clips_per_room; ++tick) {
+      const robot::Observation obs = robot.observe();
+      buffer.push(memory::to_grey(obs.image));
+      if (buffer.full() && tick % every == 0) {
+        const memory::Clip clip = buffer.clip();
+        stats.values.push_back(memory::score_reconstruction(clip, model.reconstruct(clip), {}).ssim);
+      }
+      // Sweep about +-0.5 rad around the inward heading.
+      robot.command({0.0, 0.3 * (std::sin(tick * 0.05) >= 0 ? 1.0 : -1.0)});
+      robot.advance(0.1);
+    }
+    const std::string kind(sim::to_string(room.kind));
+    by_kind[kind].values.insert(by_kind[kind].values.end(), stats.values.begin(), stats.values.end());
+    rooms.push_back({{"id", room.id}, {"kind", kind}, {"mean", stats.mean()}, {"std", stats.stddev()}, {"clips", stats.values.size()}});
+  }
+  nlohmann::json kinds = nlohmann::json::object();
+  for (const auto& [kind, stats] : by_kind) kinds[kind] = {{"mean", stats.mean()}, {"std", stats.stddev()}, {"clips", stats.values.size()}};
+  if (!json_only) {
+    std::printf("SSIM per anomaly kind (%s, %s, %d clips per room)\n", world.name.c_str(), checkpoint.c_str(), clips_per_room);
+    for (const auto& [kind, stats] : by_kind) std::printf("  %-16s %.4f +- %.4f (%zu clips)\n", kind.c_str(), stats.mean(), stats.stddev(), stats.values.size());
+  }
+  std::cout << nlohmann::json{{"world", world.name}, {"kinds", kinds}, {"rooms", rooms}}.dump() << std::endl;
+  return 0;
+}
+
 template <typename F>
 double rate_hz(int count, F&& body) {
   const auto start = std::chrono::steady_clock::now();
@@ -225,17 +294,28 @@ int main(int argc, char** argv) {
   eval->add_option("--frames", folder, "folder of .png/.jpg frames, in name order");
   eval->add_option("--csv", csv, "CSV to write: window, first_frame, last_frame, ssim")->required();
   eval->add_option("--plot", plot, "PNG chart of the SSIM over the windows");
+  std::string world = "eight_rooms";
+  int clips = 20;
+  auto* rooms = app.add_subcommand("rooms", "SSIM of clips seen from inside each room, per anomaly kind");
+  rooms->add_option("--model", checkpoint, "convlstm checkpoint file (its manifest beside it)")->required();
+  rooms->add_option("--world", world, "shipped world or world file (default eight_rooms)");
+  rooms->add_option("--clips", clips, "clips per room (default 20)")->check(CLI::Range(1, 10000));
+  rooms->add_flag("--json", json_only, "print only the JSON object");
   try {
     app.parse(argc, argv);
     if (ssim->parsed()) return cmd_ssim(a, b, mode);
     if (bench->parsed()) return cmd_bench(json_only, !no_layer_norm);
     if (eval->parsed()) return cmd_eval(checkpoint, video, folder, csv, plot);
+    if (rooms->parsed()) return cmd_rooms(checkpoint, world, clips, json_only);
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
     std::cerr << "vemx-memory: " << e.what() << "\nRun with --help for usage.\n";
     return kExitUsage;
   } catch (const UsageError& e) {
+    std::cerr << "vemx-memory: " << e.what() << "\n";
+    return kExitUsage;
+  } catch (const sim::WorldError& e) {
     std::cerr << "vemx-memory: " << e.what() << "\n";
     return kExitUsage;
   } catch (const std::exception& e) {

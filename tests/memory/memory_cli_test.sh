@@ -28,6 +28,8 @@ expect eval 0 "3 windows of 12 frames" -- "$memory" eval --model "$work/c.pt" --
 [ "$(wc -l <"$work/out.csv")" -eq 4 ] && head -1 "$work/out.csv" | grep -q "window,first_frame,last_frame,ssim" && echo "ok   csv" || fail "csv"
 head -c 8 "$work/plot.png" | od -An -tx1 | tr -d ' \n' | grep -q '^89504e470d0a1a0a$' && echo "ok   plot" || fail "plot"
 
+expect rooms 0 '"kinds":{"dynamic_objects"' -- "$memory" rooms --model "$work/c.pt" --clips 2 --json
+expect rooms-bad-world 2 "no shipped world" -- "$memory" rooms --model "$work/c.pt" --world atlantis
 expect eval-few-frames 2 "5 frames, a clip needs 10" -- "$memory" eval --model "$work/c.pt" --frames "$work/few" --csv "$work/x.csv"
 expect eval-no-video 2 "cannot open" -- "$memory" eval --model "$work/c.pt" --video "$work/none.mp4" --csv "$work/x.csv"
 expect eval-both-inputs 2 "exactly one of --video and --frames" -- "$memory" eval --model "$work/c.pt" --video a.mp4 --frames "$work/frames" --csv "$work/x.csv"
