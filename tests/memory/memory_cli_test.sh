@@ -5,6 +5,7 @@ set -u
 train="$1"
 memory="$2"
 sim="$3"
+shipped="$4"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 . "$(dirname "$0")/../support/expect.sh"
@@ -30,6 +31,16 @@ head -c 8 "$work/plot.png" | od -An -tx1 | tr -d ' \n' | grep -q '^89504e470d0a1
 
 expect rooms 0 '"kinds":{"dynamic_objects"' -- "$memory" rooms --model "$work/c.pt" --clips 2 --json
 expect rooms-bad-world 2 "no shipped world" -- "$memory" rooms --model "$work/c.pt" --world atlantis
+# The shipped baseline: plain rooms look familiar, the anomaly rooms less so.
+"$memory" rooms --model "$shipped" --clips 5 --json >"$work/rooms.json" 2>&1 || fail "rooms with the shipped checkpoint"
+/usr/bin/python3 - "$work/rooms.json" <<'PY' && echo "ok   shipped baseline: plain rooms above every anomaly kind" || fail "shipped baseline per-kind SSIM"
+import json, sys
+kinds = json.loads(open(sys.argv[1]).read().strip().splitlines()[-1])["kinds"]
+plain = kinds["none"]["mean"]
+print({k: round(v["mean"], 3) for k, v in kinds.items()})
+assert plain > 0.95, plain
+assert all(v["mean"] < plain for k, v in kinds.items() if k != "none"), kinds
+PY
 expect eval-few-frames 2 "5 frames, a clip needs 10" -- "$memory" eval --model "$work/c.pt" --frames "$work/few" --csv "$work/x.csv"
 expect eval-no-video 2 "cannot open" -- "$memory" eval --model "$work/c.pt" --video "$work/none.mp4" --csv "$work/x.csv"
 expect eval-both-inputs 2 "exactly one of --video and --frames" -- "$memory" eval --model "$work/c.pt" --video a.mp4 --frames "$work/frames" --csv "$work/x.csv"
