@@ -102,8 +102,11 @@ ChannelNormImpl::ChannelNormImpl(int channels) {
 }
 
 torch::Tensor ChannelNormImpl::forward(const torch::Tensor& x) {
-  const auto [var, mean] = torch::var_mean(x, 1, /*unbiased=*/false, /*keepdim=*/true);
-  return (x - mean) * torch::rsqrt(var + 1e-3) * weight + bias;  // Keras' epsilon
+  // One fused layer_norm over the channels of an NHWC view (contiguous when x is channels-last, as the
+  // network keeps it), instead of separate reductions across the strided channel dimension.
+  const auto channels = x.size(1);
+  const auto y = torch::layer_norm(x.permute({0, 2, 3, 1}), {channels}, weight.view({channels}), bias.view({channels}), 1e-3);
+  return y.permute({0, 3, 1, 2});  // Keras' epsilon, 1e-3
 }
 
 }  // namespace detail
