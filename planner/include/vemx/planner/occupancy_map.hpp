@@ -28,10 +28,12 @@ class OccupancyMap {
   OccupancyMap(OccupancyMap&&) noexcept;
   OccupancyMap& operator=(OccupancyMap&&) noexcept;
 
-  /// Inserts one scan taken at `pose`. Returns clear free space along every beam; a beam without a return
-  /// (+inf) clears up to the maximum range and marks nothing occupied; -inf and NaN beams are skipped.
+  /// Inserts one scan taken at `pose`: every beam clears free space up to where it ends and a return marks
+  /// the cell it hit occupied; a beam without a return (+inf) clears up to the maximum range and marks
+  /// nothing; -inf, NaN and beams shorter than range_min are skipped.
   void insert(const robot::LaserScan& scan, const robot::Pose2& pose);
-  /// The 2D grid: a column is occupied if any voxel of the height band is, free if any is known free.
+  /// The 2D grid (kept up to date by every insert): a column is occupied if any voxel of the height band is,
+  /// free if any is known free.
   OccupancyGrid project() const;
   const MapConfig& config() const;
 
