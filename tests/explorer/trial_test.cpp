@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include "../support/test_worlds.hpp"
 #include "vemx/sim/sim_robot.hpp"
 
 using namespace vemx;
@@ -47,6 +48,15 @@ explorer::TrialReport run(std::uint64_t seed, double minutes, Recorder* recorder
   return trial.run();
 }
 
+/// A trial without rooms or camera in a small world, from a seed-0 start in its spawn region.
+explorer::TrialReport run_blind(const sim::World& world, const explorer::TrialConfig& config) {
+  sim::SimConfig sim_config;
+  sim_config.camera.enabled = false;
+  sim::SimRobot robot(world, sim_config);
+  explorer::Trial trial(config, robot, {});
+  return trial.run();
+}
+
 }  // namespace
 
 TEST(Trial, TwoMinutesInEightRoomsEntersARoom) {
@@ -81,37 +91,24 @@ TEST(Trial, SameSeedSameTrial) {
 
 TEST(Trial, ASmallClosedWorldIsExploredCompletely) {
   // The plain square room of the tests: nothing to explore once seen, so the trial ends early as explored.
-  const std::string yaml =
-      "name: box\nfloor_surface: floor\nsurfaces: [{name: wall, shade: 0.8}, {name: floor, shade: 0.5}]\n"
-      "walls:\n  - {from: [-2, -2], to: [2, -2]}\n  - {from: [2, -2], to: [2, 2]}\n  - {from: [2, 2], to: [-2, 2]}\n"
-      "  - {from: [-2, 2], to: [-2, -2]}\nrooms: []\nspawn: [[-1, -1], [1, -1], [1, 1], [-1, 1], [-1, -1]]\n";
-  const sim::World world = sim::parse_world(yaml, "box.yaml");
-  sim::SimConfig sim_config;
-  sim_config.camera.enabled = false;
-  sim::SimRobot robot(world, sim_config);
   explorer::TrialConfig config;
   config.duration_s = 300.0;
-  explorer::Trial trial(config, robot, {});
-  const explorer::TrialReport report = trial.run();
+  const explorer::TrialReport report = run_blind(sim::parse_world(test::square_room_yaml(), "square.yaml"), config);
   EXPECT_EQ(report.summary.end_reason, "explored");
   EXPECT_LT(report.summary.sim_time_s, 120.0);
   EXPECT_NEAR(report.summary.coverage_m2, 3.9 * 3.9, 1.0);
 }
 
 TEST(Trial, ReturnsToTheStartWhenAsked) {
+  // A 6 x 4 m box, the robot starting at its left end: it must drive right to see the far end, then back.
   const std::string yaml =
       "name: box\nfloor_surface: floor\nsurfaces: [{name: wall, shade: 0.8}, {name: floor, shade: 0.5}]\n"
       "walls:\n  - {from: [-3, -2], to: [3, -2]}\n  - {from: [3, -2], to: [3, 2]}\n  - {from: [3, 2], to: [-3, 2]}\n"
       "  - {from: [-3, 2], to: [-3, -2]}\nrooms: []\nspawn: [[-2.5, -1], [-1.5, -1], [-1.5, 1], [-2.5, 1], [-2.5, -1]]\n";
-  const sim::World world = sim::parse_world(yaml, "box.yaml");
-  sim::SimConfig sim_config;
-  sim_config.camera.enabled = false;
-  sim::SimRobot robot(world, sim_config);
   explorer::TrialConfig config;
   config.duration_s = 600.0;
   config.exploration.return_to_start = true;
-  explorer::Trial trial(config, robot, {});
-  const explorer::TrialReport report = trial.run();
+  const explorer::TrialReport report = run_blind(sim::parse_world(yaml, "box.yaml"), config);
   EXPECT_EQ(report.summary.end_reason, "explored");
   const robot::Pose2 start = report.summary.start_pose, end = report.path.back();
   EXPECT_LT(std::hypot(end.x_m - start.x_m, end.y_m - start.y_m), 0.2);
