@@ -40,4 +40,4 @@ target_link_libraries(vemx_store_tests PRIVATE vemx_store GTest::gtest_main)
 gtest_discover_tests(vemx_store_tests)
 add_test(NAME vemx_memory_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/memory/memory_cli_test.sh $<TARGET_FILE:vemx-train> $<TARGET_FILE:vemx-memory> $<TARGET_FILE:vemx-sim>
-          ${PROJECT_SOURCE_DIR}/model_store/defaults/baseline-convlstm.pt)
+          ${PROJECT_SOURCE_DIR}/model_store/defaults/baseline-convlstm.pt ${PROJECT_SOURCE_DIR}/model_store/defaults/baseline-vae.pt)

@@ -1,6 +1,7 @@
 #include "vemx/memory/episodic_memory.hpp"
 
 #include <stdexcept>
+#include <string>
 
 namespace vemx::memory {
 
@@ -15,27 +16,125 @@ ClipScore score_reconstruction(const Clip& clip, Clip reconstruction, const Ssim
 }
 
 EpisodicMemory::EpisodicMemory(EpisodicMemoryConfig config, std::uint64_t seed)
-    : config_(config), inference_(config.model, seed), learner_(config.model, seed) {
+    : config_(config),
+      inference_(std::make_unique<ConvLstmAutoencoder>(config.model, seed)),
+      learner_(std::make_unique<ConvLstmAutoencoder>(config.model, seed)) {
   if (config.copy_every_frames < 1) throw std::invalid_argument("copy_every_frames: must be at least 1");
-  inference_.copy_weights_from(learner_);
+  if (config.learner_queue < 1) throw std::invalid_argument("learner_queue: must be at least 1");
+  inference_->copy_weights_from(*learner_);
+  if (config.learning && config.learner_thread == LearnerThread::own) {
+    spare_ = std::make_unique<ConvLstmAutoencoder>(config.model, seed);
+    learner_thread_ = std::thread([this] { learner_loop(); });
+  }
+}
+
+EpisodicMemory::~EpisodicMemory() {
+  if (!learner_thread_.joinable()) return;
+  {
+    std::lock_guard lock(mutex_);
+    stopping_ = true;
+  }
+  wake_.notify_all();
+  learner_thread_.join();
 }
 
 void EpisodicMemory::load_weights(const std::vector<char>& archive) {
-  learner_.load_weights(archive);  // validates first; on refusal neither twin has changed
-  inference_.copy_weights_from(learner_);
+  std::unique_lock lock(mutex_);
+  queue_.clear();
+  wake_.wait(lock, [&] { return !learner_busy_; });
+  learner_->load_weights(archive);  // validates first; on refusal neither twin has changed
+  inference_->copy_weights_from(*learner_);
+  spare_published_ = false;
   frames_since_copy_ = 0;
 }
 
-ClipScore EpisodicMemory::score(const Clip& clip) { return score_reconstruction(clip, inference_.reconstruct(clip), config_.ssim); }
+ClipScore EpisodicMemory::score(const Clip& clip) {
+  {
+    std::lock_guard lock(mutex_);
+    if (spare_published_) {
+      std::swap(inference_, spare_);  // the old inference model becomes the learner's next spare
+      spare_published_ = false;
+    }
+  }
+  return score_reconstruction(clip, inference_->reconstruct(clip), config_.ssim);
+}
 
 double EpisodicMemory::learn(const Clip& clip) {
   if (!config_.learning) throw std::logic_error("learn: this memory was configured without learning");
-  const double loss = learner_.train_step(clip);
-  if (++frames_since_copy_ >= config_.copy_every_frames) {
-    inference_.copy_weights_from(learner_);
-    frames_since_copy_ = 0;
+  if (config_.learner_thread != LearnerThread::caller) throw std::logic_error("learn: the learner has its own thread; use learn_async");
+  learn_one(clip);
+  std::lock_guard lock(mutex_);
+  return stats_.last_loss;
+}
+
+void EpisodicMemory::learn_async(Clip clip) {
+  if (!config_.learning) throw std::logic_error("learn_async: this memory was configured without learning");
+  if (config_.learner_thread != LearnerThread::own) throw std::logic_error("learn_async: the learner runs in the caller's thread; use learn");
+  // Refuse a bad clip here, where the caller can see the error, not later in the learner's thread.
+  const int n = config_.model.frames, size = config_.model.size;
+  if (int(clip.size()) != n) throw std::invalid_argument("clip: " + std::to_string(clip.size()) + " frames, the model takes " + std::to_string(n));
+  for (const GreyImage& frame : clip)
+    if (frame.width != size || frame.height != size)
+      throw std::invalid_argument("clip: a " + std::to_string(frame.width) + "x" + std::to_string(frame.height) + " frame, the model takes " +
+                                  std::to_string(size) + "x" + std::to_string(size));
+  {
+    std::lock_guard lock(mutex_);
+    if (int(queue_.size()) >= config_.learner_queue) {
+      queue_.pop_front();
+      ++stats_.dropped_clips;
+    }
+    queue_.push_back(std::move(clip));
   }
-  return loss;
+  wake_.notify_all();
+}
+
+void EpisodicMemory::wait_for_learner() {
+  std::unique_lock lock(mutex_);
+  wake_.wait(lock, [&] { return queue_.empty() && !learner_busy_; });
+}
+
+LearnerStats EpisodicMemory::learner_stats() const {
+  std::lock_guard lock(mutex_);
+  return stats_;
+}
+
+int EpisodicMemory::frames_since_copy() const {
+  std::lock_guard lock(mutex_);
+  return frames_since_copy_;
+}
+
+void EpisodicMemory::learn_one(const Clip& clip) {
+  const double loss = learner_->train_step(clip);
+  const bool own_thread = config_.learner_thread == LearnerThread::own;
+  {
+    std::lock_guard lock(mutex_);
+    ++stats_.steps;
+    stats_.last_loss = loss;
+    if (++frames_since_copy_ < config_.copy_every_frames) return;
+    if (own_thread) spare_published_ = false;  // take the spare back before writing into it
+  }
+  ConvLstmAutoencoder& target = own_thread ? *spare_ : *inference_;
+  target.copy_weights_from(*learner_);
+  std::lock_guard lock(mutex_);
+  if (own_thread) spare_published_ = true;
+  frames_since_copy_ = 0;
+  ++stats_.copies;
+}
+
+void EpisodicMemory::learner_loop() {
+  std::unique_lock lock(mutex_);
+  for (;;) {
+    wake_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+    if (stopping_) return;
+    const Clip clip = std::move(queue_.front());
+    queue_.pop_front();
+    learner_busy_ = true;
+    lock.unlock();
+    learn_one(clip);  // the clip was validated by learn_async
+    lock.lock();
+    learner_busy_ = false;
+    wake_.notify_all();
+  }
 }
 
 }  // namespace vemx::memory

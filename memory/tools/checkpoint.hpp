@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "vemx/memory/checkpoint.hpp"
 #include "vemx/memory/models.hpp"
 #include "vemx/model_store/sha256.hpp"
 #include "vemx/model_store/store.hpp"
@@ -18,38 +19,53 @@ struct CheckpointError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// `learning_rate` > 0 overrides the manifest's (it only matters for training on).
-inline ConvLstmAutoencoder load_convlstm_checkpoint(const std::filesystem::path& file, double learning_rate = 0.0) {
+struct CheckpointFile {
+  model_store::Manifest manifest;
+  std::vector<char> weights;
+};
+
+/// Reads FILE and FILE.json and checks the architecture and the sha256.
+inline CheckpointFile read_checkpoint(const std::filesystem::path& file, const std::string& architecture) {
   std::ifstream weights_in(file, std::ios::binary), manifest_in(file.string() + ".json");
   if (!weights_in) throw CheckpointError("checkpoint '" + file.string() + "': cannot be read");
   if (!manifest_in) throw CheckpointError("checkpoint '" + file.string() + "': its manifest " + file.string() + ".json is missing");
-  const std::vector<char> weights{std::istreambuf_iterator<char>(weights_in), std::istreambuf_iterator<char>()};
-  model_store::Manifest manifest;
+  CheckpointFile checkpoint{{}, {std::istreambuf_iterator<char>(weights_in), std::istreambuf_iterator<char>()}};
   try {
-    manifest = model_store::manifest_from_json(nlohmann::json::parse(manifest_in));
+    checkpoint.manifest = model_store::manifest_from_json(nlohmann::json::parse(manifest_in));
   } catch (const std::exception& e) {
     throw CheckpointError("checkpoint '" + file.string() + "': " + e.what());
   }
-  if (manifest.architecture != "convlstm")
-    throw CheckpointError("checkpoint '" + file.string() + "': a " + manifest.architecture + " model, not a convlstm");
-  if (model_store::sha256_hex(weights.data(), weights.size()) != manifest.id)
+  if (checkpoint.manifest.architecture != architecture)
+    throw CheckpointError("checkpoint '" + file.string() + "': a " + checkpoint.manifest.architecture + " model, not a " + architecture);
+  if (model_store::sha256_hex(checkpoint.weights.data(), checkpoint.weights.size()) != checkpoint.manifest.id)
     throw CheckpointError("checkpoint '" + file.string() + "': its sha256 does not match the manifest (corrupt or truncated)");
-  ConvLstmConfig config;
-  const auto& h = manifest.hyperparameters;
-  config.frames = h.value("frames", config.frames);
-  config.size = h.value("size", config.size);
-  config.layer_norm = h.value("layer_norm", config.layer_norm);
-  config.encoder_channels = h.value("encoder_channels", config.encoder_channels);
-  config.lstm_channels = h.value("lstm_channels", config.lstm_channels);
-  config.bottleneck_channels = h.value("bottleneck_channels", config.bottleneck_channels);
-  config.learning_rate = learning_rate > 0 ? learning_rate : h.value("learning_rate", config.learning_rate);
-  ConvLstmAutoencoder model(config);
+  return checkpoint;
+}
+
+/// The model of a checkpoint: `Config` from its hyperparameters (`adjust` may change it), then the weights.
+template <typename Model, typename Config, typename Adjust>
+Model load_model(const std::filesystem::path& file, const char* architecture, Config (*config_from_json)(const nlohmann::json&), Adjust adjust) {
+  const CheckpointFile checkpoint = read_checkpoint(file, architecture);
   try {
-    model.load_weights(weights);
+    Config config = config_from_json(checkpoint.manifest.hyperparameters);
+    adjust(config);
+    Model model(config);
+    model.load_weights(checkpoint.weights);
+    return model;
   } catch (const std::invalid_argument& e) {
     throw CheckpointError("checkpoint '" + file.string() + "': " + e.what());
   }
-  return model;
+}
+
+/// `learning_rate` > 0 overrides the manifest's (it only matters for training on).
+inline ConvLstmAutoencoder load_convlstm_checkpoint(const std::filesystem::path& file, double learning_rate = 0.0) {
+  return load_model<ConvLstmAutoencoder>(file, "convlstm", &convlstm_config_from_json, [&](ConvLstmConfig& c) {
+    if (learning_rate > 0) c.learning_rate = learning_rate;
+  });
+}
+
+inline VaeBaseline load_vae_checkpoint(const std::filesystem::path& file) {
+  return load_model<VaeBaseline>(file, "vae", &vae_config_from_json, [](VaeConfig&) {});
 }
 
 }  // namespace vemx::memory::tools

@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <map>
 #include <fstream>
+#include <functional>
 
 #include "checkpoint.hpp"
 #include "vemx/memory/clip_buffer.hpp"
@@ -148,13 +149,25 @@ int cmd_eval(const std::string& checkpoint, const std::string& video, const std:
 /// room; every `every` ticks after the first ten frames one clip is scored. Per room and per anomaly kind:
 /// mean and standard deviation of the clip SSIM.
 int cmd_rooms(const std::string& checkpoint, const std::string& world_name, int clips_per_room, bool json_only) {
-  memory::ConvLstmAutoencoder model = [&] {
-    try {
-      return memory::tools::load_convlstm_checkpoint(checkpoint);
-    } catch (const memory::tools::CheckpointError& e) {
-      throw UsageError(e.what());
+  // The ConvLSTM scores the clip; the VAE, as in the paper's code, the newest frame of the same clip.
+  std::function<double(const memory::Clip&)> score;
+  int size = 0, frames = 10;
+  try {
+    std::ifstream manifest(checkpoint + ".json");
+    const std::string architecture = manifest ? nlohmann::json::parse(manifest, nullptr, false).value("architecture", "") : "";
+    if (architecture == "vae") {
+      auto vae = std::make_shared<memory::VaeBaseline>(memory::tools::load_vae_checkpoint(checkpoint));
+      size = vae->config().size;
+      score = [vae](const memory::Clip& clip) { return memory::ssim(clip.back(), vae->reconstruct(clip.back())); };
+    } else {
+      auto lstm = std::make_shared<memory::ConvLstmAutoencoder>(memory::tools::load_convlstm_checkpoint(checkpoint));
+      size = lstm->config().size;
+      frames = lstm->config().frames;
+      score = [lstm](const memory::Clip& clip) { return memory::score_reconstruction(clip, lstm->reconstruct(clip), {}).ssim; };
     }
-  }();
+  } catch (const memory::tools::CheckpointError& e) {
+    throw UsageError(e.what());
+  }
   const sim::World world = sim::load_world(world_name);
   struct Stats {
     std::vector<double> values;
@@ -179,17 +192,17 @@ int cmd_rooms(const std::string& checkpoint, const std::string& world_name, int 
     double inward = along + M_PI / 2;
     if (!room.contains({mid.x + 0.6 * std::cos(inward), mid.y + 0.6 * std::sin(inward)})) inward += M_PI;
     sim::SimConfig config;
-    config.camera.width = config.camera.height = model.config().size;
+    config.camera.width = config.camera.height = size;
     config.start_pose = robot::Pose2{mid.x + 0.6 * std::cos(inward), mid.y + 0.6 * std::sin(inward), robot::normalize_angle(inward)};
     sim::SimRobot robot(world, config);
-    memory::ClipBuffer buffer(std::size_t(model.config().frames));
+    memory::ClipBuffer buffer{std::size_t(frames)};
     Stats stats;
     for (int tick = 0; int(stats.values.size()) < clips_per_room; ++tick) {
       const robot::Observation obs = robot.observe();
       buffer.push(memory::to_grey(obs.image));
       if (buffer.full() && tick % every == 0) {
         const memory::Clip clip = buffer.clip();
-        stats.values.push_back(memory::score_reconstruction(clip, model.reconstruct(clip), {}).ssim);
+        stats.values.push_back(score(clip));
       }
       // Sweep about +-0.5 rad around the inward heading.
       robot.command({0.0, 0.3 * (std::sin(tick * 0.05) >= 0 ? 1.0 : -1.0)});
@@ -248,6 +261,18 @@ int cmd_bench(bool json_only, bool layer_norm) {
   const double vae_infer_hz = rate_hz(200, [&] { vae.reconstruct(one); });
   const double vae_train_hz = rate_hz(100, [&] { vae.train_step(one); });
 
+  // The real robot's arrangement: the inference twin scores every clip while the learner trains on its
+  // own thread (the second core) and publishes weights every 90 frames.
+  memory::EpisodicMemoryConfig twins_config;
+  twins_config.model = convlstm_config;
+  twins_config.learning = true;
+  twins_config.learner_thread = memory::LearnerThread::own;
+  memory::EpisodicMemory twins(twins_config);
+  const auto twins_start = std::chrono::steady_clock::now();
+  const double twins_infer_hz = rate_hz(400, [&] { twins.score(clip); twins.learn_async(clip); });
+  const memory::LearnerStats learnt = twins.learner_stats();
+  const double twins_learn_hz = double(learnt.steps) / std::chrono::duration<double>(std::chrono::steady_clock::now() - twins_start).count();
+
   const double gflop = convlstm.forward_gflop();
   nlohmann::json result = {
       {"input", "64x64 grey, batch 1, one thread"},
@@ -259,14 +284,17 @@ int cmd_bench(bool json_only, bool layer_norm) {
       {"convlstm_train_gflop_per_s", 3.0 * gflop * train_hz},  // forward plus a backward of about twice its cost
       {"convlstm_parameters", convlstm.parameter_count()},
       {"convlstm_layers", layers},
+      {"twins_infer_hz", twins_infer_hz},  // scoring (plus SSIM) beside a learner thread
+      {"twins_learn_hz", twins_learn_hz},
+      {"twins_copies", learnt.copies},
       {"vae_infer_hz", vae_infer_hz},
       {"vae_train_hz", vae_train_hz},
       {"vae_gflop_per_frame", vae.forward_gflop()},
       {"vae_parameters", vae.parameter_count()}};
   if (!json_only) {
     std::printf("vemx-memory bench (64x64, batch 1, one thread)\n  convlstm: %.1f Hz inference, %.1f Hz training, %.2f GFLOP per clip, "
-                "%.1f GFLOP/s in inference\n  vae: %.1f Hz inference, %.1f Hz training\n",
-                infer_hz, train_hz, gflop, gflop * infer_hz, vae_infer_hz, vae_train_hz);
+                "%.1f GFLOP/s in inference\n  twins: %.1f Hz scoring beside a learner thread at %.1f Hz\n  vae: %.1f Hz inference, %.1f Hz training\n",
+                infer_hz, train_hz, gflop, gflop * infer_hz, twins_infer_hz, twins_learn_hz, vae_infer_hz, vae_train_hz);
   }
   std::cout << result.dump() << std::endl;
   return 0;
@@ -297,7 +325,7 @@ int main(int argc, char** argv) {
   std::string world = "eight_rooms";
   int clips = 20;
   auto* rooms = app.add_subcommand("rooms", "SSIM of clips seen from inside each room, per anomaly kind");
-  rooms->add_option("--model", checkpoint, "convlstm checkpoint file (its manifest beside it)")->required();
+  rooms->add_option("--model", checkpoint, "convlstm or vae checkpoint file (its manifest beside it)")->required();
   rooms->add_option("--world", world, "shipped world or world file (default eight_rooms)");
   rooms->add_option("--clips", clips, "clips per room (default 20)")->check(CLI::Range(1, 10000));
   rooms->add_flag("--json", json_only, "print only the JSON object");

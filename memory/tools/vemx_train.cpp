@@ -187,15 +187,7 @@ int main(int argc, char** argv) {
     manifest.final_ssim = score;
     manifest.created_utc = model_store::utc_now();
     manifest.command = command;
-    if (lstm) {
-      manifest.hyperparameters = {{"frames", lstm_config.frames},         {"size", size},
-                                  {"layer_norm", lstm_config.layer_norm}, {"encoder_channels", lstm_config.encoder_channels},
-                                  {"lstm_channels", lstm_config.lstm_channels}, {"bottleneck_channels", lstm_config.bottleneck_channels},
-                                  {"learning_rate", lstm_config.learning_rate}};
-    } else {
-      manifest.hyperparameters = {{"size", size}, {"latent", vae_config.latent}, {"mse_weight", vae_config.mse_weight},
-                                  {"learning_rate", vae_config.learning_rate}};
-    }
+    manifest.hyperparameters = lstm ? memory::hyperparameters_json(lstm_config) : memory::hyperparameters_json(vae_config);
     const std::vector<char> weights = lstm ? lstm->save_weights() : vae->save_weights();
     manifest.id = model_store::sha256_hex(weights.data(), weights.size());
     if (!store_dir.empty()) {

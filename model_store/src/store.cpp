@@ -5,6 +5,7 @@
 #include <chrono>
 #include <ctime>
 #include <fstream>
+#include <mutex>
 #include <sstream>
 
 #include "vemx/model_store/sha256.hpp"
@@ -119,6 +120,9 @@ std::string utc_now() {
 struct ModelStore::Impl {
   fs::path dir;
   sqlite3* db = nullptr;
+  /// One connection and one set of files shared by the server's threads; recursive because the public
+  /// operations call resolve().
+  mutable std::recursive_mutex mutex;
   fs::path object(const std::string& id, const char* ext) const { return dir / "objects" / (id + ext); }
   void exec(const char* sql) {
     char* error = nullptr;
@@ -151,6 +155,7 @@ ModelStore::~ModelStore() { sqlite3_close(impl_->db); }
 const fs::path& ModelStore::directory() const { return impl_->dir; }
 
 std::string ModelStore::put(const std::vector<char>& weights, Manifest manifest) {
+  std::lock_guard lock(impl_->mutex);
   manifest.id = sha256_hex(weights.data(), weights.size());
   manifest_from_json(to_json(manifest));  // validates before anything is written
   const std::string& id = manifest.id;
@@ -167,6 +172,7 @@ std::string ModelStore::put(const std::vector<char>& weights, Manifest manifest)
 }
 
 std::string ModelStore::resolve(const std::string& reference) const {
+  std::lock_guard lock(impl_->mutex);
   {
     Statement tag(impl_->db, "SELECT id FROM tags WHERE tag = ?");
     tag.bind(1, reference);
@@ -184,6 +190,7 @@ std::string ModelStore::resolve(const std::string& reference) const {
 }
 
 Manifest ModelStore::manifest(const std::string& reference) const {
+  std::lock_guard lock(impl_->mutex);
   const std::string id = resolve(reference);
   Statement row(impl_->db, "SELECT manifest FROM models WHERE id = ?");
   row.bind(1, id);
@@ -196,6 +203,7 @@ Manifest ModelStore::manifest(const std::string& reference) const {
 }
 
 std::vector<char> ModelStore::weights(const std::string& reference) const {
+  std::lock_guard lock(impl_->mutex);
   const std::string id = resolve(reference);
   std::vector<char> bytes = read_file(impl_->object(id, ".pt"));
   const std::string digest = sha256_hex(bytes.data(), bytes.size());
@@ -204,6 +212,7 @@ std::vector<char> ModelStore::weights(const std::string& reference) const {
 }
 
 void ModelStore::tag(const std::string& reference, const std::string& tag) {
+  std::lock_guard lock(impl_->mutex);
   if (tag.empty() || tag.size() > 64 || tag.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789-_.") != std::string::npos)
     throw StoreError("tag '" + tag + "': use 1-64 characters of a-z, 0-9, '-', '_' and '.'");
   const std::string id = resolve(reference);
@@ -211,6 +220,7 @@ void ModelStore::tag(const std::string& reference, const std::string& tag) {
 }
 
 std::vector<Manifest> ModelStore::list() const {
+  std::lock_guard lock(impl_->mutex);
   std::vector<Manifest> out;
   Statement rows(impl_->db, "SELECT manifest FROM models ORDER BY created_utc, id");
   while (rows.step()) out.push_back(manifest_from_json(json::parse(rows.text(0))));
@@ -218,6 +228,7 @@ std::vector<Manifest> ModelStore::list() const {
 }
 
 std::vector<std::string> ModelStore::tags_of(const std::string& id) const {
+  std::lock_guard lock(impl_->mutex);
   std::vector<std::string> out;
   Statement rows(impl_->db, "SELECT tag FROM tags WHERE id = ? ORDER BY tag");
   rows.bind(1, id);

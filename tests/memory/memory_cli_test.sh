@@ -6,6 +6,7 @@ train="$1"
 memory="$2"
 sim="$3"
 shipped="$4"
+shipped_vae="$5"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 . "$(dirname "$0")/../support/expect.sh"
@@ -40,6 +41,14 @@ plain = kinds["none"]["mean"]
 print({k: round(v["mean"], 3) for k, v in kinds.items()})
 assert plain > 0.95, plain
 assert all(v["mean"] < plain for k, v in kinds.items() if k != "none"), kinds
+PY
+# The shipped VAE (one frame at a time) sees the static anomalies: leaves and objects score below plain rooms.
+"$memory" rooms --model "$shipped_vae" --clips 5 --json >"$work/rooms_vae.json" 2>&1 || fail "rooms with the shipped VAE"
+/usr/bin/python3 - "$work/rooms_vae.json" <<'PY' && echo "ok   shipped VAE: static anomalies below plain rooms" || fail "shipped VAE per-kind SSIM"
+import json, sys
+kinds = json.loads(open(sys.argv[1]).read().strip().splitlines()[-1])["kinds"]
+print({k: round(v["mean"], 3) for k, v in kinds.items()})
+assert kinds["vegetation"]["mean"] < kinds["none"]["mean"] and kinds["static_objects"]["mean"] < kinds["none"]["mean"], kinds
 PY
 expect eval-few-frames 2 "5 frames, a clip needs 10" -- "$memory" eval --model "$work/c.pt" --frames "$work/few" --csv "$work/x.csv"
 expect eval-no-video 2 "cannot open" -- "$memory" eval --model "$work/c.pt" --video "$work/none.mp4" --csv "$work/x.csv"

@@ -207,3 +207,54 @@ TEST(EpisodicMemory, RefusedWeightsChangeNeitherTwin) {
   memory.load_weights(trained.save_weights());
   EXPECT_EQ(memory.score(clip).reconstruction[3].pixels, trained.reconstruct(clip)[3].pixels);
 }
+
+TEST(EpisodicMemory, ALearnerThreadPublishesWeightsOnlyEveryNFrames) {
+  EpisodicMemoryConfig config;
+  config.learning = true;
+  config.copy_every_frames = 3;
+  config.learner_thread = LearnerThread::own;
+  EpisodicMemory memory(config, 4);
+  const Clip clip = moving_square(64, 10, 0);
+  const double before = memory.score(clip).ssim;
+  EXPECT_THROW(memory.learn(clip), std::logic_error) << "learning belongs to the learner's thread";
+  EXPECT_THROW(memory.learn_async(moving_square(32, 10, 0)), std::invalid_argument) << "refused before queueing";
+  EXPECT_THROW(memory.learn_async(moving_square(64, 9, 0)), std::invalid_argument);
+  memory.learn_async(clip);
+  memory.learn_async(clip);
+  memory.wait_for_learner();
+  EXPECT_EQ(memory.learner_stats().steps, 2u);
+  EXPECT_EQ(memory.learner_stats().copies, 0u);
+  EXPECT_EQ(memory.score(clip).ssim, before) << "no copy yet";
+  memory.learn_async(clip);
+  memory.wait_for_learner();
+  EXPECT_EQ(memory.learner_stats().copies, 1u);
+  EXPECT_EQ(memory.frames_since_copy(), 0);
+
+  // The same three steps in the caller's thread give the very same weights.
+  config.learner_thread = LearnerThread::caller;
+  EpisodicMemory lockstep(config, 4);
+  for (int i = 0; i < 3; ++i) lockstep.learn(clip);
+  const double after = memory.score(clip).ssim;
+  EXPECT_NE(after, before) << "published after the third frame";
+  EXPECT_EQ(after, lockstep.score(clip).ssim);
+}
+
+TEST(EpisodicMemory, AFullLearnerQueueDropsTheOldestClips) {
+  EpisodicMemoryConfig config;
+  config.learning = true;
+  config.learner_thread = LearnerThread::own;
+  config.learner_queue = 2;
+  EpisodicMemory memory(config, 4);
+  const Clip clip = moving_square(64, 10, 0);
+  for (int i = 0; i < 12; ++i) memory.learn_async(clip);  // far faster than a training step
+  memory.wait_for_learner();
+  const LearnerStats stats = memory.learner_stats();
+  EXPECT_EQ(stats.steps + stats.dropped_clips, 12u);
+  EXPECT_GE(stats.steps, 2u) << "the last two clips queued are never dropped";
+  EXPECT_GE(stats.dropped_clips, 1u) << "twelve clips arrive within one training step";
+  // Replacing the weights while the learner runs is safe and lands in both twins.
+  for (int i = 0; i < 3; ++i) memory.learn_async(clip);
+  ConvLstmAutoencoder trained(ConvLstmConfig{}, 9);
+  memory.load_weights(trained.save_weights());
+  EXPECT_EQ(memory.score(clip).reconstruction[3].pixels, trained.reconstruct(clip)[3].pixels);
+}

@@ -2,6 +2,7 @@
 // Checkpoints, content-addressed: DIR/objects/<sha256>.pt holds the weights (a PyTorch-readable archive,
 // torch.load gives a dict of name -> tensor) and DIR/objects/<sha256>.json its manifest; DIR/index.sqlite
 // (WAL) indexes them and their tags. Reads verify the digest, so a corrupt or truncated file is refused.
+// One ModelStore may be shared by threads.
 
 #include <filesystem>
 #include <memory>
