@@ -110,8 +110,8 @@ TrialReport Trial::run() {
     }
 
     if (tick >= ticks) break;
-    if (stop_requested_) {
-      end_reason = "stopped";
+    if (const StopReason why = stop_requested_.load(); why != StopReason::none) {
+      end_reason = why == StopReason::interrupted ? "interrupted" : "stopped";
       break;
     }
     const planner::ExplorationStep step = controller_.update(obs);

@@ -42,8 +42,10 @@ class Trial {
   void add_observer(TrialObserver* observer) { observers_.push_back(observer); }
   /// Runs to the end on the calling thread and returns the report.
   TrialReport run();
-  /// Asks a running trial to end at its next tick (from any thread); it ends as `stopped`.
-  void request_stop() { stop_requested_ = true; }
+  /// Asks a running trial to end at its next tick (from any thread); it ends as `stopped`, or as
+  /// `interrupted` when its host is shutting down.
+  enum class StopReason { none, stopped, interrupted };
+  void request_stop(StopReason why = StopReason::stopped) { stop_requested_ = why; }
   const planner::ExplorationController& controller() const { return controller_; }
 
  private:
@@ -54,7 +56,7 @@ class Trial {
   std::vector<RoomInfo> rooms_;
   planner::ExplorationController controller_;
   std::vector<TrialObserver*> observers_;
-  std::atomic<bool> stop_requested_{false};
+  std::atomic<StopReason> stop_requested_{StopReason::none};
 };
 
 }  // namespace vemx::explorer

@@ -1,0 +1,8 @@
+# The C++ client library and the vemx command line. Only the protocol below it: no server code.
+find_package(Boost 1.74 REQUIRED)
+add_library(vemx_client src/client.cpp)
+target_include_directories(vemx_client PUBLIC include)
+target_link_libraries(vemx_client PUBLIC vemx_proto PRIVATE Boost::headers nlohmann_json::nlohmann_json)
+
+add_executable(vemx tools/vemx.cpp)
+target_link_libraries(vemx PRIVATE vemx_client CLI11::CLI11 nlohmann_json::nlohmann_json)

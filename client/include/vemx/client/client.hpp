@@ -1,0 +1,96 @@
+#pragma once
+// The C++ client of vemx-server: one connection, asynchronous underneath (its own I/O thread), with
+// futures for answers, a callback for stream events, and blocking helpers for each operation.
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <future>
+#include <map>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "vemx.pb.h"
+
+namespace vemx::client {
+
+/// The server answered with an Error.
+class RemoteError : public std::runtime_error {
+ public:
+  RemoteError(wire::ErrorCode code, const std::string& message);
+  wire::ErrorCode code() const { return code_; }
+
+ private:
+  wire::ErrorCode code_;
+};
+
+/// Connecting failed, the connection broke, or an answer did not come in time.
+class ConnectionError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct Endpoint {
+  std::string host = "127.0.0.1";
+  std::uint16_t port = 7878;
+};
+/// "HOST:PORT" ("[::1]:7878" for IPv6); throws std::invalid_argument.
+Endpoint parse_endpoint(const std::string& text);
+
+struct ReportFiles {
+  wire::ReportHeader header;
+  std::map<std::string, std::string> files;  ///< name -> bytes, each of the size the header announced
+};
+
+class Client {
+ public:
+  using Timeout = std::chrono::milliseconds;
+  /// Connects and says Hello. Throws ConnectionError, or RemoteError when the server refuses the Hello.
+  static std::unique_ptr<Client> connect(const Endpoint& endpoint, const std::string& token = "", Timeout timeout = Timeout(10000));
+  ~Client();
+  Client(const Client&) = delete;
+  Client& operator=(const Client&) = delete;
+
+  const wire::Welcome& welcome() const;
+
+  /// Sends a request (its request_id is set here); the future holds its answer, or RemoteError /
+  /// ConnectionError.
+  std::future<wire::Envelope> request(wire::Envelope request);
+  /// For answers in several messages (a report's files, a download): `on_message` sees each message
+  /// answering the request, on the client's thread, until it returns true.
+  std::future<void> request_stream(wire::Envelope request, std::function<bool(const wire::Envelope&)> on_message);
+  /// Sends without waiting for an answer (upload chunks); returns the request id. A refusal arrives as the
+  /// Error of that id and fails every later request of the upload.
+  std::uint64_t send(wire::Envelope envelope);
+  /// Receives every stream event, on the client's thread (set it before subscribing).
+  void on_event(std::function<void(const wire::TrialEvent&)> handler);
+  bool connected() const;
+
+  // Blocking helpers: each throws RemoteError or ConnectionError.
+  wire::Envelope call(wire::Envelope request, Timeout timeout = Timeout(60000));
+  wire::Status status();
+  wire::TrialStarted start_trial(const wire::StartTrial& start);
+  wire::TrialStopping stop_trial(const std::string& trial_id);
+  std::vector<wire::TrialInfo> list_trials(std::uint32_t limit = 0);
+  std::uint64_t subscribe(const std::string& trial_id, const std::vector<wire::Stream>& streams, double map_period_s = 0.0);
+  void unsubscribe(std::uint64_t subscription_id);
+  ReportFiles get_report(const std::string& trial_id, bool include_files, Timeout timeout = Timeout(120000));
+  std::vector<wire::ModelInfo> list_models();
+  /// Uploads weights with their manifest (JSON text, as vemx-train writes it: its `id` is the weights'
+  /// sha256, which the server checks); returns the stored model.
+  wire::ModelInfo upload_model(const std::string& weights, const std::string& manifest_json, const std::string& tag = "",
+                               Timeout timeout = Timeout(300000));
+  /// The weights of a model (by tag or id) and its description.
+  std::pair<wire::ModelInfo, std::string> download_model(const std::string& model, Timeout timeout = Timeout(300000));
+  wire::ModelInfo tag_model(const std::string& model, const std::string& tag);
+  wire::ModelSwapped swap_model(const std::string& model, const std::string& role, const std::string& trial_id);
+
+ private:
+  struct Impl;
+  explicit Client(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace vemx::client

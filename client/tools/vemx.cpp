@@ -1,0 +1,509 @@
+// vemx: the command line of vemx-server (see `vemx --help` for the exit codes).
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <unistd.h>
+
+#include <atomic>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <mutex>
+#include <sstream>
+
+#include "vemx/client/client.hpp"
+
+using namespace vemx;
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr int kOk = 0, kRefused = 1, kUsage = 2, kConnection = 3;
+
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct Options {
+  std::string server = "127.0.0.1:7878";
+  std::string token_file;
+  bool json_output = false;
+};
+
+std::string read_token(const std::string& file) {
+  if (file.empty()) return "";
+  std::ifstream in(file);
+  if (!in) throw UsageError("--token-file: cannot read '" + file + "'");
+  std::string token;
+  std::getline(in, token);
+  while (!token.empty() && std::isspace(static_cast<unsigned char>(token.back()))) token.pop_back();
+  return token;
+}
+
+std::unique_ptr<client::Client> connect(const Options& o) {
+  client::Endpoint endpoint;
+  try {
+    endpoint = client::parse_endpoint(o.server);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--server: ") + e.what());
+  }
+  return client::Client::connect(endpoint, read_token(o.token_file));
+}
+
+std::string read_file(const std::string& path, const char* option) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw UsageError(std::string(option) + ": cannot read '" + path + "'");
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+void write_file(const fs::path& path, const std::string& data, const char* option) {
+  std::error_code ec;
+  if (path.has_parent_path()) fs::create_directories(path.parent_path(), ec);
+  const fs::path temporary = path.string() + ".part";
+  {
+    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
+    out.write(data.data(), std::streamsize(data.size()));
+    if (!out.flush()) throw UsageError(std::string(option) + ": cannot write '" + path.string() + "'");
+  }
+  fs::rename(temporary, path);
+}
+
+json trial_json(const wire::TrialInfo& t) {
+  return {{"trial_id", t.trial_id()},   {"state", t.state()},         {"world", t.world()},
+          {"condition", t.condition()}, {"seed", t.seed()},           {"minutes", t.minutes()},
+          {"model", t.model()},         {"created_utc", t.created_utc()}, {"sim_time_s", t.sim_time_s()},
+          {"rooms_explored", t.rooms_explored()}, {"anomaly_rooms_explored", t.anomaly_rooms_explored()},
+          {"end_reason", t.end_reason()}, {"error", t.error()}};
+}
+
+json model_json(const wire::ModelInfo& m) {
+  json j = {{"id", m.id()}, {"architecture", m.architecture()}, {"tags", std::vector<std::string>(m.tags().begin(), m.tags().end())},
+            {"input_size", m.input_size()}, {"training_world", m.training_world()}, {"steps", m.steps()}, {"created_utc", m.created_utc()}};
+  j["final_ssim"] = std::isnan(m.final_ssim()) ? json(nullptr) : json(m.final_ssim());
+  return j;
+}
+
+// ---- status ----
+
+int cmd_status(const Options& o) {
+  const auto c = connect(o);
+  const wire::Status s = c->status();
+  if (o.json_output) {
+    json models = json::array();
+    for (const auto& m : s.models()) models.push_back(model_json(m));
+    std::cout << json{{"server_version", s.server_version()}, {"uptime_s", s.uptime_s()}, {"trials_running", s.trials_running()},
+                      {"trials_queued", s.trials_queued()}, {"trials_finished", s.trials_finished()}, {"workers", s.workers()},
+                      {"queue_capacity", s.queue_capacity()}, {"connections", s.connections()}, {"subscribers", s.subscribers()},
+                      {"load", s.load()}, {"models", models}, {"worlds", std::vector<std::string>(s.worlds().begin(), s.worlds().end())}}
+                     .dump()
+              << "\n";
+    return kOk;
+  }
+  std::printf("vemx-server %s, up %.0f s\n  trials: %u running, %u queued (capacity %u), %u finished; %u workers, load %.2f\n"
+              "  connections %u, subscribers %u\n  models:\n",
+              s.server_version().c_str(), s.uptime_s(), s.trials_running(), s.trials_queued(), s.queue_capacity(), s.trials_finished(),
+              s.workers(), s.load(), s.connections(), s.subscribers());
+  for (const auto& m : s.models()) {
+    std::string tags;
+    for (const auto& t : m.tags()) tags += (tags.empty() ? "" : ", ") + t;
+    std::printf("    %.12s  %-8s %s\n", m.id().c_str(), m.architecture().c_str(), tags.c_str());
+  }
+  return kOk;
+}
+
+// ---- trials ----
+
+/// What `watch` shows: a progress bar of robot time, an SSIM sparkline, and room entries as they happen.
+class Watcher {
+ public:
+  Watcher(std::string trial_id, double minutes, bool json_output)
+      : trial_id_(std::move(trial_id)), duration_s_(minutes * 60.0), json_(json_output), tty_(isatty(STDOUT_FILENO)) {}
+
+  void on_event(const wire::TrialEvent& e) {
+    if (e.trial_id() != trial_id_) return;
+    std::lock_guard lock(mutex_);
+    t_s_ = e.t_s();
+    if (json_) print_json(e);
+    switch (e.body_case()) {
+      case wire::TrialEvent::kSsim:
+        ssim_.push_back(e.ssim().ssim());
+        if (ssim_.size() > 40) ssim_.erase(ssim_.begin());
+        break;
+      case wire::TrialEvent::kRoom:
+        if (e.room().what() == wire::RoomChange::ENTERED || e.room().what() == wire::RoomChange::EXPLORED) {
+          const bool explored = e.room().what() == wire::RoomChange::EXPLORED;
+          if (explored) {
+            ++rooms_;
+            anomalous_ += e.room().anomalous();
+          }
+          if (!json_) line(std::string(explored ? "explored " : "entered  ") + e.room().room_id() + " (" + e.room().kind() + ")");
+        }
+        break;
+      case wire::TrialEvent::kEnd:
+        ended_ = true;
+        reason_ = e.end().reason();
+        state_ = e.end().state();
+        if (!json_) line("ended: " + reason_ + " (" + state_ + ")");
+        cv_.notify_all();
+        return;
+      default:
+        break;
+    }
+    if (!json_ && tty_) redraw();
+    else if (!json_ && t_s_ >= next_plain_s_) {
+      next_plain_s_ = t_s_ + 60.0;
+      line(status_text());
+    }
+  }
+
+  /// Waits for the end event; returns the final state.
+  std::string wait() {
+    std::unique_lock lock(mutex_);
+    cv_.wait(lock, [&] { return ended_; });
+    return state_;
+  }
+  void end_without_event(const std::string& state) {
+    std::lock_guard lock(mutex_);
+    ended_ = true;
+    state_ = state;
+    cv_.notify_all();
+  }
+
+ private:
+  std::string sparkline() const {
+    static const char* bars[] = {"\u2581", "\u2582", "\u2583", "\u2584", "\u2585", "\u2586", "\u2587", "\u2588"};
+    std::string s;
+    for (double v : ssim_) s += bars[std::clamp(int(std::lround(std::clamp(v, 0.5, 1.0) * 14.0 - 7.0)), 0, 7)];
+    return s;
+  }
+  std::string status_text() const {
+    const int width = 24;
+    const int filled = duration_s_ > 0 ? std::clamp(int(width * t_s_ / duration_s_), 0, width) : 0;
+    char head[160];
+    std::snprintf(head, sizeof head, "[%s%s] %6.1f / %.0f s  rooms %d (%d anomalous)", std::string(std::size_t(filled), '#').c_str(),
+                  std::string(std::size_t(width - filled), '.').c_str(), t_s_, duration_s_, rooms_, anomalous_);
+    std::string text = head;
+    if (!ssim_.empty()) {
+      char tail[32];
+      std::snprintf(tail, sizeof tail, "  ssim %.3f ", ssim_.back());
+      text += tail + sparkline();
+    }
+    return text;
+  }
+  void line(const std::string& text) {
+    if (tty_) std::printf("\r\033[K");
+    std::printf("%8.1f s  %s\n", t_s_, text.c_str());
+    std::fflush(stdout);
+  }
+  void redraw() {
+    std::printf("\r\033[K%s", status_text().c_str());
+    std::fflush(stdout);
+  }
+  void print_json(const wire::TrialEvent& e) {
+    json j = {{"trial_id", e.trial_id()}, {"tick", e.tick()}, {"t_s", e.t_s()}, {"dropped", e.dropped()}};
+    switch (e.body_case()) {
+      case wire::TrialEvent::kSsim: j["ssim"] = e.ssim().ssim(); break;
+      case wire::TrialEvent::kPose: j["pose"] = {e.pose().x(), e.pose().y(), e.pose().yaw()}; break;
+      case wire::TrialEvent::kRoom: j["room"] = {{"what", wire::RoomChange::What_Name(e.room().what())}, {"id", e.room().room_id()}, {"kind", e.room().kind()}}; break;
+      case wire::TrialEvent::kGoal: j["goal"] = {e.goal().x(), e.goal().y()}; break;
+      case wire::TrialEvent::kCoverage: j["coverage_m2"] = e.coverage().coverage_m2(); break;
+      case wire::TrialEvent::kBumps: j["bumps"] = e.bumps().bumps(); break;
+      case wire::TrialEvent::kEnd: j["end"] = {{"reason", e.end().reason()}, {"state", e.end().state()}}; break;
+      default: return;
+    }
+    std::cout << j.dump() << "\n" << std::flush;
+  }
+
+  const std::string trial_id_;
+  const double duration_s_;
+  const bool json_, tty_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::vector<double> ssim_;
+  double t_s_ = 0.0, next_plain_s_ = 60.0;
+  int rooms_ = 0, anomalous_ = 0;
+  bool ended_ = false;
+  std::string reason_, state_;
+};
+
+std::optional<wire::TrialInfo> find_trial(client::Client& c, const std::string& id) {
+  for (const auto& t : c.list_trials(100000))
+    if (t.trial_id() == id) return t;
+  return std::nullopt;
+}
+
+int watch(client::Client& c, const std::string& trial_id, const Options& o) {
+  auto info = find_trial(c, trial_id);
+  if (!info) throw client::RemoteError(wire::NOT_FOUND, "trial_id: no trial '" + trial_id + "'");
+  Watcher watcher(trial_id, info->minutes(), o.json_output);
+  c.on_event([&](const wire::TrialEvent& e) { watcher.on_event(e); });
+  c.subscribe(trial_id, {wire::SSIM, wire::EVENTS});
+  // It may have ended before the subscription: then no end event comes.
+  info = find_trial(c, trial_id);
+  if (info && info->state() != "queued" && info->state() != "running") watcher.end_without_event(info->state());
+  const std::string state = watcher.wait();
+  if (!o.json_output) std::printf("trial %s: %s\n", trial_id.c_str(), state.c_str());
+  return state == "failed" ? kRefused : kOk;
+}
+
+int cmd_trial_start(const Options& o, const wire::StartTrial& start, bool watch_it) {
+  const auto c = connect(o);
+  const wire::TrialStarted started = c->start_trial(start);
+  if (o.json_output && !watch_it) std::cout << json{{"trial_id", started.trial_id()}, {"queue_position", started.queue_position()}}.dump() << "\n";
+  else if (!o.json_output) std::printf("trial %s started%s\n", started.trial_id().c_str(), started.queue_position() ? " (queued)" : "");
+  return watch_it ? watch(*c, started.trial_id(), o) : kOk;
+}
+
+int cmd_trial_list(const Options& o, std::uint32_t limit) {
+  const auto c = connect(o);
+  const auto trials = c->list_trials(limit);
+  if (o.json_output) {
+    json list = json::array();
+    for (const auto& t : trials) list.push_back(trial_json(t));
+    std::cout << list.dump() << "\n";
+    return kOk;
+  }
+  std::printf("%-9s %-11s %-18s %-15s %6s %7s %7s %s\n", "trial", "state", "world", "condition", "seed", "minutes", "rooms", "anomalous");
+  for (const auto& t : trials)
+    std::printf("%-9s %-11s %-18s %-15s %6llu %7.1f %7u %u\n", t.trial_id().c_str(), t.state().c_str(), t.world().c_str(), t.condition().c_str(),
+                static_cast<unsigned long long>(t.seed()), t.minutes(), t.rooms_explored(), t.anomaly_rooms_explored());
+  return kOk;
+}
+
+int cmd_trial_stop(const Options& o, const std::string& id) {
+  const auto c = connect(o);
+  const auto stopping = c->stop_trial(id);
+  if (o.json_output) std::cout << json{{"trial_id", stopping.trial_id()}, {"state", stopping.state()}}.dump() << "\n";
+  else std::printf("trial %s: %s\n", id.c_str(), stopping.state() == "running" ? "stopping at its next tick" : stopping.state().c_str());
+  return kOk;
+}
+
+// ---- reports ----
+
+int cmd_report(const Options& o, const std::string& id, bool as_json, bool as_csv, const std::string& png_dir) {
+  const auto c = connect(o);
+  const client::ReportFiles r = c->get_report(id, true);
+  const std::string& text = r.files.at("report.json");
+  if (!png_dir.empty()) {
+    write_file(fs::path(png_dir) / "map.png", r.files.at("map.png"), "--png");
+    write_file(fs::path(png_dir) / "report.json", text, "--png");
+  }
+  if (as_json || o.json_output) {
+    std::cout << text;
+    return kOk;
+  }
+  const json report = json::parse(text);
+  if (as_csv) {
+    std::printf("t_s,x,y,yaw,coverage_m2,room,ssim\n");
+    for (const auto& s : report.at("time_series")) {
+      std::printf("%g,%g,%g,%g,%g,%s,%s\n", s.value("t_s", 0.0), s.value("x", 0.0), s.value("y", 0.0), s.value("yaw", 0.0), s.value("coverage_m2", 0.0),
+                  s.contains("room") && s["room"].is_string() ? s["room"].get<std::string>().c_str() : "",
+                  s.contains("ssim") && s["ssim"].is_number() ? std::to_string(s["ssim"].get<double>()).c_str() : "");
+    }
+    return kOk;
+  }
+  const auto& h = r.header;
+  std::printf("trial %s: %s, %s, seed %llu, %s\n  %.1f min of robot time in %.1f s, path %.1f m, coverage %.1f m2, %u bumps\n"
+              "  rooms explored: %u (%u anomalous)\n",
+              id.c_str(), h.trial().world().c_str(), h.trial().condition().c_str(), static_cast<unsigned long long>(h.trial().seed()),
+              h.trial().end_reason().c_str(), h.sim_time_s() / 60.0, h.wall_time_s(), h.path_length_m(), h.coverage_m2(), h.bumps(),
+              h.trial().rooms_explored(), h.trial().anomaly_rooms_explored());
+  for (const auto& room : h.rooms())
+    std::printf("    %-12s %-16s entered %6.1f s%s\n", room.id().c_str(), room.kind().c_str(), room.entered_s(),
+                room.explored() ? ("  explored " + std::to_string(int(room.explored_s())) + " s").c_str() : "");
+  if (!png_dir.empty()) std::printf("  wrote %s\n", (fs::path(png_dir) / "map.png").c_str());
+  return kOk;
+}
+
+int cmd_map(const Options& o, const std::string& id, const std::string& png) {
+  const auto c = connect(o);
+  const client::ReportFiles r = c->get_report(id, true);
+  write_file(png, r.files.at("map.png"), "--png");
+  if (!o.json_output) std::printf("wrote %s\n", png.c_str());
+  return kOk;
+}
+
+// ---- models ----
+
+int print_model(const Options& o, const wire::ModelInfo& m, const char* verb) {
+  if (o.json_output) std::cout << model_json(m).dump() << "\n";
+  else std::printf("%s %s (%s)\n", verb, m.id().c_str(), m.architecture().c_str());
+  return kOk;
+}
+
+int cmd_model_list(const Options& o) {
+  const auto c = connect(o);
+  const auto models = c->list_models();
+  if (o.json_output) {
+    json list = json::array();
+    for (const auto& m : models) list.push_back(model_json(m));
+    std::cout << list.dump() << "\n";
+    return kOk;
+  }
+  std::printf("%-14s %-9s %6s %8s %s\n", "id", "arch", "steps", "ssim", "tags");
+  for (const auto& m : models) {
+    std::string tags;
+    for (const auto& t : m.tags()) tags += (tags.empty() ? "" : ", ") + t;
+    std::printf("%.12s   %-9s %6lld %8.4f %s\n", m.id().c_str(), m.architecture().c_str(), static_cast<long long>(m.steps()), m.final_ssim(), tags.c_str());
+  }
+  return kOk;
+}
+
+int cmd_model_upload(const Options& o, const std::string& file, const std::string& tag) {
+  const std::string weights = read_file(file, "FILE");
+  const std::string manifest = read_file(file + ".json", "FILE.json (the manifest beside the checkpoint)");
+  const auto c = connect(o);
+  try {
+    return print_model(o, c->upload_model(weights, manifest, tag), "stored");
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(file + ".json: " + e.what());
+  }
+}
+
+int cmd_model_download(const Options& o, const std::string& model, const std::string& file) {
+  const auto c = connect(o);
+  const auto [info, weights] = c->download_model(model);
+  write_file(file, weights, "FILE");
+  write_file(file + ".json", json::parse(info.manifest_json()).dump(2) + "\n", "FILE");
+  return print_model(o, info, ("wrote " + file + ":").c_str());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"vemx: drive a vemx-server from the command line"};
+  app.require_subcommand(1);
+  app.fallthrough();  // the common options work before or after the subcommand
+  app.footer(
+      "Exit codes: 0 ok; 1 the server refused (its error code is printed); 2 usage or input error; 3 connection failed.\n"
+      "Examples:\n  vemx status\n  vemx trial start --world eight_rooms --condition frontier --seed 1 --minutes 12 --watch\n"
+      "  vemx report t000001 --png out/\n  vemx model upload baseline-convlstm.pt --tag baseline-convlstm");
+  Options o;
+  app.add_option("--server", o.server, "HOST:PORT of vemx-server (default 127.0.0.1:7878)");
+  app.add_option("--token-file", o.token_file, "file whose first line is the server's token");
+  app.add_flag("--json", o.json_output, "machine-readable output on stdout");
+
+  auto* status = app.add_subcommand("status", "the server's uptime, trials, workers and models");
+
+  auto* trial = app.add_subcommand("trial", "start, list, stop and watch trials");
+  trial->require_subcommand(1);
+  wire::StartTrial start;
+  std::string world = "eight_rooms", condition = "frontier", model;
+  std::uint64_t seed = 0;
+  double minutes = 0.0;
+  std::vector<std::string> settings;
+  bool watch_it = false;
+  auto* trial_start = trial->add_subcommand("start", "queue a trial");
+  trial_start->add_option("--world", world, "a shipped world (default eight_rooms)");
+  trial_start->add_option("--condition", condition, "frontier, vae, lstm-inference or lstm-learning (default frontier)");
+  trial_start->add_option("--seed", seed, "start pose and sensor noise derive from it (default 0)");
+  trial_start->add_option("--minutes", minutes, "robot time (default: the server's, 12)");
+  trial_start->add_option("--model", model, "tag or id of the model (default: the condition's)");
+  trial_start->add_option("--set", settings, "override a trial setting, NAME=VALUE (e.g. exploration.frontier.gain_scale=2)");
+  trial_start->add_flag("--watch", watch_it, "watch it until it ends");
+  std::uint32_t limit = 0;
+  auto* trial_list = trial->add_subcommand("list", "trials, newest first");
+  trial_list->add_option("--limit", limit, "at most this many (default 100)");
+  std::string trial_id;
+  auto* trial_stop = trial->add_subcommand("stop", "cancel a queued trial or end a running one");
+  trial_stop->add_option("ID", trial_id, "trial id")->required();
+  auto* trial_watch = trial->add_subcommand("watch", "SSIM, robot time and rooms of a trial, live");
+  trial_watch->add_option("ID", trial_id, "trial id")->required();
+
+  auto* report = app.add_subcommand("report", "a finished trial's report");
+  bool as_json = false, as_csv = false;
+  std::string png_dir;
+  report->add_option("ID", trial_id, "trial id")->required();
+  report->add_flag("--json", as_json, "the report.json of vemx-explore");
+  report->add_flag("--csv", as_csv, "the time series as CSV");
+  report->add_option("--png", png_dir, "write map.png (and report.json) into this folder");
+
+  auto* map = app.add_subcommand("map", "a trial's final map as PNG");
+  std::string png_file;
+  map->add_option("ID", trial_id, "trial id")->required();
+  map->add_option("--png", png_file, "file to write")->required();
+
+  auto* models = app.add_subcommand("model", "list, upload, download, tag and swap checkpoints");
+  models->require_subcommand(1);
+  auto* model_list = models->add_subcommand("list", "every stored model with its tags");
+  std::string file, tag, role, reference;
+  auto* model_upload = models->add_subcommand("upload", "upload FILE (its manifest FILE.json beside it)");
+  model_upload->add_option("FILE", file, "checkpoint")->required();
+  model_upload->add_option("--tag", tag, "tag it once stored");
+  auto* model_download = models->add_subcommand("download", "download a model to FILE (and FILE.json)");
+  model_download->add_option("MODEL", reference, "tag or id")->required();
+  model_download->add_option("FILE", file, "file to write")->required();
+  auto* model_tag = models->add_subcommand("tag", "point TAG at a model");
+  model_tag->add_option("MODEL", reference, "tag or id")->required();
+  model_tag->add_option("TAG", tag, "tag")->required();
+  auto* model_swap = models->add_subcommand("swap", "make a model a role's default, or the model of a running trial");
+  model_swap->add_option("MODEL", reference, "tag or id")->required();
+  auto* swap_role = model_swap->add_option("--role", role, "baseline-convlstm or baseline-vae");
+  auto* swap_trial = model_swap->add_option("--trial", trial_id, "a running trial");
+  swap_role->excludes(swap_trial);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? kOk : kUsage;
+  }
+  if (model_swap->parsed() && role.empty() && trial_id.empty()) {
+    std::cerr << "vemx: model swap: give --role or --trial\n";
+    return kUsage;
+  }
+  try {
+    if (status->parsed()) return cmd_status(o);
+    if (trial_start->parsed()) {
+      start.set_world(world);
+      start.set_condition(condition);
+      start.set_seed(seed);
+      start.set_minutes(minutes);
+      start.set_model(model);
+      for (const auto& s : settings) {
+        const auto eq = s.find('=');
+        if (eq == std::string::npos || eq == 0) throw UsageError("--set: '" + s + "' is not NAME=VALUE");
+        (*start.mutable_options())[s.substr(0, eq)] = s.substr(eq + 1);
+      }
+      return cmd_trial_start(o, start, watch_it);
+    }
+    if (trial_list->parsed()) return cmd_trial_list(o, limit);
+    if (trial_stop->parsed()) return cmd_trial_stop(o, trial_id);
+    if (trial_watch->parsed()) {
+      const auto c = connect(o);
+      return watch(*c, trial_id, o);
+    }
+    if (report->parsed()) return cmd_report(o, trial_id, as_json, as_csv, png_dir);
+    if (map->parsed()) return cmd_map(o, trial_id, png_file);
+    if (model_list->parsed()) return cmd_model_list(o);
+    if (model_upload->parsed()) return cmd_model_upload(o, file, tag);
+    if (model_download->parsed()) return cmd_model_download(o, reference, file);
+    if (model_tag->parsed()) {
+      const auto c = connect(o);
+      return print_model(o, c->tag_model(reference, tag), ("tagged " + tag + ":").c_str());
+    }
+    if (model_swap->parsed()) {
+      const auto c = connect(o);
+      const auto swapped = c->swap_model(reference, role, trial_id);
+      if (o.json_output) std::cout << json{{"model_id", swapped.model_id()}, {"role", swapped.role()}, {"trial_id", swapped.trial_id()}}.dump() << "\n";
+      else std::printf("swapped in %s for %s\n", swapped.model_id().c_str(), swapped.trial_id().empty() ? swapped.role().c_str() : swapped.trial_id().c_str());
+      return kOk;
+    }
+  } catch (const UsageError& e) {
+    std::cerr << "vemx: " << e.what() << "\n";
+    return kUsage;
+  } catch (const client::RemoteError& e) {
+    std::cerr << "vemx: the server refused: " << e.what() << "\n";
+    return kRefused;
+  } catch (const client::ConnectionError& e) {
+    std::cerr << "vemx: " << e.what() << "\n";
+    return kConnection;
+  } catch (const std::exception& e) {
+    std::cerr << "vemx: " << e.what() << "\n";
+    return kConnection;
+  }
+  return kUsage;
+}

@@ -1,0 +1,29 @@
+#pragma once
+// Every numeric and boolean tunable of a trial under one dotted name ("exploration.frontier.gain_scale"),
+// so that a YAML config, a protocol request's options and a command line can all set them the same way.
+
+#include <string>
+#include <vector>
+
+#include "vemx/explorer/trial.hpp"
+
+namespace vemx::explorer {
+
+struct SettingInfo {
+  std::string name;           ///< dotted path below TrialConfig, e.g. "exploration.costmap.robot_radius_m"
+  std::string type;           ///< "double", "int" or "bool"
+  std::string default_value;  ///< the value in a default-constructed TrialConfig
+};
+
+/// Every setting, in declaration order.
+const std::vector<SettingInfo>& trial_settings();
+
+/// Sets one setting from text ("0.5", "12", "true"). Throws std::invalid_argument naming the setting when
+/// the name is unknown or the text is not a value of its type; the config is unchanged then. It does not
+/// validate ranges: run validate(TrialConfig) once every setting is applied.
+void apply_setting(TrialConfig& config, const std::string& name, const std::string& value);
+
+/// The current value of a setting as text. Throws std::invalid_argument for an unknown name.
+std::string setting_value(const TrialConfig& config, const std::string& name);
+
+}  // namespace vemx::explorer

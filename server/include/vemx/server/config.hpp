@@ -1,0 +1,52 @@
+#pragma once
+// Every tunable of vemx-server, with its default. A YAML file sets any of them (`vemx-server --print-config`
+// writes the whole file with the defaults); flags override the file.
+
+#include <cstdint>
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+
+#include "vemx/explorer/trial.hpp"
+
+namespace vemx::server {
+
+/// Where the shipped default checkpoints are (the build's model_store/defaults).
+std::filesystem::path shipped_models_dir();
+
+struct ServerConfig {
+  std::string listen_host = "127.0.0.1";  ///< loopback unless asked otherwise
+  int listen_port = 7878;                 ///< 0 picks a free port (tests)
+  std::filesystem::path data_dir = "vemx-data";  ///< trials.sqlite, reports and the model store
+  std::filesystem::path token_file;       ///< first line is the token; empty: no token
+  std::filesystem::path default_models_dir = shipped_models_dir();  ///< NAME.pt + NAME.pt.json, stored and tagged NAME at start-up when the tag is free
+  int workers = 0;                        ///< trial worker threads; 0 means one per core
+  int io_threads = 2;                     ///< threads serving the sockets
+  int queue_capacity = 64;                ///< trials waiting for a worker before StartTrial is refused
+  std::uint32_t max_frame_bytes = 16u << 20;  ///< largest frame either side may send
+  std::uint32_t chunk_bytes = 1u << 20;   ///< file chunks sent by the server
+  int subscriber_queue = 1024;            ///< telemetry messages queued per connection; then the oldest are dropped
+  bool reads_need_token = false;          ///< whether read-only operations need the token too
+  double default_minutes = 12.0;          ///< a trial's robot time when StartTrial leaves it 0 (the paper's 12)
+  double max_minutes = 24.0 * 60.0;       ///< longest trial accepted
+  explorer::TrialConfig trial;            ///< defaults of every trial (StartTrial options override them)
+};
+
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Reads a YAML config over the defaults. Throws ConfigError "FILE: FIELD: reason" for an unknown field, a
+/// wrong type or a value out of range.
+ServerConfig load_server_config(const std::filesystem::path& file);
+/// "HOST:PORT" into the config; throws ConfigError naming `field` on a malformed address.
+void set_listen(ServerConfig& config, const std::string& address, const std::string& field = "listen");
+/// Range checks of every field (ConfigError naming the field).
+void validate(const ServerConfig& config);
+/// The whole config as YAML, every tunable with its value.
+std::string to_yaml(const ServerConfig& config);
+/// Workers after resolving 0 to the number of cores.
+int resolved_workers(const ServerConfig& config);
+
+}  // namespace vemx::server

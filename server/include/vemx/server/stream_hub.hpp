@@ -1,0 +1,104 @@
+#pragma once
+// Telemetry fan-out. Trials publish events from their own threads; each connection has an Outbox whose
+// telemetry lane is bounded: when a subscriber does not keep up, its oldest telemetry is dropped and
+// counted, so nothing a subscriber does can slow or block a trial. Responses have their own lane and are
+// never dropped.
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <shared_mutex>
+#include <string>
+#include <vector>
+
+#include "vemx.pb.h"
+
+namespace vemx::server {
+
+/// One connection's outgoing frames (each already length-prefixed).
+class Outbox {
+ public:
+  /// `wake` is called, from any thread, when a frame arrives while the connection's writer waits.
+  Outbox(std::size_t telemetry_capacity, std::function<void()> wake);
+
+  void push_response(std::string frame);
+  /// Drops the oldest telemetry frame when the lane is full and counts it against its subscription.
+  void push_telemetry(std::string frame, std::shared_ptr<std::atomic<std::uint64_t>> dropped);
+  /// Everything queued, responses first. Returns false and nothing when empty, after which the next push
+  /// calls `wake`.
+  bool take(std::vector<std::string>& frames);
+  /// No more frames are taken after this.
+  void close();
+  bool closed() const;
+
+ private:
+  struct Telemetry {
+    std::string frame;
+    std::shared_ptr<std::atomic<std::uint64_t>> dropped;
+  };
+  void wake_if_waiting(std::unique_lock<std::mutex>& lock);
+
+  const std::size_t capacity_;
+  const std::function<void()> wake_;
+  mutable std::mutex mutex_;
+  std::deque<std::string> responses_;
+  std::deque<Telemetry> telemetry_;
+  bool writer_waiting_ = false;
+  bool closed_ = false;
+};
+
+/// Which streams a subscription asked for, as a bit per wire::Stream.
+using StreamMask = std::uint32_t;
+constexpr StreamMask stream_bit(wire::Stream s) { return StreamMask(1) << int(s); }
+
+class StreamHub {
+ public:
+  using Clock = std::chrono::steady_clock;
+
+  /// A fresh subscription id, so that a connection can answer Subscribe before the first event can arrive.
+  std::uint64_t reserve_id() { return next_id_.fetch_add(1); }
+  /// trial_id empty: every trial.
+  void subscribe(std::uint64_t subscription_id, std::shared_ptr<Outbox> outbox, std::uint64_t request_id, std::string trial_id,
+                 StreamMask streams, double map_period_s);
+  /// Only the connection that made a subscription may end it; returns false otherwise.
+  bool unsubscribe(std::uint64_t subscription_id, const Outbox* owner);
+  /// Ends every subscription of a closed connection.
+  void drop(const Outbox* owner);
+
+  /// Sends `event` (its body set) to every subscription that wants this trial and stream; sets the
+  /// trial id, and per subscriber the request id and the drop count. MAP goes only to subscriptions whose
+  /// map period has passed.
+  void publish(const std::string& trial_id, wire::Stream stream, wire::TrialEvent event);
+  /// Whether any subscription wants this trial's stream now (MAP: whose period has passed), so that a
+  /// trial builds an event only when someone will receive it.
+  bool wants(const std::string& trial_id, wire::Stream stream) const;
+
+  std::size_t subscriptions() const;
+  std::uint64_t dropped_total() const;
+
+ private:
+  struct Subscription {
+    std::uint64_t id = 0;
+    std::uint64_t request_id = 0;
+    std::string trial_id;
+    StreamMask streams = 0;
+    Clock::duration map_period{};
+    std::weak_ptr<Outbox> outbox;
+    const Outbox* owner = nullptr;
+    std::shared_ptr<std::atomic<std::uint64_t>> dropped;
+    std::shared_ptr<std::mutex> map_mutex;  ///< guards last_map
+    std::shared_ptr<std::map<std::string, Clock::time_point>> last_map;
+  };
+  bool map_due(const Subscription& s, const std::string& trial_id, Clock::time_point now, bool claim) const;
+
+  mutable std::shared_mutex mutex_;
+  std::vector<Subscription> subscriptions_;
+  std::atomic<std::uint64_t> next_id_{1};
+};
+
+}  // namespace vemx::server

@@ -1,0 +1,78 @@
+#pragma once
+// Runs trials: a bounded queue and N worker threads, one trial per thread (LibTorch at one thread each).
+// A trial's events go to the stream hub; its report goes to the trial store when it ends.
+
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "vemx/model_store/store.hpp"
+#include "vemx/server/config.hpp"
+#include "vemx/server/stream_hub.hpp"
+#include "vemx/server/trial_store.hpp"
+
+namespace vemx::server {
+
+struct TrialRequest {
+  std::string world;
+  std::string condition;
+  std::uint64_t seed = 0;
+  double minutes = 0.0;  ///< 0: the server's default
+  std::string model;     ///< tag or id; empty: the condition's default
+  std::map<std::string, std::string> options;  ///< dotted trial settings
+};
+
+struct TrialCounts {
+  std::size_t running = 0;
+  std::size_t queued = 0;
+};
+
+class TrialManager {
+ public:
+  TrialManager(const ServerConfig& config, TrialStore& trials, model_store::ModelStore& models, StreamHub& hub);
+  ~TrialManager();  ///< shuts down if not done yet
+
+  /// Validates and queues a trial; returns its id and its place in the queue (0: a worker takes it at once).
+  /// Throws ServerError (INVALID_ARGUMENT, NOT_FOUND, QUEUE_FULL, SHUTTING_DOWN).
+  std::pair<std::string, std::size_t> start(const TrialRequest& request);
+  /// A queued trial is cancelled, a running one ends at its next tick. Returns the state it is in now.
+  /// Throws ServerError (NOT_FOUND, FAILED_PRECONDITION when it has already ended).
+  std::string stop(const std::string& trial_id);
+  /// The stored records, with the live progress of running trials.
+  std::vector<TrialRecord> list(std::size_t limit) const;
+  std::optional<TrialRecord> get(const std::string& trial_id) const;
+  /// Replaces the inference model of a running trial at its next tick. Throws ServerError.
+  void swap_model(const std::string& trial_id, const std::string& model);
+  TrialCounts counts() const;
+  int workers() const { return int(workers_.size()); }
+  int queue_capacity() const { return config_.queue_capacity; }
+
+  /// Stops taking trials, cancels queued ones, interrupts running ones (their partial reports are stored,
+  /// marked interrupted) and joins the workers.
+  void shutdown();
+
+ private:
+  struct Live;
+  void work();
+  void run(const std::shared_ptr<Live>& live);
+
+  const ServerConfig config_;
+  TrialStore& trials_;
+  model_store::ModelStore& models_;
+  StreamHub& hub_;
+
+  mutable std::mutex mutex_;
+  std::condition_variable wake_;
+  std::deque<std::shared_ptr<Live>> queue_;
+  std::map<std::string, std::shared_ptr<Live>> running_;
+  bool stopping_ = false;
+  std::vector<std::thread> workers_;
+};
+
+}  // namespace vemx::server

@@ -1,0 +1,63 @@
+#pragma once
+// The server's record of trials: DATA/trials.sqlite (WAL), one row per trial with its request, state and,
+// once it ends, its report (the JSON of vemx-explore) and map.png. Survives restarts; a trial left
+// running or queued by a crash is marked interrupted when the store opens.
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace vemx::server {
+
+struct TrialRecord {
+  std::string id;            ///< "t000001": ordered by creation
+  std::string state;         ///< queued, running, finished, stopped, interrupted, failed, cancelled
+  std::string world;
+  std::string condition;
+  std::uint64_t seed = 0;
+  double minutes = 0.0;
+  std::string model_id;      ///< empty for frontier
+  std::string options_json;  ///< the request's option overrides, as a JSON object
+  std::string created_utc;
+  std::string finished_utc;
+  std::string end_reason;
+  std::string error;
+  double sim_time_s = 0.0;
+  int rooms_explored = 0;
+  int anomaly_rooms_explored = 0;
+};
+
+struct StoredReport {
+  std::string json;               ///< report.json
+  std::vector<unsigned char> png; ///< map.png
+};
+
+class TrialStore {
+ public:
+  /// Opens or creates DIR/trials.sqlite. Throws std::runtime_error when it cannot.
+  explicit TrialStore(const std::filesystem::path& data_dir);
+  ~TrialStore();
+
+  /// Assigns the next id, stores the record as given (its id is set) and returns the id.
+  std::string insert(TrialRecord record);
+  /// Rewrites the mutable fields of a record (state, end, progress).
+  void update(const TrialRecord& record);
+  /// Stores the report with the final record, in one transaction.
+  void finish(const TrialRecord& record, const StoredReport& report);
+  std::optional<TrialRecord> get(const std::string& id) const;
+  /// Newest first.
+  std::vector<TrialRecord> list(std::size_t limit) const;
+  std::optional<StoredReport> report(const std::string& id) const;
+  std::size_t count_finished() const;
+  /// Records left queued or running by a previous process: marked `interrupted` (running) or `cancelled`.
+  int close_unfinished();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace vemx::server

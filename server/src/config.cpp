@@ -1,0 +1,188 @@
+#include "vemx/server/config.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <charconv>
+#include <sstream>
+#include <thread>
+
+#include "vemx/explorer/settings.hpp"
+
+namespace vemx::server {
+
+namespace {
+
+std::string where(const std::filesystem::path& file, const YAML::Node& node) {
+  return file.string() + ":" + std::to_string(node.Mark().line + 1);
+}
+
+template <typename T>
+T scalar(const std::filesystem::path& file, const std::string& field, const YAML::Node& node) {
+  if (!node.IsScalar()) throw ConfigError(where(file, node) + ": " + field + ": must be a single value");
+  try {
+    return node.as<T>();
+  } catch (const YAML::Exception&) {
+    throw ConfigError(where(file, node) + ": " + field + ": '" + node.Scalar() + "' has the wrong type");
+  }
+}
+
+/// trial: nested maps -> dotted settings of explorer::TrialConfig.
+void apply_trial(const std::filesystem::path& file, const std::string& prefix, const YAML::Node& node, ServerConfig& config) {
+  if (!node.IsMap()) throw ConfigError(where(file, node) + ": " + prefix + ": must be a map");
+  for (const auto& entry : node) {
+    const std::string key = entry.first.as<std::string>();
+    const std::string name = prefix.empty() ? key : prefix + "." + key;
+    if (entry.second.IsMap()) {
+      apply_trial(file, name, entry.second, config);
+    } else if (name == "minutes") {
+      config.default_minutes = scalar<double>(file, "trial.minutes", entry.second);
+    } else {
+      try {
+        explorer::apply_setting(config.trial, name, scalar<std::string>(file, "trial." + name, entry.second));
+      } catch (const std::invalid_argument& e) {
+        throw ConfigError(where(file, entry.second) + ": trial." + e.what());
+      }
+    }
+  }
+}
+
+}  // namespace
+
+std::filesystem::path shipped_models_dir() { return VEMX_SHIPPED_MODELS_DIR; }
+
+void set_listen(ServerConfig& config, const std::string& address, const std::string& field) {
+  const auto colon = address.rfind(':');
+  int port = -1;
+  if (colon != std::string::npos && colon > 0) {
+    const char* first = address.data() + colon + 1;
+    const char* last = address.data() + address.size();
+    const auto r = std::from_chars(first, last, port);
+    if (r.ec != std::errc() || r.ptr != last || first == last) port = -1;
+  }
+  if (port < 0 || port > 65535) throw ConfigError(field + ": '" + address + "' is not HOST:PORT with a port in [0, 65535]");
+  config.listen_host = address.substr(0, colon);
+  if (config.listen_host.size() > 2 && config.listen_host.front() == '[' && config.listen_host.back() == ']')
+    config.listen_host = config.listen_host.substr(1, config.listen_host.size() - 2);  // [::1]:7878
+  config.listen_port = port;
+}
+
+ServerConfig load_server_config(const std::filesystem::path& file) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(file.string());
+  } catch (const YAML::BadFile&) {
+    throw ConfigError(file.string() + ": cannot be read");
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(file.string() + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg);
+  }
+  ServerConfig config;
+  if (root.IsNull()) return config;
+  if (!root.IsMap()) throw ConfigError(file.string() + ": the config must be a map of fields");
+  for (const auto& entry : root) {
+    const std::string key = entry.first.as<std::string>();
+    const YAML::Node& v = entry.second;
+    if (key == "listen") {
+      try {
+        set_listen(config, scalar<std::string>(file, key, v));
+      } catch (const ConfigError& e) {
+        throw ConfigError(where(file, v) + ": " + e.what());
+      }
+    } else if (key == "data") {
+      config.data_dir = scalar<std::string>(file, key, v);
+    } else if (key == "default_models") {
+      config.default_models_dir = scalar<std::string>(file, key, v);
+    } else if (key == "token_file") {
+      config.token_file = scalar<std::string>(file, key, v);
+    } else if (key == "workers") {
+      config.workers = scalar<int>(file, key, v);
+    } else if (key == "io_threads") {
+      config.io_threads = scalar<int>(file, key, v);
+    } else if (key == "queue_capacity") {
+      config.queue_capacity = scalar<int>(file, key, v);
+    } else if (key == "max_frame_bytes") {
+      config.max_frame_bytes = scalar<std::uint32_t>(file, key, v);
+    } else if (key == "chunk_bytes") {
+      config.chunk_bytes = scalar<std::uint32_t>(file, key, v);
+    } else if (key == "subscriber_queue") {
+      config.subscriber_queue = scalar<int>(file, key, v);
+    } else if (key == "reads_need_token") {
+      config.reads_need_token = scalar<bool>(file, key, v);
+    } else if (key == "max_minutes") {
+      config.max_minutes = scalar<double>(file, key, v);
+    } else if (key == "trial") {
+      apply_trial(file, "", v, config);
+    } else {
+      throw ConfigError(where(file, entry.first) + ": " + key + ": no such field");
+    }
+  }
+  try {
+    validate(config);
+  } catch (const ConfigError& e) {
+    throw ConfigError(file.string() + ": " + e.what());
+  }
+  return config;
+}
+
+void validate(const ServerConfig& c) {
+  auto require = [](bool ok, const std::string& message) {
+    if (!ok) throw ConfigError(message);
+  };
+  require(c.workers >= 0 && c.workers <= 256, "workers: must be in [0, 256] (0: one per core)");
+  require(c.io_threads >= 1 && c.io_threads <= 64, "io_threads: must be in [1, 64]");
+  require(c.queue_capacity >= 0 && c.queue_capacity <= 100000, "queue_capacity: must be in [0, 100000]");
+  require(c.max_frame_bytes >= 4096 && c.max_frame_bytes <= (1u << 30), "max_frame_bytes: must be in [4096, 1 GiB]");
+  require(c.chunk_bytes >= 1024 && c.chunk_bytes + 1024 <= c.max_frame_bytes, "chunk_bytes: must be at least 1024 and leave 1 KiB of a frame");
+  require(c.subscriber_queue >= 1 && c.subscriber_queue <= 1000000, "subscriber_queue: must be in [1, 1000000]");
+  require(c.default_minutes > 0 && c.default_minutes <= c.max_minutes, "trial.minutes: must be in (0, max_minutes]");
+  require(c.max_minutes > 0 && c.max_minutes <= 7 * 24 * 60, "max_minutes: must be in (0, one week]");
+  try {
+    explorer::TrialConfig trial = c.trial;
+    trial.duration_s = c.default_minutes * 60.0;
+    explorer::validate(trial);
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(std::string("trial.") + e.what());
+  }
+}
+
+std::string to_yaml(const ServerConfig& c) {
+  std::ostringstream out;
+  const bool v6 = c.listen_host.find(':') != std::string::npos;
+  out << "# vemx-server configuration: every tunable with its value. Flags override this file.\n"
+      << "listen: \"" << (v6 ? "[" + c.listen_host + "]" : c.listen_host) << ":" << c.listen_port << "\"\n"
+      << "data: \"" << c.data_dir.string() << "\"\n"
+      << "token_file: \"" << c.token_file.string() << "\"\n"
+      << "default_models: \"" << c.default_models_dir.string() << "\"\n"
+      << "workers: " << c.workers << "   # 0: one per core\n"
+      << "io_threads: " << c.io_threads << "\n"
+      << "queue_capacity: " << c.queue_capacity << "\n"
+      << "max_frame_bytes: " << c.max_frame_bytes << "\n"
+      << "chunk_bytes: " << c.chunk_bytes << "\n"
+      << "subscriber_queue: " << c.subscriber_queue << "\n"
+      << "reads_need_token: " << (c.reads_need_token ? "true" : "false") << "\n"
+      << "max_minutes: " << c.max_minutes << "\n"
+      << "trial:\n"
+      << "  minutes: " << c.default_minutes << "\n";
+  // Nested sections from the dotted names, in declaration order.
+  std::vector<std::string> open;
+  for (const auto& s : explorer::trial_settings()) {
+    std::vector<std::string> parts;
+    std::stringstream ss(s.name);
+    for (std::string p; std::getline(ss, p, '.');) parts.push_back(p);
+    std::size_t common = 0;
+    while (common < open.size() && common + 1 < parts.size() && open[common] == parts[common]) ++common;
+    open.resize(common);
+    for (std::size_t i = common; i + 1 < parts.size(); ++i) {
+      out << std::string(2 * (i + 1), ' ') << parts[i] << ":\n";
+      open.push_back(parts[i]);
+    }
+    out << std::string(2 * parts.size(), ' ') << parts.back() << ": " << explorer::setting_value(c.trial, s.name) << "\n";
+  }
+  return out.str();
+}
+
+int resolved_workers(const ServerConfig& c) {
+  if (c.workers > 0) return c.workers;
+  return std::max(1, int(std::thread::hardware_concurrency()));
+}
+
+}  // namespace vemx::server

@@ -1,0 +1,143 @@
+#include "vemx/server/stream_hub.hpp"
+
+#include <algorithm>
+
+#include "vemx/proto/frame.hpp"
+
+namespace vemx::server {
+
+Outbox::Outbox(std::size_t telemetry_capacity, std::function<void()> wake) : capacity_(std::max<std::size_t>(1, telemetry_capacity)), wake_(std::move(wake)) {}
+
+void Outbox::wake_if_waiting(std::unique_lock<std::mutex>& lock) {
+  if (!writer_waiting_) return;
+  writer_waiting_ = false;
+  lock.unlock();
+  wake_();
+}
+
+void Outbox::push_response(std::string frame) {
+  std::unique_lock lock(mutex_);
+  if (closed_) return;
+  responses_.push_back(std::move(frame));
+  wake_if_waiting(lock);
+}
+
+void Outbox::push_telemetry(std::string frame, std::shared_ptr<std::atomic<std::uint64_t>> dropped) {
+  std::unique_lock lock(mutex_);
+  if (closed_) return;
+  if (telemetry_.size() >= capacity_) {
+    if (telemetry_.front().dropped) telemetry_.front().dropped->fetch_add(1, std::memory_order_relaxed);
+    telemetry_.pop_front();
+  }
+  telemetry_.push_back({std::move(frame), std::move(dropped)});
+  wake_if_waiting(lock);
+}
+
+bool Outbox::take(std::vector<std::string>& frames) {
+  std::lock_guard lock(mutex_);
+  if (closed_ || (responses_.empty() && telemetry_.empty())) {
+    writer_waiting_ = !closed_;
+    return false;
+  }
+  for (auto& f : responses_) frames.push_back(std::move(f));
+  responses_.clear();
+  for (auto& t : telemetry_) frames.push_back(std::move(t.frame));
+  telemetry_.clear();
+  return true;
+}
+
+void Outbox::close() {
+  std::unique_lock lock(mutex_);
+  closed_ = true;
+  responses_.clear();
+  telemetry_.clear();
+  wake_if_waiting(lock);
+}
+
+bool Outbox::closed() const {
+  std::lock_guard lock(mutex_);
+  return closed_;
+}
+
+void StreamHub::subscribe(std::uint64_t subscription_id, std::shared_ptr<Outbox> outbox, std::uint64_t request_id, std::string trial_id,
+                          StreamMask streams, double map_period_s) {
+  std::unique_lock lock(mutex_);
+  Subscription s;
+  s.id = subscription_id;
+  s.request_id = request_id;
+  s.trial_id = std::move(trial_id);
+  s.streams = streams;
+  s.map_period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(map_period_s));
+  s.owner = outbox.get();
+  s.outbox = outbox;
+  s.dropped = std::make_shared<std::atomic<std::uint64_t>>(0);
+  s.map_mutex = std::make_shared<std::mutex>();
+  s.last_map = std::make_shared<std::map<std::string, Clock::time_point>>();
+  subscriptions_.push_back(std::move(s));
+}
+
+bool StreamHub::unsubscribe(std::uint64_t id, const Outbox* owner) {
+  std::unique_lock lock(mutex_);
+  const auto it = std::find_if(subscriptions_.begin(), subscriptions_.end(), [&](const Subscription& s) { return s.id == id && s.owner == owner; });
+  if (it == subscriptions_.end()) return false;
+  subscriptions_.erase(it);
+  return true;
+}
+
+void StreamHub::drop(const Outbox* owner) {
+  std::unique_lock lock(mutex_);
+  std::erase_if(subscriptions_, [&](const Subscription& s) { return s.owner == owner; });
+}
+
+bool StreamHub::map_due(const Subscription& s, const std::string& trial_id, Clock::time_point now, bool claim) const {
+  std::lock_guard lock(*s.map_mutex);
+  const auto it = s.last_map->find(trial_id);
+  if (it != s.last_map->end() && now - it->second < s.map_period) return false;
+  if (claim) (*s.last_map)[trial_id] = now;
+  return true;
+}
+
+void StreamHub::publish(const std::string& trial_id, wire::Stream stream, wire::TrialEvent event) {
+  const auto now = Clock::now();
+  event.set_trial_id(trial_id);
+  wire::Envelope envelope;
+  std::shared_lock lock(mutex_);
+  for (const Subscription& s : subscriptions_) {
+    if (!(s.streams & stream_bit(stream)) || (!s.trial_id.empty() && s.trial_id != trial_id)) continue;
+    if (stream == wire::MAP && !map_due(s, trial_id, now, true)) continue;
+    auto outbox = s.outbox.lock();
+    if (!outbox) continue;
+    event.set_dropped(s.dropped->load(std::memory_order_relaxed));
+    envelope.set_request_id(s.request_id);
+    *envelope.mutable_event() = event;
+    try {
+      outbox->push_telemetry(proto::encode_frame(envelope), s.dropped);
+    } catch (const proto::FrameError&) {
+      s.dropped->fetch_add(1, std::memory_order_relaxed);  // larger than a frame (a huge map): counted as dropped
+    }
+  }
+}
+
+bool StreamHub::wants(const std::string& trial_id, wire::Stream stream) const {
+  const auto now = Clock::now();
+  std::shared_lock lock(mutex_);
+  for (const Subscription& s : subscriptions_) {
+    if (!(s.streams & stream_bit(stream)) || (!s.trial_id.empty() && s.trial_id != trial_id)) continue;
+    if (stream != wire::MAP || map_due(s, trial_id, now, false)) return true;
+  }
+  return false;
+}
+
+std::size_t StreamHub::subscriptions() const {
+  std::shared_lock lock(mutex_);
+  return subscriptions_.size();
+}
+
+std::uint64_t StreamHub::dropped_total() const {
+  std::shared_lock lock(mutex_);
+  std::uint64_t total = 0;
+  for (const Subscription& s : subscriptions_) total += s.dropped->load(std::memory_order_relaxed);
+  return total;
+}
+
+}  // namespace vemx::server

@@ -1,0 +1,391 @@
+#include "vemx/server/trial_manager.hpp"
+
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+
+#include "vemx/explorer/settings.hpp"
+#include "vemx/explorer/trial.hpp"
+#include "vemx/proto/frame.hpp"
+#include "vemx/server/errors.hpp"
+#include "vemx/sim/sim_robot.hpp"
+
+namespace vemx::server {
+
+namespace {
+
+std::vector<explorer::RoomInfo> rooms_of(const sim::World& world) {
+  std::vector<explorer::RoomInfo> rooms;
+  for (const sim::Room& r : world.rooms) rooms.push_back({r.id, std::string(sim::to_string(r.kind)), r.anomalous(), r.polygon});
+  return rooms;
+}
+
+/// The stored state of a trial that ended for `reason`.
+std::string state_for(const std::string& end_reason) {
+  if (end_reason == "stopped") return "stopped";
+  if (end_reason == "interrupted") return "interrupted";
+  return "finished";  // time_limit, explored, stuck
+}
+
+bool is_unfinished(const std::string& state) { return state == "queued" || state == "running"; }
+
+}  // namespace
+
+struct TrialManager::Live {
+  TrialRecord record;  // guarded by the manager's mutex
+  sim::World world;
+  explorer::TrialConfig config;
+  explorer::Trial* trial = nullptr;  // guarded by the manager's mutex; set while it runs
+  explorer::Trial::StopReason pending_stop = explorer::Trial::StopReason::none;
+  std::atomic<double> sim_time_s{0.0};
+  std::atomic<int> rooms_explored{0};
+  std::atomic<int> anomaly_rooms_explored{0};
+};
+
+namespace {
+
+/// Turns a trial's events into stream messages, building each only when someone subscribes to it.
+class Forwarder final : public explorer::TrialObserver {
+ public:
+  Forwarder(const std::string& trial_id, StreamHub& hub, std::atomic<double>& sim_time, std::atomic<int>& rooms, std::atomic<int>& anomalous)
+      : id_(trial_id), hub_(hub), sim_time_(sim_time), rooms_(rooms), anomalous_(anomalous) {}
+  void set_trial(const explorer::Trial* trial) { trial_ = trial; }
+
+  void on_event(const explorer::TrialEvent& e) override {
+    sim_time_.store(e.t_s, std::memory_order_relaxed);
+    wire::TrialEvent out;
+    out.set_tick(std::uint32_t(e.tick));
+    out.set_t_s(e.t_s);
+    if (const auto* pose = std::get_if<explorer::PoseEvent>(&e.body)) {
+      if (hub_.wants(id_, wire::POSE)) {
+        auto* p = out.mutable_pose();
+        p->set_x(pose->pose.x_m);
+        p->set_y(pose->pose.y_m);
+        p->set_yaw(pose->pose.yaw_rad);
+        p->set_v(pose->twist.linear_mps);
+        p->set_w(pose->twist.angular_radps);
+        hub_.publish(id_, wire::POSE, out);
+      }
+      if (trial_ && hub_.wants(id_, wire::MAP)) publish_map(e);
+    } else if (const auto* ssim = std::get_if<explorer::SsimEvent>(&e.body)) {
+      out.mutable_ssim()->set_ssim(ssim->ssim);
+      hub_.publish(id_, wire::SSIM, std::move(out));
+    } else if (const auto* room = std::get_if<explorer::RoomEvent>(&e.body)) {
+      auto* r = out.mutable_room();
+      using What = explorer::RoomEvent::What;
+      r->set_what(room->what == What::entered ? wire::RoomChange::ENTERED : room->what == What::left ? wire::RoomChange::LEFT : wire::RoomChange::EXPLORED);
+      r->set_room_id(room->room_id);
+      r->set_kind(room->kind);
+      r->set_anomalous(room->anomalous);
+      if (room->what == What::explored) {
+        rooms_.fetch_add(1);
+        if (room->anomalous) anomalous_.fetch_add(1);
+      }
+      hub_.publish(id_, wire::EVENTS, std::move(out));
+    } else if (const auto* goal = std::get_if<explorer::GoalEvent>(&e.body)) {
+      auto* g = out.mutable_goal();
+      g->set_x(goal->goal.x);
+      g->set_y(goal->goal.y);
+      g->set_cost(goal->cost);
+      g->set_frontiers(std::uint32_t(goal->frontiers));
+      hub_.publish(id_, wire::EVENTS, std::move(out));
+    } else if (const auto* coverage = std::get_if<explorer::CoverageEvent>(&e.body)) {
+      out.mutable_coverage()->set_coverage_m2(coverage->coverage_m2);
+      hub_.publish(id_, wire::EVENTS, std::move(out));
+    } else if (const auto* bumps = std::get_if<explorer::BumpEvent>(&e.body)) {
+      out.mutable_bumps()->set_bumps(bumps->bumps);
+      hub_.publish(id_, wire::EVENTS, std::move(out));
+    }
+    // FrontiersEvent is not streamed; EndEvent is sent by the worker once the report is stored.
+  }
+
+ private:
+  void publish_map(const explorer::TrialEvent& e) {
+    const planner::OccupancyGrid& grid = trial_->controller().grid();
+    wire::TrialEvent out;
+    out.set_tick(std::uint32_t(e.tick));
+    out.set_t_s(e.t_s);
+    auto* m = out.mutable_map();
+    m->set_width(std::uint32_t(grid.width));
+    m->set_height(std::uint32_t(grid.height));
+    m->set_resolution_m(grid.resolution_m);
+    m->set_origin_x(grid.origin.x);
+    m->set_origin_y(grid.origin.y);
+    m->set_cells_rle(proto::encode_cells_rle(grid.cells));
+    hub_.publish(id_, wire::MAP, std::move(out));
+  }
+
+  const std::string id_;
+  StreamHub& hub_;
+  std::atomic<double>& sim_time_;
+  std::atomic<int>& rooms_;
+  std::atomic<int>& anomalous_;
+  const explorer::Trial* trial_ = nullptr;
+};
+
+}  // namespace
+
+TrialManager::TrialManager(const ServerConfig& config, TrialStore& trials, model_store::ModelStore& models, StreamHub& hub)
+    : config_(config), trials_(trials), models_(models), hub_(hub) {
+  const int n = resolved_workers(config);
+  for (int i = 0; i < n; ++i) workers_.emplace_back([this] { work(); });
+}
+
+TrialManager::~TrialManager() { shutdown(); }
+
+std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& request) {
+  auto live = std::make_shared<Live>();
+  // The world: shipped names only (a client must not make the server read its files).
+  const auto names = sim::shipped_world_names();
+  if (std::find(names.begin(), names.end(), request.world) == names.end()) {
+    std::string known;
+    for (const auto& n : names) known += (known.empty() ? "" : ", ") + n;
+    throw ServerError(wire::NOT_FOUND, "world: no world '" + request.world + "' (known: " + known + ")");
+  }
+  live->world = sim::load_world(request.world);
+  const auto condition = explorer::condition_from_string(request.condition);
+  if (!condition)
+    throw ServerError(wire::INVALID_ARGUMENT, "condition: unknown condition '" + request.condition + "' (known: frontier, vae, lstm-inference, lstm-learning)");
+  const double minutes = request.minutes == 0.0 ? config_.default_minutes : request.minutes;
+  if (!(minutes > 0) || !std::isfinite(minutes) || minutes > config_.max_minutes)
+    throw ServerError(wire::INVALID_ARGUMENT, "minutes: must be in (0, " + std::to_string(config_.max_minutes) + "]");
+
+  explorer::TrialConfig tc = config_.trial;
+  tc.world = live->world.name;
+  tc.condition = *condition;
+  tc.seed = request.seed;
+  tc.duration_s = minutes * 60.0;
+  nlohmann::json options = nlohmann::json::object();
+  for (const auto& [name, value] : request.options) {
+    try {
+      explorer::apply_setting(tc, name, value);
+    } catch (const std::invalid_argument& e) {
+      throw ServerError(wire::INVALID_ARGUMENT, std::string("options.") + e.what());
+    }
+    options[name] = value;
+  }
+  try {
+    explorer::validate(tc);
+  } catch (const std::invalid_argument& e) {
+    throw ServerError(wire::INVALID_ARGUMENT, e.what());
+  }
+  std::string model_id;
+  if (!request.model.empty()) {
+    if (*condition == explorer::Condition::frontier) throw ServerError(wire::INVALID_ARGUMENT, "model: the frontier condition uses no model");
+    try {
+      model_id = models_.resolve(request.model);
+    } catch (const model_store::StoreError& e) {
+      throw ServerError(wire::NOT_FOUND, std::string("model: ") + e.what());
+    }
+  }
+  live->config = tc;
+
+  TrialRecord& r = live->record;
+  r.state = "queued";
+  r.world = tc.world;
+  r.condition = explorer::to_string(tc.condition);
+  r.seed = tc.seed;
+  r.minutes = minutes;
+  r.model_id = model_id;
+  r.options_json = options.dump();
+  r.created_utc = model_store::utc_now();
+
+  std::lock_guard lock(mutex_);
+  if (stopping_) throw ServerError(wire::SHUTTING_DOWN, "the server is stopping");
+  const std::size_t idle = workers_.size() > running_.size() ? workers_.size() - running_.size() : 0;
+  if (queue_.size() >= idle + std::size_t(config_.queue_capacity))
+    throw ServerError(wire::QUEUE_FULL, "queue: " + std::to_string(config_.queue_capacity) + " trials already wait for a worker");
+  r.id = trials_.insert(r);
+  queue_.push_back(live);
+  const std::size_t position = queue_.size() > idle ? queue_.size() - idle : 0;
+  wake_.notify_one();
+  spdlog::info("trial {} queued: {} {} seed {} {:.1f} min", r.id, r.world, r.condition, r.seed, minutes);
+  return {r.id, position};
+}
+
+std::string TrialManager::stop(const std::string& trial_id) {
+  std::unique_lock lock(mutex_);
+  if (auto it = running_.find(trial_id); it != running_.end()) {
+    if (it->second->trial) it->second->trial->request_stop();
+    else it->second->pending_stop = explorer::Trial::StopReason::stopped;
+    return "running";
+  }
+  const auto queued = std::find_if(queue_.begin(), queue_.end(), [&](const auto& l) { return l->record.id == trial_id; });
+  if (queued != queue_.end()) {
+    const std::shared_ptr<Live> live = *queued;
+    queue_.erase(queued);
+    live->record.state = "cancelled";
+    live->record.finished_utc = model_store::utc_now();
+    trials_.update(live->record);
+    lock.unlock();
+    wire::TrialEvent end;
+    end.mutable_end()->set_reason("cancelled");
+    end.mutable_end()->set_state("cancelled");
+    hub_.publish(trial_id, wire::EVENTS, std::move(end));
+    return "cancelled";
+  }
+  lock.unlock();
+  const auto stored = trials_.get(trial_id);
+  if (!stored) throw ServerError(wire::NOT_FOUND, "trial_id: no trial '" + trial_id + "'");
+  throw ServerError(wire::FAILED_PRECONDITION, "trial_id: trial " + trial_id + " has already ended (" + stored->state + ")");
+}
+
+std::vector<TrialRecord> TrialManager::list(std::size_t limit) const {
+  std::vector<TrialRecord> records = trials_.list(limit);
+  std::lock_guard lock(mutex_);
+  for (TrialRecord& r : records) {
+    const auto it = running_.find(r.id);
+    if (it == running_.end()) continue;
+    r.sim_time_s = it->second->sim_time_s.load();
+    r.rooms_explored = it->second->rooms_explored.load();
+    r.anomaly_rooms_explored = it->second->anomaly_rooms_explored.load();
+  }
+  return records;
+}
+
+std::optional<TrialRecord> TrialManager::get(const std::string& trial_id) const {
+  auto record = trials_.get(trial_id);
+  if (!record) return record;
+  std::lock_guard lock(mutex_);
+  if (const auto it = running_.find(trial_id); it != running_.end()) {
+    record->sim_time_s = it->second->sim_time_s.load();
+    record->rooms_explored = it->second->rooms_explored.load();
+    record->anomaly_rooms_explored = it->second->anomaly_rooms_explored.load();
+  }
+  return record;
+}
+
+void TrialManager::swap_model(const std::string& trial_id, const std::string& model) {
+  std::string model_id;
+  try {
+    model_id = models_.resolve(model);
+  } catch (const model_store::StoreError& e) {
+    throw ServerError(wire::NOT_FOUND, std::string("model: ") + e.what());
+  }
+  const auto record = get(trial_id);
+  if (!record) throw ServerError(wire::NOT_FOUND, "trial_id: no trial '" + trial_id + "'");
+  if (!is_unfinished(record->state)) throw ServerError(wire::FAILED_PRECONDITION, "trial_id: trial " + trial_id + " has already ended (" + record->state + ")");
+  // Every condition that runs today is blind; the memory conditions, which have a model to swap, are
+  // refused at StartTrial until the episodic memory joins the trial loop.
+  throw ServerError(wire::FAILED_PRECONDITION, "trial_id: trial " + trial_id + " runs the " + record->condition + " condition, which has no model to swap");
+}
+
+TrialCounts TrialManager::counts() const {
+  std::lock_guard lock(mutex_);
+  return {running_.size(), queue_.size()};
+}
+
+void TrialManager::work() {
+  for (;;) {
+    std::shared_ptr<Live> live;
+    {
+      std::unique_lock lock(mutex_);
+      wake_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+      if (stopping_) return;
+      live = queue_.front();
+      queue_.pop_front();
+      live->record.state = "running";
+      running_[live->record.id] = live;
+    }
+    run(live);
+    std::lock_guard lock(mutex_);
+    running_.erase(live->record.id);
+  }
+}
+
+void TrialManager::run(const std::shared_ptr<Live>& live) {
+  TrialRecord record;
+  {
+    std::lock_guard lock(mutex_);
+    record = live->record;
+  }
+  std::string end_reason;
+  try {
+    trials_.update(record);
+    sim::SimConfig sim_config;
+    sim_config.seed = live->config.seed;
+    sim_config.camera.enabled = live->config.condition != explorer::Condition::frontier;  // the frontier explorer is blind
+    sim::SimRobot robot(live->world, sim_config);
+    explorer::Trial trial(live->config, robot, rooms_of(live->world));
+    Forwarder forwarder(record.id, hub_, live->sim_time_s, live->rooms_explored, live->anomaly_rooms_explored);
+    forwarder.set_trial(&trial);
+    trial.add_observer(&forwarder);
+    {
+      std::lock_guard lock(mutex_);
+      live->trial = &trial;
+      if (live->pending_stop != explorer::Trial::StopReason::none) trial.request_stop(live->pending_stop);
+    }
+    spdlog::info("trial {} running", record.id);
+    explorer::TrialReport report;
+    try {
+      report = trial.run();
+    } catch (...) {
+      std::lock_guard lock(mutex_);
+      live->trial = nullptr;
+      throw;
+    }
+    {
+      std::lock_guard lock(mutex_);
+      live->trial = nullptr;
+    }
+    const auto& s = report.summary;
+    end_reason = s.end_reason;
+    record.state = state_for(s.end_reason);
+    record.end_reason = s.end_reason;
+    record.sim_time_s = s.sim_time_s;
+    record.rooms_explored = s.rooms_explored;
+    record.anomaly_rooms_explored = s.anomaly_rooms_explored;
+    record.finished_utc = model_store::utc_now();
+    trials_.finish(record, {explorer::to_json(report).dump(2) + "\n", explorer::render_map_png(report)});
+    spdlog::info("trial {} {}: {} rooms ({} anomalous) in {:.0f} s of robot time, {:.1f} s wall", record.id, record.state, s.rooms_explored,
+                 s.anomaly_rooms_explored, s.sim_time_s, s.wall_time_s);
+  } catch (const std::exception& e) {
+    spdlog::error("trial {} failed: {}", record.id, e.what());
+    record.state = "failed";
+    record.error = e.what();
+    record.finished_utc = model_store::utc_now();
+    end_reason = "failed";
+    try {
+      trials_.update(record);
+    } catch (const std::exception& again) {
+      spdlog::error("trial {}: cannot record the failure: {}", record.id, again.what());
+    }
+  }
+  {
+    std::lock_guard lock(mutex_);
+    live->record = record;
+  }
+  wire::TrialEvent end;
+  end.set_t_s(record.sim_time_s);
+  end.mutable_end()->set_reason(end_reason);
+  end.mutable_end()->set_state(record.state);
+  hub_.publish(record.id, wire::EVENTS, std::move(end));
+}
+
+void TrialManager::shutdown() {
+  std::deque<std::shared_ptr<Live>> cancelled;
+  {
+    std::lock_guard lock(mutex_);
+    if (stopping_ && workers_.empty()) return;
+    stopping_ = true;
+    cancelled.swap(queue_);
+    for (auto& [id, live] : running_) {
+      if (live->trial) live->trial->request_stop(explorer::Trial::StopReason::interrupted);
+      else live->pending_stop = explorer::Trial::StopReason::interrupted;
+    }
+  }
+  wake_.notify_all();
+  for (auto& live : cancelled) {
+    live->record.state = "cancelled";
+    live->record.error = "the server stopped before it started";
+    live->record.finished_utc = model_store::utc_now();
+    trials_.update(live->record);
+  }
+  for (std::thread& t : workers_) t.join();
+  workers_.clear();
+}
+
+}  // namespace vemx::server

@@ -1,0 +1,78 @@
+// vemx-server: the long-running exploration service (proto/PROTOCOL.md is its protocol).
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <csignal>
+#include <iostream>
+#include <thread>
+
+#include "vemx/server/server.hpp"
+
+using namespace vemx;
+
+int main(int argc, char** argv) {
+  CLI::App app{"vemx-server: hosts simulated trials, the episodic memory's models and their reports, over the vemx binary protocol"};
+  std::string listen, data, config_file, token_file, log_level = "info";
+  int workers = -1;
+  bool print_config = false;
+  app.add_option("--listen", listen, "HOST:PORT to listen on (default 127.0.0.1:7878; a non-loopback host needs --token-file)");
+  app.add_option("--data", data, "data directory: trials.sqlite, reports and the model store (default ./vemx-data)");
+  app.add_option("--config", config_file, "YAML config; flags override it (--print-config shows every field)");
+  app.add_option("--token-file", token_file, "file whose first line is the token mutating operations need");
+  app.add_option("--workers", workers, "trial worker threads (default: one per core)")->check(CLI::Range(0, 256));
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
+  app.add_flag("--print-config", print_config, "print the effective config as YAML and exit");
+  app.footer("Exit codes: 0 stopped cleanly, 2 bad usage or config, 1 could not start (port taken, data directory unusable).");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  spdlog::set_level(spdlog::level::from_str(log_level));
+
+  server::ServerConfig config;
+  try {
+    if (!config_file.empty()) config = server::load_server_config(config_file);
+    if (!listen.empty()) server::set_listen(config, listen, "--listen");
+    if (!data.empty()) config.data_dir = data;
+    if (!token_file.empty()) config.token_file = token_file;
+    if (workers >= 0) config.workers = workers;
+    server::validate(config);
+  } catch (const server::ConfigError& e) {
+    std::cerr << "vemx-server: " << e.what() << "\n";
+    return 2;
+  }
+  if (print_config) {
+    std::cout << server::to_yaml(config);
+    return 0;
+  }
+
+  // SIGINT/SIGTERM are taken by a waiting thread (blocked in every thread before any starts), which stops
+  // the server cleanly.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  try {
+    server::Server server(config);
+    std::thread waiter([&] {
+      int signal = 0;
+      sigwait(&signals, &signal);
+      if (signal == SIGINT || signal == SIGTERM) spdlog::info("signal {}: shutting down", signal == SIGINT ? "SIGINT" : "SIGTERM");
+      server.stop();
+    });
+    server.run();
+    // run() also returns when stop() was not asked for by a signal: wake the waiter then.
+    pthread_kill(waiter.native_handle(), SIGTERM);
+    waiter.join();
+  } catch (const server::ConfigError& e) {
+    std::cerr << "vemx-server: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "vemx-server: " << e.what() << "\n";
+    return 1;
+  }
+  spdlog::info("stopped");
+  return 0;
+}
