@@ -41,3 +41,15 @@ gtest_discover_tests(vemx_store_tests)
 add_test(NAME vemx_memory_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/memory/memory_cli_test.sh $<TARGET_FILE:vemx-train> $<TARGET_FILE:vemx-memory> $<TARGET_FILE:vemx-sim>
           ${PROJECT_SOURCE_DIR}/model_store/defaults/baseline-convlstm.pt ${PROJECT_SOURCE_DIR}/model_store/defaults/baseline-vae.pt)
+
+add_executable(vemx_proto_tests proto/proto_test.cpp)
+target_link_libraries(vemx_proto_tests PRIVATE vemx_proto GTest::gtest_main)
+target_compile_definitions(vemx_proto_tests PRIVATE VEMX_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/proto/golden")
+gtest_discover_tests(vemx_proto_tests)
+add_test(NAME vemx_golden_frames_match_python
+  COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/make_golden_frames.py ${VEMX_PROTO_PYTHON_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/proto/golden --check)
+
+add_executable(vemx_server_tests server/server_test.cpp)
+target_link_libraries(vemx_server_tests PRIVATE vemx_server vemx_client GTest::gtest_main nlohmann_json::nlohmann_json)
+gtest_discover_tests(vemx_server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+add_test(NAME vemx_docker_files COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docker/docker_files_test.sh ${PROJECT_SOURCE_DIR})

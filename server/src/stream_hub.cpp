@@ -100,6 +100,8 @@ bool StreamHub::map_due(const Subscription& s, const std::string& trial_id, Cloc
 void StreamHub::publish(const std::string& trial_id, wire::Stream stream, wire::TrialEvent event) {
   const auto now = Clock::now();
   event.set_trial_id(trial_id);
+  event.set_published_unix_us(std::uint64_t(
+      std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count()));
   wire::Envelope envelope;
   std::shared_lock lock(mutex_);
   for (const Subscription& s : subscriptions_) {

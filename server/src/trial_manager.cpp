@@ -41,6 +41,7 @@ struct TrialManager::Live {
   explorer::Trial* trial = nullptr;  // guarded by the manager's mutex; set while it runs
   explorer::Trial::StopReason pending_stop = explorer::Trial::StopReason::none;
   std::atomic<double> sim_time_s{0.0};
+  std::atomic<int> tick{0};
   std::atomic<int> rooms_explored{0};
   std::atomic<int> anomaly_rooms_explored{0};
 };
@@ -50,12 +51,14 @@ namespace {
 /// Turns a trial's events into stream messages, building each only when someone subscribes to it.
 class Forwarder final : public explorer::TrialObserver {
  public:
-  Forwarder(const std::string& trial_id, StreamHub& hub, std::atomic<double>& sim_time, std::atomic<int>& rooms, std::atomic<int>& anomalous)
-      : id_(trial_id), hub_(hub), sim_time_(sim_time), rooms_(rooms), anomalous_(anomalous) {}
+  Forwarder(const std::string& trial_id, StreamHub& hub, std::atomic<double>& sim_time, std::atomic<int>& tick, std::atomic<int>& rooms,
+            std::atomic<int>& anomalous)
+      : id_(trial_id), hub_(hub), sim_time_(sim_time), tick_(tick), rooms_(rooms), anomalous_(anomalous) {}
   void set_trial(const explorer::Trial* trial) { trial_ = trial; }
 
   void on_event(const explorer::TrialEvent& e) override {
     sim_time_.store(e.t_s, std::memory_order_relaxed);
+    tick_.store(e.tick, std::memory_order_relaxed);
     wire::TrialEvent out;
     out.set_tick(std::uint32_t(e.tick));
     out.set_t_s(e.t_s);
@@ -121,6 +124,7 @@ class Forwarder final : public explorer::TrialObserver {
   const std::string id_;
   StreamHub& hub_;
   std::atomic<double>& sim_time_;
+  std::atomic<int>& tick_;
   std::atomic<int>& rooms_;
   std::atomic<int>& anomalous_;
   const explorer::Trial* trial_ = nullptr;
@@ -167,11 +171,6 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
     }
     options[name] = value;
   }
-  try {
-    explorer::validate(tc);
-  } catch (const std::invalid_argument& e) {
-    throw ServerError(wire::INVALID_ARGUMENT, e.what());
-  }
   std::string model_id;
   if (!request.model.empty()) {
     if (*condition == explorer::Condition::frontier) throw ServerError(wire::INVALID_ARGUMENT, "model: the frontier condition uses no model");
@@ -180,6 +179,11 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
     } catch (const model_store::StoreError& e) {
       throw ServerError(wire::NOT_FOUND, std::string("model: ") + e.what());
     }
+  }
+  try {
+    explorer::validate(tc);
+  } catch (const std::invalid_argument& e) {
+    throw ServerError(wire::INVALID_ARGUMENT, e.what());
   }
   live->config = tc;
 
@@ -310,7 +314,7 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
     sim_config.camera.enabled = live->config.condition != explorer::Condition::frontier;  // the frontier explorer is blind
     sim::SimRobot robot(live->world, sim_config);
     explorer::Trial trial(live->config, robot, rooms_of(live->world));
-    Forwarder forwarder(record.id, hub_, live->sim_time_s, live->rooms_explored, live->anomaly_rooms_explored);
+    Forwarder forwarder(record.id, hub_, live->sim_time_s, live->tick, live->rooms_explored, live->anomaly_rooms_explored);
     forwarder.set_trial(&trial);
     trial.add_observer(&forwarder);
     {
@@ -359,6 +363,7 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
     live->record = record;
   }
   wire::TrialEvent end;
+  end.set_tick(std::uint32_t(live->tick.load()));
   end.set_t_s(record.sim_time_s);
   end.mutable_end()->set_reason(end_reason);
   end.mutable_end()->set_state(record.state);

@@ -1,0 +1,659 @@
+// vemx-server and the C++ client in one process: the protocol's bad inputs (each with its exact error
+// code, while another client keeps streaming), trials, reports, models, auth, restarts and slow subscribers.
+#include <gtest/gtest.h>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "vemx/client/client.hpp"
+#include "vemx/proto/frame.hpp"
+#include "vemx/server/server.hpp"
+#include "vemx/server/stream_hub.hpp"
+
+using namespace vemx;
+using namespace std::chrono_literals;
+namespace fs = std::filesystem;
+
+namespace {
+
+fs::path temporary_dir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("vemx-server-test-" + name + "-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+server::ServerConfig test_config(const fs::path& data) {
+  server::ServerConfig c;
+  c.listen_port = 0;
+  c.data_dir = data;
+  c.workers = 2;
+  return c;
+}
+
+/// A server on a free loopback port, served by a thread of its own.
+class RunningServer {
+ public:
+  explicit RunningServer(server::ServerConfig config) : server_(std::make_unique<server::Server>(std::move(config))) {
+    thread_ = std::thread([this] { server_->run(); });
+  }
+  ~RunningServer() { stop(); }
+  void stop() {
+    if (!server_) return;
+    server_->stop();
+    thread_.join();
+    server_.reset();
+  }
+  std::uint16_t port() const { return server_->port(); }
+  client::Endpoint endpoint() const { return {"127.0.0.1", port()}; }
+
+ private:
+  std::unique_ptr<server::Server> server_;
+  std::thread thread_;
+};
+
+/// A plain blocking socket, for bytes no well-behaved client would send.
+class Raw {
+ public:
+  explicit Raw(std::uint16_t port, int receive_buffer = 0) {
+    fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    if (receive_buffer > 0) ::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &receive_buffer, sizeof receive_buffer);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(port);
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) throw std::runtime_error("connect failed");
+  }
+  ~Raw() { close(); }
+  void close() {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
+  }
+  void bytes(const std::string& data) { ASSERT_EQ(::send(fd_, data.data(), data.size(), MSG_NOSIGNAL), ssize_t(data.size())); }
+  void send(wire::Envelope e) { bytes(proto::encode_frame(e)); }
+  void shutdown_write() { ::shutdown(fd_, SHUT_WR); }
+  /// The next envelope; nullopt when the peer closed (or nothing came in time).
+  std::optional<wire::Envelope> read(std::chrono::milliseconds timeout = 5000ms) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    for (;;) {
+      if (auto payload = decoder_.next()) return proto::decode_envelope(*payload);
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count();
+      if (left <= 0) return std::nullopt;
+      pollfd p{fd_, POLLIN, 0};
+      if (::poll(&p, 1, int(left)) <= 0) return std::nullopt;
+      char buffer[65536];
+      const ssize_t n = ::recv(fd_, buffer, sizeof buffer, 0);
+      if (n <= 0) {
+        peer_closed_ = true;
+        return std::nullopt;
+      }
+      decoder_.feed(buffer, std::size_t(n));
+    }
+  }
+  /// Reads until the peer closes; true when it did within the timeout.
+  bool closed_by_peer(std::chrono::milliseconds timeout = 5000ms) {
+    while (read(timeout)) {
+    }
+    return peer_closed_;
+  }
+  wire::Envelope hello(const std::string& token = "") {
+    wire::Envelope e;
+    e.set_request_id(1);
+    e.mutable_hello()->add_versions(wire::PROTOCOL_VERSION_1);
+    e.mutable_hello()->set_token(token);
+    send(e);
+    auto answer = read();
+    if (!answer) throw std::runtime_error("no Welcome");
+    return *answer;
+  }
+
+ private:
+  int fd_ = -1;
+  proto::FrameDecoder decoder_{1u << 30};
+  bool peer_closed_ = false;
+};
+
+wire::ErrorCode error_code(const std::optional<wire::Envelope>& e) {
+  return e && e->has_error() ? e->error().code() : wire::ERROR_CODE_UNSPECIFIED;
+}
+
+template <typename F>
+wire::ErrorCode refusal(F&& f) {
+  try {
+    f();
+  } catch (const client::RemoteError& e) {
+    return e.code();
+  }
+  return wire::ERROR_CODE_UNSPECIFIED;
+}
+
+wire::StartTrial frontier(std::uint64_t seed, double minutes) {
+  wire::StartTrial s;
+  s.set_world("eight_rooms");
+  s.set_condition("frontier");
+  s.set_seed(seed);
+  s.set_minutes(minutes);
+  return s;
+}
+
+/// Waits until a trial has left queued/running (bounded).
+wire::TrialInfo wait_for_end(client::Client& c, const std::string& id, std::chrono::seconds timeout = 120s) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    for (const auto& t : c.list_trials())
+      if (t.trial_id() == id && t.state() != "queued" && t.state() != "running") return t;
+    std::this_thread::sleep_for(50ms);
+  }
+  throw std::runtime_error("trial " + id + " did not end in time");
+}
+
+}  // namespace
+
+// ---- bad input, while another client streams --------------------------------------------------------
+
+class Protocol : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = temporary_dir("protocol");
+    server_ = new RunningServer(test_config(dir_));
+    watcher_ = client::Client::connect(server_->endpoint()).release();
+    watcher_->on_event([](const wire::TrialEvent&) { ++events_; });
+    // A long trial that runs through every test of the suite; the watcher streams its poses.
+    long_trial_ = watcher_->start_trial(frontier(11, 600.0)).trial_id();
+    watcher_->subscribe(long_trial_, {wire::POSE});
+  }
+  static void TearDownTestSuite() {
+    delete watcher_;
+    delete server_;
+    fs::remove_all(dir_);
+  }
+
+  /// The watcher still receives its stream.
+  static bool still_streaming() {
+    const long before = events_.load();
+    const auto deadline = std::chrono::steady_clock::now() + 5s;
+    while (std::chrono::steady_clock::now() < deadline) {
+      if (events_.load() > before + 10) return true;
+      std::this_thread::sleep_for(5ms);
+    }
+    return false;
+  }
+
+  static inline fs::path dir_;
+  static inline RunningServer* server_ = nullptr;
+  static inline client::Client* watcher_ = nullptr;
+  static inline std::string long_trial_;
+  static inline std::atomic<long> events_{0};
+};
+
+TEST_F(Protocol, ATruncatedFrameIsAnsweredBeforeTheConnectionCloses) {
+  Raw raw(server_->port());
+  raw.hello();
+  raw.bytes(std::string("\x00\x00\x00\x64", 4) + "0123456789");  // 100 bytes announced, 10 sent
+  raw.shutdown_write();
+  EXPECT_EQ(error_code(raw.read()), wire::TRUNCATED_FRAME);
+  EXPECT_TRUE(raw.closed_by_peer());
+  EXPECT_TRUE(still_streaming());
+}
+
+TEST_F(Protocol, ALengthPrefixOverTheLimitClosesTheConnection) {
+  Raw raw(server_->port());
+  raw.bytes(std::string("\x7f\xff\xff\xff", 4));
+  const auto answer = raw.read();
+  EXPECT_EQ(error_code(answer), wire::FRAME_TOO_LARGE);
+  EXPECT_EQ(answer->request_id(), 0u);
+  EXPECT_TRUE(raw.closed_by_peer());
+  EXPECT_TRUE(still_streaming());
+}
+
+TEST_F(Protocol, APayloadThatIsNotAnEnvelopeIsRefusedAndTheConnectionGoesOn) {
+  Raw raw(server_->port());
+  raw.bytes(std::string("\x00\x00\x00\x03\xff\xff\xff", 7));
+  EXPECT_EQ(error_code(raw.read()), wire::NOT_AN_ENVELOPE);
+  EXPECT_TRUE(raw.hello().has_welcome()) << "the framing is intact, so the connection stays usable";
+  EXPECT_TRUE(still_streaming());
+}
+
+TEST_F(Protocol, UnknownMessagesAndServerOnlyMessagesAreRefused) {
+  Raw raw(server_->port());
+  raw.hello();
+  // request_id 5 and a field number no Envelope has (999, varint 1).
+  raw.bytes(std::string("\x00\x00\x00\x05\x08\x05\xb8\x3e\x01", 9));
+  auto answer = raw.read();
+  EXPECT_EQ(error_code(answer), wire::UNKNOWN_MESSAGE);
+  EXPECT_EQ(answer->request_id(), 5u);
+  wire::Envelope welcome;
+  welcome.set_request_id(6);
+  welcome.mutable_welcome()->set_server_version("me");
+  raw.send(welcome);
+  answer = raw.read();
+  EXPECT_EQ(error_code(answer), wire::UNKNOWN_MESSAGE);
+  EXPECT_EQ(answer->request_id(), 6u);
+  EXPECT_TRUE(still_streaming());
+}
+
+TEST_F(Protocol, AWrongProtocolVersionClosesTheConnection) {
+  Raw raw(server_->port());
+  wire::Envelope hello;
+  hello.set_request_id(1);
+  hello.mutable_hello()->add_versions(wire::ProtocolVersion(2));
+  raw.send(hello);
+  EXPECT_EQ(error_code(raw.read()), wire::VERSION_MISMATCH);
+  EXPECT_TRUE(raw.closed_by_peer());
+  EXPECT_TRUE(still_streaming());
+}
+
+TEST_F(Protocol, RequestsBeforeHelloAndASecondHelloAreRefused) {
+  Raw raw(server_->port());
+  wire::Envelope status;
+  status.set_request_id(3);
+  status.mutable_status_request();
+  raw.send(status);
+  EXPECT_EQ(error_code(raw.read()), wire::HELLO_REQUIRED);
+  EXPECT_TRUE(raw.hello().has_welcome());
+  EXPECT_EQ(error_code(raw.hello()), wire::HELLO_REQUIRED) << "one Hello per connection";
+  raw.send(status);
+  EXPECT_TRUE(raw.read()->has_status());
+  EXPECT_TRUE(still_streaming());
+}
+
+TEST_F(Protocol, UnknownWorldsConditionsModelsAndTrialsAreRefused) {
+  const auto c = client::Client::connect(server_->endpoint());
+  wire::StartTrial start = frontier(1, 1.0);
+  start.set_world("atlantis");
+  EXPECT_EQ(refusal([&] { c->start_trial(start); }), wire::NOT_FOUND);
+  start = frontier(1, 1.0);
+  start.set_condition("telepathy");
+  EXPECT_EQ(refusal([&] { c->start_trial(start); }), wire::INVALID_ARGUMENT);
+  start = frontier(1, 1.0);
+  start.set_condition("lstm-inference");
+  start.set_model("no-such-model");
+  EXPECT_EQ(refusal([&] { c->start_trial(start); }), wire::NOT_FOUND);
+  start = frontier(1, -3.0);
+  EXPECT_EQ(refusal([&] { c->start_trial(start); }), wire::INVALID_ARGUMENT);
+  start = frontier(1, 1.0);
+  (*start.mutable_options())["exploration.frontier.gain_scale"] = "lots";
+  EXPECT_EQ(refusal([&] { c->start_trial(start); }), wire::INVALID_ARGUMENT);
+  EXPECT_EQ(refusal([&] { c->get_report("t999999", false); }), wire::NOT_FOUND);
+  EXPECT_EQ(refusal([&] { c->stop_trial("t999999"); }), wire::NOT_FOUND);
+  EXPECT_EQ(refusal([&] { c->subscribe("t999999", {}); }), wire::NOT_FOUND);
+  EXPECT_EQ(refusal([&] { c->get_report(long_trial_, false); }), wire::FAILED_PRECONDITION) << "still running: no report yet";
+  EXPECT_EQ(refusal([&] { c->swap_model("baseline-convlstm", "", long_trial_); }), wire::FAILED_PRECONDITION) << "a frontier trial has no model";
+  EXPECT_TRUE(still_streaming());
+}
+
+TEST_F(Protocol, UploadsWithAWrongSha256OrArchitectureAreRefusedAndTheModelsStayAsTheyWere) {
+  const auto c = client::Client::connect(server_->endpoint());
+  const std::string before = c->status().models(0).id();
+  const auto [vae_info, vae_weights] = c->download_model("baseline-vae");
+  const auto [lstm_info, lstm_weights] = c->download_model("baseline-convlstm");
+  EXPECT_EQ(vae_info.architecture(), "vae");
+  EXPECT_EQ(client::Client::connect(server_->endpoint())->download_model(lstm_info.id()).second, lstm_weights);
+
+  std::string corrupt = lstm_weights;
+  corrupt[corrupt.size() / 2] ^= 1;
+  EXPECT_EQ(refusal([&] { c->upload_model(corrupt, lstm_info.manifest_json(), "baseline-convlstm"); }), wire::CHECKSUM_MISMATCH);
+  // The VAE's weights under a ConvLSTM manifest (its id the VAE weights' own sha256).
+  nlohmann::json manifest = nlohmann::json::parse(lstm_info.manifest_json());
+  manifest["id"] = vae_info.id();
+  EXPECT_EQ(refusal([&] { c->upload_model(vae_weights, manifest.dump(), "baseline-convlstm"); }), wire::INCOMPATIBLE_MODEL);
+  EXPECT_EQ(refusal([&] { c->swap_model("baseline-vae", "baseline-convlstm", ""); }), wire::INCOMPATIBLE_MODEL);
+  EXPECT_EQ(refusal([&] { c->tag_model("baseline-vae", "baseline-convlstm"); }), wire::INCOMPATIBLE_MODEL);
+  for (const auto& m : c->list_models())
+    if (m.architecture() == "convlstm") {
+      EXPECT_EQ(m.id(), lstm_info.id()) << "nothing new stored";
+    }
+  EXPECT_EQ(c->status().models(0).id(), before);
+
+  // A good upload of the same weights under a new tag, then a role swap back and forth.
+  const wire::ModelInfo stored = c->upload_model(lstm_weights, lstm_info.manifest_json(), "mine");
+  EXPECT_EQ(stored.id(), lstm_info.id());
+  EXPECT_EQ(c->swap_model("mine", "baseline-convlstm", "").role(), "baseline-convlstm");
+  EXPECT_EQ(refusal([&] { c->swap_model("mine", "no-role", ""); }), wire::INVALID_ARGUMENT);
+  EXPECT_TRUE(still_streaming());
+}
+
+TEST_F(Protocol, ClientsVanishingMidUploadAndMidStreamDisturbNobody) {
+  {
+    Raw raw(server_->port());
+    raw.hello();
+    wire::Envelope begin;
+    begin.set_request_id(2);
+    begin.mutable_upload_model()->set_size(1000000);
+    begin.mutable_upload_model()->set_sha256(std::string(64, 'a'));
+    begin.mutable_upload_model()->set_manifest_json(R"({"format_version":1,"architecture":"convlstm","hyperparameters":{},"input_size":64,)"
+                                                     R"("training_world":"x","steps":1,"final_ssim":0.5,"parent":"","created_utc":"","command":""})");
+    raw.send(begin);
+    const auto ready = raw.read();
+    ASSERT_TRUE(ready) << "no answer to UploadModel";
+    ASSERT_TRUE(ready->has_upload_ready()) << ready->DebugString();
+    wire::Envelope chunk;
+    chunk.set_request_id(3);
+    chunk.mutable_upload_chunk()->set_upload_id(ready->upload_ready().upload_id());
+    chunk.mutable_upload_chunk()->set_data(std::string(1000, 'x'));
+    raw.send(chunk);
+  }  // gone mid-upload
+  const auto c = client::Client::connect(server_->endpoint());
+  const std::size_t subscribers = c->status().subscribers();
+  {
+    auto streaming = client::Client::connect(server_->endpoint());
+    streaming->subscribe(long_trial_, {wire::POSE, wire::MAP}, 0.2);
+    EXPECT_EQ(c->status().subscribers(), subscribers + 1);
+    std::this_thread::sleep_for(100ms);
+  }  // gone mid-stream
+  EXPECT_EQ(c->list_models().size(), 2u) << "no half-uploaded model";
+  EXPECT_TRUE(still_streaming());
+  const auto deadline = std::chrono::steady_clock::now() + 5s;
+  while (c->status().subscribers() != subscribers && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(10ms);
+  EXPECT_EQ(c->status().subscribers(), subscribers);
+}
+
+TEST_F(Protocol, AHundredConnectionsOpenedAndDroppedAtOnce) {
+  const auto c = client::Client::connect(server_->endpoint());
+  const std::uint32_t connections = c->status().connections();
+  {
+    std::vector<std::unique_ptr<Raw>> raws;
+    for (int i = 0; i < 100; ++i) {
+      raws.push_back(std::make_unique<Raw>(server_->port()));
+      if (i % 2 == 0) {
+        wire::Envelope hello;
+        hello.set_request_id(1);
+        hello.mutable_hello()->add_versions(wire::PROTOCOL_VERSION_1);
+        raws.back()->send(hello);
+      }
+    }
+  }
+  EXPECT_TRUE(still_streaming());
+  const auto deadline = std::chrono::steady_clock::now() + 5s;
+  while (c->status().connections() != connections && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(10ms);
+  EXPECT_EQ(c->status().connections(), connections);
+}
+
+TEST_F(Protocol, MapsArriveRateLimitedAndDecode) {
+  const auto c = client::Client::connect(server_->endpoint());
+  std::mutex mutex;
+  std::vector<wire::TrialEvent> maps;
+  c->on_event([&](const wire::TrialEvent& e) {
+    std::lock_guard lock(mutex);
+    if (e.has_map()) maps.push_back(e);
+  });
+  c->subscribe(long_trial_, {wire::MAP}, 0.25);
+  std::this_thread::sleep_for(1100ms);
+  std::lock_guard lock(mutex);
+  ASSERT_GE(maps.size(), 2u);
+  EXPECT_LE(maps.size(), 6u) << "at most one per 0.25 s";
+  const auto& m = maps.back().map();
+  const auto cells = proto::decode_cells_rle(m.cells_rle(), std::size_t(m.width()) * m.height());
+  EXPECT_EQ(m.resolution_m(), 0.05);
+  EXPECT_GT(std::count(cells.begin(), cells.end(), std::int8_t(0)), 1000) << "free space around the robot";
+  EXPECT_GT(std::count(cells.begin(), cells.end(), std::int8_t(100)), 100) << "walls";
+}
+
+// ---- trials, reports, restarts -----------------------------------------------------------------------
+
+TEST(Trials, RunStreamReportAndCancel) {
+  const fs::path dir = temporary_dir("trials");
+  {
+    auto config = test_config(dir);
+    config.workers = 1;
+    RunningServer server(config);
+    const auto c = client::Client::connect(server.endpoint());
+    std::mutex mutex;
+    std::vector<wire::TrialEvent> events;
+    c->on_event([&](const wire::TrialEvent& e) {
+      std::lock_guard lock(mutex);
+      events.push_back(e);
+    });
+    c->subscribe("", {wire::EVENTS});
+    const std::string id = c->start_trial(frontier(3, 2.0)).trial_id();
+    const auto queued = c->start_trial(frontier(4, 2.0));
+    EXPECT_EQ(queued.queue_position(), 1u) << "one worker, busy";
+    EXPECT_EQ(c->stop_trial(queued.trial_id()).state(), "cancelled");
+    const wire::TrialInfo done = wait_for_end(*c, id);
+    EXPECT_EQ(done.state(), "finished");
+    EXPECT_EQ(done.end_reason(), "time_limit");
+    EXPECT_EQ(refusal([&] { c->stop_trial(id); }), wire::FAILED_PRECONDITION) << "it has ended";
+    std::this_thread::sleep_for(100ms);
+    std::lock_guard lock(mutex);
+    std::vector<std::string> ends;
+    for (const auto& e : events)
+      if (e.has_end()) ends.push_back(e.trial_id() + " " + e.end().state());
+    EXPECT_EQ(ends, (std::vector<std::string>{queued.trial_id() + " cancelled", id + " finished"}));
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Trials, StopEndsARunningTrialAndItsReportSaysSo) {
+  const fs::path dir = temporary_dir("stop");
+  {
+    RunningServer server(test_config(dir));
+    const auto c = client::Client::connect(server.endpoint());
+    std::atomic<bool> ended{false};
+    std::string end_state;
+    c->on_event([&](const wire::TrialEvent& e) {
+      if (e.has_end()) {
+        end_state = e.end().state();
+        ended = true;
+      }
+    });
+    const std::string id = c->start_trial(frontier(5, 600.0)).trial_id();
+    c->subscribe(id, {wire::EVENTS});
+    std::this_thread::sleep_for(300ms);
+    EXPECT_EQ(c->stop_trial(id).state(), "running");
+    const auto deadline = std::chrono::steady_clock::now() + 30s;
+    while (!ended && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(10ms);
+    ASSERT_TRUE(ended);
+    EXPECT_EQ(end_state, "stopped");
+    // The end event comes after the report is stored: it can be fetched at once.
+    const client::ReportFiles report = c->get_report(id, true);
+    EXPECT_EQ(report.header.trial().state(), "stopped");
+    const auto json = nlohmann::json::parse(report.files.at("report.json"));
+    EXPECT_EQ(json["summary"]["end_reason"], "stopped");
+    EXPECT_EQ(report.header.report_json(), report.files.at("report.json"));
+    EXPECT_EQ(report.files.at("map.png").substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+    EXPECT_NEAR(report.header.sim_time_s(), json["summary"]["sim_time_s"].get<double>(), 1e-9);
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Trials, ARestartKeepsReportsAndModelsAndMarksInterruptedTrials) {
+  const fs::path dir = temporary_dir("restart");
+  std::string finished, interrupted, stored_report;
+  {
+    RunningServer server(test_config(dir));
+    const auto c = client::Client::connect(server.endpoint());
+    finished = c->start_trial(frontier(6, 1.0)).trial_id();
+    wait_for_end(*c, finished);
+    stored_report = c->get_report(finished, true).files.at("report.json");
+    const auto [info, weights] = c->download_model("baseline-convlstm");
+    c->tag_model(info.id(), "kept");
+    interrupted = c->start_trial(frontier(7, 600.0)).trial_id();
+    const auto deadline = std::chrono::steady_clock::now() + 20s;
+    while (std::chrono::steady_clock::now() < deadline) {
+      const auto list = c->list_trials();
+      if (std::any_of(list.begin(), list.end(), [&](const auto& t) { return t.trial_id() == interrupted && t.sim_time_s() > 1.0; })) break;
+      std::this_thread::sleep_for(20ms);
+    }
+    server.stop();  // as SIGINT/SIGTERM do
+  }
+  {
+    RunningServer server(test_config(dir));
+    const auto c = client::Client::connect(server.endpoint());
+    EXPECT_EQ(c->get_report(finished, true).files.at("report.json"), stored_report);
+    const auto partial = c->get_report(interrupted, true);
+    EXPECT_EQ(partial.header.trial().state(), "interrupted");
+    EXPECT_EQ(nlohmann::json::parse(partial.files.at("report.json"))["summary"]["end_reason"], "interrupted");
+    EXPECT_GT(partial.header.sim_time_s(), 1.0);
+    bool kept = false;
+    for (const auto& m : c->list_models())
+      for (const auto& t : m.tags()) kept |= t == "kept";
+    EXPECT_TRUE(kept);
+    EXPECT_EQ(c->list_trials().size(), 2u);
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Streams, ASlowSubscriberLosesItsOldestTelemetryWithoutSlowingTheTrial) {
+  const fs::path dir = temporary_dir("slow");
+  {
+    auto config = test_config(dir);
+    config.subscriber_queue = 8;
+    RunningServer server(config);
+    Raw slow(server.port(), 2048);  // a tiny receive window, and it does not read
+    slow.hello();
+    wire::Envelope sub;
+    sub.set_request_id(2);
+    sub.mutable_subscribe()->add_streams(wire::POSE);
+    sub.mutable_subscribe()->add_streams(wire::EVENTS);
+    slow.send(sub);
+    const auto c = client::Client::connect(server.endpoint());
+    const auto start = std::chrono::steady_clock::now();
+    const std::string id = c->start_trial(frontier(8, 6.0)).trial_id();
+    EXPECT_EQ(wait_for_end(*c, id, 60s).state(), "finished");
+    EXPECT_LT(std::chrono::steady_clock::now() - start, 30s) << "6 minutes of robot time take about 3 s";
+    std::uint64_t dropped = 0;
+    bool end = false;
+    std::uint32_t last_tick = 0;
+    bool ordered = true;
+    std::size_t received = 0;
+    while (auto e = slow.read(2000ms)) {
+      if (!e->has_event()) continue;
+      ++received;
+      ordered &= e->event().tick() >= last_tick;
+      last_tick = e->event().tick();
+      dropped = std::max(dropped, e->event().dropped());
+      end |= e->event().has_end();
+    }
+    EXPECT_TRUE(end) << "the newest message (the end) is never the one dropped";
+    EXPECT_TRUE(ordered) << "what arrives arrives in order";
+    // Whether this one dropped depends on how much the kernel's socket buffers absorbed; the exact drop
+    // accounting is StreamHub.AFullOutboxDropsTheOldestAndCountsIt's.
+    std::printf("slow subscriber: %zu events received, %llu dropped\n", received, static_cast<unsigned long long>(dropped));
+  }
+  fs::remove_all(dir);
+}
+
+TEST(StreamHub, AFullOutboxDropsTheOldestAndCountsIt) {
+  std::atomic<int> wakes{0};
+  auto outbox = std::make_shared<server::Outbox>(8, [&] { ++wakes; });
+  server::StreamHub hub;
+  const std::uint64_t id = hub.reserve_id();
+  hub.subscribe(id, outbox, 42, "t000001", server::stream_bit(wire::POSE) | server::stream_bit(wire::MAP), 10.0);
+  std::vector<std::string> frames;
+  EXPECT_FALSE(outbox->take(frames)) << "empty: the writer now waits";
+  for (int i = 1; i <= 100; ++i) {
+    wire::TrialEvent e;
+    e.set_tick(std::uint32_t(i));
+    e.mutable_pose()->set_x(i);
+    hub.publish("t000001", wire::POSE, e);
+    hub.publish("t000002", wire::POSE, e);   // another trial: not subscribed
+    hub.publish("t000001", wire::SSIM, e);   // another stream: not subscribed
+  }
+  EXPECT_EQ(wakes.load(), 1) << "one wake for the waiting writer, not one per frame";
+  outbox->push_response(proto::encode_frame(wire::Envelope()));
+  ASSERT_TRUE(outbox->take(frames));
+  ASSERT_EQ(frames.size(), 9u) << "the response and the 8 newest events";
+  EXPECT_EQ(frames[0].size(), 4u) << "responses first";
+  for (std::size_t k = 1; k < frames.size(); ++k) {
+    const wire::Envelope e = proto::decode_envelope(frames[k].substr(4));
+    EXPECT_EQ(e.request_id(), 42u);
+    EXPECT_EQ(e.event().trial_id(), "t000001");
+    EXPECT_EQ(e.event().tick(), 92u + k);
+    EXPECT_EQ(e.event().dropped(), std::max(0, int(e.event().tick()) - 1 - 8)) << "drops before it was queued";
+  }
+  EXPECT_EQ(hub.dropped_total(), 92u);
+  // MAP: at most once per period, and wants() says whether a map is due.
+  EXPECT_TRUE(hub.wants("t000001", wire::MAP));
+  hub.publish("t000001", wire::MAP, wire::TrialEvent());
+  EXPECT_FALSE(hub.wants("t000001", wire::MAP)) << "the next map is due in 10 s";
+  EXPECT_FALSE(hub.wants("t000001", wire::SSIM));
+  EXPECT_FALSE(hub.unsubscribe(id, nullptr)) << "only its connection may end it";
+  EXPECT_TRUE(hub.unsubscribe(id, outbox.get()));
+  EXPECT_FALSE(hub.wants("t000001", wire::POSE));
+}
+
+// ---- auth and start-up ---------------------------------------------------------------------------------
+
+TEST(Auth, MutatingOperationsNeedTheTokenAndReadsOnlyWhenConfigured) {
+  const fs::path dir = temporary_dir("auth");
+  std::ofstream(dir / "token") << "s3cret\n";
+  {
+    auto config = test_config(dir / "data");
+    config.token_file = dir / "token";
+    RunningServer server(config);
+    const auto anonymous = client::Client::connect(server.endpoint());
+    EXPECT_FALSE(anonymous->welcome().authenticated());
+    EXPECT_NO_THROW(anonymous->status());
+    EXPECT_EQ(refusal([&] { anonymous->start_trial(frontier(1, 0.1)); }), wire::UNAUTHENTICATED);
+    EXPECT_EQ(refusal([&] { anonymous->tag_model("baseline-vae", "x"); }), wire::UNAUTHENTICATED);
+    const auto wrong = client::Client::connect(server.endpoint(), "guess");
+    EXPECT_EQ(refusal([&] { wrong->start_trial(frontier(1, 0.1)); }), wire::UNAUTHENTICATED);
+    const auto right = client::Client::connect(server.endpoint(), "s3cret");
+    EXPECT_TRUE(right->welcome().authenticated());
+    EXPECT_FALSE(right->start_trial(frontier(1, 0.1)).trial_id().empty());
+  }
+  {
+    auto config = test_config(dir / "data");
+    config.token_file = dir / "token";
+    config.reads_need_token = true;
+    RunningServer server(config);
+    EXPECT_EQ(refusal([&] { client::Client::connect(server.endpoint())->status(); }), wire::UNAUTHENTICATED);
+    EXPECT_NO_THROW(client::Client::connect(server.endpoint(), "s3cret")->status());
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Startup, ANonLoopbackAddressWithoutATokenIsRefused) {
+  const fs::path dir = temporary_dir("startup");
+  auto config = test_config(dir);
+  config.listen_host = "0.0.0.0";
+  EXPECT_THROW(server::Server{config}, server::ConfigError);
+  config.listen_host = "127.0.0.1";
+  config.token_file = dir / "missing-token";
+  EXPECT_THROW(server::Server{config}, server::ConfigError);
+  EXPECT_TRUE(server::is_loopback("::1"));
+  EXPECT_TRUE(server::is_loopback("127.0.0.2"));
+  EXPECT_FALSE(server::is_loopback("10.0.0.1"));
+  fs::remove_all(dir);
+}
+
+TEST(Config, YamlSetsEveryLevelAndNamesTheBadField) {
+  const fs::path dir = temporary_dir("config");
+  std::ofstream(dir / "good.yaml") << "listen: 127.0.0.1:9000\nworkers: 3\ntrial:\n  minutes: 6\n  exploration:\n    frontier:\n      gain_scale: 2.5\n";
+  const auto c = server::load_server_config(dir / "good.yaml");
+  EXPECT_EQ(c.listen_port, 9000);
+  EXPECT_EQ(c.workers, 3);
+  EXPECT_EQ(c.default_minutes, 6.0);
+  EXPECT_EQ(c.trial.exploration.frontier.gain_scale, 2.5);
+  // The printed defaults read back as the same config.
+  std::ofstream(dir / "printed.yaml") << server::to_yaml(c);
+  EXPECT_EQ(server::to_yaml(server::load_server_config(dir / "printed.yaml")), server::to_yaml(c));
+
+  auto message = [&](const std::string& text) {
+    std::ofstream(dir / "bad.yaml") << text;
+    try {
+      server::load_server_config(dir / "bad.yaml");
+    } catch (const server::ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_NE(message("workers: 2\ncolour: blue\n").find("bad.yaml:2: colour: no such field"), std::string::npos) << message("workers: 2\ncolour: blue\n");
+  EXPECT_NE(message("trial:\n  exploration:\n    frontier:\n      gain_scale: lots\n").find("trial.exploration.frontier.gain_scale: 'lots' is not a number"), std::string::npos);
+  EXPECT_NE(message("trial:\n  tick_hz: -1\n").find("trial.tick_hz"), std::string::npos);
+  EXPECT_NE(message("listen: nowhere\n").find("listen"), std::string::npos);
+  EXPECT_NE(message("workers: [1, 2]\n").find("workers: must be a single value"), std::string::npos);
+  fs::remove_all(dir);
+}
