@@ -121,6 +121,10 @@ def cmd_status(client, args):
 
 def cmd_run(client, args):
     pb2 = client.pb2
+    # Subscribe to every trial first, so that not even the first events of a short trial are missed.
+    sub = pb2.Envelope()
+    sub.subscribe.streams.extend([pb2.SSIM, pb2.EVENTS])
+    client.call(sub)
     start = pb2.Envelope()
     start.start_trial.world = args.world
     start.start_trial.condition = args.condition
@@ -128,12 +132,10 @@ def cmd_run(client, args):
     start.start_trial.minutes = args.minutes
     trial_id = client.call(start).trial_started.trial_id
     print(f"trial {trial_id} started", flush=True)
-    sub = pb2.Envelope()
-    sub.subscribe.trial_id = trial_id
-    sub.subscribe.streams.extend([pb2.SSIM, pb2.EVENTS])
-    client.call(sub)
     ssim = []
     for event in client.events():
+        if event.trial_id != trial_id:
+            continue
         kind = event.WhichOneof("body")
         if kind == "ssim":
             ssim.append(event.ssim.ssim)
@@ -185,7 +187,7 @@ def main():
     if args.token_file:
         try:
             with open(args.token_file) as f:
-                token = f.readline().strip()
+                token = f.readline().rstrip()
         except OSError as e:
             parser.error(f"--token-file: {e}")
     try:

@@ -96,17 +96,17 @@ int cmd_status(const Options& o) {
     json models = json::array();
     for (const auto& m : s.models()) models.push_back(model_json(m));
     std::cout << json{{"server_version", s.server_version()}, {"uptime_s", s.uptime_s()}, {"trials_running", s.trials_running()},
-                      {"trials_queued", s.trials_queued()}, {"trials_finished", s.trials_finished()}, {"workers", s.workers()},
-                      {"queue_capacity", s.queue_capacity()}, {"connections", s.connections()}, {"subscribers", s.subscribers()},
+                      {"trials_queued", s.trials_queued()}, {"trials_ended", s.trials_ended()}, {"workers", s.workers()},
+                      {"queue_capacity", s.queue_capacity()}, {"connections", s.connections()}, {"subscriptions", s.subscriptions()},
                       {"load", s.load()}, {"models", models}, {"worlds", std::vector<std::string>(s.worlds().begin(), s.worlds().end())}}
                      .dump()
               << "\n";
     return kOk;
   }
-  std::printf("vemx-server %s, up %.0f s\n  trials: %u running, %u queued (capacity %u), %u finished; %u workers, load %.2f\n"
-              "  connections %u, subscribers %u\n  models:\n",
-              s.server_version().c_str(), s.uptime_s(), s.trials_running(), s.trials_queued(), s.queue_capacity(), s.trials_finished(),
-              s.workers(), s.load(), s.connections(), s.subscribers());
+  std::printf("vemx-server %s, up %.0f s\n  trials: %u running, %u queued (capacity %u), %u ended; %u workers, load %.2f\n"
+              "  connections %u, subscriptions %u\n  models:\n",
+              s.server_version().c_str(), s.uptime_s(), s.trials_running(), s.trials_queued(), s.queue_capacity(), s.trials_ended(),
+              s.workers(), s.load(), s.connections(), s.subscriptions());
   for (const auto& m : s.models()) {
     std::string tags;
     for (const auto& t : m.tags()) tags += (tags.empty() ? "" : ", ") + t;

@@ -96,6 +96,7 @@ struct Server::Impl {
         token(config.token_file.empty() ? std::string() : read_token(config.token_file)),
         trials(config.data_dir),
         models(config.data_dir / "models"),
+        hub(config.max_frame_bytes),
         manager((seed_default_models(), config), trials, models, hub),
         acceptor(io),
         started(Clock::now()) {
@@ -156,6 +157,10 @@ struct Server::Impl {
   std::set<std::shared_ptr<struct Session>> sessions;
 
   asio::awaitable<void> accept_loop();
+  std::set<std::shared_ptr<struct Session>> open_sessions() {
+    std::lock_guard lock(sessions_mutex);
+    return sessions;
+  }
 };
 
 // ---- one connection ----------------------------------------------------------------------------------
@@ -301,7 +306,7 @@ struct Session : std::enable_shared_from_this<Session> {
   }
 
   void require_token(const char* operation) const {
-    if (!server.token.empty() && !authenticated)
+    if (!authenticated)
       throw ServerError(wire::UNAUTHENTICATED, std::string(operation) + ": needs the server's token (give it in Hello)");
   }
   void require_read(const char* operation) const {
@@ -343,7 +348,7 @@ struct Session : std::enable_shared_from_this<Session> {
     for (int v : h.versions()) speaks |= v == proto::kProtocolVersion;
     if (!speaks) return fatal(id, wire::VERSION_MISMATCH, "hello.versions: this server speaks protocol version 1 only");
     hello_done = true;
-    authenticated = !server.token.empty() && same_token(h.token(), server.token);
+    authenticated = server.token.empty() || same_token(h.token(), server.token);
     wire::Envelope e;
     auto* w = e.mutable_welcome();
     w->set_version(proto::kProtocolVersion);
@@ -364,11 +369,11 @@ struct Session : std::enable_shared_from_this<Session> {
     s->set_uptime_s(std::chrono::duration<double>(Clock::now() - server.started).count());
     s->set_trials_running(std::uint32_t(counts.running));
     s->set_trials_queued(std::uint32_t(counts.queued));
-    s->set_trials_finished(std::uint32_t(server.trials.count_finished()));
+    s->set_trials_ended(std::uint32_t(server.trials.count_ended()));
     s->set_workers(std::uint32_t(server.manager.workers()));
     s->set_queue_capacity(std::uint32_t(server.manager.queue_capacity()));
     s->set_connections(std::uint32_t(server.connections.load()));
-    s->set_subscribers(std::uint32_t(server.hub.subscriptions()));
+    s->set_subscriptions(std::uint32_t(server.hub.subscriptions()));
     s->set_load(double(counts.running) / std::max(1, server.manager.workers()));
     for (const auto& m : server.models.list()) fill(*s->add_models(), m, server.models.tags_of(m.id));
     for (const auto& w : sim::shipped_world_names()) s->add_worlds(w);
@@ -508,8 +513,8 @@ struct Session : std::enable_shared_from_this<Session> {
     } catch (const std::exception& e) {
       throw ServerError(wire::INVALID_ARGUMENT, std::string("upload_model.manifest_json: ") + e.what());
     }
-    if (!kRoles.count(r.tag()) && !r.tag().empty() && r.tag().find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789-_.") != std::string::npos)
-      throw ServerError(wire::INVALID_ARGUMENT, "upload_model.tag: use a-z, 0-9, '-', '_' and '.'");
+    if (!r.tag().empty() && (r.tag().size() > 64 || r.tag().find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789-_.") != std::string::npos))
+      throw ServerError(wire::INVALID_ARGUMENT, "upload_model.tag: use 1-64 characters of a-z, 0-9, '-', '_' and '.'");
     if (const auto role = kRoles.find(r.tag()); role != kRoles.end() && role->second != u.manifest.architecture)
       throw ServerError(wire::INCOMPATIBLE_MODEL, "upload_model.tag: " + r.tag() + " needs a " + role->second + " model, this is a " + u.manifest.architecture);
     u.size = r.size();
@@ -542,7 +547,7 @@ struct Session : std::enable_shared_from_this<Session> {
     if (digest != u.sha256) refuse(wire::CHECKSUM_MISMATCH, "upload: the bytes hash to " + digest + ", not the declared sha256");
     try {
       memory::check_checkpoint(u.manifest.architecture, u.manifest.hyperparameters, u.data);
-    } catch (const std::invalid_argument& e) {
+    } catch (const std::exception& e) {  // a shape mismatch, or an archive torch cannot read at all
       refuse(wire::INCOMPATIBLE_MODEL, std::string("upload: ") + e.what());
     }
     Upload done = std::move(u);
@@ -679,18 +684,33 @@ void Server::stop() {
   if (s.stopping.exchange(true)) return;
   spdlog::info("stopping: interrupting running trials");
   s.manager.shutdown();  // partial reports stored first, while connections still stand
+  // Every connection gets what it is owed (the end events of the interrupted trials among it) and a
+  // SHUTTING_DOWN error, then closes; the loop ends when all have closed, or after two seconds.
   asio::post(s.io, [&s] {
     boost::system::error_code ec;
     s.acceptor.close(ec);
-    std::set<std::shared_ptr<Session>> open;
-    {
-      std::lock_guard lock(s.sessions_mutex);
-      open = s.sessions;
-    }
-    for (const auto& session : open) asio::post(session->socket.get_executor(), [session] { session->close(); });
+    for (const auto& session : s.open_sessions())
+      asio::post(session->socket.get_executor(), [session] {
+        if (!session->closed && !session->closing) session->fatal(0, wire::SHUTTING_DOWN, "the server is stopping");
+      });
+    auto timer = std::make_shared<asio::steady_timer>(s.io);
+    const auto deadline = Clock::now() + std::chrono::seconds(2);
+    auto check = std::make_shared<std::function<void()>>();
+    *check = [&s, timer, deadline, check] {
+      const auto open = s.open_sessions();
+      if (!open.empty() && Clock::now() < deadline) {
+        timer->expires_after(std::chrono::milliseconds(10));
+        timer->async_wait([check](boost::system::error_code) { (*check)(); });
+        return;
+      }
+      for (const auto& session : open) asio::post(session->socket.get_executor(), [session] { session->close(); });
+      asio::post(s.io, [&s, check] {
+        *check = nullptr;  // breaks the cycle of the lambda holding itself
+        s.io.stop();
+      });
+    };
+    (*check)();
   });
-  // Let the closes run, then end the loop.
-  asio::post(s.io, [&s] { asio::post(s.io, [&s] { s.io.stop(); }); });
 }
 
 std::uint16_t Server::port() const { return impl_->acceptor.local_endpoint().port(); }

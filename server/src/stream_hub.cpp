@@ -22,14 +22,17 @@ void Outbox::push_response(std::string frame) {
   wake_if_waiting(lock);
 }
 
-void Outbox::push_telemetry(std::string frame, std::shared_ptr<std::atomic<std::uint64_t>> dropped) {
+void Outbox::push_telemetry(std::string frame, std::shared_ptr<std::atomic<std::uint64_t>> dropped, bool keep) {
   std::unique_lock lock(mutex_);
   if (closed_) return;
   if (telemetry_.size() >= capacity_) {
-    if (telemetry_.front().dropped) telemetry_.front().dropped->fetch_add(1, std::memory_order_relaxed);
-    telemetry_.pop_front();
+    const auto oldest = std::find_if(telemetry_.begin(), telemetry_.end(), [](const Telemetry& t) { return !t.keep; });
+    if (oldest != telemetry_.end()) {
+      if (oldest->dropped) oldest->dropped->fetch_add(1, std::memory_order_relaxed);
+      telemetry_.erase(oldest);
+    }
   }
-  telemetry_.push_back({std::move(frame), std::move(dropped)});
+  telemetry_.push_back({std::move(frame), std::move(dropped), keep});
   wake_if_waiting(lock);
 }
 
@@ -113,7 +116,7 @@ void StreamHub::publish(const std::string& trial_id, wire::Stream stream, wire::
     envelope.set_request_id(s.request_id);
     *envelope.mutable_event() = event;
     try {
-      outbox->push_telemetry(proto::encode_frame(envelope), s.dropped);
+      outbox->push_telemetry(proto::encode_frame(envelope, max_frame_bytes_), s.dropped, event.has_end());
     } catch (const proto::FrameError&) {
       s.dropped->fetch_add(1, std::memory_order_relaxed);  // larger than a frame (a huge map): counted as dropped
     }

@@ -72,7 +72,7 @@ class Forwarder final : public explorer::TrialObserver {
         p->set_w(pose->twist.angular_radps);
         hub_.publish(id_, wire::POSE, out);
       }
-      if (trial_ && hub_.wants(id_, wire::MAP)) publish_map(e);
+      if (trial_ && trial_->controller().grid().width > 0 && hub_.wants(id_, wire::MAP)) publish_map(e);
     } else if (const auto* ssim = std::get_if<explorer::SsimEvent>(&e.body)) {
       out.mutable_ssim()->set_ssim(ssim->ssim);
       hub_.publish(id_, wire::SSIM, std::move(out));
@@ -221,14 +221,9 @@ std::string TrialManager::stop(const std::string& trial_id) {
   if (queued != queue_.end()) {
     const std::shared_ptr<Live> live = *queued;
     queue_.erase(queued);
-    live->record.state = "cancelled";
-    live->record.finished_utc = model_store::utc_now();
-    trials_.update(live->record);
+    cancel(*live, "");
     lock.unlock();
-    wire::TrialEvent end;
-    end.mutable_end()->set_reason("cancelled");
-    end.mutable_end()->set_state("cancelled");
-    hub_.publish(trial_id, wire::EVENTS, std::move(end));
+    publish_end(trial_id, 0, 0.0, "cancelled", "cancelled");
     return "cancelled";
   }
   lock.unlock();
@@ -349,6 +344,7 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
   } catch (const std::exception& e) {
     spdlog::error("trial {} failed: {}", record.id, e.what());
     record.state = "failed";
+    record.end_reason = "failed";
     record.error = e.what();
     record.finished_utc = model_store::utc_now();
     end_reason = "failed";
@@ -362,12 +358,24 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
     std::lock_guard lock(mutex_);
     live->record = record;
   }
+  publish_end(record.id, live->tick.load(), record.sim_time_s, end_reason, record.state);
+}
+
+void TrialManager::cancel(Live& live, const std::string& why) {
+  live.record.state = "cancelled";
+  live.record.end_reason = "cancelled";
+  live.record.error = why;
+  live.record.finished_utc = model_store::utc_now();
+  trials_.update(live.record);
+}
+
+void TrialManager::publish_end(const std::string& trial_id, int tick, double t_s, const std::string& reason, const std::string& state) {
   wire::TrialEvent end;
-  end.set_tick(std::uint32_t(live->tick.load()));
-  end.set_t_s(record.sim_time_s);
-  end.mutable_end()->set_reason(end_reason);
-  end.mutable_end()->set_state(record.state);
-  hub_.publish(record.id, wire::EVENTS, std::move(end));
+  end.set_tick(std::uint32_t(tick));
+  end.set_t_s(t_s);
+  end.mutable_end()->set_reason(reason);
+  end.mutable_end()->set_state(state);
+  hub_.publish(trial_id, wire::EVENTS, std::move(end));
 }
 
 void TrialManager::shutdown() {
@@ -384,10 +392,8 @@ void TrialManager::shutdown() {
   }
   wake_.notify_all();
   for (auto& live : cancelled) {
-    live->record.state = "cancelled";
-    live->record.error = "the server stopped before it started";
-    live->record.finished_utc = model_store::utc_now();
-    trials_.update(live->record);
+    cancel(*live, "the server stopped before it started");
+    publish_end(live->record.id, 0, 0.0, "cancelled", "cancelled");
   }
   for (std::thread& t : workers_) t.join();
   workers_.clear();

@@ -195,7 +195,7 @@ std::optional<StoredReport> TrialStore::report(const std::string& id) const {
   return StoredReport{s.text(0), s.blob(1)};
 }
 
-std::size_t TrialStore::count_finished() const {
+std::size_t TrialStore::count_ended() const {
   std::lock_guard lock(impl_->mutex);
   Statement s(impl_->db, "SELECT COUNT(*) FROM trials WHERE state NOT IN ('queued', 'running')");
   s.step();
@@ -206,7 +206,7 @@ int TrialStore::close_unfinished() {
   std::lock_guard lock(impl_->mutex);
   impl_->exec(
       "UPDATE trials SET state = 'interrupted', end_reason = 'interrupted', error = 'the server stopped while it ran' WHERE state = 'running';"
-      "UPDATE trials SET state = 'cancelled', error = 'the server stopped before it started' WHERE state = 'queued';");
+      "UPDATE trials SET state = 'cancelled', end_reason = 'cancelled', error = 'the server stopped before it started' WHERE state = 'queued';");
   return sqlite3_total_changes(impl_->db);
 }
 

@@ -346,18 +346,18 @@ TEST_F(Protocol, ClientsVanishingMidUploadAndMidStreamDisturbNobody) {
     raw.send(chunk);
   }  // gone mid-upload
   const auto c = client::Client::connect(server_->endpoint());
-  const std::size_t subscribers = c->status().subscribers();
+  const std::size_t subscriptions = c->status().subscriptions();
   {
     auto streaming = client::Client::connect(server_->endpoint());
     streaming->subscribe(long_trial_, {wire::POSE, wire::MAP}, 0.2);
-    EXPECT_EQ(c->status().subscribers(), subscribers + 1);
+    EXPECT_EQ(c->status().subscriptions(), subscriptions + 1);
     std::this_thread::sleep_for(100ms);
   }  // gone mid-stream
   EXPECT_EQ(c->list_models().size(), 2u) << "no half-uploaded model";
   EXPECT_TRUE(still_streaming());
   const auto deadline = std::chrono::steady_clock::now() + 5s;
-  while (c->status().subscribers() != subscribers && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(10ms);
-  EXPECT_EQ(c->status().subscribers(), subscribers);
+  while (c->status().subscriptions() != subscriptions && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(10ms);
+  EXPECT_EQ(c->status().subscriptions(), subscriptions);
 }
 
 TEST_F(Protocol, AHundredConnectionsOpenedAndDroppedAtOnce) {
@@ -486,7 +486,15 @@ TEST(Trials, ARestartKeepsReportsAndModelsAndMarksInterruptedTrials) {
       if (std::any_of(list.begin(), list.end(), [&](const auto& t) { return t.trial_id() == interrupted && t.sim_time_s() > 1.0; })) break;
       std::this_thread::sleep_for(20ms);
     }
+    std::atomic<bool> told_interrupted{false};
+    c->on_event([&](const wire::TrialEvent& e) {
+      if (e.has_end() && e.trial_id() == interrupted && e.end().state() == "interrupted") told_interrupted = true;
+    });
+    c->subscribe(interrupted, {wire::EVENTS});
     server.stop();  // as SIGINT/SIGTERM do
+    EXPECT_TRUE(told_interrupted) << "connections get the end events before they close";
+    EXPECT_THROW(c->status(), client::ConnectionError) << "told SHUTTING_DOWN, then closed";
+    EXPECT_FALSE(c->connected());
   }
   {
     RunningServer server(test_config(dir));
@@ -603,6 +611,10 @@ TEST(Auth, MutatingOperationsNeedTheTokenAndReadsOnlyWhenConfigured) {
     const auto right = client::Client::connect(server.endpoint(), "s3cret");
     EXPECT_TRUE(right->welcome().authenticated());
     EXPECT_FALSE(right->start_trial(frontier(1, 0.1)).trial_id().empty());
+  }
+  {
+    RunningServer server(test_config(dir / "open"));
+    EXPECT_TRUE(client::Client::connect(server.endpoint())->welcome().authenticated()) << "no token: everything is allowed";
   }
   {
     auto config = test_config(dir / "data");

@@ -28,7 +28,9 @@ class Outbox {
 
   void push_response(std::string frame);
   /// Drops the oldest telemetry frame when the lane is full and counts it against its subscription.
-  void push_telemetry(std::string frame, std::shared_ptr<std::atomic<std::uint64_t>> dropped);
+  /// A `keep` frame (a trial's end) is never the one dropped: the lane may hold more than its capacity
+  /// when every frame in it is to be kept.
+  void push_telemetry(std::string frame, std::shared_ptr<std::atomic<std::uint64_t>> dropped, bool keep = false);
   /// Everything queued, responses first. Returns false and nothing when empty, after which the next push
   /// calls `wake`.
   bool take(std::vector<std::string>& frames);
@@ -40,6 +42,7 @@ class Outbox {
   struct Telemetry {
     std::string frame;
     std::shared_ptr<std::atomic<std::uint64_t>> dropped;
+    bool keep = false;
   };
   void wake_if_waiting(std::unique_lock<std::mutex>& lock);
 
@@ -59,6 +62,8 @@ constexpr StreamMask stream_bit(wire::Stream s) { return StreamMask(1) << int(s)
 class StreamHub {
  public:
   using Clock = std::chrono::steady_clock;
+  /// Events larger than `max_frame_bytes` once encoded (a huge map) are counted as dropped.
+  explicit StreamHub(std::uint32_t max_frame_bytes = 16u << 20) : max_frame_bytes_(max_frame_bytes) {}
 
   /// A fresh subscription id, so that a connection can answer Subscribe before the first event can arrive.
   std::uint64_t reserve_id() { return next_id_.fetch_add(1); }
@@ -96,6 +101,7 @@ class StreamHub {
   };
   bool map_due(const Subscription& s, const std::string& trial_id, Clock::time_point now, bool claim) const;
 
+  const std::uint32_t max_frame_bytes_;
   mutable std::shared_mutex mutex_;
   std::vector<Subscription> subscriptions_;
   std::atomic<std::uint64_t> next_id_{1};

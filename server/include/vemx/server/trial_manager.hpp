@@ -61,6 +61,8 @@ class TrialManager {
   struct Live;
   void work();
   void run(const std::shared_ptr<Live>& live);
+  void cancel(Live& live, const std::string& why);  ///< a queued trial that will not run; caller holds the mutex or owns it
+  void publish_end(const std::string& trial_id, int tick, double t_s, const std::string& reason, const std::string& state);
 
   const ServerConfig config_;
   TrialStore& trials_;

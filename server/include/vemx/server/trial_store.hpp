@@ -51,7 +51,8 @@ class TrialStore {
   /// Newest first.
   std::vector<TrialRecord> list(std::size_t limit) const;
   std::optional<StoredReport> report(const std::string& id) const;
-  std::size_t count_finished() const;
+  /// Trials no longer queued or running.
+  std::size_t count_ended() const;
   /// Records left queued or running by a previous process: marked `interrupted` (running) or `cancelled`.
   int close_unfinished();
 

@@ -1,0 +1,119 @@
+#!/usr/bin/env bash
+# vemx-server, the vemx CLI and the Python client as separate processes, as a researcher uses them:
+# status, trials watched live, reports as JSON (checked against the schema), CSV and PNG, models up and down,
+# every exit code, SIGTERM keeping a partial report across a restart, and the start-up refusals.
+set -u
+server_bin="$1"
+vemx="$2"
+schema="$3"
+pyclient="$4"
+pb2="$5"
+work=$(mktemp -d)
+server_pid=""
+cleanup() {
+  [ -n "$server_pid" ] && kill "$server_pid" 2>/dev/null && wait "$server_pid" 2>/dev/null
+  rm -rf "$work"
+}
+trap cleanup EXIT
+. "$(dirname "$0")/../support/expect.sh"
+
+# Starts vemx-server on a free loopback port with the given extra flags; sets $server_pid and $addr.
+start_server() {
+  : >"$work/server.log"
+  "$server_bin" --listen 127.0.0.1:0 --data "$work/data" --workers 2 "$@" >"$work/server.log" 2>&1 &
+  server_pid=$!
+  for _ in $(seq 100); do
+    port=$(sed -n 's/.*listening on 127\.0\.0\.1:\([0-9]*\).*/\1/p' "$work/server.log")
+    [ -n "$port" ] && break
+    sleep 0.05
+  done
+  [ -n "$port" ] || { fail "server did not start"; cat "$work/server.log"; exit 1; }
+  addr="127.0.0.1:$port"
+}
+stop_server() {
+  kill -TERM "$server_pid"
+  wait "$server_pid"
+  local rc=$?
+  server_pid=""
+  return $rc
+}
+
+start_server
+expect status 0 "vemx-server 0.1.0" -- "$vemx" --server "$addr" status
+expect status-options-after 0 "baseline-convlstm" -- "$vemx" status --server "$addr"
+"$vemx" --server "$addr" --json status | /usr/bin/python3 -c "import json,sys; s=json.load(sys.stdin); assert s['workers']==2 and len(s['models'])==2, s" \
+  && echo "ok   status --json" || fail "status --json"
+
+expect trial-watch 0 "ended: time_limit (finished)" -- "$vemx" --server "$addr" trial start --world eight_rooms --condition frontier --seed 2 --minutes 1.5 --watch
+expect trial-list 0 "t000001 *finished" -- "$vemx" --server "$addr" trial list
+"$vemx" --server "$addr" report t000001 --json >"$work/report.json" || fail "report --json"
+/usr/bin/python3 - "$schema" "$work/report.json" <<'PY' && echo "ok   report --json matches the report schema" || fail "report schema"
+import json, sys, jsonschema
+jsonschema.validate(json.load(open(sys.argv[2])), json.load(open(sys.argv[1])))
+r = json.load(open(sys.argv[2]))
+assert r["summary"]["seed"] == 2 and r["summary"]["sim_time_s"] == 90.0, r["summary"]
+PY
+expect report 0 "rooms explored" -- "$vemx" --server "$addr" report t000001 --png "$work/png"
+head -c 8 "$work/png/map.png" | od -An -tx1 | tr -d ' \n' | grep -q '^89504e470d0a1a0a$' && echo "ok   report --png" || fail "report --png"
+expect report-csv 0 "t_s,x,y,yaw,coverage_m2,room,ssim" -- "$vemx" --server "$addr" report t000001 --csv
+expect map 0 "wrote" -- "$vemx" --server "$addr" map t000001 --png "$work/map.png"
+cmp -s "$work/map.png" "$work/png/map.png" && echo "ok   map --png is the report's map" || fail "map --png"
+
+expect model-list 0 "baseline-vae" -- "$vemx" --server "$addr" model list
+expect model-download 0 "wrote" -- "$vemx" --server "$addr" model download baseline-convlstm "$work/m.pt"
+[ -s "$work/m.pt" ] && grep -q '"architecture": "convlstm"' "$work/m.pt.json" && echo "ok   downloaded weights and manifest" || fail "download files"
+expect model-upload 0 "stored" -- "$vemx" --server "$addr" model upload "$work/m.pt" --tag mine
+expect model-tag 0 "tagged" -- "$vemx" --server "$addr" model tag mine second
+expect model-swap-role 0 "swapped in" -- "$vemx" --server "$addr" model swap mine --role baseline-convlstm
+expect model-swap-wrong-architecture 1 "INCOMPATIBLE_MODEL" -- "$vemx" --server "$addr" model swap baseline-vae --role baseline-convlstm
+cp "$work/m.pt" "$work/bad.pt"
+cp "$work/m.pt.json" "$work/bad.pt.json"
+printf 'x' | dd of="$work/bad.pt" bs=1 seek=1000 conv=notrunc 2>/dev/null
+expect model-upload-corrupt 1 "CHECKSUM_MISMATCH" -- "$vemx" --server "$addr" model upload "$work/bad.pt"
+expect model-upload-missing 2 "cannot read" -- "$vemx" --server "$addr" model upload "$work/none.pt"
+
+expect unknown-world 1 "NOT_FOUND" -- "$vemx" --server "$addr" trial start --world atlantis
+expect unknown-condition 1 "INVALID_ARGUMENT" -- "$vemx" --server "$addr" trial start --condition telepathy
+expect bad-setting 1 "options.exploration.frontier.gain_scale" -- "$vemx" --server "$addr" trial start --set exploration.frontier.gain_scale=lots
+expect stop-unknown 1 "NOT_FOUND" -- "$vemx" --server "$addr" trial stop t999999
+expect report-unknown 1 "NOT_FOUND" -- "$vemx" --server "$addr" report t999999
+expect bad-server 2 "HOST:PORT" -- "$vemx" --server nowhere status
+expect no-server 3 "cannot connect" -- "$vemx" --server 127.0.0.1:1 status
+expect no-subcommand 2 "" -- "$vemx" --server "$addr"
+expect swap-needs-target 2 "give --role or --trial" -- "$vemx" --server "$addr" model swap mine
+expect help-exit-codes 0 "3 connection failed" -- "$vemx" --help
+
+expect python-run 0 "report: .* rooms explored" -- /usr/bin/python3 "$pyclient" --server "$addr" --pb2-dir "$pb2" run --seed 4 --minutes 1 --out "$work/py"
+[ -s "$work/py/report.json" ] && [ -s "$work/py/map.png" ] && echo "ok   python client wrote the report" || fail "python client files"
+expect python-status 0 '"workers": 2' -- /usr/bin/python3 "$pyclient" --server "$addr" --pb2-dir "$pb2" status
+expect python-refused 1 "NOT_FOUND" -- /usr/bin/python3 "$pyclient" --server "$addr" --pb2-dir "$pb2" run --world atlantis --out "$work/x"
+
+# SIGTERM while a trial runs: its partial report is kept, marked interrupted, across a restart.
+long=$("$vemx" --server "$addr" --json trial start --seed 9 --minutes 600 | /usr/bin/python3 -c "import json,sys; print(json.load(sys.stdin)['trial_id'])")
+for _ in $(seq 100); do
+  "$vemx" --server "$addr" trial list | grep -q "$long *running" && break
+  sleep 0.05
+done
+sleep 0.3
+stop_server && echo "ok   SIGTERM: clean exit" || fail "SIGTERM exit code"
+grep -q "stopping: interrupting running trials" "$work/server.log" && echo "ok   SIGTERM: trials interrupted" || fail "no interruption logged"
+start_server
+expect restart-keeps-report 0 "time_limit" -- "$vemx" --server "$addr" report t000001
+expect restart-interrupted 0 '"end_reason": "interrupted"' -- "$vemx" --server "$addr" report "$long" --json
+expect restart-keeps-models 0 "second" -- "$vemx" --server "$addr" model list
+stop_server
+
+# Start-up refusals and the config.
+expect no-token-off-loopback 2 "needs --token-file" -- "$server_bin" --listen 0.0.0.0:0 --data "$work/data"
+expect print-config 0 "potential_scale: 3" -- "$server_bin" --print-config
+printf 'workers: 2\ncolour: blue\n' >"$work/bad.yaml"
+expect bad-config 2 "bad.yaml:2: colour: no such field" -- "$server_bin" --config "$work/bad.yaml"
+echo "s3cret" >"$work/token"
+start_server --token-file "$work/token"
+expect token-missing 1 "UNAUTHENTICATED" -- "$vemx" --server "$addr" trial start --minutes 0.1
+expect token-given 0 "started" -- "$vemx" --server "$addr" --token-file "$work/token" trial start --minutes 0.1
+expect port-in-use 1 "cannot bind" -- "$server_bin" --listen "$addr" --data "$work/data3" --workers 1
+stop_server
+
+echo "$failures failure(s)"
+[ "$failures" -eq 0 ]
