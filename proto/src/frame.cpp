@@ -12,6 +12,44 @@ std::string encode_frame(const wire::Envelope& envelope, std::uint32_t max_frame
   return frame;
 }
 
+namespace {
+void put_varint(std::string& out, std::uint64_t v) {
+  while (v >= 0x80) {
+    out.push_back(char((v & 0x7f) | 0x80));
+    v >>= 7;
+  }
+  out.push_back(char(v));
+}
+}  // namespace
+
+std::string encode_event_frame(std::uint64_t request_id, std::string_view encoded_event, std::uint64_t dropped, std::uint32_t max_frame_bytes) {
+  // TrialEvent.dropped is field 4 (varint); Envelope.request_id field 1 (varint), Envelope.event field 44 (bytes).
+  std::string dropped_field;
+  if (dropped) {
+    dropped_field.push_back(char(4 << 3));
+    put_varint(dropped_field, dropped);
+  }
+  const std::size_t event_size = encoded_event.size() + dropped_field.size();
+  std::string body;
+  body.reserve(event_size + 24);
+  if (request_id) {
+    body.push_back(char(1 << 3));
+    put_varint(body, request_id);
+  }
+  put_varint(body, (std::uint64_t(wire::Envelope::kEventFieldNumber) << 3) | 2);
+  put_varint(body, event_size);
+  if (body.size() + event_size > max_frame_bytes)
+    throw FrameError(wire::FRAME_TOO_LARGE, "frame: " + std::to_string(body.size() + event_size) + " bytes, the limit is " + std::to_string(max_frame_bytes));
+  const std::size_t size = body.size() + event_size;
+  std::string frame(kLengthPrefixBytes, '\0');
+  for (std::size_t i = 0; i < kLengthPrefixBytes; ++i) frame[i] = char((size >> (8 * (3 - i))) & 0xff);
+  frame.reserve(kLengthPrefixBytes + size);
+  frame += body;
+  frame.append(encoded_event.data(), encoded_event.size());
+  frame += dropped_field;
+  return frame;
+}
+
 wire::Envelope decode_envelope(std::string_view payload) {
   wire::Envelope envelope;
   if (!envelope.ParseFromArray(payload.data(), int(payload.size())))

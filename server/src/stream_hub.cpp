@@ -105,18 +105,18 @@ void StreamHub::publish(const std::string& trial_id, wire::Stream stream, wire::
   event.set_trial_id(trial_id);
   event.set_published_unix_us(std::uint64_t(
       std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count()));
-  wire::Envelope envelope;
+  event.clear_dropped();
+  const std::string encoded = event.SerializeAsString();  // once for every subscriber
+  const bool keep = event.has_end();
   std::shared_lock lock(mutex_);
   for (const Subscription& s : subscriptions_) {
     if (!(s.streams & stream_bit(stream)) || (!s.trial_id.empty() && s.trial_id != trial_id)) continue;
     if (stream == wire::MAP && !map_due(s, trial_id, now, true)) continue;
     auto outbox = s.outbox.lock();
     if (!outbox) continue;
-    event.set_dropped(s.dropped->load(std::memory_order_relaxed));
-    envelope.set_request_id(s.request_id);
-    *envelope.mutable_event() = event;
     try {
-      outbox->push_telemetry(proto::encode_frame(envelope, max_frame_bytes_), s.dropped, event.has_end());
+      outbox->push_telemetry(proto::encode_event_frame(s.request_id, encoded, s.dropped->load(std::memory_order_relaxed), max_frame_bytes_),
+                             s.dropped, keep);
     } catch (const proto::FrameError&) {
       s.dropped->fetch_add(1, std::memory_order_relaxed);  // larger than a frame (a huge map): counted as dropped
     }

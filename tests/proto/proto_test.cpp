@@ -134,3 +134,28 @@ TEST(CellsRle, RoundTripsLongRunsAndRefusesMalformedInput) {
   EXPECT_THROW(proto::decode_cells_rle(std::string("\x01", 1), 1), std::invalid_argument) << "a run without a value";
   EXPECT_THROW(proto::decode_cells_rle(std::string("\x00\x00", 2), 0), std::invalid_argument) << "an empty run";
 }
+
+TEST(Frames, AnEventFramedAroundItsEncodingDecodesAsTheWholeEnvelope) {
+  wire::TrialEvent event;
+  event.set_trial_id("t000003");
+  event.set_tick(77);
+  event.set_t_s(7.7);
+  event.mutable_pose()->set_x(1.25);
+  const std::string encoded = event.SerializeAsString();
+  for (std::uint64_t request_id : {0ull, 5ull, 300ull}) {
+    for (std::uint64_t dropped : {0ull, 1ull, 1000000ull}) {
+      wire::Envelope expected;
+      expected.set_request_id(request_id);
+      *expected.mutable_event() = event;
+      expected.mutable_event()->set_dropped(dropped);
+      const std::string frame = proto::encode_event_frame(request_id, encoded, dropped);
+      proto::FrameDecoder decoder;
+      decoder.feed(frame.data(), frame.size());
+      const auto payload = decoder.next();
+      ASSERT_TRUE(payload);
+      EXPECT_FALSE(decoder.mid_frame()) << "the length prefix covers the whole envelope";
+      EXPECT_EQ(proto::decode_envelope(*payload).SerializeAsString(), expected.SerializeAsString()) << request_id << " " << dropped;
+    }
+  }
+  EXPECT_THROW(proto::encode_event_frame(1, std::string(5000, 'x'), 0, 4096), proto::FrameError);
+}

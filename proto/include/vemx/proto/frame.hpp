@@ -31,6 +31,12 @@ class FrameError : public std::runtime_error {
 /// The length prefix and the encoded envelope. Throws FrameError(FRAME_TOO_LARGE) above max_frame_bytes.
 std::string encode_frame(const wire::Envelope& envelope, std::uint32_t max_frame_bytes = kDefaultMaxFrameBytes);
 
+/// The frame of Envelope{request_id, event} built around an already encoded TrialEvent (without its
+/// `dropped` field, which is appended here when non-zero): a fan-out encodes an event once and frames it
+/// per subscriber. Decodes to the same message as encode_frame would write (fields in another order).
+std::string encode_event_frame(std::uint64_t request_id, std::string_view encoded_event, std::uint64_t dropped,
+                               std::uint32_t max_frame_bytes = kDefaultMaxFrameBytes);
+
 /// Decodes one frame's payload; throws FrameError(NOT_AN_ENVELOPE) when the bytes are not an Envelope.
 wire::Envelope decode_envelope(std::string_view payload);
 
