@@ -6,7 +6,8 @@ add_library(vemx_planner
   src/path_search.cpp
   src/frontier.cpp
   src/follower.cpp
-  src/exploration.cpp)
+  src/exploration.cpp
+  src/curiosity.cpp)
 target_include_directories(vemx_planner PUBLIC include)
 target_include_directories(vemx_planner SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(vemx_planner PUBLIC vemx_robot PRIVATE ${OCTOMAP_LIBRARIES} spdlog::spdlog)

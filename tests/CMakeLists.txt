@@ -18,16 +18,18 @@ add_executable(vemx_planner_tests
   planner/costmap_test.cpp
   planner/frontier_test.cpp
   planner/path_search_test.cpp
-  planner/follower_test.cpp)
+  planner/follower_test.cpp
+  planner/curiosity_test.cpp)
 target_link_libraries(vemx_planner_tests PRIVATE vemx_planner vemx_sim GTest::gtest_main)
 gtest_discover_tests(vemx_planner_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(vemx_explorer_tests explorer/rooms_test.cpp explorer/report_test.cpp explorer/trial_test.cpp explorer/settings_test.cpp)
-target_link_libraries(vemx_explorer_tests PRIVATE vemx_explorer vemx_sim GTest::gtest_main)
+target_link_libraries(vemx_explorer_tests PRIVATE vemx_explorer vemx_sim vemx_memory GTest::gtest_main)
 gtest_discover_tests(vemx_explorer_tests DISCOVERY_TIMEOUT 60)
 
 add_test(NAME vemx_explore_cli
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/explorer/cli_test.sh $<TARGET_FILE:vemx-explore> ${PROJECT_SOURCE_DIR}/explorer/report.schema.json)
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/explorer/cli_test.sh $<TARGET_FILE:vemx-explore> ${PROJECT_SOURCE_DIR}/explorer/report.schema.json
+          ${PROJECT_SOURCE_DIR}/model_store/defaults)
 
 add_executable(vemx_memory_tests memory/memory_test.cpp)
 target_link_libraries(vemx_memory_tests PRIVATE vemx_memory GTest::gtest_main)
@@ -50,7 +52,7 @@ add_test(NAME vemx_golden_frames_match_python
   COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/make_golden_frames.py ${VEMX_PROTO_PYTHON_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/proto/golden --check)
 
 add_executable(vemx_server_tests server/server_test.cpp)
-target_link_libraries(vemx_server_tests PRIVATE vemx_server vemx_client GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(vemx_server_tests PRIVATE vemx_server vemx_client vemx_memory vemx_store GTest::gtest_main nlohmann_json::nlohmann_json)
 gtest_discover_tests(vemx_server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 add_test(NAME vemx_docker_files COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docker/docker_files_test.sh ${PROJECT_SOURCE_DIR})
 add_test(NAME vemx_server_cli

@@ -147,7 +147,10 @@ class Watcher {
         ended_ = true;
         reason_ = e.end().reason();
         state_ = e.end().state();
-        if (!json_) line("ended: " + reason_ + " (" + state_ + ")");
+        if (!json_) {
+          line(status_text());
+          line("ended: " + reason_ + " (" + state_ + ")");
+        }
         cv_.notify_all();
         return;
       default:
@@ -177,7 +180,7 @@ class Watcher {
   std::string sparkline() const {
     static const char* bars[] = {"\u2581", "\u2582", "\u2583", "\u2584", "\u2585", "\u2586", "\u2587", "\u2588"};
     std::string s;
-    for (double v : ssim_) s += bars[std::clamp(int(std::lround(std::clamp(v, 0.5, 1.0) * 14.0 - 7.0)), 0, 7)];
+    for (double v : ssim_) s += bars[std::clamp(int(std::lround((std::clamp(v, 0.8, 1.0) - 0.8) * 35.0)), 0, 7)];  // 0.8 .. 1
     return s;
   }
   std::string status_text() const {

@@ -55,8 +55,13 @@ json to_json(const TrialReport& r) {
                      {"explored", room.explored},
                      {"entered_s", room.entered_s},
                      {"explored_s", optional_value(room.explored_s)},
-                     {"time_inside_s", room.time_inside_s}});
+                     {"time_inside_s", room.time_inside_s},
+                     {"ssim_samples", room.ssim_samples},
+                     {"ssim_mean", optional_value(room.ssim_mean)},
+                     {"ssim_std", optional_value(room.ssim_std)}});
   }
+  json swaps = json::array();
+  for (const ModelSwapRecord& m : r.model_swaps) swaps.push_back({{"t_s", m.t_s}, {"tick", m.tick}, {"model_id", m.model_id}});
   json series = json::array();
   for (const TimeSample& t : r.time_series) {
     series.push_back({{"t_s", t.t_s},
@@ -80,8 +85,10 @@ json to_json(const TrialReport& r) {
             {"rooms_explored", s.rooms_explored},
             {"anomaly_rooms_explored", s.anomaly_rooms_explored},
             {"end_reason", s.end_reason},
+            {"model_id", s.model_id},
             {"start_pose", {{"x", s.start_pose.x_m}, {"y", s.start_pose.y_m}, {"yaw", s.start_pose.yaw_rad}}}}},
           {"rooms", rooms},
+          {"model_swaps", swaps},
           {"time_series", series}};
 }
 
@@ -103,6 +110,7 @@ TrialReport report_from_json(const json& j) {
   r.summary.rooms_explored = field<int>(s, "rooms_explored", w);
   r.summary.anomaly_rooms_explored = field<int>(s, "anomaly_rooms_explored", w);
   r.summary.end_reason = field<std::string>(s, "end_reason", w);
+  r.summary.model_id = field<std::string>(s, "model_id", w);
   const json& start = field<json>(s, "start_pose", w);
   r.summary.start_pose = {field<double>(start, "x", w + "start_pose."), field<double>(start, "y", w + "start_pose."),
                           field<double>(start, "yaw", w + "start_pose.")};
@@ -110,8 +118,12 @@ TrialReport report_from_json(const json& j) {
     r.rooms.push_back({field<std::string>(room, "id", "rooms[]."), field<std::string>(room, "kind", "rooms[]."),
                        field<bool>(room, "anomalous", "rooms[]."), field<bool>(room, "explored", "rooms[]."),
                        field<double>(room, "entered_s", "rooms[]."), optional_number(room, "explored_s", "rooms[]."),
-                       field<double>(room, "time_inside_s", "rooms[].")});
+                       field<double>(room, "time_inside_s", "rooms[]."), field<int>(room, "ssim_samples", "rooms[]."),
+                       optional_number(room, "ssim_mean", "rooms[]."), optional_number(room, "ssim_std", "rooms[].")});
   }
+  for (const json& m : field<json>(j, "model_swaps", ""))
+    r.model_swaps.push_back({field<double>(m, "t_s", "model_swaps[]."), field<int>(m, "tick", "model_swaps[]."),
+                             field<std::string>(m, "model_id", "model_swaps[].")});
   for (const json& t : field<json>(j, "time_series", "")) {
     const std::string tw = "time_series[].";
     TimeSample sample{field<double>(t, "t_s", tw), field<double>(t, "x", tw), field<double>(t, "y", tw), field<double>(t, "yaw", tw),

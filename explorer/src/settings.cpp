@@ -9,7 +9,7 @@ namespace vemx::explorer {
 
 namespace {
 
-using Ref = std::variant<double*, int*, bool*>;
+using Ref = std::variant<double*, int*, bool*, planner::CuriosityMode*, memory::SsimMode*>;
 
 struct Setting {
   const char* name;
@@ -61,6 +61,22 @@ const std::vector<Setting>& table() {
       VEMX_SETTING(exploration.follower.rotate_in_place_rad),
       VEMX_SETTING(exploration.follower.angular_gain),
       VEMX_SETTING(exploration.follower.stop_distance_m),
+      VEMX_SETTING(memory.ssim.mode),
+      VEMX_SETTING(memory.copy_every_frames),
+      VEMX_SETTING(memory.score_every_ticks),
+      VEMX_SETTING(curiosity.mode),
+      VEMX_SETTING(curiosity.ssim_threshold),
+      VEMX_SETTING(curiosity.paper_gain),
+      VEMX_SETTING(curiosity.reference_gain),
+      VEMX_SETTING(curiosity.view_range_m),
+      VEMX_SETTING(curiosity.hfov_rad),
+      VEMX_SETTING(curiosity.view_rays),
+      VEMX_SETTING(curiosity.cell_m),
+      VEMX_SETTING(curiosity.match_radius_m),
+      VEMX_SETTING(curiosity.front_half_angle_rad),
+      VEMX_SETTING(curiosity.latency_s),
+      VEMX_SETTING(curiosity.sample_lifetime_s),
+      VEMX_SETTING(camera_forward_m),
   };
   return settings;
 }
@@ -80,12 +96,16 @@ std::string format(Ref ref) {
     return std::string(buffer, r.ptr);
   }
   if (auto* i = std::get_if<int*>(&ref)) return std::to_string(**i);
+  if (auto* m = std::get_if<planner::CuriosityMode*>(&ref)) return planner::to_string(**m);
+  if (auto* m = std::get_if<memory::SsimMode*>(&ref)) return std::string(memory::to_string(**m));
   return *std::get<bool*>(ref) ? "true" : "false";
 }
 
 const char* type_of(Ref ref) {
   if (std::holds_alternative<double*>(ref)) return "double";
   if (std::holds_alternative<int*>(ref)) return "int";
+  if (std::holds_alternative<planner::CuriosityMode*>(ref)) return "paper|reference";
+  if (std::holds_alternative<memory::SsimMode*>(ref)) return "gaussian|skimage";
   return "bool";
 }
 
@@ -119,6 +139,12 @@ void apply_setting(TrialConfig& config, const std::string& name, const std::stri
     const auto r = std::from_chars(first, last, parsed);
     if (r.ec != std::errc() || r.ptr != last) refuse("an integer");
     **i = parsed;
+  } else if (auto* mode = std::get_if<planner::CuriosityMode*>(&ref)) {
+    if (value != "paper" && value != "reference") refuse("paper or reference");
+    **mode = planner::curiosity_mode_from_string(value);
+  } else if (auto* ssim_mode = std::get_if<memory::SsimMode*>(&ref)) {
+    if (value != "gaussian" && value != "skimage") refuse("gaussian or skimage");
+    **ssim_mode = memory::ssim_mode_from_string(value);
   } else {
     if (value != "true" && value != "false") refuse("true or false");
     *std::get<bool*>(ref) = value == "true";

@@ -1,7 +1,9 @@
 #include "vemx/explorer/trial.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <map>
 #include <stdexcept>
 
 namespace vemx::explorer {
@@ -42,16 +44,72 @@ void validate(const TrialConfig& c) {
   require(c.tick_hz > 0 && c.tick_hz <= 1000, "tick_hz", "must be in (0, 1000]");
   require(c.time_series_hz > 0 && c.time_series_hz <= c.tick_hz, "time_series_hz", "must be in (0, tick_hz]");
   require(c.room_rule.dwell_s >= 0, "room_rule.dwell_s", "must not be negative");
-  require(c.condition == Condition::frontier, "condition",
-          std::string("'") + to_string(c.condition) + "' needs the episodic memory, which this build does not have yet; use 'frontier'");
+  require(c.memory.copy_every_frames >= 1, "memory.copy_every_frames", "must be at least 1");
+  require(c.memory.score_every_ticks >= 1, "memory.score_every_ticks", "must be at least 1");
   planner::validate(c.exploration);
+  planner::validate(c.curiosity);
 }
 
-Trial::Trial(TrialConfig config, robot::Robot& robot, std::vector<RoomInfo> rooms)
+std::string architecture_for(Condition condition) {
+  switch (condition) {
+    case Condition::frontier: return "";
+    case Condition::vae: return "vae";
+    case Condition::lstm_inference:
+    case Condition::lstm_learning: return "convlstm";
+  }
+  return "";
+}
+
+Trial::Trial(TrialConfig config, robot::Robot& robot, std::vector<RoomInfo> rooms, std::optional<ModelCheckpoint> model)
     : config_((validate(config), std::move(config))),
       robot_(robot),
       rooms_(std::move(rooms)),
-      controller_(config_.exploration, robot.limits()) {}
+      controller_(config_.exploration, robot.limits()) {
+  const std::string architecture = architecture_for(config_.condition);
+  if (architecture.empty()) {
+    require(!model, "model", "the frontier condition uses no model");
+    return;
+  }
+  require(model.has_value(), "model", std::string("the ") + to_string(config_.condition) + " condition needs a " + architecture + " checkpoint");
+  require(model->architecture == architecture, "model",
+          std::string("the ") + to_string(config_.condition) + " condition needs a " + architecture + " checkpoint, not a " + model->architecture);
+  memory_ = std::make_unique<VisualMemory>(*model, config_.condition == Condition::lstm_learning, config_.memory);
+  curiosity_ = std::make_unique<planner::CuriosityField>(config_.curiosity, robot.limits());
+  controller_.set_bonus(curiosity_.get());
+}
+
+Trial::~Trial() = default;
+
+void Trial::swap_model(ModelCheckpoint checkpoint) {
+  require(memory_ != nullptr, "model", std::string("the ") + to_string(config_.condition) + " condition has no model to swap");
+  memory_->check(checkpoint);
+  std::lock_guard lock(swap_mutex_);
+  pending_swap_ = std::move(checkpoint);
+}
+
+namespace {
+std::vector<std::uint8_t> to_bytes(const memory::GreyImage& image) {
+  std::vector<std::uint8_t> out(image.pixels.size());
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] = std::uint8_t(std::lround(std::clamp(image.pixels[i], 0.0f, 1.0f) * 255.0f));
+  return out;
+}
+
+struct Samples {
+  std::vector<double> values;
+  double mean() const {
+    double s = 0;
+    for (double v : values) s += v;
+    return s / double(values.size());
+  }
+  double stddev() const {
+    if (values.size() < 2) return 0.0;
+    const double m = mean();
+    double s = 0;
+    for (double v : values) s += (v - m) * (v - m);
+    return std::sqrt(s / double(values.size() - 1));
+  }
+};
+}  // namespace
 
 void Trial::emit(int tick, double t_s, decltype(TrialEvent::body) body) {
   const TrialEvent event{tick, t_s, std::move(body)};
@@ -69,7 +127,10 @@ TrialReport Trial::run() {
   report.summary.world = config_.world;
   report.summary.seed = config_.seed;
   report.room_layout = rooms_;
+  if (memory_) report.summary.model_id = memory_->model_id();
   RoomTracker tracker(rooms_, config_.room_rule);
+  std::optional<double> last_ssim;
+  std::map<std::string, Samples> room_ssim;
 
   std::string end_reason = "time_limit";
   double coverage = 0.0, path_length = 0.0;
@@ -80,6 +141,18 @@ TrialReport Trial::run() {
   for (;; ++tick) {
     obs = robot_.observe();
     const double t = obs.stamp_s - t0;
+    if (memory_) {
+      std::optional<ModelCheckpoint> swap;
+      {
+        std::lock_guard lock(swap_mutex_);
+        swap.swap(pending_swap_);
+      }
+      if (swap) {
+        memory_->load(*swap);  // checked when it was asked for
+        report.model_swaps.push_back({t, tick, swap->id});
+        emit(tick, t, ModelSwapEvent{swap->id});
+      }
+    }
     if (tick == 0) report.summary.start_pose = obs.odom_pose;
     if (!report.path.empty()) {
       const robot::Pose2& last = report.path.back();
@@ -90,6 +163,18 @@ TrialReport Trial::run() {
     if (obs.bumps > bumps) {
       bumps = obs.bumps;
       emit(tick, t, BumpEvent{bumps});
+    }
+
+    if (memory_ && !obs.image.pixels.empty()) {
+      if (std::optional<MemoryScore> score = memory_->observe(obs.image, tick)) {
+        last_ssim = score->ssim;
+        const robot::Pose2 camera{obs.odom_pose.x_m + config_.camera_forward_m * std::cos(obs.odom_pose.yaw_rad),
+                                  obs.odom_pose.y_m + config_.camera_forward_m * std::sin(obs.odom_pose.yaw_rad), obs.odom_pose.yaw_rad};
+        curiosity_->record(score->ssim, camera, controller_.grid(), t);
+        if (const RoomInfo* room = tracker.current()) room_ssim[room->id].values.push_back(score->ssim);
+        emit(tick, t, SsimEvent{score->ssim, score->frame_ssim});
+        emit(tick, t, FramesEvent{score->frame.width, score->frame.height, to_bytes(score->frame), to_bytes(score->reconstruction)});
+      }
     }
 
     const RoomTracker::Change change = tracker.update(t, tick == 0 ? 0.0 : period, {obs.odom_pose.x_m, obs.odom_pose.y_m});
@@ -106,7 +191,7 @@ TrialReport Trial::run() {
     if (tick % sample_every == 0) {
       const RoomInfo* room = tracker.current();
       report.time_series.push_back({t, obs.odom_pose.x_m, obs.odom_pose.y_m, obs.odom_pose.yaw_rad, coverage,
-                                    room ? std::optional<std::string>(room->id) : std::nullopt, std::nullopt});
+                                    room ? std::optional<std::string>(room->id) : std::nullopt, last_ssim});
     }
 
     if (tick >= ticks) break;
@@ -152,8 +237,15 @@ TrialReport Trial::run() {
   s.rooms_explored = tracker.explored_count();
   s.anomaly_rooms_explored = tracker.anomalous_explored_count();
   s.end_reason = end_reason;
-  for (const RoomVisit& v : tracker.visits())
-    report.rooms.push_back({v.id, v.kind, v.anomalous, v.explored_s.has_value(), v.entered_s, v.explored_s, v.time_inside_s});
+  for (const RoomVisit& v : tracker.visits()) {
+    RoomRecord r{v.id, v.kind, v.anomalous, v.explored_s.has_value(), v.entered_s, v.explored_s, v.time_inside_s, 0, std::nullopt, std::nullopt};
+    if (const auto it = room_ssim.find(v.id); it != room_ssim.end() && !it->second.values.empty()) {
+      r.ssim_samples = int(it->second.values.size());
+      r.ssim_mean = it->second.mean();
+      r.ssim_std = it->second.stddev();
+    }
+    report.rooms.push_back(std::move(r));
+  }
   emit(tick, s.sim_time_s, EndEvent{end_reason});
   return report;
 }

@@ -10,7 +10,9 @@
 #include <filesystem>
 #include <iostream>
 
+#include "vemx/explorer/settings.hpp"
 #include "vemx/explorer/trial.hpp"
+#include "vemx/model_store/store.hpp"
 #include "vemx/planner/path_search.hpp"
 #include "vemx/sim/sim_robot.hpp"
 
@@ -56,12 +58,34 @@ class ProgressPrinter : public explorer::TrialObserver {
 struct TrialSetup {
   sim::World world;
   explorer::TrialConfig config;
+  std::optional<explorer::ModelCheckpoint> model;
 };
 
+/// The condition's checkpoint: --model, or the shipped default of its architecture.
+std::optional<explorer::ModelCheckpoint> load_model(explorer::Condition condition, std::string file) {
+  const std::string architecture = explorer::architecture_for(condition);
+  if (architecture.empty()) {
+    if (!file.empty()) throw UsageError("--model: the frontier condition uses no model");
+    return std::nullopt;
+  }
+  if (file.empty()) file = std::string(VEMX_SHIPPED_MODELS_DIR) + "/baseline-" + architecture + ".pt";
+  model_store::CheckpointFile checkpoint;
+  try {
+    checkpoint = model_store::read_checkpoint_file(file);
+  } catch (const model_store::StoreError& e) {
+    throw UsageError(std::string("--model: ") + e.what());
+  }
+  if (checkpoint.manifest.architecture != architecture)
+    throw UsageError("--model: the " + std::string(explorer::to_string(condition)) + " condition needs a " + architecture + " checkpoint, not a " +
+                     checkpoint.manifest.architecture);
+  return explorer::ModelCheckpoint{checkpoint.manifest.id, checkpoint.manifest.architecture, checkpoint.manifest.hyperparameters,
+                                   std::move(checkpoint.weights)};
+}
+
 TrialSetup make_setup(const std::string& world_name, const std::string& condition, std::uint64_t seed, double minutes,
-                      bool return_to_start = false) {
+                      bool return_to_start = false, const std::string& model_file = "", const std::vector<std::string>& settings = {}) {
   if (!(minutes > 0) || !std::isfinite(minutes)) throw UsageError("--minutes: must be a positive number of minutes");
-  TrialSetup setup{sim::load_world(world_name), {}};
+  TrialSetup setup{sim::load_world(world_name), {}, std::nullopt};
   const auto parsed = explorer::condition_from_string(condition);
   if (!parsed) throw UsageError("--condition: unknown condition '" + condition + "' (known: frontier, vae, lstm-inference, lstm-learning)");
   setup.config.world = setup.world.name;
@@ -70,23 +94,30 @@ TrialSetup make_setup(const std::string& world_name, const std::string& conditio
   setup.config.duration_s = minutes * 60.0;
   setup.config.exploration.return_to_start = return_to_start;
   try {
+    for (const std::string& s : settings) {
+      const auto eq = s.find('=');
+      if (eq == std::string::npos || eq == 0) throw UsageError("--set: '" + s + "' is not NAME=VALUE");
+      explorer::apply_setting(setup.config, s.substr(0, eq), s.substr(eq + 1));
+    }
     explorer::validate(setup.config);
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }
+  setup.model = load_model(*parsed, model_file);
   return setup;
 }
 
-sim::SimConfig sim_config(const explorer::TrialConfig& trial) {
+sim::SimConfig sim_config(const TrialSetup& setup) {
   sim::SimConfig config;
-  config.seed = trial.seed;
-  config.camera.enabled = trial.condition != explorer::Condition::frontier;  // the frontier explorer is blind
+  config.seed = setup.config.seed;
+  config.camera.enabled = setup.model.has_value();  // the frontier explorer is blind
+  if (setup.model) config.camera.width = config.camera.height = setup.model->hyperparameters.value("size", 64);
   return config;
 }
 
 explorer::TrialReport run_trial(const TrialSetup& setup, explorer::TrialObserver* observer) {
-  sim::SimRobot robot(setup.world, sim_config(setup.config));
-  explorer::Trial trial(setup.config, robot, rooms_of(setup.world));
+  sim::SimRobot robot(setup.world, sim_config(setup));
+  explorer::Trial trial(setup.config, robot, rooms_of(setup.world), setup.model);
   if (observer) trial.add_observer(observer);
   return trial.run();
 }
@@ -103,8 +134,8 @@ void check_writable(const fs::path& dir) {
 }
 
 int cmd_run(const std::string& world, const std::string& condition, std::uint64_t seed, double minutes, bool return_to_start,
-            const fs::path& out) {
-  const TrialSetup setup = make_setup(world, condition, seed, minutes, return_to_start);
+            const fs::path& out, const std::string& model, const std::vector<std::string>& settings) {
+  const TrialSetup setup = make_setup(world, condition, seed, minutes, return_to_start, model, settings);
   check_writable(out);
   std::printf("vemx-explore: %s, condition %s, seed %llu, %.1f min of robot time\n", setup.world.name.c_str(), condition.c_str(),
               static_cast<unsigned long long>(seed), minutes);
@@ -216,6 +247,10 @@ int main(int argc, char** argv) {
   app.add_option("--minutes", minutes, "robot time (default 12, the paper's)");
   app.add_option("--out", out, "directory for report.json and map.png");
   app.add_flag("--return-to-start", return_to_start, "drive back to the start once everything is explored");
+  std::string model;
+  std::vector<std::string> settings;
+  app.add_option("--model", model, "checkpoint (its manifest FILE.json beside it) for vae, lstm-inference, lstm-learning; default: the shipped one");
+  app.add_option("--set", settings, "override a trial setting, NAME=VALUE (e.g. curiosity.ssim_threshold=0.9)");
   app.add_flag("--verbose", verbose, "log the planner's decisions (goals, blacklist, recoveries)");
   auto* bench = app.add_subcommand("bench", "time a 12-minute frontier trial and one replan on a whole-building map");
   bench->add_flag("--json", json_only, "print only the JSON object");
@@ -228,7 +263,7 @@ int main(int argc, char** argv) {
       throw UsageError("--seed: '" + seed_text + "' is out of range");
     if (bench->parsed()) return cmd_bench(world, seed, json_only);
     if (out.empty()) throw UsageError("--out: required (the directory for report.json and map.png)");
-    return cmd_run(world, condition, seed, minutes, return_to_start, out);
+    return cmd_run(world, condition, seed, minutes, return_to_start, out, model, settings);
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {

@@ -19,33 +19,23 @@ struct CheckpointError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-struct CheckpointFile {
-  model_store::Manifest manifest;
-  std::vector<char> weights;
-};
-
 /// Reads FILE and FILE.json and checks the architecture and the sha256.
-inline CheckpointFile read_checkpoint(const std::filesystem::path& file, const std::string& architecture) {
-  std::ifstream weights_in(file, std::ios::binary), manifest_in(file.string() + ".json");
-  if (!weights_in) throw CheckpointError("checkpoint '" + file.string() + "': cannot be read");
-  if (!manifest_in) throw CheckpointError("checkpoint '" + file.string() + "': its manifest " + file.string() + ".json is missing");
-  CheckpointFile checkpoint{{}, {std::istreambuf_iterator<char>(weights_in), std::istreambuf_iterator<char>()}};
+inline model_store::CheckpointFile read_checkpoint(const std::filesystem::path& file, const std::string& architecture) {
+  model_store::CheckpointFile checkpoint;
   try {
-    checkpoint.manifest = model_store::manifest_from_json(nlohmann::json::parse(manifest_in));
-  } catch (const std::exception& e) {
-    throw CheckpointError("checkpoint '" + file.string() + "': " + e.what());
+    checkpoint = model_store::read_checkpoint_file(file);
+  } catch (const model_store::StoreError& e) {
+    throw CheckpointError(e.what());
   }
   if (checkpoint.manifest.architecture != architecture)
     throw CheckpointError("checkpoint '" + file.string() + "': a " + checkpoint.manifest.architecture + " model, not a " + architecture);
-  if (model_store::sha256_hex(checkpoint.weights.data(), checkpoint.weights.size()) != checkpoint.manifest.id)
-    throw CheckpointError("checkpoint '" + file.string() + "': its sha256 does not match the manifest (corrupt or truncated)");
   return checkpoint;
 }
 
 /// The model of a checkpoint: `Config` from its hyperparameters (`adjust` may change it), then the weights.
 template <typename Model, typename Config, typename Adjust>
 Model load_model(const std::filesystem::path& file, const char* architecture, Config (*config_from_json)(const nlohmann::json&), Adjust adjust) {
-  const CheckpointFile checkpoint = read_checkpoint(file, architecture);
+  const model_store::CheckpointFile checkpoint = read_checkpoint(file, architecture);
   try {
     Config config = config_from_json(checkpoint.manifest.hyperparameters);
     adjust(config);

@@ -236,4 +236,19 @@ std::vector<std::string> ModelStore::tags_of(const std::string& id) const {
   return out;
 }
 
+CheckpointFile read_checkpoint_file(const fs::path& file) {
+  std::ifstream weights_in(file, std::ios::binary), manifest_in(file.string() + ".json");
+  if (!weights_in) throw StoreError("checkpoint '" + file.string() + "': cannot be read");
+  if (!manifest_in) throw StoreError("checkpoint '" + file.string() + "': its manifest " + file.string() + ".json is missing");
+  CheckpointFile checkpoint{{}, {std::istreambuf_iterator<char>(weights_in), std::istreambuf_iterator<char>()}};
+  try {
+    checkpoint.manifest = manifest_from_json(json::parse(manifest_in));
+  } catch (const std::exception& e) {
+    throw StoreError("checkpoint '" + file.string() + "': " + e.what());
+  }
+  if (sha256_hex(checkpoint.weights.data(), checkpoint.weights.size()) != checkpoint.manifest.id)
+    throw StoreError("checkpoint '" + file.string() + "': its sha256 does not match the manifest (corrupt or truncated)");
+  return checkpoint;
+}
+
 }  // namespace vemx::model_store

@@ -86,7 +86,7 @@ std::vector<Frontier> find_frontiers(const Costmap& costmap, const DistanceField
     if (!std::isfinite(f.distance_m)) continue;  // unreachable
     f.heading_change_rad =
         std::abs(robot::normalize_angle(std::atan2(f.goal.y - robot_pose.y_m, f.goal.x - robot_pose.x_m) - robot_pose.yaw_rad));
-    if (bonus) f.curiosity_bonus = bonus->bonus(f, robot_pose);
+    if (bonus) f.curiosity_bonus = bonus->bonus(f, grid, robot_pose);
     f.cost = frontier_cost(f, grid.resolution_m, config);
     frontiers.push_back(std::move(f));
   }

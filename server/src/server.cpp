@@ -129,11 +129,8 @@ struct Server::Impl {
       } catch (const model_store::StoreError&) {
       }
       try {
-        std::ifstream w(entry.path(), std::ios::binary), m(entry.path().string() + ".json");
-        const std::vector<char> weights{std::istreambuf_iterator<char>(w), std::istreambuf_iterator<char>()};
-        const auto manifest = model_store::manifest_from_json(nlohmann::json::parse(m));
-        if (model_store::sha256_hex(weights.data(), weights.size()) != manifest.id) throw std::runtime_error("sha256 does not match its manifest");
-        models.tag(models.put(weights, manifest), tag);
+        const model_store::CheckpointFile checkpoint = model_store::read_checkpoint_file(entry.path());
+        models.tag(models.put(checkpoint.weights, checkpoint.manifest), tag);
         ++seeded;
       } catch (const std::exception& e) {
         spdlog::warn("default model {}: not stored: {}", entry.path().filename().string(), e.what());
@@ -353,7 +350,9 @@ struct Session : std::enable_shared_from_this<Session> {
     auto* w = e.mutable_welcome();
     w->set_version(proto::kProtocolVersion);
     w->set_server_version(kServerVersion);
-    for (const char* c : {"trials", "streams", "reports", "models", "sim", "condition:frontier"}) w->add_capabilities(c);
+    for (const char* c : {"trials", "streams", "reports", "models", "sim", "condition:frontier", "condition:vae", "condition:lstm-inference",
+                          "condition:lstm-learning", "hot-swap"})
+      w->add_capabilities(c);
     w->set_authenticated(authenticated);
     w->set_max_frame_bytes(server.config.max_frame_bytes);
     w->set_chunk_bytes(server.config.chunk_bytes);

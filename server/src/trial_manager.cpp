@@ -9,6 +9,7 @@
 
 #include "vemx/explorer/settings.hpp"
 #include "vemx/explorer/trial.hpp"
+#include "vemx/memory/checkpoint.hpp"
 #include "vemx/proto/frame.hpp"
 #include "vemx/server/errors.hpp"
 #include "vemx/sim/sim_robot.hpp"
@@ -30,7 +31,6 @@ std::string state_for(const std::string& end_reason) {
   return "finished";  // time_limit, explored, stuck
 }
 
-bool is_unfinished(const std::string& state) { return state == "queued" || state == "running"; }
 
 }  // namespace
 
@@ -38,6 +38,7 @@ struct TrialManager::Live {
   TrialRecord record;  // guarded by the manager's mutex
   sim::World world;
   explorer::TrialConfig config;
+  std::optional<explorer::ModelCheckpoint> model;  // the curiosity conditions' checkpoint
   explorer::Trial* trial = nullptr;  // guarded by the manager's mutex; set while it runs
   explorer::Trial::StopReason pending_stop = explorer::Trial::StopReason::none;
   std::atomic<double> sim_time_s{0.0};
@@ -75,7 +76,20 @@ class Forwarder final : public explorer::TrialObserver {
       if (trial_ && trial_->controller().grid().width > 0 && hub_.wants(id_, wire::MAP)) publish_map(e);
     } else if (const auto* ssim = std::get_if<explorer::SsimEvent>(&e.body)) {
       out.mutable_ssim()->set_ssim(ssim->ssim);
+      for (double f : ssim->frame_ssim) out.mutable_ssim()->add_frame_ssim(f);
       hub_.publish(id_, wire::SSIM, std::move(out));
+    } else if (const auto* frames = std::get_if<explorer::FramesEvent>(&e.body)) {
+      if (hub_.wants(id_, wire::FRAMES)) {
+        auto* f = out.mutable_frames();
+        f->set_width(std::uint32_t(frames->width));
+        f->set_height(std::uint32_t(frames->height));
+        f->set_frame(frames->frame.data(), frames->frame.size());
+        f->set_reconstruction(frames->reconstruction.data(), frames->reconstruction.size());
+        hub_.publish(id_, wire::FRAMES, std::move(out));
+      }
+    } else if (const auto* swap = std::get_if<explorer::ModelSwapEvent>(&e.body)) {
+      out.mutable_model_swap()->set_model_id(swap->model_id);
+      hub_.publish(id_, wire::EVENTS, std::move(out));
     } else if (const auto* room = std::get_if<explorer::RoomEvent>(&e.body)) {
       auto* r = out.mutable_room();
       using What = explorer::RoomEvent::What;
@@ -172,13 +186,20 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
     options[name] = value;
   }
   std::string model_id;
-  if (!request.model.empty()) {
-    if (*condition == explorer::Condition::frontier) throw ServerError(wire::INVALID_ARGUMENT, "model: the frontier condition uses no model");
+  const std::string architecture = explorer::architecture_for(*condition);
+  if (architecture.empty() && !request.model.empty()) throw ServerError(wire::INVALID_ARGUMENT, "model: the frontier condition uses no model");
+  if (!architecture.empty()) {
+    // The model asked for, or the condition's role tag.
+    live->model = checkpoint(request.model.empty() ? "baseline-" + architecture : request.model);
+    if (live->model->architecture != architecture)
+      throw ServerError(wire::INCOMPATIBLE_MODEL, "model: the " + request.condition + " condition needs a " + architecture + " model, not a " +
+                                                      live->model->architecture);
     try {
-      model_id = models_.resolve(request.model);
-    } catch (const model_store::StoreError& e) {
-      throw ServerError(wire::NOT_FOUND, std::string("model: ") + e.what());
+      memory::check_checkpoint(live->model->architecture, live->model->hyperparameters, live->model->weights);
+    } catch (const std::exception& e) {
+      throw ServerError(wire::INCOMPATIBLE_MODEL, std::string("model: ") + e.what());
     }
+    model_id = live->model->id;
   }
   try {
     explorer::validate(tc);
@@ -258,18 +279,46 @@ std::optional<TrialRecord> TrialManager::get(const std::string& trial_id) const 
 }
 
 void TrialManager::swap_model(const std::string& trial_id, const std::string& model) {
-  std::string model_id;
+  explorer::ModelCheckpoint replacement = checkpoint(model);
+  std::lock_guard lock(mutex_);
+  std::shared_ptr<Live> live;
+  if (const auto it = running_.find(trial_id); it != running_.end()) live = it->second;
+  for (const auto& q : queue_)
+    if (q->record.id == trial_id) live = q;
+  if (!live) {
+    if (!trials_.get(trial_id)) throw ServerError(wire::NOT_FOUND, "trial_id: no trial '" + trial_id + "'");
+    throw ServerError(wire::FAILED_PRECONDITION, "trial_id: trial " + trial_id + " has already ended");
+  }
+  if (!live->model)
+    throw ServerError(wire::FAILED_PRECONDITION, "trial_id: trial " + trial_id + " runs the frontier condition, which has no model to swap");
+  if (replacement.architecture != live->model->architecture)
+    throw ServerError(wire::INCOMPATIBLE_MODEL, "model: a " + replacement.architecture + " model cannot replace trial " + trial_id + "'s " +
+                                                    live->model->architecture);
+  if (live->trial) {
+    try {
+      live->trial->swap_model(std::move(replacement));  // takes effect at its next tick
+    } catch (const std::invalid_argument& e) {
+      throw ServerError(wire::INCOMPATIBLE_MODEL, e.what());
+    }
+  } else {
+    try {
+      memory::check_checkpoint(replacement.architecture, replacement.hyperparameters, replacement.weights);
+    } catch (const std::exception& e) {
+      throw ServerError(wire::INCOMPATIBLE_MODEL, std::string("model: ") + e.what());
+    }
+    live->model = std::move(replacement);  // not started yet: it starts with this model
+    live->record.model_id = live->model->id;
+  }
+  spdlog::info("trial {}: model {} swapped in", trial_id, model.substr(0, 12));
+}
+
+explorer::ModelCheckpoint TrialManager::checkpoint(const std::string& reference) const {
   try {
-    model_id = models_.resolve(model);
+    const model_store::Manifest m = models_.manifest(reference);
+    return {m.id, m.architecture, m.hyperparameters, models_.weights(m.id)};
   } catch (const model_store::StoreError& e) {
     throw ServerError(wire::NOT_FOUND, std::string("model: ") + e.what());
   }
-  const auto record = get(trial_id);
-  if (!record) throw ServerError(wire::NOT_FOUND, "trial_id: no trial '" + trial_id + "'");
-  if (!is_unfinished(record->state)) throw ServerError(wire::FAILED_PRECONDITION, "trial_id: trial " + trial_id + " has already ended (" + record->state + ")");
-  // Every condition that runs today is blind; the memory conditions, which have a model to swap, are
-  // refused at StartTrial until the episodic memory joins the trial loop.
-  throw ServerError(wire::FAILED_PRECONDITION, "trial_id: trial " + trial_id + " runs the " + record->condition + " condition, which has no model to swap");
 }
 
 TrialCounts TrialManager::counts() const {
@@ -304,11 +353,17 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
   std::string end_reason;
   try {
     trials_.update(record);
+    std::optional<explorer::ModelCheckpoint> model;
+    {
+      std::lock_guard lock(mutex_);
+      model = live->model;
+    }
     sim::SimConfig sim_config;
     sim_config.seed = live->config.seed;
-    sim_config.camera.enabled = live->config.condition != explorer::Condition::frontier;  // the frontier explorer is blind
+    sim_config.camera.enabled = model.has_value();  // the frontier explorer is blind
+    if (model) sim_config.camera.width = sim_config.camera.height = model->hyperparameters.value("size", 64);
     sim::SimRobot robot(live->world, sim_config);
-    explorer::Trial trial(live->config, robot, rooms_of(live->world));
+    explorer::Trial trial(live->config, robot, rooms_of(live->world), std::move(model));
     Forwarder forwarder(record.id, hub_, live->sim_time_s, live->tick, live->rooms_explored, live->anomaly_rooms_explored);
     forwarder.set_trial(&trial);
     trial.add_observer(&forwarder);

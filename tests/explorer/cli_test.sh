@@ -4,6 +4,7 @@
 set -u
 explore="$1"
 schema="$2"
+defaults="$3"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 . "$(dirname "$0")/../support/expect.sh"
@@ -21,11 +22,24 @@ assert s["sim_time_s"] == 120.0 and s["condition"] == "frontier" and s["seed"] =
 assert len(report["time_series"]) == 121
 assert report["rooms"] and report["rooms"][0]["explored"], report["rooms"]
 PY
+expect run-lstm 0 "lstm-inference seed 4: 0.5 min" -- "$explore" --condition lstm-inference --seed 4 --minutes 0.5 --set memory.score_every_ticks=5 --out "$work/lstm"
+/usr/bin/python3 - "$schema" "$work/lstm/report.json" <<'PY' && echo "ok   an lstm-inference report matches the schema, with SSIM" || fail "lstm-inference report"
+import json, sys
+import jsonschema
+report = json.load(open(sys.argv[2]))
+jsonschema.validate(report, json.load(open(sys.argv[1])), cls=jsonschema.Draft202012Validator)
+ssim = [t["ssim"] for t in report["time_series"] if t["ssim"] is not None]
+assert len(ssim) == 30 and all(0.5 < v <= 1.0 for v in ssim), ssim
+assert len(report["summary"]["model_id"]) == 64 and report["model_swaps"] == []
+PY
 head -c 8 "$work/trial/map.png" | od -An -tx1 | tr -d ' \n' | grep -q '^89504e470d0a1a0a$' && echo "ok   map.png" || fail "map.png is not a PNG"
 
 expect unknown-world 2 "no shipped world of that name" -- "$explore" --world atlantis --out "$work/a"
 expect unknown-condition 2 "unknown condition 'random'" -- "$explore" --condition random --out "$work/a"
-expect condition-needs-memory 2 "needs the episodic memory" -- "$explore" --condition lstm-inference --out "$work/a"
+expect condition-wrong-model 2 "needs a convlstm checkpoint, not a vae" -- "$explore" --condition lstm-inference --model "$defaults/baseline-vae.pt" --out "$work/a"
+expect frontier-takes-no-model 2 "frontier condition uses no model" -- "$explore" --model "$defaults/baseline-vae.pt" --out "$work/a"
+expect missing-model 2 "cannot be read" -- "$explore" --condition vae --model "$work/none.pt" --out "$work/a"
+expect bad-setting 2 "curiosity.mode: 'curious' is not paper or reference" -- "$explore" --set curiosity.mode=curious --out "$work/a"
 expect zero-minutes 2 "minutes: must be a positive" -- "$explore" --minutes 0 --out "$work/a"
 expect negative-minutes 2 "minutes: must be a positive" -- "$explore" --minutes -3 --out "$work/a"
 expect negative-seed 2 "seed" -- "$explore" --seed -1 --out "$work/a"

@@ -12,9 +12,10 @@ namespace {
 
 explorer::TrialReport sample_report() {
   explorer::TrialReport r;
-  r.summary = {"frontier", "eight_rooms", 7, 720.0, 9.5, 66.1, 180.25, 1, 2, 1, "time_limit", {0.5, -1.25, 0.75}};
-  r.rooms.push_back({"east_north", "none", false, true, 92.6, 97.6, 27.4});
-  r.rooms.push_back({"east_south", "dynamic_objects", true, false, 300.0, std::nullopt, 3.0});
+  r.summary = {"lstm-inference", "eight_rooms", 7, 720.0, 9.5, 66.1, 180.25, 1, 2, 1, "time_limit", {0.5, -1.25, 0.75}, "ab12"};
+  r.rooms.push_back({"east_north", "none", false, true, 92.6, 97.6, 27.4, 274, 0.97, 0.01});
+  r.rooms.push_back({"east_south", "dynamic_objects", true, false, 300.0, std::nullopt, 3.0, 0, std::nullopt, std::nullopt});
+  r.model_swaps.push_back({400.5, 4005, "cd34"});
   r.time_series.push_back({0.0, 0.5, -1.25, 0.75, 0.0, std::nullopt, std::nullopt});
   r.time_series.push_back({1.0, 0.6, -1.2, 0.7, 12.5, std::string("east_north"), 0.93});
   r.final_map = planner::OccupancyGrid(0.05, {-1, -1}, 40, 30, planner::OccupancyGrid::free);
@@ -28,7 +29,11 @@ explorer::TrialReport sample_report() {
 TEST(Report, JsonRoundTrips) {
   const explorer::TrialReport original = sample_report();
   const nlohmann::json j = explorer::to_json(original);
-  EXPECT_EQ(j["schema_version"], 1);
+  EXPECT_EQ(j["schema_version"], 2);
+  EXPECT_EQ(j["summary"]["model_id"], "ab12");
+  EXPECT_EQ(j["rooms"][0]["ssim_samples"], 274);
+  EXPECT_TRUE(j["rooms"][1]["ssim_mean"].is_null());
+  EXPECT_EQ(j["model_swaps"][0]["tick"], 4005);
   EXPECT_EQ(j["summary"]["end_reason"], "time_limit");
   EXPECT_TRUE(j["rooms"][1]["explored_s"].is_null());
   EXPECT_TRUE(j["time_series"][0]["room"].is_null());
@@ -39,6 +44,8 @@ TEST(Report, JsonRoundTrips) {
   EXPECT_EQ(back.rooms[1].kind, "dynamic_objects");
   EXPECT_FALSE(back.rooms[1].explored_s.has_value());
   EXPECT_EQ(*back.time_series[1].room, "east_north");
+  EXPECT_EQ(back.model_swaps[0].model_id, "cd34");
+  EXPECT_EQ(*back.rooms[0].ssim_mean, 0.97);
 }
 
 TEST(Report, ReadingRefusesMissingOrWrongFieldsByName) {
@@ -54,7 +61,7 @@ TEST(Report, ReadingRefusesMissingOrWrongFieldsByName) {
   j["rooms"][0]["anomalous"] = "yes";
   EXPECT_THROW(explorer::report_from_json(j), std::runtime_error);
   j = explorer::to_json(sample_report());
-  j["schema_version"] = 2;
+  j["schema_version"] = 1;
   EXPECT_THROW(explorer::report_from_json(j), std::runtime_error);
 }
 

@@ -6,7 +6,7 @@ using namespace vemx::explorer;
 
 TEST(TrialSettings, EveryTunableHasADottedNameAndItsDefault) {
   const auto& all = trial_settings();
-  EXPECT_EQ(all.size(), 41u);
+  EXPECT_EQ(all.size(), 57u);
   auto find = [&](const std::string& name) {
     for (const auto& s : all)
       if (s.name == name) return s;
@@ -18,6 +18,9 @@ TEST(TrialSettings, EveryTunableHasADottedNameAndItsDefault) {
   EXPECT_EQ(find("exploration.return_to_start").default_value, "false");
   EXPECT_EQ(find("room_rule.dwell_s").default_value, "5");
   EXPECT_EQ(find("tick_hz").default_value, "10");
+  EXPECT_EQ(find("curiosity.mode").default_value, "paper");
+  EXPECT_EQ(find("curiosity.mode").type, "paper|reference");
+  EXPECT_EQ(find("memory.copy_every_frames").default_value, "90") << "the paper's code";
 }
 
 TEST(TrialSettings, ValuesAreSetFromTextAndBadTextChangesNothing) {

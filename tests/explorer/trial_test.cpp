@@ -4,7 +4,11 @@
 #include <gtest/gtest.h>
 
 #include "../support/test_worlds.hpp"
+#include "vemx/memory/checkpoint.hpp"
+#include "vemx/memory/models.hpp"
 #include "vemx/sim/sim_robot.hpp"
+
+#include <functional>
 
 using namespace vemx;
 
@@ -139,16 +143,94 @@ TEST(TrialConfig, RefusesBadValuesByName) {
   config.duration_s = 0;
   EXPECT_THROW(explorer::validate(config), std::invalid_argument);
   config = {};
-  config.condition = explorer::Condition::vae;
-  try {
-    explorer::validate(config);
-    FAIL();
-  } catch (const std::invalid_argument& e) {
-    EXPECT_EQ(std::string(e.what()).rfind("condition: 'vae' needs the episodic memory", 0), 0u) << e.what();
-  }
+  config.memory.score_every_ticks = 0;
+  EXPECT_THROW(explorer::validate(config), std::invalid_argument);
+  config = {};
+  config.curiosity.ssim_threshold = 1.5;
+  EXPECT_THROW(explorer::validate(config), std::invalid_argument);
   config = {};
   config.exploration.planner_frequency = -1;
   EXPECT_THROW(explorer::validate(config), std::invalid_argument);
   EXPECT_EQ(explorer::condition_from_string("lstm-inference"), explorer::Condition::lstm_inference);
   EXPECT_FALSE(explorer::condition_from_string("random").has_value());
+}
+
+namespace {
+
+explorer::ModelCheckpoint convlstm_checkpoint(std::uint64_t seed, const std::string& id) {
+  memory::ConvLstmConfig c;
+  c.layer_norm = false;
+  return {id, "convlstm", memory::hyperparameters_json(c), memory::ConvLstmAutoencoder(c, seed).save_weights()};
+}
+
+std::string refusal(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "accepted";
+}
+
+}  // namespace
+
+TEST(MemoryTrial, EachConditionTakesOnlyItsOwnKindOfModel) {
+  const sim::World world = sim::load_world("eight_rooms");
+  sim::SimConfig sim_config;
+  sim::SimRobot robot(world, sim_config);
+  explorer::TrialConfig config;
+  config.condition = explorer::Condition::vae;
+  EXPECT_EQ(refusal([&] { explorer::Trial(config, robot, rooms_of(world)); }), "model: the vae condition needs a vae checkpoint");
+  config.condition = explorer::Condition::lstm_inference;
+  const explorer::ModelCheckpoint vae{"v", "vae", memory::hyperparameters_json(memory::VaeConfig{}), memory::VaeBaseline().save_weights()};
+  EXPECT_EQ(refusal([&] { explorer::Trial(config, robot, rooms_of(world), vae); }),
+            "model: the lstm-inference condition needs a convlstm checkpoint, not a vae");
+  config.condition = explorer::Condition::frontier;
+  EXPECT_EQ(refusal([&] { explorer::Trial(config, robot, rooms_of(world), vae); }), "model: the frontier condition uses no model");
+  explorer::Trial blind(config, robot, rooms_of(world));
+  EXPECT_EQ(refusal([&] { blind.swap_model(vae); }), "model: the frontier condition has no model to swap");
+}
+
+TEST(MemoryTrial, ScoresEveryClipAttributesItAndRecordsAHotSwap) {
+  const sim::World world = sim::load_world("eight_rooms");
+  sim::SimConfig sim_config;
+  sim_config.seed = 2;
+  sim::SimRobot robot(world, sim_config);
+  explorer::TrialConfig config;
+  config.condition = explorer::Condition::lstm_learning;
+  config.duration_s = 6.0;
+  config.memory.copy_every_frames = 20;
+  explorer::Trial trial(config, robot, rooms_of(world), convlstm_checkpoint(1, "first"));
+  struct Counter : explorer::TrialObserver {
+    int ssim = 0, frames = 0, swaps = 0;
+    void on_event(const explorer::TrialEvent& e) override {
+      if (const auto* s = std::get_if<explorer::SsimEvent>(&e.body)) {
+        ++ssim;
+        EXPECT_EQ(s->frame_ssim.size(), 10u);
+      }
+      if (const auto* f = std::get_if<explorer::FramesEvent>(&e.body)) {
+        ++frames;
+        EXPECT_EQ(f->frame.size(), 64u * 64u);
+      }
+      swaps += std::holds_alternative<explorer::ModelSwapEvent>(e.body);
+    }
+  } counter;
+  trial.add_observer(&counter);
+  memory::ConvLstmConfig other;
+  other.layer_norm = true;  // another architecture: refused at once
+  const std::string refused =
+      refusal([&] { trial.swap_model({"x", "convlstm", memory::hyperparameters_json(other), memory::ConvLstmAutoencoder(other).save_weights()}); });
+  EXPECT_EQ(refused.rfind("model: ", 0), 0u) << refused;
+  trial.swap_model(convlstm_checkpoint(2, "second"));
+  const explorer::TrialReport report = trial.run();
+  EXPECT_EQ(counter.ssim, 61 - 9) << "ticks 9 to 60: each once the first ten frames are in";
+  EXPECT_EQ(counter.frames, counter.ssim);
+  EXPECT_EQ(counter.swaps, 1);
+  ASSERT_EQ(report.model_swaps.size(), 1u);
+  EXPECT_EQ(report.model_swaps[0].tick, 0) << "applied at the next tick";
+  EXPECT_EQ(report.model_swaps[0].model_id, "second");
+  EXPECT_EQ(report.summary.model_id, "first");
+  int with_ssim = 0;
+  for (const auto& t : report.time_series) with_ssim += t.ssim.has_value();
+  EXPECT_EQ(with_ssim, 6) << "the 1 Hz samples from t = 1 s on";
 }

@@ -72,6 +72,8 @@ printf 'x' | dd of="$work/bad.pt" bs=1 seek=1000 conv=notrunc 2>/dev/null
 expect model-upload-corrupt 1 "CHECKSUM_MISMATCH" -- "$vemx" --server "$addr" model upload "$work/bad.pt"
 expect model-upload-missing 2 "cannot read" -- "$vemx" --server "$addr" model upload "$work/none.pt"
 
+expect lstm-watch 0 "ssim 0\.[0-9]" -- "$vemx" --server "$addr" trial start --condition lstm-inference --seed 3 --minutes 0.5 --set memory.score_every_ticks=5 --watch
+expect swap-ended-trial 1 "FAILED_PRECONDITION" -- "$vemx" --server "$addr" model swap baseline-convlstm --trial t000001
 expect unknown-world 1 "NOT_FOUND" -- "$vemx" --server "$addr" trial start --world atlantis
 expect unknown-condition 1 "INVALID_ARGUMENT" -- "$vemx" --server "$addr" trial start --condition telepathy
 expect bad-setting 1 "options.exploration.frontier.gain_scale" -- "$vemx" --server "$addr" trial start --set exploration.frontier.gain_scale=lots

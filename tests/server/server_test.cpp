@@ -18,6 +18,9 @@
 #include <nlohmann/json.hpp>
 
 #include "vemx/client/client.hpp"
+#include "vemx/memory/checkpoint.hpp"
+#include "vemx/memory/models.hpp"
+#include "vemx/model_store/sha256.hpp"
 #include "vemx/proto/frame.hpp"
 #include "vemx/server/server.hpp"
 #include "vemx/server/stream_hub.hpp"
@@ -509,6 +512,71 @@ TEST(Trials, ARestartKeepsReportsAndModelsAndMarksInterruptedTrials) {
       for (const auto& t : m.tags()) kept |= t == "kept";
     EXPECT_TRUE(kept);
     EXPECT_EQ(c->list_trials().size(), 2u);
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Trials, AHotSwapDuringARunningTrialShowsInItsReport) {
+  const fs::path dir = temporary_dir("swap");
+  {
+    RunningServer server(test_config(dir));
+    const auto c = client::Client::connect(server.endpoint());
+    // A second ConvLSTM of the shipped architecture with other weights.
+    const auto [baseline, baseline_weights] = c->download_model("baseline-convlstm");
+    nlohmann::json manifest = nlohmann::json::parse(baseline.manifest_json());
+    const std::vector<char> other = memory::ConvLstmAutoencoder(memory::convlstm_config_from_json(manifest["hyperparameters"]), 5).save_weights();
+    manifest["id"] = model_store::sha256_hex(other.data(), other.size());
+    const wire::ModelInfo uploaded = c->upload_model(std::string(other.begin(), other.end()), manifest.dump(), "other");
+
+    std::mutex mutex;
+    std::vector<wire::TrialEvent> events;
+    c->on_event([&](const wire::TrialEvent& e) {
+      std::lock_guard lock(mutex);
+      if (!e.has_pose()) events.push_back(e);
+    });
+    c->subscribe("", {wire::SSIM, wire::EVENTS, wire::FRAMES});
+    wire::StartTrial start = frontier(12, 1.5);
+    start.set_condition("lstm-inference");
+    (*start.mutable_options())["memory.score_every_ticks"] = "5";
+    const std::string id = c->start_trial(start).trial_id();
+    const auto deadline = std::chrono::steady_clock::now() + 60s;
+    while (std::chrono::steady_clock::now() < deadline) {
+      const auto list = c->list_trials();
+      if (std::any_of(list.begin(), list.end(), [&](const auto& t) { return t.trial_id() == id && t.sim_time_s() > 20.0; })) break;
+      std::this_thread::sleep_for(20ms);
+    }
+    EXPECT_EQ(refusal([&] { c->swap_model("baseline-vae", "", id); }), wire::INCOMPATIBLE_MODEL);
+    EXPECT_EQ(c->swap_model("other", "", id).model_id(), uploaded.id());
+    EXPECT_EQ(wait_for_end(*c, id).state(), "finished");
+    EXPECT_EQ(refusal([&] { c->swap_model("other", "", id); }), wire::FAILED_PRECONDITION) << "it has ended";
+
+    const auto report = nlohmann::json::parse(c->get_report(id, true).files.at("report.json"));
+    EXPECT_EQ(report["summary"]["model_id"], baseline.id());
+    ASSERT_EQ(report["model_swaps"].size(), 1u);
+    EXPECT_EQ(report["model_swaps"][0]["model_id"], uploaded.id());
+    EXPECT_GT(report["model_swaps"][0]["t_s"].get<double>(), 20.0);
+    std::this_thread::sleep_for(100ms);
+    std::lock_guard lock(mutex);
+    int ssim = 0, frames = 0, swaps = 0;
+    for (const auto& e : events) {
+      if (e.trial_id() != id) continue;
+      if (e.has_ssim()) {
+        ++ssim;
+        EXPECT_EQ(e.ssim().frame_ssim_size(), 10);
+      }
+      if (e.has_frames()) {
+        ++frames;
+        EXPECT_EQ(e.frames().frame().size(), 64u * 64u);
+        EXPECT_EQ(e.frames().reconstruction().size(), 64u * 64u);
+      }
+      if (e.has_model_swap()) {
+        ++swaps;
+        EXPECT_EQ(e.model_swap().model_id(), uploaded.id());
+      }
+    }
+    EXPECT_EQ(ssim, 179) << "every 5th tick of 900, once the first clip of 10 frames is full";
+    EXPECT_EQ(frames, ssim);
+    EXPECT_EQ(swaps, 1);
   }
   fs::remove_all(dir);
 }

@@ -38,15 +38,24 @@ struct BumpEvent {
 };
 struct SsimEvent {
   double ssim = 0.0;
+  std::vector<double> frame_ssim;
+};
+/// The newest camera frame and the memory's reconstruction of it, 8-bit grey.
+struct FramesEvent {
+  int width = 0, height = 0;
+  std::vector<std::uint8_t> frame, reconstruction;
+};
+struct ModelSwapEvent {
+  std::string model_id;
 };
 struct EndEvent {
-  std::string reason;  ///< time_limit, explored, stopped, stuck
+  std::string reason;  ///< time_limit, explored, stopped, stuck, interrupted
 };
 
 struct TrialEvent {
   int tick = 0;
   double t_s = 0.0;
-  std::variant<PoseEvent, RoomEvent, GoalEvent, FrontiersEvent, CoverageEvent, BumpEvent, SsimEvent, EndEvent> body;
+  std::variant<PoseEvent, RoomEvent, GoalEvent, FrontiersEvent, CoverageEvent, BumpEvent, SsimEvent, FramesEvent, ModelSwapEvent, EndEvent> body;
 };
 
 /// Receives events on the trial's own thread; must return quickly and never throw.

@@ -14,7 +14,7 @@
 
 namespace vemx::explorer {
 
-constexpr int kReportSchemaVersion = 1;
+constexpr int kReportSchemaVersion = 2;  // 2: model_id, model_swaps and per-room SSIM
 
 struct TrialSummary {
   std::string condition;
@@ -27,8 +27,9 @@ struct TrialSummary {
   std::uint32_t bumps = 0;
   int rooms_explored = 0;
   int anomaly_rooms_explored = 0;
-  std::string end_reason;  ///< time_limit, explored, stopped, stuck
+  std::string end_reason;  ///< time_limit, explored, stopped, stuck, interrupted
   robot::Pose2 start_pose;
+  std::string model_id;    ///< the memory's checkpoint at the start; empty for frontier
 };
 
 struct RoomRecord {
@@ -39,6 +40,17 @@ struct RoomRecord {
   double entered_s = 0.0;
   std::optional<double> explored_s;
   double time_inside_s = 0.0;
+  // SSIM of the clips scored while the robot was inside (curiosity conditions).
+  int ssim_samples = 0;
+  std::optional<double> ssim_mean;
+  std::optional<double> ssim_std;
+};
+
+/// A hot swap of the memory's weights, applied at the start of `tick`.
+struct ModelSwapRecord {
+  double t_s = 0.0;
+  int tick = 0;
+  std::string model_id;
 };
 
 struct TimeSample {
@@ -54,6 +66,7 @@ struct TrialReport {
   TrialSummary summary;
   std::vector<RoomRecord> rooms;
   std::vector<TimeSample> time_series;
+  std::vector<ModelSwapRecord> model_swaps;
 
   // Not in the JSON: what map.png is drawn from.
   planner::OccupancyGrid final_map;

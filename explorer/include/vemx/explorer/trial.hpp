@@ -4,6 +4,8 @@
 // of exploration, a stop request or getting stuck.
 
 #include <atomic>
+#include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -11,6 +13,8 @@
 #include "vemx/explorer/events.hpp"
 #include "vemx/explorer/report.hpp"
 #include "vemx/explorer/rooms.hpp"
+#include "vemx/explorer/visual_memory.hpp"
+#include "vemx/planner/curiosity.hpp"
 #include "vemx/planner/exploration.hpp"
 #include "vemx/robot/robot.hpp"
 
@@ -29,15 +33,25 @@ struct TrialConfig {
   double time_series_hz = 1.0;         ///< report time series rate
   RoomRuleConfig room_rule;
   planner::ExplorationConfig exploration;
+  VisualMemoryConfig memory;
+  planner::CuriosityConfig curiosity;
+  /// Where the camera sits ahead of the robot's centre, for attributing what it saw (TurtleBot3: 0.1 m).
+  double camera_forward_m = 0.1;
 };
+
+/// The architecture a condition's model must have: "convlstm", "vae", or empty for frontier.
+std::string architecture_for(Condition condition);
 
 /// Validates a configuration; throws std::invalid_argument naming the field.
 void validate(const TrialConfig& config);
 
 class Trial {
  public:
-  /// The robot and the observers must outlive the trial.
-  Trial(TrialConfig config, robot::Robot& robot, std::vector<RoomInfo> rooms);
+  /// The robot and the observers must outlive the trial. The curiosity conditions need the model (of
+  /// architecture_for(condition)); frontier takes none. Throws std::invalid_argument otherwise, or when
+  /// the checkpoint does not load.
+  Trial(TrialConfig config, robot::Robot& robot, std::vector<RoomInfo> rooms, std::optional<ModelCheckpoint> model = std::nullopt);
+  ~Trial();
 
   void add_observer(TrialObserver* observer) { observers_.push_back(observer); }
   /// Runs to the end on the calling thread and returns the report.
@@ -47,6 +61,9 @@ class Trial {
   enum class StopReason { none, stopped, interrupted };
   void request_stop(StopReason why = StopReason::stopped) { stop_requested_ = why; }
   const planner::ExplorationController& controller() const { return controller_; }
+  /// Replaces the memory's weights at the next tick (from any thread); the report records when. Throws
+  /// std::invalid_argument, changing nothing, for a frontier trial or a checkpoint that does not fit.
+  void swap_model(ModelCheckpoint checkpoint);
 
  private:
   void emit(int tick, double t_s, decltype(TrialEvent::body) body);
@@ -57,6 +74,10 @@ class Trial {
   planner::ExplorationController controller_;
   std::vector<TrialObserver*> observers_;
   std::atomic<StopReason> stop_requested_{StopReason::none};
+  std::unique_ptr<VisualMemory> memory_;
+  std::unique_ptr<planner::CuriosityField> curiosity_;
+  std::mutex swap_mutex_;
+  std::optional<ModelCheckpoint> pending_swap_;
 };
 
 }  // namespace vemx::explorer

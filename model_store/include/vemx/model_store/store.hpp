@@ -67,6 +67,15 @@ class ModelStore {
   std::unique_ptr<Impl> impl_;
 };
 
+/// A checkpoint file outside a store: FILE (the weights) and FILE.json (its manifest), as vemx-train writes them.
+struct CheckpointFile {
+  Manifest manifest;
+  std::vector<char> weights;
+};
+/// Reads both files; throws StoreError naming the file when one cannot be read, the manifest is invalid or
+/// the weights do not hash to its id (corrupt or truncated).
+CheckpointFile read_checkpoint_file(const std::filesystem::path& file);
+
 /// Current time as ISO 8601 UTC, for manifests.
 std::string utc_now();
 

@@ -33,11 +33,11 @@ struct Frontier {
   double cost = 0.0;
 };
 
-/// The curiosity issue's hook: a bonus that lowers a frontier's cost. Nothing here sets one.
+/// A bonus that lowers a frontier's cost (the curiosity field); `grid` is the grid the frontier's cells index.
 class FrontierBonus {
  public:
   virtual ~FrontierBonus() = default;
-  virtual double bonus(const Frontier& frontier, const robot::Pose2& robot_pose) const = 0;
+  virtual double bonus(const Frontier& frontier, const OccupancyGrid& grid, const robot::Pose2& robot_pose) const = 0;
 };
 
 /// cost = potential_scale * distance * resolution - gain_scale * size + orientation_scale * turn - bonus.

@@ -47,7 +47,8 @@ class TrialManager {
   /// The stored records, with the live progress of running trials.
   std::vector<TrialRecord> list(std::size_t limit) const;
   std::optional<TrialRecord> get(const std::string& trial_id) const;
-  /// Replaces the inference model of a running trial at its next tick. Throws ServerError.
+  /// Replaces the inference model of a running trial at its next tick (a queued one starts with it).
+  /// Throws ServerError: NOT_FOUND, FAILED_PRECONDITION (ended, or frontier), INCOMPATIBLE_MODEL.
   void swap_model(const std::string& trial_id, const std::string& model);
   TrialCounts counts() const;
   int workers() const { return int(workers_.size()); }
@@ -61,6 +62,8 @@ class TrialManager {
   struct Live;
   void work();
   void run(const std::shared_ptr<Live>& live);
+  /// A stored model as a trial takes it. Throws ServerError(NOT_FOUND).
+  explorer::ModelCheckpoint checkpoint(const std::string& reference) const;
   void cancel(Live& live, const std::string& why);  ///< a queued trial that will not run; caller holds the mutex or owns it
   void publish_end(const std::string& trial_id, int tick, double t_s, const std::string& reason, const std::string& state);
 

@@ -1,0 +1,72 @@
+#pragma once
+// The curiosity conditions' view of the episodic memory: camera frames in, SSIM out.
+//  - lstm-inference: the baseline ConvLSTM scores every 10-frame clip, frozen.
+//  - lstm-learning: the same, and its learner twin trains on each clip (weights copied to the inference
+//    twin every copy_every_frames clips), in the trial's thread so trials stay deterministic.
+//  - vae: the paper code's CVAE baseline scores the newest frame alone.
+// The weights can be replaced while a trial runs (the server's hot swap).
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "vemx/memory/clip_buffer.hpp"
+#include "vemx/memory/episodic_memory.hpp"
+#include "vemx/robot/types.hpp"
+
+namespace vemx::explorer {
+
+/// A checkpoint as a trial needs it (the server reads it from its model store).
+struct ModelCheckpoint {
+  std::string id;            ///< sha256 of the weights
+  std::string architecture;  ///< "convlstm" or "vae"
+  nlohmann::json hyperparameters;
+  std::vector<char> weights;
+};
+
+struct VisualMemoryConfig {
+  memory::SsimConfig ssim;     ///< gaussian mode (DESIGN.md)
+  int copy_every_frames = 90;  ///< lstm-learning: the paper's code copied the learner's weights every 90 frames
+  /// Clips scored every this many ticks (1: every tick, 10 Hz of robot time; the paper's inference ran at 10.5 Hz).
+  int score_every_ticks = 1;
+};
+
+struct MemoryScore {
+  double ssim = 0.0;
+  std::vector<double> frame_ssim;  ///< oldest frame first (one entry for the VAE)
+  memory::GreyImage frame;         ///< the newest frame and its reconstruction
+  memory::GreyImage reconstruction;
+};
+
+class VisualMemory {
+ public:
+  /// Throws std::invalid_argument when the checkpoint does not fit its architecture.
+  VisualMemory(const ModelCheckpoint& checkpoint, bool learning, const VisualMemoryConfig& config);
+  ~VisualMemory();
+
+  /// The square frame size the model takes.
+  int input_size() const { return size_; }
+  const std::string& model_id() const { return model_id_; }
+  /// Takes the tick's camera frame; returns a score when one is due (once the clip is full).
+  std::optional<MemoryScore> observe(const robot::Image& image, int tick);
+  /// Throws std::invalid_argument unless `checkpoint` could replace the current weights (same architecture
+  /// and input size, every tensor's shape).
+  void check(const ModelCheckpoint& checkpoint) const;
+  /// Replaces the weights (both twins); refused, changing nothing, as check() refuses.
+  void load(const ModelCheckpoint& checkpoint);
+
+ private:
+  std::string architecture_;
+  std::string model_id_;
+  int size_ = 64;
+  bool learning_ = false;
+  VisualMemoryConfig config_;
+  std::unique_ptr<memory::EpisodicMemory> lstm_;
+  std::unique_ptr<memory::VaeBaseline> vae_;
+  memory::ClipBuffer clips_;
+};
+
+}  // namespace vemx::explorer

@@ -1,0 +1,78 @@
+#pragma once
+// Curiosity in the frontier cost: each SSIM sample of the episodic memory is attributed to what the camera
+// saw when its clip was taken (rays across the camera's field of view over the occupancy grid, stopped by
+// walls, up to a range), and a frontier lying in a region seen with an SSIM below the threshold gets a
+// bonus that lowers its cost. As in the paper only frontiers in front of the robot and near it are
+// augmented, and the bonus only re-orders frontiers: coverage stays in the cost, so endless change (a noisy
+// TV) cannot hold the robot once its region has no frontier left.
+//  - paper mode (the paper's text, the default): bonus = paper_gain * (threshold - ssim)
+//  - reference mode (the paper's code): bonus = reference_gain / ssim, for ssim < threshold
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <unordered_map>
+
+#include "vemx/planner/frontier.hpp"
+#include "vemx/planner/grid.hpp"
+#include "vemx/robot/robot.hpp"
+
+namespace vemx::planner {
+
+enum class CuriosityMode { paper, reference };
+const char* to_string(CuriosityMode mode);
+/// "paper" or "reference"; throws std::invalid_argument otherwise.
+CuriosityMode curiosity_mode_from_string(const std::string& name);
+
+struct CuriosityConfig {
+  CuriosityMode mode = CuriosityMode::paper;
+  double ssim_threshold = 0.85;    ///< below it a view is novel (the paper's code: 0.84-0.86)
+  double paper_gain = 100.0;       ///< paper mode: cost units per unit of SSIM below the threshold (travel costs 3 per metre)
+  double reference_gain = 10.0;    ///< reference mode: the paper's code's 10 / SSIM
+  double view_range_m = 5.0;       ///< samples are attributed along the view up to this far
+  double hfov_rad = 1.0856;        ///< the camera's horizontal field of view (TurtleBot3)
+  int view_rays = 24;              ///< rays across the field of view
+  double cell_m = 0.25;            ///< attribution cells
+  double match_radius_m = 0.5;     ///< a frontier takes the lowest SSIM attributed this close to one of its cells
+  double front_half_angle_rad = 1.5708;  ///< only frontiers within this angle of the robot's heading are augmented
+  double latency_s = 0.1;          ///< how late an SSIM sample arrives (one tick in a lockstep trial)
+  double sample_lifetime_s = 120.0;  ///< samples older than this no longer count
+};
+
+/// Throws std::invalid_argument naming the field.
+void validate(const CuriosityConfig& config);
+
+class CuriosityField final : public FrontierBonus {
+ public:
+  CuriosityField(CuriosityConfig config, robot::MotionLimits limits);
+
+  /// Attributes one SSIM sample, taken at `t_s` from `camera` (the camera's pose when the clip's newest
+  /// frame was taken), to the cells the camera saw: rays stop at occupied cells of `grid`.
+  void record(double ssim, const robot::Pose2& camera, const OccupancyGrid& grid, double t_s);
+  /// The robot time that sample lifetimes are measured against.
+  void set_time(double t_s) { now_s_ = t_s; }
+  /// The newest live sample attributed to the cell holding `p`.
+  std::optional<double> ssim_at(Point2 p) const;
+  /// The lowest live SSIM attributed near the frontier's cells.
+  std::optional<double> frontier_ssim(const Frontier& frontier, const OccupancyGrid& grid) const;
+  double bonus(const Frontier& frontier, const OccupancyGrid& grid, const robot::Pose2& robot_pose) const override;
+  const CuriosityConfig& config() const { return config_; }
+  /// The nearest a frontier must be to be augmented: the view's range plus the way the robot may have
+  /// driven while the sample was on its way.
+  double reach_m() const { return config_.view_range_m + limits_.max_linear_mps * config_.latency_s; }
+
+ private:
+  struct Sample {
+    double ssim = 1.0;
+    double t_s = 0.0;
+  };
+  static std::int64_t key(int x, int y) { return (std::int64_t(x) << 32) ^ std::uint32_t(y); }
+  std::pair<int, int> cell_of(Point2 p) const;
+
+  CuriosityConfig config_;
+  robot::MotionLimits limits_;
+  std::unordered_map<std::int64_t, Sample> samples_;
+  double now_s_ = 0.0;
+};
+
+}  // namespace vemx::planner

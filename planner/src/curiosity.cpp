@@ -1,0 +1,96 @@
+#include "vemx/planner/curiosity.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace vemx::planner {
+
+const char* to_string(CuriosityMode mode) { return mode == CuriosityMode::reference ? "reference" : "paper"; }
+
+CuriosityMode curiosity_mode_from_string(const std::string& name) {
+  if (name == "paper") return CuriosityMode::paper;
+  if (name == "reference") return CuriosityMode::reference;
+  throw std::invalid_argument("curiosity.mode: '" + name + "' is neither paper nor reference");
+}
+
+void validate(const CuriosityConfig& c) {
+  auto require = [](bool ok, const char* message) {
+    if (!ok) throw std::invalid_argument(message);
+  };
+  require(c.ssim_threshold > 0 && c.ssim_threshold <= 1, "curiosity.ssim_threshold: must be in (0, 1]");
+  require(c.paper_gain >= 0 && std::isfinite(c.paper_gain), "curiosity.paper_gain: must not be negative");
+  require(c.reference_gain >= 0 && std::isfinite(c.reference_gain), "curiosity.reference_gain: must not be negative");
+  require(c.view_range_m > 0 && c.view_range_m <= 100, "curiosity.view_range_m: must be in (0, 100]");
+  require(c.hfov_rad > 0 && c.hfov_rad < 6.3, "curiosity.hfov_rad: must be in (0, 2 pi)");
+  require(c.view_rays >= 1 && c.view_rays <= 1000, "curiosity.view_rays: must be in [1, 1000]");
+  require(c.cell_m >= 0.01 && c.cell_m <= 5, "curiosity.cell_m: must be in [0.01, 5]");
+  require(c.match_radius_m >= 0 && c.match_radius_m <= 10, "curiosity.match_radius_m: must be in [0, 10]");
+  require(c.front_half_angle_rad > 0 && c.front_half_angle_rad <= 3.1416, "curiosity.front_half_angle_rad: must be in (0, pi]");
+  require(c.latency_s >= 0 && c.latency_s <= 60, "curiosity.latency_s: must be in [0, 60]");
+  require(c.sample_lifetime_s > 0, "curiosity.sample_lifetime_s: must be positive");
+}
+
+CuriosityField::CuriosityField(CuriosityConfig config, robot::MotionLimits limits) : config_((validate(config), config)), limits_(limits) {}
+
+std::pair<int, int> CuriosityField::cell_of(Point2 p) const {
+  return {int(std::floor(p.x / config_.cell_m)), int(std::floor(p.y / config_.cell_m))};
+}
+
+void CuriosityField::record(double ssim, const robot::Pose2& camera, const OccupancyGrid& grid, double t_s) {
+  now_s_ = std::max(now_s_, t_s);
+  const double step = std::min(config_.cell_m / 2, grid.resolution_m);  // never past a wall one cell thick
+  const int rays = config_.view_rays;
+  for (int r = 0; r < rays; ++r) {
+    const double angle = camera.yaw_rad + (rays == 1 ? 0.0 : config_.hfov_rad * (double(r) / (rays - 1) - 0.5));
+    const double dx = std::cos(angle), dy = std::sin(angle);
+    for (double d = 0.0; d <= config_.view_range_m; d += step) {
+      const Point2 p{camera.x_m + d * dx, camera.y_m + d * dy};
+      const Cell c = grid.cell_at(p);
+      if (grid.contains(c) && grid.at(c) == OccupancyGrid::occupied) break;  // the wall is seen, not what is behind it
+      const auto [x, y] = cell_of(p);
+      samples_[key(x, y)] = {ssim, t_s};
+    }
+  }
+}
+
+std::optional<double> CuriosityField::ssim_at(Point2 p) const {
+  const auto [x, y] = cell_of(p);
+  const auto it = samples_.find(key(x, y));
+  if (it == samples_.end() || now_s_ - it->second.t_s > config_.sample_lifetime_s) return std::nullopt;
+  return it->second.ssim;
+}
+
+std::optional<double> CuriosityField::frontier_ssim(const Frontier& frontier, const OccupancyGrid& grid) const {
+  std::optional<double> lowest;
+  const int reach = int(std::ceil(config_.match_radius_m / config_.cell_m));
+  const double r2 = config_.match_radius_m * config_.match_radius_m;
+  // Up to 32 of the frontier's cells, evenly spread, stand for it.
+  const std::size_t stride = std::max<std::size_t>(1, frontier.cells.size() / 32);
+  for (std::size_t i = 0; i < frontier.cells.size(); i += stride) {
+    const Point2 p = grid.center(frontier.cells[i]);
+    const auto [cx, cy] = cell_of(p);
+    for (int y = cy - reach; y <= cy + reach; ++y)
+      for (int x = cx - reach; x <= cx + reach; ++x) {
+        const double ex = (x + 0.5) * config_.cell_m - p.x, ey = (y + 0.5) * config_.cell_m - p.y;
+        if (ex * ex + ey * ey > r2 && !(x == cx && y == cy)) continue;
+        const auto it = samples_.find(key(x, y));
+        if (it == samples_.end() || now_s_ - it->second.t_s > config_.sample_lifetime_s) continue;
+        if (!lowest || it->second.ssim < *lowest) lowest = it->second.ssim;
+      }
+  }
+  return lowest;
+}
+
+double CuriosityField::bonus(const Frontier& frontier, const OccupancyGrid& grid, const robot::Pose2& robot_pose) const {
+  const double dx = frontier.centroid.x - robot_pose.x_m, dy = frontier.centroid.y - robot_pose.y_m;
+  if (std::hypot(dx, dy) > reach_m()) return 0.0;
+  const double off_heading = std::abs(std::remainder(std::atan2(dy, dx) - robot_pose.yaw_rad, 2 * M_PI));
+  if (off_heading > config_.front_half_angle_rad) return 0.0;
+  const std::optional<double> ssim = frontier_ssim(frontier, grid);
+  if (!ssim || *ssim >= config_.ssim_threshold) return 0.0;
+  if (config_.mode == CuriosityMode::paper) return config_.paper_gain * (config_.ssim_threshold - *ssim);
+  return config_.reference_gain / std::max(*ssim, 0.05);
+}
+
+}  // namespace vemx::planner

@@ -1,0 +1,97 @@
+// Curiosity attribution on a hand-made grid: a low SSIM seen through the camera's view lowers exactly the
+// frontiers inside it, in both modes.
+#include "vemx/planner/curiosity.hpp"
+
+#include <gtest/gtest.h>
+
+using namespace vemx;
+using planner::Cell;
+using planner::OccupancyGrid;
+
+namespace {
+
+/// 10 x 10 m of free space centred on the origin, 5 cm cells.
+OccupancyGrid open_grid() { return OccupancyGrid(0.05, {-5.0, -5.0}, 200, 200, OccupancyGrid::free); }
+
+/// A frontier of a few cells around a world point.
+planner::Frontier frontier_at(const OccupancyGrid& grid, double x, double y) {
+  planner::Frontier f;
+  for (int i = -3; i <= 3; ++i) f.cells.push_back(grid.cell_at({x, y + i * 0.05}));
+  f.centroid = {x, y};
+  f.size_m = 0.35;
+  return f;
+}
+
+planner::CuriosityField field(planner::CuriosityMode mode = planner::CuriosityMode::paper) {
+  planner::CuriosityConfig c;
+  c.mode = mode;
+  c.ssim_threshold = 0.85;
+  c.paper_gain = 100.0;
+  c.reference_gain = 10.0;
+  c.view_range_m = 4.0;
+  return planner::CuriosityField(c, robot::MotionLimits{});
+}
+
+}  // namespace
+
+TEST(Curiosity, ALowSsimLowersExactlyTheFrontiersInTheView) {
+  const OccupancyGrid grid = open_grid();
+  auto curiosity = field();
+  const robot::Pose2 robot{0.0, 0.0, 0.0};
+  curiosity.record(0.55, robot, grid, 10.0);
+  const auto ahead = frontier_at(grid, 3.0, 0.0);     // in the view, 3 m ahead
+  const auto edge = frontier_at(grid, 3.0, 1.4);      // about 25 degrees off the axis: still inside the 62-degree view
+  const auto aside = frontier_at(grid, 0.0, 3.0);     // 90 degrees to the left: outside the view
+  const auto far = frontier_at(grid, 4.8, 0.0);       // beyond the view's range
+  EXPECT_NEAR(*curiosity.frontier_ssim(ahead, grid), 0.55, 1e-12);
+  EXPECT_NEAR(curiosity.bonus(ahead, grid, robot), 100.0 * (0.85 - 0.55), 1e-9);
+  EXPECT_NEAR(curiosity.bonus(edge, grid, robot), 30.0, 1e-9);
+  EXPECT_FALSE(curiosity.frontier_ssim(aside, grid).has_value());
+  EXPECT_EQ(curiosity.bonus(aside, grid, robot), 0.0);
+  EXPECT_EQ(curiosity.bonus(far, grid, robot), 0.0);
+  // Only frontiers in front of the robot: turned around, it gets no bonus for what it saw before.
+  EXPECT_EQ(curiosity.bonus(ahead, grid, {0.0, 0.0, M_PI}), 0.0);
+  // A familiar view (above the threshold) replaces the novel one and takes the bonus away.
+  curiosity.record(0.90, robot, grid, 11.0);
+  EXPECT_EQ(curiosity.bonus(ahead, grid, robot), 0.0);
+}
+
+TEST(Curiosity, WallsHideWhatLiesBehindThem) {
+  OccupancyGrid grid = open_grid();
+  for (double y = -2.0; y <= 2.0; y += 0.05) grid.at(grid.cell_at({2.0, y})) = OccupancyGrid::occupied;
+  auto curiosity = field();
+  const robot::Pose2 robot{0.0, 0.0, 0.0};
+  curiosity.record(0.5, robot, grid, 0.0);
+  EXPECT_TRUE(curiosity.ssim_at({1.5, 0.0}).has_value());
+  EXPECT_FALSE(curiosity.ssim_at({3.0, 0.0}).has_value()) << "behind the wall";
+  EXPECT_EQ(curiosity.bonus(frontier_at(grid, 3.0, 0.0), grid, robot), 0.0);
+}
+
+TEST(Curiosity, ReferenceModeIsThePaperCodesTenOverSsimAndSamplesExpire) {
+  const OccupancyGrid grid = open_grid();
+  auto curiosity = field(planner::CuriosityMode::reference);
+  const robot::Pose2 robot{0.0, 0.0, 0.0};
+  curiosity.record(0.5, robot, grid, 0.0);
+  const auto ahead = frontier_at(grid, 2.0, 0.0);
+  EXPECT_NEAR(curiosity.bonus(ahead, grid, robot), 10.0 / 0.5, 1e-9);
+  curiosity.set_time(curiosity.config().sample_lifetime_s + 1.0);
+  EXPECT_EQ(curiosity.bonus(ahead, grid, robot), 0.0) << "too old to count";
+  EXPECT_THROW(planner::curiosity_mode_from_string("curious"), std::invalid_argument);
+  planner::CuriosityConfig bad;
+  bad.view_rays = 0;
+  EXPECT_THROW(planner::validate(bad), std::invalid_argument);
+}
+
+TEST(Curiosity, TheCheaperFrontierIsTheOneSeenAsNovel) {
+  // Two frontiers at the same distance, one in the novel view: the frontier search's cost prefers it.
+  const OccupancyGrid grid = open_grid();
+  auto curiosity = field();
+  const robot::Pose2 robot{0.0, 0.0, 0.0};
+  curiosity.record(0.6, robot, grid, 0.0);
+  planner::Frontier seen = frontier_at(grid, 2.5, 0.0), unseen = frontier_at(grid, -2.5, 0.0);
+  seen.distance_m = unseen.distance_m = 2.5;
+  seen.curiosity_bonus = curiosity.bonus(seen, grid, robot);
+  unseen.curiosity_bonus = curiosity.bonus(unseen, grid, robot);
+  const planner::FrontierConfig costs;
+  EXPECT_LT(planner::frontier_cost(seen, grid.resolution_m, costs), planner::frontier_cost(unseen, grid.resolution_m, costs) - 20.0);
+}
