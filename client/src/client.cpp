@@ -58,6 +58,7 @@ struct Client::Impl {
   bool writing = false;              // strand only
   bool connected = false;
   std::string failure;               // why the connection ended
+  std::string goodbye;               // the server's last error before it hangs up
 
   ~Impl() {
     asio::post(strand, [this] {
@@ -101,7 +102,14 @@ struct Client::Impl {
   void read_next() {
     auto buffer = std::make_shared<std::vector<char>>(64 * 1024);
     socket.async_read_some(asio::buffer(*buffer), asio::bind_executor(strand, [this, buffer](boost::system::error_code ec, std::size_t n) {
-      if (ec) return fail(ec == asio::error::eof ? "the server closed the connection" : ec.message());
+      if (ec) {
+        std::string why;
+        {
+          std::lock_guard lock(mutex);
+          why = goodbye;
+        }
+        return fail(!why.empty() ? why : ec == asio::error::eof ? "the server closed the connection" : ec.message());
+      }
       decoder.feed(buffer->data(), n);
       try {
         while (auto payload = decoder.next()) deliver(proto::decode_envelope(*payload));
@@ -123,8 +131,11 @@ struct Client::Impl {
       return;
     }
     if (envelope.request_id() == 0 && envelope.body_case() == wire::Envelope::kError) {
-      // Not an answer to one request: the server is about to hang up.
-      return fail(wire::ErrorCode_Name(envelope.error().code()) + ": " + envelope.error().message());
+      // Not an answer to one request: the server is about to hang up (it closes the connection once what it
+      // owes is written, so keep reading until then).
+      std::lock_guard lock(mutex);
+      goodbye = wire::ErrorCode_Name(envelope.error().code()) + ": " + envelope.error().message();
+      return;
     }
     std::shared_ptr<Pending> waiter;
     {

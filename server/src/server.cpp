@@ -7,6 +7,7 @@
 #include <spdlog/spdlog.h>
 
 #include <atomic>
+#include <cctype>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -48,7 +49,7 @@ std::string read_token(const std::filesystem::path& file) {
   if (!in) throw ConfigError("token_file: cannot read '" + file.string() + "'");
   std::string token;
   std::getline(in, token);
-  while (!token.empty() && (token.back() == '\r' || token.back() == ' ' || token.back() == '\t')) token.pop_back();
+  while (!token.empty() && std::isspace(static_cast<unsigned char>(token.back()))) token.pop_back();
   if (token.empty()) throw ConfigError("token_file: '" + file.string() + "' holds no token on its first line");
   return token;
 }
@@ -256,10 +257,19 @@ struct Session : std::enable_shared_from_this<Session> {
     e.mutable_error()->set_message(message);
     send(request_id, e);
   }
-  /// Answers with an error, then closes once it is written: the stream cannot be trusted any more.
-  void fatal(std::uint64_t request_id, wire::ErrorCode code, const std::string& message) {
+  /// Answers with an error, then closes once it is written: the stream cannot be trusted any more. With
+  /// `after_telemetry` the error goes behind every queued event (the server's goodbye).
+  void fatal(std::uint64_t request_id, wire::ErrorCode code, const std::string& message, bool after_telemetry = false) {
     spdlog::debug("connection closed: {}", message);
-    error(request_id, code, message);
+    if (after_telemetry) {
+      wire::Envelope e;
+      e.mutable_error()->set_code(code);
+      e.mutable_error()->set_message(message);
+      e.set_request_id(request_id);
+      outbox->push_telemetry(proto::encode_frame(e, server.config.max_frame_bytes), nullptr, true);
+    } else {
+      error(request_id, code, message);
+    }
     closing = true;
     asio::post(socket.get_executor(), [self = shared_from_this()] { self->wake.cancel(); });
   }
@@ -555,8 +565,8 @@ struct Session : std::enable_shared_from_this<Session> {
     try {
       model_id = server.models.put(done.data, done.manifest);
       if (!done.tag.empty()) server.models.tag(model_id, done.tag);
-    } catch (const model_store::StoreError& e) {
-      throw ServerError(wire::INVALID_ARGUMENT, std::string("upload: ") + e.what());
+    } catch (const model_store::StoreError& e) {  // the upload was valid: the store failed to keep it
+      throw ServerError(wire::INTERNAL, std::string("upload: ") + e.what());
     }
     spdlog::info("model {} stored ({}{})", model_id.substr(0, 12), done.manifest.architecture, done.tag.empty() ? "" : ", tagged " + done.tag);
     wire::Envelope e;
@@ -690,7 +700,7 @@ void Server::stop() {
     s.acceptor.close(ec);
     for (const auto& session : s.open_sessions())
       asio::post(session->socket.get_executor(), [session] {
-        if (!session->closed && !session->closing) session->fatal(0, wire::SHUTTING_DOWN, "the server is stopping");
+        if (!session->closed && !session->closing) session->fatal(0, wire::SHUTTING_DOWN, "the server is stopping", true);
       });
     auto timer = std::make_shared<asio::steady_timer>(s.io);
     const auto deadline = Clock::now() + std::chrono::seconds(2);
