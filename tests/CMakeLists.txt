@@ -59,3 +59,9 @@ add_test(NAME vemx_server_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/server/server_cli_test.sh $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx>
           ${PROJECT_SOURCE_DIR}/explorer/report.schema.json ${PROJECT_SOURCE_DIR}/scripts/vemx_client.py ${VEMX_PROTO_PYTHON_DIR})
 set_tests_properties(vemx_server_cli PROPERTIES TIMEOUT 300)
+
+add_executable(vemx_experiment_tests experiment/fisher_test.cpp)
+target_link_libraries(vemx_experiment_tests PRIVATE vemx_experiment GTest::gtest_main)
+gtest_discover_tests(vemx_experiment_tests)
+add_test(NAME vemx_experiment_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment/experiment_cli_test.sh $<TARGET_FILE:vemx>)
+set_tests_properties(vemx_experiment_cli PROPERTIES TIMEOUT 300)

@@ -14,7 +14,11 @@
 #include <mutex>
 #include <sstream>
 
+#include <csignal>
+#include <sys/wait.h>
+
 #include "vemx/client/client.hpp"
+#include "vemx/experiment/experiment.hpp"
 
 using namespace vemx;
 using nlohmann::json;
@@ -375,6 +379,136 @@ int cmd_model_download(const Options& o, const std::string& model, const std::st
   return print_model(o, info, ("wrote " + file + ":").c_str());
 }
 
+// ---- experiment ----
+
+std::atomic<bool> g_interrupted{false};
+extern "C" void on_interrupt(int) { g_interrupted = true; }
+
+/// A vemx-server of our own on a free loopback port, stopped (SIGTERM) when this goes out of scope.
+class OwnServer {
+ public:
+  OwnServer(const fs::path& data, int workers) {
+    const fs::path self = fs::read_symlink("/proc/self/exe").parent_path();
+    for (const fs::path& candidate : {self / "vemx-server", self.parent_path() / "server" / "vemx-server"})
+      if (fs::exists(candidate)) binary_ = candidate;
+    if (binary_.empty()) throw UsageError("experiment: no vemx-server beside vemx to start (give --server HOST:PORT)");
+    fs::create_directories(data);
+    log_ = data / "server.log";
+    fs::remove(log_);  // an earlier run's log names an earlier port
+    pid_ = ::fork();
+    if (pid_ == 0) {
+      std::freopen(log_.c_str(), "w", stderr);
+      std::freopen(log_.c_str(), "a", stdout);
+      const std::string data_arg = data.string(), workers_arg = std::to_string(workers);
+      ::execl(binary_.c_str(), binary_.c_str(), "--listen", "127.0.0.1:0", "--data", data_arg.c_str(), "--workers", workers_arg.c_str(),
+              static_cast<char*>(nullptr));
+      std::_Exit(127);
+    }
+    for (int i = 0; i < 400 && port_.empty(); ++i) {
+      std::ifstream in(log_);
+      for (std::string line; std::getline(in, line);)
+        if (const auto at = line.find("listening on 127.0.0.1:"); at != std::string::npos)
+          port_ = line.substr(at + 23, line.find(' ', at + 23) - at - 23);
+      int status = 0;
+      if (port_.empty() && ::waitpid(pid_, &status, WNOHANG) == pid_) {
+        pid_ = -1;
+        throw UsageError("experiment: vemx-server did not start (see " + log_.string() + ")");
+      }
+      if (port_.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(25));
+    }
+    if (port_.empty()) throw UsageError("experiment: vemx-server did not start (see " + log_.string() + ")");
+  }
+  ~OwnServer() {
+    if (pid_ <= 0) return;
+    ::kill(pid_, SIGTERM);
+    int status = 0;
+    ::waitpid(pid_, &status, 0);
+  }
+  std::string address() const { return "127.0.0.1:" + port_; }
+
+ private:
+  fs::path binary_, log_;
+  pid_t pid_ = -1;
+  std::string port_;
+};
+
+struct ExperimentArgs {
+  std::string conditions = "frontier,vae,lstm-inference,lstm-learning";
+  int trials = 10;
+  std::string seeds;
+  double minutes = 12.0;
+  std::string world = "eight_rooms";
+  int parallel = 2;
+  std::vector<std::string> settings;
+  std::string out;
+};
+
+int cmd_experiment(Options o, const ExperimentArgs& a, bool server_named) {
+  experiment::ExperimentPlan plan;
+  try {
+    plan.conditions = experiment::parse_conditions(a.conditions);
+    if (a.trials < 1) throw std::invalid_argument("--trials: must be at least 1");
+    plan.seeds = experiment::parse_seeds(a.seeds.empty() ? "1-" + std::to_string(a.trials) : a.seeds);
+    if (!a.seeds.empty() && int(plan.seeds.size()) != a.trials && a.trials != 10)
+      throw std::invalid_argument("--trials: " + std::to_string(a.trials) + ", but --seeds names " + std::to_string(plan.seeds.size()));
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  if (!(a.minutes > 0)) throw UsageError("--minutes: must be positive");
+  if (a.parallel < 1 || a.parallel > 64) throw UsageError("--parallel: must be in [1, 64]");
+  for (const auto& s : a.settings) {
+    const auto eq = s.find('=');
+    if (eq == std::string::npos || eq == 0) throw UsageError("--set: '" + s + "' is not NAME=VALUE");
+    plan.options[s.substr(0, eq)] = s.substr(eq + 1);
+  }
+  plan.minutes = a.minutes;
+  plan.world = a.world;
+  plan.out = a.out;
+  std::optional<OwnServer> own;
+  if (!server_named) {
+    own.emplace(plan.out / "server", a.parallel);
+    o.server = own->address();
+  }
+  const auto c = connect(o);
+  std::signal(SIGINT, on_interrupt);
+  std::signal(SIGTERM, on_interrupt);
+  const bool tty = isatty(STDOUT_FILENO);
+  std::size_t last_done = std::size_t(-1);
+  const auto results = experiment::run_experiment(
+      *c, plan, a.parallel,
+      [&](const experiment::Progress& p) {
+        const int width = 30, filled = p.total ? int(width * p.done / p.total) : 0;
+        char line[256];
+        std::snprintf(line, sizeof line, "[%s%s] %zu/%zu trials  %4.0f s", std::string(std::size_t(filled), '#').c_str(),
+                      std::string(std::size_t(width - filled), '.').c_str(), p.done, p.total, p.elapsed_s);
+        std::string running;
+        for (const auto& r : p.running) running += (running.empty() ? "  running: " : ", ") + r;
+        if (tty) std::printf("\r\033[K%s%s", line, running.c_str());
+        else if (p.done != last_done) std::printf("%s%s\n", line, running.c_str());
+        last_done = p.done;
+        std::fflush(stdout);
+      },
+      [] { return g_interrupted.load(); });
+  if (tty) std::printf("\n");
+  if (g_interrupted) {
+    std::fprintf(stderr, "vemx: experiment interrupted: %zu of %zu trials are done and kept in %s; run the same command again to resume\n",
+                 results.size(), plan.conditions.size() * plan.seeds.size(), (plan.out / "trials").c_str());
+    return kRefused;
+  }
+  const auto summary = experiment::summarize(plan, results);
+  const auto files = experiment::write_outputs(plan, results, summary);
+  if (o.json_output) {
+    std::cout << summary.dump() << "\n";
+    return kOk;
+  }
+  std::ifstream md(plan.out / "summary.md");
+  std::cout << md.rdbuf();
+  std::printf("\nwrote");
+  for (const auto& f : files) std::printf(" %s", f.filename().c_str());
+  std::printf(" and %zu reports to %s\n", results.size(), plan.out.c_str());
+  return kOk;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -449,6 +583,19 @@ int main(int argc, char** argv) {
   auto* swap_trial = model_swap->add_option("--trial", trial_id, "a running trial");
   swap_role->excludes(swap_trial);
 
+  auto* experiment_cmd = app.add_subcommand("experiment", "the paper's experiment: every condition on the same seeds, the summary and its figures");
+  ExperimentArgs ex;
+  experiment_cmd->add_option("--conditions", ex.conditions, "comma-separated (default frontier,vae,lstm-inference,lstm-learning)");
+  experiment_cmd->add_option("--trials", ex.trials, "trials per condition, seeds 1..N unless --seeds (default 10)");
+  experiment_cmd->add_option("--seeds", ex.seeds, "seeds, e.g. 1-10 or 101-110 or 1,5,9");
+  experiment_cmd->add_option("--minutes", ex.minutes, "robot time per trial (default 12)");
+  experiment_cmd->add_option("--world", ex.world, "a shipped world (default eight_rooms)");
+  experiment_cmd->add_option("--parallel", ex.parallel, "trials at once (default 2; the server it starts gets as many workers)");
+  experiment_cmd->add_option("--set", ex.settings, "a trial setting for every trial, NAME=VALUE");
+  experiment_cmd->add_option("--out", ex.out, "folder for summary.md, summary.json, the figures and every report")->required();
+  experiment_cmd->footer("Without --server it starts a vemx-server of its own (data in OUT/server). An interrupted experiment keeps the\n"
+                         "reports it finished in OUT/trials: the same command again resumes it.");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -460,6 +607,7 @@ int main(int argc, char** argv) {
   }
   try {
     if (status->parsed()) return cmd_status(o);
+    if (experiment_cmd->parsed()) return cmd_experiment(o, ex, app.get_option("--server")->count() > 0);
     if (trial_start->parsed()) {
       start.set_world(world);
       start.set_condition(condition);
@@ -504,6 +652,9 @@ int main(int argc, char** argv) {
   } catch (const client::ConnectionError& e) {
     std::cerr << "vemx: " << e.what() << "\n";
     return kConnection;
+  } catch (const std::runtime_error& e) {  // e.g. a trial of an experiment that failed
+    std::cerr << "vemx: " << e.what() << "\n";
+    return kRefused;
   } catch (const std::exception& e) {
     std::cerr << "vemx: " << e.what() << "\n";
     return kConnection;

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <utility>
 #include <cmath>
 
 #include "vemx/explorer/settings.hpp"
@@ -39,6 +40,7 @@ struct TrialManager::Live {
   sim::World world;
   explorer::TrialConfig config;
   std::optional<explorer::ModelCheckpoint> model;  // the curiosity conditions' checkpoint
+  std::optional<explorer::ModelCheckpoint> pending_swap;  // asked for between a worker taking it and the trial existing
   explorer::Trial* trial = nullptr;  // guarded by the manager's mutex; set while it runs
   explorer::Trial::StopReason pending_stop = explorer::Trial::StopReason::none;
   std::atomic<double> sim_time_s{0.0};
@@ -282,7 +284,8 @@ void TrialManager::swap_model(const std::string& trial_id, const std::string& mo
   explorer::ModelCheckpoint replacement = checkpoint(model);
   std::lock_guard lock(mutex_);
   std::shared_ptr<Live> live;
-  if (const auto it = running_.find(trial_id); it != running_.end()) live = it->second;
+  bool taken = false;  // by a worker: the trial runs, or is about to
+  if (const auto it = running_.find(trial_id); it != running_.end()) live = it->second, taken = true;
   for (const auto& q : queue_)
     if (q->record.id == trial_id) live = q;
   if (!live) {
@@ -306,8 +309,13 @@ void TrialManager::swap_model(const std::string& trial_id, const std::string& mo
     } catch (const std::exception& e) {
       throw ServerError(wire::INCOMPATIBLE_MODEL, std::string("model: ") + e.what());
     }
-    live->model = std::move(replacement);  // not started yet: it starts with this model
-    live->record.model_id = live->model->id;
+    if (taken) {
+      live->pending_swap = std::move(replacement);  // handed to the trial as soon as it exists
+    } else {
+      live->model = std::move(replacement);  // still queued: it starts with this model
+      live->record.model_id = live->model->id;
+      trials_.update(live->record);
+    }
   }
   spdlog::info("trial {}: model {} swapped in", trial_id, model.substr(0, 12));
 }
@@ -371,6 +379,7 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
       std::lock_guard lock(mutex_);
       live->trial = &trial;
       if (live->pending_stop != explorer::Trial::StopReason::none) trial.request_stop(live->pending_stop);
+      if (live->pending_swap) trial.swap_model(*std::exchange(live->pending_swap, std::nullopt));  // checked when asked for
     }
     spdlog::info("trial {} running", record.id);
     explorer::TrialReport report;

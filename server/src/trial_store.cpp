@@ -94,9 +94,9 @@ struct TrialStore::Impl {
   void write_mutable(const TrialRecord& r) {
     Statement s(db,
                 "UPDATE trials SET state = ?2, finished_utc = ?3, end_reason = ?4, error = ?5, sim_time_s = ?6, rooms_explored = ?7, "
-                "anomaly_rooms_explored = ?8 WHERE id = ?1");
+                "anomaly_rooms_explored = ?8, model_id = ?9 WHERE id = ?1");
     s.bind(1, r.id).bind(2, r.state).bind(3, r.finished_utc).bind(4, r.end_reason).bind(5, r.error).bind(6, r.sim_time_s);
-    s.bind(7, std::int64_t(r.rooms_explored)).bind(8, std::int64_t(r.anomaly_rooms_explored));
+    s.bind(7, std::int64_t(r.rooms_explored)).bind(8, std::int64_t(r.anomaly_rooms_explored)).bind(9, r.model_id);
     s.step();
     if (sqlite3_changes(db) != 1) throw std::runtime_error("trials.sqlite: no trial " + r.id);
   }

@@ -578,6 +578,22 @@ TEST(Trials, AHotSwapDuringARunningTrialShowsInItsReport) {
     EXPECT_EQ(frames, ssim);
     EXPECT_EQ(swaps, 1);
   }
+  {
+    // A swap asked for the moment a trial is started is not lost, whether it was still queued or not.
+    RunningServer server(test_config(dir));
+    const auto c = client::Client::connect(server.endpoint());
+    wire::StartTrial start = frontier(13, 0.2);
+    start.set_condition("lstm-inference");
+    (*start.mutable_options())["memory.score_every_ticks"] = "5";
+    const std::string id = c->start_trial(start).trial_id();
+    c->swap_model("other", "", id);
+    wait_for_end(*c, id);
+    const auto report = nlohmann::json::parse(c->get_report(id, true).files.at("report.json"));
+    const std::string other_id = c->download_model("other").first.id();
+    const bool at_start = report["summary"]["model_id"] == other_id && report["model_swaps"].empty();
+    const bool swapped = report["model_swaps"].size() == 1 && report["model_swaps"][0]["model_id"] == other_id;
+    EXPECT_TRUE(at_start || swapped) << report["summary"]["model_id"] << " " << report["model_swaps"];
+  }
   fs::remove_all(dir);
 }
 

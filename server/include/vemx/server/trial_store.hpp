@@ -43,7 +43,7 @@ class TrialStore {
 
   /// Assigns the next id, stores the record as given (its id is set) and returns the id.
   std::string insert(TrialRecord record);
-  /// Rewrites the mutable fields of a record (state, end, progress).
+  /// Rewrites the mutable fields of a record (state, end, progress, model).
   void update(const TrialRecord& record);
   /// Stores the report with the final record, in one transaction.
   void finish(const TrialRecord& record, const StoredReport& report);

@@ -1,0 +1,66 @@
+#pragma once
+// The paper's experiment: every condition on the same seeds (so the same start poses), trials run on a
+// vemx-server, each report kept as it arrives, and the summary the paper reports (anomaly vs plain rooms
+// per condition, Fisher's exact test) with its figures.
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "vemx/client/client.hpp"
+
+namespace vemx::experiment {
+
+struct ExperimentPlan {
+  std::vector<std::string> conditions;         ///< frontier, vae, lstm-inference, lstm-learning
+  std::vector<std::uint64_t> seeds;
+  double minutes = 12.0;                       ///< the paper's
+  std::string world = "eight_rooms";
+  std::map<std::string, std::string> options;  ///< trial settings for every trial
+  std::filesystem::path out;
+};
+
+/// "1-10", "101-110" or "1,4,9" (also mixed: "1-3,7"). Throws std::invalid_argument naming --seeds.
+std::vector<std::uint64_t> parse_seeds(const std::string& text);
+/// Comma-separated condition names; throws std::invalid_argument naming --conditions for an unknown one.
+std::vector<std::string> parse_conditions(const std::string& text);
+
+struct TrialResult {
+  std::string condition;
+  std::uint64_t seed = 0;
+  std::string trial_id;
+  nlohmann::json report;
+  std::optional<wire::MapSnapshot> map;  ///< the last map streamed during the run (absent for a resumed trial)
+};
+
+struct Progress {
+  std::size_t done = 0, total = 0;
+  std::vector<std::string> running;  ///< "condition seed S"
+  double elapsed_s = 0.0;
+};
+
+/// Where one trial's report.json and map.png go: OUT/trials/CONDITION-seedS.
+std::filesystem::path trial_dir(const ExperimentPlan& plan, const std::string& condition, std::uint64_t seed);
+
+/// Runs every (condition, seed) whose report is not in OUT yet, at most `parallel` at once, writing each
+/// report as its trial ends; returns every result, earlier runs' included, in plan order. Stops starting
+/// trials (and stops the running ones) once `interrupted` returns true; throws std::runtime_error naming
+/// the trial when one fails, and client errors when the server refuses or the connection fails.
+std::vector<TrialResult> run_experiment(client::Client& client, const ExperimentPlan& plan, int parallel,
+                                        const std::function<void(const Progress&)>& progress, const std::function<bool()>& interrupted);
+
+/// Per condition: trials, anomaly_rooms, plain_rooms, anomaly_share, first_room_anomalous, p_vs_frontier,
+/// p_vs_lstm_inference (Fisher's exact test, two-sided; null where not applicable), wall_time_s.
+nlohmann::json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& results);
+
+/// summary.md, summary.json, rooms.png, ssim_by_kind.png and .csv, ssim_trace.png, ssim_map.png in OUT.
+/// Returns the files written.
+std::vector<std::filesystem::path> write_outputs(const ExperimentPlan& plan, const std::vector<TrialResult>& results, const nlohmann::json& summary);
+
+}  // namespace vemx::experiment

@@ -1,0 +1,244 @@
+#include "vemx/experiment/experiment.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <deque>
+#include <fstream>
+#include <limits>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "vemx/experiment/fisher.hpp"
+
+namespace vemx::experiment {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+const std::vector<std::string> kConditions = {"frontier", "vae", "lstm-inference", "lstm-learning"};
+
+std::uint64_t parse_seed(const std::string& text) {
+  std::uint64_t v = 0;
+  const auto r = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (text.empty() || r.ec != std::errc() || r.ptr != text.data() + text.size())
+    throw std::invalid_argument("--seeds: '" + text + "' is not a non-negative integer");
+  return v;
+}
+
+void write_file(const fs::path& path, const std::string& data) {
+  fs::create_directories(path.parent_path());
+  const fs::path temporary = path.string() + ".part";
+  {
+    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
+    out.write(data.data(), std::streamsize(data.size()));
+    if (!out.flush()) throw std::runtime_error("cannot write " + path.string());
+  }
+  fs::rename(temporary, path);
+}
+
+}  // namespace
+
+std::vector<std::uint64_t> parse_seeds(const std::string& text) {
+  std::vector<std::uint64_t> seeds;
+  std::stringstream ss(text);
+  for (std::string part; std::getline(ss, part, ',');) {
+    const auto dash = part.find('-');
+    if (dash == std::string::npos) {
+      seeds.push_back(parse_seed(part));
+      continue;
+    }
+    const std::uint64_t first = parse_seed(part.substr(0, dash)), last = parse_seed(part.substr(dash + 1));
+    if (last < first) throw std::invalid_argument("--seeds: '" + part + "' is an empty range");
+    if (last - first >= 100000) throw std::invalid_argument("--seeds: '" + part + "' has more than 100000 seeds");
+    for (std::uint64_t s = first; s <= last; ++s) seeds.push_back(s);
+  }
+  if (seeds.empty()) throw std::invalid_argument("--seeds: no seeds in '" + text + "'");
+  std::set<std::uint64_t> unique(seeds.begin(), seeds.end());
+  if (unique.size() != seeds.size()) throw std::invalid_argument("--seeds: '" + text + "' names a seed twice");
+  return seeds;
+}
+
+std::vector<std::string> parse_conditions(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream ss(text);
+  for (std::string c; std::getline(ss, c, ',');) {
+    if (std::find(kConditions.begin(), kConditions.end(), c) == kConditions.end())
+      throw std::invalid_argument("--conditions: unknown condition '" + c + "' (known: frontier, vae, lstm-inference, lstm-learning)");
+    if (std::find(out.begin(), out.end(), c) != out.end()) throw std::invalid_argument("--conditions: '" + c + "' is named twice");
+    out.push_back(c);
+  }
+  if (out.empty()) throw std::invalid_argument("--conditions: none given");
+  return out;
+}
+
+fs::path trial_dir(const ExperimentPlan& plan, const std::string& condition, std::uint64_t seed) {
+  return plan.out / "trials" / (condition + "-seed" + std::to_string(seed));
+}
+
+std::vector<TrialResult> run_experiment(client::Client& client, const ExperimentPlan& plan, int parallel,
+                                        const std::function<void(const Progress&)>& progress, const std::function<bool()>& interrupted) {
+  using Clock = std::chrono::steady_clock;
+  const auto start = Clock::now();
+  struct Job {
+    std::string condition;
+    std::uint64_t seed;
+  };
+  std::vector<TrialResult> results;
+  std::deque<Job> todo;
+  // Trials whose report an earlier run left are taken as they are (that is how an experiment resumes).
+  for (const auto& condition : plan.conditions)
+    for (std::uint64_t seed : plan.seeds) {
+      const fs::path report = trial_dir(plan, condition, seed) / "report.json";
+      if (std::ifstream in{report}) {
+        TrialResult r{condition, seed, "", json::parse(in, nullptr, false), std::nullopt};
+        if (!r.report.is_discarded() && r.report.contains("summary")) {
+          results.push_back(std::move(r));
+          continue;
+        }
+      }
+      todo.push_back({condition, seed});
+    }
+  const std::size_t total = plan.conditions.size() * plan.seeds.size();
+
+  // Every end and the maps of every trial, streamed from before the first start so none is missed.
+  std::mutex mutex;
+  std::condition_variable woken;
+  std::deque<wire::TrialEvent> ends;
+  std::map<std::string, wire::MapSnapshot> maps;
+  client.on_event([&](const wire::TrialEvent& e) {
+    std::lock_guard lock(mutex);
+    if (e.has_end()) {
+      ends.push_back(e);
+      woken.notify_all();
+    } else if (e.has_map()) {
+      maps[e.trial_id()] = e.map();
+    }
+  });
+  client.subscribe("", {wire::EVENTS, wire::MAP}, 1.0);
+
+  std::map<std::string, Job> running;  // trial id -> job
+  auto report_progress = [&] {
+    Progress p{results.size(), total, {}, std::chrono::duration<double>(Clock::now() - start).count()};
+    for (const auto& [id, job] : running) p.running.push_back(job.condition + " seed " + std::to_string(job.seed));
+    progress(p);
+  };
+  bool stopping = false;
+  report_progress();
+  while (!todo.empty() || !running.empty()) {
+    if (!stopping && interrupted()) {
+      stopping = true;
+      for (const auto& [id, job] : running) {
+        try {
+          client.stop_trial(id);
+        } catch (const client::RemoteError&) {  // it ended meanwhile
+        }
+      }
+    }
+    while (!stopping && !todo.empty() && int(running.size()) < parallel) {
+      const Job job = todo.front();
+      todo.pop_front();
+      wire::StartTrial s;
+      s.set_world(plan.world);
+      s.set_condition(job.condition);
+      s.set_seed(job.seed);
+      s.set_minutes(plan.minutes);
+      for (const auto& [k, v] : plan.options) (*s.mutable_options())[k] = v;
+      running[client.start_trial(s).trial_id()] = job;
+      report_progress();
+    }
+    if (running.empty()) break;
+    wire::TrialEvent end;
+    {
+      std::unique_lock lock(mutex);
+      woken.wait_for(lock, std::chrono::milliseconds(200), [&] { return !ends.empty(); });
+      if (ends.empty()) continue;
+      end = ends.front();
+      ends.pop_front();
+    }
+    const auto it = running.find(end.trial_id());
+    if (it == running.end()) continue;  // someone else's trial
+    const Job job = it->second;
+    running.erase(it);
+    if (end.end().state() == "finished") {
+      const client::ReportFiles files = client.get_report(end.trial_id(), true);
+      const fs::path dir = trial_dir(plan, job.condition, job.seed);
+      write_file(dir / "map.png", files.files.at("map.png"));
+      write_file(dir / "report.json", files.files.at("report.json"));
+      TrialResult r{job.condition, job.seed, end.trial_id(), json::parse(files.files.at("report.json")), std::nullopt};
+      {
+        std::lock_guard lock(mutex);
+        if (const auto m = maps.find(end.trial_id()); m != maps.end()) r.map = m->second;
+      }
+      results.push_back(std::move(r));
+    } else if (!stopping) {
+      std::string why = end.end().state();
+      for (const auto& t : client.list_trials())
+        if (t.trial_id() == end.trial_id() && !t.error().empty()) why += ": " + t.error();
+      throw std::runtime_error("trial " + end.trial_id() + " (" + job.condition + ", seed " + std::to_string(job.seed) + ") ended " + why);
+    }
+    report_progress();
+  }
+  client.on_event(nullptr);
+  // Plan order, so summaries and figures do not depend on which trial finished first.
+  std::vector<TrialResult> ordered;
+  for (const auto& condition : plan.conditions)
+    for (std::uint64_t seed : plan.seeds)
+      for (auto& r : results)
+        if (r.condition == condition && r.seed == seed) ordered.push_back(std::move(r));
+  return ordered;
+}
+
+json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& results) {
+  struct Counts {
+    int trials = 0, anomaly = 0, plain = 0, first_anomalous = 0, first_rooms = 0;
+    double wall_s = 0.0, sim_s = 0.0;
+  };
+  std::map<std::string, Counts> counts;
+  for (const auto& r : results) {
+    Counts& c = counts[r.condition];
+    ++c.trials;
+    const json& s = r.report.at("summary");
+    c.anomaly += s.at("anomaly_rooms_explored").get<int>();
+    c.plain += s.at("rooms_explored").get<int>() - s.at("anomaly_rooms_explored").get<int>();
+    c.wall_s += s.at("wall_time_s").get<double>();
+    c.sim_s += s.at("sim_time_s").get<double>();
+    // The first room explored (rooms are listed in the order they were entered; the first explored one counts).
+    for (const json& room : r.report.at("rooms"))
+      if (room.at("explored").get<bool>()) {
+        ++c.first_rooms;
+        c.first_anomalous += room.at("anomalous").get<bool>();
+        break;
+      }
+  }
+  json out = {{"world", plan.world}, {"minutes", plan.minutes}, {"seeds", plan.seeds}, {"options", plan.options}, {"conditions", json::array()}};
+  auto p_against = [&](const Counts& c, const std::string& other) -> json {
+    const auto it = counts.find(other);
+    if (it == counts.end()) return nullptr;
+    return fisher_exact_two_sided(c.anomaly, c.plain, it->second.anomaly, it->second.plain);
+  };
+  for (const auto& condition : plan.conditions) {
+    const Counts& c = counts[condition];
+    const int rooms = c.anomaly + c.plain;
+    out["conditions"].push_back({{"condition", condition},
+                                 {"trials", c.trials},
+                                 {"anomaly_rooms", c.anomaly},
+                                 {"plain_rooms", c.plain},
+                                 {"anomaly_share", rooms ? json(double(c.anomaly) / rooms) : json(nullptr)},
+                                 {"first_room_anomalous", c.first_anomalous},
+                                 {"trials_with_a_room", c.first_rooms},
+                                 {"p_vs_frontier", condition == "frontier" ? json(nullptr) : p_against(c, "frontier")},
+                                 {"p_vs_lstm_inference", condition == "lstm-inference" ? json(nullptr) : p_against(c, "lstm-inference")},
+                                 {"wall_time_s", c.wall_s},
+                                 {"sim_time_s", c.sim_s}});
+  }
+  return out;
+}
+
+}  // namespace vemx::experiment
