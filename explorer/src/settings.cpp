@@ -64,6 +64,7 @@ const std::vector<Setting>& table() {
       VEMX_SETTING(memory.ssim.mode),
       VEMX_SETTING(memory.copy_every_frames),
       VEMX_SETTING(memory.score_every_ticks),
+      VEMX_SETTING(memory.learn_every_clips),
       VEMX_SETTING(curiosity.mode),
       VEMX_SETTING(curiosity.ssim_threshold),
       VEMX_SETTING(curiosity.paper_gain),

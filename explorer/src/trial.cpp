@@ -46,6 +46,7 @@ void validate(const TrialConfig& c) {
   require(c.room_rule.dwell_s >= 0, "room_rule.dwell_s", "must not be negative");
   require(c.memory.copy_every_frames >= 1, "memory.copy_every_frames", "must be at least 1");
   require(c.memory.score_every_ticks >= 1, "memory.score_every_ticks", "must be at least 1");
+  require(c.memory.learn_every_clips >= 1, "memory.learn_every_clips", "must be at least 1");
   planner::validate(c.exploration);
   planner::validate(c.curiosity);
 }

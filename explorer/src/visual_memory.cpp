@@ -11,6 +11,7 @@ VisualMemory::VisualMemory(const ModelCheckpoint& c, bool learning, const Visual
     : architecture_(c.architecture), model_id_(c.id), learning_(learning), config_(config), clips_(10) {
   if (config.copy_every_frames < 1) throw std::invalid_argument("memory.copy_every_frames: must be at least 1");
   if (config.score_every_ticks < 1) throw std::invalid_argument("memory.score_every_ticks: must be at least 1");
+  if (config.learn_every_clips < 1) throw std::invalid_argument("memory.learn_every_clips: must be at least 1");
   if (c.architecture == "convlstm") {
     memory::EpisodicMemoryConfig m;
     m.model = memory::convlstm_config_from_json(c.hyperparameters);
@@ -49,7 +50,8 @@ std::optional<MemoryScore> VisualMemory::observe(const robot::Image& image, int 
     score.ssim = s.ssim;
     score.frame_ssim = std::move(s.frame_ssim);
     score.reconstruction = std::move(s.reconstruction.back());
-    if (learning_) lstm_->learn(clip);
+    if (learning_ && scored_ % config_.learn_every_clips == 0) lstm_->learn(clip);
+    ++scored_;
   } else {
     score.reconstruction = vae_->reconstruct(clip.back());
     score.ssim = memory::ssim(clip.back(), score.reconstruction, config_.ssim);

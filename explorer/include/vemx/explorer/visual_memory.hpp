@@ -32,6 +32,9 @@ struct VisualMemoryConfig {
   int copy_every_frames = 90;  ///< lstm-learning: the paper's code copied the learner's weights every 90 frames
   /// Clips scored every this many ticks (1: every tick, 10 Hz of robot time; the paper's inference ran at 10.5 Hz).
   int score_every_ticks = 1;
+  /// lstm-learning: a training step after every this many scored clips (1: after each inference pass, as
+  /// the paper's code; the paper's hardware managed inference at 10.5 Hz and learning at 1.6 Hz, about 6).
+  int learn_every_clips = 1;
 };
 
 struct MemoryScore {
@@ -67,6 +70,7 @@ class VisualMemory {
   std::unique_ptr<memory::EpisodicMemory> lstm_;
   std::unique_ptr<memory::VaeBaseline> vae_;
   memory::ClipBuffer clips_;
+  int scored_ = 0;
 };
 
 }  // namespace vemx::explorer
