@@ -150,6 +150,13 @@ void ExplorationController::replan(const robot::Observation& obs, ExplorationSte
   const Cell robot_cell = grid_.cell_at({obs.odom_pose.x_m, obs.odom_pose.y_m});
   const DistanceField from_robot = dijkstra(costmap, robot_cell);
   frontiers_ = find_frontiers(costmap, from_robot, obs.odom_pose, config_.frontier, bonus_);
+  if (bonus_ && spdlog::should_log(spdlog::level::debug)) {
+    int with_bonus = 0;
+    double largest = 0.0;
+    for (const Frontier& f : frontiers_)
+      if (f.curiosity_bonus > 0) ++with_bonus, largest = std::max(largest, f.curiosity_bonus);
+    if (with_bonus) spdlog::debug("t={:.1f} curiosity: {} of {} frontiers with a bonus, the largest {:.1f}", obs.stamp_s, with_bonus, frontiers_.size(), largest);
+  }
 
   if (status_ == ExplorationStatus::returning) {
     if (auto path = astar(costmap, robot_cell, grid_.cell_at({start_pose_->x_m, start_pose_->y_m}))) {
