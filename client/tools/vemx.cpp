@@ -441,6 +441,7 @@ struct ExperimentArgs {
   int parallel = 2;
   std::vector<std::string> settings;
   std::string out;
+  bool trials_given = false;
 };
 
 int cmd_experiment(Options o, const ExperimentArgs& a, bool server_named) {
@@ -449,7 +450,7 @@ int cmd_experiment(Options o, const ExperimentArgs& a, bool server_named) {
     plan.conditions = experiment::parse_conditions(a.conditions);
     if (a.trials < 1) throw std::invalid_argument("--trials: must be at least 1");
     plan.seeds = experiment::parse_seeds(a.seeds.empty() ? "1-" + std::to_string(a.trials) : a.seeds);
-    if (!a.seeds.empty() && int(plan.seeds.size()) != a.trials && a.trials != 10)
+    if (!a.seeds.empty() && a.trials_given && int(plan.seeds.size()) != a.trials)
       throw std::invalid_argument("--trials: " + std::to_string(a.trials) + ", but --seeds names " + std::to_string(plan.seeds.size()));
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
@@ -586,7 +587,7 @@ int main(int argc, char** argv) {
   auto* experiment_cmd = app.add_subcommand("experiment", "the paper's experiment: every condition on the same seeds, the summary and its figures");
   ExperimentArgs ex;
   experiment_cmd->add_option("--conditions", ex.conditions, "comma-separated (default frontier,vae,lstm-inference,lstm-learning)");
-  experiment_cmd->add_option("--trials", ex.trials, "trials per condition, seeds 1..N unless --seeds (default 10)");
+  auto* trials_option = experiment_cmd->add_option("--trials", ex.trials, "trials per condition, seeds 1..N unless --seeds (default 10)");
   experiment_cmd->add_option("--seeds", ex.seeds, "seeds, e.g. 1-10 or 101-110 or 1,5,9");
   experiment_cmd->add_option("--minutes", ex.minutes, "robot time per trial (default 12)");
   experiment_cmd->add_option("--world", ex.world, "a shipped world (default eight_rooms)");
@@ -607,7 +608,10 @@ int main(int argc, char** argv) {
   }
   try {
     if (status->parsed()) return cmd_status(o);
-    if (experiment_cmd->parsed()) return cmd_experiment(o, ex, app.get_option("--server")->count() > 0);
+    if (experiment_cmd->parsed()) {
+      ex.trials_given = trials_option->count() > 0;
+      return cmd_experiment(o, ex, app.get_option("--server")->count() > 0);
+    }
     if (trial_start->parsed()) {
       start.set_world(world);
       start.set_condition(condition);

@@ -32,6 +32,7 @@ const std::vector<Setting>& table() {
       VEMX_SETTING(exploration.goal_hysteresis),
       VEMX_SETTING(exploration.goal_match_radius_m),
       VEMX_SETTING(exploration.return_to_start),
+      VEMX_SETTING(exploration.initial_turn),
       VEMX_SETTING(exploration.stall_timeout_s),
       VEMX_SETTING(exploration.stall_distance_m),
       VEMX_SETTING(exploration.max_recoveries),
@@ -77,6 +78,7 @@ const std::vector<Setting>& table() {
       VEMX_SETTING(curiosity.front_half_angle_rad),
       VEMX_SETTING(curiosity.latency_s),
       VEMX_SETTING(curiosity.sample_lifetime_s),
+      VEMX_SETTING(curiosity.keep_lowest),
       VEMX_SETTING(camera_forward_m),
   };
   return settings;

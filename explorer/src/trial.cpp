@@ -171,7 +171,7 @@ TrialReport Trial::run() {
         last_ssim = score->ssim;
         const robot::Pose2 camera{obs.odom_pose.x_m + config_.camera_forward_m * std::cos(obs.odom_pose.yaw_rad),
                                   obs.odom_pose.y_m + config_.camera_forward_m * std::sin(obs.odom_pose.yaw_rad), obs.odom_pose.yaw_rad};
-        curiosity_->record(score->ssim, camera, controller_.grid(), t);
+        curiosity_->record(score->ssim, camera, controller_.map().grid(), t);  // the walls the latest scans saw
         if (const RoomInfo* room = tracker.current()) room_ssim[room->id].values.push_back(score->ssim);
         emit(tick, t, SsimEvent{score->ssim, score->frame_ssim});
         emit(tick, t, FramesEvent{score->frame.width, score->frame.height, to_bytes(score->frame), to_bytes(score->reconstruction)});

@@ -49,7 +49,9 @@ void CuriosityField::record(double ssim, const robot::Pose2& camera, const Occup
       const Cell c = grid.cell_at(p);
       if (grid.contains(c) && grid.at(c) == OccupancyGrid::occupied) break;  // the wall is seen, not what is behind it
       const auto [x, y] = cell_of(p);
-      samples_[key(x, y)] = {ssim, t_s};
+      const auto [it, fresh] = samples_.try_emplace(key(x, y), Sample{ssim, t_s});
+      Sample& s = it->second;
+      if (!fresh && (!config_.keep_lowest || now_s_ - s.t_s > config_.sample_lifetime_s || ssim <= s.ssim)) s = {ssim, t_s};
     }
   }
 }

@@ -80,6 +80,12 @@ ExplorationStep ExplorationController::update(const robot::Observation& obs) {
     step.command = follower_.direct({}, dt);
     return step;
   }
+  if (config_.initial_turn && !initial_turn_done_) {
+    initial_turn_done_ = true;
+    start_turn(obs, step);  // the first plan follows once the turn is done
+    step.command = recovery_command(obs, dt);
+    return step;
+  }
 
   if (obs.bumps > bumps_seen_) {
     bumps_seen_ = obs.bumps;

@@ -170,5 +170,6 @@ void OccupancyMap::insert(const robot::LaserScan& scan, const robot::Pose2& pose
 }
 
 OccupancyGrid OccupancyMap::project() const { return impl_->grid; }
+const OccupancyGrid& OccupancyMap::grid() const { return impl_->grid; }
 
 }  // namespace vemx::planner

@@ -234,3 +234,34 @@ TEST(MemoryTrial, ScoresEveryClipAttributesItAndRecordsAHotSwap) {
   for (const auto& t : report.time_series) with_ssim += t.ssim.has_value();
   EXPECT_EQ(with_ssim, 6) << "the 1 Hz samples from t = 1 s on";
 }
+
+TEST(Exploration, AnInitialTurnLooksAroundBeforeTheFirstGoal) {
+  const sim::World world = sim::load_world("eight_rooms");
+  sim::SimConfig sim_config;
+  sim_config.seed = 3;
+  sim_config.camera.enabled = false;
+  sim::SimRobot robot(world, sim_config);
+  explorer::TrialConfig config;
+  config.duration_s = 15.0;
+  config.exploration.initial_turn = true;
+  explorer::Trial trial(config, robot, rooms_of(world));
+  struct Watch : explorer::TrialObserver {
+    double turned = 0.0, last_yaw = 0.0, moved_before_goal = 0.0, first_goal_s = -1.0;
+    bool started = false;
+    robot::Pose2 start;
+    void on_event(const explorer::TrialEvent& e) override {
+      if (const auto* p = std::get_if<explorer::PoseEvent>(&e.body); p && first_goal_s < 0) {
+        if (!started) start = p->pose, last_yaw = p->pose.yaw_rad, started = true;
+        turned += std::abs(robot::normalize_angle(p->pose.yaw_rad - last_yaw));
+        last_yaw = p->pose.yaw_rad;
+        moved_before_goal = std::max(moved_before_goal, std::hypot(p->pose.x_m - start.x_m, p->pose.y_m - start.y_m));
+      }
+      if (std::holds_alternative<explorer::GoalEvent>(e.body) && first_goal_s < 0) first_goal_s = e.t_s;
+    }
+  } watch;
+  trial.add_observer(&watch);
+  trial.run();
+  ASSERT_GT(watch.first_goal_s, 0.0);
+  EXPECT_GT(watch.turned, 2 * M_PI - 0.2) << "a full turn first";
+  EXPECT_LT(watch.moved_before_goal, 0.02) << "on the spot";
+}

@@ -51,9 +51,16 @@ TEST(Curiosity, ALowSsimLowersExactlyTheFrontiersInTheView) {
   EXPECT_EQ(curiosity.bonus(far, grid, robot), 0.0);
   // Only frontiers in front of the robot: turned around, it gets no bonus for what it saw before.
   EXPECT_EQ(curiosity.bonus(ahead, grid, {0.0, 0.0, M_PI}), 0.0);
-  // A familiar view (above the threshold) replaces the novel one and takes the bonus away.
+  // The place keeps its most novel view: a later familiar one does not take the bonus away...
   curiosity.record(0.90, robot, grid, 11.0);
-  EXPECT_EQ(curiosity.bonus(ahead, grid, robot), 0.0);
+  EXPECT_NEAR(curiosity.bonus(ahead, grid, robot), 30.0, 1e-9);
+  // ...unless the field keeps the newest view instead.
+  planner::CuriosityConfig newest = curiosity.config();
+  newest.keep_lowest = false;
+  planner::CuriosityField latest(newest, robot::MotionLimits{});
+  latest.record(0.55, robot, grid, 10.0);
+  latest.record(0.90, robot, grid, 11.0);
+  EXPECT_EQ(latest.bonus(ahead, grid, robot), 0.0);
 }
 
 TEST(Curiosity, WallsHideWhatLiesBehindThem) {

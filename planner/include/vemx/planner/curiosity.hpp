@@ -37,6 +37,9 @@ struct CuriosityConfig {
   double front_half_angle_rad = 1.5708;  ///< only frontiers within this angle of the robot's heading are augmented
   double latency_s = 0.1;          ///< how late an SSIM sample arrives (one tick in a lockstep trial)
   double sample_lifetime_s = 120.0;  ///< samples older than this no longer count
+  /// A cell keeps its lowest live sample (the most novel view of the place), not its newest: the last view
+  /// of a doorway is often a glancing one that shows little of the room behind it.
+  bool keep_lowest = true;
 };
 
 /// Throws std::invalid_argument naming the field.

@@ -27,6 +27,7 @@ struct ExplorationConfig {
   double goal_hysteresis = 1.0;      ///< keep the current goal unless another frontier is cheaper by this much
   double goal_match_radius_m = 1.0;  ///< a frontier passing this close to the current goal is still its frontier
   bool return_to_start = false;      ///< drive back to the start pose once everything is explored
+  bool initial_turn = false;         ///< turn a full circle before the first plan (a curious robot looks before it chooses)
   double stall_timeout_s = 8.0;      ///< no motion (or blocked) this long while following a path: recover
   double stall_distance_m = 0.05;
   int max_recoveries = 6;            ///< recoveries in a row without progress before giving up as stuck
@@ -112,6 +113,7 @@ class ExplorationController {
   double recovery_turned_rad_ = 0.0;
   bool recovery_backing_ = false;
   bool confirming_finish_ = false;
+  bool initial_turn_done_ = false;
   int blacklist_resets_ = 0;
 };
 

@@ -35,6 +35,8 @@ class OccupancyMap {
   /// The 2D grid (kept up to date by every insert): a column is occupied if any voxel of the height band is,
   /// free if any is known free.
   OccupancyGrid project() const;
+  /// The same grid without a copy; valid until the next insert.
+  const OccupancyGrid& grid() const;
   const MapConfig& config() const;
 
  private:
