@@ -27,7 +27,7 @@ CuriosityMode curiosity_mode_from_string(const std::string& name);
 struct CuriosityConfig {
   CuriosityMode mode = CuriosityMode::paper;
   double ssim_threshold = 0.85;    ///< below it a view is novel (the paper's code: 0.84-0.86)
-  double paper_gain = 100.0;       ///< paper mode: cost units per unit of SSIM below the threshold (travel costs 3 per metre)
+  double paper_gain = 100.0;       ///< paper mode: cost units per unit of SSIM below the threshold (explore_lite's cost scale: 0.15 per metre of travel, -1 per metre of frontier)
   double reference_gain = 10.0;    ///< reference mode: the paper's code's 10 / SSIM
   double view_range_m = 5.0;       ///< samples are attributed along the view up to this far
   double hfov_rad = 1.0856;        ///< the camera's horizontal field of view (TurtleBot3)
