@@ -79,6 +79,7 @@ const std::vector<Setting>& table() {
       VEMX_SETTING(curiosity.latency_s),
       VEMX_SETTING(curiosity.sample_lifetime_s),
       VEMX_SETTING(curiosity.keep_lowest),
+      VEMX_SETTING(curiosity.max_bonus),
       VEMX_SETTING(camera_forward_m),
   };
   return settings;

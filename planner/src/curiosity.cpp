@@ -29,6 +29,7 @@ void validate(const CuriosityConfig& c) {
   require(c.front_half_angle_rad > 0 && c.front_half_angle_rad <= 3.1416, "curiosity.front_half_angle_rad: must be in (0, pi]");
   require(c.latency_s >= 0 && c.latency_s <= 60, "curiosity.latency_s: must be in [0, 60]");
   require(c.sample_lifetime_s > 0, "curiosity.sample_lifetime_s: must be positive");
+  require(c.max_bonus >= 0 && std::isfinite(c.max_bonus), "curiosity.max_bonus: must not be negative (0: no cap)");
 }
 
 CuriosityField::CuriosityField(CuriosityConfig config, robot::MotionLimits limits) : config_((validate(config), config)), limits_(limits) {}
@@ -91,8 +92,9 @@ double CuriosityField::bonus(const Frontier& frontier, const OccupancyGrid& grid
   if (off_heading > config_.front_half_angle_rad) return 0.0;
   const std::optional<double> ssim = frontier_ssim(frontier, grid);
   if (!ssim || *ssim >= config_.ssim_threshold) return 0.0;
-  if (config_.mode == CuriosityMode::paper) return config_.paper_gain * (config_.ssim_threshold - *ssim);
-  return config_.reference_gain / std::max(*ssim, 0.05);
+  const double bonus = config_.mode == CuriosityMode::paper ? config_.paper_gain * (config_.ssim_threshold - *ssim)
+                                                           : config_.reference_gain / std::max(*ssim, 0.05);
+  return config_.max_bonus > 0 ? std::min(bonus, config_.max_bonus) : bonus;
 }
 
 }  // namespace vemx::planner

@@ -158,10 +158,13 @@ void ExplorationController::replan(const robot::Observation& obs, ExplorationSte
   frontiers_ = find_frontiers(costmap, from_robot, obs.odom_pose, config_.frontier, bonus_);
   if (bonus_ && spdlog::should_log(spdlog::level::debug)) {
     int with_bonus = 0;
-    double largest = 0.0;
+    const Frontier* largest = nullptr;
     for (const Frontier& f : frontiers_)
-      if (f.curiosity_bonus > 0) ++with_bonus, largest = std::max(largest, f.curiosity_bonus);
-    if (with_bonus) spdlog::debug("t={:.1f} curiosity: {} of {} frontiers with a bonus, the largest {:.1f}", obs.stamp_s, with_bonus, frontiers_.size(), largest);
+      if (f.curiosity_bonus > 0 && (++with_bonus, !largest || f.curiosity_bonus > largest->curiosity_bonus)) largest = &f;
+    if (largest)
+      spdlog::debug("t={:.1f} curiosity: {} of {} frontiers with a bonus, the largest {:.1f} at ({:.1f}, {:.1f}), cost {:.1f}; cheapest ({:.1f}, {:.1f}) {:.1f}",
+                    obs.stamp_s, with_bonus, frontiers_.size(), largest->curiosity_bonus, largest->centroid.x, largest->centroid.y, largest->cost,
+                    frontiers_.front().centroid.x, frontiers_.front().centroid.y, frontiers_.front().cost);
   }
 
   if (status_ == ExplorationStatus::returning) {

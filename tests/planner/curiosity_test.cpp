@@ -84,6 +84,11 @@ TEST(Curiosity, ReferenceModeIsThePaperCodesTenOverSsimAndSamplesExpire) {
   curiosity.set_time(curiosity.config().sample_lifetime_s + 1.0);
   EXPECT_EQ(curiosity.bonus(ahead, grid, robot), 0.0) << "too old to count";
   EXPECT_THROW(planner::curiosity_mode_from_string("curious"), std::invalid_argument);
+  planner::CuriosityConfig capped = curiosity.config();
+  capped.max_bonus = 12.0;
+  planner::CuriosityField field_capped(capped, robot::MotionLimits{});
+  field_capped.record(0.5, robot, grid, 0.0);
+  EXPECT_EQ(field_capped.bonus(ahead, grid, robot), 12.0) << "10 / 0.5 = 20, capped";
   planner::CuriosityConfig bad;
   bad.view_rays = 0;
   EXPECT_THROW(planner::validate(bad), std::invalid_argument);

@@ -40,6 +40,9 @@ struct CuriosityConfig {
   /// A cell keeps its lowest live sample (the most novel view of the place), not its newest: the last view
   /// of a doorway is often a glancing one that shows little of the room behind it.
   bool keep_lowest = true;
+  /// The most a bonus may take off a cost: inside an anomalous room every frontier is seen as novel, and an
+  /// unbounded bonus would hold the robot there until the room's last corner is mapped. 0: no cap.
+  double max_bonus = 0.0;
 };
 
 /// Throws std::invalid_argument naming the field.
