@@ -50,9 +50,10 @@ struct Client::Impl {
     std::mutex callback_mutex;  // held while on_message runs
     bool abandoned = false;     // the waiter gave up (timed out): on_message must not run any more
   };
+  std::recursive_mutex handler_mutex;  // guards on_event; held while it runs (recursive: it may replace itself)
+  std::function<void(const wire::TrialEvent&)> on_event;
   std::mutex mutex;  // guards everything below
   std::map<std::uint64_t, std::shared_ptr<Pending>> pending;
-  std::function<void(const wire::TrialEvent&)> on_event;
   std::uint64_t next_id = 1;
   std::deque<std::string> outgoing;  // strand only
   bool writing = false;              // strand only
@@ -122,12 +123,8 @@ struct Client::Impl {
 
   void deliver(wire::Envelope envelope) {
     if (envelope.body_case() == wire::Envelope::kEvent) {
-      std::function<void(const wire::TrialEvent&)> handler;
-      {
-        std::lock_guard lock(mutex);
-        handler = on_event;
-      }
-      if (handler) handler(envelope.event());
+      std::lock_guard lock(handler_mutex);  // on_event() waits for a call in progress
+      if (on_event) on_event(envelope.event());
       return;
     }
     if (envelope.request_id() == 0 && envelope.body_case() == wire::Envelope::kError) {
@@ -266,7 +263,7 @@ std::future<void> Client::request_stream(wire::Envelope request, std::function<b
 std::uint64_t Client::send(wire::Envelope envelope) { return impl_->enqueue(std::move(envelope), nullptr); }
 
 void Client::on_event(std::function<void(const wire::TrialEvent&)> handler) {
-  std::lock_guard lock(impl_->mutex);
+  std::lock_guard lock(impl_->handler_mutex);
   impl_->on_event = std::move(handler);
 }
 

@@ -121,6 +121,11 @@ std::vector<TrialResult> run_experiment(client::Client& client, const Experiment
       maps[e.trial_id()] = e.map();
     }
   });
+  // The handler above refers to this frame: take it back however this function is left.
+  struct Unhook {
+    client::Client& c;
+    ~Unhook() { c.on_event(nullptr); }
+  } unhook{client};
   client.subscribe("", {wire::EVENTS, wire::MAP}, 1.0);
 
   std::map<std::string, Job> running;  // trial id -> job
@@ -185,7 +190,6 @@ std::vector<TrialResult> run_experiment(client::Client& client, const Experiment
     }
     report_progress();
   }
-  client.on_event(nullptr);
   // Plan order, so summaries and figures do not depend on which trial finished first.
   std::vector<TrialResult> ordered;
   for (const auto& condition : plan.conditions)

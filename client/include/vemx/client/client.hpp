@@ -64,7 +64,8 @@ class Client {
   /// Sends without waiting for an answer (upload chunks); returns the request id. A refusal arrives as the
   /// Error of that id and fails every later request of the upload.
   std::uint64_t send(wire::Envelope envelope);
-  /// Receives every stream event, on the client's thread (set it before subscribing).
+  /// Receives every stream event, on the client's thread (set it before subscribing). Replacing it (or
+  /// clearing it with nullptr) waits for a call in progress, so what the old handler refers to may go after.
   void on_event(std::function<void(const wire::TrialEvent&)> handler);
   bool connected() const;
 
