@@ -33,6 +33,15 @@ std::string state_for(const std::string& end_reason) {
 }
 
 
+/// A checkpoint that does not load into a model of its own architecture is refused as INCOMPATIBLE_MODEL.
+void require_loadable(const explorer::ModelCheckpoint& c) {
+  try {
+    memory::check_checkpoint(c.architecture, c.hyperparameters, c.weights);
+  } catch (const std::exception& e) {
+    throw ServerError(wire::INCOMPATIBLE_MODEL, std::string("model: ") + e.what());
+  }
+}
+
 }  // namespace
 
 struct TrialManager::Live {
@@ -196,11 +205,7 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
     if (live->model->architecture != architecture)
       throw ServerError(wire::INCOMPATIBLE_MODEL, "model: the " + request.condition + " condition needs a " + architecture + " model, not a " +
                                                       live->model->architecture);
-    try {
-      memory::check_checkpoint(live->model->architecture, live->model->hyperparameters, live->model->weights);
-    } catch (const std::exception& e) {
-      throw ServerError(wire::INCOMPATIBLE_MODEL, std::string("model: ") + e.what());
-    }
+    require_loadable(*live->model);
     model_id = live->model->id;
   }
   try {
@@ -304,11 +309,7 @@ void TrialManager::swap_model(const std::string& trial_id, const std::string& mo
       throw ServerError(wire::INCOMPATIBLE_MODEL, e.what());
     }
   } else {
-    try {
-      memory::check_checkpoint(replacement.architecture, replacement.hyperparameters, replacement.weights);
-    } catch (const std::exception& e) {
-      throw ServerError(wire::INCOMPATIBLE_MODEL, std::string("model: ") + e.what());
-    }
+    require_loadable(replacement);
     if (taken) {
       live->pending_swap = std::move(replacement);  // handed to the trial as soon as it exists
     } else {
