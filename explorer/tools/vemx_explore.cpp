@@ -68,7 +68,7 @@ std::optional<explorer::ModelCheckpoint> load_model(explorer::Condition conditio
     if (!file.empty()) throw UsageError("--model: the frontier condition uses no model");
     return std::nullopt;
   }
-  if (file.empty()) file = std::string(VEMX_SHIPPED_MODELS_DIR) + "/baseline-" + architecture + ".pt";
+  if (file.empty()) file = std::string(VEMX_SHIPPED_MODELS_DIR) + "/" + explorer::role_tag(architecture) + ".pt";
   model_store::CheckpointFile checkpoint;
   try {
     checkpoint = model_store::read_checkpoint_file(file);

@@ -42,7 +42,7 @@ bool is_loopback(const std::string& host) {
 namespace {
 
 /// Roles whose tag is the default checkpoint of a condition, and the architecture each needs.
-const std::map<std::string, std::string> kRoles = {{"baseline-convlstm", "convlstm"}, {"baseline-vae", "vae"}};
+const std::map<std::string, std::string> kRoles = {{explorer::role_tag("convlstm"), "convlstm"}, {explorer::role_tag("vae"), "vae"}};
 
 std::string read_token(const std::filesystem::path& file) {
   std::ifstream in(file);

@@ -201,7 +201,7 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
   if (architecture.empty() && !request.model.empty()) throw ServerError(wire::INVALID_ARGUMENT, "model: the frontier condition uses no model");
   if (!architecture.empty()) {
     // The model asked for, or the condition's role tag.
-    live->model = checkpoint(request.model.empty() ? "baseline-" + architecture : request.model);
+    live->model = checkpoint(request.model.empty() ? explorer::role_tag(architecture) : request.model);
     if (live->model->architecture != architecture)
       throw ServerError(wire::INCOMPATIBLE_MODEL, "model: the " + request.condition + " condition needs a " + architecture + " model, not a " +
                                                       live->model->architecture);

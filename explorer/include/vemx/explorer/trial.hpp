@@ -41,6 +41,9 @@ struct TrialConfig {
 
 /// The architecture a condition's model must have: "convlstm", "vae", or empty for frontier.
 std::string architecture_for(Condition condition);
+/// The tag of an architecture's default checkpoint (its role): "baseline-convlstm", "baseline-vae"; also
+/// the name of the shipped checkpoint file.
+inline std::string role_tag(const std::string& architecture) { return "baseline-" + architecture; }
 
 /// Validates a configuration; throws std::invalid_argument naming the field.
 void validate(const TrialConfig& config);
