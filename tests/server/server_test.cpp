@@ -13,6 +13,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -394,14 +395,33 @@ TEST_F(Protocol, MapsArriveRateLimitedAndDecode) {
   });
   c->subscribe(long_trial_, {wire::MAP}, 0.25);
   std::this_thread::sleep_for(1100ms);
-  std::lock_guard lock(mutex);
-  ASSERT_GE(maps.size(), 2u);
-  EXPECT_LE(maps.size(), 6u) << "at most one per 0.25 s";
-  const auto& m = maps.back().map();
+  {
+    std::lock_guard lock(mutex);
+    ASSERT_GE(maps.size(), 2u);
+    EXPECT_LE(maps.size(), 6u) << "at most one per 0.25 s";
+  }
+  // What the map holds depends on how far the robot got, and that on how busy the machine is: judge the
+  // first map from two minutes of robot time on, when the laser has swept more than the spawn's corner.
+  constexpr double judged_from_s = 120.0;
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  std::optional<wire::TrialEvent> judged;
+  while (!judged && std::chrono::steady_clock::now() < deadline) {
+    {
+      std::lock_guard lock(mutex);
+      for (const auto& e : maps)
+        if (e.t_s() >= judged_from_s) {
+          judged = e;
+          break;
+        }
+    }
+    if (!judged) std::this_thread::sleep_for(50ms);
+  }
+  ASSERT_TRUE(judged) << "no map from " << judged_from_s << " s of robot time within 20 s";
+  const auto& m = judged->map();
   const auto cells = proto::decode_cells_rle(m.cells_rle(), std::size_t(m.width()) * m.height());
   EXPECT_EQ(m.resolution_m(), 0.05);
   EXPECT_GT(std::count(cells.begin(), cells.end(), std::int8_t(0)), 1000) << "free space around the robot";
-  EXPECT_GT(std::count(cells.begin(), cells.end(), std::int8_t(100)), 100) << "walls";
+  EXPECT_GT(std::count(cells.begin(), cells.end(), std::int8_t(100)), 100) << "walls at t = " << judged->t_s() << " s";
 }
 
 // ---- trials, reports, restarts -----------------------------------------------------------------------
