@@ -9,7 +9,7 @@ namespace vemx::explorer {
 
 namespace {
 
-using Ref = std::variant<double*, int*, bool*, planner::CuriosityMode*, memory::SsimMode*>;
+using Ref = std::variant<double*, int*, bool*, planner::CuriosityMode*, memory::SsimMode*, planner::PlaceStatistic*>;
 
 struct Setting {
   const char* name;
@@ -78,7 +78,7 @@ const std::vector<Setting>& table() {
       VEMX_SETTING(curiosity.front_half_angle_rad),
       VEMX_SETTING(curiosity.latency_s),
       VEMX_SETTING(curiosity.sample_lifetime_s),
-      VEMX_SETTING(curiosity.keep_lowest),
+      VEMX_SETTING(curiosity.place_statistic),
       VEMX_SETTING(curiosity.max_bonus),
       VEMX_SETTING(camera_forward_m),
   };
@@ -102,6 +102,7 @@ std::string format(Ref ref) {
   if (auto* i = std::get_if<int*>(&ref)) return std::to_string(**i);
   if (auto* m = std::get_if<planner::CuriosityMode*>(&ref)) return planner::to_string(**m);
   if (auto* m = std::get_if<memory::SsimMode*>(&ref)) return std::string(memory::to_string(**m));
+  if (auto* p = std::get_if<planner::PlaceStatistic*>(&ref)) return planner::to_string(**p);
   return *std::get<bool*>(ref) ? "true" : "false";
 }
 
@@ -110,6 +111,7 @@ const char* type_of(Ref ref) {
   if (std::holds_alternative<int*>(ref)) return "int";
   if (std::holds_alternative<planner::CuriosityMode*>(ref)) return "paper|reference";
   if (std::holds_alternative<memory::SsimMode*>(ref)) return "gaussian|skimage";
+  if (std::holds_alternative<planner::PlaceStatistic*>(ref)) return "lowest|newest|mean";
   return "bool";
 }
 
@@ -149,6 +151,9 @@ void apply_setting(TrialConfig& config, const std::string& name, const std::stri
   } else if (auto* ssim_mode = std::get_if<memory::SsimMode*>(&ref)) {
     if (value != "gaussian" && value != "skimage") refuse("gaussian or skimage");
     **ssim_mode = memory::ssim_mode_from_string(value);
+  } else if (auto* statistic = std::get_if<planner::PlaceStatistic*>(&ref)) {
+    if (value != "lowest" && value != "newest" && value != "mean") refuse("lowest, newest or mean");
+    **statistic = planner::place_statistic_from_string(value);
   } else {
     if (value != "true" && value != "false") refuse("true or false");
     *std::get<bool*>(ref) = value == "true";

@@ -14,6 +14,21 @@ CuriosityMode curiosity_mode_from_string(const std::string& name) {
   throw std::invalid_argument("curiosity.mode: '" + name + "' is neither paper nor reference");
 }
 
+const char* to_string(PlaceStatistic statistic) {
+  switch (statistic) {
+    case PlaceStatistic::newest: return "newest";
+    case PlaceStatistic::mean: return "mean";
+    case PlaceStatistic::lowest: break;
+  }
+  return "lowest";
+}
+
+PlaceStatistic place_statistic_from_string(const std::string& name) {
+  for (PlaceStatistic s : {PlaceStatistic::lowest, PlaceStatistic::newest, PlaceStatistic::mean})
+    if (name == to_string(s)) return s;
+  throw std::invalid_argument("curiosity.place_statistic: '" + name + "' is none of lowest, newest, mean");
+}
+
 void validate(const CuriosityConfig& c) {
   auto require = [](bool ok, const char* message) {
     if (!ok) throw std::invalid_argument(message);
@@ -38,8 +53,18 @@ std::pair<int, int> CuriosityField::cell_of(Point2 p) const {
   return {int(std::floor(p.x / config_.cell_m)), int(std::floor(p.y / config_.cell_m))};
 }
 
+double CuriosityField::Place::value(PlaceStatistic statistic) const {
+  switch (statistic) {
+    case PlaceStatistic::newest: return newest;
+    case PlaceStatistic::mean: return sum / views;
+    case PlaceStatistic::lowest: break;
+  }
+  return lowest;
+}
+
 void CuriosityField::record(double ssim, const robot::Pose2& camera, const OccupancyGrid& grid, double t_s) {
   now_s_ = std::max(now_s_, t_s);
+  ++records_;
   const double step = std::min(config_.cell_m / 2, grid.resolution_m);  // never past a wall one cell thick
   const int rays = config_.view_rays;
   for (int r = 0; r < rays; ++r) {
@@ -50,25 +75,34 @@ void CuriosityField::record(double ssim, const robot::Pose2& camera, const Occup
       const Cell c = grid.cell_at(p);
       if (grid.contains(c) && grid.at(c) == OccupancyGrid::occupied) break;  // the wall is seen, not what is behind it
       const auto [x, y] = cell_of(p);
-      const auto [it, fresh] = samples_.try_emplace(key(x, y), Sample{ssim, t_s});
-      Sample& s = it->second;
-      if (!fresh && (!config_.keep_lowest || now_s_ - s.t_s > config_.sample_lifetime_s || ssim <= s.ssim)) s = {ssim, t_s};
+      Place& place = places_[key(x, y)];
+      if (place.last_record == records_) continue;  // another ray of this view
+      if (place.views == 0 || !live(place)) place = Place{ssim, ssim, 0.0, 0, t_s, 0};
+      place.last_record = records_;
+      place.sum += ssim;
+      ++place.views;
+      place.newest = ssim;
+      if (config_.place_statistic != PlaceStatistic::lowest || ssim <= place.lowest) place.t_s = t_s;
+      place.lowest = std::min(place.lowest, ssim);
     }
   }
 }
 
 std::optional<double> CuriosityField::ssim_at(Point2 p) const {
   const auto [x, y] = cell_of(p);
-  const auto it = samples_.find(key(x, y));
-  if (it == samples_.end() || now_s_ - it->second.t_s > config_.sample_lifetime_s) return std::nullopt;
-  return it->second.ssim;
+  const auto it = places_.find(key(x, y));
+  if (it == places_.end() || !live(it->second)) return std::nullopt;
+  return it->second.value(config_.place_statistic);
 }
 
 std::optional<double> CuriosityField::frontier_ssim(const Frontier& frontier, const OccupancyGrid& grid) const {
   std::optional<double> lowest;
+  double sum = 0.0;
+  int views = 0;
   const int reach = int(std::ceil(config_.match_radius_m / config_.cell_m));
   const double r2 = config_.match_radius_m * config_.match_radius_m;
-  // Up to 32 of the frontier's cells, evenly spread, stand for it.
+  // Up to 32 of the frontier's cells, evenly spread, stand for it; each place counts once.
+  std::unordered_map<std::int64_t, bool> counted;
   const std::size_t stride = std::max<std::size_t>(1, frontier.cells.size() / 32);
   for (std::size_t i = 0; i < frontier.cells.size(); i += stride) {
     const Point2 p = grid.center(frontier.cells[i]);
@@ -77,11 +111,16 @@ std::optional<double> CuriosityField::frontier_ssim(const Frontier& frontier, co
       for (int x = cx - reach; x <= cx + reach; ++x) {
         const double ex = (x + 0.5) * config_.cell_m - p.x, ey = (y + 0.5) * config_.cell_m - p.y;
         if (ex * ex + ey * ey > r2 && !(x == cx && y == cy)) continue;
-        const auto it = samples_.find(key(x, y));
-        if (it == samples_.end() || now_s_ - it->second.t_s > config_.sample_lifetime_s) continue;
-        if (!lowest || it->second.ssim < *lowest) lowest = it->second.ssim;
+        const auto it = places_.find(key(x, y));
+        if (it == places_.end() || !live(it->second) || !counted.try_emplace(it->first, true).second) continue;
+        const Place& place = it->second;
+        sum += place.sum;
+        views += place.views;
+        const double v = place.value(config_.place_statistic);
+        if (!lowest || v < *lowest) lowest = v;
       }
   }
+  if (config_.place_statistic == PlaceStatistic::mean && views > 0) return sum / views;
   return lowest;
 }
 

@@ -56,11 +56,36 @@ TEST(Curiosity, ALowSsimLowersExactlyTheFrontiersInTheView) {
   EXPECT_NEAR(curiosity.bonus(ahead, grid, robot), 30.0, 1e-9);
   // ...unless the field keeps the newest view instead.
   planner::CuriosityConfig newest = curiosity.config();
-  newest.keep_lowest = false;
+  newest.place_statistic = planner::PlaceStatistic::newest;
   planner::CuriosityField latest(newest, robot::MotionLimits{});
   latest.record(0.55, robot, grid, 10.0);
   latest.record(0.90, robot, grid, 11.0);
   EXPECT_EQ(latest.bonus(ahead, grid, robot), 0.0);
+}
+
+TEST(Curiosity, TheMeanStatisticJudgesAPlaceByItsUsualViewsEachClipCountingOnce) {
+  const OccupancyGrid grid = open_grid();
+  planner::CuriosityConfig config = field().config();
+  config.place_statistic = planner::PlaceStatistic::mean;
+  planner::CuriosityField curiosity(config, robot::MotionLimits{});
+  const robot::Pose2 robot{0.0, 0.0, 0.0};
+  const auto ahead = frontier_at(grid, 3.0, 0.0);
+  // One noisy clip among familiar ones: the mean (0.55 + 0.97 * 3) / 4 = 0.865 is not below 0.85.
+  curiosity.record(0.55, robot, grid, 1.0);
+  for (double t : {2.0, 3.0, 4.0}) curiosity.record(0.97, robot, grid, t);
+  EXPECT_NEAR(*curiosity.ssim_at({3.0, 0.0}), 0.865, 1e-12) << "24 rays cross the place; each clip counts once";
+  EXPECT_NEAR(*curiosity.frontier_ssim(ahead, grid), 0.865, 1e-12);
+  EXPECT_EQ(curiosity.bonus(ahead, grid, robot), 0.0);
+  // A place seen mostly as novel keeps a bonus from the mean: (0.55 * 3 + 0.95) / 4 = 0.65.
+  planner::CuriosityField novel(config, robot::MotionLimits{});
+  for (double t : {1.0, 2.0, 3.0}) novel.record(0.55, robot, grid, t);
+  novel.record(0.95, robot, grid, 4.0);
+  EXPECT_NEAR(novel.bonus(ahead, grid, robot), 100.0 * (0.85 - 0.65), 1e-9);
+  // Views older than the lifetime are forgotten: a new view starts the place afresh.
+  novel.record(0.80, robot, grid, 4.0 + config.sample_lifetime_s + 1.0);
+  EXPECT_NEAR(*novel.ssim_at({3.0, 0.0}), 0.80, 1e-12);
+  EXPECT_STREQ(planner::to_string(planner::place_statistic_from_string("mean")), "mean");
+  EXPECT_THROW(planner::place_statistic_from_string("median"), std::invalid_argument);
 }
 
 TEST(Curiosity, WallsHideWhatLiesBehindThem) {

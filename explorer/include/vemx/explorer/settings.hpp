@@ -11,7 +11,7 @@ namespace vemx::explorer {
 
 struct SettingInfo {
   std::string name;           ///< dotted path below TrialConfig, e.g. "exploration.costmap.robot_radius_m"
-  std::string type;           ///< "double", "int" or "bool"
+  std::string type;           ///< "double", "int", "bool" or the choices, e.g. "paper|reference"
   std::string default_value;  ///< the value in a default-constructed TrialConfig
 };
 

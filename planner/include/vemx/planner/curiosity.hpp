@@ -24,6 +24,17 @@ const char* to_string(CuriosityMode mode);
 /// "paper" or "reference"; throws std::invalid_argument otherwise.
 CuriosityMode curiosity_mode_from_string(const std::string& name);
 
+/// What SSIM a place stands for when several views saw it.
+///  - lowest: its most novel live view (one low sample marks it);
+///  - newest: its latest view;
+///  - mean: the mean of its views since it was last seen within the lifetime, and a frontier takes the mean
+///    over the places near it, weighted by views: a place is judged by how it usually looks, so one noisy
+///    clip (a turn, a wall filling the frame) cannot mark a familiar place novel.
+enum class PlaceStatistic { lowest, newest, mean };
+const char* to_string(PlaceStatistic statistic);
+/// "lowest", "newest" or "mean"; throws std::invalid_argument otherwise.
+PlaceStatistic place_statistic_from_string(const std::string& name);
+
 struct CuriosityConfig {
   CuriosityMode mode = CuriosityMode::paper;
   double ssim_threshold = 0.85;    ///< below it a view is novel (the paper's code: 0.84-0.86)
@@ -37,9 +48,9 @@ struct CuriosityConfig {
   double front_half_angle_rad = 1.5708;  ///< only frontiers within this angle of the robot's heading are augmented
   double latency_s = 0.1;          ///< how late an SSIM sample arrives (one tick in a lockstep trial)
   double sample_lifetime_s = 120.0;  ///< samples older than this no longer count
-  /// A cell keeps its lowest live sample (the most novel view of the place), not its newest: the last view
-  /// of a doorway is often a glancing one that shows little of the room behind it.
-  bool keep_lowest = true;
+  /// How a place's views combine (see PlaceStatistic). lowest, not newest: the last view of a doorway is
+  /// often a glancing one that shows little of the room behind it.
+  PlaceStatistic place_statistic = PlaceStatistic::lowest;
   /// The most a bonus may take off a cost: inside an anomalous room every frontier is seen as novel, and an
   /// unbounded bonus would hold the robot there until the room's last corner is mapped. 0: no cap.
   double max_bonus = 0.0;
@@ -57,9 +68,10 @@ class CuriosityField final : public FrontierBonus {
   void record(double ssim, const robot::Pose2& camera, const OccupancyGrid& grid, double t_s);
   /// The robot time that sample lifetimes are measured against.
   void set_time(double t_s) { now_s_ = t_s; }
-  /// The newest live sample attributed to the cell holding `p`.
+  /// The live SSIM of the cell holding `p`, by the place statistic.
   std::optional<double> ssim_at(Point2 p) const;
-  /// The lowest live SSIM attributed near the frontier's cells.
+  /// The live SSIM near the frontier's cells: the lowest place's (lowest, newest), or the view-weighted mean
+  /// of the places (mean).
   std::optional<double> frontier_ssim(const Frontier& frontier, const OccupancyGrid& grid) const;
   double bonus(const Frontier& frontier, const OccupancyGrid& grid, const robot::Pose2& robot_pose) const override;
   const CuriosityConfig& config() const { return config_; }
@@ -68,17 +80,22 @@ class CuriosityField final : public FrontierBonus {
   double reach_m() const { return config_.view_range_m + limits_.max_linear_mps * config_.latency_s; }
 
  private:
-  struct Sample {
-    double ssim = 1.0;
-    double t_s = 0.0;
+  struct Place {
+    double lowest = 1.0, newest = 1.0, sum = 0.0;
+    int views = 0;
+    double t_s = 0.0;                ///< the newest view's time (the lowest's, for lowest)
+    std::uint64_t last_record = 0;   ///< so that one clip counts once per place
+    double value(PlaceStatistic statistic) const;
   };
+  bool live(const Place& place) const { return now_s_ - place.t_s <= config_.sample_lifetime_s; }
   static std::int64_t key(int x, int y) { return (std::int64_t(x) << 32) ^ std::uint32_t(y); }
   std::pair<int, int> cell_of(Point2 p) const;
 
   CuriosityConfig config_;
   robot::MotionLimits limits_;
-  std::unordered_map<std::int64_t, Sample> samples_;
+  std::unordered_map<std::int64_t, Place> places_;
   double now_s_ = 0.0;
+  std::uint64_t records_ = 0;
 };
 
 }  // namespace vemx::planner
