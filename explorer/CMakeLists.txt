@@ -7,7 +7,7 @@ target_link_libraries(vemx_explorer
   PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)
 
 # vemx-explore runs one trial in-process on the simulated robot. The library above never sees the
-# simulator: only this executable brings the two together, as the server will.
+# simulator: this executable brings the two together through vemx_sim_trial, as the server does.
 add_executable(vemx-explore tools/vemx_explore.cpp)
-target_link_libraries(vemx-explore PRIVATE vemx_explorer vemx_sim vemx_store CLI11::CLI11 spdlog::spdlog)
+target_link_libraries(vemx-explore PRIVATE vemx_explorer vemx_sim_trial vemx_store CLI11::CLI11 spdlog::spdlog)
 target_compile_definitions(vemx-explore PRIVATE VEMX_SHIPPED_MODELS_DIR="${PROJECT_SOURCE_DIR}/model_store/defaults")

@@ -17,6 +17,7 @@ add_library(vemx_sim
   src/actor_motion.cpp
   src/sim_robot.cpp
   src/wander.cpp
+  src/drive.cpp
   ${VEMX_SHIPPED_WORLDS_CPP})
 target_include_directories(vemx_sim PUBLIC include PRIVATE src)
 target_link_libraries(vemx_sim

@@ -24,7 +24,7 @@ target_link_libraries(vemx_planner_tests PRIVATE vemx_planner vemx_sim GTest::gt
 gtest_discover_tests(vemx_planner_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(vemx_explorer_tests explorer/rooms_test.cpp explorer/report_test.cpp explorer/trial_test.cpp explorer/settings_test.cpp)
-target_link_libraries(vemx_explorer_tests PRIVATE vemx_explorer vemx_sim vemx_memory GTest::gtest_main)
+target_link_libraries(vemx_explorer_tests PRIVATE vemx_explorer vemx_sim vemx_sim_trial vemx_memory GTest::gtest_main)
 gtest_discover_tests(vemx_explorer_tests DISCOVERY_TIMEOUT 60)
 
 add_test(NAME vemx_explore_cli

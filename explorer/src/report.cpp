@@ -62,6 +62,14 @@ json to_json(const TrialReport& r) {
   }
   json swaps = json::array();
   for (const ModelSwapRecord& m : r.model_swaps) swaps.push_back({{"t_s", m.t_s}, {"tick", m.tick}, {"model_id", m.model_id}});
+  json forgetting = json::array();
+  for (const ForgettingSample& f : r.forgetting)
+    forgetting.push_back({{"t_s", f.t_s},
+                          {"tick", f.tick},
+                          {"after_room", f.after_room ? json(*f.after_room) : json(nullptr)},
+                          {"kind", f.kind},
+                          {"anomalous", f.anomalous},
+                          {"held_out_ssim", f.held_out_ssim}});
   json series = json::array();
   for (const TimeSample& t : r.time_series) {
     series.push_back({{"t_s", t.t_s},
@@ -89,6 +97,7 @@ json to_json(const TrialReport& r) {
             {"start_pose", {{"x", s.start_pose.x_m}, {"y", s.start_pose.y_m}, {"yaw", s.start_pose.yaw_rad}}}}},
           {"rooms", rooms},
           {"model_swaps", swaps},
+          {"forgetting", forgetting},
           {"time_series", series}};
 }
 
@@ -124,6 +133,14 @@ TrialReport report_from_json(const json& j) {
   for (const json& m : field<json>(j, "model_swaps", ""))
     r.model_swaps.push_back({field<double>(m, "t_s", "model_swaps[]."), field<int>(m, "tick", "model_swaps[]."),
                              field<std::string>(m, "model_id", "model_swaps[].")});
+  for (const json& f : field<json>(j, "forgetting", "")) {
+    const std::string fw = "forgetting[].";
+    ForgettingSample sample{field<double>(f, "t_s", fw), field<int>(f, "tick", fw), std::nullopt, field<std::string>(f, "kind", fw),
+                            field<bool>(f, "anomalous", fw), field<double>(f, "held_out_ssim", fw)};
+    if (!f.contains("after_room")) throw std::runtime_error("report: missing field 'forgetting[].after_room'");
+    if (!f.at("after_room").is_null()) sample.after_room = field<std::string>(f, "after_room", fw);
+    r.forgetting.push_back(std::move(sample));
+  }
   for (const json& t : field<json>(j, "time_series", "")) {
     const std::string tw = "time_series[].";
     TimeSample sample{field<double>(t, "t_s", tw), field<double>(t, "x", tw), field<double>(t, "y", tw), field<double>(t, "yaw", tw),

@@ -47,6 +47,9 @@ void validate(const TrialConfig& c) {
   require(c.memory.copy_every_frames >= 1, "memory.copy_every_frames", "must be at least 1");
   require(c.memory.score_every_ticks >= 1, "memory.score_every_ticks", "must be at least 1");
   require(c.memory.learn_every_clips >= 1, "memory.learn_every_clips", "must be at least 1");
+  require(c.memory.forgetting_clips >= 0 && c.memory.forgetting_clips <= 1000, "memory.forgetting_clips", "must be in [0, 1000]");
+  require(c.memory.rehearsal_clips >= 0 && c.memory.rehearsal_clips <= 10000, "memory.rehearsal_clips", "must be in [0, 10000]");
+  require(c.memory.rehearsal_per_step >= 1 && c.memory.rehearsal_per_step <= 16, "memory.rehearsal_per_step", "must be in [1, 16]");
   planner::validate(c.exploration);
   planner::validate(c.curiosity);
 }
@@ -61,12 +64,14 @@ std::string architecture_for(Condition condition) {
   return "";
 }
 
-Trial::Trial(TrialConfig config, robot::Robot& robot, std::vector<RoomInfo> rooms, std::optional<ModelCheckpoint> model)
+Trial::Trial(TrialConfig config, robot::Robot& robot, std::vector<RoomInfo> rooms, std::optional<ModelCheckpoint> model, BaselineClips baseline)
     : config_((validate(config), std::move(config))),
       robot_(robot),
       rooms_(std::move(rooms)),
       controller_(config_.exploration, robot.limits()) {
   const std::string architecture = architecture_for(config_.condition);
+  const bool learning = config_.condition == Condition::lstm_learning;
+  if (!learning) require(baseline.held_out.empty() && baseline.rehearsal.empty(), "baseline", "only lstm-learning takes baseline clips");
   if (architecture.empty()) {
     require(!model, "model", "the frontier condition uses no model");
     return;
@@ -74,7 +79,19 @@ Trial::Trial(TrialConfig config, robot::Robot& robot, std::vector<RoomInfo> room
   require(model.has_value(), "model", std::string("the ") + to_string(config_.condition) + " condition needs a " + architecture + " checkpoint");
   require(model->architecture == architecture, "model",
           std::string("the ") + to_string(config_.condition) + " condition needs a " + architecture + " checkpoint, not a " + model->architecture);
-  memory_ = std::make_unique<VisualMemory>(*model, config_.condition == Condition::lstm_learning, config_.memory);
+  memory_ = std::make_unique<VisualMemory>(*model, learning, config_.memory);
+  if (learning) {
+    const std::size_t held_out = std::size_t(config_.memory.forgetting_clips), rehearsal = std::size_t(config_.memory.rehearsal_clips);
+    require(baseline.held_out.size() >= held_out, "memory.forgetting_clips",
+            std::to_string(held_out) + " held-out clips asked for, the host gave " + std::to_string(baseline.held_out.size()));
+    require(baseline.rehearsal.size() >= rehearsal, "memory.rehearsal_clips",
+            std::to_string(rehearsal) + " rehearsal clips asked for, the host gave " + std::to_string(baseline.rehearsal.size()));
+    baseline.held_out.resize(held_out);
+    baseline.rehearsal.resize(rehearsal);
+    held_out_ = std::move(baseline.held_out);
+    memory_->set_rehearsal_clips(std::move(baseline.rehearsal));
+    if (!held_out_.empty()) memory_->learner_ssim(held_out_);  // refuses clips that do not fit the model now, not mid-trial
+  }
   curiosity_ = std::make_unique<planner::CuriosityField>(config_.curiosity, robot.limits());
   controller_.set_bonus(curiosity_.get());
 }
@@ -132,6 +149,16 @@ TrialReport Trial::run() {
   RoomTracker tracker(rooms_, config_.room_rule);
   std::optional<double> last_ssim;
   std::map<std::string, Samples> room_ssim;
+  auto measure_forgetting = [&](double t, int at_tick, const std::optional<std::string>& after_room) {
+    if (held_out_.empty()) return;
+    ForgettingSample f{t, at_tick, after_room, "", false, memory_->learner_ssim(held_out_)};
+    for (const RoomInfo& r : rooms_)
+      if (after_room && r.id == *after_room) {
+        f.kind = r.kind;
+        f.anomalous = r.anomalous;
+      }
+    report.forgetting.push_back(std::move(f));
+  };
 
   std::string end_reason = "time_limit";
   double coverage = 0.0, path_length = 0.0;
@@ -154,7 +181,10 @@ TrialReport Trial::run() {
         emit(tick, t, ModelSwapEvent{swap->id});
       }
     }
-    if (tick == 0) report.summary.start_pose = obs.odom_pose;
+    if (tick == 0) {
+      report.summary.start_pose = obs.odom_pose;
+      measure_forgetting(t, tick, std::nullopt);
+    }
     if (!report.path.empty()) {
       const robot::Pose2& last = report.path.back();
       path_length += std::hypot(obs.odom_pose.x_m - last.x_m, obs.odom_pose.y_m - last.y_m);
@@ -185,7 +215,10 @@ TrialReport Trial::run() {
         if (r.id == id) room = &r;
       emit(tick, t, RoomEvent{what, id, room ? room->kind : "", room && room->anomalous});
     };
-    if (change.left) room_event(RoomEvent::What::left, *change.left);
+    if (change.left) {
+      room_event(RoomEvent::What::left, *change.left);
+      measure_forgetting(t, tick, change.left);
+    }
     if (change.entered) room_event(RoomEvent::What::entered, *change.entered);
     if (change.explored) room_event(RoomEvent::What::explored, *change.explored);
 

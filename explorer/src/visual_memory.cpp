@@ -12,12 +12,14 @@ VisualMemory::VisualMemory(const ModelCheckpoint& c, bool learning, const Visual
   if (config.copy_every_frames < 1) throw std::invalid_argument("memory.copy_every_frames: must be at least 1");
   if (config.score_every_ticks < 1) throw std::invalid_argument("memory.score_every_ticks: must be at least 1");
   if (config.learn_every_clips < 1) throw std::invalid_argument("memory.learn_every_clips: must be at least 1");
+  if (config.rehearsal_per_step < 1) throw std::invalid_argument("memory.rehearsal_per_step: must be at least 1");
   if (c.architecture == "convlstm") {
     memory::EpisodicMemoryConfig m;
     m.model = memory::convlstm_config_from_json(c.hyperparameters);
     m.ssim = config.ssim;
     m.learning = learning;
     m.copy_every_frames = config.copy_every_frames;
+    m.rehearsal_per_step = config.rehearsal_clips > 0 ? config.rehearsal_per_step : 0;
     lstm_ = std::make_unique<memory::EpisodicMemory>(m);
     lstm_->load_weights(c.weights);
     size_ = m.model.size;
@@ -59,6 +61,16 @@ std::optional<MemoryScore> VisualMemory::observe(const robot::Image& image, int 
   }
   score.frame = clip.back();
   return score;
+}
+
+void VisualMemory::set_rehearsal_clips(std::vector<memory::Clip> clips) {
+  if (!learning_) throw std::logic_error("set_rehearsal_clips: this memory does not learn");
+  lstm_->set_rehearsal_clips(std::move(clips));
+}
+
+double VisualMemory::learner_ssim(const std::vector<memory::Clip>& clips) {
+  if (!learning_) throw std::logic_error("learner_ssim: this memory does not learn");
+  return lstm_->learner_ssim(clips);
 }
 
 void VisualMemory::check(const ModelCheckpoint& c) const {

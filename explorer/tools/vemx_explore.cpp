@@ -15,6 +15,7 @@
 #include "vemx/model_store/store.hpp"
 #include "vemx/planner/path_search.hpp"
 #include "vemx/sim/sim_robot.hpp"
+#include "vemx/sim_trial/sim_trial.hpp"
 
 namespace fs = std::filesystem;
 using namespace vemx;
@@ -26,12 +27,6 @@ constexpr int kExitUsage = 2;
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
-
-std::vector<explorer::RoomInfo> rooms_of(const sim::World& world) {
-  std::vector<explorer::RoomInfo> rooms;
-  for (const sim::Room& r : world.rooms) rooms.push_back({r.id, std::string(sim::to_string(r.kind)), r.anomalous(), r.polygon});
-  return rooms;
-}
 
 /// Prints a progress line each minute of robot time.
 class ProgressPrinter : public explorer::TrialObserver {
@@ -107,17 +102,9 @@ TrialSetup make_setup(const std::string& world_name, const std::string& conditio
   return setup;
 }
 
-sim::SimConfig sim_config(const TrialSetup& setup) {
-  sim::SimConfig config;
-  config.seed = setup.config.seed;
-  config.camera.enabled = setup.model.has_value();  // the frontier explorer is blind
-  if (setup.model) config.camera.width = config.camera.height = setup.model->hyperparameters.value("size", 64);
-  return config;
-}
-
 explorer::TrialReport run_trial(const TrialSetup& setup, explorer::TrialObserver* observer) {
-  sim::SimRobot robot(setup.world, sim_config(setup));
-  explorer::Trial trial(setup.config, robot, rooms_of(setup.world), setup.model);
+  sim::SimRobot robot(setup.world, sim_trial::sim_config(setup.config, setup.model));
+  explorer::Trial trial(setup.config, robot, sim_trial::rooms_of(setup.world), setup.model, sim_trial::baseline_clips(setup.config, setup.model));
   if (observer) trial.add_observer(observer);
   return trial.run();
 }

@@ -147,13 +147,22 @@ Clip ConvLstmAutoencoder::reconstruct(const Clip& clip) {
   return detail::tensor_to_frames(impl_->network->forward(x));
 }
 
-double ConvLstmAutoencoder::train_step(const Clip& clip) {
-  const torch::Tensor x = impl_->input(clip);
+double ConvLstmAutoencoder::train_step(const Clip& clip) { return train_step(std::vector<Clip>{clip}); }
+
+double ConvLstmAutoencoder::train_step(const std::vector<Clip>& clips) {
+  if (clips.empty()) throw std::invalid_argument("clips: a training step needs at least one clip");
+  std::vector<torch::Tensor> inputs;
+  for (const Clip& clip : clips) inputs.push_back(impl_->input(clip));  // all refused before any gradient
   impl_->optimizer.zero_grad();
-  const torch::Tensor loss = torch::mse_loss(impl_->network->forward(x), x);
-  loss.backward();
+  double total = 0.0;
+  for (const torch::Tensor& x : inputs) {
+    // The network runs a clip as one sequence, so a batch is gradients accumulated over its clips.
+    const torch::Tensor loss = torch::mse_loss(impl_->network->forward(x), x) / double(inputs.size());
+    loss.backward();
+    total += loss.item<double>();
+  }
   impl_->optimizer.step();
-  return loss.item<double>();
+  return total;
 }
 
 void ConvLstmAutoencoder::copy_weights_from(const ConvLstmAutoencoder& other) {

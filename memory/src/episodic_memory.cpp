@@ -21,6 +21,7 @@ EpisodicMemory::EpisodicMemory(EpisodicMemoryConfig config, std::uint64_t seed)
       learner_(std::make_unique<ConvLstmAutoencoder>(config.model, seed)) {
   if (config.copy_every_frames < 1) throw std::invalid_argument("copy_every_frames: must be at least 1");
   if (config.learner_queue < 1) throw std::invalid_argument("learner_queue: must be at least 1");
+  if (config.rehearsal_per_step < 0) throw std::invalid_argument("rehearsal_per_step: must not be negative");
   inference_->copy_weights_from(*learner_);
   if (config.learning && config.learner_thread == LearnerThread::own) {
     spare_ = std::make_unique<ConvLstmAutoencoder>(config.model, seed);
@@ -70,13 +71,7 @@ double EpisodicMemory::learn(const Clip& clip) {
 void EpisodicMemory::learn_async(Clip clip) {
   if (!config_.learning) throw std::logic_error("learn_async: this memory was configured without learning");
   if (config_.learner_thread != LearnerThread::own) throw std::logic_error("learn_async: the learner runs in the caller's thread; use learn");
-  // Refuse a bad clip here, where the caller can see the error, not later in the learner's thread.
-  const int n = config_.model.frames, size = config_.model.size;
-  if (int(clip.size()) != n) throw std::invalid_argument("clip: " + std::to_string(clip.size()) + " frames, the model takes " + std::to_string(n));
-  for (const GreyImage& frame : clip)
-    if (frame.width != size || frame.height != size)
-      throw std::invalid_argument("clip: a " + std::to_string(frame.width) + "x" + std::to_string(frame.height) + " frame, the model takes " +
-                                  std::to_string(size) + "x" + std::to_string(size));
+  check_clip(clip, "clip");  // here, where the caller can see the error, not later in the learner's thread
   {
     std::lock_guard lock(mutex_);
     if (int(queue_.size()) >= config_.learner_queue) {
@@ -103,8 +98,44 @@ int EpisodicMemory::frames_since_copy() const {
   return frames_since_copy_;
 }
 
+void EpisodicMemory::check_clip(const Clip& clip, const char* what) const {
+  const int n = config_.model.frames, size = config_.model.size;
+  if (int(clip.size()) != n) throw std::invalid_argument(std::string(what) + ": " + std::to_string(clip.size()) + " frames, the model takes " + std::to_string(n));
+  for (const GreyImage& frame : clip)
+    if (frame.width != size || frame.height != size)
+      throw std::invalid_argument(std::string(what) + ": a " + std::to_string(frame.width) + "x" + std::to_string(frame.height) +
+                                  " frame, the model takes " + std::to_string(size) + "x" + std::to_string(size));
+}
+
+void EpisodicMemory::set_rehearsal_clips(std::vector<Clip> clips) {
+  for (const Clip& clip : clips) check_clip(clip, "rehearsal clip");
+  wait_for_learner();  // the learner reads them; the robot's thread queues nothing meanwhile
+  std::lock_guard lock(mutex_);
+  rehearsal_ = std::move(clips);
+  next_rehearsal_ = 0;
+}
+
+double EpisodicMemory::learner_ssim(const std::vector<Clip>& clips) {
+  if (clips.empty()) throw std::invalid_argument("clips: none to score");
+  for (const Clip& clip : clips) check_clip(clip, "held-out clip");
+  wait_for_learner();
+  double sum = 0.0;
+  for (const Clip& clip : clips) sum += score_reconstruction(clip, learner_->reconstruct(clip), config_.ssim).ssim;
+  return sum / double(clips.size());
+}
+
 void EpisodicMemory::learn_one(const Clip& clip) {
-  const double loss = learner_->train_step(clip);
+  double loss = 0.0;
+  if (config_.rehearsal_per_step > 0 && !rehearsal_.empty()) {
+    std::vector<Clip> batch{clip};
+    for (int i = 0; i < config_.rehearsal_per_step; ++i) {
+      batch.push_back(rehearsal_[next_rehearsal_]);
+      next_rehearsal_ = (next_rehearsal_ + 1) % rehearsal_.size();
+    }
+    loss = learner_->train_step(batch);
+  } else {
+    loss = learner_->train_step(clip);
+  }
   const bool own_thread = config_.learner_thread == LearnerThread::own;
   {
     std::lock_guard lock(mutex_);

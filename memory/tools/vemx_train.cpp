@@ -12,12 +12,10 @@
 #include <iostream>
 
 #include "checkpoint.hpp"
-#include "vemx/memory/clip_buffer.hpp"
 #include "vemx/memory/episodic_memory.hpp"
 #include "vemx/model_store/sha256.hpp"
 #include "vemx/model_store/store.hpp"
-#include "vemx/sim/sim_robot.hpp"
-#include "vemx/sim/wander.hpp"
+#include "vemx/sim/drive.hpp"
 
 namespace fs = std::filesystem;
 using namespace vemx;
@@ -29,40 +27,10 @@ struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// A seeded exploratory drive, producing at each 10 Hz tick the clip of the last ten camera frames.
-class DriveClips {
- public:
-  DriveClips(const sim::World& world, std::uint64_t seed, int size) : robot_(world, config(seed, size)), wander_(seed) {}
-  /// Advances one tick; the clip ending at it once ten frames are in.
-  std::optional<memory::Clip> tick() {
-    const robot::Observation obs = robot_.observe();
-    buffer_.push(memory::to_grey(obs.image));
-    robot_.command(wander_.next(obs, robot_.limits()));
-    robot_.advance(0.1);
-    return buffer_.full() ? std::optional<memory::Clip>(buffer_.clip()) : std::nullopt;
-  }
-
- private:
-  static sim::SimConfig config(std::uint64_t seed, int size) {
-    sim::SimConfig c;
-    c.seed = seed;
-    c.camera.width = c.camera.height = size;
-    return c;
-  }
-  sim::SimRobot robot_;
-  sim::Wander wander_;
-  memory::ClipBuffer buffer_{10};
-};
-
-/// `count` clips of a drive, one every `every` ticks.
-std::vector<memory::Clip> collect_clips(const sim::World& world, std::uint64_t seed, int count, int every, int size) {
-  DriveClips drive(world, seed, size);
-  std::vector<memory::Clip> clips;
-  for (int tick = 0; int(clips.size()) < count; ++tick) {
-    auto clip = drive.tick();
-    if (clip && tick % every == 0) clips.push_back(std::move(*clip));
-  }
-  return clips;
+memory::Clip grey(const sim::ImageClip& images) {
+  memory::Clip clip;
+  for (const robot::Image& image : images) clip.push_back(memory::to_grey(image));
+  return clip;
 }
 
 void write_atomically(const fs::path& path, const std::string& bytes) {
@@ -113,7 +81,8 @@ int main(int argc, char** argv) {
     std::string command;
     for (int i = 0; i < argc; ++i) command += (i ? " " : "") + std::string(i == 0 ? fs::path(argv[0]).filename().string() : argv[i]);
 
-    const std::vector<memory::Clip> evaluation = collect_clips(world, seed + 1000, held_out, 25, size);
+    std::vector<memory::Clip> evaluation;
+    for (const sim::ImageClip& clip : sim::drive_clips(world, seed + 1000, held_out, 25, size)) evaluation.push_back(grey(clip));
     memory::ConvLstmConfig lstm_config;
     lstm_config.size = size;
     lstm_config.layer_norm = !no_layer_norm;
@@ -155,16 +124,16 @@ int main(int argc, char** argv) {
       return sum / n;
     };
 
-    DriveClips drive(world, seed, size);
+    sim::DriveClips drive(world, seed, size);
     const auto start = std::chrono::steady_clock::now();
     int step = 0;
     double loss = 0.0, score = held_out_ssim();
     std::printf("vemx-train: %s on %s, held-out SSIM %.4f before training, until %.3f or %d steps\n", model.c_str(), world.name.c_str(),
                 score, until_ssim, max_steps);
     while (step < max_steps && score < until_ssim) {
-      const std::optional<memory::Clip> next = drive.tick();
+      const std::optional<sim::ImageClip> next = drive.tick();
       if (!next) continue;
-      const memory::Clip& clip = *next;
+      const memory::Clip clip = grey(*next);
       loss = lstm ? lstm->train_step(clip) : vae->train_step(clip.back());
       ++step;
       if (step % eval_every == 0 || step == max_steps) {

@@ -14,16 +14,11 @@
 #include "vemx/proto/frame.hpp"
 #include "vemx/server/errors.hpp"
 #include "vemx/sim/sim_robot.hpp"
+#include "vemx/sim_trial/sim_trial.hpp"
 
 namespace vemx::server {
 
 namespace {
-
-std::vector<explorer::RoomInfo> rooms_of(const sim::World& world) {
-  std::vector<explorer::RoomInfo> rooms;
-  for (const sim::Room& r : world.rooms) rooms.push_back({r.id, std::string(sim::to_string(r.kind)), r.anomalous(), r.polygon});
-  return rooms;
-}
 
 /// The stored state of a trial that ended for `reason`.
 std::string state_for(const std::string& end_reason) {
@@ -367,12 +362,9 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
       std::lock_guard lock(mutex_);
       model = live->model;
     }
-    sim::SimConfig sim_config;
-    sim_config.seed = live->config.seed;
-    sim_config.camera.enabled = model.has_value();  // the frontier explorer is blind
-    if (model) sim_config.camera.width = sim_config.camera.height = model->hyperparameters.value("size", 64);
-    sim::SimRobot robot(live->world, sim_config);
-    explorer::Trial trial(live->config, robot, rooms_of(live->world), std::move(model));
+    sim::SimRobot robot(live->world, sim_trial::sim_config(live->config, model));
+    explorer::BaselineClips baseline = sim_trial::baseline_clips(live->config, model);
+    explorer::Trial trial(live->config, robot, sim_trial::rooms_of(live->world), std::move(model), std::move(baseline));
     Forwarder forwarder(record.id, hub_, live->sim_time_s, live->tick, live->rooms_explored, live->anomaly_rooms_explored);
     forwarder.set_trial(&trial);
     trial.add_observer(&forwarder);

@@ -29,7 +29,7 @@ explorer::TrialReport sample_report() {
 TEST(Report, JsonRoundTrips) {
   const explorer::TrialReport original = sample_report();
   const nlohmann::json j = explorer::to_json(original);
-  EXPECT_EQ(j["schema_version"], 2);
+  EXPECT_EQ(j["schema_version"], 3);
   EXPECT_EQ(j["summary"]["model_id"], "ab12");
   EXPECT_EQ(j["rooms"][0]["ssim_samples"], 274);
   EXPECT_TRUE(j["rooms"][1]["ssim_mean"].is_null());

@@ -7,6 +7,7 @@
 #include "vemx/memory/checkpoint.hpp"
 #include "vemx/memory/models.hpp"
 #include "vemx/sim/sim_robot.hpp"
+#include "vemx/sim_trial/sim_trial.hpp"
 
 #include <functional>
 
@@ -14,11 +15,7 @@ using namespace vemx;
 
 namespace {
 
-std::vector<explorer::RoomInfo> rooms_of(const sim::World& world) {
-  std::vector<explorer::RoomInfo> rooms;
-  for (const sim::Room& r : world.rooms) rooms.push_back({r.id, std::string(sim::to_string(r.kind)), r.anomalous(), r.polygon});
-  return rooms;
-}
+using sim_trial::rooms_of;
 
 struct Recorder : explorer::TrialObserver {
   int poses = 0, goals = 0, coverage = 0, ends = 0;
@@ -200,7 +197,16 @@ TEST(MemoryTrial, ScoresEveryClipAttributesItAndRecordsAHotSwap) {
   config.condition = explorer::Condition::lstm_learning;
   config.duration_s = 6.0;
   config.memory.copy_every_frames = 20;
-  explorer::Trial trial(config, robot, rooms_of(world), convlstm_checkpoint(1, "first"));
+  config.memory.forgetting_clips = 2;
+  const explorer::ModelCheckpoint first = convlstm_checkpoint(1, "first");
+  const explorer::BaselineClips baseline = sim_trial::baseline_clips(config, first);
+  ASSERT_EQ(baseline.held_out.size(), 2u);
+  EXPECT_TRUE(baseline.rehearsal.empty()) << "no rehearsal by default";
+  explorer::TrialConfig too_many = config;
+  too_many.memory.forgetting_clips = 3;
+  EXPECT_EQ(refusal([&] { explorer::Trial(too_many, robot, rooms_of(world), first, baseline); }),
+            "memory.forgetting_clips: 3 held-out clips asked for, the host gave 2");
+  explorer::Trial trial(config, robot, rooms_of(world), first, baseline);
   struct Counter : explorer::TrialObserver {
     int ssim = 0, frames = 0, swaps = 0;
     void on_event(const explorer::TrialEvent& e) override {
@@ -233,6 +239,33 @@ TEST(MemoryTrial, ScoresEveryClipAttributesItAndRecordsAHotSwap) {
   int with_ssim = 0;
   for (const auto& t : report.time_series) with_ssim += t.ssim.has_value();
   EXPECT_EQ(with_ssim, 6) << "the 1 Hz samples from t = 1 s on";
+  // Forgetting is measured once at the start (no room was left in 6 s), with the weights the trial began
+  // with: the swap lands at tick 0 before it, so the second checkpoint's, scored here independently.
+  ASSERT_EQ(report.forgetting.size(), 1u);
+  EXPECT_FALSE(report.forgetting[0].after_room.has_value());
+  memory::ConvLstmConfig c;
+  c.layer_norm = false;
+  memory::ConvLstmAutoencoder second(c, 2);
+  double expected = 0.0;
+  for (const memory::Clip& clip : baseline.held_out) expected += memory::score_reconstruction(clip, second.reconstruct(clip), {}).ssim / 2.0;
+  EXPECT_NEAR(report.forgetting[0].held_out_ssim, expected, 1e-9);
+}
+
+TEST(Trial, OnlyLstmLearningTakesBaselineClips) {
+  const sim::World world = sim::load_world("eight_rooms");
+  sim::SimRobot robot(world, {});
+  explorer::TrialConfig config;
+  config.condition = explorer::Condition::lstm_inference;
+  explorer::BaselineClips baseline;
+  baseline.held_out.resize(1);
+  EXPECT_EQ(refusal([&] { explorer::Trial(config, robot, rooms_of(world), convlstm_checkpoint(1, "m"), baseline); }),
+            "baseline: only lstm-learning takes baseline clips");
+  EXPECT_TRUE(sim_trial::baseline_clips(config, convlstm_checkpoint(1, "m")).held_out.empty());
+  config.condition = explorer::Condition::lstm_learning;
+  config.memory.forgetting_clips = 1;
+  baseline.held_out[0] = memory::Clip(3, memory::GreyImage{64, 64, std::vector<float>(64 * 64, 0.5f)});
+  EXPECT_EQ(refusal([&] { explorer::Trial(config, robot, rooms_of(world), convlstm_checkpoint(1, "m"), baseline); }),
+            "held-out clip: 3 frames, the model takes 10");
 }
 
 TEST(Exploration, AnInitialTurnLooksAroundBeforeTheFirstGoal) {

@@ -258,3 +258,34 @@ TEST(EpisodicMemory, AFullLearnerQueueDropsTheOldestClips) {
   memory.load_weights(trained.save_weights());
   EXPECT_EQ(memory.score(clip).reconstruction[3].pixels, trained.reconstruct(clip)[3].pixels);
 }
+
+TEST(EpisodicMemory, RehearsalMixesTheStoredClipsRoundRobinIntoEachLearningStep) {
+  EpisodicMemoryConfig config;
+  config.learning = true;
+  config.rehearsal_per_step = 1;
+  EpisodicMemory memory(config, 7);
+  const Clip learnt = moving_square(64, 10, 0);
+  const std::vector<Clip> rehearsal = {moving_square(64, 10, 20), moving_square(64, 10, 40)};
+  const std::vector<Clip> held_out = {moving_square(64, 10, 10), moving_square(64, 10, 30)};
+  memory.set_rehearsal_clips(rehearsal);
+  for (int i = 0; i < 3; ++i) memory.learn(learnt);
+
+  // The same three steps by hand: the learnt clip with rehearsal clips 0, 1, 0, one Adam step each.
+  ConvLstmAutoencoder reference(config.model, 7);
+  for (int i = 0; i < 3; ++i) reference.train_step(std::vector<Clip>{learnt, rehearsal[std::size_t(i % 2)]});
+  double expected = 0.0;
+  for (const Clip& clip : held_out) expected += score_reconstruction(clip, reference.reconstruct(clip), {}).ssim / 2.0;
+  EXPECT_EQ(memory.learner_ssim(held_out), expected);
+
+  // Without rehearsal the learner ends elsewhere.
+  EpisodicMemoryConfig plain = config;
+  plain.rehearsal_per_step = 0;
+  EpisodicMemory forgetful(plain, 7);
+  forgetful.set_rehearsal_clips(rehearsal);
+  for (int i = 0; i < 3; ++i) forgetful.learn(learnt);
+  EXPECT_NE(forgetful.learner_ssim(held_out), expected);
+
+  EXPECT_THROW(memory.set_rehearsal_clips({moving_square(32, 10, 0)}), std::invalid_argument);
+  EXPECT_THROW(memory.learner_ssim({}), std::invalid_argument);
+  EXPECT_THROW(reference.train_step(std::vector<Clip>{}), std::invalid_argument);
+}

@@ -14,7 +14,7 @@
 
 namespace vemx::explorer {
 
-constexpr int kReportSchemaVersion = 2;  // 2: model_id, model_swaps and per-room SSIM
+constexpr int kReportSchemaVersion = 3;  // 2: model_id, model_swaps and per-room SSIM; 3: forgetting
 
 struct TrialSummary {
   std::string condition;
@@ -53,6 +53,17 @@ struct ModelSwapRecord {
   std::string model_id;
 };
 
+/// lstm-learning: the learner's SSIM on held-out baseline clips, at the start and each time the robot left a
+/// room (the paper's Figure 9: forgetting after an anomalous room, relearning after a plain one).
+struct ForgettingSample {
+  double t_s = 0.0;
+  int tick = 0;
+  std::optional<std::string> after_room;  ///< the room just left; none for the start
+  std::string kind;                       ///< that room's kind
+  bool anomalous = false;
+  double held_out_ssim = 0.0;
+};
+
 struct TimeSample {
   double t_s = 0.0;
   double x = 0.0, y = 0.0, yaw = 0.0;
@@ -67,6 +78,7 @@ struct TrialReport {
   std::vector<RoomRecord> rooms;
   std::vector<TimeSample> time_series;
   std::vector<ModelSwapRecord> model_swaps;
+  std::vector<ForgettingSample> forgetting;  ///< lstm-learning with held-out clips; empty otherwise
 
   // Not in the JSON: what map.png is drawn from.
   planner::OccupancyGrid final_map;

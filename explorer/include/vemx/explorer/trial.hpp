@@ -51,9 +51,12 @@ void validate(const TrialConfig& config);
 class Trial {
  public:
   /// The robot and the observers must outlive the trial. The curiosity conditions need the model (of
-  /// architecture_for(condition)); frontier takes none. Throws std::invalid_argument otherwise, or when
-  /// the checkpoint does not load.
-  Trial(TrialConfig config, robot::Robot& robot, std::vector<RoomInfo> rooms, std::optional<ModelCheckpoint> model = std::nullopt);
+  /// architecture_for(condition)); frontier takes none. lstm-learning takes baseline clips: at least
+  /// memory.forgetting_clips held-out ones and memory.rehearsal_clips rehearsal ones (the first that many
+  /// are used); the other conditions take none. Throws std::invalid_argument otherwise, or when the
+  /// checkpoint does not load.
+  Trial(TrialConfig config, robot::Robot& robot, std::vector<RoomInfo> rooms, std::optional<ModelCheckpoint> model = std::nullopt,
+        BaselineClips baseline = {});
   ~Trial();
 
   void add_observer(TrialObserver* observer) { observers_.push_back(observer); }
@@ -78,6 +81,7 @@ class Trial {
   std::vector<TrialObserver*> observers_;
   std::atomic<StopReason> stop_requested_{StopReason::none};
   std::unique_ptr<VisualMemory> memory_;
+  std::vector<memory::Clip> held_out_;  ///< lstm-learning: measures forgetting
   std::unique_ptr<planner::CuriosityField> curiosity_;
   std::mutex swap_mutex_;
   std::optional<ModelCheckpoint> pending_swap_;

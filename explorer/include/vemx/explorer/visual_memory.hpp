@@ -35,6 +35,20 @@ struct VisualMemoryConfig {
   /// lstm-learning: a training step after every this many scored clips (1: after each inference pass, as
   /// the paper's code; the paper's hardware managed inference at 10.5 Hz and learning at 1.6 Hz, about 6).
   int learn_every_clips = 1;
+  /// lstm-learning: held-out baseline clips (empty-world views) the learner scores at the start and each time
+  /// the robot leaves a room, to measure forgetting (the paper's Figure 9). 0: not measured.
+  int forgetting_clips = 20;
+  /// lstm-learning: stored baseline clips rehearsed against forgetting (0: no rehearsal, the paper)...
+  int rehearsal_clips = 0;
+  /// ...and how many of them each learning step mixes in with the clip it learns.
+  int rehearsal_per_step = 1;
+};
+
+/// Views of the world the memory was trained on, for lstm-learning: a held-out set that measures
+/// forgetting and a rehearsal set that counters it. The trial's host makes them (a simulator drive).
+struct BaselineClips {
+  std::vector<memory::Clip> held_out;
+  std::vector<memory::Clip> rehearsal;
 };
 
 struct MemoryScore {
@@ -60,6 +74,11 @@ class VisualMemory {
   void check(const ModelCheckpoint& checkpoint) const;
   /// Replaces the weights (both twins); refused, changing nothing, as check() refuses.
   void load(const ModelCheckpoint& checkpoint);
+  /// lstm-learning: the clips rehearsal mixes into the learning steps. Throws std::invalid_argument when a
+  /// clip does not fit the model, std::logic_error for a memory that does not learn.
+  void set_rehearsal_clips(std::vector<memory::Clip> clips);
+  /// lstm-learning: the learner's mean SSIM on `clips`. Throws std::logic_error for a memory that does not learn.
+  double learner_ssim(const std::vector<memory::Clip>& clips);
 
  private:
   std::string architecture_;

@@ -33,6 +33,9 @@ struct EpisodicMemoryConfig {
   /// LearnerThread::own: clips waiting for the learner; when full the oldest is dropped (and counted), so a
   /// slow learner trains on the freshest view instead of falling ever further behind.
   int learner_queue = 4;
+  /// Rehearsal against forgetting: each learning step also takes this many of the stored baseline clips
+  /// (set_rehearsal_clips, round robin) in the same Adam step. 0: no rehearsal (the paper).
+  int rehearsal_per_step = 0;
 };
 
 struct ClipScore {
@@ -75,6 +78,12 @@ class EpisodicMemory {
   /// Blocks until the learner thread has learnt every queued clip (a no-op without one).
   void wait_for_learner();
   LearnerStats learner_stats() const;
+  /// The clips rehearsal mixes into the learning steps (baseline views: what the memory should keep
+  /// knowing). Refused, changing nothing, when a clip does not fit the model. Belongs to the robot's thread.
+  void set_rehearsal_clips(std::vector<Clip> clips);
+  /// The mean SSIM the learner twin (what learning has made of the memory so far) gives `clips`: forgetting
+  /// is measured on held-out baseline clips. With a learner thread, waits for it to finish its queue first.
+  double learner_ssim(const std::vector<Clip>& clips);
   /// Frames learnt since the last copy to the inference twin.
   int frames_since_copy() const;
   const EpisodicMemoryConfig& config() const { return config_; }
@@ -82,6 +91,7 @@ class EpisodicMemory {
  private:
   void learn_one(const Clip& clip);  ///< one step, publishing a copy when due; learner's thread only
   void learner_loop();
+  void check_clip(const Clip& clip, const char* what) const;
 
   EpisodicMemoryConfig config_;
   std::unique_ptr<ConvLstmAutoencoder> inference_;  ///< used by score() only
@@ -96,6 +106,8 @@ class EpisodicMemory {
   bool stopping_ = false;
   int frames_since_copy_ = 0;
   LearnerStats stats_;
+  std::vector<Clip> rehearsal_;
+  std::size_t next_rehearsal_ = 0;
   std::thread learner_thread_;
 };
 

@@ -53,6 +53,9 @@ class ConvLstmAutoencoder {
   Clip reconstruct(const Clip& clip);
   /// One Adam step on the clip; returns the MSE before the step.
   double train_step(const Clip& clip);
+  /// One Adam step on the mean MSE of several clips (their gradients summed before the step, as a batch
+  /// would); returns that mean before the step. Throws std::invalid_argument when `clips` is empty.
+  double train_step(const std::vector<Clip>& clips);
   /// Copies every weight from `other` (same configuration), leaving its optimizer state alone.
   void copy_weights_from(const ConvLstmAutoencoder& other);
   std::size_t parameter_count() const;

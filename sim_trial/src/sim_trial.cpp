@@ -1,0 +1,44 @@
+#include "vemx/sim_trial/sim_trial.hpp"
+
+#include "vemx/sim/drive.hpp"
+
+namespace vemx::sim_trial {
+
+namespace {
+int frame_size(const std::optional<explorer::ModelCheckpoint>& model) { return model ? model->hyperparameters.value("size", 64) : 64; }
+
+std::vector<memory::Clip> grey_clips(const sim::World& world, std::uint64_t seed, int count, int size) {
+  std::vector<memory::Clip> clips;
+  for (const sim::ImageClip& images : sim::drive_clips(world, seed, count, kBaselineClipEveryTicks, size)) {
+    memory::Clip clip;
+    for (const robot::Image& image : images) clip.push_back(memory::to_grey(image));
+    clips.push_back(std::move(clip));
+  }
+  return clips;
+}
+}  // namespace
+
+std::vector<explorer::RoomInfo> rooms_of(const sim::World& world) {
+  std::vector<explorer::RoomInfo> rooms;
+  for (const sim::Room& r : world.rooms) rooms.push_back({r.id, std::string(sim::to_string(r.kind)), r.anomalous(), r.polygon});
+  return rooms;
+}
+
+sim::SimConfig sim_config(const explorer::TrialConfig& config, const std::optional<explorer::ModelCheckpoint>& model) {
+  sim::SimConfig sim;
+  sim.seed = config.seed;
+  sim.camera.enabled = model.has_value();  // the frontier explorer is blind
+  if (model) sim.camera.width = sim.camera.height = frame_size(model);
+  return sim;
+}
+
+explorer::BaselineClips baseline_clips(const explorer::TrialConfig& config, const std::optional<explorer::ModelCheckpoint>& model) {
+  if (config.condition != explorer::Condition::lstm_learning) return {};
+  const int size = frame_size(model);
+  if (config.memory.forgetting_clips == 0 && config.memory.rehearsal_clips == 0) return {};
+  const sim::World world = sim::load_world(kBaselineWorld);
+  return {grey_clips(world, kHeldOutDriveSeed, config.memory.forgetting_clips, size),
+          grey_clips(world, kRehearsalDriveSeed, config.memory.rehearsal_clips, size)};
+}
+
+}  // namespace vemx::sim_trial
