@@ -200,9 +200,17 @@ std::vector<TrialResult> run_experiment(client::Client& client, const Experiment
 }
 
 json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& results) {
+  struct Mean {
+    double sum = 0.0;
+    int n = 0;
+    void add(double v) { sum += v, ++n; }
+    json value() const { return n ? json(sum / n) : json(nullptr); }
+  };
   struct Counts {
     int trials = 0, anomaly = 0, plain = 0, first_anomalous = 0, first_rooms = 0;
-    double wall_s = 0.0, sim_s = 0.0;
+    double wall_s = 0.0, sim_s = 0.0, coverage_m2 = 0.0;
+    std::map<std::string, double> time_in_kind_s;  // summed over the trials
+    Mean held_out_start, held_out_after_anomalous, held_out_after_plain;
   };
   std::map<std::string, Counts> counts;
   for (const auto& r : results) {
@@ -213,6 +221,14 @@ json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& resul
     c.plain += s.at("rooms_explored").get<int>() - s.at("anomaly_rooms_explored").get<int>();
     c.wall_s += s.at("wall_time_s").get<double>();
     c.sim_s += s.at("sim_time_s").get<double>();
+    c.coverage_m2 += s.at("coverage_m2").get<double>();
+    for (const json& room : r.report.at("rooms")) c.time_in_kind_s[room.at("kind").get<std::string>()] += room.at("time_inside_s").get<double>();
+    for (const json& f : r.report.at("forgetting")) {
+      const double v = f.at("held_out_ssim").get<double>();
+      if (f.at("after_room").is_null()) c.held_out_start.add(v);
+      else if (f.at("anomalous").get<bool>()) c.held_out_after_anomalous.add(v);
+      else c.held_out_after_plain.add(v);
+    }
     // The first room explored (rooms are listed in the order they were entered; the first explored one counts).
     for (const json& room : r.report.at("rooms"))
       if (room.at("explored").get<bool>()) {
@@ -227,6 +243,21 @@ json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& resul
     if (it == counts.end()) return nullptr;
     return fisher_exact_two_sided(c.anomaly, c.plain, it->second.anomaly, it->second.plain);
   };
+  // Mean seconds per trial spent inside rooms of each kind (the noisy-TV check: time at the screen).
+  auto time_per_trial = [](const Counts& c) {
+    json kinds = json::object();
+    for (const auto& [kind, seconds] : c.time_in_kind_s) kinds[kind] = seconds / c.trials;
+    return kinds;
+  };
+  // The learner's held-out SSIM (lstm-learning): at the start, after leaving anomalous and plain rooms.
+  auto forgetting = [](const Counts& c) -> json {
+    if (c.held_out_start.n == 0) return nullptr;
+    return {{"held_out_ssim_start", c.held_out_start.value()},
+            {"held_out_ssim_after_anomalous_room", c.held_out_after_anomalous.value()},
+            {"held_out_ssim_after_plain_room", c.held_out_after_plain.value()},
+            {"rooms_left_anomalous", c.held_out_after_anomalous.n},
+            {"rooms_left_plain", c.held_out_after_plain.n}};
+  };
   for (const auto& condition : plan.conditions) {
     const Counts& c = counts[condition];
     const int rooms = c.anomaly + c.plain;
@@ -240,7 +271,10 @@ json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& resul
                                  {"p_vs_frontier", condition == "frontier" ? json(nullptr) : p_against(c, "frontier")},
                                  {"p_vs_lstm_inference", condition == "lstm-inference" ? json(nullptr) : p_against(c, "lstm-inference")},
                                  {"wall_time_s", c.wall_s},
-                                 {"sim_time_s", c.sim_s}});
+                                 {"sim_time_s", c.sim_s},
+                                 {"coverage_m2_mean", c.trials ? json(c.coverage_m2 / c.trials) : json(nullptr)},
+                                 {"time_in_rooms_by_kind_s", time_per_trial(c)},
+                                 {"forgetting", forgetting(c)}});
   }
   return out;
 }

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "vemx/experiment/experiment.hpp"
@@ -124,6 +125,38 @@ std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vecto
        << p_text(c.at("p_vs_lstm_inference")) << " | " << fixed(c.at("wall_time_s").get<double>(), 0) << " s |\n";
   }
   md << "\np: Fisher's exact test (two-sided) of anomaly vs plain rooms explored, against the named condition.\n";
+  std::set<std::string> kinds;
+  for (const auto& c : summary.at("conditions"))
+    for (const auto& [kind, seconds] : c.at("time_in_rooms_by_kind_s").items()) kinds.insert(kind);
+  md << "\n| condition | mean coverage |";
+  for (const auto& kind : kinds) md << " time in " << kind << " rooms |";
+  md << "\n| --- | --- |";
+  for (std::size_t i = 0; i < kinds.size(); ++i) md << " --- |";
+  md << "\n";
+  for (const auto& c : summary.at("conditions")) {
+    md << "| " << c.at("condition").get<std::string>() << " | "
+       << (c.at("coverage_m2_mean").is_null() ? "-" : fixed(c.at("coverage_m2_mean").get<double>(), 1) + " m²") << " |";
+    for (const auto& kind : kinds) {
+      const json& t = c.at("time_in_rooms_by_kind_s");
+      md << " " << (t.contains(kind) ? fixed(t.at(kind).get<double>(), 0) + " s" : std::string("0 s")) << " |";
+    }
+    md << "\n";
+  }
+  md << "\nTimes are means per trial of the robot time spent inside rooms of each kind.\n";
+  bool any_forgetting = false;
+  for (const auto& c : summary.at("conditions")) any_forgetting |= !c.at("forgetting").is_null();
+  if (any_forgetting) {
+    auto ssim_text = [](const json& v) { return v.is_null() ? std::string("-") : fixed(v.get<double>(), 3); };
+    md << "\n| condition | held-out SSIM at the start | after an anomalous room | after a plain room |\n| --- | --- | --- | --- |\n";
+    for (const auto& c : summary.at("conditions")) {
+      const json& f = c.at("forgetting");
+      if (f.is_null()) continue;
+      md << "| " << c.at("condition").get<std::string>() << " | " << ssim_text(f.at("held_out_ssim_start")) << " | "
+         << ssim_text(f.at("held_out_ssim_after_anomalous_room")) << " (" << f.at("rooms_left_anomalous") << " rooms left) | "
+         << ssim_text(f.at("held_out_ssim_after_plain_room")) << " (" << f.at("rooms_left_plain") << " rooms left) |\n";
+    }
+    md << "\nForgetting: the learner's mean SSIM on held-out empty-world clips, at the start and each time the robot left a room.\n";
+  }
   if (!plan.options.empty()) {
     md << "\nTrial settings:";
     for (const auto& [k, v] : plan.options) md << " `" << k << "=" << v << "`";

@@ -25,6 +25,13 @@ for name, x in c.items():
     assert x["anomaly_rooms"] == sum(r["summary"]["anomaly_rooms_explored"] for r in reports), (name, x)
     assert x["anomaly_rooms"] + x["plain_rooms"] == sum(r["summary"]["rooms_explored"] for r in reports), (name, x)
     assert all(r["summary"]["seed"] in (1, 2) and r["summary"]["condition"] == name for r in reports)
+    assert abs(x["coverage_m2_mean"] - sum(r["summary"]["coverage_m2"] for r in reports) / 2) < 1e-9, (name, x)
+    kinds = {}
+    for r in reports:
+        for room in r["rooms"]:
+            kinds[room["kind"]] = kinds.get(room["kind"], 0.0) + room["time_inside_s"] / 2
+    assert x["time_in_rooms_by_kind_s"].keys() == kinds.keys() and all(abs(x["time_in_rooms_by_kind_s"][k] - v) < 1e-9 for k, v in kinds.items()), (name, x)
+    assert x["forgetting"] is None and all(r["forgetting"] == [] for r in reports), "only lstm-learning measures forgetting"
 # Same seeds, same start poses in every condition.
 starts = {name: [json.load(open(os.path.join(sys.argv[1], "trials", f"{name}-seed{k}", "report.json")))["summary"]["start_pose"] for k in (1, 2)] for name in c}
 assert starts["frontier"] == starts["lstm-inference"], starts
