@@ -13,7 +13,7 @@ import pathlib
 import os
 HALL = float(os.environ.get("VEMX_HALL", 5.0))  # half-width of the hall; two rooms per side span it
 ROOM_W, ROOM_D = HALL, float(os.environ.get("VEMX_ROOM_D", 7.0))
-DOOR = 1.0
+DOOR = float(os.environ.get("VEMX_DOOR", 1.0))  # doorway width
 OUT = pathlib.Path(os.environ.get("VEMX_WORLDS_OUT", pathlib.Path(__file__).resolve().parent.parent / "sim_backend" / "worlds"))
 
 # Rooms counter-clockwise around the ring; adjacent rooms alternate anomalous / plain.

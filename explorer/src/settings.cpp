@@ -84,6 +84,7 @@ const std::vector<Setting>& table() {
       VEMX_SETTING(curiosity.place_statistic),
       VEMX_SETTING(curiosity.max_bonus),
       VEMX_SETTING(camera_forward_m),
+      VEMX_SETTING(attribute_each_frame),
   };
   return settings;
 }

@@ -3,12 +3,15 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <map>
 #include <stdexcept>
 
 namespace vemx::explorer {
 
 namespace {
+
+constexpr std::size_t kMaxClipFrames = 1000;  // the longest clip a model may take (ConvLstmConfig::frames)
 
 struct ConditionName {
   Condition condition;
@@ -129,6 +132,17 @@ struct Samples {
 };
 }  // namespace
 
+void attribute(planner::CuriosityField& field, double clip_ssim, const std::vector<double>& frame_ssim, const std::deque<robot::Pose2>& camera_poses,
+               const planner::OccupancyGrid& walls, double t_s, bool each_frame) {
+  if (camera_poses.empty()) throw std::invalid_argument("camera_poses: none to attribute to");
+  const std::size_t frames = frame_ssim.size();
+  if (each_frame && frames <= camera_poses.size()) {
+    for (std::size_t i = 0; i < frames; ++i) field.record(frame_ssim[i], camera_poses[camera_poses.size() - frames + i], walls, t_s);
+  } else {
+    field.record(clip_ssim, camera_poses.back(), walls, t_s);
+  }
+}
+
 void Trial::emit(int tick, double t_s, decltype(TrialEvent::body) body) {
   const TrialEvent event{tick, t_s, std::move(body)};
   for (TrialObserver* o : observers_) o->on_event(event);
@@ -149,6 +163,7 @@ TrialReport Trial::run() {
   RoomTracker tracker(rooms_, config_.room_rule);
   std::optional<double> last_ssim;
   std::map<std::string, Samples> room_ssim;
+  std::deque<robot::Pose2> camera_poses;  // the camera's pose at each of the latest frames, oldest first
   auto measure_forgetting = [&](double t, int at_tick, const std::optional<std::string>& after_room) {
     if (held_out_.empty()) return;
     ForgettingSample f{t, at_tick, after_room, "", false, memory_->learner_ssim(held_out_)};
@@ -197,11 +212,12 @@ TrialReport Trial::run() {
     }
 
     if (memory_ && !obs.image.pixels.empty()) {
+      camera_poses.push_back({obs.odom_pose.x_m + config_.camera_forward_m * std::cos(obs.odom_pose.yaw_rad),
+                              obs.odom_pose.y_m + config_.camera_forward_m * std::sin(obs.odom_pose.yaw_rad), obs.odom_pose.yaw_rad});
+      if (camera_poses.size() > kMaxClipFrames) camera_poses.pop_front();
       if (std::optional<MemoryScore> score = memory_->observe(obs.image, tick)) {
         last_ssim = score->ssim;
-        const robot::Pose2 camera{obs.odom_pose.x_m + config_.camera_forward_m * std::cos(obs.odom_pose.yaw_rad),
-                                  obs.odom_pose.y_m + config_.camera_forward_m * std::sin(obs.odom_pose.yaw_rad), obs.odom_pose.yaw_rad};
-        curiosity_->record(score->ssim, camera, controller_.map().grid(), t);  // the walls the latest scans saw
+        attribute(*curiosity_, score->ssim, score->frame_ssim, camera_poses, controller_.map().grid(), t, config_.attribute_each_frame);
         if (const RoomInfo* room = tracker.current()) room_ssim[room->id].values.push_back(score->ssim);
         emit(tick, t, SsimEvent{score->ssim, score->frame_ssim});
         emit(tick, t, FramesEvent{score->frame.width, score->frame.height, to_bytes(score->frame), to_bytes(score->reconstruction)});

@@ -6,7 +6,7 @@ using namespace vemx::explorer;
 
 TEST(TrialSettings, EveryTunableHasADottedNameAndItsDefault) {
   const auto& all = trial_settings();
-  EXPECT_EQ(all.size(), 64u);
+  EXPECT_EQ(all.size(), 65u);
   auto find = [&](const std::string& name) {
     for (const auto& s : all)
       if (s.name == name) return s;

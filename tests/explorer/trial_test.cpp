@@ -298,3 +298,37 @@ TEST(Exploration, AnInitialTurnLooksAroundBeforeTheFirstGoal) {
   EXPECT_GT(watch.turned, 2 * M_PI - 0.2) << "a full turn first";
   EXPECT_LT(watch.moved_before_goal, 0.02) << "on the spot";
 }
+
+TEST(Attribution, EachFramesSsimGoesWhereTheCameraWasWhenItWasTaken) {
+  const planner::OccupancyGrid grid(0.05, {-5.0, -5.0}, 200, 200, planner::OccupancyGrid::free);
+  auto frontier_at = [&](double x, double y) {
+    planner::Frontier f;
+    for (int i = -3; i <= 3; ++i) f.cells.push_back(grid.cell_at({x + i * 0.05, y}));
+    f.centroid = {x, y};
+    return f;
+  };
+  planner::CuriosityConfig config;
+  config.view_range_m = 4.0;
+  config.front_half_angle_rad = M_PI;  // both frontiers count, whichever way the robot faces
+  // The clip's oldest frame looked east at something novel; the robot then turned north to a familiar view.
+  std::deque<robot::Pose2> poses = {{0.0, 0.0, M_PI / 2}, {0.0, 0.0, 0.0}};
+  for (int i = 0; i < 9; ++i) poses.push_back({0.0, 0.0, M_PI / 2});
+  const std::vector<double> frames = {0.5, 0.95, 0.95, 0.95, 0.95, 0.95, 0.95, 0.95, 0.95, 0.95};
+  const double clip = 0.905;
+  const auto east = frontier_at(3.0, 0.0), north = frontier_at(0.0, 3.0);
+  const robot::Pose2 robot{0.0, 0.0, 0.0};
+
+  planner::CuriosityField per_frame(config, robot::MotionLimits{});
+  explorer::attribute(per_frame, clip, frames, poses, grid, 1.0, true);
+  EXPECT_DOUBLE_EQ(*per_frame.frontier_ssim(east, grid), 0.5);
+  EXPECT_DOUBLE_EQ(*per_frame.frontier_ssim(north, grid), 0.95);
+  EXPECT_NEAR(per_frame.bonus(east, grid, robot), 100.0 * (0.85 - 0.5), 1e-9);
+  EXPECT_EQ(per_frame.bonus(north, grid, robot), 0.0);
+
+  planner::CuriosityField per_clip(config, robot::MotionLimits{});
+  explorer::attribute(per_clip, clip, frames, poses, grid, 1.0, false);
+  EXPECT_FALSE(per_clip.frontier_ssim(east, grid).has_value()) << "the novel view is lost";
+  EXPECT_DOUBLE_EQ(*per_clip.frontier_ssim(north, grid), clip);
+
+  EXPECT_THROW(explorer::attribute(per_clip, clip, frames, {}, grid, 1.0, true), std::invalid_argument);
+}

@@ -4,6 +4,7 @@
 // of exploration, a stop request or getting stuck.
 
 #include <atomic>
+#include <deque>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -37,6 +38,10 @@ struct TrialConfig {
   planner::CuriosityConfig curiosity;
   /// Where the camera sits ahead of the robot's centre, for attributing what it saw (TurtleBot3: 0.1 m).
   double camera_forward_m = 0.1;
+  /// Each frame's SSIM is attributed to where the camera was when that frame was taken (a clip spans a
+  /// second: its mean, put at the newest frame's pose, would paint a room's anomaly onto the view the robot
+  /// turned to after it). false: the clip's mean at the newest frame's pose.
+  bool attribute_each_frame = true;
 };
 
 /// The architecture a condition's model must have: "convlstm", "vae", or empty for frontier.
@@ -44,6 +49,12 @@ std::string architecture_for(Condition condition);
 /// The tag of an architecture's default checkpoint (its role): "baseline-convlstm", "baseline-vae"; also
 /// the name of the shipped checkpoint file.
 inline std::string role_tag(const std::string& architecture) { return "baseline-" + architecture; }
+
+/// Attributes a scored clip to what the camera saw: with `each_frame`, frame i's SSIM (oldest first) to the
+/// camera's pose when frame i was taken (the last frame_ssim.size() of `camera_poses`, oldest first);
+/// otherwise, or when fewer poses are known, the clip's SSIM to the newest pose.
+void attribute(planner::CuriosityField& field, double clip_ssim, const std::vector<double>& frame_ssim, const std::deque<robot::Pose2>& camera_poses,
+               const planner::OccupancyGrid& walls, double t_s, bool each_frame);
 
 /// Validates a configuration; throws std::invalid_argument naming the field.
 void validate(const TrialConfig& config);
