@@ -2,10 +2,14 @@
 """Writes the shipped worlds (sim_backend/worlds/*.yaml) from one description of the paper's map.
 
 The map: a central hall of 10 x 10 m (a 4 x 4 grid of 2.5 m cells, where the robot starts) with two rooms
-of 5 x 7 m on each side, eight in all, each entered through a 1 m doorway from the hall. At the paper's
+of 5 x 7 m on each side, eight in all, each entered through a 2 m doorway from the hall. At the paper's
 0.11 m/s the frontier explorer explores two to four rooms in 12 minutes (measured over seeds 1-10 with
-vemx-explore). The worlds differ only in what the rooms hold. Re-run after editing:
-python3 scripts/make_worlds.py (VEMX_HALL and VEMX_ROOM_D override the sizes, VEMX_WORLDS_OUT the folder).
+vemx-explore). The doorways are 2 m so that the camera sees into a room from the hall, as the paper's robot
+did ("the SSIM value decreases as the robot looks into the room"): through 1 m doorways the 64 x 64 camera saw
+too little of a room from the hall for its SSIM to tell anomalous rooms from plain ones before the robot
+chose one (measured on seeds 101-110). The worlds differ only in what the rooms hold. Re-run after editing:
+python3 scripts/make_worlds.py (VEMX_HALL, VEMX_ROOM_D and VEMX_DOOR override the sizes, VEMX_WORLDS_OUT the
+folder).
 """
 import math
 import pathlib
@@ -13,7 +17,7 @@ import pathlib
 import os
 HALL = float(os.environ.get("VEMX_HALL", 5.0))  # half-width of the hall; two rooms per side span it
 ROOM_W, ROOM_D = HALL, float(os.environ.get("VEMX_ROOM_D", 7.0))
-DOOR = float(os.environ.get("VEMX_DOOR", 1.0))  # doorway width
+DOOR = float(os.environ.get("VEMX_DOOR", 2.0))  # doorway width
 OUT = pathlib.Path(os.environ.get("VEMX_WORLDS_OUT", pathlib.Path(__file__).resolve().parent.parent / "sim_backend" / "worlds"))
 
 # Rooms counter-clockwise around the ring; adjacent rooms alternate anomalous / plain.
@@ -55,7 +59,7 @@ def pt(p):
 
 
 # Room contents in the room's own frame: u along the hall wall (0..4 m), w into the room (0..5 m);
-# the doorway spans u in [1.5, 2.5] at w = 0, and nothing stands in front of it.
+# the doorway (2 m of the 5 m wall) spans u in [1.2, 2.8] at w = 0, and nothing stands in front of it.
 def contents(kind):
     objects, actors = [], []
     if kind == "vegetation":

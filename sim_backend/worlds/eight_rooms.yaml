@@ -20,30 +20,30 @@ surfaces:
   - {name: screen_frame, shade: 0.08}
   - {name: noise_tv, color: [1.0, 1.0, 1.0], texture: noise, texture_scale_m: 1.0}
 walls:
-  - {from: [-5, 5], to: [-3, 5]}
-  - {from: [-2, 5], to: [2, 5]}
-  - {from: [3, 5], to: [5, 5]}
+  - {from: [-5, 5], to: [-3.5, 5]}
+  - {from: [-1.5, 5], to: [1.5, 5]}
+  - {from: [3.5, 5], to: [5, 5]}
   - {from: [0, 5], to: [0, 12]}
   - {from: [-5, 12], to: [5, 12]}
   - {from: [-5, 5], to: [-5, 12]}
   - {from: [5, 5], to: [5, 12]}
-  - {from: [-5, -5], to: [-5, -3]}
-  - {from: [-5, -2], to: [-5, 2]}
-  - {from: [-5, 3], to: [-5, 5]}
+  - {from: [-5, -5], to: [-5, -3.5]}
+  - {from: [-5, -1.5], to: [-5, 1.5]}
+  - {from: [-5, 3.5], to: [-5, 5]}
   - {from: [-5, 0], to: [-12, 0]}
   - {from: [-12, -5], to: [-12, 5]}
   - {from: [-5, -5], to: [-12, -5]}
   - {from: [-5, 5], to: [-12, 5]}
-  - {from: [5, -5], to: [3, -5]}
-  - {from: [2, -5], to: [-2, -5]}
-  - {from: [-3, -5], to: [-5, -5]}
+  - {from: [5, -5], to: [3.5, -5]}
+  - {from: [1.5, -5], to: [-1.5, -5]}
+  - {from: [-3.5, -5], to: [-5, -5]}
   - {from: [0, -5], to: [0, -12]}
   - {from: [5, -12], to: [-5, -12]}
   - {from: [5, -5], to: [5, -12]}
   - {from: [-5, -5], to: [-5, -12]}
-  - {from: [5, 5], to: [5, 3]}
-  - {from: [5, 2], to: [5, -2]}
-  - {from: [5, -3], to: [5, -5]}
+  - {from: [5, 5], to: [5, 3.5]}
+  - {from: [5, 1.5], to: [5, -1.5]}
+  - {from: [5, -3.5], to: [5, -5]}
   - {from: [5, 0], to: [12, 0]}
   - {from: [12, 5], to: [12, -5]}
   - {from: [5, 5], to: [12, 5]}
@@ -52,35 +52,35 @@ rooms:
   - id: north_east
     kind: vegetation
     polygon: [[0, 5], [5, 5], [5, 12], [0, 12], [0, 5]]
-    doorway: [[2, 5], [3, 5]]
+    doorway: [[1.5, 5], [3.5, 5]]
   - id: north_west
     kind: none
     polygon: [[-5, 5], [0, 5], [0, 12], [-5, 12], [-5, 5]]
-    doorway: [[-3, 5], [-2, 5]]
+    doorway: [[-3.5, 5], [-1.5, 5]]
   - id: west_north
     kind: dynamic_people
     polygon: [[-5, 0], [-5, 5], [-12, 5], [-12, 0], [-5, 0]]
-    doorway: [[-5, 2], [-5, 3]]
+    doorway: [[-5, 1.5], [-5, 3.5]]
   - id: west_south
     kind: none
     polygon: [[-5, -5], [-5, 0], [-12, 0], [-12, -5], [-5, -5]]
-    doorway: [[-5, -3], [-5, -2]]
+    doorway: [[-5, -3.5], [-5, -1.5]]
   - id: south_west
     kind: static_objects
     polygon: [[0, -5], [-5, -5], [-5, -12], [0, -12], [0, -5]]
-    doorway: [[-2, -5], [-3, -5]]
+    doorway: [[-1.5, -5], [-3.5, -5]]
   - id: south_east
     kind: none
     polygon: [[5, -5], [0, -5], [0, -12], [5, -12], [5, -5]]
-    doorway: [[3, -5], [2, -5]]
+    doorway: [[3.5, -5], [1.5, -5]]
   - id: east_south
     kind: dynamic_objects
     polygon: [[5, 0], [5, -5], [12, -5], [12, 0], [5, 0]]
-    doorway: [[5, -2], [5, -3]]
+    doorway: [[5, -1.5], [5, -3.5]]
   - id: east_north
     kind: none
     polygon: [[5, 5], [5, 0], [12, 0], [12, 5], [5, 5]]
-    doorway: [[5, 3], [5, 2]]
+    doorway: [[5, 3.5], [5, 1.5]]
 objects:
   - {kind: tree, center: [1, 8.08], yaw_rad: 0, height_m: 1.5, crown_m: 0.9}
   - {kind: tree, center: [4, 7.8], yaw_rad: 0, height_m: 1.3, crown_m: 0.9}

@@ -20,30 +20,30 @@ surfaces:
   - {name: screen_frame, shade: 0.08}
   - {name: noise_tv, color: [1.0, 1.0, 1.0], texture: noise, texture_scale_m: 1.0}
 walls:
-  - {from: [-5, 5], to: [-3, 5]}
-  - {from: [-2, 5], to: [2, 5]}
-  - {from: [3, 5], to: [5, 5]}
+  - {from: [-5, 5], to: [-3.5, 5]}
+  - {from: [-1.5, 5], to: [1.5, 5]}
+  - {from: [3.5, 5], to: [5, 5]}
   - {from: [0, 5], to: [0, 12]}
   - {from: [-5, 12], to: [5, 12]}
   - {from: [-5, 5], to: [-5, 12]}
   - {from: [5, 5], to: [5, 12]}
-  - {from: [-5, -5], to: [-5, -3]}
-  - {from: [-5, -2], to: [-5, 2]}
-  - {from: [-5, 3], to: [-5, 5]}
+  - {from: [-5, -5], to: [-5, -3.5]}
+  - {from: [-5, -1.5], to: [-5, 1.5]}
+  - {from: [-5, 3.5], to: [-5, 5]}
   - {from: [-5, 0], to: [-12, 0]}
   - {from: [-12, -5], to: [-12, 5]}
   - {from: [-5, -5], to: [-12, -5]}
   - {from: [-5, 5], to: [-12, 5]}
-  - {from: [5, -5], to: [3, -5]}
-  - {from: [2, -5], to: [-2, -5]}
-  - {from: [-3, -5], to: [-5, -5]}
+  - {from: [5, -5], to: [3.5, -5]}
+  - {from: [1.5, -5], to: [-1.5, -5]}
+  - {from: [-3.5, -5], to: [-5, -5]}
   - {from: [0, -5], to: [0, -12]}
   - {from: [5, -12], to: [-5, -12]}
   - {from: [5, -5], to: [5, -12]}
   - {from: [-5, -5], to: [-5, -12]}
-  - {from: [5, 5], to: [5, 3]}
-  - {from: [5, 2], to: [5, -2]}
-  - {from: [5, -3], to: [5, -5]}
+  - {from: [5, 5], to: [5, 3.5]}
+  - {from: [5, 1.5], to: [5, -1.5]}
+  - {from: [5, -3.5], to: [5, -5]}
   - {from: [5, 0], to: [12, 0]}
   - {from: [12, 5], to: [12, -5]}
   - {from: [5, 5], to: [12, 5]}
@@ -52,35 +52,35 @@ rooms:
   - id: north_east
     kind: noisy_tv
     polygon: [[0, 5], [5, 5], [5, 12], [0, 12], [0, 5]]
-    doorway: [[2, 5], [3, 5]]
+    doorway: [[1.5, 5], [3.5, 5]]
   - id: north_west
     kind: none
     polygon: [[-5, 5], [0, 5], [0, 12], [-5, 12], [-5, 5]]
-    doorway: [[-3, 5], [-2, 5]]
+    doorway: [[-3.5, 5], [-1.5, 5]]
   - id: west_north
     kind: multi_dynamic
     polygon: [[-5, 0], [-5, 5], [-12, 5], [-12, 0], [-5, 0]]
-    doorway: [[-5, 2], [-5, 3]]
+    doorway: [[-5, 1.5], [-5, 3.5]]
   - id: west_south
     kind: none
     polygon: [[-5, -5], [-5, 0], [-12, 0], [-12, -5], [-5, -5]]
-    doorway: [[-5, -3], [-5, -2]]
+    doorway: [[-5, -3.5], [-5, -1.5]]
   - id: south_west
     kind: static_objects
     polygon: [[0, -5], [-5, -5], [-5, -12], [0, -12], [0, -5]]
-    doorway: [[-2, -5], [-3, -5]]
+    doorway: [[-1.5, -5], [-3.5, -5]]
   - id: south_east
     kind: none
     polygon: [[5, -5], [0, -5], [0, -12], [5, -12], [5, -5]]
-    doorway: [[3, -5], [2, -5]]
+    doorway: [[3.5, -5], [1.5, -5]]
   - id: east_south
     kind: vegetation
     polygon: [[5, 0], [5, -5], [12, -5], [12, 0], [5, 0]]
-    doorway: [[5, -2], [5, -3]]
+    doorway: [[5, -1.5], [5, -3.5]]
   - id: east_north
     kind: none
     polygon: [[5, 5], [5, 0], [12, 0], [12, 5], [5, 5]]
-    doorway: [[5, 3], [5, 2]]
+    doorway: [[5, 3.5], [5, 1.5]]
 objects:
   - {kind: screen, center: [2.5, 11.88], yaw_rad: -1.5708, width_m: 1.4, height_m: 0.9, elevation_m: 0.2, surface: noise_tv}
   - {kind: box, center: [-0.875, -6.68], yaw_rad: 3.3416, size_m: [0.5, 0.5, 0.6], surface: crate}
