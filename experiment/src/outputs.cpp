@@ -289,9 +289,10 @@ std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vecto
       cv::arrowedLine(m, px(a.at("x").get<double>(), a.at("y").get<double>()), px(b.at("x").get<double>(), b.at("y").get<double>()),
                       ssim_colour(a.at("ssim").get<double>(), lo, hi), 2, cv::LINE_AA, 0, 0.4);
     }
-    text(m, "path coloured by SSIM: red " + fixed(lo, 2) + " .. blue " + fixed(hi, 2) + " (" + mapped->condition + " seed " +
-                std::to_string(mapped->seed) + ")",
-         {10, 20}, 0.5, cv::Scalar(0, 0, 160));
+    // Two lines: a map of the building is narrower than one line of this text.
+    text(m, "path coloured by SSIM", {10, 20}, 0.5, cv::Scalar(0, 0, 160));
+    text(m, "red " + fixed(lo, 2) + " .. blue " + fixed(hi, 2) + " (" + mapped->condition + " seed " + std::to_string(mapped->seed) + ")", {10, 40}, 0.5,
+         cv::Scalar(0, 0, 160));
     write_png(plan.out / "ssim_map.png", m);
     written.push_back(plan.out / "ssim_map.png");
   }
