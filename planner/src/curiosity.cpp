@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <unordered_set>
 
 namespace vemx::planner {
 
@@ -102,7 +103,7 @@ std::optional<double> CuriosityField::frontier_ssim(const Frontier& frontier, co
   const int reach = int(std::ceil(config_.match_radius_m / config_.cell_m));
   const double r2 = config_.match_radius_m * config_.match_radius_m;
   // Up to 32 of the frontier's cells, evenly spread, stand for it; each place counts once.
-  std::unordered_map<std::int64_t, bool> counted;
+  std::unordered_set<std::int64_t> counted;
   const std::size_t stride = std::max<std::size_t>(1, frontier.cells.size() / 32);
   for (std::size_t i = 0; i < frontier.cells.size(); i += stride) {
     const Point2 p = grid.center(frontier.cells[i]);
@@ -112,7 +113,7 @@ std::optional<double> CuriosityField::frontier_ssim(const Frontier& frontier, co
         const double ex = (x + 0.5) * config_.cell_m - p.x, ey = (y + 0.5) * config_.cell_m - p.y;
         if (ex * ex + ey * ey > r2 && !(x == cx && y == cy)) continue;
         const auto it = places_.find(key(x, y));
-        if (it == places_.end() || !live(it->second) || !counted.try_emplace(it->first, true).second) continue;
+        if (it == places_.end() || !live(it->second) || !counted.insert(it->first).second) continue;
         const Place& place = it->second;
         sum += place.sum;
         views += place.views;
