@@ -64,6 +64,13 @@ GreyImage to_grey(const robot::Image& image) {
   return grey;
 }
 
+std::vector<GreyImage> to_grey(const std::vector<robot::Image>& frames) {
+  std::vector<GreyImage> grey;
+  grey.reserve(frames.size());
+  for (const robot::Image& frame : frames) grey.push_back(to_grey(frame));
+  return grey;
+}
+
 double ssim(const GreyImage& a, const GreyImage& b, const SsimConfig& c) {
   if (a.width != b.width || a.height != b.height)
     throw std::invalid_argument("ssim: image sizes differ (" + std::to_string(a.width) + "x" + std::to_string(a.height) + " and " +

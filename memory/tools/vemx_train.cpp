@@ -27,12 +27,6 @@ struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-memory::Clip grey(const sim::ImageClip& images) {
-  memory::Clip clip;
-  for (const robot::Image& image : images) clip.push_back(memory::to_grey(image));
-  return clip;
-}
-
 void write_atomically(const fs::path& path, const std::string& bytes) {
   const fs::path temporary = path.string() + ".tmp";
   {
@@ -82,7 +76,7 @@ int main(int argc, char** argv) {
     for (int i = 0; i < argc; ++i) command += (i ? " " : "") + std::string(i == 0 ? fs::path(argv[0]).filename().string() : argv[i]);
 
     std::vector<memory::Clip> evaluation;
-    for (const sim::ImageClip& clip : sim::drive_clips(world, seed + 1000, held_out, 25, size)) evaluation.push_back(grey(clip));
+    for (const sim::ImageClip& clip : sim::drive_clips(world, seed + 1000, held_out, 25, size)) evaluation.push_back(memory::to_grey(clip));
     memory::ConvLstmConfig lstm_config;
     lstm_config.size = size;
     lstm_config.layer_norm = !no_layer_norm;
@@ -133,7 +127,7 @@ int main(int argc, char** argv) {
     while (step < max_steps && score < until_ssim) {
       const std::optional<sim::ImageClip> next = drive.tick();
       if (!next) continue;
-      const memory::Clip clip = grey(*next);
+      const memory::Clip clip = memory::to_grey(*next);
       loss = lstm ? lstm->train_step(clip) : vae->train_step(clip.back());
       ++step;
       if (step % eval_every == 0 || step == max_steps) {

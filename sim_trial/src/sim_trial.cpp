@@ -9,11 +9,7 @@ int frame_size(const std::optional<explorer::ModelCheckpoint>& model) { return m
 
 std::vector<memory::Clip> grey_clips(const sim::World& world, std::uint64_t seed, int count, int size) {
   std::vector<memory::Clip> clips;
-  for (const sim::ImageClip& images : sim::drive_clips(world, seed, count, kBaselineClipEveryTicks, size)) {
-    memory::Clip clip;
-    for (const robot::Image& image : images) clip.push_back(memory::to_grey(image));
-    clips.push_back(std::move(clip));
-  }
+  for (const sim::ImageClip& images : sim::drive_clips(world, seed, count, kBaselineClipEveryTicks, size)) clips.push_back(memory::to_grey(images));
   return clips;
 }
 }  // namespace

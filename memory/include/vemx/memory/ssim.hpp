@@ -27,6 +27,8 @@ struct GreyImage {
 
 /// 8-bit grey pixels scaled to [0, 1]. Refuses images that are not single-channel.
 GreyImage to_grey(const robot::Image& image);
+/// Each frame of a clip to grey, in order.
+std::vector<GreyImage> to_grey(const std::vector<robot::Image>& frames);
 
 struct SsimConfig {
   SsimMode mode = SsimMode::gaussian;
