@@ -23,8 +23,10 @@ add_executable(vemx_planner_tests
 target_link_libraries(vemx_planner_tests PRIVATE vemx_planner vemx_sim GTest::gtest_main)
 gtest_discover_tests(vemx_planner_tests DISCOVERY_TIMEOUT 60)
 
-add_executable(vemx_explorer_tests explorer/rooms_test.cpp explorer/report_test.cpp explorer/trial_test.cpp explorer/settings_test.cpp)
-target_link_libraries(vemx_explorer_tests PRIVATE vemx_explorer vemx_sim vemx_sim_trial vemx_memory GTest::gtest_main)
+add_executable(vemx_explorer_tests explorer/rooms_test.cpp explorer/report_test.cpp explorer/trial_test.cpp explorer/settings_test.cpp
+  explorer/curiosity_claim_test.cpp)
+target_link_libraries(vemx_explorer_tests PRIVATE vemx_explorer vemx_sim vemx_sim_trial vemx_memory vemx_store GTest::gtest_main)
+target_compile_definitions(vemx_explorer_tests PRIVATE VEMX_SHIPPED_MODELS_DIR="${PROJECT_SOURCE_DIR}/model_store/defaults")
 gtest_discover_tests(vemx_explorer_tests DISCOVERY_TIMEOUT 60)
 
 add_test(NAME vemx_explore_cli
@@ -63,5 +65,6 @@ set_tests_properties(vemx_server_cli PROPERTIES TIMEOUT 300)
 add_executable(vemx_experiment_tests experiment/fisher_test.cpp)
 target_link_libraries(vemx_experiment_tests PRIVATE vemx_experiment GTest::gtest_main)
 gtest_discover_tests(vemx_experiment_tests)
-add_test(NAME vemx_experiment_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment/experiment_cli_test.sh $<TARGET_FILE:vemx>)
+add_test(NAME vemx_experiment_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment/experiment_cli_test.sh $<TARGET_FILE:vemx>
+  $<TARGET_FILE:vemx-server> ${PROJECT_SOURCE_DIR}/model_store/defaults/baseline-convlstm.pt)
 set_tests_properties(vemx_experiment_cli PROPERTIES TIMEOUT 300)

@@ -229,7 +229,7 @@ TEST(MemoryTrial, ScoresEveryClipAttributesItAndRecordsAHotSwap) {
   EXPECT_EQ(refused.rfind("model: ", 0), 0u) << refused;
   trial.swap_model(convlstm_checkpoint(2, "second"));
   const explorer::TrialReport report = trial.run();
-  EXPECT_EQ(counter.ssim, 61 - 9) << "ticks 9 to 60: each once the first ten frames are in";
+  EXPECT_EQ(counter.ssim, 26) << "ticks 10, 12, ..., 60: every memory.score_every_ticks = 2 (the default) once the first ten frames are in";
   EXPECT_EQ(counter.frames, counter.ssim);
   EXPECT_EQ(counter.swaps, 1);
   ASSERT_EQ(report.model_swaps.size(), 1u);
@@ -308,6 +308,8 @@ TEST(Attribution, EachFramesSsimGoesWhereTheCameraWasWhenItWasTaken) {
     return f;
   };
   planner::CuriosityConfig config;
+  config.ssim_threshold = 0.85;  // explicit, so the expectations below do not follow the tuned defaults
+  config.paper_gain = 100.0;
   config.view_range_m = 4.0;
   config.front_half_angle_rad = M_PI;  // both frontiers count, whichever way the robot faces
   // The clip's oldest frame looked east at something novel; the robot then turned north to a familiar view.

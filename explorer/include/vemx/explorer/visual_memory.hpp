@@ -30,11 +30,13 @@ struct ModelCheckpoint {
 struct VisualMemoryConfig {
   memory::SsimConfig ssim;     ///< gaussian mode (DESIGN.md)
   int copy_every_frames = 90;  ///< lstm-learning: the paper's code copied the learner's weights every 90 frames
-  /// Clips scored every this many ticks (1: every tick, 10 Hz of robot time; the paper's inference ran at 10.5 Hz).
-  int score_every_ticks = 1;
+  /// Clips scored every this many ticks (1: every tick, 10 Hz of robot time; the paper's inference ran at
+  /// 10.5 Hz). 2 (5 Hz) halves the model's cost and chose rooms as well on the tuning seeds 101-110.
+  int score_every_ticks = 2;
   /// lstm-learning: a training step after every this many scored clips (1: after each inference pass, as
-  /// the paper's code; the paper's hardware managed inference at 10.5 Hz and learning at 1.6 Hz, about 6).
-  int learn_every_clips = 1;
+  /// the paper's code; the paper's hardware managed inference at 10.5 Hz and learning at 1.6 Hz, about 6:
+  /// the default, so the learner changes as fast per scored clip as the paper's did).
+  int learn_every_clips = 6;
   /// lstm-learning: held-out baseline clips (empty-world views) the learner scores at the start and each time
   /// the robot leaves a room, to measure forgetting (the paper's Figure 9). 0: not measured.
   int forgetting_clips = 20;

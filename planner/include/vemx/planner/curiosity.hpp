@@ -37,8 +37,13 @@ PlaceStatistic place_statistic_from_string(const std::string& name);
 
 struct CuriosityConfig {
   CuriosityMode mode = CuriosityMode::paper;
-  double ssim_threshold = 0.85;    ///< below it a view is novel (the paper's code: 0.84-0.86)
-  double paper_gain = 100.0;       ///< paper mode: cost units per unit of SSIM below the threshold (explore_lite's cost scale: 0.15 per metre of travel, -1 per metre of frontier)
+  /// Below it a view is novel (the paper's code: 0.84-0.86). 0.92 was chosen on the tuning seeds 101-110 for
+  /// the shipped ConvLSTM, whose plain rooms score 0.95 +- 0.03 in the eight-room world.
+  double ssim_threshold = 0.92;
+  /// paper mode: cost units per unit of SSIM below the threshold (explore_lite's cost scale: 0.15 per metre
+  /// of travel, -1 per metre of frontier). 300 (tuned on seeds 101-110): a view 0.1 below the threshold
+  /// takes 30 off a cost, enough to beat the frontier size differences of 10-20 between doorways.
+  double paper_gain = 300.0;
   double reference_gain = 10.0;    ///< reference mode: the paper's code's 10 / SSIM
   double view_range_m = 5.0;       ///< samples are attributed along the view up to this far
   double hfov_rad = 1.0856;        ///< the camera's horizontal field of view (TurtleBot3)
