@@ -92,13 +92,15 @@ std::vector<TrialResult> run_experiment(client::Client& client, const Experiment
   };
   std::vector<TrialResult> results;
   std::deque<Job> todo;
-  // Trials whose report an earlier run left are taken as they are (that is how an experiment resumes).
+  // Trials whose report an earlier run left are taken as they are (that is how an experiment resumes);
+  // a report without its settings (from a vemx before report schema 4) is run again, since what it ran
+  // with cannot be told.
   for (const auto& condition : plan.conditions)
     for (std::uint64_t seed : plan.seeds) {
       const fs::path report = trial_dir(plan, condition, seed) / "report.json";
       if (std::ifstream in{report}) {
         TrialResult r{condition, seed, "", json::parse(in, nullptr, false), std::nullopt};
-        if (!r.report.is_discarded() && r.report.contains("summary")) {
+        if (!r.report.is_discarded() && r.report.contains("summary") && r.report.contains("settings")) {
           results.push_back(std::move(r));
           continue;
         }
@@ -211,12 +213,17 @@ json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& resul
     double wall_s = 0.0, sim_s = 0.0, coverage_m2 = 0.0;
     std::map<std::string, double> time_in_kind_s;  // summed over the trials
     Mean held_out_start, held_out_after_anomalous, held_out_after_plain;
+    std::vector<std::string> model_ids;  // the checkpoints the trials started with, in order of first use
   };
   std::map<std::string, Counts> counts;
+  std::map<std::string, std::set<std::string>> setting_values;  // every value each setting took in any trial
   for (const auto& r : results) {
     Counts& c = counts[r.condition];
     ++c.trials;
     const json& s = r.report.at("summary");
+    const std::string model_id = s.at("model_id").get<std::string>();
+    if (!model_id.empty() && std::find(c.model_ids.begin(), c.model_ids.end(), model_id) == c.model_ids.end()) c.model_ids.push_back(model_id);
+    for (const auto& [name, value] : r.report.at("settings").items()) setting_values[name].insert(value.get<std::string>());
     c.anomaly += s.at("anomaly_rooms_explored").get<int>();
     c.plain += s.at("rooms_explored").get<int>() - s.at("anomaly_rooms_explored").get<int>();
     c.wall_s += s.at("wall_time_s").get<double>();
@@ -237,7 +244,15 @@ json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& resul
         break;
       }
   }
-  json out = {{"world", plan.world}, {"minutes", plan.minutes}, {"seeds", plan.seeds}, {"options", plan.options}, {"conditions", json::array()}};
+  // The effective settings: those every trial ran with, and any that differed between trials (a resumed
+  // experiment whose earlier trials ran on a server with other defaults).
+  json settings = json::object(), differing = json::object();
+  for (const auto& [name, values] : setting_values) {
+    if (values.size() == 1) settings[name] = *values.begin();
+    else differing[name] = values;
+  }
+  json out = {{"world", plan.world},     {"minutes", plan.minutes},          {"seeds", plan.seeds}, {"options", plan.options},
+              {"settings", settings}, {"settings_differing", differing}, {"conditions", json::array()}};
   auto p_against = [&](const Counts& c, const std::string& other) -> json {
     const auto it = counts.find(other);
     if (it == counts.end()) return nullptr;
@@ -274,6 +289,7 @@ json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& resul
                                  {"sim_time_s", c.sim_s},
                                  {"coverage_m2_mean", c.trials ? json(c.coverage_m2 / c.trials) : json(nullptr)},
                                  {"time_in_rooms_by_kind_s", time_per_trial(c)},
+                                 {"model_ids", c.model_ids},
                                  {"forgetting", forgetting(c)}});
   }
   return out;

@@ -157,10 +157,21 @@ std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vecto
     }
     md << "\nForgetting: the learner's mean SSIM on held-out empty-world clips, at the start and each time the robot left a room.\n";
   }
-  if (!plan.options.empty()) {
-    md << "\nTrial settings:";
-    for (const auto& [k, v] : plan.options) md << " `" << k << "=" << v << "`";
-    md << "\n";
+  md << "\n## Checkpoints\n\n| condition | sha256 at the start of its trials |\n| --- | --- |\n";
+  for (const auto& c : summary.at("conditions")) {
+    std::string ids;
+    for (const auto& id : c.at("model_ids")) ids += (ids.empty() ? "`" : ", `") + id.get<std::string>() + "`";
+    md << "| " << c.at("condition").get<std::string>() << " | " << (ids.empty() ? "none" : ids) << " |\n";
+  }
+  md << "\n## Settings\n\nOverridden by this experiment (`--set`):";
+  if (plan.options.empty()) md << " none";
+  for (const auto& [k, v] : plan.options) md << " `" << k << "=" << v << "`";
+  md << ".\n\nEvery effective trial setting (as the reports record them):\n\n| setting | value |\n| --- | --- |\n";
+  for (const auto& [name, value] : summary.at("settings").items()) md << "| `" << name << "` | " << value.get<std::string>() << " |\n";
+  for (const auto& [name, values] : summary.at("settings_differing").items()) {
+    std::string list;
+    for (const auto& v : values) list += (list.empty() ? "" : " / ") + v.get<std::string>();
+    md << "| `" << name << "` | differed between trials: " << list << " |\n";
   }
   write_text(plan.out / "summary.md", md.str());
   written.push_back(plan.out / "summary.md");

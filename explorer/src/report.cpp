@@ -98,6 +98,7 @@ json to_json(const TrialReport& r) {
           {"rooms", rooms},
           {"model_swaps", swaps},
           {"forgetting", forgetting},
+          {"settings", r.settings},
           {"time_series", series}};
 }
 
@@ -140,6 +141,12 @@ TrialReport report_from_json(const json& j) {
     if (!f.contains("after_room")) throw std::runtime_error("report: missing field 'forgetting[].after_room'");
     if (!f.at("after_room").is_null()) sample.after_room = field<std::string>(f, "after_room", fw);
     r.forgetting.push_back(std::move(sample));
+  }
+  const json& settings = field<json>(j, "settings", "");
+  if (!settings.is_object()) throw std::runtime_error("report: field 'settings' has the wrong type");
+  for (const auto& [name, value] : settings.items()) {
+    if (!value.is_string()) throw std::runtime_error("report: field 'settings." + name + "' has the wrong type");
+    r.settings[name] = value.get<std::string>();
   }
   for (const json& t : field<json>(j, "time_series", "")) {
     const std::string tw = "time_series[].";

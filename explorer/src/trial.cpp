@@ -7,6 +7,8 @@
 #include <map>
 #include <stdexcept>
 
+#include "vemx/explorer/settings.hpp"
+
 namespace vemx::explorer {
 
 namespace {
@@ -160,6 +162,7 @@ TrialReport Trial::run() {
   report.summary.seed = config_.seed;
   report.room_layout = rooms_;
   if (memory_) report.summary.model_id = memory_->model_id();
+  for (const SettingInfo& s : trial_settings()) report.settings[s.name] = setting_value(config_, s.name);
   RoomTracker tracker(rooms_, config_.room_rule);
   std::optional<double> last_ssim;
   std::map<std::string, Samples> room_ssim;

@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # vemx experiment end to end on a server of its own: 2 conditions x 2 trials x 2 minutes write the summary,
 # the figures and every report; a second run resumes (nothing to do); bad input is refused; an interrupted
-# experiment keeps what it finished and says how to resume.
+# experiment keeps what it finished and says how to resume. The summary records every effective setting
+# (the server's defaults, as --print-config lists them, and the override) and each checkpoint's sha256.
 set -u
 vemx="$1"
+server="$2"
+shipped_convlstm="$3"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 . "$(dirname "$0")/../support/expect.sh"
@@ -36,6 +39,33 @@ for name, x in c.items():
 starts = {name: [json.load(open(os.path.join(sys.argv[1], "trials", f"{name}-seed{k}", "report.json")))["summary"]["start_pose"] for k in (1, 2)] for name in c}
 assert starts["frontier"] == starts["lstm-inference"], starts
 assert c["frontier"]["p_vs_frontier"] is None and "p_vs_frontier" in c["lstm-inference"]
+PY
+"$server" --print-config >"$work/config.yaml"
+/usr/bin/python3 - "$work/e" "$work/config.yaml" "$shipped_convlstm" <<'PY' && echo "ok   summary: every effective setting and the checkpoint's sha256" || fail "summary settings"
+import hashlib, json, os, sys, yaml
+s = json.load(open(os.path.join(sys.argv[1], "summary.json")))
+trial_defaults = yaml.safe_load(open(sys.argv[2]))["trial"]
+def flatten(d, prefix=""):
+    for k, v in d.items():
+        if isinstance(v, dict): yield from flatten(v, prefix + k + ".")
+        else: yield prefix + k, v
+defaults = dict(flatten(trial_defaults))
+defaults.pop("minutes")  # the trial length, a StartTrial field rather than a setting
+assert s["options"] == {"memory.score_every_ticks": "5"}, s["options"]
+assert s["settings_differing"] == {}, s["settings_differing"]
+assert set(s["settings"]) == set(defaults), set(s["settings"]) ^ set(defaults)
+assert s["settings"]["memory.score_every_ticks"] == "5", "the override"
+for name, value in defaults.items():
+    if name == "memory.score_every_ticks": continue
+    text = ("true" if value else "false") if isinstance(value, bool) else str(value)
+    assert s["settings"][name] == text or float(s["settings"][name]) == float(value), (name, s["settings"][name], value)
+assert s["settings"]["curiosity.ssim_threshold"] == "0.92" and s["settings"]["curiosity.paper_gain"] == "300", "the tuned defaults"
+c = {x["condition"]: x for x in s["conditions"]}
+sha = hashlib.sha256(open(sys.argv[3], "rb").read()).hexdigest()
+assert c["lstm-inference"]["model_ids"] == [sha], (c["lstm-inference"]["model_ids"], sha)
+assert c["frontier"]["model_ids"] == []
+md = open(os.path.join(sys.argv[1], "summary.md")).read()
+assert sha in md and "| `curiosity.ssim_threshold` | 0.92 |" in md and "`memory.score_every_ticks=5`" in md, md
 PY
 head -2 "$work/e/ssim_by_kind.csv" | grep -q "condition,kind,samples,mean,std" && echo "ok   ssim_by_kind.csv" || fail "ssim_by_kind.csv"
 cp "$work/e/summary.json" "$work/first.json"

@@ -16,6 +16,7 @@ explorer::TrialReport sample_report() {
   r.rooms.push_back({"east_north", "none", false, true, 92.6, 97.6, 27.4, 274, 0.97, 0.01});
   r.rooms.push_back({"east_south", "dynamic_objects", true, false, 300.0, std::nullopt, 3.0, 0, std::nullopt, std::nullopt});
   r.model_swaps.push_back({400.5, 4005, "cd34"});
+  r.settings = {{"curiosity.ssim_threshold", "0.92"}, {"memory.score_every_ticks", "2"}};
   r.time_series.push_back({0.0, 0.5, -1.25, 0.75, 0.0, std::nullopt, std::nullopt});
   r.time_series.push_back({1.0, 0.6, -1.2, 0.7, 12.5, std::string("east_north"), 0.93});
   r.final_map = planner::OccupancyGrid(0.05, {-1, -1}, 40, 30, planner::OccupancyGrid::free);
@@ -29,7 +30,8 @@ explorer::TrialReport sample_report() {
 TEST(Report, JsonRoundTrips) {
   const explorer::TrialReport original = sample_report();
   const nlohmann::json j = explorer::to_json(original);
-  EXPECT_EQ(j["schema_version"], 3);
+  EXPECT_EQ(j["schema_version"], 4);
+  EXPECT_EQ(j["settings"]["curiosity.ssim_threshold"], "0.92");
   EXPECT_EQ(j["summary"]["model_id"], "ab12");
   EXPECT_EQ(j["rooms"][0]["ssim_samples"], 274);
   EXPECT_TRUE(j["rooms"][1]["ssim_mean"].is_null());
@@ -46,6 +48,7 @@ TEST(Report, JsonRoundTrips) {
   EXPECT_EQ(*back.time_series[1].room, "east_north");
   EXPECT_EQ(back.model_swaps[0].model_id, "cd34");
   EXPECT_EQ(*back.rooms[0].ssim_mean, 0.97);
+  EXPECT_EQ(back.settings, original.settings);
 }
 
 TEST(Report, ReadingRefusesMissingOrWrongFieldsByName) {
@@ -63,6 +66,14 @@ TEST(Report, ReadingRefusesMissingOrWrongFieldsByName) {
   j = explorer::to_json(sample_report());
   j["schema_version"] = 1;
   EXPECT_THROW(explorer::report_from_json(j), std::runtime_error);
+  j = explorer::to_json(sample_report());
+  j["settings"]["memory.score_every_ticks"] = 2;
+  try {
+    explorer::report_from_json(j);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(), "report: field 'settings.memory.score_every_ticks' has the wrong type");
+  }
 }
 
 TEST(Report, WritesJsonAndPngAtomically) {

@@ -57,9 +57,11 @@ std::vector<TrialResult> run_experiment(client::Client& client, const Experiment
 
 /// Per condition: trials, anomaly_rooms, plain_rooms, anomaly_share, first_room_anomalous, p_vs_frontier,
 /// p_vs_lstm_inference (Fisher's exact test, two-sided; null where not applicable), wall_time_s, sim_time_s,
-/// coverage_m2_mean, time_in_rooms_by_kind_s (mean seconds per trial inside rooms of each kind) and forgetting
-/// (lstm-learning: the learner's mean held-out SSIM at the start and after leaving anomalous and plain rooms;
-/// null without forgetting samples).
+/// coverage_m2_mean, time_in_rooms_by_kind_s (mean seconds per trial inside rooms of each kind), model_ids (the
+/// sha256 of each checkpoint its trials started with) and forgetting (lstm-learning: the learner's mean
+/// held-out SSIM at the start and after leaving anomalous and plain rooms; null without forgetting samples).
+/// At the top: options (the plan's overrides), settings (every effective trial setting the reports agree on)
+/// and settings_differing (name -> the values, for any setting that differed between trials).
 nlohmann::json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& results);
 
 /// summary.md, summary.json, rooms.png, ssim_by_kind.png and .csv, ssim_trace.png, ssim_map.png in OUT.

@@ -3,6 +3,7 @@
 // the final map. Written as report.json (schema in explorer/report.schema.json) and map.png.
 
 #include <filesystem>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -14,7 +15,7 @@
 
 namespace vemx::explorer {
 
-constexpr int kReportSchemaVersion = 3;  // 2: model_id, model_swaps and per-room SSIM; 3: forgetting
+constexpr int kReportSchemaVersion = 4;  // 2: model_id, model_swaps and per-room SSIM; 3: forgetting; 4: settings
 
 struct TrialSummary {
   std::string condition;
@@ -79,6 +80,8 @@ struct TrialReport {
   std::vector<TimeSample> time_series;
   std::vector<ModelSwapRecord> model_swaps;
   std::vector<ForgettingSample> forgetting;  ///< lstm-learning with held-out clips; empty otherwise
+  /// Every trial setting's effective value (trial_settings()'s names), so that a trial can be repeated exactly.
+  std::map<std::string, std::string> settings;
 
   // Not in the JSON: what map.png is drawn from.
   planner::OccupancyGrid final_map;
