@@ -144,7 +144,8 @@ class Watcher {
             ++rooms_;
             anomalous_ += e.room().anomalous();
           }
-          if (!json_) line(std::string(explored ? "explored " : "entered  ") + e.room().room_id() + " (" + e.room().kind() + ")");
+          // The SSIM beside each room line: on entering, the sparkline is what the camera saw on the way in.
+          if (!json_) line(std::string(explored ? "explored " : "entered  ") + e.room().room_id() + " (" + e.room().kind() + ")" + ssim_text());
         }
         break;
       case wire::TrialEvent::kEnd:
@@ -162,7 +163,7 @@ class Watcher {
     }
     if (!json_ && tty_) redraw();
     else if (!json_ && t_s_ >= next_plain_s_) {
-      next_plain_s_ = t_s_ + 60.0;
+      next_plain_s_ = t_s_ + 30.0;
       line(status_text());
     }
   }
@@ -184,7 +185,7 @@ class Watcher {
   std::string sparkline() const {
     static const char* bars[] = {"\u2581", "\u2582", "\u2583", "\u2584", "\u2585", "\u2586", "\u2587", "\u2588"};
     std::string s;
-    for (double v : ssim_) s += bars[std::clamp(int(std::lround((std::clamp(v, 0.8, 1.0) - 0.8) * 35.0)), 0, 7)];  // 0.8 .. 1
+    for (double v : ssim_) s += bars[std::clamp(int(std::lround((std::clamp(v, 0.6, 1.0) - 0.6) * 17.5)), 0, 7)];  // 0.6 .. 1
     return s;
   }
   std::string status_text() const {
@@ -193,13 +194,14 @@ class Watcher {
     char head[160];
     std::snprintf(head, sizeof head, "[%s%s] %6.1f / %.0f s  rooms %d (%d anomalous)", std::string(std::size_t(filled), '#').c_str(),
                   std::string(std::size_t(width - filled), '.').c_str(), t_s_, duration_s_, rooms_, anomalous_);
-    std::string text = head;
-    if (!ssim_.empty()) {
-      char tail[32];
-      std::snprintf(tail, sizeof tail, "  ssim %.3f ", ssim_.back());
-      text += tail + sparkline();
-    }
-    return text;
+    return head + ssim_text();
+  }
+  /// "  ssim 0.912 " and a sparkline of the latest 40 clips; empty before the first (and for frontier).
+  std::string ssim_text() const {
+    if (ssim_.empty()) return "";
+    char text[32];
+    std::snprintf(text, sizeof text, "  ssim %.3f ", ssim_.back());
+    return text + sparkline();
   }
   void line(const std::string& text) {
     if (tty_) std::printf("\r\033[K");
@@ -231,7 +233,7 @@ class Watcher {
   std::mutex mutex_;
   std::condition_variable cv_;
   std::vector<double> ssim_;
-  double t_s_ = 0.0, next_plain_s_ = 60.0;
+  double t_s_ = 0.0, next_plain_s_ = 30.0;  // without a terminal: a status line every 30 s of robot time
   int rooms_ = 0, anomalous_ = 0;
   bool ended_ = false;
   std::string reason_, state_;
@@ -502,9 +504,10 @@ int cmd_experiment(Options o, const ExperimentArgs& a, bool server_named) {
     std::cout << summary.dump() << "\n";
     return kOk;
   }
+  // The results; the checkpoints and the long table of settings stay in the file.
   std::ifstream md(plan.out / "summary.md");
-  std::cout << md.rdbuf();
-  std::printf("\nwrote");
+  for (std::string line; std::getline(md, line) && line != "## Checkpoints";) std::cout << line << "\n";
+  std::printf("(checkpoints and every effective setting: summary.md)\n\nwrote");
   for (const auto& f : files) std::printf(" %s", f.filename().c_str());
   std::printf(" and %zu reports to %s\n", results.size(), plan.out.c_str());
   return kOk;
