@@ -5,4 +5,4 @@ target_include_directories(vemx_client PUBLIC include)
 target_link_libraries(vemx_client PUBLIC vemx_proto PRIVATE Boost::headers nlohmann_json::nlohmann_json)
 
 add_executable(vemx tools/vemx.cpp)
-target_link_libraries(vemx PRIVATE vemx_client vemx_experiment CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(vemx PRIVATE vemx_client vemx_experiment vemx_common vemx_tool nlohmann_json::nlohmann_json)

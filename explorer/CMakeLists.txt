@@ -3,11 +3,11 @@ add_library(vemx_explorer src/rooms.cpp src/trial.cpp src/report.cpp src/setting
 target_include_directories(vemx_explorer PUBLIC include)
 target_include_directories(vemx_explorer SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(vemx_explorer
-  PUBLIC vemx_robot vemx_planner vemx_memory nlohmann_json::nlohmann_json
+  PUBLIC vemx_common vemx_robot vemx_planner vemx_memory nlohmann_json::nlohmann_json
   PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)
 
 # vemx-explore runs one trial in-process on the simulated robot. The library above never sees the
 # simulator: this executable brings the two together through vemx_sim_trial, as the server does.
 add_executable(vemx-explore tools/vemx_explore.cpp)
-target_link_libraries(vemx-explore PRIVATE vemx_explorer vemx_sim_trial vemx_store CLI11::CLI11 spdlog::spdlog)
+target_link_libraries(vemx-explore PRIVATE vemx_explorer vemx_sim_trial vemx_store vemx_tool spdlog::spdlog)
 target_compile_definitions(vemx-explore PRIVATE VEMX_SHIPPED_MODELS_DIR="${PROJECT_SOURCE_DIR}/model_store/defaults")

@@ -15,11 +15,11 @@ target_link_libraries(vemx_memory PUBLIC vemx_robot nlohmann_json::nlohmann_json
 target_include_directories(vemx_memory SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
 
 add_executable(vemx-memory tools/vemx_memory.cpp)
-target_link_libraries(vemx-memory PRIVATE vemx_memory vemx_store vemx_sim CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(vemx-memory PRIVATE vemx_memory vemx_store vemx_sim vemx_tool nlohmann_json::nlohmann_json
   opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
 target_include_directories(vemx-memory SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 # vemx-train drives the simulator for its training data, and vemx-memory rooms scores clips from each room:
 # tools that bring the libraries together.
 add_executable(vemx-train tools/vemx_train.cpp)
-target_link_libraries(vemx-train PRIVATE vemx_memory vemx_sim vemx_store CLI11::CLI11 spdlog::spdlog)
+target_link_libraries(vemx-train PRIVATE vemx_memory vemx_sim vemx_store vemx_tool spdlog::spdlog)

@@ -10,4 +10,4 @@ target_link_libraries(vemx_server
   PRIVATE vemx_sim vemx_sim_trial vemx_memory Boost::headers SQLite::SQLite3 yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json)
 
 add_executable(vemx-server tools/vemx_server.cpp)
-target_link_libraries(vemx-server PRIVATE vemx_server CLI11::CLI11 spdlog::spdlog)
+target_link_libraries(vemx-server PRIVATE vemx_server vemx_tool spdlog::spdlog)

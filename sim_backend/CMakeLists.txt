@@ -21,11 +21,11 @@ add_library(vemx_sim
   ${VEMX_SHIPPED_WORLDS_CPP})
 target_include_directories(vemx_sim PUBLIC include PRIVATE src)
 target_link_libraries(vemx_sim
-  PUBLIC vemx_robot
+  PUBLIC vemx_common vemx_robot
   PRIVATE yaml-cpp spdlog::spdlog PkgConfig::BULLET OpenGL::OpenGL OpenGL::EGL)
 
 # Tools a person uses to look at worlds: render, map, drive, bench.
 add_executable(vemx-sim tools/vemx_sim.cpp tools/drawing.cpp)
-target_link_libraries(vemx-sim PRIVATE vemx_sim CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json
+target_link_libraries(vemx-sim PRIVATE vemx_sim vemx_tool spdlog::spdlog nlohmann_json::nlohmann_json
   opencv_core opencv_imgproc opencv_imgcodecs)
 target_include_directories(vemx-sim SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

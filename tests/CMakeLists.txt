@@ -68,3 +68,7 @@ gtest_discover_tests(vemx_experiment_tests)
 add_test(NAME vemx_experiment_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment/experiment_cli_test.sh $<TARGET_FILE:vemx>
   $<TARGET_FILE:vemx-server> ${PROJECT_SOURCE_DIR}/model_store/defaults/baseline-convlstm.pt)
 set_tests_properties(vemx_experiment_cli PROPERTIES TIMEOUT 300)
+
+add_executable(vemx_common_tests common/common_test.cpp)
+target_link_libraries(vemx_common_tests PRIVATE vemx_common vemx_tool GTest::gtest_main)
+gtest_discover_tests(vemx_common_tests DISCOVERY_TIMEOUT 60)

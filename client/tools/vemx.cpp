@@ -17,6 +17,8 @@
 #include <csignal>
 #include <sys/wait.h>
 
+#include "vemx/common/atomic_file.hpp"
+#include "vemx/common/tool.hpp"
 #include "vemx/client/client.hpp"
 #include "vemx/experiment/experiment.hpp"
 
@@ -26,11 +28,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr int kOk = 0, kRefused = 1, kUsage = 2, kConnection = 3;
-
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+constexpr int kOk = tool::kExitOk, kRefused = tool::kExitFailure, kUsage = tool::kExitUsage, kConnection = 3;
+using tool::UsageError;
 
 struct Options {
   std::string server = "127.0.0.1:7878";
@@ -67,13 +66,11 @@ std::string read_file(const std::string& path, const char* option) {
 void write_file(const fs::path& path, const std::string& data, const char* option) {
   std::error_code ec;
   if (path.has_parent_path()) fs::create_directories(path.parent_path(), ec);
-  const fs::path temporary = path.string() + ".part";
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    out.write(data.data(), std::streamsize(data.size()));
-    if (!out.flush()) throw UsageError(std::string(option) + ": cannot write '" + path.string() + "'");
+  try {
+    write_file_atomically(path, data);
+  } catch (const std::runtime_error&) {
+    throw UsageError(std::string(option) + ": cannot write '" + path.string() + "'");
   }
-  fs::rename(temporary, path);
 }
 
 json trial_json(const wire::TrialInfo& t) {
@@ -600,16 +597,8 @@ int main(int argc, char** argv) {
   experiment_cmd->footer("Without --server it starts a vemx-server of its own (data in OUT/server). An interrupted experiment keeps the\n"
                          "reports it finished in OUT/trials: the same command again resumes it.");
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? kOk : kUsage;
-  }
-  if (model_swap->parsed() && role.empty() && trial_id.empty()) {
-    std::cerr << "vemx: model swap: give --role or --trial\n";
-    return kUsage;
-  }
-  try {
+  return tool::run("vemx", app, argc, argv, [&] {
+    if (model_swap->parsed() && role.empty() && trial_id.empty()) throw UsageError("model swap: give --role or --trial");
     if (status->parsed()) return cmd_status(o);
     if (experiment_cmd->parsed()) {
       ex.trials_given = trials_option->count() > 0;
@@ -650,21 +639,8 @@ int main(int argc, char** argv) {
       else std::printf("swapped in %s for %s\n", swapped.model_id().c_str(), swapped.trial_id().empty() ? swapped.role().c_str() : swapped.trial_id().c_str());
       return kOk;
     }
-  } catch (const UsageError& e) {
-    std::cerr << "vemx: " << e.what() << "\n";
     return kUsage;
-  } catch (const client::RemoteError& e) {
-    std::cerr << "vemx: the server refused: " << e.what() << "\n";
-    return kRefused;
-  } catch (const client::ConnectionError& e) {
-    std::cerr << "vemx: " << e.what() << "\n";
-    return kConnection;
-  } catch (const std::runtime_error& e) {  // e.g. a trial of an experiment that failed
-    std::cerr << "vemx: " << e.what() << "\n";
-    return kRefused;
-  } catch (const std::exception& e) {
-    std::cerr << "vemx: " << e.what() << "\n";
-    return kConnection;
-  }
-  return kUsage;
+  }, {tool::exit_rule<client::RemoteError>(kRefused, "the server refused: "), tool::exit_rule<client::ConnectionError>(kConnection),
+      tool::exit_rule<std::runtime_error>(kRefused)},  // e.g. a trial of an experiment that failed
+  kConnection);
 }

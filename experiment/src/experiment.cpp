@@ -13,6 +13,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "vemx/common/atomic_file.hpp"
 #include "vemx/experiment/fisher.hpp"
 
 namespace vemx::experiment {
@@ -34,13 +35,7 @@ std::uint64_t parse_seed(const std::string& text) {
 
 void write_file(const fs::path& path, const std::string& data) {
   fs::create_directories(path.parent_path());
-  const fs::path temporary = path.string() + ".part";
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    out.write(data.data(), std::streamsize(data.size()));
-    if (!out.flush()) throw std::runtime_error("cannot write " + path.string());
-  }
-  fs::rename(temporary, path);
+  write_file_atomically(path, data);
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "vemx/common/atomic_file.hpp"
 #include "vemx/experiment/experiment.hpp"
 #include "vemx/proto/frame.hpp"
 
@@ -44,11 +45,7 @@ std::string p_text(const json& p) {
   return fixed(v, 3);
 }
 
-void write_text(const fs::path& path, const std::string& data) {
-  std::ofstream out(path, std::ios::trunc);
-  out << data;
-  if (!out.flush()) throw std::runtime_error("cannot write " + path.string());
-}
+void write_text(const fs::path& path, const std::string& data) { write_file_atomically(path, data); }
 
 void write_png(const fs::path& path, const cv::Mat& image) {
   if (!cv::imwrite(path.string(), image)) throw std::runtime_error("cannot write " + path.string());

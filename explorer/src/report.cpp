@@ -4,8 +4,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include <fstream>
 #include <stdexcept>
+
+#include "vemx/common/atomic_file.hpp"
 
 namespace vemx::explorer {
 
@@ -30,17 +31,6 @@ std::optional<double> optional_number(const json& object, const char* key, const
   if (!object.contains(key)) throw std::runtime_error("report: missing field '" + where + key + "'");
   if (object.at(key).is_null()) return std::nullopt;
   return field<double>(object, key, where);
-}
-
-void write_atomically(const std::filesystem::path& path, const void* data, std::size_t size) {
-  const std::filesystem::path temporary = path.string() + ".tmp";
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error("cannot write " + temporary.string());
-    out.write(static_cast<const char*>(data), std::streamsize(size));
-    if (!out.flush()) throw std::runtime_error("cannot write " + temporary.string());
-  }
-  std::filesystem::rename(temporary, path);
 }
 
 }  // namespace
@@ -208,8 +198,8 @@ void write_report(const TrialReport& report, const std::filesystem::path& dir) {
   std::filesystem::create_directories(dir);
   const std::string text = to_json(report).dump(2) + "\n";
   const std::vector<unsigned char> png = render_map_png(report);
-  write_atomically(dir / "map.png", png.data(), png.size());
-  write_atomically(dir / "report.json", text.data(), text.size());
+  write_file_atomically(dir / "map.png", std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+  write_file_atomically(dir / "report.json", text);
 }
 
 }  // namespace vemx::explorer

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "vemx/common/tool.hpp"
 #include "vemx/explorer/settings.hpp"
 #include "vemx/explorer/trial.hpp"
 #include "vemx/model_store/store.hpp"
@@ -22,11 +23,7 @@ using namespace vemx;
 
 namespace {
 
-constexpr int kExitUsage = 2;
-
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+using tool::UsageError;
 
 /// Prints a progress line each minute of robot time.
 class ProgressPrinter : public explorer::TrialObserver {
@@ -242,8 +239,7 @@ int main(int argc, char** argv) {
   auto* bench = app.add_subcommand("bench", "time a 12-minute frontier trial and one replan on a whole-building map");
   bench->add_flag("--json", json_only, "print only the JSON object");
 
-  try {
-    app.parse(argc, argv);
+  return tool::run("vemx-explore", app, argc, argv, [&] {
     if (verbose) spdlog::set_level(spdlog::level::debug);
     std::uint64_t seed = 0;
     if (std::from_chars(seed_text.data(), seed_text.data() + seed_text.size(), seed).ec != std::errc())
@@ -251,19 +247,5 @@ int main(int argc, char** argv) {
     if (bench->parsed()) return cmd_bench(world, seed, json_only);
     if (out.empty()) throw UsageError("--out: required (the directory for report.json and map.png)");
     return cmd_run(world, condition, seed, minutes, return_to_start, out, model, settings);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    std::cerr << "vemx-explore: " << e.what() << "\nRun with --help for usage.\n";
-    return kExitUsage;
-  } catch (const UsageError& e) {
-    std::cerr << "vemx-explore: " << e.what() << "\nRun with --help for usage.\n";
-    return kExitUsage;
-  } catch (const sim::WorldError& e) {
-    std::cerr << "vemx-explore: " << e.what() << "\n";
-    return kExitUsage;
-  } catch (const std::exception& e) {
-    std::cerr << "vemx-explore: error: " << e.what() << "\n";
-    return 1;
-  }
+  }, {tool::exit_rule<sim::WorldError>(tool::kExitUsage)});
 }

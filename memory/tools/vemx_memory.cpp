@@ -20,6 +20,7 @@
 #include <functional>
 
 #include "checkpoint.hpp"
+#include "vemx/common/tool.hpp"
 #include "vemx/memory/clip_buffer.hpp"
 #include "vemx/memory/episodic_memory.hpp"
 #include "vemx/sim/sim_robot.hpp"
@@ -28,11 +29,7 @@ using namespace vemx;
 
 namespace {
 
-constexpr int kExitUsage = 2;
-
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+using tool::UsageError;
 
 memory::GreyImage read_grey(const std::string& path) {
   const cv::Mat image = cv::imread(path, cv::IMREAD_UNCHANGED);
@@ -329,26 +326,11 @@ int main(int argc, char** argv) {
   rooms->add_option("--world", world, "shipped world or world file (default eight_rooms)");
   rooms->add_option("--clips", clips, "clips per room (default 20)")->check(CLI::Range(1, 10000));
   rooms->add_flag("--json", json_only, "print only the JSON object");
-  try {
-    app.parse(argc, argv);
+  return tool::run("vemx-memory", app, argc, argv, [&] {
     if (ssim->parsed()) return cmd_ssim(a, b, mode);
     if (bench->parsed()) return cmd_bench(json_only, !no_layer_norm);
     if (eval->parsed()) return cmd_eval(checkpoint, video, folder, csv, plot);
     if (rooms->parsed()) return cmd_rooms(checkpoint, world, clips, json_only);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    std::cerr << "vemx-memory: " << e.what() << "\nRun with --help for usage.\n";
-    return kExitUsage;
-  } catch (const UsageError& e) {
-    std::cerr << "vemx-memory: " << e.what() << "\n";
-    return kExitUsage;
-  } catch (const sim::WorldError& e) {
-    std::cerr << "vemx-memory: " << e.what() << "\n";
-    return kExitUsage;
-  } catch (const std::exception& e) {
-    std::cerr << "vemx-memory: error: " << e.what() << "\n";
-    return 1;
-  }
-  return 1;
+    return tool::kExitFailure;
+  }, {tool::exit_rule<sim::WorldError>(tool::kExitUsage)});
 }

@@ -12,6 +12,8 @@
 #include <iostream>
 
 #include "checkpoint.hpp"
+#include "vemx/common/atomic_file.hpp"
+#include "vemx/common/tool.hpp"
 #include "vemx/memory/episodic_memory.hpp"
 #include "vemx/model_store/sha256.hpp"
 #include "vemx/model_store/store.hpp"
@@ -22,20 +24,7 @@ using namespace vemx;
 
 namespace {
 
-constexpr int kExitUsage = 2;
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
-
-void write_atomically(const fs::path& path, const std::string& bytes) {
-  const fs::path temporary = path.string() + ".tmp";
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    out.write(bytes.data(), std::streamsize(bytes.size()));
-    if (!out.flush()) throw std::runtime_error("cannot write " + temporary.string());
-  }
-  fs::rename(temporary, path);
-}
+using tool::UsageError;
 
 }  // namespace
 
@@ -61,14 +50,7 @@ int main(int argc, char** argv) {
   app.add_option("--out", out, "checkpoint file to write (the manifest goes beside it as .json)")->required();
   app.add_option("--store", store_dir, "also put the checkpoint into this model store");
   app.add_option("--tag", tag, "tag it there (e.g. baseline-convlstm)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() == 0) return app.exit(e);
-    std::cerr << "vemx-train: " << e.what() << "\nRun with --help for usage.\n";
-    return kExitUsage;
-  }
-  try {
+  return tool::run("vemx-train", app, argc, argv, [&] {
     if (!tag.empty() && store_dir.empty()) throw UsageError("--tag: needs --store");
     if (fs::path(out).has_parent_path()) fs::create_directories(fs::path(out).parent_path());
     const sim::World world = sim::load_world(world_name);
@@ -158,19 +140,10 @@ int main(int argc, char** argv) {
       store.put(weights, manifest);
       if (!tag.empty()) store.tag(manifest.id, tag);
     }
-    write_atomically(out, std::string(weights.begin(), weights.end()));
-    write_atomically(out + ".json", model_store::to_json(manifest).dump(2) + "\n");
+    write_file_atomically(out, std::string_view(weights.data(), weights.size()));
+    write_file_atomically(out + ".json", model_store::to_json(manifest).dump(2) + "\n");
     std::printf("vemx-train: %d steps, held-out SSIM %.4f%s; wrote %s\n", step, score, score >= until_ssim ? " (reached)" : " (not reached)",
                 out.c_str());
-    return 0;
-  } catch (const UsageError& e) {
-    std::cerr << "vemx-train: " << e.what() << "\n";
-    return kExitUsage;
-  } catch (const sim::WorldError& e) {
-    std::cerr << "vemx-train: " << e.what() << "\n";
-    return kExitUsage;
-  } catch (const std::exception& e) {
-    std::cerr << "vemx-train: error: " << e.what() << "\n";
-    return 1;
-  }
+    return tool::kExitOk;
+  }, {tool::exit_rule<sim::WorldError>(tool::kExitUsage)});
 }

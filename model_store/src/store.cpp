@@ -8,6 +8,7 @@
 #include <mutex>
 #include <sstream>
 
+#include "vemx/common/atomic_file.hpp"
 #include "vemx/model_store/sha256.hpp"
 
 namespace vemx::model_store {
@@ -20,13 +21,11 @@ namespace {
 bool is_hex(const std::string& s) { return !s.empty() && s.find_first_not_of("0123456789abcdef") == std::string::npos; }
 
 void write_atomically(const fs::path& path, const void* data, std::size_t size) {
-  const fs::path temporary = path.string() + ".tmp";
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    out.write(static_cast<const char*>(data), std::streamsize(size));
-    if (!out.flush()) throw StoreError("cannot write " + temporary.string());
+  try {
+    write_file_atomically(path, std::string_view(static_cast<const char*>(data), size));
+  } catch (const std::runtime_error& e) {
+    throw StoreError(e.what());  // the store's callers tell its failures apart
   }
-  fs::rename(temporary, path);
 }
 
 std::vector<char> read_file(const fs::path& path) {

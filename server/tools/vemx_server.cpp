@@ -6,6 +6,7 @@
 #include <iostream>
 #include <thread>
 
+#include "vemx/common/tool.hpp"
 #include "vemx/server/server.hpp"
 
 using namespace vemx;
@@ -23,28 +24,19 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   app.add_flag("--print-config", print_config, "print the effective config as YAML and exit");
   app.footer("Exit codes: 0 stopped cleanly, 2 bad usage or config, 1 could not start (port taken, data directory unusable).");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
-  }
+  return tool::run("vemx-server", app, argc, argv, [&] {
   spdlog::set_level(spdlog::level::from_str(log_level));
 
   server::ServerConfig config;
-  try {
-    if (!config_file.empty()) config = server::load_server_config(config_file);
-    if (!listen.empty()) server::set_listen(config, listen, "--listen");
-    if (!data.empty()) config.data_dir = data;
-    if (!token_file.empty()) config.token_file = token_file;
-    if (workers >= 0) config.workers = workers;
-    server::validate(config);
-  } catch (const server::ConfigError& e) {
-    std::cerr << "vemx-server: " << e.what() << "\n";
-    return 2;
-  }
+  if (!config_file.empty()) config = server::load_server_config(config_file);
+  if (!listen.empty()) server::set_listen(config, listen, "--listen");
+  if (!data.empty()) config.data_dir = data;
+  if (!token_file.empty()) config.token_file = token_file;
+  if (workers >= 0) config.workers = workers;
+  server::validate(config);
   if (print_config) {
     std::cout << server::to_yaml(config);
-    return 0;
+    return tool::kExitOk;
   }
 
   // SIGINT/SIGTERM are taken by a waiting thread (blocked in every thread before any starts), which stops
@@ -54,25 +46,18 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGINT);
   sigaddset(&signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
-  try {
-    server::Server server(config);
-    std::thread waiter([&] {
-      int signal = 0;
-      sigwait(&signals, &signal);
-      if (signal == SIGINT || signal == SIGTERM) spdlog::info("signal {}: shutting down", signal == SIGINT ? "SIGINT" : "SIGTERM");
-      server.stop();
-    });
-    server.run();
-    // run() also returns when stop() was not asked for by a signal: wake the waiter then.
-    pthread_kill(waiter.native_handle(), SIGTERM);
-    waiter.join();
-  } catch (const server::ConfigError& e) {
-    std::cerr << "vemx-server: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "vemx-server: " << e.what() << "\n";
-    return 1;
-  }
+  server::Server server(config);
+  std::thread waiter([&] {
+    int signal = 0;
+    sigwait(&signals, &signal);
+    if (signal == SIGINT || signal == SIGTERM) spdlog::info("signal {}: shutting down", signal == SIGINT ? "SIGINT" : "SIGTERM");
+    server.stop();
+  });
+  server.run();
+  // run() also returns when stop() was not asked for by a signal: wake the waiter then.
+  pthread_kill(waiter.native_handle(), SIGTERM);
+  waiter.join();
   spdlog::info("stopped");
-  return 0;
+  return tool::kExitOk;
+  }, {tool::exit_rule<server::ConfigError>(tool::kExitUsage)});
 }

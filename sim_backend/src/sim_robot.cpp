@@ -37,7 +37,7 @@ robot::Pose2 integrate(const robot::Pose2& p, double v, double w, double dt) {
 }
 
 void require(bool ok, const char* field, const char* reason) {
-  if (!ok) throw ConfigError(std::string(field) + ": " + reason);
+  if (!ok) throw ConfigError(field, reason);
 }
 
 }  // namespace
@@ -115,7 +115,7 @@ struct SimRobot::Impl {
       sync_renderer();
     }
     pose = config.start_pose ? *config.start_pose : sample_spawn_pose(world, c.seed, c.drive.limits.radius_m);
-    if (physics.robot_collides(pose)) throw ConfigError("start_pose: the robot would stand inside an obstacle there");
+    if (physics.robot_collides(pose)) throw ConfigError("start_pose", "the robot would stand inside an obstacle there");
     odom_pose = pose;
   }
 
@@ -213,12 +213,12 @@ robot::Observation SimRobot::observe() {
 }
 
 void SimRobot::command(const robot::Twist& twist) {
-  if (!std::isfinite(twist.linear_mps) || !std::isfinite(twist.angular_radps)) throw ConfigError("twist: must be finite");
+  if (!std::isfinite(twist.linear_mps) || !std::isfinite(twist.angular_radps)) throw ConfigError("twist", "must be finite");
   impl_->commanded = twist;
 }
 
 void SimRobot::advance(double period_s) {
-  if (!(period_s >= 0.0) || !std::isfinite(period_s)) throw ConfigError("period_s: must be a finite, non-negative number");
+  if (!(period_s >= 0.0) || !std::isfinite(period_s)) throw ConfigError("period_s", "must be a finite, non-negative number");
   Impl& s = *impl_;
   const double dt = 1.0 / s.config.drive.physics_rate_hz;
   // Substeps are counted, not accumulated in floating point, so the clock never drifts.
@@ -252,7 +252,7 @@ bool SimRobot::teleport(const robot::Pose2& pose) {
 robot::LaserScan SimRobot::scan_from(const robot::Pose2& pose) { return impl_->scan(pose); }
 
 robot::Image SimRobot::render_from(const robot::Pose2& pose) {
-  if (!impl_->renderer) throw ConfigError("camera.enabled: the camera is switched off in this configuration");
+  if (!impl_->renderer) throw ConfigError("camera.enabled", "the camera is switched off in this configuration");
   robot::Image image;
   impl_->renderer->render(pose, image);
   image.stamp_s = impl_->time_s;

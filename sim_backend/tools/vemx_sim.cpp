@@ -12,6 +12,7 @@
 #include <iostream>
 
 #include "drawing.hpp"
+#include "vemx/common/tool.hpp"
 #include "vemx/sim/sim_robot.hpp"
 #include "vemx/sim/wander.hpp"
 
@@ -20,14 +21,8 @@ using namespace vemx;
 
 namespace {
 
-constexpr int kExitUsage = 2;
-constexpr int kExitFailure = 1;
 constexpr double kTickPeriod_s = 0.1;  // the explorer's 10 Hz
-
-/// A usage error: the message is shown with a pointer to --help, exit code 2.
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+using tool::UsageError;
 
 robot::Pose2 parse_pose(const std::string& text) {
   double v[3];
@@ -223,28 +218,11 @@ int main(int argc, char** argv) {
   bench->add_option("--ticks", ticks, "ticks per measurement (default 1000)");
   bench->add_flag("--json", json_only, "print only the JSON object");
 
-  try {
-    app.parse(argc, argv);
+  return tool::run("vemx-sim", app, argc, argv, [&] {
     if (render->parsed()) return cmd_render(world, pose_text, size, rgb, out);
     if (map->parsed()) return cmd_map(world, out, px_per_m);
     if (drive->parsed()) return cmd_drive(world, parse_seed(seed_text), seconds, size, rgb, out);
     if (bench->parsed()) return cmd_bench(world, ticks, json_only);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    std::cerr << "vemx-sim: " << e.what() << "\nRun with --help for usage.\n";
-    return kExitUsage;
-  } catch (const UsageError& e) {
-    std::cerr << "vemx-sim: " << e.what() << "\nRun with --help for usage.\n";
-    return kExitUsage;
-  } catch (const sim::WorldError& e) {
-    std::cerr << "vemx-sim: " << e.what() << "\n";
-    return kExitUsage;
-  } catch (const std::exception& e) {
-    std::cerr << "vemx-sim: error: " << e.what() << "\n";
-    return kExitFailure;
-  }
-  return kExitFailure;
+    return tool::kExitFailure;
+  }, {tool::exit_rule<sim::WorldError>(tool::kExitUsage)});
 }

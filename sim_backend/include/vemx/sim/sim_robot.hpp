@@ -7,14 +7,15 @@
 
 #include "vemx/robot/robot.hpp"
 #include "vemx/sim/config.hpp"
+#include "vemx/common/errors.hpp"
 #include "vemx/sim/world.hpp"
 
 namespace vemx::sim {
 
-/// A configuration value out of range; the message names the field.
-class ConfigError : public std::invalid_argument {
+/// A configuration value out of range: "field: reason".
+class ConfigError : public InvalidArgument {
  public:
-  using std::invalid_argument::invalid_argument;
+  using InvalidArgument::InvalidArgument;
 };
 
 class SimRobot final : public robot::Robot {
