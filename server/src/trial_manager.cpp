@@ -46,6 +46,9 @@ struct TrialManager::Live {
   std::optional<explorer::ModelCheckpoint> model;  // the curiosity conditions' checkpoint
   std::optional<explorer::ModelCheckpoint> pending_swap;  // asked for between a worker taking it and the trial existing
   explorer::Trial* trial = nullptr;  // guarded by the manager's mutex; set while it runs
+  /// Guarded by the manager's mutex: its run has returned (its end is about to be stored and announced), so
+  /// it takes no more stops or swaps, although a worker still holds it.
+  bool ended = false;
   explorer::Trial::StopReason pending_stop = explorer::Trial::StopReason::none;
   std::atomic<double> sim_time_s{0.0};
   std::atomic<int> tick{0};
@@ -236,6 +239,7 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
 std::string TrialManager::stop(const std::string& trial_id) {
   std::unique_lock lock(mutex_);
   if (auto it = running_.find(trial_id); it != running_.end()) {
+    if (it->second->ended) throw ServerError(wire::FAILED_PRECONDITION, "trial_id: trial " + trial_id + " has already ended");
     if (it->second->trial) it->second->trial->request_stop();
     else it->second->pending_stop = explorer::Trial::StopReason::stopped;
     return "running";
@@ -285,7 +289,7 @@ void TrialManager::swap_model(const std::string& trial_id, const std::string& mo
   std::lock_guard lock(mutex_);
   std::shared_ptr<Live> live;
   bool taken = false;  // by a worker: the trial runs, or is about to
-  if (const auto it = running_.find(trial_id); it != running_.end()) live = it->second, taken = true;
+  if (const auto it = running_.find(trial_id); it != running_.end() && !it->second->ended) live = it->second, taken = true;
   for (const auto& q : queue_)
     if (q->record.id == trial_id) live = q;
   if (!live) {
@@ -381,11 +385,13 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
     } catch (...) {
       std::lock_guard lock(mutex_);
       live->trial = nullptr;
+      live->ended = true;
       throw;
     }
     {
       std::lock_guard lock(mutex_);
       live->trial = nullptr;
+      live->ended = true;
     }
     const auto& s = report.summary;
     end_reason = s.end_reason;
