@@ -15,7 +15,7 @@
 #include "vemx/explorer/trial.hpp"
 #include "vemx/model_store/store.hpp"
 #include "vemx/planner/path_search.hpp"
-#include "vemx/sim/sim_robot.hpp"
+#include "vemx/sim/world.hpp"
 #include "vemx/sim_trial/sim_trial.hpp"
 
 namespace fs = std::filesystem;
@@ -47,11 +47,17 @@ class ProgressPrinter : public explorer::TrialObserver {
   int rooms_ = 0, anomalous_ = 0;
 };
 
+/// A trial as the command line asked for it, before its robot exists.
 struct TrialSetup {
-  sim::World world;
   explorer::TrialConfig config;
   std::optional<explorer::ModelCheckpoint> model;
 };
+
+/// The simulator, taking shipped worlds and world files.
+sim_trial::SimHost& host() {
+  static sim_trial::SimHost instance({.allow_world_files = true});
+  return instance;
+}
 
 /// The condition's checkpoint: --model, or the shipped default of its architecture.
 std::optional<explorer::ModelCheckpoint> load_model(explorer::Condition condition, std::string file) {
@@ -77,10 +83,10 @@ std::optional<explorer::ModelCheckpoint> load_model(explorer::Condition conditio
 TrialSetup make_setup(const std::string& world_name, const std::string& condition, std::uint64_t seed, double minutes,
                       bool return_to_start = false, const std::string& model_file = "", const std::vector<std::string>& settings = {}) {
   if (!(minutes > 0) || !std::isfinite(minutes)) throw UsageError("--minutes: must be a positive number of minutes");
-  TrialSetup setup{sim::load_world(world_name), {}, std::nullopt};
+  TrialSetup setup;
   const auto parsed = explorer::condition_from_string(condition);
   if (!parsed) throw UsageError("--condition: unknown condition '" + condition + "' (known: frontier, vae, lstm-inference, lstm-learning)");
-  setup.config.world = setup.world.name;
+  setup.config.world = world_name;
   setup.config.condition = *parsed;
   setup.config.seed = seed;
   setup.config.duration_s = minutes * 60.0;
@@ -99,11 +105,16 @@ TrialSetup make_setup(const std::string& world_name, const std::string& conditio
   return setup;
 }
 
-explorer::TrialReport run_trial(const TrialSetup& setup, explorer::TrialObserver* observer) {
-  sim::SimRobot robot(setup.world, sim_trial::sim_config(setup.config, setup.model));
-  explorer::Trial trial(setup.config, robot, sim_trial::rooms_of(setup.world), setup.model, sim_trial::baseline_clips(setup.config, setup.model));
+/// Runs the trial on the host's robot; the report names the world as the host knows it (a world file's name).
+explorer::TrialReport run_trial(explorer::HostedTrial hosted, TrialSetup setup, explorer::TrialObserver* observer) {
+  setup.config.world = hosted.world;
+  explorer::Trial trial(setup.config, *hosted.robot, std::move(hosted.rooms), setup.model, std::move(hosted.baseline));
   if (observer) trial.add_observer(observer);
   return trial.run();
+}
+
+explorer::TrialReport run_trial(const TrialSetup& setup, explorer::TrialObserver* observer) {
+  return run_trial(host().open(setup.config, setup.model), setup, observer);
 }
 
 /// Refuses an output directory that cannot be written before any work is done.
@@ -120,11 +131,12 @@ void check_writable(const fs::path& dir) {
 int cmd_run(const std::string& world, const std::string& condition, std::uint64_t seed, double minutes, bool return_to_start,
             const fs::path& out, const std::string& model, const std::vector<std::string>& settings) {
   const TrialSetup setup = make_setup(world, condition, seed, minutes, return_to_start, model, settings);
+  explorer::HostedTrial hosted = host().open(setup.config, setup.model);  // a bad world is refused before anything is written
   check_writable(out);
-  std::printf("vemx-explore: %s, condition %s, seed %llu, %.1f min of robot time\n", setup.world.name.c_str(), condition.c_str(),
+  std::printf("vemx-explore: %s, condition %s, seed %llu, %.1f min of robot time\n", hosted.world.c_str(), condition.c_str(),
               static_cast<unsigned long long>(seed), minutes);
   ProgressPrinter progress;
-  const explorer::TrialReport report = run_trial(setup, &progress);
+  const explorer::TrialReport report = run_trial(std::move(hosted), setup, &progress);
   explorer::write_report(report, out);
   const auto& s = report.summary;
   std::printf("%s seed %llu: %.1f min, %d rooms explored (%d anomalous), coverage %.1f m2, path %.1f m, %u bumps, end %s, "
@@ -195,7 +207,7 @@ int cmd_bench(const std::string& world, std::uint64_t seed, bool json_only) {
   };
   const Split on_crop = time_replan(crop, crop_pose), on_full = time_replan(full, pose);
 
-  nlohmann::json result = {{"world", setup.world.name},
+  nlohmann::json result = {{"world", report.summary.world},
                            {"seed", seed},
                            {"trial_sim_s", report.summary.sim_time_s},
                            {"trial_wall_s", report.summary.wall_time_s},

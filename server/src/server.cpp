@@ -24,7 +24,7 @@
 #include "vemx/server/stream_hub.hpp"
 #include "vemx/server/trial_manager.hpp"
 #include "vemx/server/trial_store.hpp"
-#include "vemx/sim/world.hpp"
+#include "vemx/sim_trial/sim_trial.hpp"
 
 namespace vemx::server {
 
@@ -98,7 +98,7 @@ struct Server::Impl {
         trials(config.data_dir),
         models(config.data_dir / "models"),
         hub(config.max_frame_bytes),
-        manager((seed_default_models(), config), trials, models, hub),
+        manager((seed_default_models(), config), trials, models, hub, host),
         acceptor(io),
         started(Clock::now()) {
     // Open the listening socket last, so that a refused start leaves nothing bound.
@@ -145,6 +145,7 @@ struct Server::Impl {
   TrialStore trials;
   model_store::ModelStore models;
   StreamHub hub;
+  sim_trial::SimHost host;  // the robots trials run on: the simulator, shipped worlds only
   TrialManager manager;
   asio::io_context io;
   tcp::acceptor acceptor;
@@ -360,8 +361,9 @@ struct Session : std::enable_shared_from_this<Session> {
     auto* w = e.mutable_welcome();
     w->set_version(proto::kProtocolVersion);
     w->set_server_version(kServerVersion);
-    for (const char* c : {"trials", "streams", "reports", "models", "sim", "condition:frontier", "condition:vae", "condition:lstm-inference",
-                          "condition:lstm-learning", "hot-swap"})
+    for (const char* c : {"trials", "streams", "reports", "models"}) w->add_capabilities(c);
+    for (const auto& c : server.host.info().capabilities) w->add_capabilities(c);
+    for (const char* c : {"condition:frontier", "condition:vae", "condition:lstm-inference", "condition:lstm-learning", "hot-swap"})
       w->add_capabilities(c);
     w->set_authenticated(authenticated);
     w->set_max_frame_bytes(server.config.max_frame_bytes);
@@ -385,7 +387,7 @@ struct Session : std::enable_shared_from_this<Session> {
     s->set_subscriptions(std::uint32_t(server.hub.subscriptions()));
     s->set_load(double(counts.running) / std::max(1, server.manager.workers()));
     for (const auto& m : server.models.list()) fill(*s->add_models(), m, server.models.tags_of(m.id));
-    for (const auto& w : sim::shipped_world_names()) s->add_worlds(w);
+    for (const auto& w : server.host.info().worlds) s->add_worlds(w);
     for (const char* c : {"frontier", "vae", "lstm-inference", "lstm-learning"}) s->add_conditions(c);
     send(id, e);
   }

@@ -8,13 +8,12 @@
 #include <utility>
 #include <cmath>
 
+#include "vemx/common/errors.hpp"
 #include "vemx/explorer/settings.hpp"
 #include "vemx/explorer/trial.hpp"
 #include "vemx/memory/checkpoint.hpp"
 #include "vemx/proto/frame.hpp"
 #include "vemx/server/errors.hpp"
-#include "vemx/sim/sim_robot.hpp"
-#include "vemx/sim_trial/sim_trial.hpp"
 
 namespace vemx::server {
 
@@ -41,7 +40,6 @@ void require_loadable(const explorer::ModelCheckpoint& c) {
 
 struct TrialManager::Live {
   TrialRecord record;  // guarded by the manager's mutex
-  sim::World world;
   explorer::TrialConfig config;
   std::optional<explorer::ModelCheckpoint> model;  // the curiosity conditions' checkpoint
   std::optional<explorer::ModelCheckpoint> pending_swap;  // asked for between a worker taking it and the trial existing
@@ -155,8 +153,9 @@ class Forwarder final : public explorer::TrialObserver {
 
 }  // namespace
 
-TrialManager::TrialManager(const ServerConfig& config, TrialStore& trials, model_store::ModelStore& models, StreamHub& hub)
-    : config_(config), trials_(trials), models_(models), hub_(hub) {
+TrialManager::TrialManager(const ServerConfig& config, TrialStore& trials, model_store::ModelStore& models, StreamHub& hub,
+                           explorer::RobotHost& host)
+    : config_(config), trials_(trials), models_(models), hub_(hub), host_(host) {
   const int n = resolved_workers(config);
   for (int i = 0; i < n; ++i) workers_.emplace_back([this] { work(); });
 }
@@ -165,14 +164,12 @@ TrialManager::~TrialManager() { shutdown(); }
 
 std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& request) {
   auto live = std::make_shared<Live>();
-  // The world: shipped names only (a client must not make the server read its files).
-  const auto names = sim::shipped_world_names();
-  if (std::find(names.begin(), names.end(), request.world) == names.end()) {
-    std::string known;
-    for (const auto& n : names) known += (known.empty() ? "" : ", ") + n;
-    throw ServerError(wire::NOT_FOUND, "world: no world '" + request.world + "' (known: " + known + ")");
+  // The world: one the host offers.
+  try {
+    host_.check_world(request.world);
+  } catch (const NotFound& e) {
+    throw ServerError(wire::NOT_FOUND, e.what());
   }
-  live->world = sim::load_world(request.world);
   const auto condition = explorer::condition_from_string(request.condition);
   if (!condition)
     throw ServerError(wire::INVALID_ARGUMENT, "condition: unknown condition '" + request.condition + "' (known: frontier, vae, lstm-inference, lstm-learning)");
@@ -181,7 +178,7 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
     throw ServerError(wire::INVALID_ARGUMENT, "minutes: must be in (0, " + std::to_string(config_.max_minutes) + "]");
 
   explorer::TrialConfig tc = config_.trial;
-  tc.world = live->world.name;
+  tc.world = request.world;
   tc.condition = *condition;
   tc.seed = request.seed;
   tc.duration_s = minutes * 60.0;
@@ -366,9 +363,8 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
       std::lock_guard lock(mutex_);
       model = live->model;
     }
-    sim::SimRobot robot(live->world, sim_trial::sim_config(live->config, model));
-    explorer::BaselineClips baseline = sim_trial::baseline_clips(live->config, model);
-    explorer::Trial trial(live->config, robot, sim_trial::rooms_of(live->world), std::move(model), std::move(baseline));
+    explorer::HostedTrial hosted = host_.open(live->config, model);
+    explorer::Trial trial(live->config, *hosted.robot, std::move(hosted.rooms), std::move(model), std::move(hosted.baseline));
     Forwarder forwarder(record.id, hub_, live->sim_time_s, live->tick, live->rooms_explored, live->anomaly_rooms_explored);
     forwarder.set_trial(&trial);
     trial.add_observer(&forwarder);

@@ -1,5 +1,8 @@
 #include "vemx/sim_trial/sim_trial.hpp"
 
+#include <algorithm>
+
+#include "vemx/common/errors.hpp"
 #include "vemx/sim/drive.hpp"
 
 namespace vemx::sim_trial {
@@ -35,6 +38,31 @@ explorer::BaselineClips baseline_clips(const explorer::TrialConfig& config, cons
   const sim::World world = sim::load_world(kBaselineWorld);
   return {grey_clips(world, kHeldOutDriveSeed, config.memory.forgetting_clips, size),
           grey_clips(world, kRehearsalDriveSeed, config.memory.rehearsal_clips, size)};
+}
+
+SimHost::SimHost(SimHostConfig config) : config_(config) {
+  info_.kind = "sim";
+  info_.worlds = sim::shipped_world_names();
+  info_.capabilities = {"sim"};
+  info_.clock = robot::ClockMode::lockstep;
+}
+
+void SimHost::check_world(const std::string& world) const {
+  if (std::find(info_.worlds.begin(), info_.worlds.end(), world) != info_.worlds.end() || config_.allow_world_files) return;
+  std::string known;
+  for (const auto& name : info_.worlds) known += (known.empty() ? "" : ", ") + name;
+  throw NotFound("world", "no world '" + world + "' (known: " + known + ")");
+}
+
+explorer::HostedTrial SimHost::open(const explorer::TrialConfig& config, const std::optional<explorer::ModelCheckpoint>& model) {
+  check_world(config.world);
+  sim::World world = sim::load_world(config.world);
+  explorer::HostedTrial hosted;
+  hosted.world = world.name;
+  hosted.rooms = rooms_of(world);
+  hosted.baseline = baseline_clips(config, model);
+  hosted.robot = std::make_unique<sim::SimRobot>(std::move(world), sim_config(config, model));
+  return hosted;
 }
 
 }  // namespace vemx::sim_trial

@@ -10,7 +10,6 @@
 
 #include "vemx/explorer/trial.hpp"
 #include "vemx/model_store/store.hpp"
-#include "vemx/sim/sim_robot.hpp"
 #include "vemx/sim_trial/sim_trial.hpp"
 
 using namespace vemx;
@@ -57,9 +56,8 @@ struct Outcome {
 };
 
 Outcome first_room(explorer::Condition condition) {
-  const sim::World world = sim::load_world("eight_rooms");
   explorer::TrialConfig config;  // the defaults: what a user gets
-  config.world = world.name;
+  config.world = "eight_rooms";
   config.seed = kSeed;
   config.condition = condition;
   config.duration_s = 300.0;
@@ -68,8 +66,8 @@ Outcome first_room(explorer::Condition condition) {
     model_store::CheckpointFile file = model_store::read_checkpoint_file(std::string(VEMX_SHIPPED_MODELS_DIR) + "/baseline-convlstm.pt");
     model = explorer::ModelCheckpoint{file.manifest.id, file.manifest.architecture, file.manifest.hyperparameters, std::move(file.weights)};
   }
-  sim::SimRobot robot(world, sim_trial::sim_config(config, model));
-  explorer::Trial trial(config, robot, sim_trial::rooms_of(world), model);
+  explorer::HostedTrial hosted = sim_trial::SimHost().open(config, model);
+  explorer::Trial trial(config, *hosted.robot, std::move(hosted.rooms), model);
   FirstRoom observer(trial);
   trial.add_observer(&observer);
   trial.run();

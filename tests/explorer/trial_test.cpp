@@ -4,11 +4,14 @@
 #include <gtest/gtest.h>
 
 #include "../support/test_worlds.hpp"
+#include "vemx/common/errors.hpp"
 #include "vemx/memory/checkpoint.hpp"
 #include "vemx/memory/models.hpp"
 #include "vemx/sim/sim_robot.hpp"
 #include "vemx/sim_trial/sim_trial.hpp"
 
+#include <filesystem>
+#include <fstream>
 #include <functional>
 
 using namespace vemx;
@@ -333,4 +336,58 @@ TEST(Attribution, EachFramesSsimGoesWhereTheCameraWasWhenItWasTaken) {
   EXPECT_DOUBLE_EQ(*per_clip.frontier_ssim(north, grid), clip);
 
   EXPECT_THROW(explorer::attribute(per_clip, clip, frames, {}, grid, 1.0, true), std::invalid_argument);
+}
+
+TEST(SimHost, OffersTheShippedWorldsAndBuildsEachTrialsRobot) {
+  sim_trial::SimHost host;
+  EXPECT_EQ(host.info().kind, "sim");
+  EXPECT_EQ(host.info().worlds, sim::shipped_world_names());
+  EXPECT_EQ(host.info().capabilities, std::vector<std::string>{"sim"});
+  EXPECT_EQ(host.info().clock, robot::ClockMode::lockstep);
+  EXPECT_NO_THROW(host.check_world("eight_rooms"));
+  try {
+    host.check_world("atlantis");
+    FAIL();
+  } catch (const NotFound& e) {
+    EXPECT_EQ(e.field(), "world");
+    EXPECT_STREQ(e.what(), "world: no world 'atlantis' (known: eight_rooms, eight_rooms_empty, noisy_tv)");
+  }
+
+  explorer::TrialConfig config;
+  config.world = "eight_rooms";
+  config.seed = 4;
+  explorer::HostedTrial blind = host.open(config, std::nullopt);
+  EXPECT_EQ(blind.world, "eight_rooms");
+  ASSERT_NE(blind.robot, nullptr);
+  EXPECT_TRUE(blind.robot->observe().image.pixels.empty()) << "frontier's robot is blind";
+  EXPECT_EQ(blind.rooms.size(), 8u);
+  EXPECT_TRUE(blind.baseline.held_out.empty());
+  // The same seed, the same start pose as a simulator built by hand.
+  sim::SimConfig by_hand;
+  by_hand.seed = 4;
+  by_hand.camera.enabled = false;
+  EXPECT_EQ(blind.robot->observe().odom_pose.x_m, sim::SimRobot(sim::load_world("eight_rooms"), by_hand).observe().odom_pose.x_m);
+
+  config.condition = explorer::Condition::lstm_learning;
+  config.memory.forgetting_clips = 2;
+  explorer::HostedTrial seeing = host.open(config, convlstm_checkpoint(1, "m"));
+  const robot::Image image = seeing.robot->observe().image;
+  EXPECT_EQ(image.width, 64);
+  EXPECT_EQ(image.height, 64);
+  EXPECT_EQ(seeing.baseline.held_out.size(), 2u);
+  EXPECT_TRUE(seeing.baseline.rehearsal.empty());
+}
+
+TEST(SimHost, ReadsWorldFilesOnlyWhenAllowed) {
+  const auto file = std::filesystem::temp_directory_path() / "vemx_sim_host_square_room.yaml";
+  std::ofstream(file) << test::square_room_yaml();
+  sim_trial::SimHost server_host;
+  EXPECT_THROW(server_host.check_world(file.string()), NotFound) << "a server must not read a client's files";
+  sim_trial::SimHost tool_host({.allow_world_files = true});
+  explorer::TrialConfig config;
+  config.world = file.string();
+  EXPECT_EQ(tool_host.open(config, std::nullopt).world, "square_room");
+  config.world = (std::filesystem::temp_directory_path() / "vemx_no_such_world.yaml").string();
+  EXPECT_THROW(tool_host.open(config, std::nullopt), sim::WorldError);
+  std::filesystem::remove(file);
 }

@@ -12,6 +12,7 @@
 #include <thread>
 #include <vector>
 
+#include "vemx/explorer/robot_host.hpp"
 #include "vemx/model_store/store.hpp"
 #include "vemx/server/config.hpp"
 #include "vemx/server/stream_hub.hpp"
@@ -35,7 +36,8 @@ struct TrialCounts {
 
 class TrialManager {
  public:
-  TrialManager(const ServerConfig& config, TrialStore& trials, model_store::ModelStore& models, StreamHub& hub);
+  /// Trials run on robots `host` provides; it must outlive the manager.
+  TrialManager(const ServerConfig& config, TrialStore& trials, model_store::ModelStore& models, StreamHub& hub, explorer::RobotHost& host);
   ~TrialManager();  ///< shuts down if not done yet
 
   /// Validates and queues a trial; returns its id and its place in the queue (0: a worker takes it at once).
@@ -71,6 +73,7 @@ class TrialManager {
   TrialStore& trials_;
   model_store::ModelStore& models_;
   StreamHub& hub_;
+  explorer::RobotHost& host_;
 
   mutable std::mutex mutex_;
   std::condition_variable wake_;

@@ -1,10 +1,12 @@
 #pragma once
-// What a host needs to run an explorer::Trial on the simulated robot: the world's rooms, the simulator
-// configured for the trial, and (lstm-learning) the baseline clips from the memory's training world.
+// The simulator as a robot host (explorer::RobotHost): a trial's simulated robot in a world, the world's
+// rooms, the simulator configured for the trial's model, and (lstm-learning) the baseline clips from the
+// memory's training world.
 
 #include <optional>
 #include <vector>
 
+#include "vemx/explorer/robot_host.hpp"
 #include "vemx/explorer/trial.hpp"
 #include "vemx/sim/sim_robot.hpp"
 #include "vemx/sim/world.hpp"
@@ -27,5 +29,27 @@ sim::SimConfig sim_config(const explorer::TrialConfig& config, const std::option
 /// lstm-learning: memory.forgetting_clips held-out and memory.rehearsal_clips rehearsal clips, at the
 /// model's frame size; none for the other conditions.
 explorer::BaselineClips baseline_clips(const explorer::TrialConfig& config, const std::optional<explorer::ModelCheckpoint>& model);
+
+struct SimHostConfig {
+  /// Whether a trial's world may also be the path of a world file (vemx-explore). A server takes the shipped
+  /// names only, so that a client cannot make it read files.
+  bool allow_world_files = false;
+};
+
+/// Trials on the simulated robot in the shipped worlds (or world files, when allowed). Stateless: open()
+/// may run on several workers at once, each trial with a simulator of its own.
+class SimHost final : public explorer::RobotHost {
+ public:
+  explicit SimHost(SimHostConfig config = {});
+  const explorer::HostInfo& info() const override { return info_; }
+  /// A shipped name, or with allow_world_files any other name (read as a file when the trial opens).
+  void check_world(const std::string& world) const override;
+  /// Loads the world (throws sim::WorldError for a bad file) and builds the trial's simulator.
+  explorer::HostedTrial open(const explorer::TrialConfig& config, const std::optional<explorer::ModelCheckpoint>& model) override;
+
+ private:
+  SimHostConfig config_;
+  explorer::HostInfo info_;
+};
 
 }  // namespace vemx::sim_trial
