@@ -13,14 +13,41 @@ namespace nn = torch::nn;
 /// A convolutional LSTM cell (Shi et al. 2015): all four gates from one convolution over [input, hidden].
 struct ConvLstmCellImpl : nn::Module {
   ConvLstmCellImpl(int in, int hidden, int kernel)
-      : hidden_channels(hidden), gates(register_module("gates", nn::Conv2d(nn::Conv2dOptions(in + hidden, 4 * hidden, kernel).padding(kernel / 2)))) {}
+      : input_channels(in), hidden_channels(hidden), padding(kernel / 2),
+        gates(register_module("gates", nn::Conv2d(nn::Conv2dOptions(in + hidden, 4 * hidden, kernel).padding(kernel / 2)))) {}
+
+  /// One step as the cell is written: the gate convolution over [input, hidden].
   std::pair<torch::Tensor, torch::Tensor> forward(const torch::Tensor& x, const torch::Tensor& h, const torch::Tensor& c) {
-    const auto g = gates(torch::cat({x, h}, 1)).chunk(4, 1);
+    return update(gates(torch::cat({x, h}, 1)), c);
+  }
+
+  /// The whole sequence x [T, in, H, W] from a zero state, to the hidden states [T, hidden, H, W]. The gate
+  /// convolution is linear in [input, hidden], so it splits into the input's share, which does not depend
+  /// on the recurrence and runs for all T steps in one batched call, and the hidden state's share, the only
+  /// sequential work. The same function as T calls of forward(); the weights stay one tensor.
+  torch::Tensor sequence(const torch::Tensor& x) {
+    const auto from_input = torch::conv2d(x, gates->weight.narrow(1, 0, input_channels), gates->bias, 1, padding);
+    const auto hidden_weight = gates->weight.narrow(1, input_channels, hidden_channels).contiguous();
+    torch::Tensor h, c;
+    std::vector<torch::Tensor> outputs;
+    for (std::int64_t t = 0; t < x.size(0); ++t) {
+      auto g = from_input.narrow(0, t, 1);
+      if (t > 0) g = g + torch::conv2d(h, hidden_weight, {}, 1, padding);  // the zero state adds nothing
+      std::tie(h, c) = update(g, c);
+      outputs.push_back(h);
+    }
+    return torch::cat(outputs, 0);
+  }
+
+  /// The LSTM update from the gates' pre-activations; an undefined `c` is the zero state.
+  static std::pair<torch::Tensor, torch::Tensor> update(const torch::Tensor& gate_sums, const torch::Tensor& c) {
+    const auto g = gate_sums.chunk(4, 1);
     const auto i = torch::sigmoid(g[0]), f = torch::sigmoid(g[1]), o = torch::sigmoid(g[2]), candidate = torch::tanh(g[3]);
-    const auto c_next = f * c + i * candidate;
+    const auto c_next = c.defined() ? f * c + i * candidate : i * candidate;
     return {o * torch::tanh(c_next), c_next};
   }
-  int hidden_channels;
+
+  int input_channels, hidden_channels, padding;
   nn::Conv2d gates;
 };
 TORCH_MODULE(ConvLstmCell);
@@ -79,6 +106,23 @@ struct NetworkImpl : nn::Module {
     auto x = timed(0, [&] { return torch::relu(norm(0, enc1(blocks))); });
     x = timed(1, [&] { return torch::relu(norm(1, enc2(x))); });
     x = timed(2, [&] { return torch::relu(norm(2, enc3(x))); });
+    torch::Tensor y = stepwise ? stepwise_recurrence(x) : layerwise_recurrence(x);
+    y = timed(6, [&] { return torch::relu(norm(6, torch::pixel_shuffle(dec1(y), 2))); });
+    y = timed(7, [&] { return torch::relu(norm(7, torch::pixel_shuffle(dec2(y), 2))); });
+    return timed(8, [&] { return torch::sigmoid(torch::pixel_shuffle(out(y), 2)); });
+  }
+
+  /// Layer by layer: no layer feeds back into the one below it, so each ConvLSTM can run its whole sequence
+  /// before the next starts, batching its input convolution over the T steps (ConvLstmCellImpl::sequence).
+  torch::Tensor layerwise_recurrence(const torch::Tensor& x) {
+    const auto n1 = norm(3, timed(3, [&] { return lstm1->sequence(x); }));
+    const auto n2 = norm(4, timed(4, [&] { return lstm2->sequence(n1); }));
+    return norm(5, timed(5, [&] { return lstm3->sequence(n2); }));
+  }
+
+  /// Step by step through the three cells, one [input, hidden] convolution per cell and step: the cell as
+  /// written, kept to check the layer-wise recurrence against and to time it beside.
+  torch::Tensor stepwise_recurrence(const torch::Tensor& x) {
     const auto T = x.size(0), H = x.size(2), W = x.size(3);
     auto zeros = [&](int channels) { return torch::zeros({1, channels, H, W}); };
     auto h1 = zeros(config.lstm_channels), c1 = h1.clone(), h2 = zeros(config.bottleneck_channels), c2 = h2.clone(),
@@ -93,13 +137,11 @@ struct NetworkImpl : nn::Module {
       timed(5, [&] { std::tie(h3, c3) = lstm3(n2, h3, c3); return h3; });
       outputs.push_back(norm(5, h3));
     }
-    auto y = torch::cat(outputs, 0);
-    y = timed(6, [&] { return torch::relu(norm(6, torch::pixel_shuffle(dec1(y), 2))); });
-    y = timed(7, [&] { return torch::relu(norm(7, torch::pixel_shuffle(dec2(y), 2))); });
-    return timed(8, [&] { return torch::sigmoid(torch::pixel_shuffle(out(y), 2)); });
+    return torch::cat(outputs, 0);
   }
 
   ConvLstmConfig config;
+  bool stepwise = false;
   nn::Conv2d enc1{nullptr}, enc2{nullptr}, enc3{nullptr}, out{nullptr};
   ConvLstmCell lstm1{nullptr}, lstm2{nullptr}, lstm3{nullptr};
   nn::Conv2d dec1{nullptr}, dec2{nullptr};
@@ -180,6 +222,8 @@ double ConvLstmAutoencoder::forward_gflop() const {
   for (const Layer& l : impl_->network->layers) mac += l.mac_per_frame;
   return 2.0 * mac * impl_->config.frames / 1e9;
 }
+
+void ConvLstmAutoencoder::set_stepwise_recurrence(bool on) { impl_->network->stepwise = on; }
 
 void ConvLstmAutoencoder::set_profiling(bool on) {
   impl_->network->profiling = on;

@@ -105,6 +105,28 @@ TEST(ConvLstm, TrainingStepsLowerTheLoss) {
   EXPECT_LT(last, 0.5 * first) << first << " -> " << last;
 }
 
+TEST(ConvLstm, TheLayerwiseRecurrenceIsTheStepwiseCellsFunction) {
+  for (const bool layer_norm : {false, true}) {
+    ConvLstmConfig config;
+    config.layer_norm = layer_norm;
+    config.learning_rate = 1e-3;
+    ConvLstmAutoencoder layerwise(config, 7), stepwise(config, 7);
+    stepwise.set_stepwise_recurrence(true);
+    // Trained a little, so the weights are not the initial ones; each trains its own way.
+    for (int i = 0; i < 3; ++i) {
+      const Clip c = moving_square(64, 10, 6 * i);
+      EXPECT_NEAR(layerwise.train_step(c), stepwise.train_step(c), 1e-6) << "the same loss, step " << i;
+    }
+    const Clip clip = moving_square(64, 10, 30);
+    const Clip a = layerwise.reconstruct(clip), b = stepwise.reconstruct(clip);
+    EXPECT_LT(max_difference(a, b), 1e-4) << "layer_norm " << layer_norm;
+    EXPECT_GT(max_difference(a, clip), 0.01) << "a real reconstruction, not the input";
+    stepwise.set_stepwise_recurrence(false);
+    EXPECT_LT(max_difference(stepwise.reconstruct(clip), a), 1e-4) << "the two ways trained the same weights";
+    EXPECT_NEAR(score_reconstruction(clip, a, {}).ssim, score_reconstruction(clip, b, {}).ssim, 1e-4);
+  }
+}
+
 TEST(ConvLstm, CheckpointRoundTripIsBitIdentical) {
   ConvLstmAutoencoder trained(ConvLstmConfig{}, 3);
   trained.train_step(moving_square(64, 10, 4));

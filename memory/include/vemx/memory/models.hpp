@@ -64,6 +64,10 @@ class ConvLstmAutoencoder {
 
   /// Per-layer timing of forward passes (off by default: it synchronises every layer).
   void set_profiling(bool on);
+  /// The recurrence cell by cell and step by step, one convolution over [input, hidden] each, instead of
+  /// layer by layer with each cell's input convolution batched over the clip (the default, faster). The
+  /// same function of the same weights; kept to check the default against and to time beside it.
+  void set_stepwise_recurrence(bool on);
   std::vector<LayerTime> layer_times() const;
 
   /// The weights as a PyTorch-readable archive (torch.load gives a dict of name -> tensor).
