@@ -1,9 +1,9 @@
-// The experiment's files: the summary as Markdown and JSON, and the paper's figures 5-8 as PNGs (OpenCV).
+// The experiment's files: the summary as Markdown and JSON, the data of the paper's figures 5-9 as CSV, and
+// the figures themselves, drawn from those CSVs by matplotlib (scripts/plot_experiment.py) as PNG and PDF.
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include <cmath>
-#include <fstream>
+#include <cstdio>
 #include <map>
 #include <set>
 #include <sstream>
@@ -18,12 +18,6 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
-
-const cv::Scalar kBlue{180, 110, 30}, kOrange{30, 140, 240}, kBlack{0, 0, 0}, kGrey{200, 200, 200};
-
-void text(cv::Mat& m, const std::string& s, cv::Point at, double scale = 0.45, cv::Scalar colour = kBlack) {
-  cv::putText(m, s, at, cv::FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv::LINE_AA);
-}
 
 std::string fixed(double v, int digits) {
   std::ostringstream s;
@@ -47,40 +41,20 @@ std::string p_text(const json& p) {
 
 void write_text(const fs::path& path, const std::string& data) { write_file_atomically(path, data); }
 
-void write_png(const fs::path& path, const cv::Mat& image) {
-  if (!cv::imwrite(path.string(), image)) throw std::runtime_error("cannot write " + path.string());
+/// A CSV field: quoted when it holds a comma, a quote or a line break.
+std::string csv_field(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string quoted = "\"";
+  for (char c : s) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return quoted + "\"";
 }
 
-/// Figure 5: anomaly and plain rooms explored per condition, side by side.
-cv::Mat rooms_figure(const json& summary) {
-  const auto& conditions = summary.at("conditions");
-  const int w = 160 * int(conditions.size()) + 120, h = 380, left = 60, bottom = 60, top = 40;
-  cv::Mat m(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
-  int highest = 1;
-  for (const auto& c : conditions) highest = std::max({highest, c.at("anomaly_rooms").get<int>(), c.at("plain_rooms").get<int>()});
-  auto y_of = [&](double v) { return int(h - bottom - v / highest * (h - bottom - top)); };
-  cv::line(m, {left, h - bottom}, {w - 20, h - bottom}, kBlack);
-  cv::line(m, {left, top}, {left, h - bottom}, kBlack);
-  for (int v = 0; v <= highest; v += std::max(1, highest / 5)) {
-    cv::line(m, {left - 4, y_of(v)}, {left, y_of(v)}, kBlack);
-    text(m, std::to_string(v), {left - 30, y_of(v) + 5});
-  }
-  int x = left + 30;
-  for (const auto& c : conditions) {
-    const int a = c.at("anomaly_rooms").get<int>(), p = c.at("plain_rooms").get<int>();
-    cv::rectangle(m, {x, y_of(a)}, {x + 50, h - bottom}, kBlue, cv::FILLED);
-    cv::rectangle(m, {x + 55, y_of(p)}, {x + 105, h - bottom}, kOrange, cv::FILLED);
-    text(m, std::to_string(a), {x + 18, y_of(a) - 6});
-    text(m, std::to_string(p), {x + 73, y_of(p) - 6});
-    text(m, c.at("condition").get<std::string>(), {x, h - bottom + 22});
-    x += 160;
-  }
-  cv::rectangle(m, {w - 150, 12}, {w - 138, 24}, kBlue, cv::FILLED);
-  text(m, "anomaly rooms", {w - 132, 23});
-  cv::rectangle(m, {w - 150, 30}, {w - 138, 42}, kOrange, cv::FILLED);
-  text(m, "plain rooms", {w - 132, 41});
-  text(m, "Rooms explored, summed over the trials", {left, 22}, 0.55);
-  return m;
+std::string csv_number(const json& v) {
+  if (!v.is_number()) return "";
+  std::ostringstream s;
+  s.precision(10);
+  s << v.get<double>();
+  return s.str();
 }
 
 struct Pooled {
@@ -97,9 +71,88 @@ const TrialResult* ssim_source(const std::vector<TrialResult>& results, bool wit
   return nullptr;
 }
 
-cv::Scalar ssim_colour(double ssim, double lo, double hi) {
-  const double t = std::clamp((ssim - lo) / std::max(1e-9, hi - lo), 0.0, 1.0);  // 0 red (low) .. 1 blue (high)
-  return cv::Scalar(255 * t, 40, 255 * (1 - t));
+/// Figure 5's data: rooms explored per condition.
+std::string rooms_csv(const json& summary) {
+  std::ostringstream csv;
+  csv << "condition,trials,anomaly_rooms,plain_rooms,anomaly_share,p_vs_frontier\n";
+  for (const auto& c : summary.at("conditions"))
+    csv << c.at("condition").get<std::string>() << "," << c.at("trials") << "," << c.at("anomaly_rooms") << "," << c.at("plain_rooms") << ","
+        << csv_number(c.at("anomaly_share")) << "," << csv_number(c.at("p_vs_frontier")) << "\n";
+  return csv.str();
+}
+
+/// Figure 8's data: SSIM per room kind, pooled over the rooms of every trial of the SSIM condition (the
+/// standard deviation of all clips: within rooms and between them).
+std::string ssim_by_kind_csv(const TrialResult& source, const std::vector<TrialResult>& results) {
+  std::map<std::string, Pooled> kinds;
+  for (const auto& r : results) {
+    if (r.condition != source.condition) continue;
+    for (const json& room : r.report.at("rooms")) {
+      const long n = room.value("ssim_samples", 0);
+      if (n == 0 || room.at("ssim_mean").is_null()) continue;
+      Pooled& k = kinds[room.at("kind").get<std::string>()];
+      const double mean = room.at("ssim_mean").get<double>(), sd = room.at("ssim_std").is_null() ? 0.0 : room.at("ssim_std").get<double>();
+      k.n += n;
+      k.sum += n * mean;
+      k.sum_sq_within += (n - 1) * sd * sd;
+      k.parts.push_back({n, mean});
+    }
+  }
+  std::ostringstream csv;
+  csv << "condition,kind,samples,mean,std\n";
+  for (const auto& [kind, k] : kinds) {
+    const double mean = k.sum / double(k.n);
+    double between = 0;
+    for (const auto& [n, m] : k.parts) between += n * (m - mean) * (m - mean);
+    const double sd = k.n > 1 ? std::sqrt((k.sum_sq_within + between) / double(k.n - 1)) : 0.0;
+    csv << source.condition << "," << kind << "," << k.n << "," << mean << "," << sd << "\n";
+  }
+  return csv.str();
+}
+
+/// Figure 7's data: one trial's time series with the room it was in.
+std::string ssim_trace_csv(const TrialResult& source) {
+  std::map<std::string, std::pair<std::string, bool>> rooms;  // id -> kind, anomalous
+  for (const json& room : source.report.at("rooms"))
+    rooms[room.at("id").get<std::string>()] = {room.at("kind").get<std::string>(), room.at("anomalous").get<bool>()};
+  std::ostringstream csv;
+  csv << "condition,seed,t_s,ssim,room,kind,anomalous\n";
+  for (const json& s : source.report.at("time_series")) {
+    const std::string room = s.at("room").is_string() ? s.at("room").get<std::string>() : "";
+    const auto it = rooms.find(room);
+    csv << source.condition << "," << source.seed << "," << csv_number(s.at("t_s")) << "," << csv_number(s.at("ssim")) << "," << csv_field(room)
+        << "," << (it == rooms.end() ? "" : it->second.first) << "," << (it != rooms.end() && it->second.second ? "true" : "false") << "\n";
+  }
+  return csv.str();
+}
+
+/// Figure 9's data: every lstm-learning trial's forgetting samples.
+std::string forgetting_csv(const std::vector<TrialResult>& results) {
+  std::ostringstream csv;
+  csv << "condition,seed,t_s,after_room,kind,anomalous,held_out_ssim\n";
+  for (const auto& r : results)
+    for (const json& f : r.report.at("forgetting"))
+      csv << r.condition << "," << r.seed << "," << csv_number(f.at("t_s")) << ","
+          << (f.at("after_room").is_string() ? csv_field(f.at("after_room").get<std::string>()) : "") << "," << f.at("kind").get<std::string>()
+          << "," << (f.at("anomalous").get<bool>() ? "true" : "false") << "," << csv_number(f.at("held_out_ssim")) << "\n";
+  return csv.str();
+}
+
+/// Runs the plotting script on OUT; returns the files it wrote (it prints one per line).
+std::vector<fs::path> draw_figures(const fs::path& out) {
+  const std::string command = "/usr/bin/python3 '" + std::string(VEMX_PLOT_SCRIPT) + "' '" + out.string() + "' 2>&1";
+  std::FILE* pipe = ::popen(command.c_str(), "r");
+  if (!pipe) throw std::runtime_error("figures: cannot run " + std::string(VEMX_PLOT_SCRIPT));
+  std::string output;
+  char buffer[512];
+  while (std::fgets(buffer, sizeof buffer, pipe)) output += buffer;
+  const int status = ::pclose(pipe);
+  if (status != 0) throw std::runtime_error("figures: " + std::string(VEMX_PLOT_SCRIPT) + " failed (python3-matplotlib installed?):\n" + output);
+  std::vector<fs::path> written;
+  std::istringstream lines(output);
+  for (std::string line; std::getline(lines, line);)
+    if (!line.empty()) written.emplace_back(line);
+  return written;
 }
 
 }  // namespace
@@ -172,138 +225,45 @@ std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vecto
   }
   write_text(plan.out / "summary.md", md.str());
   written.push_back(plan.out / "summary.md");
-  write_png(plan.out / "rooms.png", rooms_figure(summary));
-  written.push_back(plan.out / "rooms.png");
-
-  // Figure 8: SSIM per room kind, pooled over the rooms of every trial of the SSIM condition.
-  const TrialResult* source = ssim_source(results, false);
-  if (source) {
-    std::map<std::string, Pooled> kinds;
-    for (const auto& r : results) {
-      if (r.condition != source->condition) continue;
-      for (const json& room : r.report.at("rooms")) {
-        const long n = room.value("ssim_samples", 0);
-        if (n == 0 || room.at("ssim_mean").is_null()) continue;
-        Pooled& k = kinds[room.at("kind").get<std::string>()];
-        const double mean = room.at("ssim_mean").get<double>(), sd = room.at("ssim_std").is_null() ? 0.0 : room.at("ssim_std").get<double>();
-        k.n += n;
-        k.sum += n * mean;
-        k.sum_sq_within += (n - 1) * sd * sd;
-        k.parts.push_back({n, mean});
-      }
-    }
-    std::ostringstream csv;
-    csv << "condition,kind,samples,mean,std\n";
-    struct Row {
-      std::string kind;
-      double mean, sd;
-      long n;
-    };
-    std::vector<Row> rows;
-    for (const auto& [kind, k] : kinds) {
-      const double mean = k.sum / double(k.n);
-      double between = 0;
-      for (const auto& [n, m] : k.parts) between += n * (m - mean) * (m - mean);
-      const double sd = k.n > 1 ? std::sqrt((k.sum_sq_within + between) / double(k.n - 1)) : 0.0;
-      rows.push_back({kind, mean, sd, k.n});
-      csv << source->condition << "," << kind << "," << k.n << "," << mean << "," << sd << "\n";
-    }
-    write_text(plan.out / "ssim_by_kind.csv", csv.str());
+  write_text(plan.out / "rooms.csv", rooms_csv(summary));
+  written.push_back(plan.out / "rooms.csv");
+  if (const TrialResult* source = ssim_source(results, false)) {
+    write_text(plan.out / "ssim_by_kind.csv", ssim_by_kind_csv(*source, results));
+    write_text(plan.out / "ssim_trace.csv", ssim_trace_csv(*source));
     written.push_back(plan.out / "ssim_by_kind.csv");
-    const int w = 130 * std::max<int>(1, int(rows.size())) + 100, h = 360, left = 60, bottom = 60, top = 40;
-    cv::Mat m(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
-    const double lo = 0.5, hi = 1.0;
-    auto y_of = [&](double v) { return int(h - bottom - std::clamp((v - lo) / (hi - lo), 0.0, 1.0) * (h - bottom - top)); };
-    cv::line(m, {left, h - bottom}, {w - 20, h - bottom}, kBlack);
-    cv::line(m, {left, top}, {left, h - bottom}, kBlack);
-    for (double v = lo; v <= hi + 1e-9; v += 0.1) text(m, fixed(v, 1), {left - 35, y_of(v) + 5});
-    int x = left + 30;
-    for (const Row& r : rows) {
-      cv::rectangle(m, {x, y_of(r.mean)}, {x + 60, h - bottom}, r.kind == "none" ? kOrange : kBlue, cv::FILLED);
-      cv::line(m, {x + 30, y_of(r.mean - r.sd)}, {x + 30, y_of(r.mean + r.sd)}, kBlack, 2);
-      text(m, fixed(r.mean, 3), {x + 5, y_of(r.mean + r.sd) - 6});
-      text(m, r.kind, {x - 10, h - bottom + 20}, 0.4);
-      text(m, "n=" + std::to_string(r.n), {x + 5, h - bottom + 38}, 0.4);
-      x += 130;
-    }
-    text(m, "SSIM per room kind (" + source->condition + "), mean and standard deviation", {left, 22}, 0.5);
-    write_png(plan.out / "ssim_by_kind.png", m);
-    written.push_back(plan.out / "ssim_by_kind.png");
-
-    // Figure 7: one trial's SSIM over time, the rooms it was in as bands.
-    const json& series = source->report.at("time_series");
-    std::map<std::string, bool> anomalous;
-    std::map<std::string, std::string> kind_of;
-    for (const json& room : source->report.at("rooms")) {
-      anomalous[room.at("id").get<std::string>()] = room.at("anomalous").get<bool>();
-      kind_of[room.at("id").get<std::string>()] = room.at("kind").get<std::string>();
-    }
-    const double duration = std::max(1.0, source->report.at("summary").at("sim_time_s").get<double>());
-    const int tw = 900, th = 320, tl = 60, tb = 50, tt = 40;
-    cv::Mat trace(th, tw, CV_8UC3, cv::Scalar(255, 255, 255));
-    auto tx = [&](double t) { return int(tl + t / duration * (tw - tl - 20)); };
-    auto ty = [&](double v) { return int(th - tb - std::clamp((v - lo) / (hi - lo), 0.0, 1.0) * (th - tb - tt)); };
-    for (std::size_t i = 0; i + 1 < series.size(); ++i) {
-      if (!series[i].at("room").is_string()) continue;
-      const std::string room = series[i].at("room").get<std::string>();
-      const cv::Scalar band = anomalous[room] ? cv::Scalar(235, 215, 200) : cv::Scalar(200, 230, 250);
-      cv::rectangle(trace, {tx(series[i].at("t_s").get<double>()), tt}, {tx(series[i + 1].at("t_s").get<double>()), th - tb}, band, cv::FILLED);
-      if (i == 0 || !series[i - 1].at("room").is_string() || series[i - 1].at("room").get<std::string>() != room)
-        text(trace, kind_of.count(room) ? kind_of[room] : room, {tx(series[i].at("t_s").get<double>()) + 2, tt + 14}, 0.35);
-    }
-    cv::line(trace, {tl, th - tb}, {tw - 20, th - tb}, kBlack);
-    cv::line(trace, {tl, tt}, {tl, th - tb}, kBlack);
-    for (double v = lo; v <= hi + 1e-9; v += 0.1) text(trace, fixed(v, 1), {tl - 35, ty(v) + 5});
-    for (double t = 0; t <= duration; t += 120) text(trace, std::to_string(int(t)) + " s", {tx(t) - 10, th - tb + 18}, 0.4);
-    std::optional<cv::Point> last;
-    for (const json& s : series) {
-      if (!s.at("ssim").is_number()) {
-        last.reset();
-        continue;
-      }
-      const cv::Point p{tx(s.at("t_s").get<double>()), ty(s.at("ssim").get<double>())};
-      if (last) cv::line(trace, *last, p, cv::Scalar(120, 60, 20), 2, cv::LINE_AA);
-      last = p;
-    }
-    text(trace, "SSIM over time, " + source->condition + " seed " + std::to_string(source->seed) + " (bands: rooms, blue anomalous, orange plain)",
-         {tl, 22}, 0.5);
-    write_png(plan.out / "ssim_trace.png", trace);
-    written.push_back(plan.out / "ssim_trace.png");
+    written.push_back(plan.out / "ssim_trace.csv");
   }
-
-  // Figure 6: one trial's map with its path as vectors coloured by SSIM (low red, high blue).
-  if (const TrialResult* mapped = ssim_source(results, true); mapped) {
+  const std::string forgetting = forgetting_csv(results);
+  if (forgetting.find('\n') + 1 < forgetting.size()) {  // more than the header
+    write_text(plan.out / "forgetting.csv", forgetting);
+    written.push_back(plan.out / "forgetting.csv");
+  }
+  // Figure 6's data: the last streamed map of one trial as a grey image (black walls, white free, grey
+  // unknown; north up), where it lies, and that trial's path with its SSIM.
+  if (const TrialResult* mapped = ssim_source(results, true)) {
     const wire::MapSnapshot& map = *mapped->map;
     const auto cells = proto::decode_cells_rle(map.cells_rle(), std::size_t(map.width()) * map.height());
-    const int scale = std::max(1, 800 / int(std::max(map.width(), map.height())));
-    cv::Mat m(int(map.height()) * scale, int(map.width()) * scale, CV_8UC3);
+    cv::Mat grid(int(map.height()), int(map.width()), CV_8UC1);
     for (int y = 0; y < int(map.height()); ++y)
       for (int x = 0; x < int(map.width()); ++x) {
         const std::int8_t v = cells[std::size_t(y) * map.width() + std::size_t(x)];
-        const cv::Scalar c = v < 0 ? cv::Scalar(190, 190, 190) : v >= 50 ? kBlack : cv::Scalar(255, 255, 255);
-        cv::rectangle(m, {x * scale, (int(map.height()) - 1 - y) * scale}, {(x + 1) * scale - 1, (int(map.height()) - y) * scale - 1}, c, cv::FILLED);
+        grid.at<std::uint8_t>(int(map.height()) - 1 - y, x) = v < 0 ? 190 : v >= 50 ? 0 : 255;
       }
-    auto px = [&](double wx, double wy) {
-      return cv::Point(int((wx - map.origin_x()) / map.resolution_m() * scale), int(m.rows - (wy - map.origin_y()) / map.resolution_m() * scale));
-    };
-    double lo = 1.0, hi = 0.0;
+    std::vector<unsigned char> png;
+    cv::imencode(".png", grid, png);
+    write_file_atomically(plan.out / "ssim_map_grid.png", std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+    const json meta = {{"condition", mapped->condition}, {"seed", mapped->seed},         {"origin_x", map.origin_x()}, {"origin_y", map.origin_y()},
+                       {"resolution_m", map.resolution_m()}, {"width", map.width()}, {"height", map.height()}};
+    write_text(plan.out / "ssim_map.json", meta.dump(2) + "\n");
+    std::ostringstream csv;
+    csv << "t_s,x,y,yaw,ssim\n";
     for (const json& s : mapped->report.at("time_series"))
-      if (s.at("ssim").is_number()) lo = std::min(lo, s.at("ssim").get<double>()), hi = std::max(hi, s.at("ssim").get<double>());
-    const json& series = mapped->report.at("time_series");
-    for (std::size_t i = 0; i + 3 < series.size(); i += 3) {
-      const json& a = series[i];
-      const json& b = series[i + 3];
-      if (!a.at("ssim").is_number()) continue;
-      cv::arrowedLine(m, px(a.at("x").get<double>(), a.at("y").get<double>()), px(b.at("x").get<double>(), b.at("y").get<double>()),
-                      ssim_colour(a.at("ssim").get<double>(), lo, hi), 2, cv::LINE_AA, 0, 0.4);
-    }
-    // Two lines: a map of the building is narrower than one line of this text.
-    text(m, "path coloured by SSIM", {10, 20}, 0.5, cv::Scalar(0, 0, 160));
-    text(m, "red " + fixed(lo, 2) + " .. blue " + fixed(hi, 2) + " (" + mapped->condition + " seed " + std::to_string(mapped->seed) + ")", {10, 40}, 0.5,
-         cv::Scalar(0, 0, 160));
-    write_png(plan.out / "ssim_map.png", m);
-    written.push_back(plan.out / "ssim_map.png");
+      csv << csv_number(s.at("t_s")) << "," << csv_number(s.at("x")) << "," << csv_number(s.at("y")) << "," << csv_number(s.at("yaw")) << ","
+          << csv_number(s.at("ssim")) << "\n";
+    write_text(plan.out / "ssim_map.csv", csv.str());
+    for (const char* f : {"ssim_map_grid.png", "ssim_map.json", "ssim_map.csv"}) written.push_back(plan.out / f);
   }
+  for (fs::path& figure : draw_figures(plan.out)) written.push_back(std::move(figure));
   return written;
 }
 

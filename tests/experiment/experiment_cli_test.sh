@@ -13,7 +13,7 @@ trap 'rm -rf "$work"' EXIT
 
 expect small 0 "| lstm-inference | 2 |" -- "$vemx" experiment --conditions frontier,lstm-inference --trials 2 --minutes 2 \
   --set memory.score_every_ticks=5 --out "$work/e"
-for f in summary.md summary.json rooms.png ssim_by_kind.png ssim_by_kind.csv ssim_trace.png ssim_map.png \
+for f in summary.md summary.json rooms.png rooms.pdf rooms.csv ssim_by_kind.png ssim_by_kind.pdf ssim_by_kind.csv ssim_trace.png ssim_trace.pdf ssim_trace.csv ssim_map.png ssim_map.pdf ssim_map.csv \
          trials/frontier-seed1/report.json trials/frontier-seed2/report.json trials/lstm-inference-seed1/report.json trials/lstm-inference-seed2/map.png; do
   [ -s "$work/e/$f" ] || fail "missing $f"
 done

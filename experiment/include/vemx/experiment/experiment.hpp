@@ -64,8 +64,11 @@ std::vector<TrialResult> run_experiment(client::Client& client, const Experiment
 /// and settings_differing (name -> the values, for any setting that differed between trials).
 nlohmann::json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& results);
 
-/// summary.md, summary.json, rooms.png, ssim_by_kind.png and .csv, ssim_trace.png, ssim_map.png in OUT.
-/// Returns the files written.
+/// In OUT: summary.md and summary.json; the figures' data as CSV (rooms.csv, ssim_by_kind.csv, ssim_trace.csv,
+/// forgetting.csv with lstm-learning, ssim_map.csv + ssim_map.json + ssim_map_grid.png with a streamed map);
+/// and the figures drawn from them by scripts/plot_experiment.py (matplotlib) as PNG and PDF: rooms,
+/// ssim_by_kind, ssim_trace, ssim_map, forgetting. Returns the files written; throws std::runtime_error when a
+/// file cannot be written or the plotting fails.
 std::vector<std::filesystem::path> write_outputs(const ExperimentPlan& plan, const std::vector<TrialResult>& results, const nlohmann::json& summary);
 
 }  // namespace vemx::experiment
