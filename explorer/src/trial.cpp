@@ -150,157 +150,208 @@ void Trial::emit(int tick, double t_s, decltype(TrialEvent::body) body) {
   for (TrialObserver* o : observers_) o->on_event(event);
 }
 
-TrialReport Trial::run() {
-  const auto wall_start = std::chrono::steady_clock::now();
-  const double period = 1.0 / config_.tick_hz;
-  const int ticks = int(std::lround(config_.duration_s * config_.tick_hz));
-  const int sample_every = std::max(1, int(std::lround(config_.tick_hz / config_.time_series_hz)));
+/// What one run() carries from tick to tick.
+struct Trial::Run {
+  Run(const TrialConfig& config, const std::vector<RoomInfo>& rooms)
+      : wall_start(std::chrono::steady_clock::now()),
+        period(1.0 / config.tick_hz),
+        ticks(int(std::lround(config.duration_s * config.tick_hz))),
+        sample_every(std::max(1, int(std::lround(config.tick_hz / config.time_series_hz)))),
+        tracker(rooms, config.room_rule) {}
 
+  const std::chrono::steady_clock::time_point wall_start;
+  const double period;     ///< s of robot time per tick
+  const int ticks;         ///< the time limit, in ticks
+  const int sample_every;  ///< ticks between time-series samples
   TrialReport report;
-  report.summary.condition = to_string(config_.condition);
-  report.summary.world = config_.world;
-  report.summary.seed = config_.seed;
-  report.room_layout = rooms_;
-  if (memory_) report.summary.model_id = memory_->model_id();
-  for (const SettingInfo& s : trial_settings()) report.settings[s.name] = setting_value(config_, s.name);
-  RoomTracker tracker(rooms_, config_.room_rule);
+  RoomTracker tracker;
   std::optional<double> last_ssim;
   std::map<std::string, Samples> room_ssim;
-  std::deque<robot::Pose2> camera_poses;  // the camera's pose at each of the latest frames, oldest first
-  auto measure_forgetting = [&](double t, int at_tick, const std::optional<std::string>& after_room) {
-    if (held_out_.empty()) return;
-    ForgettingSample f{t, at_tick, after_room, "", false, memory_->learner_ssim(held_out_)};
-    for (const RoomInfo& r : rooms_)
-      if (after_room && r.id == *after_room) {
-        f.kind = r.kind;
-        f.anomalous = r.anomalous;
-      }
-    report.forgetting.push_back(std::move(f));
-  };
-
+  std::deque<robot::Pose2> camera_poses;  ///< the camera's pose at each of the latest frames, oldest first
   std::string end_reason = "time_limit";
   double coverage = 0.0, path_length = 0.0;
   std::uint32_t bumps = 0;
-  robot::Observation obs;
+  double t0 = 0.0;  ///< the robot clock at the start
+  // The current tick.
   int tick = 0;
-  const double t0 = robot_.now_s();
-  for (;; ++tick) {
-    obs = robot_.observe();
-    const double t = obs.stamp_s - t0;
-    if (memory_) {
-      std::optional<ModelCheckpoint> swap;
-      {
-        std::lock_guard lock(swap_mutex_);
-        swap.swap(pending_swap_);
-      }
-      if (swap) {
-        memory_->load(*swap);  // checked when it was asked for
-        report.model_swaps.push_back({t, tick, swap->id});
-        emit(tick, t, ModelSwapEvent{swap->id});
-      }
-    }
-    if (tick == 0) {
-      report.summary.start_pose = obs.odom_pose;
-      measure_forgetting(t, tick, std::nullopt);
-    }
-    if (!report.path.empty()) {
-      const robot::Pose2& last = report.path.back();
-      path_length += std::hypot(obs.odom_pose.x_m - last.x_m, obs.odom_pose.y_m - last.y_m);
-    }
-    report.path.push_back(obs.odom_pose);
-    emit(tick, t, PoseEvent{obs.odom_pose, obs.twist});
-    if (obs.bumps > bumps) {
-      bumps = obs.bumps;
-      emit(tick, t, BumpEvent{bumps});
-    }
+  robot::Observation obs;
+  double t = 0.0;  ///< robot time since the start
+};
 
-    if (memory_ && !obs.image.pixels.empty()) {
-      camera_poses.push_back({obs.odom_pose.x_m + config_.camera_forward_m * std::cos(obs.odom_pose.yaw_rad),
-                              obs.odom_pose.y_m + config_.camera_forward_m * std::sin(obs.odom_pose.yaw_rad), obs.odom_pose.yaw_rad});
-      if (camera_poses.size() > kMaxClipFrames) camera_poses.pop_front();
-      if (std::optional<MemoryScore> score = memory_->observe(obs.image, tick)) {
-        last_ssim = score->ssim;
-        attribute(*curiosity_, score->ssim, score->frame_ssim, camera_poses, controller_.map().grid(), t, config_.attribute_each_frame);
-        if (const RoomInfo* room = tracker.current()) room_ssim[room->id].values.push_back(score->ssim);
-        emit(tick, t, SsimEvent{score->ssim, score->frame_ssim});
-        emit(tick, t, FramesEvent{score->frame.width, score->frame.height, to_bytes(score->frame), to_bytes(score->reconstruction)});
-      }
-    }
-
-    const RoomTracker::Change change = tracker.update(t, tick == 0 ? 0.0 : period, {obs.odom_pose.x_m, obs.odom_pose.y_m});
-    auto room_event = [&](RoomEvent::What what, const std::string& id) {
-      const RoomInfo* room = nullptr;
-      for (const RoomInfo& r : rooms_)
-        if (r.id == id) room = &r;
-      emit(tick, t, RoomEvent{what, id, room ? room->kind : "", room && room->anomalous});
-    };
-    if (change.left) {
-      room_event(RoomEvent::What::left, *change.left);
-      measure_forgetting(t, tick, change.left);
-    }
-    if (change.entered) room_event(RoomEvent::What::entered, *change.entered);
-    if (change.explored) room_event(RoomEvent::What::explored, *change.explored);
-
-    if (tick % sample_every == 0) {
-      const RoomInfo* room = tracker.current();
-      report.time_series.push_back({t, obs.odom_pose.x_m, obs.odom_pose.y_m, obs.odom_pose.yaw_rad, coverage,
-                                    room ? std::optional<std::string>(room->id) : std::nullopt, last_ssim});
-    }
-
-    if (tick >= ticks) break;
-    if (const StopReason why = stop_requested_.load(); why != StopReason::none) {
-      end_reason = why == StopReason::interrupted ? "interrupted" : "stopped";
-      break;
-    }
-    const planner::ExplorationStep step = controller_.update(obs);
-    if (step.replanned) {
-      coverage = controller_.grid().free_area_m2();
-      emit(tick, t, CoverageEvent{coverage});
-      FrontiersEvent frontiers;
-      for (const auto& f : controller_.frontiers()) {
-        frontiers.centroids.push_back(f.centroid);
-        frontiers.costs.push_back(f.cost);
-      }
-      emit(tick, t, std::move(frontiers));
-    }
-    if (step.goal_changed && controller_.goal()) {
-      emit(tick, t, GoalEvent{*controller_.goal(), controller_.frontiers().empty() ? 0.0 : controller_.frontiers().front().cost,
-                              int(controller_.frontiers().size())});
-    }
-    if (controller_.status() == planner::ExplorationStatus::finished) {
-      end_reason = "explored";
-      break;
-    }
-    if (controller_.status() == planner::ExplorationStatus::stuck) {
-      end_reason = "stuck";
-      break;
-    }
-    robot_.command(step.command);
-    robot_.advance(period);
+TrialReport Trial::run() {
+  Run run(config_, rooms_);
+  start_report(run);
+  run.t0 = robot_.now_s();
+  for (;; ++run.tick) {
+    run.obs = robot_.observe();
+    run.t = run.obs.stamp_s - run.t0;
+    apply_pending_swap(run);
+    if (run.tick == 0) record_start(run);
+    record_pose(run);
+    score_memory(run);
+    track_rooms(run);
+    sample_time_series(run);
+    if (should_stop(run)) break;
+    const std::optional<robot::Twist> command = step_controller(run);
+    if (!command) break;
+    robot_.command(*command);
+    robot_.advance(run.period);
   }
   robot_.command({});
+  finish_report(run);
+  return std::move(run.report);
+}
 
+void Trial::start_report(Run& run) {
+  TrialSummary& s = run.report.summary;
+  s.condition = to_string(config_.condition);
+  s.world = config_.world;
+  s.seed = config_.seed;
+  run.report.room_layout = rooms_;
+  if (memory_) s.model_id = memory_->model_id();
+  for (const SettingInfo& setting : trial_settings()) run.report.settings[setting.name] = setting_value(config_, setting.name);
+}
+
+void Trial::apply_pending_swap(Run& run) {
+  if (!memory_) return;
+  std::optional<ModelCheckpoint> swap;
+  {
+    std::lock_guard lock(swap_mutex_);
+    swap.swap(pending_swap_);
+  }
+  if (!swap) return;
+  memory_->load(*swap);  // checked when it was asked for
+  run.report.model_swaps.push_back({run.t, run.tick, swap->id});
+  emit(run.tick, run.t, ModelSwapEvent{swap->id});
+}
+
+void Trial::record_start(Run& run) {
+  run.report.summary.start_pose = run.obs.odom_pose;
+  measure_forgetting(run, std::nullopt);
+}
+
+void Trial::record_pose(Run& run) {
+  const robot::Observation& obs = run.obs;
+  if (!run.report.path.empty()) {
+    const robot::Pose2& last = run.report.path.back();
+    run.path_length += std::hypot(obs.odom_pose.x_m - last.x_m, obs.odom_pose.y_m - last.y_m);
+  }
+  run.report.path.push_back(obs.odom_pose);
+  emit(run.tick, run.t, PoseEvent{obs.odom_pose, obs.twist});
+  if (obs.bumps > run.bumps) {
+    run.bumps = obs.bumps;
+    emit(run.tick, run.t, BumpEvent{run.bumps});
+  }
+}
+
+void Trial::score_memory(Run& run) {
+  const robot::Observation& obs = run.obs;
+  if (!memory_ || obs.image.pixels.empty()) return;
+  run.camera_poses.push_back({obs.odom_pose.x_m + config_.camera_forward_m * std::cos(obs.odom_pose.yaw_rad),
+                              obs.odom_pose.y_m + config_.camera_forward_m * std::sin(obs.odom_pose.yaw_rad), obs.odom_pose.yaw_rad});
+  if (run.camera_poses.size() > kMaxClipFrames) run.camera_poses.pop_front();
+  const std::optional<MemoryScore> score = memory_->observe(obs.image, run.tick);
+  if (!score) return;
+  run.last_ssim = score->ssim;
+  attribute(*curiosity_, score->ssim, score->frame_ssim, run.camera_poses, controller_.map().grid(), run.t, config_.attribute_each_frame);
+  if (const RoomInfo* room = run.tracker.current()) run.room_ssim[room->id].values.push_back(score->ssim);
+  emit(run.tick, run.t, SsimEvent{score->ssim, score->frame_ssim});
+  emit(run.tick, run.t, FramesEvent{score->frame.width, score->frame.height, to_bytes(score->frame), to_bytes(score->reconstruction)});
+}
+
+void Trial::track_rooms(Run& run) {
+  const RoomTracker::Change change = run.tracker.update(run.t, run.tick == 0 ? 0.0 : run.period, {run.obs.odom_pose.x_m, run.obs.odom_pose.y_m});
+  auto room_event = [&](RoomEvent::What what, const std::string& id) {
+    const RoomInfo* room = nullptr;
+    for (const RoomInfo& r : rooms_)
+      if (r.id == id) room = &r;
+    emit(run.tick, run.t, RoomEvent{what, id, room ? room->kind : "", room && room->anomalous});
+  };
+  if (change.left) {
+    room_event(RoomEvent::What::left, *change.left);
+    measure_forgetting(run, change.left);
+  }
+  if (change.entered) room_event(RoomEvent::What::entered, *change.entered);
+  if (change.explored) room_event(RoomEvent::What::explored, *change.explored);
+}
+
+void Trial::sample_time_series(Run& run) {
+  if (run.tick % run.sample_every != 0) return;
+  const robot::Pose2& pose = run.obs.odom_pose;
+  const RoomInfo* room = run.tracker.current();
+  run.report.time_series.push_back(
+      {run.t, pose.x_m, pose.y_m, pose.yaw_rad, run.coverage, room ? std::optional<std::string>(room->id) : std::nullopt, run.last_ssim});
+}
+
+bool Trial::should_stop(Run& run) {
+  if (run.tick >= run.ticks) return true;  // end_reason stays time_limit
+  if (const StopReason why = stop_requested_.load(); why != StopReason::none) {
+    run.end_reason = why == StopReason::interrupted ? "interrupted" : "stopped";
+    return true;
+  }
+  return false;
+}
+
+std::optional<robot::Twist> Trial::step_controller(Run& run) {
+  const planner::ExplorationStep step = controller_.update(run.obs);
+  if (step.replanned) {
+    run.coverage = controller_.grid().free_area_m2();
+    emit(run.tick, run.t, CoverageEvent{run.coverage});
+    FrontiersEvent frontiers;
+    for (const auto& f : controller_.frontiers()) {
+      frontiers.centroids.push_back(f.centroid);
+      frontiers.costs.push_back(f.cost);
+    }
+    emit(run.tick, run.t, std::move(frontiers));
+  }
+  if (step.goal_changed && controller_.goal()) {
+    emit(run.tick, run.t,
+         GoalEvent{*controller_.goal(), controller_.frontiers().empty() ? 0.0 : controller_.frontiers().front().cost, int(controller_.frontiers().size())});
+  }
+  if (controller_.status() == planner::ExplorationStatus::finished) {
+    run.end_reason = "explored";
+    return std::nullopt;
+  }
+  if (controller_.status() == planner::ExplorationStatus::stuck) {
+    run.end_reason = "stuck";
+    return std::nullopt;
+  }
+  return step.command;
+}
+
+void Trial::finish_report(Run& run) {
+  TrialReport& report = run.report;
   report.final_map = controller_.map().project();
   TrialSummary& s = report.summary;
-  s.sim_time_s = obs.stamp_s - t0;
-  s.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  s.path_length_m = path_length;
+  s.sim_time_s = run.obs.stamp_s - run.t0;
+  s.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - run.wall_start).count();
+  s.path_length_m = run.path_length;
   s.coverage_m2 = report.final_map.free_area_m2();
-  s.bumps = bumps;
-  s.rooms_explored = tracker.explored_count();
-  s.anomaly_rooms_explored = tracker.anomalous_explored_count();
-  s.end_reason = end_reason;
-  for (const RoomVisit& v : tracker.visits()) {
+  s.bumps = run.bumps;
+  s.rooms_explored = run.tracker.explored_count();
+  s.anomaly_rooms_explored = run.tracker.anomalous_explored_count();
+  s.end_reason = run.end_reason;
+  for (const RoomVisit& v : run.tracker.visits()) {
     RoomRecord r{v.id, v.kind, v.anomalous, v.explored_s.has_value(), v.entered_s, v.explored_s, v.time_inside_s, 0, std::nullopt, std::nullopt};
-    if (const auto it = room_ssim.find(v.id); it != room_ssim.end() && !it->second.values.empty()) {
+    if (const auto it = run.room_ssim.find(v.id); it != run.room_ssim.end() && !it->second.values.empty()) {
       r.ssim_samples = int(it->second.values.size());
       r.ssim_mean = it->second.mean();
       r.ssim_std = it->second.stddev();
     }
     report.rooms.push_back(std::move(r));
   }
-  emit(tick, s.sim_time_s, EndEvent{end_reason});
-  return report;
+  emit(run.tick, s.sim_time_s, EndEvent{run.end_reason});
+}
+
+void Trial::measure_forgetting(Run& run, const std::optional<std::string>& after_room) {
+  if (held_out_.empty()) return;
+  ForgettingSample f{run.t, run.tick, after_room, "", false, memory_->learner_ssim(held_out_)};
+  for (const RoomInfo& r : rooms_)
+    if (after_room && r.id == *after_room) {
+      f.kind = r.kind;
+      f.anomalous = r.anomalous;
+    }
+  run.report.forgetting.push_back(std::move(f));
 }
 
 }  // namespace vemx::explorer

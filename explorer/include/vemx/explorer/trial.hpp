@@ -83,6 +83,32 @@ class Trial {
   void swap_model(ModelCheckpoint checkpoint);
 
  private:
+  /// One run's state: the report being filled, the room tracker, the running totals and the current tick.
+  struct Run;
+  /// The report's header: condition, world, seed, rooms, model, every setting's value.
+  void start_report(Run& run);
+  // The steps of a tick, in the order run() takes them (DESIGN.md §3).
+  /// A hot swap asked for: the memory loads it (a ModelSwapEvent).
+  void apply_pending_swap(Run& run);
+  /// Tick 0 only: the start pose and the first forgetting sample.
+  void record_start(Run& run);
+  /// The path and its length; a PoseEvent, and a BumpEvent when the bump count rose.
+  void record_pose(Run& run);
+  /// Memory conditions with a camera frame: the frame into the memory; a scored clip to the curiosity field,
+  /// the room's SSIM samples, an SsimEvent and a FramesEvent.
+  void score_memory(Run& run);
+  /// RoomEvents; lstm-learning measures forgetting on leaving a room.
+  void track_rooms(Run& run);
+  void sample_time_series(Run& run);
+  /// The time limit reached or a stop requested: sets the end reason and says so.
+  bool should_stop(Run& run);
+  /// The controller's update and its events (CoverageEvent, FrontiersEvent, GoalEvent); the command to send,
+  /// or none once exploration has ended (explored or stuck).
+  std::optional<robot::Twist> step_controller(Run& run);
+  /// The final map and the summary; the EndEvent.
+  void finish_report(Run& run);
+  /// lstm-learning: the learner's SSIM on the held-out clips, at the start or after leaving a room.
+  void measure_forgetting(Run& run, const std::optional<std::string>& after_room);
   void emit(int tick, double t_s, decltype(TrialEvent::body) body);
 
   TrialConfig config_;
