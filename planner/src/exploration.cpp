@@ -31,6 +31,34 @@ const char* to_string(ExplorationStatus status) {
   return "exploring";
 }
 
+const char* to_string(ExplorationPhase phase) {
+  switch (phase) {
+    case ExplorationPhase::initial_turn: return "initial_turn";
+    case ExplorationPhase::exploring: return "exploring";
+    case ExplorationPhase::recovery_backing: return "recovery_backing";
+    case ExplorationPhase::recovery_turning: return "recovery_turning";
+    case ExplorationPhase::confirming_finish: return "confirming_finish";
+    case ExplorationPhase::returning: return "returning";
+    case ExplorationPhase::finished: return "finished";
+    case ExplorationPhase::stuck: return "stuck";
+  }
+  return "exploring";
+}
+
+ExplorationStatus status_of(ExplorationPhase phase) {
+  switch (phase) {
+    case ExplorationPhase::initial_turn:
+    case ExplorationPhase::exploring:
+    case ExplorationPhase::confirming_finish: return ExplorationStatus::exploring;
+    case ExplorationPhase::recovery_backing:
+    case ExplorationPhase::recovery_turning: return ExplorationStatus::recovering;
+    case ExplorationPhase::returning: return ExplorationStatus::returning;
+    case ExplorationPhase::finished: return ExplorationStatus::finished;
+    case ExplorationPhase::stuck: return ExplorationStatus::stuck;
+  }
+  return ExplorationStatus::exploring;
+}
+
 void validate(const ExplorationConfig& c) {
   require(c.planner_frequency > 0 && c.planner_frequency <= 100, "planner_frequency", "must be in (0, 100] Hz");
   require(c.map_update_frequency > 0 && c.map_update_frequency <= 1000, "map_update_frequency", "must be in (0, 1000] Hz");
@@ -57,16 +85,18 @@ ExplorationController::ExplorationController(ExplorationConfig config, robot::Mo
       limits_(limits),
       map_(config.map),
       follower_(config.follower, limits),
-      blacklist_(config.blacklist_radius_m, config.blacklist_duration_s) {
+      blacklist_(config.blacklist_radius_m, config.blacklist_duration_s),
+      phase_(config.initial_turn ? ExplorationPhase::initial_turn : ExplorationPhase::exploring) {
   config_.costmap.robot_radius_m = limits.radius_m;
 }
 
 ExplorationStep ExplorationController::update(const robot::Observation& obs) {
   ExplorationStep step;
   const double now = obs.stamp_s;
-  const double dt = start_pose_ ? std::max(1e-3, now - last_stamp_s_) : 0.1;
+  const bool first = !start_pose_;
+  const double dt = first ? 0.1 : std::max(1e-3, now - last_stamp_s_);
   last_stamp_s_ = now;
-  if (!start_pose_) {
+  if (first) {
     start_pose_ = obs.odom_pose;
     stall_anchor_ = obs.odom_pose;
     stall_anchor_s_ = now;
@@ -76,24 +106,32 @@ ExplorationStep ExplorationController::update(const robot::Observation& obs) {
     map_.insert(obs.scan, obs.odom_pose);
     last_map_update_s_ = now;
   }
-  if (status_ == ExplorationStatus::finished || status_ == ExplorationStatus::stuck) {
-    step.command = follower_.direct({}, dt);
-    return step;
-  }
-  if (config_.initial_turn && !initial_turn_done_) {
-    initial_turn_done_ = true;
-    start_turn(obs, step);  // the first plan follows once the turn is done
-    step.command = recovery_command(obs, dt);
-    return step;
+  switch (phase_) {
+    case ExplorationPhase::finished:
+    case ExplorationPhase::stuck:
+      step.command = follower_.direct({}, dt);
+      return step;
+    case ExplorationPhase::initial_turn:
+      if (first) {
+        start_turn(obs, ExplorationPhase::initial_turn);  // the first plan follows once the turn is done
+        step.command = turn_command(obs, dt);
+        return step;
+      }
+      [[fallthrough]];
+    case ExplorationPhase::recovery_backing:
+    case ExplorationPhase::recovery_turning:
+    case ExplorationPhase::confirming_finish:
+      if (obs.bumps > bumps_seen_) bumps_seen_ = obs.bumps;  // already turning: no new recovery
+      step.command = continue_turn(obs, dt, step);
+      return step;
+    case ExplorationPhase::exploring:
+    case ExplorationPhase::returning: break;
   }
 
   if (obs.bumps > bumps_seen_) {
     bumps_seen_ = obs.bumps;
-    if (status_ != ExplorationStatus::recovering) start_recovery(obs, step);
-  }
-  if (status_ == ExplorationStatus::recovering) {
-    step.command = recovery_command(obs, dt);
-    if (status_ != ExplorationStatus::recovering) replan(obs, step);  // recovery just ended
+    start_recovery(obs, step);
+    step.command = continue_turn(obs, dt, step);
     return step;
   }
 
@@ -115,13 +153,13 @@ ExplorationStep ExplorationController::update(const robot::Observation& obs) {
     stall_anchor_s_ = now;
   } else if (now - stall_anchor_s_ > config_.stall_timeout_s) {
     start_recovery(obs, step);
-    step.command = recovery_command(obs, dt);
+    step.command = continue_turn(obs, dt, step);
     return step;
   }
 
   if (follower_.reached(obs.odom_pose)) {
-    if (status_ == ExplorationStatus::returning) {
-      status_ = ExplorationStatus::finished;
+    if (phase_ == ExplorationPhase::returning) {
+      set_phase(ExplorationPhase::finished, now);
       follower_.clear();
       goal_.reset();
       step.command = follower_.direct({}, dt);
@@ -137,8 +175,8 @@ ExplorationStep ExplorationController::update(const robot::Observation& obs) {
     replan_now_ = true;
   }
   if (replan_now_ || now - last_replan_s_ >= 1.0 / config_.planner_frequency) replan(obs, step);
-  if (status_ == ExplorationStatus::recovering) {
-    step.command = recovery_command(obs, dt);
+  if (turning()) {  // the replan found nothing: confirming_finish
+    step.command = turn_command(obs, dt);
     return step;
   }
   step.command = follower_.compute(obs.odom_pose, obs.scan, dt);
@@ -167,14 +205,14 @@ void ExplorationController::replan(const robot::Observation& obs, ExplorationSte
                     frontiers_.front().centroid.x, frontiers_.front().centroid.y, frontiers_.front().cost);
   }
 
-  if (status_ == ExplorationStatus::returning) {
+  if (phase_ == ExplorationPhase::returning) {
     if (auto path = astar(costmap, robot_cell, grid_.cell_at({start_pose_->x_m, start_pose_->y_m}))) {
       follower_.set_path(std::move(*path));
     }
     return;
   }
   if (choose_goal(obs, costmap, from_robot, step)) {
-    confirming_finish_ = false;
+    finish_looked_around_ = false;
     return;
   }
   // Every frontier left is blacklisted: rather than stop early, forget the blacklist and try them again,
@@ -187,14 +225,14 @@ void ExplorationController::replan(const robot::Observation& obs, ExplorationSte
   }
   follower_.clear();
   goal_.reset();
-  if (!confirming_finish_) {
+  if (!finish_looked_around_) {
     // Before finishing, look around once: a full turn maps what the last scans missed.
-    confirming_finish_ = true;
-    start_turn(obs, step);
+    finish_looked_around_ = true;
+    start_turn(obs, ExplorationPhase::confirming_finish);
     return;
   }
   if (config_.return_to_start && distance({start_pose_->x_m, start_pose_->y_m}, obs.odom_pose) > config_.follower.goal_tolerance_m) {
-    status_ = ExplorationStatus::returning;
+    set_phase(ExplorationPhase::returning, now);
     if (auto path = astar(costmap, robot_cell, grid_.cell_at({start_pose_->x_m, start_pose_->y_m}))) {
       goal_ = path->points.back();
       follower_.set_path(std::move(*path));
@@ -202,7 +240,7 @@ void ExplorationController::replan(const robot::Observation& obs, ExplorationSte
       return;
     }
   }
-  status_ = ExplorationStatus::finished;
+  set_phase(ExplorationPhase::finished, now);
 }
 
 bool ExplorationController::choose_goal(const robot::Observation& obs, const Costmap& costmap, const DistanceField& from_robot,
@@ -270,40 +308,57 @@ void ExplorationController::start_recovery(const robot::Observation& obs, Explor
   ++recoveries_in_a_row_;
   if (recoveries_in_a_row_ > config_.max_recoveries) {
     spdlog::debug("t={:.1f} stuck after {} recoveries without progress", obs.stamp_s, config_.max_recoveries);
-    status_ = ExplorationStatus::stuck;
+    set_phase(ExplorationPhase::stuck, obs.stamp_s);
     follower_.clear();
     return;
   }
   spdlog::debug("t={:.1f} recovery {} (bumps {})", obs.stamp_s, recoveries_in_a_row_, obs.bumps);
-  start_turn(obs, step);
+  step.recovery_started = true;
   // Back off first, where the laser shows room behind.
-  recovery_backing_ = min_range_in_sector(obs.scan, std::numbers::pi, 0.6) - limits_.radius_m > 0.2;
+  const bool room_behind = min_range_in_sector(obs.scan, std::numbers::pi, 0.6) - limits_.radius_m > 0.2;
+  start_turn(obs, room_behind ? ExplorationPhase::recovery_backing : ExplorationPhase::recovery_turning);
   // A goal that keeps needing recoveries is given up on.
   if (recoveries_in_a_row_ >= 2) blacklist_goal(obs.stamp_s, step);
 }
 
-void ExplorationController::start_turn(const robot::Observation& obs, ExplorationStep& step) {
-  status_ = ExplorationStatus::recovering;
-  step.recovery_started = true;
-  recovery_started_s_ = obs.stamp_s;
-  recovery_turned_rad_ = 0.0;
-  recovery_backing_ = false;
+void ExplorationController::start_turn(const robot::Observation& obs, ExplorationPhase phase) {
+  set_phase(phase, obs.stamp_s);
+  turn_started_s_ = obs.stamp_s;
+  turned_rad_ = 0.0;
 }
 
-robot::Twist ExplorationController::recovery_command(const robot::Observation& obs, double dt_s) {
-  if (recovery_backing_) {
-    if (obs.stamp_s - recovery_started_s_ < config_.recovery_backoff_s &&
+bool ExplorationController::turning() const {
+  return phase_ == ExplorationPhase::initial_turn || phase_ == ExplorationPhase::recovery_backing ||
+         phase_ == ExplorationPhase::recovery_turning || phase_ == ExplorationPhase::confirming_finish;
+}
+
+robot::Twist ExplorationController::turn_command(const robot::Observation& obs, double dt_s) {
+  if (phase_ == ExplorationPhase::recovery_backing) {
+    if (obs.stamp_s - turn_started_s_ < config_.recovery_backoff_s &&
         min_range_in_sector(obs.scan, std::numbers::pi, 0.6) - limits_.radius_m > 0.1)
       return follower_.direct({-config_.recovery_backoff_mps, 0.0}, dt_s);
-    recovery_backing_ = false;
+    set_phase(ExplorationPhase::recovery_turning, obs.stamp_s);
   }
-  recovery_turned_rad_ += std::abs(obs.twist.angular_radps) * dt_s;
-  if (recovery_turned_rad_ < 2.0 * std::numbers::pi) return follower_.direct({0.0, config_.recovery_turn_radps}, dt_s);
-  status_ = ExplorationStatus::exploring;
+  turned_rad_ += std::abs(obs.twist.angular_radps) * dt_s;
+  if (turned_rad_ < 2.0 * std::numbers::pi) return follower_.direct({0.0, config_.recovery_turn_radps}, dt_s);
+  set_phase(ExplorationPhase::exploring, obs.stamp_s);
   replan_now_ = true;
   stall_anchor_ = obs.odom_pose;
   stall_anchor_s_ = obs.stamp_s;
   return follower_.direct({}, dt_s);
+}
+
+robot::Twist ExplorationController::continue_turn(const robot::Observation& obs, double dt_s, ExplorationStep& step) {
+  if (!turning()) return follower_.direct({}, dt_s);  // stuck
+  const robot::Twist command = turn_command(obs, dt_s);
+  if (!turning()) replan(obs, step);  // the turn just ended
+  return command;
+}
+
+void ExplorationController::set_phase(ExplorationPhase phase, double now_s) {
+  if (phase == phase_) return;
+  spdlog::debug("t={:.1f} {} -> {}", now_s, to_string(phase_), to_string(phase));
+  phase_ = phase;
 }
 
 }  // namespace vemx::planner

@@ -44,8 +44,39 @@ struct ExplorationConfig {
 /// Validates a configuration; throws std::invalid_argument naming the field.
 void validate(const ExplorationConfig& config);
 
+/// The coarse status, which ends a trial when finished or stuck.
 enum class ExplorationStatus { exploring, recovering, returning, finished, stuck };
 const char* to_string(ExplorationStatus status);
+
+/// What the controller is doing: its sub-states, each a named behaviour (as Nav2's behaviour tree names its
+/// recoveries). The transitions:
+///   initial_turn      -> exploring          a full turn done (exploration.initial_turn; the first plan follows at once)
+///   exploring         -> recovery_backing   a bump, or no motion for stall_timeout_s along a path, with room behind
+///                     -> recovery_turning   the same without room behind
+///                     -> confirming_finish  no reachable frontier left (none that is not blacklisted)
+///                     -> stuck              a bump or stall that would be recovery max_recoveries + 1 without progress
+///   recovery_backing  -> recovery_turning   recovery_backoff_s reversed, or the way behind closed
+///   recovery_turning  -> exploring          a full turn done (then a replan at once)
+///   confirming_finish -> exploring          a full turn done; the replan that follows at once finds a goal, or goes on to
+///                     -> returning          no goal, return_to_start and away from the start
+///                     -> finished           no goal otherwise
+///   returning         -> finished           the start reached
+///                     -> recovery_*         a bump or stall (the replan after the recovery returns again)
+/// finished and stuck are final. A bump during a turn (initial, recovery or confirming) starts no new recovery.
+enum class ExplorationPhase {
+  initial_turn,       ///< looking around on the spot before the first plan
+  exploring,          ///< planning and following a path to the chosen frontier
+  recovery_backing,   ///< recovery, first behaviour: reverse for recovery_backoff_s where the laser shows room behind
+  recovery_turning,   ///< recovery, second behaviour: turn a full circle on the spot
+  confirming_finish,  ///< no frontier left: a full turn on the spot to map what the last scans missed, before finishing
+  returning,          ///< driving back to the start pose (return_to_start)
+  finished,           ///< everything reachable explored (and back at the start when asked)
+  stuck,              ///< max_recoveries recoveries in a row without progress
+};
+const char* to_string(ExplorationPhase phase);
+/// A phase's coarse status: the recoveries are `recovering`; the look-around turns (initial_turn,
+/// confirming_finish) are part of `exploring`.
+ExplorationStatus status_of(ExplorationPhase phase);
 
 /// What happened during one update, for observers and reports.
 struct ExplorationStep {
@@ -53,7 +84,7 @@ struct ExplorationStep {
   bool replanned = false;
   bool goal_changed = false;
   bool goal_blacklisted = false;
-  bool recovery_started = false;
+  bool recovery_started = false;  ///< a recovery (recovery_backing or recovery_turning) began this tick
 };
 
 class ExplorationController {
@@ -64,7 +95,10 @@ class ExplorationController {
   ExplorationStep update(const robot::Observation& observation);
   void set_bonus(const FrontierBonus* bonus) { bonus_ = bonus; }
 
-  ExplorationStatus status() const { return status_; }
+  ExplorationStatus status() const { return status_of(phase_); }
+  ExplorationPhase phase() const { return phase_; }
+  /// Recoveries since the last progress towards a goal (or a goal reached); one more than max_recoveries is stuck.
+  int recoveries_in_a_row() const { return recoveries_in_a_row_; }
   const OccupancyMap& map() const { return map_; }
   /// The grid of the last replan.
   const OccupancyGrid& grid() const { return grid_; }
@@ -79,9 +113,14 @@ class ExplorationController {
   void blacklist_goal(double now_s, ExplorationStep& step);
   /// Recovery from a bump or stall: back off if there is room, then turn a full circle. Counted towards stuck.
   void start_recovery(const robot::Observation& obs, ExplorationStep& step);
-  /// A full turn on the spot to look around (not counted as a recovery).
-  void start_turn(const robot::Observation& obs, ExplorationStep& step);
-  robot::Twist recovery_command(const robot::Observation& obs, double dt_s);
+  /// Enters one of the turning phases (initial_turn, recovery_backing, recovery_turning, confirming_finish).
+  void start_turn(const robot::Observation& obs, ExplorationPhase phase);
+  bool turning() const;
+  /// The command of a turning phase; once the full circle is done, exploring again (and a replan due).
+  robot::Twist turn_command(const robot::Observation& obs, double dt_s);
+  /// turn_command, and the replan at once when the turn has just ended.
+  robot::Twist continue_turn(const robot::Observation& obs, double dt_s, ExplorationStep& step);
+  void set_phase(ExplorationPhase phase, double now_s);
   void set_goal(Point2 goal, double now_s, ExplorationStep& step);
 
   ExplorationConfig config_;
@@ -93,7 +132,7 @@ class ExplorationController {
   GoalBlacklist blacklist_;
   const FrontierBonus* bonus_ = nullptr;
 
-  ExplorationStatus status_ = ExplorationStatus::exploring;
+  ExplorationPhase phase_;
   std::optional<Point2> goal_;
   std::optional<robot::Pose2> start_pose_;
   double last_replan_s_ = -1e9;
@@ -109,11 +148,12 @@ class ExplorationController {
   double stall_anchor_s_ = 0.0;
   std::uint32_t bumps_seen_ = 0;
   int recoveries_in_a_row_ = 0;
-  double recovery_started_s_ = 0.0;
-  double recovery_turned_rad_ = 0.0;
-  bool recovery_backing_ = false;
-  bool confirming_finish_ = false;
-  bool initial_turn_done_ = false;
+  // The current turning phase.
+  double turn_started_s_ = 0.0;
+  double turned_rad_ = 0.0;
+  /// confirming_finish was entered since a goal was last chosen (a goal found only by clearing the blacklist,
+  /// one that failed before, keeps it): the next replan without a goal returns or finishes, with no second turn.
+  bool finish_looked_around_ = false;
   int blacklist_resets_ = 0;
 };
 

@@ -1,0 +1,377 @@
+// The exploration controller's sub-states, one transition at a time, on hand-built grids with a scripted
+// robot (tests/support/scripted_robot.hpp): a robot that obeys exactly, that a test can hold in place, freeze
+// or bump, in a world drawn as an occupancy grid, seen through a ray-cast laser.
+#include "vemx/planner/exploration.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <optional>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "../support/ascii_grid.hpp"
+#include "../support/scripted_robot.hpp"
+
+using namespace vemx;
+using planner::ExplorationPhase;
+using planner::ExplorationStatus;
+
+namespace {
+
+constexpr double kTurn = 2.0 * std::numbers::pi;
+
+/// A closed 6 x 1.5 m hall; from its west end (x 0.5) the 3.5 m laser leaves its east end unseen.
+planner::OccupancyGrid hall() { return test::walled_room(120, 30); }
+/// A closed 10 x 1.5 m hall; from its middle both ends are unseen.
+planner::OccupancyGrid long_hall() { return test::walled_room(200, 30); }
+/// A closed 2 x 1.5 m room: the first scan sees all of it.
+planner::OccupancyGrid small_room() { return test::walled_room(40, 30); }
+/// A 4 x 3 m U: two 1.4 m halls, one above the other, joined at the east end (x 2.8 to 3.95). From the
+/// west end of the lower hall, the upper one's west part is hidden behind the wall between them: a
+/// frontier that stays near the corner while the robot drives towards it, so that it makes progress.
+/// (In a straight hall longer than the laser's range the frontier recedes as fast as the robot drives.)
+planner::OccupancyGrid u_hall() {
+  std::vector<std::string> rows;
+  for (int r = 0; r < 60; ++r) {
+    std::string row(80, r == 0 || r == 59 ? '#' : '.');
+    row.front() = row.back() = '#';
+    if (r == 29) std::fill(row.begin(), row.begin() + 56, '#');
+    rows.push_back(row);
+  }
+  return test::ascii_grid(rows);
+}
+
+const robot::Pose2 kWestEnd{0.5, 0.75, 0.0};
+
+/// The robot and the controller in a closed loop at 10 Hz, recording each phase entered.
+struct Loop {
+  test::ScriptedRobot robot;
+  planner::ExplorationController controller;
+  robot::Observation obs;
+  planner::ExplorationStep step;
+  std::vector<ExplorationPhase> phases;  ///< each phase seen after an update, repeats collapsed
+  int goal_changes = 0, replans = 0, recoveries_started = 0;
+
+  Loop(planner::OccupancyGrid world, robot::Pose2 start, planner::ExplorationConfig config = {})
+      : robot(std::move(world), start), controller(config, robot.limits()) {}
+
+  void tick() {
+    obs = robot.observe();
+    step = controller.update(obs);
+    if (phases.empty() || phases.back() != controller.phase()) phases.push_back(controller.phase());
+    goal_changes += step.goal_changed;
+    replans += step.replanned;
+    recoveries_started += step.recovery_started;
+    robot.command(step.command);
+    robot.advance(0.1);
+  }
+  /// Ticks until `done()` holds after a tick, for at most `max_s` of robot time; whether it did.
+  template <class Done>
+  bool run_until(Done done, double max_s) {
+    for (const double end = robot.now_s() + max_s; robot.now_s() < end;) {
+      tick();
+      if (done()) return true;
+    }
+    return false;
+  }
+  bool run_until_phase_is_not(ExplorationPhase phase, double max_s) {
+    return run_until([&] { return controller.phase() != phase; }, max_s);
+  }
+  bool run_until_phase(ExplorationPhase phase, double max_s) {
+    return run_until([&] { return controller.phase() == phase; }, max_s);
+  }
+  /// The time of the last tick (the observation the controller last saw).
+  double t() const { return obs.stamp_s; }
+};
+
+std::string names(const std::vector<ExplorationPhase>& phases) {
+  std::string s;
+  for (const ExplorationPhase p : phases) s += std::string(s.empty() ? "" : " ") + planner::to_string(p);
+  return s;
+}
+
+double distance(const robot::Pose2& a, const robot::Pose2& b) { return std::hypot(a.x_m - b.x_m, a.y_m - b.y_m); }
+double distance(planner::Point2 a, const robot::Pose2& b) { return std::hypot(a.x - b.x_m, a.y - b.y_m); }
+
+/// The yaw turned (absolute, summed) until `done()` holds.
+template <class Done>
+double turned_until(Loop& loop, Done done, double max_s) {
+  double turned = 0.0, yaw = loop.robot.pose().yaw_rad;
+  loop.run_until(
+      [&] {
+        turned += std::abs(robot::normalize_angle(loop.robot.pose().yaw_rad - yaw));
+        yaw = loop.robot.pose().yaw_rad;
+        return done();
+      },
+      max_s);
+  return turned;
+}
+
+}  // namespace
+
+TEST(ExplorationPhase, EachPhaseHasItsOwnNameAndACoarseStatus) {
+  const ExplorationPhase all[] = {ExplorationPhase::initial_turn,     ExplorationPhase::exploring,         ExplorationPhase::recovery_backing,
+                                  ExplorationPhase::recovery_turning, ExplorationPhase::confirming_finish, ExplorationPhase::returning,
+                                  ExplorationPhase::finished,         ExplorationPhase::stuck};
+  std::set<std::string> seen;
+  for (const ExplorationPhase p : all) seen.insert(planner::to_string(p));
+  EXPECT_EQ(seen.size(), std::size(all));
+  EXPECT_STREQ(planner::to_string(ExplorationPhase::recovery_backing), "recovery_backing");
+  EXPECT_EQ(planner::status_of(ExplorationPhase::initial_turn), ExplorationStatus::exploring) << "looking around is not recovering";
+  EXPECT_EQ(planner::status_of(ExplorationPhase::confirming_finish), ExplorationStatus::exploring);
+  EXPECT_EQ(planner::status_of(ExplorationPhase::recovery_backing), ExplorationStatus::recovering);
+  EXPECT_EQ(planner::status_of(ExplorationPhase::recovery_turning), ExplorationStatus::recovering);
+  EXPECT_EQ(planner::status_of(ExplorationPhase::returning), ExplorationStatus::returning);
+  EXPECT_EQ(planner::status_of(ExplorationPhase::finished), ExplorationStatus::finished);
+  EXPECT_EQ(planner::status_of(ExplorationPhase::stuck), ExplorationStatus::stuck);
+}
+
+TEST(ExplorationController, WithoutAnInitialTurnTheFirstTickPlans) {
+  Loop loop(hall(), kWestEnd);
+  EXPECT_EQ(loop.controller.phase(), ExplorationPhase::exploring);
+  loop.tick();
+  EXPECT_TRUE(loop.step.replanned);
+  ASSERT_TRUE(loop.controller.goal().has_value());
+  EXPECT_GT(loop.controller.goal()->x, 3.0) << "the frontier where the laser's range ends, towards the east end";
+  EXPECT_EQ(loop.controller.phase(), ExplorationPhase::exploring);
+  EXPECT_EQ(loop.controller.status(), ExplorationStatus::exploring);
+}
+
+TEST(ExplorationController, AnInitialTurnComesBeforeTheFirstPlan) {
+  planner::ExplorationConfig config;
+  config.initial_turn = true;
+  Loop loop(hall(), kWestEnd, config);
+  EXPECT_EQ(loop.controller.phase(), ExplorationPhase::initial_turn);
+  bool planned_while_turning = false;
+  const double turned = turned_until(
+      loop,
+      [&] {
+        if (loop.controller.phase() != ExplorationPhase::initial_turn) return true;
+        planned_while_turning |= loop.step.replanned || loop.controller.goal().has_value() || !loop.controller.path().points.empty();
+        return false;
+      },
+      20.0);
+  EXPECT_FALSE(planned_while_turning);
+  ASSERT_EQ(loop.controller.phase(), ExplorationPhase::exploring) << names(loop.phases);
+  EXPECT_EQ(loop.controller.status(), ExplorationStatus::exploring) << "a look around, not a recovery";
+  EXPECT_GE(turned, kTurn - 1e-9) << "a full circle";
+  EXPECT_LT(turned, kTurn + 0.3);
+  EXPECT_LT(distance(loop.robot.pose(), kWestEnd), 1e-9) << "on the spot";
+  EXPECT_TRUE(loop.step.replanned) << "the first plan in the tick the turn ends";
+  EXPECT_TRUE(loop.controller.goal().has_value());
+  EXPECT_EQ(loop.recoveries_started, 0);
+  EXPECT_EQ(loop.controller.recoveries_in_a_row(), 0) << "not counted as a recovery";
+  EXPECT_EQ(names(loop.phases), "initial_turn exploring");
+}
+
+TEST(ExplorationController, ABumpBacksOffThenTurnsThenExploresAgainAndProgressClearsTheCount) {
+  Loop loop(u_hall(), kWestEnd);
+  loop.run_until([] { return false; }, 3.0);
+  ASSERT_EQ(loop.controller.phase(), ExplorationPhase::exploring);
+  ASSERT_GT(loop.robot.pose().x_m, kWestEnd.x_m + 0.1) << "driving east";
+  const robot::Pose2 at_bump = loop.robot.pose();
+
+  loop.robot.bump();
+  loop.tick();
+  EXPECT_EQ(loop.controller.phase(), ExplorationPhase::recovery_backing);
+  EXPECT_EQ(loop.controller.status(), ExplorationStatus::recovering);
+  EXPECT_TRUE(loop.step.recovery_started);
+  EXPECT_EQ(loop.controller.recoveries_in_a_row(), 1);
+  const double backing_from = loop.t();
+
+  ASSERT_TRUE(loop.run_until_phase_is_not(ExplorationPhase::recovery_backing, 5.0));
+  EXPECT_EQ(loop.controller.phase(), ExplorationPhase::recovery_turning);
+  EXPECT_NEAR(loop.t() - backing_from, 1.5, 0.15) << "recovery_backoff_s";
+  const robot::Pose2 backed = loop.robot.pose();
+  EXPECT_LT(backed.x_m, at_bump.x_m - 0.03) << "reversed, away from what it hit";
+
+  const double turned = turned_until(loop, [&] { return loop.controller.phase() != ExplorationPhase::recovery_turning; }, 10.0);
+  EXPECT_EQ(loop.controller.phase(), ExplorationPhase::exploring) << names(loop.phases);
+  EXPECT_GE(turned, kTurn - 0.05);
+  EXPECT_LT(distance(loop.robot.pose(), backed), 0.02) << "turning on the spot";
+  EXPECT_TRUE(loop.step.replanned) << "a replan as soon as the recovery ends";
+  EXPECT_EQ(loop.controller.recoveries_in_a_row(), 1) << "no progress yet";
+
+  ASSERT_TRUE(loop.run_until([&] { return loop.controller.recoveries_in_a_row() == 0; }, 15.0)) << "progress resumes";
+  EXPECT_EQ(loop.controller.phase(), ExplorationPhase::exploring);
+  EXPECT_EQ(names(loop.phases), "exploring recovery_backing recovery_turning exploring");
+  EXPECT_EQ(loop.recoveries_started, 1);
+}
+
+TEST(ExplorationController, ABumpDuringARecoveryStartsNoOtherRecovery) {
+  Loop loop(hall(), kWestEnd);
+  loop.run_until([] { return false; }, 3.0);
+  loop.robot.bump();
+  loop.tick();
+  ASSERT_EQ(loop.controller.phase(), ExplorationPhase::recovery_backing);
+  loop.run_until([] { return false; }, 0.5);
+  loop.robot.bump();
+  loop.tick();
+  loop.run_until_phase_is_not(ExplorationPhase::recovery_backing, 5.0);
+  loop.run_until([] { return false; }, 0.5);
+  loop.robot.bump();
+  ASSERT_TRUE(loop.run_until_phase(ExplorationPhase::exploring, 10.0));
+  EXPECT_EQ(loop.recoveries_started, 1);
+  EXPECT_EQ(loop.controller.recoveries_in_a_row(), 1);
+  loop.run_until([] { return false; }, 1.0);
+  EXPECT_EQ(loop.controller.phase(), ExplorationPhase::exploring) << "the bumps felt while recovering are not replayed";
+}
+
+TEST(ExplorationController, WithAWallBehindARecoveryTurnsWithoutBackingOff) {
+  // 0.25 m from the west wall: 0.145 m behind the robot's edge, less than the 0.2 m a back-off needs.
+  const robot::Pose2 start{0.3, 0.75, 0.0};
+  Loop loop(hall(), start);
+  loop.tick();
+  loop.robot.bump();
+  loop.tick();
+  EXPECT_EQ(loop.controller.phase(), ExplorationPhase::recovery_turning);
+  EXPECT_TRUE(loop.step.recovery_started);
+  EXPECT_EQ(loop.controller.recoveries_in_a_row(), 1);
+  ASSERT_TRUE(loop.run_until_phase_is_not(ExplorationPhase::recovery_turning, 10.0));
+  EXPECT_EQ(loop.controller.phase(), ExplorationPhase::exploring);
+  EXPECT_GE(loop.robot.pose().x_m, start.x_m - 1e-3) << "it did not reverse";
+  EXPECT_EQ(names(loop.phases), "exploring recovery_turning exploring");
+}
+
+TEST(ExplorationController, AStallOfStallTimeoutStartsARecoveryNotBefore) {
+  Loop loop(u_hall(), kWestEnd);
+  loop.robot.hold(true);  // the wheels turn, the robot goes nowhere
+  ASSERT_TRUE(loop.run_until_phase_is_not(ExplorationPhase::exploring, 20.0));
+  EXPECT_EQ(loop.controller.phase(), ExplorationPhase::recovery_backing);
+  EXPECT_GT(loop.t(), loop.controller.config().stall_timeout_s - 1e-6) << "not before stall_timeout_s without motion";
+  EXPECT_LT(loop.t(), loop.controller.config().stall_timeout_s + 0.25);
+  EXPECT_TRUE(loop.step.recovery_started);
+  EXPECT_EQ(loop.controller.recoveries_in_a_row(), 1);
+  loop.robot.hold(false);
+  ASSERT_TRUE(loop.run_until_phase(ExplorationPhase::exploring, 10.0));
+  ASSERT_TRUE(loop.run_until([&] { return loop.controller.recoveries_in_a_row() == 0; }, 15.0)) << "progress once free";
+  EXPECT_EQ(names(loop.phases), "exploring recovery_backing recovery_turning exploring");
+}
+
+/// Held in place (it can turn, not drive), the robot makes no progress: max_recoveries recoveries run, and
+/// the next bump is the stuck one: not one earlier, not one later.
+class StuckAfterMaxRecoveries : public testing::TestWithParam<int> {};
+
+TEST_P(StuckAfterMaxRecoveries, ByBumps) {
+  planner::ExplorationConfig config;
+  config.max_recoveries = GetParam();
+  config.max_blacklist_resets = 100;
+  Loop loop(hall(), kWestEnd, config);
+  loop.robot.hold(true);
+  loop.tick();
+  int bumps = 0;
+  for (; bumps <= config.max_recoveries + 1 && loop.controller.phase() != ExplorationPhase::stuck; ++bumps) {
+    ASSERT_EQ(loop.controller.phase(), ExplorationPhase::exploring) << "after " << bumps << " bumps: " << names(loop.phases);
+    loop.robot.bump();
+    loop.tick();
+    if (loop.controller.phase() != ExplorationPhase::stuck) {
+      ASSERT_TRUE(loop.run_until_phase(ExplorationPhase::exploring, 15.0));
+    }
+  }
+  EXPECT_EQ(bumps, config.max_recoveries + 1) << "the bump past max_recoveries is the stuck one";
+  std::string expected = "exploring";
+  for (int i = 0; i < config.max_recoveries; ++i) expected += " recovery_backing recovery_turning exploring";
+  EXPECT_EQ(names(loop.phases), expected + " stuck");
+  EXPECT_EQ(loop.step.command.linear_mps, 0.0) << "stopped in the tick it gave up";
+}
+
+INSTANTIATE_TEST_SUITE_P(MaxRecoveries, StuckAfterMaxRecoveries, testing::Values(1, 2, 6));
+
+TEST(ExplorationController, AGoalWithoutProgressForProgressTimeoutIsBlacklisted) {
+  planner::ExplorationConfig config;
+  config.stall_timeout_s = 1000.0;  // no stall recovery: only the progress timeout acts
+  Loop loop(long_hall(), {5.0, 0.75, 0.0}, config);
+  loop.robot.freeze(true);
+  loop.tick();
+  ASSERT_TRUE(loop.controller.goal().has_value());
+  const planner::Point2 first = *loop.controller.goal();
+  ASSERT_GT(std::abs(first.x - 5.0), 2.0) << "one of the two ends";
+  ASSERT_TRUE(loop.run_until([&] { return loop.step.goal_blacklisted; }, config.progress_timeout + 5.0));
+  EXPECT_GT(loop.t(), config.progress_timeout) << "not before progress_timeout";
+  EXPECT_LT(loop.t(), config.progress_timeout + 0.5);
+  EXPECT_EQ(loop.goal_changes, 2) << "the first goal kept until then, then the other";
+  EXPECT_TRUE(loop.step.goal_changed);
+  ASSERT_TRUE(loop.controller.goal().has_value());
+  const planner::Point2 second = *loop.controller.goal();
+  EXPECT_GT(std::hypot(second.x - first.x, second.y - first.y), config.blacklist_radius_m);
+  EXPECT_LT((second.x - 5.0) * (first.x - 5.0), 0.0) << "the other end of the hall";
+  EXPECT_EQ(loop.controller.phase(), ExplorationPhase::exploring);
+  EXPECT_EQ(loop.recoveries_started, 0);
+}
+
+TEST(ExplorationController, ConfirmsTheFinishWithAFullTurnBeforeFinishing) {
+  const robot::Pose2 start{1.0, 0.75, 0.0};
+  Loop loop(small_room(), start);
+  loop.tick();
+  EXPECT_EQ(loop.controller.phase(), ExplorationPhase::confirming_finish) << "nothing left to explore after the first scan";
+  EXPECT_EQ(loop.controller.status(), ExplorationStatus::exploring);
+  EXPECT_FALSE(loop.controller.goal().has_value());
+  const double turned = turned_until(loop, [&] { return loop.controller.phase() != ExplorationPhase::confirming_finish; }, 20.0);
+  EXPECT_EQ(loop.controller.phase(), ExplorationPhase::finished) << names(loop.phases);
+  EXPECT_EQ(loop.controller.status(), ExplorationStatus::finished);
+  EXPECT_GE(turned, kTurn - 1e-9) << "not finished before a full look around";
+  EXPECT_LT(distance(loop.robot.pose(), start), 1e-9);
+  EXPECT_EQ(loop.recoveries_started, 0);
+  EXPECT_EQ(names(loop.phases), "confirming_finish finished");
+  loop.run_until([] { return false; }, 3.0);
+  EXPECT_EQ(loop.controller.phase(), ExplorationPhase::finished) << "final";
+  EXPECT_EQ(loop.step.command.angular_radps, 0.0);
+}
+
+TEST(ExplorationController, AFrontierFoundWhileConfirmingTheFinishIsExplored) {
+  // Two rooms, 2 m and 5.9 m long; the door between them (x 2.0 to 2.05, y 0.45 to 1.05) opens while the
+  // robot looks around.
+  std::vector<std::string> rows;
+  for (int r = 0; r < 30; ++r) {
+    std::string row(160, r == 0 || r == 29 ? '#' : '.');
+    row.front() = row.back() = '#';
+    row[40] = '#';
+    rows.push_back(row);
+  }
+  const robot::Pose2 start{1.0, 0.75, 0.0};
+  Loop loop(test::ascii_grid(rows), start);
+  loop.tick();
+  ASSERT_EQ(loop.controller.phase(), ExplorationPhase::confirming_finish);
+  loop.run_until([] { return false; }, 1.0);
+  for (int y = 9; y < 21; ++y) loop.robot.world().at({40, y}) = planner::OccupancyGrid::free;
+  ASSERT_TRUE(loop.run_until_phase_is_not(ExplorationPhase::confirming_finish, 20.0));
+  EXPECT_EQ(loop.controller.phase(), ExplorationPhase::exploring) << names(loop.phases);
+  ASSERT_TRUE(loop.controller.goal().has_value());
+  EXPECT_GT(loop.controller.goal()->x, 2.0) << "beyond the door";
+  ASSERT_TRUE(loop.run_until_phase(ExplorationPhase::finished, 300.0)) << names(loop.phases);
+  EXPECT_GT(loop.robot.pose().x_m, 2.0) << "it went through";
+  EXPECT_EQ(loop.phases.at(loop.phases.size() - 2), ExplorationPhase::confirming_finish) << "and looked around again before finishing";
+}
+
+TEST(ExplorationController, ReturnsToTheStartWhenAskedThenFinishes) {
+  planner::ExplorationConfig config;
+  config.return_to_start = true;
+  Loop loop(hall(), kWestEnd, config);
+  double furthest = 0.0;
+  std::optional<planner::Point2> return_goal;
+  ASSERT_TRUE(loop.run_until(
+      [&] {
+        furthest = std::max(furthest, loop.robot.pose().x_m);
+        if (loop.controller.phase() == ExplorationPhase::returning && !return_goal) return_goal = loop.controller.goal();
+        return loop.controller.phase() == ExplorationPhase::finished;
+      },
+      300.0))
+      << names(loop.phases);
+  EXPECT_EQ(names(loop.phases), "exploring confirming_finish returning finished");
+  EXPECT_GT(furthest, 2.4) << "far enough east to see the end wall";
+  ASSERT_TRUE(return_goal.has_value());
+  EXPECT_LT(distance(*return_goal, kWestEnd), 0.1) << "the goal of returning is the start";
+  EXPECT_LE(distance(loop.robot.pose(), kWestEnd), config.follower.goal_tolerance_m + 0.02);
+  EXPECT_EQ(loop.controller.status(), ExplorationStatus::finished);
+}
+
+TEST(ExplorationController, WithoutReturnToStartItFinishesWhereItIs) {
+  Loop loop(hall(), kWestEnd);
+  ASSERT_TRUE(loop.run_until_phase(ExplorationPhase::finished, 300.0)) << names(loop.phases);
+  EXPECT_EQ(names(loop.phases), "exploring confirming_finish finished");
+  EXPECT_GT(distance(loop.robot.pose(), kWestEnd), 1.0);
+}
