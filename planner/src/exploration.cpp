@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <stdexcept>
 
@@ -139,7 +140,12 @@ ExplorationStep ExplorationController::update(const robot::Observation& obs) {
     // Progress is measured along the planned path (refreshed at every replan), not in a straight line: a
     // path that first leads away from the goal, out of a room, still counts as getting closer.
     const double d = follower_.has_path() ? follower_.path().length_m : distance(*goal_, obs.odom_pose);
-    if (d < best_goal_distance_m_ - config_.progress_epsilon_m) {
+    if (std::isinf(best_goal_distance_m_)) {
+      // The first measure towards a new goal is where its progress counts from, not progress: a goal given up
+      // on after a recovery, and its successor, must not clear the count of recoveries without progress.
+      best_goal_distance_m_ = d;
+      last_progress_s_ = now;
+    } else if (d < best_goal_distance_m_ - config_.progress_epsilon_m) {
       best_goal_distance_m_ = d;
       last_progress_s_ = now;
       recoveries_in_a_row_ = 0;
@@ -288,7 +294,7 @@ void ExplorationController::set_goal(Point2 goal, double now_s, ExplorationStep&
   if (!same) {
     spdlog::debug("t={:.1f} goal ({:.2f}, {:.2f})", now_s, goal.x, goal.y);
     step.goal_changed = true;
-    best_goal_distance_m_ = 1e300;
+    best_goal_distance_m_ = std::numeric_limits<double>::infinity();
     last_progress_s_ = now_s;
   }
   goal_ = goal;

@@ -253,8 +253,32 @@ TEST(ExplorationController, AStallOfStallTimeoutStartsARecoveryNotBefore) {
 }
 
 /// Held in place (it can turn, not drive), the robot makes no progress: max_recoveries recoveries run, and
-/// the next bump is the stuck one: not one earlier, not one later.
+/// the next stall or bump is the stuck one: not one earlier, not one later. By stalls, the goal is given up
+/// on from the second recovery on, and the next goal chosen must not count as progress.
 class StuckAfterMaxRecoveries : public testing::TestWithParam<int> {};
+
+TEST_P(StuckAfterMaxRecoveries, ByStalls) {
+  planner::ExplorationConfig config;
+  config.max_recoveries = GetParam();
+  config.max_blacklist_resets = 100;  // the one frontier, blacklisted after each recovery, is always tried again
+  Loop loop(hall(), kWestEnd, config);
+  loop.robot.hold(true);
+  const double cycle_s = config.stall_timeout_s + config.recovery_backoff_s + kTurn / config.recovery_turn_radps + 2.0;
+  ASSERT_TRUE(loop.run_until_phase(ExplorationPhase::stuck, cycle_s * (config.max_recoveries + 2))) << names(loop.phases);
+  std::string expected = "exploring";
+  for (int i = 0; i < config.max_recoveries; ++i) expected += " recovery_backing recovery_turning exploring";
+  EXPECT_EQ(names(loop.phases), expected + " stuck");
+  EXPECT_EQ(loop.recoveries_started, config.max_recoveries);
+  EXPECT_EQ(loop.controller.recoveries_in_a_row(), config.max_recoveries + 1);
+  EXPECT_EQ(loop.controller.status(), ExplorationStatus::stuck);
+  // Final: freed and bumped, it stays stuck and stops.
+  loop.robot.hold(false);
+  loop.robot.bump();
+  loop.run_until([] { return false; }, 3.0);
+  EXPECT_EQ(loop.controller.phase(), ExplorationPhase::stuck);
+  EXPECT_EQ(loop.step.command.linear_mps, 0.0);
+  EXPECT_EQ(loop.step.command.angular_radps, 0.0);
+}
 
 TEST_P(StuckAfterMaxRecoveries, ByBumps) {
   planner::ExplorationConfig config;
