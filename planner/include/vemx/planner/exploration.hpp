@@ -53,7 +53,9 @@ const char* to_string(ExplorationStatus status);
 ///   initial_turn      -> exploring          a full turn done (exploration.initial_turn; the first plan follows at once)
 ///   exploring         -> recovery_backing   a bump, or no motion for stall_timeout_s along a path, with room behind
 ///                     -> recovery_turning   the same without room behind
-///                     -> confirming_finish  no reachable frontier left (none that is not blacklisted)
+///                     -> confirming_finish  no reachable frontier left (none that is not blacklisted, the list cleared
+///                                           max_blacklist_resets times)
+///                     -> returning/finished the same, when the look-around was made already (finish_looked_around_)
 ///                     -> stuck              a bump or stall that would be recovery max_recoveries + 1 without progress
 ///   recovery_backing  -> recovery_turning   recovery_backoff_s reversed, or the way behind closed
 ///   recovery_turning  -> exploring          a full turn done (then a replan at once)
@@ -61,7 +63,7 @@ const char* to_string(ExplorationStatus status);
 ///                     -> returning          no goal, return_to_start and away from the start
 ///                     -> finished           no goal otherwise
 ///   returning         -> finished           the start reached
-///                     -> recovery_*         a bump or stall (the replan after the recovery returns again)
+///                     -> recovery_*, stuck  a bump or stall, as from exploring (the replan after the recovery returns again)
 /// finished and stuck are final. A bump during a turn (initial, recovery or confirming) starts no new recovery.
 enum class ExplorationPhase {
   initial_turn,       ///< looking around on the spot before the first plan
@@ -71,7 +73,7 @@ enum class ExplorationPhase {
   confirming_finish,  ///< no frontier left: a full turn on the spot to map what the last scans missed, before finishing
   returning,          ///< driving back to the start pose (return_to_start)
   finished,           ///< everything reachable explored (and back at the start when asked)
-  stuck,              ///< max_recoveries recoveries in a row without progress
+  stuck,              ///< a bump or stall after max_recoveries recoveries in a row without progress
 };
 const char* to_string(ExplorationPhase phase);
 /// A phase's coarse status: the recoveries are `recovering`; the look-around turns (initial_turn,
