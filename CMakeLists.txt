@@ -25,6 +25,7 @@ enable_testing()
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+add_subdirectory(fields)
 add_subdirectory(robot)
 add_subdirectory(sim_backend)
 add_subdirectory(planner)
