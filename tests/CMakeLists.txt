@@ -19,7 +19,8 @@ add_executable(vemx_planner_tests
   planner/frontier_test.cpp
   planner/path_search_test.cpp
   planner/follower_test.cpp
-  planner/curiosity_test.cpp)
+  planner/curiosity_test.cpp
+  planner/config_test.cpp)
 target_link_libraries(vemx_planner_tests PRIVATE vemx_planner vemx_sim GTest::gtest_main)
 gtest_discover_tests(vemx_planner_tests DISCOVERY_TIMEOUT 60)
 

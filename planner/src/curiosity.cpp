@@ -30,23 +30,7 @@ PlaceStatistic place_statistic_from_string(const std::string& name) {
   throw std::invalid_argument("curiosity.place_statistic: '" + name + "' is none of lowest, newest, mean");
 }
 
-void validate(const CuriosityConfig& c) {
-  auto require = [](bool ok, const char* message) {
-    if (!ok) throw std::invalid_argument(message);
-  };
-  require(c.ssim_threshold > 0 && c.ssim_threshold <= 1, "curiosity.ssim_threshold: must be in (0, 1]");
-  require(c.paper_gain >= 0 && std::isfinite(c.paper_gain), "curiosity.paper_gain: must not be negative");
-  require(c.reference_gain >= 0 && std::isfinite(c.reference_gain), "curiosity.reference_gain: must not be negative");
-  require(c.view_range_m > 0 && c.view_range_m <= 100, "curiosity.view_range_m: must be in (0, 100]");
-  require(c.hfov_rad > 0 && c.hfov_rad < 6.3, "curiosity.hfov_rad: must be in (0, 2 pi)");
-  require(c.view_rays >= 1 && c.view_rays <= 1000, "curiosity.view_rays: must be in [1, 1000]");
-  require(c.cell_m >= 0.01 && c.cell_m <= 5, "curiosity.cell_m: must be in [0.01, 5]");
-  require(c.match_radius_m >= 0 && c.match_radius_m <= 10, "curiosity.match_radius_m: must be in [0, 10]");
-  require(c.front_half_angle_rad > 0 && c.front_half_angle_rad <= 3.1416, "curiosity.front_half_angle_rad: must be in (0, pi]");
-  require(c.latency_s >= 0 && c.latency_s <= 60, "curiosity.latency_s: must be in [0, 60]");
-  require(c.sample_lifetime_s > 0, "curiosity.sample_lifetime_s: must be positive");
-  require(c.max_bonus >= 0 && std::isfinite(c.max_bonus), "curiosity.max_bonus: must not be negative (0: no cap)");
-}
+void validate(const CuriosityConfig& c) { fields::check(c, "curiosity."); }  // every range, from CuriosityConfig::fields()
 
 CuriosityField::CuriosityField(CuriosityConfig config, robot::MotionLimits limits) : config_((validate(config), config)), limits_(limits) {}
 

@@ -32,34 +32,30 @@ const char* to_string(ExplorationStatus status) {
 }
 
 void validate(const ExplorationConfig& c) {
-  require(c.planner_frequency > 0 && c.planner_frequency <= 100, "planner_frequency", "must be in (0, 100] Hz");
-  require(c.map_update_frequency > 0 && c.map_update_frequency <= 1000, "map_update_frequency", "must be in (0, 1000] Hz");
-  require(c.progress_timeout > 0, "progress_timeout", "must be positive");
-  require(c.progress_epsilon_m > 0, "progress_epsilon_m", "must be positive");
-  require(c.blacklist_radius_m >= 0, "blacklist_radius_m", "must not be negative");
-  require(c.blacklist_duration_s > 0, "blacklist_duration_s", "must be positive");
-  require(c.goal_hysteresis >= 0, "goal_hysteresis", "must not be negative");
-  require(c.goal_match_radius_m >= 0, "goal_match_radius_m", "must not be negative");
-  require(c.stall_timeout_s > 0, "stall_timeout_s", "must be positive");
-  require(c.max_recoveries >= 1, "max_recoveries", "must be at least 1");
-  require(c.max_blacklist_resets >= 0, "max_blacklist_resets", "must not be negative");
-  require(c.map.resolution_m >= 0.01 && c.map.resolution_m <= 1.0, "map.resolution_m", "must be in [0.01, 1] m");
-  require(c.map.band_max_m > c.map.band_min_m, "map.band_max_m", "must exceed map.band_min_m");
-  require(c.costmap.robot_radius_m > 0, "costmap.robot_radius_m", "must be positive");
-  require(c.costmap.inflation_radius_m >= c.costmap.robot_radius_m, "costmap.inflation_radius_m", "must be at least the robot radius");
-  require(c.frontier.min_frontier_size >= 0, "frontier.min_frontier_size", "must not be negative");
-  require(c.follower.lookahead_m > 0, "follower.lookahead_m", "must be positive");
-  require(c.follower.goal_tolerance_m > 0, "follower.goal_tolerance_m", "must be positive");
+  fields::check(c, "exploration.");  // every field's range, from ExplorationConfig::fields()
+  require(c.map.band_max_m > c.map.band_min_m, "exploration.map.band_max_m", "must exceed exploration.map.band_min_m");
+  require(c.map.clamp_max > c.map.clamp_min, "exploration.map.clamp_max", "must exceed exploration.map.clamp_min");
+  require(c.costmap.robot_radius_m > 0, "limits.radius_m", "the robot's radius must be positive");
+  require(c.costmap.inflation_radius_m >= c.costmap.robot_radius_m, "exploration.costmap.inflation_radius_m", "must be at least the robot radius");
 }
 
-ExplorationController::ExplorationController(ExplorationConfig config, robot::MotionLimits limits)
-    : config_((validate(config), config)),
-      limits_(limits),
-      map_(config.map),
-      follower_(config.follower, limits),
-      blacklist_(config.blacklist_radius_m, config.blacklist_duration_s) {
-  config_.costmap.robot_radius_m = limits.radius_m;
+namespace {
+
+/// The costmap's robot is the robot driven: its own radius, which the follower and recovery use too.
+ExplorationConfig for_robot(ExplorationConfig config, const robot::MotionLimits& limits) {
+  config.costmap.robot_radius_m = limits.radius_m;
+  validate(config);
+  return config;
 }
+
+}  // namespace
+
+ExplorationController::ExplorationController(ExplorationConfig config, robot::MotionLimits limits)
+    : config_(for_robot(std::move(config), limits)),
+      limits_(limits),
+      map_(config_.map),
+      follower_(config_.follower, limits),
+      blacklist_(config_.blacklist_radius_m, config_.blacklist_duration_s) {}
 
 ExplorationStep ExplorationController::update(const robot::Observation& obs) {
   ExplorationStep step;

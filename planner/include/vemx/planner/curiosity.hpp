@@ -11,8 +11,10 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <tuple>
 #include <unordered_map>
 
+#include "vemx/fields/fields.hpp"
 #include "vemx/planner/frontier.hpp"
 #include "vemx/planner/grid.hpp"
 #include "vemx/robot/robot.hpp"
@@ -20,6 +22,7 @@
 namespace vemx::planner {
 
 enum class CuriosityMode { paper, reference };
+inline constexpr fields::Choice<CuriosityMode> kCuriosityModes[] = {{CuriosityMode::paper, "paper"}, {CuriosityMode::reference, "reference"}};
 const char* to_string(CuriosityMode mode);
 /// "paper" or "reference"; throws std::invalid_argument otherwise.
 CuriosityMode curiosity_mode_from_string(const std::string& name);
@@ -31,6 +34,8 @@ CuriosityMode curiosity_mode_from_string(const std::string& name);
 ///    over the places near it, weighted by views: a place is judged by how it usually looks, so one noisy
 ///    clip (a turn, a wall filling the frame) cannot mark a familiar place novel.
 enum class PlaceStatistic { lowest, newest, mean };
+inline constexpr fields::Choice<PlaceStatistic> kPlaceStatistics[] = {
+    {PlaceStatistic::lowest, "lowest"}, {PlaceStatistic::newest, "newest"}, {PlaceStatistic::mean, "mean"}};
 const char* to_string(PlaceStatistic statistic);
 /// "lowest", "newest" or "mean"; throws std::invalid_argument otherwise.
 PlaceStatistic place_statistic_from_string(const std::string& name);
@@ -59,9 +64,32 @@ struct CuriosityConfig {
   /// The most a bonus may take off a cost: inside an anomalous room every frontier is seen as novel, and an
   /// unbounded bonus would hold the robot there until the room's last corner is mapped. 0: no cap.
   double max_bonus = 0.0;
+
+  /// The settable fields (DESIGN.md §5), each under "curiosity." in a trial's settings.
+  static constexpr auto fields() {
+    using S = CuriosityConfig;
+    using namespace vemx::fields;
+    return std::tuple{
+        choice("mode", &S::mode, kCuriosityModes, "paper: paper_gain * (threshold - ssim); reference: reference_gain / ssim"),
+        number("ssim_threshold", &S::ssim_threshold, "", open_closed(0, 1), "below it a view is novel"),
+        number("paper_gain", &S::paper_gain, "", non_negative().finite_only(), "paper mode: cost units per unit of SSIM below the threshold"),
+        number("reference_gain", &S::reference_gain, "", non_negative().finite_only(), "reference mode: the numerator of gain / ssim"),
+        number("view_range_m", &S::view_range_m, "m", open_closed(0, 100), "samples are attributed along the view up to this far"),
+        number("hfov_rad", &S::hfov_rad, "rad", open(0, 6.3).shown_as("(0, 2 pi)"), "the camera's horizontal field of view"),
+        number("view_rays", &S::view_rays, "", closed(1, 1000), "rays cast across the field of view"),
+        number("cell_m", &S::cell_m, "m", closed(0.01, 5), "size of the attribution cells"),
+        number("match_radius_m", &S::match_radius_m, "m", closed(0, 10), "a frontier takes the SSIM attributed this close to its cells"),
+        number("front_half_angle_rad", &S::front_half_angle_rad, "rad", open_closed(0, 3.1416).shown_as("(0, pi]"), "only frontiers this near the heading get a bonus"),
+        number("latency_s", &S::latency_s, "s", closed(0, 60), "how late an SSIM sample arrives"),
+        number("sample_lifetime_s", &S::sample_lifetime_s, "s", positive(), "older samples no longer count"),
+        choice("place_statistic", &S::place_statistic, kPlaceStatistics, "what a place seen by several views stands for"),
+        number("max_bonus", &S::max_bonus, "", non_negative().finite_only().with_note("0: no cap"), "the most a bonus may take off a cost"),
+    };
+  }
 };
 
-/// Throws std::invalid_argument naming the field.
+/// Checks every field's range (CuriosityConfig::fields()); throws std::invalid_argument naming the field
+/// as a trial setting ("curiosity.ssim_threshold: must be in (0, 1]").
 void validate(const CuriosityConfig& config);
 
 class CuriosityField final : public FrontierBonus {

@@ -5,8 +5,10 @@
 
 #include <optional>
 #include <string>
+#include <tuple>
 #include <vector>
 
+#include "vemx/fields/fields.hpp"
 #include "vemx/planner/costmap.hpp"
 #include "vemx/planner/follower.hpp"
 #include "vemx/planner/frontier.hpp"
@@ -39,9 +41,40 @@ struct ExplorationConfig {
   CostmapConfig costmap;
   FrontierConfig frontier;
   FollowerConfig follower;
+
+  /// The settable fields (DESIGN.md §5), each under "exploration." in a trial's settings. Cross-field rules
+  /// are in validate().
+  static constexpr auto fields() {
+    using S = ExplorationConfig;
+    using namespace vemx::fields;
+    return std::tuple{
+        number("planner_frequency", &S::planner_frequency, "Hz", open_closed(0, 100), "replans per second"),
+        number("map_update_frequency", &S::map_update_frequency, "Hz", open_closed(0, 1000), "scans inserted into the map per second"),
+        number("progress_timeout", &S::progress_timeout, "s", positive(), "without progress this long a goal is blacklisted"),
+        number("progress_epsilon_m", &S::progress_epsilon_m, "m", positive(), "getting this much closer counts as progress"),
+        number("blacklist_radius_m", &S::blacklist_radius_m, "m", non_negative(), "frontiers this close to a failed goal are skipped"),
+        number("blacklist_duration_s", &S::blacklist_duration_s, "s", positive(), "how long a failed goal stays blacklisted"),
+        number("goal_hysteresis", &S::goal_hysteresis, "", non_negative(), "another frontier must be this much cheaper to replace the goal"),
+        number("goal_match_radius_m", &S::goal_match_radius_m, "m", non_negative(), "a frontier this close to the goal is still its frontier"),
+        flag("return_to_start", &S::return_to_start, "drive back to the start once everything is explored"),
+        flag("initial_turn", &S::initial_turn, "turn a full circle before the first plan"),
+        number("stall_timeout_s", &S::stall_timeout_s, "s", positive(), "no motion this long while following a path: recover"),
+        number("stall_distance_m", &S::stall_distance_m, "m", non_negative().finite_only(), "moving less than this counts as no motion"),
+        number("max_recoveries", &S::max_recoveries, "", at_least(1), "recoveries in a row without progress before stuck"),
+        number("max_blacklist_resets", &S::max_blacklist_resets, "", at_least(0), "times the blacklist is cleared before finishing"),
+        number("recovery_backoff_s", &S::recovery_backoff_s, "s", non_negative().finite_only(), "how long a recovery reverses"),
+        number("recovery_backoff_mps", &S::recovery_backoff_mps, "m/s", non_negative().finite_only(), "reversing speed of a recovery"),
+        number("recovery_turn_radps", &S::recovery_turn_radps, "rad/s", positive().finite_only(), "turn rate of a recovery's full circle"),
+        section("map", &S::map, "the occupancy map"),
+        section("costmap", &S::costmap, "traversal costs"),
+        section("frontier", &S::frontier, "frontier search and cost"),
+        section("follower", &S::follower, "the pure-pursuit follower"),
+    };
+  }
 };
 
-/// Validates a configuration; throws std::invalid_argument naming the field.
+/// Validates a configuration: every field's range (ExplorationConfig::fields()) and the cross-field rules;
+/// throws std::invalid_argument naming the field as a trial setting ("exploration.planner_frequency: ...").
 void validate(const ExplorationConfig& config);
 
 enum class ExplorationStatus { exploring, recovering, returning, finished, stuck };

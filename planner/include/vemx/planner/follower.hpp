@@ -2,6 +2,9 @@
 // Pure-pursuit path follower within the robot's speed and acceleration limits. It stops short of
 // anything the laser shows close ahead and reports itself blocked, so the caller can recover.
 
+#include <tuple>
+
+#include "vemx/fields/fields.hpp"
 #include "vemx/planner/path_search.hpp"
 #include "vemx/robot/robot.hpp"
 
@@ -13,6 +16,19 @@ struct FollowerConfig {
   double rotate_in_place_rad = 0.8;  ///< heading error above which the robot turns on the spot
   double angular_gain = 2.5;         ///< turn rate per radian of heading error while turning on the spot
   double stop_distance_m = 0.1;      ///< free space kept between the robot's edge and anything ahead
+
+  /// The settable fields (DESIGN.md §5).
+  static constexpr auto fields() {
+    using S = FollowerConfig;
+    using namespace vemx::fields;
+    return std::tuple{
+        number("lookahead_m", &S::lookahead_m, "m", positive(), "pure-pursuit lookahead"),
+        number("goal_tolerance_m", &S::goal_tolerance_m, "m", positive(), "the goal counts as reached this close"),
+        number("rotate_in_place_rad", &S::rotate_in_place_rad, "rad", non_negative().finite_only(), "heading error above which the robot turns on the spot"),
+        number("angular_gain", &S::angular_gain, "1/s", positive().finite_only(), "turn rate per radian of heading error"),
+        number("stop_distance_m", &S::stop_distance_m, "m", non_negative().finite_only(), "free space kept ahead of the robot's edge"),
+    };
+  }
 };
 
 class PathFollower {

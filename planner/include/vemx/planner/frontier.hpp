@@ -5,8 +5,10 @@
 // from the robot (so unreachable frontiers are never chosen), the orientation term is applied, and
 // blacklist entries expire.
 
+#include <tuple>
 #include <vector>
 
+#include "vemx/fields/fields.hpp"
 #include "vemx/planner/costmap.hpp"
 #include "vemx/planner/path_search.hpp"
 #include "vemx/robot/types.hpp"
@@ -19,6 +21,18 @@ struct FrontierConfig {
   double orientation_scale = 0.0;  ///< weight of the turn towards the frontier, radians
   double gain_scale = 1.0;         ///< weight of the frontier's size
   double min_frontier_size = 0.5;  ///< metres
+
+  /// The settable fields (DESIGN.md §5).
+  static constexpr auto fields() {
+    using S = FrontierConfig;
+    using namespace vemx::fields;
+    return std::tuple{
+        number("potential_scale", &S::potential_scale, "1/m", non_negative().finite_only(), "weight of the distance to the frontier"),
+        number("orientation_scale", &S::orientation_scale, "1/rad", non_negative().finite_only(), "weight of the turn towards the frontier"),
+        number("gain_scale", &S::gain_scale, "1/m", non_negative().finite_only(), "weight of the frontier's size"),
+        number("min_frontier_size", &S::min_frontier_size, "m", non_negative(), "smaller frontiers are dropped"),
+    };
+  }
 };
 
 struct Frontier {

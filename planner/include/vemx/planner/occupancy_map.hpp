@@ -3,7 +3,9 @@
 // height band when the planner asks for one.
 
 #include <memory>
+#include <tuple>
 
+#include "vemx/fields/fields.hpp"
 #include "vemx/planner/grid.hpp"
 #include "vemx/robot/types.hpp"
 
@@ -19,6 +21,23 @@ struct MapConfig {
   double clamp_min = 0.1192;
   double clamp_max = 0.971;
   double padding_m = 1.0;         ///< projected grids extend this far beyond what is mapped
+
+  /// The settable fields (DESIGN.md §5); padding_m is not one: it sizes the grid, not what is mapped.
+  /// Cross-field rules are in validate(ExplorationConfig): band_min_m < band_max_m, clamp_min < clamp_max.
+  static constexpr auto fields() {
+    using S = MapConfig;
+    using namespace vemx::fields;
+    return std::tuple{
+        number("resolution_m", &S::resolution_m, "m", closed(0.01, 1.0), "OctoMap voxel edge"),
+        number("laser_height_m", &S::laser_height_m, "m", any().finite_only(), "height of the scan plane above the floor"),
+        number("band_min_m", &S::band_min_m, "m", any().finite_only(), "bottom of the robot's height band"),
+        number("band_max_m", &S::band_max_m, "m", any().finite_only(), "top of the robot's height band"),
+        number("prob_hit", &S::prob_hit, "", open(0.5, 1.0), "occupancy probability of a hit (OctoMap)"),
+        number("prob_miss", &S::prob_miss, "", open(0.0, 0.5), "occupancy probability of a miss (OctoMap)"),
+        number("clamp_min", &S::clamp_min, "", open(0.0, 1.0), "lower clamping threshold (OctoMap)"),
+        number("clamp_max", &S::clamp_max, "", open(0.0, 1.0), "upper clamping threshold (OctoMap)"),
+    };
+  }
 };
 
 class OccupancyMap {
