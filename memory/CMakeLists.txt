@@ -10,7 +10,7 @@ add_library(vemx_memory
   src/vae_model.cpp
   src/checkpoint.cpp)
 target_include_directories(vemx_memory PUBLIC include)
-target_link_libraries(vemx_memory PUBLIC vemx_robot nlohmann_json::nlohmann_json PRIVATE ${TORCH_LIBRARIES})
+target_link_libraries(vemx_memory PUBLIC vemx_robot vemx_fields nlohmann_json::nlohmann_json PRIVATE ${TORCH_LIBRARIES})
 # Torch's headers are not warning-clean: keep our warnings for our code only.
 target_include_directories(vemx_memory SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
 

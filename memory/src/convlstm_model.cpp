@@ -110,13 +110,6 @@ struct NetworkImpl : nn::Module {
 };
 TORCH_MODULE(Network);
 
-void validate(const ConvLstmConfig& c) {
-  if (c.frames < 1 || c.frames > 1000) throw std::invalid_argument("frames: must be between 1 and 1000");
-  if (c.size < 16 || c.size > 1024 || c.size % 8 != 0) throw std::invalid_argument("size: must be a multiple of 8 in [16, 1024]");
-  if (c.encoder_channels < 1 || c.lstm_channels < 1 || c.bottleneck_channels < 1) throw std::invalid_argument("channels: must be positive");
-  if (!(c.learning_rate > 0)) throw std::invalid_argument("learning_rate: must be positive");
-}
-
 }  // namespace
 
 struct ConvLstmAutoencoder::Impl {

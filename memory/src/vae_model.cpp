@@ -47,13 +47,6 @@ struct VaeNetworkImpl : nn::Module {
 };
 TORCH_MODULE(VaeNetwork);
 
-void validate(const VaeConfig& c) {
-  if (c.size < 16 || c.size > 1024 || c.size % 16 != 0) throw std::invalid_argument("size: must be a multiple of 16 in [16, 1024]");
-  if (c.latent < 1) throw std::invalid_argument("latent: must be positive");
-  if (!(c.learning_rate > 0)) throw std::invalid_argument("learning_rate: must be positive");
-  if (!(c.mse_weight > 0)) throw std::invalid_argument("mse_weight: must be positive");
-}
-
 }  // namespace
 
 struct VaeBaseline::Impl {

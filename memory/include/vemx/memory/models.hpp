@@ -9,8 +9,10 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <tuple>
 #include <vector>
 
+#include "vemx/fields/fields.hpp"
 #include "vemx/memory/ssim.hpp"
 
 namespace vemx::memory {
@@ -25,6 +27,22 @@ struct ConvLstmConfig {
   int lstm_channels = 48;      ///< outer ConvLSTMs
   int bottleneck_channels = 24;  ///< the middle ConvLSTM
   double learning_rate = 1e-4;   ///< Adam, the paper
+
+  /// The hyperparameters: a checkpoint manifest's "hyperparameters" object (memory/checkpoint.hpp) holds
+  /// these under these names. Cross-field rule in validate(): size a multiple of 8.
+  static constexpr auto fields() {
+    using S = ConvLstmConfig;
+    using namespace vemx::fields;
+    return std::tuple{
+        number("frames", &S::frames, "", closed(1, 1000), "frames per clip"),
+        number("size", &S::size, "px", closed(16, 1024), "square input"),
+        flag("layer_norm", &S::layer_norm, "LayerNorm after each layer"),
+        number("encoder_channels", &S::encoder_channels, "", at_least(1), "the spatial encoder's output channels"),
+        number("lstm_channels", &S::lstm_channels, "", at_least(1), "the outer ConvLSTMs' channels"),
+        number("bottleneck_channels", &S::bottleneck_channels, "", at_least(1), "the middle ConvLSTM's channels"),
+        number("learning_rate", &S::learning_rate, "", positive().finite_only(), "Adam's learning rate"),
+    };
+  }
 };
 
 struct VaeConfig {
@@ -32,7 +50,24 @@ struct VaeConfig {
   int latent = 200;            ///< the paper code's latent size
   double mse_weight = 1000.0;  ///< loss = mse_weight * MSE + KL
   double learning_rate = 5e-4; ///< Adam, the paper's code
+
+  /// The hyperparameters, as ConvLstmConfig's. Cross-field rule in validate(): size a multiple of 16.
+  static constexpr auto fields() {
+    using S = VaeConfig;
+    using namespace vemx::fields;
+    return std::tuple{
+        number("size", &S::size, "px", closed(16, 1024), "square input"),
+        number("latent", &S::latent, "", at_least(1), "latent size"),
+        number("mse_weight", &S::mse_weight, "", positive().finite_only(), "loss = mse_weight * MSE + KL"),
+        number("learning_rate", &S::learning_rate, "", positive().finite_only(), "Adam's learning rate"),
+    };
+  }
 };
+
+/// Checks every hyperparameter's range (the configs' fields()) and the size rule; throws
+/// std::invalid_argument naming the field ("size: must be a multiple of 8"). The models' constructors call it.
+void validate(const ConvLstmConfig& config);
+void validate(const VaeConfig& config);
 
 /// Time spent per layer by the last forward passes, for the benchmark's split.
 struct LayerTime {

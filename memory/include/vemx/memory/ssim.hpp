@@ -7,13 +7,16 @@
 //             use_sample_covariance=False)  (11x11 Gaussian window, borders cropped)
 
 #include <string_view>
+#include <tuple>
 #include <vector>
 
+#include "vemx/fields/fields.hpp"
 #include "vemx/robot/types.hpp"
 
 namespace vemx::memory {
 
 enum class SsimMode { gaussian, skimage };
+inline constexpr fields::Choice<SsimMode> kSsimModes[] = {{SsimMode::gaussian, "gaussian"}, {SsimMode::skimage, "skimage"}};
 std::string_view to_string(SsimMode mode);
 /// Parses "gaussian" or "skimage"; throws std::invalid_argument naming the value otherwise.
 SsimMode ssim_mode_from_string(std::string_view name);
@@ -36,6 +39,13 @@ struct SsimConfig {
   double k2 = 0.03;
   double gaussian_sigma = 1.5;
   int uniform_window = 7;
+
+  /// The settable fields (DESIGN.md §5): the mode only; k1, k2, gaussian_sigma and uniform_window are what
+  /// the two modes are (each tested against scikit-image), not tunables.
+  static constexpr auto fields() {
+    using namespace vemx::fields;
+    return std::tuple{choice("mode", &SsimConfig::mode, kSsimModes, "gaussian: 11x11 Gaussian window; skimage: 7x7 uniform, the paper's code")};
+  }
 };
 
 /// Mean SSIM over the image, borders cropped by the window's radius. Throws std::invalid_argument when the
