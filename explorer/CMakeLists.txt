@@ -3,7 +3,7 @@ add_library(vemx_explorer src/rooms.cpp src/trial.cpp src/report.cpp src/setting
 target_include_directories(vemx_explorer PUBLIC include)
 target_include_directories(vemx_explorer SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(vemx_explorer
-  PUBLIC vemx_robot vemx_planner vemx_memory nlohmann_json::nlohmann_json
+  PUBLIC vemx_robot vemx_fields vemx_planner vemx_memory nlohmann_json::nlohmann_json
   PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)
 
 # vemx-explore runs one trial in-process on the simulated robot. The library above never sees the

@@ -46,17 +46,10 @@ std::optional<Condition> condition_from_string(const std::string& name) {
 
 void validate(const TrialConfig& c) {
   require(c.duration_s > 0 && std::isfinite(c.duration_s), "duration_s", "must be a positive number of seconds");
-  require(c.tick_hz > 0 && c.tick_hz <= 1000, "tick_hz", "must be in (0, 1000]");
-  require(c.time_series_hz > 0 && c.time_series_hz <= c.tick_hz, "time_series_hz", "must be in (0, tick_hz]");
-  require(c.room_rule.dwell_s >= 0, "room_rule.dwell_s", "must not be negative");
-  require(c.memory.copy_every_frames >= 1, "memory.copy_every_frames", "must be at least 1");
-  require(c.memory.score_every_ticks >= 1, "memory.score_every_ticks", "must be at least 1");
-  require(c.memory.learn_every_clips >= 1, "memory.learn_every_clips", "must be at least 1");
-  require(c.memory.forgetting_clips >= 0 && c.memory.forgetting_clips <= 1000, "memory.forgetting_clips", "must be in [0, 1000]");
-  require(c.memory.rehearsal_clips >= 0 && c.memory.rehearsal_clips <= 10000, "memory.rehearsal_clips", "must be in [0, 10000]");
-  require(c.memory.rehearsal_per_step >= 1 && c.memory.rehearsal_per_step <= 16, "memory.rehearsal_per_step", "must be in [1, 16]");
-  planner::validate(c.exploration);
-  planner::validate(c.curiosity);
+  fields::check(c);  // every setting's range, from TrialConfig::fields() and its sections'
+  // The cross-field rules.
+  require(c.time_series_hz <= c.tick_hz, "time_series_hz", "must be in (0, tick_hz]");
+  planner::validate(c.exploration);  // the planner's own (band, clamp, inflation radius)
 }
 
 std::string architecture_for(Condition condition) {

@@ -7,12 +7,11 @@
 
 namespace vemx::explorer {
 
+void validate(const VisualMemoryConfig& config) { fields::check(config, "memory."); }  // every range, from VisualMemoryConfig::fields()
+
 VisualMemory::VisualMemory(const ModelCheckpoint& c, bool learning, const VisualMemoryConfig& config)
     : architecture_(c.architecture), model_id_(c.id), learning_(learning), config_(config), clips_(10) {
-  if (config.copy_every_frames < 1) throw std::invalid_argument("memory.copy_every_frames: must be at least 1");
-  if (config.score_every_ticks < 1) throw std::invalid_argument("memory.score_every_ticks: must be at least 1");
-  if (config.learn_every_clips < 1) throw std::invalid_argument("memory.learn_every_clips: must be at least 1");
-  if (config.rehearsal_per_step < 1) throw std::invalid_argument("memory.rehearsal_per_step: must be at least 1");
+  validate(config);
   if (c.architecture == "convlstm") {
     memory::EpisodicMemoryConfig m;
     m.model = memory::convlstm_config_from_json(c.hyperparameters);

@@ -3,8 +3,10 @@
 
 #include <optional>
 #include <string>
+#include <tuple>
 #include <vector>
 
+#include "vemx/fields/fields.hpp"
 #include "vemx/planner/grid.hpp"
 
 namespace vemx::explorer {
@@ -20,6 +22,12 @@ struct RoomRuleConfig {
   /// A room counts as explored once the robot's centre has stayed inside its polygon (so past its
   /// doorway, which lies on the polygon) for this long without leaving, in robot time.
   double dwell_s = 5.0;
+
+  /// The settable fields (DESIGN.md §5), under "room_rule." in a trial's settings.
+  static constexpr auto fields() {
+    using namespace vemx::fields;
+    return std::tuple{number("dwell_s", &RoomRuleConfig::dwell_s, "s", non_negative(), "time inside a room before it counts as explored")};
+  }
 };
 
 /// Per-room bookkeeping of one trial, in the order rooms were first entered.

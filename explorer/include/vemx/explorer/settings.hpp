@@ -1,6 +1,7 @@
 #pragma once
 // Every numeric and boolean tunable of a trial under one dotted name ("exploration.frontier.gain_scale"),
 // so that a YAML config, a protocol request's options and a command line can all set them the same way.
+// The table is derived from the config structs' field lists (TrialConfig::fields(), vemx/fields/fields.hpp).
 
 #include <string>
 #include <vector>
@@ -10,12 +11,16 @@
 namespace vemx::explorer {
 
 struct SettingInfo {
-  std::string name;           ///< dotted path below TrialConfig, e.g. "exploration.costmap.robot_radius_m"
+  std::string name;           ///< dotted path below TrialConfig, e.g. "exploration.costmap.safety_margin_m"
   std::string type;           ///< "double", "int", "bool" or the choices, e.g. "paper|reference"
   std::string default_value;  ///< the value in a default-constructed TrialConfig
+  std::string unit;           ///< "s", "m", "Hz", ...; empty for counts, ratios, flags and choices
+  std::string range;          ///< a number's valid interval, e.g. "(0, 1]" or "(0, inf)"; empty for any number, a bool or a choice
+  std::string doc;            ///< one line
+  std::string requirement;    ///< what validate() says of a value out of range, e.g. "must be in (0, 1]"; empty for a bool
 };
 
-/// Every setting, in declaration order.
+/// Every setting, in the order of the field lists (TrialConfig::fields() and its sections', depth first).
 const std::vector<SettingInfo>& trial_settings();
 
 /// Sets one setting from text ("0.5", "12", "true"). Throws std::invalid_argument naming the setting when

@@ -9,8 +9,10 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <tuple>
 #include <vector>
 
+#include "vemx/fields/fields.hpp"
 #include "vemx/explorer/events.hpp"
 #include "vemx/explorer/report.hpp"
 #include "vemx/explorer/rooms.hpp"
@@ -42,6 +44,25 @@ struct TrialConfig {
   /// second: its mean, put at the newest frame's pose, would paint a room's anomaly onto the view the robot
   /// turned to after it). false: the clip's mean at the newest frame's pose.
   bool attribute_each_frame = true;
+
+  /// The trial settings (DESIGN.md §5; settings.hpp gives each its dotted name, "exploration.map.resolution_m"):
+  /// the one list that the settings table, validate(), the server's YAML and --print-config and the
+  /// report's settings are derived from. world, condition, seed and duration_s are not settings: a trial's
+  /// request names them. Cross-field rules are in validate().
+  static constexpr auto fields() {
+    using S = TrialConfig;
+    using namespace vemx::fields;
+    return std::tuple{
+        number("tick_hz", &S::tick_hz, "Hz", open_closed(0, 1000), "control and sensing rate"),
+        number("time_series_hz", &S::time_series_hz, "Hz", positive(), "report time series rate, at most tick_hz"),
+        section("room_rule", &S::room_rule, "when a room counts as explored"),
+        section("exploration", &S::exploration, "the frontier explorer"),
+        section("memory", &S::memory, "the episodic memory (memory conditions)"),
+        section("curiosity", &S::curiosity, "how the SSIM lowers frontier costs (memory conditions)"),
+        number("camera_forward_m", &S::camera_forward_m, "m", any().finite_only(), "the camera's distance ahead of the robot's centre"),
+        flag("attribute_each_frame", &S::attribute_each_frame, "each frame's SSIM to where it was taken; false: the clip's mean"),
+    };
+  }
 };
 
 /// The architecture a condition's model must have: "convlstm", "vae", or empty for frontier.

@@ -9,10 +9,12 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "vemx/fields/fields.hpp"
 #include "vemx/memory/clip_buffer.hpp"
 #include "vemx/memory/episodic_memory.hpp"
 #include "vemx/robot/types.hpp"
@@ -44,7 +46,26 @@ struct VisualMemoryConfig {
   int rehearsal_clips = 0;
   /// ...and how many of them each learning step mixes in with the clip it learns.
   int rehearsal_per_step = 1;
+
+  /// The settable fields (DESIGN.md §5), under "memory." in a trial's settings.
+  static constexpr auto fields() {
+    using S = VisualMemoryConfig;
+    using namespace vemx::fields;
+    return std::tuple{
+        section("ssim", &S::ssim, "the SSIM"),
+        number("copy_every_frames", &S::copy_every_frames, "", at_least(1), "lstm-learning: training steps between weight copies to the scoring twin"),
+        number("score_every_ticks", &S::score_every_ticks, "", at_least(1), "a clip is scored on every this many ticks"),
+        number("learn_every_clips", &S::learn_every_clips, "", at_least(1), "lstm-learning: a training step after every this many scored clips"),
+        number("forgetting_clips", &S::forgetting_clips, "", closed(0, 1000), "lstm-learning: held-out clips that measure forgetting; 0: none"),
+        number("rehearsal_clips", &S::rehearsal_clips, "", closed(0, 10000), "lstm-learning: baseline clips rehearsed; 0: no rehearsal (the paper)"),
+        number("rehearsal_per_step", &S::rehearsal_per_step, "", closed(1, 16), "rehearsal clips mixed into each learning step"),
+    };
+  }
 };
+
+/// Checks every field's range (VisualMemoryConfig::fields()); throws std::invalid_argument naming the field
+/// as a trial setting ("memory.score_every_ticks: must be at least 1").
+void validate(const VisualMemoryConfig& config);
 
 /// Views of the world the memory was trained on, for lstm-learning: a held-out set that measures
 /// forgetting and a rehearsal set that counters it. The trial's host makes them (a simulator drive).
