@@ -46,6 +46,24 @@ void apply_trial(const std::filesystem::path& file, const std::string& prefix, c
   }
 }
 
+/// A setting's YAML comment, from its field list: "Hz, in (0, 100]: replans per second".
+std::string describe(const explorer::SettingInfo& s) {
+  std::string out = s.type == "double" ? "" : s.type;
+  auto add = [&](const std::string& part) {
+    if (part.empty()) return;
+    out += (out.empty() ? "" : ", ") + part;
+  };
+  const bool choices = s.type.find('|') != std::string::npos;
+  if (s.requirement.rfind("must be in ", 0) != 0) add(s.unit);  // a bounded range names its unit itself ("in [0.01, 1] m")
+  if (!choices) {
+    std::string r = s.requirement;  // "must be in (0, 1]" -> "in (0, 1]", "must not be negative" -> "not negative"
+    if (r.rfind("must be ", 0) == 0) r = r.substr(8);
+    else if (r.rfind("must not be ", 0) == 0) r = std::string("not ").append(r.substr(12));
+    add(r);
+  }
+  return out.empty() ? s.doc : out + ": " + s.doc;
+}
+
 }  // namespace
 
 std::filesystem::path shipped_models_dir() { return VEMX_SHIPPED_MODELS_DIR; }
@@ -148,6 +166,7 @@ std::string to_yaml(const ServerConfig& c) {
   std::ostringstream out;
   const bool v6 = c.listen_host.find(':') != std::string::npos;
   out << "# vemx-server configuration: every tunable with its value. Flags override this file.\n"
+      << "# Each trial setting's comment gives its type (double unless named), unit and valid range.\n"
       << "listen: \"" << (v6 ? "[" + c.listen_host + "]" : c.listen_host) << ":" << c.listen_port << "\"\n"
       << "data: \"" << c.data_dir.string() << "\"\n"
       << "token_file: \"" << c.token_file.string() << "\"\n"
@@ -175,7 +194,7 @@ std::string to_yaml(const ServerConfig& c) {
       out << std::string(2 * (i + 1), ' ') << parts[i] << ":\n";
       open.push_back(parts[i]);
     }
-    out << std::string(2 * parts.size(), ' ') << parts.back() << ": " << explorer::setting_value(c.trial, s.name) << "\n";
+    out << std::string(2 * parts.size(), ' ') << parts.back() << ": " << explorer::setting_value(c.trial, s.name) << "   # " << describe(s) << "\n";
   }
   return out.str();
 }
