@@ -26,6 +26,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 add_subdirectory(common)
+add_subdirectory(fields)
 add_subdirectory(robot)
 add_subdirectory(sim_backend)
 add_subdirectory(planner)

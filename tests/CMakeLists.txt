@@ -20,7 +20,8 @@ add_executable(vemx_planner_tests
   planner/path_search_test.cpp
   planner/follower_test.cpp
   planner/curiosity_test.cpp
-  planner/exploration_test.cpp)
+  planner/exploration_test.cpp
+  planner/config_test.cpp)
 target_link_libraries(vemx_planner_tests PRIVATE vemx_planner vemx_sim GTest::gtest_main)
 gtest_discover_tests(vemx_planner_tests DISCOVERY_TIMEOUT 60)
 
@@ -34,7 +35,7 @@ add_test(NAME vemx_explore_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/explorer/cli_test.sh $<TARGET_FILE:vemx-explore> ${PROJECT_SOURCE_DIR}/explorer/report.schema.json
           ${PROJECT_SOURCE_DIR}/model_store/defaults)
 
-add_executable(vemx_memory_tests memory/memory_test.cpp)
+add_executable(vemx_memory_tests memory/memory_test.cpp memory/hyperparameters_test.cpp)
 target_link_libraries(vemx_memory_tests PRIVATE vemx_memory GTest::gtest_main)
 gtest_discover_tests(vemx_memory_tests DISCOVERY_TIMEOUT 120)
 add_test(NAME vemx_memory_ssim_peer
