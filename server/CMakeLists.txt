@@ -1,12 +1,15 @@
-# vemx-server: sessions over the binary protocol, the trial manager, the stream hub and the trial store.
+# vemx-server: the listener and its sessions (transport), the request handler (the protocol's requests, no
+# sockets), the wire mapping, typed failures and their wire codes, the trial manager, the stream hub and the
+# trial store.
 # It hosts the simulated robot, so it is where the explorer meets the simulator.
 find_package(Boost 1.74 REQUIRED)
 find_package(SQLite3 REQUIRED)
-add_library(vemx_server src/config.cpp src/trial_store.cpp src/stream_hub.cpp src/trial_manager.cpp src/server.cpp)
+add_library(vemx_server src/config.cpp src/trial_store.cpp src/stream_hub.cpp src/trial_manager.cpp src/errors.cpp
+  src/wire_mapping.cpp src/request_handler.cpp src/session.cpp src/server.cpp)
 target_include_directories(vemx_server PUBLIC include)
 target_compile_definitions(vemx_server PRIVATE VEMX_SHIPPED_MODELS_DIR="${PROJECT_SOURCE_DIR}/model_store/defaults")
 target_link_libraries(vemx_server
-  PUBLIC vemx_proto vemx_explorer vemx_store
+  PUBLIC vemx_common vemx_proto vemx_explorer vemx_store
   PRIVATE vemx_sim vemx_sim_trial vemx_memory Boost::headers SQLite::SQLite3 yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json)
 
 add_executable(vemx-server tools/vemx_server.cpp)

@@ -33,7 +33,7 @@ void require_loadable(const explorer::ModelCheckpoint& c) {
   try {
     memory::check_checkpoint(c.architecture, c.hyperparameters, c.weights);
   } catch (const std::exception& e) {
-    throw ServerError(wire::INCOMPATIBLE_MODEL, std::string("model: ") + e.what());
+    throw IncompatibleModel("model", e.what());
   }
 }
 
@@ -170,15 +170,15 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
   if (std::find(names.begin(), names.end(), request.world) == names.end()) {
     std::string known;
     for (const auto& n : names) known += (known.empty() ? "" : ", ") + n;
-    throw ServerError(wire::NOT_FOUND, "world: no world '" + request.world + "' (known: " + known + ")");
+    throw NotFound("world", "no world '" + request.world + "' (known: " + known + ")");
   }
   live->world = sim::load_world(request.world);
   const auto condition = explorer::condition_from_string(request.condition);
   if (!condition)
-    throw ServerError(wire::INVALID_ARGUMENT, "condition: unknown condition '" + request.condition + "' (known: frontier, vae, lstm-inference, lstm-learning)");
+    throw InvalidArgument("condition", "unknown condition '" + request.condition + "' (known: frontier, vae, lstm-inference, lstm-learning)");
   const double minutes = request.minutes == 0.0 ? config_.default_minutes : request.minutes;
   if (!(minutes > 0) || !std::isfinite(minutes) || minutes > config_.max_minutes)
-    throw ServerError(wire::INVALID_ARGUMENT, "minutes: must be in (0, " + std::to_string(config_.max_minutes) + "]");
+    throw InvalidArgument("minutes", "must be in (0, " + std::to_string(config_.max_minutes) + "]");
 
   explorer::TrialConfig tc = config_.trial;
   tc.world = live->world.name;
@@ -189,27 +189,28 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
   for (const auto& [name, value] : request.options) {
     try {
       explorer::apply_setting(tc, name, value);
-    } catch (const std::invalid_argument& e) {
-      throw ServerError(wire::INVALID_ARGUMENT, std::string("options.") + e.what());
+    } catch (const std::invalid_argument& e) {  // "NAME: reason"
+      const auto [field, reason] = field_and_reason(e, name);
+      throw InvalidArgument("options." + field, reason);
     }
     options[name] = value;
   }
   std::string model_id;
   const std::string architecture = explorer::architecture_for(*condition);
-  if (architecture.empty() && !request.model.empty()) throw ServerError(wire::INVALID_ARGUMENT, "model: the frontier condition uses no model");
+  if (architecture.empty() && !request.model.empty()) throw InvalidArgument("model", "the frontier condition uses no model");
   if (!architecture.empty()) {
     // The model asked for, or the condition's role tag.
     live->model = checkpoint(request.model.empty() ? explorer::role_tag(architecture) : request.model);
     if (live->model->architecture != architecture)
-      throw ServerError(wire::INCOMPATIBLE_MODEL, "model: the " + request.condition + " condition needs a " + architecture + " model, not a " +
-                                                      live->model->architecture);
+      throw IncompatibleModel("model", "the " + request.condition + " condition needs a " + architecture + " model, not a " + live->model->architecture);
     require_loadable(*live->model);
     model_id = live->model->id;
   }
   try {
     explorer::validate(tc);
-  } catch (const std::invalid_argument& e) {
-    throw ServerError(wire::INVALID_ARGUMENT, e.what());
+  } catch (const std::invalid_argument& e) {  // "FIELD: reason"
+    const auto [field, reason] = field_and_reason(e, "settings");
+    throw InvalidArgument(field, reason);
   }
   live->config = tc;
 
@@ -224,10 +225,10 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
   r.created_utc = model_store::utc_now();
 
   std::lock_guard lock(mutex_);
-  if (stopping_) throw ServerError(wire::SHUTTING_DOWN, "the server is stopping");
+  if (stopping_) throw ShuttingDown("the server is stopping");
   const std::size_t idle = workers_.size() > running_.size() ? workers_.size() - running_.size() : 0;
   if (queue_.size() >= idle + std::size_t(config_.queue_capacity))
-    throw ServerError(wire::QUEUE_FULL, "queue: " + std::to_string(config_.queue_capacity) + " trials already wait for a worker");
+    throw QueueFull("queue: " + std::to_string(config_.queue_capacity) + " trials already wait for a worker");
   r.id = trials_.insert(r);
   queue_.push_back(live);
   const std::size_t position = queue_.size() > idle ? queue_.size() - idle : 0;
@@ -239,7 +240,7 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
 std::string TrialManager::stop(const std::string& trial_id) {
   std::unique_lock lock(mutex_);
   if (auto it = running_.find(trial_id); it != running_.end()) {
-    if (it->second->ended) throw ServerError(wire::FAILED_PRECONDITION, "trial_id: trial " + trial_id + " has already ended");
+    if (it->second->ended) throw FailedPrecondition("trial_id: trial " + trial_id + " has already ended");
     if (it->second->trial) it->second->trial->request_stop();
     else it->second->pending_stop = explorer::Trial::StopReason::stopped;
     return "running";
@@ -255,8 +256,8 @@ std::string TrialManager::stop(const std::string& trial_id) {
   }
   lock.unlock();
   const auto stored = trials_.get(trial_id);
-  if (!stored) throw ServerError(wire::NOT_FOUND, "trial_id: no trial '" + trial_id + "'");
-  throw ServerError(wire::FAILED_PRECONDITION, "trial_id: trial " + trial_id + " has already ended (" + stored->state + ")");
+  if (!stored) throw NotFound("trial_id", "no trial '" + trial_id + "'");
+  throw FailedPrecondition("trial_id: trial " + trial_id + " has already ended (" + stored->state + ")");
 }
 
 std::vector<TrialRecord> TrialManager::list(std::size_t limit) const {
@@ -293,19 +294,19 @@ void TrialManager::swap_model(const std::string& trial_id, const std::string& mo
   for (const auto& q : queue_)
     if (q->record.id == trial_id) live = q;
   if (!live) {
-    if (!trials_.get(trial_id)) throw ServerError(wire::NOT_FOUND, "trial_id: no trial '" + trial_id + "'");
-    throw ServerError(wire::FAILED_PRECONDITION, "trial_id: trial " + trial_id + " has already ended");
+    if (!trials_.get(trial_id)) throw NotFound("trial_id", "no trial '" + trial_id + "'");
+    throw FailedPrecondition("trial_id: trial " + trial_id + " has already ended");
   }
   if (!live->model)
-    throw ServerError(wire::FAILED_PRECONDITION, "trial_id: trial " + trial_id + " runs the frontier condition, which has no model to swap");
+    throw FailedPrecondition("trial_id: trial " + trial_id + " runs the frontier condition, which has no model to swap");
   if (replacement.architecture != live->model->architecture)
-    throw ServerError(wire::INCOMPATIBLE_MODEL, "model: a " + replacement.architecture + " model cannot replace trial " + trial_id + "'s " +
-                                                    live->model->architecture);
+    throw IncompatibleModel("model", "a " + replacement.architecture + " model cannot replace trial " + trial_id + "'s " + live->model->architecture);
   if (live->trial) {
     try {
       live->trial->swap_model(std::move(replacement));  // takes effect at its next tick
-    } catch (const std::invalid_argument& e) {
-      throw ServerError(wire::INCOMPATIBLE_MODEL, e.what());
+    } catch (const std::exception& e) {  // another input size or tensor shapes: "model: reason"
+      const auto [field, reason] = field_and_reason(e, "model");
+      throw IncompatibleModel(field, reason);
     }
   } else {
     require_loadable(replacement);
@@ -325,7 +326,7 @@ explorer::ModelCheckpoint TrialManager::checkpoint(const std::string& reference)
     const model_store::Manifest m = models_.manifest(reference);
     return {m.id, m.architecture, m.hyperparameters, models_.weights(m.id)};
   } catch (const model_store::StoreError& e) {
-    throw ServerError(wire::NOT_FOUND, std::string("model: ") + e.what());
+    throw NotFound("model", e.what());
   }
 }
 

@@ -1,20 +1,87 @@
 #pragma once
-// A refused request: the protocol's error code and a message naming the field and the reason.
+// The server's typed failures, and the one place a failure becomes a wire code: wire_code() (errors.cpp).
+// A failure is thrown as the type that says what went wrong, where that is known (the trial manager knows a
+// world is unknown, the request handler that a chunk came out of order); the request handler catches every
+// failure of a request and answers it with wire_code()'s code and the failure's message. The general types
+// (InvalidArgument naming the field, IncompatibleModel, NotFound, FailedPrecondition) are vemx_common's, so
+// that the libraries below the server can throw them too; these are the protocol's own.
 
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
+#include "vemx/common/errors.hpp"
 #include "vemx.pb.h"
 
 namespace vemx::server {
 
-class ServerError : public std::runtime_error {
+/// A request before Hello, or a second Hello.
+class HelloRequired : public std::runtime_error {
  public:
-  ServerError(wire::ErrorCode code, const std::string& message) : std::runtime_error(message), code_(code) {}
-  wire::ErrorCode code() const { return code_; }
-
- private:
-  wire::ErrorCode code_;
+  using std::runtime_error::runtime_error;
 };
+
+/// A Hello that offers no protocol version this server speaks (the connection closes after the answer).
+class VersionMismatch : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// An Envelope with no body, a body this server does not know, or one only a server sends.
+class UnknownMessage : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// An operation that needs the server's token, on a connection whose Hello did not give it.
+class Unauthenticated : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Uploaded bytes that do not hash to the sha256 their UploadModel declared.
+class ChecksumMismatch : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// A trial refused because the queue of trials waiting for a worker is at its bound.
+class QueueFull : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// A trial refused because the server is stopping.
+class ShuttingDown : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// A server fault whose message the client should see (a valid upload the store failed to keep, a stored
+/// file that no longer matches its hash). Any failure not typed at all is a server fault too.
+class Internal : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// The protocol's code for a failure (PROTOCOL.md §9), by its type:
+///   proto::FrameError                   its own code (TRUNCATED_FRAME, FRAME_TOO_LARGE, NOT_AN_ENVELOPE)
+///   UnknownMessage, VersionMismatch, HelloRequired, Unauthenticated, ChecksumMismatch, QueueFull,
+///   ShuttingDown, Internal              the code of the same name
+///   IncompatibleModel                   INCOMPATIBLE_MODEL
+///   InvalidArgument, std::invalid_argument (the libraries' convention for a refused value) INVALID_ARGUMENT
+///   NotFound                            NOT_FOUND
+///   FailedPrecondition                  FAILED_PRECONDITION
+///   anything else (model_store::StoreError, std::runtime_error, std::bad_alloc, ...) INTERNAL
+wire::ErrorCode wire_code(const std::exception& failure) noexcept;
+
+/// A library's "field: reason" failure split into its field and reason, to be thrown again as a typed
+/// failure: a vemx::InvalidArgument gives its own parts; a message without "field: " gives `fallback_field`
+/// and the whole message.
+struct FieldAndReason {
+  std::string field;
+  std::string reason;
+};
+FieldAndReason field_and_reason(const std::exception& failure, std::string_view fallback_field);
 
 }  // namespace vemx::server

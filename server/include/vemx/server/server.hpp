@@ -27,7 +27,7 @@ class Server {
   /// The bound port (useful when the config asked for port 0).
   std::uint16_t port() const;
 
-  struct Impl;  ///< defined in server.cpp, where the connections use it too
+  struct Impl;  ///< defined in server.cpp
 
  private:
   std::unique_ptr<Impl> impl_;

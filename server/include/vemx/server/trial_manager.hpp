@@ -39,16 +39,17 @@ class TrialManager {
   ~TrialManager();  ///< shuts down if not done yet
 
   /// Validates and queues a trial; returns its id and its place in the queue (0: a worker takes it at once).
-  /// Throws ServerError (INVALID_ARGUMENT, NOT_FOUND, QUEUE_FULL, SHUTTING_DOWN).
+  /// Throws, in the order of PROTOCOL.md §5.2: NotFound (world, model), InvalidArgument (naming the field),
+  /// IncompatibleModel, ShuttingDown, QueueFull (vemx/server/errors.hpp).
   std::pair<std::string, std::size_t> start(const TrialRequest& request);
   /// A queued trial is cancelled, a running one ends at its next tick. Returns the state it is in now.
-  /// Throws ServerError (NOT_FOUND, FAILED_PRECONDITION when it has already ended).
+  /// Throws NotFound, or FailedPrecondition when it has already ended.
   std::string stop(const std::string& trial_id);
   /// The stored records, with the live progress of running trials.
   std::vector<TrialRecord> list(std::size_t limit) const;
   std::optional<TrialRecord> get(const std::string& trial_id) const;
   /// Replaces the inference model of a running trial at its next tick (a queued one starts with it).
-  /// Throws ServerError: NOT_FOUND, FAILED_PRECONDITION (ended, or frontier), INCOMPATIBLE_MODEL.
+  /// Throws NotFound (model, trial), FailedPrecondition (ended, or frontier), IncompatibleModel.
   void swap_model(const std::string& trial_id, const std::string& model);
   TrialCounts counts() const;
   int workers() const { return int(workers_.size()); }
@@ -62,7 +63,7 @@ class TrialManager {
   struct Live;
   void work();
   void run(const std::shared_ptr<Live>& live);
-  /// A stored model as a trial takes it. Throws ServerError(NOT_FOUND).
+  /// A stored model as a trial takes it. Throws NotFound.
   explorer::ModelCheckpoint checkpoint(const std::string& reference) const;
   void cancel(Live& live, const std::string& why);  ///< a queued trial that will not run; caller holds the mutex or owns it
   void publish_end(const std::string& trial_id, int tick, double t_s, const std::string& reason, const std::string& state);

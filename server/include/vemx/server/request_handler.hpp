@@ -1,0 +1,114 @@
+#pragma once
+// The protocol's requests apart from any socket. RequestHandler takes one request (an Envelope, or a frame's
+// payload) and the state of the connection it came on, and queues every answer to it in that connection's
+// Outbox before it returns; a refused request is one Error whose code wire_code() gives (errors.hpp). The
+// Asio sessions of vemx-server (server/src/session.cpp) bring the framing, the writer and the coroutines;
+// tests and fuzzers call the handler directly, with no socket.
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "vemx/model_store/store.hpp"
+#include "vemx/server/config.hpp"
+#include "vemx/server/stream_hub.hpp"
+#include "vemx/server/trial_manager.hpp"
+#include "vemx/server/trial_store.hpp"
+#include "vemx.pb.h"
+
+namespace vemx::server {
+
+/// What every connection of a server shares.
+struct ServerState {
+  /// Validates the config, reads the token file, opens the data directory (trials.sqlite, the model store),
+  /// marks the trials a crash left unfinished, stores and tags the shipped checkpoints, and starts the trial
+  /// workers. Throws ConfigError (a bad field, an unreadable token file) or std::runtime_error.
+  explicit ServerState(ServerConfig config);
+
+  const ServerConfig config;
+  const std::string token;  ///< empty: the server has none, and every operation is allowed
+  TrialStore trials;
+  model_store::ModelStore models;
+  StreamHub hub;
+  TrialManager manager;
+  const std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
+  std::atomic<int> connections{0};  ///< open connections, counted by whoever opens them (Status reports it)
+
+ private:
+  int seed_default_models();
+};
+
+/// An upload in progress on one connection (PROTOCOL.md §8).
+struct Upload {
+  std::uint64_t size = 0;
+  std::string sha256;
+  model_store::Manifest manifest;
+  std::string tag;
+  std::vector<char> data;
+};
+
+/// One connection as the protocol sees it. Its subscriptions are kept by the stream hub under its outbox.
+struct ConnectionState {
+  explicit ConnectionState(std::shared_ptr<Outbox> out = nullptr) : outbox(std::move(out)) {}
+
+  std::shared_ptr<Outbox> outbox;  ///< where its answers and its telemetry are queued
+  bool hello_done = false;
+  bool authenticated = false;  ///< the operations that need the token are allowed (§4)
+  /// A closing error has been queued (VERSION_MISMATCH): read no more, close once everything is written.
+  bool close_after_answers = false;
+  std::map<std::uint64_t, Upload> uploads;  ///< by upload id
+  std::uint64_t next_upload = 1;
+};
+
+class RequestHandler {
+ public:
+  static constexpr std::uint64_t kMaxUploadBytes = 1ull << 30;
+  static constexpr std::size_t kMaxUploadsPerConnection = 4;
+
+  explicit RequestHandler(ServerState& server) : server_(server) {}
+
+  /// One frame's payload: NOT_AN_ENVELOPE (request id 0) when it does not parse, else handle(). Never throws.
+  void handle_payload(std::string_view payload, ConnectionState& connection) const noexcept;
+  /// Queues every answer to `request` in `connection.outbox`'s response lane (a refusal: one Error with the
+  /// request's id, after whatever answers were queued before it) and updates `connection`. Never throws.
+  void handle(const wire::Envelope& request, ConnectionState& connection) const noexcept;
+  /// The connection is gone: its subscriptions end and its uploads are discarded.
+  void close(ConnectionState& connection) const;
+  /// Queues an Error.
+  void error(ConnectionState& connection, std::uint64_t request_id, wire::ErrorCode code, std::string_view message) const;
+
+ private:
+  void dispatch(const wire::Envelope& request, ConnectionState& c) const;
+  void send(ConnectionState& c, std::uint64_t request_id, wire::Envelope& answer) const;
+  void send_file(ConnectionState& c, std::uint64_t request_id, const std::string& name, const char* data, std::size_t size) const;
+  model_store::Manifest find_model(const std::string& field, const std::string& reference) const;
+
+  void hello(std::uint64_t id, const wire::Hello& r, ConnectionState& c) const;
+  void status(std::uint64_t id, ConnectionState& c) const;
+  void start_trial(std::uint64_t id, const wire::StartTrial& r, ConnectionState& c) const;
+  void stop_trial(std::uint64_t id, const wire::StopTrial& r, ConnectionState& c) const;
+  void list_trials(std::uint64_t id, const wire::ListTrials& r, ConnectionState& c) const;
+  void subscribe(std::uint64_t id, const wire::Subscribe& r, ConnectionState& c) const;
+  void unsubscribe(std::uint64_t id, const wire::Unsubscribe& r, ConnectionState& c) const;
+  void get_report(std::uint64_t id, const wire::GetReport& r, ConnectionState& c) const;
+  void list_models(std::uint64_t id, ConnectionState& c) const;
+  void upload_model(std::uint64_t id, const wire::UploadModel& r, ConnectionState& c) const;
+  void upload_chunk(std::uint64_t id, const wire::UploadChunk& r, ConnectionState& c) const;
+  void download_model(std::uint64_t id, const wire::DownloadModel& r, ConnectionState& c) const;
+  void tag_model(std::uint64_t id, const wire::TagModel& r, ConnectionState& c) const;
+  void swap_model(std::uint64_t id, const wire::SwapModel& r, ConnectionState& c) const;
+
+  ServerState& server_;
+};
+
+/// Which requests need the token (PROTOCOL.md §4): `mutating` always (when the server has one), `read` only
+/// with `reads_need_token`, `open` never (Hello, Unsubscribe, and bodies that are refused anyway).
+enum class Access { open, read, mutating };
+Access access_of(wire::Envelope::BodyCase body);
+
+}  // namespace vemx::server

@@ -1,0 +1,453 @@
+#include "vemx/server/request_handler.hpp"
+
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <fstream>
+
+#include "vemx/explorer/trial.hpp"
+#include "vemx/memory/checkpoint.hpp"
+#include "vemx/model_store/sha256.hpp"
+#include "vemx/proto/frame.hpp"
+#include "vemx/server/errors.hpp"
+#include "vemx/server/server.hpp"
+#include "vemx/sim/world.hpp"
+#include "wire_mapping.hpp"
+
+namespace vemx::server {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+/// Roles whose tag is the default checkpoint of a condition, and the architecture each needs.
+const std::map<std::string, std::string> kRoles = {{explorer::role_tag("convlstm"), "convlstm"}, {explorer::role_tag("vae"), "vae"}};
+
+std::string read_token(const std::filesystem::path& file) {
+  if (file.empty()) return {};
+  std::ifstream in(file);
+  if (!in) throw ConfigError("token_file: cannot read '" + file.string() + "'");
+  std::string token;
+  std::getline(in, token);
+  while (!token.empty() && std::isspace(static_cast<unsigned char>(token.back()))) token.pop_back();
+  if (token.empty()) throw ConfigError("token_file: '" + file.string() + "' holds no token on its first line");
+  return token;
+}
+
+/// Compares without an early exit, so the time taken does not tell how much of a guess was right.
+bool same_token(const std::string& a, const std::string& b) {
+  unsigned char diff = a.size() == b.size() ? 0 : 1;
+  for (std::size_t i = 0; i < a.size(); ++i) diff |= std::uint8_t(a[i]) ^ std::uint8_t(i < b.size() ? b[i] : 0);
+  return diff == 0;
+}
+
+bool valid_tag(const std::string& tag) {
+  return !tag.empty() && tag.size() <= 64 && tag.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789-_.") == std::string::npos;
+}
+constexpr const char* kTagRule = "use 1-64 characters of a-z, 0-9, '-', '_' and '.'";
+
+}  // namespace
+
+// ---- the shared state ----------------------------------------------------------------------------------
+
+ServerState::ServerState(ServerConfig c)
+    : config((validate(c), std::move(c))),
+      token(read_token(config.token_file)),
+      trials(config.data_dir),
+      models(config.data_dir / "models"),
+      hub(config.max_frame_bytes),
+      manager((seed_default_models(), config), trials, models, hub) {}
+
+/// Puts every shipped checkpoint into the store and tags it with its name, unless the tag points elsewhere
+/// already (a researcher's swap survives restarts).
+int ServerState::seed_default_models() {
+  const int closed = trials.close_unfinished();
+  if (closed > 0) spdlog::warn("{} trial(s) left unfinished by the last run marked interrupted or cancelled", closed);
+  std::error_code ec;
+  if (config.default_models_dir.empty() || !std::filesystem::is_directory(config.default_models_dir, ec)) return 0;
+  int seeded = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(config.default_models_dir)) {
+    if (entry.path().extension() != ".pt") continue;
+    const std::string tag = entry.path().stem().string();
+    try {
+      models.resolve(tag);
+      continue;  // already tagged
+    } catch (const model_store::StoreError&) {
+    }
+    try {
+      const model_store::CheckpointFile checkpoint = model_store::read_checkpoint_file(entry.path());
+      models.tag(models.put(checkpoint.weights, checkpoint.manifest), tag);
+      ++seeded;
+    } catch (const std::exception& e) {
+      spdlog::warn("default model {}: not stored: {}", entry.path().filename().string(), e.what());
+    }
+  }
+  return seeded;
+}
+
+// ---- framing of answers --------------------------------------------------------------------------------
+
+Access access_of(wire::Envelope::BodyCase body) {
+  using B = wire::Envelope::BodyCase;
+  switch (body) {
+    case B::kStartTrial:
+    case B::kStopTrial:
+    case B::kUploadModel:
+    case B::kUploadChunk:
+    case B::kTagModel:
+    case B::kSwapModel:
+      return Access::mutating;
+    case B::kStatusRequest:
+    case B::kListTrials:
+    case B::kSubscribe:
+    case B::kGetReport:
+    case B::kListModels:
+    case B::kDownloadModel:
+      return Access::read;
+    default:
+      return Access::open;  // Hello, Unsubscribe (only the connection's own subscriptions), and what is refused anyway
+  }
+}
+
+void RequestHandler::send(ConnectionState& c, std::uint64_t request_id, wire::Envelope& answer) const {
+  answer.set_request_id(request_id);
+  c.outbox->push_response(proto::encode_frame(answer, server_.config.max_frame_bytes));  // FRAME_TOO_LARGE before anything is queued
+}
+
+void RequestHandler::error(ConnectionState& c, std::uint64_t request_id, wire::ErrorCode code, std::string_view message) const {
+  wire::Envelope e;
+  e.mutable_error()->set_code(code);
+  e.mutable_error()->set_message(std::string(message));
+  send(c, request_id, e);
+}
+
+void RequestHandler::send_file(ConnectionState& c, std::uint64_t request_id, const std::string& name, const char* data, std::size_t size) const {
+  const std::size_t chunk = server_.config.chunk_bytes;
+  std::size_t offset = 0;
+  do {
+    const std::size_t n = std::min(chunk, size - offset);
+    wire::Envelope e;
+    auto* f = e.mutable_file_chunk();
+    f->set_name(name);
+    f->set_offset(offset);
+    f->set_data(data + offset, n);
+    offset += n;
+    f->set_last(offset == size);
+    send(c, request_id, e);
+  } while (offset < size);
+}
+
+// ---- requests ------------------------------------------------------------------------------------------
+
+void RequestHandler::handle_payload(std::string_view payload, ConnectionState& c) const noexcept {
+  wire::Envelope request;
+  try {
+    request = proto::decode_envelope(payload);
+  } catch (const std::exception& e) {  // FrameError(NOT_AN_ENVELOPE): the framing is intact, the connection goes on
+    try {
+      error(c, 0, wire_code(e), e.what());
+    } catch (const std::exception& again) {
+      spdlog::error("connection: cannot queue an error: {}", again.what());
+    }
+    return;
+  }
+  handle(request, c);
+}
+
+void RequestHandler::handle(const wire::Envelope& request, ConnectionState& c) const noexcept {
+  const std::uint64_t id = request.request_id();
+  try {
+    try {
+      dispatch(request, c);
+    } catch (const std::exception& e) {
+      const wire::ErrorCode code = wire_code(e);
+      if (code == wire::INTERNAL) spdlog::error("request {} ({}): {}", id, proto::body_name(request), e.what());
+      error(c, id, code, e.what());
+    } catch (...) {
+      spdlog::error("request {} ({}): a failure that is not a std::exception", id, proto::body_name(request));
+      error(c, id, wire::INTERNAL, proto::body_name(request) + ": a server fault");
+    }
+  } catch (const std::exception& e) {  // the Error itself could not be queued (out of memory)
+    spdlog::error("request {}: cannot queue its error: {}", id, e.what());
+  }
+}
+
+void RequestHandler::close(ConnectionState& c) const {
+  if (c.outbox) server_.hub.drop(c.outbox.get());
+  c.uploads.clear();
+}
+
+void RequestHandler::dispatch(const wire::Envelope& request, ConnectionState& c) const {
+  using B = wire::Envelope::BodyCase;
+  const B body = request.body_case();
+  if (body == B::BODY_NOT_SET) throw UnknownMessage("envelope: no message in it (or one this server does not know)");
+  if (body == B::kHello) return hello(request.request_id(), request.hello(), c);
+  if (!c.hello_done) throw HelloRequired(proto::body_name(request) + ": send Hello first");
+  switch (access_of(body)) {
+    case Access::mutating:
+      if (!c.authenticated) throw Unauthenticated(proto::body_name(request) + ": needs the server's token (give it in Hello)");
+      break;
+    case Access::read:
+      if (server_.config.reads_need_token && !c.authenticated)
+        throw Unauthenticated(proto::body_name(request) + ": needs the server's token (give it in Hello)");
+      break;
+    case Access::open:
+      break;
+  }
+  const std::uint64_t id = request.request_id();
+  switch (body) {
+    case B::kStatusRequest: return status(id, c);
+    case B::kStartTrial: return start_trial(id, request.start_trial(), c);
+    case B::kStopTrial: return stop_trial(id, request.stop_trial(), c);
+    case B::kListTrials: return list_trials(id, request.list_trials(), c);
+    case B::kSubscribe: return subscribe(id, request.subscribe(), c);
+    case B::kUnsubscribe: return unsubscribe(id, request.unsubscribe(), c);
+    case B::kGetReport: return get_report(id, request.get_report(), c);
+    case B::kListModels: return list_models(id, c);
+    case B::kUploadModel: return upload_model(id, request.upload_model(), c);
+    case B::kUploadChunk: return upload_chunk(id, request.upload_chunk(), c);
+    case B::kDownloadModel: return download_model(id, request.download_model(), c);
+    case B::kTagModel: return tag_model(id, request.tag_model(), c);
+    case B::kSwapModel: return swap_model(id, request.swap_model(), c);
+    default: throw UnknownMessage(proto::body_name(request) + ": a message only a server sends");
+  }
+}
+
+void RequestHandler::hello(std::uint64_t id, const wire::Hello& r, ConnectionState& c) const {
+  if (c.hello_done) throw HelloRequired("hello: this connection has already said Hello");
+  bool speaks = false;
+  for (int v : r.versions()) speaks |= v == proto::kProtocolVersion;
+  if (!speaks) {
+    c.close_after_answers = true;
+    throw VersionMismatch("hello.versions: this server speaks protocol version 1 only");
+  }
+  c.hello_done = true;
+  c.authenticated = server_.token.empty() || same_token(r.token(), server_.token);
+  wire::Envelope e;
+  auto* w = e.mutable_welcome();
+  w->set_version(proto::kProtocolVersion);
+  w->set_server_version(kServerVersion);
+  for (const char* capability : {"trials", "streams", "reports", "models", "sim", "condition:frontier", "condition:vae", "condition:lstm-inference",
+                                 "condition:lstm-learning", "hot-swap"})
+    w->add_capabilities(capability);
+  w->set_authenticated(c.authenticated);
+  w->set_max_frame_bytes(server_.config.max_frame_bytes);
+  w->set_chunk_bytes(server_.config.chunk_bytes);
+  send(c, id, e);
+}
+
+void RequestHandler::status(std::uint64_t id, ConnectionState& c) const {
+  wire::Envelope e;
+  auto* s = e.mutable_status();
+  const TrialCounts counts = server_.manager.counts();
+  s->set_server_version(kServerVersion);
+  s->set_uptime_s(std::chrono::duration<double>(Clock::now() - server_.started).count());
+  s->set_trials_running(std::uint32_t(counts.running));
+  s->set_trials_queued(std::uint32_t(counts.queued));
+  s->set_trials_ended(std::uint32_t(server_.trials.count_ended()));
+  s->set_workers(std::uint32_t(server_.manager.workers()));
+  s->set_queue_capacity(std::uint32_t(server_.manager.queue_capacity()));
+  s->set_connections(std::uint32_t(server_.connections.load()));
+  s->set_subscriptions(std::uint32_t(server_.hub.subscriptions()));
+  s->set_load(double(counts.running) / std::max(1, server_.manager.workers()));
+  for (const auto& m : server_.models.list()) fill(*s->add_models(), m, server_.models.tags_of(m.id));
+  for (const auto& w : sim::shipped_world_names()) s->add_worlds(w);
+  for (const char* condition : {"frontier", "vae", "lstm-inference", "lstm-learning"}) s->add_conditions(condition);
+  send(c, id, e);
+}
+
+void RequestHandler::start_trial(std::uint64_t id, const wire::StartTrial& r, ConnectionState& c) const {
+  const TrialRequest request{r.world(), r.condition(), r.seed(), r.minutes(), r.model(), {r.options().begin(), r.options().end()}};
+  const auto [trial_id, position] = server_.manager.start(request);
+  wire::Envelope e;
+  e.mutable_trial_started()->set_trial_id(trial_id);
+  e.mutable_trial_started()->set_queue_position(std::uint32_t(position));
+  send(c, id, e);
+}
+
+void RequestHandler::stop_trial(std::uint64_t id, const wire::StopTrial& r, ConnectionState& c) const {
+  const std::string state = server_.manager.stop(r.trial_id());
+  wire::Envelope e;
+  e.mutable_trial_stopping()->set_trial_id(r.trial_id());
+  e.mutable_trial_stopping()->set_state(state);
+  send(c, id, e);
+}
+
+void RequestHandler::list_trials(std::uint64_t id, const wire::ListTrials& r, ConnectionState& c) const {
+  wire::Envelope e;
+  for (const auto& record : server_.manager.list(r.limit() == 0 ? 100 : std::min<std::size_t>(r.limit(), 100000)))
+    fill(*e.mutable_trial_list()->add_trials(), record);
+  send(c, id, e);
+}
+
+void RequestHandler::subscribe(std::uint64_t id, const wire::Subscribe& r, ConnectionState& c) const {
+  StreamMask mask = 0;
+  for (int s : r.streams()) {
+    if (s <= wire::STREAM_UNSPECIFIED || s > wire::FRAMES) throw InvalidArgument("subscribe.streams", "unknown stream " + std::to_string(s));
+    mask |= stream_bit(wire::Stream(s));
+  }
+  if (mask == 0) mask = stream_bit(wire::SSIM) | stream_bit(wire::POSE) | stream_bit(wire::EVENTS);
+  const double period = r.map_period_s() == 0.0 ? 2.0 : r.map_period_s();
+  require(period >= 0.2 && std::isfinite(period), "subscribe.map_period_s", "must be at least 0.2 s");
+  if (!r.trial_id().empty() && !server_.trials.get(r.trial_id())) throw NotFound("subscribe.trial_id", "no trial '" + r.trial_id() + "'");
+  const std::uint64_t subscription = server_.hub.reserve_id();
+  wire::Envelope e;
+  e.mutable_subscribed()->set_subscription_id(subscription);
+  send(c, id, e);  // queued before the first event can be
+  server_.hub.subscribe(subscription, c.outbox, id, r.trial_id(), mask, period);
+}
+
+void RequestHandler::unsubscribe(std::uint64_t id, const wire::Unsubscribe& r, ConnectionState& c) const {
+  if (!server_.hub.unsubscribe(r.subscription_id(), c.outbox.get()))
+    throw NotFound("unsubscribe.subscription_id", "no subscription " + std::to_string(r.subscription_id()) + " on this connection");
+  wire::Envelope e;
+  e.mutable_unsubscribed()->set_subscription_id(r.subscription_id());
+  send(c, id, e);
+}
+
+void RequestHandler::get_report(std::uint64_t id, const wire::GetReport& r, ConnectionState& c) const {
+  const auto record = server_.manager.get(r.trial_id());
+  if (!record) throw NotFound("get_report.trial_id", "no trial '" + r.trial_id() + "'");
+  const auto report = server_.trials.report(r.trial_id());
+  if (!report) throw FailedPrecondition("get_report.trial_id: trial " + r.trial_id() + " has no report (" + record->state + ")");
+  wire::Envelope e;
+  fill(*e.mutable_report_header(), *record, *report, server_.config.chunk_bytes, r.include_files());
+  send(c, id, e);
+  if (r.include_files()) {
+    send_file(c, id, "report.json", report->json.data(), report->json.size());
+    send_file(c, id, "map.png", reinterpret_cast<const char*>(report->png.data()), report->png.size());
+  }
+}
+
+void RequestHandler::list_models(std::uint64_t id, ConnectionState& c) const {
+  wire::Envelope e;
+  for (const auto& m : server_.models.list()) fill(*e.mutable_model_list()->add_models(), m, server_.models.tags_of(m.id));
+  send(c, id, e);
+}
+
+// ---- uploads: UploadModel opens one, each UploadChunk moves it on, the last one stores it ------------------
+
+void RequestHandler::upload_model(std::uint64_t id, const wire::UploadModel& r, ConnectionState& c) const {
+  require(r.size() > 0 && r.size() <= kMaxUploadBytes, "upload_model.size", "must be in [1, 1 GiB]");
+  require(r.sha256().size() == 64 && r.sha256().find_first_not_of("0123456789abcdef") == std::string::npos, "upload_model.sha256",
+          "must be 64 lowercase hex digits");
+  if (c.uploads.size() >= kMaxUploadsPerConnection) throw FailedPrecondition("upload_model: 4 uploads are already open on this connection");
+  Upload u;
+  try {
+    nlohmann::json manifest = nlohmann::json::parse(r.manifest_json());
+    if (manifest.is_object() && !manifest.contains("id")) manifest["id"] = r.sha256();
+    u.manifest = model_store::manifest_from_json(manifest);
+  } catch (const std::exception& e) {  // not JSON, or not a manifest
+    throw InvalidArgument("upload_model.manifest_json", e.what());
+  }
+  require(r.tag().empty() || valid_tag(r.tag()), "upload_model.tag", kTagRule);
+  if (const auto role = kRoles.find(r.tag()); role != kRoles.end() && role->second != u.manifest.architecture)
+    throw IncompatibleModel("upload_model.tag", r.tag() + " needs a " + role->second + " model, this is a " + u.manifest.architecture);
+  u.size = r.size();
+  u.sha256 = r.sha256();
+  u.tag = r.tag();
+  u.data.reserve(std::size_t(std::min<std::uint64_t>(r.size(), 64u << 20)));
+  const std::uint64_t upload_id = c.next_upload++;
+  c.uploads[upload_id] = std::move(u);
+  wire::Envelope e;
+  e.mutable_upload_ready()->set_upload_id(upload_id);
+  e.mutable_upload_ready()->set_chunk_bytes(server_.config.chunk_bytes);
+  send(c, id, e);
+}
+
+void RequestHandler::upload_chunk(std::uint64_t id, const wire::UploadChunk& r, ConnectionState& c) const {
+  const auto it = c.uploads.find(r.upload_id());
+  if (it == c.uploads.end()) throw NotFound("upload_chunk.upload_id", "no upload " + std::to_string(r.upload_id()) + " open on this connection");
+  Upload& u = it->second;
+  // Any refusal but NOT_FOUND discards the upload.
+  auto refuse = [&](auto failure) {
+    c.uploads.erase(it);
+    throw failure;
+  };
+  if (r.offset() != u.data.size())
+    refuse(InvalidArgument("upload_chunk.offset", std::to_string(r.offset()) + ", expected " + std::to_string(u.data.size())));
+  if (u.data.size() + r.data().size() > u.size) refuse(InvalidArgument("upload_chunk.data", "more bytes than upload_model.size"));
+  u.data.insert(u.data.end(), r.data().begin(), r.data().end());
+  if (!r.last()) return;  // chunks are not acknowledged
+  if (u.data.size() != u.size) refuse(InvalidArgument("upload_chunk.last", std::to_string(u.data.size()) + " bytes of " + std::to_string(u.size)));
+  const std::string digest = model_store::sha256_hex(u.data.data(), u.data.size());
+  if (digest != u.sha256) refuse(ChecksumMismatch("upload: the bytes hash to " + digest + ", not the declared sha256"));
+  try {
+    memory::check_checkpoint(u.manifest.architecture, u.manifest.hyperparameters, u.data);
+  } catch (const std::exception& e) {  // a shape mismatch, or an archive torch cannot read at all
+    refuse(IncompatibleModel("upload", e.what()));
+  }
+  const Upload done = std::move(u);
+  c.uploads.erase(it);
+  std::string model_id;
+  try {
+    model_id = server_.models.put(done.data, done.manifest);
+    if (!done.tag.empty()) server_.models.tag(model_id, done.tag);
+  } catch (const model_store::StoreError& e) {  // the upload was valid: the store failed to keep it
+    throw Internal(std::string("upload: ") + e.what());
+  }
+  spdlog::info("model {} stored ({}{})", model_id.substr(0, 12), done.manifest.architecture, done.tag.empty() ? "" : ", tagged " + done.tag);
+  wire::Envelope e;
+  fill(*e.mutable_model_stored()->mutable_model(), server_.models.manifest(model_id), server_.models.tags_of(model_id));
+  send(c, id, e);
+}
+
+// ---- models --------------------------------------------------------------------------------------------
+
+model_store::Manifest RequestHandler::find_model(const std::string& field, const std::string& reference) const {
+  try {
+    return server_.models.manifest(reference);
+  } catch (const model_store::StoreError& e) {  // an unknown or ambiguous reference
+    throw NotFound(field, e.what());
+  }
+}
+
+void RequestHandler::download_model(std::uint64_t id, const wire::DownloadModel& r, ConnectionState& c) const {
+  const model_store::Manifest m = find_model("download_model.model", r.model());
+  std::vector<char> weights;
+  try {
+    weights = server_.models.weights(m.id);
+  } catch (const model_store::StoreError& e) {  // a stored file that no longer matches its hash
+    throw Internal(std::string("download_model: ") + e.what());
+  }
+  wire::Envelope e;
+  fill(*e.mutable_model_header()->mutable_model(), m, server_.models.tags_of(m.id));
+  e.mutable_model_header()->set_size(weights.size());
+  send(c, id, e);
+  send_file(c, id, m.id + ".pt", weights.data(), weights.size());
+}
+
+void RequestHandler::tag_model(std::uint64_t id, const wire::TagModel& r, ConnectionState& c) const {
+  const model_store::Manifest m = find_model("tag_model.model", r.model());
+  require(valid_tag(r.tag()), "tag_model.tag", kTagRule);
+  if (const auto role = kRoles.find(r.tag()); role != kRoles.end() && role->second != m.architecture)
+    throw IncompatibleModel("tag_model.tag", r.tag() + " needs a " + role->second + " model, this is a " + m.architecture);
+  server_.models.tag(m.id, r.tag());
+  wire::Envelope e;
+  fill(*e.mutable_model_tagged()->mutable_model(), m, server_.models.tags_of(m.id));
+  send(c, id, e);
+}
+
+void RequestHandler::swap_model(std::uint64_t id, const wire::SwapModel& r, ConnectionState& c) const {
+  const model_store::Manifest m = find_model("swap_model.model", r.model());
+  wire::Envelope e;
+  auto* s = e.mutable_model_swapped();
+  s->set_model_id(m.id);
+  if (!r.trial_id().empty()) {
+    server_.manager.swap_model(r.trial_id(), m.id);
+    s->set_trial_id(r.trial_id());
+  } else {
+    const auto role = kRoles.find(r.role());
+    if (role == kRoles.end()) throw InvalidArgument("swap_model.role", "'" + r.role() + "' is not a role (baseline-convlstm, baseline-vae)");
+    if (role->second != m.architecture)
+      throw IncompatibleModel("swap_model.model", r.role() + " needs a " + role->second + " model, this is a " + m.architecture);
+    server_.models.tag(m.id, r.role());
+    s->set_role(r.role());
+  }
+  send(c, id, e);
+}
+
+}  // namespace vemx::server

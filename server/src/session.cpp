@@ -1,0 +1,125 @@
+#include "session.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include "vemx/server/errors.hpp"
+
+namespace vemx::server {
+
+namespace asio = boost::asio;
+using asio::ip::tcp;
+
+Session::Session(tcp::socket socket, const RequestHandler& handler, const ServerConfig& config,
+                 std::function<void(const std::shared_ptr<Session>&)> on_closed)
+    : socket_(std::move(socket)),
+      wake_(socket_.get_executor()),
+      handler_(handler),
+      config_(config),
+      on_closed_(std::move(on_closed)),
+      decoder_(config.max_frame_bytes) {}
+
+void Session::start() {
+  std::weak_ptr<Session> weak = shared_from_this();
+  state_.outbox = std::make_shared<Outbox>(std::size_t(config_.subscriber_queue), [weak] {
+    if (auto self = weak.lock()) asio::post(self->socket_.get_executor(), [self] { self->wake_.cancel(); });
+  });
+  wake_.expires_at(std::chrono::steady_clock::time_point::max());
+  asio::co_spawn(socket_.get_executor(), reader(shared_from_this()), asio::detached);
+  asio::co_spawn(socket_.get_executor(), writer(shared_from_this()), asio::detached);
+}
+
+void Session::say_goodbye() {
+  asio::post(socket_.get_executor(), [self = shared_from_this()] {
+    if (!self->closed_ && !self->closing_) self->fatal(wire::SHUTTING_DOWN, "the server is stopping", true);
+  });
+}
+
+void Session::close_now() {
+  asio::post(socket_.get_executor(), [self = shared_from_this()] { self->close(); });
+}
+
+void Session::close() {
+  if (closed_) return;
+  closed_ = true;
+  handler_.close(state_);
+  state_.outbox->close();
+  boost::system::error_code ec;
+  socket_.shutdown(tcp::socket::shutdown_both, ec);
+  socket_.close(ec);
+  wake_.cancel();
+  on_closed_(shared_from_this());
+}
+
+/// `self` keeps the session alive while the coroutine runs.
+asio::awaitable<void> Session::reader([[maybe_unused]] std::shared_ptr<Session> self) {
+  std::vector<char> buffer(64 * 1024);
+  for (;;) {
+    boost::system::error_code ec;
+    const std::size_t n = co_await socket_.async_read_some(asio::buffer(buffer), asio::redirect_error(asio::use_awaitable, ec));
+    if (ec) {
+      if (ec == asio::error::eof && decoder_.mid_frame() && !closed_) {
+        fatal(wire::TRUNCATED_FRAME, "frame: the connection ended inside a frame");
+      } else if (!closing_) {
+        close();
+      }
+      co_return;
+    }
+    decoder_.feed(buffer.data(), n);
+    try {
+      while (!closing_) {
+        auto payload = decoder_.next();
+        if (!payload) break;
+        handler_.handle_payload(*payload, state_);
+        if (state_.close_after_answers) begin_closing();
+      }
+    } catch (const proto::FrameError& e) {  // a length prefix over the limit
+      fatal(wire_code(e), e.what());
+    }
+    if (closing_) co_return;
+  }
+}
+
+asio::awaitable<void> Session::writer([[maybe_unused]] std::shared_ptr<Session> self) {
+  std::vector<std::string> frames;
+  std::vector<asio::const_buffer> buffers;
+  while (!closed_) {
+    frames.clear();
+    if (!state_.outbox->take(frames)) {
+      if (closing_) {  // everything owed is written: now hang up
+        close();
+        co_return;
+      }
+      boost::system::error_code ec;
+      co_await wake_.async_wait(asio::redirect_error(asio::use_awaitable, ec));
+      continue;
+    }
+    buffers.clear();
+    for (const auto& f : frames) buffers.push_back(asio::buffer(f));
+    boost::system::error_code ec;
+    co_await asio::async_write(socket_, buffers, asio::redirect_error(asio::use_awaitable, ec));
+    if (ec) {
+      close();
+      co_return;
+    }
+  }
+}
+
+void Session::fatal(wire::ErrorCode code, const std::string& message, bool after_telemetry) {
+  spdlog::debug("connection closed: {}", message);
+  if (after_telemetry) {
+    wire::Envelope e;
+    e.mutable_error()->set_code(code);
+    e.mutable_error()->set_message(message);
+    state_.outbox->push_telemetry(proto::encode_frame(e, config_.max_frame_bytes), nullptr, true);
+  } else {
+    handler_.error(state_, 0, code, message);
+  }
+  begin_closing();
+}
+
+void Session::begin_closing() {
+  closing_ = true;
+  asio::post(socket_.get_executor(), [self = shared_from_this()] { self->wake_.cancel(); });
+}
+
+}  // namespace vemx::server

@@ -1,0 +1,53 @@
+#pragma once
+// One TCP connection of vemx-server: the transport around a RequestHandler. A reader coroutine splits the
+// byte stream into frames (checking each length prefix as soon as it arrives) and hands each payload to the
+// handler, one at a time, in order; a writer coroutine writes whatever the connection's Outbox holds,
+// responses first. Both run on the connection's strand. Private to the server library.
+
+#include <utility>  // Boost 1.74's awaitable.hpp uses std::exchange without it
+
+#include <boost/asio.hpp>
+
+#include <functional>
+#include <memory>
+
+#include "vemx/proto/frame.hpp"
+#include "vemx/server/request_handler.hpp"
+
+namespace vemx::server {
+
+class Session : public std::enable_shared_from_this<Session> {
+ public:
+  /// `on_closed` is called once, on the session's strand, when the connection has closed.
+  Session(boost::asio::ip::tcp::socket socket, const RequestHandler& handler, const ServerConfig& config,
+          std::function<void(const std::shared_ptr<Session>&)> on_closed);
+
+  /// Starts the reader and the writer.
+  void start();
+  /// From any thread: the server is stopping. Everything owed is written, then a SHUTTING_DOWN error with
+  /// request id 0 behind every queued event, then the connection closes.
+  void say_goodbye();
+  /// From any thread: closes at once, dropping what was not written.
+  void close_now();
+
+ private:
+  boost::asio::awaitable<void> reader(std::shared_ptr<Session> self);
+  boost::asio::awaitable<void> writer(std::shared_ptr<Session> self);
+  /// Queues an error, then closes once everything owed is written: the stream cannot be trusted any more.
+  /// With `after_telemetry` the error goes behind every queued event (the server's goodbye).
+  void fatal(wire::ErrorCode code, const std::string& message, bool after_telemetry = false);
+  void begin_closing();
+  void close();  ///< on the strand
+
+  boost::asio::ip::tcp::socket socket_;
+  boost::asio::steady_timer wake_;
+  const RequestHandler& handler_;
+  const ServerConfig& config_;
+  std::function<void(const std::shared_ptr<Session>&)> on_closed_;
+  proto::FrameDecoder decoder_;
+  ConnectionState state_;
+  bool closing_ = false;  ///< no more requests are read; close once everything owed is written
+  bool closed_ = false;
+};
+
+}  // namespace vemx::server
