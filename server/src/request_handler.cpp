@@ -49,6 +49,14 @@ bool valid_tag(const std::string& tag) {
 }
 constexpr const char* kTagRule = "use 1-64 characters of a-z, 0-9, '-', '_' and '.'";
 
+/// `text` cut to at most `limit` bytes, on a UTF-8 character boundary (an Error's message must stay UTF-8).
+std::string_view clipped(std::string_view text, std::size_t limit) {
+  if (text.size() <= limit) return text;
+  std::size_t n = limit;
+  while (n > 0 && (static_cast<unsigned char>(text[n]) & 0xC0) == 0x80) --n;
+  return text.substr(0, n);
+}
+
 }  // namespace
 
 // ---- the shared state ----------------------------------------------------------------------------------
@@ -120,7 +128,8 @@ void RequestHandler::send(ConnectionState& c, std::uint64_t request_id, wire::En
 void RequestHandler::error(ConnectionState& c, std::uint64_t request_id, wire::ErrorCode code, std::string_view message) const {
   wire::Envelope e;
   e.mutable_error()->set_code(code);
-  e.mutable_error()->set_message(std::string(message));
+  const std::string_view text = clipped(message, kMaxErrorMessageBytes);
+  e.mutable_error()->set_message(text.size() < message.size() ? std::string(text) + "..." : std::string(text));
   send(c, request_id, e);
 }
 

@@ -69,6 +69,8 @@ class RequestHandler {
  public:
   static constexpr std::uint64_t kMaxUploadBytes = 1ull << 30;
   static constexpr std::size_t kMaxUploadsPerConnection = 4;
+  /// An error message is cut to this many bytes (a value it quotes can be as long as a frame).
+  static constexpr std::size_t kMaxErrorMessageBytes = 1024;
 
   explicit RequestHandler(ServerState& server) : server_(server) {}
 
@@ -79,7 +81,7 @@ class RequestHandler {
   void handle(const wire::Envelope& request, ConnectionState& connection) const noexcept;
   /// The connection is gone: its subscriptions end and its uploads are discarded.
   void close(ConnectionState& connection) const;
-  /// Queues an Error.
+  /// Queues an Error (its message cut to kMaxErrorMessageBytes).
   void error(ConnectionState& connection, std::uint64_t request_id, wire::ErrorCode code, std::string_view message) const;
 
  private:
