@@ -98,6 +98,14 @@ int ServerState::seed_default_models() {
 
 // ---- framing of answers --------------------------------------------------------------------------------
 
+namespace {
+/// The bodies a client may send (the others, and an unknown one, are refused with UNKNOWN_MESSAGE, §2).
+bool is_request(wire::Envelope::BodyCase body) {
+  using B = wire::Envelope::BodyCase;
+  return body == B::kHello || body == B::kUnsubscribe || access_of(body) != Access::open;
+}
+}  // namespace
+
 Access access_of(wire::Envelope::BodyCase body) {
   using B = wire::Envelope::BodyCase;
   switch (body) {
@@ -193,6 +201,7 @@ void RequestHandler::dispatch(const wire::Envelope& request, ConnectionState& c)
   using B = wire::Envelope::BodyCase;
   const B body = request.body_case();
   if (body == B::BODY_NOT_SET) throw UnknownMessage("envelope: no message in it (or one this server does not know)");
+  if (!is_request(body)) throw UnknownMessage(proto::body_name(request) + ": a message only a server sends");
   if (body == B::kHello) return hello(request.request_id(), request.hello(), c);
   if (!c.hello_done) throw HelloRequired(proto::body_name(request) + ": send Hello first");
   switch (access_of(body)) {
