@@ -296,6 +296,7 @@ void RequestHandler::stop_trial(std::uint64_t id, const wire::StopTrial& r, Conn
 
 void RequestHandler::list_trials(std::uint64_t id, const wire::ListTrials& r, ConnectionState& c) const {
   wire::Envelope e;
+  e.mutable_trial_list();  // the body, also when the list is empty
   for (const auto& record : server_.manager.list(r.limit() == 0 ? 100 : std::min<std::size_t>(r.limit(), 100000)))
     fill(*e.mutable_trial_list()->add_trials(), record);
   send(c, id, e);
@@ -342,6 +343,7 @@ void RequestHandler::get_report(std::uint64_t id, const wire::GetReport& r, Conn
 
 void RequestHandler::list_models(std::uint64_t id, ConnectionState& c) const {
   wire::Envelope e;
+  e.mutable_model_list();  // the body, also when the list is empty
   for (const auto& m : server_.models.list()) fill(*e.mutable_model_list()->add_models(), m, server_.models.tags_of(m.id));
   send(c, id, e);
 }
