@@ -56,6 +56,9 @@ add_test(NAME vemx_golden_frames_match_python
 add_executable(vemx_server_tests server/server_test.cpp)
 target_link_libraries(vemx_server_tests PRIVATE vemx_server vemx_client vemx_memory vemx_store GTest::gtest_main nlohmann_json::nlohmann_json)
 gtest_discover_tests(vemx_server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+add_executable(vemx_request_handler_tests server/request_handler_test.cpp)
+target_link_libraries(vemx_request_handler_tests PRIVATE vemx_server vemx_store GTest::gtest_main nlohmann_json::nlohmann_json)
+gtest_discover_tests(vemx_request_handler_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 add_test(NAME vemx_docker_files COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docker/docker_files_test.sh ${PROJECT_SOURCE_DIR})
 add_test(NAME vemx_server_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/server/server_cli_test.sh $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx>

@@ -1,0 +1,844 @@
+// The protocol's requests without a socket: RequestHandler driven with Envelopes and a connection's state.
+// The handshake and auth rules, each request's refusals as PROTOCOL.md words them (the manual's sentence is
+// quoted beside each), an upload in pieces, an answer too large for a frame, the one mapping of failure
+// types to wire codes, and a deterministic fuzz loop: whatever arrives, the handler answers with a code the
+// manual documents for that request, and never throws or crashes.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <memory>
+#include <random>
+#include <set>
+#include <thread>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "vemx/model_store/sha256.hpp"
+#include "vemx/model_store/store.hpp"
+#include "vemx/proto/frame.hpp"
+#include "vemx/server/errors.hpp"
+#include "vemx/server/request_handler.hpp"
+
+using namespace vemx;
+using namespace std::chrono_literals;
+namespace fs = std::filesystem;
+using B = wire::Envelope::BodyCase;
+
+namespace {
+
+fs::path temporary_dir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("vemx-handler-test-" + name + "-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+/// A server's shared state and its handler, with no listener: one worker, the shipped models stored.
+class Harness {
+ public:
+  explicit Harness(const std::string& name, const std::function<void(server::ServerConfig&, const fs::path&)>& tweak = {})
+      : dir_(temporary_dir(name)) {
+    server::ServerConfig c;
+    c.data_dir = dir_ / "data";
+    c.workers = 1;
+    c.queue_capacity = 2;
+    if (tweak) tweak(c, dir_);
+    state_ = std::make_unique<server::ServerState>(c);
+    handler_ = std::make_unique<server::RequestHandler>(*state_);
+  }
+  ~Harness() {
+    handler_.reset();
+    state_.reset();  // interrupts and joins the trials
+    fs::remove_all(dir_);
+  }
+  server::ServerState& state() { return *state_; }
+  server::RequestHandler& handler() { return *handler_; }
+
+ private:
+  fs::path dir_;
+  std::unique_ptr<server::ServerState> state_;
+  std::unique_ptr<server::RequestHandler> handler_;
+};
+
+/// One connection's state, with an outbox read back by the test.
+class Peer {
+ public:
+  explicit Peer(server::RequestHandler& handler) : handler_(handler), state_(std::make_shared<server::Outbox>(1 << 16, [] {})) {}
+  ~Peer() { handler_.close(state_); }
+  server::ConnectionState& state() { return state_; }
+
+  /// Everything the request produced (its answers, and events of this connection's subscriptions).
+  std::vector<wire::Envelope> ask(const wire::Envelope& request) {
+    handler_.handle(request, state_);
+    return drain();
+  }
+  std::vector<wire::Envelope> feed(std::string_view payload) {
+    handler_.handle_payload(payload, state_);
+    return drain();
+  }
+  /// The answers alone (no TrialEvents).
+  std::vector<wire::Envelope> answers(const wire::Envelope& request) {
+    std::vector<wire::Envelope> out;
+    for (auto& e : ask(request))
+      if (!e.has_event()) out.push_back(std::move(e));
+    return out;
+  }
+  /// The code of the request's Error, UNSPECIFIED when it was not refused.
+  wire::ErrorCode code(const wire::Envelope& request) {
+    const auto a = answers(request);
+    return !a.empty() && a.back().has_error() ? a.back().error().code() : wire::ERROR_CODE_UNSPECIFIED;
+  }
+  wire::Envelope one(const wire::Envelope& request) {
+    auto a = answers(request);
+    EXPECT_EQ(a.size(), 1u) << request.DebugString();
+    return a.empty() ? wire::Envelope() : a.back();
+  }
+  wire::Welcome hello(const std::string& token = "") {
+    wire::Envelope e;
+    e.set_request_id(1);
+    e.mutable_hello()->add_versions(wire::PROTOCOL_VERSION_1);
+    e.mutable_hello()->set_token(token);
+    const wire::Envelope answer = one(e);
+    EXPECT_TRUE(answer.has_welcome()) << answer.DebugString();
+    return answer.welcome();
+  }
+
+ private:
+  std::vector<wire::Envelope> drain() {
+    std::vector<std::string> frames;
+    std::vector<wire::Envelope> out;
+    state_.outbox->take(frames);
+    for (const auto& f : frames) {
+      EXPECT_GE(f.size(), proto::kLengthPrefixBytes);
+      out.push_back(proto::decode_envelope(std::string_view(f).substr(proto::kLengthPrefixBytes)));
+    }
+    return out;
+  }
+
+  server::RequestHandler& handler_;
+  server::ConnectionState state_;
+};
+
+/// An Envelope with id `id` whose body `set` fills.
+template <typename F>
+wire::Envelope request(std::uint64_t id, F&& set) {
+  wire::Envelope e;
+  e.set_request_id(id);
+  set(e);
+  return e;
+}
+
+wire::Envelope status_request(std::uint64_t id = 2) {
+  return request(id, [](wire::Envelope& e) { e.mutable_status_request(); });
+}
+
+wire::Envelope start_trial(const std::string& world, const std::string& condition, double minutes, const std::string& model = "",
+                           std::map<std::string, std::string> options = {}) {
+  return request(3, [&](wire::Envelope& e) {
+    auto* s = e.mutable_start_trial();
+    s->set_world(world);
+    s->set_condition(condition);
+    s->set_minutes(minutes);
+    s->set_model(model);
+    for (const auto& [k, v] : options) (*s->mutable_options())[k] = v;
+  });
+}
+
+wire::Envelope swap_model(const std::string& model, const std::string& role, const std::string& trial_id) {
+  return request(4, [&](wire::Envelope& e) {
+    e.mutable_swap_model()->set_model(model);
+    e.mutable_swap_model()->set_role(role);
+    e.mutable_swap_model()->set_trial_id(trial_id);
+  });
+}
+
+wire::Envelope upload_model(std::uint64_t size, const std::string& sha256, const std::string& manifest, const std::string& tag = "") {
+  return request(10, [&](wire::Envelope& e) {
+    auto* u = e.mutable_upload_model();
+    u->set_size(size);
+    u->set_sha256(sha256);
+    u->set_manifest_json(manifest);
+    u->set_tag(tag);
+  });
+}
+
+wire::Envelope upload_chunk(std::uint64_t id, std::uint64_t upload_id, std::uint64_t offset, const std::string& data, bool last) {
+  return request(id, [&](wire::Envelope& e) {
+    auto* c = e.mutable_upload_chunk();
+    c->set_upload_id(upload_id);
+    c->set_offset(offset);
+    c->set_data(data);
+    c->set_last(last);
+  });
+}
+
+std::string manifest_json(server::ServerState& s, const std::string& reference) { return model_store::to_json(s.models.manifest(reference)).dump(); }
+
+std::string sha256_of(const std::string& bytes) { return model_store::sha256_hex(bytes.data(), bytes.size()); }
+
+/// PROTOCOL.md §4, written from its lists, not from the server's access_of().
+server::Access manual_access(B body) {
+  // "Mutating: StartTrial, StopTrial, UploadModel, UploadChunk, TagModel, SwapModel."
+  for (B b : {B::kStartTrial, B::kStopTrial, B::kUploadModel, B::kUploadChunk, B::kTagModel, B::kSwapModel})
+    if (body == b) return server::Access::mutating;
+  // "Read-only: StatusRequest, ListTrials, Subscribe, GetReport, ListModels, DownloadModel."
+  for (B b : {B::kStatusRequest, B::kListTrials, B::kSubscribe, B::kGetReport, B::kListModels, B::kDownloadModel})
+    if (body == b) return server::Access::read;
+  return server::Access::open;  // "Never checked: Hello, Unsubscribe"
+}
+
+/// One envelope for each request a client may send, every field left empty.
+std::vector<wire::Envelope> every_request() {
+  std::vector<wire::Envelope> out;
+  for (int field : {20, 30, 32, 34, 40, 42, 50, 60, 62, 64, 66, 68, 70}) {
+    wire::Envelope e;
+    e.set_request_id(std::uint64_t(field));
+    const auto* d = wire::Envelope::descriptor()->FindFieldByNumber(field);
+    e.GetReflection()->MutableMessage(&e, d);
+    out.push_back(e);
+  }
+  return out;
+}
+
+}  // namespace
+
+// ---- the one mapping -----------------------------------------------------------------------------------
+
+TEST(WireCode, EachFailureTypeHasTheCodeOfPROTOCOLsSection9) {
+  using server::wire_code;
+  EXPECT_EQ(wire_code(InvalidArgument("f", "r")), wire::INVALID_ARGUMENT);
+  EXPECT_EQ(wire_code(std::invalid_argument("a library's refused value")), wire::INVALID_ARGUMENT);
+  EXPECT_EQ(wire_code(IncompatibleModel("model", "r")), wire::INCOMPATIBLE_MODEL) << "not its base's INVALID_ARGUMENT";
+  EXPECT_EQ(wire_code(NotFound("trial_id", "r")), wire::NOT_FOUND);
+  EXPECT_EQ(wire_code(FailedPrecondition("r")), wire::FAILED_PRECONDITION);
+  EXPECT_EQ(wire_code(server::Unauthenticated("r")), wire::UNAUTHENTICATED);
+  EXPECT_EQ(wire_code(server::HelloRequired("r")), wire::HELLO_REQUIRED);
+  EXPECT_EQ(wire_code(server::VersionMismatch("r")), wire::VERSION_MISMATCH);
+  EXPECT_EQ(wire_code(server::UnknownMessage("r")), wire::UNKNOWN_MESSAGE);
+  EXPECT_EQ(wire_code(server::ChecksumMismatch("r")), wire::CHECKSUM_MISMATCH);
+  EXPECT_EQ(wire_code(server::QueueFull("r")), wire::QUEUE_FULL);
+  EXPECT_EQ(wire_code(server::ShuttingDown("r")), wire::SHUTTING_DOWN);
+  EXPECT_EQ(wire_code(server::Internal("r")), wire::INTERNAL);
+  EXPECT_EQ(wire_code(proto::FrameError(wire::FRAME_TOO_LARGE, "r")), wire::FRAME_TOO_LARGE);
+  EXPECT_EQ(wire_code(proto::FrameError(wire::NOT_AN_ENVELOPE, "r")), wire::NOT_AN_ENVELOPE);
+  EXPECT_EQ(wire_code(model_store::StoreError("index: disk I/O error")), wire::INTERNAL) << "untyped: a server fault";
+  EXPECT_EQ(wire_code(std::runtime_error("r")), wire::INTERNAL);
+  EXPECT_EQ(wire_code(std::bad_alloc()), wire::INTERNAL);
+
+  const auto split = server::field_and_reason(std::invalid_argument("tick_hz: must be in (0, 1000]"), "x");
+  EXPECT_EQ(split.field, "tick_hz");
+  EXPECT_EQ(split.reason, "must be in (0, 1000]");
+  EXPECT_EQ(server::field_and_reason(std::invalid_argument("no field here: at all"), "model").field, "model");
+}
+
+// ---- handshake and authentication (§3, §4) --------------------------------------------------------------
+
+TEST(Handshake, HelloComesFirstOnceAndMustOfferVersionOne) {
+  Harness h("handshake");
+  {
+    Peer p(h.handler());
+    // "any other request before Hello | HELLO_REQUIRED | stays open; send Hello next"
+    for (const auto& r : every_request()) {
+      const auto a = p.answers(r);
+      ASSERT_EQ(a.size(), 1u);
+      EXPECT_EQ(a[0].error().code(), wire::HELLO_REQUIRED) << r.DebugString();
+      EXPECT_EQ(a[0].request_id(), r.request_id()) << "under the request's id";
+    }
+    // "an Envelope with no (known) body before Hello | UNKNOWN_MESSAGE"
+    EXPECT_EQ(p.code(request(7, [](wire::Envelope&) {})), wire::UNKNOWN_MESSAGE);
+    // "Bodies only a server sends (Welcome, Status, TrialStarted, Error, TrialEvent, ...) are refused from a
+    // client with UNKNOWN_MESSAGE"
+    EXPECT_EQ(p.code(request(8, [](wire::Envelope& e) { e.mutable_welcome(); })), wire::UNKNOWN_MESSAGE);
+    // "A payload that does not parse as an Envelope is answered with NOT_AN_ENVELOPE (request id 0)"
+    const auto garbage = p.feed(std::string("\xff\xff\xff", 3));
+    ASSERT_EQ(garbage.size(), 1u);
+    EXPECT_EQ(garbage[0].error().code(), wire::NOT_AN_ENVELOPE);
+    EXPECT_EQ(garbage[0].request_id(), 0u);
+    // "N = 0 is a valid frame (an Envelope with no body) and is answered with UNKNOWN_MESSAGE"
+    const auto empty = p.feed("");
+    ASSERT_EQ(empty.size(), 1u);
+    EXPECT_EQ(empty[0].error().code(), wire::UNKNOWN_MESSAGE);
+    // "a body this server does not know": request id 5 and field 999, which no Envelope has
+    const auto unknown = p.feed(std::string("\x08\x05\xb8\x3e\x01", 5));
+    ASSERT_EQ(unknown.size(), 1u);
+    EXPECT_EQ(unknown[0].error().code(), wire::UNKNOWN_MESSAGE);
+    EXPECT_EQ(unknown[0].request_id(), 5u);
+
+    const wire::Welcome w = p.hello();
+    EXPECT_TRUE(w.authenticated()) << "the server has no token: every operation is allowed";
+    EXPECT_EQ(w.capabilities_size(), 10);
+    EXPECT_EQ(w.max_frame_bytes(), 16u << 20);
+    // "a second Hello | HELLO_REQUIRED | stays open; the first Hello's outcome stands"
+    wire::Envelope again = request(9, [](wire::Envelope& e) { e.mutable_hello()->add_versions(wire::PROTOCOL_VERSION_1); });
+    EXPECT_EQ(p.code(again), wire::HELLO_REQUIRED);
+    EXPECT_TRUE(p.state().authenticated);
+    EXPECT_TRUE(p.one(status_request()).has_status());
+    EXPECT_EQ(p.code(request(8, [](wire::Envelope& e) { e.mutable_trial_started(); })), wire::UNKNOWN_MESSAGE);
+    EXPECT_FALSE(p.state().close_after_answers);
+  }
+  {
+    Peer p(h.handler());
+    // "versions lacks 1 | VERSION_MISMATCH (request id of the Hello) | closed after the error is written"
+    const auto a = p.answers(request(5, [](wire::Envelope& e) { e.mutable_hello()->add_versions(wire::ProtocolVersion(2)); }));
+    ASSERT_EQ(a.size(), 1u);
+    EXPECT_EQ(a[0].error().code(), wire::VERSION_MISMATCH);
+    EXPECT_EQ(a[0].request_id(), 5u);
+    EXPECT_TRUE(p.state().close_after_answers);
+  }
+}
+
+TEST(Auth, MutatingOperationsNeedTheTokenReadsOnlyWhenConfiguredUnsubscribeNever) {
+  for (const bool reads_need_token : {false, true}) {
+    Harness h(reads_need_token ? "auth-reads" : "auth", [&](server::ServerConfig& c, const fs::path& dir) {
+      std::ofstream(dir / "token") << "s3cret \t\r\n";
+      c.token_file = dir / "token";
+      c.reads_need_token = reads_need_token;
+    });
+    Peer anonymous(h.handler()), wrong(h.handler()), right(h.handler());
+    // "a wrong or missing token (server with a token) | not an error: Welcome.authenticated = false"
+    EXPECT_FALSE(anonymous.hello().authenticated());
+    EXPECT_FALSE(wrong.hello("s3cre").authenticated());
+    EXPECT_TRUE(right.hello("s3cret").authenticated()) << "trailing spaces, tabs and \\r removed";
+    for (const auto& r : every_request()) {
+      const server::Access access = manual_access(r.body_case());
+      const bool needs = access == server::Access::mutating || (access == server::Access::read && reads_need_token);
+      for (Peer* p : {&anonymous, &wrong}) {
+        const wire::ErrorCode code = p->code(r);
+        if (needs) {
+          EXPECT_EQ(code, wire::UNAUTHENTICATED) << r.DebugString();
+        } else {
+          EXPECT_NE(code, wire::UNAUTHENTICATED) << r.DebugString();
+        }
+      }
+      EXPECT_NE(right.code(r), wire::UNAUTHENTICATED) << r.DebugString();
+    }
+    // "Mutating: StartTrial, StopTrial, UploadModel, UploadChunk, TagModel, SwapModel"
+    for (B b : {B::kStartTrial, B::kStopTrial, B::kUploadModel, B::kUploadChunk, B::kTagModel, B::kSwapModel})
+      EXPECT_EQ(server::access_of(b), server::Access::mutating) << int(b);
+    // "Read-only: StatusRequest, ListTrials, Subscribe, GetReport, ListModels, DownloadModel"
+    for (B b : {B::kStatusRequest, B::kListTrials, B::kSubscribe, B::kGetReport, B::kListModels, B::kDownloadModel})
+      EXPECT_EQ(server::access_of(b), server::Access::read) << int(b);
+    // "Never checked: Hello, Unsubscribe"
+    EXPECT_EQ(server::access_of(B::kHello), server::Access::open);
+    EXPECT_EQ(server::access_of(B::kUnsubscribe), server::Access::open);
+    EXPECT_EQ(anonymous.code(request(6, [](wire::Envelope& e) { e.mutable_unsubscribe()->set_subscription_id(1ull << 40); })), wire::NOT_FOUND);
+  }
+}
+
+// ---- each request's refusals, in the manual's words ----------------------------------------------------
+
+class Requests : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    harness_ = new Harness("requests");
+    peer_ = new Peer(harness_->handler());
+    peer_->hello();
+    // A long frontier trial keeps the only worker busy, so that the trials started after it stay queued.
+    const auto started = peer_->one(start_trial("eight_rooms", "frontier", 600.0));
+    ASSERT_TRUE(started.has_trial_started()) << started.DebugString();
+    busy_ = started.trial_started().trial_id();
+    const auto deadline = std::chrono::steady_clock::now() + 60s;  // until the worker has taken it
+    while (harness_->state().manager.counts().running == 0 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(5ms);
+    ASSERT_EQ(harness_->state().manager.counts().running, 1u);
+    // A stored convlstm model whose weights are not a PyTorch archive.
+    auto manifest = harness_->state().models.manifest("baseline-convlstm");
+    const std::string junk = "not a pytorch archive";
+    unloadable_ = harness_->state().models.put({junk.begin(), junk.end()}, manifest);
+  }
+  static void TearDownTestSuite() {
+    delete peer_;
+    delete harness_;
+  }
+  static Peer& peer() { return *peer_; }
+  static server::ServerState& state() { return harness_->state(); }
+  /// A trial queued behind the busy one (the queue holds 2).
+  static std::string queued(const std::string& condition) {
+    const auto a = peer().one(start_trial("eight_rooms", condition, 1.0));
+    EXPECT_TRUE(a.has_trial_started()) << a.DebugString();
+    return a.trial_started().trial_id();
+  }
+  static void stop(const std::string& id) {
+    peer().one(request(5, [&](wire::Envelope& e) { e.mutable_stop_trial()->set_trial_id(id); }));
+  }
+
+  static inline Harness* harness_ = nullptr;
+  static inline Peer* peer_ = nullptr;
+  static inline std::string busy_;
+  static inline std::string unloadable_;
+};
+
+TEST_F(Requests, StartTrialIsCheckedInTheOrderOfSection5_2) {
+  // 1 "world is a shipped world name | NOT_FOUND" (first, even with every later field wrong too)
+  EXPECT_EQ(peer().code(start_trial("atlantis", "telepathy", -1.0, "nothing")), wire::NOT_FOUND);
+  // 2 "condition is one of frontier, vae, lstm-inference, lstm-learning | INVALID_ARGUMENT"
+  EXPECT_EQ(peer().code(start_trial("eight_rooms", "telepathy", 1.0)), wire::INVALID_ARGUMENT);
+  // 3 "minutes: 0 means the server's default (12); otherwise finite, > 0 and <= max_minutes | INVALID_ARGUMENT"
+  for (double minutes : {-1.0, std::nan(""), std::numeric_limits<double>::infinity(), 1441.0})
+    EXPECT_EQ(peer().code(start_trial("eight_rooms", "frontier", minutes)), wire::INVALID_ARGUMENT) << minutes;
+  // 4 "each options entry names a trial setting and parses as its type (message options.NAME: ...)"
+  auto a = peer().answers(start_trial("eight_rooms", "frontier", 1.0, "", {{"curiosity.mode", "x"}}));
+  ASSERT_EQ(a.size(), 1u);
+  EXPECT_EQ(a[0].error().code(), wire::INVALID_ARGUMENT);
+  EXPECT_EQ(a[0].error().message().rfind("options.curiosity.mode: ", 0), 0u) << a[0].error().message();
+  EXPECT_EQ(peer().code(start_trial("eight_rooms", "frontier", 1.0, "", {{"colour", "blue"}})), wire::INVALID_ARGUMENT);
+  // 5 "frontier takes no model, so a non-empty model is refused | INVALID_ARGUMENT"
+  EXPECT_EQ(peer().code(start_trial("eight_rooms", "frontier", 1.0, "baseline-vae")), wire::INVALID_ARGUMENT);
+  //   "An unknown or ambiguous reference ... | NOT_FOUND"
+  EXPECT_EQ(peer().code(start_trial("eight_rooms", "lstm-inference", 1.0, "no-such-model")), wire::NOT_FOUND);
+  EXPECT_EQ(peer().code(start_trial("eight_rooms", "lstm-inference", 1.0, "0000")), wire::NOT_FOUND);
+  //   "the model's architecture must be the condition's | INCOMPATIBLE_MODEL"
+  EXPECT_EQ(peer().code(start_trial("eight_rooms", "vae", 1.0, "baseline-convlstm")), wire::INCOMPATIBLE_MODEL);
+  EXPECT_EQ(peer().code(start_trial("eight_rooms", "lstm-learning", 1.0, "baseline-vae")), wire::INCOMPATIBLE_MODEL);
+  //   "the weights must load into that architecture with the manifest's hyperparameters | INCOMPATIBLE_MODEL"
+  EXPECT_EQ(peer().code(start_trial("eight_rooms", "lstm-inference", 1.0, unloadable_)), wire::INCOMPATIBLE_MODEL);
+  // 6 "the resulting trial configuration is valid (e.g. tick_hz in (0, 1000]) ... | INVALID_ARGUMENT"
+  EXPECT_EQ(peer().code(start_trial("eight_rooms", "frontier", 1.0, "", {{"tick_hz", "0"}})), wire::INVALID_ARGUMENT);
+  EXPECT_EQ(peer().code(start_trial("eight_rooms", "frontier", 1.0, "", {{"curiosity.ssim_threshold", "2"}})), wire::INVALID_ARGUMENT)
+      << "checked for every condition, frontier included";
+  // 8 "the queue has room: refused when the trials already waiting ... number queue_capacity | QUEUE_FULL"
+  const std::string first = queued("frontier"), second = queued("frontier");
+  EXPECT_EQ(peer().code(start_trial("eight_rooms", "frontier", 1.0)), wire::QUEUE_FULL);
+  stop(first);
+  stop(second);
+}
+
+TEST_F(Requests, StopTrialGetReportAndSubscribeRefusals) {
+  const std::string id = queued("frontier");
+  auto stop_trial = [](const std::string& trial) { return request(5, [&](wire::Envelope& e) { e.mutable_stop_trial()->set_trial_id(trial); }); };
+  auto get_report = [](const std::string& trial) { return request(6, [&](wire::Envelope& e) { e.mutable_get_report()->set_trial_id(trial); }); };
+  // "a queued trial is removed and becomes cancelled at once (answer state: cancelled)"
+  EXPECT_EQ(peer().one(stop_trial(id)).trial_stopping().state(), "cancelled");
+  // "A trial that has already ended: FAILED_PRECONDITION; an unknown id: NOT_FOUND."
+  EXPECT_EQ(peer().code(stop_trial(id)), wire::FAILED_PRECONDITION);
+  EXPECT_EQ(peer().code(stop_trial("t999999")), wire::NOT_FOUND);
+  // "Trials that are queued, running, failed or cancelled have no report: FAILED_PRECONDITION."
+  EXPECT_EQ(peer().code(get_report(id)), wire::FAILED_PRECONDITION);
+  EXPECT_EQ(peer().code(get_report(busy_)), wire::FAILED_PRECONDITION);
+  EXPECT_EQ(peer().code(get_report("t999999")), wire::NOT_FOUND);
+
+  auto subscribe = [](const std::string& trial, std::vector<int> streams, double period) {
+    return request(7, [&](wire::Envelope& e) {
+      e.mutable_subscribe()->set_trial_id(trial);
+      for (int s : streams) e.mutable_subscribe()->add_streams(wire::Stream(s));
+      e.mutable_subscribe()->set_map_period_s(period);
+    });
+  };
+  // "streams: any of SSIM 1 ... FRAMES 5 ... Another value: INVALID_ARGUMENT"
+  EXPECT_EQ(peer().code(subscribe("", {6}, 0.0)), wire::INVALID_ARGUMENT);
+  EXPECT_EQ(peer().code(subscribe("", {0}, 0.0)), wire::INVALID_ARGUMENT);
+  // "map_period_s: ... otherwise at least 0.2 s and finite, else INVALID_ARGUMENT (checked even without MAP)"
+  EXPECT_EQ(peer().code(subscribe("", {1}, 0.1)), wire::INVALID_ARGUMENT);
+  EXPECT_EQ(peer().code(subscribe("", {1}, std::numeric_limits<double>::infinity())), wire::INVALID_ARGUMENT);
+  // "trial_id: one trial (must exist: NOT_FOUND)"
+  EXPECT_EQ(peer().code(subscribe("t999999", {}, 0.0)), wire::NOT_FOUND);
+  // "Subscribing to a trial that has already ended succeeds and delivers nothing"
+  const auto subscribed = peer().one(subscribe(id, {}, 0.0));
+  ASSERT_TRUE(subscribed.has_subscribed()) << subscribed.DebugString();
+  // "Unsubscribe ... of the same connection (NOT_FOUND for any other id)"
+  const auto unsubscribe = request(8, [&](wire::Envelope& e) { e.mutable_unsubscribe()->set_subscription_id(subscribed.subscribed().subscription_id()); });
+  {
+    Peer other(harness_->handler());
+    other.hello();
+    EXPECT_EQ(other.code(unsubscribe), wire::NOT_FOUND);
+  }
+  EXPECT_TRUE(peer().one(unsubscribe).has_unsubscribed());
+  EXPECT_EQ(peer().code(unsubscribe), wire::NOT_FOUND) << "ended already";
+}
+
+TEST_F(Requests, ModelsTagAndSwapRefusals) {
+  auto tag_model = [](const std::string& model, const std::string& tag) {
+    return request(9, [&](wire::Envelope& e) {
+      e.mutable_tag_model()->set_model(model);
+      e.mutable_tag_model()->set_tag(tag);
+    });
+  };
+  auto download = [](const std::string& model) { return request(11, [&](wire::Envelope& e) { e.mutable_download_model()->set_model(model); }); };
+  EXPECT_EQ(peer().code(download("no-such-model")), wire::NOT_FOUND);
+  // "ModelHeader{model, size}, then the chunks of one file named <id>.pt": contiguous, the last one marked.
+  const auto files = peer().answers(download("baseline-convlstm"));
+  ASSERT_GE(files.size(), 2u);
+  ASSERT_TRUE(files[0].has_model_header());
+  std::string weights;
+  for (std::size_t i = 1; i < files.size(); ++i) {
+    ASSERT_TRUE(files[i].has_file_chunk());
+    EXPECT_EQ(files[i].file_chunk().offset(), weights.size());
+    EXPECT_EQ(files[i].file_chunk().last(), i + 1 == files.size());
+    weights += files[i].file_chunk().data();
+  }
+  EXPECT_EQ(weights.size(), files[0].model_header().size());
+  EXPECT_EQ(sha256_of(weights), files[0].model_header().model().id()) << "the weights' SHA-256 is model.id";
+
+  // TagModel: NOT_FOUND, INVALID_ARGUMENT (tag), INCOMPATIBLE_MODEL ("Pointing a role at a model of the
+  // other architecture is INCOMPATIBLE_MODEL, in TagModel, UploadModel and SwapModel alike")
+  EXPECT_EQ(peer().code(tag_model("no-such-model", "x")), wire::NOT_FOUND);
+  for (const std::string& tag : std::vector<std::string>{"", "Upper", std::string(65, 'a'), "with space"})
+    EXPECT_EQ(peer().code(tag_model("baseline-vae", tag)), wire::INVALID_ARGUMENT) << tag;
+  EXPECT_EQ(peer().code(tag_model("baseline-vae", "baseline-convlstm")), wire::INCOMPATIBLE_MODEL);
+  EXPECT_TRUE(peer().one(tag_model("baseline-vae", "my-vae")).has_model_tagged());
+
+  // SwapModel with trial_id empty: "the model must exist (NOT_FOUND), role must be a role (INVALID_ARGUMENT
+  // otherwise), the model must fit it (INCOMPATIBLE_MODEL)"
+  EXPECT_EQ(peer().code(swap_model("no-such-model", "baseline-vae", "")), wire::NOT_FOUND);
+  EXPECT_EQ(peer().code(swap_model("baseline-vae", "no-role", "")), wire::INVALID_ARGUMENT);
+  EXPECT_EQ(peer().code(swap_model("baseline-vae", "baseline-convlstm", "")), wire::INCOMPATIBLE_MODEL);
+  EXPECT_EQ(peer().one(swap_model("my-vae", "baseline-vae", "")).model_swapped().role(), "baseline-vae");
+
+  // SwapModel with trial_id set, "in this order; the first failure is the answer":
+  const std::string lstm = queued("lstm-inference");
+  // "model names a stored model | NOT_FOUND" (before the trial is looked at)
+  EXPECT_EQ(peer().code(swap_model("no-such-model", "", "t999999")), wire::NOT_FOUND);
+  // "trial_id names a trial | NOT_FOUND"
+  EXPECT_EQ(peer().code(swap_model("baseline-convlstm", "", "t999999")), wire::NOT_FOUND);
+  // "the trial has a model (not frontier) | FAILED_PRECONDITION"
+  EXPECT_EQ(peer().code(swap_model("baseline-convlstm", "", busy_)), wire::FAILED_PRECONDITION);
+  // "the model has the trial's architecture | INCOMPATIBLE_MODEL"
+  EXPECT_EQ(peer().code(swap_model("baseline-vae", "", lstm)), wire::INCOMPATIBLE_MODEL);
+  // "queued trial: it loads into its own manifest's model (§8) | INCOMPATIBLE_MODEL"
+  EXPECT_EQ(peer().code(swap_model(unloadable_, "", lstm)), wire::INCOMPATIBLE_MODEL);
+  EXPECT_EQ(peer().one(swap_model("baseline-convlstm", "", lstm)).model_swapped().trial_id(), lstm);
+  stop(lstm);
+  // "the trial is queued or running (not ended) | FAILED_PRECONDITION"
+  EXPECT_EQ(peer().code(swap_model("baseline-convlstm", "", lstm)), wire::FAILED_PRECONDITION);
+}
+
+TEST_F(Requests, AnUploadInPiecesAndEveryRefusalOfSection8) {
+  const std::string weights = [] {
+    const auto w = state().models.weights(state().models.manifest("baseline-convlstm").id);
+    return std::string(w.begin(), w.end());
+  }();
+  const std::string manifest = manifest_json(state(), "baseline-convlstm");
+  const std::string sha = sha256_of(weights);
+
+  // UploadModel, "checked in this order":
+  EXPECT_EQ(peer().code(upload_model(0, "NOT HEX", "{}")), wire::INVALID_ARGUMENT) << "size first";
+  auto a = peer().answers(upload_model(0, "NOT HEX", "{}"));
+  EXPECT_EQ(a.at(0).error().message().rfind("upload_model.size: ", 0), 0u) << a.at(0).error().message();
+  EXPECT_EQ(peer().code(upload_model((1ull << 30) + 1, sha, manifest)), wire::INVALID_ARGUMENT);
+  EXPECT_EQ(peer().code(upload_model(10, std::string(64, 'A'), manifest)), wire::INVALID_ARGUMENT) << "lowercase hex only";
+  EXPECT_EQ(peer().code(upload_model(10, sha, "not json")), wire::INVALID_ARGUMENT);
+  EXPECT_EQ(peer().code(upload_model(10, sha, R"({"format_version":1})")), wire::INVALID_ARGUMENT);
+  EXPECT_EQ(peer().code(upload_model(10, sha, manifest, "Bad Tag")), wire::INVALID_ARGUMENT);
+  EXPECT_EQ(peer().code(upload_model(10, sha, manifest, "baseline-vae")), wire::INCOMPATIBLE_MODEL);
+
+  auto open = [&](std::uint64_t size, const std::string& digest) {
+    const auto ready = peer().one(upload_model(size, digest, manifest));
+    EXPECT_TRUE(ready.has_upload_ready()) << ready.DebugString();
+    return ready.upload_ready().upload_id();
+  };
+  // A good upload in three pieces: "Chunks are not acknowledged"; the last one is answered ModelStored
+  // "that chunk's request id".
+  const std::uint64_t good = open(weights.size(), sha);
+  const std::size_t third = weights.size() / 3;
+  EXPECT_TRUE(peer().answers(upload_chunk(20, good, 0, weights.substr(0, third), false)).empty());
+  EXPECT_TRUE(peer().answers(upload_chunk(21, good, third, weights.substr(third, third), false)).empty());
+  const auto stored = peer().one(upload_chunk(22, good, 2 * third, weights.substr(2 * third), true));
+  ASSERT_TRUE(stored.has_model_stored()) << stored.DebugString();
+  EXPECT_EQ(stored.request_id(), 22u);
+  EXPECT_EQ(stored.model_stored().model().id(), sha);
+
+  // "no such upload open on this connection | NOT_FOUND"
+  EXPECT_EQ(peer().code(upload_chunk(23, good, 0, "x", false)), wire::NOT_FOUND) << "completed: closed";
+  {
+    Peer other(harness_->handler());
+    other.hello();
+    const std::uint64_t mine = open(weights.size(), sha);
+    EXPECT_EQ(other.code(upload_chunk(24, mine, 0, "x", false)), wire::NOT_FOUND) << "another connection's upload";
+    // "Any refusal other than NOT_FOUND discards the upload. Chunks already sent behind the refused one are
+    // then each answered NOT_FOUND."
+    // "offset != bytes received so far | INVALID_ARGUMENT" (a chunk out of order)
+    EXPECT_TRUE(peer().answers(upload_chunk(25, mine, 0, weights.substr(0, 100), false)).empty());
+    EXPECT_EQ(peer().code(upload_chunk(26, mine, 200, weights.substr(200, 100), false)), wire::INVALID_ARGUMENT);
+    EXPECT_EQ(peer().code(upload_chunk(27, mine, 100, weights.substr(100, 100), false)), wire::NOT_FOUND) << "discarded";
+  }
+  // "more bytes than size | INVALID_ARGUMENT" (an oversize chunk)
+  std::uint64_t id = open(10, sha256_of("0123456789"));
+  EXPECT_EQ(peer().code(upload_chunk(28, id, 0, "0123456789+", false)), wire::INVALID_ARGUMENT);
+  EXPECT_EQ(peer().code(upload_chunk(29, id, 0, "0123456789", true)), wire::NOT_FOUND);
+  // "last set with fewer than size bytes | INVALID_ARGUMENT"
+  id = open(10, sha256_of("0123456789"));
+  EXPECT_EQ(peer().code(upload_chunk(30, id, 0, "01234", true)), wire::INVALID_ARGUMENT);
+  // "the bytes do not hash to sha256 | CHECKSUM_MISMATCH"
+  id = open(10, sha256_of("0123456789"));
+  EXPECT_EQ(peer().code(upload_chunk(31, id, 0, "9876543210", true)), wire::CHECKSUM_MISMATCH);
+  // "the weights cannot be loaded into the manifest's model, for any reason ... | INCOMPATIBLE_MODEL"
+  id = open(10, sha256_of("0123456789"));
+  EXPECT_EQ(peer().code(upload_chunk(32, id, 0, "0123456789", true)), wire::INCOMPATIBLE_MODEL);
+  // "fewer than 4 uploads open on this connection | FAILED_PRECONDITION"
+  for (int i = 0; i < 4; ++i) open(10, sha);
+  EXPECT_EQ(peer().code(upload_model(10, sha, manifest)), wire::FAILED_PRECONDITION);
+  EXPECT_EQ(peer().state().uploads.size(), 4u);
+  harness_->handler().close(peer().state());  // "An upload is discarded when its connection closes"
+  EXPECT_TRUE(peer().state().uploads.empty());
+}
+
+// ---- limits ----------------------------------------------------------------------------------------------
+
+TEST(Limits, AnAnswerTooLargeForAFrameIsRefusedUnderItsIdAndTheConnectionGoesOn) {
+  Harness h("limits", [](server::ServerConfig& c, const fs::path&) {
+    c.max_frame_bytes = 4096;
+    c.chunk_bytes = 1024;
+  });
+  Peer p(h.handler());
+  p.hello();
+  // ListModels lists every model with its tags: more than 4 KiB with these.
+  for (int i = 0; i < 50; ++i) h.state().models.tag("baseline-vae", "tag-" + std::to_string(i) + "-" + std::string(50, 'x'));
+  const auto a = p.answers(request(42, [](wire::Envelope& e) { e.mutable_list_models(); }));
+  ASSERT_EQ(a.size(), 1u);
+  EXPECT_EQ(a[0].error().code(), wire::FRAME_TOO_LARGE);
+  EXPECT_EQ(a[0].request_id(), 42u);
+  // A message quoting a value as long as a frame is cut, so that the Error itself fits one.
+  const std::string huge(100000, 'x');
+  const auto b = p.answers(request(43, [&](wire::Envelope& e) { e.mutable_stop_trial()->set_trial_id(huge); }));
+  ASSERT_EQ(b.size(), 1u);
+  EXPECT_EQ(b[0].error().code(), wire::NOT_FOUND);
+  EXPECT_LE(b[0].error().message().size(), server::RequestHandler::kMaxErrorMessageBytes + 3);
+  const auto c = p.answers(request(44, [](wire::Envelope& e) { e.mutable_list_trials()->set_limit(1); }));
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_TRUE(c[0].has_trial_list()) << "the connection goes on; " << c[0].DebugString();
+}
+
+// ---- fuzz --------------------------------------------------------------------------------------------------
+
+namespace {
+
+/// The codes PROTOCOL.md lets each request be refused with (§5's table and §3), beside those any request may
+/// get (FRAME_TOO_LARGE; UNAUTHENTICATED and HELLO_REQUIRED are checked apart).
+std::set<wire::ErrorCode> documented(B body) {
+  using E = std::set<wire::ErrorCode>;
+  switch (body) {
+    case B::kHello: return E{wire::VERSION_MISMATCH, wire::HELLO_REQUIRED};
+    case B::kStatusRequest: return E{};
+    case B::kStartTrial: return E{wire::NOT_FOUND, wire::INVALID_ARGUMENT, wire::INCOMPATIBLE_MODEL, wire::QUEUE_FULL, wire::SHUTTING_DOWN};
+    case B::kStopTrial: return E{wire::NOT_FOUND, wire::FAILED_PRECONDITION};
+    case B::kListTrials: return E{};
+    case B::kSubscribe: return E{wire::INVALID_ARGUMENT, wire::NOT_FOUND};
+    case B::kUnsubscribe: return E{wire::NOT_FOUND};
+    case B::kGetReport: return E{wire::NOT_FOUND, wire::FAILED_PRECONDITION};
+    case B::kListModels: return E{};
+    case B::kUploadModel: return E{wire::INVALID_ARGUMENT, wire::INCOMPATIBLE_MODEL, wire::FAILED_PRECONDITION};
+    case B::kUploadChunk: return E{wire::NOT_FOUND, wire::INVALID_ARGUMENT, wire::CHECKSUM_MISMATCH, wire::INCOMPATIBLE_MODEL};
+    case B::kDownloadModel: return E{wire::NOT_FOUND};
+    case B::kTagModel: return E{wire::NOT_FOUND, wire::INVALID_ARGUMENT, wire::INCOMPATIBLE_MODEL};
+    case B::kSwapModel: return E{wire::NOT_FOUND, wire::INVALID_ARGUMENT, wire::INCOMPATIBLE_MODEL, wire::FAILED_PRECONDITION};
+    default: return E{wire::UNKNOWN_MESSAGE};  // no body, or one only a server sends
+  }
+}
+
+/// Random requests from a fixed seed, drawn from values near the edges of what the manual allows.
+class Fuzzer {
+ public:
+  Fuzzer(std::uint64_t seed, std::string manifest, std::string model_prefix) : rng_(seed), manifest_(std::move(manifest)) {
+    strings_ = {"", "eight_rooms", "eight_rooms_empty", "noisy_tv", "atlantis", "frontier", "vae", "lstm-inference", "lstm-learning",
+                "baseline-convlstm", "baseline-vae", "mine", "t000001", "t000002", "t000003", "t999999", model_prefix, "Bad Tag",
+                std::string(70, 'a'), "\xc3\xa9t\xc3\xa9", std::string(3000, 'z'), "../../etc/passwd"};
+  }
+
+  wire::Envelope envelope() {
+    wire::Envelope e;
+    e.set_request_id(pick<std::uint64_t>({0, 1, 2, 7, 1000, std::numeric_limits<std::uint64_t>::max()}));
+    // Every body of the oneof (a client's requests more often), or none.
+    static const std::vector<int> bodies = {10, 10, 11, 12, 20, 21, 30, 30, 30, 31, 32, 32, 33, 34, 35, 40, 40, 41, 42, 42, 43, 44, 50, 50,
+                                            51, 52, 60, 61, 62, 62, 62, 63, 64, 64, 64, 64, 65, 66, 66, 67, 68, 68, 69, 70, 70, 70, 71, 0};
+    const int field = bodies[index(bodies.size())];
+    if (field == 0) return e;
+    const auto* d = wire::Envelope::descriptor()->FindFieldByNumber(field);
+    google::protobuf::Message* body = e.GetReflection()->MutableMessage(&e, d);
+    switch (field) {
+      case 10:
+        for (int n = int(index(3)); n > 0; --n) e.mutable_hello()->add_versions(wire::ProtocolVersion(pick<int>({0, 1, 1, 2, 99})));
+        e.mutable_hello()->set_token(pick<std::string>({"", "s3cret", "wrong"}));
+        break;
+      case 30: {
+        auto* s = e.mutable_start_trial();
+        s->set_world(pick<std::string>({"eight_rooms", "eight_rooms_empty", "noisy_tv", "atlantis", ""}));
+        s->set_condition(pick<std::string>({"frontier", "frontier", "vae", "lstm-inference", "lstm-learning", "telepathy", ""}));
+        s->set_seed(rng_());
+        s->set_minutes(number());
+        s->set_model(text());
+        static const std::vector<std::string> names = {"tick_hz", "curiosity.mode", "memory.ssim.mode", "memory.score_every_ticks", "colour",
+                                                       "exploration.frontier.gain_scale", "curiosity.ssim_threshold", ""};
+        static const std::vector<std::string> values = {"0", "1", "10", "-1", "2", "x", "nan", "1e400", "paper", "gaussian", "true", ""};
+        for (int n = int(index(3)); n > 0; --n) (*s->mutable_options())[names[index(names.size())]] = values[index(values.size())];
+        break;
+      }
+      case 32: e.mutable_stop_trial()->set_trial_id(text()); break;
+      case 34: e.mutable_list_trials()->set_limit(pick<std::uint32_t>({0, 1, 5, 100000, std::numeric_limits<std::uint32_t>::max()})); break;
+      case 40: {
+        auto* s = e.mutable_subscribe();
+        s->set_trial_id(pick<std::string>({"", "", "t000001", "t999999", text()}));
+        for (int n = int(index(3)); n > 0; --n) s->add_streams(wire::Stream(pick<int>({0, 1, 2, 3, 4, 5, 6, -1, 1000})));
+        s->set_map_period_s(number());
+        break;
+      }
+      case 42: e.mutable_unsubscribe()->set_subscription_id(pick<std::uint64_t>({0, 1, 2, 3, 4, 1u << 20})); break;
+      case 50:
+        e.mutable_get_report()->set_trial_id(text());
+        e.mutable_get_report()->set_include_files(index(2) == 0);
+        break;
+      case 62: {
+        auto* u = e.mutable_upload_model();
+        u->set_size(pick<std::uint64_t>({0, 1, 10, 1000, 1ull << 30, (1ull << 30) + 1, std::numeric_limits<std::uint64_t>::max()}));
+        u->set_sha256(pick<std::string>({std::string(64, 'a'), std::string(64, 'A'), std::string(63, '0'), model_store::sha256_hex("0123456789", 10), ""}));
+        u->set_manifest_json(pick<std::string>({manifest_, manifest_, "{}", "[]", "null", "not json", R"({"format_version":2})", ""}));
+        u->set_tag(pick<std::string>({"", "", "mine", "baseline-vae", "baseline-convlstm", "Bad Tag", std::string(65, 'a')}));
+        break;
+      }
+      case 64: {
+        auto* c = e.mutable_upload_chunk();
+        c->set_upload_id(pick<std::uint64_t>({0, 1, 2, 3, 4, 5, 6, 1000}));
+        c->set_offset(pick<std::uint64_t>({0, 0, 1, 5, 10, 1000, std::numeric_limits<std::uint64_t>::max()}));
+        c->set_data(pick<std::string>({"", "0123456789", "01234", "x", std::string(2000, 'y')}));
+        c->set_last(index(3) == 0);
+        break;
+      }
+      case 66: e.mutable_download_model()->set_model(pick<std::string>({"baseline-convlstm", "mine", "nothing", text()})); break;
+      case 68:
+        e.mutable_tag_model()->set_model(text());
+        e.mutable_tag_model()->set_tag(text());
+        break;
+      case 70:
+        e.mutable_swap_model()->set_model(text());
+        e.mutable_swap_model()->set_role(pick<std::string>({"", "baseline-vae", "baseline-convlstm", "no-role"}));
+        e.mutable_swap_model()->set_trial_id(pick<std::string>({"", "", "t000001", "t000002", "t000003", "t999999"}));
+        break;
+      default:
+        (void)body;  // a server-only body, left empty
+        break;
+    }
+    return e;
+  }
+
+  /// An envelope's bytes, mutated: bits flipped, bytes inserted or removed, cut short.
+  std::string mutated(const wire::Envelope& e) {
+    std::string bytes = e.SerializeAsString();
+    for (int n = 1 + int(index(4)); n > 0; --n) {
+      const std::size_t at = bytes.empty() ? 0 : index(bytes.size());
+      switch (index(4)) {
+        case 0:
+          if (!bytes.empty()) bytes[at] = char(bytes[at] ^ (1 << index(8)));
+          break;
+        case 1: bytes.insert(bytes.begin() + std::ptrdiff_t(at), char(rng_())); break;
+        case 2:
+          if (!bytes.empty()) bytes.erase(at, 1);
+          break;
+        default: bytes.resize(at); break;
+      }
+    }
+    return bytes;
+  }
+
+  std::size_t index(std::size_t n) { return std::size_t(rng_() % n); }
+
+ private:
+  template <typename T>
+  T pick(std::vector<T> values) {
+    return values[index(values.size())];
+  }
+  std::string text() { return strings_[index(strings_.size())]; }
+  double number() {
+    return pick<double>({0.0, -1.0, 1e-300, 0.001, 0.01, 0.1, 0.2, 1.0, 2.0, 12.0, 1441.0, 1e300, std::nan(""),
+                         std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()});
+  }
+
+  std::mt19937_64 rng_;
+  std::string manifest_;
+  std::vector<std::string> strings_;
+};
+
+}  // namespace
+
+TEST(Fuzz, TwoThousandRandomAndMutatedRequestsAreAnsweredWithDocumentedCodes) {
+  Harness h("fuzz", [](server::ServerConfig& c, const fs::path& dir) {
+    std::ofstream(dir / "token") << "s3cret\n";
+    c.token_file = dir / "token";
+    c.subscriber_queue = 64;
+  });
+  Fuzzer fuzz(20261215, manifest_json(h.state(), "baseline-convlstm"), h.state().models.manifest("baseline-convlstm").id.substr(0, 8));
+  // Three connections: one with the token, one without, one renewed now and then (it starts before Hello).
+  std::vector<std::unique_ptr<Peer>> peers;
+  peers.push_back(std::make_unique<Peer>(h.handler()));
+  peers.push_back(std::make_unique<Peer>(h.handler()));
+  peers.push_back(std::make_unique<Peer>(h.handler()));
+  EXPECT_TRUE(peers[0]->hello("s3cret").authenticated());
+  EXPECT_FALSE(peers[1]->hello("wrong").authenticated());
+
+  constexpr int kIterations = 2000;
+  const auto deadline = std::chrono::steady_clock::now() + 120s;
+  int done = 0, refused = 0, answered = 0, mutated = 0;
+  std::map<wire::ErrorCode, int> codes;
+  for (; done < kIterations && std::chrono::steady_clock::now() < deadline; ++done) {
+    const std::size_t which = fuzz.index(3);
+    if (which == 2 && fuzz.index(20) == 0) peers[2] = std::make_unique<Peer>(h.handler());
+    Peer& p = *peers[which];
+    const bool hello_done = p.state().hello_done, authenticated = p.state().authenticated;
+    wire::Envelope request = fuzz.envelope();
+    std::vector<wire::Envelope> out;
+    if (fuzz.index(4) == 0) {  // bytes rather than an Envelope
+      ++mutated;
+      const std::string bytes = fuzz.mutated(request);
+      out = p.feed(bytes);
+      try {
+        request = proto::decode_envelope(bytes);
+      } catch (const proto::FrameError&) {
+        std::erase_if(out, [](const wire::Envelope& e) { return e.has_event(); });  // telemetry of this connection's subscriptions
+        ASSERT_EQ(out.size(), 1u) << "iteration " << done;
+        EXPECT_EQ(out[0].error().code(), wire::NOT_AN_ENVELOPE) << "iteration " << done;
+        EXPECT_EQ(out[0].request_id(), 0u);
+        ++refused;
+        continue;
+      }
+    } else {
+      out = p.ask(request);
+    }
+    const B body = request.body_case();
+    const std::string what = "iteration " + std::to_string(done) + ": " + request.ShortDebugString().substr(0, 300);
+    std::vector<wire::Envelope> answers;
+    for (auto& e : out)
+      if (!e.has_event()) answers.push_back(std::move(e));
+    if (body != B::kUploadChunk) {
+      ASSERT_FALSE(answers.empty()) << "every request but UploadChunk is answered; " << what;
+    }
+    for (std::size_t i = 0; i < answers.size(); ++i) {
+      EXPECT_EQ(answers[i].request_id(), request.request_id()) << what;
+      if (!answers[i].has_error()) continue;
+      EXPECT_EQ(i + 1, answers.size()) << "an Error is always the last message for its request id; " << what;
+      const wire::ErrorCode code = answers[i].error().code();
+      ++codes[code];
+      const bool needs_hello = !hello_done && body != B::kHello && documented(body) != std::set<wire::ErrorCode>{wire::UNKNOWN_MESSAGE};
+      const server::Access access = manual_access(body);
+      if (needs_hello) {
+        EXPECT_EQ(code, wire::HELLO_REQUIRED) << what;
+      } else if (hello_done && !authenticated && access == server::Access::mutating) {
+        EXPECT_EQ(code, wire::UNAUTHENTICATED) << what;
+      } else {
+        EXPECT_TRUE(documented(body).count(code) || code == wire::FRAME_TOO_LARGE)
+            << wire::ErrorCode_Name(code) << " is not documented for this request: " << answers[i].error().message() << "; " << what;
+      }
+      EXPECT_FALSE(answers[i].error().message().empty()) << what;
+    }
+    const wire::ErrorCode last = !answers.empty() && answers.back().has_error() ? answers.back().error().code() : wire::ERROR_CODE_UNSPECIFIED;
+    if (!hello_done && body != B::kHello && documented(body) != std::set<wire::ErrorCode>{wire::UNKNOWN_MESSAGE}) {
+      EXPECT_TRUE(answers.size() == 1 && last == wire::HELLO_REQUIRED) << "before Hello; " << what;
+    } else if (hello_done && !authenticated && manual_access(body) == server::Access::mutating) {
+      EXPECT_TRUE(answers.size() == 1 && last == wire::UNAUTHENTICATED) << "without the token; " << what;
+    }
+    if (last != wire::ERROR_CODE_UNSPECIFIED) ++refused;
+    else ++answered;
+    if (p.state().close_after_answers) peers[which] = std::make_unique<Peer>(h.handler());  // the session would close it
+  }
+  EXPECT_EQ(done, kIterations) << "the loop ran out of time";
+  std::string summary;
+  for (const auto& [code, n] : codes) summary += " " + wire::ErrorCode_Name(code) + "=" + std::to_string(n);
+  std::printf("fuzz: %d requests (%d as mutated bytes): %d answered, %d refused:%s\n", done, mutated, answered, refused, summary.c_str());
+  EXPECT_EQ(codes.count(wire::INTERNAL), 0u) << "no input is a server fault";
+  EXPECT_GT(answered, 100) << "the fuzz reaches past the refusals";
+}
