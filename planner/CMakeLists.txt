@@ -10,4 +10,4 @@ add_library(vemx_planner
   src/curiosity.cpp)
 target_include_directories(vemx_planner PUBLIC include)
 target_include_directories(vemx_planner SYSTEM PRIVATE ${OCTOMAP_INCLUDE_DIRS})
-target_link_libraries(vemx_planner PUBLIC vemx_robot vemx_fields PRIVATE ${OCTOMAP_LIBRARIES} spdlog::spdlog)
+target_link_libraries(vemx_planner PUBLIC vemx_common vemx_robot vemx_fields PRIVATE ${OCTOMAP_LIBRARIES} spdlog::spdlog)

@@ -7,6 +7,7 @@
 #include <map>
 #include <stdexcept>
 
+#include "vemx/common/errors.hpp"
 #include "vemx/explorer/settings.hpp"
 
 namespace vemx::explorer {
@@ -25,10 +26,6 @@ constexpr ConditionName kConditions[] = {
     {Condition::lstm_inference, "lstm-inference"},
     {Condition::lstm_learning, "lstm-learning"},
 };
-
-void require(bool ok, const char* field, const std::string& reason) {
-  if (!ok) throw std::invalid_argument(std::string(field) + ": " + reason);
-}
 
 }  // namespace
 
@@ -54,19 +51,19 @@ void validate(const TrialConfig& c) {
 
 std::string architecture_for(Condition condition) {
   switch (condition) {
-    case Condition::frontier: return "";
-    case Condition::vae: return "vae";
+    case Condition::frontier:
+      return "";
+    case Condition::vae:
+      return "vae";
     case Condition::lstm_inference:
-    case Condition::lstm_learning: return "convlstm";
+    case Condition::lstm_learning:
+      return "convlstm";
   }
   return "";
 }
 
 Trial::Trial(TrialConfig config, robot::Robot& robot, std::vector<RoomInfo> rooms, std::optional<ModelCheckpoint> model, BaselineClips baseline)
-    : config_((validate(config), std::move(config))),
-      robot_(robot),
-      rooms_(std::move(rooms)),
-      controller_(config_.exploration, robot.limits()) {
+    : config_((validate(config), std::move(config))), robot_(robot), rooms_(std::move(rooms)), controller_(config_.exploration, robot.limits()) {
   const std::string architecture = architecture_for(config_.condition);
   const bool learning = config_.condition == Condition::lstm_learning;
   if (!learning) require(baseline.held_out.empty() && baseline.rehearsal.empty(), "baseline", "only lstm-learning takes baseline clips");
@@ -299,7 +296,8 @@ std::optional<robot::Twist> Trial::step_controller(Run& run) {
   }
   if (step.goal_changed && controller_.goal()) {
     emit(run.tick, run.t,
-         GoalEvent{*controller_.goal(), controller_.frontiers().empty() ? 0.0 : controller_.frontiers().front().cost, int(controller_.frontiers().size())});
+         GoalEvent{*controller_.goal(), controller_.frontiers().empty() ? 0.0 : controller_.frontiers().front().cost,
+                   int(controller_.frontiers().size())});
   }
   if (controller_.status() == planner::ExplorationStatus::finished) {
     run.end_reason = "explored";

@@ -7,15 +7,13 @@
 #include <numbers>
 #include <stdexcept>
 
+#include "vemx/common/errors.hpp"
+
 namespace vemx::planner {
 
 namespace {
 
 double distance(Point2 a, const robot::Pose2& p) { return std::hypot(a.x - p.x_m, a.y - p.y_m); }
-
-void require(bool ok, const char* field, const char* reason) {
-  if (!ok) throw std::invalid_argument(std::string(field) + ": " + reason);
-}
 
 constexpr int kMaxGoalAttempts = 8;  // frontiers tried per replan when A* finds no path
 
@@ -23,25 +21,38 @@ constexpr int kMaxGoalAttempts = 8;  // frontiers tried per replan when A* finds
 
 const char* to_string(ExplorationStatus status) {
   switch (status) {
-    case ExplorationStatus::exploring: return "exploring";
-    case ExplorationStatus::recovering: return "recovering";
-    case ExplorationStatus::returning: return "returning";
-    case ExplorationStatus::finished: return "finished";
-    case ExplorationStatus::stuck: return "stuck";
+    case ExplorationStatus::exploring:
+      return "exploring";
+    case ExplorationStatus::recovering:
+      return "recovering";
+    case ExplorationStatus::returning:
+      return "returning";
+    case ExplorationStatus::finished:
+      return "finished";
+    case ExplorationStatus::stuck:
+      return "stuck";
   }
   return "exploring";
 }
 
 const char* to_string(ExplorationPhase phase) {
   switch (phase) {
-    case ExplorationPhase::initial_turn: return "initial_turn";
-    case ExplorationPhase::exploring: return "exploring";
-    case ExplorationPhase::recovery_backing: return "recovery_backing";
-    case ExplorationPhase::recovery_turning: return "recovery_turning";
-    case ExplorationPhase::confirming_finish: return "confirming_finish";
-    case ExplorationPhase::returning: return "returning";
-    case ExplorationPhase::finished: return "finished";
-    case ExplorationPhase::stuck: return "stuck";
+    case ExplorationPhase::initial_turn:
+      return "initial_turn";
+    case ExplorationPhase::exploring:
+      return "exploring";
+    case ExplorationPhase::recovery_backing:
+      return "recovery_backing";
+    case ExplorationPhase::recovery_turning:
+      return "recovery_turning";
+    case ExplorationPhase::confirming_finish:
+      return "confirming_finish";
+    case ExplorationPhase::returning:
+      return "returning";
+    case ExplorationPhase::finished:
+      return "finished";
+    case ExplorationPhase::stuck:
+      return "stuck";
   }
   return "exploring";
 }
@@ -50,12 +61,17 @@ ExplorationStatus status_of(ExplorationPhase phase) {
   switch (phase) {
     case ExplorationPhase::initial_turn:
     case ExplorationPhase::exploring:
-    case ExplorationPhase::confirming_finish: return ExplorationStatus::exploring;
+    case ExplorationPhase::confirming_finish:
+      return ExplorationStatus::exploring;
     case ExplorationPhase::recovery_backing:
-    case ExplorationPhase::recovery_turning: return ExplorationStatus::recovering;
-    case ExplorationPhase::returning: return ExplorationStatus::returning;
-    case ExplorationPhase::finished: return ExplorationStatus::finished;
-    case ExplorationPhase::stuck: return ExplorationStatus::stuck;
+    case ExplorationPhase::recovery_turning:
+      return ExplorationStatus::recovering;
+    case ExplorationPhase::returning:
+      return ExplorationStatus::returning;
+    case ExplorationPhase::finished:
+      return ExplorationStatus::finished;
+    case ExplorationPhase::stuck:
+      return ExplorationStatus::stuck;
   }
   return ExplorationStatus::exploring;
 }
@@ -122,7 +138,8 @@ ExplorationStep ExplorationController::update(const robot::Observation& obs) {
       step.command = continue_turn(obs, dt, step);
       return step;
     case ExplorationPhase::exploring:
-    case ExplorationPhase::returning: break;
+    case ExplorationPhase::returning:
+      break;
   }
 
   if (obs.bumps > bumps_seen_) {
@@ -149,8 +166,7 @@ ExplorationStep ExplorationController::update(const robot::Observation& obs) {
       blacklist_goal(now, step);
     }
   }
-  if (std::hypot(obs.odom_pose.x_m - stall_anchor_.x_m, obs.odom_pose.y_m - stall_anchor_.y_m) > config_.stall_distance_m ||
-      !follower_.has_path()) {
+  if (std::hypot(obs.odom_pose.x_m - stall_anchor_.x_m, obs.odom_pose.y_m - stall_anchor_.y_m) > config_.stall_distance_m || !follower_.has_path()) {
     stall_anchor_ = obs.odom_pose;
     stall_anchor_s_ = now;
   } else if (now - stall_anchor_s_ > config_.stall_timeout_s) {
@@ -202,9 +218,11 @@ void ExplorationController::replan(const robot::Observation& obs, ExplorationSte
     for (const Frontier& f : frontiers_)
       if (f.curiosity_bonus > 0 && (++with_bonus, !largest || f.curiosity_bonus > largest->curiosity_bonus)) largest = &f;
     if (largest)
-      spdlog::debug("t={:.1f} curiosity: {} of {} frontiers with a bonus, the largest {:.1f} at ({:.1f}, {:.1f}), cost {:.1f}; cheapest ({:.1f}, {:.1f}) {:.1f}",
-                    obs.stamp_s, with_bonus, frontiers_.size(), largest->curiosity_bonus, largest->centroid.x, largest->centroid.y, largest->cost,
-                    frontiers_.front().centroid.x, frontiers_.front().centroid.y, frontiers_.front().cost);
+      spdlog::debug(
+          "t={:.1f} curiosity: {} of {} frontiers with a bonus, the largest {:.1f} at ({:.1f}, {:.1f}), cost {:.1f}; cheapest ({:.1f}, {:.1f}) "
+          "{:.1f}",
+          obs.stamp_s, with_bonus, frontiers_.size(), largest->curiosity_bonus, largest->centroid.x, largest->centroid.y, largest->cost,
+          frontiers_.front().centroid.x, frontiers_.front().centroid.y, frontiers_.front().cost);
   }
 
   if (phase_ == ExplorationPhase::returning) {
@@ -330,14 +348,13 @@ void ExplorationController::start_turn(const robot::Observation& obs, Exploratio
 }
 
 bool ExplorationController::turning() const {
-  return phase_ == ExplorationPhase::initial_turn || phase_ == ExplorationPhase::recovery_backing ||
-         phase_ == ExplorationPhase::recovery_turning || phase_ == ExplorationPhase::confirming_finish;
+  return phase_ == ExplorationPhase::initial_turn || phase_ == ExplorationPhase::recovery_backing || phase_ == ExplorationPhase::recovery_turning ||
+         phase_ == ExplorationPhase::confirming_finish;
 }
 
 robot::Twist ExplorationController::turn_command(const robot::Observation& obs, double dt_s) {
   if (phase_ == ExplorationPhase::recovery_backing) {
-    if (obs.stamp_s - turn_started_s_ < config_.recovery_backoff_s &&
-        min_range_in_sector(obs.scan, std::numbers::pi, 0.6) - limits_.radius_m > 0.1)
+    if (obs.stamp_s - turn_started_s_ < config_.recovery_backoff_s && min_range_in_sector(obs.scan, std::numbers::pi, 0.6) - limits_.radius_m > 0.1)
       return follower_.direct({-config_.recovery_backoff_mps, 0.0}, dt_s);
     set_phase(ExplorationPhase::recovery_turning, obs.stamp_s);
   }
