@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <unistd.h>
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -14,7 +15,6 @@
 #include <iostream>
 #include <mutex>
 #include <thread>
-#include <unistd.h>
 
 #include "vemx/client/client.hpp"
 #include "vemx/server/server.hpp"
@@ -143,12 +143,13 @@ int main(int argc, char** argv) {
       {"fanout_n_dropped", many.dropped},
       {"fanout_n_trial_wall_s", many.trial_wall_s}};
   if (!json_only)
-    std::printf("ServerStatus round trip: p50 %.3f ms, p99 %.3f ms (%d calls)\nfan-out, 1 subscriber: p99 %.3f ms, %llu dropped\n"
-                "fan-out, %d subscribers: p50 %.3f ms, p99 %.3f ms (added %.3f ms), %llu dropped, trial %.1f s wall (alone %.1f s)\n",
-                percentile(rtt_ms, 0.5), percentile(rtt_ms, 0.99), round_trips, percentile(one.latency_ms, 0.99),
-                static_cast<unsigned long long>(one.dropped), subscribers, percentile(many.latency_ms, 0.5), percentile(many.latency_ms, 0.99),
-                percentile(many.latency_ms, 0.99) - percentile(one.latency_ms, 0.99), static_cast<unsigned long long>(many.dropped),
-                many.trial_wall_s, one.trial_wall_s);
+    std::printf(
+        "ServerStatus round trip: p50 %.3f ms, p99 %.3f ms (%d calls)\nfan-out, 1 subscriber: p99 %.3f ms, %llu dropped\n"
+        "fan-out, %d subscribers: p50 %.3f ms, p99 %.3f ms (added %.3f ms), %llu dropped, trial %.1f s wall (alone %.1f s)\n",
+        percentile(rtt_ms, 0.5), percentile(rtt_ms, 0.99), round_trips, percentile(one.latency_ms, 0.99),
+        static_cast<unsigned long long>(one.dropped), subscribers, percentile(many.latency_ms, 0.5), percentile(many.latency_ms, 0.99),
+        percentile(many.latency_ms, 0.99) - percentile(one.latency_ms, 0.99), static_cast<unsigned long long>(many.dropped), many.trial_wall_s,
+        one.trial_wall_s);
   std::cout << result.dump() << std::endl;
   return 0;
 }

@@ -44,7 +44,7 @@ struct Client::Impl {
   wire::Welcome welcome;
 
   struct Pending {
-    std::promise<wire::Envelope> answer;                   // a single answer
+    std::promise<wire::Envelope> answer;                    // a single answer
     std::function<bool(const wire::Envelope&)> on_message;  // or a stream of them
     std::promise<void> done;
     std::mutex callback_mutex;  // held while on_message runs
@@ -58,8 +58,8 @@ struct Client::Impl {
   std::deque<std::string> outgoing;  // strand only
   bool writing = false;              // strand only
   bool connected = false;
-  std::string failure;               // why the connection ended
-  std::string goodbye;               // the server's last error before it hangs up
+  std::string failure;  // why the connection ended
+  std::string goodbye;  // the server's last error before it hangs up
 
   ~Impl() {
     asio::post(strand, [this] {
@@ -94,31 +94,31 @@ struct Client::Impl {
     }
     writing = true;
     asio::async_write(socket, asio::buffer(outgoing.front()), asio::bind_executor(strand, [this](boost::system::error_code ec, std::size_t) {
-      outgoing.pop_front();
-      if (ec) return fail("write: " + ec.message());
-      write_next();
-    }));
+                        outgoing.pop_front();
+                        if (ec) return fail("write: " + ec.message());
+                        write_next();
+                      }));
   }
 
   void read_next() {
     auto buffer = std::make_shared<std::vector<char>>(64 * 1024);
     socket.async_read_some(asio::buffer(*buffer), asio::bind_executor(strand, [this, buffer](boost::system::error_code ec, std::size_t n) {
-      if (ec) {
-        std::string why;
-        {
-          std::lock_guard lock(mutex);
-          why = goodbye;
-        }
-        return fail(!why.empty() ? why : ec == asio::error::eof ? "the server closed the connection" : ec.message());
-      }
-      decoder.feed(buffer->data(), n);
-      try {
-        while (auto payload = decoder.next()) deliver(proto::decode_envelope(*payload));
-      } catch (const proto::FrameError& e) {
-        return fail(e.what());
-      }
-      read_next();
-    }));
+                             if (ec) {
+                               std::string why;
+                               {
+                                 std::lock_guard lock(mutex);
+                                 why = goodbye;
+                               }
+                               return fail(!why.empty() ? why : ec == asio::error::eof ? "the server closed the connection" : ec.message());
+                             }
+                             decoder.feed(buffer->data(), n);
+                             try {
+                               while (auto payload = decoder.next()) deliver(proto::decode_envelope(*payload));
+                             } catch (const proto::FrameError& e) {
+                               return fail(e.what());
+                             }
+                             read_next();
+                           }));
   }
 
   void deliver(wire::Envelope envelope) {
@@ -145,8 +145,10 @@ struct Client::Impl {
     }
     if (envelope.body_case() == wire::Envelope::kError) {
       const auto error = std::make_exception_ptr(RemoteError(envelope.error().code(), envelope.error().message()));
-      if (waiter->on_message) waiter->done.set_exception(error);
-      else waiter->answer.set_exception(error);
+      if (waiter->on_message)
+        waiter->done.set_exception(error);
+      else
+        waiter->answer.set_exception(error);
       return;
     }
     if (!waiter->on_message) return waiter->answer.set_value(std::move(envelope));
@@ -196,8 +198,10 @@ struct Client::Impl {
     }
     for (auto& [id, waiter] : orphans) {
       const auto error = std::make_exception_ptr(ConnectionError("connection lost: " + why));
-      if (waiter->on_message) waiter->done.set_exception(error);
-      else waiter->answer.set_exception(error);
+      if (waiter->on_message)
+        waiter->done.set_exception(error);
+      else
+        waiter->answer.set_exception(error);
     }
     boost::system::error_code ec;
     socket.close(ec);
@@ -330,10 +334,12 @@ struct FileCollector {
     const auto it = expected.find(c.name());
     if (it == expected.end()) throw ConnectionError("file chunk of an unexpected file '" + c.name() + "'");
     std::string& data = files[c.name()];
-    if (c.offset() != data.size()) throw ConnectionError(c.name() + ": a chunk at " + std::to_string(c.offset()) + ", expected " + std::to_string(data.size()));
+    if (c.offset() != data.size())
+      throw ConnectionError(c.name() + ": a chunk at " + std::to_string(c.offset()) + ", expected " + std::to_string(data.size()));
     data += c.data();
     if (c.last()) {
-      if (data.size() != it->second) throw ConnectionError(c.name() + ": " + std::to_string(data.size()) + " bytes, announced " + std::to_string(it->second));
+      if (data.size() != it->second)
+        throw ConnectionError(c.name() + ": " + std::to_string(data.size()) + " bytes, announced " + std::to_string(it->second));
       ++complete;
     }
     return complete == expected.size();
@@ -347,7 +353,9 @@ ReportFiles Client::get_report(const std::string& trial_id, bool include_files, 
   e.mutable_get_report()->set_include_files(include_files);
   ReportFiles out;
   FileCollector files;
-  impl_->stream(std::move(e), [&](const wire::Envelope& m) {
+  impl_->stream(
+      std::move(e),
+      [&](const wire::Envelope& m) {
     if (m.has_report_header()) {
       out.header = m.report_header();
       for (const auto& f : out.header.files()) files.expected[f.name()] = f.size();
@@ -355,7 +363,8 @@ ReportFiles Client::get_report(const std::string& trial_id, bool include_files, 
     }
     if (m.has_file_chunk()) return files.add(m.file_chunk());
     throw ConnectionError("get_report: an unexpected answer");
-  }, timeout, "get_report");
+      },
+      timeout, "get_report");
   out.files = std::move(files.files);
   return out;
 }
@@ -390,8 +399,10 @@ wire::ModelInfo Client::upload_model(const std::string& weights, const std::stri
     c->set_data(weights.data() + offset, n);
     offset += n;
     c->set_last(offset == weights.size());
-    if (c->last()) stored = request(std::move(e));
-    else send(std::move(e));
+    if (c->last())
+      stored = request(std::move(e));
+    else
+      send(std::move(e));
   } while (offset < weights.size());
   wait_for(stored, timeout, "upload_model");
   return stored.get().model_stored().model();
@@ -402,7 +413,9 @@ std::pair<wire::ModelInfo, std::string> Client::download_model(const std::string
   e.mutable_download_model()->set_model(model);
   wire::ModelInfo info;
   FileCollector files;
-  impl_->stream(std::move(e), [&](const wire::Envelope& m) {
+  impl_->stream(
+      std::move(e),
+      [&](const wire::Envelope& m) {
     if (m.has_model_header()) {
       info = m.model_header().model();
       files.expected[info.id() + ".pt"] = m.model_header().size();
@@ -410,7 +423,8 @@ std::pair<wire::ModelInfo, std::string> Client::download_model(const std::string
     }
     if (m.has_file_chunk()) return files.add(m.file_chunk());
     throw ConnectionError("download_model: an unexpected answer");
-  }, timeout, "download_model");
+      },
+      timeout, "download_model");
   return {info, std::move(files.files[info.id() + ".pt"])};
 }
 

@@ -14,12 +14,12 @@
 #include <mutex>
 #include <sstream>
 
-#include <csignal>
 #include <sys/wait.h>
+#include <csignal>
 
+#include "vemx/client/client.hpp"
 #include "vemx/common/atomic_file.hpp"
 #include "vemx/common/tool.hpp"
-#include "vemx/client/client.hpp"
 #include "vemx/experiment/experiment.hpp"
 
 using namespace vemx;
@@ -74,16 +74,29 @@ void write_file(const fs::path& path, const std::string& data, const char* optio
 }
 
 json trial_json(const wire::TrialInfo& t) {
-  return {{"trial_id", t.trial_id()},   {"state", t.state()},         {"world", t.world()},
-          {"condition", t.condition()}, {"seed", t.seed()},           {"minutes", t.minutes()},
-          {"model", t.model()},         {"created_utc", t.created_utc()}, {"sim_time_s", t.sim_time_s()},
-          {"rooms_explored", t.rooms_explored()}, {"anomaly_rooms_explored", t.anomaly_rooms_explored()},
-          {"end_reason", t.end_reason()}, {"error", t.error()}};
+  return {{"trial_id", t.trial_id()},
+          {"state", t.state()},
+          {"world", t.world()},
+          {"condition", t.condition()},
+          {"seed", t.seed()},
+          {"minutes", t.minutes()},
+          {"model", t.model()},
+          {"created_utc", t.created_utc()},
+          {"sim_time_s", t.sim_time_s()},
+          {"rooms_explored", t.rooms_explored()},
+          {"anomaly_rooms_explored", t.anomaly_rooms_explored()},
+          {"end_reason", t.end_reason()},
+          {"error", t.error()}};
 }
 
 json model_json(const wire::ModelInfo& m) {
-  json j = {{"id", m.id()}, {"architecture", m.architecture()}, {"tags", std::vector<std::string>(m.tags().begin(), m.tags().end())},
-            {"input_size", m.input_size()}, {"training_world", m.training_world()}, {"steps", m.steps()}, {"created_utc", m.created_utc()}};
+  json j = {{"id", m.id()},
+            {"architecture", m.architecture()},
+            {"tags", std::vector<std::string>(m.tags().begin(), m.tags().end())},
+            {"input_size", m.input_size()},
+            {"training_world", m.training_world()},
+            {"steps", m.steps()},
+            {"created_utc", m.created_utc()}};
   j["final_ssim"] = std::isnan(m.final_ssim()) ? json(nullptr) : json(m.final_ssim());
   return j;
 }
@@ -96,18 +109,27 @@ int cmd_status(const Options& o) {
   if (o.json_output) {
     json models = json::array();
     for (const auto& m : s.models()) models.push_back(model_json(m));
-    std::cout << json{{"server_version", s.server_version()}, {"uptime_s", s.uptime_s()}, {"trials_running", s.trials_running()},
-                      {"trials_queued", s.trials_queued()}, {"trials_ended", s.trials_ended()}, {"workers", s.workers()},
-                      {"queue_capacity", s.queue_capacity()}, {"connections", s.connections()}, {"subscriptions", s.subscriptions()},
-                      {"load", s.load()}, {"models", models}, {"worlds", std::vector<std::string>(s.worlds().begin(), s.worlds().end())}}
+    std::cout << json{{"server_version", s.server_version()},
+                      {"uptime_s", s.uptime_s()},
+                      {"trials_running", s.trials_running()},
+                      {"trials_queued", s.trials_queued()},
+                      {"trials_ended", s.trials_ended()},
+                      {"workers", s.workers()},
+                      {"queue_capacity", s.queue_capacity()},
+                      {"connections", s.connections()},
+                      {"subscriptions", s.subscriptions()},
+                      {"load", s.load()},
+                      {"models", models},
+                      {"worlds", std::vector<std::string>(s.worlds().begin(), s.worlds().end())}}
                      .dump()
               << "\n";
     return kOk;
   }
-  std::printf("vemx-server %s, up %.0f s\n  trials: %u running, %u queued (capacity %u), %u ended; %u workers, load %.2f\n"
-              "  connections %u, subscriptions %u\n  models:\n",
-              s.server_version().c_str(), s.uptime_s(), s.trials_running(), s.trials_queued(), s.queue_capacity(), s.trials_ended(),
-              s.workers(), s.load(), s.connections(), s.subscriptions());
+  std::printf(
+      "vemx-server %s, up %.0f s\n  trials: %u running, %u queued (capacity %u), %u ended; %u workers, load %.2f\n"
+      "  connections %u, subscriptions %u\n  models:\n",
+      s.server_version().c_str(), s.uptime_s(), s.trials_running(), s.trials_queued(), s.queue_capacity(), s.trials_ended(), s.workers(), s.load(),
+      s.connections(), s.subscriptions());
   for (const auto& m : s.models()) {
     std::string tags;
     for (const auto& t : m.tags()) tags += (tags.empty() ? "" : ", ") + t;
@@ -158,7 +180,8 @@ class Watcher {
       default:
         break;
     }
-    if (!json_ && tty_) redraw();
+    if (!json_ && tty_)
+      redraw();
     else if (!json_ && t_s_ >= next_plain_s_) {
       next_plain_s_ = t_s_ + 30.0;
       line(status_text());
@@ -212,14 +235,29 @@ class Watcher {
   void print_json(const wire::TrialEvent& e) {
     json j = {{"trial_id", e.trial_id()}, {"tick", e.tick()}, {"t_s", e.t_s()}, {"dropped", e.dropped()}};
     switch (e.body_case()) {
-      case wire::TrialEvent::kSsim: j["ssim"] = e.ssim().ssim(); break;
-      case wire::TrialEvent::kPose: j["pose"] = {e.pose().x(), e.pose().y(), e.pose().yaw()}; break;
-      case wire::TrialEvent::kRoom: j["room"] = {{"what", wire::RoomChange::What_Name(e.room().what())}, {"id", e.room().room_id()}, {"kind", e.room().kind()}}; break;
-      case wire::TrialEvent::kGoal: j["goal"] = {e.goal().x(), e.goal().y()}; break;
-      case wire::TrialEvent::kCoverage: j["coverage_m2"] = e.coverage().coverage_m2(); break;
-      case wire::TrialEvent::kBumps: j["bumps"] = e.bumps().bumps(); break;
-      case wire::TrialEvent::kEnd: j["end"] = {{"reason", e.end().reason()}, {"state", e.end().state()}}; break;
-      default: return;
+      case wire::TrialEvent::kSsim:
+        j["ssim"] = e.ssim().ssim();
+        break;
+      case wire::TrialEvent::kPose:
+        j["pose"] = {e.pose().x(), e.pose().y(), e.pose().yaw()};
+        break;
+      case wire::TrialEvent::kRoom:
+        j["room"] = {{"what", wire::RoomChange::What_Name(e.room().what())}, {"id", e.room().room_id()}, {"kind", e.room().kind()}};
+        break;
+      case wire::TrialEvent::kGoal:
+        j["goal"] = {e.goal().x(), e.goal().y()};
+        break;
+      case wire::TrialEvent::kCoverage:
+        j["coverage_m2"] = e.coverage().coverage_m2();
+        break;
+      case wire::TrialEvent::kBumps:
+        j["bumps"] = e.bumps().bumps();
+        break;
+      case wire::TrialEvent::kEnd:
+        j["end"] = {{"reason", e.end().reason()}, {"state", e.end().state()}};
+        break;
+      default:
+        return;
     }
     std::cout << j.dump() << "\n" << std::flush;
   }
@@ -259,8 +297,10 @@ int watch(client::Client& c, const std::string& trial_id, const Options& o) {
 int cmd_trial_start(const Options& o, const wire::StartTrial& start, bool watch_it) {
   const auto c = connect(o);
   const wire::TrialStarted started = c->start_trial(start);
-  if (o.json_output && !watch_it) std::cout << json{{"trial_id", started.trial_id()}, {"queue_position", started.queue_position()}}.dump() << "\n";
-  else if (!o.json_output) std::printf("trial %s started%s\n", started.trial_id().c_str(), started.queue_position() ? " (queued)" : "");
+  if (o.json_output && !watch_it)
+    std::cout << json{{"trial_id", started.trial_id()}, {"queue_position", started.queue_position()}}.dump() << "\n";
+  else if (!o.json_output)
+    std::printf("trial %s started%s\n", started.trial_id().c_str(), started.queue_position() ? " (queued)" : "");
   return watch_it ? watch(*c, started.trial_id(), o) : kOk;
 }
 
@@ -283,8 +323,10 @@ int cmd_trial_list(const Options& o, std::uint32_t limit) {
 int cmd_trial_stop(const Options& o, const std::string& id) {
   const auto c = connect(o);
   const auto stopping = c->stop_trial(id);
-  if (o.json_output) std::cout << json{{"trial_id", stopping.trial_id()}, {"state", stopping.state()}}.dump() << "\n";
-  else std::printf("trial %s: %s\n", id.c_str(), stopping.state() == "running" ? "stopping at its next tick" : stopping.state().c_str());
+  if (o.json_output)
+    std::cout << json{{"trial_id", stopping.trial_id()}, {"state", stopping.state()}}.dump() << "\n";
+  else
+    std::printf("trial %s: %s\n", id.c_str(), stopping.state() == "running" ? "stopping at its next tick" : stopping.state().c_str());
   return kOk;
 }
 
@@ -306,18 +348,19 @@ int cmd_report(const Options& o, const std::string& id, bool as_json, bool as_cs
   if (as_csv) {
     std::printf("t_s,x,y,yaw,coverage_m2,room,ssim\n");
     for (const auto& s : report.at("time_series")) {
-      std::printf("%g,%g,%g,%g,%g,%s,%s\n", s.value("t_s", 0.0), s.value("x", 0.0), s.value("y", 0.0), s.value("yaw", 0.0), s.value("coverage_m2", 0.0),
-                  s.contains("room") && s["room"].is_string() ? s["room"].get<std::string>().c_str() : "",
+      std::printf("%g,%g,%g,%g,%g,%s,%s\n", s.value("t_s", 0.0), s.value("x", 0.0), s.value("y", 0.0), s.value("yaw", 0.0),
+                  s.value("coverage_m2", 0.0), s.contains("room") && s["room"].is_string() ? s["room"].get<std::string>().c_str() : "",
                   s.contains("ssim") && s["ssim"].is_number() ? std::to_string(s["ssim"].get<double>()).c_str() : "");
     }
     return kOk;
   }
   const auto& h = r.header;
-  std::printf("trial %s: %s, %s, seed %llu, %s\n  %.1f min of robot time in %.1f s, path %.1f m, coverage %.1f m2, %u bumps\n"
-              "  rooms explored: %u (%u anomalous)\n",
-              id.c_str(), h.trial().world().c_str(), h.trial().condition().c_str(), static_cast<unsigned long long>(h.trial().seed()),
-              h.trial().end_reason().c_str(), h.sim_time_s() / 60.0, h.wall_time_s(), h.path_length_m(), h.coverage_m2(), h.bumps(),
-              h.trial().rooms_explored(), h.trial().anomaly_rooms_explored());
+  std::printf(
+      "trial %s: %s, %s, seed %llu, %s\n  %.1f min of robot time in %.1f s, path %.1f m, coverage %.1f m2, %u bumps\n"
+      "  rooms explored: %u (%u anomalous)\n",
+      id.c_str(), h.trial().world().c_str(), h.trial().condition().c_str(), static_cast<unsigned long long>(h.trial().seed()),
+      h.trial().end_reason().c_str(), h.sim_time_s() / 60.0, h.wall_time_s(), h.path_length_m(), h.coverage_m2(), h.bumps(),
+      h.trial().rooms_explored(), h.trial().anomaly_rooms_explored());
   for (const auto& room : h.rooms())
     std::printf("    %-12s %-16s entered %6.1f s%s\n", room.id().c_str(), room.kind().c_str(), room.entered_s(),
                 room.explored() ? ("  explored " + std::to_string(int(room.explored_s())) + " s").c_str() : "");
@@ -336,8 +379,10 @@ int cmd_map(const Options& o, const std::string& id, const std::string& png) {
 // ---- models ----
 
 int print_model(const Options& o, const wire::ModelInfo& m, const char* verb) {
-  if (o.json_output) std::cout << model_json(m).dump() << "\n";
-  else std::printf("%s %s (%s)\n", verb, m.id().c_str(), m.architecture().c_str());
+  if (o.json_output)
+    std::cout << model_json(m).dump() << "\n";
+  else
+    std::printf("%s %s (%s)\n", verb, m.id().c_str(), m.architecture().c_str());
   return kOk;
 }
 
@@ -354,7 +399,8 @@ int cmd_model_list(const Options& o) {
   for (const auto& m : models) {
     std::string tags;
     for (const auto& t : m.tags()) tags += (tags.empty() ? "" : ", ") + t;
-    std::printf("%.12s   %-9s %6lld %8.4f %s\n", m.id().c_str(), m.architecture().c_str(), static_cast<long long>(m.steps()), m.final_ssim(), tags.c_str());
+    std::printf("%.12s   %-9s %6lld %8.4f %s\n", m.id().c_str(), m.architecture().c_str(), static_cast<long long>(m.steps()), m.final_ssim(),
+                tags.c_str());
   }
   return kOk;
 }
@@ -477,16 +523,18 @@ int cmd_experiment(Options o, const ExperimentArgs& a, bool server_named) {
   const auto results = experiment::run_experiment(
       *c, plan, a.parallel,
       [&](const experiment::Progress& p) {
-        const int width = 30, filled = p.total ? int(width * p.done / p.total) : 0;
-        char line[256];
-        std::snprintf(line, sizeof line, "[%s%s] %zu/%zu trials  %4.0f s", std::string(std::size_t(filled), '#').c_str(),
-                      std::string(std::size_t(width - filled), '.').c_str(), p.done, p.total, p.elapsed_s);
-        std::string running;
-        for (const auto& r : p.running) running += (running.empty() ? "  running: " : ", ") + r;
-        if (tty) std::printf("\r\033[K%s%s", line, running.c_str());
-        else if (p.done != last_done) std::printf("%s%s\n", line, running.c_str());
-        last_done = p.done;
-        std::fflush(stdout);
+    const int width = 30, filled = p.total ? int(width * p.done / p.total) : 0;
+    char line[256];
+    std::snprintf(line, sizeof line, "[%s%s] %zu/%zu trials  %4.0f s", std::string(std::size_t(filled), '#').c_str(),
+                  std::string(std::size_t(width - filled), '.').c_str(), p.done, p.total, p.elapsed_s);
+    std::string running;
+    for (const auto& r : p.running) running += (running.empty() ? "  running: " : ", ") + r;
+    if (tty)
+      std::printf("\r\033[K%s%s", line, running.c_str());
+    else if (p.done != last_done)
+      std::printf("%s%s\n", line, running.c_str());
+    last_done = p.done;
+    std::fflush(stdout);
       },
       [] { return g_interrupted.load(); });
   if (tty) std::printf("\n");
@@ -594,10 +642,13 @@ int main(int argc, char** argv) {
   experiment_cmd->add_option("--parallel", ex.parallel, "trials at once (default 2; the server it starts gets as many workers)");
   experiment_cmd->add_option("--set", ex.settings, "a trial setting for every trial, NAME=VALUE");
   experiment_cmd->add_option("--out", ex.out, "folder for summary.md, summary.json, the figures and every report")->required();
-  experiment_cmd->footer("Without --server it starts a vemx-server of its own (data in OUT/server). An interrupted experiment keeps the\n"
-                         "reports it finished in OUT/trials: the same command again resumes it.");
+  experiment_cmd->footer(
+      "Without --server it starts a vemx-server of its own (data in OUT/server). An interrupted experiment keeps the\n"
+      "reports it finished in OUT/trials: the same command again resumes it.");
 
-  return tool::run("vemx", app, argc, argv, [&] {
+  return tool::run(
+      "vemx", app, argc, argv,
+      [&] {
     if (model_swap->parsed() && role.empty() && trial_id.empty()) throw UsageError("model swap: give --role or --trial");
     if (status->parsed()) return cmd_status(o);
     if (experiment_cmd->parsed()) {
@@ -635,12 +686,16 @@ int main(int argc, char** argv) {
     if (model_swap->parsed()) {
       const auto c = connect(o);
       const auto swapped = c->swap_model(reference, role, trial_id);
-      if (o.json_output) std::cout << json{{"model_id", swapped.model_id()}, {"role", swapped.role()}, {"trial_id", swapped.trial_id()}}.dump() << "\n";
-      else std::printf("swapped in %s for %s\n", swapped.model_id().c_str(), swapped.trial_id().empty() ? swapped.role().c_str() : swapped.trial_id().c_str());
+      if (o.json_output)
+        std::cout << json{{"model_id", swapped.model_id()}, {"role", swapped.role()}, {"trial_id", swapped.trial_id()}}.dump() << "\n";
+      else
+        std::printf("swapped in %s for %s\n", swapped.model_id().c_str(),
+                    swapped.trial_id().empty() ? swapped.role().c_str() : swapped.trial_id().c_str());
       return kOk;
     }
     return kUsage;
-  }, {tool::exit_rule<client::RemoteError>(kRefused, "the server refused: "), tool::exit_rule<client::ConnectionError>(kConnection),
-      tool::exit_rule<std::runtime_error>(kRefused)},  // e.g. a trial of an experiment that failed
-  kConnection);
+      },
+      {tool::exit_rule<client::RemoteError>(kRefused, "the server refused: "), tool::exit_rule<client::ConnectionError>(kConnection),
+       tool::exit_rule<std::runtime_error>(kRefused)},  // e.g. a trial of an experiment that failed
+      kConnection);
 }

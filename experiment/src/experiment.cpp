@@ -227,9 +227,12 @@ json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& resul
     for (const json& room : r.report.at("rooms")) c.time_in_kind_s[room.at("kind").get<std::string>()] += room.at("time_inside_s").get<double>();
     for (const json& f : r.report.at("forgetting")) {
       const double v = f.at("held_out_ssim").get<double>();
-      if (f.at("after_room").is_null()) c.held_out_start.add(v);
-      else if (f.at("anomalous").get<bool>()) c.held_out_after_anomalous.add(v);
-      else c.held_out_after_plain.add(v);
+      if (f.at("after_room").is_null())
+        c.held_out_start.add(v);
+      else if (f.at("anomalous").get<bool>())
+        c.held_out_after_anomalous.add(v);
+      else
+        c.held_out_after_plain.add(v);
     }
     // The first room explored (rooms are listed in the order they were entered; the first explored one counts).
     for (const json& room : r.report.at("rooms"))
@@ -243,10 +246,12 @@ json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& resul
   // experiment whose earlier trials ran on a server with other defaults).
   json settings = json::object(), differing = json::object();
   for (const auto& [name, values] : setting_values) {
-    if (values.size() == 1) settings[name] = *values.begin();
-    else differing[name] = values;
+    if (values.size() == 1)
+      settings[name] = *values.begin();
+    else
+      differing[name] = values;
   }
-  json out = {{"world", plan.world},     {"minutes", plan.minutes},          {"seeds", plan.seeds}, {"options", plan.options},
+  json out = {{"world", plan.world},  {"minutes", plan.minutes},         {"seeds", plan.seeds},        {"options", plan.options},
               {"settings", settings}, {"settings_differing", differing}, {"conditions", json::array()}};
   auto p_against = [&](const Counts& c, const std::string& other) -> json {
     const auto it = counts.find(other);

@@ -133,8 +133,8 @@ std::string forgetting_csv(const std::vector<TrialResult>& results) {
   for (const auto& r : results)
     for (const json& f : r.report.at("forgetting"))
       csv << r.condition << "," << r.seed << "," << csv_number(f.at("t_s")) << ","
-          << (f.at("after_room").is_string() ? csv_field(f.at("after_room").get<std::string>()) : "") << "," << f.at("kind").get<std::string>()
-          << "," << (f.at("anomalous").get<bool>() ? "true" : "false") << "," << csv_number(f.at("held_out_ssim")) << "\n";
+          << (f.at("after_room").is_string() ? csv_field(f.at("after_room").get<std::string>()) : "") << "," << f.at("kind").get<std::string>() << ","
+          << (f.at("anomalous").get<bool>() ? "true" : "false") << "," << csv_number(f.at("held_out_ssim")) << "\n";
   return csv.str();
 }
 
@@ -166,7 +166,8 @@ std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vecto
   std::ostringstream md;
   md << "# vemx experiment: " << plan.world << ", " << plan.minutes << " min per trial, seeds";
   for (auto s : plan.seeds) md << " " << s;
-  md << "\n\n| condition | trials | anomaly rooms | plain rooms | anomalous share | first room anomalous | p vs frontier | p vs lstm-inference | wall time |\n"
+  md << "\n\n| condition | trials | anomaly rooms | plain rooms | anomalous share | first room anomalous | p vs frontier | p vs lstm-inference | "
+        "wall time |\n"
      << "| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
   for (const auto& c : summary.at("conditions")) {
     md << "| " << c.at("condition").get<std::string>() << " | " << c.at("trials") << " | " << c.at("anomaly_rooms") << " | " << c.at("plain_rooms")
@@ -252,7 +253,7 @@ std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vecto
     std::vector<unsigned char> png;
     cv::imencode(".png", grid, png);
     write_file_atomically(plan.out / "ssim_map_grid.png", std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
-    const json meta = {{"condition", mapped->condition}, {"seed", mapped->seed},         {"origin_x", map.origin_x()}, {"origin_y", map.origin_y()},
+    const json meta = {{"condition", mapped->condition},     {"seed", mapped->seed}, {"origin_x", map.origin_x()}, {"origin_y", map.origin_y()},
                        {"resolution_m", map.resolution_m()}, {"width", map.width()}, {"height", map.height()}};
     write_text(plan.out / "ssim_map.json", meta.dump(2) + "\n");
     std::ostringstream csv;

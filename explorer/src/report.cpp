@@ -122,12 +122,12 @@ TrialReport report_from_json(const json& j) {
                        optional_number(room, "ssim_mean", "rooms[]."), optional_number(room, "ssim_std", "rooms[].")});
   }
   for (const json& m : field<json>(j, "model_swaps", ""))
-    r.model_swaps.push_back({field<double>(m, "t_s", "model_swaps[]."), field<int>(m, "tick", "model_swaps[]."),
-                             field<std::string>(m, "model_id", "model_swaps[].")});
+    r.model_swaps.push_back(
+        {field<double>(m, "t_s", "model_swaps[]."), field<int>(m, "tick", "model_swaps[]."), field<std::string>(m, "model_id", "model_swaps[].")});
   for (const json& f : field<json>(j, "forgetting", "")) {
     const std::string fw = "forgetting[].";
-    ForgettingSample sample{field<double>(f, "t_s", fw), field<int>(f, "tick", fw), std::nullopt, field<std::string>(f, "kind", fw),
-                            field<bool>(f, "anomalous", fw), field<double>(f, "held_out_ssim", fw)};
+    ForgettingSample sample{field<double>(f, "t_s", fw),       field<int>(f, "tick", fw),       std::nullopt,
+                            field<std::string>(f, "kind", fw), field<bool>(f, "anomalous", fw), field<double>(f, "held_out_ssim", fw)};
     if (!f.contains("after_room")) throw std::runtime_error("report: missing field 'forgetting[].after_room'");
     if (!f.at("after_room").is_null()) sample.after_room = field<std::string>(f, "after_room", fw);
     r.forgetting.push_back(std::move(sample));
@@ -140,8 +140,9 @@ TrialReport report_from_json(const json& j) {
   }
   for (const json& t : field<json>(j, "time_series", "")) {
     const std::string tw = "time_series[].";
-    TimeSample sample{field<double>(t, "t_s", tw), field<double>(t, "x", tw), field<double>(t, "y", tw), field<double>(t, "yaw", tw),
-                      field<double>(t, "coverage_m2", tw), std::nullopt, optional_number(t, "ssim", tw)};
+    TimeSample sample{field<double>(t, "t_s", tw),   field<double>(t, "x", tw),           field<double>(t, "y", tw),
+                      field<double>(t, "yaw", tw),   field<double>(t, "coverage_m2", tw), std::nullopt,
+                      optional_number(t, "ssim", tw)};
     if (!t.contains("room")) throw std::runtime_error("report: missing field 'time_series[].room'");
     if (!t.at("room").is_null()) sample.room = field<std::string>(t, "room", tw);
     r.time_series.push_back(sample);

@@ -75,12 +75,16 @@ double VisualMemory::learner_ssim(const std::vector<memory::Clip>& clips) {
 void VisualMemory::check(const ModelCheckpoint& c) const {
   if (c.architecture != architecture_)
     throw std::invalid_argument("model: a " + c.architecture + " checkpoint cannot replace this trial's " + architecture_);
-  const int size = c.architecture == "vae" ? memory::vae_config_from_json(c.hyperparameters).size : memory::convlstm_config_from_json(c.hyperparameters).size;
-  if (size != size_) throw std::invalid_argument("model: input size " + std::to_string(size) + ", this trial's camera gives " + std::to_string(size_));
+  const int size =
+      c.architecture == "vae" ? memory::vae_config_from_json(c.hyperparameters).size : memory::convlstm_config_from_json(c.hyperparameters).size;
+  if (size != size_)
+    throw std::invalid_argument("model: input size " + std::to_string(size) + ", this trial's camera gives " + std::to_string(size_));
   // Into a spare model of this trial's own architecture: every tensor must fit it.
   try {
-    if (lstm_) memory::ConvLstmAutoencoder(lstm_->config().model).load_weights(c.weights);
-    else memory::VaeBaseline(vae_->config()).load_weights(c.weights);
+    if (lstm_)
+      memory::ConvLstmAutoencoder(lstm_->config().model).load_weights(c.weights);
+    else
+      memory::VaeBaseline(vae_->config()).load_weights(c.weights);
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(std::string("model: ") + e.what());
   }

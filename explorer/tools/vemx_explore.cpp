@@ -1,8 +1,8 @@
 // vemx-explore: one trial in-process on the simulated robot; writes report.json and map.png.
 
+#include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
-#include <spdlog/spdlog.h>
 
 #include <charconv>
 #include <chrono>
@@ -80,8 +80,8 @@ std::optional<explorer::ModelCheckpoint> load_model(explorer::Condition conditio
                                    std::move(checkpoint.weights)};
 }
 
-TrialSetup make_setup(const std::string& world_name, const std::string& condition, std::uint64_t seed, double minutes,
-                      bool return_to_start = false, const std::string& model_file = "", const std::vector<std::string>& settings = {}) {
+TrialSetup make_setup(const std::string& world_name, const std::string& condition, std::uint64_t seed, double minutes, bool return_to_start = false,
+                      const std::string& model_file = "", const std::vector<std::string>& settings = {}) {
   if (!(minutes > 0) || !std::isfinite(minutes)) throw UsageError("--minutes: must be a positive number of minutes");
   TrialSetup setup;
   const auto parsed = explorer::condition_from_string(condition);
@@ -128,8 +128,8 @@ void check_writable(const fs::path& dir) {
   fs::remove(probe);
 }
 
-int cmd_run(const std::string& world, const std::string& condition, std::uint64_t seed, double minutes, bool return_to_start,
-            const fs::path& out, const std::string& model, const std::vector<std::string>& settings) {
+int cmd_run(const std::string& world, const std::string& condition, std::uint64_t seed, double minutes, bool return_to_start, const fs::path& out,
+            const std::string& model, const std::vector<std::string>& settings) {
   const TrialSetup setup = make_setup(world, condition, seed, minutes, return_to_start, model, settings);
   explorer::HostedTrial hosted = host().open(setup.config, setup.model);  // a bad world is refused before anything is written
   check_writable(out);
@@ -139,11 +139,12 @@ int cmd_run(const std::string& world, const std::string& condition, std::uint64_
   const explorer::TrialReport report = run_trial(std::move(hosted), setup, &progress);
   explorer::write_report(report, out);
   const auto& s = report.summary;
-  std::printf("%s seed %llu: %.1f min, %d rooms explored (%d anomalous), coverage %.1f m2, path %.1f m, %u bumps, end %s, "
-              "wall %.2f s (%.0fx real time); wrote %s and %s\n",
-              s.condition.c_str(), static_cast<unsigned long long>(s.seed), s.sim_time_s / 60.0, s.rooms_explored,
-              s.anomaly_rooms_explored, s.coverage_m2, s.path_length_m, s.bumps, s.end_reason.c_str(), s.wall_time_s,
-              s.sim_time_s / std::max(1e-9, s.wall_time_s), (out / "report.json").c_str(), (out / "map.png").c_str());
+  std::printf(
+      "%s seed %llu: %.1f min, %d rooms explored (%d anomalous), coverage %.1f m2, path %.1f m, %u bumps, end %s, "
+      "wall %.2f s (%.0fx real time); wrote %s and %s\n",
+      s.condition.c_str(), static_cast<unsigned long long>(s.seed), s.sim_time_s / 60.0, s.rooms_explored, s.anomaly_rooms_explored, s.coverage_m2,
+      s.path_length_m, s.bumps, s.end_reason.c_str(), s.wall_time_s, s.sim_time_s / std::max(1e-9, s.wall_time_s), (out / "report.json").c_str(),
+      (out / "map.png").c_str());
   return 0;
 }
 
@@ -217,10 +218,11 @@ int cmd_bench(const std::string& world, std::uint64_t seed, bool json_only) {
                            {"replan_20m", to_json(on_crop, crop)},
                            {"replan_full_map", to_json(on_full, full)}};
   if (!json_only) {
-    std::printf("vemx-explore bench: 12-minute frontier trial in %.2f s (%.0fx real time); one replan (costmap + Dijkstra + "
-                "frontier search + path) %.2f ms on a 20 x 20 m map, %.2f ms on the whole %.1f x %.1f m building\n",
-                report.summary.wall_time_s, report.summary.sim_time_s / report.summary.wall_time_s, on_crop.total, on_full.total,
-                full.width * full.resolution_m, full.height * full.resolution_m);
+    std::printf(
+        "vemx-explore bench: 12-minute frontier trial in %.2f s (%.0fx real time); one replan (costmap + Dijkstra + "
+        "frontier search + path) %.2f ms on a 20 x 20 m map, %.2f ms on the whole %.1f x %.1f m building\n",
+        report.summary.wall_time_s, report.summary.sim_time_s / report.summary.wall_time_s, on_crop.total, on_full.total,
+        full.width * full.resolution_m, full.height * full.resolution_m);
   }
   std::cout << result.dump() << std::endl;
   return 0;
@@ -251,7 +253,9 @@ int main(int argc, char** argv) {
   auto* bench = app.add_subcommand("bench", "time a 12-minute frontier trial and one replan on a whole-building map");
   bench->add_flag("--json", json_only, "print only the JSON object");
 
-  return tool::run("vemx-explore", app, argc, argv, [&] {
+  return tool::run(
+      "vemx-explore", app, argc, argv,
+      [&] {
     if (verbose) spdlog::set_level(spdlog::level::debug);
     std::uint64_t seed = 0;
     if (std::from_chars(seed_text.data(), seed_text.data() + seed_text.size(), seed).ec != std::errc())
@@ -259,5 +263,6 @@ int main(int argc, char** argv) {
     if (bench->parsed()) return cmd_bench(world, seed, json_only);
     if (out.empty()) throw UsageError("--out: required (the directory for report.json and map.png)");
     return cmd_run(world, condition, seed, minutes, return_to_start, out, model, settings);
-  }, {tool::exit_rule<sim::WorldError>(tool::kExitUsage)});
+      },
+      {tool::exit_rule<sim::WorldError>(tool::kExitUsage)});
 }

@@ -11,9 +11,8 @@ ClipBuffer::ClipBuffer(std::size_t length, std::size_t stride) : length_(length)
 
 void ClipBuffer::push(GreyImage frame) {
   if (!frames_.empty() && (frame.width != frames_.front().width || frame.height != frames_.front().height))
-    throw std::invalid_argument("clip frame: " + std::to_string(frame.width) + "x" + std::to_string(frame.height) +
-                                " differs from the clip's " + std::to_string(frames_.front().width) + "x" +
-                                std::to_string(frames_.front().height));
+    throw std::invalid_argument("clip frame: " + std::to_string(frame.width) + "x" + std::to_string(frame.height) + " differs from the clip's " +
+                                std::to_string(frames_.front().width) + "x" + std::to_string(frames_.front().height));
   if (offered_++ % stride_ != 0) return;
   frames_.push_back(std::move(frame));
   if (frames_.size() > length_) frames_.pop_front();

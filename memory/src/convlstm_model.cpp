@@ -13,7 +13,9 @@ namespace nn = torch::nn;
 /// A convolutional LSTM cell (Shi et al. 2015): all four gates from one convolution over [input, hidden].
 struct ConvLstmCellImpl : nn::Module {
   ConvLstmCellImpl(int in, int hidden, int kernel)
-      : input_channels(in), hidden_channels(hidden), padding(kernel / 2),
+      : input_channels(in),
+        hidden_channels(hidden),
+        padding(kernel / 2),
         gates(register_module("gates", nn::Conv2d(nn::Conv2dOptions(in + hidden, 4 * hidden, kernel).padding(kernel / 2)))) {}
 
   /// One step as the cell is written: the gate convolution over [input, hidden].
@@ -82,9 +84,9 @@ struct NetworkImpl : nn::Module {
     }
     const double s = c.size;
     auto px = [&](double d) { return (s / d) * (s / d); };
-    layers = {{"enc1", px(2) * 32 * 4 * 9},       {"enc2", px(4) * e * 32 * 9},      {"enc3", px(8) * e * e * 9},
+    layers = {{"enc1", px(2) * 32 * 4 * 9},           {"enc2", px(4) * e * 32 * 9},           {"enc3", px(8) * e * e * 9},
               {"lstm1", px(8) * 4 * l * (e + l) * 9}, {"lstm2", px(8) * 4 * b * (l + b) * 9}, {"lstm3", px(8) * 4 * l * (b + l) * 9},
-              {"dec1", px(8) * l * 4 * e * 9},      {"dec2", px(4) * e * 4 * 32 * 9},  {"out", px(2) * 32 * 4 * 9}};
+              {"dec1", px(8) * l * 4 * e * 9},        {"dec2", px(4) * e * 4 * 32 * 9},       {"out", px(2) * 32 * 4 * 9}};
     seconds.assign(layers.size(), 0.0);
   }
 
@@ -125,16 +127,25 @@ struct NetworkImpl : nn::Module {
   torch::Tensor stepwise_recurrence(const torch::Tensor& x) {
     const auto T = x.size(0), H = x.size(2), W = x.size(3);
     auto zeros = [&](int channels) { return torch::zeros({1, channels, H, W}); };
-    auto h1 = zeros(config.lstm_channels), c1 = h1.clone(), h2 = zeros(config.bottleneck_channels), c2 = h2.clone(),
-         h3 = zeros(config.lstm_channels), c3 = h3.clone();
+    auto h1 = zeros(config.lstm_channels), c1 = h1.clone(), h2 = zeros(config.bottleneck_channels), c2 = h2.clone(), h3 = zeros(config.lstm_channels),
+         c3 = h3.clone();
     std::vector<torch::Tensor> outputs;
     for (std::int64_t t = 0; t < T; ++t) {
       const auto xt = x.narrow(0, t, 1);
-      timed(3, [&] { std::tie(h1, c1) = lstm1(xt, h1, c1); return h1; });
+      timed(3, [&] {
+        std::tie(h1, c1) = lstm1(xt, h1, c1);
+        return h1;
+      });
       const auto n1 = norm(3, h1);
-      timed(4, [&] { std::tie(h2, c2) = lstm2(n1, h2, c2); return h2; });
+      timed(4, [&] {
+        std::tie(h2, c2) = lstm2(n1, h2, c2);
+        return h2;
+      });
       const auto n2 = norm(4, h2);
-      timed(5, [&] { std::tie(h3, c3) = lstm3(n2, h3, c3); return h3; });
+      timed(5, [&] {
+        std::tie(h3, c3) = lstm3(n2, h3, c3);
+        return h3;
+      });
       outputs.push_back(norm(5, h3));
     }
     return torch::cat(outputs, 0);
@@ -155,7 +166,9 @@ TORCH_MODULE(Network);
 }  // namespace
 
 struct ConvLstmAutoencoder::Impl {
-  explicit Impl(const ConvLstmConfig& c, std::uint64_t seed) : config((validate(c), c)), network((torch::manual_seed(seed), Network(c))),
+  explicit Impl(const ConvLstmConfig& c, std::uint64_t seed)
+      : config((validate(c), c)),
+        network((torch::manual_seed(seed), Network(c))),
         optimizer(network->parameters(), torch::optim::AdamOptions(c.learning_rate)) {}
   ConvLstmConfig config;
   Network network;

@@ -100,7 +100,8 @@ int EpisodicMemory::frames_since_copy() const {
 
 void EpisodicMemory::check_clip(const Clip& clip, const char* what) const {
   const int n = config_.model.frames, size = config_.model.size;
-  if (int(clip.size()) != n) throw std::invalid_argument(std::string(what) + ": " + std::to_string(clip.size()) + " frames, the model takes " + std::to_string(n));
+  if (int(clip.size()) != n)
+    throw std::invalid_argument(std::string(what) + ": " + std::to_string(clip.size()) + " frames, the model takes " + std::to_string(n));
   for (const GreyImage& frame : clip)
     if (frame.width != size || frame.height != size)
       throw std::invalid_argument(std::string(what) + ": a " + std::to_string(frame.width) + "x" + std::to_string(frame.height) +

@@ -78,8 +78,8 @@ double ssim(const GreyImage& a, const GreyImage& b, const SsimConfig& c) {
   const std::vector<double> k = kernel(c);
   const int window = int(k.size());
   if (a.width < window || a.height < window)
-    throw std::invalid_argument("ssim: images of " + std::to_string(a.width) + "x" + std::to_string(a.height) +
-                                " are smaller than the " + std::to_string(window) + "x" + std::to_string(window) + " window");
+    throw std::invalid_argument("ssim: images of " + std::to_string(a.width) + "x" + std::to_string(a.height) + " are smaller than the " +
+                                std::to_string(window) + "x" + std::to_string(window) + " window");
   const int w = a.width, h = a.height;
   const std::size_t n = std::size_t(w) * std::size_t(h);
   std::vector<double> x(n), y(n), xx(n), yy(n), xy(n);

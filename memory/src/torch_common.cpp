@@ -75,8 +75,8 @@ void load_state(torch::nn::Module& module, const std::vector<char>& archive, con
   for (const auto& item : params) check(item.key(), item.value());
   for (const auto& item : buffers) check(item.key(), item.value());
   if (dict.size() != expected)
-    throw std::invalid_argument(std::string(model_name) + " weights: the archive holds " + std::to_string(dict.size()) +
-                                " tensors, the model has " + std::to_string(expected));
+    throw std::invalid_argument(std::string(model_name) + " weights: the archive holds " + std::to_string(dict.size()) + " tensors, the model has " +
+                                std::to_string(expected));
   torch::NoGradGuard no_grad;
   for (auto& item : params) item.value().copy_(dict.at(item.key()).toTensor());
   for (auto& item : buffers) item.value().copy_(dict.at(item.key()).toTensor());

@@ -51,7 +51,8 @@ TORCH_MODULE(VaeNetwork);
 
 struct VaeBaseline::Impl {
   Impl(const VaeConfig& c, std::uint64_t seed)
-      : config((validate(c), c)), network((torch::manual_seed(seed), VaeNetwork(c))),
+      : config((validate(c), c)),
+        network((torch::manual_seed(seed), VaeNetwork(c))),
         optimizer(network->parameters(), torch::optim::AdamOptions(c.learning_rate)) {}
   VaeConfig config;
   VaeNetwork network;

@@ -15,9 +15,9 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <map>
 #include <fstream>
 #include <functional>
+#include <map>
 
 #include "checkpoint.hpp"
 #include "vemx/common/tool.hpp"
@@ -37,7 +37,8 @@ memory::GreyImage read_grey(const std::string& path) {
   if (image.channels() != 1 || image.depth() != CV_8U) throw UsageError("image '" + path + "': SSIM takes 8-bit grey images");
   memory::GreyImage grey{image.cols, image.rows, std::vector<float>(std::size_t(image.cols) * std::size_t(image.rows))};
   for (int r = 0; r < image.rows; ++r)
-    for (int c = 0; c < image.cols; ++c) grey.pixels[std::size_t(r) * std::size_t(image.cols) + std::size_t(c)] = image.at<std::uint8_t>(r, c) / 255.0f;
+    for (int c = 0; c < image.cols; ++c)
+      grey.pixels[std::size_t(r) * std::size_t(image.cols) + std::size_t(c)] = image.at<std::uint8_t>(r, c) / 255.0f;
   return grey;
 }
 
@@ -110,8 +111,7 @@ cv::Mat plot_ssim(const std::vector<double>& values, const std::string& title) {
   return image;
 }
 
-int cmd_eval(const std::string& checkpoint, const std::string& video, const std::string& folder, const std::string& csv,
-             const std::string& plot) {
+int cmd_eval(const std::string& checkpoint, const std::string& video, const std::string& folder, const std::string& csv, const std::string& plot) {
   if (video.empty() == folder.empty()) throw UsageError("eval: give exactly one of --video and --frames");
   memory::ConvLstmAutoencoder model = [&] {
     try {
@@ -134,7 +134,8 @@ int cmd_eval(const std::string& checkpoint, const std::string& video, const std:
     values.push_back(ssim);
     out << values.size() - 1 << "," << first << "," << first + std::size_t(frames_per_clip) - 1 << "," << ssim << "\n";
   }
-  if (!plot.empty() && !cv::imwrite(plot, plot_ssim(values, "SSIM of each 10-frame window: " + std::filesystem::path(checkpoint).filename().string())))
+  if (!plot.empty() &&
+      !cv::imwrite(plot, plot_ssim(values, "SSIM of each 10-frame window: " + std::filesystem::path(checkpoint).filename().string())))
     throw UsageError("--plot: cannot write '" + plot + "'");
   double mean = 0;
   for (double v : values) mean += v / double(values.size());
@@ -213,7 +214,8 @@ int cmd_rooms(const std::string& checkpoint, const std::string& world_name, int 
   for (const auto& [kind, stats] : by_kind) kinds[kind] = {{"mean", stats.mean()}, {"std", stats.stddev()}, {"clips", stats.values.size()}};
   if (!json_only) {
     std::printf("SSIM per anomaly kind (%s, %s, %d clips per room)\n", world.name.c_str(), checkpoint.c_str(), clips_per_room);
-    for (const auto& [kind, stats] : by_kind) std::printf("  %-16s %.4f +- %.4f (%zu clips)\n", kind.c_str(), stats.mean(), stats.stddev(), stats.values.size());
+    for (const auto& [kind, stats] : by_kind)
+      std::printf("  %-16s %.4f +- %.4f (%zu clips)\n", kind.c_str(), stats.mean(), stats.stddev(), stats.values.size());
   }
   std::cout << nlohmann::json{{"world", world.name}, {"kinds", kinds}, {"rooms", rooms}}.dump() << std::endl;
   return 0;
@@ -278,41 +280,44 @@ int cmd_bench(bool json_only, bool layer_norm) {
   twins_config.learner_thread = memory::LearnerThread::own;
   memory::EpisodicMemory twins(twins_config);
   const auto twins_start = std::chrono::steady_clock::now();
-  const double twins_infer_hz = rate_hz(400, [&] { twins.score(clip); twins.learn_async(clip); });
+  const double twins_infer_hz = rate_hz(400, [&] {
+    twins.score(clip);
+    twins.learn_async(clip);
+  });
   const memory::LearnerStats learnt = twins.learner_stats();
   const double twins_learn_hz = double(learnt.steps) / std::chrono::duration<double>(std::chrono::steady_clock::now() - twins_start).count();
 
   const double gflop = convlstm.forward_gflop();
-  nlohmann::json result = {
-      {"input", "64x64 grey, batch 1, one thread"},
-      {"convlstm_layer_norm", layer_norm},
-      {"convlstm_infer_hz", infer_hz},
-      {"convlstm_train_hz", train_hz},
-      {"convlstm_stepwise_infer_hz", stepwise_infer_hz},  // the recurrence step by step, as before: the same run's baseline
-      {"convlstm_stepwise_train_hz", stepwise_train_hz},
-      {"convlstm_stepwise_ssim_difference", ssim_difference},
-      // The floor: the clip's FLOPs at one core's FMA peak (~230 GFLOP/s on the development machine, DESIGN.md).
-      {"convlstm_infer_hz_at_fma_peak", kFmaPeakGflopPerS / gflop},
-      {"convlstm_train_hz_at_fma_peak", kFmaPeakGflopPerS / (3.0 * gflop)},
-      {"convlstm_gflop_per_clip", gflop},
-      {"convlstm_infer_gflop_per_s", gflop * infer_hz},
-      {"convlstm_train_gflop_per_s", 3.0 * gflop * train_hz},  // forward plus a backward of about twice its cost
-      {"convlstm_parameters", convlstm.parameter_count()},
-      {"convlstm_layers", layers},
-      {"twins_infer_hz", twins_infer_hz},  // scoring (plus SSIM) beside a learner thread
-      {"twins_learn_hz", twins_learn_hz},
-      {"twins_copies", learnt.copies},
-      {"vae_infer_hz", vae_infer_hz},
-      {"vae_train_hz", vae_train_hz},
-      {"vae_gflop_per_frame", vae.forward_gflop()},
-      {"vae_parameters", vae.parameter_count()}};
+  nlohmann::json result = {{"input", "64x64 grey, batch 1, one thread"},
+                           {"convlstm_layer_norm", layer_norm},
+                           {"convlstm_infer_hz", infer_hz},
+                           {"convlstm_train_hz", train_hz},
+                           {"convlstm_stepwise_infer_hz", stepwise_infer_hz},  // the recurrence step by step, as before: the same run's baseline
+                           {"convlstm_stepwise_train_hz", stepwise_train_hz},
+                           {"convlstm_stepwise_ssim_difference", ssim_difference},
+                           // The floor: the clip's FLOPs at one core's FMA peak (~230 GFLOP/s on the development machine, DESIGN.md).
+                           {"convlstm_infer_hz_at_fma_peak", kFmaPeakGflopPerS / gflop},
+                           {"convlstm_train_hz_at_fma_peak", kFmaPeakGflopPerS / (3.0 * gflop)},
+                           {"convlstm_gflop_per_clip", gflop},
+                           {"convlstm_infer_gflop_per_s", gflop * infer_hz},
+                           {"convlstm_train_gflop_per_s", 3.0 * gflop * train_hz},  // forward plus a backward of about twice its cost
+                           {"convlstm_parameters", convlstm.parameter_count()},
+                           {"convlstm_layers", layers},
+                           {"twins_infer_hz", twins_infer_hz},  // scoring (plus SSIM) beside a learner thread
+                           {"twins_learn_hz", twins_learn_hz},
+                           {"twins_copies", learnt.copies},
+                           {"vae_infer_hz", vae_infer_hz},
+                           {"vae_train_hz", vae_train_hz},
+                           {"vae_gflop_per_frame", vae.forward_gflop()},
+                           {"vae_parameters", vae.parameter_count()}};
   if (!json_only) {
-    std::printf("vemx-memory bench (64x64, batch 1, one thread)\n  convlstm: %.1f Hz inference, %.1f Hz training, %.2f GFLOP per clip, "
-                "%.1f GFLOP/s in inference (floor at one core's FMA peak: %.0f Hz, %.0f Hz)\n"
-                "  convlstm step by step (before): %.1f Hz inference, %.1f Hz training; SSIM difference %.1e\n"
-                "  twins: %.1f Hz scoring beside a learner thread at %.1f Hz\n  vae: %.1f Hz inference, %.1f Hz training\n",
-                infer_hz, train_hz, gflop, gflop * infer_hz, kFmaPeakGflopPerS / gflop, kFmaPeakGflopPerS / (3.0 * gflop), stepwise_infer_hz,
-                stepwise_train_hz, ssim_difference, twins_infer_hz, twins_learn_hz, vae_infer_hz, vae_train_hz);
+    std::printf(
+        "vemx-memory bench (64x64, batch 1, one thread)\n  convlstm: %.1f Hz inference, %.1f Hz training, %.2f GFLOP per clip, "
+        "%.1f GFLOP/s in inference (floor at one core's FMA peak: %.0f Hz, %.0f Hz)\n"
+        "  convlstm step by step (before): %.1f Hz inference, %.1f Hz training; SSIM difference %.1e\n"
+        "  twins: %.1f Hz scoring beside a learner thread at %.1f Hz\n  vae: %.1f Hz inference, %.1f Hz training\n",
+        infer_hz, train_hz, gflop, gflop * infer_hz, kFmaPeakGflopPerS / gflop, kFmaPeakGflopPerS / (3.0 * gflop), stepwise_infer_hz,
+        stepwise_train_hz, ssim_difference, twins_infer_hz, twins_learn_hz, vae_infer_hz, vae_train_hz);
   }
   std::cout << result.dump() << std::endl;
   return 0;
@@ -347,11 +352,14 @@ int main(int argc, char** argv) {
   rooms->add_option("--world", world, "shipped world or world file (default eight_rooms)");
   rooms->add_option("--clips", clips, "clips per room (default 20)")->check(CLI::Range(1, 10000));
   rooms->add_flag("--json", json_only, "print only the JSON object");
-  return tool::run("vemx-memory", app, argc, argv, [&] {
+  return tool::run(
+      "vemx-memory", app, argc, argv,
+      [&] {
     if (ssim->parsed()) return cmd_ssim(a, b, mode);
     if (bench->parsed()) return cmd_bench(json_only, !no_layer_norm);
     if (eval->parsed()) return cmd_eval(checkpoint, video, folder, csv, plot);
     if (rooms->parsed()) return cmd_rooms(checkpoint, world, clips, json_only);
     return tool::kExitFailure;
-  }, {tool::exit_rule<sim::WorldError>(tool::kExitUsage)});
+      },
+      {tool::exit_rule<sim::WorldError>(tool::kExitUsage)});
 }

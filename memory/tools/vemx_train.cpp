@@ -2,8 +2,8 @@
 // memory on its camera clips until held-out clips reach an SSIM (the paper: 0.95 in an empty world), and
 // saves the checkpoint with its manifest.
 
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include <chrono>
 #include <cstdio>
@@ -50,7 +50,9 @@ int main(int argc, char** argv) {
   app.add_option("--out", out, "checkpoint file to write (the manifest goes beside it as .json)")->required();
   app.add_option("--store", store_dir, "also put the checkpoint into this model store");
   app.add_option("--tag", tag, "tag it there (e.g. baseline-convlstm)");
-  return tool::run("vemx-train", app, argc, argv, [&] {
+  return tool::run(
+      "vemx-train", app, argc, argv,
+      [&] {
     if (!tag.empty() && store_dir.empty()) throw UsageError("--tag: needs --store");
     if (fs::path(out).has_parent_path()) fs::create_directories(fs::path(out).parent_path());
     const sim::World world = sim::load_world(world_name);
@@ -104,8 +106,8 @@ int main(int argc, char** argv) {
     const auto start = std::chrono::steady_clock::now();
     int step = 0;
     double loss = 0.0, score = held_out_ssim();
-    std::printf("vemx-train: %s on %s, held-out SSIM %.4f before training, until %.3f or %d steps\n", model.c_str(), world.name.c_str(),
-                score, until_ssim, max_steps);
+    std::printf("vemx-train: %s on %s, held-out SSIM %.4f before training, until %.3f or %d steps\n", model.c_str(), world.name.c_str(), score,
+                until_ssim, max_steps);
     while (step < max_steps && score < until_ssim) {
       const std::optional<sim::ImageClip> next = drive.tick();
       if (!next) continue;
@@ -116,8 +118,8 @@ int main(int argc, char** argv) {
         score = held_out_ssim();
         const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         const int filled = int(30.0 * step / max_steps);
-        std::printf("\r  [%-30s] step %6d  loss %.5f  held-out SSIM %.4f  %.1f clips/s ", std::string(std::size_t(filled), '#').c_str(), step,
-                    loss, score, step / elapsed);
+        std::printf("\r  [%-30s] step %6d  loss %.5f  held-out SSIM %.4f  %.1f clips/s ", std::string(std::size_t(filled), '#').c_str(), step, loss,
+                    score, step / elapsed);
         std::fflush(stdout);
       }
     }
@@ -145,5 +147,6 @@ int main(int argc, char** argv) {
     std::printf("vemx-train: %d steps, held-out SSIM %.4f%s; wrote %s\n", step, score, score >= until_ssim ? " (reached)" : " (not reached)",
                 out.c_str());
     return tool::kExitOk;
-  }, {tool::exit_rule<sim::WorldError>(tool::kExitUsage)});
+      },
+      {tool::exit_rule<sim::WorldError>(tool::kExitUsage)});
 }

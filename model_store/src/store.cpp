@@ -144,10 +144,11 @@ ModelStore::ModelStore(const fs::path& dir) : impl_(std::make_unique<Impl>()) {
     throw StoreError("model store: cannot open its index: " + message);
   }
   sqlite3_busy_timeout(impl_->db, 5000);
-  impl_->exec("PRAGMA journal_mode=WAL;"
-              "CREATE TABLE IF NOT EXISTS models (id TEXT PRIMARY KEY, architecture TEXT NOT NULL, created_utc TEXT NOT NULL,"
-              " manifest TEXT NOT NULL);"
-              "CREATE TABLE IF NOT EXISTS tags (tag TEXT PRIMARY KEY, id TEXT NOT NULL REFERENCES models(id));");
+  impl_->exec(
+      "PRAGMA journal_mode=WAL;"
+      "CREATE TABLE IF NOT EXISTS models (id TEXT PRIMARY KEY, architecture TEXT NOT NULL, created_utc TEXT NOT NULL,"
+      " manifest TEXT NOT NULL);"
+      "CREATE TABLE IF NOT EXISTS tags (tag TEXT PRIMARY KEY, id TEXT NOT NULL REFERENCES models(id));");
 }
 
 ModelStore::~ModelStore() { sqlite3_close(impl_->db); }

@@ -53,8 +53,7 @@ std::vector<float> distance_transform(int width, int height, const std::vector<s
   // Along columns the nearest site is found by a forward and a backward sweep, row by row (contiguous).
   std::vector<float> column(w * h);
   for (std::size_t y = 0; y < h; ++y)
-    for (std::size_t x = 0; x < w; ++x)
-      column[y * w + x] = is_site[y * w + x] ? 0.0f : (y > 0 ? column[(y - 1) * w + x] + 1.0f : inf);
+    for (std::size_t x = 0; x < w; ++x) column[y * w + x] = is_site[y * w + x] ? 0.0f : (y > 0 ? column[(y - 1) * w + x] + 1.0f : inf);
   for (std::size_t y = h - 1; y-- > 0;)
     for (std::size_t x = 0; x < w; ++x) column[y * w + x] = std::min(column[y * w + x], column[(y + 1) * w + x] + 1.0f);
   // Along rows, the lower envelope of parabolas combines them exactly.
@@ -81,9 +80,9 @@ Costmap::Costmap(OccupancyGrid grid, const CostmapConfig& config) : grid_(std::m
   for (int d2 = 0; d2 < table_size; ++d2) {
     const double c = std::sqrt(double(d2)) * res;
     by_squared_distance[std::size_t(d2)] =
-        c < lethal ? kLethal
-                   : (c < config_.inflation_radius_m ? float(1.0 + config_.inflation_weight * std::exp(-config_.cost_scaling_factor * (c - lethal)))
-                                                     : 1.0f);
+        c < lethal
+            ? kLethal
+            : (c < config_.inflation_radius_m ? float(1.0 + config_.inflation_weight * std::exp(-config_.cost_scaling_factor * (c - lethal))) : 1.0f);
   }
   for (std::size_t i = 0; i < clearance_.size(); ++i) {
     const float cells = clearance_[i];

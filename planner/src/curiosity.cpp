@@ -17,9 +17,12 @@ CuriosityMode curiosity_mode_from_string(const std::string& name) {
 
 const char* to_string(PlaceStatistic statistic) {
   switch (statistic) {
-    case PlaceStatistic::newest: return "newest";
-    case PlaceStatistic::mean: return "mean";
-    case PlaceStatistic::lowest: break;
+    case PlaceStatistic::newest:
+      return "newest";
+    case PlaceStatistic::mean:
+      return "mean";
+    case PlaceStatistic::lowest:
+      break;
   }
   return "lowest";
 }
@@ -34,15 +37,16 @@ void validate(const CuriosityConfig& c) { fields::check(c, "curiosity."); }  // 
 
 CuriosityField::CuriosityField(CuriosityConfig config, robot::MotionLimits limits) : config_((validate(config), config)), limits_(limits) {}
 
-std::pair<int, int> CuriosityField::cell_of(Point2 p) const {
-  return {int(std::floor(p.x / config_.cell_m)), int(std::floor(p.y / config_.cell_m))};
-}
+std::pair<int, int> CuriosityField::cell_of(Point2 p) const { return {int(std::floor(p.x / config_.cell_m)), int(std::floor(p.y / config_.cell_m))}; }
 
 double CuriosityField::Place::value(PlaceStatistic statistic) const {
   switch (statistic) {
-    case PlaceStatistic::newest: return newest;
-    case PlaceStatistic::mean: return sum / views;
-    case PlaceStatistic::lowest: break;
+    case PlaceStatistic::newest:
+      return newest;
+    case PlaceStatistic::mean:
+      return sum / views;
+    case PlaceStatistic::lowest:
+      break;
   }
   return lowest;
 }
@@ -116,8 +120,8 @@ double CuriosityField::bonus(const Frontier& frontier, const OccupancyGrid& grid
   if (off_heading > config_.front_half_angle_rad) return 0.0;
   const std::optional<double> ssim = frontier_ssim(frontier, grid);
   if (!ssim || *ssim >= config_.ssim_threshold) return 0.0;
-  const double bonus = config_.mode == CuriosityMode::paper ? config_.paper_gain * (config_.ssim_threshold - *ssim)
-                                                           : config_.reference_gain / std::max(*ssim, 0.05);
+  const double bonus =
+      config_.mode == CuriosityMode::paper ? config_.paper_gain * (config_.ssim_threshold - *ssim) : config_.reference_gain / std::max(*ssim, 0.05);
   return config_.max_bonus > 0 ? std::min(bonus, config_.max_bonus) : bonus;
 }
 

@@ -50,8 +50,7 @@ bool PathFollower::reached(const robot::Pose2& pose) const {
 robot::Twist PathFollower::direct(robot::Twist wanted, double dt_s) {
   last_.linear_mps = approach(last_.linear_mps, std::clamp(wanted.linear_mps, -limits_.max_linear_mps, limits_.max_linear_mps),
                               limits_.max_linear_accel_mps2 * dt_s);
-  last_.angular_radps = approach(last_.angular_radps,
-                                 std::clamp(wanted.angular_radps, -limits_.max_angular_radps, limits_.max_angular_radps),
+  last_.angular_radps = approach(last_.angular_radps, std::clamp(wanted.angular_radps, -limits_.max_angular_radps, limits_.max_angular_radps),
                                  limits_.max_angular_accel_radps2 * dt_s);
   return last_;
 }

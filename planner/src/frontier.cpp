@@ -12,8 +12,7 @@ constexpr int kDy4[4] = {0, 0, 1, -1};
 }  // namespace
 
 double frontier_cost(const Frontier& f, double resolution_m, const FrontierConfig& c) {
-  return c.potential_scale * f.distance_m * resolution_m - c.gain_scale * f.size_m + c.orientation_scale * f.heading_change_rad -
-         f.curiosity_bonus;
+  return c.potential_scale * f.distance_m * resolution_m - c.gain_scale * f.size_m + c.orientation_scale * f.heading_change_rad - f.curiosity_bonus;
 }
 
 std::vector<Frontier> find_frontiers(const Costmap& costmap, const DistanceField& from_robot, const robot::Pose2& robot_pose,
@@ -84,8 +83,7 @@ std::vector<Frontier> find_frontiers(const Costmap& costmap, const DistanceField
         }
     }
     if (!std::isfinite(f.distance_m)) continue;  // unreachable
-    f.heading_change_rad =
-        std::abs(robot::normalize_angle(std::atan2(f.goal.y - robot_pose.y_m, f.goal.x - robot_pose.x_m) - robot_pose.yaw_rad));
+    f.heading_change_rad = std::abs(robot::normalize_angle(std::atan2(f.goal.y - robot_pose.y_m, f.goal.x - robot_pose.x_m) - robot_pose.yaw_rad));
     if (bonus) f.curiosity_bonus = bonus->bonus(f, grid, robot_pose);
     f.cost = frontier_cost(f, grid.resolution_m, config);
     frontiers.push_back(std::move(f));
@@ -97,9 +95,8 @@ std::vector<Frontier> find_frontiers(const Costmap& costmap, const DistanceField
 void GoalBlacklist::add(Point2 goal, double now_s) { entries_.push_back({goal, now_s + duration_s_}); }
 
 bool GoalBlacklist::contains(Point2 p, double now_s) const {
-  return std::any_of(entries_.begin(), entries_.end(), [&](const Entry& e) {
-    return e.expires_s > now_s && std::hypot(e.goal.x - p.x, e.goal.y - p.y) <= radius_m_;
-  });
+  return std::any_of(entries_.begin(), entries_.end(),
+                     [&](const Entry& e) { return e.expires_s > now_s && std::hypot(e.goal.x - p.x, e.goal.y - p.y) <= radius_m_; });
 }
 
 std::size_t GoalBlacklist::expire(double now_s) {

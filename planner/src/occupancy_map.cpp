@@ -11,9 +11,7 @@ namespace {
 constexpr double kSurfaceNudge = 0.25;  ///< of a cell, along the beam
 }  // namespace
 
-double OccupancyGrid::free_area_m2() const {
-  return double(std::count(cells.begin(), cells.end(), free)) * cell_area_m2();
-}
+double OccupancyGrid::free_area_m2() const { return double(std::count(cells.begin(), cells.end(), free)) * cell_area_m2(); }
 
 /// The OctoMap and, kept up to date from its change detection, the 2D projection over the height band:
 /// each insert touches only the columns whose voxels were created or changed state. Each column counts
@@ -123,7 +121,9 @@ void OccupancyMap::insert(const robot::LaserScan& scan, const robot::Pose2& pose
   if (m.stamp.size() != m.grid.cells.size()) m.stamp.assign(m.grid.cells.size(), 0);
   m.epoch += 2;  // two fresh marks per insert; the stamps start at 0, which no insert uses
   const std::uint32_t occupied_mark = m.epoch, free_mark = m.epoch + 1;
-  auto cell_of_key = [&](int kx, int ky) { return std::size_t(ky - int(origin_key[1])) * std::size_t(m.grid.width) + std::size_t(kx - int(origin_key[0])); };
+  auto cell_of_key = [&](int kx, int ky) {
+    return std::size_t(ky - int(origin_key[1])) * std::size_t(m.grid.width) + std::size_t(kx - int(origin_key[0]));
+  };
 
   std::vector<octomap::OcTreeKey> occupied, free;
   for (const Beam& b : beams) {

@@ -75,9 +75,9 @@ DistanceField dijkstra(const Costmap& costmap, Cell start) {
   DistanceField field{std::vector<float>(grid.cells.size(), DistanceField::kUnreached), grid.index(start)};
   if (!can_start(grid, start)) return field;
   std::vector<float>& cost = field.cost;
-  const double inverse_width = 1.0 / grid.resolution_m;  // buckets one cheapest step wide
+  const double inverse_width = 1.0 / grid.resolution_m;                         // buckets one cheapest step wide
   const double max_multiplier = 1.0 + 2.0 * costmap.config().inflation_weight;  // the escape multiplier is the largest
-  std::size_t ring = 1;  // a power of two, so that the slot is a mask, not a division
+  std::size_t ring = 1;                                                         // a power of two, so that the slot is a mask, not a division
   while (double(ring) < M_SQRT2 * max_multiplier + 2.0) ring *= 2;
   const std::size_t mask = ring - 1;
   std::vector<std::vector<std::uint32_t>> buckets(ring);

@@ -39,7 +39,8 @@ std::string encode_event_frame(std::uint64_t request_id, std::string_view encode
   put_varint(body, (std::uint64_t(wire::Envelope::kEventFieldNumber) << 3) | 2);
   put_varint(body, event_size);
   if (body.size() + event_size > max_frame_bytes)
-    throw FrameError(wire::FRAME_TOO_LARGE, "frame: " + std::to_string(body.size() + event_size) + " bytes, the limit is " + std::to_string(max_frame_bytes));
+    throw FrameError(wire::FRAME_TOO_LARGE,
+                     "frame: " + std::to_string(body.size() + event_size) + " bytes, the limit is " + std::to_string(max_frame_bytes));
   const std::size_t size = body.size() + event_size;
   std::string frame(kLengthPrefixBytes, '\0');
   for (std::size_t i = 0; i < kLengthPrefixBytes; ++i) frame[i] = char((size >> (8 * (3 - i))) & 0xff);
@@ -98,7 +99,7 @@ std::string encode_cells_rle(const std::vector<std::int8_t>& cells) {
   for (std::size_t i = 0; i < cells.size();) {
     std::size_t run = 1;
     while (i + run < cells.size() && cells[i + run] == cells[i]) ++run;
-    for (std::size_t v = run; ; v >>= 7) {
+    for (std::size_t v = run;; v >>= 7) {
       if (v < 0x80) {
         out.push_back(char(v));
         break;
@@ -129,7 +130,8 @@ std::vector<std::int8_t> decode_cells_rle(std::string_view rle, std::size_t coun
     if (run == 0 || run > count - cells.size()) throw std::invalid_argument("cells_rle: runs do not add up to width x height");
     cells.insert(cells.end(), std::size_t(run), std::int8_t(rle[i++]));
   }
-  if (cells.size() != count) throw std::invalid_argument("cells_rle: " + std::to_string(cells.size()) + " cells, width x height is " + std::to_string(count));
+  if (cells.size() != count)
+    throw std::invalid_argument("cells_rle: " + std::to_string(cells.size()) + " cells, width x height is " + std::to_string(count));
   return cells;
 }
 

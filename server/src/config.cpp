@@ -12,9 +12,7 @@ namespace vemx::server {
 
 namespace {
 
-std::string where(const std::filesystem::path& file, const YAML::Node& node) {
-  return file.string() + ":" + std::to_string(node.Mark().line + 1);
-}
+std::string where(const std::filesystem::path& file, const YAML::Node& node) { return file.string() + ":" + std::to_string(node.Mark().line + 1); }
 
 template <typename T>
 T scalar(const std::filesystem::path& file, const std::string& field, const YAML::Node& node) {
@@ -57,8 +55,10 @@ std::string describe(const explorer::SettingInfo& s) {
   if (s.requirement.rfind("must be in ", 0) != 0) add(s.unit);  // a bounded range names its unit itself ("in [0.01, 1] m")
   if (!choices) {
     std::string r = s.requirement;  // "must be in (0, 1]" -> "in (0, 1]", "must not be negative" -> "not negative"
-    if (r.rfind("must be ", 0) == 0) r = r.substr(8);
-    else if (r.rfind("must not be ", 0) == 0) r = std::string("not ").append(r.substr(12));
+    if (r.rfind("must be ", 0) == 0)
+      r = r.substr(8);
+    else if (r.rfind("must not be ", 0) == 0)
+      r = std::string("not ").append(r.substr(12));
     add(r);
   }
   return out.empty() ? s.doc : out + ": " + s.doc;

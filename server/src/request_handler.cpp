@@ -1,7 +1,7 @@
 #include "vemx/server/request_handler.hpp"
 
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cctype>
@@ -218,20 +218,34 @@ void RequestHandler::dispatch(const wire::Envelope& request, ConnectionState& c)
   }
   const std::uint64_t id = request.request_id();
   switch (body) {
-    case B::kStatusRequest: return status(id, c);
-    case B::kStartTrial: return start_trial(id, request.start_trial(), c);
-    case B::kStopTrial: return stop_trial(id, request.stop_trial(), c);
-    case B::kListTrials: return list_trials(id, request.list_trials(), c);
-    case B::kSubscribe: return subscribe(id, request.subscribe(), c);
-    case B::kUnsubscribe: return unsubscribe(id, request.unsubscribe(), c);
-    case B::kGetReport: return get_report(id, request.get_report(), c);
-    case B::kListModels: return list_models(id, c);
-    case B::kUploadModel: return upload_model(id, request.upload_model(), c);
-    case B::kUploadChunk: return upload_chunk(id, request.upload_chunk(), c);
-    case B::kDownloadModel: return download_model(id, request.download_model(), c);
-    case B::kTagModel: return tag_model(id, request.tag_model(), c);
-    case B::kSwapModel: return swap_model(id, request.swap_model(), c);
-    default: throw UnknownMessage(proto::body_name(request) + ": a message only a server sends");
+    case B::kStatusRequest:
+      return status(id, c);
+    case B::kStartTrial:
+      return start_trial(id, request.start_trial(), c);
+    case B::kStopTrial:
+      return stop_trial(id, request.stop_trial(), c);
+    case B::kListTrials:
+      return list_trials(id, request.list_trials(), c);
+    case B::kSubscribe:
+      return subscribe(id, request.subscribe(), c);
+    case B::kUnsubscribe:
+      return unsubscribe(id, request.unsubscribe(), c);
+    case B::kGetReport:
+      return get_report(id, request.get_report(), c);
+    case B::kListModels:
+      return list_models(id, c);
+    case B::kUploadModel:
+      return upload_model(id, request.upload_model(), c);
+    case B::kUploadChunk:
+      return upload_chunk(id, request.upload_chunk(), c);
+    case B::kDownloadModel:
+      return download_model(id, request.download_model(), c);
+    case B::kTagModel:
+      return tag_model(id, request.tag_model(), c);
+    case B::kSwapModel:
+      return swap_model(id, request.swap_model(), c);
+    default:
+      throw UnknownMessage(proto::body_name(request) + ": a message only a server sends");
   }
 }
 

@@ -2,8 +2,8 @@
 
 #include <utility>  // Boost 1.74's awaitable.hpp uses std::exchange without it
 
-#include <boost/asio.hpp>
 #include <spdlog/spdlog.h>
+#include <boost/asio.hpp>
 
 #include <atomic>
 #include <functional>

@@ -6,7 +6,8 @@
 
 namespace vemx::server {
 
-Outbox::Outbox(std::size_t telemetry_capacity, std::function<void()> wake) : capacity_(std::max<std::size_t>(1, telemetry_capacity)), wake_(std::move(wake)) {}
+Outbox::Outbox(std::size_t telemetry_capacity, std::function<void()> wake)
+    : capacity_(std::max<std::size_t>(1, telemetry_capacity)), wake_(std::move(wake)) {}
 
 void Outbox::wake_if_waiting(std::unique_lock<std::mutex>& lock) {
   if (!writer_waiting_) return;
@@ -103,8 +104,8 @@ bool StreamHub::map_due(const Subscription& s, const std::string& trial_id, Cloc
 void StreamHub::publish(const std::string& trial_id, wire::Stream stream, wire::TrialEvent event) {
   const auto now = Clock::now();
   event.set_trial_id(trial_id);
-  event.set_published_unix_us(std::uint64_t(
-      std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count()));
+  event.set_published_unix_us(
+      std::uint64_t(std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count()));
   event.clear_dropped();
   const std::string encoded = event.SerializeAsString();  // once for every subscriber
   const bool keep = event.has_end();

@@ -1,12 +1,12 @@
 #include "vemx/server/trial_manager.hpp"
 
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <atomic>
-#include <utility>
 #include <cmath>
+#include <utility>
 
 #include "vemx/common/errors.hpp"
 #include "vemx/explorer/settings.hpp"
@@ -26,7 +26,6 @@ std::string state_for(const std::string& end_reason) {
   return "finished";  // time_limit, explored, stuck
 }
 
-
 /// A checkpoint that does not load into a model of its own architecture is refused as INCOMPATIBLE_MODEL.
 void require_loadable(const explorer::ModelCheckpoint& c) {
   try {
@@ -41,9 +40,9 @@ void require_loadable(const explorer::ModelCheckpoint& c) {
 struct TrialManager::Live {
   TrialRecord record;  // guarded by the manager's mutex
   explorer::TrialConfig config;
-  std::optional<explorer::ModelCheckpoint> model;  // the curiosity conditions' checkpoint
+  std::optional<explorer::ModelCheckpoint> model;         // the curiosity conditions' checkpoint
   std::optional<explorer::ModelCheckpoint> pending_swap;  // asked for between a worker taking it and the trial existing
-  explorer::Trial* trial = nullptr;  // guarded by the manager's mutex; set while it runs
+  explorer::Trial* trial = nullptr;                       // guarded by the manager's mutex; set while it runs
   /// Guarded by the manager's mutex: its run has returned (its end is about to be stored and announced), so
   /// it takes no more stops or swaps, although a worker still holds it.
   bool ended = false;
@@ -100,7 +99,9 @@ class Forwarder final : public explorer::TrialObserver {
     } else if (const auto* room = std::get_if<explorer::RoomEvent>(&e.body)) {
       auto* r = out.mutable_room();
       using What = explorer::RoomEvent::What;
-      r->set_what(room->what == What::entered ? wire::RoomChange::ENTERED : room->what == What::left ? wire::RoomChange::LEFT : wire::RoomChange::EXPLORED);
+      r->set_what(room->what == What::entered ? wire::RoomChange::ENTERED
+                  : room->what == What::left  ? wire::RoomChange::LEFT
+                                              : wire::RoomChange::EXPLORED);
       r->set_room_id(room->room_id);
       r->set_kind(room->kind);
       r->set_anomalous(room->anomalous);
@@ -153,8 +154,7 @@ class Forwarder final : public explorer::TrialObserver {
 
 }  // namespace
 
-TrialManager::TrialManager(const ServerConfig& config, TrialStore& trials, model_store::ModelStore& models, StreamHub& hub,
-                           explorer::RobotHost& host)
+TrialManager::TrialManager(const ServerConfig& config, TrialStore& trials, model_store::ModelStore& models, StreamHub& hub, explorer::RobotHost& host)
     : config_(config), trials_(trials), models_(models), hub_(hub), host_(host) {
   const int n = resolved_workers(config);
   for (int i = 0; i < n; ++i) workers_.emplace_back([this] { work(); });
@@ -195,7 +195,8 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
     // The model asked for, or the condition's role tag.
     live->model = checkpoint(request.model.empty() ? explorer::role_tag(architecture) : request.model);
     if (live->model->architecture != architecture)
-      throw IncompatibleModel("model", "the " + request.condition + " condition needs a " + architecture + " model, not a " + live->model->architecture);
+      throw IncompatibleModel("model",
+                              "the " + request.condition + " condition needs a " + architecture + " model, not a " + live->model->architecture);
     require_loadable(*live->model);
     model_id = live->model->id;
   }
@@ -234,8 +235,10 @@ std::string TrialManager::stop(const std::string& trial_id) {
   std::unique_lock lock(mutex_);
   if (auto it = running_.find(trial_id); it != running_.end()) {
     if (it->second->ended) throw FailedPrecondition("trial_id: trial " + trial_id + " has already ended");
-    if (it->second->trial) it->second->trial->request_stop();
-    else it->second->pending_stop = explorer::Trial::StopReason::stopped;
+    if (it->second->trial)
+      it->second->trial->request_stop();
+    else
+      it->second->pending_stop = explorer::Trial::StopReason::stopped;
     return "running";
   }
   const auto queued = std::find_if(queue_.begin(), queue_.end(), [&](const auto& l) { return l->record.id == trial_id; });
@@ -290,14 +293,13 @@ void TrialManager::swap_model(const std::string& trial_id, const std::string& mo
     if (!trials_.get(trial_id)) throw NotFound("trial_id", "no trial '" + trial_id + "'");
     throw FailedPrecondition("trial_id: trial " + trial_id + " has already ended");
   }
-  if (!live->model)
-    throw FailedPrecondition("trial_id: trial " + trial_id + " runs the frontier condition, which has no model to swap");
+  if (!live->model) throw FailedPrecondition("trial_id: trial " + trial_id + " runs the frontier condition, which has no model to swap");
   if (replacement.architecture != live->model->architecture)
     throw IncompatibleModel("model", "a " + replacement.architecture + " model cannot replace trial " + trial_id + "'s " + live->model->architecture);
   if (live->trial) {
     try {
       live->trial->swap_model(std::move(replacement));  // takes effect at its next tick
-    } catch (const std::exception& e) {  // another input size or tensor shapes: "model: reason"
+    } catch (const std::exception& e) {                 // another input size or tensor shapes: "model: reason"
       const auto [field, reason] = field_and_reason(e, "model");
       throw IncompatibleModel(field, reason);
     }
@@ -442,8 +444,10 @@ void TrialManager::shutdown() {
     stopping_ = true;
     cancelled.swap(queue_);
     for (auto& [id, live] : running_) {
-      if (live->trial) live->trial->request_stop(explorer::Trial::StopReason::interrupted);
-      else live->pending_stop = explorer::Trial::StopReason::interrupted;
+      if (live->trial)
+        live->trial->request_stop(explorer::Trial::StopReason::interrupted);
+      else
+        live->pending_stop = explorer::Trial::StopReason::interrupted;
     }
   }
   wake_.notify_all();

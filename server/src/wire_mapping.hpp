@@ -5,9 +5,9 @@
 #include <string>
 #include <vector>
 
+#include "vemx.pb.h"
 #include "vemx/model_store/store.hpp"
 #include "vemx/server/trial_store.hpp"
-#include "vemx.pb.h"
 
 namespace vemx::server {
 

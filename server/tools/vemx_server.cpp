@@ -1,6 +1,6 @@
 // vemx-server: the long-running exploration service (proto/PROTOCOL.md is its protocol).
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include <csignal>
 #include <iostream>
@@ -24,40 +24,43 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   app.add_flag("--print-config", print_config, "print the effective config as YAML and exit");
   app.footer("Exit codes: 0 stopped cleanly, 2 bad usage or config, 1 could not start (port taken, data directory unusable).");
-  return tool::run("vemx-server", app, argc, argv, [&] {
-  spdlog::set_level(spdlog::level::from_str(log_level));
+  return tool::run(
+      "vemx-server", app, argc, argv,
+      [&] {
+    spdlog::set_level(spdlog::level::from_str(log_level));
 
-  server::ServerConfig config;
-  if (!config_file.empty()) config = server::load_server_config(config_file);
-  if (!listen.empty()) server::set_listen(config, listen, "--listen");
-  if (!data.empty()) config.data_dir = data;
-  if (!token_file.empty()) config.token_file = token_file;
-  if (workers >= 0) config.workers = workers;
-  server::validate(config);
-  if (print_config) {
-    std::cout << server::to_yaml(config);
+    server::ServerConfig config;
+    if (!config_file.empty()) config = server::load_server_config(config_file);
+    if (!listen.empty()) server::set_listen(config, listen, "--listen");
+    if (!data.empty()) config.data_dir = data;
+    if (!token_file.empty()) config.token_file = token_file;
+    if (workers >= 0) config.workers = workers;
+    server::validate(config);
+    if (print_config) {
+      std::cout << server::to_yaml(config);
+      return tool::kExitOk;
+    }
+
+    // SIGINT/SIGTERM are taken by a waiting thread (blocked in every thread before any starts), which stops
+    // the server cleanly.
+    sigset_t signals;
+    sigemptyset(&signals);
+    sigaddset(&signals, SIGINT);
+    sigaddset(&signals, SIGTERM);
+    pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+    server::Server server(config);
+    std::thread waiter([&] {
+      int signal = 0;
+      sigwait(&signals, &signal);
+      if (signal == SIGINT || signal == SIGTERM) spdlog::info("signal {}: shutting down", signal == SIGINT ? "SIGINT" : "SIGTERM");
+      server.stop();
+    });
+    server.run();
+    // run() also returns when stop() was not asked for by a signal: wake the waiter then.
+    pthread_kill(waiter.native_handle(), SIGTERM);
+    waiter.join();
+    spdlog::info("stopped");
     return tool::kExitOk;
-  }
-
-  // SIGINT/SIGTERM are taken by a waiting thread (blocked in every thread before any starts), which stops
-  // the server cleanly.
-  sigset_t signals;
-  sigemptyset(&signals);
-  sigaddset(&signals, SIGINT);
-  sigaddset(&signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
-  server::Server server(config);
-  std::thread waiter([&] {
-    int signal = 0;
-    sigwait(&signals, &signal);
-    if (signal == SIGINT || signal == SIGTERM) spdlog::info("signal {}: shutting down", signal == SIGINT ? "SIGINT" : "SIGTERM");
-    server.stop();
-  });
-  server.run();
-  // run() also returns when stop() was not asked for by a signal: wake the waiter then.
-  pthread_kill(waiter.native_handle(), SIGTERM);
-  waiter.join();
-  spdlog::info("stopped");
-  return tool::kExitOk;
-  }, {tool::exit_rule<server::ConfigError>(tool::kExitUsage)});
+      },
+      {tool::exit_rule<server::ConfigError>(tool::kExitUsage)});
 }

@@ -9,11 +9,11 @@ namespace vemx::sim {
 
 struct ActorState {
   Vec2 position;
-  double heading_rad = 0.0;   ///< direction of travel
-  double spin_rad = 0.0;      ///< accumulated turning in place
-  double walked_m = 0.0;      ///< distance travelled, drives the gait
-  std::size_t target = 0;     ///< index of the waypoint being approached
-  int direction = 1;          ///< +1 forward along the path, -1 back (back-and-forth paths)
+  double heading_rad = 0.0;  ///< direction of travel
+  double spin_rad = 0.0;     ///< accumulated turning in place
+  double walked_m = 0.0;     ///< distance travelled, drives the gait
+  std::size_t target = 0;    ///< index of the waypoint being approached
+  int direction = 1;         ///< +1 forward along the path, -1 back (back-and-forth paths)
   double pause_left_s = 0.0;
 
   double yaw_rad(const Actor& actor) const { return (actor.face_travel ? heading_rad : 0.0) + spin_rad; }

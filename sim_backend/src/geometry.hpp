@@ -45,8 +45,8 @@ inline bool segments_cross(Vec2 p, Vec2 q, Vec2 a, Vec2 b) {
 
 inline double segment_segment_distance(Vec2 p, Vec2 q, Vec2 a, Vec2 b) {
   if (segments_cross(p, q, a, b)) return 0.0;
-  return std::min({point_segment_distance(p, a, b), point_segment_distance(q, a, b), point_segment_distance(a, p, q),
-                   point_segment_distance(b, p, q)});
+  return std::min(
+      {point_segment_distance(p, a, b), point_segment_distance(q, a, b), point_segment_distance(a, p, q), point_segment_distance(b, p, q)});
 }
 
 /// Whether a disc of `radius_m` swept from p to q touches the wall (treated as a capsule of its thickness).
@@ -56,8 +56,7 @@ inline bool segment_hits_wall(Vec2 p, Vec2 q, const Wall& wall, double radius_m)
 
 inline double distance_to_ring(Vec2 p, const std::vector<Vec2>& ring) {
   double best = 1e300;
-  for (std::size_t i = 0, j = ring.size() - 1; i < ring.size(); j = i++)
-    best = std::min(best, point_segment_distance(p, ring[j], ring[i]));
+  for (std::size_t i = 0, j = ring.size() - 1; i < ring.size(); j = i++) best = std::min(best, point_segment_distance(p, ring[j], ring[i]));
   return best;
 }
 

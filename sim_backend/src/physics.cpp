@@ -41,8 +41,7 @@ btTransform planar_transform(double x, double y, double z, double yaw) {
 /// Reports whether any contact point penetrates (distance below zero); touching is not a collision.
 struct PenetrationCallback : btCollisionWorld::ContactResultCallback {
   bool penetrates = false;
-  btScalar addSingleResult(btManifoldPoint& point, const btCollisionObjectWrapper*, int, int, const btCollisionObjectWrapper*, int,
-                           int) override {
+  btScalar addSingleResult(btManifoldPoint& point, const btCollisionObjectWrapper*, int, int, const btCollisionObjectWrapper*, int, int) override {
     if (point.getDistance() < 0) penetrates = true;
     return 0;
   }
@@ -73,8 +72,7 @@ struct Physics::Impl {
   }
 };
 
-Physics::Physics(const World& world, double robot_radius_m, double robot_height_m)
-    : impl_(std::make_unique<Impl>(robot_radius_m, robot_height_m)) {
+Physics::Physics(const World& world, double robot_radius_m, double robot_height_m) : impl_(std::make_unique<Impl>(robot_radius_m, robot_height_m)) {
   impl_->static_shape = make_mesh_shape(triangle_corners(build_static_solids(world)));
   impl_->static_object.setCollisionShape(impl_->static_shape.shape.get());
   impl_->static_object.setWorldTransform(planar_transform(0, 0, 0, 0));

@@ -98,8 +98,7 @@ EGLDisplay open_display() {
   }
   EGLDisplay display = eglGetPlatformDisplay(EGL_PLATFORM_SURFACELESS_MESA, EGL_DEFAULT_DISPLAY, nullptr);
   if (display == EGL_NO_DISPLAY) throw RenderError(std::string("no EGL surfaceless display: ") + kInstallHint);
-  if (!eglInitialize(display, nullptr, nullptr))
-    throw RenderError("eglInitialize failed (" + egl_error_name(eglGetError()) + "): " + kInstallHint);
+  if (!eglInitialize(display, nullptr, nullptr)) throw RenderError("eglInitialize failed (" + egl_error_name(eglGetError()) + "): " + kInstallHint);
   spdlog::debug("camera: EGL surfaceless platform");
   return display;
 }
@@ -247,8 +246,8 @@ struct Renderer::Impl {
     EGLConfig config = nullptr;
     EGLint configs = 0;
     if (!eglChooseConfig(display, config_attributes, &config, 1, &configs) || configs == 0) config = nullptr;
-    const EGLint context_attributes[] = {EGL_CONTEXT_MAJOR_VERSION, 3, EGL_CONTEXT_MINOR_VERSION, 3,
-                                         EGL_CONTEXT_OPENGL_PROFILE_MASK, EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT, EGL_NONE};
+    const EGLint context_attributes[] = {EGL_CONTEXT_MAJOR_VERSION,           3,       EGL_CONTEXT_MINOR_VERSION, 3, EGL_CONTEXT_OPENGL_PROFILE_MASK,
+                                         EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT, EGL_NONE};
     context = eglCreateContext(display, config, EGL_NO_CONTEXT, context_attributes);
     if (context == EGL_NO_CONTEXT)
       throw RenderError("cannot create an OpenGL 3.3 core context (" + egl_error_name(eglGetError()) + "): " + kInstallHint);
@@ -364,8 +363,7 @@ struct Renderer::Impl {
   }
 };
 
-Renderer::Renderer(const World& world, const CameraConfig& camera, std::uint64_t seed)
-    : impl_(std::make_unique<Impl>(world, camera, seed)) {
+Renderer::Renderer(const World& world, const CameraConfig& camera, std::uint64_t seed) : impl_(std::make_unique<Impl>(world, camera, seed)) {
   if (camera.width < 1 || camera.height < 1 || camera.width > 4096 || camera.height > 4096)
     throw RenderError("camera size must be between 1x1 and 4096x4096");
   if (camera.channels != 1 && camera.channels != 3) throw RenderError("camera channels must be 1 (grey) or 3 (RGB)");

@@ -11,8 +11,8 @@ namespace {
 
 constexpr int kCylinderSegments = 16;
 
-void push_quad(std::vector<Vertex>& out, const std::array<std::array<double, 3>, 4>& corners,
-               const std::array<double, 3>& normal, const std::array<std::array<double, 2>, 4>& uvs) {
+void push_quad(std::vector<Vertex>& out, const std::array<std::array<double, 3>, 4>& corners, const std::array<double, 3>& normal,
+               const std::array<std::array<double, 2>, 4>& uvs) {
   // Corners in counter-clockwise order seen from the side the normal points to.
   constexpr int order[6] = {0, 1, 2, 0, 2, 3};
   for (int k : order) {
@@ -47,8 +47,7 @@ void append_box(std::vector<Vertex>& out, const Part& part, double tex) {
   };
   for (const Side& side : sides) {
     push_quad(out, {world(side.ax, side.ay, z0), world(side.bx, side.by, z0), world(side.bx, side.by, z1), world(side.ax, side.ay, z1)},
-              dir(side.nx, side.ny),
-              {{{0, z0 / tex}, {side.length / tex, z0 / tex}, {side.length / tex, z1 / tex}, {0, z1 / tex}}});
+              dir(side.nx, side.ny), {{{0, z0 / tex}, {side.length / tex, z0 / tex}, {side.length / tex, z1 / tex}, {0, z1 / tex}}});
   }
   const double u0 = -hx / tex, u1 = hx / tex, v0 = -hy / tex, v1 = hy / tex;
   push_quad(out, {world(-hx, -hy, z1), world(hx, -hy, z1), world(hx, hy, z1), world(-hx, hy, z1)}, {0, 0, 1},
@@ -66,13 +65,11 @@ void append_cylinder(std::vector<Vertex>& out, const Part& part, double tex) {
     const std::array<double, 3> p0{part.center.x + r * std::cos(a0), part.center.y + r * std::sin(a0), 0};
     const std::array<double, 3> p1{part.center.x + r * std::cos(a1), part.center.y + r * std::sin(a1), 0};
     const double s0 = i * step * r / tex, s1 = (i + 1) * step * r / tex;
-    push_quad(out, {{{p0[0], p0[1], z0}, {p1[0], p1[1], z0}, {p1[0], p1[1], z1}, {p0[0], p0[1], z1}}},
-              {std::cos(mid), std::sin(mid), 0}, {{{s0, z0 / tex}, {s1, z0 / tex}, {s1, z1 / tex}, {s0, z1 / tex}}});
+    push_quad(out, {{{p0[0], p0[1], z0}, {p1[0], p1[1], z0}, {p1[0], p1[1], z1}, {p0[0], p0[1], z1}}}, {std::cos(mid), std::sin(mid), 0},
+              {{{s0, z0 / tex}, {s1, z0 / tex}, {s1, z1 / tex}, {s0, z1 / tex}}});
     // Caps as fans around the centre (a degenerate quad keeps one emitting routine).
     const std::array<double, 3> c_top{part.center.x, part.center.y, z1}, c_bottom{part.center.x, part.center.y, z0};
-    auto uv = [&](const std::array<double, 3>& p) {
-      return std::array<double, 2>{(p[0] - part.center.x) / tex, (p[1] - part.center.y) / tex};
-    };
+    auto uv = [&](const std::array<double, 3>& p) { return std::array<double, 2>{(p[0] - part.center.x) / tex, (p[1] - part.center.y) / tex}; };
     const std::array<double, 3> t0{p0[0], p0[1], z1}, t1{p1[0], p1[1], z1}, b0{p0[0], p0[1], z0}, b1{p1[0], p1[1], z0};
     push_quad(out, {c_top, t0, t1, c_top}, {0, 0, 1}, {uv(c_top), uv(t0), uv(t1), uv(c_top)});
     out.resize(out.size() - 3);  // drop the degenerate second triangle

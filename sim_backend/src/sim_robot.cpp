@@ -16,9 +16,7 @@ namespace {
 
 enum Stream : std::uint64_t { kSpawnStream = 1, kLaserStream = 2, kOdometryStream = 3, kCameraStream = 4 };
 
-double approach(double current, double target, double max_change) {
-  return current + std::clamp(target - current, -max_change, max_change);
-}
+double approach(double current, double target, double max_change) { return current + std::clamp(target - current, -max_change, max_change); }
 
 /// Exact unicycle motion over dt at constant (v, w).
 robot::Pose2 integrate(const robot::Pose2& p, double v, double w, double dt) {
@@ -49,16 +47,15 @@ void validate(const SimConfig& c) {
   require(c.camera.hfov_rad > 0.0 && c.camera.hfov_rad < std::numbers::pi, "camera.hfov_rad", "must be in (0, pi)");
   require(c.camera.near_m > 0.0 && c.camera.far_m > c.camera.near_m, "camera.near_m", "need 0 < near_m < far_m");
   require(c.laser.beams >= 1 && c.laser.beams <= 100000, "laser.beams", "must be between 1 and 100000");
-  require(c.laser.range_min_m >= 0.0 && c.laser.range_max_m > c.laser.range_min_m, "laser.range_max_m",
-          "need 0 <= range_min_m < range_max_m");
+  require(c.laser.range_min_m >= 0.0 && c.laser.range_max_m > c.laser.range_min_m, "laser.range_max_m", "need 0 <= range_min_m < range_max_m");
   require(c.laser.noise_stddev_m >= 0.0, "laser.noise_stddev_m", "must not be negative");
   require(c.odometry.linear_drift_stddev >= 0.0, "odometry.linear_drift_stddev", "must not be negative");
   require(c.odometry.angular_drift_stddev >= 0.0, "odometry.angular_drift_stddev", "must not be negative");
   const auto& d = c.drive;
   require(d.limits.max_linear_mps > 0.0 && d.limits.max_linear_mps <= d.hardware_max_linear_mps, "drive.limits.max_linear_mps",
           "must be positive and at most the hardware's 0.22 m/s");
-  require(d.limits.max_angular_radps > 0.0 && d.limits.max_angular_radps <= d.hardware_max_angular_radps,
-          "drive.limits.max_angular_radps", "must be positive and at most the hardware's 2.84 rad/s");
+  require(d.limits.max_angular_radps > 0.0 && d.limits.max_angular_radps <= d.hardware_max_angular_radps, "drive.limits.max_angular_radps",
+          "must be positive and at most the hardware's 2.84 rad/s");
   require(d.limits.max_linear_accel_mps2 > 0.0, "drive.limits.max_linear_accel_mps2", "must be positive");
   require(d.limits.max_angular_accel_radps2 > 0.0, "drive.limits.max_angular_accel_radps2", "must be positive");
   require(d.limits.radius_m > 0.0, "drive.limits.radius_m", "must be positive");

@@ -38,9 +38,8 @@ struct TextureName {
   std::string_view name;
 };
 constexpr TextureName kTextureNames[] = {
-    {TextureKind::plain, "plain"},     {TextureKind::leaves, "leaves"}, {TextureKind::bark, "bark"},
-    {TextureKind::checker, "checker"}, {TextureKind::stripes, "stripes"}, {TextureKind::dots, "dots"},
-    {TextureKind::noise, "noise"},
+    {TextureKind::plain, "plain"},     {TextureKind::leaves, "leaves"}, {TextureKind::bark, "bark"},   {TextureKind::checker, "checker"},
+    {TextureKind::stripes, "stripes"}, {TextureKind::dots, "dots"},     {TextureKind::noise, "noise"},
 };
 
 template <typename Table>
@@ -77,8 +76,7 @@ class Parser {
     const YAML::Node defaults = root["wall_defaults"];
     const double default_height = defaults ? positive(defaults, "height_m") : 1.5;
     const double default_thickness = defaults ? positive(defaults, "thickness_m") : 0.1;
-    const int default_wall_surface =
-        defaults && defaults["surface"] ? surface_ref(defaults, "surface", world) : world.surface_index("wall");
+    const int default_wall_surface = defaults && defaults["surface"] ? surface_ref(defaults, "surface", world) : world.surface_index("wall");
 
     for (const YAML::Node& w : sequence(root, "walls")) {
       Wall wall;
@@ -107,9 +105,7 @@ class Parser {
   }
 
  private:
-  [[noreturn]] void fail(const YAML::Node& near, const std::string& reason) const {
-    throw WorldError(source_, line_of(near), reason);
-  }
+  [[noreturn]] void fail(const YAML::Node& near, const std::string& reason) const { throw WorldError(source_, line_of(near), reason); }
   [[noreturn]] void fail_at(int line, const std::string& reason) const { throw WorldError(source_, line, reason); }
 
   static int line_of(const YAML::Node& node) {
@@ -192,8 +188,8 @@ class Parser {
     const Vec2 first = ring.front(), last = ring.back();
     if (distance(first, last) > kClosureTolerance_m) {
       std::ostringstream msg;
-      msg << "field '" << key << "': polygon does not close: last vertex (" << last.x << ", " << last.y
-          << ") differs from first (" << first.x << ", " << first.y << ")";
+      msg << "field '" << key << "': polygon does not close: last vertex (" << last.x << ", " << last.y << ") differs from first (" << first.x << ", "
+          << first.y << ")";
       fail(node, msg.str());
     }
     ring.pop_back();
@@ -226,8 +222,7 @@ class Parser {
       }
       if (s["texture"]) {
         const std::string name = scalar<std::string>(s, "texture");
-        const auto* it = std::find_if(std::begin(kTextureNames), std::end(kTextureNames),
-                                      [&](const TextureName& t) { return t.name == name; });
+        const auto* it = std::find_if(std::begin(kTextureNames), std::end(kTextureNames), [&](const TextureName& t) { return t.name == name; });
         if (it == std::end(kTextureNames))
           fail(s["texture"], "field 'texture': unknown texture '" + name + "' (known: " + names_of(kTextureNames) + ")");
         surface.texture = it->kind;
@@ -268,16 +263,14 @@ class Parser {
       room.doorway_from = ends[0];
       room.doorway_to = ends[1];
       for (const Vec2& end : ends) {
-        if (distance_to_ring(end, room.polygon) > kOnBoundaryTolerance_m)
-          fail(door, "field 'doorway': its ends must lie on the room's polygon");
+        if (distance_to_ring(end, room.polygon) > kOnBoundaryTolerance_m) fail(door, "field 'doorway': its ends must lie on the room's polygon");
       }
       for (const Wall& wall : world.walls) {
         // Shrink the doorway a little at both ends: the walls beside it touch its ends by design.
         const Vec2 dir = normalized(sub(room.doorway_to, room.doorway_from));
         const double shrink = wall.thickness_m / 2.0 + kOnBoundaryTolerance_m;
         const Vec2 a = add(room.doorway_from, scale(dir, shrink)), b = sub(room.doorway_to, scale(dir, shrink));
-        if (segment_hits_wall(a, b, wall, 0.0))
-          fail(door, "field 'doorway': blocked by the wall at line " + std::to_string(wall.line));
+        if (segment_hits_wall(a, b, wall, 0.0)) fail(door, "field 'doorway': blocked by the wall at line " + std::to_string(wall.line));
       }
       world.rooms.push_back(room);
     }
@@ -300,18 +293,17 @@ class Parser {
       const double h = positive(o, "height_m");
       const double crown = o["crown_m"] ? positive(o, "crown_m") : 0.6;
       const double trunk = 0.12;
-      object.parts.push_back(Part{ShapeKind::cylinder, center, yaw, 0.0, {trunk, trunk, h * 0.45},
-                                  surface_or(o, "trunk_surface", world, "bark")});
-      object.parts.push_back(Part{ShapeKind::box, center, yaw + 0.4, h * 0.4, {crown, crown, h * 0.6},
-                                  surface_or(o, "crown_surface", world, "leaves")});
+      object.parts.push_back(Part{ShapeKind::cylinder, center, yaw, 0.0, {trunk, trunk, h * 0.45}, surface_or(o, "trunk_surface", world, "bark")});
+      object.parts.push_back(
+          Part{ShapeKind::box, center, yaw + 0.4, h * 0.4, {crown, crown, h * 0.6}, surface_or(o, "crown_surface", world, "leaves")});
     } else if (object.kind == "bush") {
       const double s = positive(o, "size_m");
       object.parts.push_back(Part{ShapeKind::box, center, yaw, 0.0, {s, s, s * 0.8}, surface_or(o, "surface", world, "leaves")});
     } else if (object.kind == "screen") {
       // A thin panel with a dark frame around its picture; the picture is usually the noisy TV.
       const double w = positive(o, "width_m"), h = positive(o, "height_m");
-      object.parts.push_back(Part{ShapeKind::box, center, yaw, elevation, {0.06, w + 0.1, h + 0.1},
-                                  surface_or(o, "frame_surface", world, "screen_frame")});
+      object.parts.push_back(
+          Part{ShapeKind::box, center, yaw, elevation, {0.06, w + 0.1, h + 0.1}, surface_or(o, "frame_surface", world, "screen_frame")});
       const Vec2 front{center.x + 0.035 * std::cos(yaw), center.y + 0.035 * std::sin(yaw)};
       object.parts.push_back(Part{ShapeKind::box, front, yaw, elevation + 0.05, {0.01, w, h}, surface_ref(o, "surface", world)});
     } else {
@@ -371,8 +363,8 @@ class Parser {
       for (const Wall& wall : world.walls) {
         if (segment_hits_wall(p, q, wall, actor.footprint_radius_m)) {
           std::ostringstream msg;
-          msg << "field 'path': actor '" << actor.name << "' would walk through the wall at line " << wall.line
-              << " between (" << p.x << ", " << p.y << ") and (" << q.x << ", " << q.y << ")";
+          msg << "field 'path': actor '" << actor.name << "' would walk through the wall at line " << wall.line << " between (" << p.x << ", " << p.y
+              << ") and (" << q.x << ", " << q.y << ")";
           fail(path_node[i], msg.str());
         }
       }
@@ -392,8 +384,8 @@ class Parser {
     for (const Vec2& v : world.spawn_polygon) {
       if (v.x < b.min.x || v.x > b.max.x || v.y < b.min.y || v.y > b.max.y) {
         std::ostringstream msg;
-        msg << "field 'spawn': vertex (" << v.x << ", " << v.y << ") lies outside the map, whose walls span ["
-            << b.min.x << ", " << b.max.x << "] x [" << b.min.y << ", " << b.max.y << "]";
+        msg << "field 'spawn': vertex (" << v.x << ", " << v.y << ") lies outside the map, whose walls span [" << b.min.x << ", " << b.max.x
+            << "] x [" << b.min.y << ", " << b.max.y << "]";
         fail(root["spawn"], msg.str());
       }
     }
@@ -450,10 +442,7 @@ int World::surface_index(std::string_view surface_name) const {
 }
 
 WorldError::WorldError(std::string file, int line, std::string reason)
-    : std::runtime_error(file + ":" + std::to_string(line) + ": " + reason),
-      file_(std::move(file)),
-      line_(line),
-      reason_(std::move(reason)) {}
+    : std::runtime_error(file + ":" + std::to_string(line) + ": " + reason), file_(std::move(file)), line_(line), reason_(std::move(reason)) {}
 
 World parse_world(const std::string& yaml_text, const std::string& source) { return Parser(source).parse(yaml_text); }
 

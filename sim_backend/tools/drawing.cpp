@@ -13,13 +13,20 @@ cv::Scalar bgr(const std::array<float, 3>& rgb) { return {rgb[2] * 255.0, rgb[1]
 
 cv::Scalar room_tint(AnomalyKind kind) {
   switch (kind) {
-    case AnomalyKind::none: return {235, 235, 235};
-    case AnomalyKind::vegetation: return {190, 235, 190};
-    case AnomalyKind::static_objects: return {180, 215, 245};
-    case AnomalyKind::dynamic_people: return {225, 190, 240};
-    case AnomalyKind::dynamic_objects: return {245, 210, 180};
-    case AnomalyKind::multi_dynamic: return {200, 180, 245};
-    case AnomalyKind::noisy_tv: return {170, 170, 170};
+    case AnomalyKind::none:
+      return {235, 235, 235};
+    case AnomalyKind::vegetation:
+      return {190, 235, 190};
+    case AnomalyKind::static_objects:
+      return {180, 215, 245};
+    case AnomalyKind::dynamic_people:
+      return {225, 190, 240};
+    case AnomalyKind::dynamic_objects:
+      return {245, 210, 180};
+    case AnomalyKind::multi_dynamic:
+      return {200, 180, 245};
+    case AnomalyKind::noisy_tv:
+      return {170, 170, 170};
   }
   return {235, 235, 235};
 }
@@ -71,8 +78,8 @@ MapCanvas draw_world_map(const World& world, double px_per_m) {
   cv::polylines(canvas.image, std::vector<std::vector<cv::Point>>{spawn}, true, {200, 160, 120}, 1, cv::LINE_AA);
 
   for (const Wall& wall : world.walls) {
-    cv::line(canvas.image, canvas.to_px(wall.from), canvas.to_px(wall.to), {40, 40, 40},
-             std::max(2, int(std::lround(wall.thickness_m * px_per_m))), cv::LINE_AA);
+    cv::line(canvas.image, canvas.to_px(wall.from), canvas.to_px(wall.to), {40, 40, 40}, std::max(2, int(std::lround(wall.thickness_m * px_per_m))),
+             cv::LINE_AA);
   }
   for (const StaticObject& object : world.objects) {
     for (const Part& part : object.parts)
@@ -116,8 +123,7 @@ void draw_path(MapCanvas& canvas, const std::vector<robot::Pose2>& path) {
 }
 
 cv::Mat to_mat(const robot::Image& image) {
-  cv::Mat mat(image.height, image.width, image.channels == 1 ? CV_8UC1 : CV_8UC3,
-              const_cast<std::uint8_t*>(image.pixels.data()));
+  cv::Mat mat(image.height, image.width, image.channels == 1 ? CV_8UC1 : CV_8UC3, const_cast<std::uint8_t*>(image.pixels.data()));
   cv::Mat out;
   if (image.channels == 3) {
     cv::cvtColor(mat, out, cv::COLOR_RGB2BGR);

@@ -1,9 +1,9 @@
 // vemx-sim: look at simulated worlds (render, map, drive) and measure the simulator (bench).
 
+#include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
-#include <spdlog/spdlog.h>
 
 #include <charconv>
 #include <chrono>
@@ -45,8 +45,7 @@ robot::Pose2 parse_pose(const std::string& text) {
 std::uint64_t parse_seed(const std::string& text) {
   std::uint64_t seed = 0;
   auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), seed);
-  if (ec != std::errc() || end != text.data() + text.size())
-    throw UsageError("--seed: expected a non-negative integer, got '" + text + "'");
+  if (ec != std::errc() || end != text.data() + text.size()) throw UsageError("--seed: expected a non-negative integer, got '" + text + "'");
   return seed;
 }
 
@@ -69,16 +68,15 @@ int cmd_render(const std::string& world_name, const std::string& pose_text, int 
   sim::SimRobot robot(sim::load_world(world_name), config);
   write_png(out, sim::tools::to_mat(robot.render_from(pose)));
   const sim::Room* room = robot.world().room_at({pose.x_m, pose.y_m});
-  std::cout << "wrote " << out.string() << " (" << size << "x" << size << (rgb ? " RGB" : " grey") << ", pose " << pose.x_m << ","
-            << pose.y_m << "," << pose.yaw_rad << ", room " << (room ? room->id : "none") << ")\n";
+  std::cout << "wrote " << out.string() << " (" << size << "x" << size << (rgb ? " RGB" : " grey") << ", pose " << pose.x_m << "," << pose.y_m << ","
+            << pose.yaw_rad << ", room " << (room ? room->id : "none") << ")\n";
   return 0;
 }
 
 int cmd_map(const std::string& world_name, const fs::path& out, double px_per_m) {
   const sim::World world = sim::load_world(world_name);
   write_png(out, sim::tools::draw_world_map(world, px_per_m).image);
-  std::cout << "wrote " << out.string() << " (" << world.name << ": " << world.rooms.size() << " rooms, " << world.actors.size()
-            << " actors)\n";
+  std::cout << "wrote " << out.string() << " (" << world.name << ": " << world.rooms.size() << " rooms, " << world.actors.size() << " actors)\n";
   return 0;
 }
 
@@ -109,13 +107,12 @@ int cmd_drive(const std::string& world_name, std::uint64_t seed, double seconds,
   write_png(out / "trace.png", canvas.image);
   double length = 0;
   for (std::size_t i = 1; i < path.size(); ++i) length += std::hypot(path[i].x_m - path[i - 1].x_m, path[i].y_m - path[i - 1].y_m);
-  nlohmann::json summary = {{"world", robot.world().name}, {"seed", seed},       {"sim_time_s", robot.now_s()},
-                            {"path_length_m", length},     {"bumps", robot.bumps()}, {"rooms_entered", rooms},
-                            {"frames", frames.size()},     {"frame_period_s", frame_every * kTickPeriod_s}};
+  nlohmann::json summary = {
+      {"world", robot.world().name}, {"seed", seed},           {"sim_time_s", robot.now_s()}, {"path_length_m", length},
+      {"bumps", robot.bumps()},      {"rooms_entered", rooms}, {"frames", frames.size()},     {"frame_period_s", frame_every * kTickPeriod_s}};
   std::ofstream(out / "drive.json") << summary.dump(2) << "\n";
-  std::cout << "drove " << robot.now_s() << " s in " << robot.world().name << ": " << length << " m, " << robot.bumps()
-            << " bumps, rooms entered " << rooms.size() << "; wrote " << (out / "strip.png").string() << " and "
-            << (out / "trace.png").string() << "\n";
+  std::cout << "drove " << robot.now_s() << " s in " << robot.world().name << ": " << length << " m, " << robot.bumps() << " bumps, rooms entered "
+            << rooms.size() << "; wrote " << (out / "strip.png").string() << " and " << (out / "trace.png").string() << "\n";
   return 0;
 }
 
@@ -218,11 +215,14 @@ int main(int argc, char** argv) {
   bench->add_option("--ticks", ticks, "ticks per measurement (default 1000)");
   bench->add_flag("--json", json_only, "print only the JSON object");
 
-  return tool::run("vemx-sim", app, argc, argv, [&] {
+  return tool::run(
+      "vemx-sim", app, argc, argv,
+      [&] {
     if (render->parsed()) return cmd_render(world, pose_text, size, rgb, out);
     if (map->parsed()) return cmd_map(world, out, px_per_m);
     if (drive->parsed()) return cmd_drive(world, parse_seed(seed_text), seconds, size, rgb, out);
     if (bench->parsed()) return cmd_bench(world, ticks, json_only);
     return tool::kExitFailure;
-  }, {tool::exit_rule<sim::WorldError>(tool::kExitUsage)});
+      },
+      {tool::exit_rule<sim::WorldError>(tool::kExitUsage)});
 }

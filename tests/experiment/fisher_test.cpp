@@ -22,16 +22,19 @@ TEST(Fisher, AgreesWithAnIndependentExactComputationInPython) {
   // The peer: the hypergeometric probabilities from Python's exact integer binomials.
   const int tables[][4] = {{27, 1, 14, 14}, {27, 1, 20, 9}, {0, 10, 10, 0}, {14, 13, 12, 16}, {2, 0, 0, 2}, {7, 2, 3, 9}};
   for (const auto& t : tables) {
-    const std::string cmd = "/usr/bin/python3 -c \"from math import comb\n"
-                            "a,b,c,d=" + std::to_string(t[0]) + "," + std::to_string(t[1]) + "," + std::to_string(t[2]) + "," + std::to_string(t[3]) +
-                            "\nr,k,n=a+b,a+c,a+b+c+d\np=lambda x: comb(r,x)*comb(n-r,k-x)/comb(n,k)\n"
-                            "print(repr(sum(p(x) for x in range(max(0,k+r-n),min(r,k)+1) if p(x)<=p(a)*(1+1e-7))))\"";
+    const std::string cmd =
+        "/usr/bin/python3 -c \"from math import comb\n"
+        "a,b,c,d=" +
+        std::to_string(t[0]) + "," + std::to_string(t[1]) + "," + std::to_string(t[2]) + "," + std::to_string(t[3]) +
+        "\nr,k,n=a+b,a+c,a+b+c+d\np=lambda x: comb(r,x)*comb(n-r,k-x)/comb(n,k)\n"
+        "print(repr(sum(p(x) for x in range(max(0,k+r-n),min(r,k)+1) if p(x)<=p(a)*(1+1e-7))))\"";
     std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
     ASSERT_TRUE(pipe);
     char buffer[64] = {};
     ASSERT_TRUE(std::fgets(buffer, sizeof buffer, pipe.get()));
     const double expected = std::strtod(buffer, nullptr);
-    EXPECT_NEAR(fisher_exact_two_sided(t[0], t[1], t[2], t[3]), expected, 1e-12 + 1e-9 * expected) << t[0] << " " << t[1] << " " << t[2] << " " << t[3];
+    EXPECT_NEAR(fisher_exact_two_sided(t[0], t[1], t[2], t[3]), expected, 1e-12 + 1e-9 * expected)
+        << t[0] << " " << t[1] << " " << t[2] << " " << t[3];
   }
 }
 

@@ -25,8 +25,8 @@ struct FirstRoom : explorer::TrialObserver {
   explicit FirstRoom(explorer::Trial& t) : trial(t) {}
   struct Decision {
     double t_s = 0.0;
-    planner::Frontier chosen;                 ///< the frontier the goal went to
-    std::optional<planner::Frontier> blind;   ///< the cheapest frontier had no bonus counted
+    planner::Frontier chosen;                ///< the frontier the goal went to
+    std::optional<planner::Frontier> blind;  ///< the cheapest frontier had no bonus counted
   };
   explorer::Trial& trial;
   std::optional<explorer::RoomEvent> entered;
@@ -94,6 +94,7 @@ TEST(CuriosityClaim, LstmInferenceEntersAnAnomalousRoomFirstWhereFrontierEntersA
   EXPECT_GT(last.chosen.curiosity_bonus, 0.0) << "the goal into the room at t=" << last.t_s << " had no bonus";
   bool bonus_changed_a_choice = false;
   for (const auto& d : curious.decisions)
-    bonus_changed_a_choice |= d.chosen.curiosity_bonus > 0 && d.blind && std::hypot(d.blind->goal.x - d.chosen.goal.x, d.blind->goal.y - d.chosen.goal.y) > 0.5;
+    bonus_changed_a_choice |=
+        d.chosen.curiosity_bonus > 0 && d.blind && std::hypot(d.blind->goal.x - d.chosen.goal.x, d.blind->goal.y - d.chosen.goal.y) > 0.5;
   EXPECT_TRUE(bonus_changed_a_choice) << "no goal differed from the one the cost without the bonus would have chosen";
 }

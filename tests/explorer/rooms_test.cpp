@@ -8,8 +8,7 @@ using explorer::RoomTracker;
 namespace {
 
 std::vector<explorer::RoomInfo> two_rooms() {
-  return {{"left", "vegetation", true, {{-3, 0}, {-1, 0}, {-1, 2}, {-3, 2}}},
-          {"right", "none", false, {{1, 0}, {3, 0}, {3, 2}, {1, 2}}}};
+  return {{"left", "vegetation", true, {{-3, 0}, {-1, 0}, {-1, 2}, {-3, 2}}}, {"right", "none", false, {{1, 0}, {3, 0}, {3, 2}, {1, 2}}}};
 }
 
 /// Drives the tracker along a scripted path at 10 Hz: (seconds, point) legs held in place.
@@ -32,11 +31,11 @@ struct Script {
 
 TEST(RoomRule, ARoomCountsOnceTheRobotStayedInsideFiveSeconds) {
   Script s;
-  s.hold({0, 1}, 2.0);     // the corridor between the rooms
-  s.hold({2, 1}, 3.0);     // into the right room for 3 s: not yet explored
-  s.hold({0, 1}, 1.0);     // out again
-  s.hold({-2, 1}, 6.0);    // the left room for 6 s: explored 5 s after entering
-  s.hold({2, 1}, 5.1);     // back to the right room for 5 s: now explored
+  s.hold({0, 1}, 2.0);   // the corridor between the rooms
+  s.hold({2, 1}, 3.0);   // into the right room for 3 s: not yet explored
+  s.hold({0, 1}, 1.0);   // out again
+  s.hold({-2, 1}, 6.0);  // the left room for 6 s: explored 5 s after entering
+  s.hold({2, 1}, 5.1);   // back to the right room for 5 s: now explored
   EXPECT_EQ(s.entered_events, (std::vector<std::string>{"right", "left", "right"}));
   EXPECT_EQ(s.left_events, (std::vector<std::string>{"right", "left"}));
   // Entered the left room at t = 6.0 s (tick 60): explored at t = 11.0 s (tick 110). The right room, entered

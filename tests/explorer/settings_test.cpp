@@ -215,9 +215,12 @@ TEST(TrialSettings, AValueOutOfRangeIsRefusedNamingTheSetting) {
     const vemx::fields::Range& r = s.bounds;
     // Just outside the range: the open end itself, or one past a closed end; infinity where only finite is asked.
     std::string bad;
-    if (r.lo != -vemx::fields::inf) bad = vemx::fields::format_number(r.lo_open ? r.lo : r.lo - 1);
-    else if (r.hi != vemx::fields::inf) bad = vemx::fields::format_number(r.hi_open ? r.hi : r.hi + 1);
-    else if (r.finite) bad = "inf";
+    if (r.lo != -vemx::fields::inf)
+      bad = vemx::fields::format_number(r.lo_open ? r.lo : r.lo - 1);
+    else if (r.hi != vemx::fields::inf)
+      bad = vemx::fields::format_number(r.hi_open ? r.hi : r.hi + 1);
+    else if (r.finite)
+      bad = "inf";
     ASSERT_FALSE(bad.empty()) << "every number has a range";
     if (s.type == "int" && bad == "inf") continue;
     TrialConfig c;

@@ -227,8 +227,9 @@ TEST(MemoryTrial, ScoresEveryClipAttributesItAndRecordsAHotSwap) {
   trial.add_observer(&counter);
   memory::ConvLstmConfig other;
   other.layer_norm = true;  // another architecture: refused at once
-  const std::string refused =
-      refusal([&] { trial.swap_model({"x", "convlstm", memory::hyperparameters_json(other), memory::ConvLstmAutoencoder(other).save_weights()}); });
+  const std::string refused = refusal([&] {
+    trial.swap_model({"x", "convlstm", memory::hyperparameters_json(other), memory::ConvLstmAutoencoder(other).save_weights()});
+  });
   EXPECT_EQ(refused.rfind("model: ", 0), 0u) << refused;
   trial.swap_model(convlstm_checkpoint(2, "second"));
   const explorer::TrialReport report = trial.run();

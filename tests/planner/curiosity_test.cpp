@@ -39,10 +39,10 @@ TEST(Curiosity, ALowSsimLowersExactlyTheFrontiersInTheView) {
   auto curiosity = field();
   const robot::Pose2 robot{0.0, 0.0, 0.0};
   curiosity.record(0.55, robot, grid, 10.0);
-  const auto ahead = frontier_at(grid, 3.0, 0.0);     // in the view, 3 m ahead
-  const auto edge = frontier_at(grid, 3.0, 1.4);      // about 25 degrees off the axis: still inside the 62-degree view
-  const auto aside = frontier_at(grid, 0.0, 3.0);     // 90 degrees to the left: outside the view
-  const auto far = frontier_at(grid, 4.8, 0.0);       // beyond the view's range
+  const auto ahead = frontier_at(grid, 3.0, 0.0);  // in the view, 3 m ahead
+  const auto edge = frontier_at(grid, 3.0, 1.4);   // about 25 degrees off the axis: still inside the 62-degree view
+  const auto aside = frontier_at(grid, 0.0, 3.0);  // 90 degrees to the left: outside the view
+  const auto far = frontier_at(grid, 4.8, 0.0);    // beyond the view's range
   EXPECT_NEAR(*curiosity.frontier_ssim(ahead, grid), 0.55, 1e-12);
   EXPECT_NEAR(curiosity.bonus(ahead, grid, robot), 100.0 * (0.85 - 0.55), 1e-9);
   EXPECT_NEAR(curiosity.bonus(edge, grid, robot), 30.0, 1e-9);

@@ -103,9 +103,9 @@ double turned_until(Loop& loop, Done done, double max_s) {
   double turned = 0.0, yaw = loop.robot.pose().yaw_rad;
   loop.run_until(
       [&] {
-        turned += std::abs(robot::normalize_angle(loop.robot.pose().yaw_rad - yaw));
-        yaw = loop.robot.pose().yaw_rad;
-        return done();
+    turned += std::abs(robot::normalize_angle(loop.robot.pose().yaw_rad - yaw));
+    yaw = loop.robot.pose().yaw_rad;
+    return done();
       },
       max_s);
   return turned;
@@ -114,9 +114,9 @@ double turned_until(Loop& loop, Done done, double max_s) {
 }  // namespace
 
 TEST(ExplorationPhase, EachPhaseHasItsOwnNameAndACoarseStatus) {
-  const ExplorationPhase all[] = {ExplorationPhase::initial_turn,     ExplorationPhase::exploring,         ExplorationPhase::recovery_backing,
-                                  ExplorationPhase::recovery_turning, ExplorationPhase::confirming_finish, ExplorationPhase::returning,
-                                  ExplorationPhase::finished,         ExplorationPhase::stuck};
+  const ExplorationPhase all[] = {
+      ExplorationPhase::initial_turn,      ExplorationPhase::exploring, ExplorationPhase::recovery_backing, ExplorationPhase::recovery_turning,
+      ExplorationPhase::confirming_finish, ExplorationPhase::returning, ExplorationPhase::finished,         ExplorationPhase::stuck};
   std::set<std::string> seen;
   for (const ExplorationPhase p : all) seen.insert(planner::to_string(p));
   EXPECT_EQ(seen.size(), std::size(all));
@@ -150,9 +150,9 @@ TEST(ExplorationController, AnInitialTurnComesBeforeTheFirstPlan) {
   const double turned = turned_until(
       loop,
       [&] {
-        if (loop.controller.phase() != ExplorationPhase::initial_turn) return true;
-        planned_while_turning |= loop.step.replanned || loop.controller.goal().has_value() || !loop.controller.path().points.empty();
-        return false;
+    if (loop.controller.phase() != ExplorationPhase::initial_turn) return true;
+    planned_while_turning |= loop.step.replanned || loop.controller.goal().has_value() || !loop.controller.path().points.empty();
+    return false;
       },
       20.0);
   EXPECT_FALSE(planned_while_turning);
@@ -189,7 +189,8 @@ TEST(ExplorationController, ABumpBacksOffThenTurnsThenExploresAgainAndProgressCl
   const robot::Pose2 backed = loop.robot.pose();
   EXPECT_LT(backed.x_m, at_bump.x_m - 0.03) << "reversed, away from what it hit";
 
-  const double turned = turned_until(loop, [&] { return loop.controller.phase() != ExplorationPhase::recovery_turning; }, 10.0);
+  const double turned = turned_until(
+      loop, [&] { return loop.controller.phase() != ExplorationPhase::recovery_turning; }, 10.0);
   EXPECT_EQ(loop.controller.phase(), ExplorationPhase::exploring) << names(loop.phases);
   EXPECT_GE(turned, kTurn - 0.05);
   EXPECT_LT(distance(loop.robot.pose(), backed), 0.02) << "turning on the spot";
@@ -334,7 +335,8 @@ TEST(ExplorationController, ConfirmsTheFinishWithAFullTurnBeforeFinishing) {
   EXPECT_EQ(loop.controller.phase(), ExplorationPhase::confirming_finish) << "nothing left to explore after the first scan";
   EXPECT_EQ(loop.controller.status(), ExplorationStatus::exploring);
   EXPECT_FALSE(loop.controller.goal().has_value());
-  const double turned = turned_until(loop, [&] { return loop.controller.phase() != ExplorationPhase::confirming_finish; }, 20.0);
+  const double turned = turned_until(
+      loop, [&] { return loop.controller.phase() != ExplorationPhase::confirming_finish; }, 20.0);
   EXPECT_EQ(loop.controller.phase(), ExplorationPhase::finished) << names(loop.phases);
   EXPECT_EQ(loop.controller.status(), ExplorationStatus::finished);
   EXPECT_GE(turned, kTurn - 1e-9) << "not finished before a full look around";
@@ -379,9 +381,9 @@ TEST(ExplorationController, ReturnsToTheStartWhenAskedThenFinishes) {
   std::optional<planner::Point2> return_goal;
   ASSERT_TRUE(loop.run_until(
       [&] {
-        furthest = std::max(furthest, loop.robot.pose().x_m);
-        if (loop.controller.phase() == ExplorationPhase::returning && !return_goal) return_goal = loop.controller.goal();
-        return loop.controller.phase() == ExplorationPhase::finished;
+    furthest = std::max(furthest, loop.robot.pose().x_m);
+    if (loop.controller.phase() == ExplorationPhase::returning && !return_goal) return_goal = loop.controller.goal();
+    return loop.controller.phase() == ExplorationPhase::finished;
       },
       300.0))
       << names(loop.phases);

@@ -13,8 +13,7 @@ namespace {
 
 constexpr double kRes = 0.1;  // coarse cells keep the drawings small: min_frontier_size 0.5 m = 5 cells
 
-std::vector<planner::Frontier> frontiers_of(const std::vector<std::string>& rows, robot::Pose2 robot,
-                                            planner::FrontierConfig config = {}) {
+std::vector<planner::Frontier> frontiers_of(const std::vector<std::string>& rows, robot::Pose2 robot, planner::FrontierConfig config = {}) {
   const planner::Costmap costmap(test::ascii_grid(rows, kRes), planner::CostmapConfig{});
   const auto field = planner::dijkstra(costmap, costmap.grid().cell_at({robot.x_m, robot.y_m}));
   return planner::find_frontiers(costmap, field, robot, config);
@@ -22,18 +21,8 @@ std::vector<planner::Frontier> frontiers_of(const std::vector<std::string>& rows
 
 // An L-shaped corridor: up from the bottom, then right to an open (unknown) end.
 const std::vector<std::string> kCorridor = {
-    "###################",
-    "#.................?",
-    "#.................?",
-    "#.................?",
-    "#.................?",
-    "#.................?",
-    "#.....#############",
-    "#.....#????????????",
-    "#.....#????????????",
-    "#.....#????????????",
-    "#.....#????????????",
-    "#######????????????",
+    "###################", "#.................?", "#.................?", "#.................?", "#.................?", "#.................?",
+    "#.....#############", "#.....#????????????", "#.....#????????????", "#.....#????????????", "#.....#????????????", "#######????????????",
 };
 
 }  // namespace
@@ -57,14 +46,7 @@ TEST(Frontiers, LShapedCorridorHasOneFrontierAtItsOpenEnd) {
 TEST(Frontiers, CentroidIsTheMeanOfTheCells) {
   // An irregular frontier: unknown cells along the top and down the right side of an open corner.
   const std::vector<std::string> rows = {
-      "???????????",
-      "#.......???",
-      "#........??",
-      "#.........?",
-      "#..........",
-      "#..........",
-      "#..........",
-      "###########",
+      "???????????", "#.......???", "#........??", "#.........?", "#..........", "#..........", "#..........", "###########",
   };
   const auto found = frontiers_of(rows, {0.35, 0.35, 0.0});
   ASSERT_EQ(found.size(), 1u);
@@ -87,14 +69,7 @@ TEST(Frontiers, ClosedRoomHasNone) {
 
 TEST(Frontiers, DoorwayGivesOne) {
   const std::vector<std::string> rows = {
-      "??????????????",
-      "#####......###",
-      "#............#",
-      "#............#",
-      "#............#",
-      "#............#",
-      "#............#",
-      "##############",
+      "??????????????", "#####......###", "#............#", "#............#", "#............#", "#............#", "#............#", "##############",
   };
   const auto found = frontiers_of(rows, {0.35, 0.35, 0.0});
   ASSERT_EQ(found.size(), 1u);
@@ -105,18 +80,8 @@ TEST(Frontiers, DoorwayGivesOne) {
 
 TEST(Frontiers, SmallAndUnreachableFrontiersAreDropped) {
   const std::vector<std::string> rows = {
-      "#############??????",
-      "#.......#.........?",
-      "#.......#.........?",
-      "#.......#.........?",
-      "#.......#.........?",
-      "#.......#.........?",
-      "#.......###########",
-      "#..........?#......",
-      "#...........#......",
-      "#...........#......",
-      "#...........#......",
-      "#############......",
+      "#############??????", "#.......#.........?", "#.......#.........?", "#.......#.........?", "#.......#.........?", "#.......#.........?",
+      "#.......###########", "#..........?#......", "#...........#......", "#...........#......", "#...........#......", "#############......",
   };
   // The pocket on the right is walled off from the robot; the single unknown cell inside is too small.
   const auto found = frontiers_of(rows, {0.35, 0.35, 0.0});
@@ -126,13 +91,7 @@ TEST(Frontiers, SmallAndUnreachableFrontiersAreDropped) {
 TEST(Frontiers, OrientationTermPrefersTheFrontierAhead) {
   // Two equal openings, left and right of a robot in the middle facing +x.
   const std::vector<std::string> rows = {
-      "###############",
-      "?.............?",
-      "?.............?",
-      "?.............?",
-      "?.............?",
-      "?.............?",
-      "###############",
+      "###############", "?.............?", "?.............?", "?.............?", "?.............?", "?.............?", "###############",
   };
   const robot::Pose2 facing_right{0.75, 0.35, 0.0};
   const auto plain = frontiers_of(rows, facing_right);

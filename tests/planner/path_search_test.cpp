@@ -124,9 +124,9 @@ TEST(AStar, PathKeepsTheRobotRadiusOffWalls) {
 }
 
 TEST(AStar, RefusesGoalsInWallsOrUnknownSpace) {
-  const planner::Costmap map(test::ascii_grid({"??????????", "#........#", "#........#", "#........#", "#........#", "#........#",
-                                               "#........#", "##########"}),
-                             planner::CostmapConfig{});
+  const planner::Costmap map(
+      test::ascii_grid({"??????????", "#........#", "#........#", "#........#", "#........#", "#........#", "#........#", "##########"}),
+      planner::CostmapConfig{});
   EXPECT_FALSE(planner::astar(map, {4, 3}, {0, 3}).has_value());
   EXPECT_FALSE(planner::astar(map, {4, 3}, {4, 7}).has_value());
   EXPECT_FALSE(planner::astar(map, {4, 3}, {40, 3}).has_value());

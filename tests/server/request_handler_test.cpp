@@ -16,8 +16,8 @@
 #include <memory>
 #include <random>
 #include <set>
-#include <thread>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -444,7 +444,8 @@ TEST_F(Requests, StopTrialGetReportAndSubscribeRefusals) {
   const auto subscribed = peer().one(subscribe(id, {}, 0.0));
   ASSERT_TRUE(subscribed.has_subscribed()) << subscribed.DebugString();
   // "Unsubscribe ... of the same connection (NOT_FOUND for any other id)"
-  const auto unsubscribe = request(8, [&](wire::Envelope& e) { e.mutable_unsubscribe()->set_subscription_id(subscribed.subscribed().subscription_id()); });
+  const auto unsubscribe =
+      request(8, [&](wire::Envelope& e) { e.mutable_unsubscribe()->set_subscription_id(subscribed.subscribed().subscription_id()); });
   {
     Peer other(harness_->handler());
     other.hello();
@@ -615,21 +616,36 @@ namespace {
 std::set<wire::ErrorCode> documented(B body) {
   using E = std::set<wire::ErrorCode>;
   switch (body) {
-    case B::kHello: return E{wire::VERSION_MISMATCH, wire::HELLO_REQUIRED};
-    case B::kStatusRequest: return E{};
-    case B::kStartTrial: return E{wire::NOT_FOUND, wire::INVALID_ARGUMENT, wire::INCOMPATIBLE_MODEL, wire::QUEUE_FULL, wire::SHUTTING_DOWN};
-    case B::kStopTrial: return E{wire::NOT_FOUND, wire::FAILED_PRECONDITION};
-    case B::kListTrials: return E{};
-    case B::kSubscribe: return E{wire::INVALID_ARGUMENT, wire::NOT_FOUND};
-    case B::kUnsubscribe: return E{wire::NOT_FOUND};
-    case B::kGetReport: return E{wire::NOT_FOUND, wire::FAILED_PRECONDITION};
-    case B::kListModels: return E{};
-    case B::kUploadModel: return E{wire::INVALID_ARGUMENT, wire::INCOMPATIBLE_MODEL, wire::FAILED_PRECONDITION};
-    case B::kUploadChunk: return E{wire::NOT_FOUND, wire::INVALID_ARGUMENT, wire::CHECKSUM_MISMATCH, wire::INCOMPATIBLE_MODEL};
-    case B::kDownloadModel: return E{wire::NOT_FOUND};
-    case B::kTagModel: return E{wire::NOT_FOUND, wire::INVALID_ARGUMENT, wire::INCOMPATIBLE_MODEL};
-    case B::kSwapModel: return E{wire::NOT_FOUND, wire::INVALID_ARGUMENT, wire::INCOMPATIBLE_MODEL, wire::FAILED_PRECONDITION};
-    default: return E{wire::UNKNOWN_MESSAGE};  // no body, or one only a server sends
+    case B::kHello:
+      return E{wire::VERSION_MISMATCH, wire::HELLO_REQUIRED};
+    case B::kStatusRequest:
+      return E{};
+    case B::kStartTrial:
+      return E{wire::NOT_FOUND, wire::INVALID_ARGUMENT, wire::INCOMPATIBLE_MODEL, wire::QUEUE_FULL, wire::SHUTTING_DOWN};
+    case B::kStopTrial:
+      return E{wire::NOT_FOUND, wire::FAILED_PRECONDITION};
+    case B::kListTrials:
+      return E{};
+    case B::kSubscribe:
+      return E{wire::INVALID_ARGUMENT, wire::NOT_FOUND};
+    case B::kUnsubscribe:
+      return E{wire::NOT_FOUND};
+    case B::kGetReport:
+      return E{wire::NOT_FOUND, wire::FAILED_PRECONDITION};
+    case B::kListModels:
+      return E{};
+    case B::kUploadModel:
+      return E{wire::INVALID_ARGUMENT, wire::INCOMPATIBLE_MODEL, wire::FAILED_PRECONDITION};
+    case B::kUploadChunk:
+      return E{wire::NOT_FOUND, wire::INVALID_ARGUMENT, wire::CHECKSUM_MISMATCH, wire::INCOMPATIBLE_MODEL};
+    case B::kDownloadModel:
+      return E{wire::NOT_FOUND};
+    case B::kTagModel:
+      return E{wire::NOT_FOUND, wire::INVALID_ARGUMENT, wire::INCOMPATIBLE_MODEL};
+    case B::kSwapModel:
+      return E{wire::NOT_FOUND, wire::INVALID_ARGUMENT, wire::INCOMPATIBLE_MODEL, wire::FAILED_PRECONDITION};
+    default:
+      return E{wire::UNKNOWN_MESSAGE};  // no body, or one only a server sends
   }
 }
 
@@ -637,9 +653,28 @@ std::set<wire::ErrorCode> documented(B body) {
 class Fuzzer {
  public:
   Fuzzer(std::uint64_t seed, std::string manifest, std::string model_prefix) : rng_(seed), manifest_(std::move(manifest)) {
-    strings_ = {"", "eight_rooms", "eight_rooms_empty", "noisy_tv", "atlantis", "frontier", "vae", "lstm-inference", "lstm-learning",
-                "baseline-convlstm", "baseline-vae", "mine", "t000001", "t000002", "t000003", "t999999", model_prefix, "Bad Tag",
-                std::string(70, 'a'), "\xc3\xa9t\xc3\xa9", std::string(3000, 'z'), "../../etc/passwd"};
+    strings_ = {"",
+                "eight_rooms",
+                "eight_rooms_empty",
+                "noisy_tv",
+                "atlantis",
+                "frontier",
+                "vae",
+                "lstm-inference",
+                "lstm-learning",
+                "baseline-convlstm",
+                "baseline-vae",
+                "mine",
+                "t000001",
+                "t000002",
+                "t000003",
+                "t999999",
+                model_prefix,
+                "Bad Tag",
+                std::string(70, 'a'),
+                "\xc3\xa9t\xc3\xa9",
+                std::string(3000, 'z'),
+                "../../etc/passwd"};
   }
 
   wire::Envelope envelope() {
@@ -664,14 +699,24 @@ class Fuzzer {
         s->set_seed(rng_());
         s->set_minutes(number());
         s->set_model(text());
-        static const std::vector<std::string> names = {"tick_hz", "curiosity.mode", "memory.ssim.mode", "memory.score_every_ticks", "colour",
-                                                       "exploration.frontier.gain_scale", "curiosity.ssim_threshold", ""};
+        static const std::vector<std::string> names = {"tick_hz",
+                                                       "curiosity.mode",
+                                                       "memory.ssim.mode",
+                                                       "memory.score_every_ticks",
+                                                       "colour",
+                                                       "exploration.frontier.gain_scale",
+                                                       "curiosity.ssim_threshold",
+                                                       ""};
         static const std::vector<std::string> values = {"0", "1", "10", "-1", "2", "x", "nan", "1e400", "paper", "gaussian", "true", ""};
         for (int n = int(index(3)); n > 0; --n) (*s->mutable_options())[names[index(names.size())]] = values[index(values.size())];
         break;
       }
-      case 32: e.mutable_stop_trial()->set_trial_id(text()); break;
-      case 34: e.mutable_list_trials()->set_limit(pick<std::uint32_t>({0, 1, 5, 100000, std::numeric_limits<std::uint32_t>::max()})); break;
+      case 32:
+        e.mutable_stop_trial()->set_trial_id(text());
+        break;
+      case 34:
+        e.mutable_list_trials()->set_limit(pick<std::uint32_t>({0, 1, 5, 100000, std::numeric_limits<std::uint32_t>::max()}));
+        break;
       case 40: {
         auto* s = e.mutable_subscribe();
         s->set_trial_id(pick<std::string>({"", "", "t000001", "t999999", text()}));
@@ -679,7 +724,9 @@ class Fuzzer {
         s->set_map_period_s(number());
         break;
       }
-      case 42: e.mutable_unsubscribe()->set_subscription_id(pick<std::uint64_t>({0, 1, 2, 3, 4, 1u << 20})); break;
+      case 42:
+        e.mutable_unsubscribe()->set_subscription_id(pick<std::uint64_t>({0, 1, 2, 3, 4, 1u << 20}));
+        break;
       case 50:
         e.mutable_get_report()->set_trial_id(text());
         e.mutable_get_report()->set_include_files(index(2) == 0);
@@ -687,7 +734,8 @@ class Fuzzer {
       case 62: {
         auto* u = e.mutable_upload_model();
         u->set_size(pick<std::uint64_t>({0, 1, 10, 1000, 1ull << 30, (1ull << 30) + 1, std::numeric_limits<std::uint64_t>::max()}));
-        u->set_sha256(pick<std::string>({std::string(64, 'a'), std::string(64, 'A'), std::string(63, '0'), model_store::sha256_hex("0123456789", 10), ""}));
+        u->set_sha256(
+            pick<std::string>({std::string(64, 'a'), std::string(64, 'A'), std::string(63, '0'), model_store::sha256_hex("0123456789", 10), ""}));
         u->set_manifest_json(pick<std::string>({manifest_, manifest_, "{}", "[]", "null", "not json", R"({"format_version":2})", ""}));
         u->set_tag(pick<std::string>({"", "", "mine", "baseline-vae", "baseline-convlstm", "Bad Tag", std::string(65, 'a')}));
         break;
@@ -700,7 +748,9 @@ class Fuzzer {
         c->set_last(index(3) == 0);
         break;
       }
-      case 66: e.mutable_download_model()->set_model(pick<std::string>({"baseline-convlstm", "mine", "nothing", text()})); break;
+      case 66:
+        e.mutable_download_model()->set_model(pick<std::string>({"baseline-convlstm", "mine", "nothing", text()}));
+        break;
       case 68:
         e.mutable_tag_model()->set_model(text());
         e.mutable_tag_model()->set_tag(text());
@@ -726,11 +776,15 @@ class Fuzzer {
         case 0:
           if (!bytes.empty()) bytes[at] = char(bytes[at] ^ (1 << index(8)));
           break;
-        case 1: bytes.insert(bytes.begin() + std::ptrdiff_t(at), char(rng_())); break;
+        case 1:
+          bytes.insert(bytes.begin() + std::ptrdiff_t(at), char(rng_()));
+          break;
         case 2:
           if (!bytes.empty()) bytes.erase(at, 1);
           break;
-        default: bytes.resize(at); break;
+        default:
+          bytes.resize(at);
+          break;
       }
     }
     return bytes;
@@ -831,8 +885,10 @@ TEST(Fuzz, TwoThousandRandomAndMutatedRequestsAreAnsweredWithDocumentedCodes) {
     } else if (hello_done && !authenticated && manual_access(body) == server::Access::mutating) {
       EXPECT_TRUE(answers.size() == 1 && last == wire::UNAUTHENTICATED) << "without the token; " << what;
     }
-    if (last != wire::ERROR_CODE_UNSPECIFIED) ++refused;
-    else ++answered;
+    if (last != wire::ERROR_CODE_UNSPECIFIED)
+      ++refused;
+    else
+      ++answered;
     if (p.state().close_after_answers) peers[which] = std::make_unique<Peer>(h.handler());  // the session would close it
   }
   EXPECT_EQ(done, kIterations) << "the loop ran out of time";

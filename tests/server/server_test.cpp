@@ -129,9 +129,7 @@ class Raw {
   bool peer_closed_ = false;
 };
 
-wire::ErrorCode error_code(const std::optional<wire::Envelope>& e) {
-  return e && e->has_error() ? e->error().code() : wire::ERROR_CODE_UNSPECIFIED;
-}
+wire::ErrorCode error_code(const std::optional<wire::Envelope>& e) { return e && e->has_error() ? e->error().code() : wire::ERROR_CODE_UNSPECIFIED; }
 
 template <typename F>
 wire::ErrorCode refusal(F&& f) {
@@ -338,7 +336,7 @@ TEST_F(Protocol, ClientsVanishingMidUploadAndMidStreamDisturbNobody) {
     begin.mutable_upload_model()->set_size(1000000);
     begin.mutable_upload_model()->set_sha256(std::string(64, 'a'));
     begin.mutable_upload_model()->set_manifest_json(R"({"format_version":1,"architecture":"convlstm","hyperparameters":{},"input_size":64,)"
-                                                     R"("training_world":"x","steps":1,"final_ssim":0.5,"parent":"","created_utc":"","command":""})");
+                                                    R"("training_world":"x","steps":1,"final_ssim":0.5,"parent":"","created_utc":"","command":""})");
     raw.send(begin);
     const auto ready = raw.read();
     ASSERT_TRUE(ready) << "no answer to UploadModel";
@@ -670,8 +668,8 @@ TEST(StreamHub, AFullOutboxDropsTheOldestAndCountsIt) {
     e.set_tick(std::uint32_t(i));
     e.mutable_pose()->set_x(i);
     hub.publish("t000001", wire::POSE, e);
-    hub.publish("t000002", wire::POSE, e);   // another trial: not subscribed
-    hub.publish("t000001", wire::SSIM, e);   // another stream: not subscribed
+    hub.publish("t000002", wire::POSE, e);  // another trial: not subscribed
+    hub.publish("t000001", wire::SSIM, e);  // another stream: not subscribed
   }
   EXPECT_EQ(wakes.load(), 1) << "one wake for the waiting writer, not one per frame";
   outbox->push_response(proto::encode_frame(wire::Envelope()));
@@ -747,7 +745,8 @@ TEST(Startup, ANonLoopbackAddressWithoutATokenIsRefused) {
 
 TEST(Config, YamlSetsEveryLevelAndNamesTheBadField) {
   const fs::path dir = temporary_dir("config");
-  std::ofstream(dir / "good.yaml") << "listen: 127.0.0.1:9000\nworkers: 3\ntrial:\n  minutes: 6\n  exploration:\n    frontier:\n      gain_scale: 2.5\n";
+  std::ofstream(dir / "good.yaml")
+      << "listen: 127.0.0.1:9000\nworkers: 3\ntrial:\n  minutes: 6\n  exploration:\n    frontier:\n      gain_scale: 2.5\n";
   const auto c = server::load_server_config(dir / "good.yaml");
   EXPECT_EQ(c.listen_port, 9000);
   EXPECT_EQ(c.workers, 3);
@@ -766,8 +765,11 @@ TEST(Config, YamlSetsEveryLevelAndNamesTheBadField) {
     }
     return std::string("accepted");
   };
-  EXPECT_NE(message("workers: 2\ncolour: blue\n").find("bad.yaml:2: colour: no such field"), std::string::npos) << message("workers: 2\ncolour: blue\n");
-  EXPECT_NE(message("trial:\n  exploration:\n    frontier:\n      gain_scale: lots\n").find("trial.exploration.frontier.gain_scale: 'lots' is not a number"), std::string::npos);
+  EXPECT_NE(message("workers: 2\ncolour: blue\n").find("bad.yaml:2: colour: no such field"), std::string::npos)
+      << message("workers: 2\ncolour: blue\n");
+  EXPECT_NE(message("trial:\n  exploration:\n    frontier:\n      gain_scale: lots\n")
+                .find("trial.exploration.frontier.gain_scale: 'lots' is not a number"),
+            std::string::npos);
   EXPECT_NE(message("trial:\n  tick_hz: -1\n").find("trial.tick_hz"), std::string::npos);
   EXPECT_NE(message("listen: nowhere\n").find("listen"), std::string::npos);
   EXPECT_NE(message("workers: [1, 2]\n").find("workers: must be a single value"), std::string::npos);

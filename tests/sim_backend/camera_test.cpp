@@ -87,8 +87,7 @@ TEST(Camera, FrameFacingAnAnomalyDiffersFromOneFacingAPlainWall) {
   const robot::Image trees = robot.render_from({2.5, 6.5, kPi / 2});
   const robot::Image plain = robot.render_from({-2.5, 6.5, kPi / 2});
   EXPECT_GT(changed_pixels(trees, plain), 64 * 64 / 4);
-  EXPECT_GT(gradient_energy(trees), 4.0 * gradient_energy(plain))
-      << "trees " << gradient_energy(trees) << " plain " << gradient_energy(plain);
+  EXPECT_GT(gradient_energy(trees), 4.0 * gradient_energy(plain)) << "trees " << gradient_energy(trees) << " plain " << gradient_energy(plain);
   // Each anomaly kind looks unlike the plain room.
   const robot::Image people = robot.render_from({-5.6, 2.5, kPi});
   const robot::Image objects = robot.render_from({-2.5, -6.0, -kPi / 2});

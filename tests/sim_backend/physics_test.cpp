@@ -107,12 +107,12 @@ TEST(Physics, TenThousandBeamsMatchTheAnalyticBoxes) {
     ++beams;
     if (measured < nearest - 0.01) {
       ++false_hits;
-      ADD_FAILURE() << "false hit from (" << origin.x << ", " << origin.y << ") at yaw " << yaw << ": " << measured
-                    << " m, expected at least " << nearest << " m";
+      ADD_FAILURE() << "false hit from (" << origin.x << ", " << origin.y << ") at yaw " << yaw << ": " << measured << " m, expected at least "
+                    << nearest << " m";
     } else if (measured > farthest + 0.01) {
       ++missed;
-      ADD_FAILURE() << "missed hit from (" << origin.x << ", " << origin.y << ") at yaw " << yaw << ": " << measured
-                    << " m, expected at most " << farthest << " m";
+      ADD_FAILURE() << "missed hit from (" << origin.x << ", " << origin.y << ") at yaw " << yaw << ": " << measured << " m, expected at most "
+                    << farthest << " m";
     }
     // Away from edges (the grown and shrunk boxes agree within 5 mm) the range is exact to well below 1 mm.
     if (std::isfinite(measured) && farthest - nearest < 0.005) worst = std::max(worst, std::abs(measured - exact));

@@ -128,10 +128,10 @@ TEST(SimRobot, ScanSeesTheWallsOfTheRoom) {
   ASSERT_EQ(scan.ranges_m.size(), 360u);
   EXPECT_DOUBLE_EQ(scan.range_min_m, 0.12);
   EXPECT_DOUBLE_EQ(scan.range_max_m, 3.5);
-  EXPECT_NEAR(scan.ranges_m[0], 1.95, 0.01);     // ahead (+y)
-  EXPECT_NEAR(scan.ranges_m[90], 2.45, 0.01);    // left (-x)
-  EXPECT_NEAR(scan.ranges_m[270], 1.45, 0.01);   // right (+x)
-  EXPECT_NEAR(scan.ranges_m[180], 1.95, 0.01);   // behind
+  EXPECT_NEAR(scan.ranges_m[0], 1.95, 0.01);                          // ahead (+y)
+  EXPECT_NEAR(scan.ranges_m[90], 2.45, 0.01);                         // left (-x)
+  EXPECT_NEAR(scan.ranges_m[270], 1.45, 0.01);                        // right (+x)
+  EXPECT_NEAR(scan.ranges_m[180], 1.95, 0.01);                        // behind
   EXPECT_NEAR(scan.ranges_m[135], 1.95 * std::numbers::sqrt2, 0.01);  // back-left, to the wall at y = -1.95
 }
 

@@ -48,9 +48,8 @@ TEST(World, EightRoomsAlternatesAnomalousAndPlainRoomsAroundTheRing) {
   const World world = load_world("eight_rooms");
   const std::vector<std::string> ring = {"north_east", "north_west", "west_north", "west_south",
                                          "south_west", "south_east", "east_south", "east_north"};
-  const std::vector<AnomalyKind> kinds = {AnomalyKind::vegetation,      AnomalyKind::none, AnomalyKind::dynamic_people,
-                                          AnomalyKind::none,            AnomalyKind::static_objects, AnomalyKind::none,
-                                          AnomalyKind::dynamic_objects, AnomalyKind::none};
+  const std::vector<AnomalyKind> kinds = {AnomalyKind::vegetation,     AnomalyKind::none, AnomalyKind::dynamic_people,  AnomalyKind::none,
+                                          AnomalyKind::static_objects, AnomalyKind::none, AnomalyKind::dynamic_objects, AnomalyKind::none};
   ASSERT_EQ(world.rooms.size(), ring.size());
   for (std::size_t i = 0; i < ring.size(); ++i) {
     EXPECT_EQ(world.rooms[i].id, ring[i]);
@@ -87,8 +86,8 @@ TEST(World, RoomLookupFindsTheRoomUnderAPoint) {
   EXPECT_EQ(world.room_at({-6.0, -2.0})->id, "west_south");
   EXPECT_EQ(world.room_at({-2.0, -8.9})->kind, AnomalyKind::static_objects);
   EXPECT_EQ(world.room_at({6.5, 2.0})->id, "east_north");
-  EXPECT_EQ(world.room_at({0.0, 0.0}), nullptr);   // the hall
-  EXPECT_EQ(world.room_at({7.0, 7.0}), nullptr);   // outside the map
+  EXPECT_EQ(world.room_at({0.0, 0.0}), nullptr);  // the hall
+  EXPECT_EQ(world.room_at({7.0, 7.0}), nullptr);  // outside the map
   EXPECT_EQ(world.room_at({0.0, 20.0}), nullptr);
 }
 
@@ -124,8 +123,7 @@ TEST(WorldValidation, UnknownAnomalyKindIsRefused) {
 }
 
 TEST(WorldValidation, RoomPolygonThatDoesNotCloseIsRefused) {
-  const std::string yaml = replaced(vemx::test::square_room_yaml(), "rooms: []\n",
-                                    replaced(kRoom, "[-2, 2], [-2, -2]]", "[-2, 2], [-2, -1.9]]"));
+  const std::string yaml = replaced(vemx::test::square_room_yaml(), "rooms: []\n", replaced(kRoom, "[-2, 2], [-2, -2]]", "[-2, 2], [-2, -1.9]]"));
   const WorldError e = refusal(yaml);
   EXPECT_EQ(e.line(), 15);
   EXPECT_EQ(e.reason(), "field 'polygon': polygon does not close: last vertex (-2, -1.9) differs from first (-2, -2)");
@@ -154,8 +152,7 @@ TEST(WorldValidation, ActorPathThroughAWallIsRefused) {
   const std::string looping =
       "actors:\n"
       "  - {name: box, kind: box, size_m: [0.2, 0.2, 0.2], surface: crate, path: [[2.5, 0], [1, 0]]}\n";
-  EXPECT_NE(refusal(vemx::test::square_room_yaml("objects: []", looping)).reason().find("would walk through the wall at line 9"),
-            std::string::npos);
+  EXPECT_NE(refusal(vemx::test::square_room_yaml("objects: []", looping)).reason().find("would walk through the wall at line 9"), std::string::npos);
 
   // The actor's footprint counts: a path 0.1 m from the wall face is too close for a person (0.25 m).
   const std::string grazing =
@@ -173,28 +170,23 @@ TEST(WorldValidation, ActorPathThroughAWallIsRefused) {
 TEST(WorldValidation, SpawnRegionOutsideTheMapIsRefused) {
   const WorldError e = refusal(replaced(vemx::test::square_room_yaml(), "[1, 1], [-1, 1]", "[5, 1], [-1, 1]"));
   EXPECT_EQ(e.line(), 15);
-  EXPECT_EQ(e.reason(),
-            "field 'spawn': vertex (5, 1) lies outside the map, whose walls span [-2.05, 2.05] x [-2.05, 2.05]");
+  EXPECT_EQ(e.reason(), "field 'spawn': vertex (5, 1) lies outside the map, whose walls span [-2.05, 2.05] x [-2.05, 2.05]");
 }
 
 TEST(WorldValidation, OtherBadValuesNameTheirField) {
   const std::string yaml = vemx::test::square_room_yaml();
   EXPECT_EQ(refusal(replaced(yaml, "{name: wall, shade: 0.78}", "{name: wall, shade: bright}")).reason(),
             "field 'shade': expected a number, got 'bright'");
-  EXPECT_EQ(refusal(replaced(yaml, "{name: wall, shade: 0.78}", "{name: wall, shade: 1.5}")).reason(),
-            "field 'shade': must be in [0, 1]");
-  EXPECT_EQ(refusal(replaced(yaml, "floor_surface: floor", "floor_surface: lava")).reason(),
-            "field 'floor_surface': unknown surface 'lava'");
+  EXPECT_EQ(refusal(replaced(yaml, "{name: wall, shade: 0.78}", "{name: wall, shade: 1.5}")).reason(), "field 'shade': must be in [0, 1]");
+  EXPECT_EQ(refusal(replaced(yaml, "floor_surface: floor", "floor_surface: lava")).reason(), "field 'floor_surface': unknown surface 'lava'");
   EXPECT_EQ(refusal(replaced(yaml, "{from: [-2, -2], to: [2, -2]}", "{from: [-2, -2], to: [-2, -2]}")).reason(),
             "wall has zero length: 'from' equals 'to'");
   EXPECT_EQ(refusal(replaced(yaml, "objects: []", "objects:\n  - {kind: statue, center: [0, 0]}")).reason(),
             "field 'kind': unknown object kind 'statue' (known: box, cylinder, tree, bush, screen)");
-  EXPECT_EQ(refusal(replaced(yaml, "objects: []", "objects:\n  - {kind: box, center: [0, 0], size_m: [1, -1, 1], surface: crate}"))
-                .reason(),
+  EXPECT_EQ(refusal(replaced(yaml, "objects: []", "objects:\n  - {kind: box, center: [0, 0], size_m: [1, -1, 1], surface: crate}")).reason(),
             "field 'size_m': extents must be positive");
   EXPECT_EQ(refusal("name: [unclosed").line(), 1);
-  EXPECT_EQ(refusal("- just\n- a list\n").reason(),
-            "the world file must be a mapping with name, surfaces, walls, rooms and spawn");
+  EXPECT_EQ(refusal("- just\n- a list\n").reason(), "the world file must be a mapping with name, surfaces, walls, rooms and spawn");
 }
 
 TEST(WorldLoading, UnknownNameOrMissingFileIsRefused) {

@@ -14,7 +14,7 @@ inline planner::OccupancyGrid ascii_grid(const std::vector<std::string>& rows, d
   for (int r = 0; r < h; ++r) {
     for (int x = 0; x < w; ++x) {
       const char c = rows[std::size_t(r)][std::size_t(x)];
-      grid.at({x, h - 1 - r}) = c == '#' ? planner::OccupancyGrid::occupied
+      grid.at({x, h - 1 - r}) = c == '#'   ? planner::OccupancyGrid::occupied
                                 : c == '.' ? planner::OccupancyGrid::free
                                            : planner::OccupancyGrid::unknown;
     }

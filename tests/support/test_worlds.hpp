@@ -19,8 +19,7 @@ inline std::string square_room_yaml(const std::string& objects = "objects: []", 
          "  - {from: [2, 2], to: [-2, 2]}\n"
          "  - {from: [-2, 2], to: [-2, -2]}\n"
          "rooms: []\n" +
-         objects + "\n" + actors + "\n" +
-         "spawn: [[-1, -1], [1, -1], [1, 1], [-1, 1], [-1, -1]]\n";
+         objects + "\n" + actors + "\n" + "spawn: [[-1, -1], [1, -1], [1, 1], [-1, 1], [-1, -1]]\n";
 }
 
 }  // namespace vemx::test

@@ -34,7 +34,7 @@ ExitRule exit_rule(int code, std::string prefix = "") {
 /// stderr: --help prints the help and gives 0; a parse error or UsageError gives 2 and "Run with --help for
 /// usage."; then `rules` in order; then vemx::InvalidArgument gives 2; any other std::exception gives
 /// `other_code`, as "TOOL: error: message".
-int run(const std::string& tool, CLI::App& app, int argc, char** argv, const std::function<int()>& body,
-        const std::vector<ExitRule>& rules = {}, int other_code = kExitFailure);
+int run(const std::string& tool, CLI::App& app, int argc, char** argv, const std::function<int()>& body, const std::vector<ExitRule>& rules = {},
+        int other_code = kExitFailure);
 
 }  // namespace vemx::tool

@@ -18,9 +18,9 @@
 namespace vemx::experiment {
 
 struct ExperimentPlan {
-  std::vector<std::string> conditions;         ///< frontier, vae, lstm-inference, lstm-learning
+  std::vector<std::string> conditions;  ///< frontier, vae, lstm-inference, lstm-learning
   std::vector<std::uint64_t> seeds;
-  double minutes = 12.0;                       ///< the paper's
+  double minutes = 12.0;  ///< the paper's
   std::string world = "eight_rooms";
   std::map<std::string, std::string> options;  ///< trial settings for every trial
   std::filesystem::path out;

@@ -30,7 +30,7 @@ struct TrialSummary {
   int anomaly_rooms_explored = 0;
   std::string end_reason;  ///< time_limit, explored, stopped, stuck, interrupted
   robot::Pose2 start_pose;
-  std::string model_id;    ///< the memory's checkpoint at the start; empty for frontier
+  std::string model_id;  ///< the memory's checkpoint at the start; empty for frontier
 };
 
 struct RoomRecord {

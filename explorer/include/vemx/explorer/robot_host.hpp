@@ -18,18 +18,18 @@ namespace vemx::explorer {
 
 /// What a host offers: what a server advertises and checks requests against.
 struct HostInfo {
-  std::string kind;                        ///< "sim": the simulated robot
-  std::vector<std::string> worlds;         ///< the names a trial may give as its world
-  std::vector<std::string> capabilities;   ///< words for the protocol's Welcome (e.g. "sim")
+  std::string kind;                                     ///< "sim": the simulated robot
+  std::vector<std::string> worlds;                      ///< the names a trial may give as its world
+  std::vector<std::string> capabilities;                ///< words for the protocol's Welcome (e.g. "sim")
   robot::ClockMode clock = robot::ClockMode::lockstep;  ///< how its robots' time moves
 };
 
 /// One trial's robot and what its host knows about the place it explores.
 struct HostedTrial {
-  std::string world;                     ///< the place's name, as the report records it
+  std::string world;  ///< the place's name, as the report records it
   std::unique_ptr<robot::Robot> robot;
-  std::vector<RoomInfo> rooms;           ///< the rooms to report on; empty where the host knows none
-  BaselineClips baseline;                ///< lstm-learning's held-out and rehearsal clips; empty otherwise
+  std::vector<RoomInfo> rooms;  ///< the rooms to report on; empty where the host knows none
+  BaselineClips baseline;       ///< lstm-learning's held-out and rehearsal clips; empty otherwise
 };
 
 class RobotHost {

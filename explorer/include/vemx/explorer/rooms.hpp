@@ -35,9 +35,9 @@ struct RoomVisit {
   std::string id;
   std::string kind;
   bool anomalous = false;
-  double entered_s = 0.0;        ///< first entry
+  double entered_s = 0.0;            ///< first entry
   std::optional<double> explored_s;  ///< when the room rule was met, if it was
-  double time_inside_s = 0.0;    ///< total over all visits
+  double time_inside_s = 0.0;        ///< total over all visits
 };
 
 class RoomTracker {

@@ -12,11 +12,11 @@
 #include <tuple>
 #include <vector>
 
-#include "vemx/fields/fields.hpp"
 #include "vemx/explorer/events.hpp"
 #include "vemx/explorer/report.hpp"
 #include "vemx/explorer/rooms.hpp"
 #include "vemx/explorer/visual_memory.hpp"
+#include "vemx/fields/fields.hpp"
 #include "vemx/planner/curiosity.hpp"
 #include "vemx/planner/exploration.hpp"
 #include "vemx/robot/robot.hpp"
@@ -28,12 +28,12 @@ const char* to_string(Condition condition);
 std::optional<Condition> condition_from_string(const std::string& name);
 
 struct TrialConfig {
-  std::string world = "eight_rooms";   ///< recorded in the report
+  std::string world = "eight_rooms";  ///< recorded in the report
   Condition condition = Condition::frontier;
   std::uint64_t seed = 0;
-  double duration_s = 12.0 * 60.0;     ///< the paper's 12 minutes of robot time
-  double tick_hz = 10.0;               ///< control and sensing rate
-  double time_series_hz = 1.0;         ///< report time series rate
+  double duration_s = 12.0 * 60.0;  ///< the paper's 12 minutes of robot time
+  double tick_hz = 10.0;            ///< control and sensing rate
+  double time_series_hz = 1.0;      ///< report time series rate
   RoomRuleConfig room_rule;
   planner::ExplorationConfig exploration;
   VisualMemoryConfig memory;

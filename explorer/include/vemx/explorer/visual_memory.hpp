@@ -53,7 +53,8 @@ struct VisualMemoryConfig {
     using namespace vemx::fields;
     return std::tuple{
         section("ssim", &S::ssim, "the SSIM"),
-        number("copy_every_frames", &S::copy_every_frames, "", at_least(1), "lstm-learning: training steps between weight copies to the scoring twin"),
+        number("copy_every_frames", &S::copy_every_frames, "", at_least(1),
+               "lstm-learning: training steps between weight copies to the scoring twin"),
         number("score_every_ticks", &S::score_every_ticks, "", at_least(1), "a clip is scored on every this many ticks"),
         number("learn_every_clips", &S::learn_every_clips, "", at_least(1), "lstm-learning: a training step after every this many scored clips"),
         number("forgetting_clips", &S::forgetting_clips, "", closed(0, 1000), "lstm-learning: held-out clips that measure forgetting; 0: none"),

@@ -50,14 +50,26 @@ struct Range {
     return true;
   }
   constexpr bool bounded() const { return lo != -inf || hi != inf; }
-  constexpr Range finite_only() const { Range r = *this; r.finite = true; return r; }
-  constexpr Range shown_as(const char* text) const { Range r = *this; r.shown = text; return r; }
-  constexpr Range with_note(const char* text) const { Range r = *this; r.note = text; return r; }
+  constexpr Range finite_only() const {
+    Range r = *this;
+    r.finite = true;
+    return r;
+  }
+  constexpr Range shown_as(const char* text) const {
+    Range r = *this;
+    r.shown = text;
+    return r;
+  }
+  constexpr Range with_note(const char* text) const {
+    Range r = *this;
+    r.note = text;
+    return r;
+  }
 };
 
 constexpr Range any() { return {}; }
-constexpr Range positive() { return {0, inf, true, false}; }          ///< (0, inf]
-constexpr Range non_negative() { return {0, inf, false, false}; }     ///< [0, inf]
+constexpr Range positive() { return {0, inf, true, false}; }       ///< (0, inf]
+constexpr Range non_negative() { return {0, inf, false, false}; }  ///< [0, inf]
 constexpr Range at_least(double lo) { return {lo, inf, false, false}; }
 constexpr Range closed(double lo, double hi) { return {lo, hi, false, false}; }
 constexpr Range open_closed(double lo, double hi) { return {lo, hi, true, false}; }
@@ -178,9 +190,12 @@ const char* choice_name(const Field<S, E>& field, E value) {
 /// "double", "int", "bool", or the choices: "paper|reference".
 template <typename S, typename T>
 std::string type_name(const Field<S, T>& field) {
-  if constexpr (std::is_same_v<T, double>) return "double";
-  else if constexpr (std::is_same_v<T, int>) return "int";
-  else if constexpr (std::is_same_v<T, bool>) return "bool";
+  if constexpr (std::is_same_v<T, double>)
+    return "double";
+  else if constexpr (std::is_same_v<T, int>)
+    return "int";
+  else if constexpr (std::is_same_v<T, bool>)
+    return "bool";
   else {
     std::string out;
     for (std::size_t i = 0; i < field.choice_count; ++i) out.append(i ? "|" : "").append(field.choices[i].name);
@@ -192,10 +207,14 @@ std::string type_name(const Field<S, T>& field) {
 template <typename S, typename T>
 std::string to_text(const Field<S, T>& field, const S& s) {
   const T& v = s.*field.member;
-  if constexpr (std::is_same_v<T, double>) return format_number(v);
-  else if constexpr (std::is_same_v<T, int>) return std::to_string(v);
-  else if constexpr (std::is_same_v<T, bool>) return v ? "true" : "false";
-  else return choice_name(field, v);
+  if constexpr (std::is_same_v<T, double>)
+    return format_number(v);
+  else if constexpr (std::is_same_v<T, int>)
+    return std::to_string(v);
+  else if constexpr (std::is_same_v<T, bool>)
+    return v ? "true" : "false";
+  else
+    return choice_name(field, v);
 }
 
 /// Sets the value from text; throws std::invalid_argument("NAME: 'TEXT' is not ...") when the text is no
@@ -229,16 +248,21 @@ void from_text(const Field<S, T>& field, S& s, std::string_view text, const std:
 /// Whether the value is valid: in its range (numbers) or one of its choices (enums).
 template <typename S, typename T>
 bool in_range(const Field<S, T>& field, const S& s) {
-  if constexpr (std::is_same_v<T, double> || std::is_same_v<T, int>) return field.range.contains(double(s.*field.member));
-  else if constexpr (std::is_same_v<T, bool>) return true;
-  else return std::string_view(choice_name(field, s.*field.member)) != "?";
+  if constexpr (std::is_same_v<T, double> || std::is_same_v<T, int>)
+    return field.range.contains(double(s.*field.member));
+  else if constexpr (std::is_same_v<T, bool>)
+    return true;
+  else
+    return std::string_view(choice_name(field, s.*field.member)) != "?";
 }
 
 /// The message for a value out of range, without the name: "must be in (0, 1]".
 template <typename S, typename T>
 std::string requirement(const Field<S, T>& field) {
-  if constexpr (std::is_same_v<T, double> || std::is_same_v<T, int>) return requirement(field.range, field.unit);
-  else return join("must be one of ", type_name(field));
+  if constexpr (std::is_same_v<T, double> || std::is_same_v<T, int>)
+    return requirement(field.range, field.unit);
+  else
+    return join("must be one of ", type_name(field));
 }
 
 /// Checks every field of S::fields(), sections included, in list order; throws std::invalid_argument

@@ -27,8 +27,8 @@ enum class LearnerThread { caller, own };
 struct EpisodicMemoryConfig {
   ConvLstmConfig model;
   SsimConfig ssim;
-  bool learning = false;        ///< lstm-learning: train during the trial
-  int copy_every_frames = 90;   ///< the paper's code: weights to the inference twin every 90 frames
+  bool learning = false;       ///< lstm-learning: train during the trial
+  int copy_every_frames = 90;  ///< the paper's code: weights to the inference twin every 90 frames
   LearnerThread learner_thread = LearnerThread::caller;
   /// LearnerThread::own: clips waiting for the learner; when full the oldest is dropped (and counted), so a
   /// slow learner trains on the freshest view instead of falling ever further behind.

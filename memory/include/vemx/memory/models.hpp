@@ -20,11 +20,11 @@ namespace vemx::memory {
 using Clip = std::vector<GreyImage>;
 
 struct ConvLstmConfig {
-  int frames = 10;             ///< T, the paper's clip length
-  int size = 64;               ///< square input in pixels: 64 (default), 128 or 256
-  bool layer_norm = true;      ///< LayerNorm after each layer, as the paper's code has it
-  int encoder_channels = 64;   ///< the spatial encoder's output, at size / 8
-  int lstm_channels = 48;      ///< outer ConvLSTMs
+  int frames = 10;               ///< T, the paper's clip length
+  int size = 64;                 ///< square input in pixels: 64 (default), 128 or 256
+  bool layer_norm = true;        ///< LayerNorm after each layer, as the paper's code has it
+  int encoder_channels = 64;     ///< the spatial encoder's output, at size / 8
+  int lstm_channels = 48;        ///< outer ConvLSTMs
   int bottleneck_channels = 24;  ///< the middle ConvLSTM
   double learning_rate = 1e-4;   ///< Adam, the paper
 
@@ -47,9 +47,9 @@ struct ConvLstmConfig {
 
 struct VaeConfig {
   int size = 64;
-  int latent = 200;            ///< the paper code's latent size
-  double mse_weight = 1000.0;  ///< loss = mse_weight * MSE + KL
-  double learning_rate = 5e-4; ///< Adam, the paper's code
+  int latent = 200;             ///< the paper code's latent size
+  double mse_weight = 1000.0;   ///< loss = mse_weight * MSE + KL
+  double learning_rate = 5e-4;  ///< Adam, the paper's code
 
   /// The hyperparameters, as ConvLstmConfig's. Cross-field rule in validate(): size a multiple of 16.
   static constexpr auto fields() {

@@ -26,9 +26,9 @@ struct Manifest {
   std::string training_world;
   std::int64_t steps = 0;
   std::optional<double> final_ssim;
-  std::string parent;              ///< the checkpoint training started from, or empty
-  std::string created_utc;         ///< ISO 8601
-  std::string command;             ///< the command line that made it
+  std::string parent;       ///< the checkpoint training started from, or empty
+  std::string created_utc;  ///< ISO 8601
+  std::string command;      ///< the command line that made it
 };
 
 nlohmann::json to_json(const Manifest& m);

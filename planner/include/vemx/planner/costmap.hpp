@@ -19,10 +19,10 @@ struct CostmapConfig {
   /// robot's own robot::MotionLimits::radius_m, which the follower and recovery use too; widen the lethal
   /// zone with safety_margin_m.
   double robot_radius_m = 0.105;
-  double safety_margin_m = 0.05;      ///< added to the radius: the lethal zone
-  double inflation_radius_m = 0.5;    ///< clearance beyond which a cell costs nothing extra
-  double cost_scaling_factor = 6.0;   ///< exponential decay of the extra cost per metre of clearance (Nav2's name)
-  double inflation_weight = 3.0;      ///< extra cost at the edge of the lethal zone, relative to free travel
+  double safety_margin_m = 0.05;     ///< added to the radius: the lethal zone
+  double inflation_radius_m = 0.5;   ///< clearance beyond which a cell costs nothing extra
+  double cost_scaling_factor = 6.0;  ///< exponential decay of the extra cost per metre of clearance (Nav2's name)
+  double inflation_weight = 3.0;     ///< extra cost at the edge of the lethal zone, relative to free travel
 
   /// The settable fields (DESIGN.md §5), robot_radius_m excepted (above). Cross-field rule in
   /// validate(ExplorationConfig): inflation_radius_m at least robot_radius_m.
@@ -33,7 +33,8 @@ struct CostmapConfig {
         number("safety_margin_m", &S::safety_margin_m, "m", non_negative().finite_only(), "added to the robot's radius: the lethal zone"),
         number("inflation_radius_m", &S::inflation_radius_m, "m", positive().finite_only(), "clearance beyond which a cell costs nothing extra"),
         number("cost_scaling_factor", &S::cost_scaling_factor, "1/m", non_negative().finite_only(), "decay of the extra cost per metre of clearance"),
-        number("inflation_weight", &S::inflation_weight, "", non_negative().finite_only(), "extra cost at the lethal zone's edge, relative to free travel"),
+        number("inflation_weight", &S::inflation_weight, "", non_negative().finite_only(),
+               "extra cost at the lethal zone's edge, relative to free travel"),
     };
   }
 };

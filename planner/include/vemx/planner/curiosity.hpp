@@ -49,15 +49,15 @@ struct CuriosityConfig {
   /// of travel, -1 per metre of frontier). 300 (tuned on seeds 101-110): a view 0.1 below the threshold
   /// takes 30 off a cost, enough to beat the frontier size differences of 10-20 between doorways.
   double paper_gain = 300.0;
-  double reference_gain = 10.0;    ///< reference mode: the paper's code's 10 / SSIM
-  double view_range_m = 5.0;       ///< samples are attributed along the view up to this far
-  double hfov_rad = 1.0856;        ///< the camera's horizontal field of view (TurtleBot3)
-  int view_rays = 24;              ///< rays across the field of view
-  double cell_m = 0.25;            ///< attribution cells
-  double match_radius_m = 0.5;     ///< a frontier takes the lowest SSIM attributed this close to one of its cells
+  double reference_gain = 10.0;          ///< reference mode: the paper's code's 10 / SSIM
+  double view_range_m = 5.0;             ///< samples are attributed along the view up to this far
+  double hfov_rad = 1.0856;              ///< the camera's horizontal field of view (TurtleBot3)
+  int view_rays = 24;                    ///< rays across the field of view
+  double cell_m = 0.25;                  ///< attribution cells
+  double match_radius_m = 0.5;           ///< a frontier takes the lowest SSIM attributed this close to one of its cells
   double front_half_angle_rad = 1.5708;  ///< only frontiers within this angle of the robot's heading are augmented
-  double latency_s = 0.1;          ///< how late an SSIM sample arrives (one tick in a lockstep trial)
-  double sample_lifetime_s = 120.0;  ///< samples older than this no longer count
+  double latency_s = 0.1;                ///< how late an SSIM sample arrives (one tick in a lockstep trial)
+  double sample_lifetime_s = 120.0;      ///< samples older than this no longer count
   /// How a place's views combine (see PlaceStatistic). lowest, not newest: the last view of a doorway is
   /// often a glancing one that shows little of the room behind it.
   PlaceStatistic place_statistic = PlaceStatistic::lowest;
@@ -79,7 +79,8 @@ struct CuriosityConfig {
         number("view_rays", &S::view_rays, "", closed(1, 1000), "rays cast across the field of view"),
         number("cell_m", &S::cell_m, "m", closed(0.01, 5), "size of the attribution cells"),
         number("match_radius_m", &S::match_radius_m, "m", closed(0, 10), "a frontier takes the SSIM attributed this close to its cells"),
-        number("front_half_angle_rad", &S::front_half_angle_rad, "rad", open_closed(0, 3.1416).shown_as("(0, pi]"), "only frontiers this near the heading get a bonus"),
+        number("front_half_angle_rad", &S::front_half_angle_rad, "rad", open_closed(0, 3.1416).shown_as("(0, pi]"),
+               "only frontiers this near the heading get a bonus"),
         number("latency_s", &S::latency_s, "s", closed(0, 60), "how late an SSIM sample arrives"),
         number("sample_lifetime_s", &S::sample_lifetime_s, "s", positive(), "older samples no longer count"),
         choice("place_statistic", &S::place_statistic, kPlaceStatistics, "what a place seen by several views stands for"),
@@ -116,8 +117,8 @@ class CuriosityField final : public FrontierBonus {
   struct Place {
     double lowest = 1.0, newest = 1.0, sum = 0.0;
     int views = 0;
-    double t_s = 0.0;                ///< the newest view's time (the lowest's, for lowest)
-    std::uint64_t last_record = 0;   ///< so that one clip counts once per place
+    double t_s = 0.0;               ///< the newest view's time (the lowest's, for lowest)
+    std::uint64_t last_record = 0;  ///< so that one clip counts once per place
     double value(PlaceStatistic statistic) const;
   };
   bool live(const Place& place) const { return now_s_ - place.t_s <= config_.sample_lifetime_s; }

@@ -20,21 +20,21 @@ namespace vemx::planner {
 
 /// Every planner tunable; explore_lite's names and defaults where it has them.
 struct ExplorationConfig {
-  double planner_frequency = 1.0;    ///< Hz, explore_lite's default
-  double map_update_frequency = 5.0; ///< Hz: scans inserted into the map (the LDS-01 turns at 5 Hz)
-  double progress_timeout = 30.0;    ///< s without getting closer to the goal before it is blacklisted (explore_lite)
-  double progress_epsilon_m = 0.1;   ///< getting this much closer to the goal, along the planned path, counts as progress
-  double blacklist_radius_m = 0.5;   ///< frontiers whose goal lies this close to a failed goal are skipped
+  double planner_frequency = 1.0;       ///< Hz, explore_lite's default
+  double map_update_frequency = 5.0;    ///< Hz: scans inserted into the map (the LDS-01 turns at 5 Hz)
+  double progress_timeout = 30.0;       ///< s without getting closer to the goal before it is blacklisted (explore_lite)
+  double progress_epsilon_m = 0.1;      ///< getting this much closer to the goal, along the planned path, counts as progress
+  double blacklist_radius_m = 0.5;      ///< frontiers whose goal lies this close to a failed goal are skipped
   double blacklist_duration_s = 120.0;  ///< then they may be tried again
-  double goal_hysteresis = 1.0;      ///< keep the current goal unless another frontier is cheaper by this much
-  double goal_match_radius_m = 1.0;  ///< a frontier passing this close to the current goal is still its frontier
-  bool return_to_start = false;      ///< drive back to the start pose once everything is explored
-  bool initial_turn = false;         ///< turn a full circle before the first plan (a curious robot looks before it chooses)
-  double stall_timeout_s = 8.0;      ///< no motion (or blocked) this long while following a path: recover
+  double goal_hysteresis = 1.0;         ///< keep the current goal unless another frontier is cheaper by this much
+  double goal_match_radius_m = 1.0;     ///< a frontier passing this close to the current goal is still its frontier
+  bool return_to_start = false;         ///< drive back to the start pose once everything is explored
+  bool initial_turn = false;            ///< turn a full circle before the first plan (a curious robot looks before it chooses)
+  double stall_timeout_s = 8.0;         ///< no motion (or blocked) this long while following a path: recover
   double stall_distance_m = 0.05;
-  int max_recoveries = 6;            ///< recoveries in a row without progress before giving up as stuck
-  int max_blacklist_resets = 3;      ///< when only blacklisted frontiers are left, clear the list this often before finishing
-  double recovery_backoff_s = 1.5;   ///< reverse this long (if the way behind is clear), then turn a full circle
+  int max_recoveries = 6;           ///< recoveries in a row without progress before giving up as stuck
+  int max_blacklist_resets = 3;     ///< when only blacklisted frontiers are left, clear the list this often before finishing
+  double recovery_backoff_s = 1.5;  ///< reverse this long (if the way behind is clear), then turn a full circle
   double recovery_backoff_mps = 0.06;
   double recovery_turn_radps = 1.5;
   MapConfig map;

@@ -24,7 +24,8 @@ struct FollowerConfig {
     return std::tuple{
         number("lookahead_m", &S::lookahead_m, "m", positive(), "pure-pursuit lookahead"),
         number("goal_tolerance_m", &S::goal_tolerance_m, "m", positive(), "the goal counts as reached this close"),
-        number("rotate_in_place_rad", &S::rotate_in_place_rad, "rad", non_negative().finite_only(), "heading error above which the robot turns on the spot"),
+        number("rotate_in_place_rad", &S::rotate_in_place_rad, "rad", non_negative().finite_only(),
+               "heading error above which the robot turns on the spot"),
         number("angular_gain", &S::angular_gain, "1/s", positive().finite_only(), "turn rate per radian of heading error"),
         number("stop_distance_m", &S::stop_distance_m, "m", non_negative().finite_only(), "free space kept ahead of the robot's edge"),
     };

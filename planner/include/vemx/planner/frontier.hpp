@@ -37,10 +37,10 @@ struct FrontierConfig {
 
 struct Frontier {
   std::vector<Cell> cells;
-  Point2 centroid;            ///< mean of the cells' centres
-  double size_m = 0.0;        ///< number of cells times the resolution
-  double distance_m = 0.0;    ///< path cost along the grid from the robot to the frontier
-  Point2 goal;                ///< the reachable free cell beside the frontier nearest its centroid
+  Point2 centroid;          ///< mean of the cells' centres
+  double size_m = 0.0;      ///< number of cells times the resolution
+  double distance_m = 0.0;  ///< path cost along the grid from the robot to the frontier
+  Point2 goal;              ///< the reachable free cell beside the frontier nearest its centroid
   Cell goal_cell;
   double heading_change_rad = 0.0;  ///< turn from the robot's heading to face the goal
   double curiosity_bonus = 0.0;     ///< subtracted from the cost; zero without a curiosity source

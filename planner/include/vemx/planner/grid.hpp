@@ -40,9 +40,7 @@ struct OccupancyGrid {
   std::int8_t at(Cell c) const { return cells[index(c)]; }
   std::int8_t& at(Cell c) { return cells[index(c)]; }
   /// The cell holding a world point (which may lie outside the grid).
-  Cell cell_at(Point2 p) const {
-    return {int(std::floor((p.x - origin.x) / resolution_m)), int(std::floor((p.y - origin.y) / resolution_m))};
-  }
+  Cell cell_at(Point2 p) const { return {int(std::floor((p.x - origin.x) / resolution_m)), int(std::floor((p.y - origin.y) / resolution_m))}; }
   Point2 center(Cell c) const { return {origin.x + (c.x + 0.5) * resolution_m, origin.y + (c.y + 0.5) * resolution_m}; }
   double cell_area_m2() const { return resolution_m * resolution_m; }
   /// Known free area in square metres.

@@ -12,15 +12,15 @@
 namespace vemx::planner {
 
 struct MapConfig {
-  double resolution_m = 0.05;     ///< OctoMap voxel edge
-  double laser_height_m = 0.17;   ///< height of the scan plane above the floor (TurtleBot3 LDS-01)
-  double band_min_m = 0.05;       ///< the robot's height band: what lies in it blocks the robot
+  double resolution_m = 0.05;    ///< OctoMap voxel edge
+  double laser_height_m = 0.17;  ///< height of the scan plane above the floor (TurtleBot3 LDS-01)
+  double band_min_m = 0.05;      ///< the robot's height band: what lies in it blocks the robot
   double band_max_m = 0.35;
-  double prob_hit = 0.7;          ///< OctoMap's defaults
+  double prob_hit = 0.7;  ///< OctoMap's defaults
   double prob_miss = 0.4;
   double clamp_min = 0.1192;
   double clamp_max = 0.971;
-  double padding_m = 1.0;         ///< projected grids extend this far beyond what is mapped
+  double padding_m = 1.0;  ///< projected grids extend this far beyond what is mapped
 
   /// The settable fields (DESIGN.md §5); padding_m is not one: it sizes the grid, not what is mapped.
   /// Cross-field rules are in validate(ExplorationConfig): band_min_m < band_max_m, clamp_min < clamp_max.

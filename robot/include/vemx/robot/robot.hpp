@@ -13,8 +13,8 @@ enum class ClockMode {
 
 /// Motion limits the robot enforces on commands; planners read them to plan within them.
 struct MotionLimits {
-  double max_linear_mps = 0.11;     ///< the paper halved the TurtleBot3 Burger's 0.22 m/s
-  double max_angular_radps = 2.84;  ///< TurtleBot3 Burger
+  double max_linear_mps = 0.11;           ///< the paper halved the TurtleBot3 Burger's 0.22 m/s
+  double max_angular_radps = 2.84;        ///< TurtleBot3 Burger
   double max_linear_accel_mps2 = 2.5;     ///< TurtleBot3 navigation parameters (acc_lim_x)
   double max_angular_accel_radps2 = 3.2;  ///< TurtleBot3 navigation parameters (acc_lim_theta)
   double radius_m = 0.105;                ///< footprint radius of the Burger

@@ -28,8 +28,8 @@ struct Pose2 {
 
 /// Body-frame velocity command or measurement of a differential-drive robot.
 struct Twist {
-  double linear_mps = 0.0;    ///< forward speed
-  double angular_radps = 0.0; ///< counter-clockwise turn rate
+  double linear_mps = 0.0;     ///< forward speed
+  double angular_radps = 0.0;  ///< counter-clockwise turn rate
 };
 
 /// A planar laser scan, as sensor_msgs/LaserScan. A beam without a return holds +inf, as in ROS.
@@ -63,8 +63,8 @@ struct Image {
 /// Everything the robot sensed at one instant.
 struct Observation {
   double stamp_s = 0.0;
-  Pose2 odom_pose;      ///< odometry estimate (ground truth in simulation unless drift is enabled)
-  Twist twist;          ///< measured body velocity
+  Pose2 odom_pose;  ///< odometry estimate (ground truth in simulation unless drift is enabled)
+  Twist twist;      ///< measured body velocity
   LaserScan scan;
   Image image;
   std::uint32_t bumps = 0;  ///< collisions since start (bumper events)

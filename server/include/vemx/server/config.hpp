@@ -15,21 +15,22 @@ namespace vemx::server {
 std::filesystem::path shipped_models_dir();
 
 struct ServerConfig {
-  std::string listen_host = "127.0.0.1";  ///< loopback unless asked otherwise
-  int listen_port = 7878;                 ///< 0 picks a free port (tests)
+  std::string listen_host = "127.0.0.1";         ///< loopback unless asked otherwise
+  int listen_port = 7878;                        ///< 0 picks a free port (tests)
   std::filesystem::path data_dir = "vemx-data";  ///< trials.sqlite, reports and the model store
-  std::filesystem::path token_file;       ///< first line is the token; empty: no token
-  std::filesystem::path default_models_dir = shipped_models_dir();  ///< NAME.pt + NAME.pt.json, stored and tagged NAME at start-up when the tag is free
-  int workers = 0;                        ///< trial worker threads; 0 means one per core
-  int io_threads = 2;                     ///< threads serving the sockets
-  int queue_capacity = 64;                ///< trials waiting for a worker before StartTrial is refused
+  std::filesystem::path token_file;              ///< first line is the token; empty: no token
+  std::filesystem::path default_models_dir =
+      shipped_models_dir();                   ///< NAME.pt + NAME.pt.json, stored and tagged NAME at start-up when the tag is free
+  int workers = 0;                            ///< trial worker threads; 0 means one per core
+  int io_threads = 2;                         ///< threads serving the sockets
+  int queue_capacity = 64;                    ///< trials waiting for a worker before StartTrial is refused
   std::uint32_t max_frame_bytes = 16u << 20;  ///< largest frame either side may send
-  std::uint32_t chunk_bytes = 1u << 20;   ///< file chunks sent by the server
-  int subscriber_queue = 1024;            ///< telemetry messages queued per connection; then the oldest are dropped
-  bool reads_need_token = false;          ///< whether read-only operations need the token too
-  double default_minutes = 12.0;          ///< a trial's robot time when StartTrial leaves it 0 (the paper's 12)
-  double max_minutes = 24.0 * 60.0;       ///< longest trial accepted
-  explorer::TrialConfig trial;            ///< defaults of every trial (StartTrial options override them)
+  std::uint32_t chunk_bytes = 1u << 20;       ///< file chunks sent by the server
+  int subscriber_queue = 1024;                ///< telemetry messages queued per connection; then the oldest are dropped
+  bool reads_need_token = false;              ///< whether read-only operations need the token too
+  double default_minutes = 12.0;              ///< a trial's robot time when StartTrial leaves it 0 (the paper's 12)
+  double max_minutes = 24.0 * 60.0;           ///< longest trial accepted
+  explorer::TrialConfig trial;                ///< defaults of every trial (StartTrial options override them)
 };
 
 class ConfigError : public std::runtime_error {

@@ -10,8 +10,8 @@
 #include <string>
 #include <string_view>
 
-#include "vemx/common/errors.hpp"
 #include "vemx.pb.h"
+#include "vemx/common/errors.hpp"
 
 namespace vemx::server {
 

@@ -14,13 +14,13 @@
 #include <string_view>
 #include <vector>
 
+#include "vemx.pb.h"
+#include "vemx/explorer/robot_host.hpp"
 #include "vemx/model_store/store.hpp"
 #include "vemx/server/config.hpp"
 #include "vemx/server/stream_hub.hpp"
-#include "vemx/explorer/robot_host.hpp"
 #include "vemx/server/trial_manager.hpp"
 #include "vemx/server/trial_store.hpp"
-#include "vemx.pb.h"
 
 namespace vemx::server {
 

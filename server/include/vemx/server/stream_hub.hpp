@@ -68,8 +68,8 @@ class StreamHub {
   /// A fresh subscription id, so that a connection can answer Subscribe before the first event can arrive.
   std::uint64_t reserve_id() { return next_id_.fetch_add(1); }
   /// trial_id empty: every trial.
-  void subscribe(std::uint64_t subscription_id, std::shared_ptr<Outbox> outbox, std::uint64_t request_id, std::string trial_id,
-                 StreamMask streams, double map_period_s);
+  void subscribe(std::uint64_t subscription_id, std::shared_ptr<Outbox> outbox, std::uint64_t request_id, std::string trial_id, StreamMask streams,
+                 double map_period_s);
   /// Only the connection that made a subscription may end it; returns false otherwise.
   bool unsubscribe(std::uint64_t subscription_id, const Outbox* owner);
   /// Ends every subscription of a closed connection.

@@ -24,8 +24,8 @@ struct TrialRequest {
   std::string world;
   std::string condition;
   std::uint64_t seed = 0;
-  double minutes = 0.0;  ///< 0: the server's default
-  std::string model;     ///< tag or id; empty: the condition's default
+  double minutes = 0.0;                        ///< 0: the server's default
+  std::string model;                           ///< tag or id; empty: the condition's default
   std::map<std::string, std::string> options;  ///< dotted trial settings
 };
 

@@ -13,8 +13,8 @@
 namespace vemx::server {
 
 struct TrialRecord {
-  std::string id;            ///< "t000001": ordered by creation
-  std::string state;         ///< queued, running, finished, stopped, interrupted, failed, cancelled
+  std::string id;     ///< "t000001": ordered by creation
+  std::string state;  ///< queued, running, finished, stopped, interrupted, failed, cancelled
   std::string world;
   std::string condition;
   std::uint64_t seed = 0;
@@ -31,8 +31,8 @@ struct TrialRecord {
 };
 
 struct StoredReport {
-  std::string json;               ///< report.json
-  std::vector<unsigned char> png; ///< map.png
+  std::string json;                ///< report.json
+  std::vector<unsigned char> png;  ///< map.png
 };
 
 class TrialStore {

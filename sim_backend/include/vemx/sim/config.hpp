@@ -10,10 +10,10 @@ namespace vemx::sim {
 
 struct CameraConfig {
   bool enabled = true;
-  int width = 64;             ///< the paper's model input; up to 256 (or more) configurable
+  int width = 64;  ///< the paper's model input; up to 256 (or more) configurable
   int height = 64;
-  int channels = 1;           ///< 1 = grey (the paper), 3 = RGB
-  double hfov_rad = 1.0856;   ///< TurtleBot3 (Raspberry Pi) camera horizontal field of view
+  int channels = 1;              ///< 1 = grey (the paper), 3 = RGB
+  double hfov_rad = 1.0856;      ///< TurtleBot3 (Raspberry Pi) camera horizontal field of view
   double mount_forward_m = 0.1;  ///< at the front of the 0.105 m radius base
   double mount_height_m = 0.1;
   double near_m = 0.05;
@@ -21,7 +21,7 @@ struct CameraConfig {
 };
 
 struct LaserConfig {
-  int beams = 360;             ///< one per degree, counter-clockwise from straight ahead (LDS-01)
+  int beams = 360;  ///< one per degree, counter-clockwise from straight ahead (LDS-01)
   double range_min_m = 0.12;
   double range_max_m = 3.5;
   double mount_height_m = 0.17;  ///< LDS-01 on the Burger's top plate
@@ -36,15 +36,15 @@ struct OdometryConfig {
 };
 
 struct DriveConfig {
-  robot::MotionLimits limits;       ///< top speed 0.11 m/s (the paper halved the Burger's speed)
-  double hardware_max_linear_mps = 0.22;    ///< TurtleBot3 Burger; the top speed may not exceed it
+  robot::MotionLimits limits;             ///< top speed 0.11 m/s (the paper halved the Burger's speed)
+  double hardware_max_linear_mps = 0.22;  ///< TurtleBot3 Burger; the top speed may not exceed it
   double hardware_max_angular_radps = 2.84;
   double robot_height_m = 0.192;
-  double physics_rate_hz = 50.0;    ///< kinematics and collision substeps per second of robot time
+  double physics_rate_hz = 50.0;  ///< kinematics and collision substeps per second of robot time
 };
 
 struct SimConfig {
-  std::uint64_t seed = 0;  ///< start pose, sensor noise and noisy-TV frames all derive from it
+  std::uint64_t seed = 0;                  ///< start pose, sensor noise and noisy-TV frames all derive from it
   std::optional<robot::Pose2> start_pose;  ///< drawn from the world's spawn region when absent
   CameraConfig camera;
   LaserConfig laser;

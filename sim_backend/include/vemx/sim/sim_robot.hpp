@@ -5,9 +5,9 @@
 
 #include <memory>
 
+#include "vemx/common/errors.hpp"
 #include "vemx/robot/robot.hpp"
 #include "vemx/sim/config.hpp"
-#include "vemx/common/errors.hpp"
 #include "vemx/sim/world.hpp"
 
 namespace vemx::sim {

@@ -73,10 +73,10 @@ struct Actor {
   std::vector<Vec2> path;           ///< waypoints in the world frame; one waypoint = stays in place
   bool loop = true;                 ///< true: back to the first waypoint; false: back and forth
   double speed_mps = 0.5;
-  double pause_s = 0.0;             ///< wait at each waypoint
-  double spin_radps = 0.0;          ///< turning in place on top of the heading of travel
-  bool gait_bob = false;            ///< people bob up and down as they walk
-  bool face_travel = true;          ///< yaw follows the direction of travel
+  double pause_s = 0.0;     ///< wait at each waypoint
+  double spin_radps = 0.0;  ///< turning in place on top of the heading of travel
+  bool gait_bob = false;    ///< people bob up and down as they walk
+  bool face_travel = true;  ///< yaw follows the direction of travel
   int line = 0;
 };
 
