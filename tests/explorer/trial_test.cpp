@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include "../support/refusal.hpp"
 #include "../support/test_worlds.hpp"
 #include "vemx/common/errors.hpp"
 #include "vemx/memory/checkpoint.hpp"
@@ -163,14 +164,7 @@ explorer::ModelCheckpoint convlstm_checkpoint(std::uint64_t seed, const std::str
   return {id, "convlstm", memory::hyperparameters_json(c), memory::ConvLstmAutoencoder(c, seed).save_weights()};
 }
 
-std::string refusal(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "accepted";
-}
+using vemx::test::refusal;
 
 }  // namespace
 

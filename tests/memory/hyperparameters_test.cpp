@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../support/refusal.hpp"
 #include "vemx/memory/checkpoint.hpp"
 #include "vemx/memory/models.hpp"
 
@@ -11,14 +12,7 @@ using namespace vemx::memory;
 
 namespace {
 
-std::string refusal(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "accepted";
-}
+using vemx::test::refusal;
 
 }  // namespace
 

@@ -3,6 +3,7 @@
 #include <functional>
 #include <string>
 
+#include "../support/refusal.hpp"
 #include "vemx/planner/curiosity.hpp"
 #include "vemx/planner/exploration.hpp"
 
@@ -10,14 +11,7 @@ using namespace vemx;
 
 namespace {
 
-std::string refusal(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "accepted";
-}
+using vemx::test::refusal;
 
 }  // namespace
 
