@@ -18,7 +18,7 @@ const std::vector<fields::Setting<TrialConfig>>& table() {
 const fields::Setting<TrialConfig>& find(const std::string& name) {
   for (const auto& s : table())
     if (name == s.name) return s;
-  throw std::invalid_argument(name + ": no such trial setting");
+  throw InvalidArgument(name, "no such trial setting");
 }
 
 }  // namespace

@@ -49,11 +49,10 @@ std::vector<double> filter_valid(const std::vector<double>& image, int w, int h,
 
 }  // namespace
 
-std::string_view to_string(SsimMode mode) { return mode == SsimMode::gaussian ? "gaussian" : "skimage"; }
+std::string_view to_string(SsimMode mode) { return fields::name_of(kSsimModes, mode); }
 
 SsimMode ssim_mode_from_string(std::string_view name) {
-  if (name == "gaussian") return SsimMode::gaussian;
-  if (name == "skimage") return SsimMode::skimage;
+  if (const auto mode = fields::value_of(kSsimModes, name)) return *mode;
   throw std::invalid_argument("ssim mode: '" + std::string(name) + "' is neither 'gaussian' nor 'skimage'");
 }
 

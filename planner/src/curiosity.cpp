@@ -7,29 +7,17 @@
 
 namespace vemx::planner {
 
-const char* to_string(CuriosityMode mode) { return mode == CuriosityMode::reference ? "reference" : "paper"; }
+const char* to_string(CuriosityMode mode) { return fields::name_of(kCuriosityModes, mode); }
 
 CuriosityMode curiosity_mode_from_string(const std::string& name) {
-  if (name == "paper") return CuriosityMode::paper;
-  if (name == "reference") return CuriosityMode::reference;
+  if (const auto mode = fields::value_of(kCuriosityModes, name)) return *mode;
   throw std::invalid_argument("curiosity.mode: '" + name + "' is neither paper nor reference");
 }
 
-const char* to_string(PlaceStatistic statistic) {
-  switch (statistic) {
-    case PlaceStatistic::newest:
-      return "newest";
-    case PlaceStatistic::mean:
-      return "mean";
-    case PlaceStatistic::lowest:
-      break;
-  }
-  return "lowest";
-}
+const char* to_string(PlaceStatistic statistic) { return fields::name_of(kPlaceStatistics, statistic); }
 
 PlaceStatistic place_statistic_from_string(const std::string& name) {
-  for (PlaceStatistic s : {PlaceStatistic::lowest, PlaceStatistic::newest, PlaceStatistic::mean})
-    if (name == to_string(s)) return s;
+  if (const auto statistic = fields::value_of(kPlaceStatistics, name)) return *statistic;
   throw std::invalid_argument("curiosity.place_statistic: '" + name + "' is none of lowest, newest, mean");
 }
 

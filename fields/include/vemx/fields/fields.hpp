@@ -21,6 +21,7 @@
 #include <cstddef>
 #include <functional>
 #include <limits>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -28,6 +29,8 @@
 #include <type_traits>
 #include <utility>
 #include <vector>
+
+#include "vemx/common/errors.hpp"
 
 namespace vemx::fields {
 
@@ -123,6 +126,22 @@ struct Choice {
   const char* name;
 };
 
+/// The name a choice list gives `value` ("?" when it names none): an enum's to_string, from its one list.
+template <typename E, std::size_t N>
+constexpr const char* name_of(const Choice<E> (&choices)[N], E value) {
+  for (const Choice<E>& c : choices)
+    if (c.value == value) return c.name;
+  return "?";
+}
+
+/// The value a choice list names `name`; none when it names no such value.
+template <typename E, std::size_t N>
+constexpr std::optional<E> value_of(const Choice<E> (&choices)[N], std::string_view name) {
+  for (const Choice<E>& c : choices)
+    if (name == c.name) return c.value;
+  return std::nullopt;
+}
+
 /// A member of struct S of type T (double, int, bool or an enum with choices).
 template <typename S, typename T>
 struct Field {
@@ -217,11 +236,11 @@ std::string to_text(const Field<S, T>& field, const S& s) {
     return choice_name(field, v);
 }
 
-/// Sets the value from text; throws std::invalid_argument("NAME: 'TEXT' is not ...") when the text is no
+/// Sets the value from text; throws vemx::InvalidArgument("NAME: 'TEXT' is not ...") when the text is no
 /// value of the field's type, changing nothing. Does not check the range (see check()).
 template <typename S, typename T>
 void from_text(const Field<S, T>& field, S& s, std::string_view text, const std::string& name) {
-  auto refuse = [&](const std::string& expected) { throw std::invalid_argument(join(name, ": '", text, "' is not ", expected)); };
+  auto refuse = [&](const std::string& expected) { throw InvalidArgument(name, join("'", text, "' is not ", expected)); };
   const char* first = text.data();
   const char* last = text.data() + text.size();
   if constexpr (std::is_same_v<T, double> || std::is_same_v<T, int>) {
@@ -265,7 +284,7 @@ std::string requirement(const Field<S, T>& field) {
     return join("must be one of ", type_name(field));
 }
 
-/// Checks every field of S::fields(), sections included, in list order; throws std::invalid_argument
+/// Checks every field of S::fields(), sections included, in list order; throws vemx::InvalidArgument
 /// "PREFIXNAME: must be ..." for the first value out of range.
 template <typename S>
 void check(const S& s, const std::string& prefix = "") {
@@ -273,7 +292,7 @@ void check(const S& s, const std::string& prefix = "") {
     if constexpr (is_section_v<decltype(d)>) {
       check(s.*d.member, join(prefix, d.name, "."));
     } else if (!in_range(d, s)) {
-      throw std::invalid_argument(join(prefix, d.name, ": ", requirement(d)));
+      throw InvalidArgument(join(prefix, d.name), requirement(d));
     }
   });
 }
