@@ -10,7 +10,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 # Warnings on for our own targets only (third-party headers are included as SYSTEM).
-add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor)
+add_compile_options(-Wall -Wextra -Wpedantic -Wshadow $<$<COMPILE_LANGUAGE:CXX>:-Wnon-virtual-dtor>)
 
 find_package(PkgConfig REQUIRED)
 find_package(spdlog REQUIRED)
@@ -29,6 +29,7 @@ add_subdirectory(common)
 add_subdirectory(fields)
 add_subdirectory(robot)
 add_subdirectory(sim_backend)
+add_subdirectory(ros2_backend)
 add_subdirectory(planner)
 add_subdirectory(memory)
 add_subdirectory(model_store)

@@ -1,10 +1,10 @@
 # One trial's closed loop (robot + planner, later the episodic memory), its events and its report.
-add_library(vemx_explorer src/rooms.cpp src/trial.cpp src/report.cpp src/settings.cpp src/visual_memory.cpp)
+add_library(vemx_explorer src/rooms.cpp src/rooms_file.cpp src/trial.cpp src/report.cpp src/settings.cpp src/visual_memory.cpp)
 target_include_directories(vemx_explorer PUBLIC include)
 target_include_directories(vemx_explorer SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(vemx_explorer
   PUBLIC vemx_common vemx_robot vemx_fields vemx_planner vemx_memory nlohmann_json::nlohmann_json
-  PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)
+  PRIVATE yaml-cpp opencv_core opencv_imgproc opencv_imgcodecs)
 
 # vemx-explore runs one trial in-process on the simulated robot. The library above never sees the
 # simulator: this executable brings the two together through vemx_sim_trial, as the server does.

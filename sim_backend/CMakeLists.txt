@@ -24,8 +24,9 @@ target_link_libraries(vemx_sim
   PUBLIC vemx_common vemx_robot
   PRIVATE yaml-cpp spdlog::spdlog PkgConfig::BULLET OpenGL::OpenGL OpenGL::EGL)
 
-# Tools a person uses to look at worlds: render, map, drive, bench.
+# Tools a person uses to look at worlds: render, map, drive, bench; ros2 (a TurtleBot3 on DDS) and rooms.
 add_executable(vemx-sim tools/vemx_sim.cpp tools/drawing.cpp)
-target_link_libraries(vemx-sim PRIVATE vemx_sim vemx_tool spdlog::spdlog nlohmann_json::nlohmann_json
+# ros2 and rooms compose the simulator with the ROS 2 emulator and the rooms file: a tool may link across.
+target_link_libraries(vemx-sim PRIVATE vemx_sim vemx_sim_trial vemx_ros2 vemx_explorer vemx_tool spdlog::spdlog nlohmann_json::nlohmann_json
   opencv_core opencv_imgproc opencv_imgcodecs)
 target_include_directories(vemx-sim SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -79,3 +79,7 @@ target_link_libraries(vemx_common_tests PRIVATE vemx_common vemx_tool GTest::gte
 gtest_discover_tests(vemx_common_tests DISCOVERY_TIMEOUT 60)
 
 add_test(NAME vemx_format COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/format_check.sh ${PROJECT_SOURCE_DIR})
+
+add_executable(vemx_ros2_tests ros2_backend/ros2_robot_test.cpp)
+target_link_libraries(vemx_ros2_tests PRIVATE vemx_ros2 vemx_sim GTest::gtest_main)
+gtest_discover_tests(vemx_ros2_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)

@@ -5,16 +5,22 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include <atomic>
 #include <charconv>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 
 #include "drawing.hpp"
 #include "vemx/common/tool.hpp"
+#include "vemx/explorer/rooms_file.hpp"
+#include "vemx/ros2/emulator.hpp"
 #include "vemx/sim/sim_robot.hpp"
 #include "vemx/sim/wander.hpp"
+#include "vemx/sim_trial/sim_trial.hpp"
 
 namespace fs = std::filesystem;
 using namespace vemx;
@@ -175,6 +181,73 @@ int cmd_bench(const std::string& world_name, int ticks, bool json_only) {
   return 0;
 }
 
+std::atomic<bool> g_stop{false};
+extern "C" void on_stop_signal(int) { g_stop = true; }
+
+struct Ros2Options {
+  double rate = 1.0, seconds = 0.0;
+  int domain = -1, size = 64;
+  std::string ros_namespace;
+  bool stamped = false, rgb = false, blind = false, json = false;
+};
+
+int cmd_ros2(const std::string& world_name, std::uint64_t seed, const Ros2Options& o) {
+  if (!(o.rate > 0) || o.rate > 1000) throw UsageError("--rate: must be in (0, 1000] (robot seconds per wall second)");
+  if (o.seconds < 0) throw UsageError("--seconds: must be >= 0 (0: until SIGINT or SIGTERM)");
+  // The robot a trial of this seed would get in lockstep (sim_trial), with the camera the models take.
+  sim::SimConfig config = camera_config(o.size, o.rgb);
+  config.seed = seed;
+  config.camera.enabled = !o.blind;
+  sim::SimRobot robot(sim::load_world(world_name), config);
+  ros2::EmulatorConfig emulator_config;
+  emulator_config.domain_id = o.domain;
+  emulator_config.ros_namespace = o.ros_namespace;
+  emulator_config.rate = o.rate;
+  emulator_config.cmd_vel_stamped = o.stamped;
+  emulator_config.camera_forward_m = config.camera.mount_forward_m;
+  emulator_config.camera_height_m = config.camera.mount_height_m;
+  emulator_config.laser_height_m = config.laser.mount_height_m;
+  ros2::RobotEmulator emulator(robot, emulator_config);
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGTERM, on_stop_signal);
+  const robot::Pose2 start = robot.true_pose();
+  std::cerr << "vemx-sim ros2: " << robot.world().name << " seed " << seed << " as a TurtleBot3 on DDS domain " << emulator.domain()
+            << (o.ros_namespace.empty() ? "" : ", namespace " + o.ros_namespace) << ", " << o.rate << "x real time, start " << start.x_m << ","
+            << start.y_m << "," << start.yaw_rad << "; cmd_vel as " << (o.stamped ? "TwistStamped" : "Twist") << std::endl;
+  const ros2::EmulatorStats stats = emulator.run(g_stop, o.seconds > 0 ? o.seconds : std::numeric_limits<double>::infinity());
+  const nlohmann::json result = {{"world", robot.world().name},
+                                 {"seed", seed},
+                                 {"rate_asked", o.rate},
+                                 {"rate_sustained", stats.achieved_rate()},
+                                 {"robot_time_s", stats.robot_time_s},
+                                 {"wall_time_s", stats.wall_time_s},
+                                 {"scans", stats.scans},
+                                 {"images", stats.images},
+                                 {"commands", stats.commands},
+                                 {"bumps", robot.bumps()}};
+  if (!o.json)
+    std::cerr << "vemx-sim ros2: " << stats.robot_time_s << " s of robot time in " << stats.wall_time_s << " s (" << stats.achieved_rate() << "x), "
+              << stats.scans << " scans, " << stats.images << " images, " << stats.commands << " commands heard" << std::endl;
+  std::cout << result.dump() << std::endl;
+  return 0;
+}
+
+int cmd_rooms(const std::string& world_name, const std::string& out) {
+  const sim::World world = sim::load_world(world_name);
+  const std::string text = explorer::rooms_file(sim_trial::rooms_of(world));
+  if (out == "-") {
+    std::cout << text;
+    return 0;
+  }
+  const fs::path path(out);
+  if (path.has_parent_path()) fs::create_directories(path.parent_path());
+  std::ofstream file(path);
+  file << "# the rooms of " << world.name << ", in its frame (the emulator's odom frame), metres\n" << text;
+  if (!file) throw std::runtime_error("cannot write " + out);
+  std::cout << "wrote " << out << " (" << world.rooms.size() << " rooms of " << world.name << ")\n";
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -215,6 +288,24 @@ int main(int argc, char** argv) {
   bench->add_option("--ticks", ticks, "ticks per measurement (default 1000)");
   bench->add_flag("--json", json_only, "print only the JSON object");
 
+  Ros2Options ros2_options;
+  auto* ros2 = app.add_subcommand("ros2", "publish the simulated TurtleBot3 over ROS 2 DDS as a real one would, obeying cmd_vel");
+  ros2->add_option("--world", world, world_help)->required();
+  ros2->add_option("--seed", seed_text, "the seed of the trial to rehearse (start pose, noise)");
+  ros2->add_option("--rate", ros2_options.rate, "robot seconds per wall second; /clock follows (default 1)");
+  ros2->add_option("--domain", ros2_options.domain, "DDS domain (default: ROS_DOMAIN_ID, else 0)")->check(CLI::Range(0, 232));
+  ros2->add_option("--namespace", ros2_options.ros_namespace, "ROS 2 namespace of the robot's topics");
+  ros2->add_flag("--stamped", ros2_options.stamped, "listen for TwistStamped on cmd_vel (Jazzy) instead of Twist");
+  ros2->add_option("--seconds", ros2_options.seconds, "stop after this much robot time (default: at SIGINT or SIGTERM)");
+  ros2->add_option("--size", ros2_options.size, "camera image size (default 64, the models' input)")->check(size_check);
+  ros2->add_flag("--rgb", ros2_options.rgb, "rgb8 frames instead of mono8");
+  ros2->add_flag("--blind", ros2_options.blind, "no camera");
+  ros2->add_flag("--json", ros2_options.json, "print only the JSON summary");
+
+  auto* rooms = app.add_subcommand("rooms", "write a world's rooms as a rooms file (YAML) for trials on a ROS 2 robot");
+  rooms->add_option("--world", world, world_help)->required();
+  rooms->add_option("--out", out, "YAML file to write, or - for standard output")->required();
+
   return tool::run(
       "vemx-sim", app, argc, argv,
       [&] {
@@ -222,6 +313,8 @@ int main(int argc, char** argv) {
     if (map->parsed()) return cmd_map(world, out, px_per_m);
     if (drive->parsed()) return cmd_drive(world, parse_seed(seed_text), seconds, size, rgb, out);
     if (bench->parsed()) return cmd_bench(world, ticks, json_only);
+    if (ros2->parsed()) return cmd_ros2(world, parse_seed(seed_text), ros2_options);
+    if (rooms->parsed()) return cmd_rooms(world, out);
     return tool::kExitFailure;
       },
       {tool::exit_rule<sim::WorldError>(tool::kExitUsage)});

@@ -142,7 +142,16 @@ constexpr std::optional<E> value_of(const Choice<E> (&choices)[N], std::string_v
   return std::nullopt;
 }
 
-/// A member of struct S of type T (double, int, bool or an enum with choices).
+/// Whether `text` is a name as ROS 2 takes for topics, namespaces and frames: letters, digits, '_' and '/'.
+/// Empty only where `may_be_empty`.
+inline bool is_name(std::string_view text, bool may_be_empty) {
+  if (text.empty()) return may_be_empty;
+  for (char c : text)
+    if (!((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '/')) return false;
+  return true;
+}
+
+/// A member of struct S of type T (double, int, bool, std::string holding a name, or an enum with choices).
 template <typename S, typename T>
 struct Field {
   using Struct = S;
@@ -154,6 +163,7 @@ struct Field {
   Range range{};
   const Choice<T>* choices = nullptr;
   std::size_t choice_count = 0;
+  bool may_be_empty = false;  ///< a name: whether "" is valid
 };
 
 /// A nested config struct C, member of S, with its own fields(): its settings are named "name.field".
@@ -179,6 +189,11 @@ template <typename S, typename E, std::size_t N>
 constexpr Field<S, E> choice(const char* name, E S::*member, const Choice<E> (&choices)[N], const char* doc) {
   static_assert(std::is_enum_v<E>, "choice() is for enum members");
   return {name, member, "", doc, {}, choices, N};
+}
+/// A std::string member holding a name (is_name()): a topic, a namespace, a frame.
+template <typename S>
+constexpr Field<S, std::string> name(const char* name, std::string S::*member, const char* doc, bool may_be_empty = false) {
+  return {name, member, "", doc, {}, nullptr, 0, may_be_empty};
 }
 template <typename S, typename C>
 constexpr Section<S, C> section(const char* name, C S::*member, const char* doc) {
@@ -215,6 +230,8 @@ std::string type_name(const Field<S, T>& field) {
     return "int";
   else if constexpr (std::is_same_v<T, bool>)
     return "bool";
+  else if constexpr (std::is_same_v<T, std::string>)
+    return "name";
   else {
     std::string out;
     for (std::size_t i = 0; i < field.choice_count; ++i) out.append(i ? "|" : "").append(field.choices[i].name);
@@ -232,6 +249,8 @@ std::string to_text(const Field<S, T>& field, const S& s) {
     return std::to_string(v);
   else if constexpr (std::is_same_v<T, bool>)
     return v ? "true" : "false";
+  else if constexpr (std::is_same_v<T, std::string>)
+    return v;
   else
     return choice_name(field, v);
 }
@@ -251,6 +270,10 @@ void from_text(const Field<S, T>& field, S& s, std::string_view text, const std:
   } else if constexpr (std::is_same_v<T, bool>) {
     if (text != "true" && text != "false") refuse("true or false");
     s.*field.member = text == "true";
+  } else if constexpr (std::is_same_v<T, std::string>) {
+    if (!is_name(text, field.may_be_empty))
+      refuse(field.may_be_empty ? "a name (letters, digits, '_' and '/')" : "a name (letters, digits, '_' and '/'; not empty)");
+    s.*field.member = std::string(text);
   } else {
     for (std::size_t i = 0; i < field.choice_count; ++i)
       if (text == field.choices[i].name) {
@@ -271,6 +294,8 @@ bool in_range(const Field<S, T>& field, const S& s) {
     return field.range.contains(double(s.*field.member));
   else if constexpr (std::is_same_v<T, bool>)
     return true;
+  else if constexpr (std::is_same_v<T, std::string>)
+    return is_name(s.*field.member, field.may_be_empty);
   else
     return std::string_view(choice_name(field, s.*field.member)) != "?";
 }
@@ -280,6 +305,8 @@ template <typename S, typename T>
 std::string requirement(const Field<S, T>& field) {
   if constexpr (std::is_same_v<T, double> || std::is_same_v<T, int>)
     return requirement(field.range, field.unit);
+  else if constexpr (std::is_same_v<T, std::string>)
+    return field.may_be_empty ? "must be a name (letters, digits, '_' and '/')" : "must be a name (letters, digits, '_' and '/'; not empty)";
   else
     return join("must be one of ", type_name(field));
 }

@@ -1,6 +1,13 @@
 #pragma once
 // The one interface the explorer drives: a simulated robot (lockstep clock) or a real one (wall clock).
 
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
 #include "vemx/robot/types.hpp"
 
 namespace vemx::robot {
@@ -20,6 +27,20 @@ struct MotionLimits {
   double radius_m = 0.105;                ///< footprint radius of the Burger
 };
 
+/// What a robot says about itself for a trial's report: its kind, where it is reached, what it received.
+struct RobotDescription {
+  std::string kind;                                          ///< "sim", "ros2"
+  std::vector<std::pair<std::string, std::string>> details;  ///< e.g. ("domain", "7"), ("namespace", "tb3_0")
+  struct Topic {
+    std::string name;  ///< as ROS 2 names it: "/scan"
+    std::string type;  ///< "sensor_msgs/msg/LaserScan"
+    std::uint64_t messages = 0;
+    double rate_hz = 0.0;  ///< over the time the robot was driven
+  };
+  std::vector<Topic> topics;                      ///< the topics it heard and spoke
+  std::map<std::string, std::uint64_t> rejected;  ///< messages refused, by reason ("scan: ranges ...")
+};
+
 class Robot {
  public:
   virtual ~Robot() = default;
@@ -34,6 +55,10 @@ class Robot {
   virtual double now_s() const = 0;
   virtual ClockMode clock_mode() const = 0;
   virtual MotionLimits limits() const = 0;
+  /// Why the robot can no longer be driven ("sensor_timeout", "clock_jumped_back"), once it cannot; a trial
+  /// that sees one ends with it as its reason.
+  virtual std::optional<std::string> fault() const { return std::nullopt; }
+  virtual RobotDescription describe() const { return {}; }
 };
 
 }  // namespace vemx::robot

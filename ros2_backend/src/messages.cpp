@@ -1,0 +1,131 @@
+#include "messages.hpp"
+
+#include <cmath>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace vemx::ros2 {
+
+robot::Pose2 to_pose2(const Eigen::Isometry3d& t) {
+  const Eigen::Vector3d x_axis = t.linear() * Eigen::Vector3d::UnitX();
+  return {t.translation().x(), t.translation().y(), robot::normalize_angle(std::atan2(x_axis.y(), x_axis.x()))};
+}
+
+Eigen::Isometry3d to_isometry(const msg::Transform& t) {
+  Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
+  out.translate(Eigen::Vector3d(t.translation.x, t.translation.y, t.translation.z));
+  out.rotate(Eigen::Quaterniond(t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z).normalized());
+  return out;
+}
+
+Eigen::Isometry3d to_isometry(const msg::Pose& p) { return to_isometry(msg::Transform{{p.position.x, p.position.y, p.position.z}, p.orientation}); }
+
+msg::Quaternion yaw_quaternion(double yaw_rad) { return {0.0, 0.0, std::sin(yaw_rad / 2), std::cos(yaw_rad / 2)}; }
+
+msg::Pose to_pose_msg(const robot::Pose2& p) { return {{p.x_m, p.y_m, 0.0}, yaw_quaternion(p.yaw_rad)}; }
+
+std::optional<std::string> check_quaternion(const msg::Quaternion& q, const std::string& field) {
+  if (!std::isfinite(q.x) || !std::isfinite(q.y) || !std::isfinite(q.z) || !std::isfinite(q.w)) return field + ": a component is not finite";
+  const double norm = std::sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w);
+  if (std::abs(norm - 1.0) > 1e-3) return field + ": not a unit quaternion (norm " + std::to_string(norm) + ")";
+  return std::nullopt;
+}
+
+std::optional<std::string> check_scan(const msg::LaserScan& scan) {
+  if (!std::isfinite(scan.angle_min) || !std::isfinite(scan.angle_max) || !std::isfinite(scan.angle_increment) || scan.angle_increment == 0.0f)
+    return "angle_increment: the angles must be finite with a non-zero increment";
+  const double beams = std::round(double(scan.angle_max - scan.angle_min) / double(scan.angle_increment)) + 1.0;
+  if (beams < 1.0 || beams > 1e6 || double(scan.ranges._length) != beams)
+    return "ranges: " + std::to_string(scan.ranges._length) + " ranges where angle_min, angle_max and angle_increment give " +
+           std::to_string(std::llround(beams));
+  if (scan.intensities._length != 0 && scan.intensities._length != scan.ranges._length)
+    return "intensities: " + std::to_string(scan.intensities._length) + " intensities for " + std::to_string(scan.ranges._length) + " ranges";
+  if (!(scan.range_max > scan.range_min) || !(scan.range_min >= 0.0f)) return "range_max: must exceed range_min >= 0";
+  return std::nullopt;
+}
+
+robot::LaserScan to_scan(const msg::LaserScan& scan, double yaw_offset_rad, double stamp_s) {
+  robot::LaserScan out;
+  out.stamp_s = stamp_s;
+  out.angle_min_rad = double(scan.angle_min) + yaw_offset_rad;
+  out.angle_increment_rad = double(scan.angle_increment);
+  out.range_min_m = scan.range_min;
+  out.range_max_m = scan.range_max;
+  out.ranges_m.resize(scan.ranges._length);
+  for (std::uint32_t i = 0; i < scan.ranges._length; ++i) {
+    const float r = scan.ranges._buffer[i];
+    out.ranges_m[i] = (std::isnan(r) || r < scan.range_min || r > scan.range_max) ? robot::LaserScan::no_return : r;
+  }
+  return out;
+}
+
+namespace {
+
+int channels_of(const std::string& encoding) {
+  if (encoding == "rgb8" || encoding == "bgr8") return 3;
+  if (encoding == "mono8") return 1;
+  return 0;
+}
+
+/// `source` (BGR or grey, any size) as the frame vemx wants.
+robot::Image to_frame(const cv::Mat& source, bool source_is_rgb, int width, int height, int channels, double stamp_s) {
+  cv::Mat converted;
+  if (source.channels() == 1) {
+    if (channels == 3)
+      cv::cvtColor(source, converted, cv::COLOR_GRAY2RGB);
+    else
+      converted = source;
+  } else {
+    if (channels == 1)
+      cv::cvtColor(source, converted, source_is_rgb ? cv::COLOR_RGB2GRAY : cv::COLOR_BGR2GRAY);
+    else if (source_is_rgb)
+      converted = source;
+    else
+      cv::cvtColor(source, converted, cv::COLOR_BGR2RGB);
+  }
+  cv::Mat sized = converted;
+  if (width > 0 && height > 0 && (converted.cols != width || converted.rows != height))
+    cv::resize(converted, sized, cv::Size(width, height), 0, 0, cv::INTER_AREA);
+  robot::Image out;
+  out.width = sized.cols;
+  out.height = sized.rows;
+  out.channels = sized.channels();
+  out.stamp_s = stamp_s;
+  out.pixels.resize(out.size_bytes());
+  const std::size_t row_bytes = std::size_t(out.width) * std::size_t(out.channels);
+  for (int r = 0; r < sized.rows; ++r) std::copy_n(sized.ptr<std::uint8_t>(r), row_bytes, out.pixels.data() + std::size_t(r) * row_bytes);
+  return out;
+}
+
+}  // namespace
+
+std::optional<std::string> check_image(const msg::Image& image) {
+  const std::string encoding = text_of(image.encoding);
+  const int channels = channels_of(encoding);
+  if (channels == 0) return "encoding: '" + encoding + "' is not rgb8, bgr8 or mono8";
+  if (image.width == 0 || image.height == 0) return "width: an image of " + std::to_string(image.width) + "x" + std::to_string(image.height);
+  if (image.width > 16384 || image.height > 16384) return "width: larger than 16384 pixels";
+  if (std::uint64_t(image.step) < std::uint64_t(image.width) * std::uint64_t(channels))
+    return "step: " + std::to_string(image.step) + " bytes per row for " + std::to_string(image.width) + " " + encoding + " pixels";
+  if (std::uint64_t(image.data._length) != std::uint64_t(image.step) * std::uint64_t(image.height))
+    return "data: " + std::to_string(image.data._length) + " bytes where step x height is " +
+           std::to_string(std::uint64_t(image.step) * image.height);
+  return std::nullopt;
+}
+
+robot::Image to_image(const msg::Image& image, int width, int height, int channels, double stamp_s) {
+  const std::string encoding = text_of(image.encoding);
+  const int source_channels = channels_of(encoding);
+  const cv::Mat source(int(image.height), int(image.width), source_channels == 3 ? CV_8UC3 : CV_8UC1, image.data._buffer, std::size_t(image.step));
+  return to_frame(source, encoding == "rgb8", width, height, channels, stamp_s);
+}
+
+std::optional<robot::Image> to_image(const msg::CompressedImage& image, int width, int height, int channels, double stamp_s) {
+  if (image.data._length == 0) return std::nullopt;
+  const cv::Mat bytes(1, int(image.data._length), CV_8UC1, image.data._buffer);
+  const cv::Mat decoded = cv::imdecode(bytes, channels == 1 ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR);  // BGR or grey
+  if (decoded.empty()) return std::nullopt;
+  return to_frame(decoded, false, width, height, channels, stamp_s);
+}
+
+}  // namespace vemx::ros2

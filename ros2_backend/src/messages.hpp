@@ -1,0 +1,80 @@
+#pragma once
+// The ROS 2 messages vemx speaks (idlc-generated C structs, named here as ROS names them) and their
+// conversions to and from vemx's robot types. Each check_* returns why a message cannot be used, naming the
+// field, or nothing when it is sound: a real robot's bad message is counted and dropped, never trusted.
+
+#include <Eigen/Geometry>
+#include <optional>
+#include <string>
+
+#include "builtin_interfaces.h"
+#include "geometry_msgs.h"
+#include "nav_msgs.h"
+#include "rosgraph_msgs.h"
+#include "sensor_msgs.h"
+#include "std_msgs.h"
+#include "tf2_msgs.h"
+#include "vemx/robot/types.hpp"
+#include "visualization_msgs.h"
+
+namespace vemx::ros2::msg {
+
+using Time = builtin_interfaces_msg_dds__Time_;
+using Header = std_msgs_msg_dds__Header_;
+using Float32 = std_msgs_msg_dds__Float32_;
+using ColorRGBA = std_msgs_msg_dds__ColorRGBA_;
+using Vector3 = geometry_msgs_msg_dds__Vector3_;
+using Point = geometry_msgs_msg_dds__Point_;
+using Quaternion = geometry_msgs_msg_dds__Quaternion_;
+using Pose = geometry_msgs_msg_dds__Pose_;
+using PoseStamped = geometry_msgs_msg_dds__PoseStamped_;
+using Twist = geometry_msgs_msg_dds__Twist_;
+using TwistStamped = geometry_msgs_msg_dds__TwistStamped_;
+using Transform = geometry_msgs_msg_dds__Transform_;
+using TransformStamped = geometry_msgs_msg_dds__TransformStamped_;
+using LaserScan = sensor_msgs_msg_dds__LaserScan_;
+using Image = sensor_msgs_msg_dds__Image_;
+using CompressedImage = sensor_msgs_msg_dds__CompressedImage_;
+using Odometry = nav_msgs_msg_dds__Odometry_;
+using OccupancyGrid = nav_msgs_msg_dds__OccupancyGrid_;
+using Path = nav_msgs_msg_dds__Path_;
+using TFMessage = tf2_msgs_msg_dds__TFMessage_;
+using Clock = rosgraph_msgs_msg_dds__Clock_;
+using Marker = visualization_msgs_msg_dds__Marker_;
+using MarkerArray = visualization_msgs_msg_dds__MarkerArray_;
+
+}  // namespace vemx::ros2::msg
+
+namespace vemx::ros2 {
+
+/// A string field of a received sample (never null in Cyclone's samples; "" if it were).
+inline std::string text_of(const char* s) { return s ? std::string(s) : std::string(); }
+
+/// A planar pose from a 3D transform: its x, y and the yaw of its rotation about z.
+robot::Pose2 to_pose2(const Eigen::Isometry3d& t);
+Eigen::Isometry3d to_isometry(const msg::Transform& t);
+Eigen::Isometry3d to_isometry(const msg::Pose& p);
+msg::Pose to_pose_msg(const robot::Pose2& p);
+msg::Quaternion yaw_quaternion(double yaw_rad);
+
+/// Why a quaternion cannot be a rotation (a component not finite, a norm off 1 by more than 1e-3), or nothing.
+std::optional<std::string> check_quaternion(const msg::Quaternion& q, const std::string& field);
+
+/// A LaserScan is sound when its angles are finite with a non-zero increment, its range count equals
+/// round((angle_max - angle_min) / angle_increment) + 1 (ROS's convention: both ends included) and its
+/// intensities are empty or as many as the ranges. NaN and inf ranges are fine: they are "no return".
+std::optional<std::string> check_scan(const msg::LaserScan& scan);
+/// The scan in the robot frame: its bearings turned by `yaw_offset_rad` (the laser's mounting yaw on the
+/// base); NaN, and returns outside [range_min, range_max], become no_return.
+robot::LaserScan to_scan(const msg::LaserScan& scan, double yaw_offset_rad, double stamp_s);
+
+/// An Image is sound when its encoding is rgb8, bgr8 or mono8, it is little-endian or one byte per channel,
+/// step >= width * channels and data holds exactly step * height bytes.
+std::optional<std::string> check_image(const msg::Image& image);
+/// The frame at `width` x `height` with `channels` (1 grey, 3 RGB), converted and resized with OpenCV
+/// (area interpolation); the received size where width or height is 0.
+robot::Image to_image(const msg::Image& image, int width, int height, int channels, double stamp_s);
+/// A CompressedImage (jpeg or png) decoded, converted and resized as to_image; nothing when it does not decode.
+std::optional<robot::Image> to_image(const msg::CompressedImage& image, int width, int height, int channels, double stamp_s);
+
+}  // namespace vemx::ros2
