@@ -2,8 +2,6 @@
 # The ROS 2 messages are IDL in idl/, written from the ROS 2 definitions, compiled by idlc into C structs
 # as rmw_cyclonedds_cpp has them on the wire (pkg::msg::dds_::Name_, final, keyless, no type information).
 enable_language(C)
-find_package(CycloneDDS REQUIRED)
-find_package(Eigen3 REQUIRED NO_MODULE)
 
 set(VEMX_ROS2_IDL
   idl/builtin_interfaces.idl idl/std_msgs.idl idl/geometry_msgs.idl idl/sensor_msgs.idl idl/nav_msgs.idl

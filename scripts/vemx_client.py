@@ -126,10 +126,22 @@ def cmd_run(client, args):
     sub.subscribe.streams.extend([pb2.SSIM, pb2.EVENTS])
     client.call(sub)
     start = pb2.Envelope()
-    start.start_trial.world = args.world
+    start.start_trial.world = args.world or ("building" if args.robot == "ros2" else "eight_rooms")
     start.start_trial.condition = args.condition
     start.start_trial.seed = args.seed
     start.start_trial.minutes = args.minutes
+    start.start_trial.robot = args.robot
+    if args.domain is not None:
+        start.start_trial.domain = args.domain
+    start.start_trial.ros_namespace = args.namespace
+    if args.rooms:
+        with open(args.rooms) as f:
+            start.start_trial.rooms_yaml = f.read()
+    for setting in args.set:
+        name, eq, value = setting.partition("=")
+        if not eq or not name:
+            raise SystemExit(f"--set: '{setting}' is not NAME=VALUE")
+        start.start_trial.options[name] = value
     trial_id = client.call(start).trial_started.trial_id
     print(f"trial {trial_id} started", flush=True)
     ssim = []
@@ -173,11 +185,16 @@ def main():
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("status", help="the server's status as JSON")
     run = sub.add_parser("run", help="start a trial, stream its SSIM, fetch its report")
-    run.add_argument("--world", default="eight_rooms")
+    run.add_argument("--world", help="a shipped world (default eight_rooms); for ros2 a label (default building)")
     run.add_argument("--condition", default="frontier")
     run.add_argument("--seed", type=int, default=1)
     run.add_argument("--minutes", type=float, default=2.0)
     run.add_argument("--out", required=True, help="folder for report.json and map.png")
+    run.add_argument("--robot", default="sim", choices=["sim", "ros2"], help="sim (default) or ros2: a ROS 2 robot over DDS")
+    run.add_argument("--domain", type=int, help="ros2: the robot's DDS domain (default: the server's)")
+    run.add_argument("--namespace", default="", help="ros2: the robot's namespace")
+    run.add_argument("--rooms", help="ros2: a rooms file (YAML) for the report's rooms")
+    run.add_argument("--set", action="append", default=[], help="a trial setting NAME=VALUE (robot.NAME for a ros2 robot's)")
     args = parser.parse_args()
     host, _, port = args.server.rpartition(":")
     if not host or not port.isdigit():

@@ -1,7 +1,7 @@
 # vemx-server: the listener and its sessions (transport), the request handler (the protocol's requests, no
 # sockets), the wire mapping, typed failures and their wire codes, the trial manager, the stream hub and the
 # trial store.
-# Its trials run on an explorer::RobotHost: the simulator's (sim_trial) unless given another.
+# Its trials run on the explorer::RobotHosts its config allows: the simulator's (sim_trial), a ROS 2 robot's (ros2_trial).
 find_package(Boost 1.74 REQUIRED)
 find_package(SQLite3 REQUIRED)
 add_library(vemx_server src/config.cpp src/trial_store.cpp src/stream_hub.cpp src/trial_manager.cpp src/errors.cpp
@@ -9,8 +9,8 @@ add_library(vemx_server src/config.cpp src/trial_store.cpp src/stream_hub.cpp sr
 target_include_directories(vemx_server PUBLIC include)
 target_compile_definitions(vemx_server PRIVATE VEMX_SHIPPED_MODELS_DIR="${PROJECT_SOURCE_DIR}/model_store/defaults")
 target_link_libraries(vemx_server
-  PUBLIC vemx_common vemx_proto vemx_explorer vemx_store
-  PRIVATE vemx_sim_trial vemx_memory Boost::headers SQLite::SQLite3 yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json)
+  PUBLIC vemx_common vemx_proto vemx_explorer vemx_store vemx_ros2
+  PRIVATE vemx_sim_trial vemx_ros2_trial vemx_memory Boost::headers SQLite::SQLite3 yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json)
 
 add_executable(vemx-server tools/vemx_server.cpp)
 target_link_libraries(vemx-server PRIVATE vemx_server vemx_tool spdlog::spdlog)

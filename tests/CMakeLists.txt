@@ -83,3 +83,10 @@ add_test(NAME vemx_format COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/format_check.sh ${
 add_executable(vemx_ros2_tests ros2_backend/ros2_robot_test.cpp)
 target_link_libraries(vemx_ros2_tests PRIVATE vemx_ros2 vemx_sim GTest::gtest_main)
 gtest_discover_tests(vemx_ros2_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+add_executable(cmd_vel_probe ros2_backend/cmd_vel_probe.cpp)
+target_link_libraries(cmd_vel_probe PRIVATE vemx_ros2 vemx_ros2_msgs Eigen3::Eigen)
+target_include_directories(cmd_vel_probe PRIVATE ${PROJECT_SOURCE_DIR}/ros2_backend/src)
+add_test(NAME vemx_ros2_server
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ros2_backend/ros2_server_test.sh $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx> $<TARGET_FILE:vemx-sim>
+          $<TARGET_FILE:cmd_vel_probe> ${PROJECT_SOURCE_DIR}/explorer/report.schema.json)
+set_tests_properties(vemx_ros2_server PROPERTIES TIMEOUT 400)

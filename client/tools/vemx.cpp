@@ -86,7 +86,8 @@ json trial_json(const wire::TrialInfo& t) {
           {"rooms_explored", t.rooms_explored()},
           {"anomaly_rooms_explored", t.anomaly_rooms_explored()},
           {"end_reason", t.end_reason()},
-          {"error", t.error()}};
+          {"error", t.error()},
+          {"robot", t.robot()}};
 }
 
 json model_json(const wire::ModelInfo& m) {
@@ -313,10 +314,11 @@ int cmd_trial_list(const Options& o, std::uint32_t limit) {
     std::cout << list.dump() << "\n";
     return kOk;
   }
-  std::printf("%-9s %-11s %-18s %-15s %6s %7s %7s %s\n", "trial", "state", "world", "condition", "seed", "minutes", "rooms", "anomalous");
+  std::printf("%-9s %-11s %-18s %-15s %6s %7s %7s %-9s %s\n", "trial", "state", "world", "condition", "seed", "minutes", "rooms", "anomalous",
+              "robot");
   for (const auto& t : trials)
-    std::printf("%-9s %-11s %-18s %-15s %6llu %7.1f %7u %u\n", t.trial_id().c_str(), t.state().c_str(), t.world().c_str(), t.condition().c_str(),
-                static_cast<unsigned long long>(t.seed()), t.minutes(), t.rooms_explored(), t.anomaly_rooms_explored());
+    std::printf("%-9s %-11s %-18s %-15s %6llu %7.1f %7u %-9u %s\n", t.trial_id().c_str(), t.state().c_str(), t.world().c_str(), t.condition().c_str(),
+                static_cast<unsigned long long>(t.seed()), t.minutes(), t.rooms_explored(), t.anomaly_rooms_explored(), t.robot().c_str());
   return kOk;
 }
 
@@ -584,13 +586,20 @@ int main(int argc, char** argv) {
   std::vector<std::string> settings;
   bool watch_it = false;
   auto* trial_start = trial->add_subcommand("start", "queue a trial");
-  trial_start->add_option("--world", world, "a shipped world (default eight_rooms)");
+  trial_start->add_option("--world", world, "a shipped world (default eight_rooms); for --robot ros2 a label for the building (default building)");
   trial_start->add_option("--condition", condition, "frontier, vae, lstm-inference or lstm-learning (default frontier)");
   trial_start->add_option("--seed", seed, "start pose and sensor noise derive from it (default 0)");
   trial_start->add_option("--minutes", minutes, "robot time (default: the server's, 12)");
   trial_start->add_option("--model", model, "tag or id of the model (default: the condition's)");
   trial_start->add_option("--set", settings, "override a trial setting, NAME=VALUE (e.g. exploration.frontier.gain_scale=2)");
   trial_start->add_flag("--watch", watch_it, "watch it until it ends");
+  std::string robot_kind = "sim", ros_namespace, rooms_file;
+  int domain = -1;
+  trial_start->add_option("--robot", robot_kind, "sim (the simulator, default) or ros2 (a ROS 2 robot over DDS; the server must allow it)")
+      ->check(CLI::IsMember({"sim", "ros2"}));
+  trial_start->add_option("--domain", domain, "ros2: the robot's DDS domain (default: the server's ROS_DOMAIN_ID)")->check(CLI::Range(0, 232));
+  trial_start->add_option("--namespace", ros_namespace, "ros2: the robot's ROS 2 namespace");
+  trial_start->add_option("--rooms", rooms_file, "ros2: a rooms file (YAML, `vemx-sim rooms` writes one) for the report's rooms");
   std::uint32_t limit = 0;
   auto* trial_list = trial->add_subcommand("list", "trials, newest first");
   trial_list->add_option("--limit", limit, "at most this many (default 100)");
@@ -661,6 +670,15 @@ int main(int argc, char** argv) {
       start.set_seed(seed);
       start.set_minutes(minutes);
       start.set_model(model);
+      start.set_robot(robot_kind);
+      if (domain >= 0) start.set_domain(domain);
+      start.set_ros_namespace(ros_namespace);
+      if (!rooms_file.empty()) {
+        std::ifstream in(rooms_file);
+        if (!in) throw UsageError("--rooms: cannot read " + rooms_file);
+        start.set_rooms_yaml(std::string(std::istreambuf_iterator<char>(in), {}));
+      }
+      if (robot_kind == "ros2" && trial_start->get_option("--world")->count() == 0) start.set_world("building");  // a label for a real building
       for (const auto& s : settings) {
         const auto eq = s.find('=');
         if (eq == std::string::npos || eq == 0) throw UsageError("--set: '" + s + "' is not NAME=VALUE");

@@ -70,6 +70,10 @@ json to_json(const TrialReport& r) {
                       {"room", t.room ? json(*t.room) : json(nullptr)},
                       {"ssim", optional_value(t.ssim)}});
   }
+  json robot_topics = json::array();
+  for (const auto& t : r.robot.topics) robot_topics.push_back({{"name", t.name}, {"type", t.type}, {"messages", t.messages}, {"rate_hz", t.rate_hz}});
+  json robot_details = json::object();
+  for (const auto& [key, value] : r.robot.details) robot_details[key] = value;
   return {{"schema_version", r.schema_version},
           {"summary",
            {{"condition", s.condition},
@@ -84,11 +88,14 @@ json to_json(const TrialReport& r) {
             {"anomaly_rooms_explored", s.anomaly_rooms_explored},
             {"end_reason", s.end_reason},
             {"model_id", s.model_id},
+            {"clips_skipped", s.clips_skipped},
             {"start_pose", {{"x", s.start_pose.x_m}, {"y", s.start_pose.y_m}, {"yaw", s.start_pose.yaw_rad}}}}},
           {"rooms", rooms},
           {"model_swaps", swaps},
           {"forgetting", forgetting},
           {"settings", r.settings},
+          {"robot", {{"kind", r.robot.kind}, {"details", robot_details}, {"topics", robot_topics}, {"rejected", r.robot.rejected}}},
+          {"rooms_source", r.rooms_source},
           {"time_series", series}};
 }
 
@@ -111,6 +118,7 @@ TrialReport report_from_json(const json& j) {
   r.summary.anomaly_rooms_explored = field<int>(s, "anomaly_rooms_explored", w);
   r.summary.end_reason = field<std::string>(s, "end_reason", w);
   r.summary.model_id = field<std::string>(s, "model_id", w);
+  r.summary.clips_skipped = field<int>(s, "clips_skipped", w);
   const json& start = field<json>(s, "start_pose", w);
   r.summary.start_pose = {field<double>(start, "x", w + "start_pose."), field<double>(start, "y", w + "start_pose."),
                           field<double>(start, "yaw", w + "start_pose.")};
@@ -132,6 +140,21 @@ TrialReport report_from_json(const json& j) {
     if (!f.at("after_room").is_null()) sample.after_room = field<std::string>(f, "after_room", fw);
     r.forgetting.push_back(std::move(sample));
   }
+  const json& robot = field<json>(j, "robot", "");
+  r.robot.kind = field<std::string>(robot, "kind", "robot.");
+  const json details = field<json>(robot, "details", "robot."), rejected = field<json>(robot, "rejected", "robot.");
+  for (const auto& [key, value] : details.items()) {
+    if (!value.is_string()) throw std::runtime_error("report: field 'robot.details." + key + "' has the wrong type");
+    r.robot.details.emplace_back(key, value.get<std::string>());
+  }
+  for (const json& t : field<json>(robot, "topics", "robot."))
+    r.robot.topics.push_back({field<std::string>(t, "name", "robot.topics[]."), field<std::string>(t, "type", "robot.topics[]."),
+                              field<std::uint64_t>(t, "messages", "robot.topics[]."), field<double>(t, "rate_hz", "robot.topics[].")});
+  for (const auto& [reason, count] : rejected.items()) {
+    if (!count.is_number_unsigned()) throw std::runtime_error("report: field 'robot.rejected' has the wrong type");
+    r.robot.rejected[reason] = count.get<std::uint64_t>();
+  }
+  r.rooms_source = field<std::string>(j, "rooms_source", "");
   const json& settings = field<json>(j, "settings", "");
   if (!settings.is_object()) throw std::runtime_error("report: field 'settings' has the wrong type");
   for (const auto& [name, value] : settings.items()) {

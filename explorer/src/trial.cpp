@@ -274,7 +274,12 @@ void Trial::sample_time_series(Run& run) {
 }
 
 bool Trial::should_stop(Run& run) {
-  if (run.tick >= run.ticks) return true;  // end_reason stays time_limit
+  // A lockstep robot's time is the tick count; a wall-clock robot's ticks follow its sensors and clock.
+  if (robot_.clock_mode() == robot::ClockMode::lockstep ? run.tick >= run.ticks : run.t >= config_.duration_s) return true;  // time_limit
+  if (const std::optional<std::string> fault = robot_.fault()) {
+    run.end_reason = *fault;  // sensor_timeout, clock_jumped_back: the robot has stopped itself
+    return true;
+  }
   if (const StopReason why = stop_requested_.load(); why != StopReason::none) {
     run.end_reason = why == StopReason::interrupted ? "interrupted" : "stopped";
     return true;
@@ -322,6 +327,8 @@ void Trial::finish_report(Run& run) {
   s.rooms_explored = run.tracker.explored_count();
   s.anomaly_rooms_explored = run.tracker.anomalous_explored_count();
   s.end_reason = run.end_reason;
+  report.robot = robot_.describe();
+  report.rooms_source = rooms_source_;
   for (const RoomVisit& v : run.tracker.visits()) {
     RoomRecord r{v.id, v.kind, v.anomalous, v.explored_s.has_value(), v.entered_s, v.explored_s, v.time_inside_s, 0, std::nullopt, std::nullopt};
     if (const auto it = run.room_ssim.find(v.id); it != run.room_ssim.end() && !it->second.values.empty()) {

@@ -116,7 +116,7 @@ ExplorationStep ExplorationController::update(const robot::Observation& obs) {
     bumps_seen_ = obs.bumps;
   }
   if (now - last_map_update_s_ >= 1.0 / config_.map_update_frequency - 1e-6) {
-    map_.insert(obs.scan, obs.odom_pose);
+    map_.insert(obs.scan, obs.scan_pose.value_or(obs.odom_pose));
     last_map_update_s_ = now;
   }
   switch (phase_) {

@@ -6,9 +6,9 @@
 
 #include "vemx/common/errors.hpp"
 
-namespace vemx::ros2::dds {
+namespace vemx::ros2 {
 
-int resolve_domain(int configured) {
+int resolve_domain_id(int configured) {
   if (configured >= 0) return configured;
   const char* env = std::getenv("ROS_DOMAIN_ID");
   if (env == nullptr || *env == '\0') return 0;
@@ -19,7 +19,11 @@ int resolve_domain(int configured) {
   return id;
 }
 
-Participant::Participant(int domain_id) : domain_(resolve_domain(domain_id)) {
+}  // namespace vemx::ros2
+
+namespace vemx::ros2::dds {
+
+Participant::Participant(int domain_id) : domain_(resolve_domain_id(domain_id)) {
   participant_ = Entity(checked(dds_create_participant(dds_domainid_t(domain_), nullptr, nullptr), "dds_create_participant"));
 }
 

@@ -14,6 +14,7 @@
 #include <utility>
 
 #include "builtin_interfaces.h"
+#include "vemx/ros2/config.hpp"
 
 namespace vemx::ros2::dds {
 
@@ -80,9 +81,6 @@ inline std::string topic_name(const std::string& ros_namespace, const std::strin
   const std::string ns = trim(ros_namespace);
   return "rt/" + (ns.empty() ? "" : ns + "/") + trim(name);
 }
-
-/// The DDS domain a ROS 2 node would join: `configured` unless -1, else ROS_DOMAIN_ID, else 0.
-int resolve_domain(int configured);
 
 /// One DDS participant and the topics it has created, one per name.
 class Participant {

@@ -182,6 +182,7 @@ struct Ros2Robot::Impl {
       yaw_offset = to_pose2(*base_from_laser).yaw_rad;
     }
     scan = to_scan(m, yaw_offset, now);
+    scan_pose = pose_now();  // odometry runs faster than the laser: the pose as the scan arrives
     ++scan_seq;
     last_scan_robot_s = now;
     last_scan_wall = SteadyClock::now();
@@ -286,6 +287,7 @@ struct Ros2Robot::Impl {
   mutable std::mutex mutex;  // everything below
   std::condition_variable changed;
   std::optional<robot::LaserScan> scan;
+  std::optional<robot::Pose2> scan_pose;
   std::uint64_t scan_seq = 0, observed_scan_seq = 0;
   std::optional<robot::Image> image;
   bool image_new = false;
@@ -358,6 +360,7 @@ robot::Observation Ros2Robot::observe() {
   obs.odom_pose = s.last_pose;
   obs.twist = s.twist;
   if (s.scan) obs.scan = *s.scan;
+  obs.scan_pose = s.scan_pose;
   s.observed_scan_seq = s.scan_seq;
   if (s.image && s.image_new) {
     obs.image = *s.image;  // each frame once: a tick without a new frame gives the memory nothing

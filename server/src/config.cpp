@@ -2,11 +2,13 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <charconv>
 #include <sstream>
 #include <thread>
 
 #include "vemx/explorer/settings.hpp"
+#include "vemx/ros2/ros2_robot.hpp"
 
 namespace vemx::server {
 
@@ -44,14 +46,36 @@ void apply_trial(const std::filesystem::path& file, const std::string& prefix, c
   }
 }
 
+/// robot: nested maps -> dotted settings of ros2::Ros2Config (a ros2 robot's; StartTrial's robot.NAME options).
+void apply_ros2(const std::filesystem::path& file, const std::string& prefix, const YAML::Node& node, ServerConfig& config) {
+  if (!node.IsMap()) throw ConfigError(where(file, node) + ": robot" + (prefix.empty() ? "" : "." + prefix) + ": must be a map");
+  static const auto settings = fields::flatten<ros2::Ros2Config>();
+  for (const auto& entry : node) {
+    const std::string name = (prefix.empty() ? "" : prefix + ".") + entry.first.as<std::string>();
+    if (entry.second.IsMap()) {
+      apply_ros2(file, name, entry.second, config);
+      continue;
+    }
+    const auto it = std::find_if(settings.begin(), settings.end(), [&](const auto& s) { return s.name == name; });
+    if (it == settings.end()) throw ConfigError(where(file, entry.first) + ": robot." + name + ": no such field");
+    try {
+      it->set(config.ros2_robot, scalar<std::string>(file, "robot." + name, entry.second));
+    } catch (const InvalidArgument& e) {
+      throw ConfigError(where(file, entry.second) + ": robot." + name + ": " + e.reason());
+    }
+  }
+}
+
 /// A setting's YAML comment, from its field list: "Hz, in (0, 100]: replans per second".
-std::string describe(const explorer::SettingInfo& s) {
+template <typename Setting>
+std::string describe(const Setting& s) {
   std::string out = s.type == "double" ? "" : s.type;
   auto add = [&](const std::string& part) {
     if (part.empty()) return;
     out += (out.empty() ? "" : ", ") + part;
   };
   const bool choices = s.type.find('|') != std::string::npos;
+  if (s.type == "name") return std::string(s.requirement.find("not empty") == std::string::npos ? "name, may be empty: " : "name: ") + s.doc;
   if (s.requirement.rfind("must be in ", 0) != 0) add(s.unit);  // a bounded range names its unit itself ("in [0.01, 1] m")
   if (!choices) {
     std::string r = s.requirement;  // "must be in (0, 1]" -> "in (0, 1]", "must not be negative" -> "not negative"
@@ -62,6 +86,27 @@ std::string describe(const explorer::SettingInfo& s) {
     add(r);
   }
   return out.empty() ? s.doc : out + ": " + s.doc;
+}
+
+/// Dotted settings as nested YAML maps at `depth` (1: under a top-level key), in list order, each with its
+/// value and its comment.
+template <typename Settings, typename Value>
+void write_nested(std::ostream& out, std::size_t depth, const Settings& settings, Value value) {
+  std::vector<std::string> open;
+  for (const auto& s : settings) {
+    std::vector<std::string> parts;
+    std::stringstream ss(s.name);
+    for (std::string p; std::getline(ss, p, '.');) parts.push_back(p);
+    std::size_t common = 0;
+    while (common < open.size() && common + 1 < parts.size() && open[common] == parts[common]) ++common;
+    open.resize(common);
+    for (std::size_t i = common; i + 1 < parts.size(); ++i) {
+      out << std::string(2 * (i + depth), ' ') << parts[i] << ":\n";
+      open.push_back(parts[i]);
+    }
+    const std::string v = value(s.name);
+    out << std::string(2 * (parts.size() - 1 + depth), ' ') << parts.back() << ": " << (v.empty() ? "\"\"" : v) << "   # " << describe(s) << "\n";
+  }
 }
 
 }  // namespace
@@ -129,6 +174,12 @@ ServerConfig load_server_config(const std::filesystem::path& file) {
       config.max_minutes = scalar<double>(file, key, v);
     } else if (key == "trial") {
       apply_trial(file, "", v, config);
+    } else if (key == "robots") {
+      if (!v.IsSequence()) throw ConfigError(where(file, v) + ": robots: must be a list, e.g. [sim, ros2]");
+      config.robots.clear();
+      for (const auto& item : v) config.robots.push_back(scalar<std::string>(file, "robots", item));
+    } else if (key == "robot") {
+      apply_ros2(file, "", v, config);
     } else {
       throw ConfigError(where(file, entry.first) + ": " + key + ": no such field");
     }
@@ -153,6 +204,17 @@ void validate(const ServerConfig& c) {
   require(c.subscriber_queue >= 1 && c.subscriber_queue <= 1000000, "subscriber_queue: must be in [1, 1000000]");
   require(c.default_minutes > 0 && c.default_minutes <= c.max_minutes, "trial.minutes: must be in (0, max_minutes]");
   require(c.max_minutes > 0 && c.max_minutes <= 7 * 24 * 60, "max_minutes: must be in (0, one week]");
+  require(!c.robots.empty(), "robots: must name at least one of sim, ros2");
+  for (std::size_t i = 0; i < c.robots.size(); ++i) {
+    require(c.robots[i] == "sim" || c.robots[i] == "ros2", "robots: '" + c.robots[i] + "' is not sim or ros2");
+    require(std::find(c.robots.begin(), c.robots.begin() + std::ptrdiff_t(i), c.robots[i]) == c.robots.begin() + std::ptrdiff_t(i),
+            "robots: '" + c.robots[i] + "' appears twice");
+  }
+  try {
+    ros2::validate(c.ros2_robot);
+  } catch (const InvalidArgument& e) {
+    throw ConfigError(std::string("robot.") + e.what());
+  }
   try {
     explorer::TrialConfig trial = c.trial;
     trial.duration_s = c.default_minutes * 60.0;
@@ -181,21 +243,17 @@ std::string to_yaml(const ServerConfig& c) {
       << "max_minutes: " << c.max_minutes << "\n"
       << "trial:\n"
       << "  minutes: " << c.default_minutes << "\n";
-  // Nested sections from the dotted names, in declaration order.
-  std::vector<std::string> open;
-  for (const auto& s : explorer::trial_settings()) {
-    std::vector<std::string> parts;
-    std::stringstream ss(s.name);
-    for (std::string p; std::getline(ss, p, '.');) parts.push_back(p);
-    std::size_t common = 0;
-    while (common < open.size() && common + 1 < parts.size() && open[common] == parts[common]) ++common;
-    open.resize(common);
-    for (std::size_t i = common; i + 1 < parts.size(); ++i) {
-      out << std::string(2 * (i + 1), ' ') << parts[i] << ":\n";
-      open.push_back(parts[i]);
-    }
-    out << std::string(2 * parts.size(), ' ') << parts.back() << ": " << explorer::setting_value(c.trial, s.name) << "   # " << describe(s) << "\n";
-  }
+  write_nested(out, 1, explorer::trial_settings(), [&](const std::string& name) { return explorer::setting_value(c.trial, name); });
+  out << "robots: [";
+  for (std::size_t i = 0; i < c.robots.size(); ++i) out << (i ? ", " : "") << c.robots[i];
+  out << "]   # the robots this server may drive: sim, ros2\n"
+      << "robot:   # a ros2 robot's settings (TurtleBot3's defaults); a StartTrial option robot.NAME overrides one\n";
+  static const auto ros2_settings = fields::flatten<ros2::Ros2Config>();
+  write_nested(out, 1, ros2_settings, [&](const std::string& name) {
+    for (const auto& s : ros2_settings)
+      if (s.name == name) return s.get(c.ros2_robot);
+    return std::string();
+  });
   return out.str();
 }
 

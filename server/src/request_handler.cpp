@@ -12,6 +12,7 @@
 #include "vemx/memory/checkpoint.hpp"
 #include "vemx/model_store/sha256.hpp"
 #include "vemx/proto/frame.hpp"
+#include "vemx/ros2_trial/ros2_host.hpp"
 #include "vemx/server/errors.hpp"
 #include "vemx/server/server.hpp"
 #include "vemx/sim_trial/sim_trial.hpp"
@@ -61,14 +62,27 @@ std::string_view clipped(std::string_view text, std::size_t limit) {
 
 // ---- the shared state ----------------------------------------------------------------------------------
 
+namespace {
+/// The hosts of the robots the config allows, with `extra` (a test's) in place of the one of its kind.
+explorer::RobotHosts make_hosts(const ServerConfig& config, std::unique_ptr<explorer::RobotHost> extra) {
+  explorer::RobotHosts hosts;
+  for (const std::string& kind : config.robots) {
+    if (kind == "sim") hosts.add(std::make_unique<sim_trial::SimHost>());
+    if (kind == "ros2") hosts.add(std::make_unique<ros2_trial::Ros2Host>(config.ros2_robot));
+  }
+  if (extra) hosts.add(std::move(extra));
+  return hosts;
+}
+}  // namespace
+
 ServerState::ServerState(ServerConfig c, std::unique_ptr<explorer::RobotHost> robot_host)
     : config((validate(c), std::move(c))),
       token(read_token(config.token_file)),
       trials(config.data_dir),
       models(config.data_dir / "models"),
       hub(config.max_frame_bytes),
-      host(robot_host ? std::move(robot_host) : std::make_unique<sim_trial::SimHost>()),
-      manager((seed_default_models(), config), trials, models, hub, *host) {}
+      hosts(make_hosts(config, std::move(robot_host))),
+      manager((seed_default_models(), config), trials, models, hub, hosts) {}
 
 /// Puts every shipped checkpoint into the store and tags it with its name, unless the tag points elsewhere
 /// already (a researcher's swap survives restarts).
@@ -264,7 +278,7 @@ void RequestHandler::hello(std::uint64_t id, const wire::Hello& r, ConnectionSta
   w->set_version(proto::kProtocolVersion);
   w->set_server_version(kServerVersion);
   for (const char* capability : {"trials", "streams", "reports", "models"}) w->add_capabilities(capability);
-  for (const auto& capability : server_.host->info().capabilities) w->add_capabilities(capability);  // "sim"
+  for (const auto& capability : server_.hosts.capabilities()) w->add_capabilities(capability);  // "sim", "robot:ros2"
   for (const char* capability : {"condition:frontier", "condition:vae", "condition:lstm-inference", "condition:lstm-learning", "hot-swap"})
     w->add_capabilities(capability);
   w->set_authenticated(c.authenticated);
@@ -288,13 +302,23 @@ void RequestHandler::status(std::uint64_t id, ConnectionState& c) const {
   s->set_subscriptions(std::uint32_t(server_.hub.subscriptions()));
   s->set_load(double(counts.running) / std::max(1, server_.manager.workers()));
   for (const auto& m : server_.models.list()) fill(*s->add_models(), m, server_.models.tags_of(m.id));
-  for (const auto& w : server_.host->info().worlds) s->add_worlds(w);
+  for (const auto& w : server_.hosts.worlds()) s->add_worlds(w);
   for (const char* condition : {"frontier", "vae", "lstm-inference", "lstm-learning"}) s->add_conditions(condition);
   send(c, id, e);
 }
 
 void RequestHandler::start_trial(std::uint64_t id, const wire::StartTrial& r, ConnectionState& c) const {
-  const TrialRequest request{r.world(), r.condition(), r.seed(), r.minutes(), r.model(), {r.options().begin(), r.options().end()}};
+  TrialRequest request;
+  request.world = r.world();
+  request.condition = r.condition();
+  request.seed = r.seed();
+  request.minutes = r.minutes();
+  request.model = r.model();
+  request.options = {r.options().begin(), r.options().end()};
+  request.robot = r.robot().empty() ? "sim" : r.robot();
+  if (r.has_domain()) request.domain = r.domain();
+  request.ros_namespace = r.ros_namespace();
+  request.rooms_yaml = r.rooms_yaml();
   const auto [trial_id, position] = server_.manager.start(request);
   wire::Envelope e;
   e.mutable_trial_started()->set_trial_id(trial_id);

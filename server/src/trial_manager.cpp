@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "vemx/common/errors.hpp"
+#include "vemx/explorer/rooms_file.hpp"
 #include "vemx/explorer/settings.hpp"
 #include "vemx/explorer/trial.hpp"
 #include "vemx/memory/checkpoint.hpp"
@@ -19,11 +20,13 @@ namespace vemx::server {
 
 namespace {
 
+constexpr std::size_t kMaxRoomsFileBytes = 1u << 20;
+
 /// The stored state of a trial that ended for `reason`.
 std::string state_for(const std::string& end_reason) {
   if (end_reason == "stopped") return "stopped";
   if (end_reason == "interrupted") return "interrupted";
-  return "finished";  // time_limit, explored, stuck
+  return "finished";  // time_limit, explored, stuck; a robot's own stop: sensor_timeout, clock_jumped_back
 }
 
 /// A checkpoint that does not load into a model of its own architecture is refused as INCOMPATIBLE_MODEL.
@@ -47,6 +50,7 @@ struct TrialManager::Live {
   /// it takes no more stops or swaps, although a worker still holds it.
   bool ended = false;
   explorer::Trial::StopReason pending_stop = explorer::Trial::StopReason::none;
+  std::string exclusive_robot;  // the physical robot it holds (RobotHost::exclusive_robot); empty for none
   std::atomic<double> sim_time_s{0.0};
   std::atomic<int> tick{0};
   std::atomic<int> rooms_explored{0};
@@ -154,8 +158,9 @@ class Forwarder final : public explorer::TrialObserver {
 
 }  // namespace
 
-TrialManager::TrialManager(const ServerConfig& config, TrialStore& trials, model_store::ModelStore& models, StreamHub& hub, explorer::RobotHost& host)
-    : config_(config), trials_(trials), models_(models), hub_(hub), host_(host) {
+TrialManager::TrialManager(const ServerConfig& config, TrialStore& trials, model_store::ModelStore& models, StreamHub& hub,
+                           const explorer::RobotHosts& hosts)
+    : config_(config), trials_(trials), models_(models), hub_(hub), hosts_(hosts) {
   const int n = resolved_workers(config);
   for (int i = 0; i < n; ++i) workers_.emplace_back([this] { work(); });
 }
@@ -164,8 +169,9 @@ TrialManager::~TrialManager() { shutdown(); }
 
 std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& request) {
   auto live = std::make_shared<Live>();
-  // The world: one the host offers (NotFound otherwise).
-  host_.check_world(request.world);
+  // The robot: a kind this server drives (FailedPrecondition otherwise); the world: one its host offers.
+  explorer::RobotHost& host = hosts_.get(request.robot);
+  host.check_world(request.world);
   const auto condition = explorer::condition_from_string(request.condition);
   if (!condition)
     throw InvalidArgument("condition", "unknown condition '" + request.condition + "' (known: frontier, vae, lstm-inference, lstm-learning)");
@@ -180,6 +186,11 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
   tc.duration_s = minutes * 60.0;
   nlohmann::json options = nlohmann::json::object();
   for (const auto& [name, value] : request.options) {
+    if (name.rfind("robot.", 0) == 0) {  // the robot host's own settings, checked by it below
+      tc.robot.options[name] = value;
+      options[name] = value;
+      continue;
+    }
     try {
       explorer::apply_setting(tc, name, value);
     } catch (const std::invalid_argument& e) {  // "NAME: reason"
@@ -188,6 +199,15 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
     }
     options[name] = value;
   }
+  tc.robot.kind = request.robot;
+  tc.robot.domain_id = request.domain.value_or(-1);
+  tc.robot.ros_namespace = request.ros_namespace;
+  if (!request.rooms_yaml.empty()) {
+    if (request.rooms_yaml.size() > kMaxRoomsFileBytes)
+      throw InvalidArgument("rooms_yaml", "a rooms file of " + std::to_string(request.rooms_yaml.size()) + " bytes, more than 1 MiB");
+    tc.robot.rooms = explorer::parse_rooms_file(request.rooms_yaml);
+  }
+  host.check_target(tc.robot);
   std::string model_id;
   const std::string architecture = explorer::architecture_for(*condition);
   if (architecture.empty() && !request.model.empty()) throw InvalidArgument("model", "the frontier condition uses no model");
@@ -207,6 +227,7 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
     throw InvalidArgument(field, reason);
   }
   live->config = tc;
+  live->exclusive_robot = host.exclusive_robot(tc);
 
   TrialRecord& r = live->record;
   r.state = "queued";
@@ -216,14 +237,20 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
   r.minutes = minutes;
   r.model_id = model_id;
   r.options_json = options.dump();
+  r.robot = live->exclusive_robot.empty() ? request.robot : live->exclusive_robot;
   r.created_utc = model_store::utc_now();
 
   std::lock_guard lock(mutex_);
+  if (!live->exclusive_robot.empty())
+    if (const auto taken = robots_in_use_.find(live->exclusive_robot); taken != robots_in_use_.end())
+      throw FailedPrecondition("robot: " + live->exclusive_robot + " is taken by trial " + taken->second +
+                               " (one trial at a time per robot; stop it first)");
   if (stopping_) throw ShuttingDown("the server is stopping");
   const std::size_t idle = workers_.size() > running_.size() ? workers_.size() - running_.size() : 0;
   if (queue_.size() >= idle + std::size_t(config_.queue_capacity))
     throw QueueFull("queue: " + std::to_string(config_.queue_capacity) + " trials already wait for a worker");
   r.id = trials_.insert(r);
+  if (!live->exclusive_robot.empty()) robots_in_use_[live->exclusive_robot] = r.id;
   queue_.push_back(live);
   const std::size_t position = queue_.size() > idle ? queue_.size() - idle : 0;
   wake_.notify_one();
@@ -245,6 +272,7 @@ std::string TrialManager::stop(const std::string& trial_id) {
   if (queued != queue_.end()) {
     const std::shared_ptr<Live> live = *queued;
     queue_.erase(queued);
+    robots_in_use_.erase(live->exclusive_robot);
     cancel(*live, "");
     lock.unlock();
     publish_end(trial_id, 0, 0.0, "cancelled", "cancelled");
@@ -345,6 +373,7 @@ void TrialManager::work() {
     run(live);
     std::lock_guard lock(mutex_);
     running_.erase(live->record.id);
+    robots_in_use_.erase(live->exclusive_robot);
   }
 }
 
@@ -362,8 +391,13 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
       std::lock_guard lock(mutex_);
       model = live->model;
     }
-    explorer::HostedTrial hosted = host_.open(live->config, model);
+    explorer::HostedTrial hosted = hosts_.get(live->config.robot.kind).open(live->config, model);
     explorer::Trial trial(live->config, *hosted.robot, std::move(hosted.rooms), std::move(model), std::move(hosted.baseline));
+    trial.set_rooms_source(hosted.rooms_source);
+    if (hosted.view) {
+      hosted.view->attach(trial);
+      trial.add_observer(hosted.view.get());
+    }
     Forwarder forwarder(record.id, hub_, live->sim_time_s, live->tick, live->rooms_explored, live->anomaly_rooms_explored);
     forwarder.set_trial(&trial);
     trial.add_observer(&forwarder);
@@ -443,6 +477,7 @@ void TrialManager::shutdown() {
     if (stopping_ && workers_.empty()) return;
     stopping_ = true;
     cancelled.swap(queue_);
+    for (const auto& live : cancelled) robots_in_use_.erase(live->exclusive_robot);
     for (auto& [id, live] : running_) {
       if (live->trial)
         live->trial->request_stop(explorer::Trial::StopReason::interrupted);

@@ -54,7 +54,7 @@ class Statement {
 
 constexpr const char* kColumns =
     "id, state, world, condition, seed, minutes, model_id, options_json, created_utc, finished_utc, end_reason, error, sim_time_s, "
-    "rooms_explored, anomaly_rooms_explored";
+    "rooms_explored, anomaly_rooms_explored, robot";
 
 TrialRecord read_record(const Statement& s) {
   TrialRecord r;
@@ -73,6 +73,7 @@ TrialRecord read_record(const Statement& s) {
   r.sim_time_s = s.real(12);
   r.rooms_explored = int(s.integer(13));
   r.anomaly_rooms_explored = int(s.integer(14));
+  r.robot = s.text(15);
   return r;
 }
 
@@ -120,7 +121,11 @@ TrialStore::TrialStore(const std::filesystem::path& data_dir) : impl_(std::make_
       " condition TEXT NOT NULL, seed INTEGER NOT NULL, minutes REAL NOT NULL, model_id TEXT NOT NULL, options_json TEXT NOT NULL,"
       " created_utc TEXT NOT NULL, finished_utc TEXT NOT NULL, end_reason TEXT NOT NULL, error TEXT NOT NULL,"
       " sim_time_s REAL NOT NULL, rooms_explored INTEGER NOT NULL, anomaly_rooms_explored INTEGER NOT NULL,"
-      " report_json TEXT, map_png BLOB);");
+      " report_json TEXT, map_png BLOB, robot TEXT NOT NULL DEFAULT 'sim');");
+  // A data directory from before robots were named: its trials all drove the simulator.
+  bool has_robot = false;
+  for (Statement columns(impl_->db, "PRAGMA table_info(trials)"); columns.step();) has_robot = has_robot || columns.text(1) == "robot";
+  if (!has_robot) impl_->exec("ALTER TABLE trials ADD COLUMN robot TEXT NOT NULL DEFAULT 'sim'");
 }
 
 TrialStore::~TrialStore() { sqlite3_close(impl_->db); }
@@ -136,11 +141,12 @@ std::string TrialStore::insert(TrialRecord r) {
     r.id = id;
     Statement s(impl_->db,
                 "INSERT INTO trials (id, state, world, condition, seed, minutes, model_id, options_json, created_utc, finished_utc,"
-                " end_reason, error, sim_time_s, rooms_explored, anomaly_rooms_explored) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10,"
-                " ?11, ?12, ?13, ?14, ?15)");
+                " end_reason, error, sim_time_s, rooms_explored, anomaly_rooms_explored, robot) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9,"
+                " ?10, ?11, ?12, ?13, ?14, ?15, ?16)");
     s.bind(1, r.id).bind(2, r.state).bind(3, r.world).bind(4, r.condition).bind(5, std::int64_t(r.seed)).bind(6, r.minutes);
     s.bind(7, r.model_id).bind(8, r.options_json).bind(9, r.created_utc).bind(10, r.finished_utc).bind(11, r.end_reason);
     s.bind(12, r.error).bind(13, r.sim_time_s).bind(14, std::int64_t(r.rooms_explored)).bind(15, std::int64_t(r.anomaly_rooms_explored));
+    s.bind(16, r.robot);
     s.step();
     impl_->exec("COMMIT");
   } catch (...) {

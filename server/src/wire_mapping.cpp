@@ -34,6 +34,7 @@ void fill(wire::TrialInfo& info, const TrialRecord& r) {
   info.set_anomaly_rooms_explored(std::uint32_t(r.anomaly_rooms_explored));
   info.set_end_reason(r.end_reason);
   info.set_error(r.error);
+  info.set_robot(r.robot);
 }
 
 void fill(wire::ReportHeader& h, const TrialRecord& record, const StoredReport& report, std::size_t chunk_bytes, bool include_files) {

@@ -12,7 +12,8 @@
 using namespace vemx;
 
 int main(int argc, char** argv) {
-  CLI::App app{"vemx-server: hosts simulated trials, the episodic memory's models and their reports, over the vemx binary protocol"};
+  CLI::App app{
+      "vemx-server: hosts trials on the simulator or a ROS 2 robot, the episodic memory's models and their reports, over the vemx binary protocol"};
   std::string listen, data, config_file, token_file, log_level = "info";
   int workers = -1;
   bool print_config = false;
@@ -21,6 +22,10 @@ int main(int argc, char** argv) {
   app.add_option("--config", config_file, "YAML config; flags override it (--print-config shows every field)");
   app.add_option("--token-file", token_file, "file whose first line is the token mutating operations need");
   app.add_option("--workers", workers, "trial worker threads (default: one per core)")->check(CLI::Range(0, 256));
+  std::vector<std::string> robots;
+  app.add_option("--robots", robots, "the robots it may drive: sim, ros2 (default sim; e.g. --robots sim,ros2)")
+      ->delimiter(',')
+      ->check(CLI::IsMember({"sim", "ros2"}));
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   app.add_flag("--print-config", print_config, "print the effective config as YAML and exit");
   app.footer("Exit codes: 0 stopped cleanly, 2 bad usage or config, 1 could not start (port taken, data directory unusable).");
@@ -35,6 +40,7 @@ int main(int argc, char** argv) {
     if (!data.empty()) config.data_dir = data;
     if (!token_file.empty()) config.token_file = token_file;
     if (workers >= 0) config.workers = workers;
+    if (!robots.empty()) config.robots = robots;
     server::validate(config);
     if (print_config) {
       std::cout << server::to_yaml(config);

@@ -232,6 +232,13 @@ void SimRobot::advance(double period_s) {
 
 double SimRobot::now_s() const { return impl_->time_s; }
 robot::MotionLimits SimRobot::limits() const { return impl_->config.drive.limits; }
+
+robot::RobotDescription SimRobot::describe() const {
+  robot::RobotDescription d;
+  d.kind = "sim";
+  d.details = {{"world", impl_->world.name}, {"seed", std::to_string(impl_->config.seed)}};
+  return d;
+}
 robot::Pose2 SimRobot::true_pose() const { return impl_->pose; }
 std::uint32_t SimRobot::bumps() const { return impl_->bumps; }
 const World& SimRobot::world() const { return impl_->world; }

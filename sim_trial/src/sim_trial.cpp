@@ -54,12 +54,21 @@ void SimHost::check_world(const std::string& world) const {
   throw NotFound("world", "no world '" + world + "' (known: " + known + ")");
 }
 
+void SimHost::check_target(const explorer::RobotTarget& target) const {
+  require(target.kind == "sim", "robot", "the simulator host drives 'sim' robots, not '" + target.kind + "'");
+  require(target.domain_id < 0, "robot.domain", "the simulator has no DDS domain (that is for a ros2 robot)");
+  require(target.ros_namespace.empty(), "robot.namespace", "the simulator has no ROS namespace (that is for a ros2 robot)");
+  require(!target.rooms, "robot.rooms", "the simulator knows its world's rooms; a rooms file is for a ros2 robot");
+  if (!target.options.empty()) throw InvalidArgument("options." + target.options.begin()->first, "the simulator has no robot settings");
+}
+
 explorer::HostedTrial SimHost::open(const explorer::TrialConfig& config, const std::optional<explorer::ModelCheckpoint>& model) {
   check_world(config.world);
   sim::World world = sim::load_world(config.world);
   explorer::HostedTrial hosted;
   hosted.world = world.name;
   hosted.rooms = rooms_of(world);
+  hosted.rooms_source = "world " + world.name;
   hosted.baseline = baseline_clips(config, model);
   hosted.robot = std::make_unique<sim::SimRobot>(std::move(world), sim_config(config, model));
   return hosted;

@@ -16,6 +16,12 @@ explorer::TrialReport sample_report() {
   r.rooms.push_back({"east_north", "none", false, true, 92.6, 97.6, 27.4, 274, 0.97, 0.01});
   r.rooms.push_back({"east_south", "dynamic_objects", true, false, 300.0, std::nullopt, 3.0, 0, std::nullopt, std::nullopt});
   r.model_swaps.push_back({400.5, 4005, "cd34"});
+  r.summary.clips_skipped = 3;
+  r.robot.kind = "ros2";
+  r.robot.details = {{"domain", "7"}, {"namespace", "tb3_0"}};
+  r.robot.topics = {{"/tb3_0/scan", "sensor_msgs/msg/LaserScan", 3600, 5.0}};
+  r.robot.rejected = {{"odom: pose.pose.orientation: not a unit quaternion (norm 2.000000)", 2}};
+  r.rooms_source = "rooms file";
   r.settings = {{"curiosity.ssim_threshold", "0.92"}, {"memory.score_every_ticks", "2"}};
   r.time_series.push_back({0.0, 0.5, -1.25, 0.75, 0.0, std::nullopt, std::nullopt});
   r.time_series.push_back({1.0, 0.6, -1.2, 0.7, 12.5, std::string("east_north"), 0.93});
@@ -30,7 +36,7 @@ explorer::TrialReport sample_report() {
 TEST(Report, JsonRoundTrips) {
   const explorer::TrialReport original = sample_report();
   const nlohmann::json j = explorer::to_json(original);
-  EXPECT_EQ(j["schema_version"], 4);
+  EXPECT_EQ(j["schema_version"], 5);
   EXPECT_EQ(j["settings"]["curiosity.ssim_threshold"], "0.92");
   EXPECT_EQ(j["summary"]["model_id"], "ab12");
   EXPECT_EQ(j["rooms"][0]["ssim_samples"], 274);
@@ -49,6 +55,11 @@ TEST(Report, JsonRoundTrips) {
   EXPECT_EQ(back.model_swaps[0].model_id, "cd34");
   EXPECT_EQ(*back.rooms[0].ssim_mean, 0.97);
   EXPECT_EQ(back.settings, original.settings);
+  EXPECT_EQ(j["summary"]["clips_skipped"], 3);
+  EXPECT_EQ(j["robot"]["details"]["namespace"], "tb3_0");
+  EXPECT_EQ(j["robot"]["topics"][0]["messages"], 3600);
+  EXPECT_EQ(back.robot.rejected, original.robot.rejected);
+  EXPECT_EQ(back.rooms_source, "rooms file");
 }
 
 TEST(Report, ReadingRefusesMissingOrWrongFieldsByName) {

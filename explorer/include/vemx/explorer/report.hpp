@@ -12,10 +12,12 @@
 
 #include "vemx/explorer/rooms.hpp"
 #include "vemx/planner/grid.hpp"
+#include "vemx/robot/robot.hpp"
 
 namespace vemx::explorer {
 
-constexpr int kReportSchemaVersion = 4;  // 2: model_id, model_swaps and per-room SSIM; 3: forgetting; 4: settings
+// 2: model_id, model_swaps and per-room SSIM; 3: forgetting; 4: settings; 5: robot, rooms_source, clips_skipped
+constexpr int kReportSchemaVersion = 5;
 
 struct TrialSummary {
   std::string condition;
@@ -31,6 +33,9 @@ struct TrialSummary {
   std::string end_reason;  ///< time_limit, explored, stopped, stuck, interrupted
   robot::Pose2 start_pose;
   std::string model_id;  ///< the memory's checkpoint at the start; empty for frontier
+  /// Clips the memory could not score because it was still busy with an earlier one: a wall-clock robot
+  /// never waits for the model. Always 0 on a lockstep robot.
+  int clips_skipped = 0;
 };
 
 struct RoomRecord {
@@ -82,6 +87,10 @@ struct TrialReport {
   std::vector<ForgettingSample> forgetting;  ///< lstm-learning with held-out clips; empty otherwise
   /// Every trial setting's effective value (trial_settings()'s names), so that a trial can be repeated exactly.
   std::map<std::string, std::string> settings;
+  /// The robot: its kind, where it was reached, the topics it heard and their rates, what it refused.
+  robot::RobotDescription robot;
+  /// Where the rooms came from: "world NAME", "rooms file", or "none: ..." (a report without rooms says why).
+  std::string rooms_source;
 
   // Not in the JSON: what map.png is drawn from.
   planner::OccupancyGrid final_map;

@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <deque>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -27,8 +28,21 @@ enum class Condition { frontier, vae, lstm_inference, lstm_learning };
 const char* to_string(Condition condition);
 std::optional<Condition> condition_from_string(const std::string& name);
 
+/// Which robot a trial drives: a host's kind and, for a real robot, where it is and what the building's
+/// rooms are. Not settings: a trial's request names them, as it names the world.
+struct RobotTarget {
+  std::string kind = "sim";   ///< "sim" (the simulator) or "ros2"
+  int domain_id = -1;         ///< ros2: the DDS domain; -1: the host's default
+  std::string ros_namespace;  ///< ros2: the robot's namespace
+  /// ros2: the rooms of a rooms file (rooms_file.hpp); none: the report has no rooms and says so.
+  std::optional<std::vector<RoomInfo>> rooms;
+  /// The host's own settings for this trial ("robot.sensor_timeout_s" -> "2"), checked by the host.
+  std::map<std::string, std::string> options;
+};
+
 struct TrialConfig {
-  std::string world = "eight_rooms";  ///< recorded in the report
+  std::string world = "eight_rooms";  ///< recorded in the report; a label of the building for a real robot
+  RobotTarget robot;
   Condition condition = Condition::frontier;
   std::uint64_t seed = 0;
   double duration_s = 12.0 * 60.0;  ///< the paper's 12 minutes of robot time
@@ -92,6 +106,8 @@ class Trial {
   ~Trial();
 
   void add_observer(TrialObserver* observer) { observers_.push_back(observer); }
+  /// Where the rooms came from, for the report (the host says: "world eight_rooms", "rooms file", "none: ...").
+  void set_rooms_source(std::string source) { rooms_source_ = std::move(source); }
   /// Runs to the end on the calling thread and returns the report.
   TrialReport run();
   /// Asks a running trial to end at its next tick (from any thread); it ends as `stopped`, or as
@@ -135,6 +151,7 @@ class Trial {
   TrialConfig config_;
   robot::Robot& robot_;
   std::vector<RoomInfo> rooms_;
+  std::string rooms_source_;
   planner::ExplorationController controller_;
   std::vector<TrialObserver*> observers_;
   std::atomic<StopReason> stop_requested_{StopReason::none};

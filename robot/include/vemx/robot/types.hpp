@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <vector>
 
 namespace vemx::robot {
@@ -66,6 +67,9 @@ struct Observation {
   Pose2 odom_pose;  ///< odometry estimate (ground truth in simulation unless drift is enabled)
   Twist twist;      ///< measured body velocity
   LaserScan scan;
+  /// Where the robot was when `scan` was taken, where that differs from odom_pose: a real robot's scan
+  /// (5 Hz) lags its odometry (30 Hz), and a map built at the newer pose smears when the robot turns.
+  std::optional<Pose2> scan_pose;
   Image image;
   std::uint32_t bumps = 0;  ///< collisions since start (bumper events)
 };

@@ -110,4 +110,8 @@ struct Ros2Config {
   }
 };
 
+/// The DDS domain a ROS 2 node would join: `configured` unless -1, else ROS_DOMAIN_ID, else 0. Throws
+/// vemx::InvalidArgument for a ROS_DOMAIN_ID that is no domain id.
+int resolve_domain_id(int configured);
+
 }  // namespace vemx::ros2

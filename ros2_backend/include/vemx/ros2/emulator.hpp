@@ -20,7 +20,7 @@ struct EmulatorConfig {
   std::string ros_namespace;
   double rate = 1.0;             ///< robot seconds per wall second; the clock follows it
   bool cmd_vel_stamped = false;  ///< listen for TwistStamped (Jazzy) instead of Twist (Humble)
-  double step_s = 0.05;          ///< the robot is advanced, and odom, tf and clock published, every step
+  double step_s = 0.02;          ///< the robot is advanced, and odom, tf and clock published, every step (50 Hz)
   double scan_hz = 5.0;          ///< TurtleBot3's LDS-01
   double camera_hz = 10.0;
   double laser_height_m = 0.17;   ///< base_link -> base_scan (the simulator's laser is at the centre)

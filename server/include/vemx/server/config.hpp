@@ -8,6 +8,7 @@
 #include <string>
 
 #include "vemx/explorer/trial.hpp"
+#include "vemx/ros2/config.hpp"
 
 namespace vemx::server {
 
@@ -31,6 +32,11 @@ struct ServerConfig {
   double default_minutes = 12.0;              ///< a trial's robot time when StartTrial leaves it 0 (the paper's 12)
   double max_minutes = 24.0 * 60.0;           ///< longest trial accepted
   explorer::TrialConfig trial;                ///< defaults of every trial (StartTrial options override them)
+  /// The robots this server may drive: "sim" (the simulator) and "ros2" (a real robot over ROS 2 DDS). A
+  /// server moves a real robot only where its config says so.
+  std::vector<std::string> robots = {"sim"};
+  /// A ros2 robot's settings, the YAML's `robot:` section (StartTrial options "robot.NAME" override them).
+  ros2::Ros2Config ros2_robot;
 };
 
 class ConfigError : public std::runtime_error {

@@ -28,7 +28,8 @@ namespace vemx::server {
 struct ServerState {
   /// Validates the config, reads the token file, opens the data directory (trials.sqlite, the model store),
   /// marks the trials a crash left unfinished, stores and tags the shipped checkpoints, and starts the trial
-  /// workers. Trials run on `host`'s robots (none given: the simulator, shipped worlds only). Throws
+  /// workers. Trials run on the robots of config.robots (the simulator's shipped worlds, a ROS 2 robot), `host`
+  /// (a test's) replacing the host of its kind. Throws
   /// ConfigError (a bad field, an unreadable token file) or std::runtime_error.
   explicit ServerState(ServerConfig config, std::unique_ptr<explorer::RobotHost> host = nullptr);
 
@@ -37,7 +38,7 @@ struct ServerState {
   TrialStore trials;
   model_store::ModelStore models;
   StreamHub hub;
-  const std::unique_ptr<explorer::RobotHost> host;  ///< what trials run on; it says which worlds and capabilities
+  const explorer::RobotHosts hosts;  ///< what trials run on; they say which worlds and capabilities
   TrialManager manager;
   const std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
   std::atomic<int> connections{0};  ///< open connections, counted by whoever opens them (Status reports it)

@@ -8,6 +8,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -26,7 +27,11 @@ struct TrialRequest {
   std::uint64_t seed = 0;
   double minutes = 0.0;                        ///< 0: the server's default
   std::string model;                           ///< tag or id; empty: the condition's default
-  std::map<std::string, std::string> options;  ///< dotted trial settings
+  std::map<std::string, std::string> options;  ///< dotted trial settings; "robot.NAME": the robot host's
+  std::string robot = "sim";                   ///< the kind of robot: sim, ros2
+  std::optional<int> domain;                   ///< ros2: the DDS domain; none: the server's default
+  std::string ros_namespace;                   ///< ros2
+  std::string rooms_yaml;                      ///< ros2: a rooms file's text; empty: no rooms
 };
 
 struct TrialCounts {
@@ -36,13 +41,14 @@ struct TrialCounts {
 
 class TrialManager {
  public:
-  /// Trials run on robots `host` provides; it must outlive the manager.
-  TrialManager(const ServerConfig& config, TrialStore& trials, model_store::ModelStore& models, StreamHub& hub, explorer::RobotHost& host);
+  /// Trials run on robots `hosts` provide; they must outlive the manager.
+  TrialManager(const ServerConfig& config, TrialStore& trials, model_store::ModelStore& models, StreamHub& hub, const explorer::RobotHosts& hosts);
   ~TrialManager();  ///< shuts down if not done yet
 
   /// Validates and queues a trial; returns its id and its place in the queue (0: a worker takes it at once).
-  /// Throws, in the order of PROTOCOL.md §5.2: NotFound (world, model), InvalidArgument (naming the field),
-  /// IncompatibleModel, ShuttingDown, QueueFull (vemx/server/errors.hpp).
+  /// Throws, in the order of PROTOCOL.md §5.2: FailedPrecondition (a robot this server does not drive),
+  /// NotFound (world, model), InvalidArgument (naming the field), IncompatibleModel, FailedPrecondition (the
+  /// robot is taken by another trial), ShuttingDown, QueueFull (vemx/server/errors.hpp).
   std::pair<std::string, std::size_t> start(const TrialRequest& request);
   /// A queued trial is cancelled, a running one ends at its next tick. Returns the state it is in now.
   /// Throws NotFound, or FailedPrecondition when it has already ended.
@@ -74,12 +80,13 @@ class TrialManager {
   TrialStore& trials_;
   model_store::ModelStore& models_;
   StreamHub& hub_;
-  explorer::RobotHost& host_;
+  const explorer::RobotHosts& hosts_;
 
   mutable std::mutex mutex_;
   std::condition_variable wake_;
   std::deque<std::shared_ptr<Live>> queue_;
   std::map<std::string, std::shared_ptr<Live>> running_;
+  std::map<std::string, std::string> robots_in_use_;  ///< a physical robot -> the queued or running trial that has it
   bool stopping_ = false;
   std::vector<std::thread> workers_;
 };

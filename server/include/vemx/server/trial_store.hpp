@@ -28,6 +28,7 @@ struct TrialRecord {
   double sim_time_s = 0.0;
   int rooms_explored = 0;
   int anomaly_rooms_explored = 0;
+  std::string robot = "sim";  ///< the robot driven: "sim", or "ros2 domain D namespace /NS"
 };
 
 struct StoredReport {

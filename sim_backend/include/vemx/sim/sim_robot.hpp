@@ -29,6 +29,8 @@ class SimRobot final : public robot::Robot {
   double now_s() const override;
   robot::ClockMode clock_mode() const override { return robot::ClockMode::lockstep; }
   robot::MotionLimits limits() const override;
+  /// kind "sim", with the world and the seed.
+  robot::RobotDescription describe() const override;
 
   /// Ground truth, which a real robot would not have; reports and tools use it.
   robot::Pose2 true_pose() const;

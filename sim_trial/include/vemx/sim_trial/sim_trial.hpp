@@ -44,6 +44,8 @@ class SimHost final : public explorer::RobotHost {
   const explorer::HostInfo& info() const override { return info_; }
   /// A shipped name, or with allow_world_files any other name (read as a file when the trial opens).
   void check_world(const std::string& world) const override;
+  /// The simulator takes no domain, namespace, rooms file or robot options: refused, naming them.
+  void check_target(const explorer::RobotTarget& target) const override;
   /// Loads the world (throws sim::WorldError for a bad file) and builds the trial's simulator.
   explorer::HostedTrial open(const explorer::TrialConfig& config, const std::optional<explorer::ModelCheckpoint>& model) override;
 

@@ -1,0 +1,139 @@
+#!/usr/bin/env bash
+# vemx-server driving a ROS 2 robot over DDS, every program a process of its own as on a real network
+# (loopback only): the emulated TurtleBot3 (vemx-sim ros2 at 4x real time on /clock), the server allowed to
+# drive it, the vemx CLI, and a cmd_vel subscriber (cmd_vel_probe) standing for the robot's base.
+#  1. a 3-minute trial maps the building and enters rooms; its report names the robot and what it heard;
+#  2. a second trial on the same robot is refused naming the first; one on another domain is not;
+#  3. the emulator killed mid-trial: the trial ends as sensor_timeout and a zero cmd_vel is on the wire;
+#  4. SIGTERM of the server mid-trial: a zero cmd_vel is the last command the robot hears.
+# Usage: ros2_server_test.sh VEMX_SERVER VEMX VEMX_SIM CMD_VEL_PROBE REPORT_SCHEMA
+set -u
+server_bin=$1 cli=$2 sim=$3 probe=$4 schema=$5
+here=$(cd "$(dirname "$0")" && pwd)
+source "$here/../support/expect.sh"
+work=$(mktemp -d)
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill "$p" 2>/dev/null; done
+  wait 2>/dev/null
+  rm -rf "$work"
+}
+trap cleanup EXIT
+export CYCLONEDDS_URI='<CycloneDDS><Domain Id="any"><General><Interfaces><NetworkInterface name="lo"/></Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>60</MaxAutoParticipantIndex><Peers><Peer Address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>'
+domain=31 other_domain=32
+
+start_server() {  # start_server DATA_DIR LOG: prints the port once it listens
+  "$server_bin" --listen 127.0.0.1:0 --data "$1" --robots sim,ros2 --workers 2 >"$2" 2>&1 &
+  server_pid=$!
+  pids+=("$server_pid")
+  for _ in $(seq 100); do
+    port=$(grep -o 'listening on 127.0.0.1:[0-9]*' "$2" | grep -o '[0-9]*$')
+    [ -n "$port" ] && return 0
+    sleep 0.1
+  done
+  fail "the server did not start: $(cat "$2")"
+  exit 1
+}
+start_emulator() {  # start_emulator DOMAIN
+  "$sim" ros2 --world eight_rooms --seed 2 --rate 4 --domain "$1" >"$work/emulator_$1.json" 2>"$work/emulator_$1.log" &
+  emulator_pid=$!
+  pids+=("$emulator_pid")
+}
+vemx() { "$cli" --server "127.0.0.1:$port" "$@"; }
+wait_state() {  # wait_state ID STATE SECONDS
+  for _ in $(seq $((10 * $3))); do
+    vemx --json trial list | /usr/bin/python3 -c "import json,sys; sys.exit(0 if any(t['trial_id']=='$1' and t['state']=='$2' for t in json.load(sys.stdin)) else 1)" && return 0
+    sleep 0.1
+  done
+  return 1
+}
+"$sim" rooms --world eight_rooms --out "$work/rooms.yaml" >/dev/null
+# Seed 2: in lockstep its frontier trial enters a room after 82 s (vemx-explore --seed 2 --minutes 3).
+ros2_trial=(trial start --robot ros2 --domain "$domain" --rooms "$work/rooms.yaml" --condition frontier --seed 2 --set robot.use_sim_time=true)
+
+# --- 1 and 2: a trial through the server; a second one on the same robot ------------------------------
+start_emulator "$domain"
+start_server "$work/data" "$work/server.log"
+"$probe" "$domain" >"$work/cmd_vel_1.txt" &
+probe_pid=$!
+pids+=("$probe_pid")
+expect "a 3-minute ros2 trial starts" 0 "trial t000001 started" -- vemx "${ros2_trial[@]}" --minutes 3
+wait_state t000001 running 20 || fail "t000001 never ran: $(tail -3 "$work/server.log")"
+expect "a second trial on the same robot is refused naming the first" 1 "FAILED_PRECONDITION.*ros2 domain $domain namespace / is taken by trial t000001" -- \
+  vemx "${ros2_trial[@]}" --minutes 1
+expect "the list names the robot" 0 "ros2 domain $domain namespace /" -- vemx trial list
+wait_state t000001 finished 120 || fail "t000001 did not finish: $(tail -5 "$work/server.log")"
+vemx report t000001 --png "$work/report" >/dev/null || fail "no report for t000001"
+/usr/bin/python3 - "$work/report/report.json" "$schema" <<'EOF' || fail "the report of the ros2 trial"
+import json, sys
+import jsonschema
+report = json.load(open(sys.argv[1]))
+jsonschema.validate(report, json.load(open(sys.argv[2])))
+s, robot = report["summary"], report["robot"]
+problems = []
+def check(ok, what):
+    if not ok: problems.append(what)
+check(s["end_reason"] == "time_limit", f"end_reason {s['end_reason']}")
+check(179.9 <= s["sim_time_s"] <= 181.0, f"sim_time_s {s['sim_time_s']} is not the 3 minutes of robot time")
+check(s["wall_time_s"] < 100, f"wall_time_s {s['wall_time_s']}: 4x real time should take about 45 s")
+check(s["coverage_m2"] > 40, f"coverage {s['coverage_m2']} m2: the building was not mapped")
+check(s["path_length_m"] > 8, f"path {s['path_length_m']} m")
+check(len(report["rooms"]) >= 1, f"no room entered: {report['rooms']}")
+check(report["rooms_source"] == "rooms file", report["rooms_source"])
+check(robot["kind"] == "ros2" and robot["details"]["domain"] == "31" and robot["details"]["clock"] == "/clock", robot["details"])
+rates = {t["name"]: t["rate_hz"] for t in robot["topics"]}
+check(abs(rates.get("/scan", 0) - 5.0) < 0.3, f"scan rate {rates.get('/scan')} Hz of robot time, not 5")
+check(abs(rates.get("/odom", 0) - 50.0) < 3, f"odom rate {rates.get('/odom')} Hz of robot time, not 50")
+check(8.0 < rates.get("/cmd_vel", 0) < 12.0, f"cmd_vel rate {rates.get('/cmd_vel')} Hz, not the 10 Hz tick")
+check(robot["rejected"] == {}, robot["rejected"])
+if problems:
+    print("\n".join(problems)); sys.exit(1)
+print(f"ok   the ros2 trial's report: {s['coverage_m2']:.0f} m2, {s['path_length_m']:.1f} m, rooms {[r['id'] for r in report['rooms']]}, {s['wall_time_s']:.0f} s wall")
+EOF
+tail -1 "$work/cmd_vel_1.txt" | awk '{ if ($2 != 0 || $3 != 0) exit 1 }' || fail "the last cmd_vel after the trial was not zero: $(tail -1 "$work/cmd_vel_1.txt")"
+expect "a trial on another domain is not the same robot" 0 "started" -- vemx trial start --robot ros2 --domain "$other_domain" --condition frontier --minutes 1 --set robot.connect_timeout_s=0.5
+wait_state t000002 failed 20 || fail "a trial with no robot on its domain did not fail"
+expect "a silent robot fails the trial, naming the topics" 0 "nothing heard on /scan" -- vemx --json trial list
+
+# --- 3: the emulator killed mid-trial -----------------------------------------------------------------
+expect "a trial to kill the robot under" 0 "started" -- vemx "${ros2_trial[@]}" --minutes 5
+wait_state t000003 running 20 || fail "t000003 never ran"
+sleep 3
+heard_before=$(wc -l <"$work/cmd_vel_1.txt")
+kill -KILL "$emulator_pid"
+killed=$(date +%s%N)
+zero_after_ms=""
+for _ in $(seq 100); do  # the first zero command heard after the kill
+  if tail -n +"$((heard_before + 1))" "$work/cmd_vel_1.txt" | awk '$2 == 0 && $3 == 0 { found = 1 } END { exit !found }'; then
+    zero_after_ms=$((($(date +%s%N) - killed) / 1000000))
+    break
+  fi
+  sleep 0.02
+done
+if [ -z "$zero_after_ms" ]; then
+  fail "no zero cmd_vel on the wire within 2 s of the robot's death"
+elif [ "$zero_after_ms" -gt 1500 ]; then
+  fail "the zero cmd_vel came ${zero_after_ms} ms after the robot's death (limit 1500 ms)"
+else
+  echo "ok   a zero cmd_vel on the wire ${zero_after_ms} ms after the robot's death (robot.sensor_timeout_s 1)"
+fi
+wait_state t000003 finished 10 || fail "t000003 did not end after its robot died"
+expect "the robot gone ends the trial as sensor_timeout" 0 '"end_reason":"sensor_timeout"' -- vemx --json trial list
+grep -q "sensor_timeout on domain $domain" "$work/server.log" || fail "the server did not log the sensor timeout"
+
+# --- 4: SIGTERM of the server mid-trial -----------------------------------------------------------------
+start_emulator "$domain"
+expect "a trial to stop the server under" 0 "started" -- vemx "${ros2_trial[@]}" --minutes 5
+wait_state t000004 running 20 || fail "t000004 never ran"
+sleep 4
+moving_before=$(awk '$2 != 0 || $3 != 0' "$work/cmd_vel_1.txt" | wc -l)
+kill -TERM "$server_pid"
+for _ in $(seq 100); do kill -0 "$server_pid" 2>/dev/null || break; sleep 0.1; done
+kill -0 "$server_pid" 2>/dev/null && fail "the server did not stop on SIGTERM"
+sleep 0.5
+[ "$(awk '$2 != 0 || $3 != 0' "$work/cmd_vel_1.txt" | wc -l)" -gt "$moving_before" ] || fail "t000004 never drove the robot"
+tail -1 "$work/cmd_vel_1.txt" | awk '{ if ($2 != 0 || $3 != 0) exit 1 }' || fail "the last cmd_vel after SIGTERM was not zero: $(tail -1 "$work/cmd_vel_1.txt")"
+grep -q "trial t000004 interrupted" "$work/server.log" || fail "t000004 was not interrupted: $(tail -3 "$work/server.log")"
+
+echo "$failures failure(s)"
+[ "$failures" -eq 0 ]
