@@ -89,4 +89,5 @@ target_include_directories(cmd_vel_probe PRIVATE ${PROJECT_SOURCE_DIR}/ros2_back
 add_test(NAME vemx_ros2_server
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ros2_backend/ros2_server_test.sh $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx> $<TARGET_FILE:vemx-sim>
           $<TARGET_FILE:cmd_vel_probe> ${PROJECT_SOURCE_DIR}/explorer/report.schema.json)
-set_tests_properties(vemx_ros2_server PROPERTIES TIMEOUT 400)
+# Alone: it runs on the wall clock at 4x real time, and other tests taking the CPU would slow its control loop.
+set_tests_properties(vemx_ros2_server PROPERTIES TIMEOUT 400 RUN_SERIAL TRUE)

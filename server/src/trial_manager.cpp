@@ -377,6 +377,46 @@ void TrialManager::work() {
   }
 }
 
+explorer::TrialReport TrialManager::run_trial(Live& live, const std::string& trial_id, std::optional<explorer::ModelCheckpoint> model) {
+  explorer::HostedTrial hosted = hosts_.get(live.config.robot.kind).open(live.config, model);
+  explorer::Trial trial(live.config, *hosted.robot, std::move(hosted.rooms), std::move(model), std::move(hosted.baseline));
+  trial.set_rooms_source(hosted.rooms_source);
+  if (hosted.view) {
+    hosted.view->attach(trial);
+    trial.add_observer(hosted.view.get());
+  }
+  Forwarder forwarder(trial_id, hub_, live.sim_time_s, live.tick, live.rooms_explored, live.anomaly_rooms_explored);
+  forwarder.set_trial(&trial);
+  trial.add_observer(&forwarder);
+  {
+    std::lock_guard lock(mutex_);
+    live.trial = &trial;
+    if (live.pending_stop != explorer::Trial::StopReason::none) trial.request_stop(live.pending_stop);
+    if (live.pending_swap) trial.swap_model(*std::exchange(live.pending_swap, std::nullopt));  // checked when asked for
+  }
+  spdlog::info("trial {} running", trial_id);
+  explorer::TrialReport report;
+  try {
+    report = trial.run();
+  } catch (...) {
+    std::lock_guard lock(mutex_);
+    live.trial = nullptr;
+    live.ended = true;
+    throw;
+  }
+  {
+    std::lock_guard lock(mutex_);
+    live.trial = nullptr;
+    live.ended = true;
+  }
+  return report;
+}
+
+void TrialManager::release_robot(Live& live) {
+  std::lock_guard lock(mutex_);
+  if (const auto it = robots_in_use_.find(live.exclusive_robot); it != robots_in_use_.end() && it->second == live.record.id) robots_in_use_.erase(it);
+}
+
 void TrialManager::run(const std::shared_ptr<Live>& live) {
   TrialRecord record;
   {
@@ -391,37 +431,8 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
       std::lock_guard lock(mutex_);
       model = live->model;
     }
-    explorer::HostedTrial hosted = hosts_.get(live->config.robot.kind).open(live->config, model);
-    explorer::Trial trial(live->config, *hosted.robot, std::move(hosted.rooms), std::move(model), std::move(hosted.baseline));
-    trial.set_rooms_source(hosted.rooms_source);
-    if (hosted.view) {
-      hosted.view->attach(trial);
-      trial.add_observer(hosted.view.get());
-    }
-    Forwarder forwarder(record.id, hub_, live->sim_time_s, live->tick, live->rooms_explored, live->anomaly_rooms_explored);
-    forwarder.set_trial(&trial);
-    trial.add_observer(&forwarder);
-    {
-      std::lock_guard lock(mutex_);
-      live->trial = &trial;
-      if (live->pending_stop != explorer::Trial::StopReason::none) trial.request_stop(live->pending_stop);
-      if (live->pending_swap) trial.swap_model(*std::exchange(live->pending_swap, std::nullopt));  // checked when asked for
-    }
-    spdlog::info("trial {} running", record.id);
-    explorer::TrialReport report;
-    try {
-      report = trial.run();
-    } catch (...) {
-      std::lock_guard lock(mutex_);
-      live->trial = nullptr;
-      live->ended = true;
-      throw;
-    }
-    {
-      std::lock_guard lock(mutex_);
-      live->trial = nullptr;
-      live->ended = true;
-    }
+    explorer::TrialReport report = run_trial(*live, record.id, std::move(model));
+    release_robot(*live);  // its robot has been stopped and dropped: another trial may take it
     const auto& s = report.summary;
     end_reason = s.end_reason;
     record.state = state_for(s.end_reason);
@@ -434,6 +445,7 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
     spdlog::info("trial {} {}: {} rooms ({} anomalous) in {:.0f} s of robot time, {:.1f} s wall", record.id, record.state, s.rooms_explored,
                  s.anomaly_rooms_explored, s.sim_time_s, s.wall_time_s);
   } catch (const std::exception& e) {
+    release_robot(*live);
     spdlog::error("trial {} failed: {}", record.id, e.what());
     record.state = "failed";
     record.end_reason = "failed";

@@ -187,7 +187,7 @@ extern "C" void on_stop_signal(int) { g_stop = true; }
 struct Ros2Options {
   double rate = 1.0, seconds = 0.0;
   int domain = -1, size = 64;
-  std::string ros_namespace;
+  std::string ros_namespace, pose;
   bool stamped = false, rgb = false, blind = false, json = false;
 };
 
@@ -198,6 +198,7 @@ int cmd_ros2(const std::string& world_name, std::uint64_t seed, const Ros2Option
   sim::SimConfig config = camera_config(o.size, o.rgb);
   config.seed = seed;
   config.camera.enabled = !o.blind;
+  if (!o.pose.empty()) config.start_pose = parse_pose(o.pose);
   sim::SimRobot robot(sim::load_world(world_name), config);
   ros2::EmulatorConfig emulator_config;
   emulator_config.domain_id = o.domain;
@@ -292,6 +293,7 @@ int main(int argc, char** argv) {
   auto* ros2 = app.add_subcommand("ros2", "publish the simulated TurtleBot3 over ROS 2 DDS as a real one would, obeying cmd_vel");
   ros2->add_option("--world", world, world_help)->required();
   ros2->add_option("--seed", seed_text, "the seed of the trial to rehearse (start pose, noise)");
+  ros2->add_option("--pose", ros2_options.pose, "start at X,Y,YAW (metres, radians) instead of the seed's spawn pose");
   ros2->add_option("--rate", ros2_options.rate, "robot seconds per wall second; /clock follows (default 1)");
   ros2->add_option("--domain", ros2_options.domain, "DDS domain (default: ROS_DOMAIN_ID, else 0)")->check(CLI::Range(0, 232));
   ros2->add_option("--namespace", ros2_options.ros_namespace, "ROS 2 namespace of the robot's topics");

@@ -35,7 +35,7 @@ start_server() {  # start_server DATA_DIR LOG: prints the port once it listens
   exit 1
 }
 start_emulator() {  # start_emulator DOMAIN
-  "$sim" ros2 --world eight_rooms --seed 2 --rate 4 --domain "$1" >"$work/emulator_$1.json" 2>"$work/emulator_$1.log" &
+  "$sim" ros2 --world eight_rooms --seed 2 --pose 3.6,2.5,0 --rate 4 --domain "$1" >"$work/emulator_$1.json" 2>"$work/emulator_$1.log" &
   emulator_pid=$!
   pids+=("$emulator_pid")
 }
@@ -48,7 +48,8 @@ wait_state() {  # wait_state ID STATE SECONDS
   return 1
 }
 "$sim" rooms --world eight_rooms --out "$work/rooms.yaml" >/dev/null
-# Seed 2: in lockstep its frontier trial enters a room after 82 s (vemx-explore --seed 2 --minutes 3).
+# The robot starts in the hall, 1.4 m before the doorway of east_north and facing it: which rooms a
+# frontier explorer enters first is otherwise chaotic (a few ms of wall-clock timing change its goals).
 ros2_trial=(trial start --robot ros2 --domain "$domain" --rooms "$work/rooms.yaml" --condition frontier --seed 2 --set robot.use_sim_time=true)
 
 # --- 1 and 2: a trial through the server; a second one on the same robot ------------------------------
@@ -78,7 +79,7 @@ check(179.9 <= s["sim_time_s"] <= 181.0, f"sim_time_s {s['sim_time_s']} is not t
 check(s["wall_time_s"] < 100, f"wall_time_s {s['wall_time_s']}: 4x real time should take about 45 s")
 check(s["coverage_m2"] > 40, f"coverage {s['coverage_m2']} m2: the building was not mapped")
 check(s["path_length_m"] > 8, f"path {s['path_length_m']} m")
-check(len(report["rooms"]) >= 1, f"no room entered: {report['rooms']}")
+check("east_north" in [r["id"] for r in report["rooms"]], f"east_north, through the doorway ahead, not entered: {report['rooms']}")
 check(report["rooms_source"] == "rooms file", report["rooms_source"])
 check(robot["kind"] == "ros2" and robot["details"]["domain"] == "31" and robot["details"]["clock"] == "/clock", robot["details"])
 rates = {t["name"]: t["rate_hz"] for t in robot["topics"]}
@@ -102,6 +103,7 @@ sleep 3
 heard_before=$(wc -l <"$work/cmd_vel_1.txt")
 kill -KILL "$emulator_pid"
 killed=$(date +%s%N)
+wait "$emulator_pid" 2>/dev/null
 zero_after_ms=""
 for _ in $(seq 100); do  # the first zero command heard after the kill
   if tail -n +"$((heard_before + 1))" "$work/cmd_vel_1.txt" | awk '$2 == 0 && $3 == 0 { found = 1 } END { exit !found }'; then
@@ -111,7 +113,7 @@ for _ in $(seq 100); do  # the first zero command heard after the kill
   sleep 0.02
 done
 if [ -z "$zero_after_ms" ]; then
-  fail "no zero cmd_vel on the wire within 2 s of the robot's death"
+  fail "no zero cmd_vel on the wire within 2 s of the robot's death; heard after it: $(tail -n +"$((heard_before + 1))" "$work/cmd_vel_1.txt" | head -5)"
 elif [ "$zero_after_ms" -gt 1500 ]; then
   fail "the zero cmd_vel came ${zero_after_ms} ms after the robot's death (limit 1500 ms)"
 else
@@ -123,10 +125,10 @@ grep -q "sensor_timeout on domain $domain" "$work/server.log" || fail "the serve
 
 # --- 4: SIGTERM of the server mid-trial -----------------------------------------------------------------
 start_emulator "$domain"
+moving_before=$(awk '$2 != 0 || $3 != 0' "$work/cmd_vel_1.txt" | wc -l)
 expect "a trial to stop the server under" 0 "started" -- vemx "${ros2_trial[@]}" --minutes 5
 wait_state t000004 running 20 || fail "t000004 never ran"
 sleep 4
-moving_before=$(awk '$2 != 0 || $3 != 0' "$work/cmd_vel_1.txt" | wc -l)
 kill -TERM "$server_pid"
 for _ in $(seq 100); do kill -0 "$server_pid" 2>/dev/null || break; sleep 0.1; done
 kill -0 "$server_pid" 2>/dev/null && fail "the server did not stop on SIGTERM"

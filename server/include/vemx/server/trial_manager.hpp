@@ -71,6 +71,10 @@ class TrialManager {
   struct Live;
   void work();
   void run(const std::shared_ptr<Live>& live);
+  /// Opens the trial's robot on its host, runs the trial and drops the robot (stopped) before returning.
+  explorer::TrialReport run_trial(Live& live, const std::string& trial_id, std::optional<explorer::ModelCheckpoint> model);
+  /// Lets other trials take the physical robot `live` held.
+  void release_robot(Live& live);
   /// A stored model as a trial takes it. Throws NotFound.
   explorer::ModelCheckpoint checkpoint(const std::string& reference) const;
   void cancel(Live& live, const std::string& why);  ///< a queued trial that will not run; caller holds the mutex or owns it
