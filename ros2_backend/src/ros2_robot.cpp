@@ -62,12 +62,26 @@ struct Ros2Robot::Impl {
       return pose_frame;
         },
         [this] { return dds::to_time(ros_now_s()); });
+    // The receive thread sleeps on a waitset: a sample on any reader (or the wake-up at shutdown) wakes it.
+    waitset = dds::Entity(dds::checked(dds_create_waitset(participant.id()), "dds_create_waitset"));
+    wake = dds::Entity(dds::checked(dds_create_guardcondition(participant.id()), "dds_create_guardcondition"));
+    dds_waitset_attach(waitset.id(), wake.id(), 0);
+    for (const dds_entity_t reader : {scan_reader.id(), odom_reader.id(), tf_reader.id(), tf_static_reader.id()}) attach(reader);
+    if (image_reader) attach(image_reader->id());
+    if (compressed_reader) attach(compressed_reader->id());
+    if (clock_reader) attach(clock_reader->id());
     receiver = std::thread([this] { receive_loop(); });
   }
 
   ~Impl() {
     running = false;
+    dds_set_guardcondition(wake.id(), true);
     if (receiver.joinable()) receiver.join();
+  }
+
+  void attach(dds_entity_t reader) {
+    const dds_entity_t condition = dds::checked(dds_create_readcondition(reader, DDS_ANY_STATE), "dds_create_readcondition");
+    dds_waitset_attach(waitset.id(), condition, 0);
   }
 
   std::string topic(const std::string& name) const { return dds::topic_name(config.ros_namespace, name); }
@@ -91,7 +105,7 @@ struct Ros2Robot::Impl {
   // --- receiving (the receive thread) -----------------------------------------------------------------
   void receive_loop() {
     while (running) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      dds_waitset_wait(waitset.id(), nullptr, 0, DDS_MSECS(20));  // at least 50 Hz for the watchdog
       if (clock_reader) clock_reader->take([&](const msg::Clock& m) { on_clock(m); });
       tf_static_reader.take([&](const msg::TFMessage& m) { on_tf(m, true); });
       tf_reader.take([&](const msg::TFMessage& m) { on_tf(m, false); });
@@ -305,6 +319,7 @@ struct Ros2Robot::Impl {
   std::map<std::string, std::uint64_t> rejected;
   double last_tick_s = 0.0;  ///< robot time at the end of the last advance()
 
+  dds::Entity waitset, wake;  // children of the participant; the read conditions are the readers' children
   std::atomic<bool> running{true};
   std::thread receiver;  // last: it starts once everything above exists
 };
