@@ -175,7 +175,13 @@ TrialReport report_from_json(const json& j) {
 
 std::vector<unsigned char> render_map_png(const TrialReport& report) {
   const planner::OccupancyGrid& g = report.final_map;
-  constexpr int kScale = 2;  // 2.5 cm per pixel at the default 5 cm grid
+  constexpr int kScale = 2;             // 2.5 cm per pixel at the default 5 cm grid
+  if (g.width <= 0 || g.height <= 0) {  // a trial that ended before its first map (a robot that faulted at once)
+    cv::Mat blank(64, 64, CV_8UC3, cv::Scalar(200, 200, 200));
+    std::vector<unsigned char> png;
+    cv::imencode(".png", blank, png);
+    return png;
+  }
   cv::Mat image(g.height * kScale, g.width * kScale, CV_8UC3);
   for (int y = 0; y < g.height; ++y) {
     for (int x = 0; x < g.width; ++x) {

@@ -101,3 +101,12 @@ TEST(Report, WritesJsonAndPngAtomically) {
   EXPECT_EQ(nlohmann::json::parse(json), explorer::to_json(sample_report()));
   std::filesystem::remove_all(dir);
 }
+
+TEST(Report, AReportWithoutAMapStillHasAPng) {
+  // A trial whose robot faulted before the first map (a ROS 2 robot that went silent at once).
+  explorer::TrialReport report = sample_report();
+  report.final_map = planner::OccupancyGrid();
+  const std::vector<unsigned char> png = explorer::render_map_png(report);
+  ASSERT_GT(png.size(), 8u);
+  EXPECT_EQ(std::string(png.begin() + 1, png.begin() + 4), "PNG");
+}

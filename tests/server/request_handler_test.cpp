@@ -411,6 +411,89 @@ TEST_F(Requests, StartTrialIsCheckedInTheOrderOfSection5_2) {
   stop(second);
 }
 
+/// A StartTrial for a robot: `fill` sets the robot fields on a frontier trial of one minute.
+template <typename F>
+wire::Envelope start_robot_trial(const std::string& world, F&& fill) {
+  wire::Envelope e = start_trial(world, "frontier", 1.0);
+  fill(*e.mutable_start_trial());
+  return e;
+}
+
+/// The error an answer carries, as "CODE message".
+std::string error_of(const wire::Envelope& answer) {
+  return answer.has_error() ? wire::ErrorCode_Name(answer.error().code()) + " " + answer.error().message() : "no error";
+}
+
+TEST_F(Requests, TheRobotFieldsOfSection5_2OnAServerThatDrivesTheSimulatorOnly) {
+  // Step 0: "robot is a kind this server drives ... FAILED_PRECONDITION".
+  EXPECT_EQ(error_of(peer().one(start_robot_trial("eight_rooms", [](wire::StartTrial& s) { s.set_robot("ros2"); }))),
+            "FAILED_PRECONDITION robot: this server does not drive 'ros2' robots (it drives: sim; its config's `robots` list says which it may "
+            "drive)");
+  EXPECT_EQ(peer().code(start_robot_trial("eight_rooms", [](wire::StartTrial& s) { s.set_robot("tank"); })), wire::FAILED_PRECONDITION);
+  // Step 4b: "sim takes no domain, ros_namespace, rooms_yaml or robot. option (message names the field)".
+  EXPECT_EQ(error_of(peer().one(start_robot_trial("eight_rooms", [](wire::StartTrial& s) { s.set_domain(0); }))),
+            "INVALID_ARGUMENT robot.domain: the simulator has no DDS domain (that is for a ros2 robot)");
+  EXPECT_EQ(error_of(peer().one(start_robot_trial("eight_rooms", [](wire::StartTrial& s) { s.set_ros_namespace("tb3_0"); }))),
+            "INVALID_ARGUMENT robot.namespace: the simulator has no ROS namespace (that is for a ros2 robot)");
+  EXPECT_EQ(error_of(peer().one(start_robot_trial(
+                "eight_rooms",
+                [](wire::StartTrial& s) {
+    s.set_robot("sim");
+    s.set_rooms_yaml("rooms: []");
+                }))),
+            "INVALID_ARGUMENT robot.rooms: the simulator knows its world's rooms; a rooms file is for a ros2 robot");
+  EXPECT_EQ(error_of(peer().one(start_trial("eight_rooms", "frontier", 1.0, "", {{"robot.sensor_timeout_s", "2"}}))),
+            "INVALID_ARGUMENT options.robot.sensor_timeout_s: the simulator has no robot settings");
+}
+
+TEST(Robots, AServerAllowedToDriveROS2AdvertisesItAndChecksTheRobotFields) {
+  Harness harness("robots", [](server::ServerConfig& c, const fs::path&) { c.robots = {"sim", "ros2"}; });
+  Peer peer(harness.handler());
+  const wire::Welcome welcome = peer.hello();
+  const std::vector<std::string> capabilities(welcome.capabilities().begin(), welcome.capabilities().end());
+  // "sim, then robot:ros2 only where the server's config lets it drive a ROS 2 robot, condition:frontier, ..."
+  const auto sim = std::find(capabilities.begin(), capabilities.end(), "sim");
+  ASSERT_NE(sim, capabilities.end());
+  ASSERT_NE(sim + 1, capabilities.end());
+  EXPECT_EQ(*(sim + 1), "robot:ros2");
+  EXPECT_EQ(*(sim + 2), "condition:frontier");
+  auto ros2 = [](std::function<void(wire::StartTrial&)> more = {}) {
+    return [more](wire::StartTrial& s) {
+      s.set_robot("ros2");
+      s.set_domain(59);  // a domain no test publishes on: a trial that ran would fail after robot.connect_timeout_s
+      if (more) more(s);
+    };
+  };
+  // Step 1 for ros2: "a label for the building (1-64 letters, digits, _, -, .)" (INVALID_ARGUMENT).
+  EXPECT_EQ(peer.code(start_robot_trial("../etc", ros2())), wire::INVALID_ARGUMENT);
+  EXPECT_EQ(peer.code(start_robot_trial(std::string(65, 'b'), ros2())), wire::INVALID_ARGUMENT);
+  // Step 4b: the rooms file, the namespace, each robot.NAME option.
+  EXPECT_EQ(error_of(peer.one(start_robot_trial(
+                "lab", ros2([](wire::StartTrial& s) { s.set_rooms_yaml("rooms:\n  - id: hall\n    polygon: [[0, 0], [1, 0]]\n"); })))),
+            "INVALID_ARGUMENT rooms: room 1: polygon: needs a list of at least 3 [x, y] vertices");
+  EXPECT_EQ(error_of(peer.one(start_robot_trial("lab", ros2([](wire::StartTrial& s) { s.set_rooms_yaml(std::string((1u << 20) + 1, '#')); })))),
+            "INVALID_ARGUMENT rooms_yaml: a rooms file of 1048577 bytes, more than 1 MiB");
+  EXPECT_EQ(error_of(peer.one(start_robot_trial("lab", ros2([](wire::StartTrial& s) { s.set_ros_namespace("tb3 0"); })))),
+            "INVALID_ARGUMENT robot.namespace: must be a ROS 2 namespace (letters, digits, '_' and '/')");
+  EXPECT_EQ(error_of(peer.one(start_robot_trial("lab", ros2([](wire::StartTrial& s) { (*s.mutable_options())["robot.sensor_timeout_s"] = "0"; })))),
+            "INVALID_ARGUMENT options.robot.sensor_timeout_s: must be positive");
+  EXPECT_EQ(error_of(peer.one(start_robot_trial("lab", ros2([](wire::StartTrial& s) { (*s.mutable_options())["robot.colour"] = "red"; })))),
+            "INVALID_ARGUMENT options.robot.colour: no such robot setting (vemx-server --print-config lists them)");
+  EXPECT_EQ(peer.code(start_robot_trial("lab", ros2([](wire::StartTrial& s) { s.set_domain(233); }))), wire::INVALID_ARGUMENT);
+  // Step 6b: "one trial at a time per physical robot ... refused naming it".
+  const auto first = peer.one(start_robot_trial("lab", ros2([](wire::StartTrial& s) { (*s.mutable_options())["robot.connect_timeout_s"] = "3"; })));
+  ASSERT_TRUE(first.has_trial_started()) << first.DebugString();
+  EXPECT_EQ(error_of(peer.one(start_robot_trial("lab", ros2()))), "FAILED_PRECONDITION robot: ros2 domain 59 namespace / is taken by trial " +
+                                                                      first.trial_started().trial_id() +
+                                                                      " (one trial at a time per robot; stop it first)");
+  // Another namespace on the same domain is another robot.
+  EXPECT_TRUE(peer.one(start_robot_trial("lab", ros2([](wire::StartTrial& s) {
+                                           s.set_ros_namespace("tb3_1");
+                                           (*s.mutable_options())["robot.connect_timeout_s"] = "0.2";
+                                         })))
+                  .has_trial_started());
+}
+
 TEST_F(Requests, StopTrialGetReportAndSubscribeRefusals) {
   const std::string id = queued("frontier");
   auto stop_trial = [](const std::string& trial) { return request(5, [&](wire::Envelope& e) { e.mutable_stop_trial()->set_trial_id(trial); }); };
