@@ -20,6 +20,7 @@
 namespace vemx::ros2::msg {
 
 using Time = builtin_interfaces_msg_dds__Time_;
+using Duration = builtin_interfaces_msg_dds__Duration_;
 using Header = std_msgs_msg_dds__Header_;
 using Float32 = std_msgs_msg_dds__Float32_;
 using ColorRGBA = std_msgs_msg_dds__ColorRGBA_;
@@ -28,18 +29,23 @@ using Point = geometry_msgs_msg_dds__Point_;
 using Quaternion = geometry_msgs_msg_dds__Quaternion_;
 using Pose = geometry_msgs_msg_dds__Pose_;
 using PoseStamped = geometry_msgs_msg_dds__PoseStamped_;
+using PoseWithCovariance = geometry_msgs_msg_dds__PoseWithCovariance_;
 using Twist = geometry_msgs_msg_dds__Twist_;
 using TwistStamped = geometry_msgs_msg_dds__TwistStamped_;
+using TwistWithCovariance = geometry_msgs_msg_dds__TwistWithCovariance_;
 using Transform = geometry_msgs_msg_dds__Transform_;
 using TransformStamped = geometry_msgs_msg_dds__TransformStamped_;
 using LaserScan = sensor_msgs_msg_dds__LaserScan_;
 using Image = sensor_msgs_msg_dds__Image_;
 using CompressedImage = sensor_msgs_msg_dds__CompressedImage_;
 using Odometry = nav_msgs_msg_dds__Odometry_;
+using MapMetaData = nav_msgs_msg_dds__MapMetaData_;
 using OccupancyGrid = nav_msgs_msg_dds__OccupancyGrid_;
 using Path = nav_msgs_msg_dds__Path_;
 using TFMessage = tf2_msgs_msg_dds__TFMessage_;
 using Clock = rosgraph_msgs_msg_dds__Clock_;
+using UVCoordinate = visualization_msgs_msg_dds__UVCoordinate_;
+using MeshFile = visualization_msgs_msg_dds__MeshFile_;
 using Marker = visualization_msgs_msg_dds__Marker_;
 using MarkerArray = visualization_msgs_msg_dds__MarkerArray_;
 
