@@ -90,3 +90,21 @@ add_test(NAME vemx_ros2_server
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ros2_backend/ros2_server_test.sh $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx> $<TARGET_FILE:vemx-sim>
           $<TARGET_FILE:cmd_vel_probe> ${PROJECT_SOURCE_DIR}/explorer/report.schema.json)
 set_tests_properties(vemx_ros2_server PROPERTIES TIMEOUT 400)
+
+# The ROS 2 messages' CDR against an independent serializer (Node's @foxglove/rosmsg2-serialization, pinned in
+# ros2_backend/cdr_peer/package-lock.json and installed into the build tree once by the fixture), and bad
+# input to a live Ros2Robot.
+find_program(VEMX_NODE_EXECUTABLE node)
+find_program(VEMX_NPM_EXECUTABLE npm)
+add_executable(vemx_ros2_cdr_tests ros2_backend/cdr_peer_test.cpp ${PROJECT_SOURCE_DIR}/ros2_backend/src/cdr.cpp)
+target_include_directories(vemx_ros2_cdr_tests PRIVATE ${PROJECT_SOURCE_DIR}/ros2_backend/src)
+target_link_libraries(vemx_ros2_cdr_tests PRIVATE vemx_ros2 vemx_ros2_msgs Eigen3::Eigen nlohmann_json::nlohmann_json GTest::gtest_main)
+target_compile_definitions(vemx_ros2_cdr_tests PRIVATE VEMX_NODE="${VEMX_NODE_EXECUTABLE}"
+  VEMX_CDR_PEER_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/ros2_backend/cdr_peer.mjs" VEMX_CDR_PEER_DIR="${CMAKE_CURRENT_BINARY_DIR}/cdr_peer")
+if(VEMX_NODE_EXECUTABLE AND VEMX_NPM_EXECUTABLE)
+  add_test(NAME vemx_ros2_cdr_peer_setup COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ros2_backend/cdr_peer_setup.sh ${CMAKE_CURRENT_BINARY_DIR}/cdr_peer)
+  set_tests_properties(vemx_ros2_cdr_peer_setup PROPERTIES FIXTURES_SETUP vemx_cdr_peer TIMEOUT 300)
+  gtest_discover_tests(vemx_ros2_cdr_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 60 FIXTURES_REQUIRED vemx_cdr_peer)
+else()
+  message(WARNING "node or npm not found: the CDR peer tests (vemx_ros2_cdr_tests) are not run")
+endif()
