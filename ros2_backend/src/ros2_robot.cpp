@@ -110,11 +110,13 @@ struct Ros2Robot::Impl {
     if (c.messages++ == 0) c.first_s = t_s;
     c.last_s = t_s;
   }
-  /// Counts and logs an unsound message (under the lock): the first of each reason, then every 100th.
-  void reject(const std::string& reason) {
+  /// Counts an unsound message by its reason and logs it with the values that make it so (under the lock):
+  /// the first of each reason, then every 100th.
+  void reject(const std::string& reason, const std::string& detail = "") {
     const std::uint64_t n = ++rejected[reason];
-    if (n == 1 || n % 100 == 0) spdlog::warn("ros2: dropped a message ({} so far): {}", n, reason);
+    if (n == 1 || n % 100 == 0) spdlog::warn("ros2: dropped a message ({} so far): {}{}", n, reason, detail.empty() ? "" : " (" + detail + ")");
   }
+  void reject(const std::string& topic, const Unsound& u) { reject(topic + ": " + u.reason, u.detail); }
 
   void on_clock(const msg::Clock& m) {
     const double t = dds::to_seconds(m.clock);
@@ -132,7 +134,7 @@ struct Ros2Robot::Impl {
     last_clock_wall = SteadyClock::now();
     heard(dds::topic_name("", "/clock"), "rosgraph_msgs/msg/Clock", robot_now_s());
     if (jumped) {
-      reject("clock: jumped back to " + std::to_string(t) + " s");
+      reject("clock: jumped back", "to " + std::to_string(t) + " s");
       set_fault(kClockJumpedBack, "the clock jumped backwards (a bag looping or a simulator reset)");
     }
     changed.notify_all();
@@ -141,14 +143,13 @@ struct Ros2Robot::Impl {
   void on_tf(const msg::TFMessage& m, bool is_static) {
     std::lock_guard lock(mutex);
     heard(is_static ? dds::topic_name("", "/tf_static") : dds::topic_name("", "/tf"), "tf2_msgs/msg/TFMessage", robot_now_s());
+    const char* const what = is_static ? "tf_static" : "tf";
     for (std::uint32_t i = 0; i < m.transforms._length; ++i) {
       const msg::TransformStamped& t = m.transforms._buffer[i];
-      if (auto bad = check_quaternion(t.transform.rotation, "transforms.rotation")) {
-        reject((is_static ? "tf_static: " : "tf: ") + *bad);
-        continue;
-      }
-      if (auto bad = tf.set(text_of(t.header.frame_id), text_of(t.child_frame_id), to_isometry(t.transform), is_static))
-        reject((is_static ? "tf_static: " : "tf: ") + *bad);
+      std::optional<Unsound> bad = check_finite(t.transform.translation, "transforms.translation");
+      if (!bad) bad = check_quaternion(t.transform.rotation, "transforms.rotation");
+      if (!bad) bad = tf.set(text_of(t.header.frame_id), text_of(t.child_frame_id), to_isometry(t.transform), is_static);
+      if (bad) reject(what, *bad);
     }
   }
 
@@ -156,14 +157,19 @@ struct Ros2Robot::Impl {
     std::lock_guard lock(mutex);
     const double now = robot_now_s();
     heard(topic(config.topics.odom), "nav_msgs/msg/Odometry", now);
-    const std::string frame = text_of(m.header.frame_id);
-    if (frame != config.frames.odom) return reject("odom: header.frame_id is '" + frame + "', not '" + config.frames.odom + "'");
-    if (auto bad = check_quaternion(m.pose.pose.orientation, "odom: pose.pose.orientation")) return reject(*bad);
+    const std::string frame = text_of(m.header.frame_id), child = text_of(m.child_frame_id);
+    if (frame != config.frames.odom) return reject("odom: header.frame_id is not '" + config.frames.odom + "'", "'" + frame + "'");
+    // Its pose is the child's: of no use (and in the way of the last good one) unless tf leads from the child to the base.
+    if (child != config.frames.base && !tf.lookup(child, config.frames.base))
+      return reject("odom: child_frame_id is not connected to '" + config.frames.base + "' by tf", "'" + child + "'");
+    if (auto bad = check_quaternion(m.pose.pose.orientation, "pose.pose.orientation")) return reject("odom", *bad);
     const double v = m.twist.twist.linear.x, w = m.twist.twist.angular.z;
     if (!std::isfinite(m.pose.pose.position.x) || !std::isfinite(m.pose.pose.position.y) || !std::isfinite(v) || !std::isfinite(w))
-      return reject("odom: a position or velocity is not finite");
+      return reject("odom: a position or velocity is not finite", "x " + std::to_string(m.pose.pose.position.x) + ", y " +
+                                                                      std::to_string(m.pose.pose.position.y) + ", v " + std::to_string(v) + ", w " +
+                                                                      std::to_string(w));
     odom_from_child = to_isometry(m.pose.pose);
-    odom_child = text_of(m.child_frame_id);
+    odom_child = child;
     twist = {v, w};
     last_odom_robot_s = now;
     last_odom_wall = SteadyClock::now();
@@ -173,12 +179,12 @@ struct Ros2Robot::Impl {
     std::lock_guard lock(mutex);
     const double now = robot_now_s();
     heard(topic(config.topics.scan), "sensor_msgs/msg/LaserScan", now);
-    if (auto bad = check_scan(m)) return reject("scan: " + *bad);
+    if (auto bad = check_scan(m)) return reject("scan", *bad);
     const std::string frame = text_of(m.header.frame_id);
     double yaw_offset = 0.0;
     if (frame != config.frames.base) {
       const std::optional<Eigen::Isometry3d> base_from_laser = tf.lookup(config.frames.base, frame);
-      if (!base_from_laser) return reject("scan: header.frame_id '" + frame + "' is not connected to '" + config.frames.base + "' by tf");
+      if (!base_from_laser) return reject("scan: header.frame_id is not connected to '" + config.frames.base + "' by tf", "'" + frame + "'");
       yaw_offset = to_pose2(*base_from_laser).yaw_rad;
     }
     scan = to_scan(m, yaw_offset, now);
@@ -193,7 +199,7 @@ struct Ros2Robot::Impl {
     std::lock_guard lock(mutex);
     const double now = robot_now_s();
     heard(topic(config.topics.image), "sensor_msgs/msg/Image", now);
-    if (auto bad = check_image(m)) return reject("image: " + *bad);
+    if (auto bad = check_image(m)) return reject("image", *bad);
     image = to_image(m, camera.width, camera.height, camera.channels, now);
     image_new = true;
   }
@@ -203,7 +209,7 @@ struct Ros2Robot::Impl {
     const double now = robot_now_s();
     heard(topic(config.topics.compressed_image), "sensor_msgs/msg/CompressedImage", now);
     std::optional<robot::Image> decoded = to_image(m, camera.width, camera.height, camera.channels, now);
-    if (!decoded) return reject("compressed_image: data does not decode as '" + text_of(m.format) + "'");
+    if (!decoded) return reject("compressed_image: data does not decode", std::to_string(m.data._length) + " bytes as '" + text_of(m.format) + "'");
     image = std::move(decoded);
     image_new = true;
   }

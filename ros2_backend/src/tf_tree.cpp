@@ -2,14 +2,14 @@
 
 namespace vemx::ros2 {
 
-std::optional<std::string> TfTree::set(const std::string& parent, const std::string& child, const Eigen::Isometry3d& parent_from_child,
-                                       bool is_static) {
-  if (parent.empty() || child.empty()) return "transforms: a frame id is empty";
-  if (parent == child) return "transforms: " + child + " -> " + child + " is its own parent";
+std::optional<Unsound> TfTree::set(const std::string& parent, const std::string& child, const Eigen::Isometry3d& parent_from_child, bool is_static) {
+  if (parent.empty() || child.empty()) return Unsound{"transforms: a frame id is empty", "'" + parent + "' -> '" + child + "'"};
+  if (parent == child) return Unsound{"transforms: a frame that is its own parent", child + " -> " + child};
   // Walking up from the new parent must not reach the child.
   std::string frame = parent;
   for (int depth = 0; depth < kMaxDepth; ++depth) {
-    if (frame == child) return "transforms: " + parent + " -> " + child + " makes a loop (" + child + " is an ancestor of " + parent + ")";
+    if (frame == child)
+      return Unsound{"transforms: a transform that makes a loop", parent + " -> " + child + " (" + child + " is an ancestor of " + parent + ")"};
     const auto it = edges_.find(frame);
     if (it == edges_.end()) break;
     frame = it->second.parent;
