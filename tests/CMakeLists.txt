@@ -108,3 +108,8 @@ if(VEMX_NODE_EXECUTABLE AND VEMX_NPM_EXECUTABLE)
 else()
   message(WARNING "node or npm not found: the CDR peer tests (vemx_ros2_cdr_tests) are not run")
 endif()
+
+add_executable(vemx_ros2_bad_input_tests ros2_backend/bad_input_test.cpp)
+target_include_directories(vemx_ros2_bad_input_tests PRIVATE ${PROJECT_SOURCE_DIR}/ros2_backend/src)
+target_link_libraries(vemx_ros2_bad_input_tests PRIVATE vemx_ros2 vemx_ros2_msgs Eigen3::Eigen spdlog::spdlog GTest::gtest_main)
+gtest_discover_tests(vemx_ros2_bad_input_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 60)

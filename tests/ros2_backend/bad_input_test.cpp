@@ -1,0 +1,336 @@
+// Bad input to a live Ros2Robot, each message counted by a reason that names its field, logged with it and
+// survived: a raw publisher (dds.hpp's writers of the idlc types) on a loopback DDS domain of the test's own
+// sends bad messages among good ones; the robot refuses exactly the bad ones, goes on using the good ones
+// that follow, and raises no fault. Each message is sent once the robot has taken the one before, so that
+// no sample is lost to a reader's history and every count is exact.
+
+#include <gtest/gtest.h>
+#include <spdlog/sinks/ringbuffer_sink.h>
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cmath>
+#include <deque>
+#include <limits>
+#include <map>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "../support/dds_loopback.hpp"
+#include "dds.hpp"
+#include "messages.hpp"
+#include "vemx/ros2/ros2_robot.hpp"
+
+namespace vemx::ros2 {
+namespace {
+
+constexpr int kBeams = 360;
+constexpr int kSide = 32;  // the camera's frames, as the robot is asked for them
+
+/// Storage for the strings and sequences a sample points to.
+class Arena {
+ public:
+  char* str(std::string s) {
+    strings_.push_back(std::move(s));
+    return strings_.back().data();
+  }
+  template <typename Seq, typename V>
+  Seq seq(std::vector<V> v) {
+    auto kept = std::make_shared<std::vector<V>>(std::move(v));
+    keep_.push_back(kept);
+    return dds::sequence_of<Seq>(*kept);
+  }
+
+ private:
+  std::deque<std::string> strings_;
+  std::vector<std::shared_ptr<void>> keep_;
+};
+
+/// The warnings logged while it lives (the default logger's, where Ros2Robot logs).
+class LogCapture {
+ public:
+  LogCapture() : sink_(std::make_shared<spdlog::sinks::ringbuffer_sink_mt>(1000)) { spdlog::default_logger()->sinks().push_back(sink_); }
+  ~LogCapture() {
+    auto& sinks = spdlog::default_logger()->sinks();
+    sinks.erase(std::remove(sinks.begin(), sinks.end(), sink_), sinks.end());
+  }
+  /// How many lines logged contain `text`.
+  int count(const std::string& text) const {
+    int n = 0;
+    for (const std::string& line : sink_->last_formatted())
+      if (line.find(text) != std::string::npos) ++n;
+    return n;
+  }
+
+ private:
+  std::shared_ptr<spdlog::sinks::ringbuffer_sink_mt> sink_;
+};
+
+/// The robot's peer: raw writers of the topics a TurtleBot3 publishes.
+struct RawPublisher {
+  explicit RawPublisher(int domain)
+      : participant(domain),
+        scan(participant, sensor_msgs_msg_dds__LaserScan__desc, "rt/scan", dds::kSensorQos),
+        odom(participant, nav_msgs_msg_dds__Odometry__desc, "rt/odom", dds::kSensorQos),
+        image(participant, sensor_msgs_msg_dds__Image__desc, "rt/camera/image_raw", dds::kSensorQos),
+        tf(participant, tf2_msgs_msg_dds__TFMessage__desc, "rt/tf", dds::Qos{true, false, 100}) {}
+  dds::Participant participant;
+  dds::Writer<msg::LaserScan> scan;
+  dds::Writer<msg::Odometry> odom;
+  dds::Writer<msg::Image> image;
+  dds::Writer<msg::TFMessage> tf;
+};
+
+/// How many messages the robot has heard on `topic` ("/scan").
+std::uint64_t heard(const Ros2Robot& robot, const std::string& topic) {
+  for (const auto& t : robot.describe().topics)
+    if (t.name == topic) return t.messages;
+  return 0;
+}
+
+/// Writes `m` and waits until the robot has taken it (counted it, used or refused).
+template <typename T>
+void send(const dds::Writer<T>& writer, const T& m, const Ros2Robot& robot, const std::string& topic) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(3);
+  while (writer.matched_readers() == 0 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  const std::uint64_t before = heard(robot, topic);
+  writer.write(m);
+  while (heard(robot, topic) == before && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  ASSERT_EQ(heard(robot, topic), before + 1) << "the robot did not take a message on " << topic;
+}
+
+msg::Header header(Arena& a, const std::string& frame) { return {dds::to_time(1700000000.5), a.str(frame)}; }
+
+/// TurtleBot3's LDS-01: 360 beams from 0 to 359 degrees, here in the base frame, every range `range_m`.
+msg::LaserScan scan(Arena& a, float range_m, const std::string& frame = "base_link", int beams = kBeams) {
+  msg::LaserScan s{};
+  s.header = header(a, frame);
+  s.angle_min = 0.0f;
+  s.angle_increment = float(2 * M_PI / kBeams);
+  s.angle_max = s.angle_increment * float(kBeams - 1);
+  s.range_min = 0.12f;
+  s.range_max = 3.5f;
+  s.scan_time = 0.2f;
+  s.ranges = a.seq<dds_sequence_float>(std::vector<float>(std::size_t(beams), range_m));
+  return s;
+}
+
+msg::Odometry odom(Arena& a, double x, double y, double yaw, const std::string& frame = "odom", const std::string& child = "base_link") {
+  msg::Odometry o{};
+  o.header = header(a, frame);
+  o.child_frame_id = a.str(child);
+  o.pose.pose = to_pose_msg({x, y, yaw});
+  o.twist.twist.linear.x = 0.05;
+  return o;
+}
+
+/// A mono8 frame of the camera's size, every pixel `value`.
+msg::Image image(Arena& a, std::uint8_t value, const std::string& encoding = "mono8", std::uint32_t step = kSide, std::size_t bytes = kSide * kSide) {
+  msg::Image m{};
+  m.header = header(a, "camera_link");
+  m.height = m.width = kSide;
+  m.encoding = a.str(encoding);
+  m.step = step;
+  m.data = a.seq<dds_sequence_uint8>(std::vector<std::uint8_t>(bytes, value));
+  return m;
+}
+
+msg::TransformStamped transform(Arena& a, const std::string& parent, const std::string& child, double x, msg::Quaternion q = {0, 0, 0, 1}) {
+  msg::TransformStamped t{};
+  t.header = header(a, parent);
+  t.child_frame_id = a.str(child);
+  t.transform = {{x, 0.0, 0.0}, q};
+  return t;
+}
+
+msg::TFMessage tf_message(Arena& a, std::vector<msg::TransformStamped> transforms) {
+  return {a.seq<dds_sequence_geometry_msgs_msg_dds__TransformStamped_>(std::move(transforms))};
+}
+
+Ros2Config config(int domain) {
+  Ros2Config c;
+  c.domain_id = domain;
+  c.sensor_timeout_s = 20.0;  // the watchdog is not what is tested; a slow machine must not trip it
+  c.connect_timeout_s = 5.0;
+  return c;
+}
+
+/// A robot that has heard one good scan, odometry and frame.
+struct Fixture {
+  explicit Fixture(int domain) : peer((test::use_loopback_dds(), domain)), robot(config(domain), CameraRequest{true, kSide, kSide, 1}) {
+    send(peer.scan, scan(a, 1.0f), robot, "/scan");
+    send(peer.odom, odom(a, 0.5, 0.25, 0.1), robot, "/odom");
+    send(peer.image, image(a, 10), robot, "/camera/image_raw");
+    robot.wait_for_sensors();
+  }
+  Arena a;
+  RawPublisher peer;
+  Ros2Robot robot;
+};
+
+/// The rejections counted: exactly one reason contains each of `expected`'s texts, with its count, and none
+/// other; each reason logged once (the first of each is logged, then every 100th).
+void expect_rejected(const Ros2Robot& robot, const LogCapture& log, const std::map<std::string, std::uint64_t>& expected) {
+  const std::map<std::string, std::uint64_t> rejected = robot.describe().rejected;
+  std::map<std::string, int> matched;
+  for (const auto& [reason, count] : rejected) {
+    int hits = 0;
+    for (const auto& [text, n] : expected)
+      if (reason.find(text) != std::string::npos) {
+        ++hits;
+        ++matched[text];
+        EXPECT_EQ(count, n) << "'" << reason << "'";
+      }
+    EXPECT_EQ(hits, 1) << "'" << reason << "' (" << count << ") is not one of the reasons expected";
+    EXPECT_EQ(log.count(reason), 1) << "'" << reason << "' is not logged once";
+  }
+  for (const auto& [text, n] : expected) EXPECT_EQ(matched[text], 1) << "no one reason with '" << text << "' (" << n << " expected)";
+}
+
+void expect_ranges(const robot::Observation& obs, float range_m) {
+  ASSERT_EQ(obs.scan.ranges_m.size(), std::size_t(kBeams));
+  for (float r : obs.scan.ranges_m) ASSERT_EQ(r, range_m);
+}
+
+void expect_pixels(const robot::Observation& obs, std::uint8_t value) {
+  ASSERT_EQ(obs.image.width, kSide);
+  ASSERT_EQ(obs.image.height, kSide);
+  ASSERT_EQ(obs.image.channels, 1);
+  for (std::uint8_t p : obs.image.pixels) ASSERT_EQ(p, value);
+}
+
+TEST(BadInput, EachIsCountedByItsFieldLoggedAndSurvived) {
+  const LogCapture log;
+  Fixture f(80);
+  Arena& a = f.a;
+  Ros2Robot& robot = f.robot;
+  RawPublisher& peer = f.peer;
+
+  // Scans: 3 whose range count disagrees with their angles, 2 from a frame tf does not connect to the base.
+  for (int beams : {kBeams - 1, kBeams + 1, kBeams - 1}) {
+    send(peer.scan, scan(a, 2.0f, "base_link", beams), robot, "/scan");
+    expect_ranges(robot.observe(), 1.0f);  // the last good scan stands
+  }
+  send(peer.scan, scan(a, 1.5f), robot, "/scan");
+  expect_ranges(robot.observe(), 1.5f);  // a good one after the bad is used
+  for (int i = 0; i < 2; ++i) send(peer.scan, scan(a, 2.5f, "laser_nowhere"), robot, "/scan");
+  expect_ranges(robot.observe(), 1.5f);
+
+  // Images: 2 of an unknown encoding, 2 whose step is shorter than a row, 1 whose data is not step x height.
+  for (const char* encoding : {"yuv422", "16UC1"}) send(peer.image, image(a, 200, encoding), robot, "/camera/image_raw");
+  for (int i = 0; i < 2; ++i) send(peer.image, image(a, 200, "mono8", kSide / 2, kSide * kSide / 2), robot, "/camera/image_raw");
+  send(peer.image, image(a, 200, "mono8", kSide, kSide * kSide - 1), robot, "/camera/image_raw");
+  EXPECT_TRUE(robot.observe().image.pixels.empty());  // no new frame: each frame is observed once, and the bad gave none
+  send(peer.image, image(a, 77), robot, "/camera/image_raw");
+  expect_pixels(robot.observe(), 77);
+
+  // Odometry: 3 with a quaternion of norm 2, 2 in the wrong frame.
+  for (int i = 0; i < 3; ++i) {
+    msg::Odometry o = odom(a, 9.0, 9.0, 0.0);
+    o.pose.pose.orientation = {0.0, 0.0, 0.0, 2.0};
+    send(peer.odom, o, robot, "/odom");
+  }
+  for (int i = 0; i < 2; ++i) send(peer.odom, odom(a, 9.0, 9.0, 0.0, "map"), robot, "/odom");
+  robot::Observation obs = robot.observe();
+  EXPECT_DOUBLE_EQ(obs.odom_pose.x_m, 0.5);
+  EXPECT_DOUBLE_EQ(obs.odom_pose.y_m, 0.25);
+  send(peer.odom, odom(a, -1.25, 2.0, -0.5), robot, "/odom");
+  obs = robot.observe();
+  EXPECT_DOUBLE_EQ(obs.odom_pose.x_m, -1.25);
+  EXPECT_DOUBLE_EQ(obs.odom_pose.y_m, 2.0);
+  EXPECT_NEAR(obs.odom_pose.yaw_rad, -0.5, 1e-12);
+
+  // tf: a -> b, then 2 messages whose b -> a would make a loop, 1 frame its own parent.
+  send(peer.tf, tf_message(a, {transform(a, "a", "b", 1.0)}), robot, "/tf");
+  for (int i = 0; i < 2; ++i) send(peer.tf, tf_message(a, {transform(a, "b", "a", 1.0)}), robot, "/tf");
+  send(peer.tf, tf_message(a, {transform(a, "c", "c", 1.0)}), robot, "/tf");
+
+  // Good ones after all of it are used.
+  send(peer.scan, scan(a, 3.0f), robot, "/scan");
+  send(peer.image, image(a, 150), robot, "/camera/image_raw");
+  send(peer.odom, odom(a, 4.0, -3.0, 1.0), robot, "/odom");
+  obs = robot.observe();
+  expect_ranges(obs, 3.0f);
+  expect_pixels(obs, 150);
+  EXPECT_DOUBLE_EQ(obs.odom_pose.x_m, 4.0);
+  EXPECT_DOUBLE_EQ(obs.odom_pose.y_m, -3.0);
+  EXPECT_FALSE(robot.fault());
+
+  expect_rejected(robot, log,
+                  {{"scan: ranges:", 3},
+                   {"scan: header.frame_id", 2},
+                   {"image: encoding:", 2},
+                   {"image: step:", 2},
+                   {"image: data:", 1},
+                   {"odom: pose.pose.orientation: not a unit quaternion", 3},
+                   {"odom: header.frame_id", 2},
+                   {"tf: transforms: a transform that makes a loop", 2},
+                   {"tf: transforms: a frame that is its own parent", 1}});
+  // The log says what was received.
+  EXPECT_EQ(log.count("(359 ranges where they give 360)"), 1);
+  EXPECT_EQ(log.count("('laser_nowhere')"), 1);
+  EXPECT_EQ(log.count("('yuv422')"), 1);
+  EXPECT_EQ(log.count("(norm 2.000000)"), 1);
+  EXPECT_EQ(log.count("(b -> a (a is an ancestor of b))"), 1);
+}
+
+TEST(BadInput, TheSameFaultWithOtherValuesIsOneReason) {
+  // A driver whose quaternions drift off unit length, each by another amount, or whose scans come with ever
+  // other beam counts: one reason each, counted and logged once, not one per value.
+  const LogCapture log;
+  Fixture f(81);
+  for (double w : {1.5, 2.0, 2.5, 3.0}) {
+    msg::Odometry o = odom(f.a, 9.0, 9.0, 0.0);
+    o.pose.pose.orientation = {0.0, 0.0, 0.0, w};
+    send(f.peer.odom, o, f.robot, "/odom");
+  }
+  for (int beams : {100, 200, 300}) send(f.peer.scan, scan(f.a, 2.0f, "base_link", beams), f.robot, "/scan");
+  for (const char* frame : {"map", "world", "earth"}) send(f.peer.odom, odom(f.a, 9.0, 9.0, 0.0, frame), f.robot, "/odom");
+  EXPECT_FALSE(f.robot.fault());
+  expect_rejected(f.robot, log, {{"odom: pose.pose.orientation: not a unit quaternion", 4}, {"scan: ranges:", 3}, {"odom: header.frame_id", 3}});
+}
+
+TEST(BadInput, ATransformThatIsNotFiniteIsRefusedAndTheGoodOnesBesideItKept) {
+  const LogCapture log;
+  Fixture f(82);
+  // odom -> base_link from tf: the pose is tf's from now on.
+  send(f.peer.tf, tf_message(f.a, {transform(f.a, "odom", "base_link", 1.0)}), f.robot, "/tf");
+  EXPECT_DOUBLE_EQ(f.robot.observe().odom_pose.x_m, 1.0);
+  // One message: a good transform beside one that would make a loop and one with a NaN translation.
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  send(f.peer.tf,
+       tf_message(
+           f.a, {transform(f.a, "odom", "base_link", 2.0), transform(f.a, "base_link", "odom", 1.0), transform(f.a, "odom", "base_footprint", nan)}),
+       f.robot, "/tf");
+  // And one whose translation is not finite on the robot's own edge, and one with a rotation not finite.
+  send(f.peer.tf, tf_message(f.a, {transform(f.a, "odom", "base_link", std::numeric_limits<double>::infinity())}), f.robot, "/tf");
+  send(f.peer.tf, tf_message(f.a, {transform(f.a, "odom", "base_link", 5.0, {nan, 0, 0, 1})}), f.robot, "/tf");
+  const robot::Observation obs = f.robot.observe();
+  EXPECT_DOUBLE_EQ(obs.odom_pose.x_m, 2.0);
+  EXPECT_TRUE(std::isfinite(obs.odom_pose.y_m) && std::isfinite(obs.odom_pose.yaw_rad));
+  EXPECT_FALSE(f.robot.fault());
+  expect_rejected(f.robot, log,
+                  {{"tf: transforms: a transform that makes a loop", 1},
+                   {"tf: transforms.translation: a component is not finite", 2},
+                   {"tf: transforms.rotation: a component is not finite", 1}});
+}
+
+TEST(BadInput, OdometryOfAChildFrameTfDoesNotConnectToTheBaseIsRefused) {
+  const LogCapture log;
+  Fixture f(83);
+  for (int i = 0; i < 2; ++i) send(f.peer.odom, odom(f.a, 7.0, 7.0, 0.0, "odom", "elsewhere"), f.robot, "/odom");
+  robot::Observation obs = f.robot.observe();
+  EXPECT_DOUBLE_EQ(obs.odom_pose.x_m, 0.5);
+  // Once tf connects the child to the base, its odometry is used.
+  send(f.peer.tf, tf_message(f.a, {transform(f.a, "elsewhere", "base_link", 0.0)}), f.robot, "/tf");
+  send(f.peer.odom, odom(f.a, 7.0, 7.0, 0.0, "odom", "elsewhere"), f.robot, "/odom");
+  obs = f.robot.observe();
+  EXPECT_DOUBLE_EQ(obs.odom_pose.x_m, 7.0);
+  EXPECT_FALSE(f.robot.fault());
+  expect_rejected(f.robot, log, {{"odom: child_frame_id", 2}});
+}
+
+}  // namespace
+}  // namespace vemx::ros2
