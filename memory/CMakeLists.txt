@@ -1,16 +1,18 @@
-# Episodic memory: SSIM, clips, the ConvLSTM autoencoder and the VAE baseline. The only folder that sees
-# LibTorch, and only in its .cpp files: each of those takes ~18 s and 1.1 GB to compile.
+# Episodic memory: SSIM, clips, the NoveltyModel interface and its registry, the ConvLSTM autoencoder and the
+# VAE baseline. The only folder that sees LibTorch, and only in its torch_common.cpp and *_model.cpp files:
+# each of those takes ~18 s and 1.1 GB to compile.
 find_package(Torch REQUIRED)
 add_library(vemx_memory
   src/ssim.cpp
   src/clip_buffer.cpp
   src/episodic_memory.cpp
+  src/novelty_model.cpp
   src/torch_common.cpp
   src/convlstm_model.cpp
   src/vae_model.cpp
   src/checkpoint.cpp)
 target_include_directories(vemx_memory PUBLIC include)
-target_link_libraries(vemx_memory PUBLIC vemx_robot vemx_fields nlohmann_json::nlohmann_json PRIVATE ${TORCH_LIBRARIES})
+target_link_libraries(vemx_memory PUBLIC vemx_common vemx_robot vemx_fields nlohmann_json::nlohmann_json PRIVATE ${TORCH_LIBRARIES})
 # Torch's headers are not warning-clean: keep our warnings for our code only.
 target_include_directories(vemx_memory SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
 

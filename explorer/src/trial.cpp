@@ -14,8 +14,6 @@ namespace vemx::explorer {
 
 namespace {
 
-constexpr std::size_t kMaxClipFrames = 1000;  // the longest clip a model may take (ConvLstmConfig::frames)
-
 struct ConditionName {
   Condition condition;
   const char* name;
@@ -239,7 +237,7 @@ void Trial::score_memory(Run& run) {
   if (!memory_ || obs.image.pixels.empty()) return;
   run.camera_poses.push_back({obs.odom_pose.x_m + config_.camera_forward_m * std::cos(obs.odom_pose.yaw_rad),
                               obs.odom_pose.y_m + config_.camera_forward_m * std::sin(obs.odom_pose.yaw_rad), obs.odom_pose.yaw_rad});
-  if (run.camera_poses.size() > kMaxClipFrames) run.camera_poses.pop_front();
+  if (run.camera_poses.size() > std::size_t(memory_->clip_shape().frames)) run.camera_poses.pop_front();  // one per frame of a clip
   const std::optional<MemoryScore> score = memory_->observe(obs.image, run.tick);
   if (!score) return;
   run.last_ssim = score->ssim;

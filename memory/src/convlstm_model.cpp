@@ -2,6 +2,8 @@
 #include <stdexcept>
 
 #include "torch_common.hpp"
+#include "vemx/common/errors.hpp"
+#include "vemx/memory/checkpoint.hpp"
 
 namespace vemx::memory {
 
@@ -166,17 +168,19 @@ TORCH_MODULE(Network);
 }  // namespace
 
 struct ConvLstmAutoencoder::Impl {
-  explicit Impl(const ConvLstmConfig& c, std::uint64_t seed)
+  explicit Impl(const ConvLstmConfig& c, std::uint64_t s)
       : config((validate(c), c)),
-        network((torch::manual_seed(seed), Network(c))),
+        seed(s),
+        network((torch::manual_seed(s), Network(c))),
         optimizer(network->parameters(), torch::optim::AdamOptions(c.learning_rate)) {}
   ConvLstmConfig config;
+  std::uint64_t seed;  ///< the initial weights', kept for clone()
   Network network;
   torch::optim::Adam optimizer;
 
   torch::Tensor input(const Clip& clip) {
     if (int(clip.size()) != config.frames)
-      throw std::invalid_argument("clip: " + std::to_string(clip.size()) + " frames, the model takes " + std::to_string(config.frames));
+      throw InvalidArgument("clip", std::to_string(clip.size()) + " frames, the model takes " + std::to_string(config.frames));
     return detail::frames_to_tensor(clip, config.size, "clip");
   }
 };
@@ -198,7 +202,7 @@ Clip ConvLstmAutoencoder::reconstruct(const Clip& clip) {
 double ConvLstmAutoencoder::train_step(const Clip& clip) { return train_step(std::vector<Clip>{clip}); }
 
 double ConvLstmAutoencoder::train_step(const std::vector<Clip>& clips) {
-  if (clips.empty()) throw std::invalid_argument("clips: a training step needs at least one clip");
+  require(!clips.empty(), "clips", "a training step needs at least one clip");
   std::vector<torch::Tensor> inputs;
   for (const Clip& clip : clips) inputs.push_back(impl_->input(clip));  // all refused before any gradient
   impl_->optimizer.zero_grad();
@@ -213,13 +217,28 @@ double ConvLstmAutoencoder::train_step(const std::vector<Clip>& clips) {
   return total;
 }
 
-void ConvLstmAutoencoder::copy_weights_from(const ConvLstmAutoencoder& other) {
-  const ConvLstmConfig &a = impl_->config, &b = other.impl_->config;
+void ConvLstmAutoencoder::copy_weights_from(const NoveltyModel& from) {
+  const auto* other = dynamic_cast<const ConvLstmAutoencoder*>(&from);
+  if (other == nullptr) throw IncompatibleModel("copy_weights_from", "the two models have different architectures");
+  const ConvLstmConfig &a = impl_->config, &b = other->impl_->config;
   if (a.size != b.size || a.frames != b.frames || a.layer_norm != b.layer_norm || a.encoder_channels != b.encoder_channels ||
       a.lstm_channels != b.lstm_channels || a.bottleneck_channels != b.bottleneck_channels)
-    throw std::invalid_argument("copy_weights_from: the two models have different architectures");
-  detail::copy_state(*impl_->network, *other.impl_->network);
+    throw IncompatibleModel("copy_weights_from", "the two models have different architectures");
+  detail::copy_state(*impl_->network, *other->impl_->network);
 }
+
+std::unique_ptr<NoveltyModel> ConvLstmAutoencoder::clone() const {
+  auto copy = std::make_unique<ConvLstmAutoencoder>(impl_->config, impl_->seed);
+  copy->copy_weights_from(*this);
+  return copy;
+}
+
+int ConvLstmAutoencoder::frames_per_clip() const { return impl_->config.frames; }
+int ConvLstmAutoencoder::frame_width() const { return impl_->config.size; }
+int ConvLstmAutoencoder::frame_height() const { return impl_->config.size; }
+ClipScore ConvLstmAutoencoder::score(const Clip& clip, const SsimConfig& ssim) { return score_reconstruction(clip, reconstruct(clip), ssim); }
+nlohmann::json ConvLstmAutoencoder::hyperparameters() const { return hyperparameters_json(impl_->config); }
+std::vector<TensorShape> ConvLstmAutoencoder::tensors() const { return detail::state_shapes(*impl_->network); }
 
 std::size_t ConvLstmAutoencoder::parameter_count() const { return detail::count_parameters(*impl_->network); }
 
@@ -245,6 +264,6 @@ std::vector<LayerTime> ConvLstmAutoencoder::layer_times() const {
 }
 
 std::vector<char> ConvLstmAutoencoder::save_weights() const { return detail::save_state(*impl_->network); }
-void ConvLstmAutoencoder::load_weights(const std::vector<char>& archive) { detail::load_state(*impl_->network, archive, "convlstm"); }
+void ConvLstmAutoencoder::load_weights(const std::vector<char>& archive) { detail::load_state(*impl_->network, archive, kArchitecture); }
 
 }  // namespace vemx::memory

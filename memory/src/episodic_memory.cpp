@@ -3,28 +3,27 @@
 #include <stdexcept>
 #include <string>
 
+#include "vemx/common/errors.hpp"
+
 namespace vemx::memory {
 
-ClipScore score_reconstruction(const Clip& clip, Clip reconstruction, const SsimConfig& config) {
-  ClipScore score;
-  for (std::size_t i = 0; i < clip.size(); ++i) score.frame_ssim.push_back(ssim(clip[i], reconstruction[i], config));
-  double sum = 0.0;
-  for (double s : score.frame_ssim) sum += s;
-  score.ssim = clip.empty() ? 0.0 : sum / double(clip.size());
-  score.reconstruction = std::move(reconstruction);
-  return score;
-}
-
-EpisodicMemory::EpisodicMemory(EpisodicMemoryConfig config, std::uint64_t seed)
-    : config_(config),
-      inference_(std::make_unique<ConvLstmAutoencoder>(config.model, seed)),
-      learner_(std::make_unique<ConvLstmAutoencoder>(config.model, seed)) {
-  if (config.copy_every_frames < 1) throw std::invalid_argument("copy_every_frames: must be at least 1");
-  if (config.learner_queue < 1) throw std::invalid_argument("learner_queue: must be at least 1");
-  if (config.rehearsal_per_step < 0) throw std::invalid_argument("rehearsal_per_step: must not be negative");
-  inference_->copy_weights_from(*learner_);
-  if (config.learning && config.learner_thread == LearnerThread::own) {
-    spare_ = std::make_unique<ConvLstmAutoencoder>(config.model, seed);
+EpisodicMemory::EpisodicMemory(std::unique_ptr<NoveltyModel> model, EpisodicMemoryConfig config) : config_(config) {
+  require(model != nullptr, "model", "an episodic memory needs a model");
+  require(config.copy_every_frames >= 1, "copy_every_frames", "must be at least 1");
+  require(config.learner_queue >= 1, "learner_queue", "must be at least 1");
+  require(config.rehearsal_per_step >= 0, "rehearsal_per_step", "must not be negative");
+  architecture_ = std::string(model->architecture());
+  clip_shape_ = model->clip_shape();
+  hyperparameters_ = model->hyperparameters();
+  tensors_ = model->tensors();
+  if (!config.learning) {
+    inference_ = std::move(model);
+    return;
+  }
+  inference_ = model->clone();
+  learner_ = std::move(model);
+  if (config.learner_thread == LearnerThread::own) {
+    spare_ = learner_->clone();
     learner_thread_ = std::thread([this] { learner_loop(); });
   }
 }
@@ -43,11 +42,13 @@ void EpisodicMemory::load_weights(const std::vector<char>& archive) {
   std::unique_lock lock(mutex_);
   queue_.clear();
   wake_.wait(lock, [&] { return !learner_busy_; });
-  learner_->load_weights(archive);  // validates first; on refusal neither twin has changed
-  inference_->copy_weights_from(*learner_);
+  learner().load_weights(archive);  // validates first; on refusal neither twin has changed
+  if (learner_) inference_->copy_weights_from(*learner_);
   spare_published_ = false;
   frames_since_copy_ = 0;
 }
+
+void EpisodicMemory::check_weights(const std::vector<char>& archive) const { memory::check_weights(archive, tensors_, architecture_); }
 
 ClipScore EpisodicMemory::score(const Clip& clip) {
   {
@@ -57,7 +58,7 @@ ClipScore EpisodicMemory::score(const Clip& clip) {
       spare_published_ = false;
     }
   }
-  return score_reconstruction(clip, inference_->reconstruct(clip), config_.ssim);
+  return inference_->score(clip, config_.ssim);
 }
 
 double EpisodicMemory::learn(const Clip& clip) {
@@ -99,13 +100,12 @@ int EpisodicMemory::frames_since_copy() const {
 }
 
 void EpisodicMemory::check_clip(const Clip& clip, const char* what) const {
-  const int n = config_.model.frames, size = config_.model.size;
-  if (int(clip.size()) != n)
-    throw std::invalid_argument(std::string(what) + ": " + std::to_string(clip.size()) + " frames, the model takes " + std::to_string(n));
+  const ClipShape& s = clip_shape_;
+  if (int(clip.size()) != s.frames) throw InvalidArgument(what, std::to_string(clip.size()) + " frames, the model takes " + std::to_string(s.frames));
   for (const GreyImage& frame : clip)
-    if (frame.width != size || frame.height != size)
-      throw std::invalid_argument(std::string(what) + ": a " + std::to_string(frame.width) + "x" + std::to_string(frame.height) +
-                                  " frame, the model takes " + std::to_string(size) + "x" + std::to_string(size));
+    if (frame.width != s.width || frame.height != s.height)
+      throw InvalidArgument(what, "a " + std::to_string(frame.width) + "x" + std::to_string(frame.height) + " frame, the model takes " +
+                                      std::to_string(s.width) + "x" + std::to_string(s.height));
 }
 
 void EpisodicMemory::set_rehearsal_clips(std::vector<Clip> clips) {
@@ -117,11 +117,11 @@ void EpisodicMemory::set_rehearsal_clips(std::vector<Clip> clips) {
 }
 
 double EpisodicMemory::learner_ssim(const std::vector<Clip>& clips) {
-  if (clips.empty()) throw std::invalid_argument("clips: none to score");
+  require(!clips.empty(), "clips", "none to score");
   for (const Clip& clip : clips) check_clip(clip, "held-out clip");
   wait_for_learner();
   double sum = 0.0;
-  for (const Clip& clip : clips) sum += score_reconstruction(clip, learner_->reconstruct(clip), config_.ssim).ssim;
+  for (const Clip& clip : clips) sum += learner().score(clip, config_.ssim).ssim;
   return sum / double(clips.size());
 }
 
@@ -133,9 +133,9 @@ void EpisodicMemory::learn_one(const Clip& clip) {
       batch.push_back(rehearsal_[next_rehearsal_]);
       next_rehearsal_ = (next_rehearsal_ + 1) % rehearsal_.size();
     }
-    loss = learner_->train_step(batch);
+    loss = learner_->learn(batch);
   } else {
-    loss = learner_->train_step(clip);
+    loss = learner_->learn(std::vector<Clip>(1, clip));
   }
   const bool own_thread = config_.learner_thread == LearnerThread::own;
   {
@@ -145,7 +145,7 @@ void EpisodicMemory::learn_one(const Clip& clip) {
     if (++frames_since_copy_ < config_.copy_every_frames) return;
     if (own_thread) spare_published_ = false;  // take the spare back before writing into it
   }
-  ConvLstmAutoencoder& target = own_thread ? *spare_ : *inference_;
+  NoveltyModel& target = own_thread ? *spare_ : *inference_;
   target.copy_weights_from(*learner_);
   std::lock_guard lock(mutex_);
   if (own_thread) spare_published_ = true;

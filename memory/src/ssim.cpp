@@ -4,6 +4,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "vemx/common/errors.hpp"
+
 namespace vemx::memory {
 
 namespace {
@@ -53,11 +55,11 @@ std::string_view to_string(SsimMode mode) { return fields::name_of(kSsimModes, m
 
 SsimMode ssim_mode_from_string(std::string_view name) {
   if (const auto mode = fields::value_of(kSsimModes, name)) return *mode;
-  throw std::invalid_argument("ssim mode: '" + std::string(name) + "' is neither 'gaussian' nor 'skimage'");
+  throw InvalidArgument("ssim mode", "'" + std::string(name) + "' is neither 'gaussian' nor 'skimage'");
 }
 
 GreyImage to_grey(const robot::Image& image) {
-  if (image.channels != 1) throw std::invalid_argument("image: SSIM takes grey images, got " + std::to_string(image.channels) + " channels");
+  if (image.channels != 1) throw InvalidArgument("image", "SSIM takes grey images, got " + std::to_string(image.channels) + " channels");
   GreyImage grey{image.width, image.height, std::vector<float>(image.pixels.size())};
   for (std::size_t i = 0; i < image.pixels.size(); ++i) grey.pixels[i] = float(image.pixels[i]) / 255.0f;
   return grey;
@@ -72,13 +74,13 @@ std::vector<GreyImage> to_grey(const std::vector<robot::Image>& frames) {
 
 double ssim(const GreyImage& a, const GreyImage& b, const SsimConfig& c) {
   if (a.width != b.width || a.height != b.height)
-    throw std::invalid_argument("ssim: image sizes differ (" + std::to_string(a.width) + "x" + std::to_string(a.height) + " and " +
-                                std::to_string(b.width) + "x" + std::to_string(b.height) + ")");
+    throw InvalidArgument("ssim", "image sizes differ (" + std::to_string(a.width) + "x" + std::to_string(a.height) + " and " +
+                                      std::to_string(b.width) + "x" + std::to_string(b.height) + ")");
   const std::vector<double> k = kernel(c);
   const int window = int(k.size());
   if (a.width < window || a.height < window)
-    throw std::invalid_argument("ssim: images of " + std::to_string(a.width) + "x" + std::to_string(a.height) + " are smaller than the " +
-                                std::to_string(window) + "x" + std::to_string(window) + " window");
+    throw InvalidArgument("ssim", "images of " + std::to_string(a.width) + "x" + std::to_string(a.height) + " are smaller than the " +
+                                      std::to_string(window) + "x" + std::to_string(window) + " window");
   const int w = a.width, h = a.height;
   const std::size_t n = std::size_t(w) * std::size_t(h);
   std::vector<double> x(n), y(n), xx(n), yy(n), xy(n);

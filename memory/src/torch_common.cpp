@@ -5,6 +5,8 @@
 #include <mutex>
 #include <stdexcept>
 
+#include "vemx/common/errors.hpp"
+
 namespace vemx::memory {
 
 void configure_torch_runtime() {
@@ -26,8 +28,8 @@ torch::Tensor frames_to_tensor(const std::vector<GreyImage>& frames, int size, c
   for (std::size_t i = 0; i < frames.size(); ++i) {
     const GreyImage& f = frames[i];
     if (f.width != size || f.height != size || f.pixels.size() != std::size_t(size) * std::size_t(size))
-      throw std::invalid_argument(std::string(what) + ": frame " + std::to_string(i) + " is " + std::to_string(f.width) + "x" +
-                                  std::to_string(f.height) + ", the model takes " + std::to_string(size) + "x" + std::to_string(size));
+      throw InvalidArgument(what, "frame " + std::to_string(i) + " is " + std::to_string(f.width) + "x" + std::to_string(f.height) +
+                                      ", the model takes " + std::to_string(size) + "x" + std::to_string(size));
     std::copy(f.pixels.begin(), f.pixels.end(), out + i * std::size_t(size) * std::size_t(size));
   }
   return t;
@@ -51,35 +53,53 @@ std::vector<char> save_state(const torch::nn::Module& module) {
   return torch::pickle_save(c10::IValue(dict));
 }
 
-void load_state(torch::nn::Module& module, const std::vector<char>& archive, const char* model_name) {
+namespace {
+
+/// The archive's dict of tensors; refuses an archive torch cannot read or one that holds no dict.
+c10::impl::GenericDict read_archive(const std::vector<char>& archive, const std::string& field) {
   c10::IValue value;
   try {
     value = torch::pickle_load(archive);
   } catch (const std::exception& e) {
-    throw std::invalid_argument(std::string(model_name) + " weights: not a readable archive (" + std::string(e.what()).substr(0, 120) + ")");
+    throw IncompatibleModel(field, "not a readable archive (" + std::string(e.what()).substr(0, 120) + ")");
   }
-  if (!value.isGenericDict()) throw std::invalid_argument(std::string(model_name) + " weights: the archive holds no dict of tensors");
-  const auto dict = value.toGenericDict();
-  auto params = module.named_parameters();
-  auto buffers = module.named_buffers();
-  std::size_t expected = params.size() + buffers.size();
-  auto check = [&](const std::string& name, const torch::Tensor& target) {
-    const auto it = dict.find(name);
-    if (it == dict.end()) throw std::invalid_argument(std::string(model_name) + " weights: tensor '" + name + "' is missing");
-    if (!it->value().isTensor()) throw std::invalid_argument(std::string(model_name) + " weights: '" + name + "' is not a tensor");
+  if (!value.isGenericDict()) throw IncompatibleModel(field, "the archive holds no dict of tensors");
+  return value.toGenericDict();
+}
+
+/// Every expected tensor present with its shape, and no other.
+void check_dict(const c10::impl::GenericDict& dict, const std::vector<TensorShape>& expected, const std::string& field) {
+  for (const TensorShape& target : expected) {
+    const auto it = dict.find(target.name);
+    if (it == dict.end()) throw IncompatibleModel(field, "tensor '" + target.name + "' is missing");
+    if (!it->value().isTensor()) throw IncompatibleModel(field, "'" + target.name + "' is not a tensor");
     const torch::Tensor t = it->value().toTensor();
-    if (t.sizes() != target.sizes())
-      throw std::invalid_argument(std::string(model_name) + " weights: tensor '" + name + "' has shape " + c10::str(t.sizes()) +
-                                  ", the model needs " + c10::str(target.sizes()));
-  };
-  for (const auto& item : params) check(item.key(), item.value());
-  for (const auto& item : buffers) check(item.key(), item.value());
-  if (dict.size() != expected)
-    throw std::invalid_argument(std::string(model_name) + " weights: the archive holds " + std::to_string(dict.size()) + " tensors, the model has " +
-                                std::to_string(expected));
+    if (t.sizes() != c10::IntArrayRef(target.shape))
+      throw IncompatibleModel(
+          field, "tensor '" + target.name + "' has shape " + c10::str(t.sizes()) + ", the model needs " + c10::str(c10::IntArrayRef(target.shape)));
+  }
+  if (dict.size() != expected.size())
+    throw IncompatibleModel(field, "the archive holds " + std::to_string(dict.size()) + " tensors, the model has " + std::to_string(expected.size()));
+}
+
+std::string weights_field(std::string_view model_name) { return std::string(model_name) + " weights"; }
+
+}  // namespace
+
+std::vector<TensorShape> state_shapes(const torch::nn::Module& module) {
+  std::vector<TensorShape> shapes;
+  for (const auto& item : module.named_parameters()) shapes.push_back({item.key(), item.value().sizes().vec()});
+  for (const auto& item : module.named_buffers()) shapes.push_back({item.key(), item.value().sizes().vec()});
+  return shapes;
+}
+
+void load_state(torch::nn::Module& module, const std::vector<char>& archive, std::string_view model_name) {
+  const std::string field = weights_field(model_name);
+  const auto dict = read_archive(archive, field);
+  check_dict(dict, state_shapes(module), field);
   torch::NoGradGuard no_grad;
-  for (auto& item : params) item.value().copy_(dict.at(item.key()).toTensor());
-  for (auto& item : buffers) item.value().copy_(dict.at(item.key()).toTensor());
+  for (auto& item : module.named_parameters()) item.value().copy_(dict.at(item.key()).toTensor());
+  for (auto& item : module.named_buffers()) item.value().copy_(dict.at(item.key()).toTensor());
 }
 
 void copy_state(torch::nn::Module& to, const torch::nn::Module& from) {
@@ -110,4 +130,10 @@ torch::Tensor ChannelNormImpl::forward(const torch::Tensor& x) {
 }
 
 }  // namespace detail
+
+void check_weights(const std::vector<char>& archive, const std::vector<TensorShape>& expected, std::string_view architecture) {
+  const std::string field = detail::weights_field(architecture);
+  detail::check_dict(detail::read_archive(archive, field), expected, field);
+}
+
 }  // namespace vemx::memory

@@ -4,6 +4,7 @@
 #include <torch/torch.h>
 
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "vemx/memory/models.hpp"
@@ -15,8 +16,11 @@ torch::Tensor frames_to_tensor(const std::vector<GreyImage>& frames, int size, c
 std::vector<GreyImage> tensor_to_frames(const torch::Tensor& batch);
 
 std::vector<char> save_state(const torch::nn::Module& module);
-/// Checks every tensor of the archive against the module (names and shapes) before changing anything.
-void load_state(torch::nn::Module& module, const std::vector<char>& archive, const char* model_name);
+/// The module's named parameters, then its named buffers: the tensors save_state() writes, in its order.
+std::vector<TensorShape> state_shapes(const torch::nn::Module& module);
+/// Checks every tensor of the archive against the module (names and shapes) before changing anything;
+/// refusals are vemx::IncompatibleModel("MODEL weights", reason).
+void load_state(torch::nn::Module& module, const std::vector<char>& archive, std::string_view model_name);
 void copy_state(torch::nn::Module& to, const torch::nn::Module& from);
 std::size_t count_parameters(const torch::nn::Module& module);
 

@@ -1,6 +1,8 @@
 #include <stdexcept>
 
 #include "torch_common.hpp"
+#include "vemx/common/errors.hpp"
+#include "vemx/memory/checkpoint.hpp"
 
 namespace vemx::memory {
 
@@ -50,11 +52,13 @@ TORCH_MODULE(VaeNetwork);
 }  // namespace
 
 struct VaeBaseline::Impl {
-  Impl(const VaeConfig& c, std::uint64_t seed)
+  Impl(const VaeConfig& c, std::uint64_t s)
       : config((validate(c), c)),
-        network((torch::manual_seed(seed), VaeNetwork(c))),
+        seed(s),
+        network((torch::manual_seed(s), VaeNetwork(c))),
         optimizer(network->parameters(), torch::optim::AdamOptions(c.learning_rate)) {}
   VaeConfig config;
+  std::uint64_t seed;  ///< the initial weights', kept for clone()
   VaeNetwork network;
   torch::optim::Adam optimizer;
 };
@@ -71,8 +75,11 @@ GreyImage VaeBaseline::reconstruct(const GreyImage& frame) {
   return detail::tensor_to_frames(impl_->network->decode(impl_->network->encode(x).first)).front();
 }
 
-double VaeBaseline::train_step(const GreyImage& frame) {
-  const torch::Tensor x = detail::frames_to_tensor({frame}, impl_->config.size, "frame");
+double VaeBaseline::train_step(const GreyImage& frame) { return train_step(std::vector<GreyImage>(1, frame)); }
+
+double VaeBaseline::train_step(const std::vector<GreyImage>& frames) {
+  require(!frames.empty(), "frames", "a training step needs at least one frame");
+  const torch::Tensor x = detail::frames_to_tensor(frames, impl_->config.size, "frame");
   impl_->optimizer.zero_grad();
   const auto [mu, logvar] = impl_->network->encode(x);
   const auto z = mu + torch::randn_like(mu) * torch::exp(0.5 * logvar);
@@ -87,6 +94,46 @@ double VaeBaseline::train_step(const GreyImage& frame) {
 std::size_t VaeBaseline::parameter_count() const { return detail::count_parameters(*impl_->network); }
 double VaeBaseline::forward_gflop() const { return 2.0 * impl_->network->mac() / 1e9; }
 std::vector<char> VaeBaseline::save_weights() const { return detail::save_state(*impl_->network); }
-void VaeBaseline::load_weights(const std::vector<char>& archive) { detail::load_state(*impl_->network, archive, "vae"); }
+void VaeBaseline::load_weights(const std::vector<char>& archive) { detail::load_state(*impl_->network, archive, kArchitecture); }
+
+int VaeBaseline::frame_width() const { return impl_->config.size; }
+int VaeBaseline::frame_height() const { return impl_->config.size; }
+
+namespace {
+void check_one_frame(const Clip& clip) {
+  if (clip.size() != 1) throw InvalidArgument("clip", std::to_string(clip.size()) + " frames, the model takes 1");
+}
+}  // namespace
+
+ClipScore VaeBaseline::score(const Clip& clip, const SsimConfig& ssim) {
+  check_one_frame(clip);
+  return score_reconstruction(clip, {reconstruct(clip.front())}, ssim);
+}
+
+double VaeBaseline::learn(const std::vector<Clip>& clips) {
+  require(!clips.empty(), "clips", "a training step needs at least one clip");
+  std::vector<GreyImage> frames;
+  for (const Clip& clip : clips) {
+    check_one_frame(clip);
+    frames.push_back(clip.front());
+  }
+  return train_step(frames);
+}
+
+nlohmann::json VaeBaseline::hyperparameters() const { return hyperparameters_json(impl_->config); }
+std::vector<TensorShape> VaeBaseline::tensors() const { return detail::state_shapes(*impl_->network); }
+
+std::unique_ptr<NoveltyModel> VaeBaseline::clone() const {
+  auto copy = std::make_unique<VaeBaseline>(impl_->config, impl_->seed);
+  copy->copy_weights_from(*this);
+  return copy;
+}
+
+void VaeBaseline::copy_weights_from(const NoveltyModel& from) {
+  const auto* other = dynamic_cast<const VaeBaseline*>(&from);
+  if (other == nullptr || other->impl_->config.size != impl_->config.size || other->impl_->config.latent != impl_->config.latent)
+    throw IncompatibleModel("copy_weights_from", "the two models have different architectures");
+  detail::copy_state(*impl_->network, *other->impl_->network);
+}
 
 }  // namespace vemx::memory

@@ -23,6 +23,7 @@
 #include "vemx/common/tool.hpp"
 #include "vemx/memory/clip_buffer.hpp"
 #include "vemx/memory/episodic_memory.hpp"
+#include "vemx/memory/models.hpp"
 #include "vemx/sim/sim_robot.hpp"
 
 using namespace vemx;
@@ -275,10 +276,9 @@ int cmd_bench(bool json_only, bool layer_norm) {
   // The real robot's arrangement: the inference twin scores every clip while the learner trains on its
   // own thread (the second core) and publishes weights every 90 frames.
   memory::EpisodicMemoryConfig twins_config;
-  twins_config.model = convlstm_config;
   twins_config.learning = true;
   twins_config.learner_thread = memory::LearnerThread::own;
-  memory::EpisodicMemory twins(twins_config);
+  memory::EpisodicMemory twins(std::make_unique<memory::ConvLstmAutoencoder>(convlstm_config), twins_config);
   const auto twins_start = std::chrono::steady_clock::now();
   const double twins_infer_hz = rate_hz(400, [&] {
     twins.score(clip);

@@ -186,8 +186,13 @@ TEST(Vae, ReconstructsAFrameAndLearns) {
   EXPECT_THROW(vae.reconstruct(constant(32, 0.5f)), std::invalid_argument);
 }
 
+namespace {
+/// A ConvLSTM with the default configuration, for the memory.
+std::unique_ptr<NoveltyModel> convlstm(std::uint64_t seed = 0) { return std::make_unique<ConvLstmAutoencoder>(ConvLstmConfig{}, seed); }
+}  // namespace
+
 TEST(EpisodicMemory, ScoresAClipFrameByFrame) {
-  EpisodicMemory memory;
+  EpisodicMemory memory(convlstm());
   const Clip clip = moving_square(64, 10, 0);
   const ClipScore score = memory.score(clip);
   ASSERT_EQ(score.frame_ssim.size(), 10u);
@@ -205,7 +210,7 @@ TEST(EpisodicMemory, TheInferenceTwinGetsTheLearnersWeightsEveryNFrames) {
   EpisodicMemoryConfig config;
   config.learning = true;
   config.copy_every_frames = 3;
-  EpisodicMemory memory(config, 4);
+  EpisodicMemory memory(convlstm(4), config);
   const Clip clip = moving_square(64, 10, 0);
   const double before = memory.score(clip).ssim;
   memory.learn(clip);
@@ -218,7 +223,7 @@ TEST(EpisodicMemory, TheInferenceTwinGetsTheLearnersWeightsEveryNFrames) {
 }
 
 TEST(EpisodicMemory, RefusedWeightsChangeNeitherTwin) {
-  EpisodicMemory memory;
+  EpisodicMemory memory(convlstm());
   const Clip clip = moving_square(64, 10, 0);
   const double before = memory.score(clip).ssim;
   ConvLstmConfig other;
@@ -235,7 +240,7 @@ TEST(EpisodicMemory, ALearnerThreadPublishesWeightsOnlyEveryNFrames) {
   config.learning = true;
   config.copy_every_frames = 3;
   config.learner_thread = LearnerThread::own;
-  EpisodicMemory memory(config, 4);
+  EpisodicMemory memory(convlstm(4), config);
   const Clip clip = moving_square(64, 10, 0);
   const double before = memory.score(clip).ssim;
   EXPECT_THROW(memory.learn(clip), std::logic_error) << "learning belongs to the learner's thread";
@@ -254,7 +259,7 @@ TEST(EpisodicMemory, ALearnerThreadPublishesWeightsOnlyEveryNFrames) {
 
   // The same three steps in the caller's thread give the very same weights.
   config.learner_thread = LearnerThread::caller;
-  EpisodicMemory lockstep(config, 4);
+  EpisodicMemory lockstep(convlstm(4), config);
   for (int i = 0; i < 3; ++i) lockstep.learn(clip);
   const double after = memory.score(clip).ssim;
   EXPECT_NE(after, before) << "published after the third frame";
@@ -266,7 +271,7 @@ TEST(EpisodicMemory, AFullLearnerQueueDropsTheOldestClips) {
   config.learning = true;
   config.learner_thread = LearnerThread::own;
   config.learner_queue = 2;
-  EpisodicMemory memory(config, 4);
+  EpisodicMemory memory(convlstm(4), config);
   const Clip clip = moving_square(64, 10, 0);
   for (int i = 0; i < 12; ++i) memory.learn_async(clip);  // far faster than a training step
   memory.wait_for_learner();
@@ -285,7 +290,7 @@ TEST(EpisodicMemory, RehearsalMixesTheStoredClipsRoundRobinIntoEachLearningStep)
   EpisodicMemoryConfig config;
   config.learning = true;
   config.rehearsal_per_step = 1;
-  EpisodicMemory memory(config, 7);
+  EpisodicMemory memory(convlstm(7), config);
   const Clip learnt = moving_square(64, 10, 0);
   const std::vector<Clip> rehearsal = {moving_square(64, 10, 20), moving_square(64, 10, 40)};
   const std::vector<Clip> held_out = {moving_square(64, 10, 10), moving_square(64, 10, 30)};
@@ -293,7 +298,7 @@ TEST(EpisodicMemory, RehearsalMixesTheStoredClipsRoundRobinIntoEachLearningStep)
   for (int i = 0; i < 3; ++i) memory.learn(learnt);
 
   // The same three steps by hand: the learnt clip with rehearsal clips 0, 1, 0, one Adam step each.
-  ConvLstmAutoencoder reference(config.model, 7);
+  ConvLstmAutoencoder reference(ConvLstmConfig{}, 7);
   for (int i = 0; i < 3; ++i) reference.train_step(std::vector<Clip>{learnt, rehearsal[std::size_t(i % 2)]});
   double expected = 0.0;
   for (const Clip& clip : held_out) expected += score_reconstruction(clip, reference.reconstruct(clip), {}).ssim / 2.0;
@@ -302,7 +307,7 @@ TEST(EpisodicMemory, RehearsalMixesTheStoredClipsRoundRobinIntoEachLearningStep)
   // Without rehearsal the learner ends elsewhere.
   EpisodicMemoryConfig plain = config;
   plain.rehearsal_per_step = 0;
-  EpisodicMemory forgetful(plain, 7);
+  EpisodicMemory forgetful(convlstm(7), plain);
   forgetful.set_rehearsal_clips(rehearsal);
   for (int i = 0; i < 3; ++i) forgetful.learn(learnt);
   EXPECT_NE(forgetful.learner_ssim(held_out), expected);

@@ -1,9 +1,10 @@
 #pragma once
-// The curiosity conditions' view of the episodic memory: camera frames in, SSIM out.
+// The curiosity conditions' view of the episodic memory: camera frames in, SSIM out. The model is any
+// architecture of memory's registry (memory::novelty_models()), through the NoveltyModel interface:
 //  - lstm-inference: the baseline ConvLSTM scores every 10-frame clip, frozen.
 //  - lstm-learning: the same, and its learner twin trains on each clip (weights copied to the inference
 //    twin every copy_every_frames clips), in the trial's thread so trials stay deterministic.
-//  - vae: the paper code's CVAE baseline scores the newest frame alone.
+//  - vae: the paper code's CVAE baseline scores the newest frame alone (its clip is one frame).
 // The weights can be replaced while a trial runs (the server's hot swap).
 
 #include <memory>
@@ -24,7 +25,7 @@ namespace vemx::explorer {
 /// A checkpoint as a trial needs it (the server reads it from its model store).
 struct ModelCheckpoint {
   std::string id;            ///< sha256 of the weights
-  std::string architecture;  ///< "convlstm" or "vae"
+  std::string architecture;  ///< an architecture of memory's registry: "convlstm", "vae"
   nlohmann::json hyperparameters;
   std::vector<char> weights;
 };
@@ -64,9 +65,13 @@ struct VisualMemoryConfig {
   }
 };
 
-/// Checks every field's range (VisualMemoryConfig::fields()); throws std::invalid_argument naming the field
+/// Checks every field's range (VisualMemoryConfig::fields()); throws vemx::InvalidArgument naming the field
 /// as a trial setting ("memory.score_every_ticks: must be at least 1").
 void validate(const VisualMemoryConfig& config);
+
+/// The clips the checkpoint's model takes, read from its hyperparameters by its architecture (the camera a
+/// trial needs). Throws vemx::InvalidArgument for an unknown architecture or a hyperparameter of the wrong type.
+memory::ClipShape clip_shape_of(const ModelCheckpoint& checkpoint);
 
 /// Views of the world the memory was trained on, for lstm-learning: a held-out set that measures
 /// forgetting and a rehearsal set that counters it. The trial's host makes them (a simulator drive).
@@ -84,34 +89,35 @@ struct MemoryScore {
 
 class VisualMemory {
  public:
-  /// Throws std::invalid_argument when the checkpoint does not fit its architecture.
+  /// Throws vemx::InvalidArgument naming the field when the config or the checkpoint's hyperparameters are
+  /// refused, vemx::IncompatibleModel when the checkpoint's architecture is unknown, does not learn online
+  /// and `learning` is asked for, or its weights do not fit.
   VisualMemory(const ModelCheckpoint& checkpoint, bool learning, const VisualMemoryConfig& config);
   ~VisualMemory();
 
-  /// The square frame size the model takes.
-  int input_size() const { return size_; }
+  /// The clip the model takes (frames, and the camera's width and height).
+  const memory::ClipShape& clip_shape() const { return memory_->clip_shape(); }
   const std::string& model_id() const { return model_id_; }
-  /// Takes the tick's camera frame; returns a score when one is due (once the clip is full).
+  /// Takes the tick's camera frame; returns a score when one is due (once the clip is full). Throws
+  /// vemx::InvalidArgument("camera", ...) for a frame of another size than the model takes.
   std::optional<MemoryScore> observe(const robot::Image& image, int tick);
-  /// Throws std::invalid_argument unless `checkpoint` could replace the current weights (same architecture
-  /// and input size, every tensor's shape).
+  /// Throws vemx::IncompatibleModel("model", ...) unless `checkpoint` could replace the current weights
+  /// (same architecture and input size, every tensor's shape), or vemx::InvalidArgument naming a
+  /// hyperparameter of the wrong type. Safe from any thread beside the trial's.
   void check(const ModelCheckpoint& checkpoint) const;
   /// Replaces the weights (both twins); refused, changing nothing, as check() refuses.
   void load(const ModelCheckpoint& checkpoint);
-  /// lstm-learning: the clips rehearsal mixes into the learning steps. Throws std::invalid_argument when a
+  /// lstm-learning: the clips rehearsal mixes into the learning steps. Throws vemx::InvalidArgument when a
   /// clip does not fit the model, std::logic_error for a memory that does not learn.
   void set_rehearsal_clips(std::vector<memory::Clip> clips);
   /// lstm-learning: the learner's mean SSIM on `clips`. Throws std::logic_error for a memory that does not learn.
   double learner_ssim(const std::vector<memory::Clip>& clips);
 
  private:
-  std::string architecture_;
   std::string model_id_;
-  int size_ = 64;
   bool learning_ = false;
   VisualMemoryConfig config_;
-  std::unique_ptr<memory::EpisodicMemory> lstm_;
-  std::unique_ptr<memory::VaeBaseline> vae_;
+  std::unique_ptr<memory::EpisodicMemory> memory_;  ///< the model (with its learner twin when learning)
   memory::ClipBuffer clips_;
   int scored_ = 0;
 };

@@ -1,8 +1,11 @@
 #pragma once
-// The paper's episodic memory: a ConvLSTM autoencoder scores each clip by the SSIM between the clip and
-// its reconstruction. With learning on, twin models as in the paper: a learner with its own optimizer
-// trains on every clip, and the inference twin, which scores, receives a copy of the learner's weights
-// every copy_every_frames frames.
+// The paper's episodic memory: a model (the ConvLSTM autoencoder in the paper) scores each clip by the SSIM
+// between the clip and its reconstruction. With learning on, twin models as in the paper: a learner with its
+// own optimizer trains on every clip, and the inference twin, which scores, receives a copy of the learner's
+// weights every copy_every_frames frames.
+// Generic over the architecture: the twins are NoveltyModels (a model and its clone()), so any architecture
+// of the registry can be the memory (the VAE condition's is a memory without learning). That it falls out
+// this way is why it is not ConvLSTM-specific: nothing here needs more than the NoveltyModel interface.
 //  - LearnerThread::caller (simulated trials): one training step per learn() in the caller's thread, so a
 //    trial stays deterministic.
 //  - LearnerThread::own (a real robot): learn_async() hands the clip to a learner thread and returns at
@@ -14,10 +17,14 @@
 #include <deque>
 #include <memory>
 #include <mutex>
+#include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
-#include "vemx/memory/models.hpp"
+#include <nlohmann/json.hpp>
+
+#include "vemx/memory/novelty_model.hpp"
 #include "vemx/memory/ssim.hpp"
 
 namespace vemx::memory {
@@ -25,7 +32,6 @@ namespace vemx::memory {
 enum class LearnerThread { caller, own };
 
 struct EpisodicMemoryConfig {
-  ConvLstmConfig model;
   SsimConfig ssim;
   bool learning = false;       ///< lstm-learning: train during the trial
   int copy_every_frames = 90;  ///< the paper's code: weights to the inference twin every 90 frames
@@ -38,12 +44,6 @@ struct EpisodicMemoryConfig {
   int rehearsal_per_step = 0;
 };
 
-struct ClipScore {
-  double ssim = 0.0;               ///< mean over the frames
-  std::vector<double> frame_ssim;  ///< oldest frame first
-  Clip reconstruction;
-};
-
 /// What the learner has done so far.
 struct LearnerStats {
   std::uint64_t steps = 0;          ///< training steps taken
@@ -52,25 +52,32 @@ struct LearnerStats {
   double last_loss = 0.0;           ///< the MSE of the last step
 };
 
-/// SSIM of each frame against its reconstruction, and their mean.
-ClipScore score_reconstruction(const Clip& clip, Clip reconstruction, const SsimConfig& ssim);
-
 class EpisodicMemory {
  public:
-  explicit EpisodicMemory(EpisodicMemoryConfig config = {}, std::uint64_t seed = 0);
+  /// The memory of `model` (not null): with learning, the model is the learner and the inference twin is
+  /// its clone() (and, with a learner thread, a spare clone); without, the model alone scores. Throws
+  /// vemx::InvalidArgument naming a config field out of range.
+  explicit EpisodicMemory(std::unique_ptr<NoveltyModel> model, EpisodicMemoryConfig config = {});
   ~EpisodicMemory();  ///< stops the learner thread; clips still queued are not learnt
   EpisodicMemory(const EpisodicMemory&) = delete;
   EpisodicMemory& operator=(const EpisodicMemory&) = delete;
 
+  /// The model's architecture, clip and hyperparameters (those of both twins).
+  std::string_view architecture() const { return architecture_; }
+  const ClipShape& clip_shape() const { return clip_shape_; }
+  const nlohmann::json& hyperparameters() const { return hyperparameters_; }
   /// Loads weights into both twins (refused, changing nothing, when they do not fit the model). With a
   /// learner thread, waits for its current step and discards queued clips first.
   void load_weights(const std::vector<char>& archive);
+  /// Refuses, as load_weights() would, weights that do not fit the model; changes nothing. Safe from any
+  /// thread, beside every other call (it checks against the tensors the model was made with).
+  void check_weights(const std::vector<char>& archive) const;
   /// Scores a clip with the inference twin (adopting the newest published weights first). score() and
   /// load_weights() belong to one thread, the robot's; only the learner runs beside them.
   ClipScore score(const Clip& clip);
   /// LearnerThread::caller: one learner step on the clip, in this thread; copies the weights to the
   /// inference twin every copy_every_frames calls. Returns the loss. Throws std::logic_error when learning
-  /// is off or the learner has its own thread.
+  /// is off or the learner has its own thread, vemx::InvalidArgument when the clip does not fit.
   double learn(const Clip& clip);
   /// LearnerThread::own: queues the clip for the learner thread and returns at once. Throws
   /// std::logic_error when learning is off or the learner runs in the caller's thread.
@@ -81,8 +88,9 @@ class EpisodicMemory {
   /// The clips rehearsal mixes into the learning steps (baseline views: what the memory should keep
   /// knowing). Refused, changing nothing, when a clip does not fit the model. Belongs to the robot's thread.
   void set_rehearsal_clips(std::vector<Clip> clips);
-  /// The mean SSIM the learner twin (what learning has made of the memory so far) gives `clips`: forgetting
-  /// is measured on held-out baseline clips. With a learner thread, waits for it to finish its queue first.
+  /// The mean SSIM the learner twin (what learning has made of the memory so far; without learning, the one
+  /// model) gives `clips`: forgetting is measured on held-out baseline clips. With a learner thread, waits
+  /// for it to finish its queue first.
   double learner_ssim(const std::vector<Clip>& clips);
   /// Frames learnt since the last copy to the inference twin.
   int frames_since_copy() const;
@@ -93,10 +101,16 @@ class EpisodicMemory {
   void learner_loop();
   void check_clip(const Clip& clip, const char* what) const;
 
+  NoveltyModel& learner() { return learner_ ? *learner_ : *inference_; }
+
   EpisodicMemoryConfig config_;
-  std::unique_ptr<ConvLstmAutoencoder> inference_;  ///< used by score() only
-  std::unique_ptr<ConvLstmAutoencoder> learner_;    ///< used by the learning thread only
-  std::unique_ptr<ConvLstmAutoencoder> spare_;      ///< the learner writes copies here, then publishes
+  std::string architecture_;
+  ClipShape clip_shape_;
+  nlohmann::json hyperparameters_;
+  std::vector<TensorShape> tensors_;         ///< the model's, for check_weights()
+  std::unique_ptr<NoveltyModel> inference_;  ///< used by score() only
+  std::unique_ptr<NoveltyModel> learner_;    ///< used by the learning thread only; none without learning
+  std::unique_ptr<NoveltyModel> spare_;      ///< the learner writes copies here, then publishes
 
   mutable std::mutex mutex_;  ///< guards everything below
   std::condition_variable wake_;

@@ -1,23 +1,26 @@
 #pragma once
-// The episodic memory's networks, behind a torch-free interface (LibTorch stays in memory/src):
-//  - ConvLstmAutoencoder: reconstructs a clip of T grey frames through a convolutional encoder, a stack of
-//    ConvLSTMs with a bottleneck, and a transposed-convolution decoder; MSE loss, Adam 1e-4 (the paper).
-//  - VaeBaseline: the paper code's CVAE baseline, one frame through a convolutional VAE with a 200-d latent;
-//    loss 1000 * MSE + KL, Adam 5e-4.
-// Both run on one CPU thread (DESIGN.md: LibTorch is fastest that way beside a busy core).
+// The episodic memory's networks, each a NoveltyModel (novelty_model.hpp) behind a torch-free interface
+// (LibTorch stays in memory/src):
+//  - ConvLstmAutoencoder ("convlstm"): reconstructs a clip of T grey frames through a convolutional encoder,
+//    a stack of ConvLSTMs with a bottleneck, and a transposed-convolution decoder; MSE loss, Adam 1e-4 (the
+//    paper).
+//  - VaeBaseline ("vae"): the paper code's CVAE baseline, one frame through a convolutional VAE with a 200-d
+//    latent; loss 1000 * MSE + KL, Adam 5e-4.
+// Both run on one CPU thread (DESIGN.md: LibTorch is fastest that way beside a busy core). The registry
+// (novelty_models()) lists them; code that does not need one architecture's own methods takes a NoveltyModel.
 
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <tuple>
 #include <vector>
 
 #include "vemx/fields/fields.hpp"
+#include "vemx/memory/novelty_model.hpp"
 #include "vemx/memory/ssim.hpp"
 
 namespace vemx::memory {
-
-using Clip = std::vector<GreyImage>;
 
 struct ConvLstmConfig {
   int frames = 10;               ///< T, the paper's clip length
@@ -65,7 +68,7 @@ struct VaeConfig {
 };
 
 /// Checks every hyperparameter's range (the configs' fields()) and the size rule; throws
-/// std::invalid_argument naming the field ("size: must be a multiple of 8"). The models' constructors call it.
+/// vemx::InvalidArgument naming the field ("size: must be a multiple of 8"). The models' constructors call it.
 void validate(const ConvLstmConfig& config);
 void validate(const VaeConfig& config);
 
@@ -76,23 +79,25 @@ struct LayerTime {
   double gflop = 0.0;  ///< per call, multiply-adds counted as two
 };
 
-class ConvLstmAutoencoder {
+class ConvLstmAutoencoder final : public NoveltyModel {
  public:
+  static constexpr std::string_view kArchitecture = "convlstm";
+  using Config = ConvLstmConfig;
+  static ClipShape clip_shape_of(const ConvLstmConfig& c) { return {c.frames, c.size, c.size}; }
+
   explicit ConvLstmAutoencoder(ConvLstmConfig config = {}, std::uint64_t seed = 0);
-  ~ConvLstmAutoencoder();
+  ~ConvLstmAutoencoder() override;
   ConvLstmAutoencoder(ConvLstmAutoencoder&&) noexcept;
   ConvLstmAutoencoder& operator=(ConvLstmAutoencoder&&) noexcept;
 
   const ConvLstmConfig& config() const;
-  /// The reconstruction of all T frames, in clip order. Throws std::invalid_argument on a wrong clip.
+  /// The reconstruction of all T frames, in clip order. Throws vemx::InvalidArgument on a wrong clip.
   Clip reconstruct(const Clip& clip);
   /// One Adam step on the clip; returns the MSE before the step.
   double train_step(const Clip& clip);
   /// One Adam step on the mean MSE of several clips (their gradients summed before the step, as a batch
-  /// would); returns that mean before the step. Throws std::invalid_argument when `clips` is empty.
+  /// would); returns that mean before the step. Throws vemx::InvalidArgument when `clips` is empty.
   double train_step(const std::vector<Clip>& clips);
-  /// Copies every weight from `other` (same configuration), leaving its optimizer state alone.
-  void copy_weights_from(const ConvLstmAutoencoder& other);
   std::size_t parameter_count() const;
   /// Multiply-adds of one clip's forward pass, as FLOPs (x2).
   double forward_gflop() const;
@@ -105,21 +110,36 @@ class ConvLstmAutoencoder {
   void set_stepwise_recurrence(bool on);
   std::vector<LayerTime> layer_times() const;
 
-  /// The weights as a PyTorch-readable archive (torch.load gives a dict of name -> tensor).
-  std::vector<char> save_weights() const;
-  /// Loads weights saved by save_weights; refuses missing, extra or mis-shaped tensors with a message naming
-  /// the tensor, leaving the current weights untouched.
-  void load_weights(const std::vector<char>& archive);
+  // NoveltyModel: a clip of config().frames frames of size x size; score() is the SSIM of every frame
+  // against reconstruct(); learn() is train_step(clips).
+  std::string_view architecture() const override { return kArchitecture; }
+  int frames_per_clip() const override;
+  int frame_width() const override;
+  int frame_height() const override;
+  ClipScore score(const Clip& clip, const SsimConfig& ssim = {}) override;
+  double learn(const std::vector<Clip>& clips) override { return train_step(clips); }
+  nlohmann::json hyperparameters() const override;
+  std::vector<TensorShape> tensors() const override;
+  std::vector<char> save_weights() const override;
+  void load_weights(const std::vector<char>& archive) override;
+  std::unique_ptr<NoveltyModel> clone() const override;
+  /// Copies every weight from `other` (a ConvLstmAutoencoder of the same configuration but for its learning
+  /// rate), leaving its optimizer state alone.
+  void copy_weights_from(const NoveltyModel& other) override;
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 
-class VaeBaseline {
+class VaeBaseline final : public NoveltyModel {
  public:
+  static constexpr std::string_view kArchitecture = "vae";
+  using Config = VaeConfig;
+  static ClipShape clip_shape_of(const VaeConfig& c) { return {1, c.size, c.size}; }
+
   explicit VaeBaseline(VaeConfig config = {}, std::uint64_t seed = 0);
-  ~VaeBaseline();
+  ~VaeBaseline() override;
   VaeBaseline(VaeBaseline&&) noexcept;
   VaeBaseline& operator=(VaeBaseline&&) noexcept;
 
@@ -128,10 +148,26 @@ class VaeBaseline {
   GreyImage reconstruct(const GreyImage& frame);
   /// One Adam step; returns the loss (mse_weight * MSE + KL) before the step.
   double train_step(const GreyImage& frame);
+  /// One Adam step on the frames as one batch (MSE over all of them, KL averaged over them); returns the
+  /// loss before the step. Throws vemx::InvalidArgument when `frames` is empty.
+  double train_step(const std::vector<GreyImage>& frames);
   std::size_t parameter_count() const;
   double forward_gflop() const;
-  std::vector<char> save_weights() const;
-  void load_weights(const std::vector<char>& archive);
+
+  // NoveltyModel: a clip of one frame (the newest camera frame); score() is its SSIM against reconstruct();
+  // learn() is train_step() on the clips' frames as one batch.
+  std::string_view architecture() const override { return kArchitecture; }
+  int frames_per_clip() const override { return 1; }
+  int frame_width() const override;
+  int frame_height() const override;
+  ClipScore score(const Clip& clip, const SsimConfig& ssim = {}) override;
+  double learn(const std::vector<Clip>& clips) override;
+  nlohmann::json hyperparameters() const override;
+  std::vector<TensorShape> tensors() const override;
+  std::vector<char> save_weights() const override;
+  void load_weights(const std::vector<char>& archive) override;
+  std::unique_ptr<NoveltyModel> clone() const override;
+  void copy_weights_from(const NoveltyModel& other) override;
 
  private:
   struct Impl;

@@ -18,7 +18,7 @@ namespace vemx::memory {
 enum class SsimMode { gaussian, skimage };
 inline constexpr fields::Choice<SsimMode> kSsimModes[] = {{SsimMode::gaussian, "gaussian"}, {SsimMode::skimage, "skimage"}};
 std::string_view to_string(SsimMode mode);
-/// Parses "gaussian" or "skimage"; throws std::invalid_argument naming the value otherwise.
+/// Parses "gaussian" or "skimage"; throws vemx::InvalidArgument naming the value otherwise.
 SsimMode ssim_mode_from_string(std::string_view name);
 
 /// A grey image with pixels in [0, 1], row-major.
@@ -48,7 +48,7 @@ struct SsimConfig {
   }
 };
 
-/// Mean SSIM over the image, borders cropped by the window's radius. Throws std::invalid_argument when the
+/// Mean SSIM over the image, borders cropped by the window's radius. Throws vemx::InvalidArgument when the
 /// sizes differ or the images are smaller than the window.
 double ssim(const GreyImage& a, const GreyImage& b, const SsimConfig& config = {});
 
