@@ -13,6 +13,7 @@
 #include "vemx/common/tool.hpp"
 #include "vemx/explorer/settings.hpp"
 #include "vemx/explorer/trial.hpp"
+#include "vemx/memory/novelty_model.hpp"
 #include "vemx/model_store/store.hpp"
 #include "vemx/planner/path_search.hpp"
 #include "vemx/sim/world.hpp"
@@ -69,7 +70,7 @@ std::optional<explorer::ModelCheckpoint> load_model(explorer::Condition conditio
   if (file.empty()) file = std::string(VEMX_SHIPPED_MODELS_DIR) + "/" + explorer::role_tag(architecture) + ".pt";
   model_store::CheckpointFile checkpoint;
   try {
-    checkpoint = model_store::read_checkpoint_file(file);
+    checkpoint = model_store::read_checkpoint_file(file, &memory::is_architecture);
   } catch (const model_store::StoreError& e) {
     throw UsageError(std::string("--model: ") + e.what());
   }

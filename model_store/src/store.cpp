@@ -87,14 +87,14 @@ json to_json(const Manifest& m) {
           {"command", m.command}};
 }
 
-Manifest manifest_from_json(const json& j) {
+Manifest manifest_from_json(const json& j, const ArchitectureCheck& known) {
   Manifest m;
   m.format_version = field<int>(j, "format_version");
   if (m.format_version != kManifestFormatVersion)
     throw StoreError("manifest: format_version " + std::to_string(m.format_version) + " is not " + std::to_string(kManifestFormatVersion));
   m.id = field<std::string>(j, "id");
   m.architecture = field<std::string>(j, "architecture");
-  if (m.architecture != "convlstm" && m.architecture != "vae") throw StoreError("manifest: architecture '" + m.architecture + "' is unknown");
+  if (m.architecture.empty() || (known && !known(m.architecture))) throw StoreError("manifest: architecture '" + m.architecture + "' is unknown");
   m.hyperparameters = field<json>(j, "hyperparameters");
   m.input_size = field<int>(j, "input_size");
   m.training_world = field<std::string>(j, "training_world");
@@ -118,6 +118,7 @@ std::string utc_now() {
 
 struct ModelStore::Impl {
   fs::path dir;
+  ArchitectureCheck known;
   sqlite3* db = nullptr;
   /// One connection and one set of files shared by the server's threads; recursive because the public
   /// operations call resolve().
@@ -133,8 +134,9 @@ struct ModelStore::Impl {
   }
 };
 
-ModelStore::ModelStore(const fs::path& dir) : impl_(std::make_unique<Impl>()) {
+ModelStore::ModelStore(const fs::path& dir, ArchitectureCheck known) : impl_(std::make_unique<Impl>()) {
   impl_->dir = dir;
+  impl_->known = std::move(known);
   std::error_code ec;
   fs::create_directories(dir / "objects", ec);
   if (ec) throw StoreError("model store: cannot create '" + dir.string() + "': " + ec.message());
@@ -157,7 +159,7 @@ const fs::path& ModelStore::directory() const { return impl_->dir; }
 std::string ModelStore::put(const std::vector<char>& weights, Manifest manifest) {
   std::lock_guard lock(impl_->mutex);
   manifest.id = sha256_hex(weights.data(), weights.size());
-  manifest_from_json(to_json(manifest));  // validates before anything is written
+  manifest_from_json(to_json(manifest), impl_->known);  // validates before anything is written
   const std::string& id = manifest.id;
   if (!fs::exists(impl_->object(id, ".pt"))) write_atomically(impl_->object(id, ".pt"), weights.data(), weights.size());
   const std::string text = to_json(manifest).dump(2) + "\n";
@@ -236,13 +238,13 @@ std::vector<std::string> ModelStore::tags_of(const std::string& id) const {
   return out;
 }
 
-CheckpointFile read_checkpoint_file(const fs::path& file) {
+CheckpointFile read_checkpoint_file(const fs::path& file, const ArchitectureCheck& known) {
   std::ifstream weights_in(file, std::ios::binary), manifest_in(file.string() + ".json");
   if (!weights_in) throw StoreError("checkpoint '" + file.string() + "': cannot be read");
   if (!manifest_in) throw StoreError("checkpoint '" + file.string() + "': its manifest " + file.string() + ".json is missing");
   CheckpointFile checkpoint{{}, {std::istreambuf_iterator<char>(weights_in), std::istreambuf_iterator<char>()}};
   try {
-    checkpoint.manifest = manifest_from_json(json::parse(manifest_in));
+    checkpoint.manifest = manifest_from_json(json::parse(manifest_in), known);
   } catch (const std::exception& e) {
     throw StoreError("checkpoint '" + file.string() + "': " + e.what());
   }

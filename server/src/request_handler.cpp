@@ -10,6 +10,7 @@
 
 #include "vemx/explorer/trial.hpp"
 #include "vemx/memory/checkpoint.hpp"
+#include "vemx/memory/novelty_model.hpp"
 #include "vemx/model_store/sha256.hpp"
 #include "vemx/proto/frame.hpp"
 #include "vemx/server/errors.hpp"
@@ -65,7 +66,7 @@ ServerState::ServerState(ServerConfig c, std::unique_ptr<explorer::RobotHost> ro
     : config((validate(c), std::move(c))),
       token(read_token(config.token_file)),
       trials(config.data_dir),
-      models(config.data_dir / "models"),
+      models(config.data_dir / "models", &memory::is_architecture),
       hub(config.max_frame_bytes),
       host(robot_host ? std::move(robot_host) : std::make_unique<sim_trial::SimHost>()),
       manager((seed_default_models(), config), trials, models, hub, *host) {}
@@ -87,7 +88,7 @@ int ServerState::seed_default_models() {
     } catch (const model_store::StoreError&) {
     }
     try {
-      const model_store::CheckpointFile checkpoint = model_store::read_checkpoint_file(entry.path());
+      const model_store::CheckpointFile checkpoint = model_store::read_checkpoint_file(entry.path(), &memory::is_architecture);
       models.tag(models.put(checkpoint.weights, checkpoint.manifest), tag);
       ++seeded;
     } catch (const std::exception& e) {
@@ -375,7 +376,7 @@ void RequestHandler::upload_model(std::uint64_t id, const wire::UploadModel& r, 
   try {
     nlohmann::json manifest = nlohmann::json::parse(r.manifest_json());
     if (manifest.is_object() && !manifest.contains("id")) manifest["id"] = r.sha256();
-    u.manifest = model_store::manifest_from_json(manifest);
+    u.manifest = model_store::manifest_from_json(manifest, &memory::is_architecture);
   } catch (const std::exception& e) {  // not JSON, or not a manifest
     throw InvalidArgument("upload_model.manifest_json", e.what());
   }

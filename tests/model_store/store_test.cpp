@@ -102,12 +102,23 @@ TEST(ModelStore, CorruptOrTruncatedWeightsAreRefused) {
 
 TEST(ModelStore, ManifestsAreValidatedBeforeAnythingIsWritten) {
   TempDir dir;
-  ModelStore store(dir.path);
+  // The store knows no architecture itself: its owner says which it keeps (the server: memory's registry).
+  const ArchitectureCheck known = [](const std::string& architecture) { return architecture == sample().architecture; };
+  ModelStore store(dir.path, known);
   Manifest bad = sample();
   bad.architecture = "transformer";
-  EXPECT_THROW(store.put({'x', 'y'}, bad), StoreError);
+  try {
+    store.put({'x', 'y'}, bad);
+    FAIL() << "stored an architecture its check does not know";
+  } catch (const StoreError& e) {
+    EXPECT_STREQ(e.what(), "manifest: architecture 'transformer' is unknown");
+  }
   EXPECT_TRUE(store.list().empty());
   EXPECT_TRUE(fs::is_empty(dir.path / "objects"));
+  EXPECT_EQ(manifest_from_json(to_json(bad)).architecture, "transformer") << "without a check, any name";
+  EXPECT_THROW(manifest_from_json(to_json(bad), known), StoreError);
+  bad.architecture = "";
+  EXPECT_THROW(manifest_from_json(to_json(bad)), StoreError) << "but never none";
   nlohmann::json j = to_json(sample());
   j.erase("steps");
   try {

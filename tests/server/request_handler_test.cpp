@@ -529,6 +529,12 @@ TEST_F(Requests, AnUploadInPiecesAndEveryRefusalOfSection8) {
   EXPECT_EQ(peer().code(upload_model(10, sha, R"({"format_version":1})")), wire::INVALID_ARGUMENT);
   EXPECT_EQ(peer().code(upload_model(10, sha, manifest, "Bad Tag")), wire::INVALID_ARGUMENT);
   EXPECT_EQ(peer().code(upload_model(10, sha, manifest, "baseline-vae")), wire::INCOMPATIBLE_MODEL);
+  // The manifest's architecture: one memory's registry knows (§5.6), checked by the store it is handed to.
+  nlohmann::json unknown = nlohmann::json::parse(manifest);
+  unknown["architecture"] = "transformer";
+  a = peer().answers(upload_model(10, sha, unknown.dump()));
+  EXPECT_EQ(a.at(0).error().code(), wire::INVALID_ARGUMENT);
+  EXPECT_EQ(a.at(0).error().message(), "upload_model.manifest_json: manifest: architecture 'transformer' is unknown");
 
   auto open = [&](std::uint64_t size, const std::string& digest) {
     const auto ready = peer().one(upload_model(size, digest, manifest));

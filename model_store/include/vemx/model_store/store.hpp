@@ -5,6 +5,7 @@
 // One ModelStore may be shared by threads.
 
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <stdexcept>
@@ -20,7 +21,7 @@ constexpr int kManifestFormatVersion = 1;
 struct Manifest {
   int format_version = kManifestFormatVersion;
   std::string id;                  ///< sha256 of the weights file
-  std::string architecture;        ///< "convlstm" or "vae"
+  std::string architecture;        ///< an architecture the store's ArchitectureCheck knows ("convlstm", "vae")
   nlohmann::json hyperparameters;  ///< the model configuration's fields
   int input_size = 0;              ///< square input, pixels
   std::string training_world;
@@ -31,9 +32,15 @@ struct Manifest {
   std::string command;      ///< the command line that made it
 };
 
+/// Which architectures a manifest may name. The store knows none itself: the models are memory's, which the
+/// store does not link (it would bring LibTorch), so its owner passes memory's registry
+/// (memory::is_architecture). Empty: any architecture but the empty name.
+using ArchitectureCheck = std::function<bool(const std::string& architecture)>;
+
 nlohmann::json to_json(const Manifest& m);
-/// Throws StoreError naming the field that is missing or wrong.
-Manifest manifest_from_json(const nlohmann::json& j);
+/// Throws StoreError naming the field that is missing or wrong ("manifest: architecture 'x' is unknown" when
+/// `known` does not know it).
+Manifest manifest_from_json(const nlohmann::json& j, const ArchitectureCheck& known = {});
 
 /// A refused operation: unknown reference, corrupt file, bad manifest. The store is left as it was.
 class StoreError : public std::runtime_error {
@@ -43,8 +50,8 @@ class StoreError : public std::runtime_error {
 
 class ModelStore {
  public:
-  /// Opens (creating if needed) the store in `dir`.
-  explicit ModelStore(const std::filesystem::path& dir);
+  /// Opens (creating if needed) the store in `dir`; put() refuses manifests of architectures `known` does not know.
+  explicit ModelStore(const std::filesystem::path& dir, ArchitectureCheck known = {});
   ~ModelStore();
 
   /// Stores weights with their manifest (its id is set here) and returns the id. Storing the same weights
@@ -72,9 +79,9 @@ struct CheckpointFile {
   Manifest manifest;
   std::vector<char> weights;
 };
-/// Reads both files; throws StoreError naming the file when one cannot be read, the manifest is invalid or
-/// the weights do not hash to its id (corrupt or truncated).
-CheckpointFile read_checkpoint_file(const std::filesystem::path& file);
+/// Reads both files; throws StoreError naming the file when one cannot be read, the manifest is invalid (its
+/// architecture unknown to `known`) or the weights do not hash to its id (corrupt or truncated).
+CheckpointFile read_checkpoint_file(const std::filesystem::path& file, const ArchitectureCheck& known = {});
 
 /// Current time as ISO 8601 UTC, for manifests.
 std::string utc_now();
