@@ -24,6 +24,7 @@
 #include "vemx/memory/clip_buffer.hpp"
 #include "vemx/memory/episodic_memory.hpp"
 #include "vemx/memory/models.hpp"
+#include "vemx/memory/novelty_model.hpp"
 #include "vemx/sim/sim_robot.hpp"
 
 using namespace vemx;
@@ -31,6 +32,14 @@ using namespace vemx;
 namespace {
 
 using tool::UsageError;
+
+/// "convlstm or vae": the registry's architectures, for --help.
+std::string architecture_list() {
+  const std::vector<std::string> names = memory::novelty_models().architectures();
+  std::string out;
+  for (std::size_t i = 0; i < names.size(); ++i) out += (i == 0 ? "" : i + 1 == names.size() ? " or " : ", ") + names[i];
+  return out;
+}
 
 memory::GreyImage read_grey(const std::string& path) {
   const cv::Mat image = cv::imread(path, cv::IMREAD_UNCHANGED);
@@ -91,7 +100,7 @@ std::vector<memory::GreyImage> read_frames(const std::string& video, const std::
 }
 
 /// SSIM over the windows as a line chart, 0 to 1 on the vertical axis.
-cv::Mat plot_ssim(const std::vector<double>& values, const std::string& title) {
+cv::Mat plot_ssim(const std::vector<double>& values, const std::string& title, const std::string& x_label) {
   const int w = 900, h = 360, left = 60, right = 20, top = 40, bottom = 40;
   cv::Mat image(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
   cv::rectangle(image, {left, top}, {w - right, h - bottom}, {0, 0, 0}, 1);
@@ -108,21 +117,22 @@ cv::Mat plot_ssim(const std::vector<double>& values, const std::string& title) {
     cv::line(image, at(i - 1), at(i), {200, 80, 20}, 2, cv::LINE_AA);
   }
   cv::putText(image, title, {left, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {0, 0, 0}, 1, cv::LINE_AA);
-  cv::putText(image, "10-frame window", {w / 2 - 60, h - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
+  cv::putText(image, x_label, {w / 2 - 60, h - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
   return image;
 }
 
 int cmd_eval(const std::string& checkpoint, const std::string& video, const std::string& folder, const std::string& csv, const std::string& plot) {
   if (video.empty() == folder.empty()) throw UsageError("eval: give exactly one of --video and --frames");
-  memory::ConvLstmAutoencoder model = [&] {
+  // The windows are the ConvLSTM's clips (a recorded video, scored as the paper's model sees it).
+  const std::unique_ptr<memory::NoveltyModel> model = [&] {
     try {
-      return memory::tools::load_convlstm_checkpoint(checkpoint);
+      return memory::tools::load_checkpoint(checkpoint, std::string(memory::ConvLstmAutoencoder::kArchitecture)).model;
     } catch (const memory::tools::CheckpointError& e) {
       throw UsageError(e.what());
     }
   }();
-  const int frames_per_clip = model.config().frames;
-  const std::vector<memory::GreyImage> frames = read_frames(video, folder, model.config().size);
+  const int frames_per_clip = model->frames_per_clip();
+  const std::vector<memory::GreyImage> frames = read_frames(video, folder, model->frame_width());
   if (int(frames.size()) < frames_per_clip)
     throw UsageError("eval: " + std::to_string(frames.size()) + " frames, a clip needs " + std::to_string(frames_per_clip));
   std::ofstream out(csv);
@@ -131,12 +141,13 @@ int cmd_eval(const std::string& checkpoint, const std::string& video, const std:
   std::vector<double> values;
   for (std::size_t first = 0; first + std::size_t(frames_per_clip) <= frames.size(); ++first) {
     const memory::Clip clip(frames.begin() + std::ptrdiff_t(first), frames.begin() + std::ptrdiff_t(first) + frames_per_clip);
-    const double ssim = memory::score_reconstruction(clip, model.reconstruct(clip), {}).ssim;
+    const double ssim = model->score(clip).ssim;
     values.push_back(ssim);
     out << values.size() - 1 << "," << first << "," << first + std::size_t(frames_per_clip) - 1 << "," << ssim << "\n";
   }
+  const std::string window = std::to_string(frames_per_clip) + "-frame window";
   if (!plot.empty() &&
-      !cv::imwrite(plot, plot_ssim(values, "SSIM of each 10-frame window: " + std::filesystem::path(checkpoint).filename().string())))
+      !cv::imwrite(plot, plot_ssim(values, "SSIM of each " + window + ": " + std::filesystem::path(checkpoint).filename().string(), window)))
     throw UsageError("--plot: cannot write '" + plot + "'");
   double mean = 0;
   for (double v : values) mean += v / double(values.size());
@@ -148,25 +159,16 @@ int cmd_eval(const std::string& checkpoint, const std::string& video, const std:
 /// room; every `every` ticks after the first ten frames one clip is scored. Per room and per anomaly kind:
 /// mean and standard deviation of the clip SSIM.
 int cmd_rooms(const std::string& checkpoint, const std::string& world_name, int clips_per_room, bool json_only) {
-  // The ConvLSTM scores the clip; the VAE, as in the paper's code, the newest frame of the same clip.
-  std::function<double(const memory::Clip&)> score;
-  int size = 0, frames = 10;
+  // Any architecture: the model scores its own clip, the newest frames_per_clip() frames (the ConvLSTM the
+  // clip of 10, the VAE, as in the paper's code, the newest frame alone).
+  std::unique_ptr<memory::NoveltyModel> model;
   try {
-    std::ifstream manifest(checkpoint + ".json");
-    const std::string architecture = manifest ? nlohmann::json::parse(manifest, nullptr, false).value("architecture", "") : "";
-    if (architecture == "vae") {
-      auto vae = std::make_shared<memory::VaeBaseline>(memory::tools::load_vae_checkpoint(checkpoint));
-      size = vae->config().size;
-      score = [vae](const memory::Clip& clip) { return memory::ssim(clip.back(), vae->reconstruct(clip.back())); };
-    } else {
-      auto lstm = std::make_shared<memory::ConvLstmAutoencoder>(memory::tools::load_convlstm_checkpoint(checkpoint));
-      size = lstm->config().size;
-      frames = lstm->config().frames;
-      score = [lstm](const memory::Clip& clip) { return memory::score_reconstruction(clip, lstm->reconstruct(clip), {}).ssim; };
-    }
+    model = memory::tools::load_checkpoint(checkpoint).model;
   } catch (const memory::tools::CheckpointError& e) {
     throw UsageError(e.what());
   }
+  const int size = model->frame_width(), frames = model->frames_per_clip();
+  constexpr int kFirstFrames = 10;  // frames seen before the first clip is scored, whatever the model's clip
   const sim::World world = sim::load_world(world_name);
   struct Stats {
     std::vector<double> values;
@@ -199,10 +201,7 @@ int cmd_rooms(const std::string& checkpoint, const std::string& world_name, int 
     for (int tick = 0; int(stats.values.size()) < clips_per_room; ++tick) {
       const robot::Observation obs = robot.observe();
       buffer.push(memory::to_grey(obs.image));
-      if (buffer.full() && tick % every == 0) {
-        const memory::Clip clip = buffer.clip();
-        stats.values.push_back(score(clip));
-      }
+      if (buffer.full() && tick + 1 >= kFirstFrames && tick % every == 0) stats.values.push_back(model->score(buffer.clip()).ssim);
       // Sweep about +-0.5 rad around the inward heading.
       robot.command({0.0, 0.3 * (std::sin(tick * 0.05) >= 0 ? 1.0 : -1.0)});
       robot.advance(0.1);
@@ -219,6 +218,50 @@ int cmd_rooms(const std::string& checkpoint, const std::string& world_name, int 
       std::printf("  %-16s %.4f +- %.4f (%zu clips)\n", kind.c_str(), stats.mean(), stats.stddev(), stats.values.size());
   }
   std::cout << nlohmann::json{{"world", world.name}, {"kinds", kinds}, {"rooms", rooms}}.dump() << std::endl;
+  return 0;
+}
+
+/// "[32, 4, 3, 3]".
+std::string shape_text(const std::vector<std::int64_t>& shape) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < shape.size(); ++i) out += (i ? ", " : "") + std::to_string(shape[i]);
+  return out + "]";
+}
+
+/// Every architecture of the registry: in proto/PROTOCOL.md's form (§5.6, which the tests hold to the
+/// registry), or as JSON.
+int cmd_architectures(bool json_only) {
+  const memory::NoveltyModelRegistry& registry = memory::novelty_models();
+  nlohmann::json all = nlohmann::json::array();
+  std::string markdown;
+  for (const std::string& name : registry.architectures()) {
+    const memory::Architecture& a = registry.at(name);
+    nlohmann::json hyperparameters = nlohmann::json::array(), tensors = nlohmann::json::array();
+    markdown += "#### `" + name + "`\n\n- summary: " + a.summary + "\n- learns during a trial: " + (a.learns_online ? "yes" : "no") +
+                "\n- rules: " + (a.rules.empty() ? "none" : a.rules) +
+                "\n\n| hyperparameter | type | default | unit | range | meaning |\n|---|---|---|---|---|---|\n";
+    for (const memory::Hyperparameter& h : a.hyperparameters) {
+      markdown += "| `" + h.key + "` | " + h.type + " | " + h.default_value + " | " + h.unit + " | " + h.range + " | " + h.doc + " |\n";
+      hyperparameters.push_back(
+          {{"key", h.key}, {"type", h.type}, {"default", h.default_value}, {"unit", h.unit}, {"range", h.range}, {"doc", h.doc}});
+    }
+    markdown += "\n| tensor | shape |\n|---|---|\n";
+    for (const memory::TensorShape& t : registry.default_tensors(name)) {
+      markdown += "| `" + t.name + "` | " + shape_text(t.shape) + " |\n";
+      tensors.push_back({{"name", t.name}, {"shape", t.shape}});
+    }
+    markdown += "\n";
+    all.push_back({{"architecture", name},
+                   {"summary", a.summary},
+                   {"learns_online", a.learns_online},
+                   {"rules", a.rules},
+                   {"hyperparameters", hyperparameters},
+                   {"tensors", tensors}});
+  }
+  if (json_only)
+    std::cout << all.dump() << std::endl;
+  else
+    std::cout << markdown;
   return 0;
 }
 
@@ -348,10 +391,12 @@ int main(int argc, char** argv) {
   std::string world = "eight_rooms";
   int clips = 20;
   auto* rooms = app.add_subcommand("rooms", "SSIM of clips seen from inside each room, per anomaly kind");
-  rooms->add_option("--model", checkpoint, "convlstm or vae checkpoint file (its manifest beside it)")->required();
+  rooms->add_option("--model", checkpoint, architecture_list() + " checkpoint file (its manifest beside it)")->required();
   rooms->add_option("--world", world, "shipped world or world file (default eight_rooms)");
   rooms->add_option("--clips", clips, "clips per room (default 20)")->check(CLI::Range(1, 10000));
   rooms->add_flag("--json", json_only, "print only the JSON object");
+  auto* architectures = app.add_subcommand("architectures", "every model architecture: hyperparameters and tensors, as proto/PROTOCOL.md lists them");
+  architectures->add_flag("--json", json_only, "print one JSON array instead");
   return tool::run(
       "vemx-memory", app, argc, argv,
       [&] {
@@ -359,6 +404,7 @@ int main(int argc, char** argv) {
     if (bench->parsed()) return cmd_bench(json_only, !no_layer_norm);
     if (eval->parsed()) return cmd_eval(checkpoint, video, folder, csv, plot);
     if (rooms->parsed()) return cmd_rooms(checkpoint, world, clips, json_only);
+    if (architectures->parsed()) return cmd_architectures(json_only);
     return tool::kExitFailure;
       },
       {tool::exit_rule<sim::WorldError>(tool::kExitUsage)});

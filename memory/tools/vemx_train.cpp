@@ -10,11 +10,13 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
+#include <optional>
 
 #include "checkpoint.hpp"
 #include "vemx/common/atomic_file.hpp"
 #include "vemx/common/tool.hpp"
-#include "vemx/memory/episodic_memory.hpp"
+#include "vemx/memory/novelty_model.hpp"
 #include "vemx/model_store/sha256.hpp"
 #include "vemx/model_store/store.hpp"
 #include "vemx/sim/drive.hpp"
@@ -26,27 +28,45 @@ namespace {
 
 using tool::UsageError;
 
+/// "a, b or c".
+std::string one_of(const std::vector<std::string>& names, const char* last) {
+  std::string out;
+  for (std::size_t i = 0; i < names.size(); ++i) out += (i == 0 ? "" : i + 1 == names.size() ? std::string(" ") + last + " " : ", ") + names[i];
+  return out;
+}
+
+/// "convlstm 0.0001, vae 0.0005": each architecture's default learning rate, from its hyperparameters.
+std::string default_learning_rates(const memory::NoveltyModelRegistry& registry) {
+  std::string out;
+  for (const std::string& name : registry.architectures())
+    for (const memory::Hyperparameter& h : registry.at(name).hyperparameters)
+      if (h.key == "learning_rate") out += (out.empty() ? "" : ", ") + name + " " + h.default_value;
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   spdlog::set_level(spdlog::level::warn);
   CLI::App app{"vemx-train: train the episodic memory on clips of a simulated drive and save a checkpoint"};
-  std::string world_name = "eight_rooms_empty", model = "convlstm", out, store_dir, tag, init;
+  std::string world_name = "eight_rooms_empty", model_name = "convlstm", out, store_dir, tag, init;
   double until_ssim = 0.95, learning_rate = 0.0;
   int max_steps = 20000, eval_every = 200, held_out = 40, size = 64;
   std::uint64_t seed = 0;
   bool no_layer_norm = false;
+  const memory::NoveltyModelRegistry& registry = memory::novelty_models();
   app.add_option("--world", world_name, "shipped world or world file (default eight_rooms_empty, the paper's training world)");
-  app.add_option("--model", model, "convlstm or vae")->check(CLI::IsMember({"convlstm", "vae"}));
+  app.add_option("--model", model_name, one_of(registry.architectures(), "or") + " (default convlstm)")
+      ->check(CLI::IsMember(registry.architectures()));
   app.add_option("--until-ssim", until_ssim, "stop once held-out clips reach this mean SSIM (default 0.95)")->check(CLI::Range(0.0, 1.0));
   app.add_option("--max-steps", max_steps, "stop after this many training steps")->check(CLI::Range(1, 10000000));
   app.add_option("--seed", seed, "seed of the training drive (the held-out drive uses seed + 1000)");
   app.add_option("--size", size, "square frame size (default 64)")->check(CLI::IsMember({64, 128, 256}));
-  app.add_option("--learning-rate", learning_rate, "Adam's learning rate (default: the paper's, 1e-4 for convlstm, 5e-4 for vae)");
+  app.add_option("--learning-rate", learning_rate, "Adam's learning rate (default: the architecture's, " + default_learning_rates(registry) + ")");
   app.add_option("--eval-every", eval_every, "steps between held-out evaluations")->check(CLI::Range(1, 1000000));
   app.add_option("--held-out", held_out, "held-out clips")->check(CLI::Range(1, 10000));
   app.add_flag("--no-layer-norm", no_layer_norm, "ConvLSTM without its LayerNorms");
-  app.add_option("--init", init, "continue from this convlstm checkpoint (its architecture; recorded as the parent)");
+  app.add_option("--init", init, "continue from this checkpoint of the --model architecture (its hyperparameters; recorded as the parent)");
   app.add_option("--out", out, "checkpoint file to write (the manifest goes beside it as .json)")->required();
   app.add_option("--store", store_dir, "also put the checkpoint into this model store");
   app.add_option("--tag", tag, "tag it there (e.g. baseline-convlstm)");
@@ -59,60 +79,53 @@ int main(int argc, char** argv) {
     std::string command;
     for (int i = 0; i < argc; ++i) command += (i ? " " : "") + std::string(i == 0 ? fs::path(argv[0]).filename().string() : argv[i]);
 
-    std::vector<memory::Clip> evaluation;
-    for (const sim::ImageClip& clip : sim::drive_clips(world, seed + 1000, held_out, 25, size)) evaluation.push_back(memory::to_grey(clip));
-    memory::ConvLstmConfig lstm_config;
-    lstm_config.size = size;
-    lstm_config.layer_norm = !no_layer_norm;
-    if (learning_rate > 0) lstm_config.learning_rate = learning_rate;
-    memory::VaeConfig vae_config;
-    vae_config.size = size;
-    if (learning_rate > 0) vae_config.learning_rate = learning_rate;
-    std::optional<memory::ConvLstmAutoencoder> lstm;
-    std::optional<memory::VaeBaseline> vae;
+    // The flags as hyperparameters: keys the architecture does not have are ignored (--no-layer-norm for the vae).
+    nlohmann::json overrides = nlohmann::json::object();
+    if (learning_rate > 0) overrides["learning_rate"] = learning_rate;
+    std::unique_ptr<memory::NoveltyModel> model;
     std::string parent;
     if (!init.empty()) {
-      if (model != "convlstm") throw UsageError("--init: only for --model convlstm");
       try {
-        lstm.emplace(memory::tools::load_convlstm_checkpoint(init, learning_rate));
+        memory::tools::LoadedCheckpoint loaded = memory::tools::load_checkpoint(init, model_name, overrides);
+        model = std::move(loaded.model);
+        parent = loaded.manifest.id;
       } catch (const memory::tools::CheckpointError& e) {
         throw UsageError(e.what());
       }
-      std::ifstream manifest_in(init + ".json");
-      parent = model_store::manifest_from_json(nlohmann::json::parse(manifest_in)).id;
-      lstm_config = lstm->config();
-      if (lstm_config.size != size) throw UsageError("--size: the --init checkpoint takes " + std::to_string(lstm_config.size));
-    } else if (model == "convlstm") {
-      lstm.emplace(lstm_config, seed);
+      if (model->frame_width() != size) throw UsageError("--size: the --init checkpoint takes " + std::to_string(model->frame_width()));
     } else {
-      vae.emplace(vae_config, seed);
+      nlohmann::json hyperparameters = overrides;
+      hyperparameters["size"] = size;
+      if (no_layer_norm) hyperparameters["layer_norm"] = false;
+      model = registry.create(model_name, hyperparameters, seed);
     }
+    const int frames = model->frames_per_clip();
 
+    // The drive's clips are 10 frames; the model learns and is scored on its own clip, their newest frames
+    // (the ConvLSTM the whole clip, the VAE the newest frame).
+    auto model_clip = [&](const memory::Clip& clip) {
+      if (int(clip.size()) < frames) throw UsageError("--model: its clips of " + std::to_string(frames) + " frames are longer than the drive's");
+      return memory::Clip(clip.end() - frames, clip.end());
+    };
+    std::vector<memory::Clip> evaluation;
+    for (const sim::ImageClip& clip : sim::drive_clips(world, seed + 1000, held_out, 25, size))
+      evaluation.push_back(model_clip(memory::to_grey(clip)));
     auto held_out_ssim = [&] {
       double sum = 0.0;
-      int n = 0;
-      for (const memory::Clip& clip : evaluation) {
-        if (lstm) {
-          sum += memory::score_reconstruction(clip, lstm->reconstruct(clip), {}).ssim;
-        } else {
-          sum += memory::ssim(clip.back(), vae->reconstruct(clip.back()));
-        }
-        ++n;
-      }
-      return sum / n;
+      for (const memory::Clip& clip : evaluation) sum += model->score(clip).ssim;
+      return sum / double(evaluation.size());
     };
 
     sim::DriveClips drive(world, seed, size);
     const auto start = std::chrono::steady_clock::now();
     int step = 0;
     double loss = 0.0, score = held_out_ssim();
-    std::printf("vemx-train: %s on %s, held-out SSIM %.4f before training, until %.3f or %d steps\n", model.c_str(), world.name.c_str(), score,
+    std::printf("vemx-train: %s on %s, held-out SSIM %.4f before training, until %.3f or %d steps\n", model_name.c_str(), world.name.c_str(), score,
                 until_ssim, max_steps);
     while (step < max_steps && score < until_ssim) {
       const std::optional<sim::ImageClip> next = drive.tick();
       if (!next) continue;
-      const memory::Clip clip = memory::to_grey(*next);
-      loss = lstm ? lstm->train_step(clip) : vae->train_step(clip.back());
+      loss = model->learn({model_clip(memory::to_grey(*next))});
       ++step;
       if (step % eval_every == 0 || step == max_steps) {
         score = held_out_ssim();
@@ -126,7 +139,7 @@ int main(int argc, char** argv) {
     std::printf("\n");
 
     model_store::Manifest manifest;
-    manifest.architecture = model;
+    manifest.architecture = model_name;
     manifest.input_size = size;
     manifest.training_world = world.name;
     manifest.steps = step;
@@ -134,11 +147,11 @@ int main(int argc, char** argv) {
     manifest.final_ssim = score;
     manifest.created_utc = model_store::utc_now();
     manifest.command = command;
-    manifest.hyperparameters = lstm ? memory::hyperparameters_json(lstm_config) : memory::hyperparameters_json(vae_config);
-    const std::vector<char> weights = lstm ? lstm->save_weights() : vae->save_weights();
+    manifest.hyperparameters = model->hyperparameters();
+    const std::vector<char> weights = model->save_weights();
     manifest.id = model_store::sha256_hex(weights.data(), weights.size());
     if (!store_dir.empty()) {
-      model_store::ModelStore store(store_dir);
+      model_store::ModelStore store(store_dir, &memory::is_architecture);
       store.put(weights, manifest);
       if (!tag.empty()) store.tag(manifest.id, tag);
     }
