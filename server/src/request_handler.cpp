@@ -9,7 +9,6 @@
 #include <fstream>
 
 #include "vemx/explorer/trial.hpp"
-#include "vemx/memory/checkpoint.hpp"
 #include "vemx/memory/novelty_model.hpp"
 #include "vemx/model_store/sha256.hpp"
 #include "vemx/proto/frame.hpp"
@@ -24,8 +23,23 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-/// Roles whose tag is the default checkpoint of a condition, and the architecture each needs.
-const std::map<std::string, std::string> kRoles = {{explorer::role_tag("convlstm"), "convlstm"}, {explorer::role_tag("vae"), "vae"}};
+/// Roles: the reserved tags naming each architecture's default checkpoint (baseline-convlstm, ...), and the
+/// architecture each needs; one per architecture of memory's registry.
+const std::map<std::string, std::string>& roles() {
+  static const std::map<std::string, std::string> roles = [] {
+    std::map<std::string, std::string> out;
+    for (const std::string& architecture : memory::novelty_models().architectures()) out[explorer::role_tag(architecture)] = architecture;
+    return out;
+  }();
+  return roles;
+}
+
+/// "baseline-convlstm, baseline-vae": the roles, for a refusal.
+std::string role_list() {
+  std::string out;
+  for (const auto& [role, architecture] : roles()) out += (out.empty() ? "" : ", ") + role;
+  return out;
+}
 
 std::string read_token(const std::filesystem::path& file) {
   if (file.empty()) return {};
@@ -381,7 +395,7 @@ void RequestHandler::upload_model(std::uint64_t id, const wire::UploadModel& r, 
     throw InvalidArgument("upload_model.manifest_json", e.what());
   }
   require(r.tag().empty() || valid_tag(r.tag()), "upload_model.tag", kTagRule);
-  if (const auto role = kRoles.find(r.tag()); role != kRoles.end() && role->second != u.manifest.architecture)
+  if (const auto role = roles().find(r.tag()); role != roles().end() && role->second != u.manifest.architecture)
     throw IncompatibleModel("upload_model.tag", r.tag() + " needs a " + role->second + " model, this is a " + u.manifest.architecture);
   u.size = r.size();
   u.sha256 = r.sha256();
@@ -413,7 +427,7 @@ void RequestHandler::upload_chunk(std::uint64_t id, const wire::UploadChunk& r, 
   const std::string digest = model_store::sha256_hex(u.data.data(), u.data.size());
   if (digest != u.sha256) refuse(ChecksumMismatch("upload: the bytes hash to " + digest + ", not the declared sha256"));
   try {
-    memory::check_checkpoint(u.manifest.architecture, u.manifest.hyperparameters, u.data);
+    memory::novelty_models().check(u.manifest.architecture, u.manifest.hyperparameters, u.data);
   } catch (const std::exception& e) {  // a shape mismatch, or an archive torch cannot read at all
     refuse(IncompatibleModel("upload", e.what()));
   }
@@ -460,7 +474,7 @@ void RequestHandler::download_model(std::uint64_t id, const wire::DownloadModel&
 void RequestHandler::tag_model(std::uint64_t id, const wire::TagModel& r, ConnectionState& c) const {
   const model_store::Manifest m = find_model("tag_model.model", r.model());
   require(valid_tag(r.tag()), "tag_model.tag", kTagRule);
-  if (const auto role = kRoles.find(r.tag()); role != kRoles.end() && role->second != m.architecture)
+  if (const auto role = roles().find(r.tag()); role != roles().end() && role->second != m.architecture)
     throw IncompatibleModel("tag_model.tag", r.tag() + " needs a " + role->second + " model, this is a " + m.architecture);
   server_.models.tag(m.id, r.tag());
   wire::Envelope e;
@@ -477,8 +491,8 @@ void RequestHandler::swap_model(std::uint64_t id, const wire::SwapModel& r, Conn
     server_.manager.swap_model(r.trial_id(), m.id);
     s->set_trial_id(r.trial_id());
   } else {
-    const auto role = kRoles.find(r.role());
-    if (role == kRoles.end()) throw InvalidArgument("swap_model.role", "'" + r.role() + "' is not a role (baseline-convlstm, baseline-vae)");
+    const auto role = roles().find(r.role());
+    if (role == roles().end()) throw InvalidArgument("swap_model.role", "'" + r.role() + "' is not a role (" + role_list() + ")");
     if (role->second != m.architecture)
       throw IncompatibleModel("swap_model.model", r.role() + " needs a " + role->second + " model, this is a " + m.architecture);
     server_.models.tag(m.id, r.role());

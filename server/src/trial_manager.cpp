@@ -11,7 +11,7 @@
 #include "vemx/common/errors.hpp"
 #include "vemx/explorer/settings.hpp"
 #include "vemx/explorer/trial.hpp"
-#include "vemx/memory/checkpoint.hpp"
+#include "vemx/memory/novelty_model.hpp"
 #include "vemx/proto/frame.hpp"
 #include "vemx/server/errors.hpp"
 
@@ -26,10 +26,11 @@ std::string state_for(const std::string& end_reason) {
   return "finished";  // time_limit, explored, stuck
 }
 
-/// A checkpoint that does not load into a model of its own architecture is refused as INCOMPATIBLE_MODEL.
+/// A checkpoint that does not load into a model of its own architecture (memory's registry decides) is
+/// refused as INCOMPATIBLE_MODEL.
 void require_loadable(const explorer::ModelCheckpoint& c) {
   try {
-    memory::check_checkpoint(c.architecture, c.hyperparameters, c.weights);
+    memory::novelty_models().check(c.architecture, c.hyperparameters, c.weights);
   } catch (const std::exception& e) {
     throw IncompatibleModel("model", e.what());
   }

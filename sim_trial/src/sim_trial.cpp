@@ -8,7 +8,9 @@
 namespace vemx::sim_trial {
 
 namespace {
-int frame_size(const std::optional<explorer::ModelCheckpoint>& model) { return model ? model->hyperparameters.value("size", 64) : 64; }
+/// The model's frame width, from its architecture's reading of its hyperparameters (64 without a model): the
+/// baseline drives' square frames.
+int frame_size(const std::optional<explorer::ModelCheckpoint>& model) { return model ? explorer::clip_shape_of(*model).width : 64; }
 
 std::vector<memory::Clip> grey_clips(const sim::World& world, std::uint64_t seed, int count, int size) {
   std::vector<memory::Clip> clips;
@@ -27,7 +29,11 @@ sim::SimConfig sim_config(const explorer::TrialConfig& config, const std::option
   sim::SimConfig sim;
   sim.seed = config.seed;
   sim.camera.enabled = model.has_value();  // the frontier explorer is blind
-  if (model) sim.camera.width = sim.camera.height = frame_size(model);
+  if (model) {
+    const memory::ClipShape shape = explorer::clip_shape_of(*model);  // the frames the model takes
+    sim.camera.width = shape.width;
+    sim.camera.height = shape.height;
+  }
   return sim;
 }
 

@@ -490,6 +490,9 @@ TEST_F(Requests, ModelsTagAndSwapRefusals) {
   // otherwise), the model must fit it (INCOMPATIBLE_MODEL)"
   EXPECT_EQ(peer().code(swap_model("no-such-model", "baseline-vae", "")), wire::NOT_FOUND);
   EXPECT_EQ(peer().code(swap_model("baseline-vae", "no-role", "")), wire::INVALID_ARGUMENT);
+  EXPECT_EQ(peer().answers(swap_model("baseline-vae", "no-role", "")).at(0).error().message(),
+            "swap_model.role: 'no-role' is not a role (baseline-convlstm, baseline-vae)")
+      << "one role per architecture of the registry";
   EXPECT_EQ(peer().code(swap_model("baseline-vae", "baseline-convlstm", "")), wire::INCOMPATIBLE_MODEL);
   EXPECT_EQ(peer().one(swap_model("my-vae", "baseline-vae", "")).model_swapped().role(), "baseline-vae");
 

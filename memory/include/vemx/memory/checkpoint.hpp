@@ -5,7 +5,6 @@
 
 #include <string>
 #include <type_traits>
-#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -45,11 +44,5 @@ C config_from_json(const nlohmann::json& j) {
 
 inline ConvLstmConfig convlstm_config_from_json(const nlohmann::json& hyperparameters) { return config_from_json<ConvLstmConfig>(hyperparameters); }
 inline VaeConfig vae_config_from_json(const nlohmann::json& hyperparameters) { return config_from_json<VaeConfig>(hyperparameters); }
-
-/// Loads the weights into a model of `architecture` built from the hyperparameters (the registry's check);
-/// throws vemx::InvalidArgument naming the architecture, field or tensor that does not fit.
-inline void check_checkpoint(const std::string& architecture, const nlohmann::json& hyperparameters, const std::vector<char>& weights) {
-  novelty_models().check(architecture, hyperparameters, weights);
-}
 
 }  // namespace vemx::memory
