@@ -28,13 +28,4 @@ wire::ErrorCode wire_code(const std::exception& e) noexcept {
   return wire::INTERNAL;
 }
 
-FieldAndReason field_and_reason(const std::exception& failure, std::string_view fallback_field) {
-  if (const auto* typed = dynamic_cast<const InvalidArgument*>(&failure)) return {typed->field(), typed->reason()};
-  const std::string what = failure.what();
-  const auto colon = what.find(": ");
-  // A field is one word of a dotted path: no spaces in it.
-  if (colon == std::string::npos || colon == 0 || what.find(' ') < colon) return {std::string(fallback_field), what};
-  return {what.substr(0, colon), what.substr(colon + 2)};
-}
-
 }  // namespace vemx::server

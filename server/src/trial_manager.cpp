@@ -183,9 +183,8 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
   for (const auto& [name, value] : request.options) {
     try {
       explorer::apply_setting(tc, name, value);
-    } catch (const std::invalid_argument& e) {  // "NAME: reason"
-      const auto [field, reason] = field_and_reason(e, name);
-      throw InvalidArgument("options." + field, reason);
+    } catch (const InvalidArgument& e) {  // the setting's own name and the reason
+      throw InvalidArgument("options." + e.field(), e.reason());
     }
     options[name] = value;
   }
@@ -201,12 +200,7 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
     require_loadable(*live->model);
     model_id = live->model->id;
   }
-  try {
-    explorer::validate(tc);
-  } catch (const std::invalid_argument& e) {  // "FIELD: reason"
-    const auto [field, reason] = field_and_reason(e, "settings");
-    throw InvalidArgument(field, reason);
-  }
+  explorer::validate(tc);  // InvalidArgument naming the setting
   live->config = tc;
 
   TrialRecord& r = live->record;
@@ -300,9 +294,8 @@ void TrialManager::swap_model(const std::string& trial_id, const std::string& mo
   if (live->trial) {
     try {
       live->trial->swap_model(std::move(replacement));  // takes effect at its next tick
-    } catch (const std::exception& e) {                 // another input size or tensor shapes: "model: reason"
-      const auto [field, reason] = field_and_reason(e, "model");
-      throw IncompatibleModel(field, reason);
+    } catch (const InvalidArgument& e) {                // another input size or tensor shapes: "model: reason"
+      throw IncompatibleModel(e.field(), e.reason());
     }
   } else {
     require_loadable(replacement);

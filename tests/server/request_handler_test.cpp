@@ -233,11 +233,6 @@ TEST(WireCode, EachFailureTypeHasTheCodeOfPROTOCOLsSection9) {
   EXPECT_EQ(wire_code(model_store::StoreError("index: disk I/O error")), wire::INTERNAL) << "untyped: a server fault";
   EXPECT_EQ(wire_code(std::runtime_error("r")), wire::INTERNAL);
   EXPECT_EQ(wire_code(std::bad_alloc()), wire::INTERNAL);
-
-  const auto split = server::field_and_reason(std::invalid_argument("tick_hz: must be in (0, 1000]"), "x");
-  EXPECT_EQ(split.field, "tick_hz");
-  EXPECT_EQ(split.reason, "must be in (0, 1000]");
-  EXPECT_EQ(server::field_and_reason(std::invalid_argument("no field here: at all"), "model").field, "model");
 }
 
 // ---- handshake and authentication (§3, §4) --------------------------------------------------------------

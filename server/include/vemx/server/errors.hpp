@@ -75,13 +75,4 @@ class Internal : public std::runtime_error {
 ///   anything else (model_store::StoreError, std::runtime_error, std::bad_alloc, ...) INTERNAL
 wire::ErrorCode wire_code(const std::exception& failure) noexcept;
 
-/// A library's "field: reason" failure split into its field and reason, to be thrown again as a typed
-/// failure: a vemx::InvalidArgument gives its own parts; a message without "field: " gives `fallback_field`
-/// and the whole message.
-struct FieldAndReason {
-  std::string field;
-  std::string reason;
-};
-FieldAndReason field_and_reason(const std::exception& failure, std::string_view fallback_field);
-
 }  // namespace vemx::server
