@@ -35,8 +35,11 @@ add_test(NAME vemx_explore_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/explorer/cli_test.sh $<TARGET_FILE:vemx-explore> ${PROJECT_SOURCE_DIR}/explorer/report.schema.json
           ${PROJECT_SOURCE_DIR}/model_store/defaults)
 
-add_executable(vemx_memory_tests memory/memory_test.cpp memory/hyperparameters_test.cpp memory/novelty_model_test.cpp)
+add_executable(vemx_memory_tests memory/memory_test.cpp memory/hyperparameters_test.cpp memory/novelty_model_test.cpp
+  memory/architectures_doc_test.cpp)
 target_link_libraries(vemx_memory_tests PRIVATE vemx_memory GTest::gtest_main)
+# The architectures' section of the protocol's manual, which architectures_doc_test holds to the registry.
+target_compile_definitions(vemx_memory_tests PRIVATE VEMX_PROTOCOL_MD="${PROJECT_SOURCE_DIR}/proto/PROTOCOL.md")
 gtest_discover_tests(vemx_memory_tests DISCOVERY_TIMEOUT 120)
 add_test(NAME vemx_memory_ssim_peer
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/memory/ssim_peer_test.sh $<TARGET_FILE:vemx-memory> $<TARGET_FILE:vemx-sim>)
