@@ -8,6 +8,7 @@
 
 #include "vemx/common/errors.hpp"
 #include "vemx/explorer/trial.hpp"
+#include "vemx/explorer/visual_memory.hpp"
 #include "vemx/ros2/ros2_robot.hpp"
 #include "vemx/sim_trial/sim_trial.hpp"
 
@@ -123,7 +124,11 @@ explorer::HostedTrial Ros2Host::open(const explorer::TrialConfig& config, const 
   const ros2::Ros2Config c = effective_config(config.robot);
   ros2::CameraRequest camera;
   camera.enabled = model.has_value();  // the frontier explorer is blind
-  if (model) camera.width = camera.height = model->hyperparameters.value("size", 64);
+  if (model) {                         // the frames the model takes
+    const memory::ClipShape shape = explorer::clip_shape_of(*model);
+    camera.width = shape.width;
+    camera.height = shape.height;
+  }
   auto robot = std::make_unique<ros2::Ros2Robot>(c, camera);
   robot->wait_for_sensors();
   explorer::HostedTrial hosted;

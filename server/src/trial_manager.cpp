@@ -12,7 +12,7 @@
 #include "vemx/explorer/rooms_file.hpp"
 #include "vemx/explorer/settings.hpp"
 #include "vemx/explorer/trial.hpp"
-#include "vemx/memory/checkpoint.hpp"
+#include "vemx/memory/novelty_model.hpp"
 #include "vemx/proto/frame.hpp"
 #include "vemx/server/errors.hpp"
 
@@ -29,10 +29,11 @@ std::string state_for(const std::string& end_reason) {
   return "finished";  // time_limit, explored, stuck; a robot's own stop: sensor_timeout, clock_jumped_back
 }
 
-/// A checkpoint that does not load into a model of its own architecture is refused as INCOMPATIBLE_MODEL.
+/// A checkpoint that does not load into a model of its own architecture (memory's registry decides) is
+/// refused as INCOMPATIBLE_MODEL.
 void require_loadable(const explorer::ModelCheckpoint& c) {
   try {
-    memory::check_checkpoint(c.architecture, c.hyperparameters, c.weights);
+    memory::novelty_models().check(c.architecture, c.hyperparameters, c.weights);
   } catch (const std::exception& e) {
     throw IncompatibleModel("model", e.what());
   }
@@ -193,9 +194,8 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
     }
     try {
       explorer::apply_setting(tc, name, value);
-    } catch (const std::invalid_argument& e) {  // "NAME: reason"
-      const auto [field, reason] = field_and_reason(e, name);
-      throw InvalidArgument("options." + field, reason);
+    } catch (const InvalidArgument& e) {  // the setting's own name and the reason
+      throw InvalidArgument("options." + e.field(), e.reason());
     }
     options[name] = value;
   }
@@ -220,12 +220,7 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
     require_loadable(*live->model);
     model_id = live->model->id;
   }
-  try {
-    explorer::validate(tc);
-  } catch (const std::invalid_argument& e) {  // "FIELD: reason"
-    const auto [field, reason] = field_and_reason(e, "settings");
-    throw InvalidArgument(field, reason);
-  }
+  explorer::validate(tc);  // InvalidArgument naming the setting
   live->config = tc;
   live->exclusive_robot = host.exclusive_robot(tc);
 
@@ -327,9 +322,8 @@ void TrialManager::swap_model(const std::string& trial_id, const std::string& mo
   if (live->trial) {
     try {
       live->trial->swap_model(std::move(replacement));  // takes effect at its next tick
-    } catch (const std::exception& e) {                 // another input size or tensor shapes: "model: reason"
-      const auto [field, reason] = field_and_reason(e, "model");
-      throw IncompatibleModel(field, reason);
+    } catch (const InvalidArgument& e) {                // another input size or tensor shapes: "model: reason"
+      throw IncompatibleModel(e.field(), e.reason());
     }
   } else {
     require_loadable(replacement);

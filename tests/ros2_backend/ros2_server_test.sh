@@ -80,13 +80,13 @@ check(s["wall_time_s"] < 100, f"wall_time_s {s['wall_time_s']}: 4x real time sho
 check(s["coverage_m2"] > 40, f"coverage {s['coverage_m2']} m2: the building was not mapped")
 check(s["path_length_m"] > 8, f"path {s['path_length_m']} m")
 check("east_north" in [r["id"] for r in report["rooms"]], f"east_north, through the doorway ahead, not entered: {report['rooms']}")
-check(report["rooms_source"] == "rooms file", report["rooms_source"])
-check(robot["kind"] == "ros2" and robot["details"]["domain"] == "31" and robot["details"]["clock"] == "/clock", robot["details"])
+check(report["rooms_source"] == "rooms file", str(report["rooms_source"]))
+check(robot["kind"] == "ros2" and robot["details"]["domain"] == "31" and robot["details"]["clock"] == "/clock", str(robot["details"]))
 rates = {t["name"]: t["rate_hz"] for t in robot["topics"]}
 check(abs(rates.get("/scan", 0) - 5.0) < 0.3, f"scan rate {rates.get('/scan')} Hz of robot time, not 5")
 check(abs(rates.get("/odom", 0) - 50.0) < 3, f"odom rate {rates.get('/odom')} Hz of robot time, not 50")
 check(8.0 < rates.get("/cmd_vel", 0) < 12.0, f"cmd_vel rate {rates.get('/cmd_vel')} Hz, not the 10 Hz tick")
-check(robot["rejected"] == {}, robot["rejected"])
+check(robot["rejected"] == {}, str(robot["rejected"]))
 if problems:
     print("\n".join(problems)); sys.exit(1)
 print(f"ok   the ros2 trial's report: {s['coverage_m2']:.0f} m2, {s['path_length_m']:.1f} m, rooms {[r['id'] for r in report['rooms']]}, {s['wall_time_s']:.0f} s wall")

@@ -233,11 +233,6 @@ TEST(WireCode, EachFailureTypeHasTheCodeOfPROTOCOLsSection9) {
   EXPECT_EQ(wire_code(model_store::StoreError("index: disk I/O error")), wire::INTERNAL) << "untyped: a server fault";
   EXPECT_EQ(wire_code(std::runtime_error("r")), wire::INTERNAL);
   EXPECT_EQ(wire_code(std::bad_alloc()), wire::INTERNAL);
-
-  const auto split = server::field_and_reason(std::invalid_argument("tick_hz: must be in (0, 1000]"), "x");
-  EXPECT_EQ(split.field, "tick_hz");
-  EXPECT_EQ(split.reason, "must be in (0, 1000]");
-  EXPECT_EQ(server::field_and_reason(std::invalid_argument("no field here: at all"), "model").field, "model");
 }
 
 // ---- handshake and authentication (§3, §4) --------------------------------------------------------------
@@ -573,6 +568,9 @@ TEST_F(Requests, ModelsTagAndSwapRefusals) {
   // otherwise), the model must fit it (INCOMPATIBLE_MODEL)"
   EXPECT_EQ(peer().code(swap_model("no-such-model", "baseline-vae", "")), wire::NOT_FOUND);
   EXPECT_EQ(peer().code(swap_model("baseline-vae", "no-role", "")), wire::INVALID_ARGUMENT);
+  EXPECT_EQ(peer().answers(swap_model("baseline-vae", "no-role", "")).at(0).error().message(),
+            "swap_model.role: 'no-role' is not a role (baseline-convlstm, baseline-vae)")
+      << "one role per architecture of the registry";
   EXPECT_EQ(peer().code(swap_model("baseline-vae", "baseline-convlstm", "")), wire::INCOMPATIBLE_MODEL);
   EXPECT_EQ(peer().one(swap_model("my-vae", "baseline-vae", "")).model_swapped().role(), "baseline-vae");
 
@@ -612,6 +610,12 @@ TEST_F(Requests, AnUploadInPiecesAndEveryRefusalOfSection8) {
   EXPECT_EQ(peer().code(upload_model(10, sha, R"({"format_version":1})")), wire::INVALID_ARGUMENT);
   EXPECT_EQ(peer().code(upload_model(10, sha, manifest, "Bad Tag")), wire::INVALID_ARGUMENT);
   EXPECT_EQ(peer().code(upload_model(10, sha, manifest, "baseline-vae")), wire::INCOMPATIBLE_MODEL);
+  // The manifest's architecture: one memory's registry knows (§5.6), checked by the store it is handed to.
+  nlohmann::json unknown = nlohmann::json::parse(manifest);
+  unknown["architecture"] = "transformer";
+  a = peer().answers(upload_model(10, sha, unknown.dump()));
+  EXPECT_EQ(a.at(0).error().code(), wire::INVALID_ARGUMENT);
+  EXPECT_EQ(a.at(0).error().message(), "upload_model.manifest_json: manifest: architecture 'transformer' is unknown");
 
   auto open = [&](std::uint64_t size, const std::string& digest) {
     const auto ready = peer().one(upload_model(size, digest, manifest));
