@@ -7,6 +7,7 @@
 #include <map>
 #include <stdexcept>
 
+#include "async_scorer.hpp"
 #include "vemx/common/errors.hpp"
 #include "vemx/explorer/settings.hpp"
 
@@ -168,6 +169,8 @@ struct Trial::Run {
 
 TrialReport Trial::run() {
   Run run(config_, rooms_);
+  // A wall-clock robot never waits for the model: it scores on a thread of its own.
+  if (memory_ && robot_.clock_mode() == robot::ClockMode::wall) scorer_ = std::make_unique<AsyncScorer>(*memory_);
   start_report(run);
   run.t0 = robot_.now_s();
   for (;; ++run.tick) {
@@ -186,6 +189,7 @@ TrialReport Trial::run() {
     robot_.advance(run.period);
   }
   robot_.command({});
+  scorer_.reset();  // a clip still being scored is not waited for by the robot, only by the report
   finish_report(run);
   return std::move(run.report);
 }
@@ -208,6 +212,7 @@ void Trial::apply_pending_swap(Run& run) {
     swap.swap(pending_swap_);
   }
   if (!swap) return;
+  if (scorer_) scorer_->wait_idle();
   memory_->load(*swap);  // checked when it was asked for
   run.report.model_swaps.push_back({run.t, run.tick, swap->id});
   emit(run.tick, run.t, ModelSwapEvent{swap->id});
@@ -233,18 +238,26 @@ void Trial::record_pose(Run& run) {
 }
 
 void Trial::score_memory(Run& run) {
+  if (!memory_) return;
+  if (scorer_)  // a clip handed over on an earlier tick has been scored
+    if (std::optional<AsyncScorer::Result> done = scorer_->take()) use_score(run, done->score, done->camera_poses);
   const robot::Observation& obs = run.obs;
-  if (!memory_ || obs.image.pixels.empty()) return;
+  if (obs.image.pixels.empty()) return;
   run.camera_poses.push_back({obs.odom_pose.x_m + config_.camera_forward_m * std::cos(obs.odom_pose.yaw_rad),
                               obs.odom_pose.y_m + config_.camera_forward_m * std::sin(obs.odom_pose.yaw_rad), obs.odom_pose.yaw_rad});
   if (run.camera_poses.size() > std::size_t(memory_->clip_shape().frames)) run.camera_poses.pop_front();  // one per frame of a clip
-  const std::optional<MemoryScore> score = memory_->observe(obs.image, run.tick);
-  if (!score) return;
-  run.last_ssim = score->ssim;
-  attribute(*curiosity_, score->ssim, score->frame_ssim, run.camera_poses, controller_.map().grid(), run.t, config_.attribute_each_frame);
-  if (const RoomInfo* room = run.tracker.current()) run.room_ssim[room->id].values.push_back(score->ssim);
-  emit(run.tick, run.t, SsimEvent{score->ssim, score->frame_ssim});
-  emit(run.tick, run.t, FramesEvent{score->frame.width, score->frame.height, to_bytes(score->frame), to_bytes(score->reconstruction)});
+  std::optional<memory::Clip> clip = memory_->push(obs.image, run.tick);
+  if (!clip) return;
+  if (!scorer_) return use_score(run, memory_->score(*clip), run.camera_poses);
+  if (!scorer_->submit({std::move(*clip), run.camera_poses})) ++run.report.summary.clips_skipped;  // the model is still busy
+}
+
+void Trial::use_score(Run& run, const MemoryScore& score, const std::deque<robot::Pose2>& camera_poses) {
+  run.last_ssim = score.ssim;
+  attribute(*curiosity_, score.ssim, score.frame_ssim, camera_poses, controller_.map().grid(), run.t, config_.attribute_each_frame);
+  if (const RoomInfo* room = run.tracker.current()) run.room_ssim[room->id].values.push_back(score.ssim);
+  emit(run.tick, run.t, SsimEvent{score.ssim, score.frame_ssim});
+  emit(run.tick, run.t, FramesEvent{score.frame.width, score.frame.height, to_bytes(score.frame), to_bytes(score.reconstruction)});
 }
 
 void Trial::track_rooms(Run& run) {
@@ -341,6 +354,7 @@ void Trial::finish_report(Run& run) {
 
 void Trial::measure_forgetting(Run& run, const std::optional<std::string>& after_room) {
   if (held_out_.empty()) return;
+  if (scorer_) scorer_->wait_idle();
   ForgettingSample f{run.t, run.tick, after_room, "", false, memory_->learner_ssim(held_out_)};
   for (const RoomInfo& r : rooms_)
     if (after_room && r.id == *after_room) {

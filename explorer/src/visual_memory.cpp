@@ -50,6 +50,12 @@ VisualMemory::VisualMemory(const ModelCheckpoint& c, bool learning, const Visual
 VisualMemory::~VisualMemory() = default;
 
 std::optional<MemoryScore> VisualMemory::observe(const robot::Image& image, int tick) {
+  const std::optional<memory::Clip> clip = push(image, tick);
+  if (!clip) return std::nullopt;
+  return score(*clip);
+}
+
+std::optional<memory::Clip> VisualMemory::push(const robot::Image& image, int tick) {
   memory::GreyImage frame = memory::to_grey(image);
   const memory::ClipShape& shape = memory_->clip_shape();
   if (frame.width != shape.width || frame.height != shape.height)
@@ -57,7 +63,10 @@ std::optional<MemoryScore> VisualMemory::observe(const robot::Image& image, int 
                                         std::to_string(shape.width) + "x" + std::to_string(shape.height));
   clips_.push(std::move(frame));
   if (!clips_.full() || tick % config_.score_every_ticks != 0) return std::nullopt;
-  const memory::Clip clip = clips_.clip();
+  return clips_.clip();
+}
+
+MemoryScore VisualMemory::score(const memory::Clip& clip) {
   memory::ClipScore s = memory_->score(clip);
   MemoryScore score;
   score.ssim = s.ssim;

@@ -228,6 +228,7 @@ TEST(MemoryTrial, ScoresEveryClipAttributesItAndRecordsAHotSwap) {
   trial.swap_model(convlstm_checkpoint(2, "second"));
   const explorer::TrialReport report = trial.run();
   EXPECT_EQ(counter.ssim, 26) << "ticks 10, 12, ..., 60: every memory.score_every_ticks = 2 (the default) once the first ten frames are in";
+  EXPECT_EQ(report.summary.clips_skipped, 0) << "a lockstep robot waits for the model";
   EXPECT_EQ(counter.frames, counter.ssim);
   EXPECT_EQ(counter.swaps, 1);
   ASSERT_EQ(report.model_swaps.size(), 1u);
@@ -247,6 +248,48 @@ TEST(MemoryTrial, ScoresEveryClipAttributesItAndRecordsAHotSwap) {
   double expected = 0.0;
   for (const memory::Clip& clip : baseline.held_out) expected += memory::score_reconstruction(clip, second.reconstruct(clip), {}).ssim / 2.0;
   EXPECT_NEAR(report.forgetting[0].held_out_ssim, expected, 1e-9);
+}
+
+namespace {
+/// The simulator as if it were a real robot: the same sensors, but its clock said to be the wall clock, so
+/// the trial does not wait for the model. Its ticks take far less than a clip's scoring.
+class WallClockSim final : public robot::Robot {
+ public:
+  explicit WallClockSim(sim::SimRobot& sim) : sim_(sim) {}
+  robot::Observation observe() override { return sim_.observe(); }
+  void command(const robot::Twist& t) override { sim_.command(t); }
+  void advance(double period_s) override { sim_.advance(period_s); }
+  double now_s() const override { return sim_.now_s(); }
+  robot::ClockMode clock_mode() const override { return robot::ClockMode::wall; }
+  robot::MotionLimits limits() const override { return sim_.limits(); }
+
+ private:
+  sim::SimRobot& sim_;
+};
+}  // namespace
+
+TEST(MemoryTrial, AWallClockRobotNeverWaitsForTheModelAndTheReportCountsTheClipsItSkipped) {
+  const sim::World world = sim::load_world("eight_rooms");
+  sim::SimConfig sim_config;
+  sim_config.seed = 2;
+  sim::SimRobot sim(world, sim_config);
+  WallClockSim robot(sim);
+  explorer::TrialConfig config;
+  config.condition = explorer::Condition::lstm_inference;
+  config.duration_s = 6.0;
+  config.memory.score_every_ticks = 1;  // a clip due on every tick from tick 9 on: 52 in all
+  explorer::Trial trial(config, robot, rooms_of(world), convlstm_checkpoint(1, "first"));
+  struct Counter : explorer::TrialObserver {
+    int ssim = 0;
+    void on_event(const explorer::TrialEvent& e) override { ssim += std::holds_alternative<explorer::SsimEvent>(e.body); }
+  } counter;
+  trial.add_observer(&counter);
+  const explorer::TrialReport report = trial.run();
+  EXPECT_GT(report.summary.clips_skipped, 0) << "a tick of the simulator takes far less than a clip's scoring";
+  EXPECT_GT(counter.ssim, 0);
+  // Each due clip was scored or skipped, but for the last ones handed over and not yet done at the end.
+  EXPECT_LE(counter.ssim + report.summary.clips_skipped, 52);
+  EXPECT_GE(counter.ssim + report.summary.clips_skipped, 50);
 }
 
 TEST(Trial, OnlyLstmLearningTakesBaselineClips) {

@@ -20,7 +20,8 @@ cleanup() {
 }
 trap cleanup EXIT
 export CYCLONEDDS_URI='<CycloneDDS><Domain Id="any"><General><Interfaces><NetworkInterface name="lo"/></Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>60</MaxAutoParticipantIndex><Peers><Peer Address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>'
-domain=31 other_domain=32
+# Domains of its own, from its process id, so that two suites running at once (two checkouts) do not meet.
+domain=$((100 + ($$ % 60) * 2)) other_domain=$((101 + ($$ % 60) * 2))
 
 start_server() {  # start_server DATA_DIR LOG: prints the port once it listens
   "$server_bin" --listen 127.0.0.1:0 --data "$1" --robots sim,ros2 --workers 2 >"$2" 2>&1 &
@@ -65,7 +66,7 @@ expect "a second trial on the same robot is refused naming the first" 1 "FAILED_
 expect "the list names the robot" 0 "ros2 domain $domain namespace /" -- vemx trial list
 wait_state t000001 finished 120 || fail "t000001 did not finish: $(tail -5 "$work/server.log")"
 vemx report t000001 --png "$work/report" >/dev/null || fail "no report for t000001"
-/usr/bin/python3 - "$work/report/report.json" "$schema" <<'EOF' || fail "the report of the ros2 trial"
+/usr/bin/python3 - "$work/report/report.json" "$schema" "$domain" <<'EOF' || fail "the report of the ros2 trial"
 import json, sys
 import jsonschema
 report = json.load(open(sys.argv[1]))
@@ -81,7 +82,7 @@ check(s["coverage_m2"] > 40, f"coverage {s['coverage_m2']} m2: the building was 
 check(s["path_length_m"] > 8, f"path {s['path_length_m']} m")
 check("east_north" in [r["id"] for r in report["rooms"]], f"east_north, through the doorway ahead, not entered: {report['rooms']}")
 check(report["rooms_source"] == "rooms file", str(report["rooms_source"]))
-check(robot["kind"] == "ros2" and robot["details"]["domain"] == "31" and robot["details"]["clock"] == "/clock", str(robot["details"]))
+check(robot["kind"] == "ros2" and robot["details"]["domain"] == sys.argv[3] and robot["details"]["clock"] == "/clock", str(robot["details"]))
 rates = {t["name"]: t["rate_hz"] for t in robot["topics"]}
 check(abs(rates.get("/scan", 0) - 5.0) < 0.3, f"scan rate {rates.get('/scan')} Hz of robot time, not 5")
 check(abs(rates.get("/odom", 0) - 50.0) < 3, f"odom rate {rates.get('/odom')} Hz of robot time, not 50")

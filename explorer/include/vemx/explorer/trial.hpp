@@ -24,6 +24,8 @@
 
 namespace vemx::explorer {
 
+class AsyncScorer;
+
 enum class Condition { frontier, vae, lstm_inference, lstm_learning };
 const char* to_string(Condition condition);
 std::optional<Condition> condition_from_string(const std::string& name);
@@ -134,6 +136,9 @@ class Trial {
   /// Memory conditions with a camera frame: the frame into the memory; a scored clip to the curiosity field,
   /// the room's SSIM samples, an SsimEvent and a FramesEvent.
   void score_memory(Run& run);
+  /// A scored clip: to the curiosity field (each frame at `camera_poses`), the room's SSIM samples, an
+  /// SsimEvent and a FramesEvent.
+  void use_score(Run& run, const MemoryScore& score, const std::deque<robot::Pose2>& camera_poses);
   /// RoomEvents; lstm-learning measures forgetting on leaving a room.
   void track_rooms(Run& run);
   void sample_time_series(Run& run);
@@ -156,7 +161,8 @@ class Trial {
   std::vector<TrialObserver*> observers_;
   std::atomic<StopReason> stop_requested_{StopReason::none};
   std::unique_ptr<VisualMemory> memory_;
-  std::vector<memory::Clip> held_out_;  ///< lstm-learning: measures forgetting
+  std::unique_ptr<AsyncScorer> scorer_;  ///< wall-clock robots: the memory's own thread, while run() runs
+  std::vector<memory::Clip> held_out_;   ///< lstm-learning: measures forgetting
   std::unique_ptr<planner::CuriosityField> curiosity_;
   std::mutex swap_mutex_;
   std::optional<ModelCheckpoint> pending_swap_;

@@ -101,6 +101,11 @@ class VisualMemory {
   /// Takes the tick's camera frame; returns a score when one is due (once the clip is full). Throws
   /// vemx::InvalidArgument("camera", ...) for a frame of another size than the model takes.
   std::optional<MemoryScore> observe(const robot::Image& image, int tick);
+  /// observe() in two halves, for a trial that scores on a thread of its own: push() takes the frame (cheap;
+  /// throws as observe()) and returns the clip when a score is due; score() scores it (and, learning, learns
+  /// from it) — the slow half. One thread at a time may call score(), load() and learner_ssim().
+  std::optional<memory::Clip> push(const robot::Image& image, int tick);
+  MemoryScore score(const memory::Clip& clip);
   /// Throws vemx::IncompatibleModel("model", ...) unless `checkpoint` could replace the current weights
   /// (same architecture and input size, every tensor's shape), or vemx::InvalidArgument naming a
   /// hyperparameter of the wrong type. Safe from any thread beside the trial's.
