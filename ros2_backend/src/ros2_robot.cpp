@@ -173,8 +173,10 @@ struct Ros2Robot::Impl {
     heard(topic(config.topics.odom), "nav_msgs/msg/Odometry", now);
     const std::string frame = text_of(m.header.frame_id), child = text_of(m.child_frame_id);
     if (frame != config.frames.odom) return reject("odom: header.frame_id is not '" + config.frames.odom + "'", "'" + frame + "'");
-    // Its pose is the child's: of no use (and in the way of the last good one) unless tf leads from the child to the base.
-    if (child != config.frames.base && !tf.lookup(child, config.frames.base))
+    // Its pose is the child's: of no use (and in the way of the last good one) unless tf leads from the child
+    // to the base. Before the robot is armed tf may still be on its way (tf_static is matched on its own), so
+    // it is kept; wait_for_sensors() arms it only once a pose has come through.
+    if (armed && child != config.frames.base && !tf.lookup(child, config.frames.base))
       return reject("odom: child_frame_id is not connected to '" + config.frames.base + "' by tf", "'" + child + "'");
     if (auto bad = check_quaternion(m.pose.pose.orientation, "pose.pose.orientation")) return reject("odom", *bad);
     const double v = m.twist.twist.linear.x, w = m.twist.twist.angular.z;
