@@ -332,5 +332,25 @@ TEST(BadInput, OdometryOfAChildFrameTfDoesNotConnectToTheBaseIsRefused) {
   expect_rejected(f.robot, log, {{"odom: child_frame_id", 2}});
 }
 
+TEST(BadInput, OdometryBeforeTheTfToItsChildIsNoFault) {
+  // At the start tf may come after the first odometry (another process's tf_static is matched on its own):
+  // that odometry is kept, and used once tf connects its child to the base, not counted as bad.
+  test::use_loopback_dds();
+  const LogCapture log;
+  Arena a;
+  RawPublisher peer(84);
+  Ros2Robot robot(config(84), CameraRequest{true, kSide, kSide, 1});
+  send(peer.odom, odom(a, 1.5, -0.5, 0.2, "odom", "base_footprint"), robot, "/odom");
+  send(peer.scan, scan(a, 1.0f), robot, "/scan");
+  send(peer.image, image(a, 10), robot, "/camera/image_raw");
+  send(peer.tf, tf_message(a, {transform(a, "base_footprint", "base_link", 0.0)}), robot, "/tf");
+  robot.wait_for_sensors();
+  const robot::Observation obs = robot.observe();
+  EXPECT_DOUBLE_EQ(obs.odom_pose.x_m, 1.5);
+  EXPECT_DOUBLE_EQ(obs.odom_pose.y_m, -0.5);
+  EXPECT_FALSE(robot.fault());
+  expect_rejected(robot, log, {});
+}
+
 }  // namespace
 }  // namespace vemx::ros2
