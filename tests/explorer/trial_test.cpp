@@ -3,6 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <thread>
+
 #include "../support/refusal.hpp"
 #include "../support/test_worlds.hpp"
 #include "vemx/common/errors.hpp"
@@ -251,14 +254,18 @@ TEST(MemoryTrial, ScoresEveryClipAttributesItAndRecordsAHotSwap) {
 }
 
 namespace {
-/// The simulator as if it were a real robot: the same sensors, but its clock said to be the wall clock, so
-/// the trial does not wait for the model. Its ticks take far less than a clip's scoring.
+/// The simulator as if it were a real robot at 20x real time: the same sensors, its clock said to be the
+/// wall clock (so the trial does not wait for the model), each 0.1 s tick taking 5 ms of wall time, less than
+/// a clip's scoring (12-25 ms here).
 class WallClockSim final : public robot::Robot {
  public:
   explicit WallClockSim(sim::SimRobot& sim) : sim_(sim) {}
   robot::Observation observe() override { return sim_.observe(); }
   void command(const robot::Twist& t) override { sim_.command(t); }
-  void advance(double period_s) override { sim_.advance(period_s); }
+  void advance(double period_s) override {
+    std::this_thread::sleep_for(std::chrono::microseconds(std::lround(period_s / 20.0 * 1e6)));
+    sim_.advance(period_s);
+  }
   double now_s() const override { return sim_.now_s(); }
   robot::ClockMode clock_mode() const override { return robot::ClockMode::wall; }
   robot::MotionLimits limits() const override { return sim_.limits(); }
@@ -285,7 +292,7 @@ TEST(MemoryTrial, AWallClockRobotNeverWaitsForTheModelAndTheReportCountsTheClips
   } counter;
   trial.add_observer(&counter);
   const explorer::TrialReport report = trial.run();
-  EXPECT_GT(report.summary.clips_skipped, 0) << "a tick of the simulator takes far less than a clip's scoring";
+  EXPECT_GT(report.summary.clips_skipped, 0) << "a tick takes less than a clip's scoring";
   EXPECT_GT(counter.ssim, 0);
   // Each due clip was scored or skipped, but for the last ones handed over and not yet done at the end.
   EXPECT_LE(counter.ssim + report.summary.clips_skipped, 52);

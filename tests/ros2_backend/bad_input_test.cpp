@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "../support/dds_loopback.hpp"
+#include "../support/sample_arena.hpp"
 #include "dds.hpp"
 #include "messages.hpp"
 #include "vemx/ros2/ros2_robot.hpp"
@@ -29,24 +30,7 @@ namespace {
 constexpr int kBeams = 360;
 constexpr int kSide = 32;  // the camera's frames, as the robot is asked for them
 
-/// Storage for the strings and sequences a sample points to.
-class Arena {
- public:
-  char* str(std::string s) {
-    strings_.push_back(std::move(s));
-    return strings_.back().data();
-  }
-  template <typename Seq, typename V>
-  Seq seq(std::vector<V> v) {
-    auto kept = std::make_shared<std::vector<V>>(std::move(v));
-    keep_.push_back(kept);
-    return dds::sequence_of<Seq>(*kept);
-  }
-
- private:
-  std::deque<std::string> strings_;
-  std::vector<std::shared_ptr<void>> keep_;
-};
+using Arena = vemx::test::SampleArena;
 
 /// The warnings logged while it lives (the default logger's, where Ros2Robot logs).
 class LogCapture {

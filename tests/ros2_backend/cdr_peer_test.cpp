@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "../support/dds_loopback.hpp"
+#include "../support/sample_arena.hpp"
 #include "messages.hpp"
 
 namespace vemx::ros2 {
@@ -240,24 +241,7 @@ class Peer {
 
 // --- samples ---------------------------------------------------------------------------------------------
 
-/// Storage for the strings and sequences a sample points to (an idlc struct holds char* and raw buffers).
-class Arena {
- public:
-  char* str(std::string s) {
-    strings_.push_back(std::move(s));
-    return strings_.back().data();
-  }
-  template <typename Seq, typename V>
-  Seq seq(std::vector<V> v) {
-    auto kept = std::make_shared<std::vector<V>>(std::move(v));
-    keep_.push_back(kept);
-    return dds::sequence_of<Seq>(*kept);
-  }
-
- private:
-  std::deque<std::string> strings_;
-  std::vector<std::shared_ptr<void>> keep_;
-};
+using Arena = vemx::test::SampleArena;
 
 /// Strings of 0 to 4 bytes: each moves what follows it to another offset modulo 8.
 const char* const kLengths[] = {"", "m", "ma", "map", "odom"};
