@@ -200,7 +200,12 @@ struct Ros2Robot::Impl {
     double yaw_offset = 0.0;
     if (frame != config.frames.base) {
       const std::optional<Eigen::Isometry3d> base_from_laser = tf.lookup(config.frames.base, frame);
-      if (!base_from_laser) return reject("scan: header.frame_id is not connected to '" + config.frames.base + "' by tf", "'" + frame + "'");
+      if (!base_from_laser) {
+        // Before the robot is armed tf_static may still be on its way (it is matched on its own): such a scan
+        // is not unsound, only early, and waits for the next one uncounted.
+        if (!armed) return;
+        return reject("scan: header.frame_id is not connected to '" + config.frames.base + "' by tf", "'" + frame + "'");
+      }
       yaw_offset = to_pose2(*base_from_laser).yaw_rad;
     }
     scan = to_scan(m, yaw_offset, now);
