@@ -88,11 +88,10 @@ void Ros2Host::check_world(const std::string& world) const {
 ros2::Ros2Config Ros2Host::effective_config(const explorer::RobotTarget& target) const {
   require(target.kind == "ros2", "robot", "the ros2 host drives 'ros2' robots, not '" + target.kind + "'");
   ros2::Ros2Config c = defaults_;
-  const auto settings = fields::flatten<ros2::Ros2Config>();
+  static const auto settings = fields::flatten<ros2::Ros2Config>();  // built once: it is asked at every start
   for (const auto& [name, value] : target.options) {
-    const std::string prefixed = name;
-    if (prefixed.rfind(kRobotOptionPrefix, 0) != 0) throw InvalidArgument("options." + name, "not a robot setting (they start with 'robot.')");
-    const std::string setting = prefixed.substr(std::char_traits<char>::length(kRobotOptionPrefix));
+    if (name.rfind(kRobotOptionPrefix, 0) != 0) throw InvalidArgument("options." + name, "not a robot setting (they start with 'robot.')");
+    const std::string setting = name.substr(std::char_traits<char>::length(kRobotOptionPrefix));
     const auto it = std::find_if(settings.begin(), settings.end(), [&](const auto& s) { return s.name == setting; });
     if (it == settings.end()) throw InvalidArgument("options." + name, "no such robot setting (vemx-server --print-config lists them)");
     try {
@@ -102,8 +101,8 @@ ros2::Ros2Config Ros2Host::effective_config(const explorer::RobotTarget& target)
     }
     if (!it->valid(c)) throw InvalidArgument("options." + name, it->requirement);
   }
-  if (target.domain_id >= 0) c.domain_id = target.domain_id;
   require(target.domain_id >= -1 && target.domain_id <= 232, "robot.domain", "must be a DDS domain id in [0, 232]");
+  if (target.domain_id >= 0) c.domain_id = target.domain_id;
   if (!target.ros_namespace.empty()) {
     require(fields::is_name(target.ros_namespace, false), "robot.namespace", "must be a ROS 2 namespace (letters, digits, '_' and '/')");
     c.ros_namespace = target.ros_namespace;
