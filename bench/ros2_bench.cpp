@@ -1,7 +1,9 @@
 // vemx-bench-ros2: a frontier trial on the emulated TurtleBot3 over DDS on loopback, as vemx-server runs one,
-// timed from the wire: a passive listener (a third participant, as RViz2 would be) stamps each /scan and
-// each /cmd_vel as it arrives; a scan's latency is the time to the first cmd_vel after it. Then the emulator
-// alone, camera on, at the rates asked: the real-time factor it sustains. Prints JSON.
+// timed from the wire: a passive listener (a third participant, as RViz2 would be) takes each /scan and each
+// /cmd_vel. A scan's latency runs from its source timestamp (when the emulator wrote it) to the arrival at the
+// listener of the first cmd_vel vemx wrote after it (by the command's source timestamp): both legs through
+// DDS and vemx's tick between. The writers share this machine's clock; the listener's own wake-up only adds.
+// Then the emulator alone, camera on, at the rates asked: the real-time factor it sustains. Prints JSON.
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -12,7 +14,6 @@
 #include <cstdlib>
 #include <future>
 #include <iostream>
-#include <mutex>
 #include <thread>
 #include <vector>
 
@@ -71,19 +72,20 @@ nlohmann::json latency(int domain, double rate, double seconds) {
   ros2::dds::Reader<ros2::msg::LaserScan> scans(listener, sensor_msgs_msg_dds__LaserScan__desc, "rt/scan", ros2::dds::kSensorQos);
   ros2::dds::Reader<ros2::msg::Twist> commands(listener, geometry_msgs_msg_dds__Twist__desc, "rt/cmd_vel", ros2::dds::kDefaultQos);
   std::atomic<bool> listening{true};
-  std::mutex mutex;
-  std::vector<double> scan_s, command_s;
-  const auto t0 = Clock::now();
+  struct Command {
+    dds_time_t written, arrived;
+  };
+  std::vector<dds_time_t> scans_written;
+  std::vector<Command> commands_seen;
   std::thread listen([&] {
     const dds_entity_t waitset = dds_create_waitset(listener.id());
     dds_waitset_attach(waitset, dds_create_readcondition(scans.id(), DDS_ANY_STATE), 0);
     dds_waitset_attach(waitset, dds_create_readcondition(commands.id(), DDS_ANY_STATE), 1);
     while (listening) {
       dds_waitset_wait(waitset, nullptr, 0, DDS_MSECS(20));
-      const double now = std::chrono::duration<double>(Clock::now() - t0).count();
-      std::lock_guard lock(mutex);
-      scans.take([&](const ros2::msg::LaserScan&) { scan_s.push_back(now); });
-      commands.take([&](const ros2::msg::Twist&) { command_s.push_back(now); });
+      const dds_time_t now = dds_time();
+      scans.take([&](const ros2::msg::LaserScan&, const dds_sample_info_t& info) { scans_written.push_back(info.source_timestamp); });
+      commands.take([&](const ros2::msg::Twist&, const dds_sample_info_t& info) { commands_seen.push_back({info.source_timestamp, now}); });
     }
   });
   // The trial, as the server's worker runs it.
@@ -103,23 +105,28 @@ nlohmann::json latency(int domain, double rate, double seconds) {
   }
   listening = false;
   listen.join();
-  // Each scan's latency: to the first command after it (and before the next scan).
-  std::vector<double> ms;
+  // Each scan's latency: to the arrival of the first command written after it, and before the next scan.
+  std::sort(scans_written.begin(), scans_written.end());
+  std::sort(commands_seen.begin(), commands_seen.end(), [](const Command& a, const Command& b) { return a.written < b.written; });
+  std::vector<double> ms, in_vemx_ms;
   std::size_t c = 0;
-  for (std::size_t i = 0; i < scan_s.size(); ++i) {
-    while (c < command_s.size() && command_s[c] < scan_s[i]) ++c;
-    if (c == command_s.size()) break;
-    if (i + 1 < scan_s.size() && command_s[c] >= scan_s[i + 1]) continue;
-    ms.push_back((command_s[c] - scan_s[i]) * 1e3);
+  for (std::size_t i = 0; i < scans_written.size(); ++i) {
+    while (c < commands_seen.size() && commands_seen[c].written <= scans_written[i]) ++c;
+    if (c == commands_seen.size()) break;
+    if (i + 1 < scans_written.size() && commands_seen[c].written >= scans_written[i + 1]) continue;
+    ms.push_back(double(commands_seen[c].arrived - scans_written[i]) * 1e-6);
+    in_vemx_ms.push_back(double(commands_seen[c].written - scans_written[i]) * 1e-6);
   }
   return {{"rate", rate},
           {"robot_time_s", report.summary.sim_time_s},
-          {"scans", scan_s.size()},
-          {"commands", command_s.size()},
+          {"scans", scans_written.size()},
+          {"commands", commands_seen.size()},
           {"latencies", ms.size()},
           {"scan_to_cmd_vel_ms_p50", percentile(ms, 0.5)},
           {"scan_to_cmd_vel_ms_p99", percentile(ms, 0.99)},
           {"scan_to_cmd_vel_ms_max", percentile(ms, 1.0)},
+          {"scan_to_cmd_vel_written_ms_p50", percentile(in_vemx_ms, 0.5)},
+          {"scan_to_cmd_vel_written_ms_p99", percentile(in_vemx_ms, 0.99)},
           {"coverage_m2", report.summary.coverage_m2}};
 }
 

@@ -164,7 +164,9 @@ struct Trial::Run {
   // The current tick.
   int tick = 0;
   robot::Observation obs;
-  double t = 0.0;  ///< robot time since the start
+  double t = 0.0;   ///< robot time since the start
+  double dt = 0.0;  ///< robot time since the last tick
+  std::int64_t samples_taken = 0;
 };
 
 TrialReport Trial::run() {
@@ -175,7 +177,10 @@ TrialReport Trial::run() {
   run.t0 = robot_.now_s();
   for (;; ++run.tick) {
     run.obs = robot_.observe();
-    run.t = run.obs.stamp_s - run.t0;
+    const double t = run.obs.stamp_s - run.t0;
+    // A lockstep robot's ticks are a period apart exactly (its stamps carry rounding); a wall-clock robot's as its clock says.
+    run.dt = run.tick == 0 ? 0.0 : robot_.clock_mode() == robot::ClockMode::lockstep ? run.period : t - run.t;
+    run.t = t;
     apply_pending_swap(run);
     if (run.tick == 0) record_start(run);
     record_pose(run);
@@ -183,9 +188,7 @@ TrialReport Trial::run() {
     track_rooms(run);
     sample_time_series(run);
     if (should_stop(run)) break;
-    const std::optional<robot::Twist> command = step_controller(run);
-    if (!command) break;
-    robot_.command(*command);
+    if (!control(run)) break;
     robot_.advance(run.period);
   }
   robot_.command({});
@@ -261,7 +264,7 @@ void Trial::use_score(Run& run, const MemoryScore& score, const std::deque<robot
 }
 
 void Trial::track_rooms(Run& run) {
-  const RoomTracker::Change change = run.tracker.update(run.t, run.tick == 0 ? 0.0 : run.period, {run.obs.odom_pose.x_m, run.obs.odom_pose.y_m});
+  const RoomTracker::Change change = run.tracker.update(run.t, run.dt, {run.obs.odom_pose.x_m, run.obs.odom_pose.y_m});
   auto room_event = [&](RoomEvent::What what, const std::string& id) {
     const RoomInfo* room = nullptr;
     for (const RoomInfo& r : rooms_)
@@ -277,7 +280,11 @@ void Trial::track_rooms(Run& run) {
 }
 
 void Trial::sample_time_series(Run& run) {
-  if (run.tick % run.sample_every != 0) return;
+  // Due from a quarter tick before each sample time: a lockstep robot's ticks land on it (its stamps carry
+  // rounding), a wall-clock robot's come with its sensors, and a sample is taken at the first tick due.
+  const double interval = run.period * run.sample_every, slack = 0.25 * run.period;
+  if (run.t < double(run.samples_taken) * interval - slack) return;
+  run.samples_taken = std::max(run.samples_taken + 1, std::int64_t(std::floor((run.t + slack) / interval)) + 1);
   const robot::Pose2& pose = run.obs.odom_pose;
   const RoomInfo* room = run.tracker.current();
   run.report.time_series.push_back(
@@ -298,8 +305,17 @@ bool Trial::should_stop(Run& run) {
   return false;
 }
 
-std::optional<robot::Twist> Trial::step_controller(Run& run) {
-  const planner::ExplorationStep step = controller_.update(run.obs);
+bool Trial::control(Run& run) {
+  planner::ExplorationStep step;
+  if (robot_.clock_mode() == robot::ClockMode::wall) {
+    // The robot moves while we think: its command goes out first, the scan is mapped and the plan redone after.
+    step = controller_.steer(run.obs);
+    if (!exploration_over()) robot_.command(step.command);
+    controller_.plan(run.obs, step);
+  } else {
+    step = controller_.update(run.obs);
+    if (!exploration_over()) robot_.command(step.command);
+  }
   if (step.replanned) {
     run.coverage = controller_.grid().free_area_m2();
     emit(run.tick, run.t, CoverageEvent{run.coverage});
@@ -315,15 +331,14 @@ std::optional<robot::Twist> Trial::step_controller(Run& run) {
          GoalEvent{*controller_.goal(), controller_.frontiers().empty() ? 0.0 : controller_.frontiers().front().cost,
                    int(controller_.frontiers().size())});
   }
-  if (controller_.status() == planner::ExplorationStatus::finished) {
-    run.end_reason = "explored";
-    return std::nullopt;
-  }
-  if (controller_.status() == planner::ExplorationStatus::stuck) {
-    run.end_reason = "stuck";
-    return std::nullopt;
-  }
-  return step.command;
+  if (!exploration_over()) return true;
+  run.end_reason = controller_.status() == planner::ExplorationStatus::finished ? "explored" : "stuck";
+  return false;
+}
+
+bool Trial::exploration_over() const {
+  const planner::ExplorationStatus status = controller_.status();
+  return status == planner::ExplorationStatus::finished || status == planner::ExplorationStatus::stuck;
 }
 
 void Trial::finish_report(Run& run) {

@@ -103,8 +103,31 @@ ExplorationController::ExplorationController(ExplorationConfig config, robot::Mo
       blacklist_(config_.blacklist_radius_m, config_.blacklist_duration_s),
       phase_(config_.initial_turn ? ExplorationPhase::initial_turn : ExplorationPhase::exploring) {}
 
-ExplorationStep ExplorationController::update(const robot::Observation& obs) {
+ExplorationStep ExplorationController::update(const robot::Observation& obs) { return control(obs, false); }
+
+ExplorationStep ExplorationController::steer(const robot::Observation& obs) { return control(obs, true); }
+
+void ExplorationController::plan(const robot::Observation& obs, ExplorationStep& step) {
+  if (map_due_) {
+    map_due_ = false;
+    map_.insert(obs.scan, obs.scan_pose.value_or(obs.odom_pose));
+  }
+  if (replan_due_) {
+    replan_due_ = false;
+    replan(obs, step);
+  }
+}
+
+void ExplorationController::replan_or_defer(const robot::Observation& obs, ExplorationStep& step) {
+  if (deferring_)
+    replan_due_ = true;
+  else
+    replan(obs, step);
+}
+
+ExplorationStep ExplorationController::control(const robot::Observation& obs, bool defer_planning) {
   ExplorationStep step;
+  deferring_ = defer_planning;
   const double now = obs.stamp_s;
   const bool first = !start_pose_;
   const double dt = first ? 0.1 : std::max(1e-3, now - last_stamp_s_);
@@ -115,8 +138,14 @@ ExplorationStep ExplorationController::update(const robot::Observation& obs) {
     stall_anchor_s_ = now;
     bumps_seen_ = obs.bumps;
   }
-  if (now - last_map_update_s_ >= 1.0 / config_.map_update_frequency - 1e-6) {
-    map_.insert(obs.scan, obs.scan_pose.value_or(obs.odom_pose));
+  // A scan is mapped once: a robot whose ticks outpace its laser shows the same scan again.
+  const bool scan_new = !last_mapped_scan_s_ || obs.scan.stamp_s != *last_mapped_scan_s_;
+  if (scan_new && now - last_map_update_s_ >= 1.0 / config_.map_update_frequency - 1e-6) {
+    last_mapped_scan_s_ = obs.scan.stamp_s;
+    if (deferring_)
+      map_due_ = true;
+    else
+      map_.insert(obs.scan, obs.scan_pose.value_or(obs.odom_pose));
     last_map_update_s_ = now;
   }
   switch (phase_) {
@@ -192,7 +221,7 @@ ExplorationStep ExplorationController::update(const robot::Observation& obs) {
     blacklist_resets_ = 0;
     replan_now_ = true;
   }
-  if (replan_now_ || now - last_replan_s_ >= 1.0 / config_.planner_frequency) replan(obs, step);
+  if (replan_now_ || now - last_replan_s_ >= 1.0 / config_.planner_frequency) replan_or_defer(obs, step);
   if (turning()) {  // the replan found nothing: confirming_finish
     step.command = turn_command(obs, dt);
     return step;
@@ -370,7 +399,7 @@ robot::Twist ExplorationController::turn_command(const robot::Observation& obs, 
 robot::Twist ExplorationController::continue_turn(const robot::Observation& obs, double dt_s, ExplorationStep& step) {
   if (!turning()) return follower_.direct({}, dt_s);  // stuck
   const robot::Twist command = turn_command(obs, dt_s);
-  if (!turning()) replan(obs, step);  // the turn just ended
+  if (!turning()) replan_or_defer(obs, step);  // the turn just ended
   return command;
 }
 

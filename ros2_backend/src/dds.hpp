@@ -11,6 +11,7 @@
 #include <map>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <utility>
 
 #include "builtin_interfaces.h"
@@ -142,7 +143,8 @@ class Reader {
   }
   dds_entity_t id() const { return reader_.id(); }
   const std::string& topic() const { return topic_; }
-  /// Takes every sample waiting and calls f(const T&) for each valid one, oldest first; returns how many.
+  /// Takes every sample waiting and calls f(const T&) (or f(const T&, const dds_sample_info_t&)) for each
+  /// valid one, oldest first; returns how many.
   template <typename F>
   int take(F&& f) {
     int total = 0;
@@ -161,7 +163,10 @@ class Reader {
       for (dds_return_t i = 0; i < n; ++i)
         if (infos[i].valid_data) {
           ++total;
-          f(*static_cast<const T*>(samples[i]));
+          if constexpr (std::is_invocable_v<F, const T&, const dds_sample_info_t&>)
+            f(*static_cast<const T*>(samples[i]), infos[i]);
+          else
+            f(*static_cast<const T*>(samples[i]));
         }
       if (n < kBatch) break;
     }

@@ -410,10 +410,11 @@ void Ros2Robot::command(const robot::Twist& twist) {
 void Ros2Robot::advance(double period_s) {
   Impl& s = *impl_;
   std::unique_lock lock(s.mutex);
-  const double target = s.last_tick_s + period_s, early = s.last_tick_s + 0.5 * period_s;
+  // The next tick comes with the next scan, or a period after this one when the laser is slower than the
+  // ticks: a scan never waits for the tick timer.
+  const double target = s.last_tick_s + period_s;
   for (;;) {
-    const double now = s.robot_now_s();
-    if (s.fault || now >= target || (now >= early && s.scan_seq != s.observed_scan_seq)) break;
+    if (s.fault || s.robot_now_s() >= target || s.scan_seq != s.observed_scan_seq) break;
     s.changed.wait_for(lock, std::chrono::milliseconds(2));
   }
   s.last_tick_s = s.robot_now_s();  // the next tick is a period from this one

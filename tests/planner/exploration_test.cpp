@@ -401,3 +401,59 @@ TEST(ExplorationController, WithoutReturnToStartItFinishesWhereItIs) {
   EXPECT_EQ(names(loop.phases), "exploring confirming_finish finished");
   EXPECT_GT(distance(loop.robot.pose(), kWestEnd), 1.0);
 }
+
+TEST(ExplorationController, SteerCommandsFromThePlanAsItStandsAndPlanThenMapsAndReplansAsUpdateWould) {
+  // A wall-clock robot's tick in two halves: steer() touches neither the map nor the plan, plan() then does
+  // what update() does in one; the next tick follows the new plan.
+  Loop split(hall(), kWestEnd), whole(hall(), kWestEnd);
+  split.obs = split.robot.observe();
+  whole.obs = whole.robot.observe();
+  planner::ExplorationStep step = split.controller.steer(split.obs);
+  EXPECT_FALSE(step.replanned);
+  EXPECT_EQ(split.controller.map().grid().free_area_m2(), 0.0) << "steer() mapped the scan";
+  EXPECT_FALSE(split.controller.goal().has_value());
+  EXPECT_EQ(step.command.linear_mps, 0.0) << "no plan yet: it stands";
+  EXPECT_EQ(step.command.angular_radps, 0.0);
+  split.controller.plan(split.obs, step);
+  EXPECT_TRUE(step.replanned);
+  EXPECT_TRUE(step.goal_changed);
+  const planner::ExplorationStep whole_step = whole.controller.update(whole.obs);
+  EXPECT_TRUE(whole_step.replanned);
+  EXPECT_GT(split.controller.map().grid().free_area_m2(), 1.0);
+  EXPECT_EQ(split.controller.map().grid().cells, whole.controller.map().grid().cells);
+  ASSERT_TRUE(split.controller.goal().has_value());
+  ASSERT_TRUE(whole.controller.goal().has_value());
+  EXPECT_EQ(split.controller.goal()->x, whole.controller.goal()->x);
+  EXPECT_EQ(split.controller.goal()->y, whole.controller.goal()->y);
+  // A plan() with nothing due does nothing.
+  planner::ExplorationStep idle;
+  split.controller.plan(split.obs, idle);
+  EXPECT_FALSE(idle.replanned);
+  // The next tick drives along the new plan.
+  split.robot.advance(0.1);
+  split.obs = split.robot.observe();
+  step = split.controller.steer(split.obs);
+  EXPECT_GT(step.command.linear_mps, 0.0);
+}
+
+TEST(ExplorationController, AScanSeenAgainIsNotMappedAgain) {
+  // A robot whose ticks outpace its laser shows one scan to several ticks: mapped at the pose it was taken,
+  // once, not again where the robot has moved since.
+  planner::ExplorationConfig config;
+  config.map_update_frequency = 100.0;  // every tick may map
+  Loop loop(hall(), kWestEnd, config);
+  loop.tick();
+  const std::vector<std::int8_t> mapped = loop.controller.map().grid().cells;
+  robot::Observation again = loop.robot.observe();
+  again.stamp_s += 0.5;
+  again.odom_pose.x_m += 1.0;  // moved on, the laser has not turned since
+  again.scan = loop.obs.scan;
+  again.scan_pose.reset();
+  loop.controller.update(again);
+  EXPECT_EQ(loop.controller.map().grid().cells, mapped);
+  // A new scan there is mapped.
+  again.stamp_s += 0.1;
+  again.scan.stamp_s = again.stamp_s;
+  loop.controller.update(again);
+  EXPECT_NE(loop.controller.map().grid().cells, mapped);
+}

@@ -5,7 +5,9 @@
 #  1. a 3-minute trial maps the building and enters rooms; its report names the robot and what it heard;
 #  2. a second trial on the same robot is refused naming the first; one on another domain is not;
 #  3. the emulator killed mid-trial: the trial ends as sensor_timeout and a zero cmd_vel is on the wire;
-#  4. SIGTERM of the server mid-trial: a zero cmd_vel is the last command the robot hears.
+#  4. SIGTERM of the server mid-trial: a zero cmd_vel is the last command the robot hears;
+#  5. a Jazzy robot in a namespace (TwistStamped on /tb3/cmd_vel) is driven through the server, and SIGINT
+#     of the server mid-trial leaves a zero TwistStamped the last command it hears.
 # Usage: ros2_server_test.sh VEMX_SERVER VEMX VEMX_SIM CMD_VEL_PROBE REPORT_SCHEMA
 set -u
 server_bin=$1 cli=$2 sim=$3 probe=$4 schema=$5
@@ -35,8 +37,8 @@ start_server() {  # start_server DATA_DIR LOG: prints the port once it listens
   fail "the server did not start: $(cat "$2")"
   exit 1
 }
-start_emulator() {  # start_emulator DOMAIN
-  "$sim" ros2 --world eight_rooms --seed 2 --pose 3.6,2.5,0 --rate 4 --domain "$1" >"$work/emulator_$1.json" 2>"$work/emulator_$1.log" &
+start_emulator() {  # start_emulator DOMAIN [OPTION...]
+  "$sim" ros2 --world eight_rooms --seed 2 --pose 3.6,2.5,0 --rate 4 --domain "$@" >"$work/emulator_$1.json" 2>"$work/emulator_$1.log" &
   emulator_pid=$!
   pids+=("$emulator_pid")
 }
@@ -86,7 +88,8 @@ check(robot["kind"] == "ros2" and robot["details"]["domain"] == sys.argv[3] and 
 rates = {t["name"]: t["rate_hz"] for t in robot["topics"]}
 check(abs(rates.get("/scan", 0) - 5.0) < 0.3, f"scan rate {rates.get('/scan')} Hz of robot time, not 5")
 check(abs(rates.get("/odom", 0) - 50.0) < 3, f"odom rate {rates.get('/odom')} Hz of robot time, not 50")
-check(8.0 < rates.get("/cmd_vel", 0) < 12.0, f"cmd_vel rate {rates.get('/cmd_vel')} Hz, not the 10 Hz tick")
+# A command at each scan (5 Hz) and at least every tick (10 Hz): between 10 and 15 Hz.
+check(9.5 < rates.get("/cmd_vel", 0) < 15.5, f"cmd_vel rate {rates.get('/cmd_vel')} Hz, not at each scan and at least at the 10 Hz tick")
 check(robot["rejected"] == {}, str(robot["rejected"]))
 if problems:
     print("\n".join(problems)); sys.exit(1)
@@ -137,6 +140,48 @@ sleep 0.5
 [ "$(awk '$2 != 0 || $3 != 0' "$work/cmd_vel_1.txt" | wc -l)" -gt "$moving_before" ] || fail "t000004 never drove the robot"
 tail -1 "$work/cmd_vel_1.txt" | awk '{ if ($2 != 0 || $3 != 0) exit 1 }' || fail "the last cmd_vel after SIGTERM was not zero: $(tail -1 "$work/cmd_vel_1.txt")"
 grep -q "trial t000004 interrupted" "$work/server.log" || fail "t000004 was not interrupted: $(tail -3 "$work/server.log")"
+
+# --- 5: a Jazzy robot in a namespace; SIGINT of the server mid-trial ------------------------------------
+kill -TERM "$emulator_pid"
+wait "$emulator_pid" 2>/dev/null
+start_emulator "$domain" --namespace tb3 --stamped
+start_server "$work/data" "$work/server_2.log"
+"$probe" "$domain" stamped tb3 >"$work/cmd_vel_2.txt" &
+pids+=("$!")
+jazzy_trial=(trial start --robot ros2 --domain "$domain" --namespace tb3 --condition frontier --seed 2 --set robot.use_sim_time=true --set robot.cmd_vel_stamped=true)
+expect "a 1-minute trial on the namespaced Jazzy robot starts" 0 "trial t000005 started" -- vemx "${jazzy_trial[@]}" --minutes 1
+wait_state t000005 finished 60 || fail "t000005 did not finish: $(tail -5 "$work/server_2.log")"
+vemx report t000005 --png "$work/report_5" >/dev/null || fail "no report for t000005"
+/usr/bin/python3 - "$work/report_5/report.json" <<'EOF' || fail "the report of the namespaced trial"
+import json, sys
+report = json.load(open(sys.argv[1]))
+s, robot = report["summary"], report["robot"]
+problems = []
+def check(ok, what):
+    if not ok: problems.append(what)
+check(s["end_reason"] == "time_limit", f"end_reason {s['end_reason']}")
+check(s["path_length_m"] > 1.0, f"path {s['path_length_m']} m: the robot did not obey TwistStamped on /tb3/cmd_vel")
+check(robot["details"]["namespace"] == "tb3" and robot["details"]["cmd_vel"] == "geometry_msgs/msg/TwistStamped", str(robot["details"]))
+names = sorted(t["name"] for t in robot["topics"])
+for topic in ("/tb3/scan", "/tb3/odom", "/tb3/cmd_vel", "/clock"):
+    check(topic in names, f"{topic} not among the topics heard: {names}")
+check(not any(n in ("/scan", "/odom", "/cmd_vel") for n in names), f"topics outside the namespace: {names}")
+check(report["rooms"] == [], f"no rooms file, yet rooms {report['rooms']} ({report['rooms_source']})")
+if problems:
+    print("\n".join(problems)); sys.exit(1)
+print(f"ok   the namespaced Jazzy trial: {s['path_length_m']:.1f} m driven by TwistStamped on /tb3/cmd_vel")
+EOF
+awk '$2 != 0 || $3 != 0' "$work/cmd_vel_2.txt" | grep -q . || fail "no moving TwistStamped heard on /tb3/cmd_vel"
+awk '$4 != "base_link"' "$work/cmd_vel_2.txt" | grep -q . && fail "a TwistStamped not in base_link: $(awk '$4 != "base_link"' "$work/cmd_vel_2.txt" | head -1)"
+expect "a trial to interrupt the server under" 0 "started" -- vemx "${jazzy_trial[@]}" --minutes 5
+wait_state t000006 running 20 || fail "t000006 never ran"
+sleep 4
+kill -INT "$server_pid"
+for _ in $(seq 100); do kill -0 "$server_pid" 2>/dev/null || break; sleep 0.1; done
+kill -0 "$server_pid" 2>/dev/null && fail "the server did not stop on SIGINT"
+sleep 0.5
+tail -1 "$work/cmd_vel_2.txt" | awk '{ if ($2 != 0 || $3 != 0) exit 1 }' || fail "the last TwistStamped after SIGINT was not zero: $(tail -1 "$work/cmd_vel_2.txt")"
+grep -q "trial t000006 interrupted" "$work/server_2.log" || fail "t000006 was not interrupted: $(tail -3 "$work/server_2.log")"
 
 echo "$failures failure(s)"
 [ "$failures" -eq 0 ]

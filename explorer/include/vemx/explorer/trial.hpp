@@ -42,6 +42,9 @@ struct RobotTarget {
   std::map<std::string, std::string> options;
 };
 
+/// The prefix of a trial option that is a robot host's setting (RobotTarget::options): "robot.sensor_timeout_s".
+inline constexpr const char* kRobotOptionPrefix = "robot.";
+
 struct TrialConfig {
   std::string world = "eight_rooms";  ///< recorded in the report; a label of the building for a real robot
   RobotTarget robot;
@@ -144,9 +147,12 @@ class Trial {
   void sample_time_series(Run& run);
   /// The time limit reached or a stop requested: sets the end reason and says so.
   bool should_stop(Run& run);
-  /// The controller's update and its events (CoverageEvent, FrontiersEvent, GoalEvent); the command to send,
-  /// or none once exploration has ended (explored or stuck).
-  std::optional<robot::Twist> step_controller(Run& run);
+  /// The controller's tick, its command sent, and its events (CoverageEvent, FrontiersEvent, GoalEvent); false
+  /// once exploration has ended (explored or stuck), the end reason set. A wall-clock robot gets its command
+  /// before the scan is mapped and the plan redone (ExplorationController::steer, plan).
+  bool control(Run& run);
+  /// Explored or stuck: nothing more to command.
+  bool exploration_over() const;
   /// The final map and the summary; the EndEvent.
   void finish_report(Run& run);
   /// lstm-learning: the learner's SSIM on the held-out clips, at the start or after leaving a room.

@@ -126,8 +126,15 @@ class ExplorationController {
  public:
   ExplorationController(ExplorationConfig config, robot::MotionLimits limits);
 
-  /// One control tick: insert the scan, replan when due, and return the command to send.
+  /// One control tick: insert the scan, replan when due, and return the command to send (lockstep: the
+  /// command follows this tick's map and plan).
   ExplorationStep update(const robot::Observation& observation);
+  /// The same tick in two halves, for a robot that does not wait (wall clock): steer() returns the command
+  /// from the plan as it stands, at once; plan() then inserts the scan and replans where steer() found it
+  /// due, adding to the step what the replan did. The next tick follows the new plan: the command is never
+  /// held up by the map or the planner, as Nav2's controller never waits for its planner.
+  ExplorationStep steer(const robot::Observation& observation);
+  void plan(const robot::Observation& observation, ExplorationStep& step);
   void set_bonus(const FrontierBonus* bonus) { bonus_ = bonus; }
 
   ExplorationStatus status() const { return status_of(phase_); }
@@ -143,7 +150,10 @@ class ExplorationController {
   const ExplorationConfig& config() const { return config_; }
 
  private:
+  ExplorationStep control(const robot::Observation& obs, bool defer_planning);
   void replan(const robot::Observation& obs, ExplorationStep& step);
+  /// replan(), or, within steer(), marked due for plan().
+  void replan_or_defer(const robot::Observation& obs, ExplorationStep& step);
   bool choose_goal(const robot::Observation& obs, const Costmap& costmap, const DistanceField& from_robot, ExplorationStep& step);
   void blacklist_goal(double now_s, ExplorationStep& step);
   /// Recovery from a bump or stall: back off if there is room, then turn a full circle. Counted towards stuck.
@@ -172,8 +182,13 @@ class ExplorationController {
   std::optional<robot::Pose2> start_pose_;
   double last_replan_s_ = -1e9;
   double last_map_update_s_ = -1e9;
+  std::optional<double> last_mapped_scan_s_;  ///< the stamp of the last scan inserted
   double last_stamp_s_ = 0.0;
   bool replan_now_ = true;
+  // steer()'s deferred work, for plan().
+  bool deferring_ = false;
+  bool map_due_ = false;
+  bool replan_due_ = false;
 
   // Progress towards the goal (explore_lite's progress_timeout).
   double best_goal_distance_m_ = 0.0;

@@ -44,9 +44,9 @@ class Ros2Robot final : public robot::Robot {
 
   robot::Observation observe() override;
   void command(const robot::Twist& twist) override;
-  /// Waits until `period_s` of robot time has passed since the last tick, or from half of it on, until a scan
-  /// newer than the last observed arrives (so that the controller answers a scan at once); returns early
-  /// on a fault.
+  /// Waits until a scan newer than the last observed arrives (so that the controller answers a scan at once)
+  /// or, when the laser is slower than the ticks, until `period_s` of robot time has passed since the last
+  /// tick; returns early on a fault.
   void advance(double period_s) override;
   double now_s() const override;
   robot::ClockMode clock_mode() const override { return robot::ClockMode::wall; }
