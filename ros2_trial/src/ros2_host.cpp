@@ -2,7 +2,6 @@
 
 #include <spdlog/spdlog.h>
 
-#include <algorithm>
 #include <cctype>
 #include <cmath>
 
@@ -90,10 +89,9 @@ ros2::Ros2Config Ros2Host::effective_config(const explorer::RobotTarget& target)
   ros2::Ros2Config c = defaults_;
   static const auto settings = fields::flatten<ros2::Ros2Config>();  // built once: it is asked at every start
   for (const auto& [name, value] : target.options) {
-    if (name.rfind(kRobotOptionPrefix, 0) != 0) throw InvalidArgument("options." + name, "not a robot setting (they start with 'robot.')");
-    const std::string setting = name.substr(std::char_traits<char>::length(kRobotOptionPrefix));
-    const auto it = std::find_if(settings.begin(), settings.end(), [&](const auto& s) { return s.name == setting; });
-    if (it == settings.end()) throw InvalidArgument("options." + name, "no such robot setting (vemx-server --print-config lists them)");
+    if (name.rfind(explorer::kRobotOptionPrefix, 0) != 0) throw InvalidArgument("options." + name, "not a robot setting (they start with 'robot.')");
+    const auto* it = fields::find(settings, name.substr(std::char_traits<char>::length(explorer::kRobotOptionPrefix)));
+    if (it == nullptr) throw InvalidArgument("options." + name, "no such robot setting (vemx-server --print-config lists them)");
     try {
       it->set(c, value);
     } catch (const InvalidArgument& e) {

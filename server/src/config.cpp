@@ -56,8 +56,8 @@ void apply_ros2(const std::filesystem::path& file, const std::string& prefix, co
       apply_ros2(file, name, entry.second, config);
       continue;
     }
-    const auto it = std::find_if(settings.begin(), settings.end(), [&](const auto& s) { return s.name == name; });
-    if (it == settings.end()) throw ConfigError(where(file, entry.first) + ": robot." + name + ": no such field");
+    const auto* it = fields::find(settings, name);
+    if (it == nullptr) throw ConfigError(where(file, entry.first) + ": robot." + name + ": no such field");
     try {
       it->set(config.ros2_robot, scalar<std::string>(file, "robot." + name, entry.second));
     } catch (const InvalidArgument& e) {
@@ -250,9 +250,8 @@ std::string to_yaml(const ServerConfig& c) {
       << "robot:   # a ros2 robot's settings (TurtleBot3's defaults); a StartTrial option robot.NAME overrides one\n";
   static const auto ros2_settings = fields::flatten<ros2::Ros2Config>();
   write_nested(out, 1, ros2_settings, [&](const std::string& name) {
-    for (const auto& s : ros2_settings)
-      if (s.name == name) return s.get(c.ros2_robot);
-    return std::string();
+    const auto* s = fields::find(ros2_settings, name);
+    return s ? s->get(c.ros2_robot) : std::string();
   });
   return out.str();
 }

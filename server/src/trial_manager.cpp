@@ -187,7 +187,7 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
   tc.duration_s = minutes * 60.0;
   nlohmann::json options = nlohmann::json::object();
   for (const auto& [name, value] : request.options) {
-    if (name.rfind("robot.", 0) == 0) {  // the robot host's own settings, checked by it below
+    if (name.rfind(explorer::kRobotOptionPrefix, 0) == 0) {  // the robot host's own settings, checked by it below
       tc.robot.options[name] = value;
       options[name] = value;
       continue;

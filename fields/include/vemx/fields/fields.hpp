@@ -381,4 +381,12 @@ std::vector<Setting<R>> flatten() {
   return out;
 }
 
+/// The setting of flatten()'s table under its dotted name, or nullptr.
+template <typename R>
+const Setting<R>* find(const std::vector<Setting<R>>& settings, std::string_view name) {
+  for (const Setting<R>& s : settings)
+    if (s.name == name) return &s;
+  return nullptr;
+}
+
 }  // namespace vemx::fields

@@ -12,9 +12,6 @@
 
 namespace vemx::ros2_trial {
 
-/// The prefix of a trial option that sets a robot setting: "robot.sensor_timeout_s".
-inline constexpr const char* kRobotOptionPrefix = "robot.";
-
 class Ros2Host final : public explorer::RobotHost {
  public:
   /// `defaults`: every trial's robot settings before its own options; throws vemx::InvalidArgument for a bad one.
