@@ -1,12 +1,15 @@
-// What a live Ros2Robot makes of two optional streams, from a raw peer on a loopback DDS domain of the test's
-// own: /clock on simulated time (robot time is the clock's; a clock that jumps back stops the robot, with a
-// zero cmd_vel on the wire), and the camera as sensor_msgs/CompressedImage (PNG and JPEG decoded, converted
-// to grey or RGB and sized as the camera's raw frames are; data that does not decode refused and counted).
+// What a live Ros2Robot makes of two optional streams, and what it sends, from a raw peer on a loopback DDS
+// domain of the test's own: /clock on simulated time (robot time is the clock's; a clock that jumps back
+// stops the robot, with a zero cmd_vel on the wire), the camera as sensor_msgs/CompressedImage (PNG and JPEG
+// decoded, converted to grey or RGB and sized as the camera's raw frames are; data that does not decode
+// refused and counted), and cmd_vel clamped to the robot's limits.
 
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdint>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <optional>
 #include <string>
@@ -108,6 +111,28 @@ TEST(SimTime, AClockThatStandsStillIsNoFault) {
   EXPECT_DOUBLE_EQ(robot.now_s(), 0.5);
   EXPECT_FALSE(robot.fault());
   EXPECT_TRUE(robot.describe().rejected.empty());
+}
+
+TEST(Commands, AreClampedToTheRobotsLimitsAndWhatIsNotANumberIsZero) {
+  test::use_loopback_dds();
+  Arena a;
+  RawPublisher peer(89);
+  CommandListener base(peer.participant);
+  Ros2Config c = config(89);
+  c.max_linear_mps = 0.2;
+  c.max_angular_radps = 1.5;
+  Ros2Robot robot(c, CameraRequest{});
+  send(peer.scan, scan(a, 1.0f), robot, "/scan");
+  send(peer.odom, odom(a, 0.5, 0.25, 0.1), robot, "/odom");
+  robot.wait_for_sensors();
+  const auto heard = [&](robot::Twist asked, double linear, double angular) {
+    return base.wait_for([&](double v, double w) { return v == linear && w == angular; }, [&] { robot.command(asked); });
+  };
+  EXPECT_TRUE(heard({5.0, -9.0}, 0.2, -1.5)) << "too fast is the limit";
+  EXPECT_TRUE(heard({-0.3, 2.0}, -0.2, 1.5)) << "reversing too fast is the limit";
+  EXPECT_TRUE(heard({0.15, -1.25}, 0.15, -1.25)) << "within the limits as asked";
+  EXPECT_TRUE(heard({std::nan(""), 1.0}, 0.0, 1.0)) << "NaN linear is zero";
+  EXPECT_TRUE(heard({0.1, std::numeric_limits<double>::infinity()}, 0.1, 0.0)) << "infinite angular is zero";
 }
 
 msg::CompressedImage compressed(Arena& a, const std::string& format, const std::vector<std::uint8_t>& bytes) {
