@@ -56,6 +56,20 @@ class CommandListener {
   std::optional<msg::Twist> last_;
 };
 
+/// What every robot waits for before it is armed: a scan and odometry.
+void send_scan_and_odometry(RawPublisher& peer, Arena& a, const Ros2Robot& robot) {
+  send(peer.scan, scan(a, 1.0f), robot, "/scan");
+  send(peer.odom, odom(a, 0.5, 0.25, 0.1), robot, "/odom");
+}
+
+/// The robot's settings for a test on `domain`, changed by `change`.
+template <typename F>
+Ros2Config config_with(int domain, F&& change) {
+  Ros2Config c = config(domain);
+  change(c);
+  return c;
+}
+
 msg::Clock clock_at(double t_s) { return msg::Clock{dds::to_time(t_s)}; }
 
 TEST(SimTime, RobotTimeIsTheClocksAndAClockThatJumpsBackStopsTheRobotWithItsOwnReason) {
@@ -63,19 +77,18 @@ TEST(SimTime, RobotTimeIsTheClocksAndAClockThatJumpsBackStopsTheRobotWithItsOwnR
   Arena a;
   RawPublisher peer(85);
   CommandListener base(peer.participant);
-  Ros2Config c = config(85);
-  c.use_sim_time = true;
-  Ros2Robot robot(c, CameraRequest{});
+  Ros2Robot robot(config_with(85, [](Ros2Config& c) { c.use_sim_time = true; }), CameraRequest{});
   send(peer.clock, clock_at(100.0), robot, "/clock");
-  send(peer.scan, scan(a, 1.0f), robot, "/scan");
-  send(peer.odom, odom(a, 0.5, 0.25, 0.1), robot, "/odom");
+  send_scan_and_odometry(peer, a, robot);
   robot.wait_for_sensors();
   // Robot time counts from the first clock heard.
   EXPECT_DOUBLE_EQ(robot.now_s(), 0.0);
   send(peer.clock, clock_at(102.5), robot, "/clock");
   EXPECT_DOUBLE_EQ(robot.now_s(), 2.5);
-  ASSERT_TRUE(base.wait_for([](double v, double) { return v == 0.0625; }, [&] { robot.command({0.0625, 0.0}); }))
-      << "the robot's command never reached its base";
+  ASSERT_TRUE(base.wait_for([](double v, double) { return v == 0.0625; },
+                            [&] {
+    robot.command({0.0625, 0.0});
+  })) << "the robot's command never reached its base";
 
   // A bag looping: the clock goes back to 101 s.
   send(peer.clock, clock_at(101.0), robot, "/clock");
@@ -100,12 +113,9 @@ TEST(SimTime, AClockThatStandsStillIsNoFault) {
   test::use_loopback_dds();
   Arena a;
   RawPublisher peer(86);
-  Ros2Config c = config(86);
-  c.use_sim_time = true;
-  Ros2Robot robot(c, CameraRequest{});
+  Ros2Robot robot(config_with(86, [](Ros2Config& c) { c.use_sim_time = true; }), CameraRequest{});
   send(peer.clock, clock_at(7.0), robot, "/clock");
-  send(peer.scan, scan(a, 1.0f), robot, "/scan");
-  send(peer.odom, odom(a, 0.5, 0.25, 0.1), robot, "/odom");
+  send_scan_and_odometry(peer, a, robot);
   robot.wait_for_sensors();
   for (int i = 0; i < 3; ++i) send(peer.clock, clock_at(7.5), robot, "/clock");
   EXPECT_DOUBLE_EQ(robot.now_s(), 0.5);
@@ -118,12 +128,14 @@ TEST(Commands, AreClampedToTheRobotsLimitsAndWhatIsNotANumberIsZero) {
   Arena a;
   RawPublisher peer(89);
   CommandListener base(peer.participant);
-  Ros2Config c = config(89);
-  c.max_linear_mps = 0.2;
-  c.max_angular_radps = 1.5;
-  Ros2Robot robot(c, CameraRequest{});
-  send(peer.scan, scan(a, 1.0f), robot, "/scan");
-  send(peer.odom, odom(a, 0.5, 0.25, 0.1), robot, "/odom");
+  Ros2Robot robot(config_with(
+                      89,
+                      [](Ros2Config& c) {
+    c.max_linear_mps = 0.2;
+    c.max_angular_radps = 1.5;
+                      }),
+                  CameraRequest{});
+  send_scan_and_odometry(peer, a, robot);
   robot.wait_for_sensors();
   const auto heard = [&](robot::Twist asked, double linear, double angular) {
     return base.wait_for([&](double v, double w) { return v == linear && w == angular; }, [&] { robot.command(asked); });
@@ -172,12 +184,9 @@ TEST(CompressedImage, PngAndJpegAreTheCamerasFramesAndDataThatDoesNotDecodeIsRef
   test::use_loopback_dds();
   Arena a;
   RawPublisher peer(87);
-  Ros2Config c = config(87);
-  c.compressed_image = true;
-  Ros2Robot robot(c, CameraRequest{true, kSide, kSide, 1});
+  Ros2Robot robot(config_with(87, [](Ros2Config& c) { c.compressed_image = true; }), CameraRequest{true, kSide, kSide, 1});
   const std::string topic = "/camera/image_raw/compressed";
-  send(peer.scan, scan(a, 1.0f), robot, "/scan");
-  send(peer.odom, odom(a, 0.5, 0.25, 0.1), robot, "/odom");
+  send_scan_and_odometry(peer, a, robot);
   // PNG is lossless: grey bars in BGR come out as those greys, exactly.
   send(peer.compressed_image, compressed(a, "png", encoded(grey_bars(1), ".png")), robot, topic);
   robot.wait_for_sensors();
@@ -210,11 +219,8 @@ TEST(CompressedImage, AColourFrameComesInTheCamerasRgbOrder) {
   test::use_loopback_dds();
   Arena a;
   RawPublisher peer(88);
-  Ros2Config c = config(88);
-  c.compressed_image = true;
-  Ros2Robot robot(c, CameraRequest{true, kSide, kSide, 3});
-  send(peer.scan, scan(a, 1.0f), robot, "/scan");
-  send(peer.odom, odom(a, 0.5, 0.25, 0.1), robot, "/odom");
+  Ros2Robot robot(config_with(88, [](Ros2Config& c) { c.compressed_image = true; }), CameraRequest{true, kSide, kSide, 3});
+  send_scan_and_odometry(peer, a, robot);
   send(peer.compressed_image, compressed(a, "png", encoded(cv::Mat(kSide, kSide, CV_8UC3, cv::Scalar(10, 20, 30)), ".png")), robot,
        "/camera/image_raw/compressed");
   robot.wait_for_sensors();

@@ -86,7 +86,8 @@ inline msg::Odometry odom(Arena& a, double x, double y, double yaw, const std::s
 }
 
 /// A mono8 frame of the camera's size, every pixel `value`.
-inline msg::Image image(Arena& a, std::uint8_t value, const std::string& encoding = "mono8", std::uint32_t step = kSide, std::size_t bytes = kSide * kSide) {
+inline msg::Image image(Arena& a, std::uint8_t value, const std::string& encoding = "mono8", std::uint32_t step = kSide,
+                        std::size_t bytes = kSide * kSide) {
   msg::Image m{};
   m.header = header(a, "camera_link");
   m.height = m.width = kSide;
