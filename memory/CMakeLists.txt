@@ -10,7 +10,8 @@ add_library(vemx_memory
   src/torch_common.cpp
   src/convlstm_model.cpp
   src/vae_model.cpp
-  src/checkpoint.cpp)
+  src/checkpoint.cpp
+  src/novelty_threshold.cpp)
 target_include_directories(vemx_memory PUBLIC include)
 target_link_libraries(vemx_memory PUBLIC vemx_common vemx_robot vemx_fields nlohmann_json::nlohmann_json PRIVATE ${TORCH_LIBRARIES})
 # Torch's headers are not warning-clean: keep our warnings for our code only.

@@ -36,7 +36,7 @@ add_test(NAME vemx_explore_cli
           ${PROJECT_SOURCE_DIR}/model_store/defaults)
 
 add_executable(vemx_memory_tests memory/memory_test.cpp memory/hyperparameters_test.cpp memory/novelty_model_test.cpp
-  memory/architectures_doc_test.cpp)
+  memory/architectures_doc_test.cpp memory/novelty_threshold_test.cpp)
 target_link_libraries(vemx_memory_tests PRIVATE vemx_memory GTest::gtest_main)
 # The architectures' section of the protocol's manual, which architectures_doc_test holds to the registry.
 target_compile_definitions(vemx_memory_tests PRIVATE VEMX_PROTOCOL_MD="${PROJECT_SOURCE_DIR}/proto/PROTOCOL.md")

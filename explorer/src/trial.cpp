@@ -86,6 +86,7 @@ Trial::Trial(TrialConfig config, robot::Robot& robot, std::vector<RoomInfo> room
     memory_->set_rehearsal_clips(std::move(baseline.rehearsal));
     if (!held_out_.empty()) memory_->learner_ssim(held_out_);  // refuses clips that do not fit the model now, not mid-trial
   }
+  if (config_.memory.checkpoint_threshold && model->novelty_threshold) config_.curiosity.ssim_threshold = *model->novelty_threshold;
   curiosity_ = std::make_unique<planner::CuriosityField>(config_.curiosity, robot.limits());
   controller_.set_bonus(curiosity_.get());
 }
@@ -217,6 +218,7 @@ void Trial::apply_pending_swap(Run& run) {
   if (!swap) return;
   if (scorer_) scorer_->wait_idle();
   memory_->load(*swap);  // checked when it was asked for
+  if (config_.memory.checkpoint_threshold && swap->novelty_threshold) curiosity_->set_ssim_threshold(*swap->novelty_threshold);
   run.report.model_swaps.push_back({run.t, run.tick, swap->id});
   emit(run.tick, run.t, ModelSwapEvent{swap->id});
 }

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <set>
 
 #include "vemx/common/tool.hpp"
 #include "vemx/explorer/settings.hpp"
@@ -78,7 +79,7 @@ std::optional<explorer::ModelCheckpoint> load_model(explorer::Condition conditio
     throw UsageError("--model: the " + std::string(explorer::to_string(condition)) + " condition needs a " + architecture + " checkpoint, not a " +
                      checkpoint.manifest.architecture);
   return explorer::ModelCheckpoint{checkpoint.manifest.id, checkpoint.manifest.architecture, checkpoint.manifest.hyperparameters,
-                                   std::move(checkpoint.weights)};
+                                   std::move(checkpoint.weights), model_store::novelty_threshold_of(checkpoint.manifest)};
 }
 
 TrialSetup make_setup(const std::string& world_name, const std::string& condition, std::uint64_t seed, double minutes, bool return_to_start = false,
@@ -93,11 +94,14 @@ TrialSetup make_setup(const std::string& world_name, const std::string& conditio
   setup.config.duration_s = minutes * 60.0;
   setup.config.exploration.return_to_start = return_to_start;
   try {
+    std::set<std::string> given;
     for (const std::string& s : settings) {
       const auto eq = s.find('=');
       if (eq == std::string::npos || eq == 0) throw UsageError("--set: '" + s + "' is not NAME=VALUE");
       explorer::apply_setting(setup.config, s.substr(0, eq), s.substr(eq + 1));
+      given.insert(s.substr(0, eq));
     }
+    explorer::settle_coupled_settings(setup.config, given);
     explorer::validate(setup.config);
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "vemx/memory/novelty_model.hpp"
+#include "vemx/memory/novelty_threshold.hpp"
 #include "vemx/model_store/store.hpp"
 
 namespace vemx::memory::tools {
@@ -53,6 +54,12 @@ inline LoadedCheckpoint load_checkpoint(const std::filesystem::path& file, const
   } catch (const std::invalid_argument& e) {
     throw CheckpointError("checkpoint '" + file.string() + "': " + e.what());
   }
+}
+
+/// The manifest's record of a threshold derived by memory's rule from held-out clips (`clips`: where they
+/// came from, "eight_rooms_empty drive seed 1000").
+inline model_store::NoveltyThreshold threshold_record(const HeldOutSsim& held_out, std::string clips) {
+  return {novelty_threshold(held_out), novelty_threshold_rule(held_out), std::move(clips), held_out.mean, held_out.stddev};
 }
 
 }  // namespace vemx::memory::tools

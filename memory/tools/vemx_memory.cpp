@@ -20,11 +20,13 @@
 #include <map>
 
 #include "checkpoint.hpp"
+#include "vemx/common/atomic_file.hpp"
 #include "vemx/common/tool.hpp"
 #include "vemx/memory/clip_buffer.hpp"
 #include "vemx/memory/episodic_memory.hpp"
 #include "vemx/memory/models.hpp"
 #include "vemx/memory/novelty_model.hpp"
+#include "vemx/sim/drive.hpp"
 #include "vemx/sim/sim_robot.hpp"
 
 using namespace vemx;
@@ -221,6 +223,44 @@ int cmd_rooms(const std::string& checkpoint, const std::string& world_name, int 
   return 0;
 }
 
+/// A checkpoint's curiosity threshold by memory's rule (novelty_threshold.hpp) from its SSIM on held-out clips
+/// of a drive (by default the baseline world's held-out drive, the clips trials measure forgetting on);
+/// `write`: into the manifest beside the checkpoint (the weights and so the id unchanged).
+int cmd_threshold(const std::string& checkpoint, const std::string& world_name, std::uint64_t seed, int clips, bool write, bool json_only) {
+  memory::tools::LoadedCheckpoint loaded;
+  try {
+    loaded = memory::tools::load_checkpoint(checkpoint);
+  } catch (const memory::tools::CheckpointError& e) {
+    throw UsageError(e.what());
+  }
+  memory::NoveltyModel& model = *loaded.model;
+  const sim::World world = sim::load_world(world_name);
+  constexpr int kClipEveryTicks = 25;  // as vemx-train's held-out drive and the trials' baseline clips
+  std::vector<double> scores;
+  for (const sim::ImageClip& images : sim::drive_clips(world, seed, clips, kClipEveryTicks, model.frame_width())) {
+    const memory::Clip clip = memory::to_grey(images);
+    scores.push_back(model.score(memory::Clip(clip.end() - model.frames_per_clip(), clip.end())).ssim);
+  }
+  const memory::HeldOutSsim held_out = memory::summarize_held_out(scores);
+  const model_store::NoveltyThreshold record = memory::tools::threshold_record(held_out, world.name + " drive seed " + std::to_string(seed));
+  if (write) {
+    model_store::Manifest manifest = loaded.manifest;
+    manifest.novelty_threshold = record;
+    write_file_atomically(checkpoint + ".json", model_store::to_json(manifest).dump(2) + "\n");
+  }
+  const nlohmann::json out = {{"checkpoint", checkpoint}, {"architecture", loaded.manifest.architecture}, {"clips", record.clips},
+                              {"held_out_clips", held_out.clips}, {"held_out_mean", held_out.mean}, {"held_out_std", held_out.stddev},
+                              {"rule", record.rule}, {"threshold", record.ssim}, {"written", write}};
+  if (json_only) {
+    std::cout << out.dump() << std::endl;
+  } else {
+    std::printf("%s (%s): held-out SSIM %.4f +- %.4f over %d clips of %s -> threshold %.4f (%s)%s\n", checkpoint.c_str(),
+                loaded.manifest.architecture.c_str(), held_out.mean, held_out.stddev, held_out.clips, record.clips.c_str(), record.ssim,
+                record.rule.c_str(), write ? "; written to its manifest" : "");
+  }
+  return 0;
+}
+
 /// "[32, 4, 3, 3]".
 std::string shape_text(const std::vector<std::int64_t>& shape) {
   std::string out = "[";
@@ -395,6 +435,17 @@ int main(int argc, char** argv) {
   rooms->add_option("--world", world, "shipped world or world file (default eight_rooms)");
   rooms->add_option("--clips", clips, "clips per room (default 20)")->check(CLI::Range(1, 10000));
   rooms->add_flag("--json", json_only, "print only the JSON object");
+  std::string threshold_world = "eight_rooms_empty";
+  std::uint64_t threshold_seed = 1000;
+  int threshold_clips = 40;
+  bool write = false;
+  auto* threshold = app.add_subcommand("threshold", "a checkpoint's curiosity threshold from its SSIM on held-out clips (mean - 2.5 std)");
+  threshold->add_option("--model", checkpoint, architecture_list() + " checkpoint file (its manifest beside it)")->required();
+  threshold->add_option("--world", threshold_world, "world of the held-out drive (default eight_rooms_empty, the baseline world)");
+  threshold->add_option("--seed", threshold_seed, "seed of the held-out drive (default 1000, vemx-train's and the trials' held-out drive)");
+  threshold->add_option("--clips", threshold_clips, "held-out clips (default 40)")->check(CLI::Range(2, 10000));
+  threshold->add_flag("--write", write, "write the threshold into the checkpoint's manifest");
+  threshold->add_flag("--json", json_only, "print only the JSON object");
   auto* architectures = app.add_subcommand("architectures", "every model architecture: hyperparameters and tensors, as proto/PROTOCOL.md lists them");
   architectures->add_flag("--json", json_only, "print one JSON array instead");
   return tool::run(
@@ -405,6 +456,7 @@ int main(int argc, char** argv) {
     if (eval->parsed()) return cmd_eval(checkpoint, video, folder, csv, plot);
     if (rooms->parsed()) return cmd_rooms(checkpoint, world, clips, json_only);
     if (architectures->parsed()) return cmd_architectures(json_only);
+    if (threshold->parsed()) return cmd_threshold(checkpoint, threshold_world, threshold_seed, threshold_clips, write, json_only);
     return tool::kExitFailure;
       },
       {tool::exit_rule<sim::WorldError>(tool::kExitUsage)});

@@ -110,9 +110,14 @@ int main(int argc, char** argv) {
     std::vector<memory::Clip> evaluation;
     for (const sim::ImageClip& clip : sim::drive_clips(world, seed + 1000, held_out, 25, size))
       evaluation.push_back(model_clip(memory::to_grey(clip)));
+    auto held_out_scores = [&] {
+      std::vector<double> scores;
+      for (const memory::Clip& clip : evaluation) scores.push_back(model->score(clip).ssim);
+      return scores;
+    };
     auto held_out_ssim = [&] {
       double sum = 0.0;
-      for (const memory::Clip& clip : evaluation) sum += model->score(clip).ssim;
+      for (double v : held_out_scores()) sum += v;
       return sum / double(evaluation.size());
     };
 
@@ -145,6 +150,8 @@ int main(int argc, char** argv) {
     manifest.steps = step;
     manifest.parent = parent;
     manifest.final_ssim = score;
+    if (evaluation.size() >= 2)
+      manifest.novelty_threshold = memory::tools::threshold_record(memory::summarize_held_out(held_out_scores()), world.name + " drive seed " + std::to_string(seed + 1000));
     manifest.created_utc = model_store::utc_now();
     manifest.command = command;
     manifest.hyperparameters = model->hyperparameters();

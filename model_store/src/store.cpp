@@ -74,7 +74,7 @@ T field(const json& j, const char* key) {
 }  // namespace
 
 json to_json(const Manifest& m) {
-  return {{"format_version", m.format_version},
+  json j = {{"format_version", m.format_version},
           {"id", m.id},
           {"architecture", m.architecture},
           {"hyperparameters", m.hyperparameters},
@@ -85,6 +85,9 @@ json to_json(const Manifest& m) {
           {"parent", m.parent},
           {"created_utc", m.created_utc},
           {"command", m.command}};
+  if (const auto& t = m.novelty_threshold)
+    j["novelty_threshold"] = {{"ssim", t->ssim}, {"rule", t->rule}, {"clips", t->clips}, {"held_out_mean", t->held_out_mean}, {"held_out_std", t->held_out_std}};
+  return j;
 }
 
 Manifest manifest_from_json(const json& j, const ArchitectureCheck& known) {
@@ -104,6 +107,18 @@ Manifest manifest_from_json(const json& j, const ArchitectureCheck& known) {
   m.parent = field<std::string>(j, "parent");
   m.created_utc = field<std::string>(j, "created_utc");
   m.command = field<std::string>(j, "command");
+  if (j.contains("novelty_threshold")) {
+    const json t = field<json>(j, "novelty_threshold");
+    if (!t.is_object()) throw StoreError("manifest: field 'novelty_threshold' has the wrong type");
+    try {
+      m.novelty_threshold = NoveltyThreshold{field<double>(t, "ssim"), field<std::string>(t, "rule"), field<std::string>(t, "clips"),
+                                             field<double>(t, "held_out_mean"), field<double>(t, "held_out_std")};
+    } catch (const StoreError& e) {
+      throw StoreError(std::string(e.what()) + " (in novelty_threshold)");
+    }
+    if (!(m.novelty_threshold->ssim > 0.0 && m.novelty_threshold->ssim <= 1.0))
+      throw StoreError("manifest: novelty_threshold.ssim " + std::to_string(m.novelty_threshold->ssim) + " is not in (0, 1]");
+  }
   return m;
 }
 

@@ -25,6 +25,13 @@ void validate(const CuriosityConfig& c) { fields::check(c, "curiosity."); }  // 
 
 CuriosityField::CuriosityField(CuriosityConfig config, robot::MotionLimits limits) : config_((validate(config), config)), limits_(limits) {}
 
+void CuriosityField::set_ssim_threshold(double threshold) {
+  CuriosityConfig changed = config_;
+  changed.ssim_threshold = threshold;
+  validate(changed);
+  config_ = changed;
+}
+
 std::pair<int, int> CuriosityField::cell_of(Point2 p) const { return {int(std::floor(p.x / config_.cell_m)), int(std::floor(p.y / config_.cell_m))}; }
 
 double CuriosityField::Place::value(PlaceStatistic statistic) const {

@@ -6,6 +6,7 @@
 #include <charconv>
 #include <sstream>
 #include <thread>
+#include <set>
 
 #include "vemx/explorer/settings.hpp"
 #include "vemx/ros2/ros2_robot.hpp"
@@ -27,18 +28,20 @@ T scalar(const std::filesystem::path& file, const std::string& field, const YAML
 }
 
 /// trial: nested maps -> dotted settings of explorer::TrialConfig.
-void apply_trial(const std::filesystem::path& file, const std::string& prefix, const YAML::Node& node, ServerConfig& config) {
+void apply_trial(const std::filesystem::path& file, const std::string& prefix, const YAML::Node& node, ServerConfig& config,
+                 std::set<std::string>& given) {
   if (!node.IsMap()) throw ConfigError(where(file, node) + ": " + prefix + ": must be a map");
   for (const auto& entry : node) {
     const std::string key = entry.first.as<std::string>();
     const std::string name = prefix.empty() ? key : prefix + "." + key;
     if (entry.second.IsMap()) {
-      apply_trial(file, name, entry.second, config);
+      apply_trial(file, name, entry.second, config, given);
     } else if (name == "minutes") {
       config.default_minutes = scalar<double>(file, "trial.minutes", entry.second);
     } else {
       try {
         explorer::apply_setting(config.trial, name, scalar<std::string>(file, "trial." + name, entry.second));
+        given.insert(name);
       } catch (const std::invalid_argument& e) {
         throw ConfigError(where(file, entry.second) + ": trial." + e.what());
       }
@@ -173,7 +176,9 @@ ServerConfig load_server_config(const std::filesystem::path& file) {
     } else if (key == "max_minutes") {
       config.max_minutes = scalar<double>(file, key, v);
     } else if (key == "trial") {
-      apply_trial(file, "", v, config);
+      std::set<std::string> given;
+      apply_trial(file, "", v, config, given);
+      explorer::settle_coupled_settings(config.trial, given);
     } else if (key == "robots") {
       if (!v.IsSequence()) throw ConfigError(where(file, v) + ": robots: must be a list, e.g. [sim, ros2]");
       config.robots.clear();

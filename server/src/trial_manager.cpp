@@ -7,6 +7,7 @@
 #include <atomic>
 #include <cmath>
 #include <utility>
+#include <set>
 
 #include "vemx/common/errors.hpp"
 #include "vemx/explorer/rooms_file.hpp"
@@ -186,6 +187,7 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
   tc.seed = request.seed;
   tc.duration_s = minutes * 60.0;
   nlohmann::json options = nlohmann::json::object();
+  std::set<std::string> given;
   for (const auto& [name, value] : request.options) {
     if (name.rfind(explorer::kRobotOptionPrefix, 0) == 0) {  // the robot host's own settings, checked by it below
       tc.robot.options[name] = value;
@@ -198,7 +200,9 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
       throw InvalidArgument("options." + e.field(), e.reason());
     }
     options[name] = value;
+    given.insert(name);
   }
+  explorer::settle_coupled_settings(tc, given);
   tc.robot.kind = request.robot;
   tc.robot.domain_id = request.domain.value_or(-1);
   tc.robot.ros_namespace = request.ros_namespace;
@@ -341,7 +345,7 @@ void TrialManager::swap_model(const std::string& trial_id, const std::string& mo
 explorer::ModelCheckpoint TrialManager::checkpoint(const std::string& reference) const {
   try {
     const model_store::Manifest m = models_.manifest(reference);
-    return {m.id, m.architecture, m.hyperparameters, models_.weights(m.id)};
+    return {m.id, m.architecture, m.hyperparameters, models_.weights(m.id), model_store::novelty_threshold_of(m)};
   } catch (const model_store::StoreError& e) {
     throw NotFound("model", e.what());
   }

@@ -15,7 +15,7 @@ namespace memory = vemx::memory;
 
 TEST(TrialSettings, EveryTunableHasADottedNameAndItsDefault) {
   const auto& all = trial_settings();
-  EXPECT_EQ(all.size(), 64u);
+  EXPECT_EQ(all.size(), 65u);
   auto find = [&](const std::string& name) {
     for (const auto& s : all)
       if (s.name == name) return s;
@@ -35,6 +35,7 @@ TEST(TrialSettings, EveryTunableHasADottedNameAndItsDefault) {
   EXPECT_EQ(find("memory.ssim.mode").type, "gaussian|skimage");
   EXPECT_EQ(find("memory.copy_every_frames").default_value, "90") << "the paper's code";
   EXPECT_EQ(find("curiosity.ssim_threshold").requirement, "must be in (0, 1]");
+  EXPECT_EQ(find("memory.checkpoint_threshold").default_value, "true");
   EXPECT_TRUE(find("exploration.costmap.robot_radius_m").name.empty()) << "the robot's own radius is the costmap's: not a setting";
 }
 
@@ -124,6 +125,7 @@ const std::map<std::string, std::function<Value(const TrialConfig&)>>& fields_by
       {"memory.forgetting_clips", [](C c) -> Value { return c.memory.forgetting_clips; }},
       {"memory.rehearsal_clips", [](C c) -> Value { return c.memory.rehearsal_clips; }},
       {"memory.rehearsal_per_step", [](C c) -> Value { return c.memory.rehearsal_per_step; }},
+      {"memory.checkpoint_threshold", [](C c) -> Value { return c.memory.checkpoint_threshold; }},
       {"curiosity.mode", [](C c) -> Value { return std::string(planner::to_string(c.curiosity.mode)); }},
       {"curiosity.ssim_threshold", [](C c) -> Value { return c.curiosity.ssim_threshold; }},
       {"curiosity.paper_gain", [](C c) -> Value { return c.curiosity.paper_gain; }},
@@ -205,6 +207,25 @@ TEST(TrialSettings, EverySettingReachesItsOwnFieldAndNoOther) {
     }
     EXPECT_TRUE(reached) << "no valid value other than the default was found";
   }
+}
+
+TEST(TrialSettings, AThresholdGivenWithoutTheChoiceOverridesTheCheckpointsOwn) {
+  TrialConfig c;
+  EXPECT_TRUE(c.memory.checkpoint_threshold) << "by default the checkpoint's own threshold";
+  apply_setting(c, "curiosity.ssim_threshold", "0.9");
+  EXPECT_TRUE(c.memory.checkpoint_threshold) << "one setting reaches its own field only";
+  settle_coupled_settings(c, {"curiosity.ssim_threshold"});
+  EXPECT_FALSE(c.memory.checkpoint_threshold);
+  EXPECT_EQ(c.curiosity.ssim_threshold, 0.9);
+  // Both given (as --print-config writes them): each as given, whatever the order.
+  TrialConfig both;
+  apply_setting(both, "memory.checkpoint_threshold", "true");
+  apply_setting(both, "curiosity.ssim_threshold", "0.9");
+  settle_coupled_settings(both, {"curiosity.ssim_threshold", "memory.checkpoint_threshold"});
+  EXPECT_TRUE(both.memory.checkpoint_threshold);
+  TrialConfig other;
+  settle_coupled_settings(other, {"curiosity.paper_gain"});
+  EXPECT_TRUE(other.memory.checkpoint_threshold) << "no other setting turns it off";
 }
 
 TEST(TrialSettings, AValueOutOfRangeIsRefusedNamingTheSetting) {

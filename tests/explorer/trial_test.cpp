@@ -1,4 +1,5 @@
 // Trials end to end on the simulated robot.
+#include "vemx/explorer/settings.hpp"
 #include "vemx/explorer/trial.hpp"
 
 #include <gtest/gtest.h>
@@ -164,7 +165,7 @@ namespace {
 explorer::ModelCheckpoint convlstm_checkpoint(std::uint64_t seed, const std::string& id) {
   memory::ConvLstmConfig c;
   c.layer_norm = false;
-  return {id, "convlstm", memory::hyperparameters_json(c), memory::ConvLstmAutoencoder(c, seed).save_weights()};
+  return {id, "convlstm", memory::hyperparameters_json(c), memory::ConvLstmAutoencoder(c, seed).save_weights(), std::nullopt};
 }
 
 using vemx::test::refusal;
@@ -179,7 +180,7 @@ TEST(MemoryTrial, EachConditionTakesOnlyItsOwnKindOfModel) {
   config.condition = explorer::Condition::vae;
   EXPECT_EQ(refusal([&] { explorer::Trial(config, robot, rooms_of(world)); }), "model: the vae condition needs a vae checkpoint");
   config.condition = explorer::Condition::lstm_inference;
-  const explorer::ModelCheckpoint vae{"v", "vae", memory::hyperparameters_json(memory::VaeConfig{}), memory::VaeBaseline().save_weights()};
+  const explorer::ModelCheckpoint vae{"v", "vae", memory::hyperparameters_json(memory::VaeConfig{}), memory::VaeBaseline().save_weights(), std::nullopt};
   EXPECT_EQ(refusal([&] { explorer::Trial(config, robot, rooms_of(world), vae); }),
             "model: the lstm-inference condition needs a convlstm checkpoint, not a vae");
   config.condition = explorer::Condition::frontier;
@@ -225,7 +226,7 @@ TEST(MemoryTrial, ScoresEveryClipAttributesItAndRecordsAHotSwap) {
   memory::ConvLstmConfig other;
   other.layer_norm = true;  // another architecture: refused at once
   const std::string refused = refusal([&] {
-    trial.swap_model({"x", "convlstm", memory::hyperparameters_json(other), memory::ConvLstmAutoencoder(other).save_weights()});
+    trial.swap_model({"x", "convlstm", memory::hyperparameters_json(other), memory::ConvLstmAutoencoder(other).save_weights(), std::nullopt});
   });
   EXPECT_EQ(refused.rfind("model: ", 0), 0u) << refused;
   trial.swap_model(convlstm_checkpoint(2, "second"));
@@ -435,4 +436,26 @@ TEST(SimHost, ReadsWorldFilesOnlyWhenAllowed) {
   config.world = (std::filesystem::temp_directory_path() / "vemx_no_such_world.yaml").string();
   EXPECT_THROW(tool_host.open(config, std::nullopt), sim::WorldError);
   std::filesystem::remove(file);
+}
+
+TEST(MemoryTrial, TheCuriosityThresholdIsTheCheckpointsOwnUnlessOneIsAskedFor) {
+  const sim::World world = sim::load_world("eight_rooms");
+  auto threshold_used = [&](const explorer::TrialConfig& config, std::optional<double> checkpoints_own) {
+    sim::SimConfig sim_config;
+    sim_config.camera.width = sim_config.camera.height = 64;
+    sim::SimRobot robot(world, sim_config);
+    explorer::ModelCheckpoint model = convlstm_checkpoint(3, "m");
+    model.novelty_threshold = checkpoints_own;
+    explorer::Trial trial(config, robot, rooms_of(world), model);
+    return trial.run().settings.at("curiosity.ssim_threshold");
+  };
+  explorer::TrialConfig config;
+  config.condition = explorer::Condition::lstm_inference;
+  config.duration_s = 0.2;
+  EXPECT_EQ(threshold_used(config, 0.875), "0.875") << "the checkpoint's own";
+  EXPECT_EQ(threshold_used(config, std::nullopt), "0.92") << "a checkpoint without one: curiosity.ssim_threshold";
+  config.curiosity.ssim_threshold = 0.8;
+  EXPECT_EQ(threshold_used(config, 0.875), "0.875") << "memory.checkpoint_threshold still on";
+  config.memory.checkpoint_threshold = false;
+  EXPECT_EQ(threshold_used(config, 0.875), "0.8");
 }

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <functional>
 
 #include "vemx/model_store/sha256.hpp"
 
@@ -127,4 +128,35 @@ TEST(ModelStore, ManifestsAreValidatedBeforeAnythingIsWritten) {
   } catch (const StoreError& e) {
     EXPECT_STREQ(e.what(), "manifest: missing field 'steps'");
   }
+}
+
+TEST(Manifest, ANoveltyThresholdRoundTripsAndABadOneIsRefusedByName) {
+  Manifest m = sample();
+  m.id = "abc";
+  EXPECT_FALSE(manifest_from_json(to_json(m)).novelty_threshold.has_value()) << "optional: older manifests have none";
+  m.novelty_threshold = NoveltyThreshold{0.9358, "mean - 2.5 std of 40 held-out clips", "eight_rooms_empty drive seed 1000", 0.9575, 0.0109};
+  const Manifest back = manifest_from_json(to_json(m));
+  ASSERT_TRUE(back.novelty_threshold.has_value());
+  EXPECT_EQ(back.novelty_threshold->ssim, 0.9358);
+  EXPECT_EQ(back.novelty_threshold->rule, "mean - 2.5 std of 40 held-out clips");
+  EXPECT_EQ(back.novelty_threshold->clips, "eight_rooms_empty drive seed 1000");
+  EXPECT_EQ(back.novelty_threshold->held_out_mean, 0.9575);
+  EXPECT_EQ(back.novelty_threshold->held_out_std, 0.0109);
+  EXPECT_EQ(novelty_threshold_of(back), 0.9358);
+  auto refusal = [&](const std::function<void(nlohmann::json&)>& spoil) {
+    nlohmann::json j = to_json(m);
+    spoil(j);
+    try {
+      manifest_from_json(j);
+      return std::string("accepted");
+    } catch (const StoreError& e) {
+      return std::string(e.what());
+    }
+  };
+  EXPECT_EQ(refusal([](nlohmann::json& j) { j["novelty_threshold"]["ssim"] = 1.5; }), "manifest: novelty_threshold.ssim 1.500000 is not in (0, 1]");
+  EXPECT_EQ(refusal([](nlohmann::json& j) { j["novelty_threshold"]["ssim"] = 0.0; }), "manifest: novelty_threshold.ssim 0.000000 is not in (0, 1]");
+  EXPECT_EQ(refusal([](nlohmann::json& j) { j["novelty_threshold"].erase("rule"); }), "manifest: missing field 'rule' (in novelty_threshold)");
+  EXPECT_EQ(refusal([](nlohmann::json& j) { j["novelty_threshold"]["ssim"] = "high"; }),
+            "manifest: field 'ssim' has the wrong type (in novelty_threshold)");
+  EXPECT_EQ(refusal([](nlohmann::json& j) { j["novelty_threshold"] = 0.9; }), "manifest: field 'novelty_threshold' has the wrong type");
 }

@@ -3,6 +3,7 @@
 // so that a YAML config, a protocol request's options and a command line can all set them the same way.
 // The table is derived from the config structs' field lists (TrialConfig::fields(), vemx/fields/fields.hpp).
 
+#include <set>
 #include <string>
 #include <vector>
 
@@ -27,6 +28,11 @@ const std::vector<SettingInfo>& trial_settings();
 /// the name is unknown or the text is not a value of its type; the config is unchanged then. It does not
 /// validate ranges: run validate(TrialConfig) once every setting is applied.
 void apply_setting(TrialConfig& config, const std::string& name, const std::string& value);
+/// The one coupling between settings (PROTOCOL.md §5.2), once the settings given together (a request's
+/// options, a --set list, a config file's trial section) are applied: a curiosity.ssim_threshold given
+/// without memory.checkpoint_threshold overrides the checkpoint's own threshold. Both given: each as given,
+/// so that --print-config's output read back means what it printed.
+void settle_coupled_settings(TrialConfig& config, const std::set<std::string>& given);
 
 /// The current value of a setting as text. Throws std::invalid_argument for an unknown name.
 std::string setting_value(const TrialConfig& config, const std::string& name);

@@ -28,6 +28,9 @@ struct ModelCheckpoint {
   std::string architecture;  ///< an architecture of memory's registry: "convlstm", "vae"
   nlohmann::json hyperparameters;
   std::vector<char> weights;
+  /// The curiosity threshold derived from the model's own held-out SSIM (its manifest's novelty_threshold);
+  /// none for a checkpoint made before thresholds were.
+  std::optional<double> novelty_threshold;
 };
 
 struct VisualMemoryConfig {
@@ -47,6 +50,11 @@ struct VisualMemoryConfig {
   int rehearsal_clips = 0;
   /// ...and how many of them each learning step mixes in with the clip it learns.
   int rehearsal_per_step = 1;
+  /// The curiosity threshold is the checkpoint's own (memory/novelty_threshold.hpp: its held-out SSIM's mean
+  /// - 2.5 std), where its manifest has one, rather than curiosity.ssim_threshold: the ConvLSTM's familiar
+  /// views score 0.96, the VAE's 0.81, and one threshold cannot suit both. Setting curiosity.ssim_threshold
+  /// turns this off.
+  bool checkpoint_threshold = true;
 
   /// The settable fields (DESIGN.md §5), under "memory." in a trial's settings.
   static constexpr auto fields() {
@@ -61,6 +69,8 @@ struct VisualMemoryConfig {
         number("forgetting_clips", &S::forgetting_clips, "", closed(0, 1000), "lstm-learning: held-out clips that measure forgetting; 0: none"),
         number("rehearsal_clips", &S::rehearsal_clips, "", closed(0, 10000), "lstm-learning: baseline clips rehearsed; 0: no rehearsal (the paper)"),
         number("rehearsal_per_step", &S::rehearsal_per_step, "", closed(1, 16), "rehearsal clips mixed into each learning step"),
+        flag("checkpoint_threshold", &S::checkpoint_threshold,
+             "the curiosity threshold is the checkpoint's own (its manifest's), not curiosity.ssim_threshold; setting that turns this off"),
     };
   }
 };

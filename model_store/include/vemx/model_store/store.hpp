@@ -18,6 +18,15 @@ namespace vemx::model_store {
 
 constexpr int kManifestFormatVersion = 1;
 
+/// The curiosity threshold derived from the model's own SSIM on held-out clips (memory/novelty_threshold.hpp):
+/// below it a view is novel to this model.
+struct NoveltyThreshold {
+  double ssim = 0.0;
+  std::string rule;  ///< how it was derived: "mean - 2.5 std of 40 held-out clips"
+  std::string clips;  ///< where the held-out clips came from: "eight_rooms_empty drive seed 1000"
+  double held_out_mean = 0.0, held_out_std = 0.0;
+};
+
 struct Manifest {
   int format_version = kManifestFormatVersion;
   std::string id;                  ///< sha256 of the weights file
@@ -27,6 +36,7 @@ struct Manifest {
   std::string training_world;
   std::int64_t steps = 0;
   std::optional<double> final_ssim;
+  std::optional<NoveltyThreshold> novelty_threshold;  ///< absent in checkpoints made before thresholds were
   std::string parent;       ///< the checkpoint training started from, or empty
   std::string created_utc;  ///< ISO 8601
   std::string command;      ///< the command line that made it
@@ -38,6 +48,10 @@ struct Manifest {
 using ArchitectureCheck = std::function<bool(const std::string& architecture)>;
 
 nlohmann::json to_json(const Manifest& m);
+/// The manifest's novelty threshold's SSIM, if it has one.
+inline std::optional<double> novelty_threshold_of(const Manifest& m) {
+  return m.novelty_threshold ? std::optional<double>(m.novelty_threshold->ssim) : std::nullopt;
+}
 /// Throws StoreError naming the field that is missing or wrong ("manifest: architecture 'x' is unknown" when
 /// `known` does not know it).
 Manifest manifest_from_json(const nlohmann::json& j, const ArchitectureCheck& known = {});

@@ -109,6 +109,8 @@ class CuriosityField final : public FrontierBonus {
   std::optional<double> frontier_ssim(const Frontier& frontier, const OccupancyGrid& grid) const;
   double bonus(const Frontier& frontier, const OccupancyGrid& grid, const robot::Pose2& robot_pose) const override;
   const CuriosityConfig& config() const { return config_; }
+  /// A new threshold (a model swapped in with its own); throws std::invalid_argument outside (0, 1].
+  void set_ssim_threshold(double threshold);
   /// The nearest a frontier must be to be augmented: the view's range plus the way the robot may have
   /// driven while the sample was on its way.
   double reach_m() const { return config_.view_range_m + limits_.max_linear_mps * config_.latency_s; }
