@@ -8,10 +8,14 @@ add_library(vemx_memory
   src/episodic_memory.cpp
   src/novelty_model.cpp
   src/torch_common.cpp
+  src/kernels.cpp
   src/convlstm_model.cpp
   src/vae_model.cpp
   src/checkpoint.cpp)
 target_include_directories(vemx_memory PUBLIC include)
+# The hand-written kernels' clamps and selects vectorise only when float compares may not trap; nothing in
+# vemx reads floating-point exception flags.
+set_source_files_properties(src/kernels.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
 target_link_libraries(vemx_memory PUBLIC vemx_common vemx_robot vemx_fields nlohmann_json::nlohmann_json PRIVATE ${TORCH_LIBRARIES})
 # Torch's headers are not warning-clean: keep our warnings for our code only.
 target_include_directories(vemx_memory SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})

@@ -1,6 +1,7 @@
 #include <chrono>
 #include <stdexcept>
 
+#include "kernels.hpp"
 #include "torch_common.hpp"
 #include "vemx/common/errors.hpp"
 #include "vemx/memory/checkpoint.hpp"
@@ -12,13 +13,76 @@ namespace {
 using detail::ChannelNorm;
 namespace nn = torch::nn;
 
+/// The hidden state's share of a ConvLSTM's recurrence and the LSTM update, step by step over raw buffers,
+/// as one autograd function: per step one matrix product over the im2col rows of the previous hidden
+/// state and one hand-written gate update (kernels.hpp), instead of a convolution and a dozen small torch
+/// ops, each costing more in dispatch than in arithmetic at this size. Everything is channels-last.
+struct HiddenRecurrence : torch::autograd::Function<HiddenRecurrence> {
+  /// from_input [T, 4C, H, W]: the gates' pre-activations from the input, bias included; hidden_weight
+  /// [k * k * C, 4C]: the hidden state's share of the gate convolution, by im2col row (ky, kx, channel).
+  /// Returns the hidden states [T, C, H, W] from a zero state.
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& from_input, const torch::Tensor& hidden_weight,
+                               std::int64_t kernel) {
+    const auto T = from_input.size(0), G = from_input.size(1), H = from_input.size(2), W = from_input.size(3), P = H * W;
+    const int C = int(G / 4);
+    const auto input_rows = from_input.contiguous(torch::MemoryFormat::ChannelsLast).permute({0, 2, 3, 1}).reshape({T, P, G});
+    const auto gates = torch::empty({T, P, G});  // pre-activations, then the activations the backward pass needs
+    const auto cells = torch::empty({T, P, C});
+    const auto hidden = torch::empty({T, C, H, W}, torch::TensorOptions().memory_format(torch::MemoryFormat::ChannelsLast));
+    const auto columns = torch::empty({P, hidden_weight.size(0)});
+    float *g = gates.data_ptr<float>(), *c = cells.data_ptr<float>(), *h = hidden.data_ptr<float>();
+    for (std::int64_t t = 0; t < T; ++t) {
+      auto gates_t = gates.select(0, t);
+      if (t == 0) {
+        gates_t.copy_(input_rows.select(0, 0));  // the zero state adds nothing
+      } else {
+        kernels::im2col(h + (t - 1) * P * C, int(H), int(W), C, int(kernel), columns.data_ptr<float>());
+        torch::addmm_out(gates_t, input_rows.select(0, t), columns, hidden_weight);
+      }
+      kernels::lstm_update(g + t * P * G, t > 0 ? c + (t - 1) * P * C : nullptr, c + t * P * C, h + t * P * C, P, C);
+    }
+    ctx->save_for_backward({gates, cells, hidden, hidden_weight});
+    ctx->saved_data["kernel"] = kernel;
+    return hidden;
+  }
+
+  /// Back through the steps: the update's gradient by hand, then the hidden state's share of it through the
+  /// transposed product (col2im) and the weight's through the product with the im2col rows.
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx, torch::autograd::tensor_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const torch::Tensor &gates = saved[0], &cells = saved[1], &hidden = saved[2], &hidden_weight = saved[3];
+    const int kernel = int(ctx->saved_data["kernel"].toInt());
+    const auto T = hidden.size(0), C = hidden.size(1), H = hidden.size(2), W = hidden.size(3), P = H * W, G = 4 * C;
+    const auto output_grad = grads[0].contiguous(torch::MemoryFormat::ChannelsLast);
+    const auto gates_grad = torch::empty({T, G, H, W}, torch::TensorOptions().memory_format(torch::MemoryFormat::ChannelsLast));
+    const auto gates_grad_rows = gates_grad.permute({0, 2, 3, 1}).view({T, P, G});
+    auto weight_grad = torch::zeros_like(hidden_weight);
+    const auto cell_grad = torch::zeros({P, C}), recurrent_grad = torch::empty({P, C});
+    const auto columns = torch::empty({P, hidden_weight.size(0)});
+    auto columns_grad = torch::empty_like(columns);
+    const float *g = gates.data_ptr<float>(), *c = cells.data_ptr<float>(), *h = hidden.data_ptr<float>(), *dy = output_grad.data_ptr<float>();
+    float* dg = gates_grad.data_ptr<float>();
+    for (std::int64_t t = T - 1; t >= 0; --t) {
+      kernels::lstm_update_backward(g + t * P * G, t > 0 ? c + (t - 1) * P * C : nullptr, c + t * P * C, dy + t * P * C,
+                                    t < T - 1 ? recurrent_grad.data_ptr<float>() : nullptr, cell_grad.data_ptr<float>(), dg + t * P * G, P, int(C));
+      if (t == 0) break;
+      kernels::im2col(h + (t - 1) * P * C, int(H), int(W), int(C), kernel, columns.data_ptr<float>());
+      weight_grad.addmm_(columns.t(), gates_grad_rows.select(0, t));
+      torch::mm_out(columns_grad, gates_grad_rows.select(0, t), hidden_weight.t());
+      kernels::col2im(columns_grad.data_ptr<float>(), int(H), int(W), int(C), kernel, recurrent_grad.data_ptr<float>());
+    }
+    return {gates_grad, weight_grad, torch::Tensor()};
+  }
+};
+
 /// A convolutional LSTM cell (Shi et al. 2015): all four gates from one convolution over [input, hidden].
 struct ConvLstmCellImpl : nn::Module {
-  ConvLstmCellImpl(int in, int hidden, int kernel)
+  ConvLstmCellImpl(int in, int hidden, int kernel_size)
       : input_channels(in),
         hidden_channels(hidden),
-        padding(kernel / 2),
-        gates(register_module("gates", nn::Conv2d(nn::Conv2dOptions(in + hidden, 4 * hidden, kernel).padding(kernel / 2)))) {}
+        kernel(kernel_size),
+        padding(kernel_size / 2),
+        gates(register_module("gates", nn::Conv2d(nn::Conv2dOptions(in + hidden, 4 * hidden, kernel_size).padding(kernel_size / 2)))) {}
 
   /// One step as the cell is written: the gate convolution over [input, hidden].
   std::pair<torch::Tensor, torch::Tensor> forward(const torch::Tensor& x, const torch::Tensor& h, const torch::Tensor& c) {
@@ -28,19 +92,12 @@ struct ConvLstmCellImpl : nn::Module {
   /// The whole sequence x [T, in, H, W] from a zero state, to the hidden states [T, hidden, H, W]. The gate
   /// convolution is linear in [input, hidden], so it splits into the input's share, which does not depend
   /// on the recurrence and runs for all T steps in one batched call, and the hidden state's share, the only
-  /// sequential work. The same function as T calls of forward(); the weights stay one tensor.
+  /// sequential work (HiddenRecurrence). The same function as T calls of forward(); the weights stay one tensor.
   torch::Tensor sequence(const torch::Tensor& x) {
     const auto from_input = torch::conv2d(x, gates->weight.narrow(1, 0, input_channels), gates->bias, 1, padding);
-    const auto hidden_weight = gates->weight.narrow(1, input_channels, hidden_channels).contiguous();
-    torch::Tensor h, c;
-    std::vector<torch::Tensor> outputs;
-    for (std::int64_t t = 0; t < x.size(0); ++t) {
-      auto g = from_input.narrow(0, t, 1);
-      if (t > 0) g = g + torch::conv2d(h, hidden_weight, {}, 1, padding);  // the zero state adds nothing
-      std::tie(h, c) = update(g, c);
-      outputs.push_back(h);
-    }
-    return torch::cat(outputs, 0);
+    // [4C, C, k, k] -> [k, k, C, 4C]: rows in im2col's (ky, kx, channel) order, a column per gate channel.
+    const auto hidden_weight = gates->weight.narrow(1, input_channels, hidden_channels).permute({2, 3, 1, 0}).reshape({-1, 4 * hidden_channels});
+    return HiddenRecurrence::apply(from_input, hidden_weight, kernel);
   }
 
   /// The LSTM update from the gates' pre-activations; an undefined `c` is the zero state.
@@ -51,7 +108,7 @@ struct ConvLstmCellImpl : nn::Module {
     return {o * torch::tanh(c_next), c_next};
   }
 
-  int input_channels, hidden_channels, padding;
+  int input_channels, hidden_channels, kernel, padding;
   nn::Conv2d gates;
 };
 TORCH_MODULE(ConvLstmCell);

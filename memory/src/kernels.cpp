@@ -1,0 +1,136 @@
+#include "kernels.hpp"
+
+#include <algorithm>
+#include <bit>
+
+// Each kernel is compiled for AVX-512, AVX2 and the baseline, the best chosen when the program loads: the
+// build targets the baseline x86-64, whose SSE2 would leave most of the vector units idle.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define VEMX_VECTOR_KERNEL __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#else
+#define VEMX_VECTOR_KERNEL
+#endif
+
+namespace vemx::memory::kernels {
+
+namespace {
+
+/// e^x within 2 ulp for x in [-87, 88] (clamped outside), branch-free so that loops over it vectorise: the
+/// Cephes polynomial on x - n ln 2, scaled by 2^n built in the exponent bits.
+inline float exp_vectorisable(float x) {
+  x = std::min(std::max(x, -87.0f), 88.0f);
+  constexpr float kRoundingShift = 12582912.0f;  // 1.5 * 2^23: adding it rounds to an integer in the low bits
+  const float shifted = x * 1.44269504088896341f + kRoundingShift;
+  const float n = shifted - kRoundingShift;
+  const float r = (x - n * 0.693359375f) - n * -2.12194440e-4f;  // ln 2 in two parts, for the exact reduction
+  float p = 1.9875691500e-4f;
+  p = p * r + 1.3981999507e-3f;
+  p = p * r + 8.3334519073e-3f;
+  p = p * r + 4.1665795894e-2f;
+  p = p * r + 1.6666665459e-1f;
+  p = p * r + 5.0000001201e-1f;
+  p = p * r * r + r + 1.0f;
+  const std::int32_t exponent = (std::bit_cast<std::int32_t>(shifted) - std::bit_cast<std::int32_t>(kRoundingShift) + 127) << 23;
+  return p * std::bit_cast<float>(exponent);
+}
+
+inline float sigmoid(float x) { return 1.0f / (1.0f + exp_vectorisable(-x)); }
+inline float tanh(float x) { return 2.0f / (1.0f + exp_vectorisable(-2.0f * x)) - 1.0f; }
+
+}  // namespace
+
+void im2col(const float* image, int height, int width, int channels, int kernel, float* columns) {
+  const int pad = kernel / 2;
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x)
+      for (int ky = 0; ky < kernel; ++ky)
+        for (int kx = 0; kx < kernel; ++kx, columns += channels) {
+          const int sy = y + ky - pad, sx = x + kx - pad;
+          if (sy < 0 || sy >= height || sx < 0 || sx >= width)
+            std::fill(columns, columns + channels, 0.0f);
+          else
+            std::copy_n(image + (std::int64_t(sy) * width + sx) * channels, channels, columns);
+        }
+}
+
+VEMX_VECTOR_KERNEL void col2im(const float* columns, int height, int width, int channels, int kernel, float* image) {
+  const int pad = kernel / 2;
+  std::fill(image, image + std::int64_t(height) * width * channels, 0.0f);
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x)
+      for (int ky = 0; ky < kernel; ++ky)
+        for (int kx = 0; kx < kernel; ++kx, columns += channels) {
+          const int sy = y + ky - pad, sx = x + kx - pad;
+          if (sy < 0 || sy >= height || sx < 0 || sx >= width) continue;
+          float* target = image + (std::int64_t(sy) * width + sx) * channels;
+          for (int c = 0; c < channels; ++c) target[c] += columns[c];
+        }
+}
+
+namespace {
+
+/// One pixel's update; `has_prev` a template argument so that the loop has no branch to vectorise around.
+template <bool has_prev>
+inline void lstm_update_pixel(float* __restrict gates, const float* __restrict cell_prev, float* __restrict cell, float* __restrict hidden, int C) {
+  for (int j = 0; j < C; ++j) {
+    const float i = sigmoid(gates[j]), f = sigmoid(gates[C + j]), o = sigmoid(gates[2 * C + j]), candidate = tanh(gates[3 * C + j]);
+    const float c = has_prev ? f * cell_prev[j] + i * candidate : i * candidate;
+    gates[j] = i, gates[C + j] = f, gates[2 * C + j] = o, gates[3 * C + j] = candidate;
+    cell[j] = c;
+    hidden[j] = o * tanh(c);
+  }
+}
+
+template <bool has_prev, bool has_recurrent>
+inline void lstm_update_backward_pixel(const float* __restrict gates, const float* __restrict cell_prev, const float* __restrict cell,
+                                       const float* __restrict output_grad, const float* __restrict recurrent_grad, float* __restrict cell_grad,
+                                       float* __restrict gates_grad, int C) {
+  for (int j = 0; j < C; ++j) {
+    const float i = gates[j], f = gates[C + j], o = gates[2 * C + j], candidate = gates[3 * C + j];
+    const float dh = has_recurrent ? output_grad[j] + recurrent_grad[j] : output_grad[j];
+    const float tc = tanh(cell[j]);
+    const float dc = cell_grad[j] + dh * o * (1.0f - tc * tc);
+    const float df = has_prev ? dc * cell_prev[j] : 0.0f;
+    gates_grad[j] = dc * candidate * i * (1.0f - i);
+    gates_grad[C + j] = df * f * (1.0f - f);
+    gates_grad[2 * C + j] = dh * tc * o * (1.0f - o);
+    gates_grad[3 * C + j] = dc * i * (1.0f - candidate * candidate);
+    cell_grad[j] = dc * f;
+  }
+}
+
+}  // namespace
+
+VEMX_VECTOR_KERNEL void lstm_update(float* gates, const float* cell_prev, float* cell, float* hidden, std::int64_t pixels, int channels) {
+  const int C = channels;
+  for (std::int64_t p = 0; p < pixels; ++p) {
+    const std::int64_t k = p * C;
+    if (cell_prev != nullptr)
+      lstm_update_pixel<true>(gates + 4 * k, cell_prev + k, cell + k, hidden + k, C);
+    else
+      lstm_update_pixel<false>(gates + 4 * k, nullptr, cell + k, hidden + k, C);
+  }
+}
+
+VEMX_VECTOR_KERNEL void lstm_update_backward(const float* gates, const float* cell_prev, const float* cell, const float* output_grad,
+                                             const float* recurrent_grad, float* cell_grad, float* gates_grad, std::int64_t pixels, int channels) {
+  const int C = channels;
+  for (std::int64_t p = 0; p < pixels; ++p) {
+    const std::int64_t k = p * C;
+    const float* prev = cell_prev != nullptr ? cell_prev + k : nullptr;
+    const float* recurrent = recurrent_grad != nullptr ? recurrent_grad + k : nullptr;
+    auto step = [&]<bool has_prev, bool has_recurrent> {
+      lstm_update_backward_pixel<has_prev, has_recurrent>(gates + 4 * k, prev, cell + k, output_grad + k, recurrent, cell_grad + k, gates_grad + 4 * k, C);
+    };
+    if (prev != nullptr && recurrent != nullptr)
+      step.template operator()<true, true>();
+    else if (prev != nullptr)
+      step.template operator()<true, false>();
+    else if (recurrent != nullptr)
+      step.template operator()<false, true>();
+    else
+      step.template operator()<false, false>();
+  }
+}
+
+}  // namespace vemx::memory::kernels

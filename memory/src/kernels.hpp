@@ -1,0 +1,33 @@
+#pragma once
+// Hand-written loops over raw float buffers for the ConvLSTM's small per-step work, where one torch call
+// per elementwise op costs more than the arithmetic (DESIGN.md). Torch-free, so they compile in a moment.
+// Images are channels-last: a pixel's channels are contiguous, pixels row by row.
+
+#include <cstdint>
+
+namespace vemx::memory::kernels {
+
+/// The k x k neighbourhoods of every pixel of an image [height * width][channels] as the rows of
+/// `columns` [height * width][k * k * channels], in (ky, kx, channel) order; zeros outside the image
+/// (padding k / 2, as the cell's convolution has it).
+void im2col(const float* image, int height, int width, int channels, int kernel, float* columns);
+
+/// The adjoint of im2col: `image` [height * width][channels] is overwritten with the sum, over every
+/// pixel's neighbourhood, of its share of `columns`.
+void col2im(const float* columns, int height, int width, int channels, int kernel, float* image);
+
+/// One LSTM update at `pixels` positions of `channels` channels. `gates` [pixels][4 * channels] holds the
+/// pre-activations of the input, forget and output gates and the candidate, in that order; they are
+/// replaced by their activations (sigmoid, sigmoid, sigmoid, tanh), which the backward pass needs.
+/// `cell_prev` null is the zero state. Writes the new cell state and the hidden state, [pixels][channels].
+void lstm_update(float* gates, const float* cell_prev, float* cell, float* hidden, std::int64_t pixels, int channels);
+
+/// The backward pass of lstm_update at one step. `gates` holds the activations lstm_update left, `cell`
+/// its new cell state, `cell_prev` null the zero state. The loss's gradient on the hidden state is
+/// `output_grad` (from the layers above) plus `recurrent_grad` (from the next step; null: none);
+/// `cell_grad` holds the gradient on the cell state from the next step (zeros at the last) and is replaced
+/// by the gradient on `cell_prev`. Writes the gradient on the pre-activations, [pixels][4 * channels].
+void lstm_update_backward(const float* gates, const float* cell_prev, const float* cell, const float* output_grad, const float* recurrent_grad,
+                          float* cell_grad, float* gates_grad, std::int64_t pixels, int channels);
+
+}  // namespace vemx::memory::kernels
