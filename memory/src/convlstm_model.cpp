@@ -149,7 +149,14 @@ struct NetworkImpl : nn::Module {
     seconds.assign(layers.size(), 0.0);
   }
 
-  torch::Tensor norm(int i, const torch::Tensor& x) { return config.layer_norm ? norms[std::size_t(i)]->forward(x) : x; }
+  /// LayerNorm i where the model has them, then a ReLU where `relu`: the hand-written fused kernel, or
+  /// torch's own ops on the reference path.
+  torch::Tensor norm(int i, const torch::Tensor& x, bool relu = false) {
+    if (!config.layer_norm) return relu ? torch::relu(x) : x;
+    if (!reference) return norms[std::size_t(i)]->fused(x, relu);
+    const auto y = norms[std::size_t(i)]->forward(x);
+    return relu ? torch::relu(y) : y;
+  }
 
   template <typename F>
   torch::Tensor timed(int layer, F&& f) {
@@ -164,12 +171,12 @@ struct NetworkImpl : nn::Module {
   torch::Tensor forward(const torch::Tensor& clip) {
     // Channels-last throughout: the LayerNorms reduce over channels, which is then the contiguous dimension.
     const auto blocks = torch::pixel_unshuffle(clip, 2).contiguous(torch::MemoryFormat::ChannelsLast);
-    auto x = timed(0, [&] { return torch::relu(norm(0, enc1(blocks))); });
-    x = timed(1, [&] { return torch::relu(norm(1, enc2(x))); });
-    x = timed(2, [&] { return torch::relu(norm(2, enc3(x))); });
-    torch::Tensor y = stepwise ? stepwise_recurrence(x) : layerwise_recurrence(x);
-    y = timed(6, [&] { return torch::relu(norm(6, torch::pixel_shuffle(dec1(y), 2))); });
-    y = timed(7, [&] { return torch::relu(norm(7, torch::pixel_shuffle(dec2(y), 2))); });
+    auto x = timed(0, [&] { return norm(0, enc1(blocks), true); });
+    x = timed(1, [&] { return norm(1, enc2(x), true); });
+    x = timed(2, [&] { return norm(2, enc3(x), true); });
+    torch::Tensor y = reference ? stepwise_recurrence(x) : layerwise_recurrence(x);
+    y = timed(6, [&] { return norm(6, torch::pixel_shuffle(dec1(y), 2), true); });
+    y = timed(7, [&] { return norm(7, torch::pixel_shuffle(dec2(y), 2), true); });
     return timed(8, [&] { return torch::sigmoid(torch::pixel_shuffle(out(y), 2)); });
   }
 
@@ -182,7 +189,7 @@ struct NetworkImpl : nn::Module {
   }
 
   /// Step by step through the three cells, one [input, hidden] convolution per cell and step: the cell as
-  /// written, kept to check the layer-wise recurrence against and to time it beside.
+  /// written, the reference path's, kept to check the layer-wise recurrence against and to time it beside.
   torch::Tensor stepwise_recurrence(const torch::Tensor& x) {
     const auto T = x.size(0), H = x.size(2), W = x.size(3);
     auto zeros = [&](int channels) { return torch::zeros({1, channels, H, W}); };
@@ -211,7 +218,7 @@ struct NetworkImpl : nn::Module {
   }
 
   ConvLstmConfig config;
-  bool stepwise = false;
+  bool reference = false;  ///< plain torch ops throughout (ConvLstmAutoencoder::set_reference_path)
   nn::Conv2d enc1{nullptr}, enc2{nullptr}, enc3{nullptr}, out{nullptr};
   ConvLstmCell lstm1{nullptr}, lstm2{nullptr}, lstm3{nullptr};
   nn::Conv2d dec1{nullptr}, dec2{nullptr};
@@ -305,7 +312,7 @@ double ConvLstmAutoencoder::forward_gflop() const {
   return 2.0 * mac * impl_->config.frames / 1e9;
 }
 
-void ConvLstmAutoencoder::set_stepwise_recurrence(bool on) { impl_->network->stepwise = on; }
+void ConvLstmAutoencoder::set_reference_path(bool on) { impl_->network->reference = on; }
 
 void ConvLstmAutoencoder::set_profiling(bool on) {
   impl_->network->profiling = on;

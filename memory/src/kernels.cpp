@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cmath>
 
 // Each kernel is compiled for AVX-512, AVX2 and the baseline, the best chosen when the program loads: the
 // build targets the baseline x86-64, whose SSE2 would leave most of the vector units idle.
@@ -32,6 +33,20 @@ inline float exp_vectorisable(float x) {
   p = p * r * r + r + 1.0f;
   const std::int32_t exponent = (std::bit_cast<std::int32_t>(shifted) - std::bit_cast<std::int32_t>(kRoundingShift) + 127) << 23;
   return p * std::bit_cast<float>(exponent);
+}
+
+/// The sum of n values in kLanes interleaved partial sums, the order a vector unit adds them in (a
+/// plain loop would not vectorise: float addition is not associative).
+constexpr int kLanes = 16;
+inline float lane_sum(const float* __restrict v, int n) {
+  float partial[kLanes] = {};
+  int j = 0;
+  for (; j + kLanes <= n; j += kLanes)
+    for (int l = 0; l < kLanes; ++l) partial[l] += v[j + l];
+  for (int l = 0; j < n; ++j, ++l) partial[l] += v[j];
+  float total = 0.0f;
+  for (float p : partial) total += p;
+  return total;
 }
 
 inline float sigmoid(float x) { return 1.0f / (1.0f + exp_vectorisable(-x)); }
@@ -130,6 +145,48 @@ VEMX_VECTOR_KERNEL void lstm_update_backward(const float* gates, const float* ce
       step.template operator()<false, true>();
     else
       step.template operator()<false, false>();
+  }
+}
+
+VEMX_VECTOR_KERNEL void channel_norm(const float* __restrict x, const float* __restrict weight, const float* __restrict bias, float epsilon, bool relu,
+                                     float* __restrict out, float* __restrict mean, float* __restrict rstd, std::int64_t rows, int channels) {
+  const int C = channels;
+  for (std::int64_t r = 0; r < rows; ++r, x += C, out += C) {
+    const float m = lane_sum(x, C) / float(C);
+    for (int j = 0; j < C; ++j) out[j] = (x[j] - m) * (x[j] - m);  // the squared deviations, summed next
+    const float s = 1.0f / std::sqrt(lane_sum(out, C) / float(C) + epsilon);
+    for (int j = 0; j < C; ++j) {
+      const float y = (x[j] - m) * s * weight[j] + bias[j];
+      out[j] = relu ? std::max(y, 0.0f) : y;
+    }
+    mean[r] = m;
+    rstd[r] = s;
+  }
+}
+
+VEMX_VECTOR_KERNEL void channel_norm_backward(const float* __restrict x, const float* __restrict weight, const float* __restrict mean,
+                                              const float* __restrict rstd, bool relu, const float* __restrict out, const float* __restrict out_grad,
+                                              float* __restrict x_grad, float* __restrict weight_grad, float* __restrict bias_grad, std::int64_t rows,
+                                              int channels) {
+  const int C = channels;
+  for (std::int64_t r = 0; r < rows; ++r, x += C, out += C, out_grad += C, x_grad += C) {
+    const float m = mean[r], s = rstd[r];
+    // x_grad first holds the gradient on the normalised values, then its product with them, for the two means.
+    for (int j = 0; j < C; ++j) {
+      const float dy = relu && !(out[j] > 0.0f) ? 0.0f : out_grad[j];
+      const float normalised = (x[j] - m) * s;
+      weight_grad[j] += dy * normalised;
+      bias_grad[j] += dy;
+      x_grad[j] = dy * weight[j];
+    }
+    const float mean_grad = lane_sum(x_grad, C) / float(C);
+    for (int j = 0; j < C; ++j) x_grad[j] *= (x[j] - m) * s;
+    const float mean_grad_normalised = lane_sum(x_grad, C) / float(C);
+    for (int j = 0; j < C; ++j) {
+      const float dy = relu && !(out[j] > 0.0f) ? 0.0f : out_grad[j];
+      const float normalised = (x[j] - m) * s;
+      x_grad[j] = s * (dy * weight[j] - mean_grad - normalised * mean_grad_normalised);
+    }
   }
 }
 

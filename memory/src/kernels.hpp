@@ -30,4 +30,15 @@ void lstm_update(float* gates, const float* cell_prev, float* cell, float* hidde
 void lstm_update_backward(const float* gates, const float* cell_prev, const float* cell, const float* output_grad, const float* recurrent_grad,
                           float* cell_grad, float* gates_grad, std::int64_t pixels, int channels);
 
+/// Layer normalisation over the `channels` contiguous values of each of `rows` positions (biased variance,
+/// `epsilon` inside the root, then `weight` and `bias` per channel), followed by a ReLU where `relu`.
+/// Writes `out` and each row's mean and reciprocal standard deviation, which the backward pass needs.
+void channel_norm(const float* x, const float* weight, const float* bias, float epsilon, bool relu, float* out, float* mean, float* rstd,
+                  std::int64_t rows, int channels);
+
+/// The backward pass of channel_norm: `out` is its output (the ReLU's mask), `out_grad` the loss's
+/// gradient on it. Writes the gradient on x; adds those on weight and bias.
+void channel_norm_backward(const float* x, const float* weight, const float* mean, const float* rstd, bool relu, const float* out,
+                           const float* out_grad, float* x_grad, float* weight_grad, float* bias_grad, std::int64_t rows, int channels);
+
 }  // namespace vemx::memory::kernels

@@ -1,5 +1,7 @@
 #include "torch_common.hpp"
 
+#include "kernels.hpp"
+
 #include <malloc.h>
 
 #include <mutex>
@@ -121,12 +123,49 @@ ChannelNormImpl::ChannelNormImpl(int channels) {
   bias = register_parameter("bias", torch::zeros({1, channels, 1, 1}));
 }
 
+namespace {
+
+constexpr double kChannelNormEpsilon = 1e-3;  // Keras'
+
+/// ChannelNormImpl::fused as an autograd function over channels-last buffers.
+struct ChannelNormFunction : torch::autograd::Function<ChannelNormFunction> {
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& input, const torch::Tensor& weight, const torch::Tensor& bias,
+                               bool relu) {
+    const auto x = input.contiguous(torch::MemoryFormat::ChannelsLast);
+    const auto rows = x.numel() / x.size(1);
+    const int channels = int(x.size(1));
+    auto out = torch::empty_like(x, torch::MemoryFormat::ChannelsLast);
+    auto mean = torch::empty({rows}), rstd = torch::empty({rows});
+    kernels::channel_norm(x.data_ptr<float>(), weight.contiguous().data_ptr<float>(), bias.contiguous().data_ptr<float>(), float(kChannelNormEpsilon), relu,
+                          out.data_ptr<float>(), mean.data_ptr<float>(), rstd.data_ptr<float>(), rows, channels);
+    ctx->save_for_backward({x, weight, mean, rstd, out});
+    ctx->saved_data["relu"] = relu;
+    return out;
+  }
+
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx, torch::autograd::tensor_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const torch::Tensor &x = saved[0], &weight = saved[1], &mean = saved[2], &rstd = saved[3], &out = saved[4];
+    const auto out_grad = grads[0].contiguous(torch::MemoryFormat::ChannelsLast);
+    auto x_grad = torch::empty_like(x, torch::MemoryFormat::ChannelsLast);
+    auto weight_grad = torch::zeros_like(weight), bias_grad = torch::zeros_like(weight);
+    kernels::channel_norm_backward(x.data_ptr<float>(), weight.contiguous().data_ptr<float>(), mean.data_ptr<float>(), rstd.data_ptr<float>(),
+                                   ctx->saved_data["relu"].toBool(), out.data_ptr<float>(), out_grad.data_ptr<float>(), x_grad.data_ptr<float>(),
+                                   weight_grad.data_ptr<float>(), bias_grad.data_ptr<float>(), mean.size(0), int(x.size(1)));
+    return {x_grad, weight_grad, bias_grad, torch::Tensor()};
+  }
+};
+
+}  // namespace
+
+torch::Tensor ChannelNormImpl::fused(const torch::Tensor& x, bool relu) { return ChannelNormFunction::apply(x, weight, bias, relu); }
+
 torch::Tensor ChannelNormImpl::forward(const torch::Tensor& x) {
   // One fused layer_norm over the channels of an NHWC view (contiguous when x is channels-last, as the
   // network keeps it), instead of separate reductions across the strided channel dimension.
   const auto channels = x.size(1);
-  const auto y = torch::layer_norm(x.permute({0, 2, 3, 1}), {channels}, weight.view({channels}), bias.view({channels}), 1e-3);
-  return y.permute({0, 3, 1, 2});  // Keras' epsilon, 1e-3
+  const auto y = torch::layer_norm(x.permute({0, 2, 3, 1}), {channels}, weight.view({channels}), bias.view({channels}), kChannelNormEpsilon);
+  return y.permute({0, 3, 1, 2});
 }
 
 }  // namespace detail

@@ -28,6 +28,10 @@ std::size_t count_parameters(const torch::nn::Module& module);
 struct ChannelNormImpl : torch::nn::Module {
   explicit ChannelNormImpl(int channels);
   torch::Tensor forward(const torch::Tensor& x);
+  /// The same function as forward(), followed by a ReLU where `relu`, in one hand-written pass with its own
+  /// backward (kernels.hpp): torch's layer_norm is slow over rows as short as a pixel's channels. The
+  /// result is channels-last.
+  torch::Tensor fused(const torch::Tensor& x, bool relu);
   torch::Tensor weight, bias;
 };
 TORCH_MODULE(ChannelNorm);

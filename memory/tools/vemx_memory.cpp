@@ -291,14 +291,15 @@ int cmd_bench(bool json_only, bool layer_norm) {
   convlstm_config.layer_norm = layer_norm;
   memory::ConvLstmAutoencoder convlstm(convlstm_config);
   for (int i = 0; i < 5; ++i) convlstm.reconstruct(clip), convlstm.train_step(clip);  // warm-up
-  // The cell's recurrence step by step (the way it was run before), timed beside the default in this run.
-  convlstm.set_stepwise_recurrence(true);
-  const double stepwise_infer_hz = rate_hz(100, [&] { convlstm.reconstruct(clip); });
-  const double stepwise_train_hz = rate_hz(30, [&] { convlstm.train_step(clip); });
-  const double stepwise_ssim = memory::score_reconstruction(clip, convlstm.reconstruct(clip), {}).ssim;
-  convlstm.set_stepwise_recurrence(false);
+  // The reference path (plain torch ops, the recurrence step by step: the way it was run before), timed
+  // beside the default in this run.
+  convlstm.set_reference_path(true);
+  const double reference_infer_hz = rate_hz(100, [&] { convlstm.reconstruct(clip); });
+  const double reference_train_hz = rate_hz(30, [&] { convlstm.train_step(clip); });
+  const double reference_ssim = memory::score_reconstruction(clip, convlstm.reconstruct(clip), {}).ssim;
+  convlstm.set_reference_path(false);
   // The same weights both ways: the SSIM must not move (the test bounds it at 1e-4).
-  const double ssim_difference = std::abs(memory::score_reconstruction(clip, convlstm.reconstruct(clip), {}).ssim - stepwise_ssim);
+  const double ssim_difference = std::abs(memory::score_reconstruction(clip, convlstm.reconstruct(clip), {}).ssim - reference_ssim);
   const double infer_hz = rate_hz(100, [&] { convlstm.reconstruct(clip); });
   const double train_hz = rate_hz(30, [&] { convlstm.train_step(clip); });
   convlstm.set_profiling(true);
@@ -335,9 +336,9 @@ int cmd_bench(bool json_only, bool layer_norm) {
                            {"convlstm_layer_norm", layer_norm},
                            {"convlstm_infer_hz", infer_hz},
                            {"convlstm_train_hz", train_hz},
-                           {"convlstm_stepwise_infer_hz", stepwise_infer_hz},  // the recurrence step by step, as before: the same run's baseline
-                           {"convlstm_stepwise_train_hz", stepwise_train_hz},
-                           {"convlstm_stepwise_ssim_difference", ssim_difference},
+                           {"convlstm_reference_infer_hz", reference_infer_hz},  // plain torch ops, as before: the same run's baseline
+                           {"convlstm_reference_train_hz", reference_train_hz},
+                           {"convlstm_reference_ssim_difference", ssim_difference},
                            // The floor: the clip's FLOPs at one core's FMA peak (~230 GFLOP/s on the development machine, DESIGN.md).
                            {"convlstm_infer_hz_at_fma_peak", kFmaPeakGflopPerS / gflop},
                            {"convlstm_train_hz_at_fma_peak", kFmaPeakGflopPerS / (3.0 * gflop)},
@@ -357,10 +358,10 @@ int cmd_bench(bool json_only, bool layer_norm) {
     std::printf(
         "vemx-memory bench (64x64, batch 1, one thread)\n  convlstm: %.1f Hz inference, %.1f Hz training, %.2f GFLOP per clip, "
         "%.1f GFLOP/s in inference (floor at one core's FMA peak: %.0f Hz, %.0f Hz)\n"
-        "  convlstm step by step (before): %.1f Hz inference, %.1f Hz training; SSIM difference %.1e\n"
+        "  convlstm reference path (before): %.1f Hz inference, %.1f Hz training; SSIM difference %.1e\n"
         "  twins: %.1f Hz scoring beside a learner thread at %.1f Hz\n  vae: %.1f Hz inference, %.1f Hz training\n",
-        infer_hz, train_hz, gflop, gflop * infer_hz, kFmaPeakGflopPerS / gflop, kFmaPeakGflopPerS / (3.0 * gflop), stepwise_infer_hz,
-        stepwise_train_hz, ssim_difference, twins_infer_hz, twins_learn_hz, vae_infer_hz, vae_train_hz);
+        infer_hz, train_hz, gflop, gflop * infer_hz, kFmaPeakGflopPerS / gflop, kFmaPeakGflopPerS / (3.0 * gflop), reference_infer_hz,
+        reference_train_hz, ssim_difference, twins_infer_hz, twins_learn_hz, vae_infer_hz, vae_train_hz);
   }
   std::cout << result.dump() << std::endl;
   return 0;

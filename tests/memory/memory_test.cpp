@@ -111,7 +111,7 @@ TEST(ConvLstm, TheLayerwiseRecurrenceIsTheStepwiseCellsFunction) {
     config.layer_norm = layer_norm;
     config.learning_rate = 1e-3;
     ConvLstmAutoencoder layerwise(config, 7), stepwise(config, 7);
-    stepwise.set_stepwise_recurrence(true);
+    stepwise.set_reference_path(true);
     // Trained a little, so the weights are not the initial ones; each trains its own way.
     for (int i = 0; i < 3; ++i) {
       const Clip c = moving_square(64, 10, 6 * i);
@@ -121,7 +121,7 @@ TEST(ConvLstm, TheLayerwiseRecurrenceIsTheStepwiseCellsFunction) {
     const Clip a = layerwise.reconstruct(clip), b = stepwise.reconstruct(clip);
     EXPECT_LT(max_difference(a, b), 1e-4) << "layer_norm " << layer_norm;
     EXPECT_GT(max_difference(a, clip), 0.01) << "a real reconstruction, not the input";
-    stepwise.set_stepwise_recurrence(false);
+    stepwise.set_reference_path(false);
     EXPECT_LT(max_difference(stepwise.reconstruct(clip), a), 1e-4) << "the two ways trained the same weights";
     EXPECT_NEAR(score_reconstruction(clip, a, {}).ssim, score_reconstruction(clip, b, {}).ssim, 1e-4);
   }

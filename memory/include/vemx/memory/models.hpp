@@ -104,10 +104,11 @@ class ConvLstmAutoencoder final : public NoveltyModel {
 
   /// Per-layer timing of forward passes (off by default: it synchronises every layer).
   void set_profiling(bool on);
-  /// The recurrence cell by cell and step by step, one convolution over [input, hidden] each, instead of
-  /// layer by layer with each cell's input convolution batched over the clip (the default, faster). The
+  /// The model as written, in torch's own ops: the recurrence cell by cell and step by step, one
+  /// convolution over [input, hidden] each, and torch's layer norm. The default (faster) runs each cell's
+  /// input convolution batched over the clip, the recurrence and the norms in hand-written kernels. The
   /// same function of the same weights; kept to check the default against and to time beside it.
-  void set_stepwise_recurrence(bool on);
+  void set_reference_path(bool on);
   std::vector<LayerTime> layer_times() const;
 
   // NoveltyModel: a clip of config().frames frames of size x size; score() is the SSIM of every frame
