@@ -2,6 +2,10 @@
 # VAE baseline. The only folder that sees LibTorch, and only in its torch_common.cpp and *_model.cpp files:
 # each of those takes ~18 s and 1.1 GB to compile.
 find_package(Torch REQUIRED)
+# oneDNN (libdnnl-dev), the one torch itself links, for its sgemm in the ConvLSTM's recurrence (src/kernels.cpp).
+# Its CMake package would pull in OpenCL, so the library and header are found directly.
+find_library(DNNL_LIBRARY NAMES dnnl REQUIRED)
+find_path(DNNL_INCLUDE_DIR oneapi/dnnl/dnnl.h REQUIRED)
 add_library(vemx_memory
   src/ssim.cpp
   src/clip_buffer.cpp
@@ -16,9 +20,9 @@ target_include_directories(vemx_memory PUBLIC include)
 # The hand-written kernels' clamps and selects vectorise only when float compares may not trap; nothing in
 # vemx reads floating-point exception flags.
 set_source_files_properties(src/kernels.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
-target_link_libraries(vemx_memory PUBLIC vemx_common vemx_robot vemx_fields nlohmann_json::nlohmann_json PRIVATE ${TORCH_LIBRARIES})
+target_link_libraries(vemx_memory PUBLIC vemx_common vemx_robot vemx_fields nlohmann_json::nlohmann_json PRIVATE ${TORCH_LIBRARIES} ${DNNL_LIBRARY})
 # Torch's headers are not warning-clean: keep our warnings for our code only.
-target_include_directories(vemx_memory SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS})
+target_include_directories(vemx_memory SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS} ${DNNL_INCLUDE_DIR})
 
 add_executable(vemx-memory tools/vemx_memory.cpp)
 target_link_libraries(vemx-memory PRIVATE vemx_memory vemx_store vemx_sim vemx_tool nlohmann_json::nlohmann_json

@@ -25,19 +25,18 @@ struct HiddenRecurrence : torch::autograd::Function<HiddenRecurrence> {
                                std::int64_t kernel) {
     const auto T = from_input.size(0), G = from_input.size(1), H = from_input.size(2), W = from_input.size(3), P = H * W;
     const int C = int(G / 4);
-    const auto input_rows = from_input.contiguous(torch::MemoryFormat::ChannelsLast).permute({0, 2, 3, 1}).reshape({T, P, G});
-    const auto gates = torch::empty({T, P, G});  // pre-activations, then the activations the backward pass needs
+    const auto K = hidden_weight.size(0);
+    // The input's share to start from, then the activations the backward pass needs.
+    const auto gates = from_input.contiguous(torch::MemoryFormat::ChannelsLast).permute({0, 2, 3, 1}).reshape({T, P, G}).clone();
     const auto cells = torch::empty({T, P, C});
     const auto hidden = torch::empty({T, C, H, W}, torch::TensorOptions().memory_format(torch::MemoryFormat::ChannelsLast));
-    const auto columns = torch::empty({P, hidden_weight.size(0)});
-    float *g = gates.data_ptr<float>(), *c = cells.data_ptr<float>(), *h = hidden.data_ptr<float>();
+    const auto columns = torch::empty({P, K});
+    float *g = gates.data_ptr<float>(), *c = cells.data_ptr<float>(), *h = hidden.data_ptr<float>(), *col = columns.data_ptr<float>();
+    const float* w = hidden_weight.data_ptr<float>();
     for (std::int64_t t = 0; t < T; ++t) {
-      auto gates_t = gates.select(0, t);
-      if (t == 0) {
-        gates_t.copy_(input_rows.select(0, 0));  // the zero state adds nothing
-      } else {
-        kernels::im2col(h + (t - 1) * P * C, int(H), int(W), C, int(kernel), columns.data_ptr<float>());
-        torch::addmm_out(gates_t, input_rows.select(0, t), columns, hidden_weight);
+      if (t > 0) {  // the zero state adds nothing at t = 0
+        kernels::im2col(h + (t - 1) * P * C, int(H), int(W), C, int(kernel), col);
+        kernels::matmul(false, false, P, G, K, col, w, 1.0f, g + t * P * G);
       }
       kernels::lstm_update(g + t * P * G, t > 0 ? c + (t - 1) * P * C : nullptr, c + t * P * C, h + t * P * C, P, C);
     }
@@ -52,24 +51,24 @@ struct HiddenRecurrence : torch::autograd::Function<HiddenRecurrence> {
     const auto saved = ctx->get_saved_variables();
     const torch::Tensor &gates = saved[0], &cells = saved[1], &hidden = saved[2], &hidden_weight = saved[3];
     const int kernel = int(ctx->saved_data["kernel"].toInt());
-    const auto T = hidden.size(0), C = hidden.size(1), H = hidden.size(2), W = hidden.size(3), P = H * W, G = 4 * C;
+    const auto T = hidden.size(0), C = hidden.size(1), H = hidden.size(2), W = hidden.size(3), P = H * W, G = 4 * C, K = hidden_weight.size(0);
     const auto output_grad = grads[0].contiguous(torch::MemoryFormat::ChannelsLast);
     const auto gates_grad = torch::empty({T, G, H, W}, torch::TensorOptions().memory_format(torch::MemoryFormat::ChannelsLast));
-    const auto gates_grad_rows = gates_grad.permute({0, 2, 3, 1}).view({T, P, G});
-    auto weight_grad = torch::zeros_like(hidden_weight);
+    const auto weight_grad = torch::zeros_like(hidden_weight);
     const auto cell_grad = torch::zeros({P, C}), recurrent_grad = torch::empty({P, C});
-    const auto columns = torch::empty({P, hidden_weight.size(0)});
-    auto columns_grad = torch::empty_like(columns);
-    const float *g = gates.data_ptr<float>(), *c = cells.data_ptr<float>(), *h = hidden.data_ptr<float>(), *dy = output_grad.data_ptr<float>();
-    float* dg = gates_grad.data_ptr<float>();
+    const auto columns = torch::empty({P, K}), columns_grad = torch::empty({P, K});
+    const float *g = gates.data_ptr<float>(), *c = cells.data_ptr<float>(), *h = hidden.data_ptr<float>(), *w = hidden_weight.data_ptr<float>(),
+                *dy = output_grad.data_ptr<float>();
+    float *dg = gates_grad.data_ptr<float>(), *dw = weight_grad.data_ptr<float>(), *dc = cell_grad.data_ptr<float>(), *dh = recurrent_grad.data_ptr<float>(),
+          *col = columns.data_ptr<float>(), *dcol = columns_grad.data_ptr<float>();
     for (std::int64_t t = T - 1; t >= 0; --t) {
-      kernels::lstm_update_backward(g + t * P * G, t > 0 ? c + (t - 1) * P * C : nullptr, c + t * P * C, dy + t * P * C,
-                                    t < T - 1 ? recurrent_grad.data_ptr<float>() : nullptr, cell_grad.data_ptr<float>(), dg + t * P * G, P, int(C));
+      kernels::lstm_update_backward(g + t * P * G, t > 0 ? c + (t - 1) * P * C : nullptr, c + t * P * C, dy + t * P * C, t < T - 1 ? dh : nullptr, dc,
+                                    dg + t * P * G, P, int(C));
       if (t == 0) break;
-      kernels::im2col(h + (t - 1) * P * C, int(H), int(W), int(C), kernel, columns.data_ptr<float>());
-      weight_grad.addmm_(columns.t(), gates_grad_rows.select(0, t));
-      torch::mm_out(columns_grad, gates_grad_rows.select(0, t), hidden_weight.t());
-      kernels::col2im(columns_grad.data_ptr<float>(), int(H), int(W), int(C), kernel, recurrent_grad.data_ptr<float>());
+      kernels::im2col(h + (t - 1) * P * C, int(H), int(W), int(C), kernel, col);
+      kernels::matmul(true, false, K, G, P, col, dg + t * P * G, 1.0f, dw);
+      kernels::matmul(false, true, P, K, G, dg + t * P * G, w, 0.0f, dcol);
+      kernels::col2im(dcol, int(H), int(W), int(C), kernel, dh);
     }
     return {gates_grad, weight_grad, torch::Tensor()};
   }
@@ -96,7 +95,7 @@ struct ConvLstmCellImpl : nn::Module {
   torch::Tensor sequence(const torch::Tensor& x) {
     const auto from_input = torch::conv2d(x, gates->weight.narrow(1, 0, input_channels), gates->bias, 1, padding);
     // [4C, C, k, k] -> [k, k, C, 4C]: rows in im2col's (ky, kx, channel) order, a column per gate channel.
-    const auto hidden_weight = gates->weight.narrow(1, input_channels, hidden_channels).permute({2, 3, 1, 0}).reshape({-1, 4 * hidden_channels});
+    const auto hidden_weight = gates->weight.narrow(1, input_channels, hidden_channels).permute({2, 3, 1, 0}).reshape({-1, 4 * hidden_channels}).contiguous();
     return HiddenRecurrence::apply(from_input, hidden_weight, kernel);
   }
 

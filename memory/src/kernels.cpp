@@ -1,8 +1,12 @@
 #include "kernels.hpp"
 
+#include <oneapi/dnnl/dnnl.h>
+
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 // Each kernel is compiled for AVX-512, AVX2 and the baseline, the best chosen when the program loads: the
 // build targets the baseline x86-64, whose SSE2 would leave most of the vector units idle.
@@ -16,9 +20,13 @@ namespace vemx::memory::kernels {
 
 namespace {
 
+// The helpers are always inlined, so that each kernel's AVX-512 and AVX2 copies compile them for their own
+// instruction set rather than call a baseline copy.
+#define VEMX_INLINE [[gnu::always_inline]] inline
+
 /// e^x within 2 ulp for x in [-87, 88] (clamped outside), branch-free so that loops over it vectorise: the
 /// Cephes polynomial on x - n ln 2, scaled by 2^n built in the exponent bits.
-inline float exp_vectorisable(float x) {
+VEMX_INLINE float exp_vectorisable(float x) {
   x = std::min(std::max(x, -87.0f), 88.0f);
   constexpr float kRoundingShift = 12582912.0f;  // 1.5 * 2^23: adding it rounds to an integer in the low bits
   const float shifted = x * 1.44269504088896341f + kRoundingShift;
@@ -38,7 +46,7 @@ inline float exp_vectorisable(float x) {
 /// The sum of n values in kLanes interleaved partial sums, the order a vector unit adds them in (a
 /// plain loop would not vectorise: float addition is not associative).
 constexpr int kLanes = 16;
-inline float lane_sum(const float* __restrict v, int n) {
+VEMX_INLINE float lane_sum(const float* __restrict v, int n) {
   float partial[kLanes] = {};
   int j = 0;
   for (; j + kLanes <= n; j += kLanes)
@@ -49,10 +57,16 @@ inline float lane_sum(const float* __restrict v, int n) {
   return total;
 }
 
-inline float sigmoid(float x) { return 1.0f / (1.0f + exp_vectorisable(-x)); }
-inline float tanh(float x) { return 2.0f / (1.0f + exp_vectorisable(-2.0f * x)) - 1.0f; }
+VEMX_INLINE float sigmoid(float x) { return 1.0f / (1.0f + exp_vectorisable(-x)); }
+VEMX_INLINE float tanh(float x) { return 2.0f / (1.0f + exp_vectorisable(-2.0f * x)) - 1.0f; }
 
 }  // namespace
+
+void matmul(bool transpose_a, bool transpose_b, std::int64_t m, std::int64_t n, std::int64_t k, const float* a, const float* b, float beta, float* c) {
+  const dnnl_status_t status = dnnl_sgemm(transpose_a ? 'T' : 'N', transpose_b ? 'T' : 'N', m, n, k, 1.0f, a, transpose_a ? m : k, b,
+                                          transpose_b ? k : n, beta, c, n);
+  if (status != dnnl_success) throw std::runtime_error("dnnl_sgemm failed with status " + std::to_string(int(status)));
+}
 
 void im2col(const float* image, int height, int width, int channels, int kernel, float* columns) {
   const int pad = kernel / 2;
@@ -86,7 +100,7 @@ namespace {
 
 /// One pixel's update; `has_prev` a template argument so that the loop has no branch to vectorise around.
 template <bool has_prev>
-inline void lstm_update_pixel(float* __restrict gates, const float* __restrict cell_prev, float* __restrict cell, float* __restrict hidden, int C) {
+VEMX_INLINE void lstm_update_pixel(float* __restrict gates, const float* __restrict cell_prev, float* __restrict cell, float* __restrict hidden, int C) {
   for (int j = 0; j < C; ++j) {
     const float i = sigmoid(gates[j]), f = sigmoid(gates[C + j]), o = sigmoid(gates[2 * C + j]), candidate = tanh(gates[3 * C + j]);
     const float c = has_prev ? f * cell_prev[j] + i * candidate : i * candidate;
@@ -97,7 +111,7 @@ inline void lstm_update_pixel(float* __restrict gates, const float* __restrict c
 }
 
 template <bool has_prev, bool has_recurrent>
-inline void lstm_update_backward_pixel(const float* __restrict gates, const float* __restrict cell_prev, const float* __restrict cell,
+VEMX_INLINE void lstm_update_backward_pixel(const float* __restrict gates, const float* __restrict cell_prev, const float* __restrict cell,
                                        const float* __restrict output_grad, const float* __restrict recurrent_grad, float* __restrict cell_grad,
                                        float* __restrict gates_grad, int C) {
   for (int j = 0; j < C; ++j) {

@@ -7,6 +7,11 @@
 
 namespace vemx::memory::kernels {
 
+/// C = A B + beta C on row-major matrices (A [m][k], or [k][m] where `transpose_a`; B [k][n], or [n][k]
+/// where `transpose_b`; C [m][n]), by oneDNN's sgemm: its AVX-512 kernels, about twice the speed of the
+/// OpenBLAS build torch's matrix products use here, and without torch's per-call dispatch.
+void matmul(bool transpose_a, bool transpose_b, std::int64_t m, std::int64_t n, std::int64_t k, const float* a, const float* b, float beta, float* c);
+
 /// The k x k neighbourhoods of every pixel of an image [height * width][channels] as the rows of
 /// `columns` [height * width][k * k * channels], in (ky, kx, channel) order; zeros outside the image
 /// (padding k / 2, as the cell's convolution has it).
