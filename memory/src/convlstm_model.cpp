@@ -157,6 +157,19 @@ struct NetworkImpl : nn::Module {
     return relu ? torch::relu(y) : y;
   }
 
+  /// Sub-pixel upsampling by 2 (`conv`, a pixel shuffle) with LayerNorm i and a ReLU. The fast path
+  /// reorders the convolution's output channels, its weights permuted on the fly, so that the pixel shuffle
+  /// folds into the norm's pass (ChannelNormImpl::fused).
+  torch::Tensor upsample(int i, nn::Conv2d& conv, const torch::Tensor& x) {
+    if (reference || !config.layer_norm) return norm(i, torch::pixel_shuffle(conv->forward(x), 2), true);
+    const auto& w = conv->weight;
+    const auto channels = w.size(0) / 4;
+    // pixel_shuffle's channel order (channel, dy, dx) -> (dy, dx, channel)
+    const auto weight = w.view({channels, 4, -1}).transpose(0, 1).reshape(w.sizes());
+    const auto bias = conv->bias.view({channels, 4}).t().reshape({-1});
+    return norms[std::size_t(i)]->fused(torch::conv2d(x, weight, bias, 1, w.size(3) / 2), true, 2);
+  }
+
   template <typename F>
   torch::Tensor timed(int layer, F&& f) {
     if (!profiling) return f();
@@ -174,8 +187,8 @@ struct NetworkImpl : nn::Module {
     x = timed(1, [&] { return norm(1, enc2(x), true); });
     x = timed(2, [&] { return norm(2, enc3(x), true); });
     torch::Tensor y = reference ? stepwise_recurrence(x) : layerwise_recurrence(x);
-    y = timed(6, [&] { return norm(6, torch::pixel_shuffle(dec1(y), 2), true); });
-    y = timed(7, [&] { return norm(7, torch::pixel_shuffle(dec2(y), 2), true); });
+    y = timed(6, [&] { return upsample(6, dec1, y); });
+    y = timed(7, [&] { return upsample(7, dec2, y); });
     return timed(8, [&] { return torch::sigmoid(torch::pixel_shuffle(out(y), 2)); });
   }
 

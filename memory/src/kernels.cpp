@@ -162,10 +162,25 @@ VEMX_VECTOR_KERNEL void lstm_update_backward(const float* gates, const float* ce
   }
 }
 
+namespace {
+
+/// The output row of input row r (RowLayout).
+VEMX_INLINE std::int64_t output_row(std::int64_t r, const RowLayout& layout) {
+  const int u = layout.upscale;
+  if (u == 1) return r;
+  const std::int64_t sub = r % (u * u), pixel = r / (u * u);
+  const std::int64_t x = pixel % layout.width, y = (pixel / layout.width) % layout.height, n = pixel / (std::int64_t(layout.width) * layout.height);
+  return (n * layout.height * u + y * u + sub / u) * (std::int64_t(layout.width) * u) + x * u + sub % u;
+}
+
+}  // namespace
+
 VEMX_VECTOR_KERNEL void channel_norm(const float* __restrict x, const float* __restrict weight, const float* __restrict bias, float epsilon, bool relu,
-                                     float* __restrict out, float* __restrict mean, float* __restrict rstd, std::int64_t rows, int channels) {
+                                     float* __restrict out_rows, float* __restrict mean, float* __restrict rstd, const RowLayout& layout, int channels) {
   const int C = channels;
-  for (std::int64_t r = 0; r < rows; ++r, x += C, out += C) {
+  const std::int64_t rows = layout.rows();
+  for (std::int64_t r = 0; r < rows; ++r, x += C) {
+    float* __restrict out = out_rows + output_row(r, layout) * C;
     const float m = lane_sum(x, C) / float(C);
     for (int j = 0; j < C; ++j) out[j] = (x[j] - m) * (x[j] - m);  // the squared deviations, summed next
     const float s = 1.0f / std::sqrt(lane_sum(out, C) / float(C) + epsilon);
@@ -179,11 +194,14 @@ VEMX_VECTOR_KERNEL void channel_norm(const float* __restrict x, const float* __r
 }
 
 VEMX_VECTOR_KERNEL void channel_norm_backward(const float* __restrict x, const float* __restrict weight, const float* __restrict mean,
-                                              const float* __restrict rstd, bool relu, const float* __restrict out, const float* __restrict out_grad,
-                                              float* __restrict x_grad, float* __restrict weight_grad, float* __restrict bias_grad, std::int64_t rows,
-                                              int channels) {
+                                              const float* __restrict rstd, bool relu, const float* __restrict out_rows,
+                                              const float* __restrict out_grad_rows, float* __restrict x_grad, float* __restrict weight_grad,
+                                              float* __restrict bias_grad, const RowLayout& layout, int channels) {
   const int C = channels;
-  for (std::int64_t r = 0; r < rows; ++r, x += C, out += C, out_grad += C, x_grad += C) {
+  const std::int64_t rows = layout.rows();
+  for (std::int64_t r = 0; r < rows; ++r, x += C, x_grad += C) {
+    const std::int64_t o = output_row(r, layout) * C;
+    const float *__restrict out = out_rows + o, *__restrict out_grad = out_grad_rows + o;
     const float m = mean[r], s = rstd[r];
     // x_grad first holds the gradient on the normalised values, then its product with them, for the two means.
     for (int j = 0; j < C; ++j) {

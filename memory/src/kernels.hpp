@@ -35,15 +35,26 @@ void lstm_update(float* gates, const float* cell_prev, float* cell, float* hidde
 void lstm_update_backward(const float* gates, const float* cell_prev, const float* cell, const float* output_grad, const float* recurrent_grad,
                           float* cell_grad, float* gates_grad, std::int64_t pixels, int channels);
 
-/// Layer normalisation over the `channels` contiguous values of each of `rows` positions (biased variance,
-/// `epsilon` inside the root, then `weight` and `bias` per channel), followed by a ReLU where `relu`.
-/// Writes `out` and each row's mean and reciprocal standard deviation, which the backward pass needs.
+/// Which rows channel_norm reads and writes. upscale 1: rows in place. upscale r > 1, a pixel shuffle fused
+/// in: the input holds `samples` images of height x width pixels with r * r rows each, (dy, dx) in row-major
+/// order, and row (y, x, dy, dx) goes to pixel (y * r + dy, x * r + dx) of the output's (height * r) x
+/// (width * r) images.
+struct RowLayout {
+  std::int64_t samples;
+  int height, width, upscale;
+  std::int64_t rows() const { return samples * height * width * upscale * upscale; }
+};
+
+/// Layer normalisation over the `channels` contiguous values of each row (biased variance, `epsilon` inside
+/// the root, then `weight` and `bias` per channel), followed by a ReLU where `relu`, the rows laid out as
+/// `layout` says. Writes `out` and each input row's mean and reciprocal standard deviation, which the
+/// backward pass needs.
 void channel_norm(const float* x, const float* weight, const float* bias, float epsilon, bool relu, float* out, float* mean, float* rstd,
-                  std::int64_t rows, int channels);
+                  const RowLayout& layout, int channels);
 
 /// The backward pass of channel_norm: `out` is its output (the ReLU's mask), `out_grad` the loss's
-/// gradient on it. Writes the gradient on x; adds those on weight and bias.
+/// gradient on it, both in the output's layout. Writes the gradient on x; adds those on weight and bias.
 void channel_norm_backward(const float* x, const float* weight, const float* mean, const float* rstd, bool relu, const float* out,
-                           const float* out_grad, float* x_grad, float* weight_grad, float* bias_grad, std::int64_t rows, int channels);
+                           const float* out_grad, float* x_grad, float* weight_grad, float* bias_grad, const RowLayout& layout, int channels);
 
 }  // namespace vemx::memory::kernels

@@ -129,17 +129,21 @@ constexpr double kChannelNormEpsilon = 1e-3;  // Keras'
 
 /// ChannelNormImpl::fused as an autograd function over channels-last buffers.
 struct ChannelNormFunction : torch::autograd::Function<ChannelNormFunction> {
+  static kernels::RowLayout layout_of(const torch::Tensor& x, int upscale) { return {x.size(0), int(x.size(2)), int(x.size(3)), upscale}; }
+
   static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& input, const torch::Tensor& weight, const torch::Tensor& bias,
-                               bool relu) {
+                               bool relu, std::int64_t upscale) {
     const auto x = input.contiguous(torch::MemoryFormat::ChannelsLast);
-    const auto rows = x.numel() / x.size(1);
-    const int channels = int(x.size(1));
-    auto out = torch::empty_like(x, torch::MemoryFormat::ChannelsLast);
-    auto mean = torch::empty({rows}), rstd = torch::empty({rows});
+    const auto layout = layout_of(x, int(upscale));
+    const auto channels = x.size(1) / (upscale * upscale);
+    const auto out = torch::empty({x.size(0), channels, x.size(2) * upscale, x.size(3) * upscale},
+                                  torch::TensorOptions().memory_format(torch::MemoryFormat::ChannelsLast));
+    const auto mean = torch::empty({layout.rows()}), rstd = torch::empty({layout.rows()});
     kernels::channel_norm(x.data_ptr<float>(), weight.contiguous().data_ptr<float>(), bias.contiguous().data_ptr<float>(), float(kChannelNormEpsilon), relu,
-                          out.data_ptr<float>(), mean.data_ptr<float>(), rstd.data_ptr<float>(), rows, channels);
+                          out.data_ptr<float>(), mean.data_ptr<float>(), rstd.data_ptr<float>(), layout, int(channels));
     ctx->save_for_backward({x, weight, mean, rstd, out});
     ctx->saved_data["relu"] = relu;
+    ctx->saved_data["upscale"] = upscale;
     return out;
   }
 
@@ -147,18 +151,21 @@ struct ChannelNormFunction : torch::autograd::Function<ChannelNormFunction> {
     const auto saved = ctx->get_saved_variables();
     const torch::Tensor &x = saved[0], &weight = saved[1], &mean = saved[2], &rstd = saved[3], &out = saved[4];
     const auto out_grad = grads[0].contiguous(torch::MemoryFormat::ChannelsLast);
-    auto x_grad = torch::empty_like(x, torch::MemoryFormat::ChannelsLast);
-    auto weight_grad = torch::zeros_like(weight), bias_grad = torch::zeros_like(weight);
+    const auto x_grad = torch::empty_like(x, torch::MemoryFormat::ChannelsLast);
+    const auto weight_grad = torch::zeros_like(weight), bias_grad = torch::zeros_like(weight);
     kernels::channel_norm_backward(x.data_ptr<float>(), weight.contiguous().data_ptr<float>(), mean.data_ptr<float>(), rstd.data_ptr<float>(),
                                    ctx->saved_data["relu"].toBool(), out.data_ptr<float>(), out_grad.data_ptr<float>(), x_grad.data_ptr<float>(),
-                                   weight_grad.data_ptr<float>(), bias_grad.data_ptr<float>(), mean.size(0), int(x.size(1)));
-    return {x_grad, weight_grad, bias_grad, torch::Tensor()};
+                                   weight_grad.data_ptr<float>(), bias_grad.data_ptr<float>(), layout_of(x, int(ctx->saved_data["upscale"].toInt())),
+                                   int(out.size(1)));
+    return {x_grad, weight_grad, bias_grad, torch::Tensor(), torch::Tensor()};
   }
 };
 
 }  // namespace
 
-torch::Tensor ChannelNormImpl::fused(const torch::Tensor& x, bool relu) { return ChannelNormFunction::apply(x, weight, bias, relu); }
+torch::Tensor ChannelNormImpl::fused(const torch::Tensor& x, bool relu, int upscale) {
+  return ChannelNormFunction::apply(x, weight, bias, relu, std::int64_t(upscale));
+}
 
 torch::Tensor ChannelNormImpl::forward(const torch::Tensor& x) {
   // One fused layer_norm over the channels of an NHWC view (contiguous when x is channels-last, as the

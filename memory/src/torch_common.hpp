@@ -30,8 +30,10 @@ struct ChannelNormImpl : torch::nn::Module {
   torch::Tensor forward(const torch::Tensor& x);
   /// The same function as forward(), followed by a ReLU where `relu`, in one hand-written pass with its own
   /// backward (kernels.hpp): torch's layer_norm is slow over rows as short as a pixel's channels. The
-  /// result is channels-last.
-  torch::Tensor fused(const torch::Tensor& x, bool relu);
+  /// result is channels-last. `upscale` r > 1 folds a pixel shuffle in: x [N, r * r * C, H, W] then has its
+  /// channels in (dy, dx, channel) order (not pixel_shuffle's (channel, dy, dx)), and the result is
+  /// [N, C, H * r, W * r], as pixel_shuffle would lay it out.
+  torch::Tensor fused(const torch::Tensor& x, bool relu, int upscale = 1);
   torch::Tensor weight, bias;
 };
 TORCH_MODULE(ChannelNorm);
