@@ -293,6 +293,19 @@ double ConvLstmAutoencoder::train_step(const std::vector<Clip>& clips) {
   return total;
 }
 
+std::vector<std::vector<float>> ConvLstmAutoencoder::loss_gradients(const Clip& clip) {
+  const torch::Tensor x = impl_->input(clip);
+  impl_->optimizer.zero_grad();
+  torch::mse_loss(impl_->network->forward(x), x).backward();
+  std::vector<std::vector<float>> gradients;
+  for (const torch::Tensor& p : impl_->network->parameters()) {
+    const torch::Tensor g = p.grad().contiguous();
+    gradients.emplace_back(g.data_ptr<float>(), g.data_ptr<float>() + g.numel());
+  }
+  impl_->optimizer.zero_grad();
+  return gradients;
+}
+
 void ConvLstmAutoencoder::copy_weights_from(const NoveltyModel& from) {
   const auto* other = dynamic_cast<const ConvLstmAutoencoder*>(&from);
   if (other == nullptr) throw IncompatibleModel("copy_weights_from", "the two models have different architectures");

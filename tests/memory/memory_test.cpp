@@ -105,25 +105,60 @@ TEST(ConvLstm, TrainingStepsLowerTheLoss) {
   EXPECT_LT(last, 0.5 * first) << first << " -> " << last;
 }
 
-TEST(ConvLstm, TheLayerwiseRecurrenceIsTheStepwiseCellsFunction) {
-  for (const bool layer_norm : {false, true}) {
-    ConvLstmConfig config;
-    config.layer_norm = layer_norm;
-    config.learning_rate = 1e-3;
-    ConvLstmAutoencoder layerwise(config, 7), stepwise(config, 7);
-    stepwise.set_reference_path(true);
+/// The configurations the default path is checked in against the reference path: the shipped one, without
+/// LayerNorm, and a small one whose channel counts are no multiple of a vector's width, at another size.
+std::vector<ConvLstmConfig> equivalence_configs() {
+  ConvLstmConfig shipped, plain, odd;
+  plain.layer_norm = false;
+  odd.size = 32, odd.encoder_channels = 20, odd.lstm_channels = 13, odd.bottleneck_channels = 7;
+  std::vector<ConvLstmConfig> configs{shipped, plain, odd};
+  for (ConvLstmConfig& c : configs) c.learning_rate = 1e-3;
+  return configs;
+}
+
+TEST(ConvLstm, TheDefaultPathIsTheReferencePathsFunction) {
+  for (const ConvLstmConfig& config : equivalence_configs()) {
+    SCOPED_TRACE("size " + std::to_string(config.size) + ", layer_norm " + std::to_string(config.layer_norm));
+    const int s = config.size;
+    ConvLstmAutoencoder fast(config, 7), reference(config, 7);
+    reference.set_reference_path(true);
     // Trained a little, so the weights are not the initial ones; each trains its own way.
     for (int i = 0; i < 3; ++i) {
-      const Clip c = moving_square(64, 10, 6 * i);
-      EXPECT_NEAR(layerwise.train_step(c), stepwise.train_step(c), 1e-6) << "the same loss, step " << i;
+      const Clip c = moving_square(s, 10, 6 * i);
+      const double expected = reference.train_step(c);
+      EXPECT_NEAR(fast.train_step(c), expected, 1e-5 * expected) << "the same loss, step " << i;
     }
-    const Clip clip = moving_square(64, 10, 30);
-    const Clip a = layerwise.reconstruct(clip), b = stepwise.reconstruct(clip);
-    EXPECT_LT(max_difference(a, b), 1e-4) << "layer_norm " << layer_norm;
+    const Clip clip = moving_square(s, 10, 30 % s);
+    const Clip a = fast.reconstruct(clip), b = reference.reconstruct(clip);
+    EXPECT_LT(max_difference(a, b), 1e-4);
     EXPECT_GT(max_difference(a, clip), 0.01) << "a real reconstruction, not the input";
-    stepwise.set_reference_path(false);
-    EXPECT_LT(max_difference(stepwise.reconstruct(clip), a), 1e-4) << "the two ways trained the same weights";
+    reference.set_reference_path(false);
+    EXPECT_LT(max_difference(reference.reconstruct(clip), a), 1e-4) << "the two ways trained the same weights";
     EXPECT_NEAR(score_reconstruction(clip, a, {}).ssim, score_reconstruction(clip, b, {}).ssim, 1e-4);
+  }
+}
+
+TEST(ConvLstm, TheDefaultPathsGradientsAreTheReferencePaths) {
+  for (const ConvLstmConfig& config : equivalence_configs()) {
+    SCOPED_TRACE("size " + std::to_string(config.size) + ", layer_norm " + std::to_string(config.layer_norm));
+    ConvLstmAutoencoder model(config, 5);
+    for (int i = 0; i < 2; ++i) model.train_step(moving_square(config.size, 10, 4 * i));
+    const Clip clip = moving_square(config.size, 10, 3);
+    const auto fast = model.loss_gradients(clip);
+    model.set_reference_path(true);
+    const auto reference = model.loss_gradients(clip);
+    const std::vector<TensorShape> tensors = model.tensors();
+    ASSERT_EQ(fast.size(), reference.size());
+    for (std::size_t t = 0; t < fast.size(); ++t) {
+      // Each tensor's gradient to within 1e-4 of its largest element: the two paths only sum in other orders.
+      double scale = 0, worst = 0;
+      for (std::size_t j = 0; j < fast[t].size(); ++j) {
+        scale = std::max(scale, double(std::abs(reference[t][j])));
+        worst = std::max(worst, double(std::abs(fast[t][j] - reference[t][j])));
+      }
+      EXPECT_GT(scale, 0.0) << tensors[t].name;
+      EXPECT_LE(worst, 1e-4 * scale) << tensors[t].name << ": " << worst << " of " << scale;
+    }
   }
 }
 

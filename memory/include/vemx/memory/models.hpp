@@ -99,6 +99,9 @@ class ConvLstmAutoencoder final : public NoveltyModel {
   /// would); returns that mean before the step. Throws vemx::InvalidArgument when `clips` is empty.
   double train_step(const std::vector<Clip>& clips);
   std::size_t parameter_count() const;
+  /// The gradient of the clip's MSE on every tensor of tensors(), in that order and flattened, without a
+  /// step: to check the default path's hand-written backward passes against the reference path's.
+  std::vector<std::vector<float>> loss_gradients(const Clip& clip);
   /// Multiply-adds of one clip's forward pass, as FLOPs (x2).
   double forward_gflop() const;
 
