@@ -17,9 +17,9 @@ add_library(vemx_memory
   src/vae_model.cpp
   src/checkpoint.cpp)
 target_include_directories(vemx_memory PUBLIC include)
-# The hand-written kernels' clamps and selects vectorise only when float compares may not trap; nothing in
-# vemx reads floating-point exception flags.
-set_source_files_properties(src/kernels.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
+# The hand-written kernels' clamps, selects and square roots vectorise only when float operations may not
+# trap nor set errno; nothing in vemx reads floating-point exception flags or errno after arithmetic.
+set_source_files_properties(src/kernels.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math;-fno-math-errno")
 target_link_libraries(vemx_memory PUBLIC vemx_common vemx_robot vemx_fields nlohmann_json::nlohmann_json PRIVATE ${TORCH_LIBRARIES} ${DNNL_LIBRARY})
 # Torch's headers are not warning-clean: keep our warnings for our code only.
 target_include_directories(vemx_memory SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS} ${DNNL_INCLUDE_DIR})

@@ -1,4 +1,5 @@
 #include <chrono>
+#include <cmath>
 #include <stdexcept>
 
 #include "kernels.hpp"
@@ -243,6 +244,36 @@ TORCH_MODULE(Network);
 
 }  // namespace
 
+/// torch::optim::Adam::step on the same optimizer's state, with the model's options (no weight decay, no
+/// AMSGrad), one hand-written pass per parameter (kernels::adam_step) instead of six torch ops: the
+/// reference path takes the optimizer's own step, and either may follow the other.
+void fused_adam_step(torch::optim::Adam& adam) {
+  torch::NoGradGuard no_grad;
+  for (auto& group : adam.param_groups()) {
+    const auto& options = static_cast<const torch::optim::AdamOptions&>(group.options());
+    require(options.weight_decay() == 0 && !options.amsgrad(), "optimizer", "the fused Adam step has no weight decay nor AMSGrad");
+    const auto [beta1, beta2] = options.betas();
+    for (torch::Tensor& p : group.params()) {
+      if (!p.grad().defined()) continue;
+      auto& slot = adam.state()[c10::guts::to_string(p.unsafeGetTensorImpl())];
+      if (!slot) {  // as torch's step starts a parameter's state
+        auto fresh = std::make_unique<torch::optim::AdamParamState>();
+        fresh->exp_avg(torch::zeros_like(p, torch::MemoryFormat::Preserve));
+        fresh->exp_avg_sq(torch::zeros_like(p, torch::MemoryFormat::Preserve));
+        slot = std::move(fresh);
+      }
+      auto& state = static_cast<torch::optim::AdamParamState&>(*slot);
+      state.step(state.step() + 1);
+      const double bias_correction1 = 1 - std::pow(beta1, double(state.step())), bias_correction2 = 1 - std::pow(beta2, double(state.step()));
+      // The buffers are walked element by element: all in the parameter's own (contiguous) layout.
+      const torch::Tensor grad = p.grad().contiguous();
+      require(p.is_contiguous() && state.exp_avg().is_contiguous() && state.exp_avg_sq().is_contiguous(), "optimizer", "a parameter is not contiguous");
+      kernels::adam_step(p.data_ptr<float>(), grad.data_ptr<float>(), state.exp_avg().data_ptr<float>(), state.exp_avg_sq().data_ptr<float>(), p.numel(),
+                         float(beta1), float(beta2), float(options.lr() / bias_correction1), float(std::sqrt(bias_correction2)), float(options.eps()));
+    }
+  }
+}
+
 struct ConvLstmAutoencoder::Impl {
   explicit Impl(const ConvLstmConfig& c, std::uint64_t s)
       : config((validate(c), c)),
@@ -289,7 +320,10 @@ double ConvLstmAutoencoder::train_step(const std::vector<Clip>& clips) {
     loss.backward();
     total += loss.item<double>();
   }
-  impl_->optimizer.step();
+  if (impl_->network->reference)
+    impl_->optimizer.step();
+  else
+    fused_adam_step(impl_->optimizer);
   return total;
 }
 

@@ -222,4 +222,17 @@ VEMX_VECTOR_KERNEL void channel_norm_backward(const float* __restrict x, const f
   }
 }
 
+VEMX_VECTOR_KERNEL void adam_step(float* __restrict param, const float* __restrict grad, float* __restrict exp_avg, float* __restrict exp_avg_sq,
+                                  std::int64_t n, float beta1, float beta2, float step_size, float sqrt_bias_correction2, float epsilon) {
+  const float keep1 = 1.0f - beta1, keep2 = 1.0f - beta2;
+  for (std::int64_t i = 0; i < n; ++i) {
+    const float g = grad[i];
+    const float m = exp_avg[i] * beta1 + keep1 * g;
+    const float v = exp_avg_sq[i] * beta2 + keep2 * g * g;
+    exp_avg[i] = m;
+    exp_avg_sq[i] = v;
+    param[i] += -step_size * (m / (std::sqrt(v) / sqrt_bias_correction2 + epsilon));
+  }
+}
+
 }  // namespace vemx::memory::kernels

@@ -57,4 +57,10 @@ void channel_norm(const float* x, const float* weight, const float* bias, float 
 void channel_norm_backward(const float* x, const float* weight, const float* mean, const float* rstd, bool relu, const float* out,
                            const float* out_grad, float* x_grad, float* weight_grad, float* bias_grad, const RowLayout& layout, int channels);
 
+/// One Adam step on n parameters, in the order torch::optim::Adam takes it (no weight decay, no AMSGrad):
+/// the moments' running averages, then param -= step_size * exp_avg / (sqrt(exp_avg_sq) /
+/// sqrt_bias_correction2 + epsilon), where step_size is the learning rate over the first bias correction.
+void adam_step(float* param, const float* grad, float* exp_avg, float* exp_avg_sq, std::int64_t n, float beta1, float beta2, float step_size,
+               float sqrt_bias_correction2, float epsilon);
+
 }  // namespace vemx::memory::kernels

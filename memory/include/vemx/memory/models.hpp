@@ -108,9 +108,10 @@ class ConvLstmAutoencoder final : public NoveltyModel {
   /// Per-layer timing of forward passes (off by default: it synchronises every layer).
   void set_profiling(bool on);
   /// The model as written, in torch's own ops: the recurrence cell by cell and step by step, one
-  /// convolution over [input, hidden] each, and torch's layer norm. The default (faster) runs each cell's
-  /// input convolution batched over the clip, the recurrence and the norms in hand-written kernels. The
-  /// same function of the same weights; kept to check the default against and to time beside it.
+  /// convolution over [input, hidden] each, torch's layer norm and pixel shuffle, torch's Adam step. The
+  /// default (faster) runs each cell's input convolution batched over the clip, the recurrence, the norms
+  /// (with the decoder's pixel shuffles) and the Adam step in hand-written kernels. The same function of
+  /// the same weights and optimizer state; kept to check the default against and to time beside it.
   void set_reference_path(bool on);
   std::vector<LayerTime> layer_times() const;
 
