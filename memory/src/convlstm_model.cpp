@@ -60,8 +60,8 @@ struct HiddenRecurrence : torch::autograd::Function<HiddenRecurrence> {
     const auto columns = torch::empty({P, K}), columns_grad = torch::empty({P, K});
     const float *g = gates.data_ptr<float>(), *c = cells.data_ptr<float>(), *h = hidden.data_ptr<float>(), *w = hidden_weight.data_ptr<float>(),
                 *dy = output_grad.data_ptr<float>();
-    float *dg = gates_grad.data_ptr<float>(), *dw = weight_grad.data_ptr<float>(), *dc = cell_grad.data_ptr<float>(), *dh = recurrent_grad.data_ptr<float>(),
-          *col = columns.data_ptr<float>(), *dcol = columns_grad.data_ptr<float>();
+    float *dg = gates_grad.data_ptr<float>(), *dw = weight_grad.data_ptr<float>(), *dc = cell_grad.data_ptr<float>(),
+          *dh = recurrent_grad.data_ptr<float>(), *col = columns.data_ptr<float>(), *dcol = columns_grad.data_ptr<float>();
     for (std::int64_t t = T - 1; t >= 0; --t) {
       kernels::lstm_update_backward(g + t * P * G, t > 0 ? c + (t - 1) * P * C : nullptr, c + t * P * C, dy + t * P * C, t < T - 1 ? dh : nullptr, dc,
                                     dg + t * P * G, P, int(C));
@@ -96,7 +96,8 @@ struct ConvLstmCellImpl : nn::Module {
   torch::Tensor sequence(const torch::Tensor& x) {
     const auto from_input = torch::conv2d(x, gates->weight.narrow(1, 0, input_channels), gates->bias, 1, padding);
     // [4C, C, k, k] -> [k, k, C, 4C]: rows in im2col's (ky, kx, channel) order, a column per gate channel.
-    const auto hidden_weight = gates->weight.narrow(1, input_channels, hidden_channels).permute({2, 3, 1, 0}).reshape({-1, 4 * hidden_channels}).contiguous();
+    const auto hidden_weight =
+        gates->weight.narrow(1, input_channels, hidden_channels).permute({2, 3, 1, 0}).reshape({-1, 4 * hidden_channels}).contiguous();
     return HiddenRecurrence::apply(from_input, hidden_weight, kernel);
   }
 
@@ -267,9 +268,11 @@ void fused_adam_step(torch::optim::Adam& adam) {
       const double bias_correction1 = 1 - std::pow(beta1, double(state.step())), bias_correction2 = 1 - std::pow(beta2, double(state.step()));
       // The buffers are walked element by element: all in the parameter's own (contiguous) layout.
       const torch::Tensor grad = p.grad().contiguous();
-      require(p.is_contiguous() && state.exp_avg().is_contiguous() && state.exp_avg_sq().is_contiguous(), "optimizer", "a parameter is not contiguous");
-      kernels::adam_step(p.data_ptr<float>(), grad.data_ptr<float>(), state.exp_avg().data_ptr<float>(), state.exp_avg_sq().data_ptr<float>(), p.numel(),
-                         float(beta1), float(beta2), float(options.lr() / bias_correction1), float(std::sqrt(bias_correction2)), float(options.eps()));
+      require(p.is_contiguous() && state.exp_avg().is_contiguous() && state.exp_avg_sq().is_contiguous(), "optimizer",
+              "a parameter is not contiguous");
+      kernels::adam_step(p.data_ptr<float>(), grad.data_ptr<float>(), state.exp_avg().data_ptr<float>(), state.exp_avg_sq().data_ptr<float>(),
+                         p.numel(), float(beta1), float(beta2), float(options.lr() / bias_correction1), float(std::sqrt(bias_correction2)),
+                         float(options.eps()));
     }
   }
 }

@@ -62,9 +62,10 @@ VEMX_INLINE float tanh(float x) { return 2.0f / (1.0f + exp_vectorisable(-2.0f *
 
 }  // namespace
 
-void matmul(bool transpose_a, bool transpose_b, std::int64_t m, std::int64_t n, std::int64_t k, const float* a, const float* b, float beta, float* c) {
-  const dnnl_status_t status = dnnl_sgemm(transpose_a ? 'T' : 'N', transpose_b ? 'T' : 'N', m, n, k, 1.0f, a, transpose_a ? m : k, b,
-                                          transpose_b ? k : n, beta, c, n);
+void matmul(bool transpose_a, bool transpose_b, std::int64_t m, std::int64_t n, std::int64_t k, const float* a, const float* b, float beta,
+            float* c) {
+  const dnnl_status_t status =
+      dnnl_sgemm(transpose_a ? 'T' : 'N', transpose_b ? 'T' : 'N', m, n, k, 1.0f, a, transpose_a ? m : k, b, transpose_b ? k : n, beta, c, n);
   if (status != dnnl_success) throw std::runtime_error("dnnl_sgemm failed with status " + std::to_string(int(status)));
 }
 
@@ -100,7 +101,8 @@ namespace {
 
 /// One pixel's update; `has_prev` a template argument so that the loop has no branch to vectorise around.
 template <bool has_prev>
-VEMX_INLINE void lstm_update_pixel(float* __restrict gates, const float* __restrict cell_prev, float* __restrict cell, float* __restrict hidden, int C) {
+VEMX_INLINE void lstm_update_pixel(float* __restrict gates, const float* __restrict cell_prev, float* __restrict cell, float* __restrict hidden,
+                                   int C) {
   for (int j = 0; j < C; ++j) {
     const float i = sigmoid(gates[j]), f = sigmoid(gates[C + j]), o = sigmoid(gates[2 * C + j]), candidate = tanh(gates[3 * C + j]);
     const float c = has_prev ? f * cell_prev[j] + i * candidate : i * candidate;
@@ -112,8 +114,8 @@ VEMX_INLINE void lstm_update_pixel(float* __restrict gates, const float* __restr
 
 template <bool has_prev, bool has_recurrent>
 VEMX_INLINE void lstm_update_backward_pixel(const float* __restrict gates, const float* __restrict cell_prev, const float* __restrict cell,
-                                       const float* __restrict output_grad, const float* __restrict recurrent_grad, float* __restrict cell_grad,
-                                       float* __restrict gates_grad, int C) {
+                                            const float* __restrict output_grad, const float* __restrict recurrent_grad, float* __restrict cell_grad,
+                                            float* __restrict gates_grad, int C) {
   for (int j = 0; j < C; ++j) {
     const float i = gates[j], f = gates[C + j], o = gates[2 * C + j], candidate = gates[3 * C + j];
     const float dh = has_recurrent ? output_grad[j] + recurrent_grad[j] : output_grad[j];
@@ -149,7 +151,8 @@ VEMX_VECTOR_KERNEL void lstm_update_backward(const float* gates, const float* ce
     const float* prev = cell_prev != nullptr ? cell_prev + k : nullptr;
     const float* recurrent = recurrent_grad != nullptr ? recurrent_grad + k : nullptr;
     auto step = [&]<bool has_prev, bool has_recurrent> {
-      lstm_update_backward_pixel<has_prev, has_recurrent>(gates + 4 * k, prev, cell + k, output_grad + k, recurrent, cell_grad + k, gates_grad + 4 * k, C);
+      lstm_update_backward_pixel<has_prev, has_recurrent>(gates + 4 * k, prev, cell + k, output_grad + k, recurrent, cell_grad + k,
+                                                          gates_grad + 4 * k, C);
     };
     if (prev != nullptr && recurrent != nullptr)
       step.template operator()<true, true>();
@@ -175,8 +178,9 @@ VEMX_INLINE std::int64_t output_row(std::int64_t r, const RowLayout& layout) {
 
 }  // namespace
 
-VEMX_VECTOR_KERNEL void channel_norm(const float* __restrict x, const float* __restrict weight, const float* __restrict bias, float epsilon, bool relu,
-                                     float* __restrict out_rows, float* __restrict mean, float* __restrict rstd, const RowLayout& layout, int channels) {
+VEMX_VECTOR_KERNEL void channel_norm(const float* __restrict x, const float* __restrict weight, const float* __restrict bias, float epsilon,
+                                     bool relu, float* __restrict out_rows, float* __restrict mean, float* __restrict rstd, const RowLayout& layout,
+                                     int channels) {
   const int C = channels;
   const std::int64_t rows = layout.rows();
   for (std::int64_t r = 0; r < rows; ++r, x += C) {
@@ -201,7 +205,7 @@ VEMX_VECTOR_KERNEL void channel_norm_backward(const float* __restrict x, const f
   const std::int64_t rows = layout.rows();
   for (std::int64_t r = 0; r < rows; ++r, x += C, x_grad += C) {
     const std::int64_t o = output_row(r, layout) * C;
-    const float *__restrict out = out_rows + o, *__restrict out_grad = out_grad_rows + o;
+    const float* __restrict out = out_rows + o, * __restrict out_grad = out_grad_rows + o;
     const float m = mean[r], s = rstd[r];
     // x_grad first holds the gradient on the normalised values, then its product with them, for the two means.
     for (int j = 0; j < C; ++j) {

@@ -131,16 +131,16 @@ constexpr double kChannelNormEpsilon = 1e-3;  // Keras'
 struct ChannelNormFunction : torch::autograd::Function<ChannelNormFunction> {
   static kernels::RowLayout layout_of(const torch::Tensor& x, int upscale) { return {x.size(0), int(x.size(2)), int(x.size(3)), upscale}; }
 
-  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& input, const torch::Tensor& weight, const torch::Tensor& bias,
-                               bool relu, std::int64_t upscale) {
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& input, const torch::Tensor& weight,
+                               const torch::Tensor& bias, bool relu, std::int64_t upscale) {
     const auto x = input.contiguous(torch::MemoryFormat::ChannelsLast);
     const auto layout = layout_of(x, int(upscale));
     const auto channels = x.size(1) / (upscale * upscale);
     const auto out = torch::empty({x.size(0), channels, x.size(2) * upscale, x.size(3) * upscale},
                                   torch::TensorOptions().memory_format(torch::MemoryFormat::ChannelsLast));
     const auto mean = torch::empty({layout.rows()}), rstd = torch::empty({layout.rows()});
-    kernels::channel_norm(x.data_ptr<float>(), weight.contiguous().data_ptr<float>(), bias.contiguous().data_ptr<float>(), float(kChannelNormEpsilon), relu,
-                          out.data_ptr<float>(), mean.data_ptr<float>(), rstd.data_ptr<float>(), layout, int(channels));
+    kernels::channel_norm(x.data_ptr<float>(), weight.contiguous().data_ptr<float>(), bias.contiguous().data_ptr<float>(), float(kChannelNormEpsilon),
+                          relu, out.data_ptr<float>(), mean.data_ptr<float>(), rstd.data_ptr<float>(), layout, int(channels));
     ctx->save_for_backward({x, weight, mean, rstd, out});
     ctx->saved_data["relu"] = relu;
     ctx->saved_data["upscale"] = upscale;
