@@ -1,6 +1,8 @@
 #include <chrono>
+#include <cmath>
 #include <stdexcept>
 
+#include "kernels.hpp"
 #include "torch_common.hpp"
 #include "vemx/common/errors.hpp"
 #include "vemx/memory/checkpoint.hpp"
@@ -12,13 +14,75 @@ namespace {
 using detail::ChannelNorm;
 namespace nn = torch::nn;
 
+/// The hidden state's share of a ConvLSTM's recurrence and the LSTM update, step by step over raw buffers,
+/// as one autograd function: per step one matrix product over the im2col rows of the previous hidden
+/// state and one hand-written gate update (kernels.hpp), instead of a convolution and a dozen small torch
+/// ops, each costing more in dispatch than in arithmetic at this size. Everything is channels-last.
+struct HiddenRecurrence : torch::autograd::Function<HiddenRecurrence> {
+  /// from_input [T, 4C, H, W]: the gates' pre-activations from the input, bias included; hidden_weight
+  /// [k * k * C, 4C]: the hidden state's share of the gate convolution, by im2col row (ky, kx, channel).
+  /// Returns the hidden states [T, C, H, W] from a zero state.
+  static torch::Tensor forward(torch::autograd::AutogradContext* ctx, const torch::Tensor& from_input, const torch::Tensor& hidden_weight,
+                               std::int64_t kernel) {
+    const auto T = from_input.size(0), G = from_input.size(1), H = from_input.size(2), W = from_input.size(3), P = H * W;
+    const int C = int(G / 4);
+    const auto K = hidden_weight.size(0);
+    // The input's share to start from, then the activations the backward pass needs.
+    const auto gates = from_input.contiguous(torch::MemoryFormat::ChannelsLast).permute({0, 2, 3, 1}).reshape({T, P, G}).clone();
+    const auto cells = torch::empty({T, P, C});
+    const auto hidden = torch::empty({T, C, H, W}, torch::TensorOptions().memory_format(torch::MemoryFormat::ChannelsLast));
+    const auto columns = torch::empty({P, K});
+    float *g = gates.data_ptr<float>(), *c = cells.data_ptr<float>(), *h = hidden.data_ptr<float>(), *col = columns.data_ptr<float>();
+    const float* w = hidden_weight.data_ptr<float>();
+    for (std::int64_t t = 0; t < T; ++t) {
+      if (t > 0) {  // the zero state adds nothing at t = 0
+        kernels::im2col(h + (t - 1) * P * C, int(H), int(W), C, int(kernel), col);
+        kernels::matmul(false, false, P, G, K, col, w, 1.0f, g + t * P * G);
+      }
+      kernels::lstm_update(g + t * P * G, t > 0 ? c + (t - 1) * P * C : nullptr, c + t * P * C, h + t * P * C, P, C);
+    }
+    ctx->save_for_backward({gates, cells, hidden, hidden_weight});
+    ctx->saved_data["kernel"] = kernel;
+    return hidden;
+  }
+
+  /// Back through the steps: the update's gradient by hand, then the hidden state's share of it through the
+  /// transposed product (col2im) and the weight's through the product with the im2col rows.
+  static torch::autograd::tensor_list backward(torch::autograd::AutogradContext* ctx, torch::autograd::tensor_list grads) {
+    const auto saved = ctx->get_saved_variables();
+    const torch::Tensor &gates = saved[0], &cells = saved[1], &hidden = saved[2], &hidden_weight = saved[3];
+    const int kernel = int(ctx->saved_data["kernel"].toInt());
+    const auto T = hidden.size(0), C = hidden.size(1), H = hidden.size(2), W = hidden.size(3), P = H * W, G = 4 * C, K = hidden_weight.size(0);
+    const auto output_grad = grads[0].contiguous(torch::MemoryFormat::ChannelsLast);
+    const auto gates_grad = torch::empty({T, G, H, W}, torch::TensorOptions().memory_format(torch::MemoryFormat::ChannelsLast));
+    const auto weight_grad = torch::zeros_like(hidden_weight);
+    const auto cell_grad = torch::zeros({P, C}), recurrent_grad = torch::empty({P, C});
+    const auto columns = torch::empty({P, K}), columns_grad = torch::empty({P, K});
+    const float *g = gates.data_ptr<float>(), *c = cells.data_ptr<float>(), *h = hidden.data_ptr<float>(), *w = hidden_weight.data_ptr<float>(),
+                *dy = output_grad.data_ptr<float>();
+    float *dg = gates_grad.data_ptr<float>(), *dw = weight_grad.data_ptr<float>(), *dc = cell_grad.data_ptr<float>(),
+          *dh = recurrent_grad.data_ptr<float>(), *col = columns.data_ptr<float>(), *dcol = columns_grad.data_ptr<float>();
+    for (std::int64_t t = T - 1; t >= 0; --t) {
+      kernels::lstm_update_backward(g + t * P * G, t > 0 ? c + (t - 1) * P * C : nullptr, c + t * P * C, dy + t * P * C, t < T - 1 ? dh : nullptr, dc,
+                                    dg + t * P * G, P, int(C));
+      if (t == 0) break;
+      kernels::im2col(h + (t - 1) * P * C, int(H), int(W), int(C), kernel, col);
+      kernels::matmul(true, false, K, G, P, col, dg + t * P * G, 1.0f, dw);
+      kernels::matmul(false, true, P, K, G, dg + t * P * G, w, 0.0f, dcol);
+      kernels::col2im(dcol, int(H), int(W), int(C), kernel, dh);
+    }
+    return {gates_grad, weight_grad, torch::Tensor()};
+  }
+};
+
 /// A convolutional LSTM cell (Shi et al. 2015): all four gates from one convolution over [input, hidden].
 struct ConvLstmCellImpl : nn::Module {
-  ConvLstmCellImpl(int in, int hidden, int kernel)
+  ConvLstmCellImpl(int in, int hidden, int kernel_size)
       : input_channels(in),
         hidden_channels(hidden),
-        padding(kernel / 2),
-        gates(register_module("gates", nn::Conv2d(nn::Conv2dOptions(in + hidden, 4 * hidden, kernel).padding(kernel / 2)))) {}
+        kernel(kernel_size),
+        padding(kernel_size / 2),
+        gates(register_module("gates", nn::Conv2d(nn::Conv2dOptions(in + hidden, 4 * hidden, kernel_size).padding(kernel_size / 2)))) {}
 
   /// One step as the cell is written: the gate convolution over [input, hidden].
   std::pair<torch::Tensor, torch::Tensor> forward(const torch::Tensor& x, const torch::Tensor& h, const torch::Tensor& c) {
@@ -28,19 +92,13 @@ struct ConvLstmCellImpl : nn::Module {
   /// The whole sequence x [T, in, H, W] from a zero state, to the hidden states [T, hidden, H, W]. The gate
   /// convolution is linear in [input, hidden], so it splits into the input's share, which does not depend
   /// on the recurrence and runs for all T steps in one batched call, and the hidden state's share, the only
-  /// sequential work. The same function as T calls of forward(); the weights stay one tensor.
+  /// sequential work (HiddenRecurrence). The same function as T calls of forward(); the weights stay one tensor.
   torch::Tensor sequence(const torch::Tensor& x) {
     const auto from_input = torch::conv2d(x, gates->weight.narrow(1, 0, input_channels), gates->bias, 1, padding);
-    const auto hidden_weight = gates->weight.narrow(1, input_channels, hidden_channels).contiguous();
-    torch::Tensor h, c;
-    std::vector<torch::Tensor> outputs;
-    for (std::int64_t t = 0; t < x.size(0); ++t) {
-      auto g = from_input.narrow(0, t, 1);
-      if (t > 0) g = g + torch::conv2d(h, hidden_weight, {}, 1, padding);  // the zero state adds nothing
-      std::tie(h, c) = update(g, c);
-      outputs.push_back(h);
-    }
-    return torch::cat(outputs, 0);
+    // [4C, C, k, k] -> [k, k, C, 4C]: rows in im2col's (ky, kx, channel) order, a column per gate channel.
+    const auto hidden_weight =
+        gates->weight.narrow(1, input_channels, hidden_channels).permute({2, 3, 1, 0}).reshape({-1, 4 * hidden_channels}).contiguous();
+    return HiddenRecurrence::apply(from_input, hidden_weight, kernel);
   }
 
   /// The LSTM update from the gates' pre-activations; an undefined `c` is the zero state.
@@ -51,7 +109,7 @@ struct ConvLstmCellImpl : nn::Module {
     return {o * torch::tanh(c_next), c_next};
   }
 
-  int input_channels, hidden_channels, padding;
+  int input_channels, hidden_channels, kernel, padding;
   nn::Conv2d gates;
 };
 TORCH_MODULE(ConvLstmCell);
@@ -92,7 +150,27 @@ struct NetworkImpl : nn::Module {
     seconds.assign(layers.size(), 0.0);
   }
 
-  torch::Tensor norm(int i, const torch::Tensor& x) { return config.layer_norm ? norms[std::size_t(i)]->forward(x) : x; }
+  /// LayerNorm i where the model has them, then a ReLU where `relu`: the hand-written fused kernel, or
+  /// torch's own ops on the reference path.
+  torch::Tensor norm(int i, const torch::Tensor& x, bool relu = false) {
+    if (!config.layer_norm) return relu ? torch::relu(x) : x;
+    if (!reference) return norms[std::size_t(i)]->fused(x, relu);
+    const auto y = norms[std::size_t(i)]->forward(x);
+    return relu ? torch::relu(y) : y;
+  }
+
+  /// Sub-pixel upsampling by 2 (`conv`, a pixel shuffle) with LayerNorm i and a ReLU. The fast path
+  /// reorders the convolution's output channels, its weights permuted on the fly, so that the pixel shuffle
+  /// folds into the norm's pass (ChannelNormImpl::fused).
+  torch::Tensor upsample(int i, nn::Conv2d& conv, const torch::Tensor& x) {
+    if (reference || !config.layer_norm) return norm(i, torch::pixel_shuffle(conv->forward(x), 2), true);
+    const auto& w = conv->weight;
+    const auto channels = w.size(0) / 4;
+    // pixel_shuffle's channel order (channel, dy, dx) -> (dy, dx, channel)
+    const auto weight = w.view({channels, 4, -1}).transpose(0, 1).reshape(w.sizes());
+    const auto bias = conv->bias.view({channels, 4}).t().reshape({-1});
+    return norms[std::size_t(i)]->fused(torch::conv2d(x, weight, bias, 1, w.size(3) / 2), true, 2);
+  }
 
   template <typename F>
   torch::Tensor timed(int layer, F&& f) {
@@ -107,12 +185,12 @@ struct NetworkImpl : nn::Module {
   torch::Tensor forward(const torch::Tensor& clip) {
     // Channels-last throughout: the LayerNorms reduce over channels, which is then the contiguous dimension.
     const auto blocks = torch::pixel_unshuffle(clip, 2).contiguous(torch::MemoryFormat::ChannelsLast);
-    auto x = timed(0, [&] { return torch::relu(norm(0, enc1(blocks))); });
-    x = timed(1, [&] { return torch::relu(norm(1, enc2(x))); });
-    x = timed(2, [&] { return torch::relu(norm(2, enc3(x))); });
-    torch::Tensor y = stepwise ? stepwise_recurrence(x) : layerwise_recurrence(x);
-    y = timed(6, [&] { return torch::relu(norm(6, torch::pixel_shuffle(dec1(y), 2))); });
-    y = timed(7, [&] { return torch::relu(norm(7, torch::pixel_shuffle(dec2(y), 2))); });
+    auto x = timed(0, [&] { return norm(0, enc1(blocks), true); });
+    x = timed(1, [&] { return norm(1, enc2(x), true); });
+    x = timed(2, [&] { return norm(2, enc3(x), true); });
+    torch::Tensor y = reference ? stepwise_recurrence(x) : layerwise_recurrence(x);
+    y = timed(6, [&] { return upsample(6, dec1, y); });
+    y = timed(7, [&] { return upsample(7, dec2, y); });
     return timed(8, [&] { return torch::sigmoid(torch::pixel_shuffle(out(y), 2)); });
   }
 
@@ -125,7 +203,7 @@ struct NetworkImpl : nn::Module {
   }
 
   /// Step by step through the three cells, one [input, hidden] convolution per cell and step: the cell as
-  /// written, kept to check the layer-wise recurrence against and to time it beside.
+  /// written, the reference path's, kept to check the layer-wise recurrence against and to time it beside.
   torch::Tensor stepwise_recurrence(const torch::Tensor& x) {
     const auto T = x.size(0), H = x.size(2), W = x.size(3);
     auto zeros = [&](int channels) { return torch::zeros({1, channels, H, W}); };
@@ -154,7 +232,7 @@ struct NetworkImpl : nn::Module {
   }
 
   ConvLstmConfig config;
-  bool stepwise = false;
+  bool reference = false;  ///< plain torch ops throughout (ConvLstmAutoencoder::set_reference_path)
   nn::Conv2d enc1{nullptr}, enc2{nullptr}, enc3{nullptr}, out{nullptr};
   ConvLstmCell lstm1{nullptr}, lstm2{nullptr}, lstm3{nullptr};
   nn::Conv2d dec1{nullptr}, dec2{nullptr};
@@ -166,6 +244,38 @@ struct NetworkImpl : nn::Module {
 TORCH_MODULE(Network);
 
 }  // namespace
+
+/// torch::optim::Adam::step on the same optimizer's state, with the model's options (no weight decay, no
+/// AMSGrad), one hand-written pass per parameter (kernels::adam_step) instead of six torch ops: the
+/// reference path takes the optimizer's own step, and either may follow the other.
+void fused_adam_step(torch::optim::Adam& adam) {
+  torch::NoGradGuard no_grad;
+  for (auto& group : adam.param_groups()) {
+    const auto& options = static_cast<const torch::optim::AdamOptions&>(group.options());
+    require(options.weight_decay() == 0 && !options.amsgrad(), "optimizer", "the fused Adam step has no weight decay nor AMSGrad");
+    const auto [beta1, beta2] = options.betas();
+    for (torch::Tensor& p : group.params()) {
+      if (!p.grad().defined()) continue;
+      auto& slot = adam.state()[c10::guts::to_string(p.unsafeGetTensorImpl())];
+      if (!slot) {  // as torch's step starts a parameter's state
+        auto fresh = std::make_unique<torch::optim::AdamParamState>();
+        fresh->exp_avg(torch::zeros_like(p, torch::MemoryFormat::Preserve));
+        fresh->exp_avg_sq(torch::zeros_like(p, torch::MemoryFormat::Preserve));
+        slot = std::move(fresh);
+      }
+      auto& state = static_cast<torch::optim::AdamParamState&>(*slot);
+      state.step(state.step() + 1);
+      const double bias_correction1 = 1 - std::pow(beta1, double(state.step())), bias_correction2 = 1 - std::pow(beta2, double(state.step()));
+      // The buffers are walked element by element: all in the parameter's own (contiguous) layout.
+      const torch::Tensor grad = p.grad().contiguous();
+      require(p.is_contiguous() && state.exp_avg().is_contiguous() && state.exp_avg_sq().is_contiguous(), "optimizer",
+              "a parameter is not contiguous");
+      kernels::adam_step(p.data_ptr<float>(), grad.data_ptr<float>(), state.exp_avg().data_ptr<float>(), state.exp_avg_sq().data_ptr<float>(),
+                         p.numel(), float(beta1), float(beta2), float(options.lr() / bias_correction1), float(std::sqrt(bias_correction2)),
+                         float(options.eps()));
+    }
+  }
+}
 
 struct ConvLstmAutoencoder::Impl {
   explicit Impl(const ConvLstmConfig& c, std::uint64_t s)
@@ -213,8 +323,24 @@ double ConvLstmAutoencoder::train_step(const std::vector<Clip>& clips) {
     loss.backward();
     total += loss.item<double>();
   }
-  impl_->optimizer.step();
+  if (impl_->network->reference)
+    impl_->optimizer.step();
+  else
+    fused_adam_step(impl_->optimizer);
   return total;
+}
+
+std::vector<std::vector<float>> ConvLstmAutoencoder::loss_gradients(const Clip& clip) {
+  const torch::Tensor x = impl_->input(clip);
+  impl_->optimizer.zero_grad();
+  torch::mse_loss(impl_->network->forward(x), x).backward();
+  std::vector<std::vector<float>> gradients;
+  for (const torch::Tensor& p : impl_->network->parameters()) {
+    const torch::Tensor g = p.grad().contiguous();
+    gradients.emplace_back(g.data_ptr<float>(), g.data_ptr<float>() + g.numel());
+  }
+  impl_->optimizer.zero_grad();
+  return gradients;
 }
 
 void ConvLstmAutoencoder::copy_weights_from(const NoveltyModel& from) {
@@ -248,7 +374,7 @@ double ConvLstmAutoencoder::forward_gflop() const {
   return 2.0 * mac * impl_->config.frames / 1e9;
 }
 
-void ConvLstmAutoencoder::set_stepwise_recurrence(bool on) { impl_->network->stepwise = on; }
+void ConvLstmAutoencoder::set_reference_path(bool on) { impl_->network->reference = on; }
 
 void ConvLstmAutoencoder::set_profiling(bool on) {
   impl_->network->profiling = on;

@@ -99,15 +99,20 @@ class ConvLstmAutoencoder final : public NoveltyModel {
   /// would); returns that mean before the step. Throws vemx::InvalidArgument when `clips` is empty.
   double train_step(const std::vector<Clip>& clips);
   std::size_t parameter_count() const;
+  /// The gradient of the clip's MSE on every tensor of tensors(), in that order and flattened, without a
+  /// step: to check the default path's hand-written backward passes against the reference path's.
+  std::vector<std::vector<float>> loss_gradients(const Clip& clip);
   /// Multiply-adds of one clip's forward pass, as FLOPs (x2).
   double forward_gflop() const;
 
   /// Per-layer timing of forward passes (off by default: it synchronises every layer).
   void set_profiling(bool on);
-  /// The recurrence cell by cell and step by step, one convolution over [input, hidden] each, instead of
-  /// layer by layer with each cell's input convolution batched over the clip (the default, faster). The
-  /// same function of the same weights; kept to check the default against and to time beside it.
-  void set_stepwise_recurrence(bool on);
+  /// The model as written, in torch's own ops: the recurrence cell by cell and step by step, one
+  /// convolution over [input, hidden] each, torch's layer norm and pixel shuffle, torch's Adam step. The
+  /// default (faster) runs each cell's input convolution batched over the clip, the recurrence, the norms
+  /// (with the decoder's pixel shuffles) and the Adam step in hand-written kernels. The same function of
+  /// the same weights and optimizer state; kept to check the default against and to time beside it.
+  void set_reference_path(bool on);
   std::vector<LayerTime> layer_times() const;
 
   // NoveltyModel: a clip of config().frames frames of size x size; score() is the SSIM of every frame
