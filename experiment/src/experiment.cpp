@@ -209,6 +209,7 @@ json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& resul
     std::map<std::string, double> time_in_kind_s;  // summed over the trials
     Mean held_out_start, held_out_after_anomalous, held_out_after_plain;
     std::vector<std::string> model_ids;  // the checkpoints the trials started with, in order of first use
+    std::set<std::string> thresholds;    // the curiosity thresholds its trials used (each checkpoint has its own)
   };
   std::map<std::string, Counts> counts;
   std::map<std::string, std::set<std::string>> setting_values;  // every value each setting took in any trial
@@ -218,6 +219,7 @@ json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& resul
     const json& s = r.report.at("summary");
     const std::string model_id = s.at("model_id").get<std::string>();
     if (!model_id.empty() && std::find(c.model_ids.begin(), c.model_ids.end(), model_id) == c.model_ids.end()) c.model_ids.push_back(model_id);
+    if (!model_id.empty()) c.thresholds.insert(r.report.at("settings").at("curiosity.ssim_threshold").get<std::string>());
     for (const auto& [name, value] : r.report.at("settings").items()) setting_values[name].insert(value.get<std::string>());
     c.anomaly += s.at("anomaly_rooms_explored").get<int>();
     c.plain += s.at("rooms_explored").get<int>() - s.at("anomaly_rooms_explored").get<int>();
@@ -290,6 +292,7 @@ json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& resul
                                  {"coverage_m2_mean", c.trials ? json(c.coverage_m2 / c.trials) : json(nullptr)},
                                  {"time_in_rooms_by_kind_s", time_per_trial(c)},
                                  {"model_ids", c.model_ids},
+                                 {"ssim_thresholds", c.thresholds},
                                  {"forgetting", forgetting(c)}});
   }
   return out;

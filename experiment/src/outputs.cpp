@@ -208,11 +208,13 @@ std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vecto
     }
     md << "\nForgetting: the learner's mean SSIM on held-out empty-world clips, at the start and each time the robot left a room.\n";
   }
-  md << "\n## Checkpoints\n\n| condition | sha256 at the start of its trials |\n| --- | --- |\n";
+  md << "\n## Checkpoints\n\n| condition | sha256 at the start of its trials | curiosity threshold |\n| --- | --- | --- |\n";
   for (const auto& c : summary.at("conditions")) {
-    std::string ids;
+    std::string ids, thresholds;
     for (const auto& id : c.at("model_ids")) ids += (ids.empty() ? "`" : ", `") + id.get<std::string>() + "`";
-    md << "| " << c.at("condition").get<std::string>() << " | " << (ids.empty() ? "none" : ids) << " |\n";
+    for (const auto& t : c.at("ssim_thresholds")) thresholds += (thresholds.empty() ? "" : ", ") + t.get<std::string>();
+    md << "| " << c.at("condition").get<std::string>() << " | " << (ids.empty() ? "none" : ids) << " | " << (thresholds.empty() ? "-" : thresholds)
+       << " |\n";
   }
   md << "\n## Settings\n\nOverridden by this experiment (`--set`):";
   if (plan.options.empty()) md << " none";

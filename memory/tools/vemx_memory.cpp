@@ -248,9 +248,15 @@ int cmd_threshold(const std::string& checkpoint, const std::string& world_name, 
     manifest.novelty_threshold = record;
     write_file_atomically(checkpoint + ".json", model_store::to_json(manifest).dump(2) + "\n");
   }
-  const nlohmann::json out = {{"checkpoint", checkpoint}, {"architecture", loaded.manifest.architecture}, {"clips", record.clips},
-                              {"held_out_clips", held_out.clips}, {"held_out_mean", held_out.mean}, {"held_out_std", held_out.stddev},
-                              {"rule", record.rule}, {"threshold", record.ssim}, {"written", write}};
+  const nlohmann::json out = {{"checkpoint", checkpoint},
+                              {"architecture", loaded.manifest.architecture},
+                              {"clips", record.clips},
+                              {"held_out_clips", held_out.clips},
+                              {"held_out_mean", held_out.mean},
+                              {"held_out_std", held_out.stddev},
+                              {"rule", record.rule},
+                              {"threshold", record.ssim},
+                              {"written", write}};
   if (json_only) {
     std::cout << out.dump() << std::endl;
   } else {

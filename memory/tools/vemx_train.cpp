@@ -151,7 +151,8 @@ int main(int argc, char** argv) {
     manifest.parent = parent;
     manifest.final_ssim = score;
     if (evaluation.size() >= 2)
-      manifest.novelty_threshold = memory::tools::threshold_record(memory::summarize_held_out(held_out_scores()), world.name + " drive seed " + std::to_string(seed + 1000));
+      manifest.novelty_threshold =
+          memory::tools::threshold_record(memory::summarize_held_out(held_out_scores()), world.name + " drive seed " + std::to_string(seed + 1000));
     manifest.created_utc = model_store::utc_now();
     manifest.command = command;
     manifest.hyperparameters = model->hyperparameters();

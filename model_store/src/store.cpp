@@ -75,18 +75,19 @@ T field(const json& j, const char* key) {
 
 json to_json(const Manifest& m) {
   json j = {{"format_version", m.format_version},
-          {"id", m.id},
-          {"architecture", m.architecture},
-          {"hyperparameters", m.hyperparameters},
-          {"input_size", m.input_size},
-          {"training_world", m.training_world},
-          {"steps", m.steps},
-          {"final_ssim", m.final_ssim ? json(*m.final_ssim) : json(nullptr)},
-          {"parent", m.parent},
-          {"created_utc", m.created_utc},
-          {"command", m.command}};
+            {"id", m.id},
+            {"architecture", m.architecture},
+            {"hyperparameters", m.hyperparameters},
+            {"input_size", m.input_size},
+            {"training_world", m.training_world},
+            {"steps", m.steps},
+            {"final_ssim", m.final_ssim ? json(*m.final_ssim) : json(nullptr)},
+            {"parent", m.parent},
+            {"created_utc", m.created_utc},
+            {"command", m.command}};
   if (const auto& t = m.novelty_threshold)
-    j["novelty_threshold"] = {{"ssim", t->ssim}, {"rule", t->rule}, {"clips", t->clips}, {"held_out_mean", t->held_out_mean}, {"held_out_std", t->held_out_std}};
+    j["novelty_threshold"] = {
+        {"ssim", t->ssim}, {"rule", t->rule}, {"clips", t->clips}, {"held_out_mean", t->held_out_mean}, {"held_out_std", t->held_out_std}};
   return j;
 }
 

@@ -4,9 +4,9 @@
 
 #include <algorithm>
 #include <charconv>
+#include <set>
 #include <sstream>
 #include <thread>
-#include <set>
 
 #include "vemx/explorer/settings.hpp"
 #include "vemx/ros2/ros2_robot.hpp"

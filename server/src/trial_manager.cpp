@@ -6,8 +6,8 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
-#include <utility>
 #include <set>
+#include <utility>
 
 #include "vemx/common/errors.hpp"
 #include "vemx/explorer/rooms_file.hpp"

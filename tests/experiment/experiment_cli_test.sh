@@ -2,7 +2,8 @@
 # vemx experiment end to end on a server of its own: 2 conditions x 2 trials x 2 minutes write the summary,
 # the figures and every report; a second run resumes (nothing to do); bad input is refused; an interrupted
 # experiment keeps what it finished and says how to resume. The summary records every effective setting
-# (the server's defaults, as --print-config lists them, and the override) and each checkpoint's sha256.
+# (the server's defaults, as --print-config lists them, and the override) and each checkpoint's sha256 and
+# the curiosity threshold its trials used, the one in the checkpoint's manifest.
 set -u
 vemx="$1"
 server="$2"
@@ -52,20 +53,27 @@ def flatten(d, prefix=""):
 defaults = dict(flatten(trial_defaults))
 defaults.pop("minutes")  # the trial length, a StartTrial field rather than a setting
 assert s["options"] == {"memory.score_every_ticks": "5"}, s["options"]
-assert s["settings_differing"] == {}, s["settings_differing"]
-assert set(s["settings"]) == set(defaults), set(s["settings"]) ^ set(defaults)
+# The checkpoint's own threshold (its manifest's) for lstm-inference; the frontier condition, which has no
+# model, keeps curiosity.ssim_threshold's default: the one setting that differs between the trials.
+threshold = json.load(open(sys.argv[3] + ".json"))["novelty_threshold"]["ssim"]
+c = {x["condition"]: x for x in s["conditions"]}
+assert [float(t) for t in c["lstm-inference"]["ssim_thresholds"]] == [threshold], (c["lstm-inference"]["ssim_thresholds"], threshold)
+assert c["frontier"]["ssim_thresholds"] == []
+differing = s["settings_differing"]
+assert list(differing) == ["curiosity.ssim_threshold"] and sorted(float(v) for v in differing["curiosity.ssim_threshold"]) == sorted([threshold, 0.92]), differing
+assert set(s["settings"]) | set(differing) == set(defaults), (set(s["settings"]) | set(differing)) ^ set(defaults)
 assert s["settings"]["memory.score_every_ticks"] == "5", "the override"
+assert s["settings"]["memory.checkpoint_threshold"] == "true"
 for name, value in defaults.items():
-    if name == "memory.score_every_ticks": continue
+    if name in ("memory.score_every_ticks", "curiosity.ssim_threshold"): continue
     text = ("true" if value else "false") if isinstance(value, bool) else str(value)
     assert s["settings"][name] == text or float(s["settings"][name]) == float(value), (name, s["settings"][name], value)
-assert s["settings"]["curiosity.ssim_threshold"] == "0.92" and s["settings"]["curiosity.paper_gain"] == "300", "the tuned defaults"
-c = {x["condition"]: x for x in s["conditions"]}
+assert s["settings"]["curiosity.paper_gain"] == "300", "the tuned defaults"
 sha = hashlib.sha256(open(sys.argv[3], "rb").read()).hexdigest()
 assert c["lstm-inference"]["model_ids"] == [sha], (c["lstm-inference"]["model_ids"], sha)
 assert c["frontier"]["model_ids"] == []
 md = open(os.path.join(sys.argv[1], "summary.md")).read()
-assert sha in md and "| `curiosity.ssim_threshold` | 0.92 |" in md and "`memory.score_every_ticks=5`" in md, md
+assert sha in md and f" | {c['lstm-inference']['ssim_thresholds'][0]} |" in md and "`memory.score_every_ticks=5`" in md, md
 PY
 head -2 "$work/e/ssim_by_kind.csv" | grep -q "condition,kind,samples,mean,std" && echo "ok   ssim_by_kind.csv" || fail "ssim_by_kind.csv"
 cp "$work/e/summary.json" "$work/first.json"

@@ -1,6 +1,6 @@
 // Trials end to end on the simulated robot.
-#include "vemx/explorer/settings.hpp"
 #include "vemx/explorer/trial.hpp"
+#include "vemx/explorer/settings.hpp"
 
 #include <gtest/gtest.h>
 
@@ -180,7 +180,8 @@ TEST(MemoryTrial, EachConditionTakesOnlyItsOwnKindOfModel) {
   config.condition = explorer::Condition::vae;
   EXPECT_EQ(refusal([&] { explorer::Trial(config, robot, rooms_of(world)); }), "model: the vae condition needs a vae checkpoint");
   config.condition = explorer::Condition::lstm_inference;
-  const explorer::ModelCheckpoint vae{"v", "vae", memory::hyperparameters_json(memory::VaeConfig{}), memory::VaeBaseline().save_weights(), std::nullopt};
+  const explorer::ModelCheckpoint vae{"v", "vae", memory::hyperparameters_json(memory::VaeConfig{}), memory::VaeBaseline().save_weights(),
+                                      std::nullopt};
   EXPECT_EQ(refusal([&] { explorer::Trial(config, robot, rooms_of(world), vae); }),
             "model: the lstm-inference condition needs a convlstm checkpoint, not a vae");
   config.condition = explorer::Condition::frontier;

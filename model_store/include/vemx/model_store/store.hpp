@@ -22,7 +22,7 @@ constexpr int kManifestFormatVersion = 1;
 /// below it a view is novel to this model.
 struct NoveltyThreshold {
   double ssim = 0.0;
-  std::string rule;  ///< how it was derived: "mean - 2.5 std of 40 held-out clips"
+  std::string rule;   ///< how it was derived: "mean - 2.5 std of 40 held-out clips"
   std::string clips;  ///< where the held-out clips came from: "eight_rooms_empty drive seed 1000"
   double held_out_mean = 0.0, held_out_std = 0.0;
 };
@@ -37,9 +37,9 @@ struct Manifest {
   std::int64_t steps = 0;
   std::optional<double> final_ssim;
   std::optional<NoveltyThreshold> novelty_threshold;  ///< absent in checkpoints made before thresholds were
-  std::string parent;       ///< the checkpoint training started from, or empty
-  std::string created_utc;  ///< ISO 8601
-  std::string command;      ///< the command line that made it
+  std::string parent;                                 ///< the checkpoint training started from, or empty
+  std::string created_utc;                            ///< ISO 8601
+  std::string command;                                ///< the command line that made it
 };
 
 /// Which architectures a manifest may name. The store knows none itself: the models are memory's, which the
