@@ -308,16 +308,12 @@ bool Trial::should_stop(Run& run) {
 }
 
 bool Trial::control(Run& run) {
-  planner::ExplorationStep step;
-  if (robot_.clock_mode() == robot::ClockMode::wall) {
-    // The robot moves while we think: its command goes out first, the scan is mapped and the plan redone after.
-    step = controller_.steer(run.obs);
-    if (!exploration_over()) robot_.command(step.command);
-    controller_.plan(run.obs, step);
-  } else {
-    step = controller_.update(run.obs);
-    if (!exploration_over()) robot_.command(step.command);
-  }
+  // A wall-clock robot moves while we think: its command goes out first, the scan is mapped and the plan
+  // redone after.
+  const bool wall = robot_.clock_mode() == robot::ClockMode::wall;
+  planner::ExplorationStep step = wall ? controller_.steer(run.obs) : controller_.update(run.obs);
+  if (!exploration_over()) robot_.command(step.command);
+  if (wall) controller_.plan(run.obs, step);
   if (step.replanned) {
     run.coverage = controller_.grid().free_area_m2();
     emit(run.tick, run.t, CoverageEvent{run.coverage});

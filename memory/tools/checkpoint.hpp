@@ -56,10 +56,11 @@ inline LoadedCheckpoint load_checkpoint(const std::filesystem::path& file, const
   }
 }
 
-/// The manifest's record of a threshold derived by memory's rule from held-out clips (`clips`: where they
-/// came from, "eight_rooms_empty drive seed 1000").
-inline model_store::NoveltyThreshold threshold_record(const HeldOutSsim& held_out, std::string clips) {
-  return {novelty_threshold(held_out), novelty_threshold_rule(held_out), std::move(clips), held_out.mean, held_out.stddev};
+/// The manifest's record of a threshold derived by memory's rule from held-out clips of a drive in `world`
+/// with `seed` ("eight_rooms_empty drive seed 1000").
+inline model_store::NoveltyThreshold threshold_record(const HeldOutSsim& held_out, const std::string& world, std::uint64_t seed) {
+  return {novelty_threshold(held_out), novelty_threshold_rule(held_out), world + " drive seed " + std::to_string(seed), held_out.mean,
+          held_out.stddev};
 }
 
 }  // namespace vemx::memory::tools

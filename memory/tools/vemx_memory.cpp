@@ -242,7 +242,7 @@ int cmd_threshold(const std::string& checkpoint, const std::string& world_name, 
     scores.push_back(model.score(memory::Clip(clip.end() - model.frames_per_clip(), clip.end())).ssim);
   }
   const memory::HeldOutSsim held_out = memory::summarize_held_out(scores);
-  const model_store::NoveltyThreshold record = memory::tools::threshold_record(held_out, world.name + " drive seed " + std::to_string(seed));
+  const model_store::NoveltyThreshold record = memory::tools::threshold_record(held_out, world.name, seed);
   if (write) {
     model_store::Manifest manifest = loaded.manifest;
     manifest.novelty_threshold = record;

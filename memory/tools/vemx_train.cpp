@@ -110,14 +110,11 @@ int main(int argc, char** argv) {
     std::vector<memory::Clip> evaluation;
     for (const sim::ImageClip& clip : sim::drive_clips(world, seed + 1000, held_out, 25, size))
       evaluation.push_back(model_clip(memory::to_grey(clip)));
-    auto held_out_scores = [&] {
-      std::vector<double> scores;
-      for (const memory::Clip& clip : evaluation) scores.push_back(model->score(clip).ssim);
-      return scores;
-    };
+    std::vector<double> held_out_scores;  // of the latest evaluation, which the threshold is derived from
     auto held_out_ssim = [&] {
+      held_out_scores.clear();
       double sum = 0.0;
-      for (double v : held_out_scores()) sum += v;
+      for (const memory::Clip& clip : evaluation) sum += held_out_scores.emplace_back(model->score(clip).ssim);
       return sum / double(evaluation.size());
     };
 
@@ -151,8 +148,7 @@ int main(int argc, char** argv) {
     manifest.parent = parent;
     manifest.final_ssim = score;
     if (evaluation.size() >= 2)
-      manifest.novelty_threshold =
-          memory::tools::threshold_record(memory::summarize_held_out(held_out_scores()), world.name + " drive seed " + std::to_string(seed + 1000));
+      manifest.novelty_threshold = memory::tools::threshold_record(memory::summarize_held_out(held_out_scores), world.name, seed + 1000);
     manifest.created_utc = model_store::utc_now();
     manifest.command = command;
     manifest.hyperparameters = model->hyperparameters();
