@@ -122,3 +122,12 @@ target_include_directories(vemx_ros2_sensor_stream_tests PRIVATE ${PROJECT_SOURC
 target_include_directories(vemx_ros2_sensor_stream_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(vemx_ros2_sensor_stream_tests PRIVATE vemx_ros2 vemx_ros2_msgs Eigen3::Eigen opencv_core opencv_imgcodecs GTest::gtest_main)
 gtest_discover_tests(vemx_ros2_sensor_stream_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 60)
+
+# The server's named memories through the request handler, with real trials (PROTOCOL.md §5.7).
+add_executable(vemx_memory_registry_tests server/memory_test.cpp)
+target_link_libraries(vemx_memory_registry_tests PRIVATE vemx_server vemx_store GTest::gtest_main nlohmann_json::nlohmann_json)
+gtest_discover_tests(vemx_memory_registry_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+add_test(NAME vemx_memory_server_cli
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/server/memory_cli_test.sh $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx>
+          ${PROJECT_SOURCE_DIR}/scripts/vemx_client.py ${VEMX_PROTO_PYTHON_DIR})
+set_tests_properties(vemx_memory_server_cli PROPERTIES TIMEOUT 300)

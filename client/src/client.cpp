@@ -443,4 +443,51 @@ wire::ModelSwapped Client::swap_model(const std::string& model, const std::strin
   return call(std::move(e)).model_swapped();
 }
 
+std::uint64_t Client::subscribe_memory(const std::string& memory) {
+  wire::Envelope e;
+  e.mutable_subscribe()->add_streams(wire::MEMORY);
+  e.mutable_subscribe()->set_memory(memory);
+  return call(std::move(e)).subscribed().subscription_id();
+}
+
+wire::MemoryInfo Client::create_memory(const std::string& name, const std::string& from) {
+  wire::Envelope e;
+  e.mutable_create_memory()->set_name(name);
+  e.mutable_create_memory()->set_from(from);
+  return call(std::move(e)).memory_created().memory();
+}
+
+std::vector<wire::MemoryInfo> Client::list_memories() {
+  wire::Envelope e;
+  e.mutable_list_memories();
+  const auto answer = call(std::move(e));
+  return {answer.memory_list().memories().begin(), answer.memory_list().memories().end()};
+}
+
+wire::MemoryHistory Client::memory_history(const std::string& name) {
+  wire::Envelope e;
+  e.mutable_get_memory_history()->set_name(name);
+  return call(std::move(e)).memory_history();
+}
+
+wire::MemoryVersion Client::snapshot_memory(const std::string& name, const std::string& tag) {
+  wire::Envelope e;
+  e.mutable_snapshot_memory()->set_name(name);
+  e.mutable_snapshot_memory()->set_tag(tag);
+  return call(std::move(e)).memory_snapshotted().version();
+}
+
+wire::MemoryVersion Client::reset_memory(const std::string& name, const std::string& to) {
+  wire::Envelope e;
+  e.mutable_reset_memory()->set_name(name);
+  e.mutable_reset_memory()->set_to(to);
+  return call(std::move(e)).memory_reset().version();
+}
+
+void Client::delete_memory(const std::string& name) {
+  wire::Envelope e;
+  e.mutable_delete_memory()->set_name(name);
+  call(std::move(e));
+}
+
 }  // namespace vemx::client

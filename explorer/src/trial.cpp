@@ -186,6 +186,7 @@ TrialReport Trial::run() {
     if (run.tick == 0) record_start(run);
     record_pose(run);
     score_memory(run);
+    commit_learner(run, false);
     track_rooms(run);
     sample_time_series(run);
     if (should_stop(run)) break;
@@ -194,6 +195,7 @@ TrialReport Trial::run() {
   }
   robot_.command({});
   scorer_.reset();  // a clip still being scored is not waited for by the robot, only by the report
+  commit_learner(run, true);
   finish_report(run);
   return std::move(run.report);
 }
@@ -363,6 +365,21 @@ void Trial::finish_report(Run& run) {
     report.rooms.push_back(std::move(r));
   }
   emit(run.tick, s.sim_time_s, EndEvent{run.end_reason});
+}
+
+void Trial::set_learner_sink(LearnerSink sink) {
+  if (config_.condition != Condition::lstm_learning) throw std::logic_error("set_learner_sink: only an lstm-learning trial learns");
+  learner_sink_ = std::move(sink);
+}
+
+void Trial::commit_learner(Run& run, bool final) {
+  if (!learner_sink_) return;
+  const std::uint64_t steps = memory_->learning_steps();
+  if (final ? steps == committed_steps_ : steps < committed_steps_ + std::uint64_t(config_.memory.commit_every_steps)) return;
+  if (scorer_) scorer_->wait_idle();  // the learner learns on the scorer's thread
+  LearnerCommit commit{memory_->learner_weights(), memory_->learning_steps(), run.t, run.tick, final};
+  committed_steps_ = commit.steps;
+  learner_sink_(commit);
 }
 
 void Trial::measure_forgetting(Run& run, const std::optional<std::string>& after_room) {

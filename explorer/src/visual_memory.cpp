@@ -90,6 +90,13 @@ double VisualMemory::learner_ssim(const std::vector<memory::Clip>& clips) {
   return memory_->learner_ssim(clips);
 }
 
+std::vector<char> VisualMemory::learner_weights() {
+  if (!learning_) throw std::logic_error("learner_weights: this memory does not learn");
+  return memory_->learner_weights();
+}
+
+std::uint64_t VisualMemory::learning_steps() const { return memory_->learner_stats().steps; }
+
 void VisualMemory::check(const ModelCheckpoint& c) const {
   const std::string_view architecture = memory_->architecture();
   if (c.architecture != architecture)

@@ -125,6 +125,11 @@ double EpisodicMemory::learner_ssim(const std::vector<Clip>& clips) {
   return sum / double(clips.size());
 }
 
+std::vector<char> EpisodicMemory::learner_weights() {
+  wait_for_learner();
+  return learner().save_weights();
+}
+
 void EpisodicMemory::learn_one(const Clip& clip) {
   double loss = 0.0;
   if (config_.rehearsal_per_step > 0 && !rehearsal_.empty()) {

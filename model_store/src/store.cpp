@@ -156,6 +156,9 @@ ModelStore::ModelStore(const fs::path& dir, ArchitectureCheck known) : impl_(std
   std::error_code ec;
   fs::create_directories(dir / "objects", ec);
   if (ec) throw StoreError("model store: cannot create '" + dir.string() + "': " + ec.message());
+  // A write a crash cut short left its temporary file (objects are renamed into place whole): remove it.
+  for (const auto& entry : fs::directory_iterator(dir / "objects", ec))
+    if (entry.path().extension() == ".tmp") fs::remove(entry.path(), ec);
   if (sqlite3_open((dir / "index.sqlite").c_str(), &impl_->db) != SQLITE_OK) {
     const std::string message = sqlite3_errmsg(impl_->db);
     sqlite3_close(impl_->db);

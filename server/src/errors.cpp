@@ -20,6 +20,7 @@ wire::ErrorCode wire_code(const std::exception& e) noexcept {
   if (is<ChecksumMismatch>(e)) return wire::CHECKSUM_MISMATCH;
   if (is<QueueFull>(e)) return wire::QUEUE_FULL;
   if (is<ShuttingDown>(e)) return wire::SHUTTING_DOWN;
+  if (is<AlreadyExists>(e)) return wire::ALREADY_EXISTS;
   if (is<Internal>(e)) return wire::INTERNAL;
   if (is<IncompatibleModel>(e)) return wire::INCOMPATIBLE_MODEL;  // before its base, InvalidArgument
   if (is<std::invalid_argument>(e)) return wire::INVALID_ARGUMENT;

@@ -95,9 +95,10 @@ ServerState::ServerState(ServerConfig c, std::unique_ptr<explorer::RobotHost> ro
       token(read_token(config.token_file)),
       trials(config.data_dir),
       models(config.data_dir / "models", &memory::is_architecture),
+      memories(config.data_dir, models, &measure_on_held_out_drive),
       hub(config.max_frame_bytes),
       hosts(make_hosts(config, std::move(robot_host))),
-      manager((seed_default_models(), config), trials, models, hub, hosts) {}
+      manager((seed_default_models(), config), trials, models, memories, hub, hosts) {}
 
 /// Puts every shipped checkpoint into the store and tags it with its name, unless the tag points elsewhere
 /// already (a researcher's swap survives restarts).
@@ -145,6 +146,10 @@ Access access_of(wire::Envelope::BodyCase body) {
     case B::kUploadChunk:
     case B::kTagModel:
     case B::kSwapModel:
+    case B::kCreateMemory:
+    case B::kSnapshotMemory:
+    case B::kResetMemory:
+    case B::kDeleteMemory:
       return Access::mutating;
     case B::kStatusRequest:
     case B::kListTrials:
@@ -152,6 +157,8 @@ Access access_of(wire::Envelope::BodyCase body) {
     case B::kGetReport:
     case B::kListModels:
     case B::kDownloadModel:
+    case B::kListMemories:
+    case B::kGetMemoryHistory:
       return Access::read;
     default:
       return Access::open;  // Hello, Unsubscribe (only the connection's own subscriptions), and what is refused anyway
@@ -273,6 +280,18 @@ void RequestHandler::dispatch(const wire::Envelope& request, ConnectionState& c)
       return tag_model(id, request.tag_model(), c);
     case B::kSwapModel:
       return swap_model(id, request.swap_model(), c);
+    case B::kCreateMemory:
+      return create_memory(id, request.create_memory(), c);
+    case B::kListMemories:
+      return list_memories(id, c);
+    case B::kGetMemoryHistory:
+      return memory_history(id, request.get_memory_history(), c);
+    case B::kSnapshotMemory:
+      return snapshot_memory(id, request.snapshot_memory(), c);
+    case B::kResetMemory:
+      return reset_memory(id, request.reset_memory(), c);
+    case B::kDeleteMemory:
+      return delete_memory(id, request.delete_memory(), c);
     default:
       throw UnknownMessage(proto::body_name(request) + ": a message only a server sends");
   }
@@ -292,7 +311,7 @@ void RequestHandler::hello(std::uint64_t id, const wire::Hello& r, ConnectionSta
   auto* w = e.mutable_welcome();
   w->set_version(proto::kProtocolVersion);
   w->set_server_version(kServerVersion);
-  for (const char* capability : {"trials", "streams", "reports", "models"}) w->add_capabilities(capability);
+  for (const char* capability : {"trials", "streams", "reports", "models", "memories"}) w->add_capabilities(capability);
   for (const auto& capability : server_.hosts.capabilities()) w->add_capabilities(capability);  // "sim", "robot:ros2"
   for (const char* capability : {"condition:frontier", "condition:vae", "condition:lstm-inference", "condition:lstm-learning", "hot-swap"})
     w->add_capabilities(capability);
@@ -334,6 +353,7 @@ void RequestHandler::start_trial(std::uint64_t id, const wire::StartTrial& r, Co
   if (r.has_domain()) request.domain = r.domain();
   request.ros_namespace = r.ros_namespace();
   request.rooms_yaml = r.rooms_yaml();
+  request.memory = r.memory();
   const auto [trial_id, position] = server_.manager.start(request);
   wire::Envelope e;
   e.mutable_trial_started()->set_trial_id(trial_id);
@@ -360,18 +380,26 @@ void RequestHandler::list_trials(std::uint64_t id, const wire::ListTrials& r, Co
 void RequestHandler::subscribe(std::uint64_t id, const wire::Subscribe& r, ConnectionState& c) const {
   StreamMask mask = 0;
   for (int s : r.streams()) {
-    if (s <= wire::STREAM_UNSPECIFIED || s > wire::FRAMES) throw InvalidArgument("subscribe.streams", "unknown stream " + std::to_string(s));
+    if (s <= wire::STREAM_UNSPECIFIED || s > wire::MEMORY) throw InvalidArgument("subscribe.streams", "unknown stream " + std::to_string(s));
     mask |= stream_bit(wire::Stream(s));
   }
   if (mask == 0) mask = stream_bit(wire::SSIM) | stream_bit(wire::POSE) | stream_bit(wire::EVENTS);
   const double period = r.map_period_s() == 0.0 ? 2.0 : r.map_period_s();
   require(period >= 0.2 && std::isfinite(period), "subscribe.map_period_s", "must be at least 0.2 s");
   if (!r.trial_id().empty() && !server_.trials.get(r.trial_id())) throw NotFound("subscribe.trial_id", "no trial '" + r.trial_id() + "'");
+  if (!r.memory().empty()) {
+    require(mask & stream_bit(wire::MEMORY), "subscribe.memory", "names a memory to follow: ask for the MEMORY stream too");
+    try {
+      server_.memories.get(r.memory());
+    } catch (const NotFound& e) {
+      throw NotFound("subscribe.memory", e.what());
+    }
+  }
   const std::uint64_t subscription = server_.hub.reserve_id();
   wire::Envelope e;
   e.mutable_subscribed()->set_subscription_id(subscription);
   send(c, id, e);  // queued before the first event can be
-  server_.hub.subscribe(subscription, c.outbox, id, r.trial_id(), mask, period);
+  server_.hub.subscribe(subscription, c.outbox, id, r.trial_id(), mask, period, r.memory());
 }
 
 void RequestHandler::unsubscribe(std::uint64_t id, const wire::Unsubscribe& r, ConnectionState& c) const {
@@ -522,6 +550,75 @@ void RequestHandler::swap_model(std::uint64_t id, const wire::SwapModel& r, Conn
     server_.models.tag(m.id, r.role());
     s->set_role(r.role());
   }
+  send(c, id, e);
+}
+
+// ---- memories (PROTOCOL.md §5.7) --------------------------------------------------------------------------
+
+namespace {
+/// A registry failure with its field named as the request's ("name" -> "create_memory.name").
+template <class Body>
+auto with_field_prefix(const std::string& prefix, Body&& body) {
+  try {
+    return body();
+  } catch (const IncompatibleModel& e) {
+    throw IncompatibleModel(prefix + e.field(), e.reason());
+  } catch (const InvalidArgument& e) {
+    throw InvalidArgument(prefix + e.field(), e.reason());
+  } catch (const NotFound& e) {
+    throw NotFound(prefix + e.field(), std::string(e.what()).substr(e.field().size() + 2));
+  } catch (const FailedPrecondition& e) {
+    throw FailedPrecondition(prefix + e.what());
+  } catch (const AlreadyExists& e) {
+    throw AlreadyExists(prefix + e.what());
+  }
+}
+}  // namespace
+
+void RequestHandler::create_memory(std::uint64_t id, const wire::CreateMemory& r, ConnectionState& c) const {
+  const MemoryInfo info = with_field_prefix("create_memory.", [&] { return server_.memories.create(r.name(), r.from()); });
+  wire::Envelope e;
+  fill(*e.mutable_memory_created()->mutable_memory(), info);
+  send(c, id, e);
+}
+
+void RequestHandler::list_memories(std::uint64_t id, ConnectionState& c) const {
+  wire::Envelope e;
+  auto* list = e.mutable_memory_list();
+  for (const MemoryInfo& info : server_.memories.list()) fill(*list->add_memories(), info);
+  send(c, id, e);
+}
+
+void RequestHandler::memory_history(std::uint64_t id, const wire::GetMemoryHistory& r, ConnectionState& c) const {
+  const std::vector<MemoryVersion> versions = with_field_prefix("get_memory_history.", [&] { return server_.memories.history(r.name()); });
+  wire::Envelope e;
+  auto* h = e.mutable_memory_history();
+  h->set_name(r.name());
+  for (const MemoryVersion& v : versions) fill(*h->add_versions(), v);
+  send(c, id, e);
+}
+
+void RequestHandler::snapshot_memory(std::uint64_t id, const wire::SnapshotMemory& r, ConnectionState& c) const {
+  require(valid_tag(r.tag()), "snapshot_memory.tag", kTagRule);
+  if (roles().count(r.tag())) throw InvalidArgument("snapshot_memory.tag", r.tag() + " is a role; point it with SwapModel");
+  const MemoryVersion v = with_field_prefix("snapshot_memory.", [&] { return server_.memories.snapshot(r.name(), r.tag()); });
+  wire::Envelope e;
+  fill(*e.mutable_memory_snapshotted()->mutable_version(), v);
+  e.mutable_memory_snapshotted()->set_tag(r.tag());
+  send(c, id, e);
+}
+
+void RequestHandler::reset_memory(std::uint64_t id, const wire::ResetMemory& r, ConnectionState& c) const {
+  const MemoryVersion v = with_field_prefix("reset_memory.", [&] { return server_.memories.reset(r.name(), r.to()); });
+  wire::Envelope e;
+  fill(*e.mutable_memory_reset()->mutable_version(), v);
+  send(c, id, e);
+}
+
+void RequestHandler::delete_memory(std::uint64_t id, const wire::DeleteMemory& r, ConnectionState& c) const {
+  with_field_prefix("delete_memory.", [&] { server_.memories.remove(r.name()); });
+  wire::Envelope e;
+  e.mutable_memory_deleted()->set_name(r.name());
   send(c, id, e);
 }
 

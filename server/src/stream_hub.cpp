@@ -64,12 +64,13 @@ bool Outbox::closed() const {
 }
 
 void StreamHub::subscribe(std::uint64_t subscription_id, std::shared_ptr<Outbox> outbox, std::uint64_t request_id, std::string trial_id,
-                          StreamMask streams, double map_period_s) {
+                          StreamMask streams, double map_period_s, std::string memory) {
   std::unique_lock lock(mutex_);
   Subscription s;
   s.id = subscription_id;
   s.request_id = request_id;
   s.trial_id = std::move(trial_id);
+  s.memory = std::move(memory);
   s.streams = streams;
   s.map_period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(map_period_s));
   s.owner = outbox.get();
@@ -101,8 +102,8 @@ bool StreamHub::map_due(const Subscription& s, const std::string& trial_id, Cloc
   return true;
 }
 
-void StreamHub::publish(const std::string& trial_id, wire::Stream stream, wire::TrialEvent event) {
-  const auto now = Clock::now();
+template <class Wanted>
+void StreamHub::deliver(const std::string& trial_id, wire::TrialEvent& event, Wanted&& wanted) {
   event.set_trial_id(trial_id);
   event.set_published_unix_us(
       std::uint64_t(std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count()));
@@ -111,8 +112,7 @@ void StreamHub::publish(const std::string& trial_id, wire::Stream stream, wire::
   const bool keep = event.has_end();
   std::shared_lock lock(mutex_);
   for (const Subscription& s : subscriptions_) {
-    if (!(s.streams & stream_bit(stream)) || (!s.trial_id.empty() && s.trial_id != trial_id)) continue;
-    if (stream == wire::MAP && !map_due(s, trial_id, now, true)) continue;
+    if (!wanted(s)) continue;
     auto outbox = s.outbox.lock();
     if (!outbox) continue;
     try {
@@ -122,6 +122,18 @@ void StreamHub::publish(const std::string& trial_id, wire::Stream stream, wire::
       s.dropped->fetch_add(1, std::memory_order_relaxed);  // larger than a frame (a huge map): counted as dropped
     }
   }
+}
+
+void StreamHub::publish(const std::string& trial_id, wire::Stream stream, wire::TrialEvent event) {
+  const auto now = Clock::now();
+  deliver(trial_id, event, [&](const Subscription& s) {
+    if (!(s.streams & stream_bit(stream)) || (!s.trial_id.empty() && s.trial_id != trial_id)) return false;
+    return stream != wire::MAP || map_due(s, trial_id, now, true);
+  });
+}
+
+void StreamHub::publish_memory(const std::string& memory, const std::string& trial_id, wire::TrialEvent event) {
+  deliver(trial_id, event, [&](const Subscription& s) { return (s.streams & stream_bit(wire::MEMORY)) && (s.memory.empty() || s.memory == memory); });
 }
 
 bool StreamHub::wants(const std::string& trial_id, wire::Stream stream) const {

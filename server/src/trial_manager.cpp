@@ -16,6 +16,7 @@
 #include "vemx/memory/novelty_model.hpp"
 #include "vemx/proto/frame.hpp"
 #include "vemx/server/errors.hpp"
+#include "wire_mapping.hpp"
 
 namespace vemx::server {
 
@@ -53,6 +54,7 @@ struct TrialManager::Live {
   bool ended = false;
   explorer::Trial::StopReason pending_stop = explorer::Trial::StopReason::none;
   std::string exclusive_robot;  // the physical robot it holds (RobotHost::exclusive_robot); empty for none
+  std::string memory;           // the server memory it is attached to; empty for none
   std::atomic<double> sim_time_s{0.0};
   std::atomic<int> tick{0};
   std::atomic<int> rooms_explored{0};
@@ -160,9 +162,10 @@ class Forwarder final : public explorer::TrialObserver {
 
 }  // namespace
 
-TrialManager::TrialManager(const ServerConfig& config, TrialStore& trials, model_store::ModelStore& models, StreamHub& hub,
+TrialManager::TrialManager(const ServerConfig& config, TrialStore& trials, model_store::ModelStore& models, MemoryRegistry& memories, StreamHub& hub,
                            const explorer::RobotHosts& hosts)
-    : config_(config), trials_(trials), models_(models), hub_(hub), hosts_(hosts) {
+    : config_(config), trials_(trials), models_(models), memories_(memories), hub_(hub), hosts_(hosts) {
+  memories_.set_version_listener([this](const MemoryVersion& v, const std::vector<std::string>& inference) { on_memory_version(v, inference); });
   const int n = resolved_workers(config);
   for (int i = 0; i < n; ++i) workers_.emplace_back([this] { work(); });
 }
@@ -215,9 +218,23 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
   std::string model_id;
   const std::string architecture = explorer::architecture_for(*condition);
   if (architecture.empty() && !request.model.empty()) throw InvalidArgument("model", "the frontier condition uses no model");
+  std::optional<MemoryInfo> memory;
+  if (!request.memory.empty()) {
+    if (*condition != explorer::Condition::lstm_learning && *condition != explorer::Condition::lstm_inference)
+      throw InvalidArgument("memory", "a memory is for the lstm-learning and lstm-inference conditions, not " + request.condition);
+    if (!request.model.empty()) throw InvalidArgument("model", "a trial on a memory starts from the memory's current version; give no model");
+    try {
+      memory = memories_.get(request.memory);
+    } catch (const NotFound& e) {
+      throw NotFound("memory", "no memory '" + request.memory + "'");
+    }
+    if (memory->architecture != architecture)
+      throw IncompatibleModel("memory", "memory '" + memory->name + "' is a " + memory->architecture + " memory; the " + request.condition +
+                                            " condition needs a " + architecture + " one");
+  }
   if (!architecture.empty()) {
-    // The model asked for, or the condition's role tag.
-    live->model = checkpoint(request.model.empty() ? explorer::role_tag(architecture) : request.model);
+    // The memory's current version, the model asked for, or the condition's role tag.
+    live->model = checkpoint(memory ? memory->current.model_id : request.model.empty() ? explorer::role_tag(architecture) : request.model);
     if (live->model->architecture != architecture)
       throw IncompatibleModel("model",
                               "the " + request.condition + " condition needs a " + architecture + " model, not a " + live->model->architecture);
@@ -238,17 +255,37 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
   r.options_json = options.dump();
   r.robot = live->exclusive_robot.empty() ? request.robot : live->exclusive_robot;
   r.created_utc = model_store::utc_now();
+  r.memory = request.memory;
+  live->memory = request.memory;
+  const bool learning = *condition == explorer::Condition::lstm_learning;
 
   std::lock_guard lock(mutex_);
   if (!live->exclusive_robot.empty())
     if (const auto taken = robots_in_use_.find(live->exclusive_robot); taken != robots_in_use_.end())
       throw FailedPrecondition("robot: " + live->exclusive_robot + " is taken by trial " + taken->second +
                                " (one trial at a time per robot; stop it first)");
+  if (memory && learning)  // every attachment is made under this mutex, so the check holds until attach below
+    if (const std::optional<std::string> learner = memories_.get(memory->name).learning_trial)
+      throw FailedPrecondition("memory: learning trial " + *learner + " is attached to memory '" + memory->name +
+                               "' (one learning trial per memory at a time; start this one when it has ended)");
   if (stopping_) throw ShuttingDown("the server is stopping");
   const std::size_t idle = workers_.size() > running_.size() ? workers_.size() - running_.size() : 0;
   if (queue_.size() >= idle + std::size_t(config_.queue_capacity))
     throw QueueFull("queue: " + std::to_string(config_.queue_capacity) + " trials already wait for a worker");
   r.id = trials_.insert(r);
+  if (memory) {
+    try {
+      const MemoryVersion current = memories_.attach(memory->name, r.id, learning);
+      if (current.model_id != live->model->id) {  // a new version came since it was read: start with that one
+        live->model = checkpoint(current.model_id);
+        r.model_id = current.model_id;
+        trials_.update(r);
+      }
+    } catch (const std::exception& e) {  // deleted meanwhile: the trial never runs
+      cancel(*live, e.what());
+      throw;
+    }
+  }
   if (!live->exclusive_robot.empty()) robots_in_use_[live->exclusive_robot] = r.id;
   queue_.push_back(live);
   const std::size_t position = queue_.size() > idle ? queue_.size() - idle : 0;
@@ -308,7 +345,9 @@ std::optional<TrialRecord> TrialManager::get(const std::string& trial_id) const 
   return record;
 }
 
-void TrialManager::swap_model(const std::string& trial_id, const std::string& model) {
+void TrialManager::swap_model(const std::string& trial_id, const std::string& model) { swap(trial_id, model, false); }
+
+void TrialManager::swap(const std::string& trial_id, const std::string& model, bool memory_version) {
   explorer::ModelCheckpoint replacement = checkpoint(model);
   std::lock_guard lock(mutex_);
   std::shared_ptr<Live> live;
@@ -321,6 +360,8 @@ void TrialManager::swap_model(const std::string& trial_id, const std::string& mo
     throw FailedPrecondition("trial_id: trial " + trial_id + " has already ended");
   }
   if (!live->model) throw FailedPrecondition("trial_id: trial " + trial_id + " runs the frontier condition, which has no model to swap");
+  if (!memory_version && !live->memory.empty())
+    throw FailedPrecondition("trial_id: trial " + trial_id + "'s model is memory '" + live->memory + "''s (reset the memory instead)");
   if (replacement.architecture != live->model->architecture)
     throw IncompatibleModel("model", "a " + replacement.architecture + " model cannot replace trial " + trial_id + "'s " + live->model->architecture);
   if (live->trial) {
@@ -382,6 +423,17 @@ explorer::TrialReport TrialManager::run_trial(Live& live, const std::string& tri
   if (hosted.view) {
     hosted.view->attach(trial);
     trial.add_observer(hosted.view.get());
+  }
+  if (!live.memory.empty() && live.config.condition == explorer::Condition::lstm_learning) {
+    // Each commit is a version of the memory; a store that cannot take one is logged, and the trial goes on.
+    trial.set_learner_sink([this, &live, trial_id, committed = std::uint64_t(0)](const explorer::LearnerCommit& c) mutable {
+      try {
+        memories_.commit(live.memory, trial_id, c.weights, c.steps - committed);
+        committed = c.steps;
+      } catch (const std::exception& e) {
+        spdlog::error("trial {}: memory {}: cannot commit the learner's weights at {:.0f} s: {}", trial_id, live.memory, c.t_s, e.what());
+      }
+    });
   }
   Forwarder forwarder(trial_id, hub_, live.sim_time_s, live.tick, live.rooms_explored, live.anomaly_rooms_explored);
   forwarder.set_trial(&trial);
@@ -456,6 +508,7 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
       spdlog::error("trial {}: cannot record the failure: {}", record.id, again.what());
     }
   }
+  if (!live->memory.empty()) memories_.detach(live->memory, record.id);  // its last version is committed: the next learner may start
   {
     std::lock_guard lock(mutex_);
     live->record = record;
@@ -463,7 +516,21 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
   publish_end(record.id, live->tick.load(), record.sim_time_s, end_reason, record.state);
 }
 
+void TrialManager::on_memory_version(const MemoryVersion& version, const std::vector<std::string>& inference_trials) {
+  for (const std::string& trial_id : inference_trials) {
+    try {
+      swap(trial_id, version.model_id, true);
+    } catch (const std::exception& e) {  // it has just ended
+      spdlog::info("memory {} version {}: not swapped into trial {}: {}", version.memory, version.version, trial_id, e.what());
+    }
+  }
+  wire::TrialEvent event;
+  fill(*event.mutable_memory_version(), version);
+  hub_.publish_memory(version.memory, version.trial_id, std::move(event));
+}
+
 void TrialManager::cancel(Live& live, const std::string& why) {
+  if (!live.memory.empty()) memories_.detach(live.memory, live.record.id);
   live.record.state = "cancelled";
   live.record.end_reason = "cancelled";
   live.record.error = why;

@@ -1,60 +1,20 @@
 #include "vemx/server/trial_store.hpp"
 
-#include <sqlite3.h>
-
 #include <cstdio>
 #include <mutex>
 #include <stdexcept>
+
+#include "sqlite_db.hpp"
 
 namespace vemx::server {
 
 namespace {
 
-class Statement {
- public:
-  Statement(sqlite3* db, const char* sql) : db_(db) {
-    if (sqlite3_prepare_v2(db, sql, -1, &stmt_, nullptr) != SQLITE_OK) fail();
-  }
-  ~Statement() { sqlite3_finalize(stmt_); }
-  Statement(const Statement&) = delete;
-  Statement& operator=(const Statement&) = delete;
-
-  Statement& bind(int i, const std::string& v) { return check(sqlite3_bind_text(stmt_, i, v.data(), int(v.size()), SQLITE_TRANSIENT)); }
-  Statement& bind(int i, double v) { return check(sqlite3_bind_double(stmt_, i, v)); }
-  Statement& bind(int i, std::int64_t v) { return check(sqlite3_bind_int64(stmt_, i, v)); }
-  Statement& bind_blob(int i, const std::vector<unsigned char>& v) {
-    return check(sqlite3_bind_blob(stmt_, i, v.data(), int(v.size()), SQLITE_TRANSIENT));
-  }
-  bool step() {
-    const int rc = sqlite3_step(stmt_);
-    if (rc == SQLITE_ROW) return true;
-    if (rc == SQLITE_DONE) return false;
-    fail();
-  }
-  std::string text(int c) const {
-    const auto* p = reinterpret_cast<const char*>(sqlite3_column_text(stmt_, c));
-    return p ? std::string(p, std::size_t(sqlite3_column_bytes(stmt_, c))) : std::string();
-  }
-  double real(int c) const { return sqlite3_column_double(stmt_, c); }
-  std::int64_t integer(int c) const { return sqlite3_column_int64(stmt_, c); }
-  std::vector<unsigned char> blob(int c) const {
-    const auto* p = static_cast<const unsigned char*>(sqlite3_column_blob(stmt_, c));
-    return p ? std::vector<unsigned char>(p, p + sqlite3_column_bytes(stmt_, c)) : std::vector<unsigned char>();
-  }
-
- private:
-  Statement& check(int rc) {
-    if (rc != SQLITE_OK) fail();
-    return *this;
-  }
-  [[noreturn]] void fail() const { throw std::runtime_error(std::string("trials.sqlite: ") + sqlite3_errmsg(db_)); }
-  sqlite3* db_;
-  sqlite3_stmt* stmt_ = nullptr;
-};
+using sqlite::Statement;
 
 constexpr const char* kColumns =
     "id, state, world, condition, seed, minutes, model_id, options_json, created_utc, finished_utc, end_reason, error, sim_time_s, "
-    "rooms_explored, anomaly_rooms_explored, robot";
+    "rooms_explored, anomaly_rooms_explored, robot, memory";
 
 TrialRecord read_record(const Statement& s) {
   TrialRecord r;
@@ -74,23 +34,16 @@ TrialRecord read_record(const Statement& s) {
   r.rooms_explored = int(s.integer(13));
   r.anomaly_rooms_explored = int(s.integer(14));
   r.robot = s.text(15);
+  r.memory = s.text(16);
   return r;
 }
 
 }  // namespace
 
 struct TrialStore::Impl {
-  sqlite3* db = nullptr;
+  explicit Impl(const std::filesystem::path& path) : db(path, "trials.sqlite") {}
+  sqlite::Database db;
   mutable std::mutex mutex;  // one connection, shared by the server's threads
-
-  void exec(const char* sql) {
-    char* message = nullptr;
-    if (sqlite3_exec(db, sql, nullptr, nullptr, &message) != SQLITE_OK) {
-      const std::string text = message ? message : "unknown error";
-      sqlite3_free(message);
-      throw std::runtime_error(std::string("trials.sqlite: ") + text);
-    }
-  }
 
   void write_mutable(const TrialRecord& r) {
     Statement s(db,
@@ -99,41 +52,33 @@ struct TrialStore::Impl {
     s.bind(1, r.id).bind(2, r.state).bind(3, r.finished_utc).bind(4, r.end_reason).bind(5, r.error).bind(6, r.sim_time_s);
     s.bind(7, std::int64_t(r.rooms_explored)).bind(8, std::int64_t(r.anomaly_rooms_explored)).bind(9, r.model_id);
     s.step();
-    if (sqlite3_changes(db) != 1) throw std::runtime_error("trials.sqlite: no trial " + r.id);
+    if (db.changes() != 1) throw std::runtime_error("trials.sqlite: no trial " + r.id);
   }
 };
 
-TrialStore::TrialStore(const std::filesystem::path& data_dir) : impl_(std::make_unique<Impl>()) {
-  std::error_code ec;
-  std::filesystem::create_directories(data_dir, ec);
-  const auto path = data_dir / "trials.sqlite";
-  if (sqlite3_open(path.c_str(), &impl_->db) != SQLITE_OK) {
-    const std::string message = impl_->db ? sqlite3_errmsg(impl_->db) : "out of memory";
-    sqlite3_close(impl_->db);
-    impl_->db = nullptr;
-    throw std::runtime_error("trials.sqlite: cannot open " + path.string() + ": " + message);
-  }
-  sqlite3_busy_timeout(impl_->db, 5000);
-  impl_->exec("PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL;");
-  impl_->exec(
+TrialStore::TrialStore(const std::filesystem::path& data_dir) : impl_(std::make_unique<Impl>(data_dir / "trials.sqlite")) {
+  impl_->db.exec(
       "CREATE TABLE IF NOT EXISTS trials ("
       " seq INTEGER PRIMARY KEY AUTOINCREMENT, id TEXT UNIQUE NOT NULL, state TEXT NOT NULL, world TEXT NOT NULL,"
       " condition TEXT NOT NULL, seed INTEGER NOT NULL, minutes REAL NOT NULL, model_id TEXT NOT NULL, options_json TEXT NOT NULL,"
       " created_utc TEXT NOT NULL, finished_utc TEXT NOT NULL, end_reason TEXT NOT NULL, error TEXT NOT NULL,"
       " sim_time_s REAL NOT NULL, rooms_explored INTEGER NOT NULL, anomaly_rooms_explored INTEGER NOT NULL,"
-      " report_json TEXT, map_png BLOB, robot TEXT NOT NULL DEFAULT 'sim');");
-  // A data directory from before robots were named: its trials all drove the simulator.
-  bool has_robot = false;
-  for (Statement columns(impl_->db, "PRAGMA table_info(trials)"); columns.step();) has_robot = has_robot || columns.text(1) == "robot";
-  if (!has_robot) impl_->exec("ALTER TABLE trials ADD COLUMN robot TEXT NOT NULL DEFAULT 'sim'");
+      " report_json TEXT, map_png BLOB, robot TEXT NOT NULL DEFAULT 'sim', memory TEXT NOT NULL DEFAULT '');");
+  // A data directory from before robots were named (its trials all drove the simulator) or memories were.
+  bool has_robot = false, has_memory = false;
+  for (Statement columns(impl_->db, "PRAGMA table_info(trials)"); columns.step();) {
+    has_robot = has_robot || columns.text(1) == "robot";
+    has_memory = has_memory || columns.text(1) == "memory";
+  }
+  if (!has_robot) impl_->db.exec("ALTER TABLE trials ADD COLUMN robot TEXT NOT NULL DEFAULT 'sim'");
+  if (!has_memory) impl_->db.exec("ALTER TABLE trials ADD COLUMN memory TEXT NOT NULL DEFAULT ''");
 }
 
-TrialStore::~TrialStore() { sqlite3_close(impl_->db); }
+TrialStore::~TrialStore() = default;
 
 std::string TrialStore::insert(TrialRecord r) {
   std::lock_guard lock(impl_->mutex);
-  impl_->exec("BEGIN IMMEDIATE");
-  try {
+  impl_->db.transaction([&] {
     Statement next(impl_->db, "SELECT COALESCE(MAX(seq), 0) + 1 FROM trials");
     next.step();
     char id[32];
@@ -141,18 +86,14 @@ std::string TrialStore::insert(TrialRecord r) {
     r.id = id;
     Statement s(impl_->db,
                 "INSERT INTO trials (id, state, world, condition, seed, minutes, model_id, options_json, created_utc, finished_utc,"
-                " end_reason, error, sim_time_s, rooms_explored, anomaly_rooms_explored, robot) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9,"
-                " ?10, ?11, ?12, ?13, ?14, ?15, ?16)");
+                " end_reason, error, sim_time_s, rooms_explored, anomaly_rooms_explored, robot, memory) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8,"
+                " ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17)");
     s.bind(1, r.id).bind(2, r.state).bind(3, r.world).bind(4, r.condition).bind(5, std::int64_t(r.seed)).bind(6, r.minutes);
     s.bind(7, r.model_id).bind(8, r.options_json).bind(9, r.created_utc).bind(10, r.finished_utc).bind(11, r.end_reason);
     s.bind(12, r.error).bind(13, r.sim_time_s).bind(14, std::int64_t(r.rooms_explored)).bind(15, std::int64_t(r.anomaly_rooms_explored));
-    s.bind(16, r.robot);
+    s.bind(16, r.robot).bind(17, r.memory);
     s.step();
-    impl_->exec("COMMIT");
-  } catch (...) {
-    impl_->exec("ROLLBACK");
-    throw;
-  }
+  });
   return r.id;
 }
 
@@ -163,17 +104,12 @@ void TrialStore::update(const TrialRecord& r) {
 
 void TrialStore::finish(const TrialRecord& r, const StoredReport& report) {
   std::lock_guard lock(impl_->mutex);
-  impl_->exec("BEGIN IMMEDIATE");
-  try {
+  impl_->db.transaction([&] {
     impl_->write_mutable(r);
     Statement s(impl_->db, "UPDATE trials SET report_json = ?2, map_png = ?3 WHERE id = ?1");
     s.bind(1, r.id).bind(2, report.json).bind_blob(3, report.png);
     s.step();
-    impl_->exec("COMMIT");
-  } catch (...) {
-    impl_->exec("ROLLBACK");
-    throw;
-  }
+  });
 }
 
 std::optional<TrialRecord> TrialStore::get(const std::string& id) const {
@@ -210,10 +146,10 @@ std::size_t TrialStore::count_ended() const {
 
 int TrialStore::close_unfinished() {
   std::lock_guard lock(impl_->mutex);
-  impl_->exec(
+  impl_->db.exec(
       "UPDATE trials SET state = 'interrupted', end_reason = 'interrupted', error = 'the server stopped while it ran' WHERE state = 'running';"
       "UPDATE trials SET state = 'cancelled', end_reason = 'cancelled', error = 'the server stopped before it started' WHERE state = 'queued';");
-  return sqlite3_total_changes(impl_->db);
+  return impl_->db.total_changes();
 }
 
 }  // namespace vemx::server

@@ -35,6 +35,7 @@ void fill(wire::TrialInfo& info, const TrialRecord& r) {
   info.set_end_reason(r.end_reason);
   info.set_error(r.error);
   info.set_robot(r.robot);
+  info.set_memory(r.memory);
 }
 
 void fill(wire::ReportHeader& h, const TrialRecord& record, const StoredReport& report, std::size_t chunk_bytes, bool include_files) {
@@ -69,6 +70,28 @@ void fill(wire::ReportHeader& h, const TrialRecord& record, const StoredReport& 
     f->set_size(report.png.size());
     f->set_sha256(model_store::sha256_hex(report.png.data(), report.png.size()));
   }
+}
+
+void fill(wire::MemoryVersion& out, const MemoryVersion& v) {
+  out.set_memory(v.memory);
+  out.set_version(std::uint32_t(v.version));
+  out.set_model_id(v.model_id);
+  out.set_parent_model_id(v.parent_model_id);
+  out.set_reason(v.reason);
+  out.set_trial_id(v.trial_id);
+  out.set_steps(v.steps);
+  out.set_clips_learned(v.clips_learned);
+  if (v.held_out_ssim) out.set_held_out_ssim(*v.held_out_ssim);
+  out.set_created_utc(v.created_utc);
+}
+
+void fill(wire::MemoryInfo& out, const MemoryInfo& info) {
+  out.set_name(info.name);
+  out.set_architecture(info.architecture);
+  out.set_created_utc(info.created_utc);
+  fill(*out.mutable_current(), info.current);
+  out.set_learning_trial(info.learning_trial.value_or(""));
+  for (const std::string& t : info.inference_trials) out.add_inference_trials(t);
 }
 
 }  // namespace vemx::server

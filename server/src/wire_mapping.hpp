@@ -7,6 +7,7 @@
 
 #include "vemx.pb.h"
 #include "vemx/model_store/store.hpp"
+#include "vemx/server/memory_registry.hpp"
 #include "vemx/server/trial_store.hpp"
 
 namespace vemx::server {
@@ -15,6 +16,9 @@ namespace vemx::server {
 void fill(wire::ModelInfo& info, const model_store::Manifest& manifest, const std::vector<std::string>& tags);
 /// TrialInfo: the stored record as it is (live progress already merged in by the trial manager).
 void fill(wire::TrialInfo& info, const TrialRecord& record);
+/// MemoryVersion and MemoryInfo: the registry's records as they are.
+void fill(wire::MemoryVersion& out, const MemoryVersion& version);
+void fill(wire::MemoryInfo& out, const MemoryInfo& info);
 /// ReportHeader from a stored report (PROTOCOL.md §7): the trial, the summary and rooms read from the report's
 /// JSON, the JSON itself when it fits one chunk of `chunk_bytes`, and with `include_files` the name, size and
 /// sha256 of report.json and map.png. Throws when the stored JSON does not parse (a server fault).

@@ -46,6 +46,8 @@ explorer::BaselineClips baseline_clips(const explorer::TrialConfig& config, cons
           grey_clips(world, kRehearsalDriveSeed, config.memory.rehearsal_clips, size)};
 }
 
+std::vector<memory::Clip> held_out_clips(int count, int size) { return grey_clips(sim::load_world(kBaselineWorld), kHeldOutDriveSeed, count, size); }
+
 SimHost::SimHost(SimHostConfig config) : config_(config) {
   info_.kind = "sim";
   info_.worlds = sim::shipped_world_names();

@@ -15,7 +15,7 @@ namespace memory = vemx::memory;
 
 TEST(TrialSettings, EveryTunableHasADottedNameAndItsDefault) {
   const auto& all = trial_settings();
-  EXPECT_EQ(all.size(), 65u);
+  EXPECT_EQ(all.size(), 66u);
   auto find = [&](const std::string& name) {
     for (const auto& s : all)
       if (s.name == name) return s;
@@ -36,6 +36,7 @@ TEST(TrialSettings, EveryTunableHasADottedNameAndItsDefault) {
   EXPECT_EQ(find("memory.copy_every_frames").default_value, "90") << "the paper's code";
   EXPECT_EQ(find("curiosity.ssim_threshold").requirement, "must be in (0, 1]");
   EXPECT_EQ(find("memory.checkpoint_threshold").default_value, "true");
+  EXPECT_EQ(find("memory.commit_every_steps").default_value, "300");
   EXPECT_TRUE(find("exploration.costmap.robot_radius_m").name.empty()) << "the robot's own radius is the costmap's: not a setting";
 }
 
@@ -126,6 +127,7 @@ const std::map<std::string, std::function<Value(const TrialConfig&)>>& fields_by
       {"memory.rehearsal_clips", [](C c) -> Value { return c.memory.rehearsal_clips; }},
       {"memory.rehearsal_per_step", [](C c) -> Value { return c.memory.rehearsal_per_step; }},
       {"memory.checkpoint_threshold", [](C c) -> Value { return c.memory.checkpoint_threshold; }},
+      {"memory.commit_every_steps", [](C c) -> Value { return c.memory.commit_every_steps; }},
       {"curiosity.mode", [](C c) -> Value { return std::string(planner::to_string(c.curiosity.mode)); }},
       {"curiosity.ssim_threshold", [](C c) -> Value { return c.curiosity.ssim_threshold; }},
       {"curiosity.paper_gain", [](C c) -> Value { return c.curiosity.paper_gain; }},
@@ -254,7 +256,7 @@ TEST(TrialSettings, AValueOutOfRangeIsRefusedNamingTheSetting) {
     }
     ++numbers;
   }
-  EXPECT_EQ(numbers, 58) << "64 settings, 3 bools and 3 choices among them";
+  EXPECT_EQ(numbers, 59) << "66 settings, 4 bools and 3 choices among them";
 }
 
 TEST(TrialSettings, RangeMessagesNameTheSettingAsProtocolMdGivesThem) {
@@ -277,6 +279,7 @@ TEST(TrialSettings, RangeMessagesNameTheSettingAsProtocolMdGivesThem) {
   EXPECT_EQ(refusal("curiosity.view_range_m", "nan"), "curiosity.view_range_m: must be in (0, 100] m");
   EXPECT_EQ(refusal("memory.score_every_ticks", "0"), "memory.score_every_ticks: must be at least 1");
   EXPECT_EQ(refusal("memory.rehearsal_per_step", "17"), "memory.rehearsal_per_step: must be in [1, 16]");
+  EXPECT_EQ(refusal("memory.commit_every_steps", "0"), "memory.commit_every_steps: must be at least 1");
   EXPECT_EQ(refusal("exploration.planner_frequency", "0"), "exploration.planner_frequency: must be in (0, 100] Hz");
   EXPECT_EQ(refusal("exploration.max_blacklist_resets", "-1"), "exploration.max_blacklist_resets: must not be negative");
   EXPECT_EQ(refusal("tick_hz", "1001"), "tick_hz: must be in (0, 1000] Hz");

@@ -22,6 +22,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../support/handler_harness.hpp"
 #include "vemx/model_store/sha256.hpp"
 #include "vemx/model_store/store.hpp"
 #include "vemx/proto/frame.hpp"
@@ -32,110 +33,11 @@ using namespace vemx;
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
 using B = wire::Envelope::BodyCase;
+using test_support::Harness;
+using test_support::Peer;
+using test_support::request;
 
 namespace {
-
-fs::path temporary_dir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("vemx-handler-test-" + name + "-" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
-
-/// A server's shared state and its handler, with no listener: one worker, the shipped models stored.
-class Harness {
- public:
-  explicit Harness(const std::string& name, const std::function<void(server::ServerConfig&, const fs::path&)>& tweak = {})
-      : dir_(temporary_dir(name)) {
-    server::ServerConfig c;
-    c.data_dir = dir_ / "data";
-    c.workers = 1;
-    c.queue_capacity = 2;
-    if (tweak) tweak(c, dir_);
-    state_ = std::make_unique<server::ServerState>(c);
-    handler_ = std::make_unique<server::RequestHandler>(*state_);
-  }
-  ~Harness() {
-    handler_.reset();
-    state_.reset();  // interrupts and joins the trials
-    fs::remove_all(dir_);
-  }
-  server::ServerState& state() { return *state_; }
-  server::RequestHandler& handler() { return *handler_; }
-
- private:
-  fs::path dir_;
-  std::unique_ptr<server::ServerState> state_;
-  std::unique_ptr<server::RequestHandler> handler_;
-};
-
-/// One connection's state, with an outbox read back by the test.
-class Peer {
- public:
-  explicit Peer(server::RequestHandler& handler) : handler_(handler), state_(std::make_shared<server::Outbox>(1 << 16, [] {})) {}
-  ~Peer() { handler_.close(state_); }
-  server::ConnectionState& state() { return state_; }
-
-  /// Everything the request produced (its answers, and events of this connection's subscriptions).
-  std::vector<wire::Envelope> ask(const wire::Envelope& request) {
-    handler_.handle(request, state_);
-    return drain();
-  }
-  std::vector<wire::Envelope> feed(std::string_view payload) {
-    handler_.handle_payload(payload, state_);
-    return drain();
-  }
-  /// The answers alone (no TrialEvents).
-  std::vector<wire::Envelope> answers(const wire::Envelope& request) {
-    std::vector<wire::Envelope> out;
-    for (auto& e : ask(request))
-      if (!e.has_event()) out.push_back(std::move(e));
-    return out;
-  }
-  /// The code of the request's Error, UNSPECIFIED when it was not refused.
-  wire::ErrorCode code(const wire::Envelope& request) {
-    const auto a = answers(request);
-    return !a.empty() && a.back().has_error() ? a.back().error().code() : wire::ERROR_CODE_UNSPECIFIED;
-  }
-  wire::Envelope one(const wire::Envelope& request) {
-    auto a = answers(request);
-    EXPECT_EQ(a.size(), 1u) << request.DebugString();
-    return a.empty() ? wire::Envelope() : a.back();
-  }
-  wire::Welcome hello(const std::string& token = "") {
-    wire::Envelope e;
-    e.set_request_id(1);
-    e.mutable_hello()->add_versions(wire::PROTOCOL_VERSION_1);
-    e.mutable_hello()->set_token(token);
-    const wire::Envelope answer = one(e);
-    EXPECT_TRUE(answer.has_welcome()) << answer.DebugString();
-    return answer.welcome();
-  }
-
- private:
-  std::vector<wire::Envelope> drain() {
-    std::vector<std::string> frames;
-    std::vector<wire::Envelope> out;
-    state_.outbox->take(frames);
-    for (const auto& f : frames) {
-      EXPECT_GE(f.size(), proto::kLengthPrefixBytes);
-      out.push_back(proto::decode_envelope(std::string_view(f).substr(proto::kLengthPrefixBytes)));
-    }
-    return out;
-  }
-
-  server::RequestHandler& handler_;
-  server::ConnectionState state_;
-};
-
-/// An Envelope with id `id` whose body `set` fills.
-template <typename F>
-wire::Envelope request(std::uint64_t id, F&& set) {
-  wire::Envelope e;
-  e.set_request_id(id);
-  set(e);
-  return e;
-}
 
 wire::Envelope status_request(std::uint64_t id = 2) {
   return request(id, [](wire::Envelope& e) { e.mutable_status_request(); });
@@ -187,11 +89,14 @@ std::string sha256_of(const std::string& bytes) { return model_store::sha256_hex
 
 /// PROTOCOL.md §4, written from its lists, not from the server's access_of().
 server::Access manual_access(B body) {
-  // "Mutating: StartTrial, StopTrial, UploadModel, UploadChunk, TagModel, SwapModel."
-  for (B b : {B::kStartTrial, B::kStopTrial, B::kUploadModel, B::kUploadChunk, B::kTagModel, B::kSwapModel})
+  // "Mutating: StartTrial, StopTrial, UploadModel, UploadChunk, TagModel, SwapModel, CreateMemory, SnapshotMemory,
+  // ResetMemory, DeleteMemory."
+  for (B b : {B::kStartTrial, B::kStopTrial, B::kUploadModel, B::kUploadChunk, B::kTagModel, B::kSwapModel, B::kCreateMemory, B::kSnapshotMemory,
+              B::kResetMemory, B::kDeleteMemory})
     if (body == b) return server::Access::mutating;
-  // "Read-only: StatusRequest, ListTrials, Subscribe, GetReport, ListModels, DownloadModel."
-  for (B b : {B::kStatusRequest, B::kListTrials, B::kSubscribe, B::kGetReport, B::kListModels, B::kDownloadModel})
+  // "Read-only: StatusRequest, ListTrials, Subscribe, GetReport, ListModels, DownloadModel, ListMemories, GetMemoryHistory."
+  for (B b :
+       {B::kStatusRequest, B::kListTrials, B::kSubscribe, B::kGetReport, B::kListModels, B::kDownloadModel, B::kListMemories, B::kGetMemoryHistory})
     if (body == b) return server::Access::read;
   return server::Access::open;  // "Never checked: Hello, Unsubscribe"
 }
@@ -199,7 +104,7 @@ server::Access manual_access(B body) {
 /// One envelope for each request a client may send, every field left empty.
 std::vector<wire::Envelope> every_request() {
   std::vector<wire::Envelope> out;
-  for (int field : {20, 30, 32, 34, 40, 42, 50, 60, 62, 64, 66, 68, 70}) {
+  for (int field : {20, 30, 32, 34, 40, 42, 50, 60, 62, 64, 66, 68, 70, 80, 82, 84, 86, 88, 90}) {
     wire::Envelope e;
     e.set_request_id(std::uint64_t(field));
     const auto* d = wire::Envelope::descriptor()->FindFieldByNumber(field);
@@ -228,6 +133,7 @@ TEST(WireCode, EachFailureTypeHasTheCodeOfPROTOCOLsSection9) {
   EXPECT_EQ(wire_code(server::QueueFull("r")), wire::QUEUE_FULL);
   EXPECT_EQ(wire_code(server::ShuttingDown("r")), wire::SHUTTING_DOWN);
   EXPECT_EQ(wire_code(server::Internal("r")), wire::INTERNAL);
+  EXPECT_EQ(wire_code(server::AlreadyExists("r")), wire::ALREADY_EXISTS);
   EXPECT_EQ(wire_code(proto::FrameError(wire::FRAME_TOO_LARGE, "r")), wire::FRAME_TOO_LARGE);
   EXPECT_EQ(wire_code(proto::FrameError(wire::NOT_AN_ENVELOPE, "r")), wire::NOT_AN_ENVELOPE);
   EXPECT_EQ(wire_code(model_store::StoreError("index: disk I/O error")), wire::INTERNAL) << "untyped: a server fault";
@@ -270,7 +176,7 @@ TEST(Handshake, HelloComesFirstOnceAndMustOfferVersionOne) {
 
     const wire::Welcome w = p.hello();
     EXPECT_TRUE(w.authenticated()) << "the server has no token: every operation is allowed";
-    EXPECT_EQ(w.capabilities_size(), 10);
+    EXPECT_EQ(w.capabilities_size(), 11);
     EXPECT_EQ(w.max_frame_bytes(), 16u << 20);
     // "a second Hello | HELLO_REQUIRED | stays open; the first Hello's outcome stands"
     wire::Envelope again = request(9, [](wire::Envelope& e) { e.mutable_hello()->add_versions(wire::PROTOCOL_VERSION_1); });
@@ -510,8 +416,8 @@ TEST_F(Requests, StopTrialGetReportAndSubscribeRefusals) {
       e.mutable_subscribe()->set_map_period_s(period);
     });
   };
-  // "streams: any of SSIM 1 ... FRAMES 5 ... Another value: INVALID_ARGUMENT"
-  EXPECT_EQ(peer().code(subscribe("", {6}, 0.0)), wire::INVALID_ARGUMENT);
+  // "streams: any of SSIM 1 ... FRAMES 5, MEMORY 6 ... Another value: INVALID_ARGUMENT"
+  EXPECT_EQ(peer().code(subscribe("", {7}, 0.0)), wire::INVALID_ARGUMENT);
   EXPECT_EQ(peer().code(subscribe("", {0}, 0.0)), wire::INVALID_ARGUMENT);
   // "map_period_s: ... otherwise at least 0.2 s and finite, else INVALID_ARGUMENT (checked even without MAP)"
   EXPECT_EQ(peer().code(subscribe("", {1}, 0.1)), wire::INVALID_ARGUMENT);
@@ -708,7 +614,7 @@ std::set<wire::ErrorCode> documented(B body) {
     case B::kStatusRequest:
       return E{};
     case B::kStartTrial:
-      return E{wire::NOT_FOUND, wire::INVALID_ARGUMENT, wire::INCOMPATIBLE_MODEL, wire::QUEUE_FULL, wire::SHUTTING_DOWN};
+      return E{wire::NOT_FOUND, wire::INVALID_ARGUMENT, wire::INCOMPATIBLE_MODEL, wire::FAILED_PRECONDITION, wire::QUEUE_FULL, wire::SHUTTING_DOWN};
     case B::kStopTrial:
       return E{wire::NOT_FOUND, wire::FAILED_PRECONDITION};
     case B::kListTrials:
@@ -731,6 +637,19 @@ std::set<wire::ErrorCode> documented(B body) {
       return E{wire::NOT_FOUND, wire::INVALID_ARGUMENT, wire::INCOMPATIBLE_MODEL};
     case B::kSwapModel:
       return E{wire::NOT_FOUND, wire::INVALID_ARGUMENT, wire::INCOMPATIBLE_MODEL, wire::FAILED_PRECONDITION};
+    // §5.7's table
+    case B::kCreateMemory:
+      return E{wire::INVALID_ARGUMENT, wire::ALREADY_EXISTS, wire::NOT_FOUND};
+    case B::kListMemories:
+      return E{};
+    case B::kGetMemoryHistory:
+      return E{wire::NOT_FOUND};
+    case B::kSnapshotMemory:
+      return E{wire::NOT_FOUND, wire::INVALID_ARGUMENT};
+    case B::kResetMemory:
+      return E{wire::NOT_FOUND, wire::FAILED_PRECONDITION, wire::INCOMPATIBLE_MODEL};
+    case B::kDeleteMemory:
+      return E{wire::NOT_FOUND, wire::FAILED_PRECONDITION};
     default:
       return E{wire::UNKNOWN_MESSAGE};  // no body, or one only a server sends
   }
@@ -768,8 +687,9 @@ class Fuzzer {
     wire::Envelope e;
     e.set_request_id(pick<std::uint64_t>({0, 1, 2, 7, 1000, std::numeric_limits<std::uint64_t>::max()}));
     // Every body of the oneof (a client's requests more often), or none.
-    static const std::vector<int> bodies = {10, 10, 11, 12, 20, 21, 30, 30, 30, 31, 32, 32, 33, 34, 35, 40, 40, 41, 42, 42, 43, 44, 50, 50,
-                                            51, 52, 60, 61, 62, 62, 62, 63, 64, 64, 64, 64, 65, 66, 66, 67, 68, 68, 69, 70, 70, 70, 71, 0};
+    static const std::vector<int> bodies = {10, 10, 11, 12, 20, 21, 30, 30, 30, 31, 32, 32, 33, 34, 35, 40, 40, 41, 42, 42,
+                                            43, 44, 50, 50, 51, 52, 60, 61, 62, 62, 62, 63, 64, 64, 64, 64, 65, 66, 66, 67,
+                                            68, 68, 69, 70, 70, 70, 71, 80, 80, 81, 82, 84, 86, 88, 88, 90, 91, 0};
     const int field = bodies[index(bodies.size())];
     if (field == 0) return e;
     const auto* d = wire::Envelope::descriptor()->FindFieldByNumber(field);
@@ -786,6 +706,7 @@ class Fuzzer {
         s->set_seed(rng_());
         s->set_minutes(number());
         s->set_model(text());
+        s->set_memory(pick<std::string>({"", "", "", "lab", "nowhere"}));
         static const std::vector<std::string> names = {"tick_hz",
                                                        "curiosity.mode",
                                                        "memory.ssim.mode",
@@ -847,8 +768,26 @@ class Fuzzer {
         e.mutable_swap_model()->set_role(pick<std::string>({"", "baseline-vae", "baseline-convlstm", "no-role"}));
         e.mutable_swap_model()->set_trial_id(pick<std::string>({"", "", "t000001", "t000002", "t000003", "t999999"}));
         break;
+      case 80:
+        e.mutable_create_memory()->set_name(pick<std::string>({"lab", "lab", "Bad Name", std::string(65, 'a'), ""}));
+        e.mutable_create_memory()->set_from(pick<std::string>({"baseline-convlstm", "baseline-vae", "nothing", ""}));
+        break;
+      case 84:
+        e.mutable_get_memory_history()->set_name(pick<std::string>({"lab", "nowhere", text()}));
+        break;
+      case 86:
+        e.mutable_snapshot_memory()->set_name(pick<std::string>({"lab", "nowhere"}));
+        e.mutable_snapshot_memory()->set_tag(pick<std::string>({"day1", "baseline-vae", "Bad Tag", ""}));
+        break;
+      case 88:
+        e.mutable_reset_memory()->set_name(pick<std::string>({"lab", "nowhere"}));
+        e.mutable_reset_memory()->set_to(pick<std::string>({"1", "v1", "v9", "baseline-convlstm", "baseline-vae", text()}));
+        break;
+      case 90:
+        e.mutable_delete_memory()->set_name(pick<std::string>({"lab", "nowhere", ""}));
+        break;
       default:
-        (void)body;  // a server-only body, left empty
+        (void)body;  // a server-only body (or ListMemories, which has no fields), left empty
         break;
     }
     return e;

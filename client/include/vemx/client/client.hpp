@@ -76,6 +76,8 @@ class Client {
   wire::TrialStopping stop_trial(const std::string& trial_id);
   std::vector<wire::TrialInfo> list_trials(std::uint32_t limit = 0);
   std::uint64_t subscribe(const std::string& trial_id, const std::vector<wire::Stream>& streams, double map_period_s = 0.0);
+  /// The MEMORY stream: a memory's new versions (empty: every memory's).
+  std::uint64_t subscribe_memory(const std::string& memory);
   void unsubscribe(std::uint64_t subscription_id);
   ReportFiles get_report(const std::string& trial_id, bool include_files, Timeout timeout = Timeout(120000));
   std::vector<wire::ModelInfo> list_models();
@@ -87,6 +89,13 @@ class Client {
   std::pair<wire::ModelInfo, std::string> download_model(const std::string& model, Timeout timeout = Timeout(300000));
   wire::ModelInfo tag_model(const std::string& model, const std::string& tag);
   wire::ModelSwapped swap_model(const std::string& model, const std::string& role, const std::string& trial_id);
+  // The server's memories (PROTOCOL.md §5.7).
+  wire::MemoryInfo create_memory(const std::string& name, const std::string& from);
+  std::vector<wire::MemoryInfo> list_memories();
+  wire::MemoryHistory memory_history(const std::string& name);
+  wire::MemoryVersion snapshot_memory(const std::string& name, const std::string& tag);
+  wire::MemoryVersion reset_memory(const std::string& name, const std::string& to);
+  void delete_memory(const std::string& name);
 
  private:
   struct Impl;

@@ -4,7 +4,9 @@
 // of exploration, a stop request or getting stuck.
 
 #include <atomic>
+#include <cstdint>
 #include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -99,6 +101,18 @@ void attribute(planner::CuriosityField& field, double clip_ssim, const std::vect
 /// Validates a configuration; throws std::invalid_argument naming the field.
 void validate(const TrialConfig& config);
 
+/// What an lstm-learning trial's learner has become, for whoever keeps its memory beyond the trial (the
+/// server's named memories).
+struct LearnerCommit {
+  std::vector<char> weights;  ///< the learner's, as a weights archive
+  std::uint64_t steps = 0;    ///< learning steps this trial has taken so far, one clip each
+  double t_s = 0.0;           ///< robot time since the start
+  int tick = 0;
+  bool final = false;  ///< the trial's end
+};
+/// Takes a commit on the trial's thread; it must not throw (a failure is the keeper's to report).
+using LearnerSink = std::function<void(const LearnerCommit&)>;
+
 class Trial {
  public:
   /// The robot and the observers must outlive the trial. The curiosity conditions need the model (of
@@ -123,6 +137,9 @@ class Trial {
   /// Replaces the memory's weights at the next tick (from any thread); the report records when. Throws
   /// std::invalid_argument, changing nothing, for a frontier trial or a checkpoint that does not fit.
   void swap_model(ModelCheckpoint checkpoint);
+  /// lstm-learning: hands the learner's weights to `sink` every memory.commit_every_steps learning steps
+  /// and, when it learnt since, at the end. Set before run(). Throws std::logic_error for another condition.
+  void set_learner_sink(LearnerSink sink);
 
  private:
   /// One run's state: the report being filled, the room tracker, the running totals and the current tick.
@@ -153,6 +170,9 @@ class Trial {
   bool control(Run& run);
   /// Explored or stuck: nothing more to command.
   bool exploration_over() const;
+  /// lstm-learning with a sink: the learner's weights to it when a commit is due (`final`: at the end, when
+  /// it learnt since the last).
+  void commit_learner(Run& run, bool final);
   /// The final map and the summary; the EndEvent.
   void finish_report(Run& run);
   /// lstm-learning: the learner's SSIM on the held-out clips, at the start or after leaving a room.
@@ -172,6 +192,8 @@ class Trial {
   std::unique_ptr<planner::CuriosityField> curiosity_;
   std::mutex swap_mutex_;
   std::optional<ModelCheckpoint> pending_swap_;
+  LearnerSink learner_sink_;
+  std::uint64_t committed_steps_ = 0;  ///< the learning steps of the last commit
 };
 
 }  // namespace vemx::explorer

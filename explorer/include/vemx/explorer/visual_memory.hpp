@@ -55,6 +55,10 @@ struct VisualMemoryConfig {
   /// views score 0.96, the VAE's 0.81, and one threshold cannot suit both. Setting curiosity.ssim_threshold
   /// turns this off.
   bool checkpoint_threshold = true;
+  /// lstm-learning on a memory the server keeps: the learner's weights become a new version of it every this
+  /// many learning steps (and at the trial's end). 300 steps is about 6 minutes of robot time with the
+  /// defaults (a step per 6 clips scored at 5 Hz), so a 12-minute trial commits twice before its end.
+  int commit_every_steps = 300;
 
   /// The settable fields (DESIGN.md §5), under "memory." in a trial's settings.
   static constexpr auto fields() {
@@ -69,6 +73,8 @@ struct VisualMemoryConfig {
         number("forgetting_clips", &S::forgetting_clips, "", closed(0, 1000), "lstm-learning: held-out clips that measure forgetting; 0: none"),
         number("rehearsal_clips", &S::rehearsal_clips, "", closed(0, 10000), "lstm-learning: baseline clips rehearsed; 0: no rehearsal (the paper)"),
         number("rehearsal_per_step", &S::rehearsal_per_step, "", closed(1, 16), "rehearsal clips mixed into each learning step"),
+        number("commit_every_steps", &S::commit_every_steps, "", at_least(1),
+               "lstm-learning on a server's memory: learning steps between versions committed (and one at the end)"),
         flag("checkpoint_threshold", &S::checkpoint_threshold,
              "the curiosity threshold is the checkpoint's own (its manifest's), not curiosity.ssim_threshold; setting that turns this off"),
     };
@@ -127,6 +133,10 @@ class VisualMemory {
   void set_rehearsal_clips(std::vector<memory::Clip> clips);
   /// lstm-learning: the learner's mean SSIM on `clips`. Throws std::logic_error for a memory that does not learn.
   double learner_ssim(const std::vector<memory::Clip>& clips);
+  /// lstm-learning: the learner's weights now (a weights archive) and the learning steps taken so far.
+  /// Throws std::logic_error for a memory that does not learn.
+  std::vector<char> learner_weights();
+  std::uint64_t learning_steps() const;
 
  private:
   std::string model_id_;

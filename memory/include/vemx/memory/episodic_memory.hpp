@@ -92,6 +92,9 @@ class EpisodicMemory {
   /// model) gives `clips`: forgetting is measured on held-out baseline clips. With a learner thread, waits
   /// for it to finish its queue first.
   double learner_ssim(const std::vector<Clip>& clips);
+  /// The learner twin's weights (without learning, the one model's) as a weights archive: what learning has
+  /// made of the memory, for whoever keeps it beyond this object. With a learner thread, waits for its queue first.
+  std::vector<char> learner_weights();
   /// Frames learnt since the last copy to the inference twin.
   int frames_since_copy() const;
   const EpisodicMemoryConfig& config() const { return config_; }

@@ -57,6 +57,12 @@ class ShuttingDown : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// A name that is already taken (a memory's): what() is "field: reason".
+class AlreadyExists : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 /// A server fault whose message the client should see (a valid upload the store failed to keep, a stored
 /// file that no longer matches its hash). Any failure not typed at all is a server fault too.
 class Internal : public std::runtime_error {
@@ -67,7 +73,7 @@ class Internal : public std::runtime_error {
 /// The protocol's code for a failure (PROTOCOL.md §9), by its type:
 ///   proto::FrameError                   its own code (TRUNCATED_FRAME, FRAME_TOO_LARGE, NOT_AN_ENVELOPE)
 ///   UnknownMessage, VersionMismatch, HelloRequired, Unauthenticated, ChecksumMismatch, QueueFull,
-///   ShuttingDown, Internal              the code of the same name
+///   ShuttingDown, AlreadyExists, Internal the code of the same name
 ///   IncompatibleModel                   INCOMPATIBLE_MODEL
 ///   InvalidArgument, std::invalid_argument (the libraries' convention for a refused value) INVALID_ARGUMENT
 ///   NotFound                            NOT_FOUND

@@ -18,6 +18,7 @@
 #include "vemx/explorer/robot_host.hpp"
 #include "vemx/model_store/store.hpp"
 #include "vemx/server/config.hpp"
+#include "vemx/server/memory_registry.hpp"
 #include "vemx/server/stream_hub.hpp"
 #include "vemx/server/trial_manager.hpp"
 #include "vemx/server/trial_store.hpp"
@@ -37,6 +38,7 @@ struct ServerState {
   const std::string token;  ///< empty: the server has none, and every operation is allowed
   TrialStore trials;
   model_store::ModelStore models;
+  MemoryRegistry memories;  ///< DATA/memories.sqlite: the named memories trials attach to
   StreamHub hub;
   const explorer::RobotHosts hosts;  ///< what trials run on; they say which worlds and capabilities
   TrialManager manager;
@@ -108,6 +110,12 @@ class RequestHandler {
   void download_model(std::uint64_t id, const wire::DownloadModel& r, ConnectionState& c) const;
   void tag_model(std::uint64_t id, const wire::TagModel& r, ConnectionState& c) const;
   void swap_model(std::uint64_t id, const wire::SwapModel& r, ConnectionState& c) const;
+  void create_memory(std::uint64_t id, const wire::CreateMemory& r, ConnectionState& c) const;
+  void list_memories(std::uint64_t id, ConnectionState& c) const;
+  void memory_history(std::uint64_t id, const wire::GetMemoryHistory& r, ConnectionState& c) const;
+  void snapshot_memory(std::uint64_t id, const wire::SnapshotMemory& r, ConnectionState& c) const;
+  void reset_memory(std::uint64_t id, const wire::ResetMemory& r, ConnectionState& c) const;
+  void delete_memory(std::uint64_t id, const wire::DeleteMemory& r, ConnectionState& c) const;
 
   ServerState& server_;
 };

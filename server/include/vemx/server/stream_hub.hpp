@@ -67,9 +67,9 @@ class StreamHub {
 
   /// A fresh subscription id, so that a connection can answer Subscribe before the first event can arrive.
   std::uint64_t reserve_id() { return next_id_.fetch_add(1); }
-  /// trial_id empty: every trial.
+  /// trial_id empty: every trial; memory empty: every memory's versions (with the MEMORY stream).
   void subscribe(std::uint64_t subscription_id, std::shared_ptr<Outbox> outbox, std::uint64_t request_id, std::string trial_id, StreamMask streams,
-                 double map_period_s);
+                 double map_period_s, std::string memory = {});
   /// Only the connection that made a subscription may end it; returns false otherwise.
   bool unsubscribe(std::uint64_t subscription_id, const Outbox* owner);
   /// Ends every subscription of a closed connection.
@@ -82,6 +82,9 @@ class StreamHub {
   /// Whether any subscription wants this trial's stream now (MAP: whose period has passed), so that a
   /// trial builds an event only when someone will receive it.
   bool wants(const std::string& trial_id, wire::Stream stream) const;
+  /// A memory's new version (its body set) to every MEMORY subscription that follows this memory, whatever
+  /// trial it names; `trial_id` is the learning trial that committed it, or empty.
+  void publish_memory(const std::string& memory, const std::string& trial_id, wire::TrialEvent event);
 
   std::size_t subscriptions() const;
   std::uint64_t dropped_total() const;
@@ -91,6 +94,7 @@ class StreamHub {
     std::uint64_t id = 0;
     std::uint64_t request_id = 0;
     std::string trial_id;
+    std::string memory;
     StreamMask streams = 0;
     Clock::duration map_period{};
     std::weak_ptr<Outbox> outbox;
@@ -100,6 +104,9 @@ class StreamHub {
     std::shared_ptr<std::map<std::string, Clock::time_point>> last_map;
   };
   bool map_due(const Subscription& s, const std::string& trial_id, Clock::time_point now, bool claim) const;
+  /// Stamps and encodes `event` once, then queues it for each subscription `wanted` accepts.
+  template <class Wanted>
+  void deliver(const std::string& trial_id, wire::TrialEvent& event, Wanted&& wanted);
 
   const std::uint32_t max_frame_bytes_;
   mutable std::shared_mutex mutex_;

@@ -16,6 +16,7 @@
 #include "vemx/explorer/robot_host.hpp"
 #include "vemx/model_store/store.hpp"
 #include "vemx/server/config.hpp"
+#include "vemx/server/memory_registry.hpp"
 #include "vemx/server/stream_hub.hpp"
 #include "vemx/server/trial_store.hpp"
 
@@ -32,6 +33,9 @@ struct TrialRequest {
   std::optional<int> domain;                   ///< ros2: the DDS domain; none: the server's default
   std::string ros_namespace;                   ///< ros2
   std::string rooms_yaml;                      ///< ros2: a rooms file's text; empty: no rooms
+  /// A server memory to attach to (lstm-learning learns into it, lstm-inference scores with its newest
+  /// version); empty: the model's private copy.
+  std::string memory;
 };
 
 struct TrialCounts {
@@ -41,14 +45,17 @@ struct TrialCounts {
 
 class TrialManager {
  public:
-  /// Trials run on robots `hosts` provide; they must outlive the manager.
-  TrialManager(const ServerConfig& config, TrialStore& trials, model_store::ModelStore& models, StreamHub& hub, const explorer::RobotHosts& hosts);
+  /// Trials run on robots `hosts` provide; they and `memories` must outlive the manager, which becomes the
+  /// listener of `memories`' new versions (they go to the attached inference trials and the MEMORY stream).
+  TrialManager(const ServerConfig& config, TrialStore& trials, model_store::ModelStore& models, MemoryRegistry& memories, StreamHub& hub,
+               const explorer::RobotHosts& hosts);
   ~TrialManager();  ///< shuts down if not done yet
 
   /// Validates and queues a trial; returns its id and its place in the queue (0: a worker takes it at once).
   /// Throws, in the order of PROTOCOL.md §5.2: FailedPrecondition (a robot this server does not drive),
-  /// NotFound (world, model), InvalidArgument (naming the field), IncompatibleModel, FailedPrecondition (the
-  /// robot is taken by another trial), ShuttingDown, QueueFull (vemx/server/errors.hpp).
+  /// NotFound (world, model, memory), InvalidArgument (naming the field), IncompatibleModel, FailedPrecondition
+  /// (the robot is taken by another trial, the memory by another learning trial), ShuttingDown, QueueFull
+  /// (vemx/server/errors.hpp).
   std::pair<std::string, std::size_t> start(const TrialRequest& request);
   /// A queued trial is cancelled, a running one ends at its next tick. Returns the state it is in now.
   /// Throws NotFound, or FailedPrecondition when it has already ended.
@@ -57,7 +64,8 @@ class TrialManager {
   std::vector<TrialRecord> list(std::size_t limit) const;
   std::optional<TrialRecord> get(const std::string& trial_id) const;
   /// Replaces the inference model of a running trial at its next tick (a queued one starts with it).
-  /// Throws NotFound (model, trial), FailedPrecondition (ended, or frontier), IncompatibleModel.
+  /// Throws NotFound (model, trial), FailedPrecondition (ended, frontier, or its model is a memory's),
+  /// IncompatibleModel.
   void swap_model(const std::string& trial_id, const std::string& model);
   TrialCounts counts() const;
   int workers() const { return int(workers_.size()); }
@@ -79,10 +87,15 @@ class TrialManager {
   explorer::ModelCheckpoint checkpoint(const std::string& reference) const;
   void cancel(Live& live, const std::string& why);  ///< a queued trial that will not run; caller holds the mutex or owns it
   void publish_end(const std::string& trial_id, int tick, double t_s, const std::string& reason, const std::string& state);
+  /// swap_model(); `memory_version`: the new version of the trial's memory.
+  void swap(const std::string& trial_id, const std::string& model, bool memory_version);
+  /// A memory's new version: swapped into its inference trials, announced on the MEMORY stream.
+  void on_memory_version(const MemoryVersion& version, const std::vector<std::string>& inference_trials);
 
   const ServerConfig config_;
   TrialStore& trials_;
   model_store::ModelStore& models_;
+  MemoryRegistry& memories_;
   StreamHub& hub_;
   const explorer::RobotHosts& hosts_;
 

@@ -29,6 +29,7 @@ struct TrialRecord {
   int rooms_explored = 0;
   int anomaly_rooms_explored = 0;
   std::string robot = "sim";  ///< the robot driven: "sim", or "ros2 domain D namespace /NS"
+  std::string memory;         ///< the server memory it attached to; empty for none
 };
 
 struct StoredReport {

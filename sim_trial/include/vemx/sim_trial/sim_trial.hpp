@@ -26,6 +26,10 @@ std::vector<explorer::RoomInfo> rooms_of(const sim::World& world);
 /// The simulator for a trial: its seed, and the camera the model takes (none for frontier, which is blind).
 sim::SimConfig sim_config(const explorer::TrialConfig& config, const std::optional<explorer::ModelCheckpoint>& model);
 
+/// The first `count` clips of the baseline world's held-out drive, grey, at `size` x `size` pixels: the views a
+/// memory's forgetting is measured on.
+std::vector<memory::Clip> held_out_clips(int count, int size);
+
 /// lstm-learning: memory.forgetting_clips held-out and memory.rehearsal_clips rehearsal clips, at the
 /// model's frame size; none for the other conditions.
 explorer::BaselineClips baseline_clips(const explorer::TrialConfig& config, const std::optional<explorer::ModelCheckpoint>& model);
