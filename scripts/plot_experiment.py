@@ -4,7 +4,7 @@
     plot_experiment.py DIR
 
 reads DIR/rooms.csv, ssim_by_kind.csv, ssim_trace.csv, ssim_map.csv with ssim_map.json and
-ssim_map_grid.png, and forgetting.csv (each only if it is there), and writes each figure as DIR/NAME.png (for
+ssim_map_grid.png, forgetting.csv and memory_versions.csv (each only if it is there), and writes each figure as DIR/NAME.png (for
 the terminal) and DIR/NAME.pdf (for papers). Prints the files it wrote, one per line.
 """
 import csv
@@ -165,12 +165,47 @@ def forgetting_figure(out, written):
     save(fig, out, "forgetting", written)
 
 
+def memory_versions_figure(out, written):
+    """Figure 9 across trials: a shared memory's held-out SSIM at each version, the trials that learnt it
+    shaded with the rooms each explored."""
+    data = rows(os.path.join(out, "memory_versions.csv"))
+    if not data:
+        return
+    fig, ax = plt.subplots(figsize=(8, 3.8))
+    measured = [r for r in data if r["held_out_ssim"]]
+    ax.plot([int(r["version"]) for r in measured], [float(r["held_out_ssim"]) for r in measured], color="#444444", lw=1.0, marker="o",
+            ms=4, zorder=3)
+    resets = [r for r in measured if r["reason"] == "reset"]
+    ax.scatter([int(r["version"]) for r in resets], [float(r["held_out_ssim"]) for r in resets], color="black", marker="x", s=40,
+               label="reset", zorder=4)
+    # One shaded span per learning trial, labelled with its seed and the rooms it explored.
+    trials = []
+    for r in data:
+        if r["reason"] == "learnt" and (not trials or trials[-1][0] != r["trial_id"]):
+            trials.append([r["trial_id"], r, int(r["version"]), int(r["version"])])
+        elif r["reason"] == "learnt":
+            trials[-1][3] = int(r["version"])
+    for i, (trial_id, first, lo, hi) in enumerate(trials):
+        ax.axvspan(lo - 0.5, hi + 0.5, color="#888888", alpha=0.16 if i % 2 == 0 else 0.06, lw=0)
+        label = f"seed {first['seed']}" if first["seed"] else trial_id
+        if first["anomaly_rooms"]:
+            label += f"\n{first['anomaly_rooms']} anom. / {first['plain_rooms']} plain"
+        ax.text((lo + hi) / 2, 1.01, label, transform=ax.get_xaxis_transform(), ha="center", va="bottom", fontsize=7)
+    ax.set_xlim(0.5, max(int(r["version"]) for r in data) + 0.5)
+    ax.set_xlabel("memory version")
+    ax.set_ylabel("held-out SSIM (empty world)")
+    ax.set_title(f"The shared memory over {len(trials)} learning trials: held-out SSIM per version", pad=28)
+    if resets:
+        ax.legend(loc="lower left", fontsize=8, frameon=False)
+    save(fig, out, "memory_versions", written)
+
+
 def main():
     if len(sys.argv) != 2:
         sys.exit("usage: plot_experiment.py DIR")
     out = sys.argv[1]
     written = []
-    for figure in (rooms_figure, ssim_by_kind_figure, ssim_trace_figure, ssim_map_figure, forgetting_figure):
+    for figure in (rooms_figure, ssim_by_kind_figure, ssim_trace_figure, ssim_map_figure, forgetting_figure, memory_versions_figure):
         figure(out, written)
     for path in written:
         print(path)

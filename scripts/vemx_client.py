@@ -3,6 +3,8 @@
 
     scripts/vemx_client.py [--server HOST:PORT] [--token-file FILE] status
     scripts/vemx_client.py [...] run --world eight_rooms --condition frontier --seed 1 --minutes 2 --out DIR
+    scripts/vemx_client.py [...] memory create NAME --from MODEL | list | history NAME | snapshot NAME --tag T |
+                                 reset NAME --to VERSION|MODEL | delete NAME
 
 `run` starts a trial, streams its SSIM and events until it ends, then fetches its report (report.json and
 map.png into DIR). The generated module is looked up in --pb2-dir, $VEMX_PB2_DIR or build/proto/python.
@@ -131,6 +133,7 @@ def cmd_run(client, args):
     start.start_trial.seed = args.seed
     start.start_trial.minutes = args.minutes
     start.start_trial.robot = args.robot
+    start.start_trial.memory = args.memory
     if args.domain is not None:
         start.start_trial.domain = args.domain
     start.start_trial.ros_namespace = args.namespace
@@ -177,6 +180,43 @@ def cmd_run(client, args):
     return 0
 
 
+def version_dict(v):
+    return {"memory": v.memory, "version": v.version, "model_id": v.model_id, "parent_model_id": v.parent_model_id,
+            "reason": v.reason, "trial_id": v.trial_id, "steps": v.steps, "clips_learned": v.clips_learned,
+            "held_out_ssim": v.held_out_ssim if v.HasField("held_out_ssim") else None, "created_utc": v.created_utc}
+
+
+def memory_dict(m):
+    return {"name": m.name, "architecture": m.architecture, "created_utc": m.created_utc, "current": version_dict(m.current),
+            "learning_trial": m.learning_trial, "inference_trials": list(m.inference_trials)}
+
+
+def cmd_memory(client, args):
+    """Each memory command prints its answer as one line of JSON."""
+    e = client.pb2.Envelope()
+    if args.memory_command == "create":
+        e.create_memory.name = args.name
+        setattr(e.create_memory, "from", args.from_model)  # `from` is a Python keyword
+        out = memory_dict(client.call(e).memory_created.memory)
+    elif args.memory_command == "list":
+        e.list_memories.SetInParent()
+        out = [memory_dict(m) for m in client.call(e).memory_list.memories]
+    elif args.memory_command == "history":
+        e.get_memory_history.name = args.name
+        out = [version_dict(v) for v in client.call(e).memory_history.versions]
+    elif args.memory_command == "snapshot":
+        e.snapshot_memory.name, e.snapshot_memory.tag = args.name, args.tag
+        out = version_dict(client.call(e).memory_snapshotted.version)
+    elif args.memory_command == "reset":
+        e.reset_memory.name, e.reset_memory.to = args.name, args.to
+        out = version_dict(client.call(e).memory_reset.version)
+    else:
+        e.delete_memory.name = args.name
+        out = {"deleted": client.call(e).memory_deleted.name}
+    print(json.dumps(out))
+    return 0
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--server", default="127.0.0.1:7878", help="HOST:PORT (default 127.0.0.1:7878)")
@@ -195,6 +235,20 @@ def main():
     run.add_argument("--namespace", default="", help="ros2: the robot's namespace")
     run.add_argument("--rooms", help="ros2: a rooms file (YAML) for the report's rooms")
     run.add_argument("--set", action="append", default=[], help="a trial setting NAME=VALUE (robot.NAME for a ros2 robot's)")
+    run.add_argument("--memory", default="", help="attach to a server memory (lstm-learning, lstm-inference)")
+    memory = sub.add_parser("memory", help="the server's named memories (each answer as JSON)")
+    msub = memory.add_subparsers(dest="memory_command", required=True)
+    create = msub.add_parser("create")
+    create.add_argument("name")
+    create.add_argument("--from", dest="from_model", required=True, help="a model's tag or id")
+    msub.add_parser("list")
+    for name in ("history", "snapshot", "reset", "delete"):
+        command = msub.add_parser(name)
+        command.add_argument("name")
+        if name == "snapshot":
+            command.add_argument("--tag", required=True)
+        if name == "reset":
+            command.add_argument("--to", required=True, help="a version (3 or v3) or a model's tag or id")
     args = parser.parse_args()
     host, _, port = args.server.rpartition(":")
     if not host or not port.isdigit():
@@ -213,7 +267,7 @@ def main():
         print(f"vemx_client: cannot connect to {args.server}: {e}", file=sys.stderr)
         return 3
     try:
-        return {"status": cmd_status, "run": cmd_run}[args.command](client, args)
+        return {"status": cmd_status, "run": cmd_run, "memory": cmd_memory}[args.command](client, args)
     except RemoteError as e:
         print(f"vemx_client: the server refused: {e}", file=sys.stderr)
         return 1

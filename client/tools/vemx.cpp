@@ -81,6 +81,7 @@ json trial_json(const wire::TrialInfo& t) {
           {"seed", t.seed()},
           {"minutes", t.minutes()},
           {"model", t.model()},
+          {"memory", t.memory()},
           {"created_utc", t.created_utc()},
           {"sim_time_s", t.sim_time_s()},
           {"rooms_explored", t.rooms_explored()},
@@ -314,11 +315,12 @@ int cmd_trial_list(const Options& o, std::uint32_t limit) {
     std::cout << list.dump() << "\n";
     return kOk;
   }
-  std::printf("%-9s %-11s %-18s %-15s %6s %7s %7s %-9s %s\n", "trial", "state", "world", "condition", "seed", "minutes", "rooms", "anomalous",
-              "robot");
+  std::printf("%-9s %-11s %-18s %-15s %6s %7s %7s %-9s %-9s %s\n", "trial", "state", "world", "condition", "seed", "minutes", "rooms", "anomalous",
+              "robot", "memory");
   for (const auto& t : trials)
-    std::printf("%-9s %-11s %-18s %-15s %6llu %7.1f %7u %-9u %s\n", t.trial_id().c_str(), t.state().c_str(), t.world().c_str(), t.condition().c_str(),
-                static_cast<unsigned long long>(t.seed()), t.minutes(), t.rooms_explored(), t.anomaly_rooms_explored(), t.robot().c_str());
+    std::printf("%-9s %-11s %-18s %-15s %6llu %7.1f %7u %-9u %-9s %s\n", t.trial_id().c_str(), t.state().c_str(), t.world().c_str(),
+                t.condition().c_str(), static_cast<unsigned long long>(t.seed()), t.minutes(), t.rooms_explored(), t.anomaly_rooms_explored(),
+                t.robot().c_str(), t.memory().empty() ? "-" : t.memory().c_str());
   return kOk;
 }
 
@@ -407,6 +409,96 @@ int cmd_model_list(const Options& o) {
   return kOk;
 }
 
+// ---- memories ----
+
+json version_json(const wire::MemoryVersion& v) {
+  return {{"memory", v.memory()},
+          {"version", v.version()},
+          {"model_id", v.model_id()},
+          {"parent_model_id", v.parent_model_id()},
+          {"reason", v.reason()},
+          {"trial_id", v.trial_id()},
+          {"steps", v.steps()},
+          {"clips_learned", v.clips_learned()},
+          {"held_out_ssim", v.has_held_out_ssim() ? json(v.held_out_ssim()) : json(nullptr)},
+          {"created_utc", v.created_utc()}};
+}
+
+json memory_json(const wire::MemoryInfo& m) {
+  return {{"name", m.name()},
+          {"architecture", m.architecture()},
+          {"created_utc", m.created_utc()},
+          {"version", m.current().version()},
+          {"model_id", m.current().model_id()},
+          {"clips_learned", m.current().clips_learned()},
+          {"held_out_ssim", m.current().has_held_out_ssim() ? json(m.current().held_out_ssim()) : json(nullptr)},
+          {"learning_trial", m.learning_trial()},
+          {"inference_trials", std::vector<std::string>(m.inference_trials().begin(), m.inference_trials().end())}};
+}
+
+std::string ssim_text(const wire::MemoryVersion& v) {
+  if (!v.has_held_out_ssim()) return "-";
+  char text[32];
+  std::snprintf(text, sizeof text, "%.4f", v.held_out_ssim());
+  return text;
+}
+
+int print_memory(const Options& o, const wire::MemoryInfo& m) {
+  if (o.json_output)
+    std::cout << memory_json(m).dump() << "\n";
+  else
+    std::printf("memory %s (%s): version %u, model %.12s, held-out SSIM %s\n", m.name().c_str(), m.architecture().c_str(), m.current().version(),
+                m.current().model_id().c_str(), ssim_text(m.current()).c_str());
+  return kOk;
+}
+
+int print_version(const Options& o, const wire::MemoryVersion& v, const std::string& verb) {
+  if (o.json_output)
+    std::cout << version_json(v).dump() << "\n";
+  else
+    std::printf("%s: memory %s version %u, model %.12s, held-out SSIM %s\n", verb.c_str(), v.memory().c_str(), v.version(), v.model_id().c_str(),
+                ssim_text(v).c_str());
+  return kOk;
+}
+
+int cmd_memory_list(const Options& o) {
+  const auto c = connect(o);
+  const auto memories = c->list_memories();
+  if (o.json_output) {
+    json list = json::array();
+    for (const auto& m : memories) list.push_back(memory_json(m));
+    std::cout << list.dump() << "\n";
+    return kOk;
+  }
+  std::printf("%-20s %-9s %7s %-14s %9s %8s %s\n", "name", "arch", "version", "model", "clips", "held-out", "trials");
+  for (const auto& m : memories) {
+    std::string trials = m.learning_trial().empty() ? "" : m.learning_trial() + " (learning)";
+    for (const auto& t : m.inference_trials()) trials += (trials.empty() ? "" : ", ") + t;
+    std::printf("%-20s %-9s %7u %.12s   %9llu %8s %s\n", m.name().c_str(), m.architecture().c_str(), m.current().version(),
+                m.current().model_id().c_str(), static_cast<unsigned long long>(m.current().clips_learned()), ssim_text(m.current()).c_str(),
+                trials.empty() ? "-" : trials.c_str());
+  }
+  return kOk;
+}
+
+int cmd_memory_history(const Options& o, const std::string& name) {
+  const auto c = connect(o);
+  const wire::MemoryHistory h = c->memory_history(name);
+  if (o.json_output) {
+    json list = json::array();
+    for (const auto& v : h.versions()) list.push_back(version_json(v));
+    std::cout << json{{"name", h.name()}, {"versions", list}}.dump() << "\n";
+    return kOk;
+  }
+  std::printf("%7s %-14s %-14s %-8s %-8s %7s %9s %8s %s\n", "version", "model", "parent", "reason", "trial", "steps", "clips", "held-out", "created");
+  for (const auto& v : h.versions())
+    std::printf("%7u %.12s   %-14.12s %-8s %-8s %7llu %9llu %8s %s\n", v.version(), v.model_id().c_str(),
+                v.parent_model_id().empty() ? "-" : v.parent_model_id().c_str(), v.reason().c_str(),
+                v.trial_id().empty() ? "-" : v.trial_id().c_str(), static_cast<unsigned long long>(v.steps()),
+                static_cast<unsigned long long>(v.clips_learned()), ssim_text(v).c_str(), v.created_utc().c_str());
+  return kOk;
+}
+
 int cmd_model_upload(const Options& o, const std::string& file, const std::string& tag) {
   const std::string weights = read_file(file, "FILE");
   const std::string manifest = read_file(file + ".json", "FILE.json (the manifest beside the checkpoint)");
@@ -488,6 +580,7 @@ struct ExperimentArgs {
   int parallel = 2;
   std::vector<std::string> settings;
   std::string out;
+  std::string memory;
   bool trials_given = false;
 };
 
@@ -511,6 +604,7 @@ int cmd_experiment(Options o, const ExperimentArgs& a, bool server_named) {
   }
   plan.minutes = a.minutes;
   plan.world = a.world;
+  plan.memory = a.memory;
   plan.out = a.out;
   std::optional<OwnServer> own;
   if (!server_named) {
@@ -545,7 +639,12 @@ int cmd_experiment(Options o, const ExperimentArgs& a, bool server_named) {
                  results.size(), plan.conditions.size() * plan.seeds.size(), (plan.out / "trials").c_str());
     return kRefused;
   }
-  const auto summary = experiment::summarize(plan, results);
+  std::vector<wire::MemoryVersion> versions;
+  if (!plan.memory.empty()) {
+    const wire::MemoryHistory h = c->memory_history(plan.memory);
+    versions.assign(h.versions().begin(), h.versions().end());
+  }
+  const auto summary = experiment::summarize(plan, results, versions);
   const auto files = experiment::write_outputs(plan, results, summary);
   if (o.json_output) {
     std::cout << summary.dump() << "\n";
@@ -591,6 +690,9 @@ int main(int argc, char** argv) {
   trial_start->add_option("--seed", seed, "start pose and sensor noise derive from it (default 0)");
   trial_start->add_option("--minutes", minutes, "robot time (default: the server's, 12)");
   trial_start->add_option("--model", model, "tag or id of the model (default: the condition's)");
+  std::string trial_memory;
+  trial_start->add_option("--memory", trial_memory,
+                          "attach to a server memory: lstm-learning learns into it, lstm-inference scores with its newest version");
   trial_start->add_option("--set", settings, "override a trial setting, NAME=VALUE (e.g. exploration.frontier.gain_scale=2)");
   trial_start->add_flag("--watch", watch_it, "watch it until it ends");
   std::string robot_kind = "sim", ros_namespace, rooms_file;
@@ -641,6 +743,24 @@ int main(int argc, char** argv) {
   auto* swap_trial = model_swap->add_option("--trial", trial_id, "a running trial");
   swap_role->excludes(swap_trial);
 
+  auto* memories = app.add_subcommand("memory", "the server's named episodic memories: create, list, history, snapshot, reset, delete");
+  memories->require_subcommand(1);
+  std::string memory_name, memory_from, memory_to;
+  auto* memory_create = memories->add_subcommand("create", "a memory whose first version is a model");
+  memory_create->add_option("NAME", memory_name, "1-64 characters of a-z, 0-9, '-', '_', '.'")->required();
+  memory_create->add_option("--from", memory_from, "the model's tag or id (e.g. baseline-convlstm)")->required();
+  auto* memory_list = memories->add_subcommand("list", "every memory: its version, model, clips learnt, held-out SSIM, trials attached");
+  auto* memory_history = memories->add_subcommand("history", "a memory's versions, oldest first, with their parents");
+  memory_history->add_option("NAME", memory_name, "memory")->required();
+  auto* memory_snapshot = memories->add_subcommand("snapshot", "tag the current version's model in the model store");
+  memory_snapshot->add_option("NAME", memory_name, "memory")->required();
+  memory_snapshot->add_option("--tag", tag, "tag")->required();
+  auto* memory_reset = memories->add_subcommand("reset", "a new version with an older version's model (or a model of its lineage)");
+  memory_reset->add_option("NAME", memory_name, "memory")->required();
+  memory_reset->add_option("--to", memory_to, "a version (3 or v3) or a model's tag or id")->required();
+  auto* memory_delete = memories->add_subcommand("delete", "forget a memory and its history (its models stay in the store)");
+  memory_delete->add_option("NAME", memory_name, "memory")->required();
+
   auto* experiment_cmd = app.add_subcommand("experiment", "the paper's experiment: every condition on the same seeds, the summary and its figures");
   ExperimentArgs ex;
   experiment_cmd->add_option("--conditions", ex.conditions, "comma-separated (default frontier,vae,lstm-inference,lstm-learning)");
@@ -650,6 +770,8 @@ int main(int argc, char** argv) {
   experiment_cmd->add_option("--world", ex.world, "a shipped world (default eight_rooms)");
   experiment_cmd->add_option("--parallel", ex.parallel, "trials at once (default 2; the server it starts gets as many workers)");
   experiment_cmd->add_option("--set", ex.settings, "a trial setting for every trial, NAME=VALUE");
+  experiment_cmd->add_option("--memory", ex.memory,
+                             "a server memory the lstm-learning trials learn into one after another (created from baseline-convlstm if new)");
   experiment_cmd->add_option("--out", ex.out, "folder for summary.md, summary.json, the figures and every report")->required();
   experiment_cmd->footer(
       "Without --server it starts a vemx-server of its own (data in OUT/server). An interrupted experiment keeps the\n"
@@ -670,6 +792,7 @@ int main(int argc, char** argv) {
       start.set_seed(seed);
       start.set_minutes(minutes);
       start.set_model(model);
+      start.set_memory(trial_memory);
       start.set_robot(robot_kind);
       if (domain >= 0) start.set_domain(domain);
       start.set_ros_namespace(ros_namespace);
@@ -700,6 +823,19 @@ int main(int argc, char** argv) {
     if (model_tag->parsed()) {
       const auto c = connect(o);
       return print_model(o, c->tag_model(reference, tag), ("tagged " + tag + ":").c_str());
+    }
+    if (memory_list->parsed()) return cmd_memory_list(o);
+    if (memory_history->parsed()) return cmd_memory_history(o, memory_name);
+    if (memory_create->parsed()) return print_memory(o, connect(o)->create_memory(memory_name, memory_from));
+    if (memory_snapshot->parsed()) return print_version(o, connect(o)->snapshot_memory(memory_name, tag), "tagged " + tag);
+    if (memory_reset->parsed()) return print_version(o, connect(o)->reset_memory(memory_name, memory_to), "reset");
+    if (memory_delete->parsed()) {
+      connect(o)->delete_memory(memory_name);
+      if (o.json_output)
+        std::cout << json{{"deleted", memory_name}}.dump() << "\n";
+      else
+        std::printf("deleted memory %s\n", memory_name.c_str());
+      return kOk;
     }
     if (model_swap->parsed()) {
       const auto c = connect(o);

@@ -103,6 +103,15 @@ std::vector<TrialResult> run_experiment(client::Client& client, const Experiment
       todo.push_back({condition, seed});
     }
   const std::size_t total = plan.conditions.size() * plan.seeds.size();
+  if (!plan.memory.empty()) {
+    try {
+      client.memory_history(plan.memory);
+    } catch (const client::RemoteError& e) {
+      if (e.code() != wire::NOT_FOUND) throw;
+      client.create_memory(plan.memory, "baseline-convlstm");
+    }
+  }
+  auto on_memory = [&](const Job& job) { return !plan.memory.empty() && job.condition == "lstm-learning"; };
 
   // Every end and the maps of every trial, streamed from before the first start so none is missed.
   std::mutex mutex;
@@ -144,14 +153,19 @@ std::vector<TrialResult> run_experiment(client::Client& client, const Experiment
       }
     }
     while (!stopping && !todo.empty() && int(running.size()) < parallel) {
-      const Job job = todo.front();
-      todo.pop_front();
+      // One learner per memory at a time: its next trial waits for the one running (others go ahead).
+      const bool learner_running = std::any_of(running.begin(), running.end(), [&](const auto& r) { return on_memory(r.second); });
+      const auto next = std::find_if(todo.begin(), todo.end(), [&](const Job& j) { return !(learner_running && on_memory(j)); });
+      if (next == todo.end()) break;
+      const Job job = *next;
+      todo.erase(next);
       wire::StartTrial s;
       s.set_world(plan.world);
       s.set_condition(job.condition);
       s.set_seed(job.seed);
       s.set_minutes(plan.minutes);
       for (const auto& [k, v] : plan.options) (*s.mutable_options())[k] = v;
+      if (on_memory(job)) s.set_memory(plan.memory);
       running[client.start_trial(s).trial_id()] = job;
       report_progress();
     }
@@ -196,7 +210,7 @@ std::vector<TrialResult> run_experiment(client::Client& client, const Experiment
   return ordered;
 }
 
-json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& results) {
+json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& results, const std::vector<wire::MemoryVersion>& memory_versions) {
   struct Mean {
     double sum = 0.0;
     int n = 0;
@@ -294,6 +308,31 @@ json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& resul
                                  {"model_ids", c.model_ids},
                                  {"ssim_thresholds", c.thresholds},
                                  {"forgetting", forgetting(c)}});
+  }
+  if (!plan.memory.empty()) {
+    json versions = json::array();
+    for (const wire::MemoryVersion& v : memory_versions) {
+      json row = {{"version", v.version()},
+                  {"model_id", v.model_id()},
+                  {"parent_model_id", v.parent_model_id()},
+                  {"reason", v.reason()},
+                  {"trial_id", v.trial_id()},
+                  {"steps", v.steps()},
+                  {"clips_learned", v.clips_learned()},
+                  {"held_out_ssim", v.has_held_out_ssim() ? json(v.held_out_ssim()) : json(nullptr)},
+                  {"seed", nullptr},
+                  {"anomaly_rooms", nullptr},
+                  {"plain_rooms", nullptr}};
+      for (const auto& r : results)
+        if (!v.trial_id().empty() && r.trial_id == v.trial_id()) {
+          const json& s = r.report.at("summary");
+          row["seed"] = r.seed;
+          row["anomaly_rooms"] = s.at("anomaly_rooms_explored");
+          row["plain_rooms"] = s.at("rooms_explored").get<int>() - s.at("anomaly_rooms_explored").get<int>();
+        }
+      versions.push_back(std::move(row));
+    }
+    out["memory"] = {{"name", plan.memory}, {"versions", versions}};
   }
   return out;
 }

@@ -208,6 +208,19 @@ std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vecto
     }
     md << "\nForgetting: the learner's mean SSIM on held-out empty-world clips, at the start and each time the robot left a room.\n";
   }
+  if (summary.contains("memory")) {
+    md << "\n## Memory `" << summary.at("memory").at("name").get<std::string>()
+       << "`\n\nIts versions, oldest first: the lstm-learning trials learnt into it one after another.\n\n"
+          "| version | reason | trial | seed | steps | clips learnt | held-out SSIM | rooms explored (anomalous / plain) |\n"
+          "| --- | --- | --- | --- | --- | --- | --- | --- |\n";
+    for (const json& v : summary.at("memory").at("versions")) {
+      md << "| " << v.at("version") << " | " << v.at("reason").get<std::string>() << " | "
+         << (v.at("trial_id").get<std::string>().empty() ? "-" : v.at("trial_id").get<std::string>()) << " | "
+         << (v.at("seed").is_null() ? "-" : v.at("seed").dump()) << " | " << v.at("steps") << " | " << v.at("clips_learned") << " | "
+         << (v.at("held_out_ssim").is_null() ? "-" : fixed(v.at("held_out_ssim").get<double>(), 4)) << " | "
+         << (v.at("anomaly_rooms").is_null() ? "-" : v.at("anomaly_rooms").dump() + " / " + v.at("plain_rooms").dump()) << " |\n";
+    }
+  }
   md << "\n## Checkpoints\n\n| condition | sha256 at the start of its trials | curiosity threshold |\n| --- | --- | --- |\n";
   for (const auto& c : summary.at("conditions")) {
     std::string ids, thresholds;
@@ -240,6 +253,18 @@ std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vecto
   if (forgetting.find('\n') + 1 < forgetting.size()) {  // more than the header
     write_text(plan.out / "forgetting.csv", forgetting);
     written.push_back(plan.out / "forgetting.csv");
+  }
+  // Figure 9 across trials: the shared memory's held-out SSIM per version, with the rooms of the trial behind each.
+  if (summary.contains("memory")) {
+    std::ostringstream csv;
+    csv << "version,reason,trial_id,seed,steps,clips_learned,held_out_ssim,anomaly_rooms,plain_rooms,model_id\n";
+    for (const json& v : summary.at("memory").at("versions"))
+      csv << v.at("version") << "," << v.at("reason").get<std::string>() << "," << v.at("trial_id").get<std::string>() << ","
+          << (v.at("seed").is_null() ? "" : std::to_string(v.at("seed").get<std::uint64_t>())) << "," << v.at("steps") << "," << v.at("clips_learned")
+          << "," << csv_number(v.at("held_out_ssim")) << "," << (v.at("anomaly_rooms").is_null() ? "" : v.at("anomaly_rooms").dump()) << ","
+          << (v.at("plain_rooms").is_null() ? "" : v.at("plain_rooms").dump()) << "," << v.at("model_id").get<std::string>() << "\n";
+    write_text(plan.out / "memory_versions.csv", csv.str());
+    written.push_back(plan.out / "memory_versions.csv");
   }
   // Figure 6's data: the last streamed map of one trial as a grey image (black walls, white free, grey
   // unknown; north up), where it lies, and that trial's path with its SSIM.

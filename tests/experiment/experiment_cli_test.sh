@@ -101,5 +101,33 @@ rc=$?
 [ -s "$work/i/trials/frontier-seed1/report.json" ] && [ ! -e "$work/i/trials/frontier-seed4/report.json" ] && echo "ok   interrupted: finished reports kept" || fail "interrupt: reports"
 expect resume-interrupted 0 "| frontier | 4 |" -- "$vemx" experiment --conditions frontier --trials 4 --minutes 4 --parallel 1 --out "$work/i"
 
+# A robot's days: --memory runs the lstm-learning trials one after another on one shared memory, each from
+# the version the one before it committed last, and plots the held-out SSIM per version.
+expect memory-days 0 "## Memory \`home\`" -- "$vemx" experiment --conditions lstm-learning --seeds 1-3 --minutes 0.5 --parallel 2 --memory home \
+  --set memory.commit_every_steps=10 --out "$work/m"
+[ -s "$work/m/memory_versions.png" ] && [ -s "$work/m/memory_versions.pdf" ] && [ -s "$work/m/memory_versions.csv" ] &&
+  echo "ok   memory: the versions' figure and its data" || fail "memory figure files"
+/usr/bin/python3 - "$work/m" <<'PY' && echo "ok   memory: one chain through the three trials, in seed order" || fail "memory summary"
+import json, os, sys
+out = sys.argv[1]
+s = json.load(open(os.path.join(out, "summary.json")))
+m = s["memory"]
+assert m["name"] == "home", m
+v = m["versions"]
+assert [x["version"] for x in v] == list(range(1, len(v) + 1)) and v[0]["reason"] == "created", v
+for a, b in zip(v, v[1:]):
+    assert b["parent_model_id"] == a["model_id"] and b["reason"] == "learnt", (a, b)
+    assert b["clips_learned"] == a["clips_learned"] + b["steps"], (a, b)
+seeds = [x["seed"] for x in v[1:]]
+assert seeds == sorted(seeds) and set(seeds) == {1, 2, 3}, seeds  # one learner at a time, in seed order
+for seed in (1, 2, 3):
+    report = json.load(open(os.path.join(out, "trials", f"lstm-learning-seed{seed}", "report.json")))
+    first = next(i for i, x in enumerate(v) if x["seed"] == seed)
+    # each trial starts from the last version before its own first
+    assert report["summary"]["model_id"] == v[first - 1]["model_id"], (seed, report["summary"]["model_id"], v[first - 1])
+    rows = [x for x in v if x["seed"] == seed]
+    assert all(x["anomaly_rooms"] == report["summary"]["anomaly_rooms_explored"] for x in rows), rows
+PY
+
 echo "$failures failure(s)"
 [ "$failures" -eq 0 ]

@@ -24,6 +24,9 @@ struct ExperimentPlan {
   std::string world = "eight_rooms";
   std::map<std::string, std::string> options;  ///< trial settings for every trial
   std::filesystem::path out;
+  /// A server memory the lstm-learning trials learn into, one after another in seed order (a robot's days);
+  /// created from baseline-convlstm when the server has none of that name. Empty: each trial learns alone.
+  std::string memory;
 };
 
 /// "1-10", "101-110" or "1,4,9" (also mixed: "1-3,7"). Throws std::invalid_argument naming --seeds.
@@ -48,7 +51,8 @@ struct Progress {
 /// Where one trial's report.json and map.png go: OUT/trials/CONDITION-seedS.
 std::filesystem::path trial_dir(const ExperimentPlan& plan, const std::string& condition, std::uint64_t seed);
 
-/// Runs every (condition, seed) whose report is not in OUT yet, at most `parallel` at once, writing each
+/// Runs every (condition, seed) whose report is not in OUT yet, at most `parallel` at once (with a memory,
+/// its lstm-learning trials one at a time, in seed order), writing each
 /// report as its trial ends; returns every result, earlier runs' included, in plan order. Stops starting
 /// trials (and stops the running ones) once `interrupted` returns true; throws std::runtime_error naming
 /// the trial when one fails, and client errors when the server refuses or the connection fails.
@@ -60,14 +64,17 @@ std::vector<TrialResult> run_experiment(client::Client& client, const Experiment
 /// coverage_m2_mean, time_in_rooms_by_kind_s (mean seconds per trial inside rooms of each kind), model_ids (the
 /// sha256 of each checkpoint its trials started with) and forgetting (lstm-learning: the learner's mean
 /// held-out SSIM at the start and after leaving anomalous and plain rooms; null without forgetting samples).
+/// With a memory: memory, its name and versions (PROTOCOL.md §5.7's MemoryVersion fields, each learnt one
+/// with the seed, anomaly_rooms and plain_rooms of the trial that committed it, where that trial is a result).
 /// At the top: options (the plan's overrides), settings (every effective trial setting the reports agree on)
 /// and settings_differing (name -> the values, for any setting that differed between trials).
-nlohmann::json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& results);
+nlohmann::json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& results,
+                         const std::vector<wire::MemoryVersion>& memory_versions = {});
 
 /// In OUT: summary.md and summary.json; the figures' data as CSV (rooms.csv, ssim_by_kind.csv, ssim_trace.csv,
-/// forgetting.csv with lstm-learning, ssim_map.csv + ssim_map.json + ssim_map_grid.png with a streamed map);
+/// forgetting.csv with lstm-learning, memory_versions.csv with a memory, ssim_map.csv + ssim_map.json + ssim_map_grid.png with a streamed map);
 /// and the figures drawn from them by scripts/plot_experiment.py (matplotlib) as PNG and PDF: rooms,
-/// ssim_by_kind, ssim_trace, ssim_map, forgetting. Returns the files written; throws std::runtime_error when a
+/// ssim_by_kind, ssim_trace, ssim_map, forgetting, memory_versions. Returns the files written; throws std::runtime_error when a
 /// file cannot be written or the plotting fails.
 std::vector<std::filesystem::path> write_outputs(const ExperimentPlan& plan, const std::vector<TrialResult>& results, const nlohmann::json& summary);
 
