@@ -65,6 +65,39 @@ bool valid_tag(const std::string& tag) {
 }
 constexpr const char* kTagRule = "use 1-64 characters of a-z, 0-9, '-', '_' and '.'";
 
+/// `text` with every byte that does not start a well-formed UTF-8 sequence (RFC 3629: no overlong forms, no
+/// surrogates, nothing above U+10FFFF) replaced by U+FFFD: a message that quotes a client's bytes, or a
+/// library's message that cut them (a JSON parser's "last read"), must still be a protobuf string.
+std::string as_utf8(std::string_view text) {
+  std::string out;
+  out.reserve(text.size());
+  std::size_t i = 0;
+  while (i < text.size()) {
+    const auto b = [&](std::size_t k) { return static_cast<unsigned char>(text[k]); };
+    const unsigned char lead = b(i);
+    std::size_t n = 0;
+    unsigned char lo = 0x80, hi = 0xBF;  // the range of the second byte
+    if (lead < 0x80)
+      n = 1;
+    else if (lead >= 0xC2 && lead <= 0xDF)
+      n = 2;
+    else if (lead >= 0xE0 && lead <= 0xEF)
+      n = 3, lo = lead == 0xE0 ? 0xA0 : 0x80, hi = lead == 0xED ? 0x9F : 0xBF;
+    else if (lead >= 0xF0 && lead <= 0xF4)
+      n = 4, lo = lead == 0xF0 ? 0x90 : 0x80, hi = lead == 0xF4 ? 0x8F : 0xBF;
+    bool ok = n > 0 && i + n <= text.size();
+    for (std::size_t k = 1; ok && k < n; ++k) ok = k == 1 ? b(i + 1) >= lo && b(i + 1) <= hi : (b(i + k) & 0xC0) == 0x80;
+    if (ok) {
+      out.append(text.substr(i, n));
+      i += n;
+    } else {
+      out.append("\xEF\xBF\xBD");
+      ++i;
+    }
+  }
+  return out;
+}
+
 /// `text` cut to at most `limit` bytes, on a UTF-8 character boundary (an Error's message must stay UTF-8).
 std::string_view clipped(std::string_view text, std::size_t limit) {
   if (text.size() <= limit) return text;
@@ -173,8 +206,9 @@ void RequestHandler::send(ConnectionState& c, std::uint64_t request_id, wire::En
 void RequestHandler::error(ConnectionState& c, std::uint64_t request_id, wire::ErrorCode code, std::string_view message) const {
   wire::Envelope e;
   e.mutable_error()->set_code(code);
-  const std::string_view text = clipped(message, kMaxErrorMessageBytes);
-  e.mutable_error()->set_message(text.size() < message.size() ? std::string(text) + "..." : std::string(text));
+  const std::string utf8 = as_utf8(message);
+  const std::string_view text = clipped(utf8, kMaxErrorMessageBytes);
+  e.mutable_error()->set_message(text.size() < utf8.size() ? std::string(text) + "..." : std::string(text));
   send(c, request_id, e);
 }
 
@@ -371,9 +405,9 @@ void RequestHandler::stop_trial(std::uint64_t id, const wire::StopTrial& r, Conn
 
 void RequestHandler::list_trials(std::uint64_t id, const wire::ListTrials& r, ConnectionState& c) const {
   wire::Envelope e;
+  require(r.limit() <= 100000, "list_trials.limit", "must be at most 100000 (0: 100)");
   e.mutable_trial_list();  // the body, also when the list is empty
-  for (const auto& record : server_.manager.list(r.limit() == 0 ? 100 : std::min<std::size_t>(r.limit(), 100000)))
-    fill(*e.mutable_trial_list()->add_trials(), record);
+  for (const auto& record : server_.manager.list(r.limit() == 0 ? 100 : r.limit())) fill(*e.mutable_trial_list()->add_trials(), record);
   send(c, id, e);
 }
 

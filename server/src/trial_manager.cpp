@@ -241,7 +241,10 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
     require_loadable(*live->model);
     model_id = live->model->id;
   }
-  explorer::validate(tc);  // InvalidArgument naming the setting
+  explorer::validate(tc);                // InvalidArgument naming the setting
+  if (tc.duration_s * tc.tick_hz < 1.0)  // a trial of no tick has nothing to report
+    throw InvalidArgument("minutes", "must last at least one tick (" + fields::format_number(1.0 / tc.tick_hz) + " s of robot time at tick_hz " +
+                                         fields::format_number(tc.tick_hz) + ")");
   live->config = tc;
   live->exclusive_robot = host.exclusive_robot(tc);
 

@@ -28,7 +28,7 @@ TEST(TrialSettings, EveryTunableHasADottedNameAndItsDefault) {
   EXPECT_EQ(find("room_rule.dwell_s").default_value, "5");
   EXPECT_EQ(find("tick_hz").default_value, "10");
   EXPECT_EQ(find("tick_hz").unit, "Hz");
-  EXPECT_EQ(find("tick_hz").range, "(0, 1000]");
+  EXPECT_EQ(find("tick_hz").range, "[1, 1000]");
   EXPECT_EQ(find("curiosity.mode").default_value, "paper");
   EXPECT_EQ(find("curiosity.mode").type, "paper|reference");
   EXPECT_EQ(find("curiosity.place_statistic").type, "lowest|newest|mean");
@@ -282,7 +282,7 @@ TEST(TrialSettings, RangeMessagesNameTheSettingAsProtocolMdGivesThem) {
   EXPECT_EQ(refusal("memory.commit_every_steps", "0"), "memory.commit_every_steps: must be at least 1");
   EXPECT_EQ(refusal("exploration.planner_frequency", "0"), "exploration.planner_frequency: must be in (0, 100] Hz");
   EXPECT_EQ(refusal("exploration.max_blacklist_resets", "-1"), "exploration.max_blacklist_resets: must not be negative");
-  EXPECT_EQ(refusal("tick_hz", "1001"), "tick_hz: must be in (0, 1000] Hz");
+  EXPECT_EQ(refusal("tick_hz", "1001"), "tick_hz: must be in [1, 1000] Hz");
   // The cross-field rules, beside the lists.
   EXPECT_EQ(refusal("time_series_hz", "11"), "time_series_hz: must be in (0, tick_hz]");
   EXPECT_EQ(refusal("exploration.map.band_max_m", "0.05"), "exploration.map.band_max_m: must exceed exploration.map.band_min_m");

@@ -301,7 +301,7 @@ TEST_F(Requests, StartTrialIsCheckedInTheOrderOfSection5_2) {
   EXPECT_EQ(peer().code(start_trial("eight_rooms", "lstm-learning", 1.0, "baseline-vae")), wire::INCOMPATIBLE_MODEL);
   //   "the weights must load into that architecture with the manifest's hyperparameters | INCOMPATIBLE_MODEL"
   EXPECT_EQ(peer().code(start_trial("eight_rooms", "lstm-inference", 1.0, unloadable_)), wire::INCOMPATIBLE_MODEL);
-  // 6 "the resulting trial configuration is valid (e.g. tick_hz in (0, 1000]) ... | INVALID_ARGUMENT"
+  // 6 "the resulting trial configuration is valid (e.g. tick_hz in [1, 1000]) ... | INVALID_ARGUMENT"
   EXPECT_EQ(peer().code(start_trial("eight_rooms", "frontier", 1.0, "", {{"tick_hz", "0"}})), wire::INVALID_ARGUMENT);
   EXPECT_EQ(peer().code(start_trial("eight_rooms", "frontier", 1.0, "", {{"curiosity.ssim_threshold", "2"}})), wire::INVALID_ARGUMENT)
       << "checked for every condition, frontier included";
@@ -323,6 +323,52 @@ wire::Envelope start_robot_trial(const std::string& world, F&& fill) {
 /// The error an answer carries, as "CODE message".
 std::string error_of(const wire::Envelope& answer) {
   return answer.has_error() ? wire::ErrorCode_Name(answer.error().code()) + " " + answer.error().message() : "no error";
+}
+
+TEST_F(Requests, BoundsThatKeepATrialFromHangingAndMessagesThatStayUtf8) {
+  // §5.2 step 6: "a value out of range fails step 6 with NAME: must ..."
+  auto refusal = [](const std::string& name, const std::string& value) {
+    return error_of(peer().one(start_trial("eight_rooms", "frontier", 0.05, "", {{name, value}})));
+  };
+  EXPECT_EQ(refusal("exploration.costmap.inflation_radius_m", "1e6"),
+            "INVALID_ARGUMENT exploration.costmap.inflation_radius_m: must be in (0, 10] m");
+  EXPECT_EQ(refusal("exploration.costmap.inflation_radius_m", "10.001"),
+            "INVALID_ARGUMENT exploration.costmap.inflation_radius_m: must be in (0, 10] m");
+  EXPECT_EQ(refusal("exploration.costmap.safety_margin_m", "5.5"), "INVALID_ARGUMENT exploration.costmap.safety_margin_m: must be in [0, 5] m");
+  EXPECT_EQ(refusal("exploration.progress_timeout", "inf"), "INVALID_ARGUMENT exploration.progress_timeout: must be positive")
+      << "no setting takes an infinity";
+  EXPECT_EQ(refusal("curiosity.sample_lifetime_s", "inf"), "INVALID_ARGUMENT curiosity.sample_lifetime_s: must be positive");
+  EXPECT_EQ(refusal("tick_hz", "1e-300"), "INVALID_ARGUMENT tick_hz: must be in [1, 1000] Hz") << "named as itself, not time_series_hz";
+  for (const auto& [name, value] : std::vector<std::pair<std::string, std::string>>{
+           {"exploration.costmap.inflation_radius_m", "10"}, {"exploration.progress_timeout", "1e9"}, {"tick_hz", "1"}}) {
+    const auto a = peer().one(start_trial("eight_rooms", "frontier", 0.05, "", {{name, value}}));
+    ASSERT_TRUE(a.has_trial_started()) << name << "=" << value << " is in range: " << a.DebugString();
+    stop(a.trial_started().trial_id());
+  }
+  // "minutes ... must last at least one tick"
+  EXPECT_EQ(error_of(peer().one(start_trial("eight_rooms", "frontier", 1e-4))),
+            "INVALID_ARGUMENT minutes: must last at least one tick (0.1 s of robot time at tick_hz 10)");
+  EXPECT_EQ(error_of(peer().one(start_trial("eight_rooms", "frontier", 1e-300))).substr(0, 34), "INVALID_ARGUMENT minutes: must las");
+  const auto one_tick = peer().one(start_trial("eight_rooms", "frontier", 0.1 / 60.0 * 1.0000001));
+  ASSERT_TRUE(one_tick.has_trial_started()) << one_tick.DebugString();
+  stop(one_tick.trial_started().trial_id());
+  // §5.3 "ListTrials limit (0 -> 100, at most 100 000; above: INVALID_ARGUMENT)"
+  EXPECT_EQ(error_of(peer().one(request(6, [](wire::Envelope& e) { e.mutable_list_trials()->set_limit(100001); }))),
+            "INVALID_ARGUMENT list_trials.limit: must be at most 100000 (0: 100)");
+  EXPECT_TRUE(peer().one(request(6, [](wire::Envelope& e) { e.mutable_list_trials()->set_limit(100000); })).has_trial_list());
+  // §9 "A message is at most 1024 bytes of UTF-8": a manifest of 2000 "ü" (two bytes each) the JSON parser
+  // quotes, cut anywhere; the frame must still decode (Peer decodes every answer with protobuf, which
+  // refuses a string that is not UTF-8)
+  std::string umlauts;
+  for (int i = 0; i < 2000; ++i) umlauts += "\xC3\xBC";
+  const auto u = peer().answers(upload_model(10, std::string(64, 'a'), "{\"architecture\": " + umlauts));
+  ASSERT_EQ(u.size(), 1u);
+  EXPECT_EQ(u[0].error().code(), wire::INVALID_ARGUMENT);
+  EXPECT_LE(u[0].error().message().size(), server::RequestHandler::kMaxErrorMessageBytes + 3);
+  // bytes that are no UTF-8 at all, quoted back (a trial id): replaced, not passed on
+  const auto bad = peer().answers(request(7, [](wire::Envelope& e) { e.mutable_stop_trial()->set_trial_id(std::string("t\xFF\xC3", 3)); }));
+  ASSERT_EQ(bad.size(), 1u);
+  EXPECT_EQ(bad[0].error().code(), wire::NOT_FOUND);
 }
 
 TEST_F(Requests, TheRobotFieldsOfSection5_2OnAServerThatDrivesTheSimulatorOnly) {
@@ -618,7 +664,7 @@ std::set<wire::ErrorCode> documented(B body) {
     case B::kStopTrial:
       return E{wire::NOT_FOUND, wire::FAILED_PRECONDITION};
     case B::kListTrials:
-      return E{};
+      return E{wire::INVALID_ARGUMENT};  // a limit above 100 000
     case B::kSubscribe:
       return E{wire::INVALID_ARGUMENT, wire::NOT_FOUND};
     case B::kUnsubscribe:

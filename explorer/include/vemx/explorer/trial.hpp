@@ -74,7 +74,7 @@ struct TrialConfig {
     using S = TrialConfig;
     using namespace vemx::fields;
     return std::tuple{
-        number("tick_hz", &S::tick_hz, "Hz", open_closed(0, 1000), "control and sensing rate"),
+        number("tick_hz", &S::tick_hz, "Hz", closed(1, 1000), "control and sensing rate"),
         number("time_series_hz", &S::time_series_hz, "Hz", positive(), "report time series rate, at most tick_hz"),
         section("room_rule", &S::room_rule, "when a room counts as explored"),
         section("exploration", &S::exploration, "the frontier explorer"),

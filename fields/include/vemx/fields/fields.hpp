@@ -38,6 +38,8 @@ inline constexpr double inf = std::numeric_limits<double>::infinity();
 
 /// The values a number may take: an interval whose ends are each open or closed; an infinite end bounds
 /// nothing (a closed infinite end admits infinity itself; finite_only() refuses it). NaN is never in range.
+/// The half-open shorthands below (positive, non_negative, at_least) are finite: no setting means anything
+/// by an infinite time, distance or rate, and an infinity that got through would hang or overflow a trial.
 struct Range {
   double lo = -inf, hi = inf;
   bool lo_open = false, hi_open = false;
@@ -71,9 +73,9 @@ struct Range {
 };
 
 constexpr Range any() { return {}; }
-constexpr Range positive() { return {0, inf, true, false}; }       ///< (0, inf]
-constexpr Range non_negative() { return {0, inf, false, false}; }  ///< [0, inf]
-constexpr Range at_least(double lo) { return {lo, inf, false, false}; }
+constexpr Range positive() { return {0, inf, true, false, true}; }             ///< (0, inf), finite
+constexpr Range non_negative() { return {0, inf, false, false, true}; }        ///< [0, inf), finite
+constexpr Range at_least(double lo) { return {lo, inf, false, false, true}; }  ///< [lo, inf), finite
 constexpr Range closed(double lo, double hi) { return {lo, hi, false, false}; }
 constexpr Range open_closed(double lo, double hi) { return {lo, hi, true, false}; }
 constexpr Range open(double lo, double hi) { return {lo, hi, true, true}; }

@@ -30,8 +30,9 @@ struct CostmapConfig {
     using S = CostmapConfig;
     using namespace vemx::fields;
     return std::tuple{
-        number("safety_margin_m", &S::safety_margin_m, "m", non_negative().finite_only(), "added to the robot's radius: the lethal zone"),
-        number("inflation_radius_m", &S::inflation_radius_m, "m", positive().finite_only(), "clearance beyond which a cell costs nothing extra"),
+        number("safety_margin_m", &S::safety_margin_m, "m", closed(0, 5), "added to the robot's radius: the lethal zone"),
+        // Bounded: the inflation visits every cell within the radius of each obstacle (800 m took 1 GiB).
+        number("inflation_radius_m", &S::inflation_radius_m, "m", open_closed(0, 10), "clearance beyond which a cell costs nothing extra"),
         number("cost_scaling_factor", &S::cost_scaling_factor, "1/m", non_negative().finite_only(), "decay of the extra cost per metre of clearance"),
         number("inflation_weight", &S::inflation_weight, "", non_negative().finite_only(),
                "extra cost at the lethal zone's edge, relative to free travel"),
