@@ -443,6 +443,19 @@ wire::ModelSwapped Client::swap_model(const std::string& model, const std::strin
   return call(std::move(e)).model_swapped();
 }
 
+nlohmann::json to_json(const wire::MemoryVersion& v) {
+  return {{"memory", v.memory()},
+          {"version", v.version()},
+          {"model_id", v.model_id()},
+          {"parent_model_id", v.parent_model_id()},
+          {"reason", v.reason()},
+          {"trial_id", v.trial_id()},
+          {"steps", v.steps()},
+          {"clips_learned", v.clips_learned()},
+          {"held_out_ssim", v.has_held_out_ssim() ? nlohmann::json(v.held_out_ssim()) : nlohmann::json(nullptr)},
+          {"created_utc", v.created_utc()}};
+}
+
 std::uint64_t Client::subscribe_memory(const std::string& memory) {
   wire::Envelope e;
   e.mutable_subscribe()->add_streams(wire::MEMORY);

@@ -411,19 +411,6 @@ int cmd_model_list(const Options& o) {
 
 // ---- memories ----
 
-json version_json(const wire::MemoryVersion& v) {
-  return {{"memory", v.memory()},
-          {"version", v.version()},
-          {"model_id", v.model_id()},
-          {"parent_model_id", v.parent_model_id()},
-          {"reason", v.reason()},
-          {"trial_id", v.trial_id()},
-          {"steps", v.steps()},
-          {"clips_learned", v.clips_learned()},
-          {"held_out_ssim", v.has_held_out_ssim() ? json(v.held_out_ssim()) : json(nullptr)},
-          {"created_utc", v.created_utc()}};
-}
-
 json memory_json(const wire::MemoryInfo& m) {
   return {{"name", m.name()},
           {"architecture", m.architecture()},
@@ -454,7 +441,7 @@ int print_memory(const Options& o, const wire::MemoryInfo& m) {
 
 int print_version(const Options& o, const wire::MemoryVersion& v, const std::string& verb) {
   if (o.json_output)
-    std::cout << version_json(v).dump() << "\n";
+    std::cout << client::to_json(v).dump() << "\n";
   else
     std::printf("%s: memory %s version %u, model %.12s, held-out SSIM %s\n", verb.c_str(), v.memory().c_str(), v.version(), v.model_id().c_str(),
                 ssim_text(v).c_str());
@@ -486,7 +473,7 @@ int cmd_memory_history(const Options& o, const std::string& name) {
   const wire::MemoryHistory h = c->memory_history(name);
   if (o.json_output) {
     json list = json::array();
-    for (const auto& v : h.versions()) list.push_back(version_json(v));
+    for (const auto& v : h.versions()) list.push_back(client::to_json(v));
     std::cout << json{{"name", h.name()}, {"versions", list}}.dump() << "\n";
     return kOk;
   }

@@ -312,17 +312,8 @@ json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& resul
   if (!plan.memory.empty()) {
     json versions = json::array();
     for (const wire::MemoryVersion& v : memory_versions) {
-      json row = {{"version", v.version()},
-                  {"model_id", v.model_id()},
-                  {"parent_model_id", v.parent_model_id()},
-                  {"reason", v.reason()},
-                  {"trial_id", v.trial_id()},
-                  {"steps", v.steps()},
-                  {"clips_learned", v.clips_learned()},
-                  {"held_out_ssim", v.has_held_out_ssim() ? json(v.held_out_ssim()) : json(nullptr)},
-                  {"seed", nullptr},
-                  {"anomaly_rooms", nullptr},
-                  {"plain_rooms", nullptr}};
+      json row = client::to_json(v);
+      row.update({{"seed", nullptr}, {"anomaly_rooms", nullptr}, {"plain_rooms", nullptr}});
       for (const auto& r : results)
         if (!v.trial_id().empty() && r.trial_id == v.trial_id()) {
           const json& s = r.report.at("summary");

@@ -20,7 +20,18 @@ void put_varint(std::string& out, std::uint64_t v) {
   }
   out.push_back(char(v));
 }
+std::size_t varint_bytes(std::uint64_t v) {
+  std::size_t n = 1;
+  while (v >= 0x80) v >>= 7, ++n;
+  return n;
+}
 }  // namespace
+
+std::size_t event_frame_bytes(std::uint64_t request_id, std::size_t encoded_event_bytes, std::uint64_t dropped) {
+  const std::size_t event_size = encoded_event_bytes + (dropped ? 1 + varint_bytes(dropped) : 0);
+  const std::size_t field = varint_bytes((std::uint64_t(wire::Envelope::kEventFieldNumber) << 3) | 2);
+  return (request_id ? 1 + varint_bytes(request_id) : 0) + field + varint_bytes(event_size) + event_size;
+}
 
 std::string encode_event_frame(std::uint64_t request_id, std::string_view encoded_event, std::uint64_t dropped, std::uint32_t max_frame_bytes) {
   // TrialEvent.dropped is field 4 (varint); Envelope.request_id field 1 (varint), Envelope.event field 44 (bytes).
@@ -38,10 +49,9 @@ std::string encode_event_frame(std::uint64_t request_id, std::string_view encode
   }
   put_varint(body, (std::uint64_t(wire::Envelope::kEventFieldNumber) << 3) | 2);
   put_varint(body, event_size);
-  if (body.size() + event_size > max_frame_bytes)
-    throw FrameError(wire::FRAME_TOO_LARGE,
-                     "frame: " + std::to_string(body.size() + event_size) + " bytes, the limit is " + std::to_string(max_frame_bytes));
-  const std::size_t size = body.size() + event_size;
+  const std::size_t size = event_frame_bytes(request_id, encoded_event.size(), dropped);  // body.size() + event_size
+  if (size > max_frame_bytes)
+    throw FrameError(wire::FRAME_TOO_LARGE, "frame: " + std::to_string(size) + " bytes, the limit is " + std::to_string(max_frame_bytes));
   std::string frame(kLengthPrefixBytes, '\0');
   for (std::size_t i = 0; i < kLengthPrefixBytes; ++i) frame[i] = char((size >> (8 * (3 - i))) & 0xff);
   frame.reserve(kLengthPrefixBytes + size);

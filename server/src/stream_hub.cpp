@@ -1,6 +1,7 @@
 #include "vemx/server/stream_hub.hpp"
 
 #include <algorithm>
+#include <limits>
 
 #include "vemx/proto/frame.hpp"
 
@@ -24,6 +25,15 @@ void Outbox::push_response(std::string frame) {
 }
 
 void Outbox::push_telemetry(std::string frame, std::shared_ptr<std::atomic<std::uint64_t>> dropped, bool keep) {
+  push({std::move(frame), nullptr, 0, 0, std::move(dropped), keep});
+}
+
+void Outbox::push_event(std::shared_ptr<const std::string> encoded_event, std::uint64_t request_id,
+                        std::shared_ptr<std::atomic<std::uint64_t>> dropped, bool keep, std::uint32_t max_frame_bytes) {
+  push({{}, std::move(encoded_event), request_id, max_frame_bytes, std::move(dropped), keep});
+}
+
+void Outbox::push(Telemetry telemetry) {
   std::unique_lock lock(mutex_);
   if (closed_) return;
   if (telemetry_.size() >= capacity_) {
@@ -33,7 +43,7 @@ void Outbox::push_telemetry(std::string frame, std::shared_ptr<std::atomic<std::
       telemetry_.erase(oldest);
     }
   }
-  telemetry_.push_back({std::move(frame), std::move(dropped), keep});
+  telemetry_.push_back(std::move(telemetry));
   wake_if_waiting(lock);
 }
 
@@ -45,7 +55,14 @@ bool Outbox::take(std::vector<std::string>& frames) {
   }
   for (auto& f : responses_) frames.push_back(std::move(f));
   responses_.clear();
-  for (auto& t : telemetry_) frames.push_back(std::move(t.frame));
+  for (auto& t : telemetry_) {
+    if (!t.event) {
+      frames.push_back(std::move(t.frame));
+      continue;
+    }
+    // Framed now: its drop count is the subscription's as the event leaves (every drop before it included).
+    frames.push_back(proto::encode_event_frame(t.request_id, *t.event, t.dropped->load(std::memory_order_relaxed), t.max_frame_bytes));
+  }
   telemetry_.clear();
   return true;
 }
@@ -108,19 +125,19 @@ void StreamHub::deliver(const std::string& trial_id, wire::TrialEvent& event, Wa
   event.set_published_unix_us(
       std::uint64_t(std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count()));
   event.clear_dropped();
-  const std::string encoded = event.SerializeAsString();  // once for every subscriber
+  const auto encoded = std::make_shared<const std::string>(event.SerializeAsString());  // once for every subscriber
   const bool keep = event.has_end();
   std::shared_lock lock(mutex_);
   for (const Subscription& s : subscriptions_) {
     if (!wanted(s)) continue;
     auto outbox = s.outbox.lock();
     if (!outbox) continue;
-    try {
-      outbox->push_telemetry(proto::encode_event_frame(s.request_id, encoded, s.dropped->load(std::memory_order_relaxed), max_frame_bytes_),
-                             s.dropped, keep);
-    } catch (const proto::FrameError&) {
-      s.dropped->fetch_add(1, std::memory_order_relaxed);  // larger than a frame (a huge map): counted as dropped
+    // Too large for a frame with any drop count (a huge map): counted as dropped.
+    if (proto::event_frame_bytes(s.request_id, encoded->size(), std::numeric_limits<std::uint64_t>::max()) > max_frame_bytes_) {
+      s.dropped->fetch_add(1, std::memory_order_relaxed);
+      continue;
     }
+    outbox->push_event(encoded, s.request_id, s.dropped, keep, max_frame_bytes_);
   }
 }
 

@@ -17,20 +17,7 @@ cleanup() {
 }
 trap cleanup EXIT
 . "$(dirname "$0")/../support/expect.sh"
-
-start_server() {
-  : >"$work/server.log"
-  "$server_bin" --listen 127.0.0.1:0 --data "$work/data" --workers 2 "$@" >"$work/server.log" 2>&1 &
-  server_pid=$!
-  port=""
-  for _ in $(seq 200); do
-    port=$(sed -n 's/.*listening on 127\.0\.0\.1:\([0-9]*\).*/\1/p' "$work/server.log")
-    [ -n "$port" ] && break
-    sleep 0.05
-  done
-  [ -n "$port" ] || { fail "server did not start"; cat "$work/server.log"; exit 1; }
-  addr="127.0.0.1:$port"
-}
+. "$(dirname "$0")/../support/server.sh"
 py() { VEMX_PB2_DIR="$pb2" /usr/bin/python3 "$pyclient" --server "$addr" "$@"; }
 
 start_server

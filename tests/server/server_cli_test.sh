@@ -16,27 +16,7 @@ cleanup() {
 }
 trap cleanup EXIT
 . "$(dirname "$0")/../support/expect.sh"
-
-# Starts vemx-server on a free loopback port with the given extra flags; sets $server_pid and $addr.
-start_server() {
-  : >"$work/server.log"
-  "$server_bin" --listen 127.0.0.1:0 --data "$work/data" --workers 2 "$@" >"$work/server.log" 2>&1 &
-  server_pid=$!
-  for _ in $(seq 100); do
-    port=$(sed -n 's/.*listening on 127\.0\.0\.1:\([0-9]*\).*/\1/p' "$work/server.log")
-    [ -n "$port" ] && break
-    sleep 0.05
-  done
-  [ -n "$port" ] || { fail "server did not start"; cat "$work/server.log"; exit 1; }
-  addr="127.0.0.1:$port"
-}
-stop_server() {
-  kill -TERM "$server_pid"
-  wait "$server_pid"
-  local rc=$?
-  server_pid=""
-  return $rc
-}
+. "$(dirname "$0")/../support/server.sh"
 
 start_server
 expect status 0 "vemx-server 0.1.0" -- "$vemx" --server "$addr" status

@@ -681,9 +681,38 @@ TEST(StreamHub, AFullOutboxDropsTheOldestAndCountsIt) {
     EXPECT_EQ(e.request_id(), 42u);
     EXPECT_EQ(e.event().trial_id(), "t000001");
     EXPECT_EQ(e.event().tick(), 92u + k);
-    EXPECT_EQ(e.event().dropped(), std::max(0, int(e.event().tick()) - 1 - 8)) << "drops before it was queued";
+    // §6.2 "dropped: how many events of this subscription had been dropped when this one was written to the
+    // connection"; §6.4 "a gap: dropped in the next event that arrives is larger than in the previous one, by
+    // the number lost": the first event after the gap says 92 (ticks 1-92 lost), and so do the rest of the batch.
+    EXPECT_EQ(e.event().dropped(), 92u);
   }
   EXPECT_EQ(hub.dropped_total(), 92u);
+  // A second gap, then the trial's End: 10 more events into the 8 places (101 and 102 dropped), then the End
+  // (never dropped) pushes out 103. The client saw tick 100 with 92; the next it sees is 104 with 95: 3 lost.
+  for (int i = 101; i <= 110; ++i) {
+    wire::TrialEvent e;
+    e.set_tick(std::uint32_t(i));
+    hub.publish("t000001", wire::POSE, e);
+  }
+  wire::TrialEvent end;
+  end.set_tick(110);
+  end.mutable_end()->set_reason("time_limit");
+  hub.publish("t000001", wire::EVENTS, end);  // not subscribed to EVENTS: nothing
+  hub.subscribe(hub.reserve_id(), outbox, 43, "t000001", server::stream_bit(wire::EVENTS), 10.0);
+  hub.publish("t000001", wire::EVENTS, end);
+  frames.clear();
+  ASSERT_TRUE(outbox->take(frames));
+  ASSERT_EQ(frames.size(), 8u) << "ticks 104-110 and the End";
+  for (std::size_t k = 0; k + 1 < frames.size(); ++k) {
+    const wire::Envelope e = proto::decode_envelope(frames[k].substr(4));
+    EXPECT_EQ(e.event().tick(), 104u + k);
+    EXPECT_EQ(e.event().dropped(), 95u) << "the count rose by the 3 lost since tick 100";
+  }
+  const wire::Envelope last = proto::decode_envelope(frames.back().substr(4));
+  ASSERT_TRUE(last.event().has_end());
+  EXPECT_EQ(last.request_id(), 43u);
+  EXPECT_EQ(last.event().dropped(), 0u) << "the End's subscription (43) lost nothing; the count is per subscription";
+  EXPECT_EQ(hub.dropped_total(), 95u);
   // MAP: at most once per period, and wants() says whether a map is due.
   EXPECT_TRUE(hub.wants("t000001", wire::MAP));
   hub.publish("t000001", wire::MAP, wire::TrialEvent());

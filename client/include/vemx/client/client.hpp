@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "vemx.pb.h"
 
 namespace vemx::client {
@@ -38,6 +40,10 @@ struct Endpoint {
 };
 /// "HOST:PORT" ("[::1]:7878" for IPv6); throws std::invalid_argument.
 Endpoint parse_endpoint(const std::string& text);
+
+/// A memory's version as JSON, its fields by their protocol names (held_out_ssim null when not measured):
+/// what `vemx --json memory history` prints and an experiment's summary lists.
+nlohmann::json to_json(const wire::MemoryVersion& version);
 
 struct ReportFiles {
   wire::ReportHeader header;

@@ -36,6 +36,8 @@ std::string encode_frame(const wire::Envelope& envelope, std::uint32_t max_frame
 /// per subscriber. Decodes to the same message as encode_frame would write (fields in another order).
 std::string encode_event_frame(std::uint64_t request_id, std::string_view encoded_event, std::uint64_t dropped,
                                std::uint32_t max_frame_bytes = kDefaultMaxFrameBytes);
+/// The payload size encode_event_frame gives (without the length prefix).
+std::size_t event_frame_bytes(std::uint64_t request_id, std::size_t encoded_event_bytes, std::uint64_t dropped);
 
 /// Decodes one frame's payload; throws FrameError(NOT_AN_ENVELOPE) when the bytes are not an Envelope.
 wire::Envelope decode_envelope(std::string_view payload);

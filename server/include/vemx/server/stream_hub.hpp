@@ -31,6 +31,12 @@ class Outbox {
   /// A `keep` frame (a trial's end) is never the one dropped: the lane may hold more than its capacity
   /// when every frame in it is to be kept.
   void push_telemetry(std::string frame, std::shared_ptr<std::atomic<std::uint64_t>> dropped, bool keep = false);
+  /// A subscription's event (encoded once for every subscriber), framed when it is taken, so that its
+  /// `dropped` is the subscription's count at the moment it leaves: the first event after a gap carries the
+  /// gap (PROTOCOL.md §6.2). Dropped and kept as push_telemetry's frames are. Its frame, with the largest
+  /// drop count, must fit `max_frame_bytes` (the hub checks before).
+  void push_event(std::shared_ptr<const std::string> encoded_event, std::uint64_t request_id, std::shared_ptr<std::atomic<std::uint64_t>> dropped,
+                  bool keep, std::uint32_t max_frame_bytes);
   /// Everything queued, responses first. Returns false and nothing when empty, after which the next push
   /// calls `wake`.
   bool take(std::vector<std::string>& frames);
@@ -40,10 +46,14 @@ class Outbox {
 
  private:
   struct Telemetry {
-    std::string frame;
+    std::string frame;                         ///< a whole frame, or empty for an event framed when taken:
+    std::shared_ptr<const std::string> event;  ///< its encoded TrialEvent (without `dropped`)
+    std::uint64_t request_id = 0;
+    std::uint32_t max_frame_bytes = 0;
     std::shared_ptr<std::atomic<std::uint64_t>> dropped;
     bool keep = false;
   };
+  void push(Telemetry telemetry);
   void wake_if_waiting(std::unique_lock<std::mutex>& lock);
 
   const std::size_t capacity_;
