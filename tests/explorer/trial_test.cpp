@@ -143,6 +143,25 @@ TEST(Trial, StopRequestEndsItAsStopped) {
   EXPECT_NEAR(report.summary.sim_time_s, 3.1, 0.11);
 }
 
+TEST(Trial, AStopBeforeTheFirstTickEndsItStoppedWithAReportAndAMap) {
+  // "A trial stopped at any tick ends stopped with its report, however empty" (it used to fail at tick 0
+  // encoding the PNG of a map that had no cell yet).
+  const sim::World world = sim::load_world("eight_rooms");
+  sim::SimConfig sim_config;
+  sim_config.camera.enabled = false;
+  sim::SimRobot robot(world, sim_config);
+  explorer::Trial trial({}, robot, rooms_of(world));
+  trial.request_stop();
+  const explorer::TrialReport report = trial.run();
+  EXPECT_EQ(report.summary.end_reason, "stopped");
+  EXPECT_EQ(report.summary.sim_time_s, 0.0);
+  ASSERT_EQ(report.path.size(), 1u) << "tick 0's pose";
+  const std::vector<unsigned char> png = explorer::render_map_png(report);
+  ASSERT_GE(png.size(), 8u);
+  EXPECT_EQ(std::vector<unsigned char>(png.begin(), png.begin() + 8), (std::vector<unsigned char>{0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'}));
+  EXPECT_NO_THROW(explorer::to_json(report).dump());
+}
+
 TEST(TrialConfig, RefusesBadValuesByName) {
   explorer::TrialConfig config;
   config.duration_s = 0;

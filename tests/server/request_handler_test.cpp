@@ -622,6 +622,28 @@ TEST_F(Requests, AnUploadInPiecesAndEveryRefusalOfSection8) {
 
 // ---- limits ----------------------------------------------------------------------------------------------
 
+TEST(Trials, AStopThatArrivesAfterTheEndIsRefusedAndTheEndStands) {
+  Harness h("stop-after-end", [](server::ServerConfig& c, const fs::path&) { c.workers = 2; });
+  Peer p(h.handler());
+  p.hello();
+  ASSERT_TRUE(p.one(request(2, [](wire::Envelope& e) { e.mutable_subscribe()->add_streams(wire::EVENTS); })).has_subscribed());
+  const std::string id = p.one(start_trial("eight_rooms", "frontier", 0.05)).trial_started().trial_id();
+  // §6.3 "The End event is sent after the report is stored": wait for it, then stop the trial.
+  bool ended = false;
+  for (auto deadline = std::chrono::steady_clock::now() + 60s; !ended && std::chrono::steady_clock::now() < deadline;) {
+    for (const auto& e : p.ask(status_request())) ended |= e.has_event() && e.event().trial_id() == id && e.event().has_end();
+    std::this_thread::sleep_for(5ms);
+  }
+  ASSERT_TRUE(ended);
+  // §5.3: StopTrial of an ended trial is FAILED_PRECONDITION, never TrialStopping{running}; ListTrials agrees.
+  const auto stop = p.one(request(9, [&](wire::Envelope& e) { e.mutable_stop_trial()->set_trial_id(id); }));
+  EXPECT_EQ(error_of(stop), "FAILED_PRECONDITION trial_id: trial " + id + " has already ended (finished)");
+  const auto list = p.one(request(10, [](wire::Envelope& e) { e.mutable_list_trials(); }));
+  ASSERT_EQ(list.trial_list().trials_size(), 1);
+  EXPECT_EQ(list.trial_list().trials(0).state(), "finished");
+  EXPECT_TRUE(p.one(request(11, [&](wire::Envelope& e) { e.mutable_get_report()->set_trial_id(id); })).has_report_header());
+}
+
 TEST(Limits, AnAnswerTooLargeForAFrameIsRefusedUnderItsIdAndTheConnectionGoesOn) {
   Harness h("limits", [](server::ServerConfig& c, const fs::path&) {
     c.max_frame_bytes = 4096;
