@@ -173,6 +173,12 @@ ServerConfig load_server_config(const std::filesystem::path& file) {
       config.subscriber_queue = scalar<int>(file, key, v);
     } else if (key == "reads_need_token") {
       config.reads_need_token = scalar<bool>(file, key, v);
+    } else if (key == "max_connections") {
+      config.max_connections = scalar<int>(file, key, v);
+    } else if (key == "max_connections_before_hello") {
+      config.max_connections_before_hello = scalar<int>(file, key, v);
+    } else if (key == "hello_timeout_s") {
+      config.hello_timeout_s = scalar<double>(file, key, v);
     } else if (key == "max_minutes") {
       config.max_minutes = scalar<double>(file, key, v);
     } else if (key == "trial") {
@@ -207,6 +213,10 @@ void validate(const ServerConfig& c) {
   require(c.max_frame_bytes >= 4096 && c.max_frame_bytes <= (1u << 30), "max_frame_bytes: must be in [4096, 1 GiB]");
   require(c.chunk_bytes >= 1024 && c.chunk_bytes + 1024 <= c.max_frame_bytes, "chunk_bytes: must be at least 1024 and leave 1 KiB of a frame");
   require(c.subscriber_queue >= 1 && c.subscriber_queue <= 1000000, "subscriber_queue: must be in [1, 1000000]");
+  require(c.max_connections >= 1 && c.max_connections <= 100000, "max_connections: must be in [1, 100000]");
+  require(c.max_connections_before_hello >= 1 && c.max_connections_before_hello <= c.max_connections,
+          "max_connections_before_hello: must be in [1, max_connections]");
+  require(c.hello_timeout_s >= 0.05 && c.hello_timeout_s <= 3600, "hello_timeout_s: must be in [0.05, 3600]");
   require(c.default_minutes > 0 && c.default_minutes <= c.max_minutes, "trial.minutes: must be in (0, max_minutes]");
   require(c.max_minutes > 0 && c.max_minutes <= 7 * 24 * 60, "max_minutes: must be in (0, one week]");
   require(!c.robots.empty(), "robots: must name at least one of sim, ros2");
@@ -245,6 +255,9 @@ std::string to_yaml(const ServerConfig& c) {
       << "chunk_bytes: " << c.chunk_bytes << "\n"
       << "subscriber_queue: " << c.subscriber_queue << "\n"
       << "reads_need_token: " << (c.reads_need_token ? "true" : "false") << "\n"
+      << "max_connections: " << c.max_connections << "   # one more is closed at once\n"
+      << "max_connections_before_hello: " << c.max_connections_before_hello << "\n"
+      << "hello_timeout_s: " << c.hello_timeout_s << "   # without Hello this long: closed with HELLO_REQUIRED\n"
       << "max_minutes: " << c.max_minutes << "\n"
       << "trial:\n"
       << "  minutes: " << c.default_minutes << "\n";

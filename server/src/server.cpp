@@ -60,14 +60,38 @@ struct Server::Impl {
 };
 
 asio::awaitable<void> Server::Impl::accept_loop() {
+  // A failing accept (no file descriptors left) backs off instead of spinning, and a burst of failures or
+  // of refused connections is logged with its count at most every 10 s.
+  asio::steady_timer backoff(io);
+  std::uint64_t failures = 0, refused = 0;
+  auto last_log = Clock::now() - std::chrono::hours(1);
+  auto log_burst = [&] {
+    if ((failures == 0 && refused == 0) || Clock::now() - last_log < std::chrono::seconds(10)) return;
+    if (failures) spdlog::warn("accept failed {} time(s) (file descriptors or memory exhausted?); backing off", failures);
+    if (refused)
+      spdlog::warn("{} connection(s) closed at once: max_connections {} or max_connections_before_hello {} reached", refused,
+                   state.config.max_connections, state.config.max_connections_before_hello);
+    failures = refused = 0;
+    last_log = Clock::now();
+  };
   while (!stopping) {
     boost::system::error_code ec;
     tcp::socket socket = co_await acceptor.async_accept(asio::make_strand(io), asio::redirect_error(asio::use_awaitable, ec));
     if (ec) {
       if (stopping || ec == asio::error::operation_aborted) co_return;
-      spdlog::warn("accept: {}", ec.message());
+      ++failures;
+      log_burst();
+      backoff.expires_after(std::chrono::milliseconds(100));
+      co_await backoff.async_wait(asio::redirect_error(asio::use_awaitable, ec));
       continue;
     }
+    if (state.connections >= state.config.max_connections || state.connections_before_hello >= state.config.max_connections_before_hello) {
+      ++refused;  // closed before a byte is read: a flood of connections holds nothing
+      log_burst();
+      socket.close(ec);
+      continue;
+    }
+    log_burst();
     socket.set_option(tcp::no_delay(true), ec);
     auto session = std::make_shared<Session>(std::move(socket), handler, state.config, [this](const std::shared_ptr<Session>& closed) {
       --state.connections;
@@ -79,6 +103,7 @@ asio::awaitable<void> Server::Impl::accept_loop() {
       sessions.insert(session);
     }
     ++state.connections;
+    ++state.connections_before_hello;  // until it says Hello or closes (Session)
     session->start();
   }
 }

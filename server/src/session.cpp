@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "vemx/fields/fields.hpp"
 #include "vemx/server/errors.hpp"
 
 namespace vemx::server {
@@ -13,6 +14,7 @@ Session::Session(tcp::socket socket, const RequestHandler& handler, const Server
                  std::function<void(const std::shared_ptr<Session>&)> on_closed)
     : socket_(std::move(socket)),
       wake_(socket_.get_executor()),
+      hello_timer_(socket_.get_executor()),
       handler_(handler),
       config_(config),
       on_closed_(std::move(on_closed)),
@@ -24,6 +26,13 @@ void Session::start() {
     if (auto self = weak.lock()) asio::post(self->socket_.get_executor(), [self] { self->wake_.cancel(); });
   });
   wake_.expires_at(std::chrono::steady_clock::time_point::max());
+  // A connection that holds a place without saying Hello (or sends a byte a second) is closed in time.
+  hello_timer_.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(config_.hello_timeout_s)));
+  hello_timer_.async_wait([weak](boost::system::error_code ec) {
+    auto self = weak.lock();
+    if (ec || !self || self->closing_ || self->closed_ || self->state_.hello_done) return;
+    self->fatal(wire::HELLO_REQUIRED, "hello: none within " + fields::format_number(self->config_.hello_timeout_s) + " s; the connection is closed");
+  });
   asio::co_spawn(socket_.get_executor(), reader(shared_from_this()), asio::detached);
   asio::co_spawn(socket_.get_executor(), writer(shared_from_this()), asio::detached);
 }
@@ -41,6 +50,8 @@ void Session::close_now() {
 void Session::close() {
   if (closed_) return;
   closed_ = true;
+  leave_before_hello();
+  hello_timer_.cancel();
   handler_.close(state_);
   state_.outbox->close();
   boost::system::error_code ec;
@@ -70,6 +81,7 @@ asio::awaitable<void> Session::reader([[maybe_unused]] std::shared_ptr<Session> 
         auto payload = decoder_.next();
         if (!payload) break;
         handler_.handle_payload(*payload, state_);
+        if (state_.hello_done) leave_before_hello();
         if (state_.close_after_answers) begin_closing();
       }
     } catch (const proto::FrameError& e) {  // a length prefix over the limit
@@ -102,6 +114,12 @@ asio::awaitable<void> Session::writer([[maybe_unused]] std::shared_ptr<Session> 
       co_return;
     }
   }
+}
+
+void Session::leave_before_hello() {
+  if (!before_hello_) return;
+  before_hello_ = false;
+  --handler_.server().connections_before_hello;
 }
 
 void Session::fatal(wire::ErrorCode code, const std::string& message, bool after_telemetry) {

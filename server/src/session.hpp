@@ -38,9 +38,13 @@ class Session : public std::enable_shared_from_this<Session> {
   void fatal(wire::ErrorCode code, const std::string& message, bool after_telemetry = false);
   void begin_closing();
   void close();  ///< on the strand
+  /// The connection has said Hello, or closed before: it no longer counts as a connection before Hello.
+  void leave_before_hello();
 
   boost::asio::ip::tcp::socket socket_;
   boost::asio::steady_timer wake_;
+  boost::asio::steady_timer hello_timer_;  ///< closes a connection that does not say Hello in time
+  bool before_hello_ = true;
   const RequestHandler& handler_;
   const ServerConfig& config_;
   std::function<void(const std::shared_ptr<Session>&)> on_closed_;

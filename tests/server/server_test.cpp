@@ -723,6 +723,58 @@ TEST(StreamHub, AFullOutboxDropsTheOldestAndCountsIt) {
   EXPECT_FALSE(hub.wants("t000001", wire::POSE));
 }
 
+// ---- connection limits (PROTOCOL.md §10) ----------------------------------------------------------------
+
+TEST(Limits, ConnectionsBeyondTheLimitsAreClosedAtOnceAndASilentOneIsClosedAfterTheHelloTimeout) {
+  const fs::path dir = temporary_dir("limits");
+  {
+    auto config = test_config(dir);
+    config.max_connections = 4;
+    config.max_connections_before_hello = 2;
+    config.hello_timeout_s = 0.5;
+    RunningServer server(config);
+    // "max_connections_before_hello": two connections that have not said Hello hold the places before Hello
+    auto silent1 = std::make_unique<Raw>(server.port()), silent2 = std::make_unique<Raw>(server.port());
+    std::this_thread::sleep_for(100ms);  // both accepted
+    Raw third(server.port());
+    EXPECT_TRUE(third.closed_by_peer(2000ms)) << "a third before Hello is closed at once";
+    // "hello_timeout_s": without Hello this long, HELLO_REQUIRED (request id 0) and the connection closes
+    const auto start = std::chrono::steady_clock::now();
+    const auto error = silent1->read(3000ms);
+    ASSERT_TRUE(error.has_value());
+    EXPECT_EQ(error->error().code(), wire::HELLO_REQUIRED);
+    EXPECT_EQ(error->request_id(), 0u);
+    EXPECT_EQ(error->error().message(), "hello: none within 0.5 s; the connection is closed");
+    EXPECT_TRUE(silent1->closed_by_peer(2000ms));
+    EXPECT_TRUE(silent2->closed_by_peer(2000ms));
+    EXPECT_LT(std::chrono::steady_clock::now() - start, 2s);
+    silent1.reset();
+    silent2.reset();
+    std::this_thread::sleep_for(100ms);  // their places are free again
+    // "max_connections": four that said Hello stand (the timeout does not touch them); a fifth is closed at once
+    std::vector<std::unique_ptr<Raw>> open;
+    for (int i = 0; i < 4; ++i) {
+      open.push_back(std::make_unique<Raw>(server.port()));
+      EXPECT_TRUE(open.back()->hello().has_welcome()) << i;
+    }
+    Raw fifth(server.port());
+    EXPECT_TRUE(fifth.closed_by_peer(2000ms));
+    std::this_thread::sleep_for(700ms);  // past the Hello timeout
+    wire::Envelope status;
+    status.set_request_id(5);
+    status.mutable_status_request();
+    open[0]->send(status);
+    const auto answer = open[0]->read();
+    ASSERT_TRUE(answer.has_value());
+    EXPECT_TRUE(answer->has_status()) << "a connection that said Hello is not timed out";
+    open.pop_back();
+    std::this_thread::sleep_for(100ms);
+    Raw again(server.port());
+    EXPECT_TRUE(again.hello().has_welcome()) << "a place freed is taken again";
+  }
+  fs::remove_all(dir);
+}
+
 // ---- auth and start-up ---------------------------------------------------------------------------------
 
 TEST(Auth, MutatingOperationsNeedTheTokenAndReadsOnlyWhenConfigured) {

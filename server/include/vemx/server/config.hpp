@@ -29,6 +29,9 @@ struct ServerConfig {
   std::uint32_t chunk_bytes = 1u << 20;       ///< file chunks sent by the server
   int subscriber_queue = 1024;                ///< telemetry messages queued per connection; then the oldest are dropped
   bool reads_need_token = false;              ///< whether read-only operations need the token too
+  int max_connections = 256;                  ///< open connections; one more is closed at once
+  int max_connections_before_hello = 32;      ///< of those, how many may not have said Hello yet
+  double hello_timeout_s = 10.0;              ///< a connection without Hello this long is closed (HELLO_REQUIRED)
   double default_minutes = 12.0;              ///< a trial's robot time when StartTrial leaves it 0 (the paper's 12)
   double max_minutes = 24.0 * 60.0;           ///< longest trial accepted
   explorer::TrialConfig trial;                ///< defaults of every trial (StartTrial options override them)

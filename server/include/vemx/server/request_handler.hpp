@@ -43,7 +43,8 @@ struct ServerState {
   const explorer::RobotHosts hosts;  ///< what trials run on; they say which worlds and capabilities
   TrialManager manager;
   const std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
-  std::atomic<int> connections{0};  ///< open connections, counted by whoever opens them (Status reports it)
+  std::atomic<int> connections{0};               ///< open connections, counted by whoever opens them (Status reports it)
+  std::atomic<int> connections_before_hello{0};  ///< of those, the ones that have not said Hello yet
 
  private:
   int seed_default_models();
@@ -79,6 +80,7 @@ class RequestHandler {
   static constexpr std::size_t kMaxErrorMessageBytes = 1024;
 
   explicit RequestHandler(ServerState& server) : server_(server) {}
+  ServerState& server() const { return server_; }
 
   /// One frame's payload: NOT_AN_ENVELOPE (request id 0) when it does not parse, else handle(). Never throws.
   void handle_payload(std::string_view payload, ConnectionState& connection) const noexcept;
