@@ -2,6 +2,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+
 #include "vemx/fields/fields.hpp"
 #include "vemx/server/errors.hpp"
 
@@ -18,7 +20,7 @@ Session::Session(tcp::socket socket, const RequestHandler& handler, const Server
       handler_(handler),
       config_(config),
       on_closed_(std::move(on_closed)),
-      decoder_(config.max_frame_bytes) {}
+      decoder_(std::min(config.max_frame_bytes, kMaxFrameBytesBeforeHello)) {}
 
 void Session::start() {
   std::weak_ptr<Session> weak = shared_from_this();
@@ -85,7 +87,7 @@ asio::awaitable<void> Session::reader([[maybe_unused]] std::shared_ptr<Session> 
         if (state_.close_after_answers) begin_closing();
       }
     } catch (const proto::FrameError& e) {  // a length prefix over the limit
-      fatal(wire_code(e), e.what());
+      fatal(wire_code(e), before_hello_ ? std::string(e.what()) + " before Hello" : std::string(e.what()));
     }
     if (closing_) co_return;
   }
@@ -119,6 +121,7 @@ asio::awaitable<void> Session::writer([[maybe_unused]] std::shared_ptr<Session> 
 void Session::leave_before_hello() {
   if (!before_hello_) return;
   before_hello_ = false;
+  decoder_.set_max_frame_bytes(config_.max_frame_bytes);
   --handler_.server().connections_before_hello;
 }
 

@@ -18,6 +18,9 @@ namespace vemx::server {
 
 class Session : public std::enable_shared_from_this<Session> {
  public:
+  /// The largest frame a connection may send before its Hello (a Hello is a few bytes, a token at most
+  /// this): 32 connections before Hello hold at most 2 MiB of partial frames, not 32 x max_frame_bytes.
+  static constexpr std::uint32_t kMaxFrameBytesBeforeHello = 64 * 1024;
   /// `on_closed` is called once, on the session's strand, when the connection has closed.
   Session(boost::asio::ip::tcp::socket socket, const RequestHandler& handler, const ServerConfig& config,
           std::function<void(const std::shared_ptr<Session>&)> on_closed);

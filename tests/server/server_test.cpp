@@ -775,6 +775,40 @@ TEST(Limits, ConnectionsBeyondTheLimitsAreClosedAtOnceAndASilentOneIsClosedAfter
   fs::remove_all(dir);
 }
 
+TEST(Limits, FramesBeforeHelloAreSmallAndAFrameOfExactlyMaxFrameBytesIsTaken) {
+  const fs::path dir = temporary_dir("frame-limits");
+  {
+    RunningServer server(test_config(dir));
+    // "frames before Hello: 64 KiB ... a longer length prefix ... is FRAME_TOO_LARGE and closes it"
+    Raw big(server.port());
+    big.bytes(std::string("\x00\x01\x00\x01", 4));  // 65537
+    const auto refused = big.read();
+    ASSERT_TRUE(refused.has_value());
+    EXPECT_EQ(refused->error().code(), wire::FRAME_TOO_LARGE);
+    EXPECT_EQ(refused->error().message(), "frame: a length prefix of 65537 bytes, the limit is 65536 before Hello");
+    EXPECT_TRUE(big.closed_by_peer());
+    Raw exact(server.port());
+    exact.bytes(std::string("\x00\x01\x00\x00", 4) + std::string(65536, '\xff'));  // 65536: taken (and not an Envelope)
+    const auto junk = exact.read();
+    ASSERT_TRUE(junk.has_value());
+    EXPECT_EQ(junk->error().code(), wire::NOT_AN_ENVELOPE) << "the connection stays open";
+    EXPECT_TRUE(exact.hello().has_welcome());
+    // After Hello the limit is max_frame_bytes (16 MiB): a request of exactly that size is taken and answered.
+    wire::Envelope stop;
+    stop.set_request_id(7);
+    std::size_t id_bytes = (16u << 20) - 13;
+    stop.mutable_stop_trial()->set_trial_id(std::string(id_bytes, 'x'));
+    while (stop.ByteSizeLong() > (16u << 20)) stop.mutable_stop_trial()->set_trial_id(std::string(--id_bytes, 'x'));
+    ASSERT_EQ(stop.ByteSizeLong(), std::size_t(16u << 20));
+    exact.send(stop);
+    const auto answer = exact.read(10000ms);
+    ASSERT_TRUE(answer.has_value());
+    EXPECT_EQ(answer->request_id(), 7u);
+    EXPECT_EQ(answer->error().code(), wire::NOT_FOUND) << "a frame of exactly max_frame_bytes is a request like any other";
+  }
+  fs::remove_all(dir);
+}
+
 // ---- auth and start-up ---------------------------------------------------------------------------------
 
 TEST(Auth, MutatingOperationsNeedTheTokenAndReadsOnlyWhenConfigured) {

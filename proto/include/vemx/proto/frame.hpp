@@ -47,6 +47,8 @@ class FrameDecoder {
  public:
   explicit FrameDecoder(std::uint32_t max_frame_bytes = kDefaultMaxFrameBytes) : max_frame_bytes_(max_frame_bytes) {}
   void feed(const char* data, std::size_t size) { buffer_.append(data, size); }
+  /// A new limit for the length prefixes still to come (a connection's limit rises once it has said Hello).
+  void set_max_frame_bytes(std::uint32_t max_frame_bytes) { max_frame_bytes_ = max_frame_bytes; }
   /// The next complete payload, if one is buffered. Throws FrameError(FRAME_TOO_LARGE) as soon as a
   /// length prefix over the limit arrives (the stream cannot be trusted after that).
   std::optional<std::string> next();
