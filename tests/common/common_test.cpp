@@ -1,6 +1,10 @@
 // The common library: typed failures, the atomic file write, and the tools' exit codes.
 #include <gtest/gtest.h>
 
+#include <sys/resource.h>
+
+#include <csignal>
+
 #include <filesystem>
 #include <fstream>
 
@@ -48,6 +52,20 @@ TEST(AtomicFile, ReplacesTheFileWholeAndLeavesNoTemporary) {
     EXPECT_NE(std::string(e.what()).find("cannot write"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("no_such_folder"), std::string::npos) << e.what();
   }
+  // A write that fails midway (here a file size limit; a full disk alike) leaves the old file and no
+  // temporary one behind.
+  rlimit before{};
+  ASSERT_EQ(::getrlimit(RLIMIT_FSIZE, &before), 0);
+  const auto previous = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit small = before;
+  small.rlim_cur = 1000;
+  ASSERT_EQ(::setrlimit(RLIMIT_FSIZE, &small), 0);
+  EXPECT_THROW(write_file_atomically(file, std::string(5000, 'z')), std::runtime_error);
+  ::setrlimit(RLIMIT_FSIZE, &before);
+  std::signal(SIGXFSZ, previous);
+  EXPECT_FALSE(fs::exists(dir / "report.json.tmp")) << "the half-written temporary is removed";
+  std::ifstream again(file, std::ios::binary);
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(again), std::istreambuf_iterator<char>()), std::string("sec\0nd", 6));
   fs::remove_all(dir);
 }
 
