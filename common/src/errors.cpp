@@ -14,6 +14,6 @@ std::string join(std::string_view field, std::string_view reason) {
 InvalidArgument::InvalidArgument(std::string_view field, std::string_view reason)
     : std::invalid_argument(join(field, reason)), field_(field), reason_(reason) {}
 
-NotFound::NotFound(std::string_view field, std::string_view reason) : std::runtime_error(join(field, reason)), field_(field) {}
+NotFound::NotFound(std::string_view field, std::string_view reason) : std::runtime_error(join(field, reason)), field_(field), reason_(reason) {}
 
 }  // namespace vemx

@@ -62,6 +62,12 @@ struct MemoryRegistry::Impl {
     while (s.step()) out.push_back(read_version(s));
     return out;
   }
+  /// The memory's architecture; NotFound naming `field` when there is no such memory.
+  std::string existing(const std::string& name, const char* field) const {
+    std::optional<std::string> architecture = architecture_of(name);
+    if (!architecture) throw NotFound(field, "no memory '" + name + "'");
+    return *architecture;
+  }
   MemoryVersion current(const std::string& name) const {
     Statement s(db, std::string("SELECT ") + kVersionColumns + " FROM versions WHERE memory = ?1 ORDER BY version DESC LIMIT 1");
     s.bind(1, name);
@@ -147,13 +153,13 @@ MemoryInfo MemoryRegistry::get(const std::string& name) const {
 
 std::vector<MemoryVersion> MemoryRegistry::history(const std::string& name) const {
   std::lock_guard lock(mutex_);
-  if (!impl_->architecture_of(name)) throw NotFound("name", "no memory '" + name + "'");
+  impl_->existing(name, "name");
   return impl_->versions(name);
 }
 
 MemoryVersion MemoryRegistry::snapshot(const std::string& name, const std::string& tag) {
   std::lock_guard lock(mutex_);
-  if (!impl_->architecture_of(name)) throw NotFound("name", "no memory '" + name + "'");
+  impl_->existing(name, "name");
   const MemoryVersion current = impl_->current(name);
   try {
     models_.tag(current.model_id, tag);
@@ -167,8 +173,7 @@ MemoryVersion MemoryRegistry::reset(const std::string& name, const std::string& 
   MemoryVersion added;
   {
     std::lock_guard lock(mutex_);
-    const std::optional<std::string> architecture = impl_->architecture_of(name);
-    if (!architecture) throw NotFound("name", "no memory '" + name + "'");
+    const std::string architecture = impl_->existing(name, "name");
     if (const auto it = attached_.find(name); it != attached_.end() && it->second.learner)
       throw FailedPrecondition("name: learning trial " + *it->second.learner + " is attached to memory '" + name +
                                "'; reset it once that trial has ended");
@@ -192,9 +197,9 @@ MemoryVersion MemoryRegistry::reset(const std::string& name, const std::string& 
       } catch (const model_store::StoreError& e) {
         throw NotFound("to", e.what());
       }
-      if (m.architecture != *architecture)
+      if (m.architecture != architecture)
         throw IncompatibleModel("to",
-                                "memory '" + name + "' is a " + *architecture + " memory; model " + m.id.substr(0, 12) + " is a " + m.architecture);
+                                "memory '" + name + "' is a " + architecture + " memory; model " + m.id.substr(0, 12) + " is a " + m.architecture);
       // Its lineage: the model is one of the versions' or descends from one (its parents, as far as the store knows them).
       std::vector<std::string> chain;
       for (std::string id = m.id; !id.empty() && chain.size() < 10000;) {
@@ -239,7 +244,7 @@ MemoryVersion MemoryRegistry::reset(const std::string& name, const std::string& 
 
 void MemoryRegistry::remove(const std::string& name) {
   std::lock_guard lock(mutex_);
-  if (!impl_->architecture_of(name)) throw NotFound("name", "no memory '" + name + "'");
+  impl_->existing(name, "name");
   if (const auto it = attached_.find(name); it != attached_.end() && (it->second.learner || !it->second.inference.empty())) {
     const std::string trial = it->second.learner ? *it->second.learner : it->second.inference.front();
     throw FailedPrecondition("name: trial " + trial + " uses memory '" + name + "'; delete it once its trials have ended");
@@ -254,17 +259,26 @@ void MemoryRegistry::remove(const std::string& name) {
 
 MemoryVersion MemoryRegistry::attach(const std::string& name, const std::string& trial_id, bool learning) {
   std::lock_guard lock(mutex_);
-  if (!impl_->architecture_of(name)) throw NotFound("memory", "no memory '" + name + "'");
+  impl_->existing(name, "memory");
+  if (learning) require_no_learner_locked(name);
   Attached& a = attached_[name];
   if (learning) {
-    if (a.learner)
-      throw FailedPrecondition("memory: learning trial " + *a.learner + " is attached to memory '" + name +
-                               "' (one learning trial per memory at a time; start this one when it has ended)");
     a.learner = trial_id;
   } else {
     a.inference.push_back(trial_id);
   }
   return impl_->current(name);
+}
+
+void MemoryRegistry::require_no_learner(const std::string& name) const {
+  std::lock_guard lock(mutex_);
+  require_no_learner_locked(name);
+}
+
+void MemoryRegistry::require_no_learner_locked(const std::string& name) const {
+  if (const auto it = attached_.find(name); it != attached_.end() && it->second.learner)
+    throw FailedPrecondition("memory: learning trial " + *it->second.learner + " is attached to memory '" + name +
+                             "' (one learning trial per memory at a time; start this one when it has ended)");
 }
 
 void MemoryRegistry::detach(const std::string& name, const std::string& trial_id) {

@@ -600,7 +600,7 @@ auto with_field_prefix(const std::string& prefix, Body&& body) {
   } catch (const InvalidArgument& e) {
     throw InvalidArgument(prefix + e.field(), e.reason());
   } catch (const NotFound& e) {
-    throw NotFound(prefix + e.field(), std::string(e.what()).substr(e.field().size() + 2));
+    throw NotFound(prefix + e.field(), e.reason());
   } catch (const FailedPrecondition& e) {
     throw FailedPrecondition(prefix + e.what());
   } catch (const AlreadyExists& e) {

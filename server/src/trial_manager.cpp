@@ -267,10 +267,8 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
     if (const auto taken = robots_in_use_.find(live->exclusive_robot); taken != robots_in_use_.end())
       throw FailedPrecondition("robot: " + live->exclusive_robot + " is taken by trial " + taken->second +
                                " (one trial at a time per robot; stop it first)");
-  if (memory && learning)  // every attachment is made under this mutex, so the check holds until attach below
-    if (const std::optional<std::string> learner = memories_.get(memory->name).learning_trial)
-      throw FailedPrecondition("memory: learning trial " + *learner + " is attached to memory '" + memory->name +
-                               "' (one learning trial per memory at a time; start this one when it has ended)");
+  // Every attachment is made under this mutex, so the check holds until attach() below.
+  if (memory && learning) memories_.require_no_learner(memory->name);
   if (stopping_) throw ShuttingDown("the server is stopping");
   const std::size_t idle = workers_.size() > running_.size() ? workers_.size() - running_.size() : 0;
   if (queue_.size() >= idle + std::size_t(config_.queue_capacity))

@@ -31,9 +31,10 @@ class NotFound : public std::runtime_error {
  public:
   NotFound(std::string_view field, std::string_view reason);
   const std::string& field() const noexcept { return field_; }
+  const std::string& reason() const noexcept { return reason_; }
 
  private:
-  std::string field_;
+  std::string field_, reason_;
 };
 
 /// An operation the current state does not allow (the report of a trial that is still running).

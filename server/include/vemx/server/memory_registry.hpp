@@ -84,6 +84,9 @@ class MemoryRegistry {
   /// Attaches a trial; a learning one is refused (FailedPrecondition "memory") while another is attached.
   /// Returns the current version, whose model the trial starts with. Throws NotFound ("memory").
   MemoryVersion attach(const std::string& name, const std::string& trial_id, bool learning);
+  /// The check attach() makes for a learning trial, alone: FailedPrecondition ("memory") while a learning
+  /// trial is attached (for a caller that must refuse before the trial has its id).
+  void require_no_learner(const std::string& name) const;
   /// The trial no longer uses the memory (it ended or was cancelled); a no-op when it was not attached.
   void detach(const std::string& name, const std::string& trial_id);
   /// The attached learning trial's learner weights as a new version: a model (its parent the current
@@ -105,6 +108,7 @@ class MemoryRegistry {
   };
   MemoryVersion add_version(MemoryVersion version);  ///< under the lock: numbers and stores it, moves current
   MemoryInfo info_locked(const std::string& name) const;
+  void require_no_learner_locked(const std::string& name) const;
   void notify(const MemoryVersion& version);
 
   model_store::ModelStore& models_;
