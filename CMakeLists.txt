@@ -19,6 +19,7 @@ find_package(CLI11 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio)
 find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
 find_package(nlohmann_json REQUIRED)
+find_package(OpenSSL 3 REQUIRED)  # TLS of the server and its clients, SHA-256 of the model store
 pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet-float64)
 find_package(Eigen3 REQUIRED NO_MODULE)
 find_package(CycloneDDS REQUIRED)

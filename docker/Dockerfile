@@ -51,7 +51,9 @@ VOLUME ["/var/lib/vemx"]
 HEALTHCHECK --interval=30s --timeout=10s --start-period=30s --retries=3 \
   CMD vemx --server 127.0.0.1:7878 --token-file /run/secrets/vemx_token status > /dev/null || exit 1
 
-# Listening on every interface of the container needs a token file (vemx-server refuses to start without one).
+# Listening on every interface of the container needs a token file (vemx-server refuses to start without one)
+# and TLS, or --insecure: compose.yaml publishes the port on the host's 127.0.0.1 only, so the token never
+# leaves the host. To publish it further, mount a certificate and its key and give --tls-cert/--tls-key instead.
 # Arguments given to `docker run IMAGE ...` or compose's `command:` are appended (e.g. --workers 4).
-ENTRYPOINT ["vemx-server", "--listen", "0.0.0.0:7878", "--data", "/var/lib/vemx", "--token-file", "/run/secrets/vemx_token"]
+ENTRYPOINT ["vemx-server", "--listen", "0.0.0.0:7878", "--insecure", "--data", "/var/lib/vemx", "--token-file", "/run/secrets/vemx_token"]
 CMD ["--log-level", "info"]

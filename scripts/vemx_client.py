@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """A Python client of vemx-server, on the module protoc generates from proto/vemx.proto.
 
-    scripts/vemx_client.py [--server HOST:PORT] [--token-file FILE] status
+    scripts/vemx_client.py [--server HOST:PORT] [--token-file FILE] [--tls [--ca FILE]] status
     scripts/vemx_client.py [...] run --world eight_rooms --condition frontier --seed 1 --minutes 2 --out DIR
     scripts/vemx_client.py [...] memory create NAME --from MODEL | list | history NAME | snapshot NAME --tag T |
                                  reset NAME --to VERSION|MODEL | delete NAME
@@ -15,6 +15,7 @@ import hashlib
 import json
 import os
 import socket
+import ssl
 import struct
 import sys
 
@@ -32,17 +33,25 @@ def load_pb2(directory):
 
 class RemoteError(Exception):
     def __init__(self, pb2, error):
-        super().__init__(f"{pb2.ErrorCode.Name(error.code)}: {error.message}")
+        # A code newer than this module's vemx_pb2 is shown by number rather than lost.
+        name = pb2.ErrorCode.Name(error.code) if error.code in pb2.ErrorCode.values() else f"error code {error.code}"
+        super().__init__(f"{name}: {error.message}")
         self.code = error.code
 
 
 class Client:
     """One connection: a blocking request/answer API plus a generator over stream events."""
 
-    def __init__(self, pb2, host, port, token="", timeout=30.0):
+    def __init__(self, pb2, host, port, token="", timeout=30.0, tls=False, ca_file=None):
+        """With `tls` (or a `ca_file`) the connection speaks TLS; the server's certificate must chain to
+        `ca_file` (default: the system's CAs) and name `host`."""
         self.pb2 = pb2
         self.sock = socket.create_connection((host, port), timeout=timeout)
         self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        if tls or ca_file:
+            context = ssl.create_default_context(cafile=ca_file)
+            context.minimum_version = ssl.TLSVersion.TLSv1_2
+            self.sock = context.wrap_socket(self.sock, server_hostname=host)
         self.next_id = 1
         self.pending_events = []
         hello = pb2.Envelope()
@@ -221,6 +230,8 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--server", default="127.0.0.1:7878", help="HOST:PORT (default 127.0.0.1:7878)")
     parser.add_argument("--token-file", help="file whose first line is the server's token")
+    parser.add_argument("--tls", action="store_true", help="speak TLS to a server started with --tls-cert")
+    parser.add_argument("--ca", help="PEM file of the CA certificates TLS trusts (implies --tls; default: the system's)")
     parser.add_argument("--pb2-dir", help="directory holding vemx_pb2.py")
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("status", help="the server's status as JSON")
@@ -262,7 +273,14 @@ def main():
         except OSError as e:
             parser.error(f"--token-file: {e}")
     try:
-        client = Client(pb2, host.strip("[]"), int(port), token)
+        client = Client(pb2, host.strip("[]"), int(port), token, tls=args.tls, ca_file=args.ca)
+    except RemoteError as e:
+        print(f"vemx_client: the server refused: {e}", file=sys.stderr)
+        return 1
+    except ssl.SSLError as e:
+        hint = " (the server's port speaks plain TCP, not TLS)" if "WRONG_VERSION_NUMBER" in str(e) else ""
+        print(f"vemx_client: TLS with {args.server} failed: {e}{hint}", file=sys.stderr)
+        return 3
     except OSError as e:
         print(f"vemx_client: cannot connect to {args.server}: {e}", file=sys.stderr)
         return 3

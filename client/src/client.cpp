@@ -3,6 +3,7 @@
 #include <utility>  // Boost 1.74's awaitable.hpp uses std::exchange without it
 
 #include <boost/asio.hpp>
+#include <boost/asio/ssl.hpp>
 #include <nlohmann/json.hpp>
 
 #include <charconv>
@@ -39,6 +40,8 @@ struct Client::Impl {
   asio::io_context io;
   asio::strand<asio::io_context::executor_type> strand{io.get_executor()};
   tcp::socket socket{strand};
+  std::unique_ptr<asio::ssl::context> tls_context;
+  std::unique_ptr<asio::ssl::stream<tcp::socket&>> tls;  // over socket; null: plain TCP
   std::thread thread;
   proto::FrameDecoder decoder;
   wire::Welcome welcome;
@@ -93,32 +96,40 @@ struct Client::Impl {
       return;
     }
     writing = true;
-    asio::async_write(socket, asio::buffer(outgoing.front()), asio::bind_executor(strand, [this](boost::system::error_code ec, std::size_t) {
-                        outgoing.pop_front();
-                        if (ec) return fail("write: " + ec.message());
-                        write_next();
-                      }));
+    auto written = asio::bind_executor(strand, [this](boost::system::error_code ec, std::size_t) {
+      outgoing.pop_front();
+      if (ec) return fail("write: " + ec.message());
+      write_next();
+    });
+    if (tls)
+      asio::async_write(*tls, asio::buffer(outgoing.front()), std::move(written));
+    else
+      asio::async_write(socket, asio::buffer(outgoing.front()), std::move(written));
   }
 
   void read_next() {
     auto buffer = std::make_shared<std::vector<char>>(64 * 1024);
-    socket.async_read_some(asio::buffer(*buffer), asio::bind_executor(strand, [this, buffer](boost::system::error_code ec, std::size_t n) {
-                             if (ec) {
-                               std::string why;
-                               {
-                                 std::lock_guard lock(mutex);
-                                 why = goodbye;
-                               }
-                               return fail(!why.empty() ? why : ec == asio::error::eof ? "the server closed the connection" : ec.message());
-                             }
-                             decoder.feed(buffer->data(), n);
-                             try {
-                               while (auto payload = decoder.next()) deliver(proto::decode_envelope(*payload));
-                             } catch (const proto::FrameError& e) {
-                               return fail(e.what());
-                             }
-                             read_next();
-                           }));
+    auto handler = asio::bind_executor(strand, [this, buffer](boost::system::error_code ec, std::size_t n) {
+      if (ec) {
+        std::string why;
+        {
+          std::lock_guard lock(mutex);
+          why = goodbye;
+        }
+        return fail(!why.empty() ? why : ec == asio::error::eof ? "the server closed the connection" : ec.message());
+      }
+      decoder.feed(buffer->data(), n);
+      try {
+        while (auto payload = decoder.next()) deliver(proto::decode_envelope(*payload));
+      } catch (const proto::FrameError& e) {
+        return fail(e.what());
+      }
+      read_next();
+    });
+    if (tls)
+      tls->async_read_some(asio::buffer(*buffer), std::move(handler));
+    else
+      socket.async_read_some(asio::buffer(*buffer), std::move(handler));
   }
 
   void deliver(wire::Envelope envelope) {
@@ -211,7 +222,27 @@ struct Client::Impl {
 Client::Client(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Client::~Client() = default;
 
-std::unique_ptr<Client> Client::connect(const Endpoint& endpoint, const std::string& token, Timeout timeout) {
+namespace {
+
+/// The TLS client context: TLS 1.2 or newer, the peer verified against `ca_file` (or the system's CAs).
+std::unique_ptr<asio::ssl::context> tls_context(const Tls& tls) {
+  auto context = std::make_unique<asio::ssl::context>(asio::ssl::context::tls_client);
+  context->set_options(asio::ssl::context::default_workarounds | asio::ssl::context::no_sslv2 | asio::ssl::context::no_sslv3 |
+                       asio::ssl::context::no_tlsv1 | asio::ssl::context::no_tlsv1_1);
+  boost::system::error_code ec;
+  if (tls.ca_file.empty())
+    context->set_default_verify_paths(ec);
+  else
+    context->load_verify_file(tls.ca_file, ec);
+  if (ec)
+    throw ConnectionError("TLS: cannot load the CA certificates" + (tls.ca_file.empty() ? "" : " of '" + tls.ca_file + "'") + ": " + ec.message());
+  context->set_verify_mode(asio::ssl::verify_peer);
+  return context;
+}
+
+}  // namespace
+
+std::unique_ptr<Client> Client::connect(const Endpoint& endpoint, const std::string& token, Timeout timeout, const Tls& tls) {
   auto impl = std::make_unique<Impl>();
   boost::system::error_code ec;
   tcp::resolver resolver(impl->io);
@@ -228,6 +259,29 @@ std::unique_ptr<Client> Client::connect(const Endpoint& endpoint, const std::str
   if (ec) throw ConnectionError("cannot connect to " + endpoint.host + ":" + std::to_string(endpoint.port) + ": " + ec.message());
   impl->io.restart();
   impl->socket.set_option(tcp::no_delay(true), ec);
+  if (tls.enabled) {
+    const std::string where = endpoint.host + ":" + std::to_string(endpoint.port);
+    impl->tls_context = tls_context(tls);
+    impl->tls = std::make_unique<asio::ssl::stream<tcp::socket&>>(impl->socket, *impl->tls_context);
+    impl->tls->set_verify_callback(asio::ssl::host_name_verification(endpoint.host));
+    SSL_set_tlsext_host_name(impl->tls->native_handle(), endpoint.host.c_str());  // SNI, for a proxy in front
+    done = false;
+    impl->tls->async_handshake(asio::ssl::stream_base::client, [&](boost::system::error_code e) {
+      ec = e;
+      done = true;
+    });
+    impl->io.run_for(timeout);
+    if (!done) throw ConnectionError("TLS handshake with " + where + ": timed out");
+    if (ec) {
+      std::string why = ec.message();
+      const bool ssl = ec.category() == asio::error::get_ssl_category();
+      if (ssl && ERR_GET_REASON(ec.value()) == SSL_R_WRONG_VERSION_NUMBER) why += " (the server's port speaks plain TCP, not TLS)";
+      if (ssl && ERR_GET_REASON(ec.value()) == SSL_R_CERTIFICATE_VERIFY_FAILED)
+        why += " (the server's certificate is not signed by a trusted CA, or not issued for " + endpoint.host + ")";
+      throw ConnectionError("TLS handshake with " + where + " failed: " + why);
+    }
+    impl->io.restart();
+  }
   impl->connected = true;
   Impl* raw = impl.get();
   asio::post(raw->strand, [raw] { raw->read_next(); });

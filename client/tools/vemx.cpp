@@ -34,6 +34,7 @@ using tool::UsageError;
 struct Options {
   std::string server = "127.0.0.1:7878";
   std::string token_file;
+  client::Tls tls;
   bool json_output = false;
 };
 
@@ -54,7 +55,9 @@ std::unique_ptr<client::Client> connect(const Options& o) {
   } catch (const std::invalid_argument& e) {
     throw UsageError(std::string("--server: ") + e.what());
   }
-  return client::Client::connect(endpoint, read_token(o.token_file));
+  client::Tls tls = o.tls;
+  tls.enabled = tls.enabled || !tls.ca_file.empty();  // --ca says TLS
+  return client::Client::connect(endpoint, read_token(o.token_file), client::Client::Timeout(10000), tls);
 }
 
 std::string read_file(const std::string& path, const char* option) {
@@ -659,6 +662,9 @@ int main(int argc, char** argv) {
   Options o;
   app.add_option("--server", o.server, "HOST:PORT of vemx-server (default 127.0.0.1:7878)");
   app.add_option("--token-file", o.token_file, "file whose first line is the server's token");
+  app.add_flag("--tls", o.tls.enabled, "speak TLS to a server started with --tls-cert (its certificate is verified)");
+  app.add_option("--ca", o.tls.ca_file, "PEM file of the CA certificates that TLS trusts (implies --tls; default: the system's)")
+      ->check(CLI::ExistingFile);
   app.add_flag("--json", o.json_output, "machine-readable output on stdout");
 
   auto* status = app.add_subcommand("status", "the server's uptime, trials, workers and models");

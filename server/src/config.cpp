@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cstdio>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -159,6 +160,12 @@ ServerConfig load_server_config(const std::filesystem::path& file) {
       config.default_models_dir = scalar<std::string>(file, key, v);
     } else if (key == "token_file") {
       config.token_file = scalar<std::string>(file, key, v);
+    } else if (key == "tls_cert_file") {
+      config.tls_cert_file = scalar<std::string>(file, key, v);
+    } else if (key == "tls_key_file") {
+      config.tls_key_file = scalar<std::string>(file, key, v);
+    } else if (key == "insecure") {
+      config.insecure = scalar<bool>(file, key, v);
     } else if (key == "workers") {
       config.workers = scalar<int>(file, key, v);
     } else if (key == "io_threads") {
@@ -179,6 +186,8 @@ ServerConfig load_server_config(const std::filesystem::path& file) {
       config.max_connections_before_hello = scalar<int>(file, key, v);
     } else if (key == "hello_timeout_s") {
       config.hello_timeout_s = scalar<double>(file, key, v);
+    } else if (key == "idle_timeout_s") {
+      config.idle_timeout_s = scalar<double>(file, key, v);
     } else if (key == "max_minutes") {
       config.max_minutes = scalar<double>(file, key, v);
     } else if (key == "trial") {
@@ -217,6 +226,10 @@ void validate(const ServerConfig& c) {
   require(c.max_connections_before_hello >= 1 && c.max_connections_before_hello <= c.max_connections,
           "max_connections_before_hello: must be in [1, max_connections]");
   require(c.hello_timeout_s >= 0.05 && c.hello_timeout_s <= 3600, "hello_timeout_s: must be in [0.05, 3600]");
+  require(c.idle_timeout_s == 0 || (c.idle_timeout_s >= 1 && c.idle_timeout_s <= 7 * 24 * 3600),
+          "idle_timeout_s: must be 0 (never) or in [1, one week]");
+  require(c.tls_cert_file.empty() == c.tls_key_file.empty(),
+          c.tls_cert_file.empty() ? "tls_cert_file: tls_key_file is given without it" : "tls_key_file: tls_cert_file is given without it");
   require(c.default_minutes > 0 && c.default_minutes <= c.max_minutes, "trial.minutes: must be in (0, max_minutes]");
   require(c.max_minutes > 0 && c.max_minutes <= 7 * 24 * 60, "max_minutes: must be in (0, one week]");
   require(!c.robots.empty(), "robots: must name at least one of sim, ros2");
@@ -246,7 +259,10 @@ std::string to_yaml(const ServerConfig& c) {
       << "# Each trial setting's comment gives its type (double unless named), unit and valid range.\n"
       << "listen: \"" << (v6 ? "[" + c.listen_host + "]" : c.listen_host) << ":" << c.listen_port << "\"\n"
       << "data: \"" << c.data_dir.string() << "\"\n"
-      << "token_file: \"" << c.token_file.string() << "\"\n"
+      << "token_file: \"" << c.token_file.string() << "\"   # private (chmod 600); a non-loopback listen needs one\n"
+      << "tls_cert_file: \"" << c.tls_cert_file.string() << "\"   # with tls_key_file: the port speaks TLS only\n"
+      << "tls_key_file: \"" << c.tls_key_file.string() << "\"\n"
+      << "insecure: " << (c.insecure ? "true" : "false") << "   # true: a non-loopback listen without TLS is allowed\n"
       << "default_models: \"" << c.default_models_dir.string() << "\"\n"
       << "workers: " << c.workers << "   # 0: one per core\n"
       << "io_threads: " << c.io_threads << "\n"
@@ -258,6 +274,7 @@ std::string to_yaml(const ServerConfig& c) {
       << "max_connections: " << c.max_connections << "   # one more is closed at once\n"
       << "max_connections_before_hello: " << c.max_connections_before_hello << "\n"
       << "hello_timeout_s: " << c.hello_timeout_s << "   # without Hello this long: closed with HELLO_REQUIRED\n"
+      << "idle_timeout_s: " << c.idle_timeout_s << "   # nothing either way this long: closed with IDLE_TIMEOUT; 0: never\n"
       << "max_minutes: " << c.max_minutes << "\n"
       << "trial:\n"
       << "  minutes: " << c.default_minutes << "\n";
@@ -272,6 +289,19 @@ std::string to_yaml(const ServerConfig& c) {
     return s ? s->get(c.ros2_robot) : std::string();
   });
   return out.str();
+}
+
+void require_private_file(const std::filesystem::path& file, const std::string& field) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::perms perms = fs::status(file, ec).permissions();
+  if (ec) throw ConfigError(field + ": cannot read '" + file.string() + "': " + ec.message());
+  const fs::perms shared = fs::perms::group_all | fs::perms::others_all;
+  if ((perms & shared) == fs::perms::none) return;
+  char mode[8];
+  std::snprintf(mode, sizeof mode, "%04o", unsigned(perms & fs::perms::mask));
+  throw ConfigError(field + ": '" + file.string() + "' is open to other users (mode " + mode + "); make it private: chmod 600 '" + file.string() +
+                    "'");
 }
 
 int resolved_workers(const ServerConfig& c) {

@@ -44,6 +44,7 @@ std::string role_list() {
 
 std::string read_token(const std::filesystem::path& file) {
   if (file.empty()) return {};
+  require_private_file(file, "token_file");
   std::ifstream in(file);
   if (!in) throw ConfigError("token_file: cannot read '" + file.string() + "'");
   std::string token;

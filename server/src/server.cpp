@@ -2,8 +2,11 @@
 
 #include <utility>  // Boost 1.74's awaitable.hpp uses std::exchange without it
 
+#include <openssl/ssl.h>
+#include <openssl/x509.h>
 #include <spdlog/spdlog.h>
 #include <boost/asio.hpp>
+#include <boost/asio/ssl.hpp>
 
 #include <atomic>
 #include <functional>
@@ -29,8 +32,28 @@ bool is_loopback(const std::string& host) {
 
 /// The listener and the lifetime of the connections; what the requests need is in `state`, what they do in
 /// `handler`, the transport of each connection in its Session.
+/// The server's TLS context: TLS 1.2 or newer, the certificate chain and its key from PEM files.
+std::unique_ptr<asio::ssl::context> make_tls_context(const ServerConfig& config) {
+  if (!uses_tls(config)) return nullptr;
+  require_private_file(config.tls_key_file, "tls_key_file");
+  auto context = std::make_unique<asio::ssl::context>(asio::ssl::context::tls_server);
+  context->set_options(asio::ssl::context::default_workarounds | asio::ssl::context::no_sslv2 | asio::ssl::context::no_sslv3 |
+                       asio::ssl::context::no_tlsv1 | asio::ssl::context::no_tlsv1_1 | asio::ssl::context::single_dh_use);
+  SSL_CTX_set_min_proto_version(context->native_handle(), TLS1_2_VERSION);
+  boost::system::error_code ec;
+  context->use_certificate_chain_file(config.tls_cert_file.string(), ec);
+  if (ec) throw ConfigError("tls_cert_file: cannot load '" + config.tls_cert_file.string() + "' as a PEM certificate chain: " + ec.message());
+  context->use_private_key_file(config.tls_key_file.string(), asio::ssl::context::pem, ec);
+  const bool mismatch = ec ? ERR_GET_REASON(ec.value()) == X509_R_KEY_VALUES_MISMATCH : SSL_CTX_check_private_key(context->native_handle()) != 1;
+  if (mismatch)
+    throw ConfigError("tls_key_file: '" + config.tls_key_file.string() + "' is not the key of the certificate in '" + config.tls_cert_file.string() +
+                      "'");
+  if (ec) throw ConfigError("tls_key_file: cannot load '" + config.tls_key_file.string() + "' as a PEM private key: " + ec.message());
+  return context;
+}
+
 struct Server::Impl {
-  explicit Impl(ServerConfig c) : state(std::move(c)), handler(state), acceptor(io) {
+  explicit Impl(ServerConfig c) : state(std::move(c)), handler(state), tls(make_tls_context(state.config)), acceptor(io) {
     // Open the listening socket last, so that a refused start leaves nothing bound.
     const ServerConfig& config = state.config;
     boost::system::error_code ec;
@@ -52,6 +75,7 @@ struct Server::Impl {
 
   ServerState state;
   RequestHandler handler;
+  std::unique_ptr<asio::ssl::context> tls;  ///< null: plain TCP
   asio::io_context io;
   tcp::acceptor acceptor;
   std::atomic<bool> stopping{false};
@@ -93,7 +117,7 @@ asio::awaitable<void> Server::Impl::accept_loop() {
     }
     log_burst();
     socket.set_option(tcp::no_delay(true), ec);
-    auto session = std::make_shared<Session>(std::move(socket), handler, state.config, [this](const std::shared_ptr<Session>& closed) {
+    auto session = std::make_shared<Session>(std::move(socket), tls.get(), handler, state.config, [this](const std::shared_ptr<Session>& closed) {
       --state.connections;
       std::lock_guard lock(sessions_mutex);
       sessions.erase(closed);
@@ -111,6 +135,10 @@ asio::awaitable<void> Server::Impl::accept_loop() {
 Server::Server(ServerConfig config) {
   if (!is_loopback(config.listen_host) && config.token_file.empty())
     throw ConfigError("listen: " + config.listen_host + " is not a loopback address; a server reachable from other machines needs --token-file");
+  if (!is_loopback(config.listen_host) && !uses_tls(config) && !config.insecure)
+    throw ConfigError("listen: " + config.listen_host +
+                      " is not a loopback address; the token would cross the network in clear: give --tls-cert and --tls-key, or --insecure "
+                      "where the port is reachable only from this machine (e.g. a container's port published on 127.0.0.1)");
   impl_ = std::make_unique<Impl>(std::move(config));
 }
 
@@ -122,8 +150,8 @@ Server::~Server() {
 void Server::run() {
   Impl& s = *impl_;
   asio::co_spawn(s.io, s.accept_loop(), asio::detached);
-  spdlog::info("vemx-server {} listening on {}:{} ({} trial workers, data in {})", kServerVersion, s.state.config.listen_host, port(),
-               s.state.manager.workers(), s.state.config.data_dir.string());
+  spdlog::info("vemx-server {} listening on {}:{}{} ({} trial workers, data in {})", kServerVersion, s.state.config.listen_host, port(),
+               s.tls ? " (TLS)" : "", s.state.manager.workers(), s.state.config.data_dir.string());
   std::vector<std::thread> threads;
   for (int i = 1; i < s.state.config.io_threads; ++i) threads.emplace_back([&] { s.io.run(); });
   s.io.run();

@@ -7,6 +7,7 @@
 #include <utility>  // Boost 1.74's awaitable.hpp uses std::exchange without it
 
 #include <boost/asio.hpp>
+#include <boost/asio/ssl.hpp>
 
 #include <functional>
 #include <memory>
@@ -21,11 +22,13 @@ class Session : public std::enable_shared_from_this<Session> {
   /// The largest frame a connection may send before its Hello (a Hello is a few bytes, a token at most
   /// this): 32 connections before Hello hold at most 2 MiB of partial frames, not 32 x max_frame_bytes.
   static constexpr std::uint32_t kMaxFrameBytesBeforeHello = 64 * 1024;
-  /// `on_closed` is called once, on the session's strand, when the connection has closed.
-  Session(boost::asio::ip::tcp::socket socket, const RequestHandler& handler, const ServerConfig& config,
+  /// `on_closed` is called once, on the session's strand, when the connection has closed. With `tls` the
+  /// connection speaks TLS: its handshake comes first (within hello_timeout_s), and a client that opens in
+  /// clear gets one plain TLS_REQUIRED frame instead.
+  Session(boost::asio::ip::tcp::socket socket, boost::asio::ssl::context* tls, const RequestHandler& handler, const ServerConfig& config,
           std::function<void(const std::shared_ptr<Session>&)> on_closed);
 
-  /// Starts the reader and the writer.
+  /// Starts the handshake (TLS), then the reader and the writer.
   void start();
   /// From any thread: the server is stopping. Everything owed is written, then a SHUTTING_DOWN error with
   /// request id 0 behind every queued event, then the connection closes.
@@ -34,8 +37,10 @@ class Session : public std::enable_shared_from_this<Session> {
   void close_now();
 
  private:
+  boost::asio::awaitable<void> handshake(std::shared_ptr<Session> self);
   boost::asio::awaitable<void> reader(std::shared_ptr<Session> self);
   boost::asio::awaitable<void> writer(std::shared_ptr<Session> self);
+  boost::asio::awaitable<void> idle_watch(std::shared_ptr<Session> self);
   /// Queues an error, then closes once everything owed is written: the stream cannot be trusted any more.
   /// With `after_telemetry` the error goes behind every queued event (the server's goodbye).
   void fatal(wire::ErrorCode code, const std::string& message, bool after_telemetry = false);
@@ -45,9 +50,13 @@ class Session : public std::enable_shared_from_this<Session> {
   void leave_before_hello();
 
   boost::asio::ip::tcp::socket socket_;
+  std::unique_ptr<boost::asio::ssl::stream<boost::asio::ip::tcp::socket&>> tls_;  ///< over socket_; null: plain TCP
   boost::asio::steady_timer wake_;
-  boost::asio::steady_timer hello_timer_;  ///< closes a connection that does not say Hello in time
+  boost::asio::steady_timer idle_timer_;
+  std::chrono::steady_clock::time_point last_activity_;  ///< the last byte read or written
+  boost::asio::steady_timer hello_timer_;                ///< closes a connection that does not say Hello in time
   bool before_hello_ = true;
+  bool handshake_done_ = false;  ///< TLS's, or at once in clear: the reader and the writer run
   const RequestHandler& handler_;
   const ServerConfig& config_;
   std::function<void(const std::shared_ptr<Session>&)> on_closed_;

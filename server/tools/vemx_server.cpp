@@ -17,10 +17,15 @@ int main(int argc, char** argv) {
   std::string listen, data, config_file, token_file, log_level = "info";
   int workers = -1;
   bool print_config = false;
-  app.add_option("--listen", listen, "HOST:PORT to listen on (default 127.0.0.1:7878; a non-loopback host needs --token-file)");
+  app.add_option("--listen", listen, "HOST:PORT to listen on (default 127.0.0.1:7878; a non-loopback host needs --token-file and TLS)");
   app.add_option("--data", data, "data directory: trials.sqlite, reports and the model store (default ./vemx-data)");
   app.add_option("--config", config_file, "YAML config; flags override it (--print-config shows every field)");
-  app.add_option("--token-file", token_file, "file whose first line is the token mutating operations need");
+  app.add_option("--token-file", token_file, "private file (chmod 600) whose first line is the token mutating operations need");
+  std::string tls_cert, tls_key;
+  bool insecure = false;
+  app.add_option("--tls-cert", tls_cert, "PEM certificate chain: the port then speaks TLS only (needs --tls-key)");
+  app.add_option("--tls-key", tls_key, "PEM private key of --tls-cert, private (chmod 600)");
+  app.add_flag("--insecure", insecure, "allow a non-loopback --listen without TLS (the token then crosses the network in clear)");
   app.add_option("--workers", workers, "trial worker threads (default: one per core)")->check(CLI::Range(0, 256));
   std::vector<std::string> robots;
   app.add_option("--robots", robots, "the robots it may drive: sim, ros2 (default sim; e.g. --robots sim,ros2)")
@@ -39,6 +44,9 @@ int main(int argc, char** argv) {
     if (!listen.empty()) server::set_listen(config, listen, "--listen");
     if (!data.empty()) config.data_dir = data;
     if (!token_file.empty()) config.token_file = token_file;
+    if (!tls_cert.empty()) config.tls_cert_file = tls_cert;
+    if (!tls_key.empty()) config.tls_key_file = tls_key;
+    if (insecure) config.insecure = true;
     if (workers >= 0) config.workers = workers;
     if (!robots.empty()) config.robots = robots;
     server::validate(config);

@@ -252,6 +252,10 @@ listen = flag(command, "--listen") or ""
 port = listen.rpartition(":")[2]
 check(listen.startswith("0.0.0.0:") and port in " ".join(instruction("EXPOSE")).replace("/tcp", "").split(),
       "Dockerfile: listens on %s and EXPOSEs it" % listen)
+# Off loopback without TLS vemx-server starts only with --insecure: right while the port is published on
+# the host's loopback alone (checked below), and the container would not start without it.
+check("--insecure" in command or ("--tls-cert" in command and "--tls-key" in command),
+      "Dockerfile: --insecure (or --tls-cert and --tls-key) for a listen address off loopback", repr(command))
 ports = [str(p) if not isinstance(p, dict) else "%s:%s:%s" % (p.get("host_ip", ""), p.get("published"), p.get("target"))
          for p in service.get("ports") or []]
 check(bool(ports) and all(p.startswith("127.0.0.1:") and p.split("/")[0].endswith(":" + port) for p in ports),

@@ -1,7 +1,9 @@
 #include "vemx/model_store/store.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <fstream>
 #include <functional>
 
@@ -41,6 +43,19 @@ TEST(Sha256, MatchesTheStandardVectors) {
   EXPECT_EQ(sha256_hex(two_blocks.data(), two_blocks.size()), "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
   const std::string million(1000000, 'a');
   EXPECT_EQ(sha256_hex(million.data(), million.size()), "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
+}
+
+TEST(Sha256, FedInPiecesOrFromAFileGivesTheSameDigest) {
+  const std::string million(1000000, 'a');
+  Sha256 hasher;
+  for (std::size_t at = 0; at < million.size(); at += 999) hasher.update(million.data() + at, std::min<std::size_t>(999, million.size() - at));
+  EXPECT_EQ(hasher.hex_digest(), "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
+  EXPECT_EQ(hasher.hex_digest(), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855") << "empty again after a digest";
+  const auto file = std::filesystem::temp_directory_path() / ("vemx-sha256-" + std::to_string(::getpid()));
+  std::ofstream(file, std::ios::binary) << million;
+  EXPECT_EQ(sha256_file_hex(file), "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
+  std::filesystem::remove(file);
+  EXPECT_THROW(sha256_file_hex(file), std::runtime_error);
 }
 
 TEST(ModelStore, PutResolveTagAndReopen) {

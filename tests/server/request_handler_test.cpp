@@ -201,6 +201,7 @@ TEST(Auth, MutatingOperationsNeedTheTokenReadsOnlyWhenConfiguredUnsubscribeNever
   for (const bool reads_need_token : {false, true}) {
     Harness h(reads_need_token ? "auth-reads" : "auth", [&](server::ServerConfig& c, const fs::path& dir) {
       std::ofstream(dir / "token") << "s3cret \t\r\n";
+      fs::permissions(dir / "token", fs::perms::owner_read | fs::perms::owner_write);
       c.token_file = dir / "token";
       c.reads_need_token = reads_need_token;
     });
@@ -907,6 +908,7 @@ class Fuzzer {
 TEST(Fuzz, TwoThousandRandomAndMutatedRequestsAreAnsweredWithDocumentedCodes) {
   Harness h("fuzz", [](server::ServerConfig& c, const fs::path& dir) {
     std::ofstream(dir / "token") << "s3cret\n";
+    fs::permissions(dir / "token", fs::perms::owner_read | fs::perms::owner_write);
     c.token_file = dir / "token";
     c.subscriber_queue = 64;
   });

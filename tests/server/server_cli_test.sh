@@ -91,10 +91,48 @@ expect print-config 0 "potential_scale: 3" -- "$server_bin" --print-config
 printf 'workers: 2\ncolour: blue\n' >"$work/bad.yaml"
 expect bad-config 2 "bad.yaml:2: colour: no such field" -- "$server_bin" --config "$work/bad.yaml"
 echo "s3cret" >"$work/token"
+chmod 644 "$work/token"
+expect token-open-to-others 2 "token_file: '$work/token' is open to other users (mode 0644); make it private: chmod 600" -- \
+  "$server_bin" --listen 127.0.0.1:0 --data "$work/data" --token-file "$work/token"
+chmod 600 "$work/token"
+expect clear-off-loopback 2 "the token would cross the network in clear: give --tls-cert and --tls-key, or --insecure" -- \
+  "$server_bin" --listen 0.0.0.0:0 --data "$work/data" --token-file "$work/token"
 start_server --token-file "$work/token"
 expect token-missing 1 "UNAUTHENTICATED" -- "$vemx" --server "$addr" trial start --minutes 0.1
 expect token-given 0 "started" -- "$vemx" --server "$addr" --token-file "$work/token" trial start --minutes 0.1
 expect port-in-use 1 "cannot bind" -- "$server_bin" --listen "$addr" --data "$work/data3" --workers 1
+stop_server
+
+# TLS, with a self-signed certificate for localhost and 127.0.0.1 made here.
+(umask 077 && openssl req -x509 -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes -days 1 -subj /CN=localhost \
+  -addext "subjectAltName=DNS:localhost,IP:127.0.0.1" -keyout "$work/key.pem" -out "$work/cert.pem" 2>/dev/null) || fail "openssl req"
+(umask 077 && openssl req -x509 -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes -days 1 -subj /CN=other \
+  -addext "subjectAltName=DNS:other.example" -keyout "$work/other-key.pem" -out "$work/other.pem" 2>/dev/null) || fail "openssl req (other)"
+expect tls-cert-without-key 2 "tls_cert_file: tls_key_file is given without it" -- "$server_bin" --tls-key "$work/key.pem" --print-config
+expect tls-key-not-the-certs 2 "tls_key_file: '$work/other-key.pem' is not the key of the certificate" -- \
+  "$server_bin" --listen 127.0.0.1:0 --data "$work/data" --tls-cert "$work/cert.pem" --tls-key "$work/other-key.pem"
+chmod 640 "$work/key.pem"
+expect tls-key-open-to-others 2 "tls_key_file: '$work/key.pem' is open to other users (mode 0640)" -- \
+  "$server_bin" --listen 127.0.0.1:0 --data "$work/data" --tls-cert "$work/cert.pem" --tls-key "$work/key.pem"
+chmod 600 "$work/key.pem"
+start_server --tls-cert "$work/cert.pem" --tls-key "$work/key.pem" --token-file "$work/token"
+grep -q "listening on $addr (TLS)" "$work/server.log" && echo "ok   tls: the log says the port speaks TLS" || fail "tls: log"
+expect tls-status 0 "vemx-server 0.1.0" -- "$vemx" --server "$addr" --ca "$work/cert.pem" status
+expect tls-by-name 0 "vemx-server 0.1.0" -- "$vemx" --server "localhost:$port" --tls --ca "$work/cert.pem" status
+expect tls-token 0 "started" -- "$vemx" --server "$addr" --ca "$work/cert.pem" --token-file "$work/token" trial start --minutes 0.1
+expect tls-untrusted 3 "TLS handshake with $addr failed: certificate verify failed (the server's certificate is not signed by a trusted CA, or not issued for 127.0.0.1)" -- "$vemx" --server "$addr" --tls status
+expect tls-wrong-ca 3 "certificate verify failed" -- "$vemx" --server "$addr" --ca "$work/other.pem" status
+expect tls-plain-client 3 "TLS_REQUIRED: this port speaks TLS" -- "$vemx" --server "$addr" status
+expect tls-python 0 '"workers": 2' -- /usr/bin/python3 "$pyclient" --server "$addr" --ca "$work/cert.pem" --pb2-dir "$pb2" status
+expect tls-python-plain 1 "TLS_REQUIRED" -- /usr/bin/python3 "$pyclient" --server "$addr" --pb2-dir "$pb2" status
+expect tls-python-untrusted 3 "CERTIFICATE_VERIFY_FAILED" -- /usr/bin/python3 "$pyclient" --server "$addr" --tls --pb2-dir "$pb2" status
+stop_server
+start_server --tls-cert "$work/other.pem" --tls-key "$work/other-key.pem"
+expect tls-not-issued-for-host 3 "certificate verify failed" -- "$vemx" --server "$addr" --ca "$work/other.pem" status
+stop_server
+start_server
+expect tls-to-plain-port 3 "the server's port speaks plain TCP, not TLS" -- "$vemx" --server "$addr" --ca "$work/cert.pem" status
+expect tls-python-to-plain-port 3 "the server's port speaks plain TCP, not TLS" -- /usr/bin/python3 "$pyclient" --server "$addr" --ca "$work/cert.pem" --pb2-dir "$pb2" status
 stop_server
 
 echo "$failures failure(s)"

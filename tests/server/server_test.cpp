@@ -775,6 +775,37 @@ TEST(Limits, ConnectionsBeyondTheLimitsAreClosedAtOnceAndASilentOneIsClosedAfter
   fs::remove_all(dir);
 }
 
+TEST(Limits, AConnectionSilentBothWaysForTheIdleTimeoutIsClosed) {
+  const fs::path dir = temporary_dir("idle");
+  {
+    auto config = test_config(dir);
+    config.idle_timeout_s = 1;
+    RunningServer server(config);
+    Raw idle(server.port()), busy(server.port());
+    ASSERT_TRUE(idle.hello().has_welcome());
+    ASSERT_TRUE(busy.hello().has_welcome());
+    const auto start = std::chrono::steady_clock::now();
+    // "idle_timeout_s: a connection with no byte in either direction this long is closed (IDLE_TIMEOUT)"
+    for (int i = 0; i < 4; ++i) {  // 2 s of a request every 0.5 s: never idle for 1 s
+      std::this_thread::sleep_for(500ms);
+      wire::Envelope status;
+      status.set_request_id(10 + i);
+      status.mutable_status_request();
+      busy.send(status);
+      const auto answer = busy.read();
+      ASSERT_TRUE(answer.has_value() && answer->has_status()) << i;
+    }
+    const auto error = idle.read(100ms);
+    ASSERT_TRUE(error.has_value()) << "closed after 1 s, with its reason";
+    EXPECT_EQ(error->request_id(), 0u);
+    EXPECT_EQ(error->error().code(), wire::IDLE_TIMEOUT);
+    EXPECT_EQ(error->error().message(), "idle: nothing either way for 1 s; the connection is closed");
+    EXPECT_TRUE(idle.closed_by_peer(1000ms));
+    EXPECT_GE(std::chrono::steady_clock::now() - start, 1s);
+  }
+  fs::remove_all(dir);
+}
+
 TEST(Limits, FramesBeforeHelloAreSmallAndAFrameOfExactlyMaxFrameBytesIsTaken) {
   const fs::path dir = temporary_dir("frame-limits");
   {
@@ -814,6 +845,7 @@ TEST(Limits, FramesBeforeHelloAreSmallAndAFrameOfExactlyMaxFrameBytesIsTaken) {
 TEST(Auth, MutatingOperationsNeedTheTokenAndReadsOnlyWhenConfigured) {
   const fs::path dir = temporary_dir("auth");
   std::ofstream(dir / "token") << "s3cret\n";
+  fs::permissions(dir / "token", fs::perms::owner_read | fs::perms::owner_write);  // a secret is private (§4)
   {
     auto config = test_config(dir / "data");
     config.token_file = dir / "token";
@@ -844,12 +876,30 @@ TEST(Auth, MutatingOperationsNeedTheTokenAndReadsOnlyWhenConfigured) {
   fs::remove_all(dir);
 }
 
-TEST(Startup, ANonLoopbackAddressWithoutATokenIsRefused) {
+std::string config_refusal(const server::ServerConfig& config) {
+  try {
+    server::Server server(config);
+  } catch (const server::ConfigError& e) {
+    return e.what();
+  }
+  return "started";
+}
+
+TEST(Startup, ANonLoopbackAddressNeedsATokenAndTlsAndSecretsArePrivate) {
   const fs::path dir = temporary_dir("startup");
   auto config = test_config(dir);
   config.listen_host = "0.0.0.0";
-  EXPECT_THROW(server::Server{config}, server::ConfigError);
+  EXPECT_EQ(config_refusal(config), "listen: 0.0.0.0 is not a loopback address; a server reachable from other machines needs --token-file");
+  std::ofstream(dir / "token") << "s3cret\n";
+  fs::permissions(dir / "token", fs::perms::owner_read | fs::perms::owner_write);
+  config.token_file = dir / "token";
+  EXPECT_EQ(config_refusal(config),
+            "listen: 0.0.0.0 is not a loopback address; the token would cross the network in clear: give --tls-cert and --tls-key, or "
+            "--insecure where the port is reachable only from this machine (e.g. a container's port published on 127.0.0.1)");
   config.listen_host = "127.0.0.1";
+  fs::permissions(dir / "token", fs::perms::group_read, fs::perm_options::add);
+  EXPECT_EQ(config_refusal(config), "token_file: '" + (dir / "token").string() +
+                                        "' is open to other users (mode 0640); make it private: chmod 600 '" + (dir / "token").string() + "'");
   config.token_file = dir / "missing-token";
   EXPECT_THROW(server::Server{config}, server::ConfigError);
   EXPECT_TRUE(server::is_loopback("::1"));

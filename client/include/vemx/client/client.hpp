@@ -41,6 +41,13 @@ struct Endpoint {
 /// "HOST:PORT" ("[::1]:7878" for IPv6); throws std::invalid_argument.
 Endpoint parse_endpoint(const std::string& text);
 
+/// TLS to a server started with --tls-cert: the server's certificate must chain to `ca_file` (or, when it is
+/// empty, to the system's trusted CAs) and name the endpoint's host (DNS name or IP address).
+struct Tls {
+  bool enabled = false;
+  std::string ca_file;  ///< PEM file of the CA certificates to trust; empty: the system's
+};
+
 /// A memory's version as JSON, its fields by their protocol names (held_out_ssim null when not measured):
 /// what `vemx --json memory history` prints and an experiment's summary lists.
 nlohmann::json to_json(const wire::MemoryVersion& version);
@@ -53,8 +60,11 @@ struct ReportFiles {
 class Client {
  public:
   using Timeout = std::chrono::milliseconds;
-  /// Connects and says Hello. Throws ConnectionError, or RemoteError when the server refuses the Hello.
-  static std::unique_ptr<Client> connect(const Endpoint& endpoint, const std::string& token = "", Timeout timeout = Timeout(10000));
+  /// Connects (then the TLS handshake, with `tls`) and says Hello. Throws ConnectionError (also for a TLS
+  /// handshake that fails, or a plain connection to a TLS port: TLS_REQUIRED), or RemoteError when the server
+  /// refuses the Hello.
+  static std::unique_ptr<Client> connect(const Endpoint& endpoint, const std::string& token = "", Timeout timeout = Timeout(10000),
+                                         const Tls& tls = {});
   ~Client();
   Client(const Client&) = delete;
   Client& operator=(const Client&) = delete;

@@ -19,7 +19,10 @@ struct ServerConfig {
   std::string listen_host = "127.0.0.1";         ///< loopback unless asked otherwise
   int listen_port = 7878;                        ///< 0 picks a free port (tests)
   std::filesystem::path data_dir = "vemx-data";  ///< trials.sqlite, reports and the model store
-  std::filesystem::path token_file;              ///< first line is the token; empty: no token
+  std::filesystem::path token_file;              ///< first line is the token; empty: no token. Must not be readable by other users
+  std::filesystem::path tls_cert_file;           ///< PEM certificate chain; with tls_key_file the port speaks TLS only
+  std::filesystem::path tls_key_file;            ///< PEM private key of the certificate; must not be readable by other users
+  bool insecure = false;                         ///< allows a non-loopback address without TLS (a token is still needed)
   std::filesystem::path default_models_dir =
       shipped_models_dir();                   ///< NAME.pt + NAME.pt.json, stored and tagged NAME at start-up when the tag is free
   int workers = 0;                            ///< trial worker threads; 0 means one per core
@@ -31,10 +34,13 @@ struct ServerConfig {
   bool reads_need_token = false;              ///< whether read-only operations need the token too
   int max_connections = 256;                  ///< open connections; one more is closed at once
   int max_connections_before_hello = 32;      ///< of those, how many may not have said Hello yet
-  double hello_timeout_s = 10.0;              ///< a connection without Hello this long is closed (HELLO_REQUIRED)
-  double default_minutes = 12.0;              ///< a trial's robot time when StartTrial leaves it 0 (the paper's 12)
-  double max_minutes = 24.0 * 60.0;           ///< longest trial accepted
-  explorer::TrialConfig trial;                ///< defaults of every trial (StartTrial options override them)
+  double hello_timeout_s = 10.0;              ///< a connection without Hello (and TLS handshake) this long is closed (HELLO_REQUIRED)
+  /// A connection with no byte in either direction this long is closed (IDLE_TIMEOUT); 0: never. An hour,
+  /// so that a watch of a trial queued behind others is not cut; clients that wait longer send StatusRequest.
+  double idle_timeout_s = 3600.0;
+  double default_minutes = 12.0;     ///< a trial's robot time when StartTrial leaves it 0 (the paper's 12)
+  double max_minutes = 24.0 * 60.0;  ///< longest trial accepted
+  explorer::TrialConfig trial;       ///< defaults of every trial (StartTrial options override them)
   /// The robots this server may drive: "sim" (the simulator) and "ros2" (a real robot over ROS 2 DDS). A
   /// server moves a real robot only where its config says so.
   std::vector<std::string> robots = {"sim"};
@@ -54,6 +60,11 @@ ServerConfig load_server_config(const std::filesystem::path& file);
 void set_listen(ServerConfig& config, const std::string& address, const std::string& field = "listen");
 /// Range checks of every field (ConfigError naming the field).
 void validate(const ServerConfig& config);
+/// Whether the server's port speaks TLS (both files given).
+inline bool uses_tls(const ServerConfig& config) { return !config.tls_cert_file.empty(); }
+/// Throws ConfigError naming `field` when `file` can be read or written by users other than its owner: a
+/// secret (the token, the TLS key) must be private ("chmod 600 FILE" fixes it).
+void require_private_file(const std::filesystem::path& file, const std::string& field);
 /// The whole config as YAML, every tunable with its value.
 std::string to_yaml(const ServerConfig& config);
 /// Workers after resolving 0 to the number of cores.
