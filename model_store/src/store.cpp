@@ -232,6 +232,20 @@ std::vector<char> ModelStore::weights(const std::string& reference) const {
   return bytes;
 }
 
+std::filesystem::path ModelStore::verified_weights_file(const std::string& reference) const {
+  std::lock_guard lock(impl_->mutex);
+  const std::string id = resolve(reference);
+  const std::filesystem::path file = impl_->object(id, ".pt");
+  std::string digest;
+  try {
+    digest = sha256_file_hex(file);
+  } catch (const std::runtime_error& e) {
+    throw StoreError("model '" + id + "': " + e.what());
+  }
+  if (digest != id) throw StoreError("model '" + id + "': its weights file is corrupt (sha256 " + digest.substr(0, 12) + "...)");
+  return file;
+}
+
 void ModelStore::tag(const std::string& reference, const std::string& tag) {
   std::lock_guard lock(impl_->mutex);
   if (tag.empty() || tag.size() > 64 || tag.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789-_.") != std::string::npos)

@@ -178,6 +178,8 @@ ServerConfig load_server_config(const std::filesystem::path& file) {
       config.chunk_bytes = scalar<std::uint32_t>(file, key, v);
     } else if (key == "subscriber_queue") {
       config.subscriber_queue = scalar<int>(file, key, v);
+    } else if (key == "max_outstanding_answer_bytes") {
+      config.max_outstanding_answer_bytes = scalar<std::uint64_t>(file, key, v);
     } else if (key == "reads_need_token") {
       config.reads_need_token = scalar<bool>(file, key, v);
     } else if (key == "max_connections") {
@@ -222,6 +224,8 @@ void validate(const ServerConfig& c) {
   require(c.max_frame_bytes >= 4096 && c.max_frame_bytes <= (1u << 30), "max_frame_bytes: must be in [4096, 1 GiB]");
   require(c.chunk_bytes >= 1024 && c.chunk_bytes + 1024 <= c.max_frame_bytes, "chunk_bytes: must be at least 1024 and leave 1 KiB of a frame");
   require(c.subscriber_queue >= 1 && c.subscriber_queue <= 1000000, "subscriber_queue: must be in [1, 1000000]");
+  require(c.max_outstanding_answer_bytes >= (1u << 20) && c.max_outstanding_answer_bytes <= (1ull << 34),
+          "max_outstanding_answer_bytes: must be in [1 MiB, 16 GiB]");
   require(c.max_connections >= 1 && c.max_connections <= 100000, "max_connections: must be in [1, 100000]");
   require(c.max_connections_before_hello >= 1 && c.max_connections_before_hello <= c.max_connections,
           "max_connections_before_hello: must be in [1, max_connections]");
@@ -270,6 +274,8 @@ std::string to_yaml(const ServerConfig& c) {
       << "max_frame_bytes: " << c.max_frame_bytes << "\n"
       << "chunk_bytes: " << c.chunk_bytes << "\n"
       << "subscriber_queue: " << c.subscriber_queue << "\n"
+      << "max_outstanding_answer_bytes: " << c.max_outstanding_answer_bytes
+      << "   # unwritten answer bytes before a connection's next request is read\n"
       << "reads_need_token: " << (c.reads_need_token ? "true" : "false") << "\n"
       << "max_connections: " << c.max_connections << "   # one more is closed at once\n"
       << "max_connections_before_hello: " << c.max_connections_before_hello << "\n"

@@ -132,7 +132,21 @@ ServerState::ServerState(ServerConfig c, std::unique_ptr<explorer::RobotHost> ro
       memories(config.data_dir, models, &measure_on_held_out_drive),
       hub(config.max_frame_bytes),
       hosts(make_hosts(config, std::move(robot_host))),
-      manager((seed_default_models(), config), trials, models, memories, hub, hosts) {}
+      manager((seed_default_models(), config), trials, models, memories, hub, hosts),
+      uploads_dir(config.data_dir / "uploads") {
+  std::error_code ec;
+  std::filesystem::remove_all(uploads_dir, ec);  // spool files of uploads a crash left open
+  std::filesystem::create_directories(uploads_dir, ec);
+  if (ec) throw std::runtime_error("data: cannot create '" + uploads_dir.string() + "': " + ec.message());
+}
+
+Upload::Upload(const std::filesystem::path& spool_file) : spool(spool_file), out(spool_file, std::ios::binary | std::ios::trunc) {}
+
+Upload::~Upload() {
+  out.close();
+  std::error_code ec;
+  std::filesystem::remove(spool, ec);
+}
 
 /// Puts every shipped checkpoint into the store and tags it with its name, unless the tag points elsewhere
 /// already (a researcher's swap survives restarts).
@@ -213,20 +227,9 @@ void RequestHandler::error(ConnectionState& c, std::uint64_t request_id, wire::E
   send(c, request_id, e);
 }
 
-void RequestHandler::send_file(ConnectionState& c, std::uint64_t request_id, const std::string& name, const char* data, std::size_t size) const {
-  const std::size_t chunk = server_.config.chunk_bytes;
-  std::size_t offset = 0;
-  do {
-    const std::size_t n = std::min(chunk, size - offset);
-    wire::Envelope e;
-    auto* f = e.mutable_file_chunk();
-    f->set_name(name);
-    f->set_offset(offset);
-    f->set_data(data + offset, n);
-    offset += n;
-    f->set_last(offset == size);
-    send(c, request_id, e);
-  } while (offset < size);
+void RequestHandler::send_file(ConnectionState& c, std::uint64_t request_id, const std::string& name, std::shared_ptr<FileSource> source,
+                               const std::string& what) const {
+  c.outbox->push_file(request_id, name, std::move(source), server_.config.chunk_bytes, server_.config.max_frame_bytes, what);
 }
 
 // ---- requests ------------------------------------------------------------------------------------------
@@ -448,14 +451,14 @@ void RequestHandler::unsubscribe(std::uint64_t id, const wire::Unsubscribe& r, C
 void RequestHandler::get_report(std::uint64_t id, const wire::GetReport& r, ConnectionState& c) const {
   const auto record = server_.manager.get(r.trial_id());
   if (!record) throw NotFound("get_report.trial_id", "no trial '" + r.trial_id() + "'");
-  const auto report = server_.trials.report(r.trial_id());
+  auto report = server_.trials.report(r.trial_id());
   if (!report) throw FailedPrecondition("get_report.trial_id: trial " + r.trial_id() + " has no report (" + record->state + ")");
   wire::Envelope e;
   fill(*e.mutable_report_header(), *record, *report, server_.config.chunk_bytes, r.include_files());
   send(c, id, e);
   if (r.include_files()) {
-    send_file(c, id, "report.json", report->json.data(), report->json.size());
-    send_file(c, id, "map.png", reinterpret_cast<const char*>(report->png.data()), report->png.size());
+    send_file(c, id, "report.json", bytes_in_memory(std::make_shared<const std::string>(std::move(report->json))), "get_report");
+    send_file(c, id, "map.png", bytes_in_memory(std::make_shared<const std::string>(report->png.begin(), report->png.end())), "get_report");
   }
 }
 
@@ -473,21 +476,23 @@ void RequestHandler::upload_model(std::uint64_t id, const wire::UploadModel& r, 
   require(r.sha256().size() == 64 && r.sha256().find_first_not_of("0123456789abcdef") == std::string::npos, "upload_model.sha256",
           "must be 64 lowercase hex digits");
   if (c.uploads.size() >= kMaxUploadsPerConnection) throw FailedPrecondition("upload_model: 4 uploads are already open on this connection");
-  Upload u;
+  model_store::Manifest manifest;
   try {
-    nlohmann::json manifest = nlohmann::json::parse(r.manifest_json());
-    if (manifest.is_object() && !manifest.contains("id")) manifest["id"] = r.sha256();
-    u.manifest = model_store::manifest_from_json(manifest, &memory::is_architecture);
+    nlohmann::json json = nlohmann::json::parse(r.manifest_json());
+    if (json.is_object() && !json.contains("id")) json["id"] = r.sha256();
+    manifest = model_store::manifest_from_json(json, &memory::is_architecture);
   } catch (const std::exception& e) {  // not JSON, or not a manifest
     throw InvalidArgument("upload_model.manifest_json", e.what());
   }
   require(r.tag().empty() || valid_tag(r.tag()), "upload_model.tag", kTagRule);
-  if (const auto role = roles().find(r.tag()); role != roles().end() && role->second != u.manifest.architecture)
-    throw IncompatibleModel("upload_model.tag", r.tag() + " needs a " + role->second + " model, this is a " + u.manifest.architecture);
-  u.size = r.size();
-  u.sha256 = r.sha256();
-  u.tag = r.tag();
-  u.data.reserve(std::size_t(std::min<std::uint64_t>(r.size(), 64u << 20)));
+  if (const auto role = roles().find(r.tag()); role != roles().end() && role->second != manifest.architecture)
+    throw IncompatibleModel("upload_model.tag", r.tag() + " needs a " + role->second + " model, this is a " + manifest.architecture);
+  auto u = std::make_unique<Upload>(server_.uploads_dir / (std::to_string(server_.next_spool++) + ".part"));
+  if (!u->out) throw Internal("upload: cannot create a spool file in " + server_.uploads_dir.string());
+  u->manifest = std::move(manifest);
+  u->size = r.size();
+  u->sha256 = r.sha256();
+  u->tag = r.tag();
   const std::uint64_t upload_id = c.next_upload++;
   c.uploads[upload_id] = std::move(u);
   wire::Envelope e;
@@ -499,35 +504,47 @@ void RequestHandler::upload_model(std::uint64_t id, const wire::UploadModel& r, 
 void RequestHandler::upload_chunk(std::uint64_t id, const wire::UploadChunk& r, ConnectionState& c) const {
   const auto it = c.uploads.find(r.upload_id());
   if (it == c.uploads.end()) throw NotFound("upload_chunk.upload_id", "no upload " + std::to_string(r.upload_id()) + " open on this connection");
-  Upload& u = it->second;
-  // Any refusal but NOT_FOUND discards the upload.
+  Upload& u = *it->second;
+  // Any refusal but NOT_FOUND discards the upload (and its spool file).
   auto refuse = [&](auto failure) {
     c.uploads.erase(it);
     throw failure;
   };
-  if (r.offset() != u.data.size())
-    refuse(InvalidArgument("upload_chunk.offset", std::to_string(r.offset()) + ", expected " + std::to_string(u.data.size())));
-  if (u.data.size() + r.data().size() > u.size) refuse(InvalidArgument("upload_chunk.data", "more bytes than upload_model.size"));
-  u.data.insert(u.data.end(), r.data().begin(), r.data().end());
+  if (r.offset() != u.received)
+    refuse(InvalidArgument("upload_chunk.offset", std::to_string(r.offset()) + ", expected " + std::to_string(u.received)));
+  if (u.received + r.data().size() > u.size) refuse(InvalidArgument("upload_chunk.data", "more bytes than upload_model.size"));
+  u.out.write(r.data().data(), std::streamsize(r.data().size()));
+  if (!u.out) refuse(Internal("upload: cannot write its spool file " + u.spool.string() + " (disk full?)"));
+  u.hasher.update(r.data().data(), r.data().size());
+  u.received += r.data().size();
   if (!r.last()) return;  // chunks are not acknowledged
-  if (u.data.size() != u.size) refuse(InvalidArgument("upload_chunk.last", std::to_string(u.data.size()) + " bytes of " + std::to_string(u.size)));
-  const std::string digest = model_store::sha256_hex(u.data.data(), u.data.size());
+  if (u.received != u.size) refuse(InvalidArgument("upload_chunk.last", std::to_string(u.received) + " bytes of " + std::to_string(u.size)));
+  const std::string digest = u.hasher.hex_digest();
   if (digest != u.sha256) refuse(ChecksumMismatch("upload: the bytes hash to " + digest + ", not the declared sha256"));
+  u.out.close();
+  if (!u.out) refuse(Internal("upload: cannot write its spool file " + u.spool.string() + " (disk full?)"));
+  // Verified on disk; read back once, now, for the model check and the store (the store keeps its own copy).
+  std::vector<char> weights(u.size);
+  {
+    std::ifstream in(u.spool, std::ios::binary);
+    in.read(weights.data(), std::streamsize(weights.size()));
+    if (std::uint64_t(in.gcount()) != u.size) refuse(Internal("upload: cannot read back its spool file " + u.spool.string()));
+  }
   try {
-    memory::novelty_models().check(u.manifest.architecture, u.manifest.hyperparameters, u.data);
+    memory::novelty_models().check(u.manifest.architecture, u.manifest.hyperparameters, weights);
   } catch (const std::exception& e) {  // a shape mismatch, or an archive torch cannot read at all
     refuse(IncompatibleModel("upload", e.what()));
   }
-  const Upload done = std::move(u);
+  const std::unique_ptr<Upload> done = std::move(it->second);
   c.uploads.erase(it);
   std::string model_id;
   try {
-    model_id = server_.models.put(done.data, done.manifest);
-    if (!done.tag.empty()) server_.models.tag(model_id, done.tag);
+    model_id = server_.models.put(weights, done->manifest);
+    if (!done->tag.empty()) server_.models.tag(model_id, done->tag);
   } catch (const model_store::StoreError& e) {  // the upload was valid: the store failed to keep it
     throw Internal(std::string("upload: ") + e.what());
   }
-  spdlog::info("model {} stored ({}{})", model_id.substr(0, 12), done.manifest.architecture, done.tag.empty() ? "" : ", tagged " + done.tag);
+  spdlog::info("model {} stored ({}{})", model_id.substr(0, 12), done->manifest.architecture, done->tag.empty() ? "" : ", tagged " + done->tag);
   wire::Envelope e;
   fill(*e.mutable_model_stored()->mutable_model(), server_.models.manifest(model_id), server_.models.tags_of(model_id));
   send(c, id, e);
@@ -545,17 +562,17 @@ model_store::Manifest RequestHandler::find_model(const std::string& field, const
 
 void RequestHandler::download_model(std::uint64_t id, const wire::DownloadModel& r, ConnectionState& c) const {
   const model_store::Manifest m = find_model("download_model.model", r.model());
-  std::vector<char> weights;
+  std::shared_ptr<FileSource> weights;  // streamed from the store's file as the socket drains (§7)
   try {
-    weights = server_.models.weights(m.id);
-  } catch (const model_store::StoreError& e) {  // a stored file that no longer matches its hash
+    weights = file_on_disk(server_.models.verified_weights_file(m.id));
+  } catch (const std::runtime_error& e) {  // a stored file that no longer matches its hash, or is gone
     throw Internal(std::string("download_model: ") + e.what());
   }
   wire::Envelope e;
   fill(*e.mutable_model_header()->mutable_model(), m, server_.models.tags_of(m.id));
-  e.mutable_model_header()->set_size(weights.size());
+  e.mutable_model_header()->set_size(weights->size());
   send(c, id, e);
-  send_file(c, id, m.id + ".pt", weights.data(), weights.size());
+  send_file(c, id, m.id + ".pt", std::move(weights), "download_model");
 }
 
 void RequestHandler::tag_model(std::uint64_t id, const wire::TagModel& r, ConnectionState& c) const {

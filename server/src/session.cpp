@@ -18,6 +18,7 @@ Session::Session(tcp::socket socket, asio::ssl::context* tls, const RequestHandl
       tls_(tls ? std::make_unique<asio::ssl::stream<tcp::socket&>>(socket_, *tls) : nullptr),
       wake_(socket_.get_executor()),
       idle_timer_(socket_.get_executor()),
+      drained_(socket_.get_executor()),
       last_activity_(std::chrono::steady_clock::now()),
       hello_timer_(socket_.get_executor()),
       handler_(handler),
@@ -111,6 +112,7 @@ void Session::close() {
   leave_before_hello();
   hello_timer_.cancel();
   idle_timer_.cancel();
+  drained_.cancel();
   handler_.close(state_);
   state_.outbox->close();
   boost::system::error_code ec;
@@ -142,6 +144,14 @@ asio::awaitable<void> Session::reader([[maybe_unused]] std::shared_ptr<Session> 
     decoder_.feed(buffer.data(), n);
     try {
       while (!closing_) {
+        // Backpressure, before each request: while the client leaves this many answer bytes unread, its
+        // next request waits (in the decoder, the socket's buffers, then the client's), so pipelined
+        // downloads hold a bound, not their sum.
+        while (!closed_ && !closing_ && state_.outbox->outstanding_response_bytes() > config_.max_outstanding_answer_bytes) {
+          drained_.expires_after(std::chrono::seconds(1));  // woken by each write; the timeout is a safety net
+          co_await drained_.async_wait(asio::redirect_error(asio::use_awaitable, ec));
+        }
+        if (closed_ || closing_) co_return;
         auto payload = decoder_.next();
         if (!payload) break;
         handler_.handle_payload(*payload, state_);
@@ -181,6 +191,7 @@ asio::awaitable<void> Session::writer([[maybe_unused]] std::shared_ptr<Session> 
       close();
       co_return;
     }
+    drained_.cancel();
   }
 }
 

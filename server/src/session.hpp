@@ -53,6 +53,7 @@ class Session : public std::enable_shared_from_this<Session> {
   std::unique_ptr<boost::asio::ssl::stream<boost::asio::ip::tcp::socket&>> tls_;  ///< over socket_; null: plain TCP
   boost::asio::steady_timer wake_;
   boost::asio::steady_timer idle_timer_;
+  boost::asio::steady_timer drained_;                    ///< the reader waits on it while too many answer bytes are unwritten
   std::chrono::steady_clock::time_point last_activity_;  ///< the last byte read or written
   boost::asio::steady_timer hello_timer_;                ///< closes a connection that does not say Hello in time
   bool before_hello_ = true;

@@ -1,7 +1,9 @@
 #include "vemx/server/stream_hub.hpp"
 
 #include <algorithm>
+#include <fstream>
 #include <limits>
+#include <stdexcept>
 
 #include "vemx/proto/frame.hpp"
 
@@ -17,11 +19,102 @@ void Outbox::wake_if_waiting(std::unique_lock<std::mutex>& lock) {
   wake_();
 }
 
+namespace {
+
+class FileOnDisk final : public FileSource {
+ public:
+  explicit FileOnDisk(const std::filesystem::path& file) : in_(file, std::ios::binary), name_(file.string()) {
+    std::error_code ec;
+    size_ = std::filesystem::file_size(file, ec);
+    if (!in_ || ec) throw std::runtime_error("cannot open '" + name_ + "'");
+  }
+  std::uint64_t size() const override { return size_; }
+  std::string read(std::uint64_t offset, std::size_t n) override {
+    std::string bytes(n, '\0');
+    in_.seekg(std::streamoff(offset));
+    in_.read(bytes.data(), std::streamsize(n));
+    if (std::size_t(in_.gcount()) != n) throw std::runtime_error("cannot read '" + name_ + "' at byte " + std::to_string(offset));
+    return bytes;
+  }
+
+ private:
+  std::ifstream in_;
+  std::string name_;
+  std::uint64_t size_ = 0;
+};
+
+class BytesInMemory final : public FileSource {
+ public:
+  explicit BytesInMemory(std::shared_ptr<const std::string> bytes) : bytes_(std::move(bytes)) {}
+  std::uint64_t size() const override { return bytes_->size(); }
+  std::string read(std::uint64_t offset, std::size_t n) override { return bytes_->substr(std::size_t(offset), n); }
+
+ private:
+  std::shared_ptr<const std::string> bytes_;
+};
+
+}  // namespace
+
+std::shared_ptr<FileSource> file_on_disk(const std::filesystem::path& file) { return std::make_shared<FileOnDisk>(file); }
+std::shared_ptr<FileSource> bytes_in_memory(std::shared_ptr<const std::string> bytes) { return std::make_shared<BytesInMemory>(std::move(bytes)); }
+
 void Outbox::push_response(std::string frame) {
   std::unique_lock lock(mutex_);
   if (closed_) return;
-  responses_.push_back(std::move(frame));
+  Response r;
+  r.frame = std::move(frame);
+  outstanding_ += r.bytes();
+  responses_.push_back(std::move(r));
   wake_if_waiting(lock);
+}
+
+void Outbox::push_file(std::uint64_t request_id, std::string name, std::shared_ptr<FileSource> source, std::size_t chunk_bytes,
+                       std::uint32_t max_frame_bytes, std::string what) {
+  std::unique_lock lock(mutex_);
+  if (closed_) return;
+  Response r;
+  r.file = std::move(source);
+  r.request_id = request_id;
+  r.name = std::move(name);
+  r.what = std::move(what);
+  r.chunk_bytes = std::max<std::size_t>(1, chunk_bytes);
+  r.max_frame_bytes = max_frame_bytes;
+  outstanding_ += r.bytes();
+  responses_.push_back(std::move(r));
+  wake_if_waiting(lock);
+}
+
+std::uint64_t Outbox::outstanding_response_bytes() const {
+  std::lock_guard lock(mutex_);
+  return outstanding_;
+}
+
+bool Outbox::take_file_chunks(Response& file, std::vector<std::string>& frames, std::size_t budget) {
+  const std::uint64_t size = file.file->size();
+  std::size_t framed = 0;
+  do {
+    const std::size_t n = std::size_t(std::min<std::uint64_t>(file.chunk_bytes, size - file.offset));
+    wire::Envelope e;
+    e.set_request_id(file.request_id);
+    try {
+      auto* chunk = e.mutable_file_chunk();
+      chunk->set_name(file.name);
+      chunk->set_offset(file.offset);
+      chunk->set_data(file.file->read(file.offset, n));
+      chunk->set_last(file.offset + n == size);
+    } catch (const std::exception& failure) {  // the header went out already: the answer ends with an Error
+      e.mutable_error()->set_code(wire::INTERNAL);
+      e.mutable_error()->set_message(file.what + ": " + file.name + " could not be read to its end: " + failure.what());
+      frames.push_back(proto::encode_frame(e, file.max_frame_bytes));
+      return true;
+    }
+    frames.push_back(proto::encode_frame(e, file.max_frame_bytes));
+    file.offset += n;
+    framed += n;
+    std::lock_guard lock(mutex_);
+    outstanding_ -= std::min<std::uint64_t>(outstanding_, n);
+  } while (file.offset < size && framed < budget);
+  return file.offset >= size;
 }
 
 void Outbox::push_telemetry(std::string frame, std::shared_ptr<std::atomic<std::uint64_t>> dropped, bool keep) {
@@ -48,13 +141,34 @@ void Outbox::push(Telemetry telemetry) {
 }
 
 bool Outbox::take(std::vector<std::string>& frames) {
-  std::lock_guard lock(mutex_);
+  std::unique_lock lock(mutex_);
   if (closed_ || (responses_.empty() && telemetry_.empty())) {
     writer_waiting_ = !closed_;
     return false;
   }
-  for (auto& f : responses_) frames.push_back(std::move(f));
-  responses_.clear();
+  // Responses in order up to the first file not yet done; that file gives at most kFileBytesPerTake.
+  while (!responses_.empty() && !closed_) {
+    if (!responses_.front().file) {
+      outstanding_ -= std::min<std::uint64_t>(outstanding_, responses_.front().frame.size());
+      frames.push_back(std::move(responses_.front().frame));
+      responses_.pop_front();
+      continue;
+    }
+    // Only this writer takes, so the front stays put while the file is read without the lock (pushes go
+    // to the back; a close() clears the lane, seen when the lock is back).
+    Response file = std::move(responses_.front());
+    lock.unlock();
+    const bool done = take_file_chunks(file, frames, kFileBytesPerTake);
+    lock.lock();
+    if (closed_) return true;
+    if (done) {
+      outstanding_ -= std::min<std::uint64_t>(outstanding_, file.bytes());  // what a failed read left
+      responses_.pop_front();
+      continue;
+    }
+    responses_.front() = std::move(file);
+    break;
+  }
   for (auto& t : telemetry_) {
     if (!t.event) {
       frames.push_back(std::move(t.frame));
@@ -71,6 +185,7 @@ void Outbox::close() {
   std::unique_lock lock(mutex_);
   closed_ = true;
   responses_.clear();
+  outstanding_ = 0;
   telemetry_.clear();
   wake_if_waiting(lock);
 }

@@ -655,6 +655,107 @@ TEST(Streams, ASlowSubscriberLosesItsOldestTelemetryWithoutSlowingTheTrial) {
   fs::remove_all(dir);
 }
 
+namespace {
+
+/// A file of `size` bytes (byte i is i % 251) that fails to read past `fail_at`.
+class PatternFile final : public server::FileSource {
+ public:
+  PatternFile(std::uint64_t size, std::uint64_t fail_at = ~0ull) : size_(size), fail_at_(fail_at) {}
+  std::uint64_t size() const override { return size_; }
+  std::string read(std::uint64_t offset, std::size_t n) override {
+    if (offset + n > fail_at_) throw std::runtime_error("the disk is gone");
+    std::string bytes(n, '\0');
+    for (std::size_t i = 0; i < n; ++i) bytes[i] = char((offset + i) % 251);
+    return bytes;
+  }
+
+ private:
+  std::uint64_t size_, fail_at_;
+};
+
+std::vector<wire::Envelope> decoded(const std::vector<std::string>& frames) {
+  std::vector<wire::Envelope> out;
+  for (const auto& f : frames) out.push_back(proto::decode_envelope(std::string_view(f).substr(4)));
+  return out;
+}
+
+}  // namespace
+
+TEST(Outbox, AFileIsFramedAsTheWriterTakesItInResponseOrderAndAFailedReadEndsItsAnswer) {
+  server::Outbox box(16, [] {});
+  box.push_response(proto::encode_frame([] {
+    wire::Envelope e;
+    e.set_request_id(1);
+    e.mutable_model_header()->set_size(10u << 20);
+    return e;
+  }()));
+  const std::size_t header_bytes = std::size_t(box.outstanding_response_bytes());
+  box.push_file(1, "m.pt", std::make_shared<PatternFile>(10u << 20), 1u << 20, 16u << 20, "download_model");
+  box.push_response(proto::encode_frame([] {
+    wire::Envelope e;
+    e.set_request_id(2);
+    e.mutable_status();
+    return e;
+  }()));
+  const std::uint64_t all = box.outstanding_response_bytes();
+  EXPECT_GT(all, header_bytes + (10u << 20)) << "the file counts whole while it waits, and the Status behind it";
+  box.push_telemetry(proto::encode_frame([] {
+                       wire::Envelope e;
+                       e.set_request_id(9);
+                       e.mutable_event()->set_trial_id("t");
+                       return e;
+                     }()),
+                     nullptr);
+  // "FileChunks ... at most chunk_bytes each": a take frames at most kFileBytesPerTake (4 MiB) of the file,
+  // and what is behind the file (request 2's answer) waits for it: answers come in request order.
+  std::vector<std::string> frames;
+  ASSERT_TRUE(box.take(frames));
+  auto first = decoded(frames);
+  ASSERT_EQ(first.size(), 1u + 4u + 1u) << "header, 4 chunks, then the event (events may come between chunks)";
+  EXPECT_TRUE(first[0].has_model_header());
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(first[1 + i].request_id(), 1u);
+    EXPECT_EQ(first[1 + i].file_chunk().offset(), std::uint64_t(i) << 20);
+    EXPECT_EQ(first[1 + i].file_chunk().data(), PatternFile(10u << 20).read(std::uint64_t(i) << 20, 1u << 20));
+    EXPECT_FALSE(first[1 + i].file_chunk().last());
+  }
+  EXPECT_TRUE(first[5].has_event());
+  EXPECT_EQ(box.outstanding_response_bytes(), all - header_bytes - (4u << 20));
+  frames.clear();
+  ASSERT_TRUE(box.take(frames));
+  EXPECT_EQ(decoded(frames).size(), 4u);
+  frames.clear();
+  ASSERT_TRUE(box.take(frames));
+  const auto last = decoded(frames);
+  ASSERT_EQ(last.size(), 3u) << "the file's last 2 MiB, then request 2's answer";
+  EXPECT_EQ(last[1].file_chunk().offset(), 9u << 20);
+  EXPECT_TRUE(last[1].file_chunk().last());
+  EXPECT_TRUE(last[2].has_status());
+  EXPECT_EQ(box.outstanding_response_bytes(), 0u);
+  frames.clear();
+  EXPECT_FALSE(box.take(frames));
+
+  // "An empty file is one chunk with no data and last set."
+  box.push_file(3, "empty", std::make_shared<PatternFile>(0), 1u << 20, 16u << 20, "get_report");
+  ASSERT_TRUE(box.take(frames));
+  const auto empty = decoded(frames);
+  ASSERT_EQ(empty.size(), 1u);
+  EXPECT_TRUE(empty[0].file_chunk().last());
+  EXPECT_TRUE(empty[0].file_chunk().data().empty());
+
+  // A read that fails midway: the chunks before it, then an INTERNAL Error, the last message for its id.
+  frames.clear();
+  box.push_file(4, "m.pt", std::make_shared<PatternFile>(3u << 20, 2u << 20), 1u << 20, 16u << 20, "download_model");
+  ASSERT_TRUE(box.take(frames));
+  const auto failed = decoded(frames);
+  ASSERT_EQ(failed.size(), 3u);
+  EXPECT_EQ(failed[1].file_chunk().offset(), 1u << 20);
+  EXPECT_EQ(failed[2].request_id(), 4u);
+  EXPECT_EQ(failed[2].error().code(), wire::INTERNAL);
+  EXPECT_EQ(failed[2].error().message(), "download_model: m.pt could not be read to its end: the disk is gone");
+  EXPECT_EQ(box.outstanding_response_bytes(), 0u);
+}
+
 TEST(StreamHub, AFullOutboxDropsTheOldestAndCountsIt) {
   std::atomic<int> wakes{0};
   auto outbox = std::make_shared<server::Outbox>(8, [&] { ++wakes; });
@@ -802,6 +903,131 @@ TEST(Limits, AConnectionSilentBothWaysForTheIdleTimeoutIsClosed) {
     EXPECT_EQ(error->error().message(), "idle: nothing either way for 1 s; the connection is closed");
     EXPECT_TRUE(idle.closed_by_peer(1000ms));
     EXPECT_GE(std::chrono::steady_clock::now() - start, 1s);
+  }
+  fs::remove_all(dir);
+}
+
+int open_files() {
+  int n = 0;
+  for ([[maybe_unused]] const auto& f : fs::directory_iterator("/proc/self/fd")) ++n;
+  return n;
+}
+
+long rss_kib() {
+  std::ifstream in("/proc/self/status");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
+}
+
+TEST(Limits, PipelinedDownloadsNeverReadHoldTheBoundNotTheirSumAndAllArriveWhenRead) {
+  const fs::path dir = temporary_dir("outstanding");
+  {
+    auto config = test_config(dir);
+    config.max_outstanding_answer_bytes = 1u << 20;
+    RunningServer server(config);
+    const auto healthy = client::Client::connect(server.endpoint());
+    const auto [info, weights] = healthy->download_model("baseline-vae");
+    ASSERT_GT(weights.size(), 10u << 20);
+    // 20 DownloadModels of the 15 MB VAE and a Status pipelined on a connection that reads nothing for a while.
+    Raw greedy(server.port(), 64 * 1024);
+    ASSERT_TRUE(greedy.hello().has_welcome());
+    std::string pipelined;
+    for (int i = 0; i < 20; ++i) {
+      wire::Envelope d;
+      d.set_request_id(100 + i);
+      d.mutable_download_model()->set_model("baseline-vae");
+      pipelined += proto::encode_frame(d);
+    }
+    wire::Envelope status;
+    status.set_request_id(200);
+    status.mutable_status_request();
+    pipelined += proto::encode_frame(status);
+    const long rss_before = rss_kib();
+    const int files_before = open_files();
+    greedy.bytes(pipelined);
+    std::this_thread::sleep_for(500ms);
+    const long held_mib = (rss_kib() - rss_before) / 1024;
+    // Each download being answered holds its file open: with reading stopped at the bound, a few, not 20.
+    EXPECT_LE(open_files() - files_before, 3) << "downloads taken in while the connection owes more than the bound";
+    const auto start = std::chrono::steady_clock::now();
+    EXPECT_NO_THROW(healthy->status()) << "another client is not disturbed";
+    EXPECT_LT(std::chrono::steady_clock::now() - start, 1s);
+    // "max_outstanding_answer_bytes": the greedy connection holds about one model, not twenty (300 MB).
+    EXPECT_LT(held_mib, 100) << "RSS grew by " << held_mib << " MiB";
+    // Read now: every download whole, in request order, then the Status.
+    std::uint64_t expected_id = 100;
+    std::string file;
+    for (;;) {
+      const auto m = greedy.read(10000ms);
+      ASSERT_TRUE(m.has_value()) << "stopped at request " << expected_id;
+      if (m->has_status()) {
+        EXPECT_EQ(m->request_id(), 200u);
+        EXPECT_EQ(expected_id, 120u) << "the Status after every download";
+        break;
+      }
+      ASSERT_EQ(m->request_id(), expected_id);
+      if (m->has_model_header()) {
+        EXPECT_EQ(m->model_header().size(), weights.size());
+        file.clear();
+        continue;
+      }
+      ASSERT_TRUE(m->has_file_chunk()) << m->DebugString().substr(0, 200);
+      EXPECT_EQ(m->file_chunk().offset(), file.size());
+      file += m->file_chunk().data();
+      if (m->file_chunk().last()) {
+        EXPECT_EQ(file, weights) << "download " << expected_id;
+        ++expected_id;
+      }
+    }
+  }
+  fs::remove_all(dir);
+}
+
+TEST(Limits, AnUploadIsSpooledToDiskUnderTheDataDirectoryAndItsFileGoesWithIt) {
+  const fs::path dir = temporary_dir("spool");
+  fs::create_directories(dir / "uploads");
+  std::ofstream(dir / "uploads" / "7.part") << "left by a crash";
+  {
+    RunningServer server(test_config(dir));
+    EXPECT_FALSE(fs::exists(dir / "uploads" / "7.part")) << "a crash's spool files are removed at start-up";
+    auto spooled = [&] {
+      std::vector<std::uintmax_t> sizes;
+      for (const auto& f : fs::directory_iterator(dir / "uploads")) sizes.push_back(fs::file_size(f.path()));
+      return sizes;
+    };
+    const auto c = client::Client::connect(server.endpoint());
+    const auto [info, weights] = c->download_model("baseline-vae");
+    {
+      Raw raw(server.port());
+      raw.hello();
+      wire::Envelope begin;
+      begin.set_request_id(2);
+      begin.mutable_upload_model()->set_size(weights.size());
+      begin.mutable_upload_model()->set_sha256(model_store::sha256_hex(weights.data(), weights.size()));
+      begin.mutable_upload_model()->set_manifest_json(info.manifest_json());
+      begin.mutable_upload_model()->set_tag("spooled");
+      raw.send(begin);
+      const auto ready = raw.read();
+      ASSERT_TRUE(ready && ready->has_upload_ready());
+      wire::Envelope chunk;
+      chunk.set_request_id(3);
+      chunk.mutable_upload_chunk()->set_upload_id(ready->upload_ready().upload_id());
+      chunk.mutable_upload_chunk()->set_data(weights.substr(0, 100000));
+      raw.send(chunk);
+      EXPECT_EQ(c->status().server_version(), "0.1.0");  // the chunk is handled by now (one connection at a time, in order)
+      std::vector<std::uintmax_t> sizes;
+      for (int i = 0; i < 100 && (sizes = spooled()) != std::vector<std::uintmax_t>{100000}; ++i) std::this_thread::sleep_for(10ms);
+      EXPECT_EQ(sizes, std::vector<std::uintmax_t>{100000}) << "the bytes received so far, on disk";
+    }  // gone mid-upload
+    std::vector<std::uintmax_t> left{1};
+    for (int i = 0; i < 200 && !(left = spooled()).empty(); ++i) std::this_thread::sleep_for(10ms);
+    EXPECT_TRUE(left.empty()) << "its spool file goes with the connection";
+    // A whole upload: stored, byte for byte, and nothing stays in the spool.
+    const wire::ModelInfo stored = c->upload_model(weights, info.manifest_json(), "spooled");
+    EXPECT_EQ(stored.id(), info.id());
+    EXPECT_TRUE(spooled().empty());
+    EXPECT_EQ(c->download_model("spooled").second, weights);
   }
   fs::remove_all(dir);
 }

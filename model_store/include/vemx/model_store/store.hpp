@@ -76,6 +76,9 @@ class ModelStore {
   Manifest manifest(const std::string& reference) const;
   /// The weights, after checking that their sha256 is the id. Throws StoreError when it is not.
   std::vector<char> weights(const std::string& reference) const;
+  /// The weights' file in the store, after checking (read in pieces) that its sha256 is the id: for a
+  /// reader that streams it rather than holding it. Throws StoreError as weights() does.
+  std::filesystem::path verified_weights_file(const std::string& reference) const;
   /// Points `tag` at the model (moving it if it pointed elsewhere).
   void tag(const std::string& reference, const std::string& tag);
   std::vector<Manifest> list() const;

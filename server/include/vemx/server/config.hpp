@@ -31,10 +31,13 @@ struct ServerConfig {
   std::uint32_t max_frame_bytes = 16u << 20;  ///< largest frame either side may send
   std::uint32_t chunk_bytes = 1u << 20;       ///< file chunks sent by the server
   int subscriber_queue = 1024;                ///< telemetry messages queued per connection; then the oldest are dropped
-  bool reads_need_token = false;              ///< whether read-only operations need the token too
-  int max_connections = 256;                  ///< open connections; one more is closed at once
-  int max_connections_before_hello = 32;      ///< of those, how many may not have said Hello yet
-  double hello_timeout_s = 10.0;              ///< a connection without Hello (and TLS handshake) this long is closed (HELLO_REQUIRED)
+  /// Answer bytes a connection may have unwritten (files included) before its next request is read: a
+  /// client that pipelines downloads and never reads holds this much of the server, not all of them.
+  std::uint64_t max_outstanding_answer_bytes = 32u << 20;
+  bool reads_need_token = false;          ///< whether read-only operations need the token too
+  int max_connections = 256;              ///< open connections; one more is closed at once
+  int max_connections_before_hello = 32;  ///< of those, how many may not have said Hello yet
+  double hello_timeout_s = 10.0;          ///< a connection without Hello (and TLS handshake) this long is closed (HELLO_REQUIRED)
   /// A connection with no byte in either direction this long is closed (IDLE_TIMEOUT); 0: never. An hour,
   /// so that a watch of a trial queued behind others is not cut; clients that wait longer send StatusRequest.
   double idle_timeout_s = 3600.0;

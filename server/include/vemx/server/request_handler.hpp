@@ -8,6 +8,8 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <filesystem>
+#include <fstream>
 #include <map>
 #include <memory>
 #include <string>
@@ -16,6 +18,7 @@
 
 #include "vemx.pb.h"
 #include "vemx/explorer/robot_host.hpp"
+#include "vemx/model_store/sha256.hpp"
 #include "vemx/model_store/store.hpp"
 #include "vemx/server/config.hpp"
 #include "vemx/server/memory_registry.hpp"
@@ -45,18 +48,31 @@ struct ServerState {
   const std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
   std::atomic<int> connections{0};               ///< open connections, counted by whoever opens them (Status reports it)
   std::atomic<int> connections_before_hello{0};  ///< of those, the ones that have not said Hello yet
+  /// DATA/uploads: the spool files of open uploads (emptied at start-up: a crash's leftovers)
+  const std::filesystem::path uploads_dir;
+  std::atomic<std::uint64_t> next_spool{1};
 
  private:
   int seed_default_models();
 };
 
-/// An upload in progress on one connection (PROTOCOL.md §8).
+/// An upload in progress on one connection (PROTOCOL.md §8). Its bytes go to a spool file under the data
+/// directory as they arrive, hashed on the way, so that open uploads hold disk, not memory; the file goes
+/// with the upload.
 struct Upload {
-  std::uint64_t size = 0;
+  Upload(const std::filesystem::path& spool_file);
+  ~Upload();
+  Upload(const Upload&) = delete;
+  Upload& operator=(const Upload&) = delete;
+
+  std::uint64_t size = 0;      ///< as declared
+  std::uint64_t received = 0;  ///< bytes spooled so far
   std::string sha256;
   model_store::Manifest manifest;
   std::string tag;
-  std::vector<char> data;
+  const std::filesystem::path spool;
+  std::ofstream out;
+  model_store::Sha256 hasher;
 };
 
 /// One connection as the protocol sees it. Its subscriptions are kept by the stream hub under its outbox.
@@ -68,7 +84,7 @@ struct ConnectionState {
   bool authenticated = false;  ///< the operations that need the token are allowed (§4)
   /// A closing error has been queued (VERSION_MISMATCH): read no more, close once everything is written.
   bool close_after_answers = false;
-  std::map<std::uint64_t, Upload> uploads;  ///< by upload id
+  std::map<std::uint64_t, std::unique_ptr<Upload>> uploads;  ///< by upload id
   std::uint64_t next_upload = 1;
 };
 
@@ -95,7 +111,9 @@ class RequestHandler {
  private:
   void dispatch(const wire::Envelope& request, ConnectionState& c) const;
   void send(ConnectionState& c, std::uint64_t request_id, wire::Envelope& answer) const;
-  void send_file(ConnectionState& c, std::uint64_t request_id, const std::string& name, const char* data, std::size_t size) const;
+  /// A file answer's FileChunks, framed as the connection's writer takes them (Outbox::push_file).
+  void send_file(ConnectionState& c, std::uint64_t request_id, const std::string& name, std::shared_ptr<FileSource> source,
+                 const std::string& what) const;
   model_store::Manifest find_model(const std::string& field, const std::string& reference) const;
 
   void hello(std::uint64_t id, const wire::Hello& r, ConnectionState& c) const;

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstdint>
 #include <deque>
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <memory>
@@ -20,13 +21,37 @@
 
 namespace vemx::server {
 
+/// The bytes of a file answer (PROTOCOL.md §7), read as the connection's writer takes its chunks, so that
+/// a file is never queued whole as frames.
+class FileSource {
+ public:
+  virtual ~FileSource() = default;
+  virtual std::uint64_t size() const = 0;
+  /// `n` bytes from `offset`; throws std::runtime_error when they cannot be read.
+  virtual std::string read(std::uint64_t offset, std::size_t n) = 0;
+};
+/// A file on disk, opened now (throws std::runtime_error when it cannot be); read piece by piece.
+std::shared_ptr<FileSource> file_on_disk(const std::filesystem::path& file);
+/// Bytes already in memory (a report out of the trial store), shared, not copied.
+std::shared_ptr<FileSource> bytes_in_memory(std::shared_ptr<const std::string> bytes);
+
 /// One connection's outgoing frames (each already length-prefixed).
 class Outbox {
  public:
+  /// At most this many bytes of file chunks are framed per take(): a file goes out as the socket drains.
+  static constexpr std::size_t kFileBytesPerTake = 4u << 20;
   /// `wake` is called, from any thread, when a frame arrives while the connection's writer waits.
   Outbox(std::size_t telemetry_capacity, std::function<void()> wake);
 
   void push_response(std::string frame);
+  /// A file's FileChunks (request id, name, at most `chunk_bytes` each, `last` on the final one), in the
+  /// response lane's order, framed only when taken. A read that fails midway ends the answer with an
+  /// INTERNAL Error naming `what` (e.g. "download_model").
+  void push_file(std::uint64_t request_id, std::string name, std::shared_ptr<FileSource> source, std::size_t chunk_bytes,
+                 std::uint32_t max_frame_bytes, std::string what);
+  /// Response bytes not yet taken: queued frames and what is left of queued files (the reader stops
+  /// reading requests while this is above the connection's bound).
+  std::uint64_t outstanding_response_bytes() const;
   /// Drops the oldest telemetry frame when the lane is full and counts it against its subscription.
   /// A `keep` frame (a trial's end) is never the one dropped: the lane may hold more than its capacity
   /// when every frame in it is to be kept.
@@ -53,13 +78,26 @@ class Outbox {
     std::shared_ptr<std::atomic<std::uint64_t>> dropped;
     bool keep = false;
   };
+  struct Response {
+    std::string frame;  ///< a whole frame, or empty for a file:
+    std::shared_ptr<FileSource> file;
+    std::uint64_t request_id = 0, offset = 0;
+    std::string name, what;
+    std::size_t chunk_bytes = 0;
+    std::uint32_t max_frame_bytes = 0;
+    std::uint64_t bytes() const { return file ? file->size() - offset : frame.size(); }
+  };
   void push(Telemetry telemetry);
   void wake_if_waiting(std::unique_lock<std::mutex>& lock);
+  /// Frames chunks of the file at the front of the response lane, read without the lock (only the writer
+  /// takes); returns whether the file is done.
+  bool take_file_chunks(Response& file, std::vector<std::string>& frames, std::size_t budget);
 
   const std::size_t capacity_;
   const std::function<void()> wake_;
   mutable std::mutex mutex_;
-  std::deque<std::string> responses_;
+  std::deque<Response> responses_;
+  std::uint64_t outstanding_ = 0;  ///< Response::bytes() summed over responses_
   std::deque<Telemetry> telemetry_;
   bool writer_waiting_ = false;
   bool closed_ = false;
