@@ -12,6 +12,20 @@ endif()
 # Warnings on for our own targets only (third-party headers are included as SYSTEM).
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow $<$<COMPILE_LANGUAGE:CXX>:-Wnon-virtual-dtor>)
 
+# VEMX_SANITIZE: AddressSanitizer and UndefinedBehaviorSanitizer on everything vemx builds. scripts/test
+# builds the protocol, server, planner and explorer tests this way with GCC (build-sanitize/), and the
+# libFuzzer targets of tests/fuzz with clang-14 (build-fuzz/), where the sources are also instrumented for
+# libFuzzer. (clang cannot build what includes LibTorch 1.13's headers as C++20, so the clang build holds
+# only the torch-free targets.)
+option(VEMX_SANITIZE "build with ASan + UBSan (and, with clang, for libFuzzer)" OFF)
+if(VEMX_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -O1 -g)
+  add_link_options(-fsanitize=address,undefined)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-fsanitize=fuzzer-no-link>)
+  endif()
+endif()
+
 find_package(PkgConfig REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(yaml-cpp REQUIRED)

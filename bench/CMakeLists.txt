@@ -5,3 +5,6 @@ add_executable(vemx-bench-ros2 ros2_bench.cpp)
 target_link_libraries(vemx-bench-ros2 PRIVATE vemx_ros2_trial vemx_ros2 vemx_ros2_msgs vemx_sim vemx_explorer Eigen3::Eigen CLI11::CLI11
   nlohmann_json::nlohmann_json)
 target_include_directories(vemx-bench-ros2 PRIVATE ${PROJECT_SOURCE_DIR}/ros2_backend/src)
+add_executable(vemx-bench-soak soak_bench.cpp)
+target_link_libraries(vemx-bench-soak PRIVATE vemx_client vemx_proto CLI11::CLI11 nlohmann_json::nlohmann_json)
+add_dependencies(vemx-bench-soak vemx-server)

@@ -23,13 +23,13 @@ add_executable(vemx_planner_tests
   planner/exploration_test.cpp
   planner/config_test.cpp)
 target_link_libraries(vemx_planner_tests PRIVATE vemx_planner vemx_sim GTest::gtest_main)
-gtest_discover_tests(vemx_planner_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(vemx_planner_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS sanitize)
 
 add_executable(vemx_explorer_tests explorer/rooms_test.cpp explorer/report_test.cpp explorer/trial_test.cpp explorer/settings_test.cpp
   explorer/curiosity_claim_test.cpp)
 target_link_libraries(vemx_explorer_tests PRIVATE vemx_explorer vemx_sim vemx_sim_trial vemx_memory vemx_store GTest::gtest_main)
 target_compile_definitions(vemx_explorer_tests PRIVATE VEMX_SHIPPED_MODELS_DIR="${PROJECT_SOURCE_DIR}/model_store/defaults")
-gtest_discover_tests(vemx_explorer_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(vemx_explorer_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS sanitize)
 
 add_test(NAME vemx_explore_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/explorer/cli_test.sh $<TARGET_FILE:vemx-explore> ${PROJECT_SOURCE_DIR}/explorer/report.schema.json
@@ -54,16 +54,16 @@ add_test(NAME vemx_memory_cli
 add_executable(vemx_proto_tests proto/proto_test.cpp)
 target_link_libraries(vemx_proto_tests PRIVATE vemx_proto GTest::gtest_main)
 target_compile_definitions(vemx_proto_tests PRIVATE VEMX_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/proto/golden")
-gtest_discover_tests(vemx_proto_tests)
+gtest_discover_tests(vemx_proto_tests PROPERTIES LABELS sanitize)
 add_test(NAME vemx_golden_frames_match_python
   COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/make_golden_frames.py ${VEMX_PROTO_PYTHON_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/proto/golden --check)
 
 add_executable(vemx_server_tests server/server_test.cpp)
 target_link_libraries(vemx_server_tests PRIVATE vemx_server vemx_client vemx_memory vemx_store GTest::gtest_main nlohmann_json::nlohmann_json)
-gtest_discover_tests(vemx_server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+gtest_discover_tests(vemx_server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS sanitize)
 add_executable(vemx_request_handler_tests server/request_handler_test.cpp)
 target_link_libraries(vemx_request_handler_tests PRIVATE vemx_server vemx_store GTest::gtest_main nlohmann_json::nlohmann_json)
-gtest_discover_tests(vemx_request_handler_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+gtest_discover_tests(vemx_request_handler_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS sanitize)
 add_test(NAME vemx_docker_files COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docker/docker_files_test.sh ${PROJECT_SOURCE_DIR})
 add_test(NAME vemx_server_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/server/server_cli_test.sh $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx>
@@ -131,3 +131,10 @@ add_test(NAME vemx_memory_server_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/server/memory_cli_test.sh $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx>
           ${PROJECT_SOURCE_DIR}/scripts/vemx_client.py ${VEMX_PROTO_PYTHON_DIR})
 set_tests_properties(vemx_memory_server_cli PROPERTIES TIMEOUT 300)
+
+# Fuzz targets (tests/fuzz/README.md), in a VEMX_SANITIZE build: with clang the libFuzzer targets of the
+# torch-free parsers (build-fuzz/), with GCC the request handler's target under a mutation driver
+# (build-sanitize/). Each runs VEMX_FUZZ_SECONDS (default 10) on its seed corpus here.
+if(VEMX_SANITIZE)
+  add_subdirectory(fuzz)
+endif()

@@ -105,7 +105,8 @@ class Peer {
   std::vector<wire::Envelope> drain() {
     std::vector<std::string> frames;
     std::vector<wire::Envelope> out;
-    state_.outbox->take(frames);
+    while (state_.outbox->take(frames)) {  // a file answer comes a few chunks per take
+    }
     for (const auto& f : frames) {
       EXPECT_GE(f.size(), proto::kLengthPrefixBytes);
       out.push_back(proto::decode_envelope(std::string_view(f).substr(proto::kLengthPrefixBytes)));
