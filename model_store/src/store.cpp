@@ -5,6 +5,7 @@
 #include <chrono>
 #include <ctime>
 #include <fstream>
+#include <limits>
 #include <mutex>
 #include <sstream>
 
@@ -64,6 +65,18 @@ class Statement {
 template <typename T>
 T field(const json& j, const char* key) {
   if (!j.is_object() || !j.contains(key)) throw StoreError(std::string("manifest: missing field '") + key + "'");
+  if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+    // json converts any number to an integer, and a float out of its range is undefined behaviour (the
+    // manifest fuzzer's first find: "format_version": 7.7e69).
+    const json& v = j.at(key);
+    const bool in_range =
+        v.is_number_integer() && (v.is_number_unsigned() ? v.get<std::uint64_t>() <= std::uint64_t(std::numeric_limits<T>::max())
+                                                         : v.get<std::int64_t>() >= std::int64_t(std::numeric_limits<T>::min()) &&
+                                                               v.get<std::int64_t>() <= std::int64_t(std::numeric_limits<T>::max()));
+    if (!in_range)
+      throw StoreError(std::string("manifest: field '") + key + "' must be an integer in [" + std::to_string(std::numeric_limits<T>::min()) + ", " +
+                       std::to_string(std::numeric_limits<T>::max()) + "]");
+  }
   try {
     return j.at(key).get<T>();
   } catch (const json::exception&) {

@@ -58,6 +58,26 @@ TEST(Sha256, FedInPiecesOrFromAFileGivesTheSameDigest) {
   EXPECT_THROW(sha256_file_hex(file), std::runtime_error);
 }
 
+TEST(Manifest, AnIntegerFieldOutOfRangeOrNotAnIntegerIsRefusedNamingIt) {
+  // The manifest fuzzer's first find (tests/fuzz): a float far beyond int was converted (undefined behaviour).
+  const auto refusal = [](const char* key, const nlohmann::json& value) {
+    nlohmann::json j = to_json(sample());
+    j[key] = value;
+    try {
+      manifest_from_json(j);
+    } catch (const StoreError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(refusal("format_version", 7.7e69), "manifest: field 'format_version' must be an integer in [-2147483648, 2147483647]");
+  EXPECT_EQ(refusal("input_size", 1.5), "manifest: field 'input_size' must be an integer in [-2147483648, 2147483647]");
+  EXPECT_EQ(refusal("input_size", 2147483648u), "manifest: field 'input_size' must be an integer in [-2147483648, 2147483647]");
+  EXPECT_EQ(refusal("steps", -1e300), "manifest: field 'steps' must be an integer in [-9223372036854775808, 9223372036854775807]");
+  EXPECT_EQ(refusal("input_size", 2147483647), "accepted");
+  EXPECT_EQ(refusal("steps", -5), "accepted");
+}
+
 TEST(ModelStore, PutResolveTagAndReopen) {
   TempDir dir;
   const std::vector<char> weights = {'w', 'e', 'i', 'g', 'h', 't', 's'};
