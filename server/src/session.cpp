@@ -90,6 +90,10 @@ asio::awaitable<void> Session::idle_watch([[maybe_unused]] std::shared_ptr<Sessi
     if (closed_ || closing_) co_return;
     if (std::chrono::steady_clock::now() - last_activity_ >= idle) {
       fatal(wire::IDLE_TIMEOUT, "idle: nothing either way for " + fields::format_number(config_.idle_timeout_s) + " s; the connection is closed");
+      // A client that reads nothing leaves the writer blocked, so the error may never go out: hang up anyway.
+      idle_timer_.expires_after(std::chrono::seconds(5));
+      co_await idle_timer_.async_wait(asio::redirect_error(asio::use_awaitable, ec));
+      if (!closed_) close();
       co_return;
     }
   }
