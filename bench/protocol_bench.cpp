@@ -16,6 +16,7 @@
 #include <mutex>
 #include <thread>
 
+#include "percentile.hpp"
 #include "vemx/client/client.hpp"
 #include "vemx/server/server.hpp"
 
@@ -24,11 +25,7 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, std::size_t(p * double(v.size() - 1) + 0.5))];
-}
+using bench::percentile;
 
 std::uint64_t now_unix_us() {
   return std::uint64_t(std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count());

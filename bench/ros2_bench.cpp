@@ -19,6 +19,7 @@
 
 #include "dds.hpp"
 #include "messages.hpp"
+#include "percentile.hpp"
 #include "vemx/explorer/trial.hpp"
 #include "vemx/ros2/emulator.hpp"
 #include "vemx/ros2_trial/ros2_host.hpp"
@@ -29,17 +30,13 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
+using bench::percentile;
+
 constexpr const char* kLoopback =
     "<CycloneDDS><Domain Id=\"any\"><General><Interfaces><NetworkInterface name=\"lo\"/></Interfaces>"
     "<AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex>"
     "<MaxAutoParticipantIndex>60</MaxAutoParticipantIndex><Peers><Peer Address=\"127.0.0.1\"/></Peers></Discovery>"
     "</Domain></CycloneDDS>";
-
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, std::size_t(p * double(v.size() - 1) + 0.5))];
-}
 
 /// The emulated robot on a thread of its own (the simulator's EGL context lives there).
 struct Emulated {

@@ -26,6 +26,7 @@
 #include <set>
 #include <thread>
 
+#include "percentile.hpp"
 #include "vemx/client/client.hpp"
 #include "vemx/proto/frame.hpp"
 
@@ -35,11 +36,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, std::size_t(p * double(v.size() - 1) + 0.5))];
-}
+using bench::percentile;
 
 long rss_mib(pid_t pid) {
   std::ifstream in("/proc/" + std::to_string(pid) + "/status");
