@@ -227,8 +227,8 @@ namespace {
 /// The TLS client context: TLS 1.2 or newer, the peer verified against `ca_file` (or the system's CAs).
 std::unique_ptr<asio::ssl::context> tls_context(const Tls& tls) {
   auto context = std::make_unique<asio::ssl::context>(asio::ssl::context::tls_client);
-  context->set_options(asio::ssl::context::default_workarounds | asio::ssl::context::no_sslv2 | asio::ssl::context::no_sslv3 |
-                       asio::ssl::context::no_tlsv1 | asio::ssl::context::no_tlsv1_1);
+  context->set_options(asio::ssl::context::default_workarounds);
+  SSL_CTX_set_min_proto_version(context->native_handle(), TLS1_2_VERSION);
   boost::system::error_code ec;
   if (tls.ca_file.empty())
     context->set_default_verify_paths(ec);

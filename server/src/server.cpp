@@ -37,9 +37,8 @@ std::unique_ptr<asio::ssl::context> make_tls_context(const ServerConfig& config)
   if (!uses_tls(config)) return nullptr;
   require_private_file(config.tls_key_file, "tls_key_file");
   auto context = std::make_unique<asio::ssl::context>(asio::ssl::context::tls_server);
-  context->set_options(asio::ssl::context::default_workarounds | asio::ssl::context::no_sslv2 | asio::ssl::context::no_sslv3 |
-                       asio::ssl::context::no_tlsv1 | asio::ssl::context::no_tlsv1_1 | asio::ssl::context::single_dh_use);
-  SSL_CTX_set_min_proto_version(context->native_handle(), TLS1_2_VERSION);
+  context->set_options(asio::ssl::context::default_workarounds | asio::ssl::context::single_dh_use);
+  SSL_CTX_set_min_proto_version(context->native_handle(), TLS1_2_VERSION);  // (OpenSSL 3's way; the no_tlsv1* options are deprecated)
   boost::system::error_code ec;
   context->use_certificate_chain_file(config.tls_cert_file.string(), ec);
   if (ec) throw ConfigError("tls_cert_file: cannot load '" + config.tls_cert_file.string() + "' as a PEM certificate chain: " + ec.message());
