@@ -127,6 +127,12 @@ gtest_discover_tests(vemx_ros2_sensor_stream_tests DISCOVERY_TIMEOUT 60 PROPERTI
 add_executable(vemx_memory_registry_tests server/memory_test.cpp)
 target_link_libraries(vemx_memory_registry_tests PRIVATE vemx_server vemx_store GTest::gtest_main nlohmann_json::nlohmann_json)
 gtest_discover_tests(vemx_memory_registry_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+# Storage faults: the server's SQLite behind a VFS that refuses writes on demand (its own process: it becomes the
+# default VFS).
+find_package(SQLite3 REQUIRED)
+add_executable(vemx_storage_fault_tests server/storage_fault_test.cpp)
+target_link_libraries(vemx_storage_fault_tests PRIVATE vemx_server vemx_store SQLite::SQLite3 GTest::gtest_main nlohmann_json::nlohmann_json)
+gtest_discover_tests(vemx_storage_fault_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 add_test(NAME vemx_memory_server_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/server/memory_cli_test.sh $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx>
           ${PROJECT_SOURCE_DIR}/scripts/vemx_client.py ${VEMX_PROTO_PYTHON_DIR})

@@ -25,7 +25,7 @@ void write_atomically(const fs::path& path, const void* data, std::size_t size) 
   try {
     write_file_atomically(path, std::string_view(static_cast<const char*>(data), size));
   } catch (const std::runtime_error& e) {
-    throw StoreError(e.what());  // the store's callers tell its failures apart
+    throw StorageFault(e.what());
   }
 }
 
@@ -39,7 +39,7 @@ std::vector<char> read_file(const fs::path& path) {
 class Statement {
  public:
   Statement(sqlite3* db, const char* sql) : db_(db) {
-    if (sqlite3_prepare_v2(db, sql, -1, &stmt_, nullptr) != SQLITE_OK) throw StoreError(std::string("index: ") + sqlite3_errmsg(db));
+    if (sqlite3_prepare_v2(db, sql, -1, &stmt_, nullptr) != SQLITE_OK) throw StorageFault(std::string("index: ") + sqlite3_errmsg(db));
   }
   ~Statement() { sqlite3_finalize(stmt_); }
   Statement& bind(int i, const std::string& v) {
@@ -50,7 +50,7 @@ class Statement {
     const int rc = sqlite3_step(stmt_);
     if (rc == SQLITE_ROW) return true;
     if (rc == SQLITE_DONE) return false;
-    throw StoreError(std::string("index: ") + sqlite3_errmsg(db_));
+    throw StorageFault(std::string("index: ") + sqlite3_errmsg(db_));
   }
   std::string text(int column) const {
     const auto* p = sqlite3_column_text(stmt_, column);
@@ -158,7 +158,7 @@ struct ModelStore::Impl {
     if (sqlite3_exec(db, sql, nullptr, nullptr, &error) != SQLITE_OK) {
       const std::string message = error ? error : "unknown error";
       sqlite3_free(error);
-      throw StoreError("index: " + message);
+      throw StorageFault("index: " + message);
     }
   }
 };
@@ -168,14 +168,14 @@ ModelStore::ModelStore(const fs::path& dir, ArchitectureCheck known) : impl_(std
   impl_->known = std::move(known);
   std::error_code ec;
   fs::create_directories(dir / "objects", ec);
-  if (ec) throw StoreError("model store: cannot create '" + dir.string() + "': " + ec.message());
+  if (ec) throw StorageFault("model store: cannot create '" + dir.string() + "': " + ec.message());
   // A write a crash cut short left its temporary file (objects are renamed into place whole): remove it.
   for (const auto& entry : fs::directory_iterator(dir / "objects", ec))
     if (entry.path().extension() == ".tmp") fs::remove(entry.path(), ec);
   if (sqlite3_open((dir / "index.sqlite").c_str(), &impl_->db) != SQLITE_OK) {
     const std::string message = sqlite3_errmsg(impl_->db);
     sqlite3_close(impl_->db);
-    throw StoreError("model store: cannot open its index: " + message);
+    throw StorageFault("model store: cannot open its index: " + message);
   }
   sqlite3_busy_timeout(impl_->db, 5000);
   impl_->exec(

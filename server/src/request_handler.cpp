@@ -367,7 +367,7 @@ void RequestHandler::status(std::uint64_t id, ConnectionState& c) const {
   s->set_uptime_s(std::chrono::duration<double>(Clock::now() - server_.started).count());
   s->set_trials_running(std::uint32_t(counts.running));
   s->set_trials_queued(std::uint32_t(counts.queued));
-  s->set_trials_ended(std::uint32_t(server_.trials.count_ended()));
+  s->set_trials_ended(std::uint32_t(server_.manager.ended_count()));
   s->set_workers(std::uint32_t(server_.manager.workers()));
   s->set_queue_capacity(std::uint32_t(server_.manager.queue_capacity()));
   s->set_connections(std::uint32_t(server_.connections.load()));
@@ -451,7 +451,7 @@ void RequestHandler::unsubscribe(std::uint64_t id, const wire::Unsubscribe& r, C
 void RequestHandler::get_report(std::uint64_t id, const wire::GetReport& r, ConnectionState& c) const {
   const auto record = server_.manager.get(r.trial_id());
   if (!record) throw NotFound("get_report.trial_id", "no trial '" + r.trial_id() + "'");
-  auto report = server_.trials.report(r.trial_id());
+  auto report = server_.manager.report(r.trial_id());
   if (!report) throw FailedPrecondition("get_report.trial_id: trial " + r.trial_id() + " has no report (" + record->state + ")");
   wire::Envelope e;
   fill(*e.mutable_report_header(), *record, *report, server_.config.chunk_bytes, r.include_files());
@@ -541,7 +541,7 @@ void RequestHandler::upload_chunk(std::uint64_t id, const wire::UploadChunk& r, 
   try {
     model_id = server_.models.put(weights, done->manifest);
     if (!done->tag.empty()) server_.models.tag(model_id, done->tag);
-  } catch (const model_store::StoreError& e) {  // the upload was valid: the store failed to keep it
+  } catch (const model_store::StorageFault& e) {  // the upload was valid: the store failed to keep it
     throw Internal(std::string("upload: ") + e.what());
   }
   spdlog::info("model {} stored ({}{})", model_id.substr(0, 12), done->manifest.architecture, done->tag.empty() ? "" : ", tagged " + done->tag);

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <set>
 #include <utility>
@@ -23,6 +24,10 @@ namespace vemx::server {
 namespace {
 
 constexpr std::size_t kMaxRoomsFileBytes = 1u << 20;
+/// How old a running trial's stored progress may get: what a crash leaves of it (PROTOCOL.md §5.3).
+constexpr auto kProgressStorePeriod = std::chrono::seconds(2);
+/// How often ends the store could not take are offered to it again.
+constexpr auto kStoreRetryPeriod = std::chrono::seconds(2);
 
 /// The stored state of a trial that ended for `reason`.
 std::string state_for(const std::string& end_reason) {
@@ -160,6 +165,41 @@ class Forwarder final : public explorer::TrialObserver {
   const explorer::Trial* trial_ = nullptr;
 };
 
+/// Stores a running trial's progress (robot time, rooms) every kProgressStorePeriod of wall time, so that a
+/// crash leaves the trial's progress until then, not zero. A store that fails is logged once per outage; the
+/// trial goes on.
+class ProgressRecorder final : public explorer::TrialObserver {
+ public:
+  /// The counts are the Forwarder's, which sees each event first.
+  ProgressRecorder(TrialStore& store, TrialRecord record, const std::atomic<int>& rooms, const std::atomic<int>& anomalous)
+      : store_(store), record_(std::move(record)), rooms_(rooms), anomalous_(anomalous), last_(std::chrono::steady_clock::now()) {}
+
+  void on_event(const explorer::TrialEvent& e) override {
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_ < kProgressStorePeriod) return;
+    last_ = now;
+    record_.sim_time_s = e.t_s;
+    record_.rooms_explored = rooms_.load();
+    record_.anomaly_rooms_explored = anomalous_.load();
+    try {
+      store_.update(record_);
+      if (failing_) spdlog::info("trial {}: its progress is stored again", record_.id);
+      failing_ = false;
+    } catch (const std::exception& ex) {
+      if (!failing_) spdlog::error("trial {}: cannot store its progress (it runs on): {}", record_.id, ex.what());
+      failing_ = true;
+    }
+  }
+
+ private:
+  TrialStore& store_;
+  TrialRecord record_;
+  const std::atomic<int>& rooms_;
+  const std::atomic<int>& anomalous_;
+  std::chrono::steady_clock::time_point last_;
+  bool failing_ = false;
+};
+
 }  // namespace
 
 TrialManager::TrialManager(const ServerConfig& config, TrialStore& trials, model_store::ModelStore& models, MemoryRegistry& memories, StreamHub& hub,
@@ -168,6 +208,7 @@ TrialManager::TrialManager(const ServerConfig& config, TrialStore& trials, model
   memories_.set_version_listener([this](const MemoryVersion& v, const std::vector<std::string>& inference) { on_memory_version(v, inference); });
   const int n = resolved_workers(config);
   for (int i = 0; i < n; ++i) workers_.emplace_back([this] { work(); });
+  retrier_ = std::thread([this] { retry_unsaved_ends(); });
 }
 
 TrialManager::~TrialManager() { shutdown(); }
@@ -316,15 +357,20 @@ std::string TrialManager::stop(const std::string& trial_id) {
     return "cancelled";
   }
   lock.unlock();
-  const auto stored = trials_.get(trial_id);
-  if (!stored) throw NotFound("trial_id", "no trial '" + trial_id + "'");
-  throw FailedPrecondition("trial_id: trial " + trial_id + " has already ended (" + stored->state + ")");
+  const auto ended = get(trial_id);
+  if (!ended) throw NotFound("trial_id", "no trial '" + trial_id + "'");
+  throw FailedPrecondition("trial_id: trial " + trial_id + " has already ended (" + ended->state + ")");
 }
 
 std::vector<TrialRecord> TrialManager::list(std::size_t limit) const {
   std::vector<TrialRecord> records = trials_.list(limit);
   std::lock_guard lock(mutex_);
+  std::lock_guard unsaved_lock(unsaved_mutex_);
   for (TrialRecord& r : records) {
+    if (const auto kept = unsaved_.find(r.id); kept != unsaved_.end()) {
+      r = kept->second.record;
+      continue;
+    }
     const auto it = running_.find(r.id);
     if (it == running_.end()) continue;
     r.sim_time_s = it->second->sim_time_s.load();
@@ -338,12 +384,29 @@ std::optional<TrialRecord> TrialManager::get(const std::string& trial_id) const 
   auto record = trials_.get(trial_id);
   if (!record) return record;
   std::lock_guard lock(mutex_);
-  if (const auto it = running_.find(trial_id); it != running_.end()) {
+  std::lock_guard unsaved_lock(unsaved_mutex_);
+  if (const auto kept = unsaved_.find(trial_id); kept != unsaved_.end()) {
+    record = kept->second.record;
+  } else if (const auto it = running_.find(trial_id); it != running_.end()) {
     record->sim_time_s = it->second->sim_time_s.load();
     record->rooms_explored = it->second->rooms_explored.load();
     record->anomaly_rooms_explored = it->second->anomaly_rooms_explored.load();
   }
   return record;
+}
+
+std::optional<StoredReport> TrialManager::report(const std::string& trial_id) const {
+  {
+    std::lock_guard lock(unsaved_mutex_);
+    if (const auto kept = unsaved_.find(trial_id); kept != unsaved_.end()) return kept->second.report;
+  }
+  return trials_.report(trial_id);
+}
+
+std::size_t TrialManager::ended_count() const {
+  const std::size_t stored = trials_.count_ended();
+  std::lock_guard lock(unsaved_mutex_);
+  return stored + unsaved_.size();  // their stored rows still read queued or running
 }
 
 void TrialManager::swap_model(const std::string& trial_id, const std::string& model) { swap(trial_id, model, false); }
@@ -375,10 +438,12 @@ void TrialManager::swap(const std::string& trial_id, const std::string& model, b
     require_loadable(replacement);
     if (taken) {
       live->pending_swap = std::move(replacement);  // handed to the trial as soon as it exists
-    } else {
-      live->model = std::move(replacement);  // still queued: it starts with this model
-      live->record.model_id = live->model->id;
-      trials_.update(live->record);
+    } else {                                        // still queued: it starts with this model, once the store has it
+      TrialRecord swapped = live->record;
+      swapped.model_id = replacement.id;
+      trials_.update(swapped);
+      live->record = std::move(swapped);
+      live->model = std::move(replacement);
     }
   }
   spdlog::info("trial {}: model {} swapped in", trial_id, model.substr(0, 12));
@@ -417,7 +482,8 @@ void TrialManager::work() {
   }
 }
 
-explorer::TrialReport TrialManager::run_trial(Live& live, const std::string& trial_id, std::optional<explorer::ModelCheckpoint> model) {
+explorer::TrialReport TrialManager::run_trial(Live& live, const TrialRecord& record, std::optional<explorer::ModelCheckpoint> model) {
+  const std::string& trial_id = record.id;
   explorer::HostedTrial hosted = hosts_.get(live.config.robot.kind).open(live.config, model);
   explorer::Trial trial(live.config, *hosted.robot, std::move(hosted.rooms), std::move(model), std::move(hosted.baseline));
   trial.set_rooms_source(hosted.rooms_source);
@@ -439,6 +505,8 @@ explorer::TrialReport TrialManager::run_trial(Live& live, const std::string& tri
   Forwarder forwarder(trial_id, hub_, live.sim_time_s, live.tick, live.rooms_explored, live.anomaly_rooms_explored);
   forwarder.set_trial(&trial);
   trial.add_observer(&forwarder);
+  ProgressRecorder progress(trials_, record, live.rooms_explored, live.anomaly_rooms_explored);
+  trial.add_observer(&progress);
   {
     std::lock_guard lock(mutex_);
     live.trial = &trial;
@@ -474,15 +542,20 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
     std::lock_guard lock(mutex_);
     record = live->record;
   }
-  std::string end_reason;
   try {
     trials_.update(record);
+  } catch (const std::exception& e) {  // it runs all the same: its end is kept until the store takes it
+    spdlog::error("trial {}: cannot store that it runs: {}", record.id, e.what());
+  }
+  std::string end_reason;
+  std::optional<StoredReport> stored;
+  try {
     std::optional<explorer::ModelCheckpoint> model;
     {
       std::lock_guard lock(mutex_);
       model = live->model;
     }
-    explorer::TrialReport report = run_trial(*live, record.id, std::move(model));
+    explorer::TrialReport report = run_trial(*live, record, std::move(model));
     release_robot(*live);  // its robot has been stopped and dropped: another trial may take it
     const auto& s = report.summary;
     end_reason = s.end_reason;
@@ -492,7 +565,7 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
     record.rooms_explored = s.rooms_explored;
     record.anomaly_rooms_explored = s.anomaly_rooms_explored;
     record.finished_utc = model_store::utc_now();
-    trials_.finish(record, {explorer::to_json(report).dump(2) + "\n", explorer::render_map_png(report)});
+    stored = StoredReport{explorer::to_json(report).dump(2) + "\n", explorer::render_map_png(report)};
     spdlog::info("trial {} {}: {} rooms ({} anomalous) in {:.0f} s of robot time, {:.1f} s wall", record.id, record.state, s.rooms_explored,
                  s.anomaly_rooms_explored, s.sim_time_s, s.wall_time_s);
   } catch (const std::exception& e) {
@@ -501,20 +574,76 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
     record.state = "failed";
     record.end_reason = "failed";
     record.error = e.what();
+    record.sim_time_s = live->sim_time_s.load();
+    record.rooms_explored = live->rooms_explored.load();
+    record.anomaly_rooms_explored = live->anomaly_rooms_explored.load();
     record.finished_utc = model_store::utc_now();
     end_reason = "failed";
-    try {
-      trials_.update(record);
-    } catch (const std::exception& again) {
-      spdlog::error("trial {}: cannot record the failure: {}", record.id, again.what());
-    }
   }
+  store_end(record, std::move(stored));
   if (!live->memory.empty()) memories_.detach(live->memory, record.id);  // its last version is committed: the next learner may start
   {
     std::lock_guard lock(mutex_);
     live->record = record;
   }
   publish_end(record.id, live->tick.load(), record.sim_time_s, end_reason, record.state);
+}
+
+void TrialManager::store_end(const TrialRecord& record, std::optional<StoredReport> report) {
+  try {
+    if (report)
+      trials_.finish(record, *report);
+    else
+      trials_.update(record);
+    return;
+  } catch (const std::exception& e) {
+    spdlog::error("trial {} {}: the store cannot take its end ({}); it is kept in memory and stored when the store takes writes again", record.id,
+                  record.state, e.what());
+  } catch (...) {
+    spdlog::error("trial {} {}: the store cannot take its end; it is kept in memory", record.id, record.state);
+  }
+  try {
+    std::lock_guard lock(unsaved_mutex_);
+    unsaved_.insert_or_assign(record.id, UnsavedEnd{record, std::move(report)});
+    retry_wake_.notify_one();
+  } catch (const std::exception& e) {  // out of memory
+    spdlog::error("trial {}: its end is lost: {}", record.id, e.what());
+  }
+}
+
+std::size_t TrialManager::store_unsaved_ends() {
+  std::map<std::string, UnsavedEnd> pending;
+  {
+    std::lock_guard lock(unsaved_mutex_);
+    pending = unsaved_;  // copied: list() and report() serve them while the store is written
+  }
+  std::vector<std::string> stored;
+  for (const auto& [id, end] : pending) {
+    try {
+      if (end.report)
+        trials_.finish(end.record, *end.report);
+      else
+        trials_.update(end.record);
+      stored.push_back(id);
+      spdlog::info("trial {}: its end is stored now", id);
+    } catch (const std::exception&) {
+      break;  // still failing: the next round tries again (its error was logged when the end was kept)
+    }
+  }
+  std::lock_guard lock(unsaved_mutex_);
+  for (const std::string& id : stored) unsaved_.erase(id);
+  return unsaved_.size();
+}
+
+void TrialManager::retry_unsaved_ends() {
+  std::unique_lock lock(unsaved_mutex_);
+  for (;;) {
+    retry_wake_.wait(lock, [&] { return retrier_stopping_ || !unsaved_.empty(); });
+    if (retry_wake_.wait_for(lock, kStoreRetryPeriod, [&] { return retrier_stopping_; })) return;
+    lock.unlock();
+    store_unsaved_ends();
+    lock.lock();
+  }
 }
 
 void TrialManager::on_memory_version(const MemoryVersion& version, const std::vector<std::string>& inference_trials) {
@@ -536,7 +665,7 @@ void TrialManager::cancel(Live& live, const std::string& why) {
   live.record.end_reason = "cancelled";
   live.record.error = why;
   live.record.finished_utc = model_store::utc_now();
-  trials_.update(live.record);
+  store_end(live.record, std::nullopt);
 }
 
 void TrialManager::publish_end(const std::string& trial_id, int tick, double t_s, const std::string& reason, const std::string& state) {
@@ -570,6 +699,18 @@ void TrialManager::shutdown() {
   }
   for (std::thread& t : workers_) t.join();
   workers_.clear();
+  {
+    std::lock_guard lock(unsaved_mutex_);
+    retrier_stopping_ = true;
+  }
+  retry_wake_.notify_all();
+  if (retrier_.joinable()) retrier_.join();
+  if (store_unsaved_ends() > 0) {  // a last try; what the store still refuses is gone with the process
+    std::lock_guard lock(unsaved_mutex_);
+    for (const auto& [id, end] : unsaved_)
+      spdlog::error("trial {} {}: its end{} could not be stored before the server stopped; the next start marks it interrupted", id, end.record.state,
+                    end.report ? " and report" : "");
+  }
 }
 
 }  // namespace vemx::server

@@ -83,6 +83,24 @@ start_server
 expect restart-keeps-report 0 "time_limit" -- "$vemx" --server "$addr" report t000001
 expect restart-interrupted 0 '"end_reason": "interrupted"' -- "$vemx" --server "$addr" report "$long" --json
 expect restart-keeps-models 0 "second" -- "$vemx" --server "$addr" model list
+
+# SIGKILL while a trial runs (PROTOCOL.md §5.3): at the next start it is interrupted, and its robot time and
+# rooms are its progress as stored while it ran (at most 2 s old), not zero.
+crashed=$("$vemx" --server "$addr" --json trial start --seed 9 --minutes 600 | /usr/bin/python3 -c "import json,sys; print(json.load(sys.stdin)['trial_id'])")
+for _ in $(seq 100); do
+  "$vemx" --server "$addr" trial list | grep -q "$crashed *running" && break
+  sleep 0.05
+done
+sleep 3
+kill -KILL "$server_pid"
+wait "$server_pid" 2>/dev/null
+server_pid=""
+start_server
+"$vemx" --server "$addr" --json trial list | /usr/bin/python3 -c "
+import json, sys
+t = [t for t in json.load(sys.stdin) if t['trial_id'] == sys.argv[1]][0]
+assert t['state'] == 'interrupted' and t['error'] == 'the server stopped while it ran', t
+assert 0 < t['sim_time_s'] < 36000, t" "$crashed" && echo "ok   SIGKILL: interrupted, with its stored progress" || fail "SIGKILL: progress"
 stop_server
 
 # Start-up refusals and the config.

@@ -62,6 +62,13 @@ class StoreError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// The store's own files or index could not be read or written (a full disk, a read-only file system): not the
+/// caller's mistake, so it is not a StoreError. The store is left as it was (files are written whole or not at all).
+class StorageFault : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 class ModelStore {
  public:
   /// Opens (creating if needed) the store in `dir`; put() refuses manifests of architectures `known` does not know.

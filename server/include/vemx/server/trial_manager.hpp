@@ -63,6 +63,10 @@ class TrialManager {
   /// The stored records, with the live progress of running trials.
   std::vector<TrialRecord> list(std::size_t limit) const;
   std::optional<TrialRecord> get(const std::string& trial_id) const;
+  /// An ended trial's report: the store's, or one the store could not take yet (kept until it can).
+  std::optional<StoredReport> report(const std::string& trial_id) const;
+  /// Trials no longer queued or running, those whose end the store has not taken yet included.
+  std::size_t ended_count() const;
   /// Replaces the inference model of a running trial at its next tick (a queued one starts with it).
   /// Throws NotFound (model, trial), FailedPrecondition (ended, frontier, or its model is a memory's),
   /// IncompatibleModel.
@@ -80,7 +84,7 @@ class TrialManager {
   void work();
   void run(const std::shared_ptr<Live>& live);
   /// Opens the trial's robot on its host, runs the trial and drops the robot (stopped) before returning.
-  explorer::TrialReport run_trial(Live& live, const std::string& trial_id, std::optional<explorer::ModelCheckpoint> model);
+  explorer::TrialReport run_trial(Live& live, const TrialRecord& record, std::optional<explorer::ModelCheckpoint> model);
   /// Lets other trials take the physical robot `live` held.
   void release_robot(Live& live);
   /// A stored model as a trial takes it. Throws NotFound.
@@ -91,6 +95,14 @@ class TrialManager {
   void swap(const std::string& trial_id, const std::string& model, bool memory_version);
   /// A memory's new version: swapped into its inference trials, announced on the MEMORY stream.
   void on_memory_version(const MemoryVersion& version, const std::vector<std::string>& inference_trials);
+  /// Stores a trial's end (with its report, if it has one). When the store fails (a full disk, a read-only
+  /// file system) the end is kept in memory, served by list(), get() and report(), and stored by the
+  /// retrier once the store takes writes again. Never throws.
+  void store_end(const TrialRecord& record, std::optional<StoredReport> report);
+  /// The retrier's thread: every kStoreRetryPeriod, the ends kept in memory are offered to the store again.
+  void retry_unsaved_ends();
+  /// Offers every kept end to the store once; returns how many are still kept.
+  std::size_t store_unsaved_ends();
 
   const ServerConfig config_;
   TrialStore& trials_;
@@ -106,6 +118,17 @@ class TrialManager {
   std::map<std::string, std::string> robots_in_use_;  ///< a physical robot -> the queued or running trial that has it
   bool stopping_ = false;
   std::vector<std::thread> workers_;
+
+  struct UnsavedEnd {
+    TrialRecord record;
+    std::optional<StoredReport> report;
+  };
+  /// Taken after mutex_ when both are held. Ends the store could not take, by trial id.
+  mutable std::mutex unsaved_mutex_;
+  std::condition_variable retry_wake_;
+  std::map<std::string, UnsavedEnd> unsaved_;
+  bool retrier_stopping_ = false;
+  std::thread retrier_;
 };
 
 }  // namespace vemx::server
