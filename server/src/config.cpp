@@ -180,6 +180,8 @@ ServerConfig load_server_config(const std::filesystem::path& file) {
       config.subscriber_queue = scalar<int>(file, key, v);
     } else if (key == "max_outstanding_answer_bytes") {
       config.max_outstanding_answer_bytes = scalar<std::uint64_t>(file, key, v);
+    } else if (key == "max_upload_spool_bytes") {
+      config.max_upload_spool_bytes = scalar<std::uint64_t>(file, key, v);
     } else if (key == "reads_need_token") {
       config.reads_need_token = scalar<bool>(file, key, v);
     } else if (key == "max_connections") {
@@ -226,6 +228,7 @@ void validate(const ServerConfig& c) {
   require(c.subscriber_queue >= 1 && c.subscriber_queue <= 1000000, "subscriber_queue: must be in [1, 1000000]");
   require(c.max_outstanding_answer_bytes >= (1u << 20) && c.max_outstanding_answer_bytes <= (1ull << 34),
           "max_outstanding_answer_bytes: must be in [1 MiB, 16 GiB]");
+  require(c.max_upload_spool_bytes >= (1u << 20) && c.max_upload_spool_bytes <= (1ull << 40), "max_upload_spool_bytes: must be in [1 MiB, 1 TiB]");
   require(c.max_connections >= 1 && c.max_connections <= 100000, "max_connections: must be in [1, 100000]");
   require(c.max_connections_before_hello >= 1 && c.max_connections_before_hello <= c.max_connections,
           "max_connections_before_hello: must be in [1, max_connections]");
@@ -276,6 +279,7 @@ std::string to_yaml(const ServerConfig& c) {
       << "subscriber_queue: " << c.subscriber_queue << "\n"
       << "max_outstanding_answer_bytes: " << c.max_outstanding_answer_bytes
       << "   # unwritten answer bytes before a connection's next request is read\n"
+      << "max_upload_spool_bytes: " << c.max_upload_spool_bytes << "   # the sizes of all open uploads together\n"
       << "reads_need_token: " << (c.reads_need_token ? "true" : "false") << "\n"
       << "max_connections: " << c.max_connections << "   # one more is closed at once\n"
       << "max_connections_before_hello: " << c.max_connections_before_hello << "\n"

@@ -140,9 +140,11 @@ ServerState::ServerState(ServerConfig c, std::unique_ptr<explorer::RobotHost> ro
   if (ec) throw std::runtime_error("data: cannot create '" + uploads_dir.string() + "': " + ec.message());
 }
 
-Upload::Upload(const std::filesystem::path& spool_file) : spool(spool_file), out(spool_file, std::ios::binary | std::ios::trunc) {}
+Upload::Upload(const std::filesystem::path& spool_file, std::atomic<std::uint64_t>& spool_bytes, std::uint64_t reserved)
+    : spool(spool_file), out(spool_file, std::ios::binary | std::ios::trunc), spool_bytes_(spool_bytes), reserved_(reserved) {}
 
 Upload::~Upload() {
+  spool_bytes_ -= reserved_;
   out.close();
   std::error_code ec;
   std::filesystem::remove(spool, ec);
@@ -487,7 +489,15 @@ void RequestHandler::upload_model(std::uint64_t id, const wire::UploadModel& r, 
   require(r.tag().empty() || valid_tag(r.tag()), "upload_model.tag", kTagRule);
   if (const auto role = roles().find(r.tag()); role != roles().end() && role->second != manifest.architecture)
     throw IncompatibleModel("upload_model.tag", r.tag() + " needs a " + role->second + " model, this is a " + manifest.architecture);
-  auto u = std::make_unique<Upload>(server_.uploads_dir / (std::to_string(server_.next_spool++) + ".part"));
+  // The server's open uploads together: reserved here, given back when the upload ends either way.
+  const std::uint64_t bound = server_.config.max_upload_spool_bytes;
+  std::uint64_t open = server_.upload_spool_bytes.load();
+  do {
+    if (r.size() > bound || open > bound - r.size())
+      throw FailedPrecondition("upload_model.size: " + std::to_string(r.size()) + " more bytes would take the server's open uploads (" +
+                               std::to_string(open) + " bytes) past max_upload_spool_bytes (" + std::to_string(bound) + ")");
+  } while (!server_.upload_spool_bytes.compare_exchange_weak(open, open + r.size()));
+  auto u = std::make_unique<Upload>(server_.uploads_dir / (std::to_string(server_.next_spool++) + ".part"), server_.upload_spool_bytes, r.size());
   if (!u->out) throw Internal("upload: cannot create a spool file in " + server_.uploads_dir.string());
   u->manifest = std::move(manifest);
   u->size = r.size();

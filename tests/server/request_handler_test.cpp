@@ -623,6 +623,28 @@ TEST_F(Requests, AnUploadInPiecesAndEveryRefusalOfSection8) {
 
 // ---- limits ----------------------------------------------------------------------------------------------
 
+TEST(Limits, TheOpenUploadsOfTheWholeServerDeclareAtMostTheSpoolBound) {
+  Harness h("spool-bound", [](server::ServerConfig& c, const fs::path&) { c.max_upload_spool_bytes = 3u << 20; });
+  const std::string manifest = manifest_json(h.state(), "baseline-convlstm");
+  const std::string sha(64, 'a');
+  Peer first(h.handler()), second(h.handler());
+  first.hello();
+  second.hello();
+  // §8: "the sizes of all uploads open on the server, this one's included, are at most max_upload_spool_bytes".
+  EXPECT_TRUE(first.one(upload_model(2u << 20, sha, manifest)).has_upload_ready());
+  const auto over = second.one(upload_model((1u << 20) + 1, sha, manifest));
+  EXPECT_EQ(error_of(over),
+            "FAILED_PRECONDITION upload_model.size: 1048577 more bytes would take the server's open uploads (2097152 bytes) past "
+            "max_upload_spool_bytes (3145728)");
+  EXPECT_TRUE(second.one(upload_model(1u << 20, sha, manifest)).has_upload_ready()) << "exactly at the bound";
+  EXPECT_EQ(error_of(first.one(upload_model(1, sha, manifest))).rfind("FAILED_PRECONDITION upload_model.size: 1 more bytes", 0), 0u);
+  // An upload that ends (here refused at a wrong offset, §8: "any refusal but NOT_FOUND discards the upload")
+  // gives its bytes back.
+  EXPECT_EQ(first.code(upload_chunk(20, 1, 5, "x", false)), wire::INVALID_ARGUMENT);
+  EXPECT_TRUE(second.one(upload_model(2u << 20, sha, manifest)).has_upload_ready());
+  EXPECT_EQ(h.state().upload_spool_bytes.load(), 3u << 20);
+}
+
 TEST(Trials, AStopThatArrivesAfterTheEndIsRefusedAndTheEndStands) {
   Harness h("stop-after-end", [](server::ServerConfig& c, const fs::path&) { c.workers = 2; });
   Peer p(h.handler());

@@ -34,6 +34,8 @@ struct ServerConfig {
   /// Answer bytes a connection may have unwritten (files included) before its next request is read: a
   /// client that pipelines downloads and never reads holds this much of the server, not all of them.
   std::uint64_t max_outstanding_answer_bytes = 32u << 20;
+  /// Bytes all open uploads of the server may declare together: their spool files are bounded on disk.
+  std::uint64_t max_upload_spool_bytes = 4ull << 30;
   bool reads_need_token = false;          ///< whether read-only operations need the token too
   int max_connections = 256;              ///< open connections; one more is closed at once
   int max_connections_before_hello = 32;  ///< of those, how many may not have said Hello yet

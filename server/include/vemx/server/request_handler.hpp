@@ -51,6 +51,8 @@ struct ServerState {
   /// DATA/uploads: the spool files of open uploads (emptied at start-up: a crash's leftovers)
   const std::filesystem::path uploads_dir;
   std::atomic<std::uint64_t> next_spool{1};
+  /// The declared sizes of the open uploads, together; at most config.max_upload_spool_bytes.
+  std::atomic<std::uint64_t> upload_spool_bytes{0};
 
  private:
   int seed_default_models();
@@ -60,7 +62,8 @@ struct ServerState {
 /// directory as they arrive, hashed on the way, so that open uploads hold disk, not memory; the file goes
 /// with the upload.
 struct Upload {
-  Upload(const std::filesystem::path& spool_file);
+  /// Holds `reserved` bytes of `spool_bytes` (the server's open uploads' sizes) until destroyed.
+  Upload(const std::filesystem::path& spool_file, std::atomic<std::uint64_t>& spool_bytes, std::uint64_t reserved);
   ~Upload();
   Upload(const Upload&) = delete;
   Upload& operator=(const Upload&) = delete;
@@ -73,6 +76,10 @@ struct Upload {
   const std::filesystem::path spool;
   std::ofstream out;
   model_store::Sha256 hasher;
+
+ private:
+  std::atomic<std::uint64_t>& spool_bytes_;
+  const std::uint64_t reserved_;
 };
 
 /// One connection as the protocol sees it. Its subscriptions are kept by the stream hub under its outbox.
