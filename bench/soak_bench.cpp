@@ -103,7 +103,7 @@ int main(int argc, char** argv) {
     ::_exit(127);
   }
   std::uint16_t port = 0;
-  for (int i = 0; i < 400 && port == 0; ++i) {
+  for (int i = 0; i < 2400 && port == 0; ++i) {  // 2 min: a server started under a profiler is slow to start
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
     std::ifstream in(log);
     for (std::string line; std::getline(in, line);)

@@ -46,12 +46,17 @@ void require_loadable(const explorer::ModelCheckpoint& c) {
   }
 }
 
+/// A queued trial keeps its checkpoint's id, architecture and settings but not its weights (up to
+/// queue_capacity trials wait, each with a model of megabytes): a worker reads them from the store, which the id
+/// names byte for byte, when it takes the trial.
+void drop_weights(explorer::ModelCheckpoint& c) { std::vector<char>().swap(c.weights); }
+
 }  // namespace
 
 struct TrialManager::Live {
   TrialRecord record;  // guarded by the manager's mutex
   explorer::TrialConfig config;
-  std::optional<explorer::ModelCheckpoint> model;         // the curiosity conditions' checkpoint
+  std::optional<explorer::ModelCheckpoint> model;         // the curiosity conditions' checkpoint (no weights while queued)
   std::optional<explorer::ModelCheckpoint> pending_swap;  // asked for between a worker taking it and the trial existing
   explorer::Trial* trial = nullptr;                       // guarded by the manager's mutex; set while it runs
   /// Guarded by the manager's mutex: its run has returned (its end is about to be stored and announced), so
@@ -329,6 +334,7 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
     }
   }
   if (!live->exclusive_robot.empty()) robots_in_use_[live->exclusive_robot] = r.id;
+  if (live->model) drop_weights(*live->model);
   queue_.push_back(live);
   const std::size_t position = queue_.size() > idle ? queue_.size() - idle : 0;
   wake_.notify_one();
@@ -443,6 +449,7 @@ void TrialManager::swap(const std::string& trial_id, const std::string& model, b
       swapped.model_id = replacement.id;
       trials_.update(swapped);
       live->record = std::move(swapped);
+      drop_weights(replacement);
       live->model = std::move(replacement);
     }
   }
@@ -555,6 +562,7 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
       std::lock_guard lock(mutex_);
       model = live->model;
     }
+    if (model && model->weights.empty()) model->weights = models_.weights(model->id);  // dropped while it was queued
     explorer::TrialReport report = run_trial(*live, record, std::move(model));
     release_robot(*live);  // its robot has been stopped and dropped: another trial may take it
     const auto& s = report.summary;
