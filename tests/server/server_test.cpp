@@ -387,16 +387,26 @@ TEST_F(Protocol, MapsArriveRateLimitedAndDecode) {
   const auto c = client::Client::connect(server_->endpoint());
   std::mutex mutex;
   std::vector<wire::TrialEvent> maps;
+  std::vector<std::chrono::steady_clock::time_point> arrivals;
   c->on_event([&](const wire::TrialEvent& e) {
     std::lock_guard lock(mutex);
-    if (e.has_map()) maps.push_back(e);
+    if (!e.has_map()) return;
+    maps.push_back(e);
+    arrivals.push_back(std::chrono::steady_clock::now());
   });
   c->subscribe(long_trial_, {wire::MAP}, 0.25);
-  std::this_thread::sleep_for(1100ms);
+  // "MAP at most once per map_period_s of wall time": 6 maps take at least 5 periods. One period of slack:
+  // two maps sent 0.25 s apart may arrive together.
+  const auto count = [&] {
+    std::lock_guard lock(mutex);
+    return maps.size();
+  };
+  for (const auto deadline = std::chrono::steady_clock::now() + 20s; count() < 6 && std::chrono::steady_clock::now() < deadline;)
+    std::this_thread::sleep_for(5ms);
   {
     std::lock_guard lock(mutex);
-    ASSERT_GE(maps.size(), 2u);
-    EXPECT_LE(maps.size(), 6u) << "at most one per 0.25 s";
+    ASSERT_GE(maps.size(), 6u) << "maps arrive";
+    EXPECT_GE(std::chrono::duration<double>(arrivals[5] - arrivals[0]).count(), 4 * 0.25) << "at most one per 0.25 s";
   }
   // What the map holds depends on how far the robot got, and that on how busy the machine is: judge the
   // first map from two minutes of robot time on, when the laser has swept more than the spawn's corner.
@@ -446,12 +456,17 @@ TEST(Trials, RunStreamReportAndCancel) {
     EXPECT_EQ(done.state(), "finished");
     EXPECT_EQ(done.end_reason(), "time_limit");
     EXPECT_EQ(refusal([&] { c->stop_trial(id); }), wire::FAILED_PRECONDITION) << "it has ended";
-    std::this_thread::sleep_for(100ms);
-    std::lock_guard lock(mutex);
-    std::vector<std::string> ends;
-    for (const auto& e : events)
-      if (e.has_end()) ends.push_back(e.trial_id() + " " + e.end().state());
-    EXPECT_EQ(ends, (std::vector<std::string>{queued.trial_id() + " cancelled", id + " finished"}));
+    // The finished trial's End may still be on its way: wait for it, then the ends must be exactly these.
+    const auto ends = [&] {
+      std::lock_guard lock(mutex);
+      std::vector<std::string> out;
+      for (const auto& e : events)
+        if (e.has_end()) out.push_back(e.trial_id() + " " + e.end().state());
+      return out;
+    };
+    for (const auto deadline = std::chrono::steady_clock::now() + 10s; ends().size() < 2 && std::chrono::steady_clock::now() < deadline;)
+      std::this_thread::sleep_for(5ms);
+    EXPECT_EQ(ends(), (std::vector<std::string>{queued.trial_id() + " cancelled", id + " finished"}));
   }
   fs::remove_all(dir);
 }
@@ -573,7 +588,14 @@ TEST(Trials, AHotSwapDuringARunningTrialShowsInItsReport) {
     ASSERT_EQ(report["model_swaps"].size(), 1u);
     EXPECT_EQ(report["model_swaps"][0]["model_id"], uploaded.id());
     EXPECT_GT(report["model_swaps"][0]["t_s"].get<double>(), 20.0);
-    std::this_thread::sleep_for(100ms);
+    // §6.4: a trial's End comes after its other events; wait for it, then count them.
+    const auto has_end = [&] {
+      std::lock_guard lock(mutex);
+      return std::any_of(events.begin(), events.end(), [&](const auto& e) { return e.trial_id() == id && e.has_end(); });
+    };
+    for (const auto end_deadline = std::chrono::steady_clock::now() + 10s; !has_end() && std::chrono::steady_clock::now() < end_deadline;)
+      std::this_thread::sleep_for(5ms);
+    ASSERT_TRUE(has_end());
     std::lock_guard lock(mutex);
     int ssim = 0, frames = 0, swaps = 0;
     for (const auto& e : events) {
