@@ -87,10 +87,11 @@ asio::awaitable<void> Server::Impl::accept_loop() {
   // of refused connections is logged with its count at most every 10 s.
   asio::steady_timer backoff(io);
   std::uint64_t failures = 0, refused = 0;
+  std::string last_failure;  // the last accept error's text: "Too many open files"
   auto last_log = Clock::now() - std::chrono::hours(1);
   auto log_burst = [&] {
     if ((failures == 0 && refused == 0) || Clock::now() - last_log < std::chrono::seconds(10)) return;
-    if (failures) spdlog::warn("accept failed {} time(s) (file descriptors or memory exhausted?); backing off", failures);
+    if (failures) spdlog::warn("accept failed {} time(s) ({}); backing off 100 ms each time", failures, last_failure);
     if (refused)
       spdlog::warn("{} connection(s) closed at once: max_connections {} or max_connections_before_hello {} reached", refused,
                    state.config.max_connections, state.config.max_connections_before_hello);
@@ -103,6 +104,7 @@ asio::awaitable<void> Server::Impl::accept_loop() {
     if (ec) {
       if (stopping || ec == asio::error::operation_aborted) co_return;
       ++failures;
+      last_failure = ec.message();
       log_burst();
       backoff.expires_after(std::chrono::milliseconds(100));
       co_await backoff.async_wait(asio::redirect_error(asio::use_awaitable, ec));
