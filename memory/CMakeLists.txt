@@ -22,6 +22,12 @@ target_include_directories(vemx_memory PUBLIC include)
 # trap nor set errno; nothing in vemx reads floating-point exception flags or errno after arithmetic.
 set_source_files_properties(src/kernels.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math;-fno-math-errno")
 target_link_libraries(vemx_memory PUBLIC vemx_common vemx_robot vemx_fields nlohmann_json::nlohmann_json PRIVATE ${TORCH_LIBRARIES} ${DNNL_LIBRARY})
+# clang (the sanitizer and fuzzing build) cannot compile LibTorch 1.13's headers as C++20 against libstdc++ 12
+# (a std::vector of the then incomplete c10::IValue in a constexpr destructor): the files that include them
+# are C++17 there, and the headers they share with the rest stay C++17-clean.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  set_source_files_properties(src/torch_common.cpp src/convlstm_model.cpp src/vae_model.cpp PROPERTIES COMPILE_OPTIONS "-std=gnu++17;-Wno-c++20-extensions")
+endif()
 # Torch's headers are not warning-clean: keep our warnings for our code only.
 target_include_directories(vemx_memory SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS} ${DNNL_INCLUDE_DIR})
 

@@ -7,6 +7,11 @@ find_package(SQLite3 REQUIRED)
 add_library(vemx_server src/config.cpp src/sqlite_db.cpp src/trial_store.cpp src/memory_registry.cpp src/held_out.cpp src/stream_hub.cpp src/trial_manager.cpp src/errors.cpp
   src/wire_mapping.cpp src/request_handler.cpp src/session.cpp src/server.cpp)
 target_include_directories(vemx_server PUBLIC include)
+# clang 14's UBSan cannot compile C++20 coroutines ("Cannot represent a difference across sections"): the
+# sessions and the listener, the only coroutines, keep ASan without it in the sanitizer build.
+if(VEMX_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  set_source_files_properties(src/session.cpp src/server.cpp PROPERTIES COMPILE_OPTIONS "-fno-sanitize=undefined")
+endif()
 target_compile_definitions(vemx_server PRIVATE VEMX_SHIPPED_MODELS_DIR="${PROJECT_SOURCE_DIR}/model_store/defaults")
 target_link_libraries(vemx_server
   PUBLIC vemx_common vemx_proto vemx_explorer vemx_store vemx_ros2

@@ -138,9 +138,8 @@ add_test(NAME vemx_memory_server_cli
           ${PROJECT_SOURCE_DIR}/scripts/vemx_client.py ${VEMX_PROTO_PYTHON_DIR})
 set_tests_properties(vemx_memory_server_cli PROPERTIES TIMEOUT 300)
 
-# Fuzz targets (tests/fuzz/README.md), in a VEMX_SANITIZE build: with clang the libFuzzer targets of the
-# torch-free parsers (build-fuzz/), with GCC the request handler's target under a mutation driver
-# (build-sanitize/). Each runs VEMX_FUZZ_SECONDS (default 10) on its seed corpus here.
+# Fuzz targets (tests/fuzz/README.md), in a clang VEMX_SANITIZE build (build-sanitize/): libFuzzer, for the
+# parsers and the request handler. Each runs VEMX_FUZZ_SECONDS (default 10) on its seed corpus here.
 if(VEMX_SANITIZE)
   add_subdirectory(fuzz)
 endif()

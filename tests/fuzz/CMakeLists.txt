@@ -1,7 +1,6 @@
-# Fuzz targets. With clang (build-fuzz/): libFuzzer, coverage-guided, for the parsers that need no LibTorch.
-# With GCC (build-sanitize/): the request handler's target, which needs the whole server and so LibTorch,
-# whose 1.13 headers clang cannot compile as C++20, under mutation_driver.cpp (random mutations of the seed
-# corpus, no coverage feedback), with ASan and UBSan.
+# libFuzzer targets (clang, in a VEMX_SANITIZE build: coverage-guided, with ASan and UBSan): the parsers, and
+# the request handler against a live server state (which needs the whole server and so LibTorch: clang
+# compiles memory's LibTorch files as C++17, memory/CMakeLists.txt).
 set(run ${CMAKE_CURRENT_SOURCE_DIR}/run_fuzzer.sh)
 function(vemx_fuzz_test target)
   add_test(NAME vemx_fuzz_${target}
@@ -10,7 +9,7 @@ function(vemx_fuzz_test target)
 endfunction()
 
 if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
-  foreach(target frame_decoder map_rle world_file rooms_file manifest)
+  foreach(target frame_decoder map_rle world_file rooms_file manifest request_handler)
     add_executable(vemx_fuzz_${target} fuzz_${target}.cpp)
     target_link_options(vemx_fuzz_${target} PRIVATE -fsanitize=fuzzer)
     vemx_fuzz_test(${target})
@@ -23,8 +22,5 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   target_include_directories(vemx_fuzz_rooms_file PRIVATE ${PROJECT_SOURCE_DIR}/explorer/include)
   target_link_libraries(vemx_fuzz_rooms_file PRIVATE vemx_common vemx_planner yaml-cpp)
   target_link_libraries(vemx_fuzz_manifest PRIVATE vemx_store nlohmann_json::nlohmann_json)
-else()
-  add_executable(vemx_fuzz_request_handler fuzz_request_handler.cpp mutation_driver.cpp)
   target_link_libraries(vemx_fuzz_request_handler PRIVATE vemx_server vemx_proto spdlog::spdlog)
-  vemx_fuzz_test(request_handler)
 endif()

@@ -6,12 +6,14 @@
 // connection's close leaves no upload spool file behind.
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <google/protobuf/stubs/logging.h>
@@ -69,15 +71,16 @@ std::vector<wire::Envelope> drain(server::ConnectionState& c) {
 
 }  // namespace
 
-/// Made on the first input, gone at VemxFuzzTeardown: never a static destroyed at exit, where the trial
-/// workers would still run beside the statics they use going away (spdlog's registry, the settings table:
-/// ASan's first two reports of this target, both in its own teardown).
+/// Made on the first input and gone in an atexit handler registered right after it, which runs before the
+/// statics made before it (spdlog's registry) are destroyed: never a static destroyed at exit after what it
+/// uses (ASan's first reports of this target were all in its own teardown).
 std::unique_ptr<Live> g_live;
 
-extern "C" void VemxFuzzTeardown() { g_live.reset(); }
-
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  if (!g_live) g_live = std::make_unique<Live>();
+  if (!g_live) {
+    g_live = std::make_unique<Live>();
+    std::atexit([] { g_live.reset(); });
+  }
   Live& live = *g_live;
   server::ConnectionState c(std::make_shared<server::Outbox>(1 << 16, [] {}));
   wire::Envelope hello;
@@ -95,5 +98,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   live.handler->close(c);
   if (!fs::is_empty(live.state->uploads_dir)) std::abort();  // an upload left open is discarded with its connection
+  // The trials this input started end before the next input (each runs at most 0.02 minutes of robot time):
+  // inputs do not disturb each other, and at exit no trial runs beside the statics going away.
+  for (int i = 0; i < 2000; ++i) {
+    const server::TrialCounts n = live.state->manager.counts();
+    if (n.running == 0 && n.queued == 0) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
   return 0;
 }

@@ -202,12 +202,17 @@ constexpr Section<S, C> section(const char* name, C S::*member, const char* doc)
   return {name, member, doc};
 }
 
+/// std::remove_cvref_t, which is C++20: this header is also read by memory's LibTorch files, which clang
+/// compiles as C++17 (memory/CMakeLists.txt).
+template <typename T>
+using remove_cvref_t = std::remove_cv_t<std::remove_reference_t<T>>;
+
 template <typename D>
 struct is_section : std::false_type {};
 template <typename S, typename C>
 struct is_section<Section<S, C>> : std::true_type {};
 template <typename D>
-inline constexpr bool is_section_v = is_section<std::remove_cvref_t<D>>::value;
+inline constexpr bool is_section_v = is_section<remove_cvref_t<D>>::value;
 
 /// Calls f(descriptor) for each entry of S::fields(), in order (sections as sections, not entered).
 template <typename S, typename F>
@@ -346,11 +351,11 @@ template <typename R, typename S, typename Access>
 void flatten_into(std::vector<Setting<R>>& out, const std::string& prefix, Access access) {
   for_each<S>([&](const auto& d) {
     if constexpr (is_section_v<decltype(d)>) {
-      using C = typename std::remove_cvref_t<decltype(d)>::Type;
+      using C = typename remove_cvref_t<decltype(d)>::Type;
       const auto member = d.member;
       flatten_into<R, C>(out, join(prefix, d.name, "."), [access, member](R& r) -> C& { return access(r).*member; });
     } else {
-      using T = typename std::remove_cvref_t<decltype(d)>::Type;
+      using T = typename remove_cvref_t<decltype(d)>::Type;
       const auto field = d;
       Setting<R> s;
       s.name = join(prefix, field.name);

@@ -32,7 +32,7 @@ C config_from_json(const nlohmann::json& j) {
   fields::for_each<C>([&](const auto& field) {
     const auto it = j.find(field.name);
     if (it == j.end()) return;
-    using T = typename std::remove_cvref_t<decltype(field)>::Type;
+    using T = typename fields::remove_cvref_t<decltype(field)>::Type;
     try {
       config.*field.member = it->template get<T>();
     } catch (const nlohmann::json::exception&) {
