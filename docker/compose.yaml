@@ -14,6 +14,9 @@ services:
     build:
       context: ..
       dockerfile: docker/Dockerfile
+      # The build's RUN steps fetch Debian packages through the host's network: this also works on an engine
+      # without a default bridge (dockerd --bridge=none, as where this project is tested).
+      network: host
       args:
         VEMX_UID: "${VEMX_UID:-10001}"
         VEMX_GID: "${VEMX_GID:-10001}"

@@ -1,25 +1,33 @@
 #!/usr/bin/env bash
-# docker/Dockerfile and docker/compose.yaml, checked without a Docker engine: the image installs exactly the
-# package list of scripts/setup (scripts/packages.txt, through scripts/setup itself), compose.yaml parses
-# (docker-compose 1.29's `config`), and it runs vemx-server with a health check, a restart policy, a data volume
-# and the token as a secret, consistently with the Dockerfile. Usage: docker_files_test.sh REPOSITORY_ROOT
+# docker/Dockerfile and docker/compose.yaml, checked without a Docker engine: scripts/setup installs exactly
+# its package lists (scripts/packages.txt, the build's, and scripts/packages-tools.txt, the tests' and scripts'),
+# the image's build stage installs exactly the build's list (through scripts/setup itself) and its runtime stage
+# only the packages the build stage found its executables need (docker/runtime-packages.sh, no compiler), as a
+# non-root user; compose.yaml parses (docker-compose 1.29's `config`), and it runs vemx-server with a health
+# check, a restart policy, a data volume and the token as a secret, consistently with the Dockerfile.
+# tests/docker/docker_image_test.sh builds and runs the image where an engine can start.
+# Usage: docker_files_test.sh REPOSITORY_ROOT
 set -u
 root=${1:?usage: docker_files_test.sh REPOSITORY_ROOT}
 dockerfile="$root/docker/Dockerfile"
 compose="$root/docker/compose.yaml"
 packages="$root/scripts/packages.txt"
+tools="$root/scripts/packages-tools.txt"
+dlopen="$root/docker/dlopen-packages.txt"
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 . "$(dirname "$0")/../support/expect.sh"
 
 python=/usr/bin/python3
 if ! "$python" -c 'import yaml' 2>/dev/null; then
-  fail "$python with the yaml module is needed (python3-yaml, in scripts/packages.txt: run scripts/setup)"
+  fail "$python with the yaml module is needed (python3-yaml, in scripts/packages-tools.txt: run scripts/setup)"
   exit 1
 fi
 
-# (a) The packages: scripts/setup installs exactly scripts/packages.txt. Run it with VEMX_SETUP_NO_BUILD=1, as
-# the Dockerfile does, on a pretend bare machine: dpkg-query finds nothing, apt-get and sudo only log.
+# (a) The packages: scripts/setup installs exactly scripts/packages.txt and scripts/packages-tools.txt, and with
+# VEMX_SETUP_TOOLS=0 (the Dockerfile's build stage) exactly scripts/packages.txt. Run it with
+# VEMX_SETUP_NO_BUILD=1, as the Dockerfile does, on a pretend bare machine: dpkg-query finds nothing, apt-get and
+# sudo only log.
 mkdir -p "$work/bin"
 cat >"$work/bin/apt-get" <<'SH'
 #!/bin/sh
@@ -28,27 +36,56 @@ SH
 printf '#!/bin/sh\nexit 1\n' >"$work/bin/dpkg-query"
 printf '#!/bin/sh\nexec "$@"\n' >"$work/bin/sudo"
 chmod +x "$work/bin/"*
-VEMX_TEST_APT_LOG="$work/apt.log" VEMX_SETUP_NO_BUILD=1 PATH="$work/bin:$PATH" \
-  bash "$root/scripts/setup" >"$work/setup.out" 2>&1
-rc=$?
-grep -v -E '^\s*(#|$)' "$packages" | sed 's/[[:space:]]*$//' | sort >"$work/listed"
-grep '^install ' "$work/apt.log" 2>/dev/null | tr ' ' '\n' | grep -v -E '^(install|-.*|)$' | sort >"$work/installed"
-if [ "$rc" -eq 0 ] && [ -s "$work/listed" ] && cmp -s "$work/listed" "$work/installed"; then
-  echo "ok   scripts/setup installs exactly scripts/packages.txt ($(wc -l <"$work/listed") packages)"
+listed() { grep -h -v -E '^\s*(#|$)' "$@" | sed 's/[[:space:]]*$//' | sort; }
+listed "$packages" >"$work/build-listed"
+listed "$tools" >"$work/tools-listed"
+listed "$packages" "$tools" >"$work/listed"
+for mode in all build; do
+  tools_switch=1 want="$work/listed" what="scripts/packages.txt and scripts/packages-tools.txt"
+  [ "$mode" = build ] && tools_switch=0 want="$work/build-listed" what="scripts/packages.txt (VEMX_SETUP_TOOLS=0)"
+  rm -f "$work/apt.log"
+  VEMX_TEST_APT_LOG="$work/apt.log" VEMX_SETUP_NO_BUILD=1 VEMX_SETUP_TOOLS=$tools_switch PATH="$work/bin:$PATH" \
+    bash "$root/scripts/setup" >"$work/setup.out" 2>&1
+  rc=$?
+  grep '^install ' "$work/apt.log" 2>/dev/null | tr ' ' '\n' | grep -v -E '^(install|-.*|)$' | sort >"$work/installed"
+  if [ "$rc" -eq 0 ] && [ -s "$want" ] && cmp -s "$want" "$work/installed"; then
+    echo "ok   scripts/setup installs exactly $what ($(wc -l <"$want") packages)"
+  else
+    fail "scripts/setup (exit $rc) does not install exactly $what:"
+    diff "$want" "$work/installed" | sed 's/^/    /'
+    sed 's/^/    setup: /' "$work/setup.out"
+  fi
+  grep -q -- '--no-install-recommends' "$work/apt.log" 2>/dev/null \
+    && echo "ok   scripts/setup installs with --no-install-recommends ($mode)" \
+    || fail "scripts/setup does not pass --no-install-recommends to apt-get install ($mode)"
+done
+both=$(comm -12 "$work/build-listed" "$work/tools-listed")
+[ -z "$both" ] && echo "ok   scripts/packages.txt and scripts/packages-tools.txt share no package" ||
+  fail "listed in both scripts/packages.txt and scripts/packages-tools.txt: $(echo $both)"
+for p in docker-compose docker.io mmdebstrap; do
+  grep -q -x "$p" "$work/tools-listed" \
+    && echo "ok   scripts/packages-tools.txt lists $p (the docker tests need it)" \
+    || fail "scripts/packages-tools.txt does not list $p"
+done
+# What only the tests use stays out of the build's list, which the image's build stage installs.
+test_only=$(grep -x -E 'docker-compose|docker\.io|mmdebstrap|python3(-.*)?|clang-format|clang-[0-9]+|libclang-rt-.*|openssl|git' \
+  "$work/build-listed")
+[ -z "$test_only" ] && echo "ok   scripts/packages.txt lists no test-only tool" ||
+  fail "scripts/packages.txt lists test-only tools (they belong in scripts/packages-tools.txt): $(echo $test_only)"
+# The dlopen'ed libraries the runtime stage adds are built against in the build stage, and are no -dev package.
+listed "$dlopen" >"$work/dlopen-listed"
+outside=$(comm -23 "$work/dlopen-listed" "$work/build-listed")
+if [ -s "$work/dlopen-listed" ] && [ -z "$outside" ] && ! grep -q -E -- '-dev$' "$work/dlopen-listed"; then
+  echo "ok   docker/dlopen-packages.txt ($(echo $(cat "$work/dlopen-listed"))) is in scripts/packages.txt, no -dev package"
 else
-  fail "scripts/setup (exit $rc) does not install exactly scripts/packages.txt:"
-  diff "$work/listed" "$work/installed" | sed 's/^/    /'
-  sed 's/^/    setup: /' "$work/setup.out"
+  fail "docker/dlopen-packages.txt must be non-empty runtime packages of scripts/packages.txt: $(echo $(cat "$work/dlopen-listed"))"
 fi
-grep -q -- '--no-install-recommends' "$work/apt.log" 2>/dev/null \
-  && echo "ok   scripts/setup installs with --no-install-recommends" \
-  || fail "scripts/setup does not pass --no-install-recommends to apt-get install"
-grep -q -x 'docker-compose' "$work/listed" \
-  && echo "ok   scripts/packages.txt lists docker-compose (this test needs it)" \
-  || fail "scripts/packages.txt does not list docker-compose"
 
-# The Dockerfile: it copies scripts/packages.txt and scripts/setup, installs by running scripts/setup with
-# VEMX_SETUP_NO_BUILD=1 (or by reading packages.txt), and installs nothing by any other means.
+# The Dockerfile: two stages on debian:12. The build stage copies scripts/packages.txt and scripts/setup,
+# installs by running scripts/setup with VEMX_SETUP_NO_BUILD=1 VEMX_SETUP_TOOLS=0 (or by reading packages.txt),
+# builds, and lists the runtime packages with docker/runtime-packages.sh; the runtime stage installs only the
+# packages of that list (copied from the build stage), builds nothing, and runs as a non-root user. No stage
+# installs anything by any other means.
 "$python" - "$dockerfile" <<'PY'
 import re, shlex, sys
 path = sys.argv[1]
@@ -74,15 +111,32 @@ for line in open(path, encoding="utf-8"):
     instructions.append((word.upper(), rest.strip()))
     current = ""
 
-froms = [rest for word, rest in instructions if word == "FROM"]
-if len(froms) == 1 and re.match(r"^debian:(12|bookworm)\b", froms[0]):
-    ok("Dockerfile: FROM " + froms[0])
+# Stages: each FROM starts one.
+stages = []
+for word, rest in instructions:
+    if word == "FROM":
+        words = rest.split()
+        name = words[2] if len(words) >= 3 and words[1].upper() == "AS" else None
+        stages.append({"from": words[0] if words else "", "name": name, "instructions": []})
+    elif stages:
+        stages[-1]["instructions"].append((word, rest))
+if len(stages) >= 2 and all(re.match(r"^debian:(12|bookworm)$", s["from"]) for s in stages):
+    ok("Dockerfile: %d stages, each FROM debian:12 (%s)" % (len(stages), ", ".join(str(s["name"]) for s in stages)))
 else:
-    fail("Dockerfile: wants a single FROM debian:12 (bookworm), has %r" % froms)
+    fail("Dockerfile: wants a build stage and a runtime stage, each FROM debian:12 (bookworm), has %r" %
+         [s["from"] for s in stages])
+    sys.exit(1)
+build, runtime = stages[0], stages[-1]
+if not build["name"]:
+    fail("Dockerfile: the build stage has no name (FROM debian:12 AS NAME)")
+    sys.exit(1)
 
-def copies(name):
-    for i, (word, rest) in enumerate(instructions):
-        if word in ("COPY", "ADD"):
+def commands(stage):
+    return [c.strip() for word, rest in stage["instructions"] if word == "RUN" for c in re.split(r"&&|\|\||;", rest)]
+
+def copies(stage, name):
+    for i, (word, rest) in enumerate(stage["instructions"]):
+        if word in ("COPY", "ADD") and not rest.startswith("--from"):
             sources = [s for s in shlex.split(rest) if not s.startswith("--")][:-1]
             if name in sources or any(s in (".", "./") for s in sources):
                 return i
@@ -90,8 +144,11 @@ def copies(name):
 
 install_re = re.compile(r"\b(apt-get|apt|aptitude)\s+(?:-\S+\s+)*install\b(.*)")
 other_re = re.compile(r"\b(dpkg\s+(?:-\S+\s+)*(-i|--install)\b|pip3?\s+install|python3?\s+-m\s+pip\s+install|curl|wget)\b")
+compiler_re = re.compile(r"\b(cmake|make|ninja|gcc|g\+\+|cc|c\+\+|clang(\+\+)?(-\d+)?)\b|scripts/setup")
+
+# The build stage.
 setup_runs, list_runs = [], []
-for i, (word, rest) in enumerate(instructions):
+for i, (word, rest) in enumerate(build["instructions"]):
     if word != "RUN":
         continue
     for command in re.split(r"&&|\|\||;", rest):
@@ -99,16 +156,20 @@ for i, (word, rest) in enumerate(instructions):
         if m:
             # Package names must come from packages.txt (xargs or $(...)), never be written here.
             literal = [t for t in shlex.split(m.group(2), posix=True) if not t.startswith("-") and "$" not in t]
-            if "packages.txt" in rest and not literal:
+            if "packages.txt" in rest and "packages-tools.txt" not in rest and not literal:
                 list_runs.append(i)
             else:
-                fail("Dockerfile: installs packages not read from scripts/packages.txt: " + command.strip())
+                fail("Dockerfile build stage: installs packages not read from scripts/packages.txt: " + command.strip())
         elif other_re.search(command):
-            fail("Dockerfile: fetches or installs software outside scripts/packages.txt: " + command.strip())
+            fail("Dockerfile build stage: fetches or installs software outside scripts/packages.txt: " + command.strip())
         if re.search(r"\bscripts/setup\b", command) and "VEMX_SETUP_NO_BUILD=1" in command:
-            setup_runs.append(i)
-package_copy = copies("scripts/packages.txt")
-setup_copy = copies("scripts/setup")
+            if "VEMX_SETUP_TOOLS=0" in command:
+                setup_runs.append(i)
+            else:
+                fail("Dockerfile build stage: scripts/setup without VEMX_SETUP_TOOLS=0 installs the test tools too: " +
+                     command.strip())
+package_copy = copies(build, "scripts/packages.txt")
+setup_copy = copies(build, "scripts/setup")
 if package_copy is None:
     fail("Dockerfile: does not COPY scripts/packages.txt")
 else:
@@ -117,26 +178,74 @@ installs = [i for i in setup_runs if setup_copy is not None and package_copy is 
 installs += [i for i in list_runs if package_copy is not None and i > package_copy]
 if installs:
     ok("Dockerfile: installs the packages from scripts/packages.txt (%s)" %
-       ("VEMX_SETUP_NO_BUILD=1 scripts/setup" if setup_runs else "read from the list"))
+       ("VEMX_SETUP_NO_BUILD=1 VEMX_SETUP_TOOLS=0 scripts/setup" if setup_runs else "read from the list"))
 else:
-    fail("Dockerfile: no RUN installs scripts/packages.txt (VEMX_SETUP_NO_BUILD=1 scripts/setup) after copying it")
-commands = [c.strip() for word, rest in instructions if word == "RUN" for c in re.split(r"&&|\|\||;", rest)]
-if any(re.search(r"\brm\s+-\w*\s+/var/lib/apt/lists", c) for c in commands):
-    ok("Dockerfile: cleans the apt lists")
+    fail("Dockerfile: no RUN installs scripts/packages.txt (VEMX_SETUP_NO_BUILD=1 VEMX_SETUP_TOOLS=0 scripts/setup) "
+         "after copying it")
+if any(re.search(r"\brm\s+-\w*\s+/var/lib/apt/lists", c) for c in commands(build)):
+    ok("Dockerfile: cleans the apt lists (build stage)")
 else:
-    fail("Dockerfile: does not remove /var/lib/apt/lists")
-builds = [c for c in commands
+    fail("Dockerfile: does not remove /var/lib/apt/lists (build stage)")
+builds = [c for c in commands(build)
           if (re.search(r"\bscripts/setup\b", c) and "VEMX_SETUP_NO_BUILD=1" not in c) or re.search(r"\bcmake\s+--build\b", c)]
 if builds:
     ok("Dockerfile: builds (%s)" % builds[0])
 else:
     fail("Dockerfile: does not build (scripts/setup or cmake --build)")
+listing = [c for c in commands(build) if re.search(r"docker/runtime-packages\.sh\b.*>\s*(\S+)", c)]
+runtime_list = re.search(r">\s*(\S+)", listing[0]).group(1) if listing else None
+if runtime_list:
+    ok("Dockerfile: the build stage lists the runtime packages with docker/runtime-packages.sh into " + runtime_list)
+else:
+    fail("Dockerfile: the build stage does not write the runtime package list (docker/runtime-packages.sh > FILE)")
 
-users = [rest for word, rest in instructions if word == "USER"]
+# The runtime stage: installs exactly the build stage's list, copies files from the build stage only.
+runtime_installs = 0
+for word, rest in runtime["instructions"]:
+    if word in ("COPY", "ADD"):
+        m = re.match(r"--from=(\S+)\s", rest)
+        if not m or m.group(1) != build["name"]:
+            fail("Dockerfile runtime stage: copies from outside the build stage: %s %s" % (word, rest))
+    if word != "RUN":
+        continue
+    for command in re.split(r"&&|\|\||;", rest):
+        m = install_re.search(command)
+        if m:
+            literal = [t for t in shlex.split(m.group(2), posix=True) if not t.startswith("-") and "$" not in t]
+            from_list = runtime_list is not None and (
+                re.search(r"\bxargs\s+(?:-\S+\s+)*-a\s+" + re.escape(runtime_list) + r"\b", command)
+                or "$(cat " + runtime_list + ")" in command)
+            if from_list and not literal and "--no-install-recommends" in command:
+                runtime_installs += 1
+            else:
+                fail("Dockerfile runtime stage: installs other than the runtime list with --no-install-recommends: " +
+                     command.strip())
+        elif other_re.search(command):
+            fail("Dockerfile runtime stage: fetches or installs software: " + command.strip())
+        if compiler_re.search(command):
+            fail("Dockerfile runtime stage: builds or runs a build tool: " + command.strip())
+copied_list = any(word == "COPY" and runtime_list and runtime_list in rest.split()[1:-1] + [rest.split()[-1]]
+                  for word, rest in runtime["instructions"])
+if runtime_installs == 1 and copied_list:
+    ok("Dockerfile runtime stage: installs only the build stage's %s (--no-install-recommends)" % runtime_list)
+else:
+    fail("Dockerfile runtime stage: wants one apt-get install of the build stage's list %s copied from it (has %d)" %
+         (runtime_list, runtime_installs))
+if any(re.search(r"\brm\s+-\w*\s+/var/lib/apt/lists", c) for c in commands(runtime)):
+    ok("Dockerfile: cleans the apt lists (runtime stage)")
+else:
+    fail("Dockerfile: does not remove /var/lib/apt/lists (runtime stage)")
+binaries = [rest for word, rest in runtime["instructions"] if word == "COPY" and "vemx-server" in rest and re.search(r"\bvemx\b", rest.replace("vemx-server", ""))]
+if binaries:
+    ok("Dockerfile runtime stage: copies the two executables from the build stage")
+else:
+    fail("Dockerfile runtime stage: does not copy vemx-server and vemx from the build stage")
+
+users = [rest for word, rest in runtime["instructions"] if word == "USER"]
 if users and users[-1].split(":")[0] not in ("root", "0"):
     ok("Dockerfile: runs as the non-root user " + users[-1])
 else:
-    fail("Dockerfile: the last USER is not a non-root user: %r" % users)
+    fail("Dockerfile: the last USER of the runtime stage is not a non-root user: %r" % users)
 sys.exit(min(failures, 100))
 PY
 failures=$((failures + $?))
@@ -177,6 +286,9 @@ try:
 except Exception as e:
     print("FAIL compose config output is not YAML: %s" % e); sys.exit(1)
 text = open(dockerfile_path, encoding="utf-8").read().replace("\\\n", " ")
+# What the image runs is the last stage's: its ENTRYPOINT, VOLUME and EXPOSE.
+stage_starts = [m.start() for m in re.finditer(r"^\s*FROM\s", text, re.M | re.I)]
+text = text[stage_starts[-1]:] if stage_starts else text
 def instruction(word):
     return [m.group(1).strip() for m in re.finditer(r"^\s*%s\s+(.*)$" % word, text, re.M | re.I)]
 def json_or_words(s):
