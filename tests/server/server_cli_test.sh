@@ -70,12 +70,19 @@ expect python-run 0 "report: .* rooms explored" -- /usr/bin/python3 "$pyclient" 
 expect python-status 0 '"workers": 2' -- /usr/bin/python3 "$pyclient" --server "$addr" --pb2-dir "$pb2" status
 expect python-refused 1 "NOT_FOUND" -- /usr/bin/python3 "$pyclient" --server "$addr" --pb2-dir "$pb2" run --world atlantis --out "$work/x"
 
+# A 10-hour trial, once it runs: its id.
+start_long_trial() {
+  local id
+  id=$("$vemx" --server "$addr" --json trial start --seed 9 --minutes 600 | /usr/bin/python3 -c "import json,sys; print(json.load(sys.stdin)['trial_id'])")
+  for _ in $(seq 100); do
+    "$vemx" --server "$addr" trial list | grep -q "$id *running" && break
+    sleep 0.05
+  done
+  echo "$id"
+}
+
 # SIGTERM while a trial runs: its partial report is kept, marked interrupted, across a restart.
-long=$("$vemx" --server "$addr" --json trial start --seed 9 --minutes 600 | /usr/bin/python3 -c "import json,sys; print(json.load(sys.stdin)['trial_id'])")
-for _ in $(seq 100); do
-  "$vemx" --server "$addr" trial list | grep -q "$long *running" && break
-  sleep 0.05
-done
+long=$(start_long_trial)
 sleep 0.3
 stop_server && echo "ok   SIGTERM: clean exit" || fail "SIGTERM exit code"
 grep -q "stopping: interrupting running trials" "$work/server.log" && echo "ok   SIGTERM: trials interrupted" || fail "no interruption logged"
@@ -86,11 +93,7 @@ expect restart-keeps-models 0 "second" -- "$vemx" --server "$addr" model list
 
 # SIGKILL while a trial runs (PROTOCOL.md §5.3): at the next start it is interrupted, and its robot time and
 # rooms are its progress as stored while it ran (at most 2 s old), not zero.
-crashed=$("$vemx" --server "$addr" --json trial start --seed 9 --minutes 600 | /usr/bin/python3 -c "import json,sys; print(json.load(sys.stdin)['trial_id'])")
-for _ in $(seq 100); do
-  "$vemx" --server "$addr" trial list | grep -q "$crashed *running" && break
-  sleep 0.05
-done
+crashed=$(start_long_trial)
 sleep 3
 kill -KILL "$server_pid"
 wait "$server_pid" 2>/dev/null
