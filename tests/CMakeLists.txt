@@ -65,6 +65,11 @@ add_executable(vemx_request_handler_tests server/request_handler_test.cpp)
 target_link_libraries(vemx_request_handler_tests PRIVATE vemx_server vemx_store GTest::gtest_main nlohmann_json::nlohmann_json)
 gtest_discover_tests(vemx_request_handler_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS sanitize)
 add_test(NAME vemx_docker_files COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docker/docker_files_test.sh ${PROJECT_SOURCE_DIR})
+# The Docker image built and run (about 20 min on 2 cores from a clean state): label docker_image, which
+# scripts/test runs as its own step after the suite (ctest -LE docker_image leaves it out); exit 77, skipped,
+# where docker.io is missing or no Docker engine can start.
+add_test(NAME vemx_docker_image COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docker/docker_image_test.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(vemx_docker_image PROPERTIES LABELS docker_image SKIP_RETURN_CODE 77 TIMEOUT 3600 RUN_SERIAL TRUE)
 add_test(NAME vemx_server_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/server/server_cli_test.sh $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx>
           ${PROJECT_SOURCE_DIR}/explorer/report.schema.json ${PROJECT_SOURCE_DIR}/scripts/vemx_client.py ${VEMX_PROTO_PYTHON_DIR})
