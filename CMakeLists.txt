@@ -13,8 +13,9 @@ endif()
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow $<$<COMPILE_LANGUAGE:CXX>:-Wnon-virtual-dtor>)
 
 # VEMX_SANITIZE: AddressSanitizer and UndefinedBehaviorSanitizer on everything vemx builds. scripts/test
-# builds the protocol, server, planner and explorer tests and the libFuzzer targets of tests/fuzz this way
-# with clang-14 (build-sanitize/), where the sources are also instrumented for libFuzzer.
+# builds the protocol, server, planner and explorer tests this way with GCC (build-sanitize/), and the
+# libFuzzer targets of tests/fuzz with clang-14 (build-fuzz/), where the sources are also instrumented for
+# libFuzzer.
 # Boost 1.74's Asio looks for clang's coroutines only with libc++ (<experimental/coroutine>); clang 14 has
 # C++20's with libstdc++ 12, which Asio then uses (its BOOST_ASIO_HAS_STD_COROUTINE test passes).
 if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")

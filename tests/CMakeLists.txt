@@ -143,7 +143,7 @@ add_test(NAME vemx_memory_server_cli
           ${PROJECT_SOURCE_DIR}/scripts/vemx_client.py ${VEMX_PROTO_PYTHON_DIR})
 set_tests_properties(vemx_memory_server_cli PROPERTIES TIMEOUT 300)
 
-# Fuzz targets (tests/fuzz/README.md), in a clang VEMX_SANITIZE build (build-sanitize/): libFuzzer, for the
+# Fuzz targets (tests/fuzz/README.md), in a clang VEMX_SANITIZE build (build-fuzz/): libFuzzer, for the
 # parsers and the request handler. Each runs VEMX_FUZZ_SECONDS (default 10) on its seed corpus here.
 if(VEMX_SANITIZE)
   add_subdirectory(fuzz)
