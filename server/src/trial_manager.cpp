@@ -597,12 +597,16 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
   publish_end(record.id, live->tick.load(), record.sim_time_s, end_reason, record.state);
 }
 
+void TrialManager::write_end(const TrialRecord& record, const std::optional<StoredReport>& report) {
+  if (report)
+    trials_.finish(record, *report);  // the report with its final record, in one transaction
+  else
+    trials_.update(record);
+}
+
 void TrialManager::store_end(const TrialRecord& record, std::optional<StoredReport> report) {
   try {
-    if (report)
-      trials_.finish(record, *report);
-    else
-      trials_.update(record);
+    write_end(record, report);
     return;
   } catch (const std::exception& e) {
     spdlog::error("trial {} {}: the store cannot take its end ({}); it is kept in memory and stored when the store takes writes again", record.id,
@@ -628,10 +632,7 @@ std::size_t TrialManager::store_unsaved_ends() {
   std::vector<std::string> stored;
   for (const auto& [id, end] : pending) {
     try {
-      if (end.report)
-        trials_.finish(end.record, *end.report);
-      else
-        trials_.update(end.record);
+      write_end(end.record, end.report);
       stored.push_back(id);
       spdlog::info("trial {}: its end is stored now", id);
     } catch (const std::exception&) {

@@ -146,16 +146,25 @@ install_re = re.compile(r"\b(apt-get|apt|aptitude)\s+(?:-\S+\s+)*install\b(.*)")
 other_re = re.compile(r"\b(dpkg\s+(?:-\S+\s+)*(-i|--install)\b|pip3?\s+install|python3?\s+-m\s+pip\s+install|curl|wget)\b")
 compiler_re = re.compile(r"\b(cmake|make|ninja|gcc|g\+\+|cc|c\+\+|clang(\+\+)?(-\d+)?)\b|scripts/setup")
 
+
+def install_literals(command):
+    """The package names an apt install command writes out itself (not read from a list), or None when the
+    command installs nothing."""
+    m = install_re.search(command)
+    if not m:
+        return None
+    return [t for t in shlex.split(m.group(2), posix=True) if not t.startswith("-") and "$" not in t]
+
+
 # The build stage.
 setup_runs, list_runs = [], []
 for i, (word, rest) in enumerate(build["instructions"]):
     if word != "RUN":
         continue
     for command in re.split(r"&&|\|\||;", rest):
-        m = install_re.search(command)
-        if m:
+        literal = install_literals(command)
+        if literal is not None:
             # Package names must come from packages.txt (xargs or $(...)), never be written here.
-            literal = [t for t in shlex.split(m.group(2), posix=True) if not t.startswith("-") and "$" not in t]
             if "packages.txt" in rest and "packages-tools.txt" not in rest and not literal:
                 list_runs.append(i)
             else:
@@ -209,9 +218,8 @@ for word, rest in runtime["instructions"]:
     if word != "RUN":
         continue
     for command in re.split(r"&&|\|\||;", rest):
-        m = install_re.search(command)
-        if m:
-            literal = [t for t in shlex.split(m.group(2), posix=True) if not t.startswith("-") and "$" not in t]
+        literal = install_literals(command)
+        if literal is not None:
             from_list = runtime_list is not None and (
                 re.search(r"\bxargs\s+(?:-\S+\s+)*-a\s+" + re.escape(runtime_list) + r"\b", command)
                 or "$(cat " + runtime_list + ")" in command)

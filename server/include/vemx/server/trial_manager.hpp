@@ -99,6 +99,8 @@ class TrialManager {
   /// file system) the end is kept in memory, served by list(), get() and report(), and stored by the
   /// retrier once the store takes writes again. Never throws.
   void store_end(const TrialRecord& record, std::optional<StoredReport> report);
+  /// Writes a trial's end to the store (with its report, if it has one). Throws what the store throws.
+  void write_end(const TrialRecord& record, const std::optional<StoredReport>& report);
   /// The retrier's thread: every kStoreRetryPeriod, the ends kept in memory are offered to the store again.
   void retry_unsaved_ends();
   /// Offers every kept end to the store once; returns how many are still kept.
