@@ -148,3 +148,21 @@ set_tests_properties(vemx_memory_server_cli PROPERTIES TIMEOUT 300)
 if(VEMX_SANITIZE)
   add_subdirectory(fuzz)
 endif()
+
+# MCAP recordings (mcap/): round trips, files cut short, corrupt bytes, files as other writers make them; and,
+# in both directions, an independent implementation (Node's @mcap/core, @mcap/nodejs and @mcap/support, pinned
+# in mcap/mcap_peer/package-lock.json and installed into the build tree once by the fixture): the McapPeer.*
+# tests. The tests are named mcap.* (ctest -R mcap). liblz4 here writes the lz4 frames of the hand-built files.
+pkg_check_modules(VEMX_TESTS_LZ4 REQUIRED IMPORTED_TARGET liblz4)
+add_executable(vemx_mcap_tests mcap/mcap_test.cpp)
+target_link_libraries(vemx_mcap_tests PRIVATE vemx_mcap PkgConfig::VEMX_TESTS_LZ4 OpenSSL::Crypto nlohmann_json::nlohmann_json GTest::gtest_main)
+target_compile_definitions(vemx_mcap_tests PRIVATE VEMX_NODE="${VEMX_NODE_EXECUTABLE}"
+  VEMX_MCAP_PEER_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/mcap/mcap_peer.mjs" VEMX_MCAP_PEER_DIR="${CMAKE_CURRENT_BINARY_DIR}/mcap_peer")
+gtest_discover_tests(vemx_mcap_tests TEST_PREFIX "mcap." DISCOVERY_TIMEOUT 60 TEST_FILTER "-McapPeer.*" PROPERTIES TIMEOUT 120)
+if(VEMX_NODE_EXECUTABLE AND VEMX_NPM_EXECUTABLE)
+  add_test(NAME vemx_mcap_peer_setup COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mcap/mcap_peer_setup.sh ${CMAKE_CURRENT_BINARY_DIR}/mcap_peer)
+  set_tests_properties(vemx_mcap_peer_setup PROPERTIES FIXTURES_SETUP vemx_mcap_peer TIMEOUT 300)
+  gtest_discover_tests(vemx_mcap_tests TEST_PREFIX "mcap." DISCOVERY_TIMEOUT 60 TEST_FILTER "McapPeer.*" PROPERTIES TIMEOUT 120 FIXTURES_REQUIRED vemx_mcap_peer)
+else()
+  message(WARNING "node or npm not found: the MCAP peer tests (vemx_mcap_tests McapPeer.*) are not run")
+endif()
