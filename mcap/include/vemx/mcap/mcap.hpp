@@ -137,13 +137,14 @@ class Reader {
   const Statistics& statistics() const;
   /// It had a summary with chunk indexes and a footer: messages are found through the chunk indexes.
   bool indexed() const;
-  /// Why the file is not complete ("ends inside a chunk at byte N; read up to the last complete chunk, which
-  /// ends at byte M"), or empty.
+  /// Why the file is not complete ("ends inside a chunk at byte N (the chunk record starts at byte P); read up
+  /// to the last complete chunk, which ends at byte M"), or empty.
   const std::string& truncation() const;
   /// Every message in log-time order (ties by channel id, then sequence, then place in the file), calling
   /// f(message) for each; decompresses one chunk at a time, holding only the messages of chunks whose time
-  /// ranges overlap. With chunk indexes, through them; otherwise the data section's complete records in file
-  /// order. McapError for a chunk that fails to decompress or whose CRC does not match ("chunk at byte N: ...").
+  /// ranges overlap. The messages are found through the chunk indexes, or else among the data section's
+  /// complete records (in chunks or not); either way they come in log-time order. McapError for a chunk that
+  /// fails to decompress or whose CRC does not match ("chunk at byte N: ...").
   void for_each_message(const std::function<void(const Message&)>& f) const;
   /// The Metadata records by name (a later record of a name replaces an earlier one).
   std::map<std::string, std::map<std::string, std::string>> metadata() const;
