@@ -21,9 +21,13 @@ add_library(vemx_ros2
   src/tf_tree.cpp
   src/view_publisher.cpp
   src/ros2_robot.cpp
-  src/emulator.cpp)
+  src/emulator.cpp
+  src/cdr_stream.cpp
+  src/schemas.cpp
+  src/recorder.cpp
+  src/bag.cpp)
 target_include_directories(vemx_ros2 PUBLIC include PRIVATE src)
 target_link_libraries(vemx_ros2
-  PUBLIC vemx_robot vemx_fields vemx_common
+  PUBLIC vemx_robot vemx_fields vemx_common vemx_mcap
   PRIVATE vemx_ros2_msgs Eigen3::Eigen spdlog::spdlog opencv_core opencv_imgproc opencv_imgcodecs)
 target_include_directories(vemx_ros2 SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -23,17 +23,12 @@
 #include <string>
 #include <vector>
 
+#include "cdr_stream.hpp"
 #include "dds.hpp"
 
 struct ddsi_sertype;
 
 namespace vemx::ros2::cdr {
-
-/// Bytes that are not a CDR encoding of the type (truncated, a length past the end, not CDR_LE or CDR_BE).
-class CdrError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 /// Cyclone's serializer for one idlc type, untyped; Codec<T> is the typed face. Must not outlive the
 /// participant it was made on.

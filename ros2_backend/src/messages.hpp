@@ -25,6 +25,7 @@ using Time = builtin_interfaces_msg_dds__Time_;
 using Duration = builtin_interfaces_msg_dds__Duration_;
 using Header = std_msgs_msg_dds__Header_;
 using Float32 = std_msgs_msg_dds__Float32_;
+using String = std_msgs_msg_dds__String_;
 using ColorRGBA = std_msgs_msg_dds__ColorRGBA_;
 using Vector3 = geometry_msgs_msg_dds__Vector3_;
 using Point = geometry_msgs_msg_dds__Point_;

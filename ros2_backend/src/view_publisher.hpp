@@ -12,6 +12,12 @@
 
 namespace vemx::ros2 {
 
+/// The map as nav_msgs/OccupancyGrid (its data a view of `grid.cells`: the message must not outlive it).
+msg::OccupancyGrid grid_message(const GridView& grid, const msg::Header& header);
+/// A sphere per frontier (red: a curiosity bonus, the strongest most saturated; grey: none), and a DELETE for
+/// each of the `previous` markers beyond them, so that the array replaces the last one. Its strings are static.
+std::vector<msg::Marker> frontier_markers(const std::vector<FrontierView>& frontiers, std::size_t previous, const msg::Header& header);
+
 class DdsViewPublisher final : public ViewPublisher {
  public:
   /// `frame` names the frame poses are in now; `stamp` is the robot's ROS time now.

@@ -286,6 +286,10 @@ void expect_same_as_peer(int domain, const char* ros_type, const dds_topic_descr
     const std::vector<std::uint8_t> theirs = unhex(written.at("hex").get<std::string>());
     ASSERT_GE(theirs.size(), 4u);
     EXPECT_EQ(mine[i], padded_as_cyclone(theirs)) << where_bytes_differ(mine[i], padded_as_cyclone(theirs));
+    // What a recording stores (cdr::encode, no participant): the peer's bytes exactly, Cyclone's unpadded.
+    const std::vector<std::uint8_t> recorded = cdr::encode(descriptor, &samples[i]);
+    EXPECT_EQ(recorded, theirs) << where_bytes_differ(recorded, theirs);
+    EXPECT_EQ(first_difference(values[i], to_json(*cdr::Decoded<T>(descriptor, recorded))), "") << "cdr::decode reads a recording differently";
 
     const json& read = answers[decoded[i]];
     ASSERT_TRUE(read.contains("value")) << read.dump();
@@ -602,6 +606,14 @@ TEST(Cdr, BytesThatAreNotTheTypeAreRefused) {
   ASSERT_EQ(long_sequence[at], 3u);
   long_sequence[at] = 200;
   EXPECT_THROW(scans.from_cdr(long_sequence), cdr::CdrError);
+
+  // cdr::decode, which reads recordings without a participant, refuses the same bytes.
+  const auto decode = [](const std::vector<std::uint8_t>& b) { return cdr::Decoded<msg::LaserScan>(sensor_msgs_msg_dds__LaserScan__desc, b); };
+  EXPECT_EQ(decode(bytes)->ranges._length, 3u);
+  EXPECT_THROW(decode(truncated), cdr::CdrError);
+  EXPECT_THROW(decode(std::vector<std::uint8_t>(bytes.begin(), bytes.begin() + 3)), cdr::CdrError);
+  EXPECT_THROW(decode(xcdr2), cdr::CdrError);
+  EXPECT_THROW(decode(long_sequence), cdr::CdrError);
 }
 
 TEST(Cdr, ADescriptorOfAnotherTypeIsRefused) {
