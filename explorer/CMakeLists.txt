@@ -7,7 +7,8 @@ target_link_libraries(vemx_explorer
   PRIVATE yaml-cpp opencv_core opencv_imgproc opencv_imgcodecs)
 
 # vemx-explore runs one trial in-process on the simulated robot. The library above never sees the
-# simulator: this executable brings the two together through vemx_sim_trial, as the server does.
+# simulator: this executable brings the two together through vemx_sim_trial, as the server does (and
+# vemx_recording for --record).
 add_executable(vemx-explore tools/vemx_explore.cpp)
-target_link_libraries(vemx-explore PRIVATE vemx_explorer vemx_sim_trial vemx_store vemx_tool spdlog::spdlog)
+target_link_libraries(vemx-explore PRIVATE vemx_explorer vemx_sim_trial vemx_recording vemx_store vemx_tool spdlog::spdlog)
 target_compile_definitions(vemx-explore PRIVATE VEMX_SHIPPED_MODELS_DIR="${PROJECT_SOURCE_DIR}/model_store/defaults")

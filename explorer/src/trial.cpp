@@ -182,6 +182,7 @@ TrialReport Trial::run() {
     // A lockstep robot's ticks are a period apart exactly (its stamps carry rounding); a wall-clock robot's as its clock says.
     run.dt = run.tick == 0 ? 0.0 : robot_.clock_mode() == robot::ClockMode::lockstep ? run.period : t - run.t;
     run.t = t;
+    for (TrialObserver* o : observers_) o->on_observation(run.tick, run.t, run.obs);
     apply_pending_swap(run);
     if (run.tick == 0) record_start(run);
     record_pose(run);

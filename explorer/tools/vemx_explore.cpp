@@ -9,14 +9,17 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <set>
 
+#include "vemx/common/errors.hpp"
 #include "vemx/common/tool.hpp"
 #include "vemx/explorer/settings.hpp"
 #include "vemx/explorer/trial.hpp"
 #include "vemx/memory/novelty_model.hpp"
 #include "vemx/model_store/store.hpp"
 #include "vemx/planner/path_search.hpp"
+#include "vemx/recording/trial_recording.hpp"
 #include "vemx/sim/world.hpp"
 #include "vemx/sim_trial/sim_trial.hpp"
 
@@ -111,10 +114,15 @@ TrialSetup make_setup(const std::string& world_name, const std::string& conditio
 }
 
 /// Runs the trial on the host's robot; the report names the world as the host knows it (a world file's name).
-explorer::TrialReport run_trial(explorer::HostedTrial hosted, TrialSetup setup, explorer::TrialObserver* observer) {
+explorer::TrialReport run_trial(explorer::HostedTrial hosted, TrialSetup setup, explorer::TrialObserver* observer,
+                                recording::TrialRecording* recording = nullptr) {
   setup.config.world = hosted.world;
   explorer::Trial trial(setup.config, *hosted.robot, std::move(hosted.rooms), setup.model, std::move(hosted.baseline));
   if (observer) trial.add_observer(observer);
+  if (recording) {
+    recording->attach(trial);
+    trial.add_observer(recording);
+  }
   return trial.run();
 }
 
@@ -134,15 +142,35 @@ void check_writable(const fs::path& dir) {
 }
 
 int cmd_run(const std::string& world, const std::string& condition, std::uint64_t seed, double minutes, bool return_to_start, const fs::path& out,
-            const std::string& model, const std::vector<std::string>& settings) {
-  const TrialSetup setup = make_setup(world, condition, seed, minutes, return_to_start, model, settings);
-  explorer::HostedTrial hosted = host().open(setup.config, setup.model);  // a bad world is refused before anything is written
+            const std::string& model, const std::vector<std::string>& settings, fs::path record_file) {
+  TrialSetup setup = make_setup(world, condition, seed, minutes, return_to_start, model, settings);
+  if (!record_file.empty()) setup.config.record = true;
+  if (setup.config.record && record_file.empty()) record_file = out / "recording.mcap";  // --set record=true
+  explorer::HostedTrial hosted = host().open(setup.config, setup.model);                 // a bad world is refused before anything is written
   check_writable(out);
+  std::optional<recording::TrialRecording> recording;
+  if (setup.config.record) {
+    recording::RecordingOptions options;
+    options.frames.camera_forward_m = setup.config.camera_forward_m;
+    try {
+      recording.emplace(record_file.string(), options);
+    } catch (const FailedPrecondition& e) {  // "record: cannot record: PATH: why"
+      throw UsageError(std::string("--") + e.what());
+    }
+  }
   std::printf("vemx-explore: %s, condition %s, seed %llu, %.1f min of robot time\n", hosted.world.c_str(), condition.c_str(),
               static_cast<unsigned long long>(seed), minutes);
   ProgressPrinter progress;
-  const explorer::TrialReport report = run_trial(std::move(hosted), setup, &progress);
+  const explorer::TrialReport report = run_trial(std::move(hosted), setup, &progress, recording ? &*recording : nullptr);
   explorer::write_report(report, out);
+  if (recording) {
+    const recording::RecordingSummary r = recording->finish();
+    if (!r.error.empty()) throw std::runtime_error("--record: the recording stopped early: " + r.error);
+    std::uint64_t messages = 0;
+    for (const auto& [topic, n] : r.messages) messages += n;
+    std::printf("recorded %s: %.1f MB, %llu messages on %zu topics\n", r.path.c_str(), double(r.bytes) / 1e6,
+                static_cast<unsigned long long>(messages), r.messages.size());
+  }
   const auto& s = report.summary;
   std::printf(
       "%s seed %llu: %.1f min, %d rooms explored (%d anomalous), coverage %.1f m2, path %.1f m, %u bumps, end %s, "
@@ -254,6 +282,9 @@ int main(int argc, char** argv) {
   std::vector<std::string> settings;
   app.add_option("--model", model, "checkpoint (its manifest FILE.json beside it) for vae, lstm-inference, lstm-learning; default: the shipped one");
   app.add_option("--set", settings, "override a trial setting, NAME=VALUE (e.g. curiosity.ssim_threshold=0.9)");
+  std::string record_file;
+  app.add_option("--record", record_file,
+                 "record the trial as an MCAP file of ROS 2 topics (Foxglove, ros2 bag); --set record=true: OUT/recording.mcap");
   app.add_flag("--verbose", verbose, "log the planner's decisions (goals, blacklist, recoveries)");
   auto* bench = app.add_subcommand("bench", "time a 12-minute frontier trial and one replan on a whole-building map");
   bench->add_flag("--json", json_only, "print only the JSON object");
@@ -267,7 +298,7 @@ int main(int argc, char** argv) {
       throw UsageError("--seed: '" + seed_text + "' is out of range");
     if (bench->parsed()) return cmd_bench(world, seed, json_only);
     if (out.empty()) throw UsageError("--out: required (the directory for report.json and map.png)");
-    return cmd_run(world, condition, seed, minutes, return_to_start, out, model, settings);
+    return cmd_run(world, condition, seed, minutes, return_to_start, out, model, settings, record_file);
       },
       {tool::exit_rule<sim::WorldError>(tool::kExitUsage)});
 }

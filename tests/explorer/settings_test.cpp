@@ -15,7 +15,7 @@ namespace memory = vemx::memory;
 
 TEST(TrialSettings, EveryTunableHasADottedNameAndItsDefault) {
   const auto& all = trial_settings();
-  EXPECT_EQ(all.size(), 66u);
+  EXPECT_EQ(all.size(), 67u);
   auto find = [&](const std::string& name) {
     for (const auto& s : all)
       if (s.name == name) return s;
@@ -26,6 +26,7 @@ TEST(TrialSettings, EveryTunableHasADottedNameAndItsDefault) {
   EXPECT_EQ(find("exploration.max_recoveries").type, "int");
   EXPECT_EQ(find("exploration.return_to_start").default_value, "false");
   EXPECT_EQ(find("room_rule.dwell_s").default_value, "5");
+  EXPECT_EQ(find("record").default_value, "false") << "a trial is recorded only when asked";
   EXPECT_EQ(find("tick_hz").default_value, "10");
   EXPECT_EQ(find("tick_hz").unit, "Hz");
   EXPECT_EQ(find("tick_hz").range, "[1, 1000]");
@@ -144,6 +145,7 @@ const std::map<std::string, std::function<Value(const TrialConfig&)>>& fields_by
       {"curiosity.max_bonus", [](C c) -> Value { return c.curiosity.max_bonus; }},
       {"camera_forward_m", [](C c) -> Value { return c.camera_forward_m; }},
       {"attribute_each_frame", [](C c) -> Value { return c.attribute_each_frame; }},
+      {"record", [](C c) -> Value { return c.record; }},
   };
   return by_hand;
 }
@@ -256,7 +258,7 @@ TEST(TrialSettings, AValueOutOfRangeIsRefusedNamingTheSetting) {
     }
     ++numbers;
   }
-  EXPECT_EQ(numbers, 59) << "66 settings, 4 bools and 3 choices among them";
+  EXPECT_EQ(numbers, 59) << "67 settings, 5 bools and 3 choices among them";
 }
 
 TEST(TrialSettings, RangeMessagesNameTheSettingAsProtocolMdGivesThem) {

@@ -63,6 +63,9 @@ class TrialObserver {
  public:
   virtual ~TrialObserver() = default;
   virtual void on_event(const TrialEvent& event) = 0;
+  /// Each tick's observation as the robot gave it (robot clock in obs.stamp_s), before that tick's events: what
+  /// a recorder stores. `t_s` is robot time since the start.
+  virtual void on_observation(int /*tick*/, double /*t_s*/, const robot::Observation& /*obs*/) {}
 };
 
 }  // namespace vemx::explorer

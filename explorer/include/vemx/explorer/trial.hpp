@@ -65,6 +65,10 @@ struct TrialConfig {
   /// second: its mean, put at the newest frame's pose, would paint a room's anomaly onto the view the robot
   /// turned to after it). false: the clip's mean at the newest frame's pose.
   bool attribute_each_frame = true;
+  /// Record the trial as an MCAP file of ROS 2 topics (recording/): its host attaches the recorder and keeps
+  /// the file (vemx-server: the trial store; vemx-explore: --record FILE). Off unless asked for: a 12-minute
+  /// trial's recording is some megabytes.
+  bool record = false;
 
   /// The trial settings (DESIGN.md §5; settings.hpp gives each its dotted name, "exploration.map.resolution_m"):
   /// the one list that the settings table, validate(), the server's YAML and --print-config and the
@@ -82,6 +86,7 @@ struct TrialConfig {
         section("curiosity", &S::curiosity, "how the SSIM lowers frontier costs (memory conditions)"),
         number("camera_forward_m", &S::camera_forward_m, "m", any().finite_only(), "the camera's distance ahead of the robot's centre"),
         flag("attribute_each_frame", &S::attribute_each_frame, "each frame's SSIM to where it was taken; false: the clip's mean"),
+        flag("record", &S::record, "record the trial as an MCAP file of ROS 2 topics, kept with its report"),
     };
   }
 };
