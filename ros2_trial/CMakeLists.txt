@@ -3,4 +3,4 @@
 # trial for RViz2 and Foxglove. No DDS header here: ros2_backend keeps them.
 add_library(vemx_ros2_trial src/ros2_host.cpp)
 target_include_directories(vemx_ros2_trial PUBLIC include)
-target_link_libraries(vemx_ros2_trial PUBLIC vemx_explorer vemx_ros2 PRIVATE vemx_sim_trial spdlog::spdlog)
+target_link_libraries(vemx_ros2_trial PUBLIC vemx_explorer vemx_ros2 PRIVATE vemx_recording vemx_sim_trial spdlog::spdlog)

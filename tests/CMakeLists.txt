@@ -72,7 +72,8 @@ add_test(NAME vemx_docker_image COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docker/docke
 set_tests_properties(vemx_docker_image PROPERTIES LABELS docker_image SKIP_RETURN_CODE 77 TIMEOUT 3600 RUN_SERIAL TRUE)
 add_test(NAME vemx_server_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/server/server_cli_test.sh $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx>
-          ${PROJECT_SOURCE_DIR}/explorer/report.schema.json ${PROJECT_SOURCE_DIR}/scripts/vemx_client.py ${VEMX_PROTO_PYTHON_DIR})
+          ${PROJECT_SOURCE_DIR}/explorer/report.schema.json ${PROJECT_SOURCE_DIR}/scripts/vemx_client.py ${VEMX_PROTO_PYTHON_DIR}
+          $<TARGET_FILE:vemx-memory> ${PROJECT_SOURCE_DIR}/model_store/defaults)
 set_tests_properties(vemx_server_cli PROPERTIES TIMEOUT 300)
 
 add_executable(vemx_experiment_tests experiment/fisher_test.cpp)
@@ -165,4 +166,21 @@ if(VEMX_NODE_EXECUTABLE AND VEMX_NPM_EXECUTABLE)
   gtest_discover_tests(vemx_mcap_tests TEST_PREFIX "mcap." DISCOVERY_TIMEOUT 60 TEST_FILTER "McapPeer.*" PROPERTIES TIMEOUT 120 FIXTURES_REQUIRED vemx_mcap_peer)
 else()
   message(WARNING "node or npm not found: the MCAP peer tests (vemx_mcap_tests McapPeer.*) are not run")
+endif()
+
+# Trials recorded as MCAP (recording/): every topic at its rate, a recording cut short, the bag reader's
+# refusals, vemx-memory eval on a recording against the trial's own SSIM, and the recording read by Foxglove's
+# readers (@mcap/core for the file, @foxglove/rosmsg2-serialization for each message against its schema: the
+# AnIndependentReader test, which needs both peers' packages).
+add_executable(vemx_recording_tests recording/recording_test.cpp)
+target_link_libraries(vemx_recording_tests PRIVATE vemx_recording vemx_sim_trial vemx_store nlohmann_json::nlohmann_json GTest::gtest_main)
+add_dependencies(vemx_recording_tests vemx-memory)
+target_compile_definitions(vemx_recording_tests PRIVATE VEMX_SHIPPED_MODELS_DIR="${PROJECT_SOURCE_DIR}/model_store/defaults"
+  VEMX_MEMORY_BIN="$<TARGET_FILE:vemx-memory>" VEMX_NODE="${VEMX_NODE_EXECUTABLE}"
+  VEMX_RECORDING_PEER_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/recording/recording_peer.mjs"
+  VEMX_MCAP_PEER_DIR="${CMAKE_CURRENT_BINARY_DIR}/mcap_peer" VEMX_CDR_PEER_DIR="${CMAKE_CURRENT_BINARY_DIR}/cdr_peer")
+gtest_discover_tests(vemx_recording_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "-*AnIndependentReader*" PROPERTIES TIMEOUT 300)
+if(VEMX_NODE_EXECUTABLE AND VEMX_NPM_EXECUTABLE)
+  gtest_discover_tests(vemx_recording_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "*AnIndependentReader*"
+    PROPERTIES TIMEOUT 300 FIXTURES_REQUIRED "vemx_mcap_peer;vemx_cdr_peer")
 endif()

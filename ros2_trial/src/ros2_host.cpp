@@ -8,6 +8,7 @@
 #include "vemx/common/errors.hpp"
 #include "vemx/explorer/trial.hpp"
 #include "vemx/explorer/visual_memory.hpp"
+#include "vemx/recording/view_feed.hpp"
 #include "vemx/ros2/ros2_robot.hpp"
 #include "vemx/sim_trial/sim_trial.hpp"
 
@@ -15,16 +16,16 @@ namespace vemx::ros2_trial {
 
 namespace {
 
-/// vemx's view of the trial on the robot's own participant: the map at each replan, the path once a
-/// second, the frontiers (their curiosity bonus as colour) and the goal as they change, each SSIM.
+/// vemx's view of the trial on the robot's own participant (recording::ViewFeed: the map and the path once a
+/// second, the frontiers, their curiosity bonus as colour, and the goal as they change, each SSIM).
 class Ros2View final : public explorer::HostedView {
  public:
-  explicit Ros2View(ros2::ViewPublisher& publisher) : publisher_(publisher) {}
-  void attach(const explorer::Trial& trial) override { trial_ = &trial; }
+  explicit Ros2View(ros2::ViewPublisher& publisher) : feed_(publisher) {}
+  void attach(const explorer::Trial& trial) override { feed_.attach(trial); }
 
   void on_event(const explorer::TrialEvent& event) override {
     try {
-      publish(event);
+      feed_.on_event(event);
     } catch (const std::exception& e) {  // the view must never stop the trial
       if (!warned_) spdlog::warn("ros2: vemx's view not published: {}", e.what());
       warned_ = true;
@@ -32,28 +33,7 @@ class Ros2View final : public explorer::HostedView {
   }
 
  private:
-  void publish(const explorer::TrialEvent& event) {
-    if (const auto* pose = std::get_if<explorer::PoseEvent>(&event.body)) {
-      if (path_.empty() || std::hypot(pose->pose.x_m - path_.back().x_m, pose->pose.y_m - path_.back().y_m) >= 0.05) path_.push_back(pose->pose);
-      if (event.tick % 10 == 0) publisher_.publish_path(path_);
-    } else if (std::holds_alternative<explorer::CoverageEvent>(event.body) && trial_) {  // a replan: a new map
-      const planner::OccupancyGrid& grid = trial_->controller().grid();
-      publisher_.publish_map({grid.resolution_m, grid.width, grid.height, grid.origin.x, grid.origin.y, grid.cells});
-    } else if (std::holds_alternative<explorer::FrontiersEvent>(event.body) && trial_) {
-      std::vector<ros2::FrontierView> frontiers;
-      for (const planner::Frontier& f : trial_->controller().frontiers())
-        frontiers.push_back({f.centroid.x, f.centroid.y, f.cost, f.curiosity_bonus});
-      publisher_.publish_frontiers(frontiers);
-    } else if (const auto* goal = std::get_if<explorer::GoalEvent>(&event.body)) {
-      publisher_.publish_goal({goal->goal.x, goal->goal.y, 0.0});
-    } else if (const auto* ssim = std::get_if<explorer::SsimEvent>(&event.body)) {
-      publisher_.publish_ssim(ssim->ssim);
-    }
-  }
-
-  ros2::ViewPublisher& publisher_;
-  const explorer::Trial* trial_ = nullptr;
-  std::vector<robot::Pose2> path_;
+  recording::ViewFeed feed_;
   bool warned_ = false;
 };
 

@@ -1,0 +1,36 @@
+#pragma once
+// A running trial as vemx's view of it (ros2::ViewPublisher): the map and the path travelled once a second
+// of robot time, the frontiers with their curiosity bonus at each replan, the goal as it changes, each SSIM.
+// One feed for the ROS 2 host's live topics and for recordings.
+
+#include <vector>
+
+#include "vemx/explorer/events.hpp"
+#include "vemx/explorer/trial.hpp"
+#include "vemx/ros2/view.hpp"
+
+namespace vemx::recording {
+
+struct ViewRates {
+  double map_period_s = 1.0;     ///< /map
+  double path_period_s = 1.0;    ///< /vemx/path
+  double path_spacing_m = 0.05;  ///< the path keeps a pose every this far (the map's resolution)
+};
+
+class ViewFeed {
+ public:
+  explicit ViewFeed(ros2::ViewPublisher& publisher, ViewRates rates = {}) : publisher_(publisher), rates_(rates) {}
+  /// The trial whose controller the map and frontiers come from; it outlives the feed's use.
+  void attach(const explorer::Trial& trial) { trial_ = &trial; }
+  /// One event to the publisher (may throw what the publisher throws).
+  void on_event(const explorer::TrialEvent& event);
+
+ private:
+  ros2::ViewPublisher& publisher_;
+  ViewRates rates_;
+  const explorer::Trial* trial_ = nullptr;
+  std::vector<robot::Pose2> path_;
+  double next_map_s_ = 0.0, next_path_s_ = 0.0;
+};
+
+}  // namespace vemx::recording
