@@ -154,6 +154,8 @@ def cmd_run(client, args):
         if not eq or not name:
             raise SystemExit(f"--set: '{setting}' is not NAME=VALUE")
         start.start_trial.options[name] = value
+    if args.record:
+        start.start_trial.options["record"] = "true"
     trial_id = client.call(start).trial_started.trial_id
     print(f"trial {trial_id} started", flush=True)
     ssim = []
@@ -172,6 +174,7 @@ def cmd_run(client, args):
     get = pb2.Envelope()
     get.get_report.trial_id = trial_id
     get.get_report.include_files = True
+    get.get_report.include_recording = args.record
     request_id = client.send(get)
     header = client.answer(request_id).report_header
     files = client.receive_files(request_id, [f.name for f in header.files])
@@ -247,6 +250,7 @@ def main():
     run.add_argument("--rooms", help="ros2: a rooms file (YAML) for the report's rooms")
     run.add_argument("--set", action="append", default=[], help="a trial setting NAME=VALUE (robot.NAME for a ros2 robot's)")
     run.add_argument("--memory", default="", help="attach to a server memory (lstm-learning, lstm-inference)")
+    run.add_argument("--record", action="store_true", help="record the trial (MCAP of ROS 2 topics) and write recording.mcap into --out")
     memory = sub.add_parser("memory", help="the server's named memories (each answer as JSON)")
     msub = memory.add_subparsers(dest="memory_command", required=True)
     create = msub.add_parser("create")

@@ -15,7 +15,7 @@ endif()
 target_compile_definitions(vemx_server PRIVATE VEMX_SHIPPED_MODELS_DIR="${PROJECT_SOURCE_DIR}/model_store/defaults")
 target_link_libraries(vemx_server
   PUBLIC vemx_common vemx_proto vemx_explorer vemx_store vemx_ros2
-  PRIVATE vemx_sim_trial vemx_ros2_trial vemx_memory Boost::headers OpenSSL::SSL SQLite::SQLite3 yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json)
+  PRIVATE vemx_sim_trial vemx_ros2_trial vemx_recording vemx_memory Boost::headers OpenSSL::SSL SQLite::SQLite3 yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json)
 
 add_executable(vemx-server tools/vemx_server.cpp)
 target_link_libraries(vemx-server PRIVATE vemx_server vemx_tool spdlog::spdlog)

@@ -2,6 +2,7 @@
 
 #include <utility>  // Boost 1.74's awaitable.hpp uses std::exchange without it
 
+#include <openssl/evp.h>
 #include <boost/asio.hpp>
 #include <boost/asio/ssl.hpp>
 #include <nlohmann/json.hpp>
@@ -379,6 +380,17 @@ void Client::unsubscribe(std::uint64_t subscription_id) {
 }
 
 namespace {
+/// The SHA-256 of `bytes` in lower-case hex, as the server announces a file's.
+std::string sha256_hex(const std::string& bytes) {
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int length = 0;
+  if (EVP_Digest(bytes.data(), bytes.size(), digest, &length, EVP_sha256(), nullptr) != 1) throw ConnectionError("sha256: OpenSSL failed");
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string hex;
+  for (unsigned int i = 0; i < length; ++i) hex += {kHex[digest[i] >> 4], kHex[digest[i] & 15]};
+  return hex;
+}
+
 /// Collects FileChunks into files; returns true once every expected file is complete.
 struct FileCollector {
   std::map<std::string, std::uint64_t> expected;  // name -> size
@@ -401,10 +413,11 @@ struct FileCollector {
 };
 }  // namespace
 
-ReportFiles Client::get_report(const std::string& trial_id, bool include_files, Timeout timeout) {
+ReportFiles Client::get_report(const std::string& trial_id, bool include_files, Timeout timeout, bool include_recording) {
   wire::Envelope e;
   e.mutable_get_report()->set_trial_id(trial_id);
   e.mutable_get_report()->set_include_files(include_files);
+  e.mutable_get_report()->set_include_recording(include_recording);
   ReportFiles out;
   FileCollector files;
   impl_->stream(
@@ -420,6 +433,9 @@ ReportFiles Client::get_report(const std::string& trial_id, bool include_files, 
       },
       timeout, "get_report");
   out.files = std::move(files.files);
+  for (const auto& f : out.header.files())
+    if (const std::string got = sha256_hex(out.files[f.name()]); got != f.sha256())
+      throw ConnectionError("get_report: " + f.name() + " hashes to " + got + ", the server announced " + f.sha256());
   return out;
 }
 

@@ -91,7 +91,9 @@ json trial_json(const wire::TrialInfo& t) {
           {"anomaly_rooms_explored", t.anomaly_rooms_explored()},
           {"end_reason", t.end_reason()},
           {"error", t.error()},
-          {"robot", t.robot()}};
+          {"robot", t.robot()},
+          {"recorded", t.recorded()},
+          {"recording_bytes", t.recording_bytes()}};
 }
 
 json model_json(const wire::ModelInfo& m) {
@@ -318,12 +320,15 @@ int cmd_trial_list(const Options& o, std::uint32_t limit) {
     std::cout << list.dump() << "\n";
     return kOk;
   }
-  std::printf("%-9s %-11s %-18s %-15s %6s %7s %7s %-9s %-9s %s\n", "trial", "state", "world", "condition", "seed", "minutes", "rooms", "anomalous",
-              "robot", "memory");
-  for (const auto& t : trials)
-    std::printf("%-9s %-11s %-18s %-15s %6llu %7.1f %7u %-9u %-9s %s\n", t.trial_id().c_str(), t.state().c_str(), t.world().c_str(),
+  std::printf("%-9s %-11s %-18s %-15s %6s %7s %7s %-9s %-9s %-9s %s\n", "trial", "state", "world", "condition", "seed", "minutes", "rooms",
+              "anomalous", "robot", "recording", "memory");
+  for (const auto& t : trials) {
+    char recording[32] = "-";
+    if (t.recorded()) std::snprintf(recording, sizeof recording, "%.1f MB", double(t.recording_bytes()) / 1e6);
+    std::printf("%-9s %-11s %-18s %-15s %6llu %7.1f %7u %-9u %-9s %-9s %s\n", t.trial_id().c_str(), t.state().c_str(), t.world().c_str(),
                 t.condition().c_str(), static_cast<unsigned long long>(t.seed()), t.minutes(), t.rooms_explored(), t.anomaly_rooms_explored(),
-                t.robot().c_str(), t.memory().empty() ? "-" : t.memory().c_str());
+                t.robot().c_str(), recording, t.memory().empty() ? "-" : t.memory().c_str());
+  }
   return kOk;
 }
 
@@ -339,10 +344,16 @@ int cmd_trial_stop(const Options& o, const std::string& id) {
 
 // ---- reports ----
 
-int cmd_report(const Options& o, const std::string& id, bool as_json, bool as_csv, const std::string& png_dir) {
+int cmd_report(const Options& o, const std::string& id, bool as_json, bool as_csv, const std::string& png_dir, const std::string& mcap_file) {
   const auto c = connect(o);
-  const client::ReportFiles r = c->get_report(id, true);
+  // A recording is some megabytes: it may take longer than a report.
+  const client::ReportFiles r = c->get_report(id, true, client::Client::Timeout(mcap_file.empty() ? 120000 : 600000), !mcap_file.empty());
   const std::string& text = r.files.at("report.json");
+  if (!mcap_file.empty()) {
+    write_file(mcap_file, r.files.at("recording.mcap"), "--mcap");
+    if (!as_json && !as_csv && !o.json_output)
+      std::printf("wrote %s (%.1f MB)\n", mcap_file.c_str(), double(r.files.at("recording.mcap").size()) / 1e6);
+  }
   if (!png_dir.empty()) {
     write_file(fs::path(png_dir) / "map.png", r.files.at("map.png"), "--png");
     write_file(fs::path(png_dir) / "report.json", text, "--png");
@@ -688,6 +699,8 @@ int main(int argc, char** argv) {
                           "attach to a server memory: lstm-learning learns into it, lstm-inference scores with its newest version");
   trial_start->add_option("--set", settings, "override a trial setting, NAME=VALUE (e.g. exploration.frontier.gain_scale=2)");
   trial_start->add_flag("--watch", watch_it, "watch it until it ends");
+  bool record = false;
+  trial_start->add_flag("--record", record, "record it as an MCAP file of ROS 2 topics (the setting record=true; `vemx report ID --mcap FILE`)");
   std::string robot_kind = "sim", ros_namespace, rooms_file;
   int domain = -1;
   trial_start->add_option("--robot", robot_kind, "sim (the simulator, default) or ros2 (a ROS 2 robot over DDS; the server must allow it)")
@@ -711,6 +724,8 @@ int main(int argc, char** argv) {
   report->add_flag("--json", as_json, "the report.json of vemx-explore");
   report->add_flag("--csv", as_csv, "the time series as CSV");
   report->add_option("--png", png_dir, "write map.png (and report.json) into this folder");
+  std::string mcap_file;
+  report->add_option("--mcap", mcap_file, "write the trial's MCAP recording (ROS 2 topics; Foxglove, ros2 bag) to this file");
 
   auto* map = app.add_subcommand("map", "a trial's final map as PNG");
   std::string png_file;
@@ -800,6 +815,7 @@ int main(int argc, char** argv) {
         if (eq == std::string::npos || eq == 0) throw UsageError("--set: '" + s + "' is not NAME=VALUE");
         (*start.mutable_options())[s.substr(0, eq)] = s.substr(eq + 1);
       }
+      if (record) (*start.mutable_options())["record"] = "true";
       return cmd_trial_start(o, start, watch_it);
     }
     if (trial_list->parsed()) return cmd_trial_list(o, limit);
@@ -808,7 +824,7 @@ int main(int argc, char** argv) {
       const auto c = connect(o);
       return watch(*c, trial_id, o);
     }
-    if (report->parsed()) return cmd_report(o, trial_id, as_json, as_csv, png_dir);
+    if (report->parsed()) return cmd_report(o, trial_id, as_json, as_csv, png_dir, mcap_file);
     if (map->parsed()) return cmd_map(o, trial_id, png_file);
     if (model_list->parsed()) return cmd_model_list(o);
     if (model_upload->parsed()) return cmd_model_upload(o, file, tag);

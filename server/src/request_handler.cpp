@@ -455,13 +455,24 @@ void RequestHandler::get_report(std::uint64_t id, const wire::GetReport& r, Conn
   if (!record) throw NotFound("get_report.trial_id", "no trial '" + r.trial_id() + "'");
   auto report = server_.manager.report(r.trial_id());
   if (!report) throw FailedPrecondition("get_report.trial_id: trial " + r.trial_id() + " has no report (" + record->state + ")");
+  // The recording is closed before the trial's report exists: its file no longer changes.
+  const std::filesystem::path recording = server_.trials.recording_path(r.trial_id());
+  if (r.include_recording() && !record->recording_bytes)
+    throw FailedPrecondition("get_report.include_recording: trial " + r.trial_id() + " was not recorded (the setting record was false)");
   wire::Envelope e;
   fill(*e.mutable_report_header(), *record, *report, server_.config.chunk_bytes, r.include_files());
+  if (r.include_recording()) {
+    auto* f = e.mutable_report_header()->add_files();
+    f->set_name("recording.mcap");
+    f->set_size(*record->recording_bytes);
+    f->set_sha256(model_store::sha256_file_hex(recording));
+  }
   send(c, id, e);
   if (r.include_files()) {
     send_file(c, id, "report.json", bytes_in_memory(std::make_shared<const std::string>(std::move(report->json))), "get_report");
     send_file(c, id, "map.png", bytes_in_memory(std::make_shared<const std::string>(report->png.begin(), report->png.end())), "get_report");
   }
+  if (r.include_recording()) send_file(c, id, "recording.mcap", file_on_disk(recording), "get_report");
 }
 
 void RequestHandler::list_models(std::uint64_t id, ConnectionState& c) const {

@@ -16,6 +16,7 @@
 #include "vemx/explorer/trial.hpp"
 #include "vemx/memory/novelty_model.hpp"
 #include "vemx/proto/frame.hpp"
+#include "vemx/recording/trial_recording.hpp"
 #include "vemx/server/errors.hpp"
 #include "wire_mapping.hpp"
 
@@ -374,7 +375,9 @@ std::vector<TrialRecord> TrialManager::list(std::size_t limit) const {
   std::lock_guard unsaved_lock(unsaved_mutex_);
   for (TrialRecord& r : records) {
     if (const auto kept = unsaved_.find(r.id); kept != unsaved_.end()) {
+      const std::optional<std::uint64_t> recording = r.recording_bytes;  // the file's, not the kept record's
       r = kept->second.record;
+      r.recording_bytes = recording;
       continue;
     }
     const auto it = running_.find(r.id);
@@ -392,7 +395,9 @@ std::optional<TrialRecord> TrialManager::get(const std::string& trial_id) const 
   std::lock_guard lock(mutex_);
   std::lock_guard unsaved_lock(unsaved_mutex_);
   if (const auto kept = unsaved_.find(trial_id); kept != unsaved_.end()) {
+    const std::optional<std::uint64_t> recording = record->recording_bytes;  // the file's, not the kept record's
     record = kept->second.record;
+    record->recording_bytes = recording;
   } else if (const auto it = running_.find(trial_id); it != running_.end()) {
     record->sim_time_s = it->second->sim_time_s.load();
     record->rooms_explored = it->second->rooms_explored.load();
@@ -498,6 +503,18 @@ explorer::TrialReport TrialManager::run_trial(Live& live, const TrialRecord& rec
     hosted.view->attach(trial);
     trial.add_observer(hosted.view.get());
   }
+  // Asked for: the trial as an MCAP file in the trial store, written as it runs (readable up to its last
+  // complete chunk if the server dies) and closed with its index when the trial ends, however it ends.
+  std::optional<recording::TrialRecording> recording;
+  if (live.config.record) {
+    const std::filesystem::path path = trials_.recording_path(trial_id);
+    std::filesystem::create_directories(path.parent_path());
+    recording::RecordingOptions options;
+    options.frames.camera_forward_m = live.config.camera_forward_m;
+    recording.emplace(path.string(), options);
+    recording->attach(trial);
+    trial.add_observer(&*recording);
+  }
   if (!live.memory.empty() && live.config.condition == explorer::Condition::lstm_learning) {
     // Each commit is a version of the memory; a store that cannot take one is logged, and the trial goes on.
     trial.set_learner_sink([this, &live, trial_id, committed = std::uint64_t(0)](const explorer::LearnerCommit& c) mutable {
@@ -525,10 +542,15 @@ explorer::TrialReport TrialManager::run_trial(Live& live, const TrialRecord& rec
   try {
     report = trial.run();
   } catch (...) {
+    if (recording) recording->finish();
     std::lock_guard lock(mutex_);
     live.trial = nullptr;
     live.ended = true;
     throw;
+  }
+  if (recording) {
+    const recording::RecordingSummary r = recording->finish();
+    if (!r.error.empty()) spdlog::error("trial {}: its recording stopped early: {}", trial_id, r.error);
   }
   {
     std::lock_guard lock(mutex_);

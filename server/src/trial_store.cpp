@@ -41,8 +41,9 @@ TrialRecord read_record(const Statement& s) {
 }  // namespace
 
 struct TrialStore::Impl {
-  explicit Impl(const std::filesystem::path& path) : db(path, "trials.sqlite") {}
+  Impl(const std::filesystem::path& path, std::filesystem::path recordings_dir) : db(path, "trials.sqlite"), recordings(std::move(recordings_dir)) {}
   sqlite::Database db;
+  const std::filesystem::path recordings;
   mutable std::mutex mutex;  // one connection, shared by the server's threads
 
   void write_mutable(const TrialRecord& r) {
@@ -54,9 +55,16 @@ struct TrialStore::Impl {
     s.step();
     if (db.changes() != 1) throw std::runtime_error("trials.sqlite: no trial " + r.id);
   }
+
+  TrialRecord with_recording(TrialRecord r) const {
+    std::error_code ec;
+    const std::uintmax_t bytes = std::filesystem::file_size(recordings / (r.id + ".mcap"), ec);
+    if (!ec) r.recording_bytes = std::uint64_t(bytes);
+    return r;
+  }
 };
 
-TrialStore::TrialStore(const std::filesystem::path& data_dir) : impl_(std::make_unique<Impl>(data_dir / "trials.sqlite")) {
+TrialStore::TrialStore(const std::filesystem::path& data_dir) : impl_(std::make_unique<Impl>(data_dir / "trials.sqlite", data_dir / "recordings")) {
   impl_->db.exec(
       "CREATE TABLE IF NOT EXISTS trials ("
       " seq INTEGER PRIMARY KEY AUTOINCREMENT, id TEXT UNIQUE NOT NULL, state TEXT NOT NULL, world TEXT NOT NULL,"
@@ -117,7 +125,7 @@ std::optional<TrialRecord> TrialStore::get(const std::string& id) const {
   Statement s(impl_->db, (std::string("SELECT ") + kColumns + " FROM trials WHERE id = ?1").c_str());
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
-  return read_record(s);
+  return impl_->with_recording(read_record(s));
 }
 
 std::vector<TrialRecord> TrialStore::list(std::size_t limit) const {
@@ -125,7 +133,7 @@ std::vector<TrialRecord> TrialStore::list(std::size_t limit) const {
   Statement s(impl_->db, (std::string("SELECT ") + kColumns + " FROM trials ORDER BY seq DESC LIMIT ?1").c_str());
   s.bind(1, std::int64_t(limit));
   std::vector<TrialRecord> out;
-  while (s.step()) out.push_back(read_record(s));
+  while (s.step()) out.push_back(impl_->with_recording(read_record(s)));
   return out;
 }
 
@@ -143,6 +151,8 @@ std::size_t TrialStore::count_ended() const {
   s.step();
   return std::size_t(s.integer(0));
 }
+
+std::filesystem::path TrialStore::recording_path(const std::string& id) const { return impl_->recordings / (id + ".mcap"); }
 
 int TrialStore::close_unfinished() {
   std::lock_guard lock(impl_->mutex);

@@ -36,6 +36,8 @@ void fill(wire::TrialInfo& info, const TrialRecord& r) {
   info.set_error(r.error);
   info.set_robot(r.robot);
   info.set_memory(r.memory);
+  info.set_recorded(r.recording_bytes.has_value());
+  info.set_recording_bytes(r.recording_bytes.value_or(0));
 }
 
 void fill(wire::ReportHeader& h, const TrialRecord& record, const StoredReport& report, std::size_t chunk_bytes, bool include_files) {

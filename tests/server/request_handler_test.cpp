@@ -23,6 +23,7 @@
 #include <nlohmann/json.hpp>
 
 #include "../support/handler_harness.hpp"
+#include "vemx/mcap/mcap.hpp"
 #include "vemx/model_store/sha256.hpp"
 #include "vemx/model_store/store.hpp"
 #include "vemx/proto/frame.hpp"
@@ -665,6 +666,74 @@ TEST(Trials, AStopThatArrivesAfterTheEndIsRefusedAndTheEndStands) {
   ASSERT_EQ(list.trial_list().trials_size(), 1);
   EXPECT_EQ(list.trial_list().trials(0).state(), "finished");
   EXPECT_TRUE(p.one(request(11, [&](wire::Envelope& e) { e.mutable_get_report()->set_trial_id(id); })).has_report_header());
+}
+
+TEST(Trials, ARecordedTrialKeepsItsRecordingAndGetReportSendsIt) {
+  Harness h("recording", [](server::ServerConfig& c, const fs::path&) { c.workers = 2; });
+  Peer p(h.handler());
+  p.hello();
+  ASSERT_TRUE(p.one(request(2, [](wire::Envelope& e) { e.mutable_subscribe()->add_streams(wire::EVENTS); })).has_subscribed());
+  // §5.2: "record (bool, false): the trial is recorded as an MCAP file"; 0.1 minutes: 6 s of robot time, ticks 0 to 60.
+  const std::string recorded = p.one(start_trial("eight_rooms", "frontier", 0.1, "", {{"record", "true"}})).trial_started().trial_id();
+  const std::string plain = p.one(start_trial("eight_rooms", "frontier", 0.1)).trial_started().trial_id();
+  std::set<std::string> ended;
+  for (auto deadline = std::chrono::steady_clock::now() + 60s; ended.size() < 2 && std::chrono::steady_clock::now() < deadline;) {
+    for (const auto& e : p.ask(status_request()))
+      if (e.has_event() && e.event().has_end()) ended.insert(e.event().trial_id());
+    std::this_thread::sleep_for(5ms);
+  }
+  ASSERT_EQ(ended.size(), 2u);
+  const fs::path file = h.state().config.data_dir / "recordings" / (recorded + ".mcap");
+  ASSERT_TRUE(fs::exists(file));
+  EXPECT_FALSE(fs::exists(h.state().config.data_dir / "recordings" / (plain + ".mcap")));
+
+  // §5.3: "recorded (whether it has a recording ...) and recording_bytes (the recording's size ...; 0 without one)".
+  const auto list = p.one(request(10, [](wire::Envelope& e) { e.mutable_list_trials(); }));
+  ASSERT_EQ(list.trial_list().trials_size(), 2);
+  for (const auto& t : list.trial_list().trials()) {
+    EXPECT_EQ(t.recorded(), t.trial_id() == recorded) << t.trial_id();
+    EXPECT_EQ(t.recording_bytes(), t.trial_id() == recorded ? fs::file_size(file) : 0u) << t.trial_id();
+  }
+
+  // §7: "with include_recording, then recording.mcap"; "Check each file's length against size and its SHA-256".
+  const auto answers = p.answers(request(11, [&](wire::Envelope& e) {
+    e.mutable_get_report()->set_trial_id(recorded);
+    e.mutable_get_report()->set_include_files(true);
+    e.mutable_get_report()->set_include_recording(true);
+  }));
+  ASSERT_FALSE(answers.empty());
+  ASSERT_TRUE(answers.front().has_report_header()) << answers.front().DebugString();
+  std::vector<std::string> names;
+  for (const auto& f : answers.front().report_header().files()) names.push_back(f.name());
+  EXPECT_EQ(names, (std::vector<std::string>{"report.json", "map.png", "recording.mcap"}));
+  const auto& announced = answers.front().report_header().files(2);
+  std::string bytes;
+  for (const auto& a : answers)
+    if (a.has_file_chunk() && a.file_chunk().name() == "recording.mcap") {
+      EXPECT_EQ(a.file_chunk().offset(), bytes.size());
+      bytes += a.file_chunk().data();
+    }
+  EXPECT_EQ(bytes.size(), announced.size());
+  EXPECT_EQ(sha256_of(bytes), announced.sha256());
+  std::ifstream in(file, std::ios::binary);
+  EXPECT_EQ(bytes, std::string(std::istreambuf_iterator<char>(in), {}));
+  const mcap::Reader reader(file.string());
+  EXPECT_TRUE(reader.indexed());
+  std::map<std::string, std::uint64_t> counts;
+  for (const auto& [id, channel] : reader.channels())
+    counts[channel.topic] = reader.statistics().channel_message_counts.count(id) ? reader.statistics().channel_message_counts.at(id) : 0;
+  // §5.2: "/scan (..., 5 Hz), /odom ... at each tick", "none for frontier, whose robot is blind".
+  EXPECT_EQ(counts.at("/odom"), 61u);
+  EXPECT_EQ(counts.at("/scan"), 31u);
+  EXPECT_EQ(counts.at("/camera/image_raw"), 0u);
+
+  // §7: "so has include_recording for a trial that was not recorded" (FAILED_PRECONDITION, the message).
+  const auto refused = p.one(request(12, [&](wire::Envelope& e) {
+    e.mutable_get_report()->set_trial_id(plain);
+    e.mutable_get_report()->set_include_recording(true);
+  }));
+  EXPECT_EQ(error_of(refused),
+            "FAILED_PRECONDITION get_report.include_recording: trial " + plain + " was not recorded (the setting record was false)");
 }
 
 TEST(Limits, AnAnswerTooLargeForAFrameIsRefusedUnderItsIdAndTheConnectionGoesOn) {

@@ -1,13 +1,16 @@
 #!/usr/bin/env bash
 # vemx-server, the vemx CLI and the Python client as separate processes, as a researcher uses them:
 # status, trials watched live, reports as JSON (checked against the schema), CSV and PNG, models up and down,
-# every exit code, SIGTERM keeping a partial report across a restart, and the start-up refusals.
+# every exit code, SIGTERM keeping a partial report across a restart, the start-up refusals, and a recorded
+# trial fetched as MCAP by both clients and read back by vemx-memory.
 set -u
 server_bin="$1"
 vemx="$2"
 schema="$3"
 pyclient="$4"
 pb2="$5"
+memory="$6"   # vemx-memory, which reads a recording as a bag
+models="$7"   # the shipped checkpoints
 work=$(mktemp -d)
 server_pid=""
 cleanup() {
@@ -68,6 +71,17 @@ expect help-exit-codes 0 "3 connection failed" -- "$vemx" --help
 expect python-run 0 "report: .* rooms explored" -- /usr/bin/python3 "$pyclient" --server "$addr" --pb2-dir "$pb2" run --seed 4 --minutes 1 --out "$work/py"
 [ -s "$work/py/report.json" ] && [ -s "$work/py/map.png" ] && echo "ok   python client wrote the report" || fail "python client files"
 expect python-status 0 '"workers": 2' -- /usr/bin/python3 "$pyclient" --server "$addr" --pb2-dir "$pb2" status
+# A recorded trial: listed with its recording, fetched with the report, the same bytes through either client.
+expect record-start 0 "ended: time_limit (finished)" -- "$vemx" --server "$addr" trial start --condition lstm-inference --seed 5 --minutes 0.2 --record --watch
+rec=$("$vemx" --server "$addr" --json trial list | /usr/bin/python3 -c "import json,sys; t=[t for t in json.load(sys.stdin) if t['recorded']]; assert len(t)==1 and t[0]['recording_bytes']>0, t; print(t[0]['trial_id'])") \
+  && echo "ok   trial list shows the one recorded trial" || fail "trial list recording"
+expect trial-list-recording 0 "$rec .* MB" -- "$vemx" --server "$addr" trial list
+expect report-mcap 0 "wrote $work/rec.mcap" -- "$vemx" --server "$addr" report "$rec" --mcap "$work/rec.mcap"
+expect report-mcap-none 1 "FAILED_PRECONDITION: get_report.include_recording: trial t000001 was not recorded" -- "$vemx" --server "$addr" report t000001 --mcap "$work/none.mcap"
+expect eval-recording 0 "windows of 121 frames" -- "$memory" eval --model "$models/baseline-convlstm.pt" --mcap "$work/rec.mcap" --csv "$work/rec.csv"
+expect python-record 0 "recording.mcap" -- /usr/bin/python3 "$pyclient" --server "$addr" --pb2-dir "$pb2" run --seed 5 --minutes 0.2 --condition lstm-inference --record --out "$work/pyrec"
+# Same seed and settings: the same trial, the same recording but for the report's wall time, which it does not hold.
+cmp -s "$work/rec.mcap" "$work/pyrec/recording.mcap" && echo "ok   the same trial twice records the same bytes" || fail "recordings differ"
 expect python-refused 1 "NOT_FOUND" -- /usr/bin/python3 "$pyclient" --server "$addr" --pb2-dir "$pb2" run --world atlantis --out "$work/x"
 
 # A 10-hour trial, once it runs: its id.

@@ -95,7 +95,9 @@ class Client {
   /// The MEMORY stream: a memory's new versions (empty: every memory's).
   std::uint64_t subscribe_memory(const std::string& memory);
   void unsubscribe(std::uint64_t subscription_id);
-  ReportFiles get_report(const std::string& trial_id, bool include_files, Timeout timeout = Timeout(120000));
+  /// With include_recording, also the trial's MCAP recording ("recording.mcap"; FAILED_PRECONDITION without one).
+  /// Every file is checked against the sha256 the header announces (ConnectionError when it differs).
+  ReportFiles get_report(const std::string& trial_id, bool include_files, Timeout timeout = Timeout(120000), bool include_recording = false);
   std::vector<wire::ModelInfo> list_models();
   /// Uploads weights with their manifest (JSON text, as vemx-train writes it: its `id` is the weights'
   /// sha256, which the server checks); returns the stored model.

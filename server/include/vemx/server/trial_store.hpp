@@ -1,7 +1,8 @@
 #pragma once
 // The server's record of trials: DATA/trials.sqlite (WAL), one row per trial with its request, state and,
 // once it ends, its report (the JSON of vemx-explore) and map.png. Survives restarts; a trial left
-// running or queued by a crash is marked interrupted when the store opens.
+// running or queued by a crash is marked interrupted when the store opens. A trial recorded (the setting
+// `record`) keeps its MCAP file beside it, DATA/recordings/ID.mcap, written as it runs.
 
 #include <cstdint>
 #include <filesystem>
@@ -30,6 +31,8 @@ struct TrialRecord {
   int anomaly_rooms_explored = 0;
   std::string robot = "sim";  ///< the robot driven: "sim", or "ros2 domain D namespace /NS"
   std::string memory;         ///< the server memory it attached to; empty for none
+  /// The size of its recording on disk (growing while it runs), when it has one; read from the file, not stored.
+  std::optional<std::uint64_t> recording_bytes;
 };
 
 struct StoredReport {
@@ -55,6 +58,8 @@ class TrialStore {
   std::optional<StoredReport> report(const std::string& id) const;
   /// Trials no longer queued or running.
   std::size_t count_ended() const;
+  /// Where trial `id`'s recording is (or would be) kept: DATA/recordings/ID.mcap.
+  std::filesystem::path recording_path(const std::string& id) const;
   /// Records left queued or running by a previous process: marked `interrupted` (running) or `cancelled`.
   int close_unfinished();
 
