@@ -56,11 +56,14 @@ inline LoadedCheckpoint load_checkpoint(const std::filesystem::path& file, const
   }
 }
 
-/// The manifest's record of a threshold derived by memory's rule from held-out clips of a drive in `world`
-/// with `seed` ("eight_rooms_empty drive seed 1000").
+/// The manifest's record of a threshold derived by memory's rule from held-out clips of `source` (a drive:
+/// "eight_rooms_empty drive seed 1000"; footage: "video vtest.avi frames 510:600").
+inline model_store::NoveltyThreshold threshold_record(const HeldOutSsim& held_out, const std::string& source) {
+  return {novelty_threshold(held_out), novelty_threshold_rule(held_out), source, held_out.mean, held_out.stddev};
+}
+/// Of a drive in `world` with `seed`.
 inline model_store::NoveltyThreshold threshold_record(const HeldOutSsim& held_out, const std::string& world, std::uint64_t seed) {
-  return {novelty_threshold(held_out), novelty_threshold_rule(held_out), world + " drive seed " + std::to_string(seed), held_out.mean,
-          held_out.stddev};
+  return threshold_record(held_out, world + " drive seed " + std::to_string(seed));
 }
 
 }  // namespace vemx::memory::tools

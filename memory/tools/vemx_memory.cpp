@@ -20,7 +20,9 @@
 #include <map>
 
 #include "checkpoint.hpp"
+#include "footage.hpp"
 #include "vemx/common/atomic_file.hpp"
+#include "vemx/common/errors.hpp"
 #include "vemx/common/tool.hpp"
 #include "vemx/memory/clip_buffer.hpp"
 #include "vemx/memory/episodic_memory.hpp"
@@ -65,38 +67,22 @@ int cmd_ssim(const std::string& a, const std::string& b, const std::string& mode
   return 0;
 }
 
-/// Frames of a video file or a folder of images (sorted by name), grey and resized to the model's input.
+/// Frames of a video file or a folder of images (sorted by name), as the memory sees them (footage.hpp).
 std::vector<memory::GreyImage> read_frames(const std::string& video, const std::string& folder, int size) {
-  std::vector<cv::Mat> raw;
-  if (!video.empty()) {
-    cv::VideoCapture capture(video);
-    if (!capture.isOpened()) throw UsageError("--video: cannot open '" + video + "'");
-    for (cv::Mat frame; capture.read(frame);) raw.push_back(frame.clone());
-  } else {
-    std::vector<std::filesystem::path> files;
-    std::error_code ec;
-    for (const auto& entry : std::filesystem::directory_iterator(folder, ec)) {
-      const std::string ext = entry.path().extension().string();
-      if (ext == ".png" || ext == ".jpg" || ext == ".jpeg") files.push_back(entry.path());
-    }
-    if (ec) throw UsageError("--frames: cannot read the folder '" + folder + "'");
-    std::sort(files.begin(), files.end());
-    for (const auto& f : files) {
-      cv::Mat m = cv::imread(f.string(), cv::IMREAD_UNCHANGED);
-      if (m.empty()) throw UsageError("--frames: cannot read '" + f.string() + "'");
-      raw.push_back(m);
-    }
+  if (!video.empty()) return memory::tools::video_frames(video, size);
+  std::vector<std::filesystem::path> files;
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(folder, ec)) {
+    const std::string ext = entry.path().extension().string();
+    if (ext == ".png" || ext == ".jpg" || ext == ".jpeg") files.push_back(entry.path());
   }
+  if (ec) throw UsageError("--frames: cannot read the folder '" + folder + "'");
+  std::sort(files.begin(), files.end());
   std::vector<memory::GreyImage> frames;
-  for (const cv::Mat& m : raw) {
-    cv::Mat grey = m, small;
-    if (m.channels() == 3) cv::cvtColor(m, grey, cv::COLOR_BGR2GRAY);
-    if (m.channels() == 4) cv::cvtColor(m, grey, cv::COLOR_BGRA2GRAY);
-    cv::resize(grey, small, {size, size}, 0, 0, cv::INTER_AREA);
-    memory::GreyImage g{size, size, std::vector<float>(std::size_t(size) * std::size_t(size))};
-    for (int r = 0; r < size; ++r)
-      for (int c = 0; c < size; ++c) g.pixels[std::size_t(r) * std::size_t(size) + std::size_t(c)] = small.at<std::uint8_t>(r, c) / 255.0f;
-    frames.push_back(std::move(g));
+  for (const auto& f : files) {
+    const cv::Mat m = cv::imread(f.string(), cv::IMREAD_UNCHANGED);
+    if (m.empty()) throw UsageError("--frames: cannot read '" + f.string() + "'");
+    frames.push_back(memory::tools::to_model_frame(m, size));
   }
   return frames;
 }
@@ -123,8 +109,16 @@ cv::Mat plot_ssim(const std::vector<double>& values, const std::string& title, c
   return image;
 }
 
-int cmd_eval(const std::string& checkpoint, const std::string& video, const std::string& folder, const std::string& csv, const std::string& plot) {
-  if (video.empty() == folder.empty()) throw UsageError("eval: give exactly one of --video and --frames");
+/// What eval scores: the frames, and for a bag each frame's log time.
+struct EvalFrames {
+  std::vector<memory::GreyImage> frames;
+  std::vector<double> times_s;  ///< a bag's: each frame's log time; empty for a video or a folder
+};
+
+int cmd_eval(const std::string& checkpoint, const std::string& video, const std::string& folder, const std::string& bag, const std::string& topic,
+             const std::string& range, const std::string& csv, const std::string& plot) {
+  if (int(!video.empty()) + int(!folder.empty()) + int(!bag.empty()) != 1) throw UsageError("eval: give exactly one of --video, --frames and --mcap");
+  if (!topic.empty() && bag.empty()) throw UsageError("--topic: only with --mcap");
   // The windows are the ConvLSTM's clips (a recorded video, scored as the paper's model sees it).
   const std::unique_ptr<memory::NoveltyModel> model = [&] {
     try {
@@ -134,26 +128,48 @@ int cmd_eval(const std::string& checkpoint, const std::string& video, const std:
     }
   }();
   const int frames_per_clip = model->frames_per_clip();
-  const std::vector<memory::GreyImage> frames = read_frames(video, folder, model->frame_width());
+  EvalFrames input;
+  if (bag.empty()) {
+    input.frames = read_frames(video, folder, model->frame_width());
+  } else {
+    memory::tools::BagFootage footage = memory::tools::bag_frames(bag, topic, model->frame_width());
+    std::printf("%s: %zu frames of %s (%s)\n", bag.c_str(), footage.frames.size(), footage.topic.c_str(), footage.type.c_str());
+    input = {std::move(footage.frames), std::move(footage.times_s)};
+  }
+  std::size_t offset = 0;  // the range's first frame: the CSV numbers frames as the input does
+  if (!range.empty()) {
+    const auto [a, b] = memory::tools::frame_range(range, input.frames.size(), "--range");
+    offset = a;
+    input.frames = std::vector<memory::GreyImage>(input.frames.begin() + std::ptrdiff_t(a), input.frames.begin() + std::ptrdiff_t(b));
+    if (!input.times_s.empty())
+      input.times_s = std::vector<double>(input.times_s.begin() + std::ptrdiff_t(a), input.times_s.begin() + std::ptrdiff_t(b));
+  }
+  const std::vector<memory::GreyImage>& frames = input.frames;
   if (int(frames.size()) < frames_per_clip)
     throw UsageError("eval: " + std::to_string(frames.size()) + " frames, a clip needs " + std::to_string(frames_per_clip));
   std::ofstream out(csv);
   if (!out) throw UsageError("--csv: cannot write '" + csv + "'");
-  out << "window,first_frame,last_frame,ssim\n";
+  out << "window,first_frame,last_frame,ssim" << (input.times_s.empty() ? "" : ",t_s") << "\n";
+  out.precision(9);
   std::vector<double> values;
   for (std::size_t first = 0; first + std::size_t(frames_per_clip) <= frames.size(); ++first) {
     const memory::Clip clip(frames.begin() + std::ptrdiff_t(first), frames.begin() + std::ptrdiff_t(first) + frames_per_clip);
     const double ssim = model->score(clip).ssim;
     values.push_back(ssim);
-    out << values.size() - 1 << "," << first << "," << first + std::size_t(frames_per_clip) - 1 << "," << ssim << "\n";
+    const std::size_t last = first + std::size_t(frames_per_clip) - 1;
+    out << values.size() - 1 << "," << offset + first << "," << offset + last << "," << ssim;
+    if (!input.times_s.empty()) out << "," << input.times_s[last];
+    out << "\n";
   }
   const std::string window = std::to_string(frames_per_clip) + "-frame window";
   if (!plot.empty() &&
       !cv::imwrite(plot, plot_ssim(values, "SSIM of each " + window + ": " + std::filesystem::path(checkpoint).filename().string(), window)))
     throw UsageError("--plot: cannot write '" + plot + "'");
-  double mean = 0;
+  double mean = 0, spread = 0;
   for (double v : values) mean += v / double(values.size());
-  std::printf("%zu windows of %zu frames, mean SSIM %.4f; wrote %s\n", values.size(), frames.size(), mean, csv.c_str());
+  for (double v : values) spread += (v - mean) * (v - mean);
+  const double stddev = values.size() > 1 ? std::sqrt(spread / double(values.size() - 1)) : 0.0;
+  std::printf("%zu windows of %zu frames, mean SSIM %.4f, std %.4f; wrote %s\n", values.size(), frames.size(), mean, stddev, csv.c_str());
   return 0;
 }
 
@@ -428,12 +444,17 @@ int main(int argc, char** argv) {
   auto* bench = app.add_subcommand("bench", "time the ConvLSTM autoencoder and the VAE at 64x64 on one thread");
   bench->add_flag("--json", json_only, "print only the JSON object");
   bench->add_flag("--no-layer-norm", no_layer_norm, "time the ConvLSTM without its LayerNorms");
-  std::string checkpoint, video, folder, csv, plot;
-  auto* eval = app.add_subcommand("eval", "score every 10-frame window of a recorded video or a folder of frames");
+  std::string checkpoint, video, folder, bag, topic, csv, plot;
+  auto* eval = app.add_subcommand("eval", "score every 10-frame window of a recorded video, a folder of frames or a bag's camera topic");
   eval->add_option("--model", checkpoint, "checkpoint file (its manifest beside it, as vemx-train writes them)")->required();
   eval->add_option("--video", video, "video file (OpenCV)");
   eval->add_option("--frames", folder, "folder of .png/.jpg frames, in name order");
-  eval->add_option("--csv", csv, "CSV to write: window, first_frame, last_frame, ssim")->required();
+  eval->add_option("--mcap", bag, "MCAP bag (ros2 bag, vemx's recordings): its sensor_msgs/Image (rgb8, bgr8, mono8) or CompressedImage topic");
+  eval->add_option("--topic", topic, "--mcap: the camera topic (default: the bag's only one)");
+  std::string range;
+  eval->add_option("--range", range, "only frames A:B of the input (from 0, B excluded; A: to the end)");
+  eval->add_option("--csv", csv, "CSV to write: window, first_frame, last_frame, ssim (and with --mcap t_s, the newest frame's log time)")
+      ->required();
   eval->add_option("--plot", plot, "PNG chart of the SSIM over the windows");
   std::string world = "eight_rooms";
   int clips = 20;
@@ -460,7 +481,7 @@ int main(int argc, char** argv) {
       [&] {
     if (ssim->parsed()) return cmd_ssim(a, b, mode);
     if (bench->parsed()) return cmd_bench(json_only, !no_layer_norm);
-    if (eval->parsed()) return cmd_eval(checkpoint, video, folder, csv, plot);
+    if (eval->parsed()) return cmd_eval(checkpoint, video, folder, bag, topic, range, csv, plot);
     if (rooms->parsed()) return cmd_rooms(checkpoint, world, clips, json_only);
     if (architectures->parsed()) return cmd_architectures(json_only);
     if (threshold->parsed()) return cmd_threshold(checkpoint, threshold_world, threshold_seed, threshold_clips, write, json_only);

@@ -1,6 +1,6 @@
-// vemx-train: drives the simulated robot through a world with exploratory motion, trains the episodic
-// memory on its camera clips until held-out clips reach an SSIM (the paper: 0.95 in an empty world), and
-// saves the checkpoint with its manifest.
+// vemx-train: drives the simulated robot through a world with exploratory motion (or reads a real
+// environment's footage: a video, a bag's camera topic), trains the episodic memory on its camera clips until
+// held-out clips reach an SSIM (the paper: 0.95 in an empty world), and saves the checkpoint with its manifest.
 
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
@@ -12,8 +12,10 @@
 #include <iostream>
 #include <memory>
 #include <optional>
+#include <random>
 
 #include "checkpoint.hpp"
+#include "footage.hpp"
 #include "vemx/common/atomic_file.hpp"
 #include "vemx/common/tool.hpp"
 #include "vemx/memory/novelty_model.hpp"
@@ -44,6 +46,38 @@ std::string default_learning_rates(const memory::NoveltyModelRegistry& registry)
   return out;
 }
 
+/// Clips of a real environment's footage, as the paper trained on its robot's video: every window of
+/// `frames` consecutive frames in the range, the last 15% of the range (at least one clip's worth) held out
+/// and never trained on; training takes a window of the rest at random at each step.
+struct Footage {
+  std::string source;                         ///< "video vtest.avi" or "mcap run.mcap topic /camera/image_raw"
+  std::size_t first = 0, split = 0, end = 0;  ///< the range [first, end): trained on [first, split), held out [split, end)
+  std::vector<memory::GreyImage> frames;      ///< all of the input's
+  memory::Clip window(std::size_t start, int length) const {
+    return memory::Clip(frames.begin() + std::ptrdiff_t(start), frames.begin() + std::ptrdiff_t(start) + length);
+  }
+};
+
+Footage read_footage(const std::string& video, const std::string& bag, const std::string& topic, const std::string& range, int size, int frames) {
+  Footage f;
+  if (!video.empty()) {
+    f.frames = memory::tools::video_frames(video, size);
+    f.source = "video " + fs::path(video).filename().string();
+  } else {
+    memory::tools::BagFootage footage = memory::tools::bag_frames(bag, topic, size);
+    f.frames = std::move(footage.frames);
+    f.source = "mcap " + fs::path(bag).filename().string() + " topic " + footage.topic;
+  }
+  std::tie(f.first, f.end) =
+      range.empty() ? std::pair<std::size_t, std::size_t>{0, f.frames.size()} : memory::tools::frame_range(range, f.frames.size(), "--frames");
+  const std::size_t length = f.end - f.first, held = std::max<std::size_t>(std::size_t(frames), length * 15 / 100);
+  if (length < held + std::size_t(frames))
+    throw UsageError("--frames: " + std::to_string(length) + " frames, too few to train on and hold " + std::to_string(held) + " out (at least " +
+                     std::to_string(held + std::size_t(frames)) + ")");
+  f.split = f.end - held;
+  return f;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -56,6 +90,11 @@ int main(int argc, char** argv) {
   bool no_layer_norm = false;
   const memory::NoveltyModelRegistry& registry = memory::novelty_models();
   app.add_option("--world", world_name, "shipped world or world file (default eight_rooms_empty, the paper's training world)");
+  std::string video, bag, topic, range;
+  app.add_option("--video", video, "train on a video's frames instead of a simulated drive (the paper's real-world protocol)");
+  app.add_option("--mcap", bag, "train on a bag's camera frames (ros2 bag's MCAP, a vemx recording) instead of a simulated drive");
+  app.add_option("--topic", topic, "--mcap: the camera topic (default: the bag's only one)");
+  app.add_option("--frames", range, "--video, --mcap: only frames A:B (from 0, B excluded); the last 15% of them are held out");
   app.add_option("--model", model_name, one_of(registry.architectures(), "or") + " (default convlstm)")
       ->check(CLI::IsMember(registry.architectures()));
   app.add_option("--until-ssim", until_ssim, "stop once held-out clips reach this mean SSIM (default 0.95)")->check(CLI::Range(0.0, 1.0));
@@ -74,8 +113,13 @@ int main(int argc, char** argv) {
       "vemx-train", app, argc, argv,
       [&] {
     if (!tag.empty() && store_dir.empty()) throw UsageError("--tag: needs --store");
+    if (!video.empty() && !bag.empty()) throw UsageError("--video, --mcap: give one");
+    const bool real = !video.empty() || !bag.empty();
+    if (!real && !range.empty()) throw UsageError("--frames: only with --video or --mcap");
+    if (!topic.empty() && bag.empty()) throw UsageError("--topic: only with --mcap");
+    if (real && app.get_option("--world")->count() > 0) throw UsageError("--world: a simulated drive, not with --video or --mcap");
     if (fs::path(out).has_parent_path()) fs::create_directories(fs::path(out).parent_path());
-    const sim::World world = sim::load_world(world_name);
+    const std::optional<sim::World> world = real ? std::nullopt : std::optional<sim::World>(sim::load_world(world_name));
     std::string command;
     for (int i = 0; i < argc; ++i) command += (i ? " " : "") + std::string(i == 0 ? fs::path(argv[0]).filename().string() : argv[i]);
 
@@ -107,9 +151,22 @@ int main(int argc, char** argv) {
       if (int(clip.size()) < frames) throw UsageError("--model: its clips of " + std::to_string(frames) + " frames are longer than the drive's");
       return memory::Clip(clip.end() - frames, clip.end());
     };
+    std::optional<Footage> footage;
+    if (real) footage = read_footage(video, bag, topic, range, size, frames);
     std::vector<memory::Clip> evaluation;
-    for (const sim::ImageClip& clip : sim::drive_clips(world, seed + 1000, held_out, 25, size))
-      evaluation.push_back(model_clip(memory::to_grey(clip)));
+    std::string held_out_source, training_source;
+    if (footage) {
+      // Up to --held-out windows spread evenly over the held-out frames.
+      const std::size_t windows = footage->end - footage->split - std::size_t(frames) + 1, n = std::min<std::size_t>(std::size_t(held_out), windows);
+      for (std::size_t i = 0; i < n; ++i) evaluation.push_back(footage->window(footage->split + (n == 1 ? 0 : i * (windows - 1) / (n - 1)), frames));
+      training_source = footage->source + " frames " + std::to_string(footage->first) + ":" + std::to_string(footage->split);
+      held_out_source = footage->source + " frames " + std::to_string(footage->split) + ":" + std::to_string(footage->end);
+    } else {
+      for (const sim::ImageClip& clip : sim::drive_clips(*world, seed + 1000, held_out, 25, size))
+        evaluation.push_back(model_clip(memory::to_grey(clip)));
+      training_source = world->name;
+      held_out_source = world->name + " drive seed " + std::to_string(seed + 1000);
+    }
     std::vector<double> held_out_scores;  // of the latest evaluation, which the threshold is derived from
     auto held_out_ssim = [&] {
       held_out_scores.clear();
@@ -118,16 +175,24 @@ int main(int argc, char** argv) {
       return sum / double(evaluation.size());
     };
 
-    sim::DriveClips drive(world, seed, size);
+    std::optional<sim::DriveClips> drive;
+    if (world) drive.emplace(*world, seed, size);
+    std::mt19937_64 pick(seed);  // footage: which training window each step takes
+    auto next_clip = [&]() -> std::optional<memory::Clip> {
+      if (footage) return footage->window(footage->first + pick() % (footage->split - footage->first - std::size_t(frames) + 1), frames);
+      const std::optional<sim::ImageClip> next = drive->tick();
+      if (!next) return std::nullopt;
+      return model_clip(memory::to_grey(*next));
+    };
     const auto start = std::chrono::steady_clock::now();
     int step = 0;
     double loss = 0.0, score = held_out_ssim();
-    std::printf("vemx-train: %s on %s, held-out SSIM %.4f before training, until %.3f or %d steps\n", model_name.c_str(), world.name.c_str(), score,
-                until_ssim, max_steps);
+    std::printf("vemx-train: %s on %s, held out %s: SSIM %.4f before training, until %.3f or %d steps\n", model_name.c_str(), training_source.c_str(),
+                held_out_source.c_str(), score, until_ssim, max_steps);
     while (step < max_steps && score < until_ssim) {
-      const std::optional<sim::ImageClip> next = drive.tick();
+      const std::optional<memory::Clip> next = next_clip();
       if (!next) continue;
-      loss = model->learn({model_clip(memory::to_grey(*next))});
+      loss = model->learn({*next});
       ++step;
       if (step % eval_every == 0 || step == max_steps) {
         score = held_out_ssim();
@@ -143,12 +208,12 @@ int main(int argc, char** argv) {
     model_store::Manifest manifest;
     manifest.architecture = model_name;
     manifest.input_size = size;
-    manifest.training_world = world.name;
+    manifest.training_world = training_source;
     manifest.steps = step;
     manifest.parent = parent;
     manifest.final_ssim = score;
     if (evaluation.size() >= 2)
-      manifest.novelty_threshold = memory::tools::threshold_record(memory::summarize_held_out(held_out_scores), world.name, seed + 1000);
+      manifest.novelty_threshold = memory::tools::threshold_record(memory::summarize_held_out(held_out_scores), held_out_source);
     manifest.created_utc = model_store::utc_now();
     manifest.command = command;
     manifest.hyperparameters = model->hyperparameters();

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # vemx-train and vemx-memory eval as a person uses them: a short training run writes a checkpoint and its
-# manifest (and puts it into a store); eval scores every 10-frame window; bad checkpoints and inputs exit 2.
+# manifest (and puts it into a store); eval scores every 10-frame window; training and scoring on a real video's
+# frames; bad checkpoints and inputs exit 2.
 set -u
 train="$1"
 memory="$2"
@@ -52,7 +53,7 @@ assert kinds["vegetation"]["mean"] < kinds["none"]["mean"] and kinds["static_obj
 PY
 expect eval-few-frames 2 "5 frames, a clip needs 10" -- "$memory" eval --model "$work/c.pt" --frames "$work/few" --csv "$work/x.csv"
 expect eval-no-video 2 "cannot open" -- "$memory" eval --model "$work/c.pt" --video "$work/none.mp4" --csv "$work/x.csv"
-expect eval-both-inputs 2 "exactly one of --video and --frames" -- "$memory" eval --model "$work/c.pt" --video a.mp4 --frames "$work/frames" --csv "$work/x.csv"
+expect eval-both-inputs 2 "exactly one of --video, --frames and --mcap" -- "$memory" eval --model "$work/c.pt" --video a.mp4 --frames "$work/frames" --csv "$work/x.csv"
 expect eval-vae-checkpoint 2 "a vae model, not a convlstm" -- "$memory" eval --model "$work/v.pt" --frames "$work/frames" --csv "$work/x.csv"
 cp "$work/c.pt" "$work/t.pt"
 cp "$work/c.pt.json" "$work/t.pt.json"
@@ -60,6 +61,27 @@ truncate -s 1000 "$work/t.pt"
 expect eval-truncated 2 "sha256 does not match" -- "$memory" eval --model "$work/t.pt" --frames "$work/frames" --csv "$work/x.csv"
 cp "$work/c.pt" "$work/n.pt"
 expect eval-no-manifest 2 "manifest" -- "$memory" eval --model "$work/n.pt" --frames "$work/frames" --csv "$work/x.csv"
+
+# Real footage (opencv-doc's example videos, as the paper trained on its robot's video): a short training run
+# on a video's frames A:B holds their last 15% out, and says so in the manifest; eval takes a range of frames.
+videos=/usr/share/doc/opencv-doc/examples/data
+expect train-video 0 "held out video vtest.avi frames 102:120" -- "$train" --video "$videos/vtest.avi" --frames 0:120 --max-steps 4 --eval-every 2 --held-out 4 --out "$work/real.pt"
+/usr/bin/python3 - "$work/real.pt.json" <<'PY' && echo "ok   a footage checkpoint's manifest names the frames" || fail "footage manifest"
+import json, sys
+m = json.load(open(sys.argv[1]))
+assert m["training_world"] == "video vtest.avi frames 0:102" and m["steps"] == 4, m
+assert m["novelty_threshold"]["clips"] == "video vtest.avi frames 102:120", m["novelty_threshold"]
+PY
+expect train-video-missing 2 "cannot open '$work/none.avi' as a video" -- "$train" --video "$work/none.avi" --out "$work/y.pt"
+expect train-video-range 2 "--frames: 5:3 is not a range of the 795 frames" -- "$train" --video "$videos/vtest.avi" --frames 5:3 --out "$work/y.pt"
+expect train-video-short 2 "--frames: 12 frames, too few to train on and hold 10 out (at least 20)" -- "$train" --video "$videos/vtest.avi" --frames 0:12 --out "$work/y.pt"
+expect train-video-and-world 2 "--world: a simulated drive, not with --video or --mcap" -- "$train" --video "$videos/vtest.avi" --world eight_rooms --out "$work/y.pt"
+expect train-frames-without-video 2 "--frames: only with --video or --mcap" -- "$train" --frames 0:100 --out "$work/y.pt"
+expect eval-range 0 "86 windows of 95 frames" -- "$memory" eval --model "$work/c.pt" --video "$videos/vtest.avi" --range 700: --csv "$work/range.csv"
+sed -n 2p "$work/range.csv" | grep -q "^0,700,709," && echo "ok   eval --range numbers frames as the video does" || fail "eval --range numbering"
+expect eval-bad-range 2 "--range: 'x' is not A:B" -- "$memory" eval --model "$work/c.pt" --video "$videos/vtest.avi" --range x --csv "$work/x.csv"
+expect eval-topic-without-mcap 2 "--topic: only with --mcap" -- "$memory" eval --model "$work/c.pt" --video "$videos/vtest.avi" --topic /camera --csv "$work/x.csv"
+expect eval-mcap-not-mcap 2 "--mcap: .*not an MCAP file" -- "$memory" eval --model "$work/c.pt" --mcap "$work/c.pt.json" --csv "$work/x.csv"
 
 echo "$failures failure(s)"
 [ "$failures" -eq 0 ]
