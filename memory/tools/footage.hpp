@@ -57,7 +57,7 @@ inline BagFootage bag_frames(const std::string& path, const std::string& topic, 
   } catch (const InvalidArgument& e) {
     throw tool::UsageError("--" + e.field() + ": " + e.reason());
   }
-  if (!read.truncation.empty()) std::fprintf(stderr, "%s: %s\n", path.c_str(), read.truncation.c_str());
+  if (!read.truncation.empty()) std::fprintf(stderr, "%s: cut short: %s\n", path.c_str(), read.truncation.c_str());
   if (read.skipped > 0)
     std::fprintf(stderr, "%s: %zu messages on %s are not images that can be read, skipped\n", path.c_str(), read.skipped, read.topic.c_str());
   BagFootage out{{}, {}, read.topic, read.type};

@@ -84,10 +84,10 @@ expect python-record 0 "recording.mcap" -- /usr/bin/python3 "$pyclient" --server
 cmp -s "$work/rec.mcap" "$work/pyrec/recording.mcap" && echo "ok   the same trial twice records the same bytes" || fail "recordings differ"
 expect python-refused 1 "NOT_FOUND" -- /usr/bin/python3 "$pyclient" --server "$addr" --pb2-dir "$pb2" run --world atlantis --out "$work/x"
 
-# A 10-hour trial, once it runs: its id.
+# A 10-hour trial, once it runs: its id. Arguments go to trial start.
 start_long_trial() {
   local id
-  id=$("$vemx" --server "$addr" --json trial start --seed 9 --minutes 600 | /usr/bin/python3 -c "import json,sys; print(json.load(sys.stdin)['trial_id'])")
+  id=$("$vemx" --server "$addr" --json trial start --seed 9 --minutes 600 "$@" | /usr/bin/python3 -c "import json,sys; print(json.load(sys.stdin)['trial_id'])")
   for _ in $(seq 100); do
     "$vemx" --server "$addr" trial list | grep -q "$id *running" && break
     sleep 0.05
@@ -106,8 +106,9 @@ expect restart-interrupted 0 '"end_reason": "interrupted"' -- "$vemx" --server "
 expect restart-keeps-models 0 "second" -- "$vemx" --server "$addr" model list
 
 # SIGKILL while a trial runs (PROTOCOL.md §5.3): at the next start it is interrupted, and its robot time and
-# rooms are its progress as stored while it ran (at most 2 s old), not zero.
-crashed=$(start_long_trial)
+# rooms are its progress as stored while it ran (at most 2 s old), not zero. It was recorded: its recording,
+# never closed, stays readable up to its last complete chunk (§5.2), and vemx-memory says where it stops.
+crashed=$(start_long_trial --condition lstm-inference --record)
 sleep 3
 kill -KILL "$server_pid"
 wait "$server_pid" 2>/dev/null
@@ -117,7 +118,10 @@ start_server
 import json, sys
 t = [t for t in json.load(sys.stdin) if t['trial_id'] == sys.argv[1]][0]
 assert t['state'] == 'interrupted' and t['error'] == 'the server stopped while it ran', t
-assert 0 < t['sim_time_s'] < 36000, t" "$crashed" && echo "ok   SIGKILL: interrupted, with its stored progress" || fail "SIGKILL: progress"
+assert 0 < t['sim_time_s'] < 36000, t
+assert t['recorded'] and t['recording_bytes'] > 0, t" "$crashed" && echo "ok   SIGKILL: interrupted, with its stored progress" || fail "SIGKILL: progress"
+expect killed-recording 0 "cut short: .*read up to the last complete chunk" -- "$memory" eval --model "$models/baseline-convlstm.pt" --mcap "$work/data/recordings/$crashed.mcap" --csv "$work/killed.csv"
+[ "$(wc -l <"$work/killed.csv")" -gt 100 ] && echo "ok   the killed trial's recording scores its frames" || fail "killed recording: too few windows"
 stop_server
 
 # Start-up refusals and the config.
