@@ -40,14 +40,20 @@ struct Writer::Impl {
   std::map<std::uint16_t, std::uint32_t> next_sequence;
   Statistics stats;
   std::uint32_t metadata_count = 0;
-  std::vector<detail::ChunkIndex> chunk_indexes;
+  // The summary's Chunk Index records, serialized as each chunk is written: one buffer that only grows, rather
+  // than a record with its map and strings per chunk kept all recording long (such small long-lived
+  // allocations among a trial's large short-lived ones fragment the heap).
+  Bytes chunk_index_records;
   std::vector<detail::MetadataIndex> metadata_indexes;
 
   // The open chunk: its uncompressed records, log-time range, and per channel (log time, offset in records).
   Bytes chunk;
+  Bytes compressed;  // the chunk compressed: a buffer kept from chunk to chunk, as the chunk's own is
   std::uint64_t chunk_start = 0, chunk_end = 0;
   std::size_t chunk_messages = 0;
-  std::map<std::uint16_t, std::vector<std::pair<std::uint64_t, std::uint64_t>>> chunk_index_entries;
+  // By channel id: (log time, offset in records) of the open chunk's messages; emptied, not freed, per chunk.
+  std::vector<std::vector<std::pair<std::uint64_t, std::uint64_t>>> chunk_index_entries;
+  Bytes scratch;  // a chunk's header and message indexes, kept from chunk to chunk
 
   [[noreturn]] void fail(const std::string& what) const { throw McapError(path + ": " + what); }
   [[noreturn]] void fail_errno(const std::string& what) const { fail(what + ": " + std::strerror(errno)); }
@@ -70,9 +76,10 @@ struct Writer::Impl {
     if (channels_written.insert(channel_id).second) detail::put_channel(chunk, c);
   }
 
-  /// The open chunk's records compressed as the options say; `compression` gets the Chunk's string for it.
-  Bytes compress(std::string& compression) {
-    Bytes out;
+  /// The open chunk's records compressed as the options say (into `compressed`, kept from chunk to chunk);
+  /// `compression` gets the Chunk's string for it.
+  const Bytes& compress(std::string& compression) {
+    Bytes& out = compressed;
     switch (options.compression) {
       case Compression::none:
         compression = "";
@@ -108,7 +115,7 @@ struct Writer::Impl {
     header.message_end_time = chunk_end;
     header.uncompressed_size = chunk.size();
     header.uncompressed_crc = detail::crc32(chunk);
-    const Bytes records = compress(header.compression);
+    const Bytes& records = compress(header.compression);
     header.records_size = records.size();
 
     detail::ChunkIndex index;
@@ -119,26 +126,28 @@ struct Writer::Impl {
     index.compressed_size = records.size();
     index.uncompressed_size = chunk.size();
 
-    Bytes head;
-    detail::put_chunk_header(head, header);
-    emit(head);
+    scratch.clear();
+    detail::put_chunk_header(scratch, header);
+    emit(scratch);
     emit(records);
     index.chunk_length = offset - index.chunk_start_offset;
 
-    Bytes message_indexes;
+    scratch.clear();
     const std::uint64_t indexes_start = offset;
-    for (const auto& [channel_id, entries] : chunk_index_entries) {
-      index.message_index_offsets[channel_id] = indexes_start + message_indexes.size();
-      detail::put_message_index(message_indexes, channel_id, entries);
+    for (std::size_t channel_id = 0; channel_id < chunk_index_entries.size(); ++channel_id) {
+      auto& entries = chunk_index_entries[channel_id];
+      if (entries.empty()) continue;
+      index.message_index_offsets[static_cast<std::uint16_t>(channel_id)] = indexes_start + scratch.size();
+      detail::put_message_index(scratch, static_cast<std::uint16_t>(channel_id), entries);
+      entries.clear();
     }
-    emit(message_indexes);
-    index.message_index_length = message_indexes.size();
+    emit(scratch);
+    index.message_index_length = scratch.size();
     flush();
 
-    chunk_indexes.push_back(std::move(index));
+    detail::put_chunk_index(chunk_index_records, index);
     ++stats.chunk_count;
     chunk.clear();
-    chunk_index_entries.clear();
     chunk_messages = 0;
   }
 
@@ -191,10 +200,7 @@ struct Writer::Impl {
         },
         groups);
     summary_group(
-        summary, summary_start, detail::op::kChunkIndex,
-        [&](Bytes& b) {
-      for (const auto& c : chunk_indexes) detail::put_chunk_index(b, c);
-        },
+        summary, summary_start, detail::op::kChunkIndex, [&](Bytes& b) { b.insert(b.end(), chunk_index_records.begin(), chunk_index_records.end()); },
         groups);
     summary_group(
         summary, summary_start, detail::op::kMetadataIndex,
@@ -232,6 +238,9 @@ Writer::Writer(const std::string& path, WriterOptions options) : impl_(std::make
     w.zstd = ZSTD_createCCtx();
     if (w.zstd == nullptr) w.fail("cannot create a zstd context");
   }
+  // The buffers that last the file's life, at their full size from the start (see chunk_index_records).
+  w.chunk.reserve(w.options.chunk_size_bytes + (1 << 16));
+  w.chunk_index_records.reserve(1 << 16);
   w.file = std::fopen(path.c_str(), "wb");
   if (w.file == nullptr) w.fail_errno("cannot create");
   Bytes start(detail::kMagic.begin(), detail::kMagic.end());
@@ -294,6 +303,7 @@ void Writer::write(std::uint16_t channel_id, std::uint64_t log_time_ns, std::uin
   if (!w.channels.contains(channel_id)) w.fail("write: unknown channel id " + std::to_string(channel_id));
   w.introduce(channel_id);
   const std::uint32_t sequence = w.next_sequence[channel_id]++;
+  if (w.chunk_index_entries.size() <= channel_id) w.chunk_index_entries.resize(std::size_t(channel_id) + 1);
   w.chunk_index_entries[channel_id].emplace_back(log_time_ns, w.chunk.size());
   detail::put_message(w.chunk, channel_id, sequence, log_time_ns, publish_time_ns, data);
 

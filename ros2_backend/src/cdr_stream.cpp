@@ -7,15 +7,31 @@
 
 namespace vemx::ros2::cdr {
 
-std::vector<std::uint8_t> encode(const dds_topic_descriptor_t& type, const void* sample) {
+struct Encoder::Stream {
   dds_ostreamLE_t os;
-  dds_ostreamLE_init(&os, 0, CDR_ENC_VERSION_1);
+  Stream() { dds_ostreamLE_init(&os, 1 << 16, CDR_ENC_VERSION_1); }
+  ~Stream() { dds_ostreamLE_fini(&os); }
+};
+
+Encoder::Encoder() : stream_(std::make_unique<Stream>()) {}
+Encoder::~Encoder() = default;
+
+std::span<const std::uint8_t> Encoder::encode(const dds_topic_descriptor_t& type, const void* sample) {
+  dds_ostreamLE_t& os = stream_->os;
+  os.x.m_index = 0;  // the payload from the start: CDR aligns relative to it; the buffer stays
   dds_stream_writeLE(&os, static_cast<const char*>(sample), type.m_ops);
-  std::vector<std::uint8_t> bytes(4 + os.x.m_index);
-  bytes[1] = 0x01;  // CDR_LE, no options
-  if (os.x.m_index > 0) std::memcpy(bytes.data() + 4, os.x.m_buffer, os.x.m_index);
-  dds_ostreamLE_fini(&os);
-  return bytes;
+  bytes_.resize(4 + os.x.m_index);
+  bytes_[0] = 0x00;
+  bytes_[1] = 0x01;  // CDR_LE, no options
+  bytes_[2] = bytes_[3] = 0x00;
+  if (os.x.m_index > 0) std::memcpy(bytes_.data() + 4, os.x.m_buffer, os.x.m_index);
+  return bytes_;
+}
+
+std::vector<std::uint8_t> encode(const dds_topic_descriptor_t& type, const void* sample) {
+  Encoder encoder;
+  const std::span<const std::uint8_t> bytes = encoder.encode(type, sample);
+  return {bytes.begin(), bytes.end()};
 }
 
 void* decode(const dds_topic_descriptor_t& type, std::span<const std::uint8_t> bytes) {

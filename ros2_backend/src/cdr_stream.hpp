@@ -24,6 +24,23 @@ class CdrError : public std::runtime_error {
 /// The encapsulation header (CDR_LE: 00 01 00 00) and the XCDR1 payload of `sample`, a sample of `type`.
 std::vector<std::uint8_t> encode(const dds_topic_descriptor_t& type, const void* sample);
 
+/// encode() into buffers of its own, kept from one message to the next: a recorder's steady state allocates
+/// nothing (a fresh buffer per message, a map's hundreds of kilobytes every second, fragments the heap).
+class Encoder {
+ public:
+  Encoder();
+  ~Encoder();
+  Encoder(const Encoder&) = delete;
+  Encoder& operator=(const Encoder&) = delete;
+  /// The header and payload of `sample`, valid until the next call.
+  std::span<const std::uint8_t> encode(const dds_topic_descriptor_t& type, const void* sample);
+
+ private:
+  struct Stream;
+  std::unique_ptr<Stream> stream_;
+  std::vector<std::uint8_t> bytes_;
+};
+
 /// A sample of `type` read from `bytes` (CDR_LE or CDR_BE, plain CDR as ROS 2 peers send it), checked by
 /// Cyclone's normaliser first (every length within the bytes); throws CdrError. Free it with free_decoded.
 void* decode(const dds_topic_descriptor_t& type, std::span<const std::uint8_t> bytes);

@@ -43,12 +43,13 @@ struct McapRecorder::Impl {
   msg::Time stamp{};
   std::uint64_t log_time_ns = 0;
   std::size_t frontier_markers = 0;
+  cdr::Encoder encoder;                      // its buffers kept from message to message
+  std::vector<msg::PoseStamped> path_poses;  // likewise the path's
 
   msg::Header header(const std::string& frame) const { return {stamp, const_cast<char*>(frame.c_str())}; }
 
   void write(Topic topic, const dds_topic_descriptor_t& type, const void* sample) {
-    const std::vector<std::uint8_t> bytes = cdr::encode(type, sample);
-    writer.write(channels[topic], log_time_ns, log_time_ns, bytes);
+    writer.write(channels[topic], log_time_ns, log_time_ns, encoder.encode(type, sample));
   }
 
   msg::TransformStamped transform(const std::string& parent, const std::string& child, double x, double y, double z, double yaw) const {
@@ -61,7 +62,7 @@ struct McapRecorder::Impl {
   }
 };
 
-McapRecorder::McapRecorder(mcap::Writer& writer, RecordingFrames frames) : impl_(new Impl{writer, std::move(frames), {}}) {
+McapRecorder::McapRecorder(mcap::Writer& writer, RecordingFrames frames) : impl_(new Impl{writer, std::move(frames)}) {
   std::map<std::string, std::uint16_t> schemas;  // by type: /tf and /tf_static share theirs
   for (const RecordedTopic& t : recorded_topics()) {
     auto [it, added] = schemas.try_emplace(t.type, 0);
@@ -157,7 +158,8 @@ void McapRecorder::publish_map(const GridView& grid) {
 
 void McapRecorder::publish_path(const std::vector<robot::Pose2>& path) {
   const msg::Header h = impl_->header(impl_->frames.odom);
-  std::vector<msg::PoseStamped> poses(path.size());
+  std::vector<msg::PoseStamped>& poses = impl_->path_poses;
+  poses.resize(path.size());
   for (std::size_t i = 0; i < path.size(); ++i) poses[i] = {h, to_pose_msg(path[i])};
   const msg::Path m{h, dds::sequence_of<dds_sequence_geometry_msgs_msg_dds__PoseStamped_>(poses)};
   impl_->write(kPath, nav_msgs_msg_dds__Path__desc, &m);

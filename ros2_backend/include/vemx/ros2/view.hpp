@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <vector>
 
 #include "vemx/robot/types.hpp"
@@ -19,7 +20,7 @@ struct GridView {
   int height = 0;
   double origin_x_m = 0.0;  ///< the corner of cell (0, 0)
   double origin_y_m = 0.0;
-  std::vector<std::int8_t> cells;
+  std::span<const std::int8_t> cells;  ///< the grid's own cells, not a copy: valid during the call
 };
 
 /// A frontier as vemx ranks it.
