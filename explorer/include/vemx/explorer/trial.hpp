@@ -67,7 +67,7 @@ struct TrialConfig {
   bool attribute_each_frame = true;
   /// Record the trial as an MCAP file of ROS 2 topics (recording/): its host attaches the recorder and keeps
   /// the file (vemx-server: the trial store; vemx-explore: --record FILE). Off unless asked for: a 12-minute
-  /// trial's recording is some megabytes.
+  /// lstm-inference trial's recording is about 8 MB.
   bool record = false;
 
   /// The trial settings (DESIGN.md §5; settings.hpp gives each its dotted name, "exploration.map.resolution_m"):
