@@ -238,8 +238,11 @@ Writer::Writer(const std::string& path, WriterOptions options) : impl_(std::make
     w.zstd = ZSTD_createCCtx();
     if (w.zstd == nullptr) w.fail("cannot create a zstd context");
   }
-  // The buffers that last the file's life, at their full size from the start (see chunk_index_records).
-  w.chunk.reserve(w.options.chunk_size_bytes + (1 << 16));
+  // The buffers that last the file's life, at their full size from the start: grown step by step while a
+  // trial's model churns through large blocks, they left the main heap at 2 GB in half the recorded
+  // trials (87 MB live; glibc under configure_torch_runtime's settings keeps what is freed). Reserved, none.
+  w.chunk.reserve(2 * w.options.chunk_size_bytes);
+  w.compressed.reserve(2 * w.options.chunk_size_bytes + (1 << 16));
   w.chunk_index_records.reserve(1 << 16);
   w.file = std::fopen(path.c_str(), "wb");
   if (w.file == nullptr) w.fail_errno("cannot create");

@@ -9,11 +9,13 @@ namespace vemx::ros2::cdr {
 
 struct Encoder::Stream {
   dds_ostreamLE_t os;
-  Stream() { dds_ostreamLE_init(&os, 1 << 16, CDR_ENC_VERSION_1); }
+  Stream() { dds_ostreamLE_init(&os, 1 << 20, CDR_ENC_VERSION_1); }
   ~Stream() { dds_ostreamLE_fini(&os); }
 };
 
-Encoder::Encoder() : stream_(std::make_unique<Stream>()) {}
+// A megabyte each from the start (a map of 1000 x 1000 cells): buffers grown step by step as the map grows
+// fragment the heap (mcap/src/writer.cpp says how much).
+Encoder::Encoder() : stream_(std::make_unique<Stream>()) { bytes_.reserve(1 << 20); }
 Encoder::~Encoder() = default;
 
 std::span<const std::uint8_t> Encoder::encode(const dds_topic_descriptor_t& type, const void* sample) {
