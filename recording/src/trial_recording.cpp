@@ -34,7 +34,8 @@ TrialRecording::TrialRecording(const std::string& path, RecordingOptions options
       path_(path),
       writer_(open_writer(path, options_.mcap)),
       recorder_(std::make_unique<ros2::McapRecorder>(*writer_, options_.frames)),
-      feed_(*recorder_, options_.view) {}
+      feed_(*recorder_, options_.view),
+      scan_due_(1.0 / options_.scan_hz) {}
 
 TrialRecording::~TrialRecording() {
   try {
@@ -65,11 +66,7 @@ void TrialRecording::on_observation(int /*tick*/, double t_s, const robot::Obser
     }
     recorder_->set_time(obs.stamp_s);
     recorder_->record_odometry(obs.odom_pose, obs.twist);
-    // A quarter tick early counts as on time: a lockstep robot's stamps carry rounding.
-    if (!obs.scan.ranges_m.empty() && t_s >= next_scan_s_ - 0.025) {
-      recorder_->record_scan(obs.scan);
-      next_scan_s_ = std::max(next_scan_s_ + 1.0 / options_.scan_hz, t_s + 1.0 / options_.scan_hz - 0.025);
-    }
+    if (!obs.scan.ranges_m.empty() && scan_due_.due(t_s)) recorder_->record_scan(obs.scan);
     if (!obs.image.pixels.empty()) recorder_->record_image(obs.image);
   });
 }

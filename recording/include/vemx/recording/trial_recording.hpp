@@ -54,7 +54,7 @@ class TrialRecording final : public explorer::HostedView {
   std::unique_ptr<ros2::McapRecorder> recorder_;
   ViewFeed feed_;
   std::optional<double> clock0_;  ///< the robot's clock at the first observation
-  double next_scan_s_ = 0.0;
+  Periodic scan_due_;
   std::optional<RecordingSummary> finished_;
   std::string error_;
 };
