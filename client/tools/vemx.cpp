@@ -21,6 +21,7 @@
 #include "vemx/common/atomic_file.hpp"
 #include "vemx/common/tool.hpp"
 #include "vemx/experiment/experiment.hpp"
+#include "vemx/experiment/slurm.hpp"
 
 using namespace vemx;
 using nlohmann::json;
@@ -524,13 +525,19 @@ int cmd_model_download(const Options& o, const std::string& model, const std::st
 std::atomic<bool> g_interrupted{false};
 extern "C" void on_interrupt(int) { g_interrupted = true; }
 
+/// A vemx program installed beside vemx (or, in a build tree, in its folder there); empty when there is none.
+fs::path sibling_binary(const std::string& name, const std::string& build_folder) {
+  const fs::path self = fs::read_symlink("/proc/self/exe").parent_path();
+  for (const fs::path& candidate : {self / name, self.parent_path() / build_folder / name})
+    if (fs::exists(candidate)) return candidate;
+  return {};
+}
+
 /// A vemx-server of our own on a free loopback port, stopped (SIGTERM) when this goes out of scope.
 class OwnServer {
  public:
   OwnServer(const fs::path& data, int workers) {
-    const fs::path self = fs::read_symlink("/proc/self/exe").parent_path();
-    for (const fs::path& candidate : {self / "vemx-server", self.parent_path() / "server" / "vemx-server"})
-      if (fs::exists(candidate)) binary_ = candidate;
+    binary_ = sibling_binary("vemx-server", "server");
     if (binary_.empty()) throw UsageError("experiment: no vemx-server beside vemx to start (give --server HOST:PORT)");
     fs::create_directories(data);
     log_ = data / "server.log";
@@ -583,9 +590,73 @@ struct ExperimentArgs {
   std::string out;
   std::string memory;
   bool trials_given = false;
+  std::string backend = "server";
+  experiment::SlurmOptions slurm;
+  std::string collect;
 };
 
+/// The progress bar: redrawn in place on a terminal, a line per finished trial otherwise.
+std::function<void(const experiment::Progress&)> progress_printer() {
+  const bool tty = isatty(STDOUT_FILENO);
+  auto last_done = std::make_shared<std::size_t>(std::size_t(-1));
+  return [tty, last_done](const experiment::Progress& p) {
+    const int width = 30, filled = p.total ? int(width * p.done / p.total) : 0;
+    char line[256];
+    std::snprintf(line, sizeof line, "[%s%s] %zu/%zu trials  %4.0f s", std::string(std::size_t(filled), '#').c_str(),
+                  std::string(std::size_t(width - filled), '.').c_str(), p.done, p.total, p.elapsed_s);
+    std::string running;
+    for (const auto& r : p.running) running += (running.empty() ? "  running: " : ", ") + r;
+    if (tty)
+      std::printf("\r\033[K%s%s", line, running.c_str());
+    else if (p.done != *last_done)
+      std::printf("%s%s\n", line, running.c_str());
+    *last_done = p.done;
+    std::fflush(stdout);
+  };
+}
+
+/// The summary, its files and what the terminal shows of them.
+int finish_experiment(const Options& o, const experiment::ExperimentPlan& plan, const std::vector<experiment::TrialResult>& results,
+                      const std::vector<wire::MemoryVersion>& versions, const std::vector<std::string>& missing = {}) {
+  const auto summary = experiment::summarize(plan, results, versions, missing);
+  const auto files = experiment::write_outputs(plan, results, summary);
+  if (o.json_output) {
+    std::cout << summary.dump() << "\n";
+    return kOk;
+  }
+  // The results; the checkpoints and the long table of settings stay in the file.
+  std::ifstream md(plan.out / "summary.md");
+  for (std::string line; std::getline(md, line) && line != "## Checkpoints";) std::cout << line << "\n";
+  std::printf("(checkpoints and every effective setting: summary.md)\n\nwrote");
+  for (const auto& f : files) std::printf(" %s", f.filename().c_str());
+  std::printf(" and %zu reports to %s\n", results.size(), plan.out.c_str());
+  return kOk;
+}
+
+/// --collect DIR: the summary of whatever reports DIR holds, naming the trials of its plan that have none.
+int cmd_experiment_collect(const Options& o, const fs::path& dir) {
+  experiment::ExperimentPlan plan;
+  try {
+    plan = experiment::read_plan(dir);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--collect: ") + e.what());
+  }
+  const experiment::Collected collected = experiment::collect_reports(plan);
+  const std::size_t total = plan.conditions.size() * plan.seeds.size();
+  if (collected.results.empty())
+    throw UsageError("--collect: " + dir.string() + " has none of its " + std::to_string(total) + " trials' reports yet");
+  if (!collected.missing.empty()) {
+    std::string names;
+    for (const auto& m : collected.missing) names += (names.empty() ? "" : ", ") + m;
+    std::fprintf(stderr, "vemx: %zu of %zu trials have no report yet (the summary leaves them out and lists them as missing): %s\n",
+                 collected.missing.size(), total, names.c_str());
+  }
+  return finish_experiment(o, plan, collected.results, {}, collected.missing);
+}
+
 int cmd_experiment(Options o, const ExperimentArgs& a, bool server_named) {
+  if (!a.collect.empty()) return cmd_experiment_collect(o, a.collect);
+  if (a.out.empty()) throw UsageError("--out: required (the experiment's folder), or --collect DIR");
   experiment::ExperimentPlan plan;
   try {
     plan.conditions = experiment::parse_conditions(a.conditions);
@@ -607,37 +678,57 @@ int cmd_experiment(Options o, const ExperimentArgs& a, bool server_named) {
   plan.world = a.world;
   plan.memory = a.memory;
   plan.out = a.out;
+  plan.backend = a.backend;
+  std::signal(SIGINT, on_interrupt);
+  std::signal(SIGTERM, on_interrupt);
+  const bool tty = isatty(STDOUT_FILENO);
+  const std::size_t total = plan.conditions.size() * plan.seeds.size();
+
+  if (a.backend == "slurm") {
+    if (server_named) throw UsageError("--server: the slurm backend runs its trials on Slurm's nodes, not on a server");
+    if (!a.memory.empty()) throw UsageError("--memory: a server memory needs the server backend (Slurm tasks run vemx-explore, which has none)");
+    if (a.slurm.array_limit < 0) throw UsageError("--array-limit: must be 0 (no limit) or more");
+    if (sibling_binary("vemx-explore", "explorer").empty())
+      throw UsageError("--backend slurm: no vemx-explore beside vemx (each task runs it; the nodes need it at the same path)");
+    experiment::SlurmOptions slurm = a.slurm;
+    slurm.runner = fs::read_symlink("/proc/self/exe");
+    experiment::SlurmRun run;
+    try {
+      run = experiment::run_on_slurm(plan, slurm, progress_printer(), [] { return g_interrupted.load(); });
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(e.what());
+    } catch (const experiment::SlurmTasksFailed& e) {
+      if (tty) std::printf("\n");
+      std::fprintf(stderr, "vemx: %s\n(vemx experiment --collect %s summarizes the reports there are)\n", e.what(), plan.out.c_str());
+      return kRefused;
+    }
+    if (tty) std::printf("\n");
+    if (run.detached) {
+      std::string jobs;
+      for (auto id : run.job_ids) jobs += (jobs.empty() ? "" : " ") + std::to_string(id);
+      std::fprintf(stderr,
+                   "vemx: stopped following: %zu of %zu trials are done; job %s goes on running on the cluster. The same command again\n"
+                   "follows it and resubmits what fails; scancel %s stops it.\n",
+                   run.results.size(), total, jobs.c_str(), jobs.c_str());
+      return kRefused;
+    }
+    return finish_experiment(o, plan, run.results, {});
+  }
+  if (a.backend != "server") throw UsageError("--backend: '" + a.backend + "' is not server or slurm");
+  if (a.slurm.array_limit != 0 || !a.slurm.partition.empty() || !a.slurm.sbatch_args.empty())
+    throw UsageError("--partition, --array-limit and --sbatch-arg are for --backend slurm");
   std::optional<OwnServer> own;
   if (!server_named) {
     own.emplace(plan.out / "server", a.parallel);
     o.server = own->address();
   }
   const auto c = connect(o);
-  std::signal(SIGINT, on_interrupt);
-  std::signal(SIGTERM, on_interrupt);
-  const bool tty = isatty(STDOUT_FILENO);
-  std::size_t last_done = std::size_t(-1);
-  const auto results = experiment::run_experiment(
-      *c, plan, a.parallel,
-      [&](const experiment::Progress& p) {
-    const int width = 30, filled = p.total ? int(width * p.done / p.total) : 0;
-    char line[256];
-    std::snprintf(line, sizeof line, "[%s%s] %zu/%zu trials  %4.0f s", std::string(std::size_t(filled), '#').c_str(),
-                  std::string(std::size_t(width - filled), '.').c_str(), p.done, p.total, p.elapsed_s);
-    std::string running;
-    for (const auto& r : p.running) running += (running.empty() ? "  running: " : ", ") + r;
-    if (tty)
-      std::printf("\r\033[K%s%s", line, running.c_str());
-    else if (p.done != last_done)
-      std::printf("%s%s\n", line, running.c_str());
-    last_done = p.done;
-    std::fflush(stdout);
-      },
-      [] { return g_interrupted.load(); });
+  experiment::write_plan(plan);
+  const auto results = experiment::run_experiment(*c, plan, a.parallel, progress_printer(), [] { return g_interrupted.load(); });
   if (tty) std::printf("\n");
   if (g_interrupted) {
     std::fprintf(stderr, "vemx: experiment interrupted: %zu of %zu trials are done and kept in %s; run the same command again to resume\n",
-                 results.size(), plan.conditions.size() * plan.seeds.size(), (plan.out / "trials").c_str());
+                 results.size(), total, (plan.out / "trials").c_str());
     return kRefused;
   }
   std::vector<wire::MemoryVersion> versions;
@@ -645,19 +736,19 @@ int cmd_experiment(Options o, const ExperimentArgs& a, bool server_named) {
     const wire::MemoryHistory h = c->memory_history(plan.memory);
     versions.assign(h.versions().begin(), h.versions().end());
   }
-  const auto summary = experiment::summarize(plan, results, versions);
-  const auto files = experiment::write_outputs(plan, results, summary);
-  if (o.json_output) {
-    std::cout << summary.dump() << "\n";
-    return kOk;
+  return finish_experiment(o, plan, results, versions);
+}
+
+/// What each task of a Slurm experiment runs: one trial of its submission, by vemx-explore on this node.
+int cmd_slurm_task(const fs::path& submission, std::size_t index) {
+  const fs::path explore = sibling_binary("vemx-explore", "explorer");
+  if (explore.empty())
+    throw UsageError("slurm-task: no vemx-explore beside vemx on this node (the nodes need vemx installed as the submit host has it)");
+  try {
+    return experiment::run_slurm_task(submission, index, explore);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--plan: ") + e.what());
   }
-  // The results; the checkpoints and the long table of settings stay in the file.
-  std::ifstream md(plan.out / "summary.md");
-  for (std::string line; std::getline(md, line) && line != "## Checkpoints";) std::cout << line << "\n";
-  std::printf("(checkpoints and every effective setting: summary.md)\n\nwrote");
-  for (const auto& f : files) std::printf(" %s", f.filename().c_str());
-  std::printf(" and %zu reports to %s\n", results.size(), plan.out.c_str());
-  return kOk;
 }
 
 }  // namespace
@@ -780,16 +871,35 @@ int main(int argc, char** argv) {
   experiment_cmd->add_option("--set", ex.settings, "a trial setting for every trial, NAME=VALUE");
   experiment_cmd->add_option("--memory", ex.memory,
                              "a server memory the lstm-learning trials learn into one after another (created from baseline-convlstm if new)");
-  experiment_cmd->add_option("--out", ex.out, "folder for summary.md, summary.json, the figures and every report")->required();
+  experiment_cmd->add_option("--out", ex.out, "folder for plan.json, summary.md, summary.json, the figures and every report");
+  experiment_cmd->add_option("--backend", ex.backend, "server (default: a vemx-server, --server's or one of its own) or slurm (a job array)");
+  experiment_cmd->add_option("--partition", ex.slurm.partition, "slurm: the partition (default: the cluster's)");
+  experiment_cmd->add_option("--array-limit", ex.slurm.array_limit, "slurm: at most N trials at once (default: no limit of vemx's)");
+  experiment_cmd->add_option("--sbatch-arg", ex.slurm.sbatch_args, "slurm: one more sbatch option, e.g. --sbatch-arg=--time=30 (repeatable)")
+      ->allow_extra_args(false);
+  auto* collect_option =
+      experiment_cmd->add_option("--collect", ex.collect, "the summary and figures of whatever reports DIR holds, naming the trials still missing");
+  for (const char* name : {"--conditions", "--trials", "--seeds", "--minutes", "--world", "--parallel", "--set", "--memory", "--out", "--backend",
+                           "--partition", "--array-limit", "--sbatch-arg"})
+    collect_option->excludes(experiment_cmd->get_option(name));
   experiment_cmd->footer(
       "Without --server it starts a vemx-server of its own (data in OUT/server). An interrupted experiment keeps the\n"
-      "reports it finished in OUT/trials: the same command again resumes it.");
+      "reports it finished in OUT/trials: the same command again resumes it.\n"
+      "--backend slurm submits the trials without a report as one Slurm job array (sbatch) and follows it with squeue;\n"
+      "each task runs one trial with vemx-explore on its node. OUT must be on storage every node shares, at the same path.");
+
+  std::string task_plan;
+  std::size_t task_index = 0;
+  auto* slurm_task = app.add_subcommand("slurm-task", "one trial of a Slurm experiment's submission (what each array task runs)");
+  slurm_task->add_option("--plan", task_plan, "OUT/slurm/submission-K.json")->required();
+  slurm_task->add_option("--index", task_index, "the array task id: which trial of it")->required();
 
   return tool::run(
       "vemx", app, argc, argv,
       [&] {
     if (model_swap->parsed() && role.empty() && trial_id.empty()) throw UsageError("model swap: give --role or --trial");
     if (status->parsed()) return cmd_status(o);
+    if (slurm_task->parsed()) return cmd_slurm_task(task_plan, task_index);
     if (experiment_cmd->parsed()) {
       ex.trials_given = trials_option->count() > 0;
       return cmd_experiment(o, ex, app.get_option("--server")->count() > 0);

@@ -73,8 +73,78 @@ std::vector<std::string> parse_conditions(const std::string& text) {
   return out;
 }
 
+std::string trial_name(const std::string& condition, std::uint64_t seed) { return condition + "-seed" + std::to_string(seed); }
+
 fs::path trial_dir(const ExperimentPlan& plan, const std::string& condition, std::uint64_t seed) {
-  return plan.out / "trials" / (condition + "-seed" + std::to_string(seed));
+  return plan.out / "trials" / trial_name(condition, seed);
+}
+
+void write_plan(const ExperimentPlan& plan) {
+  json trials = json::array();
+  for (const auto& condition : plan.conditions)
+    for (std::uint64_t seed : plan.seeds)
+      trials.push_back({{"index", trials.size()},
+                        {"condition", condition},
+                        {"seed", seed},
+                        {"dir", fs::relative(trial_dir(plan, condition, seed), plan.out).string()}});
+  const json doc = {{"plan_version", 1},       {"backend", plan.backend},       {"world", plan.world},
+                    {"minutes", plan.minutes}, {"conditions", plan.conditions}, {"seeds", plan.seeds},
+                    {"options", plan.options}, {"memory", plan.memory},         {"trials", trials}};
+  write_file(plan.out / "plan.json", doc.dump(2) + "\n");
+}
+
+ExperimentPlan read_plan(const fs::path& dir) {
+  const fs::path file = dir / "plan.json";
+  std::ifstream in(file);
+  if (!in) throw std::invalid_argument(file.string() + ": cannot be read (is " + dir.string() + " a vemx experiment's folder?)");
+  const json doc = json::parse(in, nullptr, false);
+  if (doc.is_discarded() || !doc.is_object()) throw std::invalid_argument(file.string() + ": not JSON");
+  auto field = [&](const char* name, json::value_t type) -> const json& {
+    if (!doc.contains(name)) throw std::invalid_argument(file.string() + ": no field '" + name + "'");
+    const json& v = doc.at(name);
+    const bool ok = v.type() == type || (type == json::value_t::number_float && v.is_number());
+    if (!ok) throw std::invalid_argument(file.string() + ": field '" + name + "' has the wrong type (" + v.type_name() + ")");
+    return v;
+  };
+  ExperimentPlan plan;
+  plan.out = dir;
+  try {
+    if (field("plan_version", json::value_t::number_unsigned).get<int>() != 1)
+      throw std::invalid_argument(file.string() + ": field 'plan_version' is " + doc.at("plan_version").dump() + "; this vemx reads version 1");
+    plan.backend = field("backend", json::value_t::string).get<std::string>();
+    plan.world = field("world", json::value_t::string).get<std::string>();
+    plan.minutes = field("minutes", json::value_t::number_float).get<double>();
+    plan.conditions = field("conditions", json::value_t::array).get<std::vector<std::string>>();
+    plan.seeds = field("seeds", json::value_t::array).get<std::vector<std::uint64_t>>();
+    plan.options = field("options", json::value_t::object).get<std::map<std::string, std::string>>();
+    plan.memory = field("memory", json::value_t::string).get<std::string>();
+  } catch (const json::exception& e) {
+    throw std::invalid_argument(file.string() + ": " + e.what());
+  }
+  return plan;
+}
+
+Collected collect_reports(const ExperimentPlan& plan) {
+  Collected out;
+  // A report without its settings (from a vemx before report schema 4) counts as missing, since what it ran
+  // with cannot be told; so does one cut short.
+  for (const auto& condition : plan.conditions)
+    for (std::uint64_t seed : plan.seeds) {
+      if (std::ifstream in{trial_dir(plan, condition, seed) / "report.json"}) {
+        TrialResult r{condition, seed, "", json::parse(in, nullptr, false), std::nullopt, nullptr};
+        if (!r.report.is_discarded() && r.report.contains("summary") && r.report.contains("settings")) {
+          if (std::ifstream p{trial_dir(plan, condition, seed) / "placement.json"}) {
+            r.placement = json::parse(p, nullptr, false);
+            if (!r.placement.is_object()) r.placement = nullptr;
+            if (r.placement.contains("trial_id") && r.placement.at("trial_id").is_string()) r.trial_id = r.placement.at("trial_id");
+          }
+          out.results.push_back(std::move(r));
+          continue;
+        }
+      }
+      out.missing.push_back(trial_name(condition, seed));
+    }
+  return out;
 }
 
 std::vector<TrialResult> run_experiment(client::Client& client, const ExperimentPlan& plan, int parallel,
@@ -85,23 +155,14 @@ std::vector<TrialResult> run_experiment(client::Client& client, const Experiment
     std::string condition;
     std::uint64_t seed;
   };
-  std::vector<TrialResult> results;
+  // Trials whose report an earlier run left are taken as they are (that is how an experiment resumes).
+  Collected earlier = collect_reports(plan);
+  std::vector<TrialResult> results = std::move(earlier.results);
   std::deque<Job> todo;
-  // Trials whose report an earlier run left are taken as they are (that is how an experiment resumes);
-  // a report without its settings (from a vemx before report schema 4) is run again, since what it ran
-  // with cannot be told.
   for (const auto& condition : plan.conditions)
-    for (std::uint64_t seed : plan.seeds) {
-      const fs::path report = trial_dir(plan, condition, seed) / "report.json";
-      if (std::ifstream in{report}) {
-        TrialResult r{condition, seed, "", json::parse(in, nullptr, false), std::nullopt};
-        if (!r.report.is_discarded() && r.report.contains("summary") && r.report.contains("settings")) {
-          results.push_back(std::move(r));
-          continue;
-        }
-      }
-      todo.push_back({condition, seed});
-    }
+    for (std::uint64_t seed : plan.seeds)
+      if (std::find(earlier.missing.begin(), earlier.missing.end(), trial_name(condition, seed)) != earlier.missing.end())
+        todo.push_back({condition, seed});
   const std::size_t total = plan.conditions.size() * plan.seeds.size();
   if (!plan.memory.empty()) {
     try {
@@ -187,7 +248,9 @@ std::vector<TrialResult> run_experiment(client::Client& client, const Experiment
       const fs::path dir = trial_dir(plan, job.condition, job.seed);
       write_file(dir / "map.png", files.files.at("map.png"));
       write_file(dir / "report.json", files.files.at("report.json"));
-      TrialResult r{job.condition, job.seed, end.trial_id(), json::parse(files.files.at("report.json")), std::nullopt};
+      const json placement = {{"backend", "server"}, {"trial_id", end.trial_id()}};
+      write_file(dir / "placement.json", placement.dump(2) + "\n");
+      TrialResult r{job.condition, job.seed, end.trial_id(), json::parse(files.files.at("report.json")), std::nullopt, placement};
       {
         std::lock_guard lock(mutex);
         if (const auto m = maps.find(end.trial_id()); m != maps.end()) r.map = m->second;
@@ -210,7 +273,8 @@ std::vector<TrialResult> run_experiment(client::Client& client, const Experiment
   return ordered;
 }
 
-json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& results, const std::vector<wire::MemoryVersion>& memory_versions) {
+json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& results, const std::vector<wire::MemoryVersion>& memory_versions,
+               const std::vector<std::string>& missing) {
   struct Mean {
     double sum = 0.0;
     int n = 0;
@@ -267,8 +331,26 @@ json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& resul
     else
       differing[name] = values;
   }
-  json out = {{"world", plan.world},  {"minutes", plan.minutes},         {"seeds", plan.seeds},        {"options", plan.options},
-              {"settings", settings}, {"settings_differing", differing}, {"conditions", json::array()}};
+  // Each trial and where it ran: the node and Slurm job of a Slurm task (null on a server).
+  json trials = json::array();
+  std::set<std::uint64_t> job_ids;
+  for (const auto& r : results) {
+    const json& s = r.report.at("summary");
+    auto placed = [&](const char* key) { return r.placement.is_object() && r.placement.contains(key) ? r.placement.at(key) : json(nullptr); };
+    if (placed("slurm_job_id").is_number_unsigned()) job_ids.insert(placed("slurm_job_id").get<std::uint64_t>());
+    trials.push_back({{"condition", r.condition},
+                      {"seed", r.seed},
+                      {"trial_id", r.trial_id.empty() ? json(nullptr) : json(r.trial_id)},
+                      {"rooms_explored", s.at("rooms_explored")},
+                      {"anomaly_rooms", s.at("anomaly_rooms_explored")},
+                      {"node", placed("node")},
+                      {"slurm_job_id", placed("slurm_job_id")},
+                      {"slurm_array_task_id", placed("slurm_array_task_id")}});
+  }
+  json out = {{"world", plan.world},         {"minutes", plan.minutes},  {"seeds", plan.seeds},
+              {"backend", plan.backend},     {"slurm_job_ids", job_ids}, {"missing", missing},
+              {"options", plan.options},     {"settings", settings},     {"settings_differing", differing},
+              {"conditions", json::array()}, {"trials", trials}};
   auto p_against = [&](const Counts& c, const std::string& other) -> json {
     const auto it = counts.find(other);
     if (it == counts.end()) return nullptr;

@@ -27,6 +27,9 @@ struct ExperimentPlan {
   /// A server memory the lstm-learning trials learn into, one after another in seed order (a robot's days);
   /// created from baseline-convlstm when the server has none of that name. Empty: each trial learns alone.
   std::string memory;
+  /// Where the trials run: "server" (a vemx-server: the one --server names, or one of its own) or "slurm" (a
+  /// Slurm job array, each task one trial run by vemx-explore on a node).
+  std::string backend = "server";
 };
 
 /// "1-10", "101-110" or "1,4,9" (also mixed: "1-3,7"). Throws std::invalid_argument naming --seeds.
@@ -40,6 +43,9 @@ struct TrialResult {
   std::string trial_id;
   nlohmann::json report;
   std::optional<wire::MapSnapshot> map;  ///< the last map streamed during the run (absent for a resumed trial)
+  /// Where it ran, as OUT/trials/NAME/placement.json records it: backend and trial_id on a server; backend, node,
+  /// slurm_job_id, slurm_array_task_id, log and exit_code for a Slurm task. Null where the file is absent.
+  nlohmann::json placement;
 };
 
 struct Progress {
@@ -50,6 +56,23 @@ struct Progress {
 
 /// Where one trial's report.json and map.png go: OUT/trials/CONDITION-seedS.
 std::filesystem::path trial_dir(const ExperimentPlan& plan, const std::string& condition, std::uint64_t seed);
+
+/// A trial's name in the plan and its folder: CONDITION-seedS.
+std::string trial_name(const std::string& condition, std::uint64_t seed);
+
+/// OUT/plan.json: the plan and every trial of it (index, condition, seed, folder), in plan order: what a Slurm
+/// task reads to know its trial, and what --collect reads to know what is missing.
+void write_plan(const ExperimentPlan& plan);
+/// Reads DIR/plan.json (its out becomes DIR); throws std::invalid_argument naming the file and the field.
+ExperimentPlan read_plan(const std::filesystem::path& dir);
+
+/// What an earlier run left in OUT: the trials with a complete report (with their placement), in plan order,
+/// and the names of those without one.
+struct Collected {
+  std::vector<TrialResult> results;
+  std::vector<std::string> missing;
+};
+Collected collect_reports(const ExperimentPlan& plan);
 
 /// Runs every (condition, seed) whose report is not in OUT yet, at most `parallel` at once (with a memory,
 /// its lstm-learning trials one at a time, in seed order), writing each
@@ -66,10 +89,12 @@ std::vector<TrialResult> run_experiment(client::Client& client, const Experiment
 /// held-out SSIM at the start and after leaving anomalous and plain rooms; null without forgetting samples).
 /// With a memory: memory, its name and versions (PROTOCOL.md §5.7's MemoryVersion fields, each learnt one
 /// with the seed, anomaly_rooms and plain_rooms of the trial that committed it, where that trial is a result).
-/// At the top: options (the plan's overrides), settings (every effective trial setting the reports agree on)
+/// At the top: backend, slurm_job_ids (the jobs that ran the trials), trials (condition, seed, trial_id,
+/// rooms_explored, anomaly_rooms and the placement's node, slurm_job_id, slurm_array_task_id, per trial),
+/// missing (the plan's trials without a report), options (the plan's overrides), settings (every effective trial setting the reports agree on)
 /// and settings_differing (name -> the values, for any setting that differed between trials).
 nlohmann::json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& results,
-                         const std::vector<wire::MemoryVersion>& memory_versions = {});
+                         const std::vector<wire::MemoryVersion>& memory_versions = {}, const std::vector<std::string>& missing = {});
 
 /// In OUT: summary.md and summary.json; the figures' data as CSV (rooms.csv, ssim_by_kind.csv, ssim_trace.csv,
 /// forgetting.csv with lstm-learning, memory_versions.csv with a memory, ssim_map.csv + ssim_map.json + ssim_map_grid.png with a streamed map);
