@@ -76,12 +76,15 @@ add_test(NAME vemx_server_cli
           $<TARGET_FILE:vemx-memory> ${PROJECT_SOURCE_DIR}/model_store/defaults)
 set_tests_properties(vemx_server_cli PROPERTIES TIMEOUT 300)
 
-add_executable(vemx_experiment_tests experiment/fisher_test.cpp)
+add_executable(vemx_experiment_tests experiment/fisher_test.cpp experiment/plan_test.cpp)
 target_link_libraries(vemx_experiment_tests PRIVATE vemx_experiment GTest::gtest_main)
 gtest_discover_tests(vemx_experiment_tests)
 add_test(NAME vemx_experiment_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment/experiment_cli_test.sh $<TARGET_FILE:vemx>
   $<TARGET_FILE:vemx-server> ${PROJECT_SOURCE_DIR}/model_store/defaults/baseline-convlstm.pt)
 set_tests_properties(vemx_experiment_cli PROPERTIES TIMEOUT 300)
+# A one-node Slurm cluster of its own (tests/support/slurm_cluster.sh); exit 77, skipped, where it cannot start.
+add_test(NAME vemx_experiment_slurm COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment/slurm_test.sh $<TARGET_FILE:vemx>)
+set_tests_properties(vemx_experiment_slurm PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 LABELS slurm)
 
 add_executable(vemx_common_tests common/common_test.cpp)
 target_link_libraries(vemx_common_tests PRIVATE vemx_common vemx_tool GTest::gtest_main)

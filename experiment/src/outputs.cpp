@@ -166,7 +166,23 @@ std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vecto
   std::ostringstream md;
   md << "# vemx experiment: " << plan.world << ", " << plan.minutes << " min per trial, seeds";
   for (auto s : plan.seeds) md << " " << s;
-  md << "\n\n| condition | trials | anomaly rooms | plain rooms | anomalous share | first room anomalous | p vs frontier | p vs lstm-inference | "
+  md << "\n\n";
+  if (!summary.at("slurm_job_ids").empty()) {
+    std::set<std::string> nodes;
+    for (const json& t : summary.at("trials"))
+      if (t.at("node").is_string()) nodes.insert(t.at("node").get<std::string>());
+    md << "Run on Slurm: job";
+    for (const json& id : summary.at("slurm_job_ids")) md << " " << id;
+    md << "; node" << (nodes.size() == 1 ? "" : "s");
+    for (const auto& n : nodes) md << " " << n;
+    md << ".\n\n";
+  }
+  if (!summary.at("missing").empty()) {
+    md << "**Partial: " << summary.at("missing").size() << " of " << plan.conditions.size() * plan.seeds.size() << " trials have no report yet:**";
+    for (const json& m : summary.at("missing")) md << " " << m.get<std::string>();
+    md << ".\n\n";
+  }
+  md << "| condition | trials | anomaly rooms | plain rooms | anomalous share | first room anomalous | p vs frontier | p vs lstm-inference | "
         "wall time |\n"
      << "| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
   for (const auto& c : summary.at("conditions")) {
@@ -238,6 +254,15 @@ std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vecto
     std::string list;
     for (const auto& v : values) list += (list.empty() ? "" : " / ") + v.get<std::string>();
     md << "| `" << name << "` | differed between trials: " << list << " |\n";
+  }
+  md << "\n## Trials\n\n| condition | seed | rooms explored | anomalous | ran on |\n| --- | --- | --- | --- | --- |\n";
+  for (const json& t : summary.at("trials")) {
+    std::string where = t.at("trial_id").is_string() ? "server, trial " + t.at("trial_id").get<std::string>() : "-";
+    if (t.at("slurm_job_id").is_number())
+      where = (t.at("node").is_string() ? t.at("node").get<std::string>() : std::string("?")) + ", Slurm task " + t.at("slurm_job_id").dump() + "_" +
+              t.at("slurm_array_task_id").dump();
+    md << "| " << t.at("condition").get<std::string>() << " | " << t.at("seed") << " | " << t.at("rooms_explored") << " | " << t.at("anomaly_rooms")
+       << " | " << where << " |\n";
   }
   write_text(plan.out / "summary.md", md.str());
   written.push_back(plan.out / "summary.md");

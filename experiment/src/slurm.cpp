@@ -113,6 +113,8 @@ json read_json(const fs::path& file) {
   return j.is_discarded() ? json(nullptr) : j;
 }
 
+constexpr int kReportGracePolls = 5;
+
 /// Whether a trial's report is in OUT (the follow loop's cheap test; collect_reports parses them once at the end).
 bool has_report(const ExperimentPlan& plan, const std::string& name) { return fs::exists(plan.out / "trials" / name / "report.json"); }
 
@@ -380,6 +382,12 @@ SlurmRun run_on_slurm(const ExperimentPlan& plan, const SlurmOptions& options, c
   }
   write_jobs(plan, jobs);
   Collected collected = collect_reports(plan);
+  // Shared storage may show a node's report some seconds late (NFS attribute caches): give the missing ones
+  // a few polls before calling their tasks failed.
+  for (int grace = 0; !run.detached && !collected.missing.empty() && grace < kReportGracePolls && !interrupted(); ++grace) {
+    std::this_thread::sleep_for(std::chrono::duration<double>(options.poll_s));
+    collected = collect_reports(plan);
+  }
   run.results = std::move(collected.results);
   if (run.detached) return run;
 
@@ -471,10 +479,10 @@ int run_slurm_task(const fs::path& submission, std::size_t index, const fs::path
     placement["log"] =
         (submission.parent_path() / "logs" / (placement.at("slurm_job_id").dump() + "_" + placement.at("slurm_array_task_id").dump() + ".log"))
             .string();
-  fs::create_directories(dir);
-  write_file_atomically(dir / "placement.json", placement.dump(2) + "\n");
   std::printf("vemx slurm-task: %s on %s\n", task.at("trial").get<std::string>().c_str(), node.c_str());
   std::fflush(stdout);
+  fs::create_directories(dir);
+  write_file_atomically(dir / "placement.json", placement.dump(2) + "\n");
 
   std::vector<char*> args;
   for (auto& a : argv) args.push_back(a.data());

@@ -1,0 +1,110 @@
+// plan.json (what --collect and each Slurm task read) and collect_reports (what counts as a finished trial).
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <fstream>
+
+#include "vemx/experiment/experiment.hpp"
+
+namespace fs = std::filesystem;
+using namespace vemx::experiment;
+using nlohmann::json;
+
+namespace {
+
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    char pattern[] = "/tmp/vemx-plan-test-XXXXXX";
+    path = ::mkdtemp(pattern);
+  }
+  ~TempDir() { fs::remove_all(path); }
+};
+
+void write(const fs::path& file, const std::string& text) {
+  fs::create_directories(file.parent_path());
+  std::ofstream(file) << text;
+}
+
+ExperimentPlan small_plan(const fs::path& out) {
+  ExperimentPlan plan;
+  plan.conditions = {"frontier", "lstm-inference"};
+  plan.seeds = {3, 7};
+  plan.minutes = 2.5;
+  plan.world = "noisy_tv";
+  plan.options = {{"curiosity.paper_gain", "250"}};
+  plan.backend = "slurm";
+  plan.out = out;
+  return plan;
+}
+
+const std::string kReport = R"({"summary": {"rooms_explored": 2, "anomaly_rooms_explored": 1}, "settings": {}})";
+
+}  // namespace
+
+TEST(Plan, WrittenAndReadBackWithEveryTrialInPlanOrder) {
+  TempDir dir;
+  write_plan(small_plan(dir.path));
+  const ExperimentPlan back = read_plan(dir.path);
+  EXPECT_EQ(back.conditions, (std::vector<std::string>{"frontier", "lstm-inference"}));
+  EXPECT_EQ(back.seeds, (std::vector<std::uint64_t>{3, 7}));
+  EXPECT_EQ(back.minutes, 2.5);
+  EXPECT_EQ(back.world, "noisy_tv");
+  EXPECT_EQ(back.options, (std::map<std::string, std::string>{{"curiosity.paper_gain", "250"}}));
+  EXPECT_EQ(back.backend, "slurm");
+  EXPECT_EQ(back.out, dir.path);
+  std::ifstream in(dir.path / "plan.json");
+  const json doc = json::parse(in);
+  ASSERT_EQ(doc.at("trials").size(), 4u);
+  EXPECT_EQ(doc.at("trials")[1], (json{{"index", 1}, {"condition", "frontier"}, {"seed", 7}, {"dir", "trials/frontier-seed7"}}));
+  EXPECT_EQ(doc.at("trials")[2].at("dir"), "trials/lstm-inference-seed3");
+}
+
+TEST(Plan, ABadPlanIsRefusedNamingTheFileAndTheField) {
+  TempDir dir;
+  const std::string file = (dir.path / "plan.json").string();
+  auto refusal = [&] {
+    try {
+      read_plan(dir.path);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(refusal(), file + ": cannot be read (is " + dir.path.string() + " a vemx experiment's folder?)");
+  write(file, "{\"plan_version\": 1,");
+  EXPECT_EQ(refusal(), file + ": not JSON");
+  write_plan(small_plan(dir.path));
+  std::ifstream in(file);
+  json doc = json::parse(in);
+  doc.erase("seeds");
+  write(file, doc.dump());
+  EXPECT_EQ(refusal(), file + ": no field 'seeds'");
+  doc["seeds"] = "1-3";
+  write(file, doc.dump());
+  EXPECT_EQ(refusal(), file + ": field 'seeds' has the wrong type (string)");
+  doc["seeds"] = {1, 2};
+  doc["plan_version"] = 2;
+  write(file, doc.dump());
+  EXPECT_EQ(refusal(), file + ": field 'plan_version' is 2; this vemx reads version 1");
+}
+
+TEST(Plan, OnlyACompleteReportCountsAndItsPlacementComesWithIt) {
+  TempDir dir;
+  const ExperimentPlan plan = small_plan(dir.path);
+  write(dir.path / "trials/frontier-seed3/report.json", kReport);
+  write(dir.path / "trials/frontier-seed3/placement.json",
+        R"({"backend": "slurm", "node": "n12", "slurm_job_id": 41, "slurm_array_task_id": 0, "exit_code": 0})");
+  write(dir.path / "trials/frontier-seed7/report.json", kReport.substr(0, 30));                          // cut short
+  write(dir.path / "trials/lstm-inference-seed3/report.json", R"({"summary": {"rooms_explored": 1}})");  // no settings
+  write(dir.path / "trials/lstm-inference-seed7/report.json", kReport);
+  write(dir.path / "trials/lstm-inference-seed7/placement.json", R"({"backend": "server", "trial_id": "t000009"})");
+  const Collected c = collect_reports(plan);
+  EXPECT_EQ(c.missing, (std::vector<std::string>{"frontier-seed7", "lstm-inference-seed3"}));
+  ASSERT_EQ(c.results.size(), 2u);
+  EXPECT_EQ(c.results[0].condition, "frontier");
+  EXPECT_EQ(c.results[0].seed, 3u);
+  EXPECT_EQ(c.results[0].placement.at("node"), "n12");
+  EXPECT_EQ(c.results[0].trial_id, "");
+  EXPECT_EQ(c.results[1].trial_id, "t000009");
+}
