@@ -29,14 +29,15 @@ RUN VEMX_SETUP_NO_BUILD=1 VEMX_SETUP_TOOLS=0 bash scripts/setup \
  && rm -rf /var/lib/apt/lists/*
 
 # The whole source (.dockerignore leaves out the build trees, vemx-data/, demo-out/, .git and the token file);
-# only the two executables the image ships are built. Then the runtime stage's package list: the owners of every
-# library ldd resolves for them, and the dlopen'ed ones of docker/dlopen-packages.txt.
+# only the three executables the image ships are built (vemx-explore: what each task of a Slurm experiment runs,
+# README "Experiments on a Slurm cluster"). Then the runtime stage's package list: the owners of every library
+# ldd resolves for them, and the dlopen'ed ones of docker/dlopen-packages.txt.
 COPY . .
 RUN cmake -S . -B build -DCMAKE_BUILD_TYPE=Release \
- && cmake --build build -j"${VEMX_JOBS}" --target vemx-server vemx \
+ && cmake --build build -j"${VEMX_JOBS}" --target vemx-server vemx vemx-explore \
  && install -d /opt/vemx/bin \
- && install -m 0755 build/server/vemx-server build/client/vemx /opt/vemx/bin/ \
- && bash docker/runtime-packages.sh /opt/vemx/bin/vemx-server /opt/vemx/bin/vemx > /opt/vemx/runtime-packages.txt
+ && install -m 0755 build/server/vemx-server build/client/vemx build/explorer/vemx-explore /opt/vemx/bin/ \
+ && bash docker/runtime-packages.sh /opt/vemx/bin/vemx-server /opt/vemx/bin/vemx /opt/vemx/bin/vemx-explore > /opt/vemx/runtime-packages.txt
 
 FROM debian:12 AS runtime
 
@@ -63,9 +64,9 @@ RUN if [ "${VEMX_UID}" = 0 ] || [ "${VEMX_GID}" = 0 ]; then \
       --shell /usr/sbin/nologin vemx \
  && install -d -o vemx -g vemx -m 0750 /var/lib/vemx
 
-# The shipped checkpoints, where vemx-server looks for them (stored and tagged at its first start).
+# The shipped checkpoints, where vemx-server (stored and tagged at its first start) and vemx-explore look for them.
 COPY --from=build /opt/vemx/src/model_store/defaults /opt/vemx/src/model_store/defaults
-COPY --from=build /opt/vemx/bin/vemx-server /opt/vemx/bin/vemx /usr/local/bin/
+COPY --from=build /opt/vemx/bin/vemx-server /opt/vemx/bin/vemx /opt/vemx/bin/vemx-explore /usr/local/bin/
 
 USER vemx
 WORKDIR /var/lib/vemx

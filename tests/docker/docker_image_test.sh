@@ -159,6 +159,10 @@ found=$(docker exec "$container" sh -c 'for t in gcc g++ cc c++ cpp clang clang+
 [ -z "$found" ] && echo "ok   no compiler, build tool or -dev package in the image" ||
   fail "the image holds build tools: $(tr '\n' ' ' <<<"$found")"
 
+# vemx-explore, what each task of a Slurm experiment runs (its binary beside vemx, the shipped checkpoints).
+expect "vemx-explore runs an lstm-inference trial in the image (what a Slurm task runs)" 0 "lstm-inference seed 1: 0.5 min" -- \
+  docker exec "$container" vemx-explore --world eight_rooms --condition lstm-inference --seed 1 --minutes 0.5 --out /tmp/explore
+
 # (5) One short trial through the container's server, to its end: one minute of robot time.
 if vemx --json trial start --world eight_rooms --condition lstm-inference --seed 1 --minutes 1 --watch \
      >"$work/watch.jsonl" 2>"$work/watch.err"; then
