@@ -63,13 +63,20 @@ EOF
   local sbin=/usr/sbin
   "$sbin/slurmctld" -f "$SLURM_CONF" >"$slurm_dir/log/slurmctld.out" 2>&1 || { slurm_skip_reason="slurmctld did not start: $(tail -1 "$slurm_dir/log/slurmctld.out")"; return 1; }
   "$sbin/slurmd" -f "$SLURM_CONF" -N localhost >"$slurm_dir/log/slurmd.out" 2>&1 || { slurm_skip_reason="slurmd did not start: $(tail -1 "$slurm_dir/log/slurmd.out")"; return 1; }
-  local _
+  local _ idle=0
   for _ in $(seq 60); do
-    [ "$(sinfo --noheader --format=%t 2>/dev/null)" = "idle" ] && return 0
+    [ "$(sinfo --noheader --format=%t 2>/dev/null)" = "idle" ] && { idle=1; break; }
     sleep 0.5
   done
-  slurm_skip_reason="the node did not come up idle in 30 s (sinfo: $(sinfo --noheader 2>&1 | head -1); $(tail -1 "$slurm_dir/log/slurmctld.log" 2>/dev/null))"
-  return 1
+  if [ "$idle" -eq 0 ]; then
+    slurm_skip_reason="the node did not come up idle in 30 s (sinfo: $(sinfo --noheader 2>&1 | head -1); $(tail -1 "$slurm_dir/log/slurmctld.log" 2>/dev/null))"
+    return 1
+  fi
+  # A node can be idle and still unable to start a job (no way to fork its step, say): one trivial job first.
+  if ! timeout 60 sbatch --wait --quiet --output=/dev/null --wrap=true >"$slurm_dir/log/probe.out" 2>&1; then
+    slurm_skip_reason="the cluster did not run a trivial job in 60 s ($(tail -1 "$slurm_dir/log/probe.out"); slurmd: $(tail -1 "$slurm_dir/log/slurmd.log" 2>/dev/null))"
+    return 1
+  fi
 }
 
 stop_slurm_cluster() {
