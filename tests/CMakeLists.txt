@@ -84,7 +84,7 @@ add_test(NAME vemx_experiment_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment
 set_tests_properties(vemx_experiment_cli PROPERTIES TIMEOUT 300)
 # A one-node Slurm cluster of its own (tests/support/slurm_cluster.sh); exit 77, skipped, where it cannot start.
 add_test(NAME vemx_experiment_slurm COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment/slurm_test.sh $<TARGET_FILE:vemx>)
-set_tests_properties(vemx_experiment_slurm PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77 LABELS slurm)
+set_tests_properties(vemx_experiment_slurm PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77 LABELS slurm)
 
 add_executable(vemx_common_tests common/common_test.cpp)
 target_link_libraries(vemx_common_tests PRIVATE vemx_common vemx_tool GTest::gtest_main)

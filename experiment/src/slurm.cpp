@@ -11,6 +11,7 @@
 #include <cerrno>
 #include <chrono>
 #include <csignal>
+#include <cstdio>
 #include <cstring>
 #include <ctime>
 #include <fstream>
@@ -114,6 +115,7 @@ json read_json(const fs::path& file) {
 }
 
 constexpr int kReportGracePolls = 5;
+constexpr int kSqueueAttempts = 5;  // squeue failing this many polls in a row ends the follow (the job goes on)
 
 /// Whether a trial's report is in OUT (the follow loop's cheap test; collect_reports parses them once at the end).
 bool has_report(const ExperimentPlan& plan, const std::string& name) { return fs::exists(plan.out / "trials" / name / "report.json"); }
@@ -347,9 +349,19 @@ SlurmRun run_on_slurm(const ExperimentPlan& plan, const SlurmOptions& options, c
   const std::size_t total = plan.conditions.size() * plan.seeds.size();
   std::map<std::pair<std::size_t, std::size_t>, TaskState> last_seen;  // (job, task) -> squeue's last word
   std::vector<std::size_t> active = followed;
+  int squeue_failures = 0;  // in a row: a busy slurmctld times out now and then
   while (true) {
     for (auto it = active.begin(); it != active.end();) {
-      const auto tasks = query_tasks(jobs[*it].job_id);
+      std::optional<std::map<std::size_t, TaskState>> tasks;
+      try {
+        tasks = query_tasks(jobs[*it].job_id);
+        squeue_failures = 0;
+      } catch (const std::runtime_error& e) {
+        if (++squeue_failures >= kSqueueAttempts) throw;
+        std::fprintf(stderr, "vemx: %s (trying again)\n", e.what());
+        ++it;
+        continue;
+      }
       bool still = false;
       if (tasks)
         for (const auto& [id, t] : *tasks) {

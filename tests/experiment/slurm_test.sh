@@ -3,8 +3,8 @@
 # Slurm cluster"): two conditions x 3 seeds x 2 minutes give the same rooms per trial as the same plan run on a
 # server (the trials are deterministic); a task that fails is named with its job, task and log, --collect on the
 # partial folder names the missing trial, and the rerun resubmits that trial alone; a follower interrupted with
-# Ctrl-C leaves the job running and the rerun follows it instead of submitting again. Exits 77 (skipped) where
-# the cluster cannot start.
+# Ctrl-C leaves the job running and the rerun follows it instead of submitting again; squeue failing now and
+# then is tried again. Exits 77 (skipped) where the cluster cannot start.
 set -u
 vemx="$1"
 work=$(mktemp -d)
@@ -90,6 +90,22 @@ rc=$?
 expect follow-earlier-job 0 "| lstm-inference | 2 |" -- "$vemx" experiment --backend slurm --conditions lstm-inference --seeds 4-5 --minutes 2 --out "$work/d"
 /usr/bin/python3 -c 'import json,sys; assert len(json.load(open(sys.argv[1]))) == 1' "$work/d/slurm/jobs.json" &&
   echo "ok   the rerun followed the running job" || fail "the rerun submitted again: $(cat "$work/d/slurm/jobs.json")"
+
+# A busy slurmctld times squeue out now and then: a failed poll is tried again; five in a row end the follow.
+mkdir -p "$work/flaky" "$work/down"
+cat >"$work/flaky/squeue" <<EOF
+#!/bin/sh
+n=\$(cat "$work/flaky/count" 2>/dev/null || echo 0)
+echo \$((n + 1)) >"$work/flaky/count"
+if [ \$((n % 2)) -eq 1 ]; then echo "squeue: error: slurm_load_jobs error: Socket timed out on send/recv operation" >&2; exit 1; fi
+exec "$(command -v squeue)" "\$@"
+EOF
+printf '#!/bin/sh\necho "squeue: error: slurm_load_jobs error: Unable to contact slurm controller" >&2\nexit 1\n' >"$work/down/squeue"
+chmod +x "$work/flaky/squeue" "$work/down/squeue"
+expect squeue-flaky 0 "Socket timed out on send/recv operation (trying again)" -- env PATH="$work/flaky:$PATH" \
+  "$vemx" experiment --backend slurm --conditions frontier --seeds 1-2 --minutes 1 --out "$work/q1"
+expect squeue-down 1 "squeue --jobs=[0-9]* failed (exit 1): squeue: error: slurm_load_jobs error: Unable to contact slurm controller" -- \
+  env PATH="$work/down:$PATH" "$vemx" experiment --backend slurm --conditions frontier --seeds 1 --minutes 1 --out "$work/q2"
 
 expect memory-refused 2 "memory: a server memory needs the server backend" -- "$vemx" experiment --backend slurm --conditions lstm-learning --memory home --out "$work/x"
 expect array-is-ours 2 "sbatch-arg: '--array=0-3' sets --array" -- "$vemx" experiment --backend slurm --sbatch-arg=--array=0-3 --out "$work/x"

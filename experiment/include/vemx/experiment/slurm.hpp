@@ -60,7 +60,8 @@ struct SlurmRun {
 /// reporting progress (done: reports in OUT; running: squeue's RUNNING tasks) every poll. Returns once every
 /// task has ended, or at once when `interrupted` returns true (the jobs keep running: a rerun follows them).
 /// Throws SlurmTasksFailed when tasks ended without a report (a rerun resubmits exactly those), and
-/// std::runtime_error naming the command when sbatch or squeue cannot be run or refuses.
+/// std::runtime_error naming the command when sbatch cannot be run or refuses, or squeue fails five polls in a
+/// row (the jobs go on; a rerun follows them).
 SlurmRun run_on_slurm(const ExperimentPlan& plan, const SlurmOptions& options, const std::function<void(const Progress&)>& progress,
                       const std::function<bool()>& interrupted);
 
