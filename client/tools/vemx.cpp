@@ -879,9 +879,6 @@ int main(int argc, char** argv) {
       ->allow_extra_args(false);
   auto* collect_option =
       experiment_cmd->add_option("--collect", ex.collect, "the summary and figures of whatever reports DIR holds, naming the trials still missing");
-  for (const char* name : {"--conditions", "--trials", "--seeds", "--minutes", "--world", "--parallel", "--set", "--memory", "--out", "--backend",
-                           "--partition", "--array-limit", "--sbatch-arg"})
-    collect_option->excludes(experiment_cmd->get_option(name));
   experiment_cmd->footer(
       "Without --server it starts a vemx-server of its own (data in OUT/server). An interrupted experiment keeps the\n"
       "reports it finished in OUT/trials: the same command again resumes it.\n"
@@ -902,6 +899,11 @@ int main(int argc, char** argv) {
     if (slurm_task->parsed()) return cmd_slurm_task(task_plan, task_index);
     if (experiment_cmd->parsed()) {
       ex.trials_given = trials_option->count() > 0;
+      if (collect_option->count() > 0)
+        for (const char* name : {"--conditions", "--trials", "--seeds", "--minutes", "--world", "--parallel", "--set", "--memory", "--out",
+                                 "--backend", "--partition", "--array-limit", "--sbatch-arg"})
+          if (experiment_cmd->get_option(name)->count() > 0)
+            throw UsageError(std::string("--collect: the plan comes from DIR/plan.json; give --collect alone, without ") + name);
       return cmd_experiment(o, ex, app.get_option("--server")->count() > 0);
     }
     if (trial_start->parsed()) {

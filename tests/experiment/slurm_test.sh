@@ -113,7 +113,7 @@ expect unknown-backend 2 "backend: 'pbs' is not server or slurm" -- "$vemx" expe
 expect server-and-slurm 2 "server: the slurm backend" -- "$vemx" --server 127.0.0.1:1 experiment --backend slurm --out "$work/x"
 expect bad-partition 1 "sbatch refused the job array" -- "$vemx" experiment --backend slurm --conditions frontier --trials 1 --partition atlantis --out "$work/x"
 expect collect-nothing 2 "collect: .*plan.json: cannot be read" -- "$vemx" experiment --collect "$work/nowhere"
-expect collect-alone 2 "excludes" -- "$vemx" experiment --collect "$work/s" --seeds 1-2
+expect collect-alone 2 "collect: the plan comes from DIR/plan.json; give --collect alone, without --seeds" -- "$vemx" experiment --collect "$work/s" --seeds 1-2
 
 echo "$failures failure(s)"
 [ "$failures" -eq 0 ]
