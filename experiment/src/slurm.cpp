@@ -153,6 +153,8 @@ fs::path task_log(const ExperimentPlan& plan, std::uint64_t job_id, std::size_t 
 struct TaskState {
   std::string state, node;
 };
+/// The key under which query_tasks reports tasks Slurm still lists as one range.
+constexpr std::size_t kUnsplitTasks = std::size_t(-1);
 
 bool is_terminal(const std::string& state) {
   static const std::set<std::string> terminal = {"COMPLETED",     "FAILED",    "CANCELLED", "TIMEOUT",  "NODE_FAIL",
@@ -161,7 +163,7 @@ bool is_terminal(const std::string& state) {
 }
 
 /// squeue's view of a job's tasks, finished ones included while slurmctld still remembers them (MinJobAge);
-/// nullopt once it has forgotten the job.
+/// tasks it still lists as one range come under kUnsplitTasks; nullopt once it has forgotten the job.
 std::optional<std::map<std::size_t, TaskState>> query_tasks(std::uint64_t job_id) {
   const CommandResult r = run_command({"squeue", "--noheader", "--array", "--states=all", "--jobs=" + std::to_string(job_id), "--format=%K|%T|%N"});
   if (r.exit_code != 0) {
@@ -173,11 +175,10 @@ std::optional<std::map<std::size_t, TaskState>> query_tasks(std::uint64_t job_id
   for (std::string line; std::getline(lines, line);) {
     const auto a = line.find('|'), b = line.find('|', a + 1);
     if (a == std::string::npos || b == std::string::npos) continue;
-    std::size_t id = 0;
+    std::size_t id = kUnsplitTasks;  // a task range squeue did not split ("0-3%2"): pending, no task of it started
     try {
       id = std::stoul(line.substr(0, a));
     } catch (const std::exception&) {
-      continue;  // a task range squeue did not split ("0-3%2"): still pending, with no state of its own yet
     }
     tasks[id] = {line.substr(a + 1, b - a - 1), trimmed(line.substr(b + 1))};
   }
@@ -326,8 +327,14 @@ SlurmRun run_on_slurm(const ExperimentPlan& plan, const SlurmOptions& options, c
     const auto tasks = query_tasks(jobs[j].job_id);
     bool active = false;
     if (tasks)
-      for (const auto& [id, t] : *tasks)
-        if (!is_terminal(t.state) && id < jobs[j].trials.size()) in_flight.insert(jobs[j].trials[id]), active = true;
+      for (const auto& [id, t] : *tasks) {
+        if (is_terminal(t.state)) continue;
+        active = true;
+        if (id == kUnsplitTasks)  // which of them the range holds, squeue does not say: all that lack a report
+          in_flight.insert(jobs[j].trials.begin(), jobs[j].trials.end());
+        else if (id < jobs[j].trials.size())
+          in_flight.insert(jobs[j].trials[id]);
+      }
     if (active)
       followed.push_back(j);
     else
