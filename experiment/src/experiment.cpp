@@ -75,8 +75,10 @@ std::vector<std::string> parse_conditions(const std::string& text) {
 
 std::string trial_name(const std::string& condition, std::uint64_t seed) { return condition + "-seed" + std::to_string(seed); }
 
+fs::path trial_dir(const ExperimentPlan& plan, const std::string& name) { return plan.out / "trials" / name; }
+
 fs::path trial_dir(const ExperimentPlan& plan, const std::string& condition, std::uint64_t seed) {
-  return plan.out / "trials" / trial_name(condition, seed);
+  return trial_dir(plan, trial_name(condition, seed));
 }
 
 void write_plan(const ExperimentPlan& plan) {

@@ -40,6 +40,25 @@ std::string utc_now() {
   return text;
 }
 
+/// Starts argv (looked up on PATH unless it holds a slash) with `actions`; returns the pid, or 0 with the
+/// error number in `error`.
+pid_t spawn(const std::vector<std::string>& argv, const posix_spawn_file_actions_t* actions, int& error) {
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  pid_t pid = 0;
+  error = ::posix_spawnp(&pid, argv[0].c_str(), actions, nullptr, args.data(), environ);
+  return error == 0 ? pid : 0;
+}
+
+/// Waits for a child; its exit status, or 128 + the signal that ended it (as a shell reports it).
+int wait_for_exit(pid_t pid) {
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
 struct CommandResult {
   int exit_code = 0;
   std::string out, err;
@@ -54,11 +73,8 @@ CommandResult run_command(const std::vector<std::string>& argv) {
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_adddup2(&actions, out_pipe[1], STDOUT_FILENO);
   posix_spawn_file_actions_adddup2(&actions, err_pipe[1], STDERR_FILENO);
-  std::vector<char*> args;
-  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-  args.push_back(nullptr);
-  pid_t pid = 0;
-  const int spawned = ::posix_spawnp(&pid, argv[0].c_str(), &actions, nullptr, args.data(), environ);
+  int spawned = 0;
+  const pid_t pid = spawn(argv, &actions, spawned);
   posix_spawn_file_actions_destroy(&actions);
   ::close(out_pipe[1]);
   ::close(err_pipe[1]);
@@ -88,10 +104,7 @@ CommandResult run_command(const std::vector<std::string>& argv) {
       }
     }
   }
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  result.exit_code = wait_for_exit(pid);
   return result;
 }
 
@@ -118,7 +131,7 @@ constexpr int kReportGracePolls = 5;
 constexpr int kSqueueAttempts = 5;  // squeue failing this many polls in a row ends the follow (the job goes on)
 
 /// Whether a trial's report is in OUT (the follow loop's cheap test; collect_reports parses them once at the end).
-bool has_report(const ExperimentPlan& plan, const std::string& name) { return fs::exists(plan.out / "trials" / name / "report.json"); }
+bool has_report(const ExperimentPlan& plan, const std::string& name) { return fs::exists(trial_dir(plan, name) / "report.json"); }
 
 /// A job submitted for OUT, as OUT/slurm/jobs.json keeps it: its trials by array task id.
 struct JobRecord {
@@ -146,8 +159,11 @@ void write_jobs(const ExperimentPlan& plan, const std::vector<JobRecord>& jobs) 
   write_file_atomically(jobs_file(plan), doc.dump(2) + "\n");
 }
 
-fs::path task_log(const ExperimentPlan& plan, std::uint64_t job_id, std::size_t task_id) {
-  return plan.out / "slurm" / "logs" / (std::to_string(job_id) + "_" + std::to_string(task_id) + ".log");
+/// A task's log in OUT/slurm/logs: JOB_TASK.log (sbatch's --output pattern is log_name("%A", "%a")).
+fs::path logs_dir(const fs::path& slurm_dir) { return slurm_dir / "logs"; }
+std::string log_name(const std::string& job, const std::string& task) { return job + "_" + task + ".log"; }
+fs::path task_log(const fs::path& slurm_dir, std::uint64_t job_id, std::size_t task_id) {
+  return logs_dir(slurm_dir) / log_name(std::to_string(job_id), std::to_string(task_id));
 }
 
 struct TaskState {
@@ -247,17 +263,19 @@ void check_sbatch_args(const std::vector<std::string>& args) {
 }
 
 /// Writes the K-th submission's trials and batch script and submits them as one array; returns its record.
-JobRecord submit(const ExperimentPlan& plan, const SlurmOptions& options, const std::vector<std::string>& trials, std::size_t k) {
+JobRecord submit(const ExperimentPlan& plan, const SlurmOptions& options, const std::set<std::string>& wanted, std::size_t k) {
   const fs::path dir = plan.out / "slurm";
-  fs::create_directories(dir / "logs");
+  fs::create_directories(logs_dir(dir));
   json tasks = json::array();
-  for (const auto& name : trials)
-    for (const auto& condition : plan.conditions)
-      for (std::uint64_t seed : plan.seeds)
-        if (trial_name(condition, seed) == name) tasks.push_back({{"trial", name}, {"condition", condition}, {"seed", seed}});
+  std::vector<std::string> trials;  // by array task id, in plan order
+  for (const auto& condition : plan.conditions)
+    for (std::uint64_t seed : plan.seeds)
+      if (const std::string name = trial_name(condition, seed); wanted.count(name)) {
+        tasks.push_back({{"trial", name}, {"condition", condition}, {"seed", seed}, {"dir", fs::absolute(trial_dir(plan, name)).string()}});
+        trials.push_back(name);
+      }
   const std::string stem = "submission-" + std::to_string(k);
-  const json submission = {
-      {"out", fs::absolute(plan.out).string()}, {"world", plan.world}, {"minutes", plan.minutes}, {"options", plan.options}, {"tasks", tasks}};
+  const json submission = {{"world", plan.world}, {"minutes", plan.minutes}, {"options", plan.options}, {"tasks", tasks}};
   write_file_atomically(dir / (stem + ".json"), submission.dump(2) + "\n");
   const std::string script = "#!/bin/sh\n# vemx experiment --backend slurm: array task I runs trial I of " + stem +
                              ".json and writes its report into the experiment's trials/ folder.\nexec " + quoted_for_sh(options.runner.string()) +
@@ -270,7 +288,7 @@ JobRecord submit(const ExperimentPlan& plan, const SlurmOptions& options, const 
   std::vector<std::string> argv = {
       "sbatch", "--parsable", "--job-name=vemx-experiment",
       "--array=0-" + std::to_string(trials.size() - 1) + (options.array_limit > 0 ? "%" + std::to_string(options.array_limit) : ""),
-      "--output=" + fs::absolute(dir / "logs").string() + "/%A_%a.log"};
+      "--output=" + (fs::absolute(logs_dir(dir)) / log_name("%A", "%a")).string()};
   if (!options.partition.empty()) argv.push_back("--partition=" + options.partition);
   argv.insert(argv.end(), options.sbatch_args.begin(), options.sbatch_args.end());
   argv.push_back(fs::absolute(dir / (stem + ".sh")).string());
@@ -287,10 +305,6 @@ JobRecord submit(const ExperimentPlan& plan, const SlurmOptions& options, const 
   job.trials = trials;
   return job;
 }
-
-}  // namespace
-
-namespace {
 
 std::string describe(const std::vector<FailedTask>& tasks) {
   std::string text = std::to_string(tasks.size()) + " Slurm task(s) ended without a report (run the same command again to resubmit them):";
@@ -340,9 +354,9 @@ SlurmRun run_on_slurm(const ExperimentPlan& plan, const SlurmOptions& options, c
     else
       jobs[j].ended = true;
   }
-  std::vector<std::string> missing;
+  std::set<std::string> missing;
   for (const std::string& name : collect_reports(plan).missing)
-    if (!in_flight.count(name)) missing.push_back(name);
+    if (!in_flight.count(name)) missing.insert(name);
   if (!missing.empty()) {
     std::size_t k = 1;
     while (fs::exists(plan.out / "slurm" / ("submission-" + std::to_string(k) + ".json"))) ++k;
@@ -416,11 +430,11 @@ SlurmRun run_on_slurm(const ExperimentPlan& plan, const SlurmOptions& options, c
     for (std::size_t id = 0; id < jobs[j].trials.size(); ++id) {
       const std::string& name = jobs[j].trials[id];
       if (std::find(collected.missing.begin(), collected.missing.end(), name) == collected.missing.end()) continue;
-      FailedTask t{name, jobs[j].job_id, id, "unknown", "", std::nullopt, task_log(plan, jobs[j].job_id, id)};
+      FailedTask t{name, jobs[j].job_id, id, "unknown", "", std::nullopt, task_log(plan.out / "slurm", jobs[j].job_id, id)};
       if (const auto s = last_seen.find({j, id}); s != last_seen.end()) t.state = s->second.state, t.node = s->second.node;
       if (const auto a = accounted.find(id); a != accounted.end())
         t.state = a->second.first.state, t.node = a->second.first.node, t.exit_code = a->second.second;
-      const json placement = read_json(plan.out / "trials" / name / "placement.json");
+      const json placement = read_json(trial_dir(plan, name) / "placement.json");
       if (placement.is_object() && placement.value("slurm_job_id", std::uint64_t(0)) == jobs[j].job_id && placement.contains("exit_code") &&
           placement.at("exit_code").is_number_integer())
         t.exit_code = placement.at("exit_code").get<int>();
@@ -452,7 +466,7 @@ int run_slurm_task(const fs::path& submission, std::size_t index, const fs::path
       throw std::invalid_argument(submission.string() + ": --index " + std::to_string(index) + " is past its " + std::to_string(tasks.size()) +
                                   " tasks");
     task = tasks.at(index);
-    dir = fs::path(doc.at("out").get<std::string>()) / "trials" / task.at("trial").get<std::string>();
+    dir = task.at("dir").get<std::string>();
     std::ostringstream minutes;
     minutes.precision(17);
     minutes << doc.at("minutes").get<double>();
@@ -496,26 +510,20 @@ int run_slurm_task(const fs::path& submission, std::size_t index, const fs::path
                     {"started_utc", utc_now()}};
   if (placement.at("slurm_job_id").is_number() && placement.at("slurm_array_task_id").is_number())
     placement["log"] =
-        (submission.parent_path() / "logs" / (placement.at("slurm_job_id").dump() + "_" + placement.at("slurm_array_task_id").dump() + ".log"))
+        task_log(submission.parent_path(), placement.at("slurm_job_id").get<std::uint64_t>(), placement.at("slurm_array_task_id").get<std::size_t>())
             .string();
   std::printf("vemx slurm-task: %s on %s\n", task.at("trial").get<std::string>().c_str(), node.c_str());
   std::fflush(stdout);
   fs::create_directories(dir);
   write_file_atomically(dir / "placement.json", placement.dump(2) + "\n");
 
-  std::vector<char*> args;
-  for (auto& a : argv) args.push_back(a.data());
-  args.push_back(nullptr);
   std::signal(SIGTERM, pass_on_sigterm);
-  pid_t pid = 0;
-  if (const int e = ::posix_spawn(&pid, argv[0].c_str(), nullptr, nullptr, args.data(), environ); e != 0)
-    throw std::runtime_error(argv[0] + ": cannot be run (" + std::strerror(e) + ")");
+  int spawned = 0;
+  const pid_t pid = spawn(argv, nullptr, spawned);
+  if (spawned != 0) throw std::runtime_error(argv[0] + ": cannot be run (" + std::strerror(spawned) + ")");
   g_trial_pid = pid;
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-  }
+  int code = wait_for_exit(pid);
   g_trial_pid = 0;
-  int code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   if (code == 0 && !fs::exists(dir / "report.json")) {
     std::fprintf(stderr, "vemx slurm-task: %s exited 0 but wrote no %s\n", argv[0].c_str(), (dir / "report.json").c_str());
     code = 1;

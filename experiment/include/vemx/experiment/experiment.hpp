@@ -54,11 +54,11 @@ struct Progress {
   double elapsed_s = 0.0;
 };
 
-/// Where one trial's report.json and map.png go: OUT/trials/CONDITION-seedS.
-std::filesystem::path trial_dir(const ExperimentPlan& plan, const std::string& condition, std::uint64_t seed);
-
 /// A trial's name in the plan and its folder: CONDITION-seedS.
 std::string trial_name(const std::string& condition, std::uint64_t seed);
+/// Where one trial's report.json, map.png and placement.json go: OUT/trials/NAME.
+std::filesystem::path trial_dir(const ExperimentPlan& plan, const std::string& name);
+std::filesystem::path trial_dir(const ExperimentPlan& plan, const std::string& condition, std::uint64_t seed);
 
 /// OUT/plan.json: the plan and every trial of it (index, condition, seed, folder), in plan order: what a Slurm
 /// task reads to know its trial, and what --collect reads to know what is missing.
