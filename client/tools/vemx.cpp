@@ -686,7 +686,6 @@ int cmd_experiment(Options o, const ExperimentArgs& a, bool server_named) {
 
   if (a.backend == "slurm") {
     if (server_named) throw UsageError("--server: the slurm backend runs its trials on Slurm's nodes, not on a server");
-    if (!a.memory.empty()) throw UsageError("--memory: a server memory needs the server backend (Slurm tasks run vemx-explore, which has none)");
     if (a.slurm.array_limit < 0) throw UsageError("--array-limit: must be 0 (no limit) or more");
     if (sibling_binary("vemx-explore", "explorer").empty())
       throw UsageError("--backend slurm: no vemx-explore beside vemx (each task runs it; the nodes need it at the same path)");
