@@ -8,14 +8,6 @@
 #include <stdexcept>
 #include <string>
 
-// Each kernel is compiled for AVX-512, AVX2 and the baseline, the best chosen when the program loads: the
-// build targets the baseline x86-64, whose SSE2 would leave most of the vector units idle.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define VEMX_VECTOR_KERNEL __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-#else
-#define VEMX_VECTOR_KERNEL
-#endif
-
 namespace vemx::memory::kernels {
 
 namespace {

@@ -4,6 +4,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "kernels.hpp"  // VEMX_VECTOR_KERNEL
 #include "vemx/common/errors.hpp"
 
 namespace vemx::memory {
@@ -29,24 +30,59 @@ std::vector<double> kernel(const SsimConfig& c) {
 }
 
 /// Separable filtering, evaluated only where the whole window lies inside the image (the cropped region),
-/// so the border mode never matters.
-std::vector<double> filter_valid(const std::vector<double>& image, int w, int h, const std::vector<double>& k) {
-  const int r = int(k.size() / 2);
+/// so the border mode never matters. Each pass runs its innermost loop along a row, over contiguous pixels,
+/// so that it vectorises; each output still sums its taps in kernel order.
+VEMX_VECTOR_KERNEL void filter_valid(const double* image, int w, int h, const std::vector<double>& k, double* rows, double* out) {
+  const int taps = int(k.size()), r = taps / 2;
   const int vw = w - 2 * r, vh = h - 2 * r;
-  std::vector<double> rows(std::size_t(vw) * std::size_t(h)), out(std::size_t(vw) * std::size_t(vh));
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < vw; ++x) {
-      double s = 0.0;
-      for (std::size_t j = 0; j < k.size(); ++j) s += k[j] * image[std::size_t(y) * std::size_t(w) + std::size_t(x) + j];
-      rows[std::size_t(y) * std::size_t(vw) + std::size_t(x)] = s;
+  for (int y = 0; y < h; ++y) {
+    const double* in = image + std::ptrdiff_t(y) * w;
+    double* row = rows + std::ptrdiff_t(y) * vw;
+    for (int x = 0; x < vw; ++x) row[x] = 0.0;
+    for (int j = 0; j < taps; ++j) {
+      const double tap = k[std::size_t(j)];
+      for (int x = 0; x < vw; ++x) row[x] += tap * in[x + j];
     }
-  for (int y = 0; y < vh; ++y)
-    for (int x = 0; x < vw; ++x) {
-      double s = 0.0;
-      for (std::size_t j = 0; j < k.size(); ++j) s += k[j] * rows[(std::size_t(y) + j) * std::size_t(vw) + std::size_t(x)];
-      out[std::size_t(y) * std::size_t(vw) + std::size_t(x)] = s;
+  }
+  for (int y = 0; y < vh; ++y) {
+    double* o = out + std::ptrdiff_t(y) * vw;
+    for (int x = 0; x < vw; ++x) o[x] = 0.0;
+    for (int j = 0; j < taps; ++j) {
+      const double tap = k[std::size_t(j)], *row = rows + std::ptrdiff_t(y + j) * vw;
+      for (int x = 0; x < vw; ++x) o[x] += tap * row[x];
     }
-  return out;
+  }
+}
+
+/// The mean of the SSIM map over the valid region of two w x h images: the five local moments by
+/// filter_valid, then the SSIM formula per pixel (c1, c2 for data range 1).
+VEMX_VECTOR_KERNEL double mean_ssim(const float* a, const float* b, int w, int h, const std::vector<double>& k, double cov_norm, double c1,
+                                    double c2) {
+  const int window = int(k.size());
+  const std::size_t n = std::size_t(w) * std::size_t(h), valid = std::size_t(w - window + 1) * std::size_t(h - window + 1);
+  // The five images to filter (x, y, xx, yy, xy), their five filtered ones, and one scratch for the row pass.
+  std::vector<double> buffer(5 * n + 5 * valid + std::size_t(w - window + 1) * std::size_t(h));
+  double *x = buffer.data(), *y = x + n, *xx = y + n, *yy = xx + n, *xy = yy + n;
+  double *ux = xy + n, *uy = ux + valid, *uxx = uy + valid, *uyy = uxx + valid, *uxy = uyy + valid, *rows = uxy + valid;
+  for (std::size_t i = 0; i < n; ++i) {
+    x[i] = a[i];
+    y[i] = b[i];
+    xx[i] = x[i] * x[i];
+    yy[i] = y[i] * y[i];
+    xy[i] = x[i] * y[i];
+  }
+  filter_valid(x, w, h, k, rows, ux);
+  filter_valid(y, w, h, k, rows, uy);
+  filter_valid(xx, w, h, k, rows, uxx);
+  filter_valid(yy, w, h, k, rows, uyy);
+  filter_valid(xy, w, h, k, rows, uxy);
+  double sum = 0.0;
+  for (std::size_t i = 0; i < valid; ++i) {
+    const double vx = cov_norm * (uxx[i] - ux[i] * ux[i]), vy = cov_norm * (uyy[i] - uy[i] * uy[i]);
+    const double vxy = cov_norm * (uxy[i] - ux[i] * uy[i]);
+    sum += ((2 * ux[i] * uy[i] + c1) * (2 * vxy + c2)) / ((ux[i] * ux[i] + uy[i] * uy[i] + c1) * (vx + vy + c2));
+  }
+  return sum / double(valid);
 }
 
 }  // namespace
@@ -81,29 +117,10 @@ double ssim(const GreyImage& a, const GreyImage& b, const SsimConfig& c) {
   if (a.width < window || a.height < window)
     throw InvalidArgument("ssim", "images of " + std::to_string(a.width) + "x" + std::to_string(a.height) + " are smaller than the " +
                                       std::to_string(window) + "x" + std::to_string(window) + " window");
-  const int w = a.width, h = a.height;
-  const std::size_t n = std::size_t(w) * std::size_t(h);
-  std::vector<double> x(n), y(n), xx(n), yy(n), xy(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    x[i] = a.pixels[i];
-    y[i] = b.pixels[i];
-    xx[i] = x[i] * x[i];
-    yy[i] = y[i] * y[i];
-    xy[i] = x[i] * y[i];
-  }
-  const auto ux = filter_valid(x, w, h, k), uy = filter_valid(y, w, h, k);
-  const auto uxx = filter_valid(xx, w, h, k), uyy = filter_valid(yy, w, h, k), uxy = filter_valid(xy, w, h, k);
   // scikit-image: sample covariance (NP / (NP - 1)) in its default mode, population covariance with Gaussian weights.
   const double np = double(window) * double(window);
-  const double cov_norm = c.mode == SsimMode::skimage ? np / (np - 1.0) : 1.0;
-  const double c1 = c.k1 * c.k1, c2 = c.k2 * c.k2;  // data_range 1
-  double sum = 0.0;
-  for (std::size_t i = 0; i < ux.size(); ++i) {
-    const double vx = cov_norm * (uxx[i] - ux[i] * ux[i]), vy = cov_norm * (uyy[i] - uy[i] * uy[i]);
-    const double vxy = cov_norm * (uxy[i] - ux[i] * uy[i]);
-    sum += ((2 * ux[i] * uy[i] + c1) * (2 * vxy + c2)) / ((ux[i] * ux[i] + uy[i] * uy[i] + c1) * (vx + vy + c2));
-  }
-  return sum / double(ux.size());
+  return mean_ssim(a.pixels.data(), b.pixels.data(), a.width, a.height, k, c.mode == SsimMode::skimage ? np / (np - 1.0) : 1.0, c.k1 * c.k1,
+                   c.k2 * c.k2);
 }
 
 }  // namespace vemx::memory
