@@ -1,5 +1,6 @@
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <stdexcept>
 
 #include "kernels.hpp"
@@ -93,8 +94,14 @@ struct ConvLstmCellImpl : nn::Module {
   /// convolution is linear in [input, hidden], so it splits into the input's share, which does not depend
   /// on the recurrence and runs for all T steps in one batched call, and the hidden state's share, the only
   /// sequential work (HiddenRecurrence). The same function as T calls of forward(); the weights stay one tensor.
-  torch::Tensor sequence(const torch::Tensor& x) {
-    const auto from_input = torch::conv2d(x, gates->weight.narrow(1, 0, input_channels), gates->bias, 1, padding);
+  torch::Tensor sequence(const torch::Tensor& x) { return recurrence(input_share(x)); }
+
+  /// The input's share of the gates' pre-activations, bias included: x [T, in, H, W] -> [T, 4C, H, W], each
+  /// step from its own input alone.
+  torch::Tensor input_share(const torch::Tensor& x) { return torch::conv2d(x, gates->weight.narrow(1, 0, input_channels), gates->bias, 1, padding); }
+
+  /// The hidden states [T, C, H, W] from a zero state, given the input's share of every step (input_share).
+  torch::Tensor recurrence(const torch::Tensor& from_input) {
     // [4C, C, k, k] -> [k, k, C, 4C]: rows in im2col's (ky, kx, channel) order, a column per gate channel.
     const auto hidden_weight =
         gates->weight.narrow(1, input_channels, hidden_channels).permute({2, 3, 1, 0}).reshape({-1, 4 * hidden_channels}).contiguous();
@@ -183,23 +190,40 @@ struct NetworkImpl : nn::Module {
 
   /// clip: [T, 1, S, S] -> reconstruction [T, 1, S, S]. Spatial layers take all frames as one batch.
   torch::Tensor forward(const torch::Tensor& clip) {
+    if (reference) return decode(stepwise_recurrence(encode(clip)));
+    return from_gates(first_gates(clip));
+  }
+
+  /// The encoder: frames [T, 1, S, S] -> features [T, e, S/8, S/8], each frame's from that frame alone.
+  torch::Tensor encode(const torch::Tensor& frames) {
     // Channels-last throughout: the LayerNorms reduce over channels, which is then the contiguous dimension.
-    const auto blocks = torch::pixel_unshuffle(clip, 2).contiguous(torch::MemoryFormat::ChannelsLast);
+    const auto blocks = torch::pixel_unshuffle(frames, 2).contiguous(torch::MemoryFormat::ChannelsLast);
     auto x = timed(0, [&] { return norm(0, enc1(blocks), true); });
     x = timed(1, [&] { return norm(1, enc2(x), true); });
-    x = timed(2, [&] { return norm(2, enc3(x), true); });
-    torch::Tensor y = reference ? stepwise_recurrence(x) : layerwise_recurrence(x);
+    return timed(2, [&] { return norm(2, enc3(x), true); });
+  }
+
+  /// Everything that depends on a frame alone: the encoder and lstm1's input share of its gates,
+  /// frames [T, 1, S, S] -> [T, 4 l, S/8, S/8].
+  torch::Tensor first_gates(const torch::Tensor& frames) {
+    const auto x = encode(frames);
+    return timed(3, [&] { return lstm1->input_share(x); });
+  }
+
+  /// The rest from first_gates' output, layer by layer: no layer feeds back into the one below it, so each
+  /// ConvLSTM runs its whole sequence before the next starts, its input convolution batched over the T steps
+  /// (ConvLstmCellImpl::sequence).
+  torch::Tensor from_gates(const torch::Tensor& gates) {
+    const auto n1 = norm(3, timed(3, [&] { return lstm1->recurrence(gates); }));
+    const auto n2 = norm(4, timed(4, [&] { return lstm2->sequence(n1); }));
+    return decode(norm(5, timed(5, [&] { return lstm3->sequence(n2); })));
+  }
+
+  /// The decoder: the last ConvLSTM's states [T, l, S/8, S/8] -> frames [T, 1, S, S].
+  torch::Tensor decode(torch::Tensor y) {
     y = timed(6, [&] { return upsample(6, dec1, y); });
     y = timed(7, [&] { return upsample(7, dec2, y); });
     return timed(8, [&] { return torch::sigmoid(torch::pixel_shuffle(out(y), 2)); });
-  }
-
-  /// Layer by layer: no layer feeds back into the one below it, so each ConvLSTM can run its whole sequence
-  /// before the next starts, batching its input convolution over the T steps (ConvLstmCellImpl::sequence).
-  torch::Tensor layerwise_recurrence(const torch::Tensor& x) {
-    const auto n1 = norm(3, timed(3, [&] { return lstm1->sequence(x); }));
-    const auto n2 = norm(4, timed(4, [&] { return lstm2->sequence(n1); }));
-    return norm(5, timed(5, [&] { return lstm3->sequence(n2); }));
   }
 
   /// Step by step through the three cells, one [input, hidden] convolution per cell and step: the cell as
@@ -288,6 +312,37 @@ struct ConvLstmAutoencoder::Impl {
   Network network;
   torch::optim::Adam optimizer;
 
+  /// A frame of the last clip reconstructed and its first_gates() row. A trial scores overlapping clips
+  /// (the newest frames every score_every_ticks ticks), so most of a clip's frames were in the last one and
+  /// are not encoded again. Cleared whenever the weights change.
+  struct EncodedFrame {
+    std::vector<float> pixels;
+    torch::Tensor gates;  ///< [1, 4 l, S/8, S/8]
+  };
+  std::vector<EncodedFrame> encoded;
+
+  /// first_gates() of the clip's frames (x, its tensor), each frame the last clip had taken from there.
+  torch::Tensor first_gates(const Clip& clip, const torch::Tensor& x) {
+    std::vector<torch::Tensor> rows(clip.size());
+    std::vector<std::int64_t> fresh;
+    for (std::size_t i = 0; i < clip.size(); ++i) {
+      const std::vector<float>& pixels = clip[i].pixels;
+      for (const EncodedFrame& e : encoded)
+        if (e.pixels.size() == pixels.size() && std::memcmp(e.pixels.data(), pixels.data(), pixels.size() * sizeof(float)) == 0) {
+          rows[i] = e.gates;
+          break;
+        }
+      if (!rows[i].defined()) fresh.push_back(std::int64_t(i));
+    }
+    if (!fresh.empty()) {
+      const torch::Tensor computed = network->first_gates(x.index_select(0, torch::tensor(fresh)));
+      for (std::size_t k = 0; k < fresh.size(); ++k) rows[std::size_t(fresh[k])] = computed.narrow(0, std::int64_t(k), 1);
+    }
+    encoded.clear();
+    for (std::size_t i = 0; i < clip.size(); ++i) encoded.push_back({clip[i].pixels, rows[i]});
+    return torch::cat(rows, 0);
+  }
+
   torch::Tensor input(const Clip& clip) {
     if (int(clip.size()) != config.frames)
       throw InvalidArgument("clip", std::to_string(clip.size()) + " frames, the model takes " + std::to_string(config.frames));
@@ -306,7 +361,9 @@ const ConvLstmConfig& ConvLstmAutoencoder::config() const { return impl_->config
 Clip ConvLstmAutoencoder::reconstruct(const Clip& clip) {
   const torch::Tensor x = impl_->input(clip);
   torch::NoGradGuard no_grad;
-  return detail::tensor_to_frames(impl_->network->forward(x));
+  Network& network = impl_->network;
+  if (network->reference) return detail::tensor_to_frames(network->forward(x));
+  return detail::tensor_to_frames(network->from_gates(impl_->first_gates(clip, x)));
 }
 
 double ConvLstmAutoencoder::train_step(const Clip& clip) { return train_step(std::vector<Clip>{clip}); }
@@ -315,6 +372,7 @@ double ConvLstmAutoencoder::train_step(const std::vector<Clip>& clips) {
   require(!clips.empty(), "clips", "a training step needs at least one clip");
   std::vector<torch::Tensor> inputs;
   for (const Clip& clip : clips) inputs.push_back(impl_->input(clip));  // all refused before any gradient
+  impl_->encoded.clear();                                               // the weights are about to change
   impl_->optimizer.zero_grad();
   double total = 0.0;
   for (const torch::Tensor& x : inputs) {
@@ -350,6 +408,7 @@ void ConvLstmAutoencoder::copy_weights_from(const NoveltyModel& from) {
   if (a.size != b.size || a.frames != b.frames || a.layer_norm != b.layer_norm || a.encoder_channels != b.encoder_channels ||
       a.lstm_channels != b.lstm_channels || a.bottleneck_channels != b.bottleneck_channels)
     throw IncompatibleModel("copy_weights_from", "the two models have different architectures");
+  impl_->encoded.clear();
   detail::copy_state(*impl_->network, *other->impl_->network);
 }
 
@@ -374,7 +433,10 @@ double ConvLstmAutoencoder::forward_gflop() const {
   return 2.0 * mac * impl_->config.frames / 1e9;
 }
 
-void ConvLstmAutoencoder::set_reference_path(bool on) { impl_->network->reference = on; }
+void ConvLstmAutoencoder::set_reference_path(bool on) {
+  impl_->encoded.clear();  // computed the other way
+  impl_->network->reference = on;
+}
 
 void ConvLstmAutoencoder::set_profiling(bool on) {
   impl_->network->profiling = on;
@@ -390,6 +452,9 @@ std::vector<LayerTime> ConvLstmAutoencoder::layer_times() const {
 }
 
 std::vector<char> ConvLstmAutoencoder::save_weights() const { return detail::save_state(*impl_->network); }
-void ConvLstmAutoencoder::load_weights(const std::vector<char>& archive) { detail::load_state(*impl_->network, archive, kArchitecture); }
+void ConvLstmAutoencoder::load_weights(const std::vector<char>& archive) {
+  detail::load_state(*impl_->network, archive, kArchitecture);
+  impl_->encoded.clear();
+}
 
 }  // namespace vemx::memory

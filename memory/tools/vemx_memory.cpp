@@ -346,8 +346,22 @@ int cmd_bench(bool json_only, bool layer_norm) {
     for (float& p : f.pixels) p = pixel(rng);
     return f;
   };
-  memory::Clip clip;
-  for (int i = 0; i < 10; ++i) clip.push_back(frame());
+  // Distinct clips for the figures of a clip from scratch, and a stream of clips two frames apart, as a
+  // trial scores them (a clip every memory.score_every_ticks = 2 ticks), whose frames the model has mostly
+  // encoded already.
+  const int frames = 10, stride = 2;
+  std::vector<memory::Clip> fresh_clips(100);
+  for (memory::Clip& c : fresh_clips)
+    for (int i = 0; i < frames; ++i) c.push_back(frame());
+  std::vector<memory::GreyImage> stream;
+  for (int i = 0; i < frames + stride * 199; ++i) stream.push_back(frame());
+  std::vector<memory::Clip> sliding_clips;
+  for (std::size_t first = 0; first + frames <= stream.size(); first += stride)
+    sliding_clips.emplace_back(stream.begin() + std::ptrdiff_t(first), stream.begin() + std::ptrdiff_t(first + frames));
+  const memory::Clip& clip = fresh_clips.front();
+  auto each = [](const std::vector<memory::Clip>& clips, auto&& body) {
+    return [&clips, body, next = std::size_t(0)]() mutable { body(clips[next++ % clips.size()]); };
+  };
 
   memory::ConvLstmConfig convlstm_config;
   convlstm_config.layer_norm = layer_norm;
@@ -362,11 +376,21 @@ int cmd_bench(bool json_only, bool layer_norm) {
   convlstm.set_reference_path(false);
   // The same weights both ways: the SSIM must not move (the test bounds it at 1e-4).
   const double ssim_difference = std::abs(memory::score_reconstruction(clip, convlstm.reconstruct(clip), {}).ssim - reference_ssim);
-  const double infer_hz = rate_hz(100, [&] { convlstm.reconstruct(clip); });
+  const double infer_hz = rate_hz(100, each(fresh_clips, [&](const memory::Clip& c) { convlstm.reconstruct(c); }));
+  const double sliding_infer_hz = rate_hz(200, each(sliding_clips, [&](const memory::Clip& c) { convlstm.reconstruct(c); }));
+  // What the frames encoded for the last clip change: each sliding clip's SSIM against the same clip's from scratch.
+  double sliding_ssim_difference = 0.0;
+  for (std::size_t i = 0; i < 20; ++i) {
+    const double sliding = memory::score_reconstruction(sliding_clips[i], convlstm.reconstruct(sliding_clips[i]), {}).ssim;
+    memory::ConvLstmAutoencoder scratch(convlstm_config);
+    scratch.copy_weights_from(convlstm);
+    const double from_scratch = memory::score_reconstruction(sliding_clips[i], scratch.reconstruct(sliding_clips[i]), {}).ssim;
+    sliding_ssim_difference = std::max(sliding_ssim_difference, std::abs(sliding - from_scratch));
+  }
   const double train_hz = rate_hz(30, [&] { convlstm.train_step(clip); });
   convlstm.set_profiling(true);
   const int profiled = 30;
-  for (int i = 0; i < profiled; ++i) convlstm.reconstruct(clip);
+  for (int i = 0; i < profiled; ++i) convlstm.reconstruct(fresh_clips[std::size_t(i)]);
   nlohmann::json layers = nlohmann::json::array();
   for (const memory::LayerTime& t : convlstm.layer_times()) {
     const double ms = 1e3 * t.seconds / profiled;
@@ -386,10 +410,10 @@ int cmd_bench(bool json_only, bool layer_norm) {
   twins_config.learner_thread = memory::LearnerThread::own;
   memory::EpisodicMemory twins(std::make_unique<memory::ConvLstmAutoencoder>(convlstm_config), twins_config);
   const auto twins_start = std::chrono::steady_clock::now();
-  const double twins_infer_hz = rate_hz(400, [&] {
-    twins.score(clip);
-    twins.learn_async(clip);
-  });
+  const double twins_infer_hz = rate_hz(400, each(sliding_clips, [&](const memory::Clip& c) {
+                                          twins.score(c);
+                                          twins.learn_async(c);
+                                        }));
   const memory::LearnerStats learnt = twins.learner_stats();
   const double twins_learn_hz = double(learnt.steps) / std::chrono::duration<double>(std::chrono::steady_clock::now() - twins_start).count();
 
@@ -401,6 +425,8 @@ int cmd_bench(bool json_only, bool layer_norm) {
                            {"convlstm_reference_infer_hz", reference_infer_hz},  // plain torch ops, as before: the same run's baseline
                            {"convlstm_reference_train_hz", reference_train_hz},
                            {"convlstm_reference_ssim_difference", ssim_difference},
+                           {"convlstm_sliding_infer_hz", sliding_infer_hz},  // clips 2 frames apart: 8 of 10 frames encoded already
+                           {"convlstm_sliding_ssim_difference", sliding_ssim_difference},
                            // The floor: the clip's FLOPs at one core's FMA peak (~230 GFLOP/s on the development machine, DESIGN.md).
                            {"convlstm_infer_hz_at_fma_peak", kFmaPeakGflopPerS / gflop},
                            {"convlstm_train_hz_at_fma_peak", kFmaPeakGflopPerS / (3.0 * gflop)},
@@ -409,7 +435,7 @@ int cmd_bench(bool json_only, bool layer_norm) {
                            {"convlstm_train_gflop_per_s", 3.0 * gflop * train_hz},  // forward plus a backward of about twice its cost
                            {"convlstm_parameters", convlstm.parameter_count()},
                            {"convlstm_layers", layers},
-                           {"twins_infer_hz", twins_infer_hz},  // scoring (plus SSIM) beside a learner thread
+                           {"twins_infer_hz", twins_infer_hz},  // scoring clips 2 frames apart (plus SSIM) beside a learner thread
                            {"twins_learn_hz", twins_learn_hz},
                            {"twins_copies", learnt.copies},
                            {"vae_infer_hz", vae_infer_hz},
@@ -420,10 +446,11 @@ int cmd_bench(bool json_only, bool layer_norm) {
     std::printf(
         "vemx-memory bench (64x64, batch 1, one thread)\n  convlstm: %.1f Hz inference, %.1f Hz training, %.2f GFLOP per clip, "
         "%.1f GFLOP/s in inference (floor at one core's FMA peak: %.0f Hz, %.0f Hz)\n"
+        "  convlstm on clips 2 frames apart, as a trial scores them: %.1f Hz inference; SSIM difference from scratch %.1e\n"
         "  convlstm reference path (before): %.1f Hz inference, %.1f Hz training; SSIM difference %.1e\n"
         "  twins: %.1f Hz scoring beside a learner thread at %.1f Hz\n  vae: %.1f Hz inference, %.1f Hz training\n",
-        infer_hz, train_hz, gflop, gflop * infer_hz, kFmaPeakGflopPerS / gflop, kFmaPeakGflopPerS / (3.0 * gflop), reference_infer_hz,
-        reference_train_hz, ssim_difference, twins_infer_hz, twins_learn_hz, vae_infer_hz, vae_train_hz);
+        infer_hz, train_hz, gflop, gflop * infer_hz, kFmaPeakGflopPerS / gflop, kFmaPeakGflopPerS / (3.0 * gflop), sliding_infer_hz,
+        sliding_ssim_difference, reference_infer_hz, reference_train_hz, ssim_difference, twins_infer_hz, twins_learn_hz, vae_infer_hz, vae_train_hz);
   }
   std::cout << result.dump() << std::endl;
   return 0;

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <random>
 
 #include "vemx/memory/clip_buffer.hpp"
@@ -203,6 +204,41 @@ TEST(ConvLstm, TheInferenceTwinSeesNewWeightsOnlyAfterACopy) {
   EXPECT_GT(max_difference(at_copy, learner.reconstruct(clip)), 0.0);
   inference.copy_weights_from(learner);
   EXPECT_EQ(max_difference(inference.reconstruct(clip), learner.reconstruct(clip)), 0.0);
+}
+
+TEST(ConvLstm, OverlappingClipsReconstructAsFromScratchWhateverChangedTheWeights) {
+  ConvLstmAutoencoder model(ConvLstmConfig{}, 3), other(ConvLstmConfig{}, 4);
+  other.train_step(moving_square(64, 10, 8));
+  auto from_scratch = [&](const Clip& c) {
+    ConvLstmAutoencoder fresh(ConvLstmConfig{}, 9);
+    fresh.copy_weights_from(model);
+    return fresh.reconstruct(c);
+  };
+  // A trial's clips: each two frames newer than the last, so eight of its frames were encoded already.
+  for (int i = 0; i < 4; ++i) {
+    const Clip c = moving_square(64, 10, 4 * i);
+    EXPECT_LT(max_difference(model.reconstruct(c), from_scratch(c)), 1e-6) << "clip " << i;
+  }
+  const Clip still(10, moving_square(64, 1, 0).front());  // a robot standing still: one frame ten times
+  EXPECT_LT(max_difference(model.reconstruct(still), from_scratch(still)), 1e-6);
+  // Each way the weights change, then a clip sharing eight frames with the last one reconstructed: those
+  // frames are encoded again with the new weights.
+  const std::vector<std::pair<std::string, std::function<void()>>> changes = {
+      {"train_step", [&] { model.train_step(moving_square(64, 10, 40)); }},
+      {"copy_weights_from", [&] { model.copy_weights_from(other); }},
+      {"load_weights", [&] { model.load_weights(ConvLstmAutoencoder(ConvLstmConfig{}, 5).save_weights()); }},
+  };
+  int start = 16;
+  for (const auto& [name, change] : changes) {
+    const Clip last = moving_square(64, 10, start), next = moving_square(64, 10, start + 4);
+    model.reconstruct(last);
+    const Clip before = from_scratch(next);
+    change();
+    const Clip after = model.reconstruct(next);
+    EXPECT_GT(max_difference(after, before), 1e-5) << name << " changed the reconstruction";
+    EXPECT_LT(max_difference(after, from_scratch(next)), 1e-6) << name;
+    start += 8;
+  }
 }
 
 TEST(Vae, ReconstructsAFrameAndLearns) {
