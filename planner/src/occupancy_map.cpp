@@ -9,6 +9,7 @@ namespace vemx::planner {
 
 namespace {
 constexpr double kSurfaceNudge = 0.25;  ///< of a cell, along the beam
+constexpr std::uint8_t kNotClamped = 0, kClampedFree = 1, kClampedOccupied = 2;
 }  // namespace
 
 double OccupancyGrid::free_area_m2() const { return double(std::count(cells.begin(), cells.end(), free)) * cell_area_m2(); }
@@ -21,7 +22,11 @@ struct OccupancyMap::Impl {
   octomap::OcTree tree;
   OccupancyGrid grid;
   std::vector<std::uint8_t> occupied_voxels;  ///< per grid cell, voxels of the band that are occupied
-  std::vector<std::uint32_t> stamp;           ///< per grid cell: last insert that traced it (dedup)
+  /// Per grid cell, whether its voxel in the laser's layer sits at a clamping threshold (kClampedFree,
+  /// kClampedOccupied), where OctoMap's updateNode would look it up only to change nothing: most of a
+  /// scan's cells, seen free many times, are skipped without the tree search.
+  std::vector<std::uint8_t> layer_clamped;
+  std::vector<std::uint32_t> stamp;  ///< per grid cell: last insert that traced it (dedup)
   std::uint32_t epoch = 0;
 
   explicit Impl(MapConfig c) : config(c), tree(c.resolution_m), grid(c.resolution_m, {0, 0}, 0, 0) {
@@ -45,15 +50,17 @@ struct OccupancyMap::Impl {
     const double nx1 = empty || hi.x >= gx1 ? hi.x + pad : gx1;
     const double ny1 = empty || hi.y >= gy1 ? hi.y + pad : gy1;
     OccupancyGrid grown(res, {nx0, ny0}, int(std::ceil((nx1 - nx0) / res)), int(std::ceil((ny1 - ny0) / res)));
-    std::vector<std::uint8_t> grown_counts(grown.cells.size(), 0);
+    std::vector<std::uint8_t> grown_counts(grown.cells.size(), 0), grown_clamped(grown.cells.size(), kNotClamped);
     const int dx = int(std::lround((gx0 - nx0) / res)), dy = int(std::lround((gy0 - ny0) / res));
     for (int y = 0; y < grid.height; ++y) {
       const std::ptrdiff_t from = std::ptrdiff_t(y) * grid.width, to = std::ptrdiff_t(y + dy) * grown.width + dx;
       std::copy_n(grid.cells.begin() + from, grid.width, grown.cells.begin() + to);
       std::copy_n(occupied_voxels.begin() + from, grid.width, grown_counts.begin() + to);
+      std::copy_n(layer_clamped.begin() + from, grid.width, grown_clamped.begin() + to);
     }
     grid = std::move(grown);
     occupied_voxels = std::move(grown_counts);
+    layer_clamped = std::move(grown_clamped);
     stamp.assign(grid.cells.size(), 0);
   }
 
@@ -125,14 +132,15 @@ void OccupancyMap::insert(const robot::LaserScan& scan, const robot::Pose2& pose
     return std::size_t(ky - int(origin_key[1])) * std::size_t(m.grid.width) + std::size_t(kx - int(origin_key[0]));
   };
 
-  std::vector<octomap::OcTreeKey> occupied, free;
+  std::vector<std::pair<octomap::OcTreeKey, std::size_t>> occupied, free;  // with their grid cells
   for (const Beam& b : beams) {
     if (!b.hit) continue;
     const octomap::OcTreeKey k = m.tree.coordToKey(octomap::point3d(float(b.x), float(b.y), float(m.config.laser_height_m)));
-    std::uint32_t& s = m.stamp[cell_of_key(k[0], k[1])];
+    const std::size_t cell = cell_of_key(k[0], k[1]);
+    std::uint32_t& s = m.stamp[cell];
     if (s != occupied_mark) {
       s = occupied_mark;
-      occupied.push_back(k);
+      occupied.emplace_back(k, cell);
     }
   }
   for (const Beam& b : beams) {
@@ -148,10 +156,11 @@ void OccupancyMap::insert(const robot::LaserScan& scan, const robot::Pose2& pose
     const int key_offset = int(m.tree.coordToKey(0.0));
     for (int guard = 0; !(x == end_x && y == end_y) && guard < 100000; ++guard) {
       const int kx = x + key_offset, ky = y + key_offset;
-      std::uint32_t& s = m.stamp[cell_of_key(kx, ky)];
+      const std::size_t cell = cell_of_key(kx, ky);
+      std::uint32_t& s = m.stamp[cell];
       if (s != occupied_mark && s != free_mark) {
         s = free_mark;
-        free.emplace_back(octomap::key_type(kx), octomap::key_type(ky), kz);
+        free.emplace_back(octomap::OcTreeKey(octomap::key_type(kx), octomap::key_type(ky), kz), cell);
       }
       if (t_x < t_y) {
         x += step_x;
@@ -163,9 +172,17 @@ void OccupancyMap::insert(const robot::LaserScan& scan, const robot::Pose2& pose
       if (t_x > 1.0 && t_y > 1.0) break;  // past the end point
     }
   }
-  // Lazy evaluation skips updating inner nodes on every voxel: only leaves are ever read.
-  for (const auto& k : free) m.tree.updateNode(k, false, /*lazy_eval=*/true);
-  for (const auto& k : occupied) m.tree.updateNode(k, true, /*lazy_eval=*/true);
+  // Lazy evaluation skips updating inner nodes on every voxel: only leaves are ever read. A voxel already at
+  // the threshold the update pushes towards is left alone, as updateNode itself would leave it.
+  const float clamp_min = m.tree.getClampingThresMinLog(), clamp_max = m.tree.getClampingThresMaxLog();
+  auto update = [&](const octomap::OcTreeKey& key, std::size_t cell, bool hit) {
+    std::uint8_t& clamped = m.layer_clamped[cell];
+    if (clamped == (hit ? kClampedOccupied : kClampedFree)) return;
+    const float log_odds = m.tree.updateNode(key, hit, /*lazy_eval=*/true)->getLogOdds();
+    clamped = log_odds <= clamp_min ? kClampedFree : log_odds >= clamp_max ? kClampedOccupied : kNotClamped;
+  };
+  for (const auto& [key, cell] : free) update(key, cell, false);
+  for (const auto& [key, cell] : occupied) update(key, cell, true);
   m.apply_changes();
 }
 
