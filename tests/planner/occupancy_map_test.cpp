@@ -92,3 +92,23 @@ TEST(OccupancyMap, GridGrowsAsTheRobotMovesAndKeepsWhatItKnew) {
   EXPECT_EQ(grid.at(grid.cell_at({11.025, 10.025})), OccupancyGrid::occupied);
   EXPECT_EQ(grid.at(grid.cell_at({5.025, 5.025})), OccupancyGrid::unknown);
 }
+
+TEST(OccupancyMap, VoxelsAtAClampingThresholdStillChangeAtTheScanOctoMapsLogOddsGive) {
+  // Log-odds with the defaults: a hit +0.847 (0.7), a miss -0.405 (0.4), clamped to [-2.0, 3.511]
+  // (0.1192, 0.971); occupied from 0.
+  planner::OccupancyMap map;
+  const robot::LaserScan near = square_room_scan(0.52), far = square_room_scan(1.52);
+  const robot::Point2 probe{0.525, 0.025};
+  auto state = [&] { return map.project().at(map.project().cell_at(probe)); };
+  for (int i = 0; i < 20; ++i) map.insert(far, {0, 0, 0});  // long seen free: clamped at -2.0
+  map.insert(near, {0, 0, 0});
+  map.insert(near, {0, 0, 0});
+  EXPECT_EQ(state(), OccupancyGrid::free) << "-2.0 + 2 hits = -0.31";
+  map.insert(near, {0, 0, 0});
+  EXPECT_EQ(state(), OccupancyGrid::occupied) << "+ a third hit = 0.54";
+  for (int i = 0; i < 17; ++i) map.insert(near, {0, 0, 0});  // long seen occupied: clamped at 3.511
+  for (int i = 0; i < 8; ++i) map.insert(far, {0, 0, 0});
+  EXPECT_EQ(state(), OccupancyGrid::occupied) << "3.511 - 8 misses = 0.27";
+  map.insert(far, {0, 0, 0});
+  EXPECT_EQ(state(), OccupancyGrid::free) << "- a ninth miss = -0.14";
+}
