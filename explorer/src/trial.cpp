@@ -135,6 +135,40 @@ void attribute(planner::CuriosityField& field, double clip_ssim, const std::vect
   }
 }
 
+std::vector<double> ray_ssim(const std::vector<double>& columns, int image_width, double hfov_rad, int rays) {
+  if (columns.empty() || int(columns.size()) > image_width) throw std::invalid_argument("columns: none, or more than the image is wide");
+  const int first_column = (image_width - int(columns.size())) / 2;  // the SSIM window's radius
+  const double focal_px = 0.5 * image_width / std::tan(0.5 * hfov_rad);
+  std::vector<double> out;
+  for (int r = 0; r < rays; ++r) {
+    const double off_heading = rays == 1 ? 0.0 : hfov_rad * (double(r) / (rays - 1) - 0.5);  // left of the heading: positive
+    const double u = 0.5 * image_width - focal_px * std::tan(off_heading);                   // pixel columns count from the left
+    const int column = std::clamp(int(std::floor(u)) - first_column, 0, int(columns.size()) - 1);
+    out.push_back(columns[std::size_t(column)]);
+  }
+  return out;
+}
+
+void attribute_by_direction(planner::CuriosityField& field, const std::vector<std::vector<double>>& frame_columns, int image_width,
+                            const std::deque<robot::Pose2>& camera_poses, const planner::OccupancyGrid& walls, double t_s, bool each_frame) {
+  if (camera_poses.empty()) throw std::invalid_argument("camera_poses: none to attribute to");
+  if (frame_columns.empty()) throw std::invalid_argument("frame_columns: no frames");
+  const double hfov = field.config().hfov_rad;
+  const int rays = field.config().view_rays;
+  const std::size_t frames = frame_columns.size();
+  if (each_frame && frames <= camera_poses.size()) {
+    for (std::size_t i = 0; i < frames; ++i)
+      field.record(ray_ssim(frame_columns[i], image_width, hfov, rays), camera_poses[camera_poses.size() - frames + i], walls, t_s);
+    return;
+  }
+  std::vector<double> mean(frame_columns.front().size(), 0.0);
+  for (const std::vector<double>& columns : frame_columns) {
+    if (columns.size() != mean.size()) throw std::invalid_argument("frame_columns: frames of different widths");
+    for (std::size_t c = 0; c < mean.size(); ++c) mean[c] += columns[c] / double(frames);
+  }
+  field.record(ray_ssim(mean, image_width, hfov, rays), camera_poses.back(), walls, t_s);
+}
+
 void Trial::emit(int tick, double t_s, decltype(TrialEvent::body) body) {
   const TrialEvent event{tick, t_s, std::move(body)};
   for (TrialObserver* o : observers_) o->on_event(event);
@@ -262,7 +296,11 @@ void Trial::score_memory(Run& run) {
 
 void Trial::use_score(Run& run, const MemoryScore& score, const std::deque<robot::Pose2>& camera_poses) {
   run.last_ssim = score.ssim;
-  attribute(*curiosity_, score.ssim, score.frame_ssim, camera_poses, controller_.map().grid(), run.t, config_.attribute_each_frame);
+  if (config_.attribute_by_direction)
+    attribute_by_direction(*curiosity_, score.frame_columns, score.frame.width, camera_poses, controller_.map().grid(), run.t,
+                           config_.attribute_each_frame);
+  else
+    attribute(*curiosity_, score.ssim, score.frame_ssim, camera_poses, controller_.map().grid(), run.t, config_.attribute_each_frame);
   if (const RoomInfo* room = run.tracker.current()) run.room_ssim[room->id].values.push_back(score.ssim);
   emit(run.tick, run.t, SsimEvent{score.ssim, score.frame_ssim});
   emit(run.tick, run.t, FramesEvent{score.frame.width, score.frame.height, to_bytes(score.frame), to_bytes(score.reconstruction)});

@@ -71,6 +71,7 @@ MemoryScore VisualMemory::score(const memory::Clip& clip) {
   MemoryScore score;
   score.ssim = s.ssim;
   score.frame_ssim = std::move(s.frame_ssim);
+  score.frame_columns = std::move(s.frame_columns);
   score.reconstruction = std::move(s.reconstruction.back());
   score.frame = clip.back();
   if (learning_) {

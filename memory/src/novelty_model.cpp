@@ -11,7 +11,11 @@ namespace vemx::memory {
 
 ClipScore score_reconstruction(const Clip& clip, Clip reconstruction, const SsimConfig& config) {
   ClipScore score;
-  for (std::size_t i = 0; i < clip.size(); ++i) score.frame_ssim.push_back(ssim(clip[i], reconstruction[i], config));
+  for (std::size_t i = 0; i < clip.size(); ++i) {
+    SsimProfile profile = ssim_profile(clip[i], reconstruction[i], config);
+    score.frame_ssim.push_back(profile.ssim);
+    score.frame_columns.push_back(std::move(profile.columns));
+  }
   double sum = 0.0;
   for (double s : score.frame_ssim) sum += s;
   score.ssim = clip.empty() ? 0.0 : sum / double(clip.size());

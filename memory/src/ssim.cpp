@@ -1,5 +1,6 @@
 #include "vemx/memory/ssim.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -55,9 +56,10 @@ VEMX_VECTOR_KERNEL void filter_valid(const double* image, int w, int h, const st
 }
 
 /// The mean of the SSIM map over the valid region of two w x h images: the five local moments by
-/// filter_valid, then the SSIM formula per pixel (c1, c2 for data range 1).
-VEMX_VECTOR_KERNEL double mean_ssim(const float* a, const float* b, int w, int h, const std::vector<double>& k, double cov_norm, double c1,
-                                    double c2) {
+/// filter_valid, then the SSIM formula per pixel (c1, c2 for data range 1). Where `columns` is given (one
+/// per valid column), each gets its column's mean.
+VEMX_VECTOR_KERNEL double mean_ssim(const float* a, const float* b, int w, int h, const std::vector<double>& k, double cov_norm, double c1, double c2,
+                                    double* columns) {
   const int window = int(k.size());
   const std::size_t n = std::size_t(w) * std::size_t(h), valid = std::size_t(w - window + 1) * std::size_t(h - window + 1);
   // The five images to filter (x, y, xx, yy, xy), their five filtered ones, and one scratch for the row pass.
@@ -76,12 +78,18 @@ VEMX_VECTOR_KERNEL double mean_ssim(const float* a, const float* b, int w, int h
   filter_valid(xx, w, h, k, rows, uxx);
   filter_valid(yy, w, h, k, rows, uyy);
   filter_valid(xy, w, h, k, rows, uxy);
+  const std::size_t valid_width = std::size_t(w - window + 1), valid_height = valid / valid_width;
+  if (columns) std::fill(columns, columns + valid_width, 0.0);
   double sum = 0.0;
   for (std::size_t i = 0; i < valid; ++i) {
     const double vx = cov_norm * (uxx[i] - ux[i] * ux[i]), vy = cov_norm * (uyy[i] - uy[i] * uy[i]);
     const double vxy = cov_norm * (uxy[i] - ux[i] * uy[i]);
-    sum += ((2 * ux[i] * uy[i] + c1) * (2 * vxy + c2)) / ((ux[i] * ux[i] + uy[i] * uy[i] + c1) * (vx + vy + c2));
+    const double value = ((2 * ux[i] * uy[i] + c1) * (2 * vxy + c2)) / ((ux[i] * ux[i] + uy[i] * uy[i] + c1) * (vx + vy + c2));
+    sum += value;
+    if (columns) columns[i % valid_width] += value;
   }
+  if (columns)
+    for (std::size_t column = 0; column < valid_width; ++column) columns[column] /= double(valid_height);
   return sum / double(valid);
 }
 
@@ -108,7 +116,10 @@ std::vector<GreyImage> to_grey(const std::vector<robot::Image>& frames) {
   return grey;
 }
 
-double ssim(const GreyImage& a, const GreyImage& b, const SsimConfig& c) {
+namespace {
+
+/// ssim()'s checks, then mean_ssim over the two images (`columns`, where given, sized to the valid width).
+double checked_ssim(const GreyImage& a, const GreyImage& b, const SsimConfig& c, std::vector<double>* columns) {
   if (a.width != b.width || a.height != b.height)
     throw InvalidArgument("ssim", "image sizes differ (" + std::to_string(a.width) + "x" + std::to_string(a.height) + " and " +
                                       std::to_string(b.width) + "x" + std::to_string(b.height) + ")");
@@ -119,8 +130,19 @@ double ssim(const GreyImage& a, const GreyImage& b, const SsimConfig& c) {
                                       std::to_string(window) + "x" + std::to_string(window) + " window");
   // scikit-image: sample covariance (NP / (NP - 1)) in its default mode, population covariance with Gaussian weights.
   const double np = double(window) * double(window);
+  if (columns) columns->assign(std::size_t(a.width - window + 1), 0.0);
   return mean_ssim(a.pixels.data(), b.pixels.data(), a.width, a.height, k, c.mode == SsimMode::skimage ? np / (np - 1.0) : 1.0, c.k1 * c.k1,
-                   c.k2 * c.k2);
+                   c.k2 * c.k2, columns ? columns->data() : nullptr);
+}
+
+}  // namespace
+
+double ssim(const GreyImage& a, const GreyImage& b, const SsimConfig& c) { return checked_ssim(a, b, c, nullptr); }
+
+SsimProfile ssim_profile(const GreyImage& a, const GreyImage& b, const SsimConfig& c) {
+  SsimProfile profile;
+  profile.ssim = checked_ssim(a, b, c, &profile.columns);
+  return profile;
 }
 
 }  // namespace vemx::memory

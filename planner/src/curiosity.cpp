@@ -47,22 +47,38 @@ double CuriosityField::Place::value(PlaceStatistic statistic) const {
 }
 
 void CuriosityField::record(double ssim, const robot::Pose2& camera, const OccupancyGrid& grid, double t_s) {
+  record(std::vector<double>(std::size_t(config_.view_rays), ssim), camera, grid, t_s);
+}
+
+void CuriosityField::record(const std::vector<double>& ray_ssim, const robot::Pose2& camera, const OccupancyGrid& grid, double t_s) {
+  if (ray_ssim.size() != std::size_t(config_.view_rays))
+    throw std::invalid_argument("ray_ssim: " + std::to_string(ray_ssim.size()) + " values for " + std::to_string(config_.view_rays) + " view rays");
   now_s_ = std::max(now_s_, t_s);
   ++records_;
   const double step = std::min(config_.cell_m / 2, grid.resolution_m);  // never past a wall one cell thick
   const int rays = config_.view_rays;
   for (int r = 0; r < rays; ++r) {
     const double angle = camera.yaw_rad + (rays == 1 ? 0.0 : config_.hfov_rad * (double(r) / (rays - 1) - 0.5));
-    const double dx = std::cos(angle), dy = std::sin(angle);
+    const double dx = std::cos(angle), dy = std::sin(angle), ssim = ray_ssim[std::size_t(r)];
     for (double d = 0.0; d <= config_.view_range_m; d += step) {
       const Point2 p{camera.x_m + d * dx, camera.y_m + d * dy};
       const Cell c = grid.cell_at(p);
       if (grid.contains(c) && grid.at(c) == OccupancyGrid::occupied) break;  // the wall is seen, not what is behind it
       const auto [x, y] = cell_of(p);
       Place& place = places_[key(x, y)];
-      if (place.last_record == records_) continue;  // another ray of this view
-      if (place.views == 0 || !live(place)) place = Place{ssim, ssim, 0.0, 0, t_s, 0};
+      if (place.last_record == records_) {  // another ray of this view: the view counts once, with its lowest
+        if (ssim < place.last_value) {
+          place.sum += ssim - place.last_value;
+          place.newest = ssim;
+          if (ssim <= place.lowest) place.t_s = t_s;
+          place.lowest = std::min(place.lowest, ssim);
+          place.last_value = ssim;
+        }
+        continue;
+      }
+      if (place.views == 0 || !live(place)) place = Place{ssim, ssim, 0.0, 0, t_s, 0, ssim};
       place.last_record = records_;
+      place.last_value = ssim;
       place.sum += ssim;
       ++place.views;
       place.newest = ssim;

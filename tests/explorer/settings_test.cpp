@@ -15,7 +15,7 @@ namespace memory = vemx::memory;
 
 TEST(TrialSettings, EveryTunableHasADottedNameAndItsDefault) {
   const auto& all = trial_settings();
-  EXPECT_EQ(all.size(), 67u);
+  EXPECT_EQ(all.size(), 68u);
   auto find = [&](const std::string& name) {
     for (const auto& s : all)
       if (s.name == name) return s;
@@ -145,6 +145,7 @@ const std::map<std::string, std::function<Value(const TrialConfig&)>>& fields_by
       {"curiosity.max_bonus", [](C c) -> Value { return c.curiosity.max_bonus; }},
       {"camera_forward_m", [](C c) -> Value { return c.camera_forward_m; }},
       {"attribute_each_frame", [](C c) -> Value { return c.attribute_each_frame; }},
+      {"attribute_by_direction", [](C c) -> Value { return c.attribute_by_direction; }},
       {"record", [](C c) -> Value { return c.record; }},
   };
   return by_hand;
@@ -258,7 +259,7 @@ TEST(TrialSettings, AValueOutOfRangeIsRefusedNamingTheSetting) {
     }
     ++numbers;
   }
-  EXPECT_EQ(numbers, 59) << "67 settings, 5 bools and 3 choices among them";
+  EXPECT_EQ(numbers, 59) << "68 settings, 6 bools and 3 choices among them";
 }
 
 TEST(TrialSettings, RangeMessagesNameTheSettingAsProtocolMdGivesThem) {

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <thread>
 
@@ -12,6 +13,7 @@
 #include "vemx/common/errors.hpp"
 #include "vemx/memory/checkpoint.hpp"
 #include "vemx/memory/models.hpp"
+#include "vemx/memory/ssim.hpp"
 #include "vemx/sim/sim_robot.hpp"
 #include "vemx/sim_trial/sim_trial.hpp"
 
@@ -402,6 +404,43 @@ TEST(Attribution, EachFramesSsimGoesWhereTheCameraWasWhenItWasTaken) {
   EXPECT_DOUBLE_EQ(*per_clip.frontier_ssim(north, grid), clip);
 
   EXPECT_THROW(explorer::attribute(per_clip, clip, frames, {}, grid, 1.0, true), std::invalid_argument);
+}
+
+TEST(AttributeByDirection, AnObjectOnTheCamerasLeftLowersThePlacesOnTheLeftOnly) {
+  // The same view from the same pose, rendered without and with a crate ahead and to the left: the SSIM of
+  // the two frames is low only down the columns the crate fills, and by direction it reaches the places on
+  // the robot's left, not those on its right.
+  const std::string crate = "objects:\n  - {kind: box, center: [0.6, 0.9], yaw_rad: 0, size_m: [0.5, 0.5, 0.6], surface: crate}";
+  auto frame = [](const std::string& objects) {
+    sim::SimConfig config;
+    config.start_pose = {-1.0, 0.0, 0.0};  // facing +x: the crate is 0.9 m to the left, 1.6 m ahead
+    sim::SimRobot robot(sim::parse_world(test::square_room_yaml(objects), "square.yaml"), config);
+    return memory::to_grey(robot.observe().image);
+  };
+  const memory::GreyImage empty = frame("objects: []"), with_crate = frame(crate);
+  const memory::SsimProfile profile = memory::ssim_profile(empty, with_crate);
+  ASSERT_EQ(profile.columns.size(), 54u) << "64 columns less the 11x11 window's radius on each side";
+  const auto half = profile.columns.begin() + 27;
+  EXPECT_LT(*std::min_element(profile.columns.begin(), half), 0.7) << "the crate is on the image's left";
+  EXPECT_GT(*std::min_element(half, profile.columns.end()), 0.99) << "the right half is the same room";
+
+  planner::OccupancyGrid grid(0.05, {-2.0, -2.0}, 80, 80);
+  std::fill(grid.cells.begin(), grid.cells.end(), planner::OccupancyGrid::free);
+  planner::CuriosityConfig config;
+  config.view_range_m = 1.5;
+  const robot::Pose2 camera{-0.9, 0.0, 0.0};
+  const std::vector<double> rays = explorer::ray_ssim(profile.columns, 64, config.hfov_rad, config.view_rays);
+  ASSERT_EQ(rays.size(), std::size_t(config.view_rays));
+  EXPECT_DOUBLE_EQ(rays.front(), profile.columns.back()) << "ray 0 looks along the view's right edge";
+  EXPECT_DOUBLE_EQ(rays.back(), profile.columns.front()) << "the last ray along its left edge";
+  planner::CuriosityField by_direction(config, robot::MotionLimits{}), whole_frame(config, robot::MotionLimits{});
+  explorer::attribute_by_direction(by_direction, {profile.columns}, 64, {camera}, grid, 1.0, true);
+  explorer::attribute(whole_frame, profile.ssim, {profile.ssim}, {camera}, grid, 1.0, true);
+  const robot::Point2 left{0.2, 0.5}, right{0.2, -0.5};  // 1.1 m ahead, 24 degrees either side
+  EXPECT_LT(*by_direction.ssim_at(left), 0.7);
+  EXPECT_GT(*by_direction.ssim_at(right), 0.99);
+  EXPECT_DOUBLE_EQ(*whole_frame.ssim_at(left), profile.ssim);
+  EXPECT_DOUBLE_EQ(*whole_frame.ssim_at(right), profile.ssim) << "without direction both sides get the frame's SSIM";
 }
 
 TEST(SimHost, OffersTheShippedWorldsAndBuildsEachTrialsRobot) {

@@ -78,6 +78,31 @@ TEST(Ssim, IdenticalImagesScoreOneAndSizesMustMatch) {
   EXPECT_THROW(ssim_mode_from_string("ms-ssim"), std::invalid_argument);
 }
 
+TEST(Ssim, TheProfileIsTheMapsMeanDownEachColumnAndFollowsWhereTheImagesDiffer) {
+  GreyImage a = constant(32, 0.3f);
+  for (std::size_t i = 0; i < a.pixels.size(); ++i) a.pixels[i] = float((i * 7) % 11) / 11.0f;
+  GreyImage b = a;
+  for (int y = 0; y < 32; ++y)
+    for (int x = 0; x < 16; ++x) b.pixels[std::size_t(y * 32 + x)] = 1.0f - b.pixels[std::size_t(y * 32 + x)];  // the left half inverted
+  for (const SsimConfig& config : {SsimConfig{}, SsimConfig{.mode = SsimMode::skimage}}) {
+    const SsimProfile profile = ssim_profile(a, b, config);
+    const int radius = config.mode == SsimMode::skimage ? 3 : 5;
+    ASSERT_EQ(profile.columns.size(), std::size_t(32 - 2 * radius));
+    EXPECT_EQ(profile.ssim, ssim(a, b, config)) << "the same number as ssim()";
+    double mean = 0;
+    for (double c : profile.columns) mean += c / double(profile.columns.size());
+    EXPECT_NEAR(mean, profile.ssim, 1e-12);
+    // Column j is the window centred on pixel column j + radius, over pixel columns j to j + 2 radius.
+    for (std::size_t j = 0; j < profile.columns.size(); ++j) {
+      if (int(j) >= 16) {
+        EXPECT_DOUBLE_EQ(profile.columns[j], 1.0) << "column " << j << " sees only equal pixels";
+      } else if (int(j) + 2 * radius < 16) {
+        EXPECT_LT(profile.columns[j], 0.0) << "column " << j << " sees only inverted pixels";
+      }
+    }
+  }
+}
+
 TEST(ConvLstm, ReconstructsAllFramesInShape) {
   ConvLstmAutoencoder model;
   const Clip out = model.reconstruct(moving_square(64, 10, 0));

@@ -65,6 +65,10 @@ struct TrialConfig {
   /// second: its mean, put at the newest frame's pose, would paint a room's anomaly onto the view the robot
   /// turned to after it). false: the clip's mean at the newest frame's pose.
   bool attribute_each_frame = true;
+  /// Each view ray takes the SSIM of the image column it looks along (the SSIM map's mean down that column),
+  /// so a frame with an anomaly at one side lowers the places on that side only. false: the frame's SSIM along
+  /// every ray.
+  bool attribute_by_direction = false;
   /// Record the trial as an MCAP file of ROS 2 topics (recording/): its host attaches the recorder and keeps
   /// the file (vemx-server: the trial store; vemx-explore: --record FILE). Off unless asked for: a 12-minute
   /// lstm-inference trial's recording is about 8 MB.
@@ -86,6 +90,8 @@ struct TrialConfig {
         section("curiosity", &S::curiosity, "how the SSIM lowers frontier costs (memory conditions)"),
         number("camera_forward_m", &S::camera_forward_m, "m", any().finite_only(), "the camera's distance ahead of the robot's centre"),
         flag("attribute_each_frame", &S::attribute_each_frame, "each frame's SSIM to where it was taken; false: the clip's mean"),
+        flag("attribute_by_direction", &S::attribute_by_direction,
+             "each view ray takes the SSIM of the image column it looks along; false: the frame's SSIM along every ray"),
         flag("record", &S::record, "record the trial as an MCAP file of ROS 2 topics, kept with its report"),
     };
   }
@@ -102,6 +108,17 @@ inline std::string role_tag(const std::string& architecture) { return "baseline-
 /// otherwise, or when fewer poses are known, the clip's SSIM to the newest pose.
 void attribute(planner::CuriosityField& field, double clip_ssim, const std::vector<double>& frame_ssim, const std::deque<robot::Pose2>& camera_poses,
                const planner::OccupancyGrid& walls, double t_s, bool each_frame);
+/// The same by direction: `frame_columns` are each frame's SSIM down the columns of its cropped region
+/// (memory::ClipScore::frame_columns, oldest first) of `image_width`-pixel frames, and each ray of a view
+/// takes the column it looks along (ray_ssim). Without `each_frame` (or poses for every frame) the frames'
+/// mean columns go to the newest pose.
+void attribute_by_direction(planner::CuriosityField& field, const std::vector<std::vector<double>>& frame_columns, int image_width,
+                            const std::deque<robot::Pose2>& camera_poses, const planner::OccupancyGrid& walls, double t_s, bool each_frame);
+/// The SSIM each of `rays` view rays takes from a frame's column profile (memory::SsimProfile::columns, left
+/// to right, centred in an `image_width`-pixel pinhole image of horizontal field of view `hfov_rad`), in the
+/// rays' order (planner::CuriosityField::record: from the view's right edge to its left): the column the
+/// ray's direction projects into, the outermost profile column for rays beyond it.
+std::vector<double> ray_ssim(const std::vector<double>& columns, int image_width, double hfov_rad, int rays);
 
 /// Validates a configuration; throws std::invalid_argument naming the field.
 void validate(const TrialConfig& config);

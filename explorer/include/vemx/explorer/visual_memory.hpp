@@ -98,8 +98,9 @@ struct BaselineClips {
 
 struct MemoryScore {
   double ssim = 0.0;
-  std::vector<double> frame_ssim;  ///< oldest frame first (one entry for the VAE)
-  memory::GreyImage frame;         ///< the newest frame and its reconstruction
+  std::vector<double> frame_ssim;                  ///< oldest frame first (one entry for the VAE)
+  std::vector<std::vector<double>> frame_columns;  ///< per frame, the SSIM down each column (memory::ClipScore)
+  memory::GreyImage frame;                         ///< the newest frame and its reconstruction
   memory::GreyImage reconstruction;
 };
 

@@ -27,6 +27,9 @@ using Clip = std::vector<GreyImage>;
 struct ClipScore {
   double ssim = 0.0;               ///< mean over the frames
   std::vector<double> frame_ssim;  ///< oldest frame first
+  /// Per frame (oldest first), the SSIM down each column of the frame's cropped region (ssim_profile):
+  /// the SSIM by direction across the camera's view, left to right.
+  std::vector<std::vector<double>> frame_columns;
   Clip reconstruction;
 };
 

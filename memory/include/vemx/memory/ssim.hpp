@@ -52,4 +52,13 @@ struct SsimConfig {
 /// sizes differ or the images are smaller than the window.
 double ssim(const GreyImage& a, const GreyImage& b, const SsimConfig& config = {});
 
+/// ssim() and the SSIM map's mean down each column of the cropped region, left to right: how well the
+/// images match by direction. The columns are the window centres `radius` to `width - 1 - radius`, and
+/// their mean is `ssim`.
+struct SsimProfile {
+  double ssim = 0.0;
+  std::vector<double> columns;
+};
+SsimProfile ssim_profile(const GreyImage& a, const GreyImage& b, const SsimConfig& config = {});
+
 }  // namespace vemx::memory

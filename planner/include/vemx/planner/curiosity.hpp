@@ -100,6 +100,11 @@ class CuriosityField final : public FrontierBonus {
   /// Attributes one SSIM sample, taken at `t_s` from `camera` (the camera's pose when the clip's newest
   /// frame was taken), to the cells the camera saw: rays stop at occupied cells of `grid`.
   void record(double ssim, const robot::Pose2& camera, const OccupancyGrid& grid, double t_s);
+  /// The same with an SSIM per ray (view_rays of them, in the rays' order: ray r looks along camera yaw +
+  /// hfov (r / (view_rays - 1) - 0.5), from the view's right edge to its left): each ray's cells get its own.
+  /// A place that several rays of one view cross stands for the lowest of them. Throws
+  /// std::invalid_argument on another count.
+  void record(const std::vector<double>& ray_ssim, const robot::Pose2& camera, const OccupancyGrid& grid, double t_s);
   /// The robot time that sample lifetimes are measured against.
   void set_time(double t_s) { now_s_ = t_s; }
   /// The live SSIM of the cell holding `p`, by the place statistic.
@@ -121,6 +126,7 @@ class CuriosityField final : public FrontierBonus {
     int views = 0;
     double t_s = 0.0;               ///< the newest view's time (the lowest's, for lowest)
     std::uint64_t last_record = 0;  ///< so that one clip counts once per place
+    double last_value = 1.0;        ///< what the last record gave it
     double value(PlaceStatistic statistic) const;
   };
   bool live(const Place& place) const { return now_s_ - place.t_s <= config_.sample_lifetime_s; }
