@@ -132,3 +132,24 @@ TEST(Curiosity, TheCheaperFrontierIsTheOneSeenAsNovel) {
   const planner::FrontierConfig costs;
   EXPECT_LT(planner::frontier_cost(seen, grid.resolution_m, costs), planner::frontier_cost(unseen, grid.resolution_m, costs) - 20.0);
 }
+
+TEST(Curiosity, RaysOfOneViewEachCarryTheirOwnSsimAndAPlaceSeveralCrossTakesTheLowest) {
+  const OccupancyGrid grid = open_grid();
+  planner::CuriosityConfig config = field().config();
+  config.place_statistic = planner::PlaceStatistic::mean;  // the view must count once, with its lowest ray
+  planner::CuriosityField curiosity(config, robot::MotionLimits{});
+  const int rays = config.view_rays;
+  // Facing +x: ray 0 looks along the view's right edge (-y), the last ray along its left (+y).
+  std::vector<double> ray_ssim(std::size_t(rays), 0.9);
+  ray_ssim.front() = 0.7;
+  ray_ssim.back() = 0.6;  // the lowest last, so that the camera's own place first takes another
+  const robot::Pose2 camera{0.0, 0.0, 0.0};
+  curiosity.record(ray_ssim, camera, grid, 1.0);
+  curiosity.record(std::vector<double>(std::size_t(rays), 0.9), camera, grid, 2.0);
+  const double edge = config.hfov_rad / 2;
+  EXPECT_NEAR(*curiosity.ssim_at({3.0 * std::cos(edge), -3.0 * std::sin(edge)}), (0.7 + 0.9) / 2, 1e-12) << "the right edge";
+  EXPECT_NEAR(*curiosity.ssim_at({3.0 * std::cos(edge), 3.0 * std::sin(edge)}), (0.6 + 0.9) / 2, 1e-12) << "the left edge";
+  EXPECT_NEAR(*curiosity.ssim_at({3.0, 0.0}), 0.9, 1e-12) << "straight ahead";
+  EXPECT_NEAR(*curiosity.ssim_at({0.0, 0.0}), (0.6 + 0.9) / 2, 1e-12) << "every ray crosses the camera's own place: its lowest, once per view";
+  EXPECT_THROW(curiosity.record(std::vector<double>(std::size_t(rays - 1), 0.9), camera, grid, 3.0), std::invalid_argument);
+}
