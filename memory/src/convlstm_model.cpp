@@ -321,7 +321,8 @@ struct ConvLstmAutoencoder::Impl {
   };
   std::vector<EncodedFrame> encoded;
 
-  /// first_gates() of the clip's frames (x, its tensor), each frame the last clip had taken from there.
+  /// first_gates() of the clip's frames (x: the clip as a tensor); a frame the last clip also had is taken
+  /// from `encoded` instead of encoded again.
   torch::Tensor first_gates(const Clip& clip, const torch::Tensor& x) {
     std::vector<torch::Tensor> rows(clip.size());
     std::vector<std::int64_t> fresh;
