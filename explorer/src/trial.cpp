@@ -122,13 +122,19 @@ struct Samples {
     return std::sqrt(s / double(values.size() - 1));
   }
 };
+/// Whether a clip of `frames` goes to the curiosity field frame by frame (each to its own camera pose, the last
+/// `frames` of `camera_poses`): asked for, and every frame's pose known. Otherwise the clip goes to the newest.
+bool frame_by_frame(std::size_t frames, const std::deque<robot::Pose2>& camera_poses, bool each_frame) {
+  if (camera_poses.empty()) throw std::invalid_argument("camera_poses: none to attribute to");
+  return each_frame && frames <= camera_poses.size();
+}
+
 }  // namespace
 
 void attribute(planner::CuriosityField& field, double clip_ssim, const std::vector<double>& frame_ssim, const std::deque<robot::Pose2>& camera_poses,
                const planner::OccupancyGrid& walls, double t_s, bool each_frame) {
-  if (camera_poses.empty()) throw std::invalid_argument("camera_poses: none to attribute to");
   const std::size_t frames = frame_ssim.size();
-  if (each_frame && frames <= camera_poses.size()) {
+  if (frame_by_frame(frames, camera_poses, each_frame)) {
     for (std::size_t i = 0; i < frames; ++i) field.record(frame_ssim[i], camera_poses[camera_poses.size() - frames + i], walls, t_s);
   } else {
     field.record(clip_ssim, camera_poses.back(), walls, t_s);
@@ -151,12 +157,11 @@ std::vector<double> ray_ssim(const std::vector<double>& columns, int image_width
 
 void attribute_by_direction(planner::CuriosityField& field, const std::vector<std::vector<double>>& frame_columns, int image_width,
                             const std::deque<robot::Pose2>& camera_poses, const planner::OccupancyGrid& walls, double t_s, bool each_frame) {
-  if (camera_poses.empty()) throw std::invalid_argument("camera_poses: none to attribute to");
   if (frame_columns.empty()) throw std::invalid_argument("frame_columns: no frames");
   const double hfov = field.config().hfov_rad;
   const int rays = field.config().view_rays;
   const std::size_t frames = frame_columns.size();
-  if (each_frame && frames <= camera_poses.size()) {
+  if (frame_by_frame(frames, camera_poses, each_frame)) {
     for (std::size_t i = 0; i < frames; ++i)
       field.record(ray_ssim(frame_columns[i], image_width, hfov, rays), camera_poses[camera_poses.size() - frames + i], walls, t_s);
     return;

@@ -81,13 +81,14 @@ VEMX_VECTOR_KERNEL double mean_ssim(const float* a, const float* b, int w, int h
   const std::size_t valid_width = std::size_t(w - window + 1), valid_height = valid / valid_width;
   if (columns) std::fill(columns, columns + valid_width, 0.0);
   double sum = 0.0;
-  for (std::size_t i = 0; i < valid; ++i) {
-    const double vx = cov_norm * (uxx[i] - ux[i] * ux[i]), vy = cov_norm * (uyy[i] - uy[i] * uy[i]);
-    const double vxy = cov_norm * (uxy[i] - ux[i] * uy[i]);
-    const double value = ((2 * ux[i] * uy[i] + c1) * (2 * vxy + c2)) / ((ux[i] * ux[i] + uy[i] * uy[i] + c1) * (vx + vy + c2));
-    sum += value;
-    if (columns) columns[i % valid_width] += value;
-  }
+  for (std::size_t row = 0, i = 0; row < valid_height; ++row)
+    for (std::size_t column = 0; column < valid_width; ++column, ++i) {
+      const double vx = cov_norm * (uxx[i] - ux[i] * ux[i]), vy = cov_norm * (uyy[i] - uy[i] * uy[i]);
+      const double vxy = cov_norm * (uxy[i] - ux[i] * uy[i]);
+      const double value = ((2 * ux[i] * uy[i] + c1) * (2 * vxy + c2)) / ((ux[i] * ux[i] + uy[i] * uy[i] + c1) * (vx + vy + c2));
+      sum += value;
+      if (columns) columns[column] += value;
+    }
   if (columns)
     for (std::size_t column = 0; column < valid_width; ++column) columns[column] /= double(valid_height);
   return sum / double(valid);
@@ -130,7 +131,7 @@ double checked_ssim(const GreyImage& a, const GreyImage& b, const SsimConfig& c,
                                       std::to_string(window) + "x" + std::to_string(window) + " window");
   // scikit-image: sample covariance (NP / (NP - 1)) in its default mode, population covariance with Gaussian weights.
   const double np = double(window) * double(window);
-  if (columns) columns->assign(std::size_t(a.width - window + 1), 0.0);
+  if (columns) columns->resize(std::size_t(a.width - window + 1));
   return mean_ssim(a.pixels.data(), b.pixels.data(), a.width, a.height, k, c.mode == SsimMode::skimage ? np / (np - 1.0) : 1.0, c.k1 * c.k1,
                    c.k2 * c.k2, columns ? columns->data() : nullptr);
 }
