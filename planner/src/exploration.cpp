@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -182,11 +183,15 @@ ExplorationStep ExplorationController::control(const robot::Observation& obs, bo
     // Progress is measured along the planned path (refreshed at every replan), not in a straight line: a
     // path that first leads away from the goal, out of a room, still counts as getting closer.
     const double d = follower_.has_path() ? follower_.path().length_m : distance(*goal_, obs.odom_pose);
-    if (std::isinf(best_goal_distance_m_)) {
+    const bool mapped_more = known_area_m2_ >= progress_area_mark_m2_ + config_.progress_area_m2;
+    if (std::isinf(best_goal_distance_m_) || mapped_more) {
       // The first measure towards a new goal is where its progress counts from, not progress: a goal given up
       // on after a recovery, and its successor, must not clear the count of recoveries without progress.
+      // So is the map grown on the way: a frontier that recedes as the robot maps towards it (a hall longer
+      // than the laser's range) keeps its distance, yet the robot is exploring, not failing.
       best_goal_distance_m_ = d;
       last_progress_s_ = now;
+      progress_area_mark_m2_ = known_area_m2_;
     } else if (d < best_goal_distance_m_ - config_.progress_epsilon_m) {
       best_goal_distance_m_ = d;
       last_progress_s_ = now;
@@ -237,6 +242,8 @@ void ExplorationController::replan(const robot::Observation& obs, ExplorationSte
   step.replanned = true;
   blacklist_.expire(now);
   grid_ = map_.project();
+  known_area_m2_ = double(std::count_if(grid_.cells.begin(), grid_.cells.end(), [](std::int8_t c) { return c != OccupancyGrid::unknown; })) *
+                   grid_.resolution_m * grid_.resolution_m;
   const Costmap costmap(grid_, config_.costmap);
   const Cell robot_cell = grid_.cell_at({obs.odom_pose.x_m, obs.odom_pose.y_m});
   const DistanceField from_robot = dijkstra(costmap, robot_cell);
@@ -301,7 +308,7 @@ bool ExplorationController::choose_goal(const robot::Observation& obs, const Cos
   // Against oscillation: the current goal's frontier (the one passing closest to the goal, within
   // goal_match_radius_m; frontiers change shape as they are seen) stays chosen unless another is cheaper
   // by goal_hysteresis.
-  if (goal_ && !candidates.empty()) {
+  if (goal_ && !blacklist_.contains(*goal_, now)) {
     std::size_t match = candidates.size();
     double closest = config_.goal_match_radius_m;
     for (std::size_t i = 0; i < candidates.size(); ++i) {
@@ -314,8 +321,18 @@ bool ExplorationController::choose_goal(const robot::Observation& obs, const Cos
         }
       }
     }
-    if (match < candidates.size() && candidates.front()->cost > candidates[match]->cost - config_.goal_hysteresis)
-      std::swap(candidates[0], candidates[match]);
+    if (match < candidates.size()) {
+      goal_missing_replans_ = 0;
+      if (candidates.front()->cost > candidates[match]->cost - config_.goal_hysteresis) std::swap(candidates[0], candidates[match]);
+    } else if (++goal_missing_replans_ <= config_.goal_missing_replans) {
+      // The goal's frontier is missing from this replan, but the goal is not reached: a frontier near
+      // min_frontier_size flickers with the laser's noise, and one with a large curiosity bonus would pull the
+      // robot back each time it reappears. The goal is kept for a few replans before it counts as explored.
+      if (auto path = path_to(costmap, from_robot, costmap.grid().cell_at(*goal_))) {
+        follower_.set_path(std::move(*path));
+        return true;
+      }
+    }
   }
   int attempts = 0;
   for (const Frontier* f : candidates) {
@@ -334,11 +351,28 @@ bool ExplorationController::choose_goal(const robot::Observation& obs, const Cos
 
 void ExplorationController::set_goal(Point2 goal, double now_s, ExplorationStep& step) {
   const bool same = goal_ && std::hypot(goal.x - goal_->x, goal.y - goal_->y) <= config_.goal_match_radius_m;
+  goal_missing_replans_ = 0;
   if (!same) {
     spdlog::debug("t={:.1f} goal ({:.2f}, {:.2f})", now_s, goal.x, goal.y);
     step.goal_changed = true;
-    best_goal_distance_m_ = std::numeric_limits<double>::infinity();
-    last_progress_s_ = now_s;
+    // A goal switched back to soon after it was left takes up its progress where it was: a robot turning
+    // between two goals (frontiers that flicker, bonuses that come and go) makes progress towards neither,
+    // and each must still time out.
+    if (goal_ && std::isfinite(best_goal_distance_m_))
+      left_goals_.push_back({*goal_, best_goal_distance_m_, last_progress_s_, progress_area_mark_m2_, now_s});
+    std::erase_if(left_goals_, [&](const LeftGoal& g) { return now_s - g.left_s > config_.progress_timeout; });
+    const auto back = std::find_if(left_goals_.begin(), left_goals_.end(), [&](const LeftGoal& g) {
+      return std::hypot(goal.x - g.goal.x, goal.y - g.goal.y) <= config_.goal_match_radius_m;
+    });
+    if (back != left_goals_.end()) {
+      best_goal_distance_m_ = back->best_distance_m;
+      last_progress_s_ = back->last_progress_s;
+      progress_area_mark_m2_ = back->area_mark_m2;
+      left_goals_.erase(back);
+    } else {
+      best_goal_distance_m_ = std::numeric_limits<double>::infinity();
+      last_progress_s_ = now_s;
+    }
   }
   goal_ = goal;
 }

@@ -15,7 +15,7 @@ namespace memory = vemx::memory;
 
 TEST(TrialSettings, EveryTunableHasADottedNameAndItsDefault) {
   const auto& all = trial_settings();
-  EXPECT_EQ(all.size(), 68u);
+  EXPECT_EQ(all.size(), 70u);
   auto find = [&](const std::string& name) {
     for (const auto& s : all)
       if (s.name == name) return s;
@@ -86,10 +86,12 @@ const std::map<std::string, std::function<Value(const TrialConfig&)>>& fields_by
       {"exploration.map_update_frequency", [](C c) -> Value { return c.exploration.map_update_frequency; }},
       {"exploration.progress_timeout", [](C c) -> Value { return c.exploration.progress_timeout; }},
       {"exploration.progress_epsilon_m", [](C c) -> Value { return c.exploration.progress_epsilon_m; }},
+      {"exploration.progress_area_m2", [](C c) -> Value { return c.exploration.progress_area_m2; }},
       {"exploration.blacklist_radius_m", [](C c) -> Value { return c.exploration.blacklist_radius_m; }},
       {"exploration.blacklist_duration_s", [](C c) -> Value { return c.exploration.blacklist_duration_s; }},
       {"exploration.goal_hysteresis", [](C c) -> Value { return c.exploration.goal_hysteresis; }},
       {"exploration.goal_match_radius_m", [](C c) -> Value { return c.exploration.goal_match_radius_m; }},
+      {"exploration.goal_missing_replans", [](C c) -> Value { return c.exploration.goal_missing_replans; }},
       {"exploration.return_to_start", [](C c) -> Value { return c.exploration.return_to_start; }},
       {"exploration.initial_turn", [](C c) -> Value { return c.exploration.initial_turn; }},
       {"exploration.stall_timeout_s", [](C c) -> Value { return c.exploration.stall_timeout_s; }},
@@ -259,7 +261,7 @@ TEST(TrialSettings, AValueOutOfRangeIsRefusedNamingTheSetting) {
     }
     ++numbers;
   }
-  EXPECT_EQ(numbers, 59) << "68 settings, 6 bools and 3 choices among them";
+  EXPECT_EQ(numbers, 61) << "70 settings, 6 bools and 3 choices among them";
 }
 
 TEST(TrialSettings, RangeMessagesNameTheSettingAsProtocolMdGivesThem) {

@@ -70,11 +70,11 @@ explorer::TrialReport run_blind(const sim::World& world, const explorer::TrialCo
 
 }  // namespace
 
-TEST(Trial, TwoMinutesInEightRoomsEntersARoom) {
+TEST(Trial, FourMinutesInEightRoomsEntersARoom) {
   Recorder recorder;
-  // Seed 2 starts near the east doorways; the trial is deterministic.
-  const explorer::TrialReport report = run(2, 2.0, &recorder);
-  EXPECT_DOUBLE_EQ(report.summary.sim_time_s, 120.0);
+  // Seed 2 starts near the east doorways and maps the hall first; the trial is deterministic.
+  const explorer::TrialReport report = run(2, 4.0, &recorder);
+  EXPECT_DOUBLE_EQ(report.summary.sim_time_s, 240.0);
   EXPECT_EQ(report.summary.end_reason, "time_limit");
   ASSERT_FALSE(report.rooms.empty());
   EXPECT_FALSE(recorder.rooms_entered.empty());
@@ -82,10 +82,10 @@ TEST(Trial, TwoMinutesInEightRoomsEntersARoom) {
   EXPECT_EQ(report.summary.bumps, 0u);
   EXPECT_GT(report.summary.path_length_m, 5.0);
   EXPECT_GT(report.summary.coverage_m2, 40.0);
-  EXPECT_EQ(report.time_series.size(), 121u) << "1 Hz, both ends included";
-  EXPECT_EQ(recorder.poses, 1201);
+  EXPECT_EQ(report.time_series.size(), 241u) << "1 Hz, both ends included";
+  EXPECT_EQ(recorder.poses, 2401);
   EXPECT_GT(recorder.goals, 0);
-  EXPECT_GE(recorder.coverage, 100) << "a replan a second";
+  EXPECT_GE(recorder.coverage, 200) << "a replan a second";
   EXPECT_EQ(recorder.ends, 1);
   EXPECT_EQ(recorder.end_reason, "time_limit");
 }

@@ -328,6 +328,89 @@ TEST(ExplorationController, AGoalWithoutProgressForProgressTimeoutIsBlacklisted)
   EXPECT_EQ(loop.recoveries_started, 0);
 }
 
+/// A bonus for the frontiers on one side of x: which side the test chooses.
+struct SideBonus final : planner::FrontierBonus {
+  bool east = true;
+  double bonus(const planner::Frontier& f, const planner::OccupancyGrid&, const robot::Pose2& robot_pose) const override {
+    return (f.centroid.x > robot_pose.x_m) == east ? 100.0 : 0.0;
+  }
+};
+
+/// A robot turned between two goals (here by a bonus that moves from one end of the hall to the other every
+/// 5 s; in a trial, by frontiers that flicker) makes progress towards neither: each goal takes up its own
+/// progress clock again when chosen again, and one is blacklisted once progress_timeout has passed.
+TEST(ExplorationController, GoalsSwitchedBetweenWithoutProgressStillTimeOut) {
+  planner::ExplorationConfig config;
+  config.stall_timeout_s = 1000.0;  // no stall recovery: only the progress timeout acts
+  Loop loop(long_hall(), {5.0, 0.75, 0.0}, config);
+  SideBonus bonus;
+  loop.controller.set_bonus(&bonus);
+  loop.robot.freeze(true);
+  const bool blacklisted = loop.run_until(
+      [&] {
+    bonus.east = int(loop.t() / 5.0) % 2 == 0;
+    return loop.step.goal_blacklisted;
+      },
+      3 * config.progress_timeout);
+  EXPECT_TRUE(blacklisted);
+  EXPECT_GT(loop.t(), config.progress_timeout) << "not before progress_timeout";
+  EXPECT_LT(loop.t(), config.progress_timeout + 6.0) << "the first goal's clock ran on while the other was chosen";
+  EXPECT_GE(loop.goal_changes, 6) << "the goal switched every 5 s";
+}
+
+/// In a straight hall longer than the laser's range the frontier recedes as fast as the robot drives, so the
+/// path to its goal never shortens; yet the robot maps all the way, and such a goal is not given up on.
+TEST(ExplorationController, AGoalWhoseFrontierRecedesAsTheRobotMapsIsNotBlacklisted) {
+  planner::ExplorationConfig config;
+  Loop loop(test::walled_room(300, 30), kWestEnd, config);  // 15 m long
+  int blacklisted = 0;
+  const bool far = loop.run_until(
+      [&] {
+    blacklisted += loop.step.goal_blacklisted;
+    return loop.robot.pose().x_m > 10.0;
+      },
+      4 * config.progress_timeout);
+  EXPECT_TRUE(far) << "only at x " << loop.robot.pose().x_m << " after " << loop.t() << " s";
+  EXPECT_GT(loop.t(), 2 * config.progress_timeout) << "driven for over two progress timeouts";
+  EXPECT_EQ(blacklisted, 0);
+  EXPECT_EQ(loop.recoveries_started, 0);
+}
+
+/// The goal's frontier missing from a replan (a frontier near min_frontier_size flickers with the laser's
+/// noise) keeps the goal, unreached, for goal_missing_replans replans; the next replan without it gives it up.
+/// Here the robot's first scan sees all of a 3.5 x 1.5 m room but the shadow of a pillar; driving towards
+/// it, the robot sees behind the pillar before it gets there, and the frontier is gone for good.
+class GoalKeptWhileItsFrontierIsMissing : public testing::TestWithParam<int> {};
+
+TEST_P(GoalKeptWhileItsFrontierIsMissing, ForGoalMissingReplansThenTheFinishIsConfirmed) {
+  std::vector<std::string> rows;
+  for (int r = 0; r < 30; ++r) {
+    std::string row(70, r == 0 || r == 29 ? '#' : '.');
+    row.front() = row.back() = '#';
+    if (r >= 12 && r < 18) std::fill(row.begin() + 30, row.begin() + 36, '#');  // the pillar, x 1.5 to 1.8
+    rows.push_back(row);
+  }
+  planner::ExplorationConfig config;
+  config.goal_missing_replans = GetParam();
+  Loop loop(test::ascii_grid(rows), kWestEnd, config);
+  ASSERT_TRUE(loop.run_until([&] { return loop.step.replanned && loop.controller.frontiers().empty(); }, 60.0));
+  int empty_replans = 1;
+  const std::optional<planner::Point2> goal = loop.controller.goal();
+  while (loop.controller.phase() == ExplorationPhase::exploring && empty_replans <= config.goal_missing_replans + 2) {
+    ASSERT_TRUE(goal.has_value());
+    EXPECT_EQ(loop.controller.goal()->x, goal->x) << "the same goal kept";
+    EXPECT_GT(distance(*goal, loop.robot.pose()), 0.5) << "and not reached";
+    loop.tick();
+    empty_replans += loop.step.replanned;
+    ASSERT_TRUE(loop.controller.frontiers().empty());
+  }
+  EXPECT_EQ(loop.controller.phase(), ExplorationPhase::confirming_finish);
+  EXPECT_EQ(empty_replans, config.goal_missing_replans + 1);
+  EXPECT_FALSE(loop.controller.goal().has_value());
+}
+
+INSTANTIATE_TEST_SUITE_P(GoalMissingReplans, GoalKeptWhileItsFrontierIsMissing, testing::Values(0, 1, 3));
+
 TEST(ExplorationController, ConfirmsTheFinishWithAFullTurnBeforeFinishing) {
   const robot::Pose2 start{1.0, 0.75, 0.0};
   Loop loop(small_room(), start);

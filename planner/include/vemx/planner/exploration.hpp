@@ -24,10 +24,12 @@ struct ExplorationConfig {
   double map_update_frequency = 5.0;    ///< Hz: scans inserted into the map (the LDS-01 turns at 5 Hz)
   double progress_timeout = 30.0;       ///< s without getting closer to the goal before it is blacklisted (explore_lite)
   double progress_epsilon_m = 0.1;      ///< getting this much closer to the goal, along the planned path, counts as progress
+  double progress_area_m2 = 1.0;        ///< so does mapping this much more area (a frontier receding as the robot nears it)
   double blacklist_radius_m = 0.5;      ///< frontiers whose goal lies this close to a failed goal are skipped
   double blacklist_duration_s = 120.0;  ///< then they may be tried again
   double goal_hysteresis = 1.0;         ///< keep the current goal unless another frontier is cheaper by this much
   double goal_match_radius_m = 1.0;     ///< a frontier passing this close to the current goal is still its frontier
+  int goal_missing_replans = 3;         ///< replans the goal is kept while its frontier is missing (a flickering frontier)
   bool return_to_start = false;         ///< drive back to the start pose once everything is explored
   bool initial_turn = false;            ///< turn a full circle before the first plan (a curious robot looks before it chooses)
   double stall_timeout_s = 8.0;         ///< no motion (or blocked) this long while following a path: recover
@@ -52,10 +54,12 @@ struct ExplorationConfig {
         number("map_update_frequency", &S::map_update_frequency, "Hz", open_closed(0, 1000), "scans inserted into the map per second"),
         number("progress_timeout", &S::progress_timeout, "s", positive(), "without progress this long a goal is blacklisted"),
         number("progress_epsilon_m", &S::progress_epsilon_m, "m", positive(), "getting this much closer counts as progress"),
+        number("progress_area_m2", &S::progress_area_m2, "m2", positive(), "mapping this much more area counts as progress"),
         number("blacklist_radius_m", &S::blacklist_radius_m, "m", non_negative(), "frontiers this close to a failed goal are skipped"),
         number("blacklist_duration_s", &S::blacklist_duration_s, "s", positive(), "how long a failed goal stays blacklisted"),
         number("goal_hysteresis", &S::goal_hysteresis, "", non_negative(), "another frontier must be this much cheaper to replace the goal"),
         number("goal_match_radius_m", &S::goal_match_radius_m, "m", non_negative(), "a frontier this close to the goal is still its frontier"),
+        number("goal_missing_replans", &S::goal_missing_replans, "", at_least(0), "replans the goal is kept while its frontier is missing"),
         flag("return_to_start", &S::return_to_start, "drive back to the start once everything is explored"),
         flag("initial_turn", &S::initial_turn, "turn a full circle before the first plan"),
         number("stall_timeout_s", &S::stall_timeout_s, "s", positive(), "no motion this long while following a path: recover"),
@@ -193,6 +197,15 @@ class ExplorationController {
   // Progress towards the goal (explore_lite's progress_timeout).
   double best_goal_distance_m_ = 0.0;
   double last_progress_s_ = 0.0;
+  struct LeftGoal {
+    Point2 goal;
+    double best_distance_m, last_progress_s, area_mark_m2;
+    double left_s;  ///< when another goal replaced it
+  };
+  std::vector<LeftGoal> left_goals_;    ///< goals left within the last progress_timeout, with their progress
+  int goal_missing_replans_ = 0;        ///< replans in a row that found no frontier near the goal
+  double known_area_m2_ = 0.0;          ///< the map's known (free or occupied) area at the last replan
+  double progress_area_mark_m2_ = 0.0;  ///< the known area when progress was last measured from
   // Stall detection and recovery.
   robot::Pose2 stall_anchor_;
   double stall_anchor_s_ = 0.0;
