@@ -87,7 +87,7 @@ Trial::Trial(TrialConfig config, robot::Robot& robot, std::vector<RoomInfo> room
     if (!held_out_.empty()) memory_->learner_ssim(held_out_);  // refuses clips that do not fit the model now, not mid-trial
   }
   if (config_.memory.checkpoint_threshold && model->novelty_threshold) config_.curiosity.ssim_threshold = *model->novelty_threshold;
-  curiosity_ = std::make_unique<planner::CuriosityField>(config_.curiosity, robot.limits());
+  curiosity_ = std::make_unique<planner::CuriosityField>(config_.curiosity);
   controller_.set_bonus(curiosity_.get());
 }
 

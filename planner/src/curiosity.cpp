@@ -23,7 +23,7 @@ PlaceStatistic place_statistic_from_string(const std::string& name) {
 
 void validate(const CuriosityConfig& c) { fields::check(c, "curiosity."); }  // every range, from CuriosityConfig::fields()
 
-CuriosityField::CuriosityField(CuriosityConfig config, robot::MotionLimits limits) : config_((validate(config), config)), limits_(limits) {}
+CuriosityField::CuriosityField(CuriosityConfig config) : config_((validate(config), config)) {}
 
 void CuriosityField::set_ssim_threshold(double threshold) {
   CuriosityConfig changed = config_;
@@ -126,7 +126,7 @@ std::optional<double> CuriosityField::frontier_ssim(const Frontier& frontier, co
 
 double CuriosityField::bonus(const Frontier& frontier, const OccupancyGrid& grid, const robot::Pose2& robot_pose) const {
   const double dx = frontier.centroid.x - robot_pose.x_m, dy = frontier.centroid.y - robot_pose.y_m;
-  if (std::hypot(dx, dy) > reach_m()) return 0.0;
+  if (std::hypot(dx, dy) > config_.reach_m) return 0.0;
   const double off_heading = std::abs(std::remainder(std::atan2(dy, dx) - robot_pose.yaw_rad, 2 * M_PI));
   if (off_heading > config_.front_half_angle_rad) return 0.0;
   const std::optional<double> ssim = frontier_ssim(frontier, grid);

@@ -141,7 +141,7 @@ const std::map<std::string, std::function<Value(const TrialConfig&)>>& fields_by
       {"curiosity.cell_m", [](C c) -> Value { return c.curiosity.cell_m; }},
       {"curiosity.match_radius_m", [](C c) -> Value { return c.curiosity.match_radius_m; }},
       {"curiosity.front_half_angle_rad", [](C c) -> Value { return c.curiosity.front_half_angle_rad; }},
-      {"curiosity.latency_s", [](C c) -> Value { return c.curiosity.latency_s; }},
+      {"curiosity.reach_m", [](C c) -> Value { return c.curiosity.reach_m; }},
       {"curiosity.sample_lifetime_s", [](C c) -> Value { return c.curiosity.sample_lifetime_s; }},
       {"curiosity.place_statistic", [](C c) -> Value { return std::string(planner::to_string(c.curiosity.place_statistic)); }},
       {"curiosity.max_bonus", [](C c) -> Value { return c.curiosity.max_bonus; }},

@@ -383,6 +383,7 @@ TEST(Attribution, EachFramesSsimGoesWhereTheCameraWasWhenItWasTaken) {
   config.paper_gain = 100.0;
   config.view_range_m = 4.0;
   config.front_half_angle_rad = M_PI;  // both frontiers count, whichever way the robot faces
+  config.place_statistic = planner::PlaceStatistic::lowest;
   // The clip's oldest frame looked east at something novel; the robot then turned north to a familiar view.
   std::deque<robot::Pose2> poses = {{0.0, 0.0, M_PI / 2}, {0.0, 0.0, 0.0}};
   for (int i = 0; i < 9; ++i) poses.push_back({0.0, 0.0, M_PI / 2});
@@ -391,14 +392,14 @@ TEST(Attribution, EachFramesSsimGoesWhereTheCameraWasWhenItWasTaken) {
   const auto east = frontier_at(3.0, 0.0), north = frontier_at(0.0, 3.0);
   const robot::Pose2 robot{0.0, 0.0, 0.0};
 
-  planner::CuriosityField per_frame(config, robot::MotionLimits{});
+  planner::CuriosityField per_frame(config);
   explorer::attribute(per_frame, clip, frames, poses, grid, 1.0, true);
   EXPECT_DOUBLE_EQ(*per_frame.frontier_ssim(east, grid), 0.5);
   EXPECT_DOUBLE_EQ(*per_frame.frontier_ssim(north, grid), 0.95);
   EXPECT_NEAR(per_frame.bonus(east, grid, robot), 100.0 * (0.85 - 0.5), 1e-9);
   EXPECT_EQ(per_frame.bonus(north, grid, robot), 0.0);
 
-  planner::CuriosityField per_clip(config, robot::MotionLimits{});
+  planner::CuriosityField per_clip(config);
   explorer::attribute(per_clip, clip, frames, poses, grid, 1.0, false);
   EXPECT_FALSE(per_clip.frontier_ssim(east, grid).has_value()) << "the novel view is lost";
   EXPECT_DOUBLE_EQ(*per_clip.frontier_ssim(north, grid), clip);
@@ -433,7 +434,7 @@ TEST(AttributeByDirection, AnObjectOnTheCamerasLeftLowersThePlacesOnTheLeftOnly)
   ASSERT_EQ(rays.size(), std::size_t(config.view_rays));
   EXPECT_DOUBLE_EQ(rays.front(), profile.columns.back()) << "ray 0 looks along the view's right edge";
   EXPECT_DOUBLE_EQ(rays.back(), profile.columns.front()) << "the last ray along its left edge";
-  planner::CuriosityField by_direction(config, robot::MotionLimits{}), whole_frame(config, robot::MotionLimits{});
+  planner::CuriosityField by_direction(config), whole_frame(config);
   explorer::attribute_by_direction(by_direction, {profile.columns}, 64, {camera}, grid, 1.0, true);
   explorer::attribute(whole_frame, profile.ssim, {profile.ssim}, {camera}, grid, 1.0, true);
   const robot::Point2 left{0.2, 0.5}, right{0.2, -0.5};  // 1.1 m ahead, 24 degrees either side

@@ -29,7 +29,13 @@ planner::CuriosityField field(planner::CuriosityMode mode = planner::CuriosityMo
   c.paper_gain = 100.0;
   c.reference_gain = 10.0;
   c.view_range_m = 4.0;
-  return planner::CuriosityField(c, robot::MotionLimits{});
+  // The paper's restrictions, which these tests are about: frontiers in front of the robot and within the
+  // view's range, a place standing for its most novel view of the last two minutes.
+  c.front_half_angle_rad = M_PI / 2;
+  c.reach_m = 4.0;
+  c.place_statistic = planner::PlaceStatistic::lowest;
+  c.sample_lifetime_s = 120.0;
+  return planner::CuriosityField(c);
 }
 
 }  // namespace
@@ -57,7 +63,7 @@ TEST(Curiosity, ALowSsimLowersExactlyTheFrontiersInTheView) {
   // ...unless the field keeps the newest view instead.
   planner::CuriosityConfig newest = curiosity.config();
   newest.place_statistic = planner::PlaceStatistic::newest;
-  planner::CuriosityField latest(newest, robot::MotionLimits{});
+  planner::CuriosityField latest(newest);
   latest.record(0.55, robot, grid, 10.0);
   latest.record(0.90, robot, grid, 11.0);
   EXPECT_EQ(latest.bonus(ahead, grid, robot), 0.0);
@@ -67,7 +73,7 @@ TEST(Curiosity, TheMeanStatisticJudgesAPlaceByItsUsualViewsEachClipCountingOnce)
   const OccupancyGrid grid = open_grid();
   planner::CuriosityConfig config = field().config();
   config.place_statistic = planner::PlaceStatistic::mean;
-  planner::CuriosityField curiosity(config, robot::MotionLimits{});
+  planner::CuriosityField curiosity(config);
   const robot::Pose2 robot{0.0, 0.0, 0.0};
   const auto ahead = frontier_at(grid, 3.0, 0.0);
   // One noisy clip among familiar ones: the mean (0.55 + 0.97 * 3) / 4 = 0.865 is not below 0.85.
@@ -77,7 +83,7 @@ TEST(Curiosity, TheMeanStatisticJudgesAPlaceByItsUsualViewsEachClipCountingOnce)
   EXPECT_NEAR(*curiosity.frontier_ssim(ahead, grid), 0.865, 1e-12);
   EXPECT_EQ(curiosity.bonus(ahead, grid, robot), 0.0);
   // A place seen mostly as novel keeps a bonus from the mean: (0.55 * 3 + 0.95) / 4 = 0.65.
-  planner::CuriosityField novel(config, robot::MotionLimits{});
+  planner::CuriosityField novel(config);
   for (double t : {1.0, 2.0, 3.0}) novel.record(0.55, robot, grid, t);
   novel.record(0.95, robot, grid, 4.0);
   EXPECT_NEAR(novel.bonus(ahead, grid, robot), 100.0 * (0.85 - 0.65), 1e-9);
@@ -111,7 +117,7 @@ TEST(Curiosity, ReferenceModeIsThePaperCodesTenOverSsimAndSamplesExpire) {
   EXPECT_THROW(planner::curiosity_mode_from_string("curious"), std::invalid_argument);
   planner::CuriosityConfig capped = curiosity.config();
   capped.max_bonus = 12.0;
-  planner::CuriosityField field_capped(capped, robot::MotionLimits{});
+  planner::CuriosityField field_capped(capped);
   field_capped.record(0.5, robot, grid, 0.0);
   EXPECT_EQ(field_capped.bonus(ahead, grid, robot), 12.0) << "10 / 0.5 = 20, capped";
   planner::CuriosityConfig bad;
@@ -137,7 +143,7 @@ TEST(Curiosity, RaysOfOneViewEachCarryTheirOwnSsimAndAPlaceSeveralCrossTakesTheL
   const OccupancyGrid grid = open_grid();
   planner::CuriosityConfig config = field().config();
   config.place_statistic = planner::PlaceStatistic::mean;  // the view must count once, with its lowest ray
-  planner::CuriosityField curiosity(config, robot::MotionLimits{});
+  planner::CuriosityField curiosity(config);
   const int rays = config.view_rays;
   // Facing +x: ray 0 looks along the view's right edge (-y), the last ray along its left (+y).
   std::vector<double> ray_ssim(std::size_t(rays), 0.9);

@@ -55,12 +55,22 @@ struct CuriosityConfig {
   int view_rays = 24;                    ///< rays across the field of view
   double cell_m = 0.25;                  ///< attribution cells
   double match_radius_m = 0.5;           ///< a frontier takes the lowest SSIM attributed this close to one of its cells
-  double front_half_angle_rad = 1.5708;  ///< only frontiers within this angle of the robot's heading are augmented
-  double latency_s = 0.1;                ///< how late an SSIM sample arrives (one tick in a lockstep trial)
-  double sample_lifetime_s = 120.0;      ///< samples older than this no longer count
-  /// How a place's views combine (see PlaceStatistic). lowest, not newest: the last view of a doorway is
-  /// often a glancing one that shows little of the room behind it.
-  PlaceStatistic place_statistic = PlaceStatistic::lowest;
+  /// Only frontiers within this angle of the robot's heading are augmented. The paper's fork augments those
+  /// in front only, because its late SSIM could only be pinned on what the robot faced; vemx attributes each
+  /// sample to what the camera saw when its clip was taken, so a doorway seen novel stays novel when the robot
+  /// turns away. pi (every frontier, chosen on the tuning seeds 101-110 with the three settings below).
+  double front_half_angle_rad = 3.1416;
+  /// Only frontiers this near the robot (straight line) are augmented: 12 m, across the hall to the doorways
+  /// of the far rooms, so that a robot leaving an anomalous room is drawn to the next anomalous doorway it saw
+  /// rather than to the plain room next door (the paper's "near the robot"; with 5 m, the reach of the view,
+  /// the share of anomalous rooms on the tuning seeds fell from 82% to 62-75%).
+  double reach_m = 12.0;
+  /// Samples older than this no longer count. 720 s, a whole trial: a doorway seen novel from the hall at
+  /// the start is still novel when the robot comes out of the room it chose first.
+  double sample_lifetime_s = 720.0;
+  /// How a place's views combine (see PlaceStatistic). mean: over a whole trial a place is seen many times,
+  /// and the lowest of them marks nearly every place novel once (plain rooms score 0.95 +- 0.03).
+  PlaceStatistic place_statistic = PlaceStatistic::mean;
   /// The most a bonus may take off a cost: inside an anomalous room every frontier is seen as novel, and an
   /// unbounded bonus would hold the robot there until the room's last corner is mapped. 0: no cap.
   double max_bonus = 0.0;
@@ -81,7 +91,7 @@ struct CuriosityConfig {
         number("match_radius_m", &S::match_radius_m, "m", closed(0, 10), "a frontier takes the SSIM attributed this close to its cells"),
         number("front_half_angle_rad", &S::front_half_angle_rad, "rad", open_closed(0, 3.1416).shown_as("(0, pi]"),
                "only frontiers this near the heading get a bonus"),
-        number("latency_s", &S::latency_s, "s", closed(0, 60), "how late an SSIM sample arrives"),
+        number("reach_m", &S::reach_m, "m", closed(0, 1000), "only frontiers this near the robot get a bonus"),
         number("sample_lifetime_s", &S::sample_lifetime_s, "s", positive(), "older samples no longer count"),
         choice("place_statistic", &S::place_statistic, kPlaceStatistics, "what a place seen by several views stands for"),
         number("max_bonus", &S::max_bonus, "", non_negative().finite_only().with_note("0: no cap"), "the most a bonus may take off a cost"),
@@ -95,7 +105,7 @@ void validate(const CuriosityConfig& config);
 
 class CuriosityField final : public FrontierBonus {
  public:
-  CuriosityField(CuriosityConfig config, robot::MotionLimits limits);
+  explicit CuriosityField(CuriosityConfig config);
 
   /// Attributes one SSIM sample, taken at `t_s` from `camera` (the camera's pose when the clip's newest
   /// frame was taken), to the cells the camera saw: rays stop at occupied cells of `grid`.
@@ -116,9 +126,6 @@ class CuriosityField final : public FrontierBonus {
   const CuriosityConfig& config() const { return config_; }
   /// A new threshold (a model swapped in with its own); throws std::invalid_argument outside (0, 1].
   void set_ssim_threshold(double threshold);
-  /// The nearest a frontier must be to be augmented: the view's range plus the way the robot may have
-  /// driven while the sample was on its way.
-  double reach_m() const { return config_.view_range_m + limits_.max_linear_mps * config_.latency_s; }
 
  private:
   struct Place {
@@ -134,7 +141,6 @@ class CuriosityField final : public FrontierBonus {
   std::pair<int, int> cell_of(Point2 p) const;
 
   CuriosityConfig config_;
-  robot::MotionLimits limits_;
   std::unordered_map<std::int64_t, Place> places_;
   double now_s_ = 0.0;
   std::uint64_t records_ = 0;
