@@ -49,21 +49,21 @@ struct CuriosityConfig {
   /// of travel, -1 per metre of frontier). 300 (tuned on seeds 101-110): a view 0.1 below the threshold
   /// takes 30 off a cost, enough to beat the frontier size differences of 10-20 between doorways.
   double paper_gain = 300.0;
-  double reference_gain = 10.0;          ///< reference mode: the paper's code's 10 / SSIM
-  double view_range_m = 5.0;             ///< samples are attributed along the view up to this far
-  double hfov_rad = 1.0856;              ///< the camera's horizontal field of view (TurtleBot3)
-  int view_rays = 24;                    ///< rays across the field of view
-  double cell_m = 0.25;                  ///< attribution cells
-  double match_radius_m = 0.5;           ///< a frontier takes the lowest SSIM attributed this close to one of its cells
+  double reference_gain = 10.0;  ///< reference mode: the paper's code's 10 / SSIM
+  double view_range_m = 5.0;     ///< samples are attributed along the view up to this far
+  double hfov_rad = 1.0856;      ///< the camera's horizontal field of view (TurtleBot3)
+  int view_rays = 24;            ///< rays across the field of view
+  double cell_m = 0.25;          ///< attribution cells
+  double match_radius_m = 0.5;   ///< a frontier takes the lowest SSIM attributed this close to one of its cells
   /// Only frontiers within this angle of the robot's heading are augmented. The paper's fork augments those
   /// in front only, because its late SSIM could only be pinned on what the robot faced; vemx attributes each
   /// sample to what the camera saw when its clip was taken, so a doorway seen novel stays novel when the robot
   /// turns away. pi (every frontier, chosen on the tuning seeds 101-110 with the three settings below).
   double front_half_angle_rad = 3.1416;
-  /// Only frontiers this near the robot (straight line) are augmented: 12 m, across the hall to the doorways
-  /// of the far rooms, so that a robot leaving an anomalous room is drawn to the next anomalous doorway it saw
-  /// rather than to the plain room next door (the paper's "near the robot"; with 5 m, the reach of the view,
-  /// the share of anomalous rooms on the tuning seeds fell from 82% to 62-75%).
+  /// Only frontiers this near the robot (straight line) are augmented (the paper's "near the robot"): 12 m,
+  /// across the hall to the doorways of the far rooms, so that a robot leaving an anomalous room is drawn to
+  /// the next anomalous doorway it saw rather than into the plain room next door, whose doorway is 3 to 5 m
+  /// away while the next anomalous one is 8 m.
   double reach_m = 12.0;
   /// Samples older than this no longer count. 720 s, a whole trial: a doorway seen novel from the hall at
   /// the start is still novel when the robot comes out of the room it chose first.
