@@ -9,7 +9,7 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 . "$(dirname "$0")/../support/expect.sh"
 
-expect run 0 "frontier seed 2: 2.0 min, 1 rooms explored" -- "$explore" --world eight_rooms --condition frontier --seed 2 --minutes 2 --out "$work/trial"
+expect run 0 "frontier seed 2: 4.0 min, 1 rooms explored" -- "$explore" --world eight_rooms --condition frontier --seed 2 --minutes 4 --out "$work/trial"
 /usr/bin/python3 - "$schema" "$work/trial/report.json" <<'PY' && echo "ok   report.json matches its schema" || fail "report.json does not match its schema"
 import json, sys
 import jsonschema
@@ -18,8 +18,8 @@ report = json.load(open(sys.argv[2]))
 jsonschema.Draft202012Validator.check_schema(schema)
 jsonschema.validate(report, schema, cls=jsonschema.Draft202012Validator)
 s = report["summary"]
-assert s["sim_time_s"] == 120.0 and s["condition"] == "frontier" and s["seed"] == 2, s
-assert len(report["time_series"]) == 121
+assert s["sim_time_s"] == 240.0 and s["condition"] == "frontier" and s["seed"] == 2, s
+assert len(report["time_series"]) == 241
 assert report["rooms"] and report["rooms"][0]["explored"], report["rooms"]
 PY
 expect run-lstm 0 "lstm-inference seed 4: 0.5 min" -- "$explore" --condition lstm-inference --seed 4 --minutes 0.5 --set memory.score_every_ticks=5 --out "$work/lstm"

@@ -217,15 +217,15 @@ TEST(TrialRecording, AnIndependentReaderDecodesEveryMessageAgainstItsSchema) {
 }
 
 TEST(TrialRecording, AnIndependentReaderFindsTheRoomEventsOfTheTrial) {
-  // Frontier, seed 2: a room entered and explored within two minutes.
-  const Recorded r = record_trial("rooms.mcap", 120.0, {}, {}, explorer::Condition::frontier, 2);
+  // Frontier, seed 2: the hall mapped first, then a room entered and explored within four minutes.
+  const Recorded r = record_trial("rooms.mcap", 240.0, {}, {}, explorer::Condition::frontier, 2);
   ASSERT_GE(r.seen.room_events, 2);
   const nlohmann::json peer = peer_reading(r.file);
   ASSERT_TRUE(peer.is_object());
   EXPECT_TRUE(peer["errors"].empty()) << peer["errors"].dump();
   EXPECT_EQ(peer["rooms"], r.seen.rooms);
   EXPECT_EQ(peer["counts"].value("/camera/image_raw", 0), 0) << "a frontier trial's robot is blind";
-  EXPECT_EQ(peer["counts"].value("/scan", 0), 601);
+  EXPECT_EQ(peer["counts"].value("/scan", 0), 1201);
 }
 
 TEST(TrialRecording, ACutShortRecordingReadsUpToItsLastCompleteChunk) {
