@@ -183,20 +183,18 @@ ExplorationStep ExplorationController::control(const robot::Observation& obs, bo
     // Progress is measured along the planned path (refreshed at every replan), not in a straight line: a
     // path that first leads away from the goal, out of a room, still counts as getting closer.
     const double d = follower_.has_path() ? follower_.path().length_m : distance(*goal_, obs.odom_pose);
-    const bool mapped_more = known_area_m2_ >= progress_area_mark_m2_ + config_.progress_area_m2;
-    if (std::isinf(best_goal_distance_m_) || mapped_more) {
+    const bool mapped_more = known_area_m2_ >= progress_.area_mark_m2 + config_.progress_area_m2;
+    if (std::isinf(progress_.best_distance_m) || mapped_more) {
       // The first measure towards a new goal is where its progress counts from, not progress: a goal given up
       // on after a recovery, and its successor, must not clear the count of recoveries without progress.
       // So is the map grown on the way: a frontier that recedes as the robot maps towards it (a hall longer
       // than the laser's range) keeps its distance, yet the robot is exploring, not failing.
-      best_goal_distance_m_ = d;
-      last_progress_s_ = now;
-      progress_area_mark_m2_ = known_area_m2_;
-    } else if (d < best_goal_distance_m_ - config_.progress_epsilon_m) {
-      best_goal_distance_m_ = d;
-      last_progress_s_ = now;
+      progress_ = {d, now, known_area_m2_};
+    } else if (d < progress_.best_distance_m - config_.progress_epsilon_m) {
+      progress_.best_distance_m = d;
+      progress_.last_progress_s = now;
       recoveries_in_a_row_ = 0;
-    } else if (now - last_progress_s_ > config_.progress_timeout) {
+    } else if (now - progress_.last_progress_s > config_.progress_timeout) {
       blacklist_goal(now, step);
     }
   }
@@ -242,8 +240,7 @@ void ExplorationController::replan(const robot::Observation& obs, ExplorationSte
   step.replanned = true;
   blacklist_.expire(now);
   grid_ = map_.project();
-  known_area_m2_ = double(std::count_if(grid_.cells.begin(), grid_.cells.end(), [](std::int8_t c) { return c != OccupancyGrid::unknown; })) *
-                   grid_.resolution_m * grid_.resolution_m;
+  known_area_m2_ = grid_.known_area_m2();
   const Costmap costmap(grid_, config_.costmap);
   const Cell robot_cell = grid_.cell_at({obs.odom_pose.x_m, obs.odom_pose.y_m});
   const DistanceField from_robot = dijkstra(costmap, robot_cell);
@@ -358,20 +355,16 @@ void ExplorationController::set_goal(Point2 goal, double now_s, ExplorationStep&
     // A goal switched back to soon after it was left takes up its progress where it was: a robot turning
     // between two goals (frontiers that flicker, bonuses that come and go) makes progress towards neither,
     // and each must still time out.
-    if (goal_ && std::isfinite(best_goal_distance_m_))
-      left_goals_.push_back({*goal_, best_goal_distance_m_, last_progress_s_, progress_area_mark_m2_, now_s});
+    if (goal_ && std::isfinite(progress_.best_distance_m)) left_goals_.push_back({*goal_, progress_, now_s});
     std::erase_if(left_goals_, [&](const LeftGoal& g) { return now_s - g.left_s > config_.progress_timeout; });
     const auto back = std::find_if(left_goals_.begin(), left_goals_.end(), [&](const LeftGoal& g) {
       return std::hypot(goal.x - g.goal.x, goal.y - g.goal.y) <= config_.goal_match_radius_m;
     });
     if (back != left_goals_.end()) {
-      best_goal_distance_m_ = back->best_distance_m;
-      last_progress_s_ = back->last_progress_s;
-      progress_area_mark_m2_ = back->area_mark_m2;
+      progress_ = back->progress;
       left_goals_.erase(back);
     } else {
-      best_goal_distance_m_ = std::numeric_limits<double>::infinity();
-      last_progress_s_ = now_s;
+      progress_ = {std::numeric_limits<double>::infinity(), now_s, progress_.area_mark_m2};
     }
   }
   goal_ = goal;

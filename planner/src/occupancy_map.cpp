@@ -14,6 +14,10 @@ constexpr std::uint8_t kNotClamped = 0, kClampedFree = 1, kClampedOccupied = 2;
 
 double OccupancyGrid::free_area_m2() const { return double(std::count(cells.begin(), cells.end(), free)) * cell_area_m2(); }
 
+double OccupancyGrid::known_area_m2() const {
+  return double(cells.size() - std::size_t(std::count(cells.begin(), cells.end(), unknown))) * cell_area_m2();
+}
+
 /// The OctoMap and, kept up to date from its change detection, the 2D projection over the height band:
 /// each insert touches only the columns whose voxels were created or changed state. Each column counts
 /// its occupied voxels, so a change never needs the rest of the column looked up.

@@ -112,3 +112,12 @@ TEST(OccupancyMap, VoxelsAtAClampingThresholdStillChangeAtTheScanOctoMapsLogOdds
   map.insert(far, {0, 0, 0});
   EXPECT_EQ(state(), OccupancyGrid::free) << "- a ninth miss = -0.14";
 }
+
+TEST(OccupancyGrid, FreeAndKnownAreasCountTheirCells) {
+  OccupancyGrid grid(0.1, {0.0, 0.0}, 10, 10);  // 100 cells of 0.01 m2, unknown
+  EXPECT_EQ(grid.known_area_m2(), 0.0);
+  for (int x = 0; x < 10; ++x) grid.at({x, 0}) = OccupancyGrid::occupied;  // 10 cells
+  for (int x = 0; x < 5; ++x) grid.at({x, 1}) = OccupancyGrid::free;       // 5 cells
+  EXPECT_NEAR(grid.free_area_m2(), 0.05, 1e-12);
+  EXPECT_NEAR(grid.known_area_m2(), 0.15, 1e-12) << "free and occupied, not unknown";
+}

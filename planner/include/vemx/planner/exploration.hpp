@@ -195,17 +195,20 @@ class ExplorationController {
   bool replan_due_ = false;
 
   // Progress towards the goal (explore_lite's progress_timeout).
-  double best_goal_distance_m_ = 0.0;
-  double last_progress_s_ = 0.0;
+  struct GoalProgress {
+    double best_distance_m = 0.0;  ///< infinite for a goal not measured yet
+    double last_progress_s = 0.0;
+    double area_mark_m2 = 0.0;  ///< the map's known area when progress was last measured from
+  };
+  GoalProgress progress_;
   struct LeftGoal {
     Point2 goal;
-    double best_distance_m, last_progress_s, area_mark_m2;
+    GoalProgress progress;
     double left_s;  ///< when another goal replaced it
   };
-  std::vector<LeftGoal> left_goals_;    ///< goals left within the last progress_timeout, with their progress
-  int goal_missing_replans_ = 0;        ///< replans in a row that found no frontier near the goal
-  double known_area_m2_ = 0.0;          ///< the map's known (free or occupied) area at the last replan
-  double progress_area_mark_m2_ = 0.0;  ///< the known area when progress was last measured from
+  std::vector<LeftGoal> left_goals_;  ///< goals left within the last progress_timeout, with their progress
+  int goal_missing_replans_ = 0;      ///< replans in a row that found no frontier near the goal
+  double known_area_m2_ = 0.0;        ///< the map's known (free or occupied) area at the last replan
   // Stall detection and recovery.
   robot::Pose2 stall_anchor_;
   double stall_anchor_s_ = 0.0;

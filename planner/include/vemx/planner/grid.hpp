@@ -45,6 +45,8 @@ struct OccupancyGrid {
   double cell_area_m2() const { return resolution_m * resolution_m; }
   /// Known free area in square metres.
   double free_area_m2() const;
+  /// Known (free or occupied) area in square metres.
+  double known_area_m2() const;
 };
 
 }  // namespace vemx::planner
