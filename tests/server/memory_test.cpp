@@ -147,7 +147,9 @@ TEST(Memories, TwoLearningTrialsLeaveAChainOfVersionsThatARestartKeeps) {
       EXPECT_EQ(v.trial_id(), first);
       EXPECT_EQ(v.parent_model_id(), after_first[i - 1].model_id()) << "each version's parent is the version before's model";
       EXPECT_EQ(h->state().models.manifest(v.model_id()).parent, v.parent_model_id()) << "the model's manifest names it too";
-      if (i + 1 < after_first.size()) EXPECT_EQ(v.steps(), 10u) << "every 10 steps";
+      if (i + 1 < after_first.size()) {
+        EXPECT_EQ(v.steps(), 10u) << "every 10 steps";
+      }
       steps += v.steps();
       EXPECT_EQ(v.clips_learned(), steps) << "clips learnt since the memory was created, along its chain";
       EXPECT_TRUE(v.has_held_out_ssim());
