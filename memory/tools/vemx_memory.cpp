@@ -173,10 +173,11 @@ int cmd_eval(const std::string& checkpoint, const std::string& video, const std:
   return 0;
 }
 
-/// Clips seen from inside each room: the robot stands just past the doorway and sweeps its view across the
-/// room; every `every` ticks after the first ten frames one clip is scored. Per room and per anomaly kind:
-/// mean and standard deviation of the clip SSIM.
-int cmd_rooms(const std::string& checkpoint, const std::string& world_name, int clips_per_room, bool json_only) {
+/// Clips seen from inside each room (`from` "inside": the robot stands just past the doorway) or from the
+/// hall ("doorway": 1.5 m before it, what the planner chooses between doorways on); either way facing into
+/// the room, sweeping its view across it. Every `every` ticks after the first ten frames one clip is scored.
+/// Per room and per anomaly kind: mean and standard deviation of the clip SSIM.
+int cmd_rooms(const std::string& checkpoint, const std::string& world_name, const std::string& from, int clips_per_room, bool json_only) {
   // Any architecture: the model scores its own clip, the newest frames_per_clip() frames (the ConvLSTM the
   // clip of 10, the VAE, as in the paper's code, the newest frame alone).
   std::unique_ptr<memory::NoveltyModel> model;
@@ -205,14 +206,15 @@ int cmd_rooms(const std::string& checkpoint, const std::string& world_name, int 
   nlohmann::json rooms = nlohmann::json::array();
   const int every = 5;
   for (const sim::Room& room : world.rooms) {
-    // Just past the doorway, facing into the room.
+    // Just past the doorway, or before it, facing into the room.
     const sim::Vec2 mid{(room.doorway_from.x + room.doorway_to.x) / 2, (room.doorway_from.y + room.doorway_to.y) / 2};
     const double along = std::atan2(room.doorway_to.y - room.doorway_from.y, room.doorway_to.x - room.doorway_from.x);
     double inward = along + M_PI / 2;
     if (!room.contains({mid.x + 0.6 * std::cos(inward), mid.y + 0.6 * std::sin(inward)})) inward += M_PI;
     sim::SimConfig config;
     config.camera.width = config.camera.height = size;
-    config.start_pose = robot::Pose2{mid.x + 0.6 * std::cos(inward), mid.y + 0.6 * std::sin(inward), robot::normalize_angle(inward)};
+    const double past = from == "doorway" ? -1.5 : 0.6;
+    config.start_pose = robot::Pose2{mid.x + past * std::cos(inward), mid.y + past * std::sin(inward), robot::normalize_angle(inward)};
     sim::SimRobot robot(world, config);
     memory::ClipBuffer buffer{std::size_t(frames)};
     Stats stats;
@@ -231,11 +233,12 @@ int cmd_rooms(const std::string& checkpoint, const std::string& world_name, int 
   nlohmann::json kinds = nlohmann::json::object();
   for (const auto& [kind, stats] : by_kind) kinds[kind] = {{"mean", stats.mean()}, {"std", stats.stddev()}, {"clips", stats.values.size()}};
   if (!json_only) {
-    std::printf("SSIM per anomaly kind (%s, %s, %d clips per room)\n", world.name.c_str(), checkpoint.c_str(), clips_per_room);
+    std::printf("SSIM per anomaly kind (%s, %s, %d clips per room, seen from %s)\n", world.name.c_str(), checkpoint.c_str(), clips_per_room,
+                from == "doorway" ? "1.5 m before the doorway" : "inside");
     for (const auto& [kind, stats] : by_kind)
       std::printf("  %-16s %.4f +- %.4f (%zu clips)\n", kind.c_str(), stats.mean(), stats.stddev(), stats.values.size());
   }
-  std::cout << nlohmann::json{{"world", world.name}, {"kinds", kinds}, {"rooms", rooms}}.dump() << std::endl;
+  std::cout << nlohmann::json{{"world", world.name}, {"from", from}, {"kinds", kinds}, {"rooms", rooms}}.dump() << std::endl;
   return 0;
 }
 
@@ -485,10 +488,13 @@ int main(int argc, char** argv) {
   eval->add_option("--plot", plot, "PNG chart of the SSIM over the windows");
   std::string world = "eight_rooms";
   int clips = 20;
-  auto* rooms = app.add_subcommand("rooms", "SSIM of clips seen from inside each room, per anomaly kind");
+  std::string rooms_from = "inside";
+  auto* rooms = app.add_subcommand("rooms", "SSIM of clips seen into each room, per anomaly kind");
   rooms->add_option("--model", checkpoint, architecture_list() + " checkpoint file (its manifest beside it)")->required();
   rooms->add_option("--world", world, "shipped world or world file (default eight_rooms)");
   rooms->add_option("--clips", clips, "clips per room (default 20)")->check(CLI::Range(1, 10000));
+  rooms->add_option("--from", rooms_from, "inside (just past the doorway, default) or doorway (1.5 m before it, in the hall)")
+      ->check(CLI::IsMember({"inside", "doorway"}));
   rooms->add_flag("--json", json_only, "print only the JSON object");
   std::string threshold_world = "eight_rooms_empty";
   std::uint64_t threshold_seed = 1000;
@@ -509,7 +515,7 @@ int main(int argc, char** argv) {
     if (ssim->parsed()) return cmd_ssim(a, b, mode);
     if (bench->parsed()) return cmd_bench(json_only, !no_layer_norm);
     if (eval->parsed()) return cmd_eval(checkpoint, video, folder, bag, topic, range, csv, plot);
-    if (rooms->parsed()) return cmd_rooms(checkpoint, world, clips, json_only);
+    if (rooms->parsed()) return cmd_rooms(checkpoint, world, rooms_from, clips, json_only);
     if (architectures->parsed()) return cmd_architectures(json_only);
     if (threshold->parsed()) return cmd_threshold(checkpoint, threshold_world, threshold_seed, threshold_clips, write, json_only);
     return tool::kExitFailure;

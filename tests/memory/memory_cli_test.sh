@@ -43,6 +43,20 @@ print({k: round(v["mean"], 3) for k, v in kinds.items()})
 assert plain > 0.95, plain
 assert all(v["mean"] < plain for k, v in kinds.items() if k != "none"), kinds
 PY
+expect rooms-bad-from 2 "--from: hall not in {inside,doorway}" -- "$memory" rooms --model "$work/c.pt" --from hall
+# From the hall, 1.5 m before each doorway (what the planner chooses on): the static anomalies still score below
+# plain rooms, by less than from inside, and the output says where the clips were seen from.
+"$memory" rooms --model "$shipped" --from doorway --clips 5 --json >"$work/rooms_doorway.json" 2>&1 || fail "rooms --from doorway"
+/usr/bin/python3 - "$work/rooms.json" "$work/rooms_doorway.json" <<'PY' && echo "ok   shipped baseline from the doorway: static anomalies below plain rooms, less so than inside" || fail "rooms --from doorway"
+import json, sys
+inside, doorway = (json.loads(open(f).read().strip().splitlines()[-1]) for f in sys.argv[1:3])
+assert inside["from"] == "inside" and doorway["from"] == "doorway", (inside["from"], doorway["from"])
+k = doorway["kinds"]
+print({name: round(v["mean"], 3) for name, v in k.items()})
+for kind in ("vegetation", "static_objects"):
+    assert k[kind]["mean"] < k["none"]["mean"], k
+    assert k["none"]["mean"] - k[kind]["mean"] < inside["kinds"]["none"]["mean"] - inside["kinds"][kind]["mean"], kind
+PY
 # The shipped VAE (one frame at a time) sees the static anomalies: leaves and objects score below plain rooms.
 "$memory" rooms --model "$shipped_vae" --clips 5 --json >"$work/rooms_vae.json" 2>&1 || fail "rooms with the shipped VAE"
 /usr/bin/python3 - "$work/rooms_vae.json" <<'PY' && echo "ok   shipped VAE: static anomalies below plain rooms" || fail "shipped VAE per-kind SSIM"
