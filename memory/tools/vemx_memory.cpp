@@ -205,16 +205,17 @@ int cmd_rooms(const std::string& checkpoint, const std::string& world_name, cons
   std::map<std::string, Stats> by_kind;
   nlohmann::json rooms = nlohmann::json::array();
   const int every = 5;
+  // Where the robot stands, along the inward normal from the doorway's middle: just past it, or in the hall.
+  constexpr double kInside_m = 0.6, kDoorway_m = -1.5;
+  const double stand_m = from == "doorway" ? kDoorway_m : kInside_m;
   for (const sim::Room& room : world.rooms) {
-    // Just past the doorway, or before it, facing into the room.
     const sim::Vec2 mid{(room.doorway_from.x + room.doorway_to.x) / 2, (room.doorway_from.y + room.doorway_to.y) / 2};
     const double along = std::atan2(room.doorway_to.y - room.doorway_from.y, room.doorway_to.x - room.doorway_from.x);
     double inward = along + M_PI / 2;
-    if (!room.contains({mid.x + 0.6 * std::cos(inward), mid.y + 0.6 * std::sin(inward)})) inward += M_PI;
+    if (!room.contains({mid.x + kInside_m * std::cos(inward), mid.y + kInside_m * std::sin(inward)})) inward += M_PI;
     sim::SimConfig config;
     config.camera.width = config.camera.height = size;
-    const double past = from == "doorway" ? -1.5 : 0.6;
-    config.start_pose = robot::Pose2{mid.x + past * std::cos(inward), mid.y + past * std::sin(inward), robot::normalize_angle(inward)};
+    config.start_pose = robot::Pose2{mid.x + stand_m * std::cos(inward), mid.y + stand_m * std::sin(inward), robot::normalize_angle(inward)};
     sim::SimRobot robot(world, config);
     memory::ClipBuffer buffer{std::size_t(frames)};
     Stats stats;
@@ -233,8 +234,11 @@ int cmd_rooms(const std::string& checkpoint, const std::string& world_name, cons
   nlohmann::json kinds = nlohmann::json::object();
   for (const auto& [kind, stats] : by_kind) kinds[kind] = {{"mean", stats.mean()}, {"std", stats.stddev()}, {"clips", stats.values.size()}};
   if (!json_only) {
-    std::printf("SSIM per anomaly kind (%s, %s, %d clips per room, seen from %s)\n", world.name.c_str(), checkpoint.c_str(), clips_per_room,
-                from == "doorway" ? "1.5 m before the doorway" : "inside");
+    std::printf("SSIM per anomaly kind (%s, %s, %d clips per room, ", world.name.c_str(), checkpoint.c_str(), clips_per_room);
+    if (stand_m > 0)
+      std::printf("seen from inside)\n");
+    else
+      std::printf("seen from %.1f m before the doorway)\n", -stand_m);
     for (const auto& [kind, stats] : by_kind)
       std::printf("  %-16s %.4f +- %.4f (%zu clips)\n", kind.c_str(), stats.mean(), stats.stddev(), stats.values.size());
   }
