@@ -34,6 +34,11 @@ gtest_discover_tests(vemx_explorer_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS 
 add_test(NAME vemx_explore_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/explorer/cli_test.sh $<TARGET_FILE:vemx-explore> ${PROJECT_SOURCE_DIR}/explorer/report.schema.json
           ${PROJECT_SOURCE_DIR}/model_store/defaults)
+# The maps people look at: map.png as a figure, map.pgm + map.yaml as Nav2's map_saver writes them.
+add_executable(vemx_map_tests explorer/map_figure_test.cpp)
+target_include_directories(vemx_map_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(vemx_map_tests PRIVATE vemx_explorer opencv_core opencv_imgcodecs GTest::gtest_main)
+gtest_discover_tests(vemx_map_tests)
 
 add_executable(vemx_memory_tests memory/memory_test.cpp memory/hyperparameters_test.cpp memory/novelty_model_test.cpp
   memory/architectures_doc_test.cpp memory/novelty_threshold_test.cpp)

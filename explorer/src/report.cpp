@@ -4,9 +4,12 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <cmath>
 #include <stdexcept>
 
 #include "vemx/common/atomic_file.hpp"
+#include "vemx/explorer/map_figure.hpp"
+#include "vemx/explorer/nav2_map.hpp"
 
 namespace vemx::explorer {
 
@@ -173,28 +176,48 @@ TrialReport report_from_json(const json& j) {
   return r;
 }
 
+namespace {
+
+/// The path's colour at fraction `f` of the trial's time: blue at the start to red at the end.
+cv::Scalar time_colour(double f) { return {255.0 * (1.0 - f), 0.0, 255.0 * f}; }
+
+std::vector<unsigned char> encode_png(const cv::Mat& image) {
+  std::vector<unsigned char> png;
+  cv::imencode(".png", image, png);
+  return png;
+}
+
+const cv::Scalar kFree(255, 255, 255), kOccupied(30, 30, 30), kUnknown(200, 200, 200);
+const cv::Scalar kAnomalousRoom(40, 120, 230), kPlainRoom(150, 150, 150), kStart(255, 0, 0), kEnd(0, 0, 255);
+
+}  // namespace
+
 std::vector<unsigned char> render_map_png(const TrialReport& report) {
   const planner::OccupancyGrid& g = report.final_map;
-  constexpr int kScale = 2;             // 2.5 cm per pixel at the default 5 cm grid
+  constexpr int kScale = 2;             // pixels per cell: 2.5 cm per pixel at the default 5 cm grid
   if (g.width <= 0 || g.height <= 0) {  // a trial that ended before its first map (a robot that faulted at once)
-    cv::Mat blank(64, 64, CV_8UC3, cv::Scalar(200, 200, 200));
-    std::vector<unsigned char> png;
-    cv::imencode(".png", blank, png);
-    return png;
+    cv::Mat blank(120, 520, CV_8UC3, kFree);
+    cv::putText(blank, "no map: the trial ended before its first scan", {16, 66}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {0, 0, 0}, 1, cv::LINE_AA);
+    return encode_png(blank);
   }
   cv::Mat image(g.height * kScale, g.width * kScale, CV_8UC3);
   for (int y = 0; y < g.height; ++y) {
     for (int x = 0; x < g.width; ++x) {
       const std::int8_t v = g.at({x, y});
-      const cv::Vec3b colour = v == planner::OccupancyGrid::unknown ? cv::Vec3b(200, 200, 200)
-                               : v == planner::OccupancyGrid::free  ? cv::Vec3b(255, 255, 255)
-                                                                    : cv::Vec3b(30, 30, 30);
+      const cv::Scalar colour = v == planner::OccupancyGrid::unknown ? kUnknown : v == planner::OccupancyGrid::free ? kFree : kOccupied;
       image(cv::Rect(x * kScale, (g.height - 1 - y) * kScale, kScale, kScale)).setTo(colour);
     }
   }
+  const double px_per_m = kScale / g.resolution_m;
   auto to_px = [&](double wx, double wy) {
-    return cv::Point(int((wx - g.origin.x) / g.resolution_m * kScale), int((g.height - (wy - g.origin.y) / g.resolution_m) * kScale));
+    return cv::Point(int(std::lround((wx - g.origin.x) * px_per_m)), int(std::lround((g.origin.y + g.height * g.resolution_m - wy) * px_per_m)));
   };
+  struct Label {
+    std::string text;
+    cv::Point centre;
+    cv::Scalar colour;
+  };
+  std::vector<Label> labels;  // drawn over the path, and the start and end over them
   for (const RoomInfo& room : report.room_layout) {
     std::vector<cv::Point> ring;
     double cx = 0, cy = 0;
@@ -205,23 +228,45 @@ std::vector<unsigned char> render_map_png(const TrialReport& report) {
     }
     bool explored = false;
     for (const RoomRecord& r : report.rooms) explored |= r.id == room.id && r.explored;
-    const cv::Scalar colour = room.anomalous ? cv::Scalar(40, 120, 230) : cv::Scalar(150, 150, 150);
+    const cv::Scalar colour = room.anomalous ? kAnomalousRoom : kPlainRoom;
     cv::polylines(image, std::vector<std::vector<cv::Point>>{ring}, true, colour, explored ? 3 : 1, cv::LINE_AA);
-    const std::string label = room.kind + (explored ? " (explored)" : "");
-    int base = 0;
-    const cv::Size size = cv::getTextSize(label, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &base);
-    cv::putText(image, label, to_px(cx, cy) - cv::Point(size.width / 2, 0), cv::FONT_HERSHEY_SIMPLEX, 0.45, colour, 1, cv::LINE_AA);
+    labels.push_back({room.kind + (explored ? " (explored)" : ""), to_px(cx, cy), room.anomalous ? cv::Scalar(20, 90, 200) : cv::Scalar(90, 90, 90)});
   }
   const std::size_t n = report.path.size();
   for (std::size_t i = 1; i < n; ++i) {
-    const double t = double(i) / double(n);
     cv::line(image, to_px(report.path[i - 1].x_m, report.path[i - 1].y_m), to_px(report.path[i].x_m, report.path[i].y_m),
-             cv::Scalar(255.0 * (1.0 - t), 0, 255.0 * t), 2, cv::LINE_AA);
+             time_colour(double(i) / double(n - 1)), 2, cv::LINE_AA);
   }
-  if (n > 0) cv::circle(image, to_px(report.path.front().x_m, report.path.front().y_m), 6, cv::Scalar(255, 0, 0), 2, cv::LINE_AA);
-  std::vector<unsigned char> png;
-  cv::imencode(".png", image, png);
-  return png;
+  constexpr double kLabelFont = 0.45;
+  for (const Label& l : labels) {
+    int base = 0;
+    const cv::Size size = cv::getTextSize(l.text, cv::FONT_HERSHEY_SIMPLEX, kLabelFont, 1, &base);
+    put_text_with_halo(image, l.text, fit_text(size, l.centre, image.size(), 4), kLabelFont, l.colour);
+  }
+  if (n > 0) {
+    cv::circle(image, to_px(report.path.front().x_m, report.path.front().y_m), 6, kStart, 2, cv::LINE_AA);
+    cv::circle(image, to_px(report.path.back().x_m, report.path.back().y_m), 5, kEnd, cv::FILLED, cv::LINE_AA);
+  }
+
+  const TrialSummary& s = report.summary;
+  MapFigure figure;
+  figure.map = image;
+  figure.px_per_m = px_per_m;
+  figure.top_left_m = {g.origin.x, g.origin.y + g.height * g.resolution_m};
+  figure.title = s.condition + ", seed " + std::to_string(s.seed) + ", " + s.world + ": " +
+                 cv::format("%.0f s, path %.1f m, ", s.sim_time_s, s.path_length_m) + std::to_string(s.rooms_explored) + " of " +
+                 std::to_string(report.room_layout.size()) + " rooms explored (" + std::to_string(s.anomaly_rooms_explored) + " anomalous), end " +
+                 s.end_reason;
+  figure.legend = {{LegendItem::Mark::patch, kFree, "free"},
+                   {LegendItem::Mark::patch, kOccupied, "occupied"},
+                   {LegendItem::Mark::patch, kUnknown, "unknown"},
+                   {LegendItem::Mark::ring, kStart, "start"},
+                   {LegendItem::Mark::dot, kEnd, "end"},
+                   {LegendItem::Mark::line, kAnomalousRoom, "anomalous room", 1},
+                   {LegendItem::Mark::line, kPlainRoom, "plain room", 1},
+                   {LegendItem::Mark::line, kPlainRoom, "explored (thick outline)", 3}};
+  figure.colour_scale = ColourScale{"path colour: robot time (s)", 0.0, s.sim_time_s, time_colour};
+  return encode_png(draw_map_figure(figure));
 }
 
 void write_report(const TrialReport& report, const std::filesystem::path& dir) {
@@ -229,7 +274,8 @@ void write_report(const TrialReport& report, const std::filesystem::path& dir) {
   const std::string text = to_json(report).dump(2) + "\n";
   const std::vector<unsigned char> png = render_map_png(report);
   write_file_atomically(dir / "map.png", std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
-  write_file_atomically(dir / "report.json", text);
+  if (report.final_map.width > 0 && report.final_map.height > 0) write_nav2_map(report.final_map, dir / "map.pgm");
+  write_file_atomically(dir / "report.json", text);  // last: a folder with report.json holds the others
 }
 
 }  // namespace vemx::explorer

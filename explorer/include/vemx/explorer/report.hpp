@@ -1,6 +1,7 @@
 #pragma once
 // The record of one trial: a summary, the rooms in the order they were entered, a 1 Hz time series, and
-// the final map. Written as report.json (schema in explorer/report.schema.json) and map.png.
+// the final map. Written as report.json (schema in explorer/report.schema.json), map.png, and the map as Nav2's
+// map_saver writes it (map.pgm and map.yaml).
 
 #include <filesystem>
 #include <map>
@@ -102,10 +103,13 @@ nlohmann::json to_json(const TrialReport& report);
 /// Reads the JSON part back; throws std::runtime_error naming the field that is missing or wrong.
 TrialReport report_from_json(const nlohmann::json& json);
 
-/// Writes DIR/report.json and DIR/map.png, each to a temporary name first and then renamed, so that a
-/// reader never sees a half-written file.
+/// Writes DIR/map.png, DIR/map.pgm and DIR/map.yaml (the final grid as Nav2's map_saver writes it, see
+/// nav2_map.hpp; left out for a trial that ended before its first map), then DIR/report.json, each to a
+/// temporary name first and then renamed, so that a reader never sees a half-written file.
 void write_report(const TrialReport& report, const std::filesystem::path& dir);
-/// The final occupancy map with the path coloured by time (blue to red) and the rooms labelled by kind.
+/// The final occupancy map (free, occupied, unknown) with the path coloured by time (blue to red), start and
+/// end marked and the rooms outlined and labelled by kind, drawn as a figure (map_figure.hpp): axes in
+/// metres, the origin, a legend, the time's colour scale and a scale bar. 2 pixels per grid cell.
 std::vector<unsigned char> render_map_png(const TrialReport& report);
 
 }  // namespace vemx::explorer
