@@ -39,6 +39,8 @@ add_executable(vemx_map_tests explorer/map_figure_test.cpp)
 target_include_directories(vemx_map_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(vemx_map_tests PRIVATE vemx_explorer opencv_core opencv_imgcodecs GTest::gtest_main)
 gtest_discover_tests(vemx_map_tests)
+add_test(NAME vemx_map_files COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/explorer/map_files_test.sh $<TARGET_FILE:vemx-explore> $<TARGET_FILE:vemx-sim>
+  ${PROJECT_SOURCE_DIR}/sim_backend/worlds/eight_rooms.yaml)
 
 add_executable(vemx_memory_tests memory/memory_test.cpp memory/hyperparameters_test.cpp memory/novelty_model_test.cpp
   memory/architectures_doc_test.cpp memory/novelty_threshold_test.cpp)

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <charconv>
 #include <chrono>
@@ -16,6 +17,8 @@
 
 #include "drawing.hpp"
 #include "vemx/common/tool.hpp"
+#include "vemx/explorer/map_figure.hpp"
+#include "vemx/explorer/nav2_map.hpp"
 #include "vemx/explorer/rooms_file.hpp"
 #include "vemx/ros2/emulator.hpp"
 #include "vemx/sim/sim_robot.hpp"
@@ -79,10 +82,84 @@ int cmd_render(const std::string& world_name, const std::string& pose_text, int 
   return 0;
 }
 
-int cmd_map(const std::string& world_name, const fs::path& out, double px_per_m) {
+/// The world as an occupancy grid of `resolution` m cells over the map's bounds: occupied where a wall or a
+/// static object's part lower than the robot stands (what it would bump into; actors move and are left out),
+/// free where the robot could roll to from the spawn region, unknown elsewhere (outside the building).
+planner::OccupancyGrid world_grid(const sim::World& world, const sim::Bounds& bounds, double resolution) {
+  const int w = int(std::ceil((bounds.max.x - bounds.min.x) / resolution - 1e-9));
+  const int h = int(std::ceil((bounds.max.y - bounds.min.y) / resolution - 1e-9));
+  planner::OccupancyGrid grid(resolution, bounds.min, w, h, planner::OccupancyGrid::unknown);
+  const double robot_height_m = sim::SimConfig{}.drive.robot_height_m, half_cell = resolution / 2;
+  auto blocked = [&](sim::Vec2 p) {
+    for (const sim::Wall& wall : world.walls) {
+      const double dx = wall.to.x - wall.from.x, dy = wall.to.y - wall.from.y, len2 = dx * dx + dy * dy;
+      const double t = len2 > 0 ? std::clamp(((p.x - wall.from.x) * dx + (p.y - wall.from.y) * dy) / len2, 0.0, 1.0) : 0.0;
+      if (std::hypot(p.x - wall.from.x - t * dx, p.y - wall.from.y - t * dy) <= std::max(wall.thickness_m / 2, half_cell)) return true;
+    }
+    for (const sim::StaticObject& object : world.objects) {
+      for (const sim::Part& part : object.parts) {
+        if (part.elevation_m >= robot_height_m) continue;  // a tree's crown, a screen on its stand
+        const double dx = p.x - part.center.x, dy = p.y - part.center.y;
+        if (part.shape == sim::ShapeKind::cylinder) {
+          if (std::hypot(dx, dy) <= std::max(part.size_m[0] / 2, half_cell)) return true;
+        } else {
+          const double c = std::cos(part.yaw_rad), s = std::sin(part.yaw_rad);
+          if (std::abs(c * dx + s * dy) <= std::max(part.size_m[0] / 2, half_cell) &&
+              std::abs(-s * dx + c * dy) <= std::max(part.size_m[1] / 2, half_cell))
+            return true;
+        }
+      }
+    }
+    return false;
+  };
+  std::vector<bool> wall(grid.cells.size());
+  for (std::size_t i = 0; i < grid.cells.size(); ++i)
+    if (blocked(grid.center(grid.cell_of(i)))) {
+      wall[i] = true;
+      grid.cells[i] = planner::OccupancyGrid::occupied;
+    }
+  sim::Vec2 spawn{0, 0};
+  for (const sim::Vec2& v : world.spawn_polygon)
+    spawn = {spawn.x + v.x / double(world.spawn_polygon.size()), spawn.y + v.y / double(world.spawn_polygon.size())};
+  std::vector<planner::Cell> todo;
+  if (const planner::Cell start = grid.cell_at(spawn); grid.contains(start) && !wall[grid.index(start)]) todo.push_back(start);
+  while (!todo.empty()) {
+    const planner::Cell c = todo.back();
+    todo.pop_back();
+    if (grid.at(c) == planner::OccupancyGrid::free) continue;
+    grid.at(c) = planner::OccupancyGrid::free;
+    for (const planner::Cell n : {planner::Cell{c.x + 1, c.y}, planner::Cell{c.x - 1, c.y}, planner::Cell{c.x, c.y + 1}, planner::Cell{c.x, c.y - 1}})
+      if (grid.contains(n) && !wall[grid.index(n)] && grid.at(n) != planner::OccupancyGrid::free) todo.push_back(n);
+  }
+  return grid;
+}
+
+int cmd_map(const std::string& world_name, const fs::path& out, double px_per_m, const std::string& pgm, double resolution) {
+  if (!pgm.empty() && fs::path(pgm).extension() != ".pgm")
+    throw UsageError("--pgm: expected a file name ending in .pgm (its YAML is written beside it), got '" + pgm + "'");
   const sim::World world = sim::load_world(world_name);
-  write_png(out, sim::tools::draw_world_map(world, px_per_m).image);
+  const sim::tools::MapCanvas canvas = sim::tools::draw_world_map(world, px_per_m);
+  explorer::MapFigure figure;
+  figure.map = canvas.image;
+  figure.px_per_m = px_per_m;
+  figure.top_left_m = {canvas.bounds.min.x, canvas.bounds.max.y};
+  figure.title = world.name + " from above: x, y in metres, as --pose X,Y,YAW takes them (YAW 0 faces +x)";
+  // The colours drawing.cpp draws them in.
+  figure.legend = {{explorer::LegendItem::Mark::line, {40, 40, 40}, "wall", 3},
+                   {explorer::LegendItem::Mark::line, {0, 160, 255}, "doorway", 2},
+                   {explorer::LegendItem::Mark::patch, {235, 235, 235}, "room, tinted by kind"},
+                   {explorer::LegendItem::Mark::line, {200, 160, 120}, "spawn region", 1},
+                   {explorer::LegendItem::Mark::line, {60, 60, 200}, "actor's path", 1}};
+  figure.grid_lines = true;
+  write_png(out, explorer::draw_map_figure(figure));
   std::cout << "wrote " << out.string() << " (" << world.name << ": " << world.rooms.size() << " rooms, " << world.actors.size() << " actors)\n";
+  if (!pgm.empty()) {
+    const planner::OccupancyGrid grid = world_grid(world, canvas.bounds, resolution);
+    if (fs::path(pgm).has_parent_path()) fs::create_directories(fs::path(pgm).parent_path());
+    explorer::write_nav2_map(grid, pgm);
+    std::cout << "wrote " << pgm << " and " << fs::path(pgm).replace_extension(".yaml").string() << " (" << grid.width << "x" << grid.height
+              << " cells of " << resolution << " m, origin " << grid.origin.x << "," << grid.origin.y << ")\n";
+  }
   return 0;
 }
 
@@ -275,6 +352,12 @@ int main(int argc, char** argv) {
   map->add_option("--world", world, world_help)->required();
   map->add_option("--out", out, "PNG file to write")->required();
   map->add_option("--px-per-m", px_per_m, "resolution (default 40)")->check(CLI::Range(5.0, 400.0));
+  std::string pgm;
+  double pgm_resolution = 0.05;
+  map->add_option("--pgm", pgm,
+                  "also write the world as Nav2's map_saver writes a map: this PGM (walls and objects occupied, what the robot can reach free, "
+                  "the rest unknown) and its YAML beside it");
+  map->add_option("--resolution", pgm_resolution, "metres per PGM cell (default 0.05, a trial's grid)")->check(CLI::Range(0.01, 1.0));
 
   auto* drive = app.add_subcommand("drive", "a seeded random-walk drive: writes strip.png, trace.png and drive.json");
   drive->add_option("--world", world, world_help)->required();
@@ -312,7 +395,7 @@ int main(int argc, char** argv) {
       "vemx-sim", app, argc, argv,
       [&] {
     if (render->parsed()) return cmd_render(world, pose_text, size, rgb, out);
-    if (map->parsed()) return cmd_map(world, out, px_per_m);
+    if (map->parsed()) return cmd_map(world, out, px_per_m, pgm, pgm_resolution);
     if (drive->parsed()) return cmd_drive(world, parse_seed(seed_text), seconds, size, rgb, out);
     if (bench->parsed()) return cmd_bench(world, ticks, json_only);
     if (ros2->parsed()) return cmd_ros2(world, parse_seed(seed_text), ros2_options);
