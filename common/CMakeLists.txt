@@ -6,3 +6,5 @@ target_include_directories(vemx_common PUBLIC include)
 # The command-line tools' main() scaffolding (CLI11 is header-only; only tools link this).
 add_library(vemx_tool src/tool.cpp)
 target_link_libraries(vemx_tool PUBLIC vemx_common CLI11::CLI11)
+# --version prints the project version of the top-level CMakeLists.txt.
+target_compile_definitions(vemx_tool PRIVATE VEMX_VERSION="${PROJECT_VERSION}")

@@ -95,6 +95,7 @@ set_tests_properties(vemx_experiment_slurm PROPERTIES TIMEOUT 600 SKIP_RETURN_CO
 
 add_executable(vemx_common_tests common/common_test.cpp)
 target_link_libraries(vemx_common_tests PRIVATE vemx_common vemx_tool GTest::gtest_main)
+target_compile_definitions(vemx_common_tests PRIVATE VEMX_PROJECT_VERSION="${PROJECT_VERSION}")
 gtest_discover_tests(vemx_common_tests DISCOVERY_TIMEOUT 60)
 
 add_test(NAME vemx_format COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/format_check.sh ${PROJECT_SOURCE_DIR})

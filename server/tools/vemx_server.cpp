@@ -62,6 +62,7 @@ int main(int argc, char** argv) {
     sigaddset(&signals, SIGINT);
     sigaddset(&signals, SIGTERM);
     pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+    spdlog::info("vemx-server {}", tool::version());
     server::Server server(config);
     std::thread waiter([&] {
       int signal = 0;

@@ -118,3 +118,42 @@ TEST(Tool, TurnsEachKindOfFailureIntoItsExitCodeAndOneMessage) {
   EXPECT_EQ(other.code, tool::kExitFailure);
   EXPECT_EQ(other.err, "vemx-test: error: disk full\n");
 }
+
+TEST(Tool, EveryToolHasVersion) {
+  testing::internal::CaptureStdout();
+  CLI::App app{"test tool"};
+  app.require_subcommand(1);  // as vemx: --version needs none
+  app.add_subcommand("status");
+  std::vector<std::string> args = {"tool", "--version"};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  const int code = tool::run("vemx-test", app, int(argv.size()), argv.data(), [] { return 7; });
+  EXPECT_EQ(code, 0);
+  EXPECT_EQ(testing::internal::GetCapturedStdout(), "vemx-test " + tool::version() + "\n");
+  EXPECT_EQ(tool::version(), VEMX_PROJECT_VERSION) << "the CMake project's version";
+}
+
+TEST(Tool, AnUnsignedOptionRefusesWhatWouldWrapOrSaturate) {
+  auto parse = [](const std::string& value) {
+    CLI::App app{"test tool"};
+    std::string seed;
+    app.add_option("--seed", seed)->check(tool::unsigned_integer());
+    std::vector<std::string> args = {"tool", "--seed", value};
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    testing::internal::CaptureStderr();
+    std::uint64_t got = 0;
+    const int code = tool::run("vemx-test", app, int(argv.size()), argv.data(), [&] {
+      got = tool::to_unsigned(seed);
+      return 0;
+    });
+    return std::make_tuple(code, got, testing::internal::GetCapturedStderr());
+  };
+  EXPECT_EQ(parse("18446744073709551615"), std::make_tuple(0, std::uint64_t(18446744073709551615u), std::string()));
+  EXPECT_EQ(parse("0"), std::make_tuple(0, std::uint64_t(0), std::string()));
+  for (const std::string bad : {"-1", "99999999999999999999", "18446744073709551616", "+5", "0x10", "1e3", ""})
+    EXPECT_EQ(parse(bad),
+              std::make_tuple(2, std::uint64_t(0),
+                              "vemx-test: --seed: '" + bad + "' is not an integer in [0, 18446744073709551615]\nRun with --help for usage.\n"))
+        << bad;
+}
