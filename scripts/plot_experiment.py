@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """The experiment's figures (the paper's Figures 5-9) from the CSV files `vemx experiment` writes.
 
     plot_experiment.py DIR
@@ -6,11 +6,14 @@
 reads DIR/rooms.csv, ssim_by_kind.csv, ssim_trace.csv, ssim_map.csv with ssim_map.json and
 ssim_map_grid.png, forgetting.csv and memory_versions.csv (each only if it is there), and writes each figure as DIR/NAME.png (for
 the terminal) and DIR/NAME.pdf (for papers). Prints the files it wrote, one per line.
+
+It runs on the system's interpreter, /usr/bin/python3, which has Debian's python3-matplotlib (`vemx experiment`
+runs it so too): a pyenv or conda `python3` first on PATH may have no matplotlib.
 """
+import argparse
 import csv
 import json
 import os
-import sys
 
 import matplotlib
 
@@ -201,9 +204,15 @@ def memory_versions_figure(out, written):
 
 
 def main():
-    if len(sys.argv) != 2:
-        sys.exit("usage: plot_experiment.py DIR")
-    out = sys.argv[1]
+    parser = argparse.ArgumentParser(
+        description="Draws the figures of a `vemx experiment` folder (the paper's Figures 5-9) from its CSVs, as PNG and PDF; "
+        "prints the files it wrote, one per line.")
+    parser.add_argument("dir", metavar="DIR", help="the experiment's folder (--out of vemx experiment), with its rooms.csv")
+    out = parser.parse_args().dir
+    if not os.path.isdir(out):
+        parser.error(f"DIR: no folder '{out}'")
+    if not os.path.exists(os.path.join(out, "rooms.csv")):
+        parser.error(f"DIR: '{out}' has no rooms.csv (is it a vemx experiment's folder? vemx experiment --collect {out} writes its CSVs)")
     written = []
     for figure in (rooms_figure, ssim_by_kind_figure, ssim_trace_figure, ssim_map_figure, forgetting_figure, memory_versions_figure):
         figure(out, written)

@@ -1,12 +1,14 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """SSIM traces of `vemx-memory eval` CSVs in one figure (matplotlib): each CSV a line over its windows.
 
   scripts/plot_ssim_traces.py --out FIG.png [--title TEXT] CSV=LABEL[@STYLE] ...
 
 STYLE is a matplotlib line style ("-", "--", ":"). The x axis is each window's position in its own input
 (0 its first window), so inputs of different lengths share the axis; the legend gives each line's mean.
-The format follows --out's extension (.png, .pdf, .svg).
+The format follows --out's extension (.png, .pdf, .svg). It runs on the system's interpreter,
+/usr/bin/python3, which has Debian's python3-matplotlib (a pyenv or conda python3 may have none).
 """
+import os
 import argparse
 import csv
 import statistics
@@ -32,6 +34,12 @@ def main():
     parser.add_argument("--title", default="SSIM of each 10-frame window")
     parser.add_argument("series", nargs="+", help="CSV=LABEL[@STYLE]")
     args = parser.parse_args()
+    for spec in args.series:
+        path, _, label = spec.partition("=")
+        if not label:
+            parser.error(f"'{spec}' is not CSV=LABEL")
+        if not os.path.isfile(path):
+            parser.error(f"{path}: no such file")
     fig, ax = plt.subplots(figsize=(9, 5.2), layout="constrained")
     for spec in args.series:
         path, _, label = spec.partition("=")

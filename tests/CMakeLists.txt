@@ -89,6 +89,8 @@ gtest_discover_tests(vemx_experiment_tests)
 add_test(NAME vemx_experiment_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment/experiment_cli_test.sh $<TARGET_FILE:vemx>
   $<TARGET_FILE:vemx-server> ${PROJECT_SOURCE_DIR}/model_store/defaults/baseline-convlstm.pt)
 set_tests_properties(vemx_experiment_cli PROPERTIES TIMEOUT 300)
+# The plotting scripts on the system's interpreter, with a python3 without matplotlib first on PATH.
+add_test(NAME vemx_plot_scripts COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment/plot_scripts_test.sh ${PROJECT_SOURCE_DIR}/scripts)
 # A one-node Slurm cluster of its own (tests/support/slurm_cluster.sh); exit 77, skipped, where it cannot start.
 add_test(NAME vemx_experiment_slurm COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment/slurm_test.sh $<TARGET_FILE:vemx>)
 set_tests_properties(vemx_experiment_slurm PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77 LABELS slurm)
