@@ -83,7 +83,7 @@ add_test(NAME vemx_server_cli
           $<TARGET_FILE:vemx-memory> ${PROJECT_SOURCE_DIR}/model_store/defaults)
 set_tests_properties(vemx_server_cli PROPERTIES TIMEOUT 300)
 
-add_executable(vemx_experiment_tests experiment/fisher_test.cpp experiment/plan_test.cpp)
+add_executable(vemx_experiment_tests experiment/fisher_test.cpp experiment/plan_test.cpp experiment/outputs_test.cpp)
 target_link_libraries(vemx_experiment_tests PRIVATE vemx_experiment GTest::gtest_main)
 gtest_discover_tests(vemx_experiment_tests)
 add_test(NAME vemx_experiment_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment/experiment_cli_test.sh $<TARGET_FILE:vemx>

@@ -29,7 +29,8 @@ std::uint64_t parse_seed(const std::string& text) {
   std::uint64_t v = 0;
   const auto r = std::from_chars(text.data(), text.data() + text.size(), v);
   if (text.empty() || r.ec != std::errc() || r.ptr != text.data() + text.size())
-    throw std::invalid_argument("--seeds: '" + text + "' is not a non-negative integer");
+    throw std::invalid_argument("--seeds: '" + text + "' is not an integer in [0, " + std::to_string(std::numeric_limits<std::uint64_t>::max()) +
+                                "]");
   return v;
 }
 
@@ -44,7 +45,7 @@ std::vector<std::uint64_t> parse_seeds(const std::string& text) {
   std::vector<std::uint64_t> seeds;
   std::stringstream ss(text);
   for (std::string part; std::getline(ss, part, ',');) {
-    const auto dash = part.find('-');
+    const auto dash = part.find('-', 1);  // "-1" is a negative seed, refused as one, not a range
     if (dash == std::string::npos) {
       seeds.push_back(parse_seed(part));
       continue;
@@ -140,6 +141,10 @@ Collected collect_reports(const ExperimentPlan& plan) {
             if (!r.placement.is_object()) r.placement = nullptr;
             if (r.placement.contains("trial_id") && r.placement.at("trial_id").is_string()) r.trial_id = r.placement.at("trial_id");
           }
+          if (std::ifstream m{trial_dir(plan, condition, seed) / "map_snapshot.pb", std::ios::binary}) {
+            wire::MapSnapshot map;
+            if (map.ParseFromIstream(&m)) r.map = std::move(map);  // one that cannot be read: no Figure 6 of it
+          }
           out.results.push_back(std::move(r));
           continue;
         }
@@ -147,6 +152,68 @@ Collected collect_reports(const ExperimentPlan& plan) {
       out.missing.push_back(trial_name(condition, seed));
     }
   return out;
+}
+
+namespace {
+
+/// A number as a person writes it: 2, 0.5, 1e-05.
+std::string number_text(double v) {
+  std::ostringstream s;
+  s << v;
+  return s.str();
+}
+
+/// Two settings' values alike: the same text, or the same number written two ways ("2" and "2.0").
+bool same_value(const std::string& a, const std::string& b) {
+  if (a == b) return true;
+  auto number = [](const std::string& text, double& v) {
+    const auto r = std::from_chars(text.data(), text.data() + text.size(), v);
+    return !text.empty() && r.ec == std::errc() && r.ptr == text.data() + text.size();
+  };
+  double x = 0, y = 0;
+  return number(a, x) && number(b, y) && x == y;
+}
+
+}  // namespace
+
+std::vector<SettingChange> resume_changes(const ExperimentPlan& asked) {
+  const Collected earlier = collect_reports(asked);
+  std::vector<SettingChange> changes;
+  if (earlier.results.empty()) return changes;  // nothing would be reused
+  auto add = [&](SettingChange c) {
+    for (const auto& known : changes)
+      if (known.setting == c.setting) return;
+    changes.push_back(std::move(c));
+  };
+  if (fs::exists(asked.out / "plan.json")) {
+    const ExperimentPlan then = read_plan(asked.out);
+    if (then.world != asked.world) add({"--world", then.world, asked.world});
+    if (then.minutes != asked.minutes) add({"--minutes", number_text(then.minutes), number_text(asked.minutes)});
+    for (const auto& [name, value] : then.options) {
+      const auto now = asked.options.find(name);
+      if (now == asked.options.end() || !same_value(now->second, value))
+        add({"--set " + name, value, now == asked.options.end() ? "not set" : now->second});
+    }
+    for (const auto& [name, value] : asked.options)
+      if (!then.options.count(name)) add({"--set " + name, "not set", value});
+    if (then.memory != asked.memory) add({"--memory", then.memory.empty() ? "none" : then.memory, asked.memory.empty() ? "none" : asked.memory});
+  }
+  // The reports themselves, for a folder whose plan.json an earlier vemx rewrote without looking.
+  for (const TrialResult& r : earlier.results) {
+    const std::string where = " (" + fs::relative(trial_dir(asked, r.condition, r.seed), asked.out).string() + "/report.json)";
+    const json& summary = r.report.at("summary");
+    if (summary.contains("world") && summary.at("world").is_string() && summary.at("world").get<std::string>() != asked.world)
+      add({"--world", summary.at("world").get<std::string>() + where, asked.world});
+    if (summary.contains("sim_time_s") && summary.at("sim_time_s").is_number() && summary.at("sim_time_s").get<double>() > asked.minutes * 60.0 + 1.0)
+      add({"--minutes", "at least " + number_text(std::floor(summary.at("sim_time_s").get<double>() / 6.0) / 10.0) + where,
+           number_text(asked.minutes)});
+    const json& settings = r.report.at("settings");
+    for (const auto& [name, value] : asked.options)
+      if (settings.is_object() && settings.contains(name) && settings.at(name).is_string() &&
+          !same_value(settings.at(name).get<std::string>(), value))
+        add({"--set " + name, settings.at(name).get<std::string>() + where, value});
+  }
+  return changes;
 }
 
 std::vector<TrialResult> run_experiment(client::Client& client, const ExperimentPlan& plan, int parallel,
@@ -204,7 +271,7 @@ std::vector<TrialResult> run_experiment(client::Client& client, const Experiment
     progress(p);
   };
   bool stopping = false;
-  report_progress();
+  if (todo.empty()) report_progress();  // otherwise once the first trial is started, so a refusal comes before any bar
   while (!todo.empty() || !running.empty()) {
     if (!stopping && interrupted()) {
       stopping = true;
@@ -233,6 +300,7 @@ std::vector<TrialResult> run_experiment(client::Client& client, const Experiment
       report_progress();
     }
     if (running.empty()) break;
+    if (!client.connected()) throw client::ConnectionError("connection lost: " + client.failure());
     wire::TrialEvent end;
     {
       std::unique_lock lock(mutex);
@@ -248,15 +316,20 @@ std::vector<TrialResult> run_experiment(client::Client& client, const Experiment
     if (end.end().state() == "finished") {
       const client::ReportFiles files = client.get_report(end.trial_id(), true);
       const fs::path dir = trial_dir(plan, job.condition, job.seed);
-      write_file(dir / "map.png", files.files.at("map.png"));
-      write_file(dir / "report.json", files.files.at("report.json"));
       const json placement = {{"backend", "server"}, {"trial_id", end.trial_id()}};
-      write_file(dir / "placement.json", placement.dump(2) + "\n");
       TrialResult r{job.condition, job.seed, end.trial_id(), json::parse(files.files.at("report.json")), std::nullopt, placement};
       {
         std::lock_guard lock(mutex);
         if (const auto m = maps.find(end.trial_id()); m != maps.end()) r.map = m->second;
       }
+      // Its streamed map before its report, so that a report is never read back with an earlier trial's map.
+      if (r.map)
+        write_file(dir / "map_snapshot.pb", r.map->SerializeAsString());
+      else
+        fs::remove(dir / "map_snapshot.pb");
+      write_file(dir / "map.png", files.files.at("map.png"));
+      write_file(dir / "report.json", files.files.at("report.json"));
+      write_file(dir / "placement.json", placement.dump(2) + "\n");
       results.push_back(std::move(r));
     } else if (!stopping) {
       std::string why = end.end().state();

@@ -63,13 +63,23 @@ struct Pooled {
   std::vector<std::pair<long, double>> parts;  // (n, mean) for the between-room part
 };
 
-/// The results of the condition the SSIM figures show: lstm-inference if it ran, else the first with SSIM.
-const TrialResult* ssim_source(const std::vector<TrialResult>& results, bool with_map) {
+/// The trial the SSIM figures show (Figure 6's map, Figure 7's trace; Figure 8 pools its condition's trials):
+/// of lstm-inference if it ran, else of the first condition with SSIM; of those, the first with a map streamed
+/// in this run, so that Figures 6 and 7 show one trial, else the first.
+const TrialResult* ssim_source(const std::vector<TrialResult>& results) {
   for (const char* preferred : {"lstm-inference", "lstm-learning", "vae"})
-    for (const auto& r : results)
-      if (r.condition == preferred && (!with_map || r.map)) return &r;
+    for (bool with_map : {true, false})
+      for (const auto& r : results)
+        if (r.condition == preferred && (!with_map || r.map)) return &r;
   return nullptr;
 }
+
+/// Every file write_outputs may write besides the summaries: removed first, so none is left from an earlier run
+/// (or --collect) whose data this run has not.
+const char* const kFigureFiles[] = {"rooms.csv",        "ssim_by_kind.csv", "ssim_trace.csv",    "forgetting.csv",      "memory_versions.csv",
+                                    "ssim_map.csv",     "ssim_map.json",    "ssim_map_grid.png", "rooms.png",           "rooms.pdf",
+                                    "ssim_by_kind.png", "ssim_by_kind.pdf", "ssim_trace.png",    "ssim_trace.pdf",      "ssim_map.png",
+                                    "ssim_map.pdf",     "forgetting.png",   "forgetting.pdf",    "memory_versions.png", "memory_versions.pdf"};
 
 /// Figure 5's data: rooms explored per condition.
 std::string rooms_csv(const json& summary) {
@@ -160,6 +170,11 @@ std::vector<fs::path> draw_figures(const fs::path& out) {
 std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vector<TrialResult>& results, const json& summary) {
   std::vector<fs::path> written;
   fs::create_directories(plan.out);
+  for (const char* name : kFigureFiles) {
+    std::error_code ec;
+    fs::remove(plan.out / name, ec);
+    if (ec) throw std::runtime_error("figures: cannot remove the earlier " + (plan.out / name).string() + ": " + ec.message());
+  }
   write_text(plan.out / "summary.json", summary.dump(2) + "\n");
   written.push_back(plan.out / "summary.json");
 
@@ -268,10 +283,14 @@ std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vecto
   written.push_back(plan.out / "summary.md");
   write_text(plan.out / "rooms.csv", rooms_csv(summary));
   written.push_back(plan.out / "rooms.csv");
-  if (const TrialResult* source = ssim_source(results, false)) {
-    write_text(plan.out / "ssim_by_kind.csv", ssim_by_kind_csv(*source, results));
+  const TrialResult* source = ssim_source(results);
+  if (source) {
+    const std::string by_kind = ssim_by_kind_csv(*source, results);
+    if (by_kind.find('\n') + 1 < by_kind.size()) {  // more than the header: a room with SSIM
+      write_text(plan.out / "ssim_by_kind.csv", by_kind);
+      written.push_back(plan.out / "ssim_by_kind.csv");
+    }
     write_text(plan.out / "ssim_trace.csv", ssim_trace_csv(*source));
-    written.push_back(plan.out / "ssim_by_kind.csv");
     written.push_back(plan.out / "ssim_trace.csv");
   }
   const std::string forgetting = forgetting_csv(results);
@@ -293,7 +312,7 @@ std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vecto
   }
   // Figure 6's data: the last streamed map of one trial as a grey image (black walls, white free, grey
   // unknown; north up), where it lies, and that trial's path with its SSIM.
-  if (const TrialResult* mapped = ssim_source(results, true)) {
+  if (const TrialResult* mapped = source && source->map ? source : nullptr) {
     const wire::MapSnapshot& map = *mapped->map;
     const auto cells = proto::decode_cells_rle(map.cells_rle(), std::size_t(map.width()) * map.height());
     cv::Mat grid(int(map.height()), int(map.width()), CV_8UC1);

@@ -52,7 +52,11 @@ TEST(ExperimentPlan, SeedsAndConditionsAreParsedOrRefusedByName) {
   };
   EXPECT_EQ(message([] { parse_seeds("5-3"); }), "--seeds: '5-3' is an empty range");
   EXPECT_EQ(message([] { parse_seeds(""); }), "--seeds: no seeds in ''");
-  EXPECT_EQ(message([] { parse_seeds("1,x"); }), "--seeds: 'x' is not a non-negative integer");
+  EXPECT_EQ(message([] { parse_seeds("1,x"); }), "--seeds: 'x' is not an integer in [0, 18446744073709551615]");
+  // A negative seed, or one past 2^64 - 1, is refused (never wrapped or saturated to 18446744073709551615).
+  EXPECT_EQ(message([] { parse_seeds("-1"); }), "--seeds: '-1' is not an integer in [0, 18446744073709551615]");
+  EXPECT_EQ(message([] { parse_seeds("99999999999999999999"); }), "--seeds: '99999999999999999999' is not an integer in [0, 18446744073709551615]");
+  EXPECT_EQ(parse_seeds("18446744073709551615"), (std::vector<std::uint64_t>{18446744073709551615u}));
   EXPECT_EQ(message([] { parse_seeds("1,1"); }), "--seeds: '1,1' names a seed twice");
   EXPECT_EQ(parse_conditions("frontier,lstm-inference"), (std::vector<std::string>{"frontier", "lstm-inference"}));
   EXPECT_EQ(message([] { parse_conditions("frontier,telepathy"); }),

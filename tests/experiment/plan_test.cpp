@@ -108,3 +108,69 @@ TEST(Plan, OnlyACompleteReportCountsAndItsPlacementComesWithIt) {
   EXPECT_EQ(c.results[0].trial_id, "");
   EXPECT_EQ(c.results[1].trial_id, "t000009");
 }
+
+namespace {
+
+/// A report as the explorer writes one, for the resume check: its world, robot time and settings.
+std::string report_with(const std::string& world, double sim_time_s, const json& settings) {
+  return json{{"summary", {{"world", world}, {"sim_time_s", sim_time_s}, {"rooms_explored", 2}, {"anomaly_rooms_explored", 1}}},
+              {"settings", settings}}
+      .dump();
+}
+
+}  // namespace
+
+TEST(Resume, NothingDiffersWhenTheSameSettingsAreAskedAgain) {
+  TempDir dir;
+  ExperimentPlan plan = small_plan(dir.path);
+  write_plan(plan);
+  write(dir.path / "trials/frontier-seed3/report.json", report_with("noisy_tv", 150, {{"curiosity.paper_gain", "250"}}));
+  EXPECT_EQ(resume_changes(plan), std::vector<SettingChange>{});
+  plan.options["curiosity.paper_gain"] = "250.0";  // the same number, written otherwise
+  EXPECT_EQ(resume_changes(plan), std::vector<SettingChange>{});
+  plan.seeds = {3, 7, 9};  // more seeds: the earlier trials are still the same trials
+  plan.conditions = {"frontier"};
+  EXPECT_EQ(resume_changes(plan), std::vector<SettingChange>{});
+}
+
+TEST(Resume, EachChangedSettingIsNamedWithItsValueThenAndNow) {
+  TempDir dir;
+  ExperimentPlan plan = small_plan(dir.path);
+  plan.minutes = 2;
+  plan.options = {};
+  write_plan(plan);
+  write(dir.path / "trials/frontier-seed3/report.json", report_with("noisy_tv", 120, {{"exploration.frontier.gain_scale", "1"}}));
+  ExperimentPlan asked = plan;
+  asked.minutes = 1;
+  asked.world = "eight_rooms";
+  asked.memory = "lab";
+  asked.options = {{"exploration.frontier.gain_scale", "2"}};
+  EXPECT_EQ(resume_changes(asked), (std::vector<SettingChange>{{"--world", "noisy_tv", "eight_rooms"},
+                                                               {"--minutes", "2", "1"},
+                                                               {"--set exploration.frontier.gain_scale", "not set", "2"},
+                                                               {"--memory", "none", "lab"}}));
+  // A --set the earlier run gave and this one does not.
+  write_plan(
+      ExperimentPlan{plan.conditions, plan.seeds, plan.minutes, plan.world, {{"exploration.frontier.gain_scale", "2"}}, plan.out, "", "slurm"});
+  EXPECT_EQ(resume_changes(plan), (std::vector<SettingChange>{{"--set exploration.frontier.gain_scale", "2", "not set"}}));
+}
+
+TEST(Resume, TheReportsThemselvesAreCheckedWhereThePlanWasRewritten) {
+  TempDir dir;
+  ExperimentPlan plan = small_plan(dir.path);
+  plan.minutes = 1;
+  plan.options = {{"exploration.frontier.gain_scale", "2"}};
+  write_plan(plan);  // as the vemx before this check rewrote it, over reports of 2 minutes with gain_scale 1
+  write(dir.path / "trials/lstm-inference-seed7/report.json", report_with("noisy_tv", 120, {{"exploration.frontier.gain_scale", "1"}}));
+  EXPECT_EQ(resume_changes(plan),
+            (std::vector<SettingChange>{{"--minutes", "at least 2 (trials/lstm-inference-seed7/report.json)", "1"},
+                                        {"--set exploration.frontier.gain_scale", "1 (trials/lstm-inference-seed7/report.json)", "2"}}));
+}
+
+TEST(Resume, AFolderWithoutReportsHasNothingToReuse) {
+  TempDir dir;
+  ExperimentPlan plan = small_plan(dir.path);
+  write_plan(plan);
+  plan.minutes = 7;
+  EXPECT_EQ(resume_changes(plan), std::vector<SettingChange>{});
+}

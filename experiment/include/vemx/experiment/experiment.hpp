@@ -42,7 +42,9 @@ struct TrialResult {
   std::uint64_t seed = 0;
   std::string trial_id;
   nlohmann::json report;
-  std::optional<wire::MapSnapshot> map;  ///< the last map streamed during the run (absent for a resumed trial)
+  /// The last map streamed while it ran on a server (kept beside its report as map_snapshot.pb, so a resumed
+  /// experiment or --collect draws Figure 6 from it too); absent for a Slurm task's trial.
+  std::optional<wire::MapSnapshot> map;
   /// Where it ran, as OUT/trials/NAME/placement.json records it: backend and trial_id on a server; backend, node,
   /// slurm_job_id, slurm_array_task_id, log and exit_code for a Slurm task. Null where the file is absent.
   nlohmann::json placement;
@@ -56,7 +58,7 @@ struct Progress {
 
 /// A trial's name in the plan and its folder: CONDITION-seedS.
 std::string trial_name(const std::string& condition, std::uint64_t seed);
-/// Where one trial's report.json, map.png and placement.json go: OUT/trials/NAME.
+/// Where one trial's report.json, map.png, placement.json and map_snapshot.pb go: OUT/trials/NAME.
 std::filesystem::path trial_dir(const ExperimentPlan& plan, const std::string& name);
 std::filesystem::path trial_dir(const ExperimentPlan& plan, const std::string& condition, std::uint64_t seed);
 
@@ -66,19 +68,34 @@ void write_plan(const ExperimentPlan& plan);
 /// Reads DIR/plan.json (its out becomes DIR); throws std::invalid_argument naming the file and the field.
 ExperimentPlan read_plan(const std::filesystem::path& dir);
 
-/// What an earlier run left in OUT: the trials with a complete report (with their placement), in plan order,
-/// and the names of those without one.
+/// What an earlier run left in OUT: the trials with a complete report (with their placement and streamed map),
+/// in plan order, and the names of those without one.
 struct Collected {
   std::vector<TrialResult> results;
   std::vector<std::string> missing;
 };
 Collected collect_reports(const ExperimentPlan& plan);
 
+/// A setting a resumed experiment asks for that its earlier trials did not run with: `setting` as the command
+/// line names it ("--minutes", "--world", "--memory", "--set NAME"), its value then and now ("not set" for a
+/// --set the other run did not give; where `earlier` comes from a report, that report's folder follows it).
+struct SettingChange {
+  std::string setting, earlier, now;
+  bool operator==(const SettingChange&) const = default;
+};
+/// What differs between the settings `asked` gives and those of the trials in OUT that a run of it would
+/// reuse (those with a report): OUT/plan.json's world, minutes, --set options and memory, and each such
+/// report's world, --set settings (numbers compared as numbers) and robot time (longer than `asked` allows).
+/// Empty when no report would be reused or every setting agrees: then the run resumes.
+std::vector<SettingChange> resume_changes(const ExperimentPlan& asked);
+
 /// Runs every (condition, seed) whose report is not in OUT yet, at most `parallel` at once (with a memory,
 /// its lstm-learning trials one at a time, in seed order), writing each
 /// report as its trial ends; returns every result, earlier runs' included, in plan order. Stops starting
 /// trials (and stops the running ones) once `interrupted` returns true; throws std::runtime_error naming
-/// the trial when one fails, and client errors when the server refuses or the connection fails.
+/// the trial when one fails, and client errors when the server refuses or the connection fails (ConnectionError
+/// within 0.2 s of the loss, also while it waits for running trials). Progress is first reported once the first
+/// trial has started (a refusal of the plan's settings comes before it).
 std::vector<TrialResult> run_experiment(client::Client& client, const ExperimentPlan& plan, int parallel,
                                         const std::function<void(const Progress&)>& progress, const std::function<bool()>& interrupted);
 
