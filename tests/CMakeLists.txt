@@ -91,6 +91,12 @@ add_test(NAME vemx_experiment_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment
 set_tests_properties(vemx_experiment_cli PROPERTIES TIMEOUT 300)
 # The plotting scripts on the system's interpreter, with a python3 without matplotlib first on PATH.
 add_test(NAME vemx_plot_scripts COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment/plot_scripts_test.sh ${PROJECT_SOURCE_DIR}/scripts)
+# vemx against servers of its own on loopback: --version, integer options, settings refusals, a failed trial's
+# reason, a server killed under a watch and an experiment, a resume with other settings, --collect's figures.
+add_test(NAME vemx_client_cli
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/vemx_cli_test.sh $<TARGET_FILE:vemx> $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx-explore>
+          $<TARGET_FILE:vemx-sim> $<TARGET_FILE:vemx-memory> $<TARGET_FILE:vemx-train>)
+set_tests_properties(vemx_client_cli PROPERTIES TIMEOUT 300)
 # A one-node Slurm cluster of its own (tests/support/slurm_cluster.sh); exit 77, skipped, where it cannot start.
 add_test(NAME vemx_experiment_slurm COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment/slurm_test.sh $<TARGET_FILE:vemx>)
 set_tests_properties(vemx_experiment_slurm PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77 LABELS slurm)

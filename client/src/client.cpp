@@ -54,9 +54,11 @@ struct Client::Impl {
     std::mutex callback_mutex;  // held while on_message runs
     bool abandoned = false;     // the waiter gave up (timed out): on_message must not run any more
   };
-  std::recursive_mutex handler_mutex;  // guards on_event; held while it runs (recursive: it may replace itself)
+  std::recursive_mutex handler_mutex;  // guards on_event and on_disconnect; held while they run (recursive: they may replace themselves)
   std::function<void(const wire::TrialEvent&)> on_event;
-  std::mutex mutex;  // guards everything below
+  std::function<void(const std::string&)> on_disconnect;
+  bool disconnect_told = false;  // handler_mutex: on_disconnect has been called (once per handler)
+  std::mutex mutex;              // guards everything below
   std::map<std::uint64_t, std::shared_ptr<Pending>> pending;
   std::uint64_t next_id = 1;
   std::deque<std::string> outgoing;  // strand only
@@ -66,6 +68,10 @@ struct Client::Impl {
   std::string goodbye;  // the server's last error before it hangs up
 
   ~Impl() {
+    {
+      std::lock_guard lock(handler_mutex);  // not told of the close that follows
+      on_disconnect = nullptr;
+    }
     asio::post(strand, [this] {
       boost::system::error_code ec;
       socket.shutdown(tcp::socket::shutdown_both, ec);
@@ -217,6 +223,11 @@ struct Client::Impl {
     }
     boost::system::error_code ec;
     socket.close(ec);
+    std::lock_guard lock(handler_mutex);
+    if (on_disconnect && !disconnect_told) {
+      disconnect_told = true;
+      on_disconnect(why);
+    }
   }
 };
 
@@ -299,9 +310,30 @@ std::unique_ptr<Client> Client::connect(const Endpoint& endpoint, const std::str
 
 const wire::Welcome& Client::welcome() const { return impl_->welcome; }
 
+void Client::on_disconnect(std::function<void(const std::string& why)> handler) {
+  std::lock_guard lock(impl_->handler_mutex);
+  impl_->on_disconnect = std::move(handler);
+  impl_->disconnect_told = false;
+  std::string why;
+  {
+    std::lock_guard state(impl_->mutex);
+    if (impl_->connected) return;
+    why = impl_->failure;
+  }
+  if (impl_->on_disconnect) {
+    impl_->disconnect_told = true;
+    impl_->on_disconnect(why);
+  }
+}
+
 bool Client::connected() const {
   std::lock_guard lock(impl_->mutex);
   return impl_->connected;
+}
+
+std::string Client::failure() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->failure;
 }
 
 std::future<wire::Envelope> Client::request(wire::Envelope request) {

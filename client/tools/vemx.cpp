@@ -181,7 +181,7 @@ class Watcher {
         state_ = e.end().state();
         if (!json_) {
           line(status_text());
-          line("ended: " + reason_ + " (" + state_ + ")");
+          line("ended: " + reason_ + (reason_ == state_ ? "" : " (" + state_ + ")"));
         }
         cv_.notify_all();
         return;
@@ -196,11 +196,22 @@ class Watcher {
     }
   }
 
-  /// Waits for the end event; returns the final state.
+  /// Waits for the end event; returns the final state. Throws ConnectionError when the connection is lost
+  /// before it.
   std::string wait() {
     std::unique_lock lock(mutex_);
-    cv_.wait(lock, [&] { return ended_; });
+    cv_.wait(lock, [&] { return ended_ || lost_; });
+    if (!ended_) {
+      if (tty_ && !json_) std::printf("\n");
+      throw client::ConnectionError("connection lost while watching trial " + trial_id_ + ": " + why_lost_);
+    }
     return state_;
+  }
+  void connection_lost(const std::string& why) {
+    std::lock_guard lock(mutex_);
+    lost_ = true;
+    why_lost_ = why;
+    cv_.notify_all();
   }
   void end_without_event(const std::string& state) {
     std::lock_guard lock(mutex_);
@@ -278,8 +289,8 @@ class Watcher {
   std::vector<double> ssim_;
   double t_s_ = 0.0, next_plain_s_ = 30.0;  // without a terminal: a status line every 30 s of robot time
   int rooms_ = 0, anomalous_ = 0;
-  bool ended_ = false;
-  std::string reason_, state_;
+  bool ended_ = false, lost_ = false;
+  std::string reason_, state_, why_lost_;
 };
 
 std::optional<wire::TrialInfo> find_trial(client::Client& c, const std::string& id) {
@@ -288,23 +299,75 @@ std::optional<wire::TrialInfo> find_trial(client::Client& c, const std::string& 
   return std::nullopt;
 }
 
+/// Why a trial failed, as the server recorded it ("robot: nothing heard on /scan ..."); empty when it did not
+/// fail or the server gave no reason.
+std::string failure_of(client::Client& c, const std::string& id) {
+  const auto info = find_trial(c, id);
+  return info && info->state() == "failed" ? info->error() : "";
+}
+
+/// The server's refusal of a report or map that a failed trial has not, with why the trial failed.
+[[noreturn]] void rethrow_with_failure(client::Client& c, const std::string& id, const client::RemoteError& e) {
+  if (e.code() == wire::FAILED_PRECONDITION)
+    if (const std::string why = failure_of(c, id); !why.empty()) {
+      const std::string message = e.what(), code = wire::ErrorCode_Name(e.code()) + ": ";
+      throw client::RemoteError(e.code(), (message.rfind(code, 0) == 0 ? message.substr(code.size()) : message) + ": " + why);
+    }
+  throw e;
+}
+
 int watch(client::Client& c, const std::string& trial_id, const Options& o) {
   auto info = find_trial(c, trial_id);
   if (!info) throw client::RemoteError(wire::NOT_FOUND, "trial_id: no trial '" + trial_id + "'");
   Watcher watcher(trial_id, info->minutes(), o.json_output);
+  // The handlers refer to the watcher: take them back however this function is left.
+  struct Unhook {
+    client::Client& c;
+    ~Unhook() {
+      c.on_event(nullptr);
+      c.on_disconnect(nullptr);
+    }
+  } unhook{c};
   c.on_event([&](const wire::TrialEvent& e) { watcher.on_event(e); });
+  c.on_disconnect([&](const std::string& why) { watcher.connection_lost(why); });
   c.subscribe(trial_id, {wire::SSIM, wire::EVENTS});
   // It may have ended before the subscription: then no end event comes.
   info = find_trial(c, trial_id);
   if (info && info->state() != "queued" && info->state() != "running") watcher.end_without_event(info->state());
   const std::string state = watcher.wait();
-  if (!o.json_output) std::printf("trial %s: %s\n", trial_id.c_str(), state.c_str());
+  const std::string why = state == "failed" ? failure_of(c, trial_id) : "";
+  if (!o.json_output) std::printf("trial %s: %s%s\n", trial_id.c_str(), state.c_str(), why.empty() ? "" : (": " + why).c_str());
   return state == "failed" ? kRefused : kOk;
+}
+
+/// Whether the server's refusal of a StartTrial is of one of its settings (`options`, what --set gave): the
+/// field it names, with or without the request's "options." before it, is one of them. That is a usage error.
+template <class Settings>
+bool refuses_a_setting(const client::RemoteError& e, const Settings& options) {
+  if (e.code() != wire::INVALID_ARGUMENT) return false;
+  std::string message = e.what();
+  const std::string code = wire::ErrorCode_Name(e.code()) + ": ";
+  if (message.rfind(code, 0) == 0) message.erase(0, code.size());
+  for (const char* prefix : {"start_trial.options.", "options."})
+    if (message.rfind(prefix, 0) == 0) message.erase(0, std::string(prefix).size());
+  for (const auto& [name, value] : options)
+    if (message.rfind(name + ":", 0) == 0 || message.rfind(name + " ", 0) == 0) return true;
+  return false;
+}
+
+/// Starts a trial; a refusal of its settings becomes a usage error (exit 2), as vemx-explore gives for them.
+wire::TrialStarted start_checked(client::Client& c, const wire::StartTrial& start) {
+  try {
+    return c.start_trial(start);
+  } catch (const client::RemoteError& e) {
+    if (refuses_a_setting(e, start.options())) throw UsageError(std::string("--set: the server refused it: ") + e.what());
+    throw;
+  }
 }
 
 int cmd_trial_start(const Options& o, const wire::StartTrial& start, bool watch_it) {
   const auto c = connect(o);
-  const wire::TrialStarted started = c->start_trial(start);
+  const wire::TrialStarted started = start_checked(*c, start);
   if (o.json_output && !watch_it)
     std::cout << json{{"trial_id", started.trial_id()}, {"queue_position", started.queue_position()}}.dump() << "\n";
   else if (!o.json_output)
@@ -329,6 +392,7 @@ int cmd_trial_list(const Options& o, std::uint32_t limit) {
     std::printf("%-9s %-11s %-18s %-15s %6llu %7.1f %7u %-9u %-9s %-9s %s\n", t.trial_id().c_str(), t.state().c_str(), t.world().c_str(),
                 t.condition().c_str(), static_cast<unsigned long long>(t.seed()), t.minutes(), t.rooms_explored(), t.anomaly_rooms_explored(),
                 t.robot().c_str(), recording, t.memory().empty() ? "-" : t.memory().c_str());
+    if (!t.error().empty()) std::printf("%-9s %s: %s\n", "", t.state().c_str(), t.error().c_str());  // why it failed (or was cut short)
   }
   return kOk;
 }
@@ -348,7 +412,12 @@ int cmd_trial_stop(const Options& o, const std::string& id) {
 int cmd_report(const Options& o, const std::string& id, bool as_json, bool as_csv, const std::string& png_dir, const std::string& mcap_file) {
   const auto c = connect(o);
   // A recording is some megabytes: it may take longer than a report.
-  const client::ReportFiles r = c->get_report(id, true, client::Client::Timeout(mcap_file.empty() ? 120000 : 600000), !mcap_file.empty());
+  client::ReportFiles r;
+  try {
+    r = c->get_report(id, true, client::Client::Timeout(mcap_file.empty() ? 120000 : 600000), !mcap_file.empty());
+  } catch (const client::RemoteError& e) {
+    rethrow_with_failure(*c, id, e);
+  }
   const std::string& text = r.files.at("report.json");
   if (!mcap_file.empty()) {
     write_file(mcap_file, r.files.at("recording.mcap"), "--mcap");
@@ -389,7 +458,12 @@ int cmd_report(const Options& o, const std::string& id, bool as_json, bool as_cs
 
 int cmd_map(const Options& o, const std::string& id, const std::string& png) {
   const auto c = connect(o);
-  const client::ReportFiles r = c->get_report(id, true);
+  client::ReportFiles r;
+  try {
+    r = c->get_report(id, true);
+  } catch (const client::RemoteError& e) {
+    rethrow_with_failure(*c, id, e);
+  }
   write_file(png, r.files.at("map.png"), "--png");
   if (!o.json_output) std::printf("wrote %s\n", png.c_str());
   return kOk;
@@ -679,6 +753,19 @@ int cmd_experiment(Options o, const ExperimentArgs& a, bool server_named) {
   plan.memory = a.memory;
   plan.out = a.out;
   plan.backend = a.backend;
+  // Resuming reuses the reports OUT holds: never under settings they did not run with.
+  std::vector<experiment::SettingChange> changes;
+  try {
+    changes = experiment::resume_changes(plan);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--out: ") + e.what());
+  }
+  if (!changes.empty()) {
+    std::string list;
+    for (const auto& c : changes) list += "\n  " + c.setting + ": " + c.earlier + " then, " + c.now + " now";
+    throw UsageError("--out: " + plan.out.string() + " holds trials run with other settings than these, and resuming would label their results " +
+                     "with these:" + list + "\nGive another --out for a new experiment, or the earlier settings to resume this one.");
+  }
   std::signal(SIGINT, on_interrupt);
   std::signal(SIGTERM, on_interrupt);
   const bool tty = isatty(STDOUT_FILENO);
@@ -723,7 +810,13 @@ int cmd_experiment(Options o, const ExperimentArgs& a, bool server_named) {
   }
   const auto c = connect(o);
   experiment::write_plan(plan);
-  const auto results = experiment::run_experiment(*c, plan, a.parallel, progress_printer(), [] { return g_interrupted.load(); });
+  std::vector<experiment::TrialResult> results;
+  try {
+    results = experiment::run_experiment(*c, plan, a.parallel, progress_printer(), [] { return g_interrupted.load(); });
+  } catch (const client::RemoteError& e) {
+    if (refuses_a_setting(e, plan.options)) throw UsageError(std::string("--set: the server refused it: ") + e.what());
+    throw;
+  }
   if (tty) std::printf("\n");
   if (g_interrupted) {
     std::fprintf(stderr, "vemx: experiment interrupted: %zu of %zu trials are done and kept in %s; run the same command again to resume\n",
@@ -757,7 +850,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.fallthrough();  // the common options work before or after the subcommand
   app.footer(
-      "Exit codes: 0 ok; 1 the server refused (its error code is printed); 2 usage or input error; 3 connection failed.\n"
+      "Exit codes: 0 ok; 1 the server refused (its error code is printed), or a watched trial failed (with why); 2 usage or input error\n"
+      "(a --set the server refuses included); 3 connection failed or lost (also under a watch or an experiment).\n"
       "Examples:\n  vemx status\n  vemx trial start --world eight_rooms --condition frontier --seed 1 --minutes 12 --watch\n"
       "  vemx report t000001 --png out/\n  vemx model upload baseline-convlstm.pt --tag baseline-convlstm");
   Options o;
@@ -774,14 +868,14 @@ int main(int argc, char** argv) {
   trial->require_subcommand(1);
   wire::StartTrial start;
   std::string world = "eight_rooms", condition = "frontier", model;
-  std::uint64_t seed = 0;
+  std::string seed_text = "0";  // text, checked: CLI11 reads "-1" into a std::uint64_t as its largest value
   double minutes = 0.0;
   std::vector<std::string> settings;
   bool watch_it = false;
   auto* trial_start = trial->add_subcommand("start", "queue a trial");
   trial_start->add_option("--world", world, "a shipped world (default eight_rooms); for --robot ros2 a label for the building (default building)");
   trial_start->add_option("--condition", condition, "frontier, vae, lstm-inference or lstm-learning (default frontier)");
-  trial_start->add_option("--seed", seed, "start pose and sensor noise derive from it (default 0)");
+  trial_start->add_option("--seed", seed_text, "start pose and sensor noise derive from it (default 0)")->check(tool::unsigned_integer());
   trial_start->add_option("--minutes", minutes, "robot time (default: the server's, 12)");
   trial_start->add_option("--model", model, "tag or id of the model (default: the condition's)");
   std::string trial_memory;
@@ -880,22 +974,24 @@ int main(int argc, char** argv) {
       experiment_cmd->add_option("--collect", ex.collect, "the summary and figures of whatever reports DIR holds, naming the trials still missing");
   experiment_cmd->footer(
       "Without --server it starts a vemx-server of its own (data in OUT/server). An interrupted experiment keeps the\n"
-      "reports it finished in OUT/trials: the same command again resumes it.\n"
+      "reports it finished in OUT/trials: the same command again resumes it. With another --world, --minutes, --set or\n"
+      "--memory it is refused (exit 2, naming each), since its summary would label those reports with settings they did\n"
+      "not run with.\n"
       "--backend slurm submits the trials without a report as one Slurm job array (sbatch) and follows it with squeue;\n"
       "each task runs one trial with vemx-explore on its node. OUT must be on storage every node shares, at the same path.");
 
   std::string task_plan;
-  std::size_t task_index = 0;
+  std::string task_index = "0";
   auto* slurm_task = app.add_subcommand("slurm-task", "one trial of a Slurm experiment's submission (what each array task runs)");
   slurm_task->add_option("--plan", task_plan, "OUT/slurm/submission-K.json")->required();
-  slurm_task->add_option("--index", task_index, "the array task id: which trial of it")->required();
+  slurm_task->add_option("--index", task_index, "the array task id: which trial of it")->required()->check(tool::unsigned_integer());
 
   return tool::run(
       "vemx", app, argc, argv,
       [&] {
     if (model_swap->parsed() && role.empty() && trial_id.empty()) throw UsageError("model swap: give --role or --trial");
     if (status->parsed()) return cmd_status(o);
-    if (slurm_task->parsed()) return cmd_slurm_task(task_plan, task_index);
+    if (slurm_task->parsed()) return cmd_slurm_task(task_plan, tool::to_unsigned(task_index));
     if (experiment_cmd->parsed()) {
       ex.trials_given = trials_option->count() > 0;
       if (collect_option->count() > 0)
@@ -908,7 +1004,7 @@ int main(int argc, char** argv) {
     if (trial_start->parsed()) {
       start.set_world(world);
       start.set_condition(condition);
-      start.set_seed(seed);
+      start.set_seed(tool::to_unsigned(seed_text));
       start.set_minutes(minutes);
       start.set_model(model);
       start.set_memory(trial_memory);

@@ -83,7 +83,15 @@ class Client {
   /// Receives every stream event, on the client's thread (set it before subscribing). Replacing it (or
   /// clearing it with nullptr) waits for a call in progress, so what the old handler refers to may go after.
   void on_event(std::function<void(const wire::TrialEvent&)> handler);
+  /// Called once, on the client's thread, when the connection is lost (the server closed it, died, or sent
+  /// what cannot be read), with why; at once, on the caller's thread, when it is lost already. Not called
+  /// when this Client is destroyed. Replacing or clearing it waits for a call in progress, as on_event does.
+  /// A lost connection fails every waiting request with ConnectionError; this is for those waiting on a
+  /// stream (a trial's events), which has no request to fail.
+  void on_disconnect(std::function<void(const std::string& why)> handler);
   bool connected() const;
+  /// Why the connection ended; empty while it is up.
+  std::string failure() const;
 
   // Blocking helpers: each throws RemoteError or ConnectionError.
   wire::Envelope call(wire::Envelope request, Timeout timeout = Timeout(60000));
