@@ -218,14 +218,19 @@ void SimRobot::advance(double period_s) {
   if (!(period_s >= 0.0) || !std::isfinite(period_s)) throw ConfigError("period_s", "must be a finite, non-negative number");
   Impl& s = *impl_;
   const double dt = 1.0 / s.config.drive.physics_rate_hz;
-  // Substeps are counted, not accumulated in floating point, so the clock never drifts.
+  // The clock moves by the period asked for; the physics by whole substeps up to it, so a period shorter
+  // than a substep (a trial's tick_hz above physics_rate_hz) or not a multiple of one moves the robot on the
+  // ticks that complete a substep, never more than one substep behind the clock. Substeps are counted, not
+  // accumulated in floating point, and the clock takes the substeps' time whenever it lands on one, so it
+  // never drifts.
   const double end = s.time_s + period_s;
   while (double(s.substeps + 1) * dt <= end + 1e-9) {
     s.step_actors(dt);
     s.step_robot(dt);
     ++s.substeps;
-    s.time_s = double(s.substeps) * dt;
   }
+  const double stepped = double(s.substeps) * dt;
+  s.time_s = std::abs(end - stepped) <= 1e-9 ? stepped : end;
   s.sync_renderer();
   s.cache_valid = false;
 }

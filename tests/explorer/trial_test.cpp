@@ -90,6 +90,34 @@ TEST(Trial, FourMinutesInEightRoomsEntersARoom) {
   EXPECT_EQ(recorder.end_reason, "time_limit");
 }
 
+TEST(Trial, RobotTimeTheTimeLimitAndTheReportFollowTickHz) {
+  // tick_hz 100 ticks 0.01 s, below the simulator's 0.02 s physics substep: the robot once never moved and the
+  // clock stood still ("0.0 min ... path 0.0 m"); tick_hz 20 reported 0.8 min for a 1-minute trial.
+  const sim::World world = sim::load_world("eight_rooms");
+  for (const double hz : {5.0, 20.0, 100.0}) {
+    sim::SimConfig sim_config;
+    sim_config.seed = 3;
+    sim_config.camera.enabled = false;
+    sim::SimRobot robot(world, sim_config);
+    explorer::TrialConfig config;
+    config.world = world.name;
+    config.seed = 3;
+    config.duration_s = 60.0;
+    config.tick_hz = hz;
+    explorer::Trial trial(config, robot, rooms_of(world));
+    Recorder recorder;
+    trial.add_observer(&recorder);
+    const explorer::TrialReport report = trial.run();
+    EXPECT_NEAR(report.summary.sim_time_s, 60.0, 1e-9) << hz << " Hz";
+    EXPECT_EQ(report.summary.end_reason, "time_limit") << hz << " Hz";
+    EXPECT_GT(report.summary.path_length_m, 2.0) << hz << " Hz: the robot moved";
+    EXPECT_EQ(recorder.poses, int(60 * hz) + 1) << hz << " Hz: a pose a tick, both ends included";
+    EXPECT_EQ(report.time_series.size(), 61u) << hz << " Hz: the time series stays at 1 Hz";
+    EXPECT_NEAR(report.time_series.back().t_s, 60.0, 1e-9) << hz << " Hz";
+    EXPECT_EQ(report.settings.at("tick_hz"), explorer::setting_value(config, "tick_hz"));
+  }
+}
+
 TEST(Trial, SameSeedSameTrial) {
   const auto a = run(4, 0.5, nullptr), b = run(4, 0.5, nullptr);
   ASSERT_EQ(a.path.size(), b.path.size());
@@ -456,7 +484,9 @@ TEST(SimHost, OffersTheShippedWorldsAndBuildsEachTrialsRobot) {
     FAIL();
   } catch (const NotFound& e) {
     EXPECT_EQ(e.field(), "world");
-    EXPECT_STREQ(e.what(), "world: no world 'atlantis' (known: eight_rooms, eight_rooms_empty, noisy_tv)");
+    std::string known;  // the embedded list's, so that a world added to sim_backend/worlds/ is named too
+    for (const std::string& name : sim::shipped_world_names()) known += (known.empty() ? "" : ", ") + name;
+    EXPECT_EQ(std::string(e.what()), "world: no world 'atlantis' (known: " + known + ")");
   }
 
   explorer::TrialConfig config;

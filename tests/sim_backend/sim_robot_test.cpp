@@ -74,6 +74,27 @@ TEST(SimRobot, ClockIsLockstep) {
   EXPECT_DOUBLE_EQ(robot.observe().stamp_s, 720.0);
 }
 
+TEST(SimRobot, TheClockFollowsPeriodsShorterThanASubstepOrNotAMultipleOfOne) {
+  // A trial at tick_hz 100 advances 0.01 s a tick, below the 50 Hz physics' 0.02 s substep; at tick_hz 20,
+  // 0.05 s, two and a half substeps. The clock follows each period, and the robot moves as it would at 10 Hz.
+  sim::SimRobot reference(square_room(), blind_config({-1.5, 0, 0}));
+  drive(reference, {0.1, 0.0}, 10.0);
+  ASSERT_GT(reference.true_pose().x_m, -1.5 + 0.9) << "it drove";
+  for (const int hz : {100, 20, 30, 5}) {
+    sim::SimRobot robot(square_room(), blind_config({-1.5, 0, 0}));
+    robot.command({0.1, 0.0});
+    for (int i = 0; i < 10 * hz; ++i) robot.advance(1.0 / hz);
+    EXPECT_NEAR(robot.now_s(), 10.0, 1e-9) << hz << " Hz";
+    EXPECT_NEAR(robot.observe().stamp_s, 10.0, 1e-9) << hz << " Hz";
+    EXPECT_NEAR(robot.true_pose().x_m, reference.true_pose().x_m, 0.02 * 0.1 + 1e-9) << hz << " Hz: at most one substep's travel apart";
+  }
+  sim::SimRobot robot(square_room(), blind_config({0, 0, 0}));
+  robot.advance(0.01);
+  EXPECT_DOUBLE_EQ(robot.now_s(), 0.01) << "half a substep: the clock moves, the physics waits";
+  robot.advance(0.01);
+  EXPECT_DOUBLE_EQ(robot.now_s(), 0.02);
+}
+
 TEST(SimRobot, SpeedIsLimitedToTheConfiguredTopSpeed) {
   sim::SimRobot robot(square_room(), blind_config({-1.5, 0, 0}));
   drive(robot, {1.0, 0.0}, 10.0);
