@@ -286,9 +286,12 @@ std::string to_yaml(const ServerConfig& c) {
       << "hello_timeout_s: " << c.hello_timeout_s << "   # without Hello this long: closed with HELLO_REQUIRED\n"
       << "idle_timeout_s: " << c.idle_timeout_s << "   # nothing either way this long: closed with IDLE_TIMEOUT; 0: never\n"
       << "max_minutes: " << c.max_minutes << "\n"
-      << "trial:\n"
-      << "  minutes: " << c.default_minutes << "\n";
-  write_nested(out, 1, explorer::trial_settings(), [&](const std::string& name) { return explorer::setting_value(c.trial, name); });
+      << "trial:   # each setting by the one name that --set, StartTrial's options and a report's settings use\n"
+      << "  minutes: " << c.default_minutes << "   # a trial's length when its request gives none (--minutes); not a setting\n";
+  for (const explorer::SettingInfo& s : explorer::trial_settings()) {
+    const std::string v = explorer::setting_value(c.trial, s.name);
+    out << "  " << s.name << ": " << (v.empty() ? "\"\"" : v) << "   # " << describe(s) << "\n";
+  }
   out << "robots: [";
   for (std::size_t i = 0; i < c.robots.size(); ++i) out << (i ? ", " : "") << c.robots[i];
   out << "]   # the robots this server may drive: sim, ros2\n"

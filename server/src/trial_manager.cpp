@@ -229,7 +229,7 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
     throw InvalidArgument("condition", "unknown condition '" + request.condition + "' (known: frontier, vae, lstm-inference, lstm-learning)");
   const double minutes = request.minutes == 0.0 ? config_.default_minutes : request.minutes;
   if (!(minutes > 0) || !std::isfinite(minutes) || minutes > config_.max_minutes)
-    throw InvalidArgument("minutes", "must be in (0, " + std::to_string(config_.max_minutes) + "]");
+    throw InvalidArgument("minutes", fields::requirement(fields::open_closed(0, config_.max_minutes), ""));
 
   explorer::TrialConfig tc = config_.trial;
   tc.world = request.world;

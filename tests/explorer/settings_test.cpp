@@ -62,13 +62,47 @@ TEST(TrialSettings, ValuesAreSetFromTextAndBadTextChangesNothing) {
   EXPECT_EQ(message("exploration.frontier.gain_scale", "2.5x"), "exploration.frontier.gain_scale: '2.5x' is not a number");
   EXPECT_EQ(message("exploration.max_recoveries", "1.5"), "exploration.max_recoveries: '1.5' is not an integer");
   EXPECT_EQ(message("exploration.return_to_start", "yes"), "exploration.return_to_start: 'yes' is not true or false");
-  EXPECT_EQ(message("exploration.warp_drive", "1"), "exploration.warp_drive: no such trial setting");
+  EXPECT_EQ(message("exploration.warp_drive", "1"),
+            "exploration.warp_drive: no such trial setting (vemx-server --print-config lists them all under trial:)");
   EXPECT_EQ(message("curiosity.mode", "curious"), "curiosity.mode: 'curious' is not paper or reference");
   EXPECT_EQ(message("curiosity.place_statistic", "median"), "curiosity.place_statistic: 'median' is not lowest, newest or mean");
   EXPECT_EQ(message("memory.ssim.mode", "fast"), "memory.ssim.mode: 'fast' is not gaussian or skimage");
-  EXPECT_EQ(message("exploration.costmap.robot_radius_m", "0.2"), "exploration.costmap.robot_radius_m: no such trial setting");
+  EXPECT_EQ(message("exploration.costmap.robot_radius_m", "0.2"),
+            "exploration.costmap.robot_radius_m: no such trial setting (vemx-server --print-config lists them all under trial:)")
+      << "no setting is close: none is offered";
   EXPECT_EQ(c.exploration.frontier.gain_scale, before.exploration.frontier.gain_scale);
   EXPECT_EQ(c.exploration.max_recoveries, before.exploration.max_recoveries);
+}
+
+TEST(TrialSettings, AnUnknownNameIsAnsweredWithTheNearestNamesAndWhereToFindThemAll) {
+  // It once said "no such trial setting" and nothing more, also for the name as the server's config file
+  // holds it under trial:, and for minutes, which that block lists beside the settings.
+  auto message = [](const std::string& name) {
+    TrialConfig c;
+    try {
+      apply_setting(c, name, "0.1");
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  const std::string all = " (vemx-server --print-config lists them all under trial:)";
+  EXPECT_EQ(message("exploration.frontier.gain_scal"),
+            "exploration.frontier.gain_scal: no such trial setting; did you mean exploration.frontier.gain_scale?" + all);
+  EXPECT_EQ(message("exploration.frontier.gian_scale"),
+            "exploration.frontier.gian_scale: no such trial setting; did you mean exploration.frontier.gain_scale?" + all)
+      << "two letters swapped are one edit";
+  EXPECT_EQ(message("resolution_m"), "resolution_m: no such trial setting; did you mean exploration.map.resolution_m?" + all)
+      << "the last part alone";
+  EXPECT_EQ(message("tickhz"), "tickhz: no such trial setting; did you mean tick_hz?" + all);
+  EXPECT_EQ(message("trial.exploration.map.resolution_m"),
+            "trial.exploration.map.resolution_m: no such trial setting; did you mean exploration.map.resolution_m? (settings are named without the "
+            "config file's 'trial.'; vemx-server --print-config lists them all under trial:)");
+  EXPECT_EQ(message("minutes"), "minutes: not a trial setting: give the trial's --minutes (StartTrial's minutes)");
+  EXPECT_EQ(message("trial.minutes"), "trial.minutes: not a trial setting: give the trial's --minutes (StartTrial's minutes)");
+  EXPECT_EQ(message("seed"), "seed: not a trial setting: give the trial's --seed (StartTrial's seed)");
+  EXPECT_EQ(message("colour"), "colour: no such trial setting" + all) << "nothing close";
+  EXPECT_EQ(unknown_setting_reason("exploration.frontier.gain_scal"), "no such trial setting; did you mean exploration.frontier.gain_scale?" + all);
 }
 
 namespace {

@@ -351,6 +351,12 @@ TEST_F(Requests, BoundsThatKeepATrialFromHangingAndMessagesThatStayUtf8) {
   EXPECT_EQ(error_of(peer().one(start_trial("eight_rooms", "frontier", 1e-4))),
             "INVALID_ARGUMENT minutes: must last at least one tick (0.1 s of robot time at tick_hz 10)");
   EXPECT_EQ(error_of(peer().one(start_trial("eight_rooms", "frontier", 1e-300))).substr(0, 34), "INVALID_ARGUMENT minutes: must las");
+  // minutes beyond max_minutes, and an unknown setting: numbers as a person writes them (it read "(0,
+  // 1440.000000]"), and the nearest names with where to find them all.
+  EXPECT_EQ(error_of(peer().one(start_trial("eight_rooms", "frontier", 1441.0))), "INVALID_ARGUMENT minutes: must be in (0, 1440]");
+  EXPECT_EQ(error_of(peer().one(start_trial("eight_rooms", "frontier", 1.0, "", {{"exploration.frontier.gain_scal", "2"}}))),
+            "INVALID_ARGUMENT options.exploration.frontier.gain_scal: no such trial setting; did you mean exploration.frontier.gain_scale? "
+            "(vemx-server --print-config lists them all under trial:)");
   const auto one_tick = peer().one(start_trial("eight_rooms", "frontier", 0.1 / 60.0 * 1.0000001));
   ASSERT_TRUE(one_tick.has_trial_started()) << one_tick.DebugString();
   stop(one_tick.trial_started().trial_id());

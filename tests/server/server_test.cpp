@@ -14,11 +14,13 @@
 #include <filesystem>
 #include <fstream>
 #include <optional>
+#include <sstream>
 #include <thread>
 
 #include <nlohmann/json.hpp>
 
 #include "vemx/client/client.hpp"
+#include "vemx/explorer/settings.hpp"
 #include "vemx/memory/checkpoint.hpp"
 #include "vemx/memory/models.hpp"
 #include "vemx/model_store/sha256.hpp"
@@ -1191,4 +1193,30 @@ TEST(Config, YamlSetsEveryLevelAndNamesTheBadField) {
   EXPECT_NE(message("listen: nowhere\n").find("listen"), std::string::npos);
   EXPECT_NE(message("workers: [1, 2]\n").find("workers: must be a single value"), std::string::npos);
   fs::remove_all(dir);
+}
+
+TEST(Config, EachTrialSettingIsPrintedByTheNameThatSetOptionsAndReportsUse) {
+  // --print-config once nested them (trial: exploration: map: resolution_m), and the name --set takes,
+  // exploration.map.resolution_m, was nowhere to be read: each is now printed under trial: by that name.
+  const std::string yaml = server::to_yaml(server::ServerConfig{});
+  std::istringstream lines(yaml);
+  std::vector<std::string> printed;
+  bool in_trial = false;
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("trial:", 0) == 0) {
+      in_trial = true;
+    } else if (in_trial && line.rfind("  ", 0) == 0) {
+      printed.push_back(line.substr(2, line.find(':') - 2));
+    } else {
+      in_trial = false;
+    }
+  }
+  ASSERT_FALSE(printed.empty());
+  EXPECT_EQ(printed.front(), "minutes") << "the default length, which is no setting (its comment says so)";
+  printed.erase(printed.begin());
+  std::vector<std::string> names;
+  for (const auto& s : explorer::trial_settings()) names.push_back(s.name);
+  EXPECT_EQ(printed, names);
+  EXPECT_NE(yaml.find("\n  exploration.map.resolution_m: 0.05   # in [0.01, 1] m: OctoMap voxel edge\n"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("\n  minutes: 12   # a trial's length when its request gives none (--minutes); not a setting\n"), std::string::npos);
 }

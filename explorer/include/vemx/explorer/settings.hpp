@@ -34,6 +34,11 @@ void apply_setting(TrialConfig& config, const std::string& name, const std::stri
 /// so that --print-config's output read back means what it printed.
 void settle_coupled_settings(TrialConfig& config, const std::set<std::string>& given);
 
+/// Why `name` is no trial setting: "no such trial setting; did you mean NEAREST? (vemx-server --print-config
+/// lists every trial setting under trial:)", the nearest names by edit distance where some are close; for a
+/// trial's own field (minutes, world, condition, seed, model), the option that gives it.
+std::string unknown_setting_reason(const std::string& name);
+
 /// The current value of a setting as text. Throws std::invalid_argument for an unknown name.
 std::string setting_value(const TrialConfig& config, const std::string& name);
 
