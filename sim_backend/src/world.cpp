@@ -11,6 +11,7 @@
 
 #include "geometry.hpp"
 #include "shipped_worlds.hpp"
+#include "vemx/common/nearest.hpp"
 
 namespace vemx::sim {
 
@@ -442,7 +443,10 @@ int World::surface_index(std::string_view surface_name) const {
 }
 
 WorldError::WorldError(std::string file, int line, std::string reason)
-    : std::runtime_error(file + ":" + std::to_string(line) + ": " + reason), file_(std::move(file)), line_(line), reason_(std::move(reason)) {}
+    : std::runtime_error(line > 0 ? file + ":" + std::to_string(line) + ": " + reason : file + ": " + reason),
+      file_(std::move(file)),
+      line_(line),
+      reason_(std::move(reason)) {}
 
 World parse_world(const std::string& yaml_text, const std::string& source) { return Parser(source).parse(yaml_text); }
 
@@ -460,9 +464,12 @@ World load_world(const std::string& name_or_path) {
   }
   std::ifstream probe(name_or_path);
   if (!probe) {
-    std::string known;
-    for (const auto& n : shipped_world_names()) known += (known.empty() ? "" : ", ") + n;
-    throw WorldError(name_or_path, 0, "no shipped world of that name (shipped: " + known + ") and no such file");
+    // The names from the embedded list, so that a world added to sim_backend/worlds/ is offered too.
+    const std::vector<std::string> names = shipped_world_names();
+    std::string known, suggestion;
+    for (const auto& n : names) known += (known.empty() ? "" : ", ") + n;
+    if (const std::vector<std::string> near = nearest_names(name_or_path, names, 1); !near.empty()) suggestion = "; did you mean " + near[0] + "?";
+    throw WorldError(name_or_path, 0, "no shipped world of that name and no such file" + suggestion + " (shipped: " + known + ")");
   }
   return load_world_file(name_or_path);
 }

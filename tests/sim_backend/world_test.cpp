@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "../support/test_worlds.hpp"
 
 using namespace vemx::sim;
@@ -190,10 +192,39 @@ TEST(WorldValidation, OtherBadValuesNameTheirField) {
 }
 
 TEST(WorldLoading, UnknownNameOrMissingFileIsRefused) {
+  std::string shipped;
+  for (const std::string& n : shipped_world_names()) shipped += (shipped.empty() ? "" : ", ") + n;
   try {
     load_world("no_such_world");
     FAIL() << "accepted an unknown world";
   } catch (const WorldError& e) {
-    EXPECT_EQ(e.reason(), "no shipped world of that name (shipped: eight_rooms, eight_rooms_empty, noisy_tv) and no such file");
+    EXPECT_EQ(std::string(e.what()), "no_such_world: no shipped world of that name and no such file (shipped: " + shipped + ")");
   }
+}
+
+TEST(WorldLoading, AMistypedNameNamesTheShippedWorldsAndTheNearestWithoutALine) {
+  // "eight_room:0: no shipped world of that name": no line 0, and the worlds named from the embedded list
+  // (a world added to sim_backend/worlds/ is offered without a change here).
+  const std::vector<std::string> names = shipped_world_names();
+  ASSERT_NE(std::find(names.begin(), names.end(), "eight_rooms"), names.end());
+  ASSERT_NE(std::find(names.begin(), names.end(), "noisy_tv"), names.end());
+  std::string shipped;
+  for (const std::string& n : names) shipped += (shipped.empty() ? "" : ", ") + n;
+  auto message = [](const std::string& name) {
+    try {
+      load_world(name);
+    } catch (const WorldError& e) {
+      EXPECT_EQ(e.line(), 0);
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(message("eight_room"),
+            "eight_room: no shipped world of that name and no such file; did you mean eight_rooms? (shipped: " + shipped + ")");
+  EXPECT_EQ(message("noisytv"), "noisytv: no shipped world of that name and no such file; did you mean noisy_tv? (shipped: " + shipped + ")");
+  EXPECT_EQ(message("atlantis"), "atlantis: no shipped world of that name and no such file (shipped: " + shipped + ")") << "nothing close";
+  EXPECT_EQ(message("/no/such/dir/world.yaml"), "/no/such/dir/world.yaml: no shipped world of that name and no such file (shipped: " + shipped + ")");
+  // A line is shown where there is one.
+  EXPECT_EQ(std::string(WorldError("w.yaml", 3, "bad").what()), "w.yaml:3: bad");
+  EXPECT_EQ(std::string(WorldError("w.yaml", 0, "cannot open the world file").what()), "w.yaml: cannot open the world file");
 }

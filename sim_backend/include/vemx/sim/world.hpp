@@ -113,7 +113,8 @@ struct World {
   int surface_index(std::string_view name) const;  ///< -1 when absent
 };
 
-/// A refused world file: `what()` reads "FILE:LINE: REASON".
+/// A refused world file: `what()` reads "FILE:LINE: REASON", or "FILE: REASON" where no line applies (line 0:
+/// a file that cannot be opened, a name that is neither a shipped world nor a file).
 class WorldError : public std::runtime_error {
  public:
   WorldError(std::string file, int line, std::string reason);
