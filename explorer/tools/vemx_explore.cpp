@@ -4,8 +4,10 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include <atomic>
 #include <charconv>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -50,6 +52,39 @@ class ProgressPrinter : public explorer::TrialObserver {
  private:
   double coverage_ = 0.0, next_line_s_ = 60.0;
   int rooms_ = 0, anomalous_ = 0;
+};
+
+/// Ctrl-C and SIGTERM stop the trial as a server's stop does: it ends as `stopped` at its next tick, and its
+/// report, map and recording are written before the exit (128 + the signal: 130 for Ctrl-C, 143 for
+/// SIGTERM). A second signal ends the process at once. The handler only touches lock-free atomics.
+std::atomic<int> g_signal{0};
+std::atomic<explorer::Trial*> g_trial{nullptr};
+static_assert(std::atomic<int>::is_always_lock_free && std::atomic<explorer::Trial*>::is_always_lock_free);
+
+extern "C" void on_stop_signal(int signo) {
+  if (g_signal.exchange(signo) != 0) std::_Exit(128 + signo);
+  if (explorer::Trial* trial = g_trial.load()) trial->request_stop(explorer::Trial::StopReason::stopped);
+}
+
+void stop_on_signals() {
+  struct sigaction action {};
+  action.sa_handler = on_stop_signal;
+  sigemptyset(&action.sa_mask);
+  action.sa_flags = SA_RESTART;
+  sigaction(SIGINT, &action, nullptr);
+  sigaction(SIGTERM, &action, nullptr);
+}
+
+/// Makes `trial` the one a signal stops, for as long as it lives; a signal that came before is applied at once.
+class StoppedBySignals {
+ public:
+  explicit StoppedBySignals(explorer::Trial& trial) {
+    g_trial.store(&trial);
+    if (g_signal.load() != 0) trial.request_stop(explorer::Trial::StopReason::stopped);
+  }
+  ~StoppedBySignals() { g_trial.store(nullptr); }
+  StoppedBySignals(const StoppedBySignals&) = delete;
+  StoppedBySignals& operator=(const StoppedBySignals&) = delete;
 };
 
 /// A trial as the command line asked for it, before its robot exists.
@@ -123,6 +158,7 @@ explorer::TrialReport run_trial(explorer::HostedTrial hosted, TrialSetup setup, 
     recording->attach(trial);
     trial.add_observer(recording);
   }
+  const StoppedBySignals stoppable(trial);
   return trial.run();
 }
 
@@ -158,6 +194,7 @@ int cmd_run(const std::string& world, const std::string& condition, std::uint64_
       throw UsageError(std::string("--") + e.what());
     }
   }
+  stop_on_signals();  // from here on a signal stops the trial and keeps what it did
   std::printf("vemx-explore: %s, condition %s, seed %llu, %.1f min of robot time\n", hosted.world.c_str(), condition.c_str(),
               static_cast<unsigned long long>(seed), minutes);
   ProgressPrinter progress;
@@ -178,6 +215,10 @@ int cmd_run(const std::string& world, const std::string& condition, std::uint64_
       s.condition.c_str(), static_cast<unsigned long long>(s.seed), s.sim_time_s / 60.0, s.rooms_explored, s.anomaly_rooms_explored, s.coverage_m2,
       s.path_length_m, s.bumps, s.end_reason.c_str(), s.wall_time_s, s.sim_time_s / std::max(1e-9, s.wall_time_s), (out / "report.json").c_str(),
       (out / "map.png").c_str());
+  if (const int signo = g_signal.load(); signo != 0) {
+    std::fprintf(stderr, "vemx-explore: stopped by %s; the partial report and map are written\n", signo == SIGINT ? "Ctrl-C (SIGINT)" : "SIGTERM");
+    return 128 + signo;
+  }
   return 0;
 }
 
@@ -272,7 +313,9 @@ int main(int argc, char** argv) {
   const auto non_negative_integer = CLI::Validator(
       [](std::string& s) { return !s.empty() && s.find_first_not_of("0123456789") == std::string::npos ? "" : "must be a non-negative integer"; },
       "UINT");
-  app.add_option("--world", world, "a shipped world (eight_rooms, eight_rooms_empty, noisy_tv) or a world file");
+  std::string shipped;
+  for (const std::string& name : sim::shipped_world_names()) shipped += (shipped.empty() ? "" : ", ") + name;
+  app.add_option("--world", world, "a shipped world (" + shipped + ") or a world file");
   app.add_option("--condition", condition, "frontier, vae, lstm-inference or lstm-learning");
   app.add_option("--seed", seed_text, "non-negative integer: start pose and sensor noise")->check(non_negative_integer);
   app.add_option("--minutes", minutes, "robot time (default 12, the paper's)");
