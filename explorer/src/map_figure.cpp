@@ -87,7 +87,10 @@ void put_text_with_halo(cv::Mat& image, const std::string& text, cv::Point basel
 cv::Mat draw_map_figure(const MapFigure& f) {
   const int w = f.map.cols, h = f.map.rows;
   const int panel_h = legend_height(f);
-  const int width = kFigureLeft + w + kLegendGap + kLegendWidth + kFigureRight;
+  // As wide as the map and its legend, or wider where the title needs it at the smallest font.
+  const int layout_width = kFigureLeft + w + kLegendGap + kLegendWidth + kFigureRight;
+  const double title_scale = fitting_scale(f.title, kTitleFont, layout_width - kFigureLeft - kFigureRight);
+  const int width = std::max(layout_width, kFigureLeft + text_size(f.title, title_scale).width + kFigureRight);
   const int height = kFigureTop + std::max(h, panel_h) + kFigureBottom;
   cv::Mat image(height, width, CV_8UC3, cv::Scalar(255, 255, 255));
   const cv::Rect plot(kFigureLeft, kFigureTop, w, h);
@@ -134,7 +137,6 @@ cv::Mat draw_map_figure(const MapFigure& f) {
     const int top = std::clamp(plot.y + h / 2 - turned.rows / 2, 0, height - turned.rows);
     turned.copyTo(image(cv::Rect(4, top, turned.cols, turned.rows)));
   }
-  const double title_scale = fitting_scale(f.title, kTitleFont, width - kFigureLeft - kFigureRight);
   put(image, f.title, {kFigureLeft, 26}, title_scale);
 
   // The legend panel, to the right of the map.

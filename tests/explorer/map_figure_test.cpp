@@ -107,6 +107,22 @@ TEST(MapFigure, ARoomLabelNearTheEdgeIsMovedInsideTheMap) {
   EXPECT_LE(rightmost, 72 + 400 - 4);
 }
 
+TEST(MapFigure, AFigureIsWideEnoughForItsTitle) {
+  // A 2 x 1.5 m map (a trial cut short) is narrower than its title at the smallest font: the figure widens.
+  explorer::TrialReport r = map_report();
+  r.final_map = OccupancyGrid(0.05, {-1.0, -1.0}, 40, 30, OccupancyGrid::free);
+  r.room_layout.clear();
+  r.path = {{0.5, -0.5, 0.0}, {0.6, -0.2, 0.0}};
+  const cv::Mat image = decode(explorer::render_map_png(r));
+  ASSERT_GT(image.cols, 72 + 80 + 16 + 260 + 12);
+  int rightmost = -1;
+  for (int y = 8; y < 32; ++y)
+    for (int x = 0; x < image.cols; ++x)
+      if (dark(image.at<cv::Vec3b>(y, x))) rightmost = std::max(rightmost, x);
+  EXPECT_GT(rightmost, image.cols - 12 - 6);
+  EXPECT_LT(rightmost, image.cols - 12 + 2);
+}
+
 TEST(MapFigure, AWorldMapHasItsCoordinates) {
   explorer::MapFigure f;
   f.map = cv::Mat(400, 500, CV_8UC3, cv::Scalar(255, 255, 255));

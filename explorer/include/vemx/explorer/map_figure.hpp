@@ -49,8 +49,9 @@ struct MapFigure {
 /// labels and the x axis's name below; on the right the legend panel, kLegendGap from the map.
 constexpr int kFigureLeft = 72, kFigureTop = 40, kFigureBottom = 56, kLegendGap = 16, kLegendWidth = 260, kFigureRight = 12;
 
-/// The figure: kFigureLeft + map width + kLegendGap + kLegendWidth + kFigureRight wide, and kFigureTop +
-/// kFigureBottom + the greater of the map's height and the legend panel's tall.
+/// The figure: kFigureLeft + map width + kLegendGap + kLegendWidth + kFigureRight wide (wider where the title
+/// needs it at its smallest font), and kFigureTop + kFigureBottom + the greater of the map's height and the
+/// legend panel's tall.
 cv::Mat draw_map_figure(const MapFigure& figure);
 
 /// Where text of `size` centred on `centre` is drawn (its baseline's left end) so that it lies whole inside
