@@ -37,13 +37,36 @@ const std::string kRoom =
 }  // namespace
 
 TEST(World, ShippedWorldsLoadWithEightRooms) {
-  for (const std::string name : {"eight_rooms", "eight_rooms_empty", "noisy_tv"}) {
+  for (const std::string name : {"eight_rooms", "eight_rooms_empty", "eight_rooms_still", "noisy_tv"}) {
     const World world = load_world(name);
     EXPECT_EQ(world.name, name);
     EXPECT_EQ(world.rooms.size(), 8u) << name;
     EXPECT_EQ(world.source, "<shipped>/" + name + ".yaml");
   }
-  EXPECT_EQ(shipped_world_names(), (std::vector<std::string>{"eight_rooms", "eight_rooms_empty", "noisy_tv"}));
+  EXPECT_EQ(shipped_world_names(), (std::vector<std::string>{"eight_rooms", "eight_rooms_empty", "eight_rooms_still", "noisy_tv"}));
+}
+
+TEST(World, EightRoomsStillIsEightRoomsWithEveryActorHeldAtItsFirstWaypoint) {
+  const World moving = load_world("eight_rooms"), still = load_world("eight_rooms_still");
+  ASSERT_EQ(still.rooms.size(), moving.rooms.size());
+  for (std::size_t i = 0; i < moving.rooms.size(); ++i) {
+    EXPECT_EQ(still.rooms[i].id, moving.rooms[i].id);
+    EXPECT_EQ(still.rooms[i].kind, moving.rooms[i].kind);
+  }
+  EXPECT_EQ(still.walls.size(), moving.walls.size());
+  EXPECT_EQ(still.objects.size(), moving.objects.size());
+  ASSERT_EQ(still.actors.size(), moving.actors.size());
+  ASSERT_EQ(moving.actors.size(), 5u) << "two people; two boxes and a cylinder";
+  for (std::size_t i = 0; i < moving.actors.size(); ++i) {
+    SCOPED_TRACE(moving.actors[i].name);
+    EXPECT_EQ(still.actors[i].name, moving.actors[i].name);
+    EXPECT_EQ(still.actors[i].kind, moving.actors[i].kind);
+    EXPECT_EQ(still.actors[i].parts.size(), moving.actors[i].parts.size());
+    ASSERT_EQ(still.actors[i].path.size(), 1u) << "one waypoint: stays in place";
+    EXPECT_EQ(still.actors[i].path[0].x, moving.actors[i].path[0].x);
+    EXPECT_EQ(still.actors[i].path[0].y, moving.actors[i].path[0].y);
+    EXPECT_EQ(still.actors[i].spin_radps, 0.0) << "nor turns";
+  }
 }
 
 TEST(World, EightRoomsAlternatesAnomalousAndPlainRoomsAroundTheRing) {
