@@ -16,7 +16,8 @@ add_library(vemx_memory
   src/convlstm_model.cpp
   src/vae_model.cpp
   src/checkpoint.cpp
-  src/novelty_threshold.cpp)
+  src/novelty_threshold.cpp
+  src/novelty_score.cpp)
 target_include_directories(vemx_memory PUBLIC include)
 # The hand-written kernels' clamps, selects and square roots vectorise only when float operations may not
 # trap nor set errno; nothing in vemx reads floating-point exception flags or errno after arithmetic.

@@ -43,8 +43,10 @@ add_test(NAME vemx_map_files COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/explorer/map_fi
   ${PROJECT_SOURCE_DIR}/sim_backend/worlds/eight_rooms.yaml)
 
 add_executable(vemx_memory_tests memory/memory_test.cpp memory/hyperparameters_test.cpp memory/novelty_model_test.cpp
-  memory/architectures_doc_test.cpp memory/novelty_threshold_test.cpp)
-target_link_libraries(vemx_memory_tests PRIVATE vemx_memory GTest::gtest_main)
+  memory/architectures_doc_test.cpp memory/novelty_threshold_test.cpp memory/novelty_score_test.cpp memory/motion_score_test.cpp)
+# The motion control renders a small room with the simulator and scores it with the shipped ConvLSTM.
+target_link_libraries(vemx_memory_tests PRIVATE vemx_memory vemx_sim vemx_store GTest::gtest_main)
+target_compile_definitions(vemx_memory_tests PRIVATE VEMX_SHIPPED_MODELS_DIR="${PROJECT_SOURCE_DIR}/model_store/defaults")
 # The architectures' section of the protocol's manual, which architectures_doc_test holds to the registry.
 target_compile_definitions(vemx_memory_tests PRIVATE VEMX_PROTOCOL_MD="${PROJECT_SOURCE_DIR}/proto/PROTOCOL.md")
 gtest_discover_tests(vemx_memory_tests DISCOVERY_TIMEOUT 120)

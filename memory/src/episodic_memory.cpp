@@ -12,6 +12,7 @@ EpisodicMemory::EpisodicMemory(std::unique_ptr<NoveltyModel> model, EpisodicMemo
   require(config.copy_every_frames >= 1, "copy_every_frames", "must be at least 1");
   require(config.learner_queue >= 1, "learner_queue", "must be at least 1");
   require(config.rehearsal_per_step >= 0, "rehearsal_per_step", "must not be negative");
+  validate(config.score, model->frames_per_clip(), "score.");
   architecture_ = std::string(model->architecture());
   clip_shape_ = model->clip_shape();
   hyperparameters_ = model->hyperparameters();
@@ -50,7 +51,7 @@ void EpisodicMemory::load_weights(const std::vector<char>& archive) {
 
 void EpisodicMemory::check_weights(const std::vector<char>& archive) const { memory::check_weights(archive, tensors_, architecture_); }
 
-ClipScore EpisodicMemory::score(const Clip& clip) {
+ClipScore EpisodicMemory::score(const Clip& window) {
   {
     std::lock_guard lock(mutex_);
     if (spare_published_) {
@@ -58,21 +59,26 @@ ClipScore EpisodicMemory::score(const Clip& clip) {
       spare_published_ = false;
     }
   }
-  return inference_->score(clip, config_.ssim);
+  return score_window(*inference_, window, config_.score, config_.ssim);
 }
 
-double EpisodicMemory::learn(const Clip& clip) {
+Clip EpisodicMemory::model_clip(const Clip& window) const {
+  check_clip(window, "window", window_frames());
+  return memory::model_clip(window, clip_shape_.frames, config_.score.feed_order);
+}
+
+double EpisodicMemory::learn(const Clip& window) {
   if (!config_.learning) throw std::logic_error("learn: this memory was configured without learning");
   if (config_.learner_thread != LearnerThread::caller) throw std::logic_error("learn: the learner has its own thread; use learn_async");
-  learn_one(clip);
+  learn_one(model_clip(window));
   std::lock_guard lock(mutex_);
   return stats_.last_loss;
 }
 
-void EpisodicMemory::learn_async(Clip clip) {
+void EpisodicMemory::learn_async(const Clip& window) {
   if (!config_.learning) throw std::logic_error("learn_async: this memory was configured without learning");
   if (config_.learner_thread != LearnerThread::own) throw std::logic_error("learn_async: the learner runs in the caller's thread; use learn");
-  check_clip(clip, "clip");  // here, where the caller can see the error, not later in the learner's thread
+  Clip clip = model_clip(window);  // checked here, where the caller can see the error, not later in the learner's thread
   {
     std::lock_guard lock(mutex_);
     if (int(queue_.size()) >= config_.learner_queue) {
@@ -99,9 +105,9 @@ int EpisodicMemory::frames_since_copy() const {
   return frames_since_copy_;
 }
 
-void EpisodicMemory::check_clip(const Clip& clip, const char* what) const {
+void EpisodicMemory::check_clip(const Clip& clip, const char* what, int frames) const {
   const ClipShape& s = clip_shape_;
-  if (int(clip.size()) != s.frames) throw InvalidArgument(what, std::to_string(clip.size()) + " frames, the model takes " + std::to_string(s.frames));
+  if (int(clip.size()) != frames) throw InvalidArgument(what, std::to_string(clip.size()) + " frames, the model takes " + std::to_string(frames));
   for (const GreyImage& frame : clip)
     if (frame.width != s.width || frame.height != s.height)
       throw InvalidArgument(what, "a " + std::to_string(frame.width) + "x" + std::to_string(frame.height) + " frame, the model takes " +
@@ -109,7 +115,7 @@ void EpisodicMemory::check_clip(const Clip& clip, const char* what) const {
 }
 
 void EpisodicMemory::set_rehearsal_clips(std::vector<Clip> clips) {
-  for (const Clip& clip : clips) check_clip(clip, "rehearsal clip");
+  for (const Clip& clip : clips) check_clip(clip, "rehearsal clip", clip_shape_.frames);
   wait_for_learner();  // the learner reads them; the robot's thread queues nothing meanwhile
   std::lock_guard lock(mutex_);
   rehearsal_ = std::move(clips);
@@ -118,7 +124,7 @@ void EpisodicMemory::set_rehearsal_clips(std::vector<Clip> clips) {
 
 double EpisodicMemory::learner_ssim(const std::vector<Clip>& clips) {
   require(!clips.empty(), "clips", "none to score");
-  for (const Clip& clip : clips) check_clip(clip, "held-out clip");
+  for (const Clip& clip : clips) check_clip(clip, "held-out clip", clip_shape_.frames);
   wait_for_learner();
   double sum = 0.0;
   for (const Clip& clip : clips) sum += learner().score(clip, config_.ssim).ssim;

@@ -25,6 +25,7 @@
 #include <nlohmann/json.hpp>
 
 #include "vemx/memory/novelty_model.hpp"
+#include "vemx/memory/novelty_score.hpp"
 #include "vemx/memory/ssim.hpp"
 
 namespace vemx::memory {
@@ -33,6 +34,7 @@ enum class LearnerThread { caller, own };
 
 struct EpisodicMemoryConfig {
   SsimConfig ssim;
+  NoveltyScoreConfig score;    ///< how a window of frames becomes its score (novelty_score.hpp)
   bool learning = false;       ///< lstm-learning: train during the trial
   int copy_every_frames = 90;  ///< the paper's code: weights to the inference twin every 90 frames
   LearnerThread learner_thread = LearnerThread::caller;
@@ -65,6 +67,8 @@ class EpisodicMemory {
   /// The model's architecture, clip and hyperparameters (those of both twins).
   std::string_view architecture() const { return architecture_; }
   const ClipShape& clip_shape() const { return clip_shape_; }
+  /// Frames a window holds: what score() and learn() take (the model's clip, or the lagged score's window).
+  int window_frames() const { return memory::window_frames(config_.score, clip_shape_.frames); }
   const nlohmann::json& hyperparameters() const { return hyperparameters_; }
   /// Loads weights into both twins (refused, changing nothing, when they do not fit the model). With a
   /// learner thread, waits for its current step and discards queued clips first.
@@ -72,16 +76,17 @@ class EpisodicMemory {
   /// Refuses, as load_weights() would, weights that do not fit the model; changes nothing. Safe from any
   /// thread, beside every other call (it checks against the tensors the model was made with).
   void check_weights(const std::vector<char>& archive) const;
-  /// Scores a clip with the inference twin (adopting the newest published weights first). score() and
-  /// load_weights() belong to one thread, the robot's; only the learner runs beside them.
-  ClipScore score(const Clip& clip);
-  /// LearnerThread::caller: one learner step on the clip, in this thread; copies the weights to the
-  /// inference twin every copy_every_frames calls. Returns the loss. Throws std::logic_error when learning
-  /// is off or the learner has its own thread, vemx::InvalidArgument when the clip does not fit.
-  double learn(const Clip& clip);
-  /// LearnerThread::own: queues the clip for the learner thread and returns at once. Throws
+  /// Scores a window (window_frames() frames, oldest first) with the inference twin by the configured score
+  /// (adopting the newest published weights first). score() and load_weights() belong to one thread, the
+  /// robot's; only the learner runs beside them.
+  ClipScore score(const Clip& window);
+  /// LearnerThread::caller: one learner step on the window's model clip, in this thread; copies the weights
+  /// to the inference twin every copy_every_frames calls. Returns the loss. Throws std::logic_error when
+  /// learning is off or the learner has its own thread, vemx::InvalidArgument when the window does not fit.
+  double learn(const Clip& window);
+  /// LearnerThread::own: queues the window's model clip for the learner thread and returns at once. Throws
   /// std::logic_error when learning is off or the learner runs in the caller's thread.
-  void learn_async(Clip clip);
+  void learn_async(const Clip& window);
   /// Blocks until the learner thread has learnt every queued clip (a no-op without one).
   void wait_for_learner();
   LearnerStats learner_stats() const;
@@ -102,7 +107,9 @@ class EpisodicMemory {
  private:
   void learn_one(const Clip& clip);  ///< one step, publishing a copy when due; learner's thread only
   void learner_loop();
-  void check_clip(const Clip& clip, const char* what) const;
+  void check_clip(const Clip& clip, const char* what, int frames) const;
+  /// The model's clip of a window (checked), in the configured feed order.
+  Clip model_clip(const Clip& window) const;
 
   NoveltyModel& learner() { return learner_ ? *learner_ : *inference_; }
 
