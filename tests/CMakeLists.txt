@@ -26,7 +26,7 @@ target_link_libraries(vemx_planner_tests PRIVATE vemx_planner vemx_sim GTest::gt
 gtest_discover_tests(vemx_planner_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS sanitize)
 
 add_executable(vemx_explorer_tests explorer/rooms_test.cpp explorer/report_test.cpp explorer/trial_test.cpp explorer/settings_test.cpp
-  explorer/curiosity_claim_test.cpp)
+  explorer/curiosity_claim_test.cpp explorer/score_setting_test.cpp)
 target_link_libraries(vemx_explorer_tests PRIVATE vemx_explorer vemx_sim vemx_sim_trial vemx_memory vemx_store GTest::gtest_main)
 target_compile_definitions(vemx_explorer_tests PRIVATE VEMX_SHIPPED_MODELS_DIR="${PROJECT_SOURCE_DIR}/model_store/defaults")
 gtest_discover_tests(vemx_explorer_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS sanitize)

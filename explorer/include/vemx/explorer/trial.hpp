@@ -1,6 +1,6 @@
 #pragma once
 // One trial: a robot, the exploration controller (and, for the curiosity conditions, the episodic
-// memory) in the closed loop of DESIGN.md, ticking at 10 Hz of robot time until the time limit, the end
+// memory) in the closed loop of DESIGN.md, ticking at tick_hz (10 Hz) of robot time until the time limit, the end
 // of exploration, a stop request or getting stuck.
 
 #include <atomic>
@@ -53,8 +53,12 @@ struct TrialConfig {
   Condition condition = Condition::frontier;
   std::uint64_t seed = 0;
   double duration_s = 12.0 * 60.0;  ///< the paper's 12 minutes of robot time
-  double tick_hz = 10.0;            ///< control and sensing rate
-  double time_series_hz = 1.0;      ///< report time series rate
+  /// Control and sensing rate: each tick advances the robot 1 / tick_hz s (the simulator's physics keeps its own
+  /// substeps, at most one behind), the time limit and the report's times are robot time, and the rates the
+  /// planner keeps (map updates, replans, time series) are in robot time too; the memory takes a frame a tick,
+  /// so memory.score_every_ticks and a clip's span count ticks.
+  double tick_hz = 10.0;
+  double time_series_hz = 1.0;  ///< report time series rate
   RoomRuleConfig room_rule;
   planner::ExplorationConfig exploration;
   VisualMemoryConfig memory;
