@@ -25,12 +25,31 @@ std::unique_ptr<memory::EpisodicMemory> make_memory(const ModelCheckpoint& c, bo
   if (learning && !architecture.learns_online) throw IncompatibleModel("model", "a " + c.architecture + " model does not learn during a trial");
   memory::EpisodicMemoryConfig m;
   m.ssim = config.ssim;
+  m.score = config.score;
   m.learning = learning;
   m.copy_every_frames = config.copy_every_frames;
   m.rehearsal_per_step = config.rehearsal_clips > 0 ? config.rehearsal_per_step : 0;
-  auto memory = std::make_unique<memory::EpisodicMemory>(architecture.create(c.hyperparameters, 0), m);
+  std::unique_ptr<memory::NoveltyModel> model = architecture.create(c.hyperparameters, 0);
+  memory::validate(config.score, model->frames_per_clip(), "memory.score.");  // named as the trial setting
+  auto memory = std::make_unique<memory::EpisodicMemory>(std::move(model), m);
   memory->load_weights(c.weights);
   return memory;
+}
+
+/// A threshold is used only with the score it was derived under (the lagged score of a turning robot runs
+/// far lower than the reconstruction score of the same views).
+void check_threshold_score(const ModelCheckpoint& c, const VisualMemoryConfig& config) {
+  if (!config.checkpoint_threshold || !c.novelty_threshold) return;
+  memory::NoveltyScoreConfig derived_under;  // null: the reconstruction score
+  try {
+    if (!c.novelty_threshold_score.is_null()) derived_under = memory::score_from_json(c.novelty_threshold_score);
+  } catch (const InvalidArgument& e) {
+    throw IncompatibleModel("model", std::string("the manifest's novelty_threshold.") + e.what());
+  }
+  if (derived_under == config.score) return;
+  throw IncompatibleModel("memory.score", "the checkpoint's novelty_threshold was derived under the score " + memory::describe(derived_under) +
+                                              ", this trial scores " + memory::describe(config.score) +
+                                              ": derive one for this score (vemx-memory threshold --write), or set curiosity.ssim_threshold");
 }
 
 /// A frame size as messages give it: "64" when square, "64x48" otherwise.
@@ -43,9 +62,9 @@ std::string size_text(const memory::ClipShape& s) {
 VisualMemory::VisualMemory(const ModelCheckpoint& c, bool learning, const VisualMemoryConfig& config)
     : model_id_(c.id),
       learning_(learning),
-      config_((validate(config), config)),
+      config_((validate(config), check_threshold_score(c, config), config)),
       memory_(make_memory(c, learning, config)),
-      clips_(std::size_t(memory_->clip_shape().frames)) {}
+      clips_(std::size_t(memory_->window_frames())) {}
 
 VisualMemory::~VisualMemory() = default;
 
@@ -66,16 +85,16 @@ std::optional<memory::Clip> VisualMemory::push(const robot::Image& image, int ti
   return clips_.clip();
 }
 
-MemoryScore VisualMemory::score(const memory::Clip& clip) {
-  memory::ClipScore s = memory_->score(clip);
+MemoryScore VisualMemory::score(const memory::Clip& window) {
+  memory::ClipScore s = memory_->score(window);
   MemoryScore score;
   score.ssim = s.ssim;
   score.frame_ssim = std::move(s.frame_ssim);
   score.frame_columns = std::move(s.frame_columns);
   score.reconstruction = std::move(s.reconstruction.back());
-  score.frame = clip.back();
+  score.frame = memory::compared_frame(window, config_.score);
   if (learning_) {
-    if (scored_ % config_.learn_every_clips == 0) memory_->learn(clip);
+    if (scored_ % config_.learn_every_clips == 0) memory_->learn(window);
     ++scored_;
   }
   return score;
@@ -108,6 +127,7 @@ void VisualMemory::check(const ModelCheckpoint& c) const {
   } catch (const InvalidArgument& e) {  // a hyperparameter of the wrong type: "hyperparameters.size: wrong type"
     throw IncompatibleModel(e.field(), e.reason());
   }
+  check_threshold_score(c, config_);
   const memory::ClipShape& current = memory_->clip_shape();
   if (shape.width != current.width || shape.height != current.height)
     throw IncompatibleModel("model", "input size " + size_text(shape) + ", this trial's camera gives " + size_text(current));

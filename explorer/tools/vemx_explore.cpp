@@ -117,7 +117,8 @@ std::optional<explorer::ModelCheckpoint> load_model(explorer::Condition conditio
     throw UsageError("--model: the " + std::string(explorer::to_string(condition)) + " condition needs a " + architecture + " checkpoint, not a " +
                      checkpoint.manifest.architecture);
   return explorer::ModelCheckpoint{checkpoint.manifest.id, checkpoint.manifest.architecture, checkpoint.manifest.hyperparameters,
-                                   std::move(checkpoint.weights), model_store::novelty_threshold_of(checkpoint.manifest)};
+                                   std::move(checkpoint.weights), model_store::novelty_threshold_of(checkpoint.manifest),
+                                   model_store::novelty_threshold_score_of(checkpoint.manifest)};
 }
 
 TrialSetup make_setup(const std::string& world_name, const std::string& condition, std::uint64_t seed, double minutes, bool return_to_start = false,

@@ -100,7 +100,8 @@ json to_json(const Manifest& m) {
             {"command", m.command}};
   if (const auto& t = m.novelty_threshold)
     j["novelty_threshold"] = {
-        {"ssim", t->ssim}, {"rule", t->rule}, {"clips", t->clips}, {"held_out_mean", t->held_out_mean}, {"held_out_std", t->held_out_std}};
+        {"ssim", t->ssim},  {"rule", t->rule}, {"clips", t->clips}, {"held_out_mean", t->held_out_mean}, {"held_out_std", t->held_out_std},
+        {"score", t->score}};
   return j;
 }
 
@@ -127,6 +128,10 @@ Manifest manifest_from_json(const json& j, const ArchitectureCheck& known) {
     try {
       m.novelty_threshold = NoveltyThreshold{field<double>(t, "ssim"), field<std::string>(t, "rule"), field<std::string>(t, "clips"),
                                              field<double>(t, "held_out_mean"), field<double>(t, "held_out_std")};
+      if (t.contains("score")) {
+        m.novelty_threshold->score = field<json>(t, "score");
+        if (!m.novelty_threshold->score.is_object()) throw StoreError("manifest: field 'score' has the wrong type");
+      }
     } catch (const StoreError& e) {
       throw StoreError(std::string(e.what()) + " (in novelty_threshold)");
     }

@@ -64,8 +64,12 @@ Outcome first_room(explorer::Condition condition) {
   std::optional<explorer::ModelCheckpoint> model;
   if (condition != explorer::Condition::frontier) {
     model_store::CheckpointFile file = model_store::read_checkpoint_file(std::string(VEMX_SHIPPED_MODELS_DIR) + "/baseline-convlstm.pt");
-    model = explorer::ModelCheckpoint{file.manifest.id, file.manifest.architecture, file.manifest.hyperparameters, std::move(file.weights),
-                                      model_store::novelty_threshold_of(file.manifest)};
+    model = explorer::ModelCheckpoint{file.manifest.id,
+                                      file.manifest.architecture,
+                                      file.manifest.hyperparameters,
+                                      std::move(file.weights),
+                                      model_store::novelty_threshold_of(file.manifest),
+                                      model_store::novelty_threshold_score_of(file.manifest)};
   }
   explorer::HostedTrial hosted = sim_trial::SimHost().open(config, model);
   explorer::Trial trial(config, *hosted.robot, std::move(hosted.rooms), model);

@@ -194,4 +194,20 @@ TEST(Manifest, ANoveltyThresholdRoundTripsAndABadOneIsRefusedByName) {
   EXPECT_EQ(refusal([](nlohmann::json& j) { j["novelty_threshold"]["ssim"] = "high"; }),
             "manifest: field 'ssim' has the wrong type (in novelty_threshold)");
   EXPECT_EQ(refusal([](nlohmann::json& j) { j["novelty_threshold"] = 0.9; }), "manifest: field 'novelty_threshold' has the wrong type");
+  EXPECT_EQ(refusal([](nlohmann::json& j) { j["novelty_threshold"]["score"] = "lagged"; }),
+            "manifest: field 'score' has the wrong type (in novelty_threshold)");
+}
+
+TEST(Manifest, ANoveltyThresholdKeepsTheScoreItWasDerivedUnder) {
+  Manifest m = sample();
+  m.id = "abc";
+  m.novelty_threshold = NoveltyThreshold{0.9066, "mean - 2.5 std of 40 held-out clips", "eight_rooms_empty drive seed 1000", 0.9494, 0.0171};
+  nlohmann::json legacy = to_json(m);
+  legacy["novelty_threshold"].erase("score");
+  EXPECT_EQ(novelty_threshold_score_of(manifest_from_json(legacy)), (nlohmann::json{{"kind", "reconstruction"}, {"feed_order", "oldest_first"}}))
+      << "a threshold from before scores was derived under the reconstruction score";
+  m.novelty_threshold->score = {{"kind", "lagged"}, {"window_frames", 15}, {"lag_frames", 3}, {"scored_frame", 0}, {"align_px", 12}};
+  EXPECT_EQ(novelty_threshold_score_of(manifest_from_json(to_json(m))), m.novelty_threshold->score);
+  m.novelty_threshold.reset();
+  EXPECT_TRUE(novelty_threshold_score_of(m).is_null()) << "no threshold, no score";
 }

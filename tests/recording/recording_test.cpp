@@ -39,8 +39,12 @@ fs::path temp_path(const std::string& name) {
 
 explorer::ModelCheckpoint shipped_convlstm() {
   model_store::CheckpointFile file = model_store::read_checkpoint_file(std::string(VEMX_SHIPPED_MODELS_DIR) + "/baseline-convlstm.pt");
-  return {file.manifest.id, file.manifest.architecture, file.manifest.hyperparameters, std::move(file.weights),
-          model_store::novelty_threshold_of(file.manifest)};
+  return {file.manifest.id,
+          file.manifest.architecture,
+          file.manifest.hyperparameters,
+          std::move(file.weights),
+          model_store::novelty_threshold_of(file.manifest),
+          model_store::novelty_threshold_score_of(file.manifest)};
 }
 
 /// What the trial told its observers, to hold the recording to.

@@ -31,11 +31,15 @@ struct ModelCheckpoint {
   /// The curiosity threshold derived from the model's own held-out SSIM (its manifest's novelty_threshold);
   /// none for a checkpoint made before thresholds were.
   std::optional<double> novelty_threshold;
+  /// The novelty score that threshold was derived under (memory::to_json of a NoveltyScoreConfig, as the
+  /// manifest records it); null: the reconstruction score, what every threshold before scores had.
+  nlohmann::json novelty_threshold_score;
 };
 
 struct VisualMemoryConfig {
-  memory::SsimConfig ssim;     ///< gaussian mode (DESIGN.md)
-  int copy_every_frames = 90;  ///< lstm-learning: the paper's code copied the learner's weights every 90 frames
+  memory::SsimConfig ssim;           ///< gaussian mode (DESIGN.md)
+  memory::NoveltyScoreConfig score;  ///< how a window of frames becomes the novelty signal (memory/novelty_score.hpp)
+  int copy_every_frames = 90;        ///< lstm-learning: the paper's code copied the learner's weights every 90 frames
   /// Clips scored every this many ticks (1: every tick, 10 Hz of robot time; the paper's inference ran at
   /// 10.5 Hz). 2 (5 Hz) halves the model's cost and chose rooms as well on the tuning seeds 101-110.
   int score_every_ticks = 2;
@@ -66,6 +70,7 @@ struct VisualMemoryConfig {
     using namespace vemx::fields;
     return std::tuple{
         section("ssim", &S::ssim, "the SSIM"),
+        section("score", &S::score, "how a window of frames becomes the novelty signal"),
         number("copy_every_frames", &S::copy_every_frames, "", at_least(1),
                "lstm-learning: training steps between weight copies to the scoring twin"),
         number("score_every_ticks", &S::score_every_ticks, "", at_least(1), "a clip is scored on every this many ticks"),
@@ -82,7 +87,8 @@ struct VisualMemoryConfig {
 };
 
 /// Checks every field's range (VisualMemoryConfig::fields()); throws vemx::InvalidArgument naming the field
-/// as a trial setting ("memory.score_every_ticks: must be at least 1").
+/// as a trial setting ("memory.score_every_ticks: must be at least 1"). The score's rules that depend on the
+/// model's clip are checked with the model (VisualMemory's constructor).
 void validate(const VisualMemoryConfig& config);
 
 /// The clips the checkpoint's model takes, read from its hyperparameters by its architecture (the camera a
@@ -100,20 +106,23 @@ struct MemoryScore {
   double ssim = 0.0;
   std::vector<double> frame_ssim;                  ///< oldest frame first (one entry for the VAE)
   std::vector<std::vector<double>> frame_columns;  ///< per frame, the SSIM down each column (memory::ClipScore)
-  memory::GreyImage frame;                         ///< the newest frame and its reconstruction
-  memory::GreyImage reconstruction;
+  memory::GreyImage frame;                         ///< the frame the score compared (the newest for the reconstruction
+  memory::GreyImage reconstruction;                ///< score) and the reconstruction it was compared with
 };
 
 class VisualMemory {
  public:
   /// Throws vemx::InvalidArgument naming the field when the config or the checkpoint's hyperparameters are
   /// refused, vemx::IncompatibleModel when the checkpoint's architecture is unknown, does not learn online
-  /// and `learning` is asked for, or its weights do not fit.
+  /// and `learning` is asked for, its weights do not fit, or its threshold, to be used
+  /// (checkpoint_threshold), was derived under another score than config.score.
   VisualMemory(const ModelCheckpoint& checkpoint, bool learning, const VisualMemoryConfig& config);
   ~VisualMemory();
 
   /// The clip the model takes (frames, and the camera's width and height).
   const memory::ClipShape& clip_shape() const { return memory_->clip_shape(); }
+  /// Frames of a window, what push() returns and score() takes (the model's clip, or the lagged score's window).
+  int window_frames() const { return memory_->window_frames(); }
   const std::string& model_id() const { return model_id_; }
   /// Takes the tick's camera frame; returns a score when one is due (once the clip is full). Throws
   /// vemx::InvalidArgument("camera", ...) for a frame of another size than the model takes.
@@ -122,10 +131,11 @@ class VisualMemory {
   /// throws as observe()) and returns the clip when a score is due; score() scores it (and, learning, learns
   /// from it) — the slow half. One thread at a time may call score(), load() and learner_ssim().
   std::optional<memory::Clip> push(const robot::Image& image, int tick);
-  MemoryScore score(const memory::Clip& clip);
+  MemoryScore score(const memory::Clip& window);
   /// Throws vemx::IncompatibleModel("model", ...) unless `checkpoint` could replace the current weights
-  /// (same architecture and input size, every tensor's shape), or vemx::InvalidArgument naming a
-  /// hyperparameter of the wrong type. Safe from any thread beside the trial's.
+  /// (same architecture and input size, every tensor's shape), or its threshold fits the score as the
+  /// constructor requires, or vemx::InvalidArgument naming a hyperparameter of the wrong type. Safe from any
+  /// thread beside the trial's.
   void check(const ModelCheckpoint& checkpoint) const;
   /// Replaces the weights (both twins); refused, changing nothing, as check() refuses.
   void load(const ModelCheckpoint& checkpoint);

@@ -25,6 +25,10 @@ struct NoveltyThreshold {
   std::string rule;   ///< how it was derived: "mean - 2.5 std of 40 held-out clips"
   std::string clips;  ///< where the held-out clips came from: "eight_rooms_empty drive seed 1000"
   double held_out_mean = 0.0, held_out_std = 0.0;
+  /// The novelty score it was derived under (memory::to_json of a NoveltyScoreConfig; the store keeps it as
+  /// given): a threshold is used only with the score it was derived under. Manifests made before scores were
+  /// had the reconstruction score.
+  nlohmann::json score = {{"kind", "reconstruction"}, {"feed_order", "oldest_first"}};
 };
 
 struct Manifest {
@@ -52,6 +56,8 @@ nlohmann::json to_json(const Manifest& m);
 inline std::optional<double> novelty_threshold_of(const Manifest& m) {
   return m.novelty_threshold ? std::optional<double>(m.novelty_threshold->ssim) : std::nullopt;
 }
+/// The score the manifest's novelty threshold was derived under; null without a threshold.
+inline nlohmann::json novelty_threshold_score_of(const Manifest& m) { return m.novelty_threshold ? m.novelty_threshold->score : nlohmann::json(); }
 /// Throws StoreError naming the field that is missing or wrong ("manifest: architecture 'x' is unknown" when
 /// `known` does not know it).
 Manifest manifest_from_json(const nlohmann::json& j, const ArchitectureCheck& known = {});
