@@ -28,6 +28,7 @@
 #include "vemx/memory/episodic_memory.hpp"
 #include "vemx/memory/models.hpp"
 #include "vemx/memory/novelty_model.hpp"
+#include "vemx/memory/novelty_score.hpp"
 #include "vemx/sim/drive.hpp"
 #include "vemx/sim/sim_robot.hpp"
 
@@ -173,83 +174,166 @@ int cmd_eval(const std::string& checkpoint, const std::string& video, const std:
   return 0;
 }
 
-/// Clips seen from inside each room (`from` "inside": the robot stands just past the doorway) or from the
-/// hall ("doorway": 1.5 m before it, what the planner chooses between doorways on); either way facing into
-/// the room, sweeping its view across it. Every `every` ticks after the first ten frames one clip is scored.
-/// Per room and per anomaly kind: mean and standard deviation of the clip SSIM.
-int cmd_rooms(const std::string& checkpoint, const std::string& world_name, const std::string& from, int clips_per_room, bool json_only) {
-  // Any architecture: the model scores its own clip, the newest frames_per_clip() frames (the ConvLSTM the
-  // clip of 10, the VAE, as in the paper's code, the newest frame alone).
-  std::unique_ptr<memory::NoveltyModel> model;
-  try {
-    model = memory::tools::load_checkpoint(checkpoint).model;
-  } catch (const memory::tools::CheckpointError& e) {
-    throw UsageError(e.what());
+/// Mean and sample standard deviation of a list of scores.
+struct Stats {
+  std::vector<double> values;
+  double mean() const {
+    double s = 0;
+    for (double v : values) s += v;
+    return values.empty() ? 0.0 : s / double(values.size());
   }
-  const int size = model->frame_width(), frames = model->frames_per_clip();
-  constexpr int kFirstFrames = 10;  // frames seen before the first clip is scored, whatever the model's clip
-  const sim::World world = sim::load_world(world_name);
-  struct Stats {
-    std::vector<double> values;
-    double mean() const {
-      double s = 0;
-      for (double v : values) s += v;
-      return values.empty() ? 0.0 : s / double(values.size());
-    }
-    double stddev() const {
-      double m = mean(), s = 0;
-      for (double v : values) s += (v - m) * (v - m);
-      return values.size() < 2 ? 0.0 : std::sqrt(s / double(values.size() - 1));
-    }
-  };
-  std::map<std::string, Stats> by_kind;
-  nlohmann::json rooms = nlohmann::json::array();
-  const int every = 5;
-  // Where the robot stands, along the inward normal from the doorway's middle: just past it, or in the hall.
-  constexpr double kInside_m = 0.6, kDoorway_m = -1.5;
-  const double stand_m = from == "doorway" ? kDoorway_m : kInside_m;
+  double stddev() const {
+    double m = mean(), s = 0;
+    for (double v : values) s += (v - m) * (v - m);
+    return values.size() < 2 ? 0.0 : std::sqrt(s / double(values.size() - 1));
+  }
+  nlohmann::json json() const { return {{"mean", mean()}, {"std", stddev()}, {"clips", values.size()}}; }
+};
+
+/// What `vemx-memory rooms` scores: where the robot stands, how many windows a room, and by which score.
+struct RoomsView {
+  std::string from = "inside";
+  int clips_per_room = 20;
+  double sweep_rad = 0.5;  ///< the heading's swing either side of the line into the room
+  memory::NoveltyScoreConfig score;
+};
+
+/// Windows seen into each room of `world` (in the world's order): the robot stands on the room's doorway
+/// axis, just past the doorway ("inside") or 1.5 m before it in the hall ("doorway", where the planner
+/// chooses between doorways), and sweeps its heading symmetrically about the line into the room, by default
+/// +-0.5 rad (a sine of 10.5 s: at most 0.3 rad/s), held by a proportional turn on its true heading. After
+/// the first frames fill the window, one window in 5 ticks is scored.
+std::vector<Stats> score_rooms(memory::NoveltyModel& model, const sim::World& world, const RoomsView& view) {
+  constexpr double kInside_m = 0.6, kDoorway_m = -1.5, kSweepPeriod_s = 10.5, kTick_s = 0.1;
+  constexpr int kEvery = 5;
+  const double stand_m = view.from == "doorway" ? kDoorway_m : kInside_m;
+  const int window = memory::window_frames(view.score, model.frames_per_clip());
+  std::vector<Stats> out;
   for (const sim::Room& room : world.rooms) {
     const sim::Vec2 mid{(room.doorway_from.x + room.doorway_to.x) / 2, (room.doorway_from.y + room.doorway_to.y) / 2};
     const double along = std::atan2(room.doorway_to.y - room.doorway_from.y, room.doorway_to.x - room.doorway_from.x);
     double inward = along + M_PI / 2;
     if (!room.contains({mid.x + kInside_m * std::cos(inward), mid.y + kInside_m * std::sin(inward)})) inward += M_PI;
     sim::SimConfig config;
-    config.camera.width = config.camera.height = size;
+    config.camera.width = model.frame_width();
+    config.camera.height = model.frame_height();
     config.start_pose = robot::Pose2{mid.x + stand_m * std::cos(inward), mid.y + stand_m * std::sin(inward), robot::normalize_angle(inward)};
     sim::SimRobot robot(world, config);
-    memory::ClipBuffer buffer{std::size_t(frames)};
+    memory::ClipBuffer buffer{std::size_t(window)};
     Stats stats;
-    for (int tick = 0; int(stats.values.size()) < clips_per_room; ++tick) {
+    for (int tick = 0; int(stats.values.size()) < view.clips_per_room; ++tick) {
       const robot::Observation obs = robot.observe();
       buffer.push(memory::to_grey(obs.image));
-      if (buffer.full() && tick + 1 >= kFirstFrames && tick % every == 0) stats.values.push_back(model->score(buffer.clip()).ssim);
-      // Sweep about +-0.5 rad around the inward heading.
-      robot.command({0.0, 0.3 * (std::sin(tick * 0.05) >= 0 ? 1.0 : -1.0)});
-      robot.advance(0.1);
+      if (buffer.full() && tick % kEvery == 0) stats.values.push_back(memory::score_window(model, buffer.clip(), view.score, {}).ssim);
+      const double target = inward + view.sweep_rad * std::sin(2 * M_PI * (tick + 1) * kTick_s / kSweepPeriod_s);
+      const double turn = std::clamp(robot::normalize_angle(target - obs.odom_pose.yaw_rad) / kTick_s, -0.6, 0.6);
+      robot.command({0.0, turn});
+      robot.advance(kTick_s);
     }
-    const std::string kind(sim::to_string(room.kind));
-    by_kind[kind].values.insert(by_kind[kind].values.end(), stats.values.begin(), stats.values.end());
-    rooms.push_back({{"id", room.id}, {"kind", kind}, {"mean", stats.mean()}, {"std", stats.stddev()}, {"clips", stats.values.size()}});
+    out.push_back(std::move(stats));
   }
-  nlohmann::json kinds = nlohmann::json::object();
-  for (const auto& [kind, stats] : by_kind) kinds[kind] = {{"mean", stats.mean()}, {"std", stats.stddev()}, {"clips", stats.values.size()}};
+  return out;
+}
+
+/// Per room kind (sorted by name), the scores of `rooms` pooled.
+std::map<std::string, Stats> by_kind(const sim::World& world, const std::vector<Stats>& rooms) {
+  std::map<std::string, Stats> kinds;
+  for (std::size_t i = 0; i < rooms.size(); ++i) {
+    Stats& k = kinds[std::string(sim::to_string(world.rooms[i].kind))];
+    k.values.insert(k.values.end(), rooms[i].values.begin(), rooms[i].values.end());
+  }
+  return kinds;
+}
+
+/// The score's options of `vemx-memory rooms` (and threshold), named as the trial settings memory.score.*.
+memory::NoveltyScoreConfig score_of(const std::string& kind, int window, int lag, int scored_frame, const std::string& order, int align_px,
+                                    int frames_per_clip) {
+  memory::NoveltyScoreConfig c;
+  c.align_px = align_px;
+  c.kind = *fields::value_of(memory::kScoreKinds, kind);
+  c.window_frames = window;
+  c.lag_frames = lag;
+  c.scored_frame = scored_frame;
+  c.feed_order = *fields::value_of(memory::kFeedOrders, order);
+  try {
+    memory::validate(c, frames_per_clip, "--score.");
+  } catch (const InvalidArgument& e) {
+    throw UsageError(e.what());
+  }
+  return c;
+}
+
+/// Windows seen into each room; per room and per anomaly kind the mean and standard deviation of their
+/// score; with a control world (the same rooms, e.g. its actors held still) both side by side and, per
+/// kind, the motion effect: the world's mean less the control's.
+int cmd_rooms(const std::string& checkpoint, const std::string& world_name, const std::string& control_name, const RoomsView& view, bool json_only) {
+  // Any architecture: the model scores its own clip, the newest frames_per_clip() frames of the window (the
+  // ConvLSTM the clip of 10, the VAE, as in the paper's code, the newest frame alone).
+  std::unique_ptr<memory::NoveltyModel> model;
+  try {
+    model = memory::tools::load_checkpoint(checkpoint).model;
+  } catch (const memory::tools::CheckpointError& e) {
+    throw UsageError(e.what());
+  }
+  const sim::World world = sim::load_world(world_name);
+  std::optional<sim::World> control;
+  if (!control_name.empty()) {
+    control = sim::load_world(control_name);
+    bool same = control->rooms.size() == world.rooms.size();
+    for (std::size_t i = 0; same && i < world.rooms.size(); ++i)
+      same = control->rooms[i].id == world.rooms[i].id && control->rooms[i].kind == world.rooms[i].kind;
+    if (!same) throw UsageError("--control: " + control->name + " does not have " + world.name + "'s rooms (ids and kinds, in order)");
+  }
+  const std::vector<Stats> rooms = score_rooms(*model, world, view);
+  const std::vector<Stats> control_rooms = control ? score_rooms(*model, *control, view) : std::vector<Stats>{};
+  const std::map<std::string, Stats> kinds = by_kind(world, rooms);
+  const std::map<std::string, Stats> control_kinds = control ? by_kind(*control, control_rooms) : std::map<std::string, Stats>{};
+
+  nlohmann::json kinds_json = nlohmann::json::object(), rooms_json = nlohmann::json::array();
+  for (const auto& [kind, stats] : kinds) {
+    kinds_json[kind] = stats.json();
+    if (control) {
+      kinds_json[kind]["control"] = control_kinds.at(kind).json();
+      kinds_json[kind]["motion_effect"] = stats.mean() - control_kinds.at(kind).mean();
+    }
+  }
+  for (std::size_t i = 0; i < rooms.size(); ++i) {
+    nlohmann::json r = rooms[i].json();
+    r["id"] = world.rooms[i].id;
+    r["kind"] = sim::to_string(world.rooms[i].kind);
+    if (control) r["control"] = control_rooms[i].json();
+    rooms_json.push_back(std::move(r));
+  }
   if (!json_only) {
-    std::printf("SSIM per anomaly kind (%s, %s, %d clips per room, ", world.name.c_str(), checkpoint.c_str(), clips_per_room);
-    if (stand_m > 0)
-      std::printf("seen from inside)\n");
+    std::printf("Score per anomaly kind (%s, %s, score %s, %d windows per room, ", world.name.c_str(), checkpoint.c_str(),
+                memory::describe(view.score).c_str(), view.clips_per_room);
+    if (view.from == "doorway")
+      std::printf("seen from 1.5 m before the doorway, sweeping +-%.2f rad about the line into the room)\n", view.sweep_rad);
     else
-      std::printf("seen from %.1f m before the doorway)\n", -stand_m);
-    for (const auto& [kind, stats] : by_kind)
-      std::printf("  %-16s %.4f +- %.4f (%zu clips)\n", kind.c_str(), stats.mean(), stats.stddev(), stats.values.size());
+      std::printf("seen from inside, sweeping +-%.2f rad about the line into the room)\n", view.sweep_rad);
+    if (control) std::printf("  %-16s %-22s %-22s %s\n", "kind", world.name.c_str(), control->name.c_str(), "motion effect");
+    for (const auto& [kind, stats] : kinds) {
+      if (control) {
+        const Stats& c = control_kinds.at(kind);
+        std::printf("  %-16s %.4f +- %.4f (%3zu)   %.4f +- %.4f (%3zu)   %+.4f\n", kind.c_str(), stats.mean(), stats.stddev(), stats.values.size(),
+                    c.mean(), c.stddev(), c.values.size(), stats.mean() - c.mean());
+      } else {
+        std::printf("  %-16s %.4f +- %.4f (%zu windows)\n", kind.c_str(), stats.mean(), stats.stddev(), stats.values.size());
+      }
+    }
   }
-  std::cout << nlohmann::json{{"world", world.name}, {"from", from}, {"kinds", kinds}, {"rooms", rooms}}.dump() << std::endl;
+  nlohmann::json out{{"world", world.name}, {"from", view.from},  {"sweep_rad", view.sweep_rad}, {"score", memory::to_json(view.score)},
+                     {"kinds", kinds_json}, {"rooms", rooms_json}};
+  if (control) out["control"] = control->name;
+  std::cout << out.dump() << std::endl;
   return 0;
 }
 
 /// A checkpoint's curiosity threshold by memory's rule (novelty_threshold.hpp) from its SSIM on held-out clips
 /// of a drive (by default the baseline world's held-out drive, the clips trials measure forgetting on);
 /// `write`: into the manifest beside the checkpoint (the weights and so the id unchanged).
-int cmd_threshold(const std::string& checkpoint, const std::string& world_name, std::uint64_t seed, int clips, bool write, bool json_only) {
+int cmd_threshold(const std::string& checkpoint, const std::string& world_name, std::uint64_t seed, int clips,
+                  const memory::NoveltyScoreConfig& score, bool write, bool json_only) {
   memory::tools::LoadedCheckpoint loaded;
   try {
     loaded = memory::tools::load_checkpoint(checkpoint);
@@ -259,13 +343,16 @@ int cmd_threshold(const std::string& checkpoint, const std::string& world_name, 
   memory::NoveltyModel& model = *loaded.model;
   const sim::World world = sim::load_world(world_name);
   constexpr int kClipEveryTicks = 25;  // as vemx-train's held-out drive and the trials' baseline clips
+  const int window = std::max(memory::window_frames(score, model.frames_per_clip()), 10);  // the drive's clips: 10 frames or the window
   std::vector<double> scores;
-  for (const sim::ImageClip& images : sim::drive_clips(world, seed, clips, kClipEveryTicks, model.frame_width())) {
-    const memory::Clip clip = memory::to_grey(images);
-    scores.push_back(model.score(memory::Clip(clip.end() - model.frames_per_clip(), clip.end())).ssim);
+  for (const sim::ImageClip& images : sim::drive_clips(world, seed, clips, kClipEveryTicks, model.frame_width(), window)) {
+    const memory::Clip frames = memory::to_grey(images);
+    const memory::Clip clip(frames.end() - memory::window_frames(score, model.frames_per_clip()), frames.end());
+    scores.push_back(memory::score_window(model, clip, score, {}).ssim);
   }
   const memory::HeldOutSsim held_out = memory::summarize_held_out(scores);
-  const model_store::NoveltyThreshold record = memory::tools::threshold_record(held_out, world.name, seed);
+  model_store::NoveltyThreshold record = memory::tools::threshold_record(held_out, world.name, seed);
+  record.score = memory::to_json(score);
   if (write) {
     model_store::Manifest manifest = loaded.manifest;
     manifest.novelty_threshold = record;
@@ -278,14 +365,15 @@ int cmd_threshold(const std::string& checkpoint, const std::string& world_name, 
                               {"held_out_mean", held_out.mean},
                               {"held_out_std", held_out.stddev},
                               {"rule", record.rule},
+                              {"score", record.score},
                               {"threshold", record.ssim},
                               {"written", write}};
   if (json_only) {
     std::cout << out.dump() << std::endl;
   } else {
-    std::printf("%s (%s): held-out SSIM %.4f +- %.4f over %d clips of %s -> threshold %.4f (%s)%s\n", checkpoint.c_str(),
-                loaded.manifest.architecture.c_str(), held_out.mean, held_out.stddev, held_out.clips, record.clips.c_str(), record.ssim,
-                record.rule.c_str(), write ? "; written to its manifest" : "");
+    std::printf("%s (%s): held-out score %.4f +- %.4f over %d clips of %s, score %s -> threshold %.4f (%s)%s\n", checkpoint.c_str(),
+                loaded.manifest.architecture.c_str(), held_out.mean, held_out.stddev, held_out.clips, record.clips.c_str(),
+                memory::describe(score).c_str(), record.ssim, record.rule.c_str(), write ? "; written to its manifest" : "");
   }
   return 0;
 }
@@ -490,15 +578,39 @@ int main(int argc, char** argv) {
   eval->add_option("--csv", csv, "CSV to write: window, first_frame, last_frame, ssim (and with --mcap t_s, the newest frame's log time)")
       ->required();
   eval->add_option("--plot", plot, "PNG chart of the SSIM over the windows");
-  std::string world = "eight_rooms";
-  int clips = 20;
-  std::string rooms_from = "inside";
-  auto* rooms = app.add_subcommand("rooms", "SSIM of clips seen into each room, per anomaly kind");
+  std::string world = "eight_rooms", control;
+  RoomsView rooms_view;
+  std::string score_kind = "reconstruction", feed_order = "oldest_first";
+  const memory::NoveltyScoreConfig score_defaults;
+  int score_window = score_defaults.window_frames, score_lag = score_defaults.lag_frames, scored_frame = score_defaults.scored_frame,
+      align_px = score_defaults.align_px;
+  auto* rooms = app.add_subcommand("rooms", "score of windows seen into each room, per anomaly kind (beside a control world's)");
   rooms->add_option("--model", checkpoint, architecture_list() + " checkpoint file (its manifest beside it)")->required();
   rooms->add_option("--world", world, "shipped world or world file (default eight_rooms)");
-  rooms->add_option("--clips", clips, "clips per room (default 20)")->check(CLI::Range(1, 10000));
-  rooms->add_option("--from", rooms_from, "inside (just past the doorway, default) or doorway (1.5 m before it, in the hall)")
+  rooms->add_option("--control", control,
+                    "a world of the same rooms to score beside it (eight_rooms_still: every actor held at its first waypoint), with the motion "
+                    "effect per kind");
+  rooms->add_option("--clips", rooms_view.clips_per_room, "windows per room (default 20)")->check(CLI::Range(1, 10000));
+  rooms
+      ->add_option("--from", rooms_view.from,
+                   "inside (just past the doorway, default) or doorway (1.5 m before it, in the hall); either way the robot sweeps +-0.5 rad "
+                   "about the line into the room")
       ->check(CLI::IsMember({"inside", "doorway"}));
+  rooms
+      ->add_option("--sweep", rooms_view.sweep_rad, "the heading's swing either side of the line into the room, rad (default 0.5; 0: held facing it)")
+      ->check(CLI::Range(0.0, 1.5));
+  auto score_options = [&](CLI::App* command) {
+    command->add_option("--score", score_kind, "reconstruction (each frame against its own, the paper's text; default) or lagged (the paper's code)")
+        ->check(CLI::IsMember({"reconstruction", "lagged"}));
+    command->add_option("--window", score_window, "lagged: frames kept (default 15)");
+    command->add_option("--lag", score_lag, "lagged: frames from the ground-truth frame to the reconstructed one (default 10)");
+    command->add_option("--scored-frame", scored_frame, "lagged: frames back from the newest whose reconstruction is scored (default 4)");
+    command->add_option("--feed-order", feed_order, "oldest_first (default, how vemx's checkpoints are trained) or newest_first (the paper's code)")
+        ->check(CLI::IsMember({"oldest_first", "newest_first"}));
+    command->add_option("--align", align_px,
+                        "lagged: align the pair by the best sideways shift up to this many pixels first (default 0: not aligned)");
+  };
+  score_options(rooms);
   rooms->add_flag("--json", json_only, "print only the JSON object");
   std::string threshold_world = "eight_rooms_empty";
   std::uint64_t threshold_seed = 1000;
@@ -509,7 +621,8 @@ int main(int argc, char** argv) {
   threshold->add_option("--world", threshold_world, "world of the held-out drive (default eight_rooms_empty, the baseline world)");
   threshold->add_option("--seed", threshold_seed, "seed of the held-out drive (default 1000, vemx-train's and the trials' held-out drive)");
   threshold->add_option("--clips", threshold_clips, "held-out clips (default 40)")->check(CLI::Range(2, 10000));
-  threshold->add_flag("--write", write, "write the threshold into the checkpoint's manifest");
+  threshold->add_flag("--write", write, "write the threshold (and the score it was derived under) into the checkpoint's manifest");
+  score_options(threshold);
   threshold->add_flag("--json", json_only, "print only the JSON object");
   auto* architectures = app.add_subcommand("architectures", "every model architecture: hyperparameters and tensors, as proto/PROTOCOL.md lists them");
   architectures->add_flag("--json", json_only, "print one JSON array instead");
@@ -519,9 +632,17 @@ int main(int argc, char** argv) {
     if (ssim->parsed()) return cmd_ssim(a, b, mode);
     if (bench->parsed()) return cmd_bench(json_only, !no_layer_norm);
     if (eval->parsed()) return cmd_eval(checkpoint, video, folder, bag, topic, range, csv, plot);
-    if (rooms->parsed()) return cmd_rooms(checkpoint, world, rooms_from, clips, json_only);
+    if (rooms->parsed()) {
+      const int frames = memory::tools::load_checkpoint(checkpoint).model->frames_per_clip();
+      rooms_view.score = score_of(score_kind, score_window, score_lag, scored_frame, feed_order, align_px, frames);
+      return cmd_rooms(checkpoint, world, control, rooms_view, json_only);
+    }
     if (architectures->parsed()) return cmd_architectures(json_only);
-    if (threshold->parsed()) return cmd_threshold(checkpoint, threshold_world, threshold_seed, threshold_clips, write, json_only);
+    if (threshold->parsed()) {
+      const int frames = memory::tools::load_checkpoint(checkpoint).model->frames_per_clip();
+      return cmd_threshold(checkpoint, threshold_world, threshold_seed, threshold_clips,
+                           score_of(score_kind, score_window, score_lag, scored_frame, feed_order, align_px, frames), write, json_only);
+    }
     return tool::kExitFailure;
       },
       {tool::exit_rule<sim::WorldError>(tool::kExitUsage)});
