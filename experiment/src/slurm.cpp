@@ -515,6 +515,7 @@ int run_slurm_task(const fs::path& submission, std::size_t index, const fs::path
   std::printf("vemx slurm-task: %s on %s\n", task.at("trial").get<std::string>().c_str(), node.c_str());
   std::fflush(stdout);
   fs::create_directories(dir);
+  fs::remove(dir / "map_snapshot.pb");  // a map an earlier server run streamed is not this trial's (Figure 6)
   write_file_atomically(dir / "placement.json", placement.dump(2) + "\n");
 
   std::signal(SIGTERM, pass_on_sigterm);

@@ -5,6 +5,7 @@
 #include <fstream>
 
 #include "vemx/experiment/experiment.hpp"
+#include "vemx/experiment/slurm.hpp"
 
 namespace fs = std::filesystem;
 using namespace vemx::experiment;
@@ -173,4 +174,41 @@ TEST(Resume, AFolderWithoutReportsHasNothingToReuse) {
   write_plan(plan);
   plan.minutes = 7;
   EXPECT_EQ(resume_changes(plan), std::vector<SettingChange>{});
+}
+
+TEST(Resume, AStreamedMapIsReadBackWithItsReportAndDroppedWhenASlurmTaskRedoesIt) {
+  TempDir dir;
+  const ExperimentPlan plan = small_plan(dir.path);
+  vemx::wire::MapSnapshot map;
+  map.set_width(3);
+  map.set_height(2);
+  map.set_resolution_m(0.05);
+  write(dir.path / "trials/frontier-seed3/report.json", kReport);
+  write(dir.path / "trials/frontier-seed3/map_snapshot.pb", map.SerializeAsString());
+  write(dir.path / "trials/lstm-inference-seed7/report.json", kReport);
+  write(dir.path / "trials/lstm-inference-seed7/map_snapshot.pb", "not a map snapshot \xff\xff");
+  const Collected c = collect_reports(plan);
+  ASSERT_EQ(c.results.size(), 2u);
+  ASSERT_TRUE(c.results[0].map.has_value());
+  EXPECT_EQ(c.results[0].map->width(), 3u);
+  EXPECT_EQ(c.results[0].map->resolution_m(), 0.05);
+  EXPECT_FALSE(c.results[1].map.has_value()) << "a snapshot that cannot be read draws no Figure 6";
+
+  // A Slurm task running a trial again (its vemx-explore, here one that fails) removes the map an earlier
+  // server run left, which is not of the trial it runs.
+  const fs::path trial = dir.path / "trials/frontier-seed3";
+  fs::remove(trial / "report.json");
+  write(dir.path / "slurm/submission-1.json",
+        json{{"world", "noisy_tv"},
+             {"minutes", 2.5},
+             {"options", json::object()},
+             {"tasks", {{{"trial", "frontier-seed3"}, {"condition", "frontier"}, {"seed", 3}, {"dir", trial.string()}}}}}
+            .dump());
+  testing::internal::CaptureStdout();
+  testing::internal::CaptureStderr();
+  EXPECT_NE(run_slurm_task(dir.path / "slurm/submission-1.json", 0, "/bin/false"), 0);
+  testing::internal::GetCapturedStdout();
+  testing::internal::GetCapturedStderr();
+  EXPECT_FALSE(fs::exists(trial / "map_snapshot.pb"));
+  EXPECT_TRUE(collect_reports(plan).missing == (std::vector<std::string>{"frontier-seed3", "frontier-seed7", "lstm-inference-seed3"}));
 }
