@@ -332,7 +332,9 @@ int main(int argc, char** argv) {
   spdlog::set_level(spdlog::level::warn);
   CLI::App app{"vemx-sim: render, map and drive the simulated worlds, and benchmark the simulator"};
   app.require_subcommand(1);
-  const std::string world_help = "a shipped world (eight_rooms, eight_rooms_empty, noisy_tv) or the path of a world file";
+  std::string shipped;  // from the embedded list: a world added to sim_backend/worlds/ is named too
+  for (const std::string& name : sim::shipped_world_names()) shipped += (shipped.empty() ? "" : ", ") + name;
+  const std::string world_help = "a shipped world (" + shipped + ") or the path of a world file";
 
   std::string world = "eight_rooms", pose_text, out;
   int size = 64, ticks = 1000;

@@ -131,7 +131,8 @@ class WorldError : public std::runtime_error {
 /// Parses and validates world YAML. `source` names it in error messages.
 World parse_world(const std::string& yaml_text, const std::string& source);
 World load_world_file(const std::string& path);
-/// A shipped world's name (eight_rooms, eight_rooms_empty, noisy_tv) or the path of a world file.
+/// A shipped world's name (shipped_world_names(): eight_rooms, eight_rooms_empty, noisy_tv, ...) or the path of a
+/// world file.
 World load_world(const std::string& name_or_path);
 std::vector<std::string> shipped_world_names();
 
