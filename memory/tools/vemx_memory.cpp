@@ -256,9 +256,12 @@ memory::NoveltyScoreConfig score_of(const std::string& kind, int window, int lag
   c.scored_frame = scored_frame;
   c.feed_order = *fields::value_of(memory::kFeedOrders, order);
   try {
-    memory::validate(c, frames_per_clip, "--score.");
-  } catch (const InvalidArgument& e) {
-    throw UsageError(e.what());
+    memory::validate(c, frames_per_clip);
+  } catch (const InvalidArgument& e) {  // named by the option that sets the field
+    const std::map<std::string, std::string> options{
+        {"window_frames", "--window"}, {"lag_frames", "--lag"}, {"scored_frame", "--scored-frame"}, {"align_px", "--align"}};
+    const auto option = options.find(e.field());
+    throw UsageError((option == options.end() ? e.field() : option->second) + ": " + e.reason());
   }
   return c;
 }

@@ -57,6 +57,28 @@ for kind in ("vegetation", "static_objects"):
     assert k[kind]["mean"] < k["none"]["mean"], k
     assert k["none"]["mean"] - k[kind]["mean"] < inside["kinds"]["none"]["mean"] - inside["kinds"][kind]["mean"], kind
 PY
+# The motion control: the same rooms with every actor held still, side by side. Rooms without actors score the
+# same in both worlds; the JSON gives each kind's motion effect, the world's mean less the control's.
+"$memory" rooms --model "$shipped" --control eight_rooms_still --clips 3 --json >"$work/rooms_control.json" 2>&1 || fail "rooms --control"
+/usr/bin/python3 - "$work/rooms_control.json" <<'PY' && echo "ok   rooms --control: the motion effect per kind, none where nothing moves" || fail "rooms --control"
+import json, sys
+out = json.loads(open(sys.argv[1]).read().strip().splitlines()[-1])
+assert out["control"] == "eight_rooms_still" and out["sweep_rad"] == 0.5, out
+k = out["kinds"]
+for kind in ("none", "static_objects", "vegetation"):
+    assert k[kind]["motion_effect"] == 0.0 and k[kind]["control"]["mean"] == k[kind]["mean"], (kind, k[kind])
+for kind in ("dynamic_people", "dynamic_objects"):
+    assert k[kind]["motion_effect"] == k[kind]["mean"] - k[kind]["control"]["mean"] != 0.0, (kind, k[kind])
+assert all("control" in r for r in out["rooms"]), out["rooms"]
+PY
+expect rooms-control-other-rooms 2 "--control: eight_rooms_empty does not have eight_rooms's rooms (ids and kinds, in order)" -- \
+  "$memory" rooms --model "$shipped" --control eight_rooms_empty --clips 1
+expect rooms-lagged-lag 2 "--lag: scored_frame + lag_frames must be below window_frames (4 + 11 frames back do not fit a window of 15)" -- \
+  "$memory" rooms --model "$shipped" --score lagged --lag 11 --clips 1
+expect rooms-lagged-vae 2 "--scored-frame: must be below the model's clip of 1 frames (0: the newest), is 4" -- \
+  "$memory" rooms --model "$shipped_vae" --score lagged --lag 3 --clips 1
+expect threshold-lagged 0 "score lagged (window 15, lag 3, scored frame 0, aligned up to 12 px, oldest_first) -> threshold" -- \
+  "$memory" threshold --model "$shipped" --score lagged --lag 3 --scored-frame 0 --align 12 --clips 4
 # The shipped VAE (one frame at a time) sees the static anomalies: leaves and objects score below plain rooms.
 "$memory" rooms --model "$shipped_vae" --clips 5 --json >"$work/rooms_vae.json" 2>&1 || fail "rooms with the shipped VAE"
 /usr/bin/python3 - "$work/rooms_vae.json" <<'PY' && echo "ok   shipped VAE: static anomalies below plain rooms" || fail "shipped VAE per-kind SSIM"
