@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstdlib>
 #include <condition_variable>
 #include <cstdio>
 #include <filesystem>
@@ -418,12 +419,17 @@ int cmd_report(const Options& o, const std::string& id, bool as_json, bool as_cs
   } catch (const client::RemoteError& e) {
     rethrow_with_failure(*c, id, e);
   }
-  const std::string& text = r.files.at("report.json");
   if (!mcap_file.empty()) {
     write_file(mcap_file, r.files.at("recording.mcap"), "--mcap");
     if (!as_json && !as_csv && !o.json_output)
       std::printf("wrote %s (%.1f MB)\n", mcap_file.c_str(), double(r.files.at("recording.mcap").size()) / 1e6);
   }
+  if (!r.files.count("report.json")) {  // a trial a crash cut short has no report, only the recording the server kept (PROTOCOL.md §7)
+    std::fprintf(stderr, "vemx: trial %s has no report (%s: %s); only its recording was written\n", id.c_str(), r.header.trial().state().c_str(),
+                 r.header.trial().error().c_str());
+    return png_dir.empty() && !as_json && !as_csv && !o.json_output ? kOk : kRefused;
+  }
+  const std::string& text = r.files.at("report.json");
   if (!png_dir.empty()) {
     write_file(fs::path(png_dir) / "map.png", r.files.at("map.png"), "--png");
     write_file(fs::path(png_dir) / "report.json", text, "--png");
@@ -669,6 +675,40 @@ struct ExperimentArgs {
   std::string collect;
 };
 
+/// Before a Slurm submission: the plan's world and settings as vemx-explore, which each task runs, takes them,
+/// tried on a trial of 0.001 minutes here (about a second), so that a typo is a usage error now and not a
+/// failure of every task on the cluster. Its refusal (exit 2) becomes ours, with its message.
+void check_on_explore(const fs::path& explore, const experiment::ExperimentPlan& plan) {
+  char pattern[] = "/tmp/vemx-check-XXXXXX";
+  if (!::mkdtemp(pattern)) return;  // no scratch folder: the tasks will tell
+  const fs::path scratch = pattern, log = scratch / "explore.log";
+  std::vector<std::string> args = {
+      explore.string(), "--world", plan.world, "--condition", "frontier", "--seed", "0", "--minutes", "0.001", "--out", (scratch / "trial").string()};
+  for (const auto& [name, value] : plan.options) args.insert(args.end(), {"--set", name + "=" + value});
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    std::freopen(log.c_str(), "w", stderr);
+    std::freopen("/dev/null", "w", stdout);
+    ::execv(argv[0], argv.data());
+    std::_Exit(127);
+  }
+  int status = 0;
+  if (pid > 0) ::waitpid(pid, &status, 0);
+  std::ifstream in(log);
+  std::string first;
+  std::getline(in, first);
+  in.close();
+  std::error_code ec;
+  fs::remove_all(scratch, ec);
+  if (pid > 0 && WIFEXITED(status) && WEXITSTATUS(status) == tool::kExitUsage) {
+    if (first.rfind("vemx-explore: ", 0) == 0) first.erase(0, 14);
+    throw UsageError("vemx-explore, which each Slurm task runs, refuses this plan: " + first);
+  }
+}
+
 /// The progress bar: redrawn in place on a terminal, a line per finished trial otherwise.
 std::function<void(const experiment::Progress&)> progress_printer() {
   const bool tty = isatty(STDOUT_FILENO);
@@ -776,6 +816,7 @@ int cmd_experiment(Options o, const ExperimentArgs& a, bool server_named) {
     if (a.slurm.array_limit < 0) throw UsageError("--array-limit: must be 0 (no limit) or more");
     if (sibling_binary("vemx-explore", "explorer").empty())
       throw UsageError("--backend slurm: no vemx-explore beside vemx (each task runs it; the nodes need it at the same path)");
+    check_on_explore(sibling_binary("vemx-explore", "explorer"), plan);
     experiment::SlurmOptions slurm = a.slurm;
     slurm.runner = fs::read_symlink("/proc/self/exe");
     experiment::SlurmRun run;

@@ -2,8 +2,8 @@
 # vemx, the command line, against a vemx-server on loopback:
 #  - every executable has --version, and vemx-server logs it at start;
 #  - --seed (and slurm-task --index) refuse what CLI11 would wrap or saturate to 18446744073709551615;
-#  - a settings typo is a usage error (exit 2) from `vemx trial start` and `vemx experiment`, before any
-#    progress bar;
+#  - a settings typo is a usage error (exit 2) from `vemx trial start` and `vemx experiment` (either backend),
+#    before any progress bar;
 #  - why a trial failed is shown by the watch, `vemx report` and `vemx trial list`;
 #  - a watch and an experiment whose server is killed (kill -9) end with exit 3 within seconds;
 #  - an experiment resumed with other settings is refused, naming each; with the same ones it resumes;
@@ -52,6 +52,10 @@ out=$("$vemx" --server "$addr" experiment --conditions frontier --seeds 1 --minu
 rc=$?
 [ "$rc" -eq 2 ] && grep -q "vemx: --set: the server refused it: INVALID_ARGUMENT: .*exploration.frontier.gain_scal" "$work/typo.err" && [ -z "$out" ] &&
   echo "ok   experiment-typo: exit 2, before any progress bar" || fail "experiment-typo: exit $rc, stdout '$out', stderr $(cat "$work/typo.err")"
+# The Slurm backend has no server to ask: vemx-explore, which its tasks run, is asked before anything is submitted.
+expect slurm-typo 2 "vemx: vemx-explore, which each Slurm task runs, refuses this plan: exploration.frontier.gain_scal" -- \
+  "$vemx" experiment --backend slurm --conditions frontier --seeds 1 --minutes 0.2 --set exploration.frontier.gain_scal=2 --out "$work/slurm-typo"
+[ ! -e "$work/slurm-typo/slurm" ] && echo "ok   slurm-typo: nothing submitted" || fail "slurm-typo: $work/slurm-typo/slurm was written"
 expect not-a-setting-refusal 1 "the server refused: NOT_FOUND" -- "$vemx" --server "$addr" trial start --world atlantis --set tick_hz=10
 
 expect failed-watch 1 "trial t000001: failed: robot: nothing heard on /scan" -- "$vemx" --server "$addr" trial start --robot ros2 --domain "$domain" \
