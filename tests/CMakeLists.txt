@@ -41,6 +41,9 @@ target_link_libraries(vemx_map_tests PRIVATE vemx_explorer opencv_core opencv_im
 gtest_discover_tests(vemx_map_tests)
 add_test(NAME vemx_map_files COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/explorer/map_files_test.sh $<TARGET_FILE:vemx-explore> $<TARGET_FILE:vemx-sim>
   ${PROJECT_SOURCE_DIR}/sim_backend/worlds/eight_rooms.yaml)
+add_test(NAME vemx_memory_eval_plot
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/memory/eval_plot_test.sh $<TARGET_FILE:vemx-memory> $<TARGET_FILE:vemx-sim> $<TARGET_FILE:vemx-explore>
+          ${PROJECT_SOURCE_DIR}/model_store/defaults/baseline-convlstm.pt)
 
 add_executable(vemx_memory_tests memory/memory_test.cpp memory/hyperparameters_test.cpp memory/novelty_model_test.cpp
   memory/architectures_doc_test.cpp memory/novelty_threshold_test.cpp memory/novelty_score_test.cpp memory/motion_score_test.cpp)

@@ -88,25 +88,47 @@ std::vector<memory::GreyImage> read_frames(const std::string& video, const std::
   return frames;
 }
 
-/// SSIM over the windows as a line chart, 0 to 1 on the vertical axis.
-cv::Mat plot_ssim(const std::vector<double>& values, const std::string& title, const std::string& x_label) {
-  const int w = 900, h = 360, left = 60, right = 20, top = 40, bottom = 40;
+/// SSIM over the windows as a line chart, 0 to 1 on the vertical axis; window k at xs[k] on the horizontal
+/// one (the window's index, or its log time), ticked and labelled at round values of x.
+cv::Mat plot_ssim(const std::vector<double>& values, const std::vector<double>& xs, const std::string& title, const std::string& x_label) {
+  const int w = 900, h = 380, left = 60, right = 30, top = 40, bottom = 60;
+  const int plot_w = w - left - right, plot_h = h - top - bottom;
+  const cv::Scalar black(0, 0, 0);
   cv::Mat image(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
-  cv::rectangle(image, {left, top}, {w - right, h - bottom}, {0, 0, 0}, 1);
   for (double v : {0.0, 0.25, 0.5, 0.75, 1.0}) {
-    const int y = int(top + (1.0 - v) * (h - top - bottom));
+    const int y = int(top + (1.0 - v) * plot_h);
     cv::line(image, {left, y}, {w - right, y}, {220, 220, 220}, 1);
-    cv::putText(image, cv::format("%.2f", v), {8, y + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
+    cv::line(image, {left - 5, y}, {left, y}, black, 1);
+    cv::putText(image, cv::format("%.2f", v), {8, y + 5}, cv::FONT_HERSHEY_SIMPLEX, 0.45, black, 1, cv::LINE_AA);
   }
-  const double n = std::max<double>(1.0, double(values.size()) - 1.0);
-  for (std::size_t i = 1; i < values.size(); ++i) {
-    auto at = [&](std::size_t k) {
-      return cv::Point(int(left + k / n * (w - left - right)), int(top + (1.0 - std::clamp(values[k], 0.0, 1.0)) * (h - top - bottom)));
-    };
+  cv::rectangle(image, {left, top}, {w - right, h - bottom}, black, 1);
+  const double x_lo = xs.empty() ? 0.0 : xs.front(), x_hi = xs.empty() ? 0.0 : xs.back();
+  const double span = x_hi > x_lo ? x_hi - x_lo : 1.0;
+  auto px = [&](double x) { return int(std::lround(left + (x - x_lo) / span * plot_w)); };
+  // Ticks at multiples of 1, 2 or 5 times a power of ten (whole windows for an index), at least 80 pixels apart.
+  const double min_step = span * 80.0 / plot_w, decade = std::pow(10.0, std::floor(std::log10(min_step)));
+  double step = 10 * decade;
+  for (double m : {5.0, 2.0, 1.0})
+    if (m * decade >= min_step) step = m * decade;
+  if (std::all_of(xs.begin(), xs.end(), [](double x) { return x == std::floor(x); })) step = std::max(step, 1.0);  // an index
+  const int decimals = std::max(0, int(std::ceil(-std::log10(step) - 1e-9)));
+  for (double k = std::ceil(x_lo / step - 1e-9); !xs.empty() && k * step <= x_hi + step * 1e-9; k += 1) {
+    const double x = k * step;
+    const std::string label = cv::format("%.*f", decimals, std::abs(x) < step * 1e-6 ? 0.0 : x);
+    int base = 0;
+    const cv::Size size = cv::getTextSize(label, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &base);
+    cv::line(image, {px(x), h - bottom}, {px(x), h - bottom + 5}, black, 1);
+    cv::putText(image, label, {std::clamp(px(x) - size.width / 2, 2, w - 2 - size.width), h - bottom + 10 + size.height}, cv::FONT_HERSHEY_SIMPLEX,
+                0.45, black, 1, cv::LINE_AA);
+  }
+  for (std::size_t i = 1; i < values.size() && i < xs.size(); ++i) {
+    auto at = [&](std::size_t k) { return cv::Point(px(xs[k]), int(top + (1.0 - std::clamp(values[k], 0.0, 1.0)) * plot_h)); };
     cv::line(image, at(i - 1), at(i), {200, 80, 20}, 2, cv::LINE_AA);
   }
-  cv::putText(image, title, {left, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.55, {0, 0, 0}, 1, cv::LINE_AA);
-  cv::putText(image, x_label, {w / 2 - 60, h - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.45, {0, 0, 0}, 1, cv::LINE_AA);
+  cv::putText(image, title, {left, 25}, cv::FONT_HERSHEY_SIMPLEX, 0.55, black, 1, cv::LINE_AA);
+  int base = 0;
+  const cv::Size name = cv::getTextSize(x_label, cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &base);
+  cv::putText(image, x_label, {left + plot_w / 2 - name.width / 2, h - 12}, cv::FONT_HERSHEY_SIMPLEX, 0.45, black, 1, cv::LINE_AA);
   return image;
 }
 
@@ -163,8 +185,12 @@ int cmd_eval(const std::string& checkpoint, const std::string& video, const std:
     out << "\n";
   }
   const std::string window = std::to_string(frames_per_clip) + "-frame window";
+  std::vector<double> xs;  // the CSV's window column, or a bag's t_s column
+  for (std::size_t k = 0; k < values.size(); ++k)
+    xs.push_back(input.times_s.empty() ? double(k) : input.times_s[k + std::size_t(frames_per_clip) - 1]);
+  const std::string x_label = input.times_s.empty() ? "window (the CSV's window column)" : "t_s (s): log time of the window's last frame";
   if (!plot.empty() &&
-      !cv::imwrite(plot, plot_ssim(values, "SSIM of each " + window + ": " + std::filesystem::path(checkpoint).filename().string(), window)))
+      !cv::imwrite(plot, plot_ssim(values, xs, "SSIM of each " + window + ": " + std::filesystem::path(checkpoint).filename().string(), x_label)))
     throw UsageError("--plot: cannot write '" + plot + "'");
   double mean = 0, spread = 0;
   for (double v : values) mean += v / double(values.size());
