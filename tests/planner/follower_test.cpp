@@ -53,6 +53,28 @@ TEST(PathFollower, ReachesAGoalInAnEmptyWorld) {
   EXPECT_EQ(robot.bumps(), 0u);
 }
 
+TEST(PathFollower, TurnsNoFasterThanItsTurnLimitAndStillArrives) {
+  sim::SimRobot robot(sim::parse_world(test::square_room_yaml(), "square.yaml"), blind({-1.2, -1.2, std::numbers::pi}));
+  planner::FollowerConfig config;
+  config.max_turn_radps = 0.5;  // the paper's navigation
+  planner::PathFollower follower(config, robot.limits());
+  follower.set_path(straight_path({-1.2, -1.2}, {1.2, 1.0}));
+  double max_turn = 0;
+  int ticks = 0;
+  for (; ticks < 600 && !follower.reached(robot.observe().odom_pose); ++ticks) {
+    const robot::Observation obs = robot.observe();
+    const robot::Twist cmd = follower.compute(obs.odom_pose, obs.scan, 0.1);
+    max_turn = std::max(max_turn, std::abs(cmd.angular_radps));
+    robot.command(cmd);
+    robot.advance(0.1);
+  }
+  EXPECT_TRUE(follower.reached(robot.true_pose())) << "after " << ticks << " ticks";
+  EXPECT_DOUBLE_EQ(max_turn, 0.5) << "the turn on the spot at the limit, never above";
+  EXPECT_EQ(planner::PathFollower::turn_limited(robot.limits(), {}).max_angular_radps, 2.84) << "0: the robot's own limit";
+  config.max_turn_radps = 5.0;
+  EXPECT_EQ(planner::PathFollower::turn_limited(robot.limits(), config).max_angular_radps, 2.84) << "never above the robot's";
+}
+
 TEST(PathFollower, ChangesSpeedNoFasterThanTheAccelerationLimits) {
   robot::MotionLimits limits;
   planner::PathFollower follower({}, limits);

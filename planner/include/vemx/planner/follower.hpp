@@ -16,6 +16,9 @@ struct FollowerConfig {
   double rotate_in_place_rad = 0.8;  ///< heading error above which the robot turns on the spot
   double angular_gain = 2.5;         ///< turn rate per radian of heading error while turning on the spot
   double stop_distance_m = 0.1;      ///< free space kept between the robot's edge and anything ahead
+  /// The fastest the follower turns the robot, below the robot's own limit (the Burger's 2.84 rad/s); 0: the
+  /// robot's limit. The paper's navigation (its DWA planner's configuration) allowed 0.5 rad/s.
+  double max_turn_radps = 0.0;
 
   /// The settable fields (DESIGN.md §5).
   static constexpr auto fields() {
@@ -28,13 +31,21 @@ struct FollowerConfig {
                "heading error above which the robot turns on the spot"),
         number("angular_gain", &S::angular_gain, "1/s", positive().finite_only(), "turn rate per radian of heading error"),
         number("stop_distance_m", &S::stop_distance_m, "m", non_negative().finite_only(), "free space kept ahead of the robot's edge"),
+        number("max_turn_radps", &S::max_turn_radps, "rad/s", non_negative().finite_only(),
+               "the fastest the follower turns, below the robot's own limit; 0: the robot's limit (the paper's navigation: 0.5)"),
     };
   }
 };
 
 class PathFollower {
  public:
-  PathFollower(FollowerConfig config, robot::MotionLimits limits) : config_(config), limits_(limits) {}
+  /// The robot's limits with the follower's turn limit applied.
+  static robot::MotionLimits turn_limited(robot::MotionLimits limits, const FollowerConfig& config) {
+    if (config.max_turn_radps > 0.0 && config.max_turn_radps < limits.max_angular_radps) limits.max_angular_radps = config.max_turn_radps;
+    return limits;
+  }
+
+  PathFollower(FollowerConfig config, robot::MotionLimits limits) : config_(config), limits_(turn_limited(limits, config)) {}
 
   void set_path(Path path);
   void clear();
