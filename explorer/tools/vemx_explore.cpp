@@ -116,8 +116,11 @@ std::optional<explorer::ModelCheckpoint> load_model(explorer::Condition conditio
   if (checkpoint.manifest.architecture != architecture)
     throw UsageError("--model: the " + std::string(explorer::to_string(condition)) + " condition needs a " + architecture + " checkpoint, not a " +
                      checkpoint.manifest.architecture);
-  return explorer::ModelCheckpoint{checkpoint.manifest.id, checkpoint.manifest.architecture, checkpoint.manifest.hyperparameters,
-                                   std::move(checkpoint.weights), model_store::novelty_threshold_of(checkpoint.manifest),
+  return explorer::ModelCheckpoint{checkpoint.manifest.id,
+                                   checkpoint.manifest.architecture,
+                                   checkpoint.manifest.hyperparameters,
+                                   std::move(checkpoint.weights),
+                                   model_store::novelty_threshold_of(checkpoint.manifest),
                                    model_store::novelty_threshold_score_of(checkpoint.manifest)};
 }
 

@@ -62,6 +62,16 @@ bool same_token(const std::string& a, const std::string& b) {
 }
 
 bool valid_tag(const std::string& tag) {
+/// Why a request that needs the token is refused: no token given, or a wrong one; and the way out, the
+/// clients' --token-file (PROTOCOL.md §4 quotes both).
+std::string token_refusal(const std::string& body, bool token_given) {
+  if (token_given)
+    return body +
+           ": needs the server's token, and the token given is wrong: check the file given with --token-file (its first line must be the "
+           "server's token)";
+  return body + ": needs the server's token, and no token was given: give the server's token file with --token-file FILE";
+}
+
   return !tag.empty() && tag.size() <= 64 && tag.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789-_.") == std::string::npos;
 }
 constexpr const char* kTagRule = "use 1-64 characters of a-z, 0-9, '-', '_' and '.'";
@@ -281,17 +291,8 @@ void RequestHandler::dispatch(const wire::Envelope& request, ConnectionState& c)
   if (!is_request(body)) throw UnknownMessage(proto::body_name(request) + ": a message only a server sends");
   if (body == B::kHello) return hello(request.request_id(), request.hello(), c);
   if (!c.hello_done) throw HelloRequired(proto::body_name(request) + ": send Hello first");
-  switch (access_of(body)) {
-    case Access::mutating:
-      if (!c.authenticated) throw Unauthenticated(proto::body_name(request) + ": needs the server's token (give it in Hello)");
-      break;
-    case Access::read:
-      if (server_.config.reads_need_token && !c.authenticated)
-        throw Unauthenticated(proto::body_name(request) + ": needs the server's token (give it in Hello)");
-      break;
-    case Access::open:
-      break;
-  }
+  const bool needs_token = access_of(body) == Access::mutating || (access_of(body) == Access::read && server_.config.reads_need_token);
+  if (needs_token && !c.authenticated) throw Unauthenticated(token_refusal(proto::body_name(request), c.token_given));
   const std::uint64_t id = request.request_id();
   switch (body) {
     case B::kStatusRequest:
@@ -349,6 +350,7 @@ void RequestHandler::hello(std::uint64_t id, const wire::Hello& r, ConnectionSta
   c.authenticated = server_.token.empty() || same_token(r.token(), server_.token);
   wire::Envelope e;
   auto* w = e.mutable_welcome();
+  c.token_given = !r.token().empty();
   w->set_version(proto::kProtocolVersion);
   w->set_server_version(kServerVersion);
   for (const char* capability : {"trials", "streams", "reports", "models", "memories"}) w->add_capabilities(capability);

@@ -464,7 +464,12 @@ void TrialManager::swap(const std::string& trial_id, const std::string& model, b
 explorer::ModelCheckpoint TrialManager::checkpoint(const std::string& reference) const {
   try {
     const model_store::Manifest m = models_.manifest(reference);
-    return {m.id, m.architecture, m.hyperparameters, models_.weights(m.id), model_store::novelty_threshold_of(m), model_store::novelty_threshold_score_of(m)};
+    return {m.id,
+            m.architecture,
+            m.hyperparameters,
+            models_.weights(m.id),
+            model_store::novelty_threshold_of(m),
+            model_store::novelty_threshold_score_of(m)};
   } catch (const model_store::StoreError& e) {
     throw NotFound("model", e.what());
   }

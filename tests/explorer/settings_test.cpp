@@ -15,7 +15,7 @@ namespace memory = vemx::memory;
 
 TEST(TrialSettings, EveryTunableHasADottedNameAndItsDefault) {
   const auto& all = trial_settings();
-  EXPECT_EQ(all.size(), 70u);
+  EXPECT_EQ(all.size(), 77u);
   auto find = [&](const std::string& name) {
     for (const auto& s : all)
       if (s.name == name) return s;
@@ -156,7 +156,14 @@ const std::map<std::string, std::function<Value(const TrialConfig&)>>& fields_by
       {"exploration.follower.rotate_in_place_rad", [](C c) -> Value { return c.exploration.follower.rotate_in_place_rad; }},
       {"exploration.follower.angular_gain", [](C c) -> Value { return c.exploration.follower.angular_gain; }},
       {"exploration.follower.stop_distance_m", [](C c) -> Value { return c.exploration.follower.stop_distance_m; }},
+      {"exploration.follower.max_turn_radps", [](C c) -> Value { return c.exploration.follower.max_turn_radps; }},
       {"memory.ssim.mode", [](C c) -> Value { return std::string(memory::to_string(c.memory.ssim.mode)); }},
+      {"memory.score.kind", [](C c) -> Value { return std::string(vemx::fields::name_of(memory::kScoreKinds, c.memory.score.kind)); }},
+      {"memory.score.window_frames", [](C c) -> Value { return c.memory.score.window_frames; }},
+      {"memory.score.lag_frames", [](C c) -> Value { return c.memory.score.lag_frames; }},
+      {"memory.score.scored_frame", [](C c) -> Value { return c.memory.score.scored_frame; }},
+      {"memory.score.feed_order", [](C c) -> Value { return std::string(vemx::fields::name_of(memory::kFeedOrders, c.memory.score.feed_order)); }},
+      {"memory.score.align_px", [](C c) -> Value { return c.memory.score.align_px; }},
       {"memory.copy_every_frames", [](C c) -> Value { return c.memory.copy_every_frames; }},
       {"memory.score_every_ticks", [](C c) -> Value { return c.memory.score_every_ticks; }},
       {"memory.learn_every_clips", [](C c) -> Value { return c.memory.learn_every_clips; }},
@@ -295,7 +302,7 @@ TEST(TrialSettings, AValueOutOfRangeIsRefusedNamingTheSetting) {
     }
     ++numbers;
   }
-  EXPECT_EQ(numbers, 61) << "70 settings, 6 bools and 3 choices among them";
+  EXPECT_EQ(numbers, 66) << "77 settings, 6 bools and 5 choices among them";
 }
 
 TEST(TrialSettings, RangeMessagesNameTheSettingAsProtocolMdGivesThem) {
