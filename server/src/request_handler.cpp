@@ -17,6 +17,7 @@
 #include "vemx/server/server.hpp"
 #include "vemx/sim_trial/sim_trial.hpp"
 #include "wire_mapping.hpp"
+#include "worlds_folder.hpp"
 
 namespace vemx::server {
 
@@ -61,7 +62,6 @@ bool same_token(const std::string& a, const std::string& b) {
   return diff == 0;
 }
 
-bool valid_tag(const std::string& tag) {
 /// Why a request that needs the token is refused: no token given, or a wrong one; and the way out, the
 /// clients' --token-file (PROTOCOL.md §4 quotes both).
 std::string token_refusal(const std::string& body, bool token_given) {
@@ -72,6 +72,7 @@ std::string token_refusal(const std::string& body, bool token_given) {
   return body + ": needs the server's token, and no token was given: give the server's token file with --token-file FILE";
 }
 
+bool valid_tag(const std::string& tag) {
   return !tag.empty() && tag.size() <= 64 && tag.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789-_.") == std::string::npos;
 }
 constexpr const char* kTagRule = "use 1-64 characters of a-z, 0-9, '-', '_' and '.'";
@@ -126,7 +127,7 @@ namespace {
 explorer::RobotHosts make_hosts(const ServerConfig& config, std::unique_ptr<explorer::RobotHost> extra) {
   explorer::RobotHosts hosts;
   for (const std::string& kind : config.robots) {
-    if (kind == "sim") hosts.add(std::make_unique<sim_trial::SimHost>());
+    if (kind == "sim") hosts.add(std::make_unique<WorldsFolderHost>(resolved_worlds_dir(config), config.worlds_dir.empty()));
     if (kind == "ros2") hosts.add(std::make_unique<ros2_trial::Ros2Host>(config.ros2_robot));
   }
   if (extra) hosts.add(std::move(extra));
@@ -137,6 +138,7 @@ explorer::RobotHosts make_hosts(const ServerConfig& config, std::unique_ptr<expl
 ServerState::ServerState(ServerConfig c, std::unique_ptr<explorer::RobotHost> robot_host)
     : config((validate(c), std::move(c))),
       token(read_token(config.token_file)),
+      data_lock(config.data_dir),
       trials(config.data_dir),
       models(config.data_dir / "models", &memory::is_architecture),
       memories(config.data_dir, models, &measure_on_held_out_drive),
@@ -348,9 +350,9 @@ void RequestHandler::hello(std::uint64_t id, const wire::Hello& r, ConnectionSta
   }
   c.hello_done = true;
   c.authenticated = server_.token.empty() || same_token(r.token(), server_.token);
+  c.token_given = !r.token().empty();
   wire::Envelope e;
   auto* w = e.mutable_welcome();
-  c.token_given = !r.token().empty();
   w->set_version(proto::kProtocolVersion);
   w->set_server_version(kServerVersion);
   for (const char* capability : {"trials", "streams", "reports", "models", "memories"}) w->add_capabilities(capability);
@@ -456,25 +458,48 @@ void RequestHandler::get_report(std::uint64_t id, const wire::GetReport& r, Conn
   const auto record = server_.manager.get(r.trial_id());
   if (!record) throw NotFound("get_report.trial_id", "no trial '" + r.trial_id() + "'");
   auto report = server_.manager.report(r.trial_id());
-  if (!report) throw FailedPrecondition("get_report.trial_id: trial " + r.trial_id() + " has no report (" + record->state + ")");
-  // The recording is closed before the trial's report exists: its file no longer changes.
-  const std::filesystem::path recording = server_.trials.recording_path(r.trial_id());
-  if (r.include_recording() && !record->recording_bytes)
+  // A recording no longer changes once its trial has ended: it is closed before the trial's end is stored,
+  // and a trial a crash cut short (interrupted at the next start) has no writer left. Such a trial, or a
+  // failed one, has no report, but what its recording kept is served all the same (§7).
+  const bool ended = record->state != "queued" && record->state != "running";
+  const bool recorded = record->recording_bytes.has_value();
+  if (!report && !(ended && recorded && r.include_recording()))
+    throw FailedPrecondition(
+        "get_report.trial_id: trial " + r.trial_id() + " has no report (" + record->state + ")" +
+        (ended && recorded ? "; its recording is kept: ask with include_recording (vemx report " + r.trial_id() + " --mcap FILE)" : ""));
+  if (r.include_recording() && !recorded)
     throw FailedPrecondition("get_report.include_recording: trial " + r.trial_id() + " was not recorded (the setting record was false)");
-  wire::Envelope e;
-  fill(*e.mutable_report_header(), *record, *report, server_.config.chunk_bytes, r.include_files());
+  std::shared_ptr<FileSource> recording;
+  std::string recording_sha256;
   if (r.include_recording()) {
-    auto* f = e.mutable_report_header()->add_files();
+    const std::filesystem::path file = server_.trials.recording_path(r.trial_id());
+    try {
+      recording = file_on_disk(file);
+      recording_sha256 = model_store::sha256_file_hex(file);
+    } catch (const std::exception& e) {  // listed a moment ago: gone or unreadable since
+      throw Internal("get_report: the recording of trial " + r.trial_id() + " cannot be read: " + e.what());
+    }
+  }
+  wire::Envelope e;
+  auto* header = e.mutable_report_header();
+  if (report) {
+    fill(*header, *record, *report, server_.config.chunk_bytes, r.include_files());
+  } else {  // no report to read the summary from: the trial's record, its progress as last stored
+    fill(*header->mutable_trial(), *record);
+    header->set_sim_time_s(record->sim_time_s);
+  }
+  if (recording) {
+    auto* f = header->add_files();
     f->set_name("recording.mcap");
-    f->set_size(*record->recording_bytes);
-    f->set_sha256(model_store::sha256_file_hex(recording));
+    f->set_size(recording->size());
+    f->set_sha256(recording_sha256);
   }
   send(c, id, e);
-  if (r.include_files()) {
+  if (report && r.include_files()) {
     send_file(c, id, "report.json", bytes_in_memory(std::make_shared<const std::string>(std::move(report->json))), "get_report");
     send_file(c, id, "map.png", bytes_in_memory(std::make_shared<const std::string>(report->png.begin(), report->png.end())), "get_report");
   }
-  if (r.include_recording()) send_file(c, id, "recording.mcap", file_on_disk(recording), "get_report");
+  if (recording) send_file(c, id, "recording.mcap", std::move(recording), "get_report");
 }
 
 void RequestHandler::list_models(std::uint64_t id, ConnectionState& c) const {
