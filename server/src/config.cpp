@@ -156,6 +156,8 @@ ServerConfig load_server_config(const std::filesystem::path& file) {
       }
     } else if (key == "data") {
       config.data_dir = scalar<std::string>(file, key, v);
+    } else if (key == "worlds_dir") {
+      config.worlds_dir = scalar<std::string>(file, key, v);
     } else if (key == "default_models") {
       config.default_models_dir = scalar<std::string>(file, key, v);
     } else if (key == "token_file") {
@@ -270,6 +272,7 @@ std::string to_yaml(const ServerConfig& c) {
       << "tls_cert_file: \"" << c.tls_cert_file.string() << "\"   # with tls_key_file: the port speaks TLS only\n"
       << "tls_key_file: \"" << c.tls_key_file.string() << "\"\n"
       << "insecure: " << (c.insecure ? "true" : "false") << "   # true: a non-loopback listen without TLS is allowed\n"
+      << "worlds_dir: \"" << c.worlds_dir.string() << "\"   # world files (NAME.yaml: world NAME) beside the shipped worlds; empty: DATA/worlds\n"
       << "default_models: \"" << c.default_models_dir.string() << "\"\n"
       << "workers: " << c.workers << "   # 0: one per core\n"
       << "io_threads: " << c.io_threads << "\n"
@@ -316,6 +319,8 @@ void require_private_file(const std::filesystem::path& file, const std::string& 
   throw ConfigError(field + ": '" + file.string() + "' is open to other users (mode " + mode + "); make it private: chmod 600 '" + file.string() +
                     "'");
 }
+
+std::filesystem::path resolved_worlds_dir(const ServerConfig& c) { return c.worlds_dir.empty() ? c.data_dir / "worlds" : c.worlds_dir; }
 
 int resolved_workers(const ServerConfig& c) {
   if (c.workers > 0) return c.workers;

@@ -19,6 +19,8 @@ int main(int argc, char** argv) {
   bool print_config = false;
   app.add_option("--listen", listen, "HOST:PORT to listen on (default 127.0.0.1:7878; a non-loopback host needs --token-file and TLS)");
   app.add_option("--data", data, "data directory: trials.sqlite, reports and the model store (default ./vemx-data)");
+  std::string worlds_dir;
+  app.add_option("--worlds-dir", worlds_dir, "folder of world files trials may name beside the shipped worlds, NAME.yaml each (default DATA/worlds)");
   app.add_option("--config", config_file, "YAML config; flags override it (--print-config shows every field)");
   app.add_option("--token-file", token_file, "private file (chmod 600) whose first line is the token mutating operations need");
   std::string tls_cert, tls_key;
@@ -33,7 +35,9 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"sim", "ros2"}));
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   app.add_flag("--print-config", print_config, "print the effective config as YAML and exit");
-  app.footer("Exit codes: 0 stopped cleanly, 2 bad usage or config, 1 could not start (port taken, data directory unusable).");
+  app.footer(
+      "Exit codes: 0 stopped cleanly, 2 bad usage or config (a world file refused included), 1 could not start (port taken, data directory unusable "
+      "or in use by another vemx-server).");
   return tool::run(
       "vemx-server", app, argc, argv,
       [&] {
@@ -43,6 +47,7 @@ int main(int argc, char** argv) {
     if (!config_file.empty()) config = server::load_server_config(config_file);
     if (!listen.empty()) server::set_listen(config, listen, "--listen");
     if (!data.empty()) config.data_dir = data;
+    if (!worlds_dir.empty()) config.worlds_dir = worlds_dir;
     if (!token_file.empty()) config.token_file = token_file;
     if (!tls_cert.empty()) config.tls_cert_file = tls_cert;
     if (!tls_key.empty()) config.tls_key_file = tls_key;

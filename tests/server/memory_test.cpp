@@ -171,7 +171,8 @@ TEST(Memories, TwoLearningTrialsLeaveAChainOfVersionsThatARestartKeeps) {
     // ListTrials shows each trial's memory
     EXPECT_EQ(h->state().manager.get(second)->memory, "lab");
   }
-  // "a restart keeps every memory and its history"
+  // "a restart keeps every memory and its history" (the first server gone first: it holds the data directory)
+  h.reset();
   h = std::make_unique<Harness>("memory-chain", tweak, /*keep_dir=*/false, /*reuse=*/true);
   Peer p(h->handler());
   p.hello();

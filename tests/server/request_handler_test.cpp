@@ -23,10 +23,12 @@
 #include <nlohmann/json.hpp>
 
 #include "../support/handler_harness.hpp"
+#include "../support/test_worlds.hpp"
 #include "vemx/mcap/mcap.hpp"
 #include "vemx/model_store/sha256.hpp"
 #include "vemx/model_store/store.hpp"
 #include "vemx/proto/frame.hpp"
+#include "vemx/server/data_lock.hpp"
 #include "vemx/server/errors.hpp"
 #include "vemx/server/request_handler.hpp"
 
@@ -1090,4 +1092,245 @@ TEST(Fuzz, TwoThousandRandomAndMutatedRequestsAreAnsweredWithDocumentedCodes) {
   std::printf("fuzz: %d requests (%d as mutated bytes): %d answered, %d refused:%s\n", done, mutated, answered, refused, summary.c_str());
   EXPECT_EQ(codes.count(wire::INTERNAL), 0u) << "no input is a server fault";
   EXPECT_GT(answered, 100) << "the fuzz reaches past the refusals";
+}
+
+// ---- issue 33: what a newcomer met (the token's refusal, one server per data directory, a crashed trial's
+// recording, world files of the server's own) ------------------------------------------------------------
+
+namespace {
+
+/// A token file "s3cret" in `dir`, private, as the server's.
+void give_token(server::ServerConfig& c, const fs::path& dir) {
+  std::ofstream(dir / "token") << "s3cret\n";
+  fs::permissions(dir / "token", fs::perms::owner_read | fs::perms::owner_write);
+  c.token_file = dir / "token";
+}
+
+}  // namespace
+
+TEST(Auth, ARefusalSaysWhetherNoTokenOrAWrongOneWasGivenAndNamesTokenFile) {
+  // It read "start_trial: needs the server's token (give it in Hello)" for both, in the protocol's words.
+  Harness h("auth-words", give_token);
+  Peer anonymous(h.handler()), wrong(h.handler());
+  anonymous.hello();
+  wrong.hello("s3cre");
+  // §4: "The message names the request and says which case it is, with the way out, the clients' --token-file"
+  EXPECT_EQ(error_of(anonymous.one(start_trial("eight_rooms", "frontier", 0.1))),
+            "UNAUTHENTICATED start_trial: needs the server's token, and no token was given: give the server's token file with --token-file FILE");
+  EXPECT_EQ(error_of(wrong.one(start_trial("eight_rooms", "frontier", 0.1))),
+            "UNAUTHENTICATED start_trial: needs the server's token, and the token given is wrong: check the file given with --token-file (its "
+            "first line must be the server's token)");
+  EXPECT_EQ(error_of(anonymous.one(request(5, [](wire::Envelope& e) { e.mutable_tag_model()->set_model("baseline-vae"); }))),
+            "UNAUTHENTICATED tag_model: needs the server's token, and no token was given: give the server's token file with --token-file FILE")
+      << "named by the request refused";
+}
+
+TEST(DataDir, ASecondServerOnTheSameDataDirectoryIsRefusedNamingItsPidAndTouchesNothing) {
+  const fs::path dir = test_support::temporary_dir("data-lock");
+  server::ServerConfig c;
+  c.data_dir = dir / "data";
+  c.workers = 1;
+  std::string running;
+  {
+    auto first = std::make_unique<server::ServerState>(c);
+    server::RequestHandler handler(*first);
+    Peer p(handler);
+    p.hello();
+    running = p.one(start_trial("eight_rooms", "frontier", 600)).trial_started().trial_id();
+    for (int i = 0; i < 2000 && first->trials.get(running)->state != "running"; ++i) std::this_thread::sleep_for(5ms);
+    ASSERT_EQ(first->trials.get(running)->state, "running");
+    // Before the lock, a second server opened the same trials.sqlite and marked this running trial interrupted.
+    try {
+      server::ServerState second(c);
+      ADD_FAILURE() << "a second server opened the data directory";
+    } catch (const server::DataDirInUse& e) {
+      EXPECT_EQ(std::string(e.what()), "data: '" + c.data_dir.string() + "' is in use by another vemx-server (PID " + std::to_string(::getpid()) +
+                                           "); stop that server first, or give this one another --data");
+    }
+    EXPECT_EQ(first->trials.get(running)->state, "running") << "the refused server marked nothing";
+  }
+  // The first is gone: the lock with it (the file stays, and holds no lock).
+  EXPECT_TRUE(fs::exists(c.data_dir / "vemx-server.lock"));
+  EXPECT_NO_THROW(server::ServerState again(c));
+  fs::remove_all(dir);
+}
+
+namespace {
+
+wire::Envelope get_report(const std::string& trial_id, bool include_files, bool include_recording) {
+  return request(11, [&](wire::Envelope& e) {
+    e.mutable_get_report()->set_trial_id(trial_id);
+    e.mutable_get_report()->set_include_files(include_files);
+    e.mutable_get_report()->set_include_recording(include_recording);
+  });
+}
+
+}  // namespace
+
+TEST(Trials, ATrialACrashCutShortHasNoReportButItsRecordingIsServed) {
+  // What a kill -9 leaves: the trial's row still running, its recording cut mid-chunk. (The whole crash, with a
+  // real server and SIGKILL, is tests/server/server_cli_test.sh's.)
+  const fs::path dir = test_support::temporary_dir("crash-recording");
+  std::string id, bytes;
+  {
+    server::TrialStore store(dir / "data");
+    server::TrialRecord r;
+    r.state = "running";
+    r.world = "eight_rooms";
+    r.condition = "frontier";
+    r.seed = 7;
+    r.minutes = 600;
+    r.options_json = R"({"record":"true"})";
+    r.created_utc = "2026-12-24T23:00:00Z";
+    r.sim_time_s = 42.5;
+    id = store.insert(r);
+    fs::create_directories(dir / "data" / "recordings");
+    std::mt19937 random(3);
+    for (int i = 0; i < 5000; ++i) bytes += char(random());
+    std::ofstream(store.recording_path(id), std::ios::binary) << bytes;
+  }
+  Harness h(
+      "crash-recording", [](server::ServerConfig& c, const fs::path&) { c.chunk_bytes = 1024; }, false, /*reuse=*/true);
+  Peer p(h.handler());
+  p.hello();
+  // §7: without include_recording there is nothing to send, and the refusal says what is there.
+  EXPECT_EQ(error_of(p.one(get_report(id, true, false))), "FAILED_PRECONDITION get_report.trial_id: trial " + id +
+                                                              " has no report (interrupted); its recording is kept: ask with include_recording "
+                                                              "(vemx report " +
+                                                              id + " --mcap FILE)");
+  // §7: "a trial with no report (interrupted by a crash, failed) that was recorded: ... the header, then the
+  // recording alone" (with include_files too: there is no report.json or map.png to send).
+  for (const bool include_files : {false, true}) {
+    const auto answers = p.answers(get_report(id, include_files, true));
+    ASSERT_FALSE(answers.empty());
+    ASSERT_TRUE(answers.front().has_report_header()) << answers.front().DebugString();
+    const wire::ReportHeader& header = answers.front().report_header();
+    EXPECT_EQ(header.trial().state(), "interrupted");
+    EXPECT_EQ(header.trial().error(), "the server stopped while it ran");
+    EXPECT_EQ(header.sim_time_s(), 42.5) << "its progress as stored";
+    EXPECT_EQ(header.report_json(), "");
+    ASSERT_EQ(header.files_size(), 1);
+    EXPECT_EQ(header.files(0).name(), "recording.mcap");
+    EXPECT_EQ(header.files(0).size(), bytes.size());
+    EXPECT_EQ(header.files(0).sha256(), sha256_of(bytes));
+    std::string got;
+    int chunks = 0;
+    for (const auto& a : answers) {
+      ASSERT_FALSE(a.has_error()) << a.DebugString();
+      if (!a.has_file_chunk()) continue;
+      EXPECT_EQ(a.file_chunk().name(), "recording.mcap");
+      EXPECT_EQ(a.file_chunk().offset(), got.size());
+      EXPECT_EQ(a.file_chunk().last(), got.size() + a.file_chunk().data().size() == bytes.size());
+      got += a.file_chunk().data();
+      ++chunks;
+    }
+    EXPECT_EQ(got, bytes) << "the bytes the server kept, as they are";
+    EXPECT_EQ(chunks, 5);
+  }
+}
+
+namespace {
+
+/// Waits (60 s at most) for the End event of trial `id` on `p`'s subscription: whether it came.
+bool wait_for_end(Peer& p, const std::string& id) {
+  for (auto deadline = std::chrono::steady_clock::now() + 60s; std::chrono::steady_clock::now() < deadline;) {
+    for (const auto& e : p.ask(status_request()))
+      if (e.has_event() && e.event().trial_id() == id && e.event().has_end()) return true;
+    std::this_thread::sleep_for(5ms);
+  }
+  return false;
+}
+
+/// A worlds folder beside the data directory with `files` (name -> text) in it.
+auto worlds_folder(std::map<std::string, std::string> files) {
+  return [files](server::ServerConfig& c, const fs::path& dir) {
+    c.worlds_dir = dir / "worlds";
+    fs::create_directories(c.worlds_dir);
+    for (const auto& [name, text] : files) std::ofstream(c.worlds_dir / name) << text;
+  };
+}
+
+/// The folder a Harness named `name` keeps its files in.
+fs::path harness_dir(const std::string& name) { return fs::temp_directory_path() / ("vemx-handler-test-" + name + "-" + std::to_string(::getpid())); }
+
+/// What starting a server with `tweak` throws, as its message ("started" when it starts).
+std::string refusal_to_start(const std::string& name, const std::function<void(server::ServerConfig&, const fs::path&)>& tweak) {
+  std::string message = "started";
+  try {
+    Harness h(name, tweak);
+  } catch (const server::ConfigError& e) {
+    message = e.what();
+  }
+  fs::remove_all(harness_dir(name));
+  return message;
+}
+
+}  // namespace
+
+TEST(Worlds, AWorldFileInTheServersWorldsFolderIsListedByNameAndTrialsRunInIt) {
+  // README: "--world takes a shipped world's name ... or the path of a world file", yet through the server a
+  // world of one's own was NOT_FOUND. The server's worlds folder (worlds_dir, DATA/worlds by default) holds them.
+  std::vector<std::string> shipped;
+  {
+    Harness plain("worlds-plain");
+    Peer p(plain.handler());
+    p.hello();
+    const wire::Envelope status = p.one(status_request());
+    shipped.assign(status.status().worlds().begin(), status.status().worlds().end());
+    EXPECT_TRUE(fs::is_directory(plain.state().config.data_dir / "worlds")) << "the default folder is made, for one to find";
+  }
+  Harness h("worlds", worlds_folder({{"square_room.yaml", test::square_room_yaml()}, {"notes.txt", "not a world"}}));
+  Peer p(h.handler());
+  p.hello();
+  ASSERT_TRUE(p.one(request(2, [](wire::Envelope& e) { e.mutable_subscribe()->add_streams(wire::EVENTS); })).has_subscribed());
+  // §5.1: "worlds (the shipped world names, then those of the server's worlds folder)".
+  const wire::Envelope status = p.one(status_request());
+  const std::vector<std::string> listed(status.status().worlds().begin(), status.status().worlds().end());
+  std::vector<std::string> expected = shipped;
+  expected.push_back("square_room");
+  EXPECT_EQ(listed, expected);
+  const std::string id = p.one(start_trial("square_room", "frontier", 0.05)).trial_started().trial_id();
+  ASSERT_TRUE(wait_for_end(p, id));
+  const auto header = p.one(get_report(id, false, false));
+  ASSERT_TRUE(header.has_report_header()) << error_of(header);
+  EXPECT_EQ(header.report_header().trial().world(), "square_room");
+  EXPECT_EQ(header.report_header().trial().state(), "finished");
+  const nlohmann::json report = nlohmann::json::parse(header.report_header().report_json());
+  EXPECT_EQ(report["summary"]["world"], "square_room");
+  EXPECT_EQ(report["rooms_source"], "world square_room");
+  // §5.2 step 1: a path is not read; the refusal says where a world file goes, and which name it may have.
+  std::string known;
+  for (const auto& w : shipped) known += (known.empty() ? "" : ", ") + w;
+  known += "; in the server's worlds folder: square_room";
+  EXPECT_EQ(error_of(p.one(start_trial("/home/me/square_room.yaml", "frontier", 0.05))),
+            "NOT_FOUND world: no world '/home/me/square_room.yaml' (shipped: " + known +
+                "). The server does not read a client's files: put the world file in the server's worlds folder (worlds_dir; DATA/worlds by "
+                "default) as NAME.yaml, restart the server, and give its NAME (the folder has a world 'square_room': if it is this file, give "
+                "that name)");
+  EXPECT_EQ(error_of(p.one(start_trial("atlantis", "frontier", 0.05))), "NOT_FOUND world: no world 'atlantis' (shipped: " + known + ")");
+  EXPECT_EQ(error_of(p.one(start_trial("square_rom", "frontier", 0.05))),
+            "NOT_FOUND world: no world 'square_rom'; did you mean square_room? (shipped: " + known + ")")
+      << "the nearest name, the folder's included";
+}
+
+TEST(Worlds, AWorldFileTheServerCannotTakeStopsItsStartWithFileAndLine) {
+  std::string bad = test::square_room_yaml();
+  bad.replace(bad.find("floor_surface: floor"), 20, "floor_surface: carpet");
+  // "refused with FILE:LINE: reason", as vemx-sim and vemx-explore refuse the same file.
+  EXPECT_EQ(
+      refusal_to_start("worlds-bad", worlds_folder({{"square_room.yaml", bad}})),
+      "worlds_dir: " + (harness_dir("worlds-bad") / "worlds" / "square_room.yaml").string() + ":2: field 'floor_surface': unknown surface 'carpet'");
+  EXPECT_EQ(refusal_to_start("worlds-named", worlds_folder({{"lab.yaml", test::square_room_yaml()}})),
+            "worlds_dir: " + (harness_dir("worlds-named") / "worlds" / "lab.yaml").string() +
+                ":1: name: 'square_room' is not the file's name 'lab' (a world of the worlds folder is named by its file: make them the same)");
+  const std::string shadowing = refusal_to_start("worlds-shipped", worlds_folder({{"eight_rooms.yaml", test::square_room_yaml()}}));
+  EXPECT_EQ(shadowing.rfind("worlds_dir: " + (harness_dir("worlds-shipped") / "worlds" / "eight_rooms.yaml").string() +
+                                ": 'eight_rooms' is a shipped world's name (shipped: eight_rooms, ",
+                            0),
+            0u)
+      << shadowing;
+  EXPECT_EQ(refusal_to_start("worlds-ok", worlds_folder({{"square_room.yaml", test::square_room_yaml()}})), "started");
+  const fs::path missing = fs::temp_directory_path() / "vemx-no-such-worlds-folder";
+  EXPECT_EQ(refusal_to_start("worlds-missing", [&](server::ServerConfig& c, const fs::path&) { c.worlds_dir = missing; }),
+            "worlds_dir: '" + missing.string() + "' is not a folder (give an existing folder of world files, NAME.yaml each)");
 }

@@ -23,6 +23,10 @@ trap cleanup EXIT
 
 start_server
 expect status 0 "vemx-server 0.1.0" -- "$vemx" --server "$addr" status
+# One server per data directory: a second is refused, naming the folder and the PID that holds it (exit 1:
+# could not start), before it opens anything there.
+expect data-dir-in-use 1 "vemx-server: error: data: '$work/data' is in use by another vemx-server (PID $server_pid); stop that server first, or give this one another --data" -- \
+  "$server_bin" --listen 127.0.0.1:0 --data "$work/data" --workers 1
 expect status-options-after 0 "baseline-convlstm" -- "$vemx" status --server "$addr"
 "$vemx" --server "$addr" --json status | /usr/bin/python3 -c "import json,sys; s=json.load(sys.stdin); assert s['workers']==2 and len(s['models'])==2, s" \
   && echo "ok   status --json" || fail "status --json"
@@ -113,7 +117,7 @@ sleep 3
 kill -KILL "$server_pid"
 wait "$server_pid" 2>/dev/null
 server_pid=""
-start_server
+start_server  # the lock went with the killed process: nothing stale blocks the restart
 "$vemx" --server "$addr" --json trial list | /usr/bin/python3 -c "
 import json, sys
 t = [t for t in json.load(sys.stdin) if t['trial_id'] == sys.argv[1]][0]
@@ -122,6 +126,34 @@ assert 0 < t['sim_time_s'] < 36000, t
 assert t['recorded'] and t['recording_bytes'] > 0, t" "$crashed" && echo "ok   SIGKILL: interrupted, with its stored progress" || fail "SIGKILL: progress"
 expect killed-recording 0 "cut short: .*read up to the last complete chunk" -- "$memory" eval --model "$models/baseline-convlstm.pt" --mcap "$work/data/recordings/$crashed.mcap" --csv "$work/killed.csv"
 [ "$(wc -l <"$work/killed.csv")" -gt 100 ] && echo "ok   the killed trial's recording scores its frames" || fail "killed recording: too few windows"
+# What the server kept is fetchable (PROTOCOL.md §7): GetReport with include_recording sends the killed trial's
+# recording, which has no report, byte for byte as it lies in DATA/recordings, under its sha256.
+/usr/bin/python3 - "$pyclient" "$pb2" "$addr" "$crashed" "$work/data/recordings/$crashed.mcap" <<'PY' && echo "ok   SIGKILL: its recording is served as kept" || fail "SIGKILL: recording not served"
+import hashlib, importlib.util, sys
+spec = importlib.util.spec_from_file_location("vemx_client", sys.argv[1])
+vemx_client = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(vemx_client)
+pb2 = vemx_client.load_pb2(sys.argv[2])
+host, port = sys.argv[3].rsplit(":", 1)
+client = vemx_client.Client(pb2, host, int(port))
+get = pb2.Envelope()
+get.get_report.trial_id = sys.argv[4]
+get.get_report.include_files = True
+get.get_report.include_recording = True
+request_id = client.send(get)
+header = client.answer(request_id).report_header
+assert header.trial.state == "interrupted", header.trial
+assert [f.name for f in header.files] == ["recording.mcap"], header.files
+got = client.receive_files(request_id, ["recording.mcap"])["recording.mcap"]
+kept = open(sys.argv[5], "rb").read()
+assert len(got) == len(kept) == header.files[0].size > 0, (len(got), len(kept), header.files[0].size)
+assert got == kept and hashlib.sha256(got).hexdigest() == header.files[0].sha256
+PY
+expect killed-report-mcap 0 "trial $crashed has no report (interrupted: the server stopped while it ran); only its recording was written" -- \
+  "$vemx" --server "$addr" report "$crashed" --mcap "$work/killed.mcap"
+cmp -s "$work/killed.mcap" "$work/data/recordings/$crashed.mcap" && echo "ok   SIGKILL: vemx report --mcap writes the recording kept" || fail "SIGKILL: report --mcap"
+expect killed-report 1 "FAILED_PRECONDITION: get_report.trial_id: trial $crashed has no report (interrupted); its recording is kept: ask with include_recording (vemx report $crashed --mcap FILE)" -- \
+  "$vemx" --server "$addr" report "$crashed"
 stop_server
 
 # Start-up refusals and the config.
@@ -137,7 +169,11 @@ chmod 600 "$work/token"
 expect clear-off-loopback 2 "the token would cross the network in clear: give --tls-cert and --tls-key, or --insecure" -- \
   "$server_bin" --listen 0.0.0.0:0 --data "$work/data" --token-file "$work/token"
 start_server --token-file "$work/token"
-expect token-missing 1 "UNAUTHENTICATED" -- "$vemx" --server "$addr" trial start --minutes 0.1
+expect token-missing 1 "UNAUTHENTICATED: start_trial: needs the server's token, and no token was given: give the server's token file with --token-file FILE" -- \
+  "$vemx" --server "$addr" trial start --minutes 0.1
+(umask 077 && echo "guess" >"$work/wrong-token")
+expect token-wrong 1 "UNAUTHENTICATED: start_trial: needs the server's token, and the token given is wrong: check the file given with --token-file (its first line must be the server's token)" -- \
+  "$vemx" --server "$addr" --token-file "$work/wrong-token" trial start --minutes 0.1
 expect token-given 0 "started" -- "$vemx" --server "$addr" --token-file "$work/token" trial start --minutes 0.1
 expect port-in-use 1 "cannot bind" -- "$server_bin" --listen "$addr" --data "$work/data3" --workers 1
 stop_server
@@ -173,6 +209,35 @@ start_server
 expect tls-to-plain-port 3 "the server's port speaks plain TCP, not TLS" -- "$vemx" --server "$addr" --ca "$work/cert.pem" status
 expect tls-python-to-plain-port 3 "the server's port speaks plain TCP, not TLS" -- /usr/bin/python3 "$pyclient" --server "$addr" --ca "$work/cert.pem" --pb2-dir "$pb2" status
 stop_server
+
+# A world file of one's own, through the server (PROTOCOL.md §5.2): in the server's worlds folder (DATA/worlds
+# here), NAME.yaml is world NAME and trials run in it; a path is refused saying where a world file goes; a file
+# the server cannot take stops its start with FILE:LINE (exit 2, a bad config).
+mkdir -p "$work/data/worlds"
+cat >"$work/data/worlds/square_room.yaml" <<'YAML'
+name: square_room
+floor_surface: floor
+surfaces:
+  - {name: wall, shade: 0.78}
+  - {name: floor, shade: 0.5}
+walls:
+  - {from: [-2, -2], to: [2, -2]}
+  - {from: [2, -2], to: [2, 2]}
+  - {from: [2, 2], to: [-2, 2]}
+  - {from: [-2, 2], to: [-2, -2]}
+rooms: []
+spawn: [[-1, -1], [1, -1], [1, 1], [-1, 1], [-1, -1]]
+YAML
+start_server
+grep -q "worlds folder $work/data/worlds: square_room" "$work/server.log" && echo "ok   world file: listed at start" || fail "world file: not in the log"
+expect world-file-trial 0 "ended: explored (finished)" -- "$vemx" --server "$addr" trial start --world square_room --condition frontier --seed 1 --minutes 0.1 --watch
+expect world-file-path 1 "NOT_FOUND: world: no world '$work/square_room.yaml' (shipped: .*; in the server's worlds folder: square_room). The server does not read a client's files: put the world file in the server's worlds folder" -- \
+  "$vemx" --server "$addr" trial start --world "$work/square_room.yaml" --minutes 0.1
+stop_server
+sed -e 's/floor_surface: floor/floor_surface: carpet/' -e 's/name: square_room/name: bad/' "$work/data/worlds/square_room.yaml" >"$work/data/worlds/bad.yaml"
+expect world-file-refused 2 "^vemx-server: worlds_dir: $work/data/worlds/bad.yaml:2: field 'floor_surface': unknown surface 'carpet'$" -- \
+  "$server_bin" --listen 127.0.0.1:0 --data "$work/data" --workers 1
+rm "$work/data/worlds/bad.yaml"
 
 echo "$failures failure(s)"
 [ "$failures" -eq 0 ]

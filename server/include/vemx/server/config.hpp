@@ -23,6 +23,9 @@ struct ServerConfig {
   std::filesystem::path tls_cert_file;           ///< PEM certificate chain; with tls_key_file the port speaks TLS only
   std::filesystem::path tls_key_file;            ///< PEM private key of the certificate; must not be readable by other users
   bool insecure = false;                         ///< allows a non-loopback address without TLS (a token is still needed)
+  /// World files trials may name beside the shipped worlds: each NAME.yaml is world NAME, read and validated
+  /// at start. Empty: DATA/worlds (created when missing).
+  std::filesystem::path worlds_dir;
   std::filesystem::path default_models_dir =
       shipped_models_dir();                   ///< NAME.pt + NAME.pt.json, stored and tagged NAME at start-up when the tag is free
   int workers = 0;                            ///< trial worker threads; 0 means one per core
@@ -72,6 +75,8 @@ inline bool uses_tls(const ServerConfig& config) { return !config.tls_cert_file.
 void require_private_file(const std::filesystem::path& file, const std::string& field);
 /// The whole config as YAML, every tunable with its value.
 std::string to_yaml(const ServerConfig& config);
+/// The worlds folder: worlds_dir, or DATA/worlds when it is empty.
+std::filesystem::path resolved_worlds_dir(const ServerConfig& config);
 /// Workers after resolving 0 to the number of cores.
 int resolved_workers(const ServerConfig& config);
 

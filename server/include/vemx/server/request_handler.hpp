@@ -21,6 +21,7 @@
 #include "vemx/model_store/sha256.hpp"
 #include "vemx/model_store/store.hpp"
 #include "vemx/server/config.hpp"
+#include "vemx/server/data_lock.hpp"
 #include "vemx/server/memory_registry.hpp"
 #include "vemx/server/stream_hub.hpp"
 #include "vemx/server/trial_manager.hpp"
@@ -32,13 +33,17 @@ namespace vemx::server {
 struct ServerState {
   /// Validates the config, reads the token file, opens the data directory (trials.sqlite, the model store),
   /// marks the trials a crash left unfinished, stores and tags the shipped checkpoints, and starts the trial
-  /// workers. Trials run on the robots of config.robots (the simulator's shipped worlds, a ROS 2 robot), `host`
-  /// (a test's) replacing the host of its kind. Throws
-  /// ConfigError (a bad field, an unreadable token file) or std::runtime_error.
+  /// workers. Trials run on the robots of config.robots (the simulator's shipped worlds and those of its worlds
+  /// folder, a ROS 2 robot), `host` (a test's) replacing the host of its kind. Throws ConfigError (a bad field,
+  /// an unreadable token file, a world file refused), DataDirInUse (another server holds the data directory)
+  /// or std::runtime_error.
   explicit ServerState(ServerConfig config, std::unique_ptr<explorer::RobotHost> host = nullptr);
 
   const ServerConfig config;
   const std::string token;  ///< empty: the server has none, and every operation is allowed
+  /// DATA/vemx-server.lock: taken before anything in the data directory is opened, so that a second server
+  /// on the same directory refuses to start (DataDirInUse) instead of marking this one's trials interrupted.
+  DataDirLock data_lock;
   TrialStore trials;
   model_store::ModelStore models;
   MemoryRegistry memories;  ///< DATA/memories.sqlite: the named memories trials attach to
@@ -89,6 +94,7 @@ struct ConnectionState {
   std::shared_ptr<Outbox> outbox;  ///< where its answers and its telemetry are queued
   bool hello_done = false;
   bool authenticated = false;  ///< the operations that need the token are allowed (§4)
+  bool token_given = false;    ///< Hello carried a token (right or wrong): what a refusal says
   /// A closing error has been queued (VERSION_MISMATCH): read no more, close once everything is written.
   bool close_after_answers = false;
   std::map<std::uint64_t, std::unique_ptr<Upload>> uploads;  ///< by upload id
