@@ -8,6 +8,8 @@
 
 #include <charconv>
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 #include <string>
 #include <utility>
 #include <vector>
@@ -33,8 +35,13 @@ inline GreyImage to_model_frame(const cv::Mat& m, int size) {
 
 /// Every frame of a video file; tool::UsageError naming `option` when it cannot be read.
 inline std::vector<GreyImage> video_frames(const std::string& path, int size, const std::string& option = "--video") {
-  cv::VideoCapture capture(path);
-  if (!capture.isOpened()) throw tool::UsageError(option + ": cannot open '" + path + "' as a video");
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) throw tool::UsageError(option + ": no such file '" + path + "'");
+  // FFmpeg alone, quiet: OpenCV would otherwise try GStreamer after it and both print their own errors on
+  // stderr before ours, which says what failed. A user's own OPENCV_FFMPEG_LOGLEVEL is kept.
+  ::setenv("OPENCV_FFMPEG_LOGLEVEL", "-8", 0);
+  cv::VideoCapture capture(path, cv::CAP_FFMPEG);
+  if (!capture.isOpened()) throw tool::UsageError(option + ": '" + path + "' is not a video FFmpeg can read");
   std::vector<GreyImage> frames;
   for (cv::Mat frame; capture.read(frame);) frames.push_back(to_model_frame(frame, size));
   if (frames.empty()) throw tool::UsageError(option + ": '" + path + "' has no frames");

@@ -88,7 +88,7 @@ print({k: round(v["mean"], 3) for k, v in kinds.items()})
 assert kinds["vegetation"]["mean"] < kinds["none"]["mean"] and kinds["static_objects"]["mean"] < kinds["none"]["mean"], kinds
 PY
 expect eval-few-frames 2 "5 frames, a clip needs 10" -- "$memory" eval --model "$work/c.pt" --frames "$work/few" --csv "$work/x.csv"
-expect eval-no-video 2 "cannot open" -- "$memory" eval --model "$work/c.pt" --video "$work/none.mp4" --csv "$work/x.csv"
+expect eval-no-video 2 "--video: no such file '$work/none.mp4'" -- "$memory" eval --model "$work/c.pt" --video "$work/none.mp4" --csv "$work/x.csv"
 expect eval-both-inputs 2 "exactly one of --video, --frames and --mcap" -- "$memory" eval --model "$work/c.pt" --video a.mp4 --frames "$work/frames" --csv "$work/x.csv"
 expect eval-vae-checkpoint 2 "a vae model, not a convlstm" -- "$memory" eval --model "$work/v.pt" --frames "$work/frames" --csv "$work/x.csv"
 cp "$work/c.pt" "$work/t.pt"
@@ -108,7 +108,13 @@ m = json.load(open(sys.argv[1]))
 assert m["training_world"] == "video vtest.avi frames 0:102" and m["steps"] == 4, m
 assert m["novelty_threshold"]["clips"] == "video vtest.avi frames 102:120", m["novelty_threshold"]
 PY
-expect train-video-missing 2 "cannot open '$work/none.avi' as a video" -- "$train" --video "$work/none.avi" --out "$work/y.pt"
+expect train-video-missing 2 "--video: no such file '$work/none.avi'" -- "$train" --video "$work/none.avi" --out "$work/y.pt"
+# A file that is not a video: one message of ours, none of FFmpeg's or GStreamer's before it.
+echo "not a video" >"$work/text.mp4"
+"$memory" eval --model "$shipped" --video "$work/text.mp4" --csv "$work/text.csv" >"$work/text.out" 2>&1
+rc=$?
+[ "$rc" = 2 ] && [ "$(cat "$work/text.out")" = "vemx-memory: --video: '$work/text.mp4' is not a video FFmpeg can read
+Run with --help for usage." ] && echo "ok   eval-not-a-video: our message alone" || { fail "eval-not-a-video: exit $rc, output:"; sed 's/^/    /' "$work/text.out"; }
 expect train-video-range 2 "--frames: 5:3 is not a range of the 795 frames" -- "$train" --video "$videos/vtest.avi" --frames 5:3 --out "$work/y.pt"
 expect train-video-short 2 "--frames: 12 frames, too few to train on and hold 10 out (at least 20)" -- "$train" --video "$videos/vtest.avi" --frames 0:12 --out "$work/y.pt"
 expect train-video-and-world 2 "--world: a simulated drive, not with --video or --mcap" -- "$train" --video "$videos/vtest.avi" --world eight_rooms --out "$work/y.pt"
