@@ -342,18 +342,19 @@ int watch(client::Client& c, const std::string& trial_id, const Options& o) {
 }
 
 /// Whether the server's refusal of a StartTrial is of one of its settings (`options`, what --set gave): the
-/// field it names, with or without the request's "options." before it, is one of them. That is a usage error.
+/// field it names, with or without the request's "options." before it, is one of them. That is a usage error,
+/// said as the user wrote it: "--set NAME: reason" (the wire's "options." is the protocol's, not the user's).
 template <class Settings>
-bool refuses_a_setting(const client::RemoteError& e, const Settings& options) {
-  if (e.code() != wire::INVALID_ARGUMENT) return false;
+std::optional<std::string> setting_refusal(const client::RemoteError& e, const Settings& options) {
+  if (e.code() != wire::INVALID_ARGUMENT) return std::nullopt;
   std::string message = e.what();
   const std::string code = wire::ErrorCode_Name(e.code()) + ": ";
   if (message.rfind(code, 0) == 0) message.erase(0, code.size());
   for (const char* prefix : {"start_trial.options.", "options."})
     if (message.rfind(prefix, 0) == 0) message.erase(0, std::string(prefix).size());
   for (const auto& [name, value] : options)
-    if (message.rfind(name + ":", 0) == 0 || message.rfind(name + " ", 0) == 0) return true;
-  return false;
+    if (message.rfind(name + ":", 0) == 0 || message.rfind(name + " ", 0) == 0) return "--set " + message;
+  return std::nullopt;
 }
 
 /// Starts a trial; a refusal of its settings becomes a usage error (exit 2), as vemx-explore gives for them.
@@ -361,7 +362,7 @@ wire::TrialStarted start_checked(client::Client& c, const wire::StartTrial& star
   try {
     return c.start_trial(start);
   } catch (const client::RemoteError& e) {
-    if (refuses_a_setting(e, start.options())) throw UsageError(std::string("--set: the server refused it: ") + e.what());
+    if (const auto refusal = setting_refusal(e, start.options())) throw UsageError(*refusal);
     throw;
   }
 }
@@ -855,7 +856,7 @@ int cmd_experiment(Options o, const ExperimentArgs& a, bool server_named) {
   try {
     results = experiment::run_experiment(*c, plan, a.parallel, progress_printer(), [] { return g_interrupted.load(); });
   } catch (const client::RemoteError& e) {
-    if (refuses_a_setting(e, plan.options)) throw UsageError(std::string("--set: the server refused it: ") + e.what());
+    if (const auto refusal = setting_refusal(e, plan.options)) throw UsageError(*refusal);
     throw;
   }
   if (tty) std::printf("\n");

@@ -46,11 +46,13 @@ domain=$((160 + $$ % 60))
 start_server --robots sim,ros2
 grep -q "vemx-server $version" "$work/server.log" && echo "ok   vemx-server logs its version at start" || fail "no version in the server's log"
 
-expect trial-typo 2 "vemx: --set: the server refused it: INVALID_ARGUMENT: .*exploration.frontier.gain_scal[:e ]" -- \
+# Said as the user wrote it: no wire code, no request's "options." before the name.
+typo_refusal="vemx: --set exploration.frontier.gain_scal: no such trial setting; did you mean exploration.frontier.gain_scale? (vemx-server --print-config lists them all under trial:)"
+expect trial-typo 2 "$typo_refusal" -- \
   "$vemx" --server "$addr" trial start --seed 1 --minutes 0.2 --set exploration.frontier.gain_scal=2
 out=$("$vemx" --server "$addr" experiment --conditions frontier --seeds 1 --minutes 0.2 --set exploration.frontier.gain_scal=2 --out "$work/typo" 2>"$work/typo.err")
 rc=$?
-[ "$rc" -eq 2 ] && grep -q "vemx: --set: the server refused it: INVALID_ARGUMENT: .*exploration.frontier.gain_scal" "$work/typo.err" && [ -z "$out" ] &&
+[ "$rc" -eq 2 ] && grep -qF "$typo_refusal" "$work/typo.err" && ! grep -q "options\.\|INVALID_ARGUMENT" "$work/typo.err" && [ -z "$out" ] &&
   echo "ok   experiment-typo: exit 2, before any progress bar" || fail "experiment-typo: exit $rc, stdout '$out', stderr $(cat "$work/typo.err")"
 # The Slurm backend has no server to ask: vemx-explore, which its tasks run, is asked before anything is submitted.
 expect slurm-typo 2 "vemx: vemx-explore, which each Slurm task runs, refuses this plan: exploration.frontier.gain_scal" -- \

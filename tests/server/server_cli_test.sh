@@ -63,7 +63,7 @@ expect lstm-watch 0 "ssim 0\.[0-9]" -- "$vemx" --server "$addr" trial start --co
 expect swap-ended-trial 1 "FAILED_PRECONDITION" -- "$vemx" --server "$addr" model swap baseline-convlstm --trial t000001
 expect unknown-world 1 "NOT_FOUND" -- "$vemx" --server "$addr" trial start --world atlantis
 expect unknown-condition 1 "INVALID_ARGUMENT" -- "$vemx" --server "$addr" trial start --condition telepathy
-expect bad-setting 2 "vemx: --set: the server refused it: INVALID_ARGUMENT: .*exploration.frontier.gain_scale: 'lots' is not a number" -- "$vemx" --server "$addr" trial start --set exploration.frontier.gain_scale=lots
+expect bad-setting 2 "vemx: --set exploration.frontier.gain_scale: 'lots' is not a number" -- "$vemx" --server "$addr" trial start --set exploration.frontier.gain_scale=lots
 expect stop-unknown 1 "NOT_FOUND" -- "$vemx" --server "$addr" trial stop t999999
 expect report-unknown 1 "NOT_FOUND" -- "$vemx" --server "$addr" report t999999
 expect bad-server 2 "HOST:PORT" -- "$vemx" --server nowhere status
