@@ -434,6 +434,8 @@ int cmd_report(const Options& o, const std::string& id, bool as_json, bool as_cs
   if (!png_dir.empty()) {
     write_file(fs::path(png_dir) / "map.png", r.files.at("map.png"), "--png");
     write_file(fs::path(png_dir) / "report.json", text, "--png");
+    for (const char* nav2 : {"map.pgm", "map.yaml"})  // the final map as Nav2's map_saver writes it, where the trial had one
+      if (r.files.count(nav2)) write_file(fs::path(png_dir) / nav2, r.files.at(nav2), "--png");
   }
   if (as_json || o.json_output) {
     std::cout << text;
@@ -459,7 +461,9 @@ int cmd_report(const Options& o, const std::string& id, bool as_json, bool as_cs
   for (const auto& room : h.rooms())
     std::printf("    %-12s %-16s entered %6.1f s%s\n", room.id().c_str(), room.kind().c_str(), room.entered_s(),
                 room.explored() ? ("  explored " + std::to_string(int(room.explored_s())) + " s").c_str() : "");
-  if (!png_dir.empty()) std::printf("  wrote %s\n", (fs::path(png_dir) / "map.png").c_str());
+  if (!png_dir.empty())
+    std::printf("  wrote %s%s\n", (fs::path(png_dir) / "map.png").c_str(),
+                r.files.count("map.pgm") ? " and map.pgm + map.yaml (Nav2's map_server)" : "");
   return kOk;
 }
 
@@ -949,7 +953,7 @@ int main(int argc, char** argv) {
   report->add_option("ID", trial_id, "trial id")->required();
   report->add_flag("--json", as_json, "the report.json of vemx-explore");
   report->add_flag("--csv", as_csv, "the time series as CSV");
-  report->add_option("--png", png_dir, "write map.png (and report.json) into this folder");
+  report->add_option("--png", png_dir, "write map.png, report.json and the map as Nav2's map_saver writes it (map.pgm, map.yaml) into this folder");
   std::string mcap_file;
   report->add_option("--mcap", mcap_file, "write the trial's MCAP recording (ROS 2 topics; Foxglove, ros2 bag) to this file");
 

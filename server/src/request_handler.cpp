@@ -498,6 +498,10 @@ void RequestHandler::get_report(std::uint64_t id, const wire::GetReport& r, Conn
   if (report && r.include_files()) {
     send_file(c, id, "report.json", bytes_in_memory(std::make_shared<const std::string>(std::move(report->json))), "get_report");
     send_file(c, id, "map.png", bytes_in_memory(std::make_shared<const std::string>(report->png.begin(), report->png.end())), "get_report");
+    if (!report->pgm.empty()) {
+      send_file(c, id, "map.pgm", bytes_in_memory(std::make_shared<const std::string>(std::move(report->pgm))), "get_report");
+      send_file(c, id, "map.yaml", bytes_in_memory(std::make_shared<const std::string>(std::move(report->yaml))), "get_report");
+    }
   }
   if (recording) send_file(c, id, "recording.mcap", std::move(recording), "get_report");
 }

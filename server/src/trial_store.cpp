@@ -71,15 +71,17 @@ TrialStore::TrialStore(const std::filesystem::path& data_dir) : impl_(std::make_
       " condition TEXT NOT NULL, seed INTEGER NOT NULL, minutes REAL NOT NULL, model_id TEXT NOT NULL, options_json TEXT NOT NULL,"
       " created_utc TEXT NOT NULL, finished_utc TEXT NOT NULL, end_reason TEXT NOT NULL, error TEXT NOT NULL,"
       " sim_time_s REAL NOT NULL, rooms_explored INTEGER NOT NULL, anomaly_rooms_explored INTEGER NOT NULL,"
-      " report_json TEXT, map_png BLOB, robot TEXT NOT NULL DEFAULT 'sim', memory TEXT NOT NULL DEFAULT '');");
+      " report_json TEXT, map_png BLOB, robot TEXT NOT NULL DEFAULT 'sim', memory TEXT NOT NULL DEFAULT '', map_pgm BLOB, map_yaml TEXT);");
   // A data directory from before robots were named (its trials all drove the simulator) or memories were.
-  bool has_robot = false, has_memory = false;
+  bool has_robot = false, has_memory = false, has_nav2_map = false;
   for (Statement columns(impl_->db, "PRAGMA table_info(trials)"); columns.step();) {
     has_robot = has_robot || columns.text(1) == "robot";
     has_memory = has_memory || columns.text(1) == "memory";
+    has_nav2_map = has_nav2_map || columns.text(1) == "map_pgm";
   }
   if (!has_robot) impl_->db.exec("ALTER TABLE trials ADD COLUMN robot TEXT NOT NULL DEFAULT 'sim'");
   if (!has_memory) impl_->db.exec("ALTER TABLE trials ADD COLUMN memory TEXT NOT NULL DEFAULT ''");
+  if (!has_nav2_map) impl_->db.exec("ALTER TABLE trials ADD COLUMN map_pgm BLOB; ALTER TABLE trials ADD COLUMN map_yaml TEXT");
 }
 
 TrialStore::~TrialStore() = default;
@@ -114,8 +116,9 @@ void TrialStore::finish(const TrialRecord& r, const StoredReport& report) {
   std::lock_guard lock(impl_->mutex);
   impl_->db.transaction([&] {
     impl_->write_mutable(r);
-    Statement s(impl_->db, "UPDATE trials SET report_json = ?2, map_png = ?3 WHERE id = ?1");
+    Statement s(impl_->db, "UPDATE trials SET report_json = ?2, map_png = ?3, map_pgm = ?4, map_yaml = ?5 WHERE id = ?1");
     s.bind(1, r.id).bind(2, report.json).bind_blob(3, report.png);
+    s.bind_blob(4, std::vector<unsigned char>(report.pgm.begin(), report.pgm.end())).bind(5, report.yaml);
     s.step();
   });
 }
@@ -139,10 +142,11 @@ std::vector<TrialRecord> TrialStore::list(std::size_t limit) const {
 
 std::optional<StoredReport> TrialStore::report(const std::string& id) const {
   std::lock_guard lock(impl_->mutex);
-  Statement s(impl_->db, "SELECT report_json, map_png FROM trials WHERE id = ?1 AND report_json IS NOT NULL");
+  Statement s(impl_->db, "SELECT report_json, map_png, map_pgm, map_yaml FROM trials WHERE id = ?1 AND report_json IS NOT NULL");
   s.bind(1, id);
   if (!s.step()) return std::nullopt;
-  return StoredReport{s.text(0), s.blob(1)};
+  const std::vector<unsigned char> pgm = s.blob(2);
+  return StoredReport{s.text(0), s.blob(1), std::string(pgm.begin(), pgm.end()), s.text(3)};
 }
 
 std::size_t TrialStore::count_ended() const {

@@ -71,6 +71,14 @@ void fill(wire::ReportHeader& h, const TrialRecord& record, const StoredReport& 
     f->set_name("map.png");
     f->set_size(report.png.size());
     f->set_sha256(model_store::sha256_hex(report.png.data(), report.png.size()));
+    if (!report.pgm.empty()) {  // the final map as Nav2's map_saver writes it
+      for (const auto& [name, bytes] : {std::pair<const char*, const std::string*>{"map.pgm", &report.pgm}, {"map.yaml", &report.yaml}}) {
+        f = h.add_files();
+        f->set_name(name);
+        f->set_size(bytes->size());
+        f->set_sha256(model_store::sha256_hex(bytes->data(), bytes->size()));
+      }
+    }
   }
 }
 

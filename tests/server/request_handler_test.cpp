@@ -713,8 +713,8 @@ TEST(Trials, ARecordedTrialKeepsItsRecordingAndGetReportSendsIt) {
   ASSERT_TRUE(answers.front().has_report_header()) << answers.front().DebugString();
   std::vector<std::string> names;
   for (const auto& f : answers.front().report_header().files()) names.push_back(f.name());
-  EXPECT_EQ(names, (std::vector<std::string>{"report.json", "map.png", "recording.mcap"}));
-  const auto& announced = answers.front().report_header().files(2);
+  EXPECT_EQ(names, (std::vector<std::string>{"report.json", "map.png", "map.pgm", "map.yaml", "recording.mcap"}));
+  const auto& announced = answers.front().report_header().files(4);
   std::string bytes;
   for (const auto& a : answers)
     if (a.has_file_chunk() && a.file_chunk().name() == "recording.mcap") {

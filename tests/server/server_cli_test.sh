@@ -42,6 +42,29 @@ assert r["summary"]["seed"] == 2 and r["summary"]["sim_time_s"] == 90.0, r["summ
 PY
 expect report 0 "rooms explored" -- "$vemx" --server "$addr" report t000001 --png "$work/png"
 head -c 8 "$work/png/map.png" | od -An -tx1 | tr -d ' \n' | grep -q '^89504e470d0a1a0a$' && echo "ok   report --png" || fail "report --png"
+# The final map as Nav2's map_saver writes it, beside map.png: a P5 PGM of the three map_saver values and the
+# YAML that names it, read here without vemx's code.
+/usr/bin/python3 - "$work/png" <<'PY' && echo "ok   report --png: map.pgm + map.yaml as map_saver writes them" || fail "report --png: map.pgm/map.yaml"
+import sys, yaml, numpy as np
+d = sys.argv[1]
+y = yaml.safe_load(open(d + "/map.yaml"))
+assert y["image"] == "map.pgm" and y["mode"] == "trinary" and y["resolution"] == 0.05 and y["negate"] == 0, y
+assert y["occupied_thresh"] == 0.65 and len(y["origin"]) == 3 and y["origin"][2] == 0, y
+data = open(d + "/map.pgm", "rb").read()
+fields, rest = [], data
+while len(fields) < 4:  # P5, width, height, maxval; '#' comments between them
+    rest = rest.lstrip()
+    if rest.startswith(b"#"):
+        rest = rest.split(b"\n", 1)[1]
+        continue
+    token, rest = rest.split(None, 1) if len(fields) < 3 else (rest.split(None, 1)[0], rest.split(b"\n", 1)[1])
+    fields.append(token)
+assert fields[0] == b"P5" and int(fields[3]) == 255, fields
+w, h = int(fields[1]), int(fields[2])
+cells = np.frombuffer(rest, dtype=np.uint8)
+assert cells.size == w * h and set(np.unique(cells)) <= {0, 205, 254}, (cells.size, w * h, np.unique(cells))
+assert (cells == 254).sum() > 100 and (cells == 0).sum() > 10, "a 90 s trial maps free space and walls"
+PY
 expect report-csv 0 "t_s,x,y,yaw,coverage_m2,room,ssim" -- "$vemx" --server "$addr" report t000001 --csv
 expect map 0 "wrote" -- "$vemx" --server "$addr" map t000001 --png "$work/map.png"
 cmp -s "$work/map.png" "$work/png/map.png" && echo "ok   map --png is the report's map" || fail "map --png"
@@ -104,8 +127,18 @@ long=$(start_long_trial)
 sleep 0.3
 stop_server && echo "ok   SIGTERM: clean exit" || fail "SIGTERM exit code"
 grep -q "stopping: interrupting running trials" "$work/server.log" && echo "ok   SIGTERM: trials interrupted" || fail "no interruption logged"
+# A data directory from before the server kept the Nav2 map files: its trials table lacks their columns.
+/usr/bin/python3 -c "
+import sqlite3, sys
+db = sqlite3.connect(sys.argv[1])
+db.execute('ALTER TABLE trials DROP COLUMN map_pgm'); db.execute('ALTER TABLE trials DROP COLUMN map_yaml'); db.commit()" "$work/data/trials.sqlite" ||
+  fail "could not make an old trials table"
 start_server
 expect restart-keeps-report 0 "time_limit" -- "$vemx" --server "$addr" report t000001
+rm -rf "$work/old-png"
+expect old-report-png 0 "wrote $work/old-png/map.png$" -- "$vemx" --server "$addr" report t000001 --png "$work/old-png"
+[ -s "$work/old-png/map.png" ] && [ ! -e "$work/old-png/map.pgm" ] && echo "ok   an old data directory: its reports as they were, without map.pgm" ||
+  fail "old data directory: $(ls "$work/old-png")"
 expect restart-interrupted 0 '"end_reason": "interrupted"' -- "$vemx" --server "$addr" report "$long" --json
 expect restart-keeps-models 0 "second" -- "$vemx" --server "$addr" model list
 

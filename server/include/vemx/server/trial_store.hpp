@@ -38,6 +38,9 @@ struct TrialRecord {
 struct StoredReport {
   std::string json;                ///< report.json
   std::vector<unsigned char> png;  ///< map.png
+  /// The final map as Nav2's map_saver writes it (explorer/nav2_map.hpp): map.pgm and map.yaml; both empty for
+  /// a trial that ended before its first map, or stored before the server kept them.
+  std::string pgm, yaml;
 };
 
 class TrialStore {
