@@ -8,6 +8,7 @@
 #include <optional>
 #include <string>
 
+#include "../support/shipped_checkpoint.hpp"
 #include "vemx/explorer/trial.hpp"
 #include "vemx/model_store/store.hpp"
 #include "vemx/sim_trial/sim_trial.hpp"
@@ -63,13 +64,7 @@ Outcome first_room(explorer::Condition condition) {
   config.duration_s = 300.0;
   std::optional<explorer::ModelCheckpoint> model;
   if (condition != explorer::Condition::frontier) {
-    model_store::CheckpointFile file = model_store::read_checkpoint_file(std::string(VEMX_SHIPPED_MODELS_DIR) + "/baseline-convlstm.pt");
-    model = explorer::ModelCheckpoint{file.manifest.id,
-                                      file.manifest.architecture,
-                                      file.manifest.hyperparameters,
-                                      std::move(file.weights),
-                                      model_store::novelty_threshold_of(file.manifest),
-                                      model_store::novelty_threshold_score_of(file.manifest)};
+    model = test::shipped_checkpoint("baseline-convlstm.pt");
   }
   explorer::HostedTrial hosted = sim_trial::SimHost().open(config, model);
   explorer::Trial trial(config, *hosted.robot, std::move(hosted.rooms), model);

@@ -4,6 +4,8 @@
 
 #include <string>
 
+#include "../support/refusal.hpp"
+#include "../support/shipped_checkpoint.hpp"
 #include "vemx/common/errors.hpp"
 #include "vemx/explorer/settings.hpp"
 #include "vemx/explorer/trial.hpp"
@@ -14,24 +16,11 @@ using namespace vemx;
 
 namespace {
 
-explorer::ModelCheckpoint shipped(const std::string& file_name) {
-  model_store::CheckpointFile file = model_store::read_checkpoint_file(std::string(VEMX_SHIPPED_MODELS_DIR) + "/" + file_name);
-  return {file.manifest.id,
-          file.manifest.architecture,
-          file.manifest.hyperparameters,
-          std::move(file.weights),
-          model_store::novelty_threshold_of(file.manifest),
-          model_store::novelty_threshold_score_of(file.manifest)};
-}
+explorer::ModelCheckpoint shipped(const std::string& file_name) { return test::shipped_checkpoint(file_name); }
 
 /// The refusal of a memory of `checkpoint` with `config`, or "accepted".
 std::string refusal(const explorer::ModelCheckpoint& checkpoint, const explorer::VisualMemoryConfig& config) {
-  try {
-    explorer::VisualMemory memory(checkpoint, false, config);
-  } catch (const InvalidArgument& e) {
-    return e.what();
-  }
-  return "accepted";
+  return test::refusal([&] { explorer::VisualMemory memory(checkpoint, false, config); });
 }
 
 /// The score a shipped checkpoint's threshold was not derived under: the other kind.

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "../support/shipped_checkpoint.hpp"
 #include "vemx/common/errors.hpp"
 #include "vemx/explorer/trial.hpp"
 #include "vemx/mcap/mcap.hpp"
@@ -37,15 +38,7 @@ fs::path temp_path(const std::string& name) {
   return dir / name;
 }
 
-explorer::ModelCheckpoint shipped_convlstm() {
-  model_store::CheckpointFile file = model_store::read_checkpoint_file(std::string(VEMX_SHIPPED_MODELS_DIR) + "/baseline-convlstm.pt");
-  return {file.manifest.id,
-          file.manifest.architecture,
-          file.manifest.hyperparameters,
-          std::move(file.weights),
-          model_store::novelty_threshold_of(file.manifest),
-          model_store::novelty_threshold_score_of(file.manifest)};
-}
+explorer::ModelCheckpoint shipped_convlstm() { return test::shipped_checkpoint("baseline-convlstm.pt"); }
 
 /// What the trial told its observers, to hold the recording to.
 struct Seen : explorer::TrialObserver {
