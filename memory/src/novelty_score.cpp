@@ -87,8 +87,14 @@ ClipScore score_window(NoveltyModel& model, const Clip& window, const NoveltySco
   // best fits the reconstruction to the truth (a poor reconstruction of a busy scene fits some shift better).
   const GreyImage& newer = window[window.size() - 1 - std::size_t(c.scored_frame)];
   if (const int dx = max_shift > 0 ? best_shift(truth, newer, max_shift) : 0; dx != 0) {
-    const int overlap = truth.width - std::abs(dx);
-    profile = ssim_profile(columns(truth, std::max(0, -dx), overlap), columns(reconstructed, std::max(0, dx), overlap), ssim);
+    const int overlap = truth.width - std::abs(dx), x0 = std::max(0, dx);
+    profile = ssim_profile(columns(truth, std::max(0, -dx), overlap), columns(reconstructed, x0, overlap), ssim);
+    // The column profile in the reconstructed frame's columns, as an unaligned pair gives it (what the view's
+    // directions are read from); the columns the two frames do not share take the pair's mean.
+    const int radius = (overlap - int(profile.columns.size())) / 2;
+    std::vector<double> full(std::size_t(truth.width - 2 * radius), profile.ssim);
+    std::copy(profile.columns.begin(), profile.columns.end(), full.begin() + x0);
+    profile.columns = std::move(full);
   } else {
     profile = ssim_profile(truth, reconstructed, ssim);
   }

@@ -2,6 +2,7 @@
 // settings' refusals by their exact messages, and the manifest's record of a score.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <string>
 
 #include "vemx/common/errors.hpp"
@@ -65,6 +66,34 @@ TEST(NoveltyScore, TheLaggedScoreComparesOneReconstructionWithTheFrameLagFramesB
   const ClipScore text = score_window(model, clip, NoveltyScoreConfig{}, {});
   EXPECT_DOUBLE_EQ(no_lag.ssim, text.frame_ssim[5]);
   EXPECT_EQ(&compared_frame(clip, NoveltyScoreConfig{}), &clip.back());
+}
+
+TEST(NoveltyScore, AlignmentUndoesASidewaysShiftOfTheWholeView) {
+  ConvLstmAutoencoder model(ConvLstmConfig{}, 3);
+  // A view turning: each frame the previous one moved 2 px to the left (a bright bar among stripes).
+  Clip window;
+  for (int i = 0; i < 15; ++i) {
+    GreyImage f{64, 64, std::vector<float>(64 * 64)};
+    for (int y = 0; y < 64; ++y)
+      for (int x = 0; x < 64; ++x) f.pixels[std::size_t(y * 64 + x)] = float(0.5 + 0.4 * std::sin((x + 2 * i) * 0.4 + y * 0.05));
+    window.push_back(std::move(f));
+  }
+  NoveltyScoreConfig aligned = lagged(15, 3, 0), unaligned = aligned;
+  aligned.align_px = 12;
+  const ClipScore a = score_window(model, window, aligned, {}), u = score_window(model, window, unaligned, {});
+  // The truth 3 frames back, shifted by the 6 px of the turn, against the newest frame's reconstruction.
+  const Clip clip(window.end() - 10, window.end());
+  const GreyImage recon = model.reconstruct(clip).back();
+  auto crop = [](const GreyImage& g, int x0) {
+    GreyImage out{58, 64, std::vector<float>(58 * 64)};
+    for (int y = 0; y < 64; ++y)
+      for (int x = 0; x < 58; ++x) out.pixels[std::size_t(y * 58 + x)] = g.pixels[std::size_t(y * 64 + x0 + x)];
+    return out;
+  };
+  EXPECT_DOUBLE_EQ(a.ssim, ssim(crop(window[11], 6), crop(recon, 0))) << "truth(x + 6) against the reconstruction(x)";
+  EXPECT_DOUBLE_EQ(u.ssim, ssim(window[11], recon));
+  ASSERT_EQ(a.frame_columns[0].size(), u.frame_columns[0].size()) << "the full frame's columns either way";
+  EXPECT_DOUBLE_EQ(a.frame_columns[0].back(), a.ssim) << "a column the pair does not share takes its mean";
 }
 
 TEST(NoveltyScore, NewestFirstFeedsTheClipReversedAndReportsItOldestFirst) {
