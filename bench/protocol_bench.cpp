@@ -18,6 +18,7 @@
 
 #include "percentile.hpp"
 #include "vemx/client/client.hpp"
+#include "vemx/common/tool.hpp"
 #include "vemx/server/server.hpp"
 
 using namespace vemx;
@@ -93,6 +94,7 @@ int main(int argc, char** argv) {
   app.add_option("--subscribers", subscribers, "subscribers of the fan-out (default 64)")->check(CLI::Range(1, 1000));
   app.add_option("--minutes", minutes, "robot time of each fan-out trial (default 6)")->check(CLI::Range(0.1, 120.0));
   app.add_flag("--json", json_only, "print only the JSON object");
+  app.set_version_flag("--version", "vemx-bench-protocol " + vemx::tool::version(), "print the version and exit");
   CLI11_PARSE(app, argc, argv);
 
   const auto data = std::filesystem::temp_directory_path() / ("vemx-bench-protocol-" + std::to_string(::getpid()));

@@ -20,6 +20,7 @@
 #include "dds.hpp"
 #include "messages.hpp"
 #include "percentile.hpp"
+#include "vemx/common/tool.hpp"
 #include "vemx/explorer/trial.hpp"
 #include "vemx/ros2/emulator.hpp"
 #include "vemx/ros2_trial/ros2_host.hpp"
@@ -146,6 +147,7 @@ int main(int argc, char** argv) {
   app.add_option("--emulator-rates", emulator_rates, "real-time factors the emulator alone is run at (default 10 20)");
   app.add_option("--emulator-seconds", emulator_seconds, "robot time of each emulator run (default 30)");
   app.add_option("--domain", domain, "the first DDS domain used (default 90)");
+  app.set_version_flag("--version", "vemx-bench-ros2 " + vemx::tool::version(), "print the version and exit");
   CLI11_PARSE(app, argc, argv);
   if (std::getenv("CYCLONEDDS_URI") == nullptr) ::setenv("CYCLONEDDS_URI", kLoopback, 1);  // loopback unless told otherwise
   nlohmann::json out;

@@ -28,6 +28,7 @@
 
 #include "percentile.hpp"
 #include "vemx/client/client.hpp"
+#include "vemx/common/tool.hpp"
 #include "vemx/proto/frame.hpp"
 
 using namespace vemx;
@@ -86,6 +87,7 @@ int main(int argc, char** argv) {
   std::string server_bin;
   app.add_option("--seconds", seconds, "how long the clients run (default 180)")->check(CLI::Range(5.0, 3600.0));
   app.add_option("--server-bin", server_bin, "vemx-server to start (default: the build's, beside this bench)");
+  app.set_version_flag("--version", "vemx-bench-soak " + vemx::tool::version(), "print the version and exit");
   CLI11_PARSE(app, argc, argv);
   if (server_bin.empty()) server_bin = (fs::canonical("/proc/self/exe").parent_path().parent_path() / "server" / "vemx-server").string();
 

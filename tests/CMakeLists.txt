@@ -100,7 +100,8 @@ add_test(NAME vemx_plot_scripts COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment/p
 # reason, a server killed under a watch and an experiment, a resume with other settings, --collect's figures.
 add_test(NAME vemx_client_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/client/vemx_cli_test.sh $<TARGET_FILE:vemx> $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx-explore>
-          $<TARGET_FILE:vemx-sim> $<TARGET_FILE:vemx-memory> $<TARGET_FILE:vemx-train>)
+          $<TARGET_FILE:vemx-sim> $<TARGET_FILE:vemx-memory> $<TARGET_FILE:vemx-train> $<TARGET_FILE:vemx-bench-protocol>
+          $<TARGET_FILE:vemx-bench-ros2> $<TARGET_FILE:vemx-bench-soak>)
 set_tests_properties(vemx_client_cli PROPERTIES TIMEOUT 300)
 # A one-node Slurm cluster of its own (tests/support/slurm_cluster.sh); exit 77, skipped, where it cannot start.
 add_test(NAME vemx_experiment_slurm COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/experiment/slurm_test.sh $<TARGET_FILE:vemx>)

@@ -342,8 +342,9 @@ int watch(client::Client& c, const std::string& trial_id, const Options& o) {
 }
 
 /// Whether the server's refusal of a StartTrial is of one of its settings (`options`, what --set gave): the
-/// field it names, with or without the request's "options." before it, is one of them. That is a usage error,
-/// said as the user wrote it: "--set NAME: reason" (the wire's "options." is the protocol's, not the user's).
+/// field it names, with or without the request's "options." before it, is one of them; or of a field an
+/// option of the command line gave (--minutes). That is a usage error, said as the user wrote it: "--set
+/// NAME: reason", "--minutes: reason" (the wire's "options." is the protocol's, not the user's).
 template <class Settings>
 std::optional<std::string> setting_refusal(const client::RemoteError& e, const Settings& options) {
   if (e.code() != wire::INVALID_ARGUMENT) return std::nullopt;
@@ -354,6 +355,9 @@ std::optional<std::string> setting_refusal(const client::RemoteError& e, const S
     if (message.rfind(prefix, 0) == 0) message.erase(0, std::string(prefix).size());
   for (const auto& [name, value] : options)
     if (message.rfind(name + ":", 0) == 0 || message.rfind(name + " ", 0) == 0) return "--set " + message;
+  // A request field the command line's own option gave: "minutes: must be in (0, 1440]" is --minutes's.
+  for (const char* field : {"minutes", "seed", "world", "condition", "model", "robot", "domain", "namespace", "rooms", "memory"})
+    if (message.rfind(std::string(field) + ":", 0) == 0) return "--" + message;
   return std::nullopt;
 }
 

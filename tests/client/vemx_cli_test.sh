@@ -58,6 +58,7 @@ rc=$?
 expect slurm-typo 2 "vemx: vemx-explore, which each Slurm task runs, refuses this plan: exploration.frontier.gain_scal" -- \
   "$vemx" experiment --backend slurm --conditions frontier --seeds 1 --minutes 0.2 --set exploration.frontier.gain_scal=2 --out "$work/slurm-typo"
 [ ! -e "$work/slurm-typo/slurm" ] && echo "ok   slurm-typo: nothing submitted" || fail "slurm-typo: $work/slurm-typo/slurm was written"
+expect minutes-refusal 2 "^vemx: --minutes: must be in (0, 1440\]$" -- "$vemx" --server "$addr" trial start --minutes 5000
 expect not-a-setting-refusal 1 "the server refused: NOT_FOUND" -- "$vemx" --server "$addr" trial start --world atlantis --set tick_hz=10
 
 expect failed-watch 1 "trial t000001: failed: robot: nothing heard on /scan" -- "$vemx" --server "$addr" trial start --robot ros2 --domain "$domain" \
