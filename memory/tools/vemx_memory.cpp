@@ -272,24 +272,28 @@ std::map<std::string, Stats> by_kind(const sim::World& world, const std::vector<
 }
 
 /// The score's options of `vemx-memory rooms` (and threshold), named as the trial settings memory.score.*.
-memory::NoveltyScoreConfig score_of(const std::string& kind, int window, int lag, int scored_frame, const std::string& order, int align_px,
-                                    int frames_per_clip) {
+/// The score's options (--score, --window, --lag, --scored-frame, --feed-order, --align) as a score.
+memory::NoveltyScoreConfig score_of(const std::string& kind, int window, int lag, int scored_frame, const std::string& order, int align_px) {
   memory::NoveltyScoreConfig c;
-  c.align_px = align_px;
-  c.kind = *fields::value_of(memory::kScoreKinds, kind);
+  c.kind = *fields::value_of(memory::kScoreKinds, kind);  // the options' IsMember checks have let only these through
+  c.feed_order = *fields::value_of(memory::kFeedOrders, order);
   c.window_frames = window;
   c.lag_frames = lag;
   c.scored_frame = scored_frame;
-  c.feed_order = *fields::value_of(memory::kFeedOrders, order);
+  c.align_px = align_px;
+  return c;
+}
+
+/// Refuses, as a usage error named by the option that sets the field, a score that does not fit the model.
+void check_score(const memory::NoveltyScoreConfig& score, const memory::NoveltyModel& model) {
   try {
-    memory::validate(c, frames_per_clip);
-  } catch (const InvalidArgument& e) {  // named by the option that sets the field
+    memory::validate(score, model.frames_per_clip());
+  } catch (const InvalidArgument& e) {
     const std::map<std::string, std::string> options{
         {"window_frames", "--window"}, {"lag_frames", "--lag"}, {"scored_frame", "--scored-frame"}, {"align_px", "--align"}};
     const auto option = options.find(e.field());
     throw UsageError((option == options.end() ? e.field() : option->second) + ": " + e.reason());
   }
-  return c;
 }
 
 /// Windows seen into each room; per room and per anomaly kind the mean and standard deviation of their
@@ -304,6 +308,7 @@ int cmd_rooms(const std::string& checkpoint, const std::string& world_name, cons
   } catch (const memory::tools::CheckpointError& e) {
     throw UsageError(e.what());
   }
+  check_score(view.score, *model);
   const sim::World world = sim::load_world(world_name);
   std::optional<sim::World> control;
   if (!control_name.empty()) {
@@ -370,6 +375,7 @@ int cmd_threshold(const std::string& checkpoint, const std::string& world_name, 
     throw UsageError(e.what());
   }
   memory::NoveltyModel& model = *loaded.model;
+  check_score(score, model);
   const sim::World world = sim::load_world(world_name);
   constexpr int kClipEveryTicks = 25;  // as vemx-train's held-out drive and the trials' baseline clips
   const int window = std::max(memory::window_frames(score, model.frames_per_clip()), 10);  // the drive's clips: 10 frames or the window
@@ -662,16 +668,13 @@ int main(int argc, char** argv) {
     if (bench->parsed()) return cmd_bench(json_only, !no_layer_norm);
     if (eval->parsed()) return cmd_eval(checkpoint, video, folder, bag, topic, range, csv, plot);
     if (rooms->parsed()) {
-      const int frames = memory::tools::load_checkpoint(checkpoint).model->frames_per_clip();
-      rooms_view.score = score_of(score_kind, score_window, score_lag, scored_frame, feed_order, align_px, frames);
+      rooms_view.score = score_of(score_kind, score_window, score_lag, scored_frame, feed_order, align_px);
       return cmd_rooms(checkpoint, world, control, rooms_view, json_only);
     }
     if (architectures->parsed()) return cmd_architectures(json_only);
-    if (threshold->parsed()) {
-      const int frames = memory::tools::load_checkpoint(checkpoint).model->frames_per_clip();
+    if (threshold->parsed())
       return cmd_threshold(checkpoint, threshold_world, threshold_seed, threshold_clips,
-                           score_of(score_kind, score_window, score_lag, scored_frame, feed_order, align_px, frames), write, json_only);
-    }
+                           score_of(score_kind, score_window, score_lag, scored_frame, feed_order, align_px), write, json_only);
     return tool::kExitFailure;
       },
       {tool::exit_rule<sim::WorldError>(tool::kExitUsage)});

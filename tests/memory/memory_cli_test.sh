@@ -75,6 +75,8 @@ expect rooms-control-other-rooms 2 "--control: eight_rooms_empty does not have e
   "$memory" rooms --model "$shipped" --control eight_rooms_empty --clips 1
 expect rooms-lagged-lag 2 "--lag: scored_frame + lag_frames must be below window_frames (4 + 11 frames back do not fit a window of 15)" -- \
   "$memory" rooms --model "$shipped" --score lagged --lag 11 --clips 1
+expect rooms-bad-model 2 "checkpoint '$work/none.pt': cannot be read" -- "$memory" rooms --model "$work/none.pt" --score lagged --clips 1
+expect threshold-bad-model 2 "checkpoint '$work/none.pt': cannot be read" -- "$memory" threshold --model "$work/none.pt" --score lagged
 expect rooms-lagged-vae 2 "--scored-frame: must be below the model's clip of 1 frames (0: the newest), is 4" -- \
   "$memory" rooms --model "$shipped_vae" --score lagged --lag 3 --clips 1
 expect threshold-lagged 0 "score lagged (window 15, lag 3, scored frame 0, aligned up to 12 px, oldest_first) -> threshold" -- \
