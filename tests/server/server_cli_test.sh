@@ -85,7 +85,7 @@ expect model-upload-missing 2 "cannot read" -- "$vemx" --server "$addr" model up
 expect lstm-watch 0 "ssim 0\.[0-9]" -- "$vemx" --server "$addr" trial start --condition lstm-inference --seed 3 --minutes 0.5 --set memory.score_every_ticks=5 --watch
 expect swap-ended-trial 1 "FAILED_PRECONDITION" -- "$vemx" --server "$addr" model swap baseline-convlstm --trial t000001
 expect unknown-world 1 "NOT_FOUND" -- "$vemx" --server "$addr" trial start --world atlantis
-expect unknown-condition 1 "INVALID_ARGUMENT" -- "$vemx" --server "$addr" trial start --condition telepathy
+expect unknown-condition 2 "^vemx: --condition: unknown condition 'telepathy' (known: frontier, vae, lstm-inference, lstm-learning)$" -- "$vemx" --server "$addr" trial start --condition telepathy
 expect bad-setting 2 "vemx: --set exploration.frontier.gain_scale: 'lots' is not a number" -- "$vemx" --server "$addr" trial start --set exploration.frontier.gain_scale=lots
 expect stop-unknown 1 "NOT_FOUND" -- "$vemx" --server "$addr" trial stop t999999
 expect report-unknown 1 "NOT_FOUND" -- "$vemx" --server "$addr" report t999999
