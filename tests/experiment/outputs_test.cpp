@@ -6,6 +6,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "../support/temp_dir.hpp"
 #include "vemx/experiment/experiment.hpp"
 #include "vemx/proto/frame.hpp"
 
@@ -16,13 +17,9 @@ using nlohmann::json;
 
 namespace {
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    char pattern[] = "/tmp/vemx-outputs-test-XXXXXX";
-    path = ::mkdtemp(pattern);
-  }
-  ~TempDir() { fs::remove_all(path); }
+/// A test's own folder, removed when the test ends.
+struct TempDir : vemx::test::TempDir {
+  TempDir() : vemx::test::TempDir("vemx-outputs-test") {}
 };
 
 std::string read(const fs::path& file) {

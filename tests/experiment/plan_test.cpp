@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <fstream>
 
+#include "../support/temp_dir.hpp"
 #include "vemx/experiment/experiment.hpp"
 #include "vemx/experiment/slurm.hpp"
 
@@ -13,13 +14,9 @@ using nlohmann::json;
 
 namespace {
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    char pattern[] = "/tmp/vemx-plan-test-XXXXXX";
-    path = ::mkdtemp(pattern);
-  }
-  ~TempDir() { fs::remove_all(path); }
+/// A test's own folder, removed when the test ends.
+struct TempDir : vemx::test::TempDir {
+  TempDir() : vemx::test::TempDir("vemx-plan-test") {}
 };
 
 void write(const fs::path& file, const std::string& text) {
