@@ -21,6 +21,18 @@ cleanup() {
 }
 trap cleanup EXIT
 . "$(dirname "$0")/../support/expect.sh"
+# Waits for the child PID to exit, 10 s at most: rc is its exit code, or empty while it still runs.
+wait_up_to_10s() {
+  rc=""
+  for _ in $(seq 100); do
+    if ! kill -0 "$1" 2>/dev/null; then
+      wait "$1"
+      rc=$?
+      return
+    fi
+    sleep 0.1
+  done
+}
 . "$(dirname "$0")/../support/server.sh"
 version=$(sed -n 's/^project(vemx VERSION \([0-9.]*\).*/\1/p' "$(dirname "$0")/../../CMakeLists.txt")
 
@@ -78,15 +90,7 @@ sleep 1
 kill -KILL "$server_pid"
 wait "$server_pid" 2>/dev/null
 server_pid=""
-rc=""
-for _ in $(seq 100); do  # 10 s at most
-  if ! kill -0 "$watch_pid" 2>/dev/null; then
-    wait "$watch_pid"
-    rc=$?
-    break
-  fi
-  sleep 0.1
-done
+wait_up_to_10s "$watch_pid"
 if [ -z "$rc" ]; then
   kill -KILL "$watch_pid"
   fail "watch: still running 10 s after its server was killed"
@@ -107,15 +111,7 @@ done
 kill -KILL "$server_pid"
 wait "$server_pid" 2>/dev/null
 server_pid=""
-rc=""
-for _ in $(seq 100); do
-  if ! kill -0 "$ex_pid" 2>/dev/null; then
-    wait "$ex_pid"
-    rc=$?
-    break
-  fi
-  sleep 0.1
-done
+wait_up_to_10s "$ex_pid"
 if [ -z "$rc" ]; then
   kill -KILL "$ex_pid"
   fail "experiment: still running 10 s after its server was killed"
