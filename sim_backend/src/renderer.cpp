@@ -164,7 +164,7 @@ std::uint64_t name_hash(const std::string& name) {
 }
 
 void perspective(float out[16], double hfov, double aspect, double near_m, double far_m) {
-  const double fx = 1.0 / std::tan(hfov / 2.0), fy = fx * aspect;  // vertical focal from the horizontal one
+  const double fx = 1.0 / std::tan(hfov / 2.0), fy = fx * aspect;  // vertical focal from the horizontal one and the sensor's shape
   std::memset(out, 0, 16 * sizeof(float));
   out[0] = float(fx);
   out[5] = float(fy);
@@ -173,18 +173,22 @@ void perspective(float out[16], double hfov, double aspect, double near_m, doubl
   out[14] = float(2.0 * far_m * near_m / (near_m - far_m));
 }
 
-void look_along(float out[16], double ex, double ey, double ez, double yaw) {
-  // Camera looks along the robot's heading, z up: right = (sin, -cos, 0), up = (0, 0, 1), back = -forward.
-  const double fx = std::cos(yaw), fy = std::sin(yaw);
+void look_along(float out[16], double ex, double ey, double ez, double yaw, double pitch_down) {
+  // Camera looks along the robot's heading tilted `pitch_down` below the horizon: forward = (cos yaw cos p,
+  // sin yaw cos p, -sin p), right = (sin yaw, -cos yaw, 0), up = right x forward, back = -forward; the rows
+  // of the view's rotation, then minus the eye in that frame.
+  const double cy = std::cos(yaw), sy = std::sin(yaw), cp = std::cos(pitch_down), sp = std::sin(pitch_down);
+  const double right[3] = {sy, -cy, 0.0}, up[3] = {cy * sp, sy * sp, cp}, back[3] = {-cy * cp, -sy * cp, sp};
+  const double eye[3] = {ex, ey, ez};
   std::memset(out, 0, 16 * sizeof(float));
-  out[0] = float(fy);
-  out[4] = float(-fx);
-  out[12] = float(-(fy * ex - fx * ey));
-  out[9] = 1.0f;
-  out[13] = float(-ez);
-  out[2] = float(-fx);
-  out[6] = float(-fy);
-  out[14] = float(fx * ex + fy * ey);
+  for (int k = 0; k < 3; ++k) {
+    out[4 * k + 0] = float(right[k]);
+    out[4 * k + 1] = float(up[k]);
+    out[4 * k + 2] = float(back[k]);
+  }
+  out[12] = float(-(right[0] * eye[0] + right[1] * eye[1] + right[2] * eye[2]));
+  out[13] = float(-(up[0] * eye[0] + up[1] * eye[1] + up[2] * eye[2]));
+  out[14] = float(-(back[0] * eye[0] + back[1] * eye[1] + back[2] * eye[2]));
   out[15] = 1.0f;
 }
 
@@ -412,10 +416,10 @@ void Renderer::render(const robot::Pose2& pose, robot::Image& out) {
   ++r.frame_index;
 
   float projection[16], view[16], view_projection[16], identity[16], model[16];
-  perspective(projection, cam.hfov_rad, double(cam.width) / double(cam.height), cam.near_m, cam.far_m);
+  perspective(projection, cam.hfov_rad, cam.sensor_aspect > 0 ? cam.sensor_aspect : double(cam.width) / double(cam.height), cam.near_m, cam.far_m);
   const double ex = pose.x_m + cam.mount_forward_m * std::cos(pose.yaw_rad);
   const double ey = pose.y_m + cam.mount_forward_m * std::sin(pose.yaw_rad);
-  look_along(view, ex, ey, cam.mount_height_m, pose.yaw_rad);
+  look_along(view, ex, ey, cam.mount_height_m, pose.yaw_rad, cam.pitch_rad);
   multiply(projection, view, view_projection);
   planar_model(identity, 0, 0, 0, 0);
 

@@ -46,6 +46,9 @@ void validate(const SimConfig& c) {
   require(c.camera.channels == 1 || c.camera.channels == 3, "camera.channels", "must be 1 (grey) or 3 (RGB)");
   require(c.camera.hfov_rad > 0.0 && c.camera.hfov_rad < std::numbers::pi, "camera.hfov_rad", "must be in (0, pi)");
   require(c.camera.near_m > 0.0 && c.camera.far_m > c.camera.near_m, "camera.near_m", "need 0 < near_m < far_m");
+  require(std::abs(c.camera.pitch_rad) < 1.5, "camera.pitch_rad", "must be in (-1.5, 1.5) rad");
+  require(c.camera.sensor_aspect == 0.0 || (c.camera.sensor_aspect >= 0.25 && c.camera.sensor_aspect <= 4.0), "camera.sensor_aspect",
+          "must be 0 (the frame's own) or in [0.25, 4]");
   require(c.laser.beams >= 1 && c.laser.beams <= 100000, "laser.beams", "must be between 1 and 100000");
   require(c.laser.range_min_m >= 0.0 && c.laser.range_max_m > c.laser.range_min_m, "laser.range_max_m", "need 0 <= range_min_m < range_max_m");
   require(c.laser.noise_stddev_m >= 0.0, "laser.noise_stddev_m", "must not be negative");

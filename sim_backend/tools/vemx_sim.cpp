@@ -70,9 +70,13 @@ sim::SimConfig camera_config(int size, bool rgb) {
   return config;
 }
 
-int cmd_render(const std::string& world_name, const std::string& pose_text, int size, bool rgb, const fs::path& out) {
+int cmd_render(const std::string& world_name, const std::string& pose_text, int size, bool rgb, const sim::CameraConfig& geometry,
+               const fs::path& out) {
   const robot::Pose2 pose = parse_pose(pose_text);
   sim::SimConfig config = camera_config(size, rgb);
+  config.camera.mount_height_m = geometry.mount_height_m;
+  config.camera.pitch_rad = geometry.pitch_rad;
+  config.camera.sensor_aspect = geometry.sensor_aspect;
   config.start_pose = sim::sample_spawn_pose(sim::load_world(world_name), 0, config.drive.limits.radius_m);
   sim::SimRobot robot(sim::load_world(world_name), config);
   write_png(out, sim::tools::to_mat(robot.render_from(pose)));
@@ -348,6 +352,11 @@ int main(int argc, char** argv) {
   render->add_option("--pose", pose_text, "X,Y,YAW in metres and radians")->required();
   render->add_option("--size", size, "square image size in pixels (default 64)")->check(size_check);
   render->add_flag("--rgb", rgb, "colour instead of grey");
+  sim::CameraConfig geometry;
+  render->add_option("--camera-height", geometry.mount_height_m, "camera height above the floor, m (default 0.1)")->check(CLI::Range(0.02, 2.0));
+  render->add_option("--camera-pitch", geometry.pitch_rad, "camera tilt below the horizon, rad (default 0)")->check(CLI::Range(-1.0, 1.0));
+  render->add_option("--camera-aspect", geometry.sensor_aspect, "the sensor's width over height, squashed into the square (default 0: square)")
+      ->check(CLI::Range(0.0, 4.0));
   render->add_option("--out", out, "PNG file to write")->required();
 
   auto* map = app.add_subcommand("map", "draw the world from above, rooms labelled with id and kind");
@@ -396,7 +405,7 @@ int main(int argc, char** argv) {
   return tool::run(
       "vemx-sim", app, argc, argv,
       [&] {
-    if (render->parsed()) return cmd_render(world, pose_text, size, rgb, out);
+    if (render->parsed()) return cmd_render(world, pose_text, size, rgb, geometry, out);
     if (map->parsed()) return cmd_map(world, out, px_per_m, pgm, pgm_resolution);
     if (drive->parsed()) return cmd_drive(world, parse_seed(seed_text), seconds, size, rgb, out);
     if (bench->parsed()) return cmd_bench(world, ticks, json_only);

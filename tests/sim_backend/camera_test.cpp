@@ -128,3 +128,63 @@ TEST(Camera, SeveralRobotsRenderIndependently) {
   b.render_from({2.5, 6.0, kPi / 2});
   EXPECT_EQ(a.render_from({2.5, 6.0, kPi / 2}).pixels, first.pixels);
 }
+
+namespace {
+/// The first and last rows of column 32 at the wall's level, from the hall's centre looking north.
+std::pair<int, int> wall_rows(const sim::CameraConfig& geometry) {
+  sim::SimConfig config = camera({0, 0, kPi / 2});
+  config.camera.mount_height_m = geometry.mount_height_m;
+  config.camera.pitch_rad = geometry.pitch_rad;
+  config.camera.sensor_aspect = geometry.sensor_aspect;
+  const robot::Image image = sim::SimRobot(sim::load_world("eight_rooms_empty"), config).observe().image;
+  int first = -1, last = -1;
+  for (int r = 0; r < image.height; ++r)
+    if (image.at(r, 32) == 90) {
+      if (first < 0) first = r;
+      last = r;
+    }
+  return {first, last};
+}
+
+/// The rows whose centres a pinhole camera sees the wall in: its face 4.85 m ahead of the lens (the wall at
+/// y = 5, 0.1 m thick; the lens 0.1 m ahead of the robot's centre), 1.5 m high, at elevation e a point lies
+/// tan(e + pitch) * focal above the middle, the vertical focal 32 / tan(hfov / 2) times the sensor's aspect.
+std::pair<int, int> expected_wall_rows(double height_m, double pitch_rad, double aspect) {
+  const double focal = 32.0 / std::tan(sim::CameraConfig{}.hfov_rad / 2) * aspect;
+  const double top = 32.0 - focal * std::tan(std::atan((1.5 - height_m) / 4.85) + pitch_rad);
+  const double bottom = 32.0 - focal * std::tan(-std::atan(height_m / 4.85) + pitch_rad);
+  return {int(std::ceil(top - 0.5)), int(std::floor(bottom - 0.5))};
+}
+}  // namespace
+
+TEST(Camera, HeightPitchAndSensorAspectMoveTheWallAsAPinholeCameraWould) {
+  sim::CameraConfig geometry;
+  EXPECT_EQ(wall_rows(geometry), expected_wall_rows(0.1, 0.0, 1.0));
+  geometry.pitch_rad = 0.174;  // the paper code's robot: tilted down, so the wall rises in the frame
+  EXPECT_EQ(wall_rows(geometry), expected_wall_rows(0.1, 0.174, 1.0));
+  EXPECT_LT(wall_rows(geometry).second, expected_wall_rows(0.1, 0.0, 1.0).second - 5);
+  geometry.mount_height_m = 0.15;
+  EXPECT_EQ(wall_rows(geometry), expected_wall_rows(0.15, 0.174, 1.0));
+  geometry = {};
+  geometry.sensor_aspect = 4.0 / 3.0;  // a 320x240 sensor squashed into the square: taller walls
+  EXPECT_EQ(wall_rows(geometry), expected_wall_rows(0.1, 0.0, 4.0 / 3.0));
+}
+
+TEST(Camera, PitchAndSensorAspectOutOfRangeAreRefusedByName) {
+  sim::SimConfig config = camera({0, 0, 0});
+  config.camera.pitch_rad = 1.5;
+  try {
+    sim::validate(config);
+    FAIL() << "a 1.5 rad pitch was taken";
+  } catch (const sim::ConfigError& e) {
+    EXPECT_STREQ(e.what(), "camera.pitch_rad: must be in (-1.5, 1.5) rad");
+  }
+  config.camera.pitch_rad = 0.0;
+  config.camera.sensor_aspect = 0.2;
+  try {
+    sim::validate(config);
+    FAIL() << "a 0.2 sensor aspect was taken";
+  } catch (const sim::ConfigError& e) {
+    EXPECT_STREQ(e.what(), "camera.sensor_aspect: must be 0 (the frame's own) or in [0.25, 4]");
+  }
+}

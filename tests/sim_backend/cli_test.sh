@@ -40,6 +40,12 @@ expect world-file 0 "tiny: 0 rooms" -- "$sim" map --world "$work/tiny.yaml" --ou
 expect bad-pose 2 "pose: expected X,Y,YAW" -- "$sim" render --world eight_rooms --pose 1,2 --out "$work/x.png"
 expect bad-pose-text 2 "pose: expected X,Y,YAW" -- "$sim" render --world eight_rooms --pose a,b,c --out "$work/x.png"
 expect bad-pose-trailing 2 "pose: expected X,Y,YAW" -- "$sim" render --world eight_rooms --pose 1,2,3,4 --out "$work/x.png"
+# The paper code's camera: tilted down, the frame differs from the level one.
+expect render-pitched 0 "64x64 grey" -- "$sim" render --world eight_rooms --pose 0,0,1.57 --camera-pitch 0.174 --camera-height 0.15 --camera-aspect 1.3333 \
+  --out "$work/pitched.png"
+expect render-level 0 "64x64 grey" -- "$sim" render --world eight_rooms --pose 0,0,1.57 --out "$work/level.png"
+cmp -s "$work/pitched.png" "$work/level.png" && fail "a pitched camera rendered the level frame" || echo "ok   the pitched frame is another"
+expect bad-pitch 2 "--camera-pitch: Value 2 not in range" -- "$sim" render --world eight_rooms --pose 0,0,0 --camera-pitch 2 --out "$work/x.png"
 expect bad-size 2 "size" -- "$sim" render --world eight_rooms --pose 0,0,0 --size 0 --out "$work/x.png"
 expect bad-size-text 2 "size" -- "$sim" render --world eight_rooms --pose 0,0,0 --size big --out "$work/x.png"
 expect no-subcommand 2 "help" -- "$sim"

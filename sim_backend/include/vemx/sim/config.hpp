@@ -16,6 +16,11 @@ struct CameraConfig {
   double hfov_rad = 1.0856;      ///< TurtleBot3 (Raspberry Pi) camera horizontal field of view
   double mount_forward_m = 0.1;  ///< at the front of the 0.105 m radius base
   double mount_height_m = 0.1;
+  /// Tilt below the horizon (the paper code's robot, turtlebot3_burger_for_autorace: 0.174 rad down).
+  double pitch_rad = 0.0;
+  /// The sensor's width over its height, squashed into width x height as the paper's code resized 320x240
+  /// frames to 256x256 (4:3 = 1.3333); 0: the frame's own shape (square pixels).
+  double sensor_aspect = 0.0;
   double near_m = 0.05;
   double far_m = 40.0;
 };
