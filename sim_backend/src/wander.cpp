@@ -2,10 +2,17 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "random.hpp"
 
 namespace vemx::sim {
+
+Wander::Wander(std::uint64_t seed, double tick_s) : rng_(seed), ticks_per_tenth_(0.1 / tick_s) {
+  if (!(tick_s > 0.0 && tick_s <= 1.0)) throw std::invalid_argument("tick_s: must be in (0, 1] s");
+}
+
+int Wander::ticks(int tenths) const { return std::max(1, int(std::lround(tenths * ticks_per_tenth_))); }
 
 robot::Twist Wander::next(const robot::Observation& obs, const robot::MotionLimits& limits) {
   const auto& scan = obs.scan;
@@ -20,11 +27,11 @@ robot::Twist Wander::next(const robot::Observation& obs, const robot::MotionLimi
   }
   if (--hold_ticks_ <= 0) {
     turn_ = uniform(rng_, -0.8, 0.8);
-    hold_ticks_ = 10 + int(rng_() % 21);
+    hold_ticks_ = ticks(10 + int(rng_() % 21));
   }
   if (front < 0.45 || escaping_ > 0) {
     if (escaping_ <= 0) {
-      escaping_ = 12;
+      escaping_ = ticks(12);
       escape_turn_ = left >= right ? 1.5 : -1.5;
     }
     --escaping_;

@@ -1,4 +1,6 @@
 #include "vemx/sim/sim_robot.hpp"
+#include "vemx/sim/drive.hpp"
+#include "vemx/sim/wander.hpp"
 
 #include <gtest/gtest.h>
 
@@ -245,4 +247,32 @@ TEST(SimConfigValidation, NamesTheField) {
   sim::SimRobot robot(square_room(), blind_config({0, 0, 0}));
   EXPECT_THROW(robot.advance(-1.0), sim::ConfigError);
   EXPECT_THROW(robot.command({NAN, 0}), sim::ConfigError);
+}
+
+TEST(Wander, HoldsEachTurnForAsManySecondsAtThirtyHzAsAtTen) {
+  robot::Observation open;  // nothing within the laser's range: the wander only turns as its seed says
+  open.scan.angle_increment_rad = 2 * std::numbers::pi / 360;
+  open.scan.ranges_m.assign(360, 3.5f);
+  const robot::MotionLimits limits;
+  sim::Wander at_10hz(7), at_30hz(7, 1.0 / 30.0);
+  std::vector<double> turns_10hz, turns_30hz;
+  for (int tick = 0; tick < 300; ++tick) turns_10hz.push_back(at_10hz.next(open, limits).angular_radps);
+  for (int tick = 0; tick < 900; ++tick) turns_30hz.push_back(at_30hz.next(open, limits).angular_radps);
+  for (int tick = 0; tick < 900; ++tick) ASSERT_EQ(turns_30hz[std::size_t(tick)], turns_10hz[std::size_t(tick / 3)]) << "tick " << tick;
+  EXPECT_THROW(sim::Wander(7, 0.0), std::invalid_argument);
+}
+
+TEST(DriveClips, RefusesACameraRateOutsideItsRange) {
+  sim::CameraConfig camera;
+  camera.width = camera.height = 16;
+  const sim::World world = sim::load_world("eight_rooms_empty");
+  for (double hz : {0.0, -10.0, 1000.5}) {
+    try {
+      sim::drive_clips(world, 1, 1, 1, camera, hz);
+      FAIL() << hz << " Hz was taken";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_STREQ(e.what(), "hz: must be in (0, 1000]");
+    }
+  }
+  EXPECT_EQ(sim::drive_clips(world, 1, 2, 1, camera, 30.0).size(), 2u);
 }

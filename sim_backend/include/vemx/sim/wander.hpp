@@ -11,11 +11,16 @@ namespace vemx::sim {
 
 class Wander {
  public:
-  explicit Wander(std::uint64_t seed) : rng_(seed) {}
+  /// `tick_s`: the period next() is called at; the turns are held for as long in seconds at any rate (at
+  /// 10 Hz as many ticks as always, so the drives behind the shipped checkpoints are unchanged).
+  explicit Wander(std::uint64_t seed, double tick_s = 0.1);
   robot::Twist next(const robot::Observation& observation, const robot::MotionLimits& limits);
 
  private:
+  int ticks(int tenths) const;
+
   std::mt19937_64 rng_;
+  double ticks_per_tenth_;
   double turn_ = 0.0, escape_turn_ = 0.0;
   int hold_ticks_ = 0, escaping_ = 0;
 };
