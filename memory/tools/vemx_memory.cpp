@@ -19,6 +19,7 @@
 #include <functional>
 #include <map>
 
+#include "camera_options.hpp"
 #include "checkpoint.hpp"
 #include "footage.hpp"
 #include "vemx/common/atomic_file.hpp"
@@ -222,41 +223,62 @@ struct RoomsView {
   int clips_per_room = 20;
   double sweep_rad = 0.5;  ///< the heading's swing either side of the line into the room
   memory::NoveltyScoreConfig score;
+  memory::tools::CameraOptions camera;
+  /// Beside each window, its frozen twin: the same camera poses rendered with every actor where it is at
+  /// the window's newest frame, so the twin differs from the window by the actors' motion alone.
+  bool frozen_control = false;
+};
+
+/// Per room (in the world's order) the windows' scores and, where asked, their frozen twins'.
+struct RoomScores {
+  std::vector<Stats> rooms, frozen;
 };
 
 /// Windows seen into each room of `world` (in the world's order): the robot stands on the room's doorway
 /// axis, just past the doorway ("inside") or 1.5 m before it in the hall ("doorway", where the planner
 /// chooses between doorways), and sweeps its heading symmetrically about the line into the room, by default
-/// +-0.5 rad (a sine of 10.5 s: at most 0.3 rad/s), held by a proportional turn on its true heading. After
-/// the first frames fill the window, one window in 5 ticks is scored.
-std::vector<Stats> score_rooms(memory::NoveltyModel& model, const sim::World& world, const RoomsView& view) {
-  constexpr double kInside_m = 0.6, kDoorway_m = -1.5, kSweepPeriod_s = 10.5, kTick_s = 0.1;
-  constexpr int kEvery = 5;
+/// +-0.5 rad (a sine of 10.5 s: at most 0.3 rad/s), held by a proportional turn on its true heading, a tick
+/// per camera frame. After the first frames fill the window, one window each 0.5 s is scored.
+RoomScores score_rooms(memory::NoveltyModel& model, const sim::World& world, const RoomsView& view) {
+  constexpr double kInside_m = 0.6, kDoorway_m = -1.5, kSweepPeriod_s = 10.5, kScoreEvery_s = 0.5;
+  const double kTick_s = 1.0 / view.camera.hz;
+  const int kEvery = std::max(1, int(std::lround(kScoreEvery_s / kTick_s)));
   const double stand_m = view.from == "doorway" ? kDoorway_m : kInside_m;
   const int window = memory::window_frames(view.score, model.frames_per_clip());
-  std::vector<Stats> out;
+  RoomScores out;
   for (const sim::Room& room : world.rooms) {
     const sim::Vec2 mid{(room.doorway_from.x + room.doorway_to.x) / 2, (room.doorway_from.y + room.doorway_to.y) / 2};
     const double along = std::atan2(room.doorway_to.y - room.doorway_from.y, room.doorway_to.x - room.doorway_from.x);
     double inward = along + M_PI / 2;
     if (!room.contains({mid.x + kInside_m * std::cos(inward), mid.y + kInside_m * std::sin(inward)})) inward += M_PI;
     sim::SimConfig config;
-    config.camera.width = model.frame_width();
+    config.camera = view.camera.camera(model.frame_width());
     config.camera.height = model.frame_height();
     config.start_pose = robot::Pose2{mid.x + stand_m * std::cos(inward), mid.y + stand_m * std::sin(inward), robot::normalize_angle(inward)};
     sim::SimRobot robot(world, config);
     memory::ClipBuffer buffer{std::size_t(window)};
-    Stats stats;
+    std::deque<robot::Pose2> poses;  // the camera's, one per frame of the window
+    Stats stats, frozen;
     for (int tick = 0; int(stats.values.size()) < view.clips_per_room; ++tick) {
       const robot::Observation obs = robot.observe();
       buffer.push(memory::to_grey(obs.image));
-      if (buffer.full() && tick % kEvery == 0) stats.values.push_back(memory::score_window(model, buffer.clip(), view.score, {}).ssim);
+      poses.push_back(robot.true_pose());
+      if (poses.size() > std::size_t(window)) poses.pop_front();
+      if (buffer.full() && tick % kEvery == 0) {
+        stats.values.push_back(memory::score_window(model, buffer.clip(), view.score, {}).ssim);
+        if (view.frozen_control) {
+          memory::Clip twin;
+          for (const robot::Pose2& pose : poses) twin.push_back(memory::to_grey(robot.render_from(pose)));
+          frozen.values.push_back(memory::score_window(model, twin, view.score, {}).ssim);
+        }
+      }
       const double target = inward + view.sweep_rad * std::sin(2 * M_PI * (tick + 1) * kTick_s / kSweepPeriod_s);
       const double turn = std::clamp(robot::normalize_angle(target - obs.odom_pose.yaw_rad) / kTick_s, -0.6, 0.6);
       robot.command({0.0, turn});
       robot.advance(kTick_s);
     }
-    out.push_back(std::move(stats));
+    out.rooms.push_back(std::move(stats));
+    if (view.frozen_control) out.frozen.push_back(std::move(frozen));
   }
   return out;
 }
@@ -318,15 +340,19 @@ int cmd_rooms(const std::string& checkpoint, const std::string& world_name, cons
       same = control->rooms[i].id == world.rooms[i].id && control->rooms[i].kind == world.rooms[i].kind;
     if (!same) throw UsageError("--control: " + control->name + " does not have " + world.name + "'s rooms (ids and kinds, in order)");
   }
-  const std::vector<Stats> rooms = score_rooms(*model, world, view);
-  const std::vector<Stats> control_rooms = control ? score_rooms(*model, *control, view) : std::vector<Stats>{};
+  if (control && view.frozen_control) throw UsageError("--frozen-control: one control at a time, not beside --control");
+  const RoomScores scored = score_rooms(*model, world, view);
+  const std::vector<Stats>& rooms = scored.rooms;
+  const std::vector<Stats> control_rooms = control ? score_rooms(*model, *control, view).rooms : scored.frozen;
+  const bool has_control = control || view.frozen_control;
+  const std::string control_label = control ? control->name : "frozen twins";
   const std::map<std::string, Stats> kinds = by_kind(world, rooms);
-  const std::map<std::string, Stats> control_kinds = control ? by_kind(*control, control_rooms) : std::map<std::string, Stats>{};
+  const std::map<std::string, Stats> control_kinds = has_control ? by_kind(world, control_rooms) : std::map<std::string, Stats>{};
 
   nlohmann::json kinds_json = nlohmann::json::object(), rooms_json = nlohmann::json::array();
   for (const auto& [kind, stats] : kinds) {
     kinds_json[kind] = stats.json();
-    if (control) {
+    if (has_control) {
       kinds_json[kind]["control"] = control_kinds.at(kind).json();
       kinds_json[kind]["motion_effect"] = stats.mean() - control_kinds.at(kind).mean();
     }
@@ -335,19 +361,19 @@ int cmd_rooms(const std::string& checkpoint, const std::string& world_name, cons
     nlohmann::json r = rooms[i].json();
     r["id"] = world.rooms[i].id;
     r["kind"] = sim::to_string(world.rooms[i].kind);
-    if (control) r["control"] = control_rooms[i].json();
+    if (has_control) r["control"] = control_rooms[i].json();
     rooms_json.push_back(std::move(r));
   }
   if (!json_only) {
-    std::printf("Score per anomaly kind (%s, %s, score %s, %d windows per room, ", world.name.c_str(), checkpoint.c_str(),
-                memory::describe(view.score).c_str(), view.clips_per_room);
+    std::printf("Score per anomaly kind (%s, %s, score %s, %s, %d windows per room, ", world.name.c_str(), checkpoint.c_str(),
+                memory::describe(view.score).c_str(), view.camera.describe().c_str(), view.clips_per_room);
     if (view.from == "doorway")
       std::printf("seen from 1.5 m before the doorway, sweeping +-%.2f rad about the line into the room)\n", view.sweep_rad);
     else
       std::printf("seen from inside, sweeping +-%.2f rad about the line into the room)\n", view.sweep_rad);
-    if (control) std::printf("  %-16s %-22s %-22s %s\n", "kind", world.name.c_str(), control->name.c_str(), "motion effect");
+    if (has_control) std::printf("  %-16s %-22s %-22s %s\n", "kind", world.name.c_str(), control_label.c_str(), "motion effect");
     for (const auto& [kind, stats] : kinds) {
-      if (control) {
+      if (has_control) {
         const Stats& c = control_kinds.at(kind);
         std::printf("  %-16s %.4f +- %.4f (%3zu)   %.4f +- %.4f (%3zu)   %+.4f\n", kind.c_str(), stats.mean(), stats.stddev(), stats.values.size(),
                     c.mean(), c.stddev(), c.values.size(), stats.mean() - c.mean());
@@ -356,9 +382,14 @@ int cmd_rooms(const std::string& checkpoint, const std::string& world_name, cons
       }
     }
   }
-  nlohmann::json out{{"world", world.name}, {"from", view.from},  {"sweep_rad", view.sweep_rad}, {"score", memory::to_json(view.score)},
-                     {"kinds", kinds_json}, {"rooms", rooms_json}};
-  if (control) out["control"] = control->name;
+  nlohmann::json out{{"world", world.name},
+                     {"from", view.from},
+                     {"sweep_rad", view.sweep_rad},
+                     {"score", memory::to_json(view.score)},
+                     {"camera", view.camera.to_json()},
+                     {"kinds", kinds_json},
+                     {"rooms", rooms_json}};
+  if (has_control) out["control"] = control ? control->name : "frozen";
   std::cout << out.dump() << std::endl;
   return 0;
 }
@@ -367,7 +398,7 @@ int cmd_rooms(const std::string& checkpoint, const std::string& world_name, cons
 /// of a drive (by default the baseline world's held-out drive, the clips trials measure forgetting on);
 /// `write`: into the manifest beside the checkpoint (the weights and so the id unchanged).
 int cmd_threshold(const std::string& checkpoint, const std::string& world_name, std::uint64_t seed, int clips,
-                  const memory::NoveltyScoreConfig& score, bool write, bool json_only) {
+                  const memory::NoveltyScoreConfig& score, const memory::tools::CameraOptions& camera, bool write, bool json_only) {
   memory::tools::LoadedCheckpoint loaded;
   try {
     loaded = memory::tools::load_checkpoint(checkpoint);
@@ -377,16 +408,18 @@ int cmd_threshold(const std::string& checkpoint, const std::string& world_name, 
   memory::NoveltyModel& model = *loaded.model;
   check_score(score, model);
   const sim::World world = sim::load_world(world_name);
-  constexpr int kClipEveryTicks = 25;  // as vemx-train's held-out drive and the trials' baseline clips
+  // A clip each 2.5 s, as vemx-train's held-out drive and the trials' baseline clips (25 ticks at 10 Hz).
+  const int every_ticks = std::max(1, int(std::lround(2.5 * camera.hz)));
   const int window = std::max(memory::window_frames(score, model.frames_per_clip()), 10);  // the drive's clips: 10 frames or the window
   std::vector<double> scores;
-  for (const sim::ImageClip& images : sim::drive_clips(world, seed, clips, kClipEveryTicks, model.frame_width(), window)) {
+  for (const sim::ImageClip& images : sim::drive_clips(world, seed, clips, every_ticks, camera.camera(model.frame_width()), camera.hz, window)) {
     const memory::Clip frames = memory::to_grey(images);
     const memory::Clip clip(frames.end() - memory::window_frames(score, model.frames_per_clip()), frames.end());
     scores.push_back(memory::score_window(model, clip, score, {}).ssim);
   }
   const memory::HeldOutSsim held_out = memory::summarize_held_out(scores);
   model_store::NoveltyThreshold record = memory::tools::threshold_record(held_out, world.name, seed);
+  if (!camera.is_default()) record.clips += ", " + camera.describe();
   record.score = memory::to_json(score);
   if (write) {
     model_store::Manifest manifest = loaded.manifest;
@@ -646,6 +679,10 @@ int main(int argc, char** argv) {
                         "lagged: align the pair by the best sideways shift up to this many pixels first (default 0: not aligned)");
   };
   score_options(rooms);
+  rooms_view.camera.add_to(*rooms);
+  rooms->add_flag("--frozen-control", rooms_view.frozen_control,
+                  "beside each window its frozen twin (the same camera poses, every actor held where it is at the window's newest frame), "
+                  "with the motion effect per kind: motion alone, not where the actors are");
   rooms->add_flag("--json", json_only, "print only the JSON object");
   std::string threshold_world = "eight_rooms_empty";
   std::uint64_t threshold_seed = 1000;
@@ -658,6 +695,8 @@ int main(int argc, char** argv) {
   threshold->add_option("--clips", threshold_clips, "held-out clips (default 40)")->check(CLI::Range(2, 10000));
   threshold->add_flag("--write", write, "write the threshold (and the score it was derived under) into the checkpoint's manifest");
   score_options(threshold);
+  memory::tools::CameraOptions threshold_camera;
+  threshold_camera.add_to(*threshold);
   threshold->add_flag("--json", json_only, "print only the JSON object");
   auto* architectures = app.add_subcommand("architectures", "every model architecture: hyperparameters and tensors, as proto/PROTOCOL.md lists them");
   architectures->add_flag("--json", json_only, "print one JSON array instead");
@@ -674,7 +713,7 @@ int main(int argc, char** argv) {
     if (architectures->parsed()) return cmd_architectures(json_only);
     if (threshold->parsed())
       return cmd_threshold(checkpoint, threshold_world, threshold_seed, threshold_clips,
-                           score_of(score_kind, score_window, score_lag, scored_frame, feed_order, align_px), write, json_only);
+                           score_of(score_kind, score_window, score_lag, scored_frame, feed_order, align_px), threshold_camera, write, json_only);
     return tool::kExitFailure;
       },
       {tool::exit_rule<sim::WorldError>(tool::kExitUsage)});

@@ -14,6 +14,7 @@
 #include <optional>
 #include <random>
 
+#include "camera_options.hpp"
 #include "checkpoint.hpp"
 #include "footage.hpp"
 #include "vemx/common/atomic_file.hpp"
@@ -101,6 +102,8 @@ int main(int argc, char** argv) {
   app.add_option("--max-steps", max_steps, "stop after this many training steps")->check(CLI::Range(1, 10000000));
   app.add_option("--seed", seed, "seed of the training drive (the held-out drive uses seed + 1000)");
   app.add_option("--size", size, "square frame size (default 64)")->check(CLI::IsMember({64, 128, 256}));
+  memory::tools::CameraOptions camera;
+  camera.add_to(app);
   app.add_option("--learning-rate", learning_rate, "Adam's learning rate (default: the architecture's, " + default_learning_rates(registry) + ")");
   app.add_option("--eval-every", eval_every, "steps between held-out evaluations")->check(CLI::Range(1, 1000000));
   app.add_option("--held-out", held_out, "held-out clips")->check(CLI::Range(1, 10000));
@@ -116,6 +119,7 @@ int main(int argc, char** argv) {
     if (!video.empty() && !bag.empty()) throw UsageError("--video, --mcap: give one");
     const bool real = !video.empty() || !bag.empty();
     if (!real && !range.empty()) throw UsageError("--frames: only with --video or --mcap");
+    if (real && !camera.is_default()) throw UsageError(camera.changed_option() + ": a simulated drive's camera, not with --video or --mcap");
     if (!topic.empty() && bag.empty()) throw UsageError("--topic: only with --mcap");
     if (real && app.get_option("--world")->count() > 0) throw UsageError("--world: a simulated drive, not with --video or --mcap");
     if (fs::path(out).has_parent_path()) fs::create_directories(fs::path(out).parent_path());
@@ -162,10 +166,13 @@ int main(int argc, char** argv) {
       training_source = footage->source + " frames " + std::to_string(footage->first) + ":" + std::to_string(footage->split);
       held_out_source = footage->source + " frames " + std::to_string(footage->split) + ":" + std::to_string(footage->end);
     } else {
-      for (const sim::ImageClip& clip : sim::drive_clips(*world, seed + 1000, held_out, 25, size))
+      // A held-out clip each 2.5 s of the drive (25 ticks at 10 Hz).
+      const int every_ticks = std::max(1, int(std::lround(2.5 * camera.hz)));
+      for (const sim::ImageClip& clip : sim::drive_clips(*world, seed + 1000, held_out, every_ticks, camera.camera(size), camera.hz))
         evaluation.push_back(model_clip(memory::to_grey(clip)));
-      training_source = world->name;
-      held_out_source = world->name + " drive seed " + std::to_string(seed + 1000);
+      const std::string of_camera = camera.is_default() ? "" : ", " + camera.describe();
+      training_source = world->name + of_camera;
+      held_out_source = world->name + " drive seed " + std::to_string(seed + 1000) + of_camera;
     }
     std::vector<double> held_out_scores;  // of the latest evaluation, which the threshold is derived from
     auto held_out_ssim = [&] {
@@ -176,7 +183,7 @@ int main(int argc, char** argv) {
     };
 
     std::optional<sim::DriveClips> drive;
-    if (world) drive.emplace(*world, seed, size);
+    if (world) drive.emplace(*world, seed, camera.camera(size), camera.hz);
     std::mt19937_64 pick(seed);  // footage: which training window each step takes
     auto next_clip = [&]() -> std::optional<memory::Clip> {
       if (footage) return footage->window(footage->first + pick() % (footage->split - footage->first - std::size_t(frames) + 1), frames);

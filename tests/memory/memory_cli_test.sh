@@ -71,6 +71,41 @@ for kind in ("dynamic_people", "dynamic_objects"):
     assert k[kind]["motion_effect"] == k[kind]["mean"] - k[kind]["control"]["mean"] != 0.0, (kind, k[kind])
 assert all("control" in r for r in out["rooms"]), out["rooms"]
 PY
+# The frozen twins: beside each window the same camera poses with every actor held where it is at the newest
+# frame. Nothing but the actors' motion differs, so rooms without actors score alike to the last bit, and the
+# VAE, which scores the newest frame alone, sees no motion anywhere; the ConvLSTM's lagged score sees the people.
+"$memory" rooms --model "$shipped_vae" --frozen-control --clips 3 --json >"$work/rooms_frozen_vae.json" 2>&1 || fail "rooms --frozen-control (VAE)"
+"$memory" rooms --model "$shipped" --frozen-control --score lagged --lag 3 --scored-frame 0 --align 12 --clips 6 --json \
+  >"$work/rooms_frozen.json" 2>&1 || fail "rooms --frozen-control"
+/usr/bin/python3 - "$work/rooms_frozen_vae.json" "$work/rooms_frozen.json" <<'PY' && echo "ok   rooms --frozen-control: motion alone, none for the VAE or where nothing moves" || fail "rooms --frozen-control"
+import json, sys
+vae, lstm = (json.loads(open(f).read().strip().splitlines()[-1]) for f in sys.argv[1:3])
+assert vae["control"] == "frozen" and lstm["control"] == "frozen", (vae["control"], lstm["control"])
+assert all(k["motion_effect"] == 0.0 for k in vae["kinds"].values()), vae["kinds"]
+k = lstm["kinds"]
+for kind in ("none", "static_objects", "vegetation"):
+    assert k[kind]["motion_effect"] == 0.0, (kind, k[kind])
+assert k["dynamic_people"]["motion_effect"] < -0.005, k["dynamic_people"]
+PY
+expect rooms-frozen-and-control 2 "--frozen-control: one control at a time, not beside --control" -- \
+  "$memory" rooms --model "$shipped" --frozen-control --control eight_rooms_still --clips 1
+# The camera of a drive: the paper code's robot (30 Hz, 0.15 m up, tilted 0.174 rad down, a 4:3 sensor
+# squashed into the square), named in the manifest wherever the drive's clips are.
+expect train-paper-camera 0 "2 steps" -- "$train" --model convlstm --max-steps 2 --eval-every 1 --held-out 2 --camera-hz 30 --camera-height 0.15 \
+  --camera-pitch 0.174 --camera-aspect 1.3333 --out "$work/cam.pt"
+/usr/bin/python3 - "$work/cam.pt.json" <<'PY' && echo "ok   the manifest names the drive's camera" || fail "camera in the manifest"
+import json, sys
+m = json.load(open(sys.argv[1]))
+camera = "camera 30 Hz, 0.15 m high, pitched 0.174 rad, sensor aspect 1.333"
+assert m["training_world"] == "eight_rooms_empty, " + camera, m["training_world"]
+assert m["novelty_threshold"]["clips"] == "eight_rooms_empty drive seed 1000, " + camera, m["novelty_threshold"]
+PY
+expect threshold-camera 0 "over 4 clips of eight_rooms_empty drive seed 1000, camera 30 Hz, 0.1 m high, pitched 0 rad, sensor aspect square" -- \
+  "$memory" threshold --model "$shipped" --camera-hz 30 --clips 4
+expect train-camera-and-video 2 "--camera-pitch: a simulated drive's camera, not with --video or --mcap" -- \
+  "$train" --video /usr/share/doc/opencv-doc/examples/data/vtest.avi --camera-pitch 0.1 --out "$work/y.pt"
+expect rooms-camera-rate 2 "--camera-hz: Value 0 not in range 1.000000 to 100.000000" -- "$memory" rooms --model "$shipped" --camera-hz 0 --clips 1
+
 expect rooms-control-other-rooms 2 "--control: eight_rooms_empty does not have eight_rooms's rooms (ids and kinds, in order)" -- \
   "$memory" rooms --model "$shipped" --control eight_rooms_empty --clips 1
 expect rooms-lagged-lag 2 "--lag: scored_frame + lag_frames must be below window_frames (4 + 11 frames back do not fit a window of 15)" -- \
