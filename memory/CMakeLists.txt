@@ -1,5 +1,5 @@
-# Episodic memory: SSIM, clips, the NoveltyModel interface and its registry, the ConvLSTM autoencoder and the
-# VAE baseline. The only folder that sees LibTorch, and only in its torch_common.cpp and *_model.cpp files:
+# Episodic memory: SSIM, clips, the NoveltyModel interface and its registry, the ConvLSTM autoencoder, the paper
+# code's own network and the VAE baseline. The only folder that sees LibTorch, and only in its torch_common.cpp and *_model.cpp files:
 # each of those takes ~18 s and 1.1 GB to compile.
 find_package(Torch REQUIRED)
 # oneDNN (libdnnl-dev), the one torch itself links, for its sgemm in the ConvLSTM's recurrence (src/kernels.cpp).
@@ -14,6 +14,7 @@ add_library(vemx_memory
   src/torch_common.cpp
   src/kernels.cpp
   src/convlstm_model.cpp
+  src/convlstm_code_model.cpp
   src/vae_model.cpp
   src/checkpoint.cpp
   src/novelty_threshold.cpp
@@ -27,7 +28,7 @@ target_link_libraries(vemx_memory PUBLIC vemx_common vemx_robot vemx_fields nloh
 # (a std::vector of the then incomplete c10::IValue in a constexpr destructor): the files that include them
 # are C++17 there, and the headers they share with the rest stay C++17-clean.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
-  set_source_files_properties(src/torch_common.cpp src/convlstm_model.cpp src/vae_model.cpp PROPERTIES COMPILE_OPTIONS "-std=gnu++17;-Wno-c++20-extensions")
+  set_source_files_properties(src/torch_common.cpp src/convlstm_model.cpp src/convlstm_code_model.cpp src/vae_model.cpp PROPERTIES COMPILE_OPTIONS "-std=gnu++17;-Wno-c++20-extensions")
 endif()
 # Torch's headers are not warning-clean: keep our warnings for our code only.
 target_include_directories(vemx_memory SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS} ${DNNL_INCLUDE_DIR})

@@ -46,7 +46,7 @@ add_test(NAME vemx_memory_eval_plot
           ${PROJECT_SOURCE_DIR}/model_store/defaults/baseline-convlstm.pt)
 
 add_executable(vemx_memory_tests memory/memory_test.cpp memory/hyperparameters_test.cpp memory/novelty_model_test.cpp
-  memory/architectures_doc_test.cpp memory/novelty_threshold_test.cpp memory/novelty_score_test.cpp memory/motion_score_test.cpp)
+  memory/architectures_doc_test.cpp memory/novelty_threshold_test.cpp memory/novelty_score_test.cpp memory/motion_score_test.cpp memory/convlstm_code_test.cpp)
 # The motion control renders a small room with the simulator and scores it with the shipped ConvLSTM.
 target_link_libraries(vemx_memory_tests PRIVATE vemx_memory vemx_sim vemx_store GTest::gtest_main)
 target_compile_definitions(vemx_memory_tests PRIVATE VEMX_SHIPPED_MODELS_DIR="${PROJECT_SOURCE_DIR}/model_store/defaults")

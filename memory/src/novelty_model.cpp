@@ -113,6 +113,11 @@ const NoveltyModelRegistry& novelty_models() {
       architecture_of<ConvLstmAutoencoder>("the paper's ConvLSTM autoencoder: a clip of `frames` frames through a convolutional encoder to "
                                            "size/8, three ConvLSTMs (a bottleneck in the middle) and a sub-pixel decoder; MSE loss, Adam",
                                            "`size` is a multiple of 8", true),
+      architecture_of<CodeConvLstmAutoencoder>(
+          "the paper's published code's network (lstmAE.py): a clip of `frames` frames through 11x11 stride-4 and 5x5 stride-2 convolutions "
+          "to size/8, ConvLSTMs of 64, 32 and 64 channels, the transposed convolutions back and an 11x11 sigmoid output, LayerNorm after every "
+          "layer, no ReLU; MSE loss, Adam with the code's epsilon and decay",
+          "`size` is a multiple of 8", true),
       architecture_of<VaeBaseline>("the paper code's CVAE baseline: the newest frame alone through a convolutional VAE (four stride-2 "
                                    "convolutions to size/16, a Gaussian latent, the mirror image back); loss mse_weight * MSE + KL, Adam",
                                    "`size` is a multiple of 16", false),

@@ -32,11 +32,12 @@ Clip clip_for(const NoveltyModel& m) { return moving(m.frame_width(), m.frames_p
 
 }  // namespace
 
-TEST(Registry, KnowsTheConvLstmAndTheVaeByName) {
+TEST(Registry, KnowsTheConvLstmThePaperCodesNetworkAndTheVaeByName) {
   const NoveltyModelRegistry& r = novelty_models();
-  EXPECT_EQ(r.architectures(), (std::vector<std::string>{"convlstm", "vae"}));
+  EXPECT_EQ(r.architectures(), (std::vector<std::string>{"convlstm", "convlstm_code", "vae"}));
   ASSERT_NE(r.find("convlstm"), nullptr);
   EXPECT_TRUE(r.find("convlstm")->learns_online);
+  EXPECT_TRUE(r.at("convlstm_code").learns_online);
   EXPECT_FALSE(r.at("vae").learns_online) << "the paper trained its CVAE offline only";
   EXPECT_EQ(r.find("transformer"), nullptr);
   EXPECT_TRUE(is_architecture("vae"));
@@ -46,7 +47,7 @@ TEST(Registry, KnowsTheConvLstmAndTheVaeByName) {
     FAIL();
   } catch (const vemx::InvalidArgument& e) {
     EXPECT_EQ(e.field(), "architecture");
-    EXPECT_STREQ(e.what(), "architecture: 'transformer' is neither convlstm nor vae");
+    EXPECT_STREQ(e.what(), "architecture: 'transformer' is none of convlstm, convlstm_code, vae");
   }
 }
 
@@ -79,7 +80,9 @@ TEST(Registry, MakesModelsFromAManifestsHyperparameters) {
   EXPECT_EQ(refusal([] { novelty_models().create("convlstm", {{"size", 100}}); }), "size: must be a multiple of 8");
   EXPECT_EQ(refusal([] { novelty_models().create("vae", {{"size", "big"}}); }), "hyperparameters.size: wrong type");
   EXPECT_EQ(refusal([] { novelty_models().at("vae").clip_shape({{"size", "64"}}); }), "hyperparameters.size: wrong type");
-  EXPECT_EQ(refusal([] { novelty_models().create("rnn"); }), "architecture: 'rnn' is neither convlstm nor vae");
+  EXPECT_EQ(refusal([] { novelty_models().create("rnn"); }), "architecture: 'rnn' is none of convlstm, convlstm_code, vae");
+  EXPECT_EQ(refusal([] { novelty_models().create("convlstm_code", {{"size", 60}}); }), "size: must be a multiple of 8");
+  EXPECT_EQ(refusal([] { novelty_models().create("convlstm_code", {{"learning_rate_decay", -1}}); }), "learning_rate_decay: must not be negative");
 }
 
 TEST(Registry, ChecksAndLoadsCheckpointsOfEveryArchitecture) {

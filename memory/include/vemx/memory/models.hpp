@@ -4,6 +4,10 @@
 //  - ConvLstmAutoencoder ("convlstm"): reconstructs a clip of T grey frames through a convolutional encoder,
 //    a stack of ConvLSTMs with a bottleneck, and a transposed-convolution decoder; MSE loss, Adam 1e-4 (the
 //    paper).
+//  - CodeConvLstmAutoencoder ("convlstm_code"): the network of the paper's published code (lstmAE.py) layer
+//    for layer: 11x11 stride-4 and 5x5 stride-2 convolutions, ConvLSTMs of 64, 32 and 64 channels, the
+//    transposed convolutions back and an 11x11 sigmoid output, LayerNorm after every layer and no ReLU; Adam
+//    1.5e-4 with the code's epsilon and decay.
 //  - VaeBaseline ("vae"): the paper code's CVAE baseline, one frame through a convolutional VAE with a 200-d
 //    latent; loss 1000 * MSE + KL, Adam 5e-4.
 // Both run on one CPU thread (DESIGN.md: LibTorch is fastest that way beside a busy core). The registry
@@ -48,6 +52,28 @@ struct ConvLstmConfig {
   }
 };
 
+struct CodeConvLstmConfig {
+  int frames = 10;                    ///< T, the code's window
+  int size = 64;                      ///< square input in pixels; the code's 256
+  double learning_rate = 1.5e-4;      ///< Adam, lstmAE.py
+  double adam_epsilon = 1e-6;         ///< lstmAE.py
+  double learning_rate_decay = 1e-5;  ///< Keras' decay: step t trains at learning_rate / (1 + decay * t)
+
+  /// The hyperparameters, as ConvLstmConfig's. Cross-field rule in validate(): size a multiple of 8.
+  static constexpr auto fields() {
+    using S = CodeConvLstmConfig;
+    using namespace vemx::fields;
+    return std::tuple{
+        number("frames", &S::frames, "", closed(1, 1000), "frames per clip"),
+        number("size", &S::size, "px", closed(16, 1024), "square input"),
+        number("learning_rate", &S::learning_rate, "", positive().finite_only(), "Adam's learning rate"),
+        number("adam_epsilon", &S::adam_epsilon, "", positive().finite_only(), "Adam's epsilon"),
+        number("learning_rate_decay", &S::learning_rate_decay, "", at_least(0).finite_only(),
+               "step t trains at learning_rate / (1 + decay * t), as Keras' decay"),
+    };
+  }
+};
+
 struct VaeConfig {
   int size = 64;
   int latent = 200;             ///< the paper code's latent size
@@ -71,6 +97,7 @@ struct VaeConfig {
 /// vemx::InvalidArgument naming the field ("size: must be a multiple of 8"). The models' constructors call it.
 void validate(const ConvLstmConfig& config);
 void validate(const VaeConfig& config);
+void validate(const CodeConvLstmConfig& config);
 
 /// Time spent per layer by the last forward passes, for the benchmark's split.
 struct LayerTime {
@@ -130,6 +157,43 @@ class ConvLstmAutoencoder final : public NoveltyModel {
   std::unique_ptr<NoveltyModel> clone() const override;
   /// Copies every weight from `other` (a ConvLstmAutoencoder of the same configuration but for its learning
   /// rate), leaving its optimizer state alone.
+  void copy_weights_from(const NoveltyModel& other) override;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+class CodeConvLstmAutoencoder final : public NoveltyModel {
+ public:
+  static constexpr std::string_view kArchitecture = "convlstm_code";
+  using Config = CodeConvLstmConfig;
+  static ClipShape clip_shape_of(const CodeConvLstmConfig& c) { return {c.frames, c.size, c.size}; }
+
+  explicit CodeConvLstmAutoencoder(CodeConvLstmConfig config = {}, std::uint64_t seed = 0);
+  ~CodeConvLstmAutoencoder() override;
+  CodeConvLstmAutoencoder(CodeConvLstmAutoencoder&&) noexcept;
+  CodeConvLstmAutoencoder& operator=(CodeConvLstmAutoencoder&&) noexcept;
+
+  const CodeConvLstmConfig& config() const;
+  /// The reconstruction of all T frames, in clip order. Throws vemx::InvalidArgument on a wrong clip.
+  Clip reconstruct(const Clip& clip);
+  std::size_t parameter_count() const;
+  /// Multiply-adds of one clip's forward pass, as FLOPs (x2).
+  double forward_gflop() const;
+
+  // NoveltyModel: as ConvLstmAutoencoder's; learn() is one Adam step on the clips' mean MSE.
+  std::string_view architecture() const override { return kArchitecture; }
+  int frames_per_clip() const override;
+  int frame_width() const override;
+  int frame_height() const override;
+  ClipScore score(const Clip& clip, const SsimConfig& ssim = {}) override;
+  double learn(const std::vector<Clip>& clips) override;
+  nlohmann::json hyperparameters() const override;
+  std::vector<TensorShape> tensors() const override;
+  std::vector<char> save_weights() const override;
+  void load_weights(const std::vector<char>& archive) override;
+  std::unique_ptr<NoveltyModel> clone() const override;
   void copy_weights_from(const NoveltyModel& other) override;
 
  private:
