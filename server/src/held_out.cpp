@@ -23,7 +23,7 @@ const std::vector<memory::Clip>& held_out_clips(int size) {
 }  // namespace
 
 std::optional<HeldOutMeasure> measure_on_held_out_drive(const model_store::Manifest& manifest, const std::vector<char>& weights) {
-  const explorer::ModelCheckpoint checkpoint{manifest.id, manifest.architecture, manifest.hyperparameters, weights, std::nullopt};
+  const explorer::ModelCheckpoint checkpoint{manifest.id, manifest.architecture, manifest.hyperparameters, weights, std::nullopt, {}};
   const memory::ClipShape shape = explorer::clip_shape_of(checkpoint);
   if (shape.width != shape.height) return std::nullopt;  // the drives render square frames
   std::unique_ptr<memory::NoveltyModel> model = memory::novelty_models().load(manifest.architecture, manifest.hyperparameters, weights);
