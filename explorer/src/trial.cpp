@@ -34,6 +34,12 @@ const char* to_string(Condition condition) {
   return "frontier";
 }
 
+std::vector<Condition> conditions() {
+  std::vector<Condition> out;
+  for (const auto& c : kConditions) out.push_back(c.condition);
+  return out;
+}
+
 std::optional<Condition> condition_from_string(const std::string& name) {
   for (const auto& c : kConditions)
     if (name == c.name) return c.condition;

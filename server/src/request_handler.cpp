@@ -25,12 +25,14 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-/// Roles: the reserved tags naming each architecture's default checkpoint (baseline-convlstm, ...), and the
-/// architecture each needs; one per architecture of memory's registry.
+/// Roles: the reserved tags naming the memory conditions' default checkpoints (baseline-convlstm,
+/// baseline-vae), and the architecture each needs; one per architecture a condition takes (PROTOCOL.md §5.4),
+/// not per architecture of memory's registry (its convlstm_code serves the tools only).
 const std::map<std::string, std::string>& roles() {
   static const std::map<std::string, std::string> roles = [] {
     std::map<std::string, std::string> out;
-    for (const std::string& architecture : memory::novelty_models().architectures()) out[explorer::role_tag(architecture)] = architecture;
+    for (explorer::Condition c : explorer::conditions())
+      if (const std::string architecture = explorer::architecture_for(c); !architecture.empty()) out[explorer::role_tag(architecture)] = architecture;
     return out;
   }();
   return roles;
