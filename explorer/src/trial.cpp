@@ -147,6 +147,12 @@ void attribute(planner::CuriosityField& field, double clip_ssim, const std::vect
   }
 }
 
+std::deque<robot::Pose2> scored_poses(const std::deque<robot::Pose2>& window_poses, const memory::NoveltyScoreConfig& score) {
+  const std::size_t newer = score.kind == memory::ScoreKind::lagged ? std::size_t(score.scored_frame) : 0;
+  if (newer >= window_poses.size()) throw std::invalid_argument("window_poses: none up to the scored frame");
+  return {window_poses.begin(), window_poses.end() - std::ptrdiff_t(newer)};
+}
+
 std::vector<double> ray_ssim(const std::vector<double>& columns, int image_width, double hfov_rad, int rays) {
   if (columns.empty() || int(columns.size()) > image_width) throw std::invalid_argument("columns: none, or more than the image is wide");
   const int first_column = (image_width - int(columns.size())) / 2;  // the SSIM window's radius
@@ -298,15 +304,16 @@ void Trial::score_memory(Run& run) {
   if (obs.image.pixels.empty()) return;
   run.camera_poses.push_back({obs.odom_pose.x_m + config_.camera_forward_m * std::cos(obs.odom_pose.yaw_rad),
                               obs.odom_pose.y_m + config_.camera_forward_m * std::sin(obs.odom_pose.yaw_rad), obs.odom_pose.yaw_rad});
-  if (run.camera_poses.size() > std::size_t(memory_->clip_shape().frames)) run.camera_poses.pop_front();  // one per frame of a clip
+  if (run.camera_poses.size() > std::size_t(memory_->window_frames())) run.camera_poses.pop_front();  // one per frame of a window
   std::optional<memory::Clip> clip = memory_->push(obs.image, run.tick);
   if (!clip) return;
   if (!scorer_) return use_score(run, memory_->score(*clip), run.camera_poses);
   if (!scorer_->submit({std::move(*clip), run.camera_poses})) ++run.report.summary.clips_skipped;  // the model is still busy
 }
 
-void Trial::use_score(Run& run, const MemoryScore& score, const std::deque<robot::Pose2>& camera_poses) {
+void Trial::use_score(Run& run, const MemoryScore& score, const std::deque<robot::Pose2>& window_poses) {
   run.last_ssim = score.ssim;
+  const std::deque<robot::Pose2> camera_poses = scored_poses(window_poses, config_.memory.score);
   if (config_.attribute_by_direction)
     attribute_by_direction(*curiosity_, score.frame_columns, score.frame.width, camera_poses, controller_.map().grid(), run.t,
                            config_.attribute_each_frame);

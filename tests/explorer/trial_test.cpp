@@ -435,6 +435,21 @@ TEST(Attribution, EachFramesSsimGoesWhereTheCameraWasWhenItWasTaken) {
   EXPECT_THROW(explorer::attribute(per_clip, clip, frames, {}, grid, 1.0, true), std::invalid_argument);
 }
 
+TEST(Attribution, TheLaggedScoreGoesToThePoseOfTheFrameItReconstructs) {
+  std::deque<robot::Pose2> window;  // 15 frames' camera poses, oldest first, frame i at x = i
+  for (int i = 0; i < 15; ++i) window.push_back({double(i), 0.0, 0.0});
+  memory::NoveltyScoreConfig score;  // the text's score: every frame, up to the newest
+  EXPECT_EQ(explorer::scored_poses(window, score).size(), 15u);
+  EXPECT_EQ(explorer::scored_poses(window, score).back().x_m, 14.0);
+  score.kind = memory::ScoreKind::lagged;  // the code's: the pair ends 4 frames before the newest
+  EXPECT_EQ(explorer::scored_poses(window, score).size(), 11u);
+  EXPECT_EQ(explorer::scored_poses(window, score).back().x_m, 10.0);
+  score.scored_frame = 0;
+  EXPECT_EQ(explorer::scored_poses(window, score).back().x_m, 14.0);
+  score.scored_frame = 15;
+  EXPECT_THROW(explorer::scored_poses(window, score), std::invalid_argument);
+}
+
 TEST(AttributeByDirection, AnObjectOnTheCamerasLeftLowersThePlacesOnTheLeftOnly) {
   // The same view from the same pose, rendered without and with a crate ahead and to the left: the SSIM of
   // the two frames is low only down the columns the crate fills, and by direction it reaches the places on

@@ -114,6 +114,11 @@ inline std::string role_tag(const std::string& architecture) { return "baseline-
 /// otherwise, or when fewer poses are known, the clip's SSIM to the newest pose.
 void attribute(planner::CuriosityField& field, double clip_ssim, const std::vector<double>& frame_ssim, const std::deque<robot::Pose2>& camera_poses,
                const planner::OccupancyGrid& walls, double t_s, bool each_frame);
+/// The camera poses of a window's frames (oldest first) up to the newest frame its score covers: all of them
+/// for the reconstruction score, all but the newest `scored_frame` for the lagged one (whose pair ends at the
+/// frame it reconstructs). attribute() gives the score's frames the last of these. Throws
+/// std::invalid_argument when no pose would be left.
+std::deque<robot::Pose2> scored_poses(const std::deque<robot::Pose2>& window_poses, const memory::NoveltyScoreConfig& score);
 /// The same by direction: `frame_columns` are each frame's SSIM down the columns of its cropped region
 /// (memory::ClipScore::frame_columns, oldest first) of `image_width`-pixel frames, and each ray of a view
 /// takes the column it looks along (ray_ssim). Without `each_frame` (or poses for every frame) the frames'
@@ -186,7 +191,7 @@ class Trial {
   void score_memory(Run& run);
   /// A scored clip: to the curiosity field (each frame at `camera_poses`), the room's SSIM samples, an
   /// SsimEvent and a FramesEvent.
-  void use_score(Run& run, const MemoryScore& score, const std::deque<robot::Pose2>& camera_poses);
+  void use_score(Run& run, const MemoryScore& score, const std::deque<robot::Pose2>& window_poses);
   /// RoomEvents; lstm-learning measures forgetting on leaving a room.
   void track_rooms(Run& run);
   void sample_time_series(Run& run);
