@@ -97,9 +97,8 @@ nlohmann::json latency(int domain, double rate, double seconds) {
   ros2_trial::Ros2Host host;
   explorer::TrialReport report;
   {
-    explorer::HostedTrial hosted = host.open(config, std::nullopt);
-    explorer::Trial trial(config, *hosted.robot, std::move(hosted.rooms));
-    report = trial.run();
+    explorer::HostedRun run(host, config, std::nullopt);
+    report = run.trial().run();
   }
   listening = false;
   listen.join();

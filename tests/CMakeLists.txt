@@ -87,6 +87,9 @@ add_test(NAME vemx_server_cli
           ${PROJECT_SOURCE_DIR}/explorer/report.schema.json ${PROJECT_SOURCE_DIR}/scripts/vemx_client.py ${VEMX_PROTO_PYTHON_DIR}
           $<TARGET_FILE:vemx-memory> ${PROJECT_SOURCE_DIR}/model_store/defaults)
 set_tests_properties(vemx_server_cli PROPERTIES TIMEOUT 300)
+add_test(NAME vemx_same_report
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/server/same_report_test.sh $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx> $<TARGET_FILE:vemx-explore>)
+set_tests_properties(vemx_same_report PROPERTIES TIMEOUT 300)
 
 add_executable(vemx_experiment_tests experiment/fisher_test.cpp experiment/plan_test.cpp experiment/outputs_test.cpp)
 target_link_libraries(vemx_experiment_tests PRIVATE vemx_experiment GTest::gtest_main)

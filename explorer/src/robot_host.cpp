@@ -48,4 +48,14 @@ std::vector<std::string> RobotHosts::worlds() const {
   return out;
 }
 
+HostedRun::HostedRun(RobotHost& host, TrialConfig config, std::optional<ModelCheckpoint> model) : hosted_(host.open(config, model)) {
+  config.world = hosted_.world;
+  trial_ = std::make_unique<Trial>(std::move(config), *hosted_.robot, std::move(hosted_.rooms), std::move(model), std::move(hosted_.baseline));
+  trial_->set_rooms_source(hosted_.rooms_source);
+  if (hosted_.view) {
+    hosted_.view->attach(*trial_);
+    trial_->add_observer(hosted_.view.get());
+  }
+}
+
 }  // namespace vemx::explorer

@@ -152,11 +152,9 @@ TrialSetup make_setup(const std::string& world_name, const std::string& conditio
   return setup;
 }
 
-/// Runs the trial on the host's robot; the report names the world as the host knows it (a world file's name).
-explorer::TrialReport run_trial(explorer::HostedTrial hosted, TrialSetup setup, explorer::TrialObserver* observer,
-                                recording::TrialRecording* recording = nullptr) {
-  setup.config.world = hosted.world;
-  explorer::Trial trial(setup.config, *hosted.robot, std::move(hosted.rooms), setup.model, std::move(hosted.baseline));
+/// Runs the trial; the report names the world as the host knows it (a world file's name).
+explorer::TrialReport run_trial(explorer::HostedRun& run, explorer::TrialObserver* observer, recording::TrialRecording* recording = nullptr) {
+  explorer::Trial& trial = run.trial();
   if (observer) trial.add_observer(observer);
   if (recording) {
     recording->attach(trial);
@@ -167,7 +165,8 @@ explorer::TrialReport run_trial(explorer::HostedTrial hosted, TrialSetup setup, 
 }
 
 explorer::TrialReport run_trial(const TrialSetup& setup, explorer::TrialObserver* observer) {
-  return run_trial(host().open(setup.config, setup.model), setup, observer);
+  explorer::HostedRun run(host(), setup.config, setup.model);
+  return run_trial(run, observer);
 }
 
 /// Refuses an output directory that cannot be written before any work is done.
@@ -186,7 +185,7 @@ int cmd_run(const std::string& world, const std::string& condition, std::uint64_
   TrialSetup setup = make_setup(world, condition, seed, minutes, return_to_start, model, settings);
   if (!record_file.empty()) setup.config.record = true;
   if (setup.config.record && record_file.empty()) record_file = out / "recording.mcap";  // --set record=true
-  explorer::HostedTrial hosted = host().open(setup.config, setup.model);                 // a bad world is refused before anything is written
+  explorer::HostedRun run(host(), setup.config, setup.model);                            // a bad world is refused before anything is written
   check_writable(out);
   std::optional<recording::TrialRecording> recording;
   if (setup.config.record) {
@@ -199,10 +198,10 @@ int cmd_run(const std::string& world, const std::string& condition, std::uint64_
     }
   }
   stop_on_signals();  // from here on a signal stops the trial and keeps what it did
-  std::printf("vemx-explore: %s, condition %s, seed %llu, %.1f min of robot time\n", hosted.world.c_str(), condition.c_str(),
+  std::printf("vemx-explore: %s, condition %s, seed %llu, %.1f min of robot time\n", run.world().c_str(), condition.c_str(),
               static_cast<unsigned long long>(seed), minutes);
   ProgressPrinter progress;
-  const explorer::TrialReport report = run_trial(std::move(hosted), setup, &progress, recording ? &*recording : nullptr);
+  const explorer::TrialReport report = run_trial(run, &progress, recording ? &*recording : nullptr);
   explorer::write_report(report, out);
   if (recording) {
     const recording::RecordingSummary r = recording->finish();

@@ -502,13 +502,8 @@ void TrialManager::work() {
 
 explorer::TrialReport TrialManager::run_trial(Live& live, const TrialRecord& record, std::optional<explorer::ModelCheckpoint> model) {
   const std::string& trial_id = record.id;
-  explorer::HostedTrial hosted = hosts_.get(live.config.robot.kind).open(live.config, model);
-  explorer::Trial trial(live.config, *hosted.robot, std::move(hosted.rooms), std::move(model), std::move(hosted.baseline));
-  trial.set_rooms_source(hosted.rooms_source);
-  if (hosted.view) {
-    hosted.view->attach(trial);
-    trial.add_observer(hosted.view.get());
-  }
+  explorer::HostedRun hosted(hosts_.get(live.config.robot.kind), live.config, std::move(model));
+  explorer::Trial& trial = hosted.trial();
   // Asked for: the trial as an MCAP file in the trial store, written as it runs (readable up to its last
   // complete chunk if the server dies) and closed with its index when the trial ends, however it ends.
   std::optional<recording::TrialRecording> recording;

@@ -66,8 +66,9 @@ Outcome first_room(explorer::Condition condition) {
   if (condition != explorer::Condition::frontier) {
     model = test::shipped_checkpoint("baseline-convlstm.pt");
   }
-  explorer::HostedTrial hosted = sim_trial::SimHost().open(config, model);
-  explorer::Trial trial(config, *hosted.robot, std::move(hosted.rooms), model);
+  sim_trial::SimHost host;
+  explorer::HostedRun run(host, config, model);
+  explorer::Trial& trial = run.trial();
   FirstRoom observer(trial);
   trial.add_observer(&observer);
   trial.run();

@@ -83,8 +83,9 @@ Recorded record_trial(const std::string& name, double seconds, recording::Record
   config.record = true;
   std::optional<explorer::ModelCheckpoint> model;
   if (condition != explorer::Condition::frontier) model = shipped_convlstm();
-  explorer::HostedTrial hosted = sim_trial::SimHost().open(config, model);
-  explorer::Trial trial(config, *hosted.robot, std::move(hosted.rooms), model);
+  sim_trial::SimHost host;
+  explorer::HostedRun run(host, config, model);
+  explorer::Trial& trial = run.trial();
   recording::TrialRecording recording(out.file.string(), options);
   recording.attach(trial);
   out.seen.on_tick = std::move(on_tick);

@@ -42,6 +42,26 @@ struct HostedTrial {
   std::unique_ptr<HostedView> view;  ///< none where the host shows nothing itself
 };
 
+/// A trial on a host's robot, built from the hosted trial as a whole: the robot, the rooms, their source, the
+/// baseline clips and the host's own view all go to the trial, so none can be left out. The one way
+/// vemx-server, vemx-explore and the benches make a trial.
+class HostedRun {
+ public:
+  /// host.open(config, model), then the trial of `config` on its robot, its world as the host names it (a
+  /// world file's own name); the host's view observes it. Throws what open() and Trial's constructor throw.
+  HostedRun(class RobotHost& host, TrialConfig config, std::optional<ModelCheckpoint> model);
+  HostedRun(const HostedRun&) = delete;
+  HostedRun& operator=(const HostedRun&) = delete;
+
+  Trial& trial() { return *trial_; }
+  /// The world as the host names it (the report's).
+  const std::string& world() const { return hosted_.world; }
+
+ private:
+  HostedTrial hosted_;            // the trial holds its robot and view by reference:
+  std::unique_ptr<Trial> trial_;  // declared after them, it is destroyed first
+};
+
 class RobotHost {
  public:
   virtual ~RobotHost() = default;
