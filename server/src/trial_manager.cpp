@@ -321,6 +321,10 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
   const std::size_t idle = workers_.size() > running_.size() ? workers_.size() - running_.size() : 0;
   if (queue_.size() >= idle + std::size_t(config_.queue_capacity))
     throw QueueFull("queue: " + std::to_string(config_.queue_capacity) + " trials already wait for a worker");
+  // A worker is idle: the trial is running before the answer leaves (queue_position 0, PROTOCOL.md §5.2),
+  // so a StopTrial right after it stops it with its report rather than cancelling it.
+  const bool at_once = idle > 0;
+  if (at_once) r.state = "running";
   r.id = trials_.insert(r);
   if (memory) {
     try {
@@ -337,11 +341,15 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
   }
   if (!live->exclusive_robot.empty()) robots_in_use_[live->exclusive_robot] = r.id;
   if (live->model) drop_weights(*live->model);
-  queue_.push_back(live);
-  const std::size_t position = queue_.size() > idle ? queue_.size() - idle : 0;
+  if (at_once) {
+    running_[r.id] = live;
+    handed_.push_back(live);
+  } else {
+    queue_.push_back(live);
+  }
   wake_.notify_one();
-  spdlog::info("trial {} queued: {} {} seed {} {:.1f} min", r.id, r.world, r.condition, r.seed, minutes);
-  return {r.id, position};
+  spdlog::info("trial {} {}: {} {} seed {} {:.1f} min", r.id, at_once ? "started" : "queued", r.world, r.condition, r.seed, minutes);
+  return {r.id, at_once ? 0 : queue_.size()};
 }
 
 std::string TrialManager::stop(const std::string& trial_id) {
@@ -482,21 +490,29 @@ TrialCounts TrialManager::counts() const {
 }
 
 void TrialManager::work() {
+  std::shared_ptr<Live> live;
   for (;;) {
-    std::shared_ptr<Live> live;
     {
       std::unique_lock lock(mutex_);
-      wake_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
-      if (stopping_) return;
-      live = queue_.front();
-      queue_.pop_front();
-      live->record.state = "running";
-      running_[live->record.id] = live;
+      if (live) {                         // the last trial is done; the next queued one is taken without letting go of the lock, so
+        running_.erase(live->record.id);  // no idle worker is seen while a trial waits
+        robots_in_use_.erase(live->exclusive_robot);
+        live.reset();
+      }
+      wake_.wait(lock, [&] { return stopping_ || !handed_.empty() || !queue_.empty(); });
+      if (!handed_.empty()) {  // running already (even when stopping: it ends interrupted, with its report)
+        live = handed_.front();
+        handed_.pop_front();
+      } else if (stopping_) {
+        return;
+      } else {
+        live = queue_.front();
+        queue_.pop_front();
+        live->record.state = "running";
+        running_[live->record.id] = live;
+      }
     }
     run(live);
-    std::lock_guard lock(mutex_);
-    running_.erase(live->record.id);
-    robots_in_use_.erase(live->exclusive_robot);
   }
 }
 

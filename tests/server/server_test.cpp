@@ -509,6 +509,29 @@ TEST(Trials, StopEndsARunningTrialAndItsReportSaysSo) {
   fs::remove_all(dir);
 }
 
+TEST(Trials, ATrialAnsweredWithQueuePositionZeroAndStoppedAtOnceEndsStoppedWithItsReport) {
+  // PROTOCOL.md §5.2: queue_position 0 means a worker took the trial at once, so it is running when the answer
+  // arrives, and §5.3: StopTrial of a running trial ends it as `stopped`, with its report. Back to back, with
+  // the one worker just freed by the trial before, forty times.
+  const fs::path dir = temporary_dir("start-stop");
+  {
+    server::ServerConfig config = test_config(dir);
+    config.workers = 1;
+    RunningServer server(config);
+    const auto c = client::Client::connect(server.endpoint());
+    for (int i = 0; i < 40; ++i) {
+      const wire::TrialStarted started = c->start_trial(frontier(std::uint64_t(i), 600.0));
+      ASSERT_EQ(started.queue_position(), 0u) << "try " << i << ": the worker is idle";
+      EXPECT_EQ(c->stop_trial(started.trial_id()).state(), "running") << "try " << i;
+      const wire::TrialInfo ended = wait_for_end(*c, started.trial_id());
+      ASSERT_EQ(ended.state(), "stopped") << "try " << i;
+      const client::ReportFiles report = c->get_report(started.trial_id(), false);
+      EXPECT_EQ(nlohmann::json::parse(report.header.report_json())["summary"]["end_reason"], "stopped") << "try " << i;
+    }
+  }
+  fs::remove_all(dir);
+}
+
 TEST(Trials, ARestartKeepsReportsAndModelsAndMarksInterruptedTrials) {
   const fs::path dir = temporary_dir("restart");
   std::string finished, interrupted, stored_report;

@@ -115,8 +115,10 @@ class TrialManager {
 
   mutable std::mutex mutex_;
   std::condition_variable wake_;
-  std::deque<std::shared_ptr<Live>> queue_;
+  std::deque<std::shared_ptr<Live>> queue_;  ///< waiting for a worker; never while one is idle
+  /// Running: a worker has it, or start() gave it to an idle worker that has yet to wake (also in handed_).
   std::map<std::string, std::shared_ptr<Live>> running_;
+  std::deque<std::shared_ptr<Live>> handed_;          ///< given to an idle worker by start(), running before the answer leaves
   std::map<std::string, std::string> robots_in_use_;  ///< a physical robot -> the queued or running trial that has it
   bool stopping_ = false;
   std::vector<std::thread> workers_;
