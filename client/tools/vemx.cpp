@@ -20,6 +20,7 @@
 
 #include "vemx/client/client.hpp"
 #include "vemx/common/atomic_file.hpp"
+#include "vemx/common/conditions.hpp"
 #include "vemx/common/tool.hpp"
 #include "vemx/experiment/experiment.hpp"
 #include "vemx/experiment/slurm.hpp"
@@ -669,7 +670,7 @@ class OwnServer {
 };
 
 struct ExperimentArgs {
-  std::string conditions = "frontier,vae,lstm-inference,lstm-learning";
+  std::string conditions = condition_names(",", ",");
   int trials = 10;
   std::string seeds;
   double minutes = 12.0;
@@ -924,7 +925,7 @@ int main(int argc, char** argv) {
   bool watch_it = false;
   auto* trial_start = trial->add_subcommand("start", "queue a trial");
   trial_start->add_option("--world", world, "a shipped world (default eight_rooms); for --robot ros2 a label for the building (default building)");
-  trial_start->add_option("--condition", condition, "frontier, vae, lstm-inference or lstm-learning (default frontier)");
+  trial_start->add_option("--condition", condition, condition_names(", ", " or ") + " (default frontier)");
   trial_start->add_option("--seed", seed_text, "start pose and sensor noise derive from it (default 0)")->check(tool::unsigned_integer());
   trial_start->add_option("--minutes", minutes, "robot time (default: the server's, 12)");
   trial_start->add_option("--model", model, "tag or id of the model (default: the condition's)");
@@ -1005,7 +1006,7 @@ int main(int argc, char** argv) {
 
   auto* experiment_cmd = app.add_subcommand("experiment", "the paper's experiment: every condition on the same seeds, the summary and its figures");
   ExperimentArgs ex;
-  experiment_cmd->add_option("--conditions", ex.conditions, "comma-separated (default frontier,vae,lstm-inference,lstm-learning)");
+  experiment_cmd->add_option("--conditions", ex.conditions, "comma-separated (default " + condition_names(",", ",") + ")");
   auto* trials_option = experiment_cmd->add_option("--trials", ex.trials, "trials per condition, seeds 1..N unless --seeds (default 10)");
   experiment_cmd->add_option("--seeds", ex.seeds, "seeds, e.g. 1-10 or 101-110 or 1,5,9");
   experiment_cmd->add_option("--minutes", ex.minutes, "robot time per trial (default 12)");

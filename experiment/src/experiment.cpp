@@ -1,4 +1,5 @@
 #include "vemx/experiment/experiment.hpp"
+#include "vemx/common/conditions.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -22,8 +23,6 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
-
-const std::vector<std::string> kConditions = {"frontier", "vae", "lstm-inference", "lstm-learning"};
 
 std::uint64_t parse_seed(const std::string& text) {
   std::uint64_t v = 0;
@@ -65,8 +64,7 @@ std::vector<std::string> parse_conditions(const std::string& text) {
   std::vector<std::string> out;
   std::stringstream ss(text);
   for (std::string c; std::getline(ss, c, ',');) {
-    if (std::find(kConditions.begin(), kConditions.end(), c) == kConditions.end())
-      throw std::invalid_argument("--conditions: unknown condition '" + c + "' (known: frontier, vae, lstm-inference, lstm-learning)");
+    if (!find_condition(c)) throw std::invalid_argument("--conditions: unknown condition '" + c + "' (known: " + condition_names() + ")");
     if (std::find(out.begin(), out.end(), c) != out.end()) throw std::invalid_argument("--conditions: '" + c + "' is named twice");
     out.push_back(c);
   }

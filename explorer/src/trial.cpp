@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "async_scorer.hpp"
+#include "vemx/common/conditions.hpp"
 #include "vemx/common/errors.hpp"
 #include "vemx/explorer/settings.hpp"
 
@@ -15,35 +16,25 @@ namespace vemx::explorer {
 
 namespace {
 
-struct ConditionName {
-  Condition condition;
-  const char* name;
-};
-constexpr ConditionName kConditions[] = {
-    {Condition::frontier, "frontier"},
-    {Condition::vae, "vae"},
-    {Condition::lstm_inference, "lstm-inference"},
-    {Condition::lstm_learning, "lstm-learning"},
-};
+// Condition's values are kConditionSpecs' indices (common/conditions.hpp), in its order.
+static_assert(kConditionSpecs.size() == 4 && kConditionSpecs[int(Condition::lstm_learning)].learning &&
+              kConditionSpecs[int(Condition::vae)].architecture == "vae" && kConditionSpecs[int(Condition::frontier)].architecture.empty());
+const ConditionSpec& spec_of(Condition condition) { return kConditionSpecs[std::size_t(condition)]; }
 
 }  // namespace
 
-const char* to_string(Condition condition) {
-  for (const auto& c : kConditions)
-    if (c.condition == condition) return c.name;
-  return "frontier";
-}
+const char* to_string(Condition condition) { return spec_of(condition).name.data(); }  // the names are literals
 
 std::vector<Condition> conditions() {
   std::vector<Condition> out;
-  for (const auto& c : kConditions) out.push_back(c.condition);
+  for (std::size_t i = 0; i < kConditionSpecs.size(); ++i) out.push_back(Condition(i));
   return out;
 }
 
 std::optional<Condition> condition_from_string(const std::string& name) {
-  for (const auto& c : kConditions)
-    if (name == c.name) return c.condition;
-  return std::nullopt;
+  const ConditionSpec* spec = find_condition(name);
+  if (!spec) return std::nullopt;
+  return Condition(spec - kConditionSpecs.data());
 }
 
 void validate(const TrialConfig& c) {
@@ -54,18 +45,7 @@ void validate(const TrialConfig& c) {
   planner::validate(c.exploration);  // the planner's own (band, clamp, inflation radius)
 }
 
-std::string architecture_for(Condition condition) {
-  switch (condition) {
-    case Condition::frontier:
-      return "";
-    case Condition::vae:
-      return "vae";
-    case Condition::lstm_inference:
-    case Condition::lstm_learning:
-      return "convlstm";
-  }
-  return "";
-}
+std::string architecture_for(Condition condition) { return std::string(spec_of(condition).architecture); }
 
 Trial::Trial(TrialConfig config, robot::Robot& robot, std::vector<RoomInfo> rooms, std::optional<ModelCheckpoint> model, BaselineClips baseline)
     : config_((validate(config), std::move(config))), robot_(robot), rooms_(std::move(rooms)), controller_(config_.exploration, robot.limits()) {

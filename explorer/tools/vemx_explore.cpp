@@ -14,6 +14,7 @@
 #include <optional>
 #include <set>
 
+#include "vemx/common/conditions.hpp"
 #include "vemx/common/errors.hpp"
 #include "vemx/common/tool.hpp"
 #include "vemx/explorer/settings.hpp"
@@ -129,7 +130,7 @@ TrialSetup make_setup(const std::string& world_name, const std::string& conditio
   if (!(minutes > 0) || !std::isfinite(minutes)) throw UsageError("--minutes: must be a positive number of minutes");
   TrialSetup setup;
   const auto parsed = explorer::condition_from_string(condition);
-  if (!parsed) throw UsageError("--condition: unknown condition '" + condition + "' (known: frontier, vae, lstm-inference, lstm-learning)");
+  if (!parsed) throw UsageError("--condition: unknown condition '" + condition + "' (known: " + condition_names() + ")");
   setup.config.world = world_name;
   setup.config.condition = *parsed;
   setup.config.seed = seed;
@@ -319,14 +320,15 @@ int main(int argc, char** argv) {
   std::string shipped;
   for (const std::string& name : sim::shipped_world_names()) shipped += (shipped.empty() ? "" : ", ") + name;
   app.add_option("--world", world, "a shipped world (" + shipped + ") or a world file");
-  app.add_option("--condition", condition, "frontier, vae, lstm-inference or lstm-learning");
+  app.add_option("--condition", condition, condition_names(", ", " or "));
   app.add_option("--seed", seed_text, "non-negative integer: start pose and sensor noise")->check(non_negative_integer);
   app.add_option("--minutes", minutes, "robot time (default 12, the paper's)");
   app.add_option("--out", out, "directory for report.json and map.png");
   app.add_flag("--return-to-start", return_to_start, "drive back to the start once everything is explored");
   std::string model;
   std::vector<std::string> settings;
-  app.add_option("--model", model, "checkpoint (its manifest FILE.json beside it) for vae, lstm-inference, lstm-learning; default: the shipped one");
+  app.add_option("--model", model,
+                 "checkpoint (its manifest FILE.json beside it) for " + condition_names(", ", ", ", true) + "; default: the shipped one");
   app.add_option("--set", settings, "override a trial setting, NAME=VALUE (e.g. curiosity.ssim_threshold=0.9)");
   std::string record_file;
   app.add_option("--record", record_file,

@@ -1,4 +1,5 @@
 #include "vemx/server/request_handler.hpp"
+#include "vemx/common/conditions.hpp"
 
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
@@ -31,8 +32,8 @@ using Clock = std::chrono::steady_clock;
 const std::map<std::string, std::string>& roles() {
   static const std::map<std::string, std::string> roles = [] {
     std::map<std::string, std::string> out;
-    for (explorer::Condition c : explorer::conditions())
-      if (const std::string architecture = explorer::architecture_for(c); !architecture.empty()) out[explorer::role_tag(architecture)] = architecture;
+    for (const ConditionSpec& c : kConditionSpecs)
+      if (!c.architecture.empty()) out[explorer::role_tag(std::string(c.architecture))] = std::string(c.architecture);
     return out;
   }();
   return roles;
@@ -359,8 +360,8 @@ void RequestHandler::hello(std::uint64_t id, const wire::Hello& r, ConnectionSta
   w->set_server_version(kServerVersion);
   for (const char* capability : {"trials", "streams", "reports", "models", "memories"}) w->add_capabilities(capability);
   for (const auto& capability : server_.hosts.capabilities()) w->add_capabilities(capability);  // "sim", "robot:ros2"
-  for (const char* capability : {"condition:frontier", "condition:vae", "condition:lstm-inference", "condition:lstm-learning", "hot-swap"})
-    w->add_capabilities(capability);
+  for (const ConditionSpec& condition : kConditionSpecs) w->add_capabilities("condition:" + std::string(condition.name));
+  w->add_capabilities("hot-swap");
   w->set_authenticated(c.authenticated);
   w->set_max_frame_bytes(server_.config.max_frame_bytes);
   w->set_chunk_bytes(server_.config.chunk_bytes);
@@ -383,7 +384,7 @@ void RequestHandler::status(std::uint64_t id, ConnectionState& c) const {
   s->set_load(double(counts.running) / std::max(1, server_.manager.workers()));
   for (const auto& m : server_.models.list()) fill(*s->add_models(), m, server_.models.tags_of(m.id));
   for (const auto& w : server_.hosts.worlds()) s->add_worlds(w);
-  for (const char* condition : {"frontier", "vae", "lstm-inference", "lstm-learning"}) s->add_conditions(condition);
+  for (const ConditionSpec& condition : kConditionSpecs) s->add_conditions(std::string(condition.name));
   send(c, id, e);
 }
 

@@ -1,4 +1,5 @@
 #include "vemx/server/trial_manager.hpp"
+#include "vemx/common/conditions.hpp"
 
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
@@ -226,8 +227,7 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
   explorer::RobotHost& host = hosts_.get(request.robot);
   host.check_world(request.world);
   const auto condition = explorer::condition_from_string(request.condition);
-  if (!condition)
-    throw InvalidArgument("condition", "unknown condition '" + request.condition + "' (known: frontier, vae, lstm-inference, lstm-learning)");
+  if (!condition) throw InvalidArgument("condition", "unknown condition '" + request.condition + "' (known: " + condition_names() + ")");
   const double minutes = request.minutes == 0.0 ? config_.default_minutes : request.minutes;
   if (!(minutes > 0) || !std::isfinite(minutes) || minutes > config_.max_minutes)
     throw InvalidArgument("minutes", fields::requirement(fields::open_closed(0, config_.max_minutes), ""));
@@ -268,8 +268,12 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
   if (architecture.empty() && !request.model.empty()) throw InvalidArgument("model", "the frontier condition uses no model");
   std::optional<MemoryInfo> memory;
   if (!request.memory.empty()) {
-    if (*condition != explorer::Condition::lstm_learning && *condition != explorer::Condition::lstm_inference)
-      throw InvalidArgument("memory", "a memory is for the lstm-learning and lstm-inference conditions, not " + request.condition);
+    if (!find_condition(request.condition)->takes_memory) {
+      std::string takers;
+      for (const ConditionSpec& c : kConditionSpecs)
+        if (c.takes_memory) takers += std::string(takers.empty() ? "" : " and ") + std::string(c.name);
+      throw InvalidArgument("memory", "a memory is for the " + takers + " conditions, not " + request.condition);
+    }
     if (!request.model.empty()) throw InvalidArgument("model", "a trial on a memory starts from the memory's current version; give no model");
     try {
       memory = memories_.get(request.memory);

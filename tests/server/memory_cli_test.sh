@@ -33,7 +33,7 @@ expect snapshot 0 "tagged day1: memory lab version 2" -- "$vemx" --server "$addr
 expect model-list-tag 0 "day1" -- "$vemx" --server "$addr" model list
 expect reset 0 "reset: memory lab version 3" -- "$vemx" --server "$addr" memory reset lab --to v1
 expect reset-vae 1 "INCOMPATIBLE_MODEL: reset_memory.to" -- "$vemx" --server "$addr" memory reset lab --to baseline-vae
-expect wrong-condition 2 "^vemx: --memory: a memory is for the lstm-learning and lstm-inference conditions, not frontier$" -- \
+expect wrong-condition 2 "^vemx: --memory: a memory is for the lstm-inference and lstm-learning conditions, not frontier$" -- \
   "$vemx" --server "$addr" trial start --condition frontier --memory lab
 # The Python client, from the manual alone
 py memory history lab >"$work/history.json" || fail "python memory history"

@@ -327,7 +327,7 @@ TEST(Memories, BadRequestsAreRefusedNamingTheFieldAndChangeNothing) {
   // StartTrial's step 5a
   EXPECT_EQ(error_text(p, start_on("nowhere", "lstm-inference", 1)), "NOT_FOUND memory: no memory 'nowhere'");
   EXPECT_EQ(error_text(p, start_on("lab", "frontier", 1)),
-            "INVALID_ARGUMENT memory: a memory is for the lstm-learning and lstm-inference conditions, not frontier");
+            "INVALID_ARGUMENT memory: a memory is for the lstm-inference and lstm-learning conditions, not frontier");
   EXPECT_EQ(error_text(p, start_on("vae-lab", "lstm-inference", 1)),
             "INCOMPATIBLE_MODEL memory: memory 'vae-lab' is a vae memory; the lstm-inference condition needs a convlstm one");
   wire::Envelope with_model = start_on("lab", "lstm-inference", 1);
