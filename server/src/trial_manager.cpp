@@ -616,11 +616,9 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
     record.rooms_explored = s.rooms_explored;
     record.anomaly_rooms_explored = s.anomaly_rooms_explored;
     record.finished_utc = model_store::utc_now();
-    stored = StoredReport{explorer::to_json(report).dump(2) + "\n", explorer::render_map_png(report)};
-    if (report.final_map.width > 0 && report.final_map.height > 0) {  // as vemx-explore writes them beside map.png
-      stored->pgm = explorer::nav2_pgm(report.final_map);
-      stored->yaml = explorer::nav2_yaml(report.final_map, "map.pgm");
-    }
+    const bool mapped = report.final_map.width > 0 && report.final_map.height > 0;  // as vemx-explore writes them beside map.png
+    stored = StoredReport{explorer::to_json(report).dump(2) + "\n", explorer::render_map_png(report),
+                          mapped ? explorer::nav2_pgm(report.final_map) : "", mapped ? explorer::nav2_yaml(report.final_map, "map.pgm") : ""};
     spdlog::info("trial {} {}: {} rooms ({} anomalous) in {:.0f} s of robot time, {:.1f} s wall", record.id, record.state, s.rooms_explored,
                  s.anomaly_rooms_explored, s.sim_time_s, s.wall_time_s);
   } catch (const std::exception& e) {

@@ -214,7 +214,7 @@ namespace {
 explorer::ModelCheckpoint convlstm_checkpoint(std::uint64_t seed, const std::string& id) {
   memory::ConvLstmConfig c;
   c.layer_norm = false;
-  return {id, "convlstm", memory::hyperparameters_json(c), memory::ConvLstmAutoencoder(c, seed).save_weights(), std::nullopt};
+  return {id, "convlstm", memory::hyperparameters_json(c), memory::ConvLstmAutoencoder(c, seed).save_weights(), std::nullopt, {}};
 }
 
 using vemx::test::refusal;
@@ -229,8 +229,8 @@ TEST(MemoryTrial, EachConditionTakesOnlyItsOwnKindOfModel) {
   config.condition = explorer::Condition::vae;
   EXPECT_EQ(refusal([&] { explorer::Trial(config, robot, rooms_of(world)); }), "model: the vae condition needs a vae checkpoint");
   config.condition = explorer::Condition::lstm_inference;
-  const explorer::ModelCheckpoint vae{"v", "vae", memory::hyperparameters_json(memory::VaeConfig{}), memory::VaeBaseline().save_weights(),
-                                      std::nullopt};
+  const explorer::ModelCheckpoint vae{"v",          "vae", memory::hyperparameters_json(memory::VaeConfig{}), memory::VaeBaseline().save_weights(),
+                                      std::nullopt, {}};
   EXPECT_EQ(refusal([&] { explorer::Trial(config, robot, rooms_of(world), vae); }),
             "model: the lstm-inference condition needs a convlstm checkpoint, not a vae");
   config.condition = explorer::Condition::frontier;
@@ -276,7 +276,7 @@ TEST(MemoryTrial, ScoresEveryClipAttributesItAndRecordsAHotSwap) {
   memory::ConvLstmConfig other;
   other.layer_norm = true;  // another architecture: refused at once
   const std::string refused = refusal([&] {
-    trial.swap_model({"x", "convlstm", memory::hyperparameters_json(other), memory::ConvLstmAutoencoder(other).save_weights(), std::nullopt});
+    trial.swap_model({"x", "convlstm", memory::hyperparameters_json(other), memory::ConvLstmAutoencoder(other).save_weights(), std::nullopt, {}});
   });
   EXPECT_EQ(refused.rfind("model: ", 0), 0u) << refused;
   trial.swap_model(convlstm_checkpoint(2, "second"));
