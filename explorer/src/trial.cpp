@@ -25,12 +25,6 @@ const ConditionSpec& spec_of(Condition condition) { return kConditionSpecs[std::
 
 const char* to_string(Condition condition) { return spec_of(condition).name.data(); }  // the names are literals
 
-std::vector<Condition> conditions() {
-  std::vector<Condition> out;
-  for (std::size_t i = 0; i < kConditionSpecs.size(); ++i) out.push_back(Condition(i));
-  return out;
-}
-
 std::optional<Condition> condition_from_string(const std::string& name) {
   const ConditionSpec* spec = find_condition(name);
   if (!spec) return std::nullopt;

@@ -115,13 +115,9 @@ struct CodeConvLstmAutoencoder::Impl {
   std::int64_t steps = 0;  ///< this model's Adam steps, for the decay (a loaded model starts again at 0)
 
   /// Clips as [N, T, 1, S, S].
-  torch::Tensor input(const std::vector<Clip>& clips) {
+  torch::Tensor input(const std::vector<Clip>& clips) const {
     std::vector<torch::Tensor> batch;
-    for (const Clip& clip : clips) {
-      if (int(clip.size()) != config.frames)
-        throw InvalidArgument("clip", std::to_string(clip.size()) + " frames, the model takes " + std::to_string(config.frames));
-      batch.push_back(detail::frames_to_tensor(clip, config.size, "clip"));
-    }
+    for (const Clip& clip : clips) batch.push_back(detail::clip_to_tensor(clip, config.frames, config.size));
     return torch::stack(batch, 0);
   }
 };

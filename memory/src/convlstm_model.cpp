@@ -344,11 +344,7 @@ struct ConvLstmAutoencoder::Impl {
     return torch::cat(rows, 0);
   }
 
-  torch::Tensor input(const Clip& clip) {
-    if (int(clip.size()) != config.frames)
-      throw InvalidArgument("clip", std::to_string(clip.size()) + " frames, the model takes " + std::to_string(config.frames));
-    return detail::frames_to_tensor(clip, config.size, "clip");
-  }
+  torch::Tensor input(const Clip& clip) const { return detail::clip_to_tensor(clip, config.frames, config.size); }
 };
 
 ConvLstmAutoencoder::ConvLstmAutoencoder(ConvLstmConfig config, std::uint64_t seed) : impl_(std::make_unique<Impl>(config, seed)) {

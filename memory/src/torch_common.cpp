@@ -37,6 +37,11 @@ torch::Tensor frames_to_tensor(const std::vector<GreyImage>& frames, int size, c
   return t;
 }
 
+torch::Tensor clip_to_tensor(const Clip& clip, int frames, int size) {
+  if (int(clip.size()) != frames) throw InvalidArgument("clip", std::to_string(clip.size()) + " frames, the model takes " + std::to_string(frames));
+  return frames_to_tensor(clip, size, "clip");
+}
+
 std::vector<GreyImage> tensor_to_frames(const torch::Tensor& batch) {
   const torch::Tensor t = batch.detach().contiguous().to(torch::kFloat32);
   const int n = int(t.size(0)), h = int(t.size(2)), w = int(t.size(3));

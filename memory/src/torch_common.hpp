@@ -13,6 +13,9 @@ namespace vemx::memory::detail {
 
 /// Frames as a [N, 1, size, size] float tensor; refuses frames of another size.
 torch::Tensor frames_to_tensor(const std::vector<GreyImage>& frames, int size, const char* what);
+/// A clip of `frames` frames as a [frames, 1, size, size] tensor; vemx::InvalidArgument("clip", ...) for a clip
+/// of another length or frame size.
+torch::Tensor clip_to_tensor(const Clip& clip, int frames, int size);
 std::vector<GreyImage> tensor_to_frames(const torch::Tensor& batch);
 
 std::vector<char> save_state(const torch::nn::Module& module);

@@ -3,6 +3,8 @@
 // its rate, height, tilt and sensor shape. The defaults are vemx's camera (10 Hz, level, 0.1 m up, square);
 // the paper's code's robot has 30 Hz, 0.15 m, 0.174 rad down and a 4:3 sensor resized to a square.
 
+#include <algorithm>
+#include <cmath>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -37,6 +39,8 @@ struct CameraOptions {
     c.sensor_aspect = sensor_aspect;
     return c;
   }
+  /// Drive ticks (camera frames) in `seconds`, at least 1: a clip each 2.5 s is 25 ticks at 10 Hz.
+  int ticks(double seconds) const { return std::max(1, int(std::lround(seconds * hz))); }
   bool is_default() const { return to_json() == CameraOptions{}.to_json(); }
   /// The option of the first setting away from its default ("--camera-pitch"), or "" when none is.
   std::string changed_option() const {

@@ -242,7 +242,7 @@ struct RoomScores {
 RoomScores score_rooms(memory::NoveltyModel& model, const sim::World& world, const RoomsView& view) {
   constexpr double kInside_m = 0.6, kDoorway_m = -1.5, kSweepPeriod_s = 10.5, kScoreEvery_s = 0.5;
   const double kTick_s = 1.0 / view.camera.hz;
-  const int kEvery = std::max(1, int(std::lround(kScoreEvery_s / kTick_s)));
+  const int kEvery = view.camera.ticks(kScoreEvery_s);
   const double stand_m = view.from == "doorway" ? kDoorway_m : kInside_m;
   const int window = memory::window_frames(view.score, model.frames_per_clip());
   RoomScores out;
@@ -409,10 +409,10 @@ int cmd_threshold(const std::string& checkpoint, const std::string& world_name, 
   check_score(score, model);
   const sim::World world = sim::load_world(world_name);
   // A clip each 2.5 s, as vemx-train's held-out drive and the trials' baseline clips (25 ticks at 10 Hz).
-  const int every_ticks = std::max(1, int(std::lround(2.5 * camera.hz)));
   const int window = std::max(memory::window_frames(score, model.frames_per_clip()), 10);  // the drive's clips: 10 frames or the window
   std::vector<double> scores;
-  for (const sim::ImageClip& images : sim::drive_clips(world, seed, clips, every_ticks, camera.camera(model.frame_width()), camera.hz, window)) {
+  for (const sim::ImageClip& images :
+       sim::drive_clips(world, seed, clips, camera.ticks(2.5), camera.camera(model.frame_width()), camera.hz, window)) {
     const memory::Clip frames = memory::to_grey(images);
     const memory::Clip clip(frames.end() - memory::window_frames(score, model.frames_per_clip()), frames.end());
     scores.push_back(memory::score_window(model, clip, score, {}).ssim);

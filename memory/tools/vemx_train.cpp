@@ -167,8 +167,7 @@ int main(int argc, char** argv) {
       held_out_source = footage->source + " frames " + std::to_string(footage->split) + ":" + std::to_string(footage->end);
     } else {
       // A held-out clip each 2.5 s of the drive (25 ticks at 10 Hz).
-      const int every_ticks = std::max(1, int(std::lround(2.5 * camera.hz)));
-      for (const sim::ImageClip& clip : sim::drive_clips(*world, seed + 1000, held_out, every_ticks, camera.camera(size), camera.hz))
+      for (const sim::ImageClip& clip : sim::drive_clips(*world, seed + 1000, held_out, camera.ticks(2.5), camera.camera(size), camera.hz))
         evaluation.push_back(model_clip(memory::to_grey(clip)));
       const std::string of_camera = camera.is_default() ? "" : ", " + camera.describe();
       training_source = world->name + of_camera;

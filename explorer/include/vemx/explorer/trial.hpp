@@ -31,8 +31,6 @@ class AsyncScorer;
 enum class Condition { frontier, vae, lstm_inference, lstm_learning };
 const char* to_string(Condition condition);
 std::optional<Condition> condition_from_string(const std::string& name);
-/// Every condition, in the protocol's order (frontier, vae, lstm-inference, lstm-learning).
-std::vector<Condition> conditions();
 
 /// Which robot a trial drives: a host's kind and, for a real robot, where it is and what the building's
 /// rooms are. Not settings: a trial's request names them, as it names the world.
