@@ -2,7 +2,7 @@
 """vemx-server under one abuse at a time, as issue reports describe them, on loopback: the server's RSS and
 CPU time, and a healthy client's Status round trips (p50/p99) before and during the abuse.
 
-  bench/abuse_bench.py --server-bin build/server/vemx-server --abuse uploads|downloads|prehello|fds
+  bench/abuse_bench.py --server-bin build/bin/vemx-server --abuse uploads|downloads|prehello|fds
 
 uploads   4 connections, each with 4 uploads of 256 MiB open, all but their last chunk sent, held open
 downloads one connection pipelining 280 DownloadModel requests for the ConvLSTM and never reading

@@ -3,7 +3,7 @@
 taken in turns (A B, then B A, ...) so that the machine's noise falls on both alike, and the recording's size
 per minute of robot time. Prints one JSON object.
 
-  bench/recording_bench.py --explore build/explorer/vemx-explore [--condition lstm-inference] [--minutes 12]
+  bench/recording_bench.py --explore build/bin/vemx-explore [--condition lstm-inference] [--minutes 12]
                            [--seed 1] [--pairs 2]
 """
 import argparse

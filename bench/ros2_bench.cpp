@@ -22,9 +22,9 @@
 #include "percentile.hpp"
 #include "vemx/common/tool.hpp"
 #include "vemx/explorer/trial.hpp"
-#include "vemx/ros2/emulator.hpp"
-#include "vemx/ros2_trial/ros2_host.hpp"
-#include "vemx/sim/sim_robot.hpp"
+#include "vemx/ros2_backend/emulator.hpp"
+#include "vemx/ros2_host/ros2_host.hpp"
+#include "vemx/sim_backend/sim_robot.hpp"
 
 using namespace vemx;
 using Clock = std::chrono::steady_clock;
@@ -94,7 +94,7 @@ nlohmann::json latency(int domain, double rate, double seconds) {
   config.robot.kind = "ros2";
   config.robot.domain_id = domain;
   config.robot.options = {{"robot.use_sim_time", "true"}};
-  ros2_trial::Ros2Host host;
+  ros2_host::Ros2Host host;
   explorer::TrialReport report;
   {
     explorer::HostedRun run(host, config, std::nullopt);

@@ -3,6 +3,3 @@ find_package(Boost 1.74 REQUIRED)
 add_library(vemx_client src/client.cpp)
 target_include_directories(vemx_client PUBLIC include)
 target_link_libraries(vemx_client PUBLIC vemx_proto nlohmann_json::nlohmann_json PRIVATE Boost::headers OpenSSL::SSL)
-
-add_executable(vemx tools/vemx.cpp)
-target_link_libraries(vemx PRIVATE vemx_client vemx_experiment vemx_common vemx_tool nlohmann_json::nlohmann_json)

@@ -36,7 +36,7 @@ COPY . .
 RUN cmake -S . -B build -DCMAKE_BUILD_TYPE=Release \
  && cmake --build build -j"${VEMX_JOBS}" --target vemx-server vemx vemx-explore \
  && install -d /opt/vemx/bin \
- && install -m 0755 build/server/vemx-server build/client/vemx build/explorer/vemx-explore /opt/vemx/bin/ \
+ && install -m 0755 build/bin/vemx-server build/bin/vemx build/bin/vemx-explore /opt/vemx/bin/ \
  && bash docker/runtime-packages.sh /opt/vemx/bin/vemx-server /opt/vemx/bin/vemx /opt/vemx/bin/vemx-explore > /opt/vemx/runtime-packages.txt
 
 FROM debian:12 AS runtime

@@ -4,7 +4,7 @@
 #   export VEMX_UID=$(id -u) VEMX_GID=$(id -g)    # the server's uid can then read your 0600 token file
 #   docker compose -f docker/compose.yaml up -d --build
 #   docker compose -f docker/compose.yaml ps       # "(healthy)" once `vemx status` gets an answer
-#   build/client/vemx --token-file docker/vemx_token.txt status    # from the host, through 127.0.0.1:7878
+#   build/bin/vemx --token-file docker/vemx_token.txt status    # from the host, through 127.0.0.1:7878
 # Trials, reports and uploaded models live in the named volume vemx-data (kept by `down`, removed by `down -v`).
 version: "3.8"
 

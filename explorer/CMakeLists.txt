@@ -5,10 +5,3 @@ target_include_directories(vemx_explorer SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(vemx_explorer
   PUBLIC vemx_common vemx_robot vemx_fields vemx_planner vemx_memory nlohmann_json::nlohmann_json
   PRIVATE yaml-cpp opencv_core opencv_imgproc opencv_imgcodecs)
-
-# vemx-explore runs one trial in-process on the simulated robot. The library above never sees the
-# simulator: this executable brings the two together through vemx_sim_trial, as the server does (and
-# vemx_recording for --record).
-add_executable(vemx-explore tools/vemx_explore.cpp)
-target_link_libraries(vemx-explore PRIVATE vemx_explorer vemx_sim_trial vemx_recording vemx_store vemx_tool spdlog::spdlog)
-target_compile_definitions(vemx-explore PRIVATE VEMX_SHIPPED_MODELS_DIR="${PROJECT_SOURCE_DIR}/model_store/defaults")

@@ -32,15 +32,3 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
 endif()
 # Torch's headers are not warning-clean: keep our warnings for our code only.
 target_include_directories(vemx_memory SYSTEM PRIVATE ${TORCH_INCLUDE_DIRS} ${DNNL_INCLUDE_DIR})
-
-add_executable(vemx-memory tools/vemx_memory.cpp)
-target_link_libraries(vemx-memory PRIVATE vemx_memory vemx_store vemx_sim vemx_ros2 vemx_tool nlohmann_json::nlohmann_json
-  opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
-target_include_directories(vemx-memory SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-
-# vemx-train drives the simulator for its training data, vemx-memory rooms scores clips from each room, and
-# both read real footage (a video with OpenCV, a bag's camera frames with ros2_backend): tools that bring the
-# libraries together.
-add_executable(vemx-train tools/vemx_train.cpp)
-target_link_libraries(vemx-train PRIVATE vemx_memory vemx_sim vemx_store vemx_ros2 vemx_tool spdlog::spdlog opencv_core opencv_imgproc opencv_videoio)
-target_include_directories(vemx-train SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

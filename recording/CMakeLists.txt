@@ -3,4 +3,4 @@
 # together; no DDS header here.
 add_library(vemx_recording src/view_feed.cpp src/trial_recording.cpp)
 target_include_directories(vemx_recording PUBLIC include)
-target_link_libraries(vemx_recording PUBLIC vemx_explorer vemx_ros2 PRIVATE vemx_common nlohmann_json::nlohmann_json spdlog::spdlog)
+target_link_libraries(vemx_recording PUBLIC vemx_explorer vemx_ros2_backend PRIVATE vemx_common nlohmann_json::nlohmann_json spdlog::spdlog)

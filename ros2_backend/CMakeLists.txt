@@ -15,7 +15,7 @@ target_link_libraries(vemx_ros2_msgs PRIVATE vemx_ros2_idl PUBLIC CycloneDDS::dd
 target_include_directories(vemx_ros2_msgs PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
 set_target_properties(vemx_ros2_msgs PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
-add_library(vemx_ros2
+add_library(vemx_ros2_backend
   src/dds.cpp
   src/messages.cpp
   src/tf_tree.cpp
@@ -26,8 +26,8 @@ add_library(vemx_ros2
   src/schemas.cpp
   src/recorder.cpp
   src/bag.cpp)
-target_include_directories(vemx_ros2 PUBLIC include PRIVATE src)
-target_link_libraries(vemx_ros2
+target_include_directories(vemx_ros2_backend PUBLIC include PRIVATE src)
+target_link_libraries(vemx_ros2_backend
   PUBLIC vemx_robot vemx_fields vemx_common vemx_mcap
   PRIVATE vemx_ros2_msgs Eigen3::Eigen spdlog::spdlog opencv_core opencv_imgproc opencv_imgcodecs)
-target_include_directories(vemx_ros2 SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_include_directories(vemx_ros2_backend SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

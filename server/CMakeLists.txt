@@ -1,7 +1,7 @@
 # vemx-server: the listener and its sessions (transport), the request handler (the protocol's requests, no
 # sockets), the wire mapping, typed failures and their wire codes, the trial manager, the stream hub and the
 # trial store.
-# Its trials run on the explorer::RobotHosts its config allows: the simulator's (sim_trial), a ROS 2 robot's (ros2_trial).
+# Its trials run on the explorer::RobotHosts its config allows: the simulator's (sim_host), a ROS 2 robot's (ros2_host).
 find_package(Boost 1.74 REQUIRED)
 find_package(SQLite3 REQUIRED)
 add_library(vemx_server src/config.cpp src/sqlite_db.cpp src/trial_store.cpp src/memory_registry.cpp src/held_out.cpp src/stream_hub.cpp src/trial_manager.cpp src/errors.cpp
@@ -14,8 +14,5 @@ if(VEMX_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
 endif()
 target_compile_definitions(vemx_server PRIVATE VEMX_SHIPPED_MODELS_DIR="${PROJECT_SOURCE_DIR}/model_store/defaults")
 target_link_libraries(vemx_server
-  PUBLIC vemx_common vemx_proto vemx_explorer vemx_store vemx_ros2
-  PRIVATE vemx_sim_trial vemx_ros2_trial vemx_recording vemx_memory Boost::headers OpenSSL::SSL SQLite::SQLite3 yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json)
-
-add_executable(vemx-server tools/vemx_server.cpp)
-target_link_libraries(vemx-server PRIVATE vemx_server vemx_tool spdlog::spdlog)
+  PUBLIC vemx_common vemx_proto vemx_explorer vemx_model_store vemx_ros2_backend
+  PRIVATE vemx_sim_host vemx_ros2_host vemx_recording vemx_memory Boost::headers OpenSSL::SSL SQLite::SQLite3 yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json)

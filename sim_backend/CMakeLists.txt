@@ -8,7 +8,7 @@ add_custom_command(
   DEPENDS ${VEMX_WORLD_FILES} ${CMAKE_CURRENT_SOURCE_DIR}/embed_worlds.cmake
   COMMENT "Embedding shipped worlds")
 
-add_library(vemx_sim
+add_library(vemx_sim_backend
   src/world.cpp
   src/scene.cpp
   src/textures.cpp
@@ -19,14 +19,7 @@ add_library(vemx_sim
   src/wander.cpp
   src/drive.cpp
   ${VEMX_SHIPPED_WORLDS_CPP})
-target_include_directories(vemx_sim PUBLIC include PRIVATE src)
-target_link_libraries(vemx_sim
+target_include_directories(vemx_sim_backend PUBLIC include PRIVATE src)
+target_link_libraries(vemx_sim_backend
   PUBLIC vemx_common vemx_robot
   PRIVATE yaml-cpp spdlog::spdlog PkgConfig::BULLET OpenGL::OpenGL OpenGL::EGL)
-
-# Tools a person uses to look at worlds: render, map, drive, bench; ros2 (a TurtleBot3 on DDS) and rooms.
-add_executable(vemx-sim tools/vemx_sim.cpp tools/drawing.cpp)
-# ros2 and rooms compose the simulator with the ROS 2 emulator and the rooms file: a tool may link across.
-target_link_libraries(vemx-sim PRIVATE vemx_sim vemx_sim_trial vemx_ros2 vemx_explorer vemx_tool spdlog::spdlog nlohmann_json::nlohmann_json
-  opencv_core opencv_imgproc opencv_imgcodecs)
-target_include_directories(vemx-sim SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -3,7 +3,7 @@ add_executable(vemx_sim_tests
   sim_backend/physics_test.cpp
   sim_backend/sim_robot_test.cpp
   sim_backend/camera_test.cpp)
-target_link_libraries(vemx_sim_tests PRIVATE vemx_sim GTest::gtest_main)
+target_link_libraries(vemx_sim_tests PRIVATE vemx_sim_backend GTest::gtest_main)
 target_include_directories(vemx_sim_tests PRIVATE ${PROJECT_SOURCE_DIR}/sim_backend/src)
 gtest_discover_tests(vemx_sim_tests DISCOVERY_TIMEOUT 60)
 
@@ -22,12 +22,12 @@ add_executable(vemx_planner_tests
   planner/curiosity_test.cpp
   planner/exploration_test.cpp
   planner/config_test.cpp)
-target_link_libraries(vemx_planner_tests PRIVATE vemx_planner vemx_sim GTest::gtest_main)
+target_link_libraries(vemx_planner_tests PRIVATE vemx_planner vemx_sim_backend GTest::gtest_main)
 gtest_discover_tests(vemx_planner_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS sanitize)
 
 add_executable(vemx_explorer_tests explorer/rooms_test.cpp explorer/report_test.cpp explorer/trial_test.cpp explorer/settings_test.cpp
   explorer/curiosity_claim_test.cpp explorer/score_setting_test.cpp)
-target_link_libraries(vemx_explorer_tests PRIVATE vemx_explorer vemx_sim vemx_sim_trial vemx_memory vemx_store GTest::gtest_main)
+target_link_libraries(vemx_explorer_tests PRIVATE vemx_explorer vemx_sim_backend vemx_sim_host vemx_memory vemx_model_store GTest::gtest_main)
 target_compile_definitions(vemx_explorer_tests PRIVATE VEMX_SHIPPED_MODELS_DIR="${PROJECT_SOURCE_DIR}/model_store/defaults")
 gtest_discover_tests(vemx_explorer_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS sanitize)
 
@@ -48,7 +48,7 @@ add_test(NAME vemx_memory_eval_plot
 add_executable(vemx_memory_tests memory/memory_test.cpp memory/hyperparameters_test.cpp memory/novelty_model_test.cpp
   memory/architectures_doc_test.cpp memory/novelty_threshold_test.cpp memory/novelty_score_test.cpp memory/motion_score_test.cpp memory/convlstm_code_test.cpp)
 # The motion control renders a small room with the simulator and scores it with the shipped ConvLSTM.
-target_link_libraries(vemx_memory_tests PRIVATE vemx_memory vemx_sim vemx_store GTest::gtest_main)
+target_link_libraries(vemx_memory_tests PRIVATE vemx_memory vemx_sim_backend vemx_model_store GTest::gtest_main)
 target_compile_definitions(vemx_memory_tests PRIVATE VEMX_SHIPPED_MODELS_DIR="${PROJECT_SOURCE_DIR}/model_store/defaults")
 # The architectures' section of the protocol's manual, which architectures_doc_test holds to the registry.
 target_compile_definitions(vemx_memory_tests PRIVATE VEMX_PROTOCOL_MD="${PROJECT_SOURCE_DIR}/proto/PROTOCOL.md")
@@ -56,9 +56,9 @@ gtest_discover_tests(vemx_memory_tests DISCOVERY_TIMEOUT 120)
 add_test(NAME vemx_memory_ssim_peer
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/memory/ssim_peer_test.sh $<TARGET_FILE:vemx-memory> $<TARGET_FILE:vemx-sim>)
 
-add_executable(vemx_store_tests model_store/store_test.cpp)
-target_link_libraries(vemx_store_tests PRIVATE vemx_store GTest::gtest_main)
-gtest_discover_tests(vemx_store_tests)
+add_executable(vemx_model_store_tests model_store/store_test.cpp)
+target_link_libraries(vemx_model_store_tests PRIVATE vemx_model_store GTest::gtest_main)
+gtest_discover_tests(vemx_model_store_tests)
 add_test(NAME vemx_memory_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/memory/memory_cli_test.sh $<TARGET_FILE:vemx-train> $<TARGET_FILE:vemx-memory> $<TARGET_FILE:vemx-sim>
           ${PROJECT_SOURCE_DIR}/model_store/defaults/baseline-convlstm.pt ${PROJECT_SOURCE_DIR}/model_store/defaults/baseline-vae.pt)
@@ -71,10 +71,10 @@ add_test(NAME vemx_golden_frames_match_python
   COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/make_golden_frames.py ${VEMX_PROTO_PYTHON_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/proto/golden --check)
 
 add_executable(vemx_server_tests server/server_test.cpp)
-target_link_libraries(vemx_server_tests PRIVATE vemx_server vemx_client vemx_memory vemx_store GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(vemx_server_tests PRIVATE vemx_server vemx_client vemx_memory vemx_model_store GTest::gtest_main nlohmann_json::nlohmann_json)
 gtest_discover_tests(vemx_server_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS sanitize)
 add_executable(vemx_request_handler_tests server/request_handler_test.cpp)
-target_link_libraries(vemx_request_handler_tests PRIVATE vemx_server vemx_store GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(vemx_request_handler_tests PRIVATE vemx_server vemx_model_store GTest::gtest_main nlohmann_json::nlohmann_json)
 gtest_discover_tests(vemx_request_handler_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 LABELS sanitize)
 add_test(NAME vemx_docker_files COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docker/docker_files_test.sh ${PROJECT_SOURCE_DIR})
 # The Docker image built and run (about 20 min on 2 cores from a clean state): label docker_image, which
@@ -116,12 +116,14 @@ target_compile_definitions(vemx_common_tests PRIVATE VEMX_PROJECT_VERSION="${PRO
 gtest_discover_tests(vemx_common_tests DISCOVERY_TIMEOUT 60)
 
 add_test(NAME vemx_format COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/format_check.sh ${PROJECT_SOURCE_DIR})
+# DESIGN.md §2's layout: no main() in a library folder, targets and include paths named after their folder, folders one way.
+add_test(NAME vemx_layout COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/layout_check.py ${PROJECT_SOURCE_DIR})
 
 add_executable(vemx_ros2_tests ros2_backend/ros2_robot_test.cpp)
-target_link_libraries(vemx_ros2_tests PRIVATE vemx_ros2 vemx_sim GTest::gtest_main)
+target_link_libraries(vemx_ros2_tests PRIVATE vemx_ros2_backend vemx_sim_backend GTest::gtest_main)
 gtest_discover_tests(vemx_ros2_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 add_executable(cmd_vel_probe ros2_backend/cmd_vel_probe.cpp)
-target_link_libraries(cmd_vel_probe PRIVATE vemx_ros2 vemx_ros2_msgs Eigen3::Eigen)
+target_link_libraries(cmd_vel_probe PRIVATE vemx_ros2_backend vemx_ros2_msgs Eigen3::Eigen)
 target_include_directories(cmd_vel_probe PRIVATE ${PROJECT_SOURCE_DIR}/ros2_backend/src)
 add_test(NAME vemx_ros2_server
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ros2_backend/ros2_server_test.sh $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx> $<TARGET_FILE:vemx-sim>
@@ -136,7 +138,7 @@ find_program(VEMX_NODE_EXECUTABLE node)
 find_program(VEMX_NPM_EXECUTABLE npm)
 add_executable(vemx_ros2_cdr_tests ros2_backend/cdr_peer_test.cpp ${PROJECT_SOURCE_DIR}/ros2_backend/src/cdr.cpp)
 target_include_directories(vemx_ros2_cdr_tests PRIVATE ${PROJECT_SOURCE_DIR}/ros2_backend/src)
-target_link_libraries(vemx_ros2_cdr_tests PRIVATE vemx_ros2 vemx_ros2_msgs Eigen3::Eigen nlohmann_json::nlohmann_json GTest::gtest_main)
+target_link_libraries(vemx_ros2_cdr_tests PRIVATE vemx_ros2_backend vemx_ros2_msgs Eigen3::Eigen nlohmann_json::nlohmann_json GTest::gtest_main)
 target_compile_definitions(vemx_ros2_cdr_tests PRIVATE VEMX_NODE="${VEMX_NODE_EXECUTABLE}"
   VEMX_CDR_PEER_SCRIPT="${CMAKE_CURRENT_SOURCE_DIR}/ros2_backend/cdr_peer.mjs" VEMX_CDR_PEER_DIR="${CMAKE_CURRENT_BINARY_DIR}/cdr_peer")
 if(VEMX_NODE_EXECUTABLE AND VEMX_NPM_EXECUTABLE)
@@ -149,23 +151,23 @@ endif()
 
 add_executable(vemx_ros2_bad_input_tests ros2_backend/bad_input_test.cpp)
 target_include_directories(vemx_ros2_bad_input_tests PRIVATE ${PROJECT_SOURCE_DIR}/ros2_backend/src)
-target_link_libraries(vemx_ros2_bad_input_tests PRIVATE vemx_ros2 vemx_ros2_msgs Eigen3::Eigen spdlog::spdlog GTest::gtest_main)
+target_link_libraries(vemx_ros2_bad_input_tests PRIVATE vemx_ros2_backend vemx_ros2_msgs Eigen3::Eigen spdlog::spdlog GTest::gtest_main)
 gtest_discover_tests(vemx_ros2_bad_input_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 60)
 add_executable(vemx_ros2_sensor_stream_tests ros2_backend/sensor_streams_test.cpp)
 target_include_directories(vemx_ros2_sensor_stream_tests PRIVATE ${PROJECT_SOURCE_DIR}/ros2_backend/src)
 target_include_directories(vemx_ros2_sensor_stream_tests SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(vemx_ros2_sensor_stream_tests PRIVATE vemx_ros2 vemx_ros2_msgs Eigen3::Eigen opencv_core opencv_imgcodecs GTest::gtest_main)
+target_link_libraries(vemx_ros2_sensor_stream_tests PRIVATE vemx_ros2_backend vemx_ros2_msgs Eigen3::Eigen opencv_core opencv_imgcodecs GTest::gtest_main)
 gtest_discover_tests(vemx_ros2_sensor_stream_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 60)
 
 # The server's named memories through the request handler, with real trials (PROTOCOL.md §5.7).
 add_executable(vemx_memory_registry_tests server/memory_test.cpp)
-target_link_libraries(vemx_memory_registry_tests PRIVATE vemx_server vemx_store GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(vemx_memory_registry_tests PRIVATE vemx_server vemx_model_store GTest::gtest_main nlohmann_json::nlohmann_json)
 gtest_discover_tests(vemx_memory_registry_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 # Storage faults: the server's SQLite behind a VFS that refuses writes on demand (its own process: it becomes the
 # default VFS).
 find_package(SQLite3 REQUIRED)
 add_executable(vemx_storage_fault_tests server/storage_fault_test.cpp)
-target_link_libraries(vemx_storage_fault_tests PRIVATE vemx_server vemx_store SQLite::SQLite3 GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(vemx_storage_fault_tests PRIVATE vemx_server vemx_model_store SQLite::SQLite3 GTest::gtest_main nlohmann_json::nlohmann_json)
 gtest_discover_tests(vemx_storage_fault_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 add_test(NAME vemx_memory_server_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/server/memory_cli_test.sh $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx>
@@ -201,7 +203,7 @@ endif()
 # readers (@mcap/core for the file, @foxglove/rosmsg2-serialization for each message against its schema: the
 # AnIndependentReader test, which needs both peers' packages).
 add_executable(vemx_recording_tests recording/recording_test.cpp)
-target_link_libraries(vemx_recording_tests PRIVATE vemx_recording vemx_sim_trial vemx_store nlohmann_json::nlohmann_json GTest::gtest_main)
+target_link_libraries(vemx_recording_tests PRIVATE vemx_recording vemx_sim_host vemx_model_store nlohmann_json::nlohmann_json GTest::gtest_main)
 add_dependencies(vemx_recording_tests vemx-memory)
 target_compile_definitions(vemx_recording_tests PRIVATE VEMX_SHIPPED_MODELS_DIR="${PROJECT_SOURCE_DIR}/model_store/defaults"
   VEMX_MEMORY_BIN="$<TARGET_FILE:vemx-memory>" VEMX_NODE="${VEMX_NODE_EXECUTABLE}"

@@ -1,4 +1,4 @@
-#include "vemx/ros2/bag.hpp"
+#include "vemx/ros2_backend/bag.hpp"
 
 #include <map>
 #include <optional>

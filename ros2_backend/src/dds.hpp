@@ -15,7 +15,7 @@
 #include <utility>
 
 #include "builtin_interfaces.h"
-#include "vemx/ros2/config.hpp"
+#include "vemx/ros2_backend/config.hpp"
 
 namespace vemx::ros2::dds {
 

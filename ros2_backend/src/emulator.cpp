@@ -1,4 +1,4 @@
-#include "vemx/ros2/emulator.hpp"
+#include "vemx/ros2_backend/emulator.hpp"
 
 #include <spdlog/spdlog.h>
 

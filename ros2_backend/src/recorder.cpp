@@ -1,4 +1,4 @@
-#include "vemx/ros2/recorder.hpp"
+#include "vemx/ros2_backend/recorder.hpp"
 
 #include <cmath>
 #include <map>

@@ -1,4 +1,4 @@
-#include "vemx/ros2/ros2_robot.hpp"
+#include "vemx/ros2_backend/ros2_robot.hpp"
 
 #include <spdlog/spdlog.h>
 

@@ -7,8 +7,8 @@
 
 #include "dds.hpp"
 #include "messages.hpp"
-#include "vemx/ros2/config.hpp"
-#include "vemx/ros2/view.hpp"
+#include "vemx/ros2_backend/config.hpp"
+#include "vemx/ros2_backend/view.hpp"
 
 namespace vemx::ros2 {
 

@@ -10,7 +10,7 @@
 #include <thread>
 
 #include "vemx/explorer/settings.hpp"
-#include "vemx/ros2/ros2_robot.hpp"
+#include "vemx/ros2_backend/ros2_robot.hpp"
 
 namespace vemx::server {
 

@@ -5,7 +5,7 @@
 #include "vemx/memory/novelty_model.hpp"
 #include "vemx/memory/novelty_threshold.hpp"
 #include "vemx/server/memory_registry.hpp"
-#include "vemx/sim_trial/sim_trial.hpp"
+#include "vemx/sim_host/sim_host.hpp"
 
 namespace vemx::server {
 
@@ -17,7 +17,7 @@ const std::vector<memory::Clip>& held_out_clips(int size) {
   static std::map<int, std::vector<memory::Clip>> by_size;
   std::lock_guard lock(mutex);
   auto it = by_size.find(size);
-  if (it == by_size.end()) it = by_size.emplace(size, sim_trial::held_out_clips(kHeldOutClips, size)).first;
+  if (it == by_size.end()) it = by_size.emplace(size, sim_host::held_out_clips(kHeldOutClips, size)).first;
   return it->second;
 }
 }  // namespace
@@ -31,7 +31,7 @@ std::optional<HeldOutMeasure> measure_on_held_out_drive(const model_store::Manif
   for (const memory::Clip& clip : held_out_clips(shape.width))
     scores.push_back(model->score(memory::Clip(clip.end() - model->frames_per_clip(), clip.end())).ssim);
   const memory::HeldOutSsim held_out = memory::summarize_held_out(scores);
-  const std::string clips = std::string(sim_trial::kBaselineWorld) + " drive seed " + std::to_string(sim_trial::kHeldOutDriveSeed);
+  const std::string clips = std::string(sim_host::kBaselineWorld) + " drive seed " + std::to_string(sim_host::kHeldOutDriveSeed);
   return HeldOutMeasure{held_out.mean, model_store::NoveltyThreshold{memory::novelty_threshold(held_out), memory::novelty_threshold_rule(held_out),
                                                                      clips, held_out.mean, held_out.stddev}};
 }

@@ -13,10 +13,10 @@
 #include "vemx/memory/novelty_model.hpp"
 #include "vemx/model_store/sha256.hpp"
 #include "vemx/proto/frame.hpp"
-#include "vemx/ros2_trial/ros2_host.hpp"
+#include "vemx/ros2_host/ros2_host.hpp"
 #include "vemx/server/errors.hpp"
 #include "vemx/server/server.hpp"
-#include "vemx/sim_trial/sim_trial.hpp"
+#include "vemx/sim_host/sim_host.hpp"
 #include "wire_mapping.hpp"
 #include "worlds_folder.hpp"
 
@@ -131,7 +131,7 @@ explorer::RobotHosts make_hosts(const ServerConfig& config, std::unique_ptr<expl
   explorer::RobotHosts hosts;
   for (const std::string& kind : config.robots) {
     if (kind == "sim") hosts.add(std::make_unique<WorldsFolderHost>(resolved_worlds_dir(config), config.worlds_dir.empty()));
-    if (kind == "ros2") hosts.add(std::make_unique<ros2_trial::Ros2Host>(config.ros2_robot));
+    if (kind == "ros2") hosts.add(std::make_unique<ros2_host::Ros2Host>(config.ros2_robot));
   }
   if (extra) hosts.add(std::move(extra));
   return hosts;

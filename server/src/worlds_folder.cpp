@@ -10,7 +10,7 @@
 #include "vemx/common/errors.hpp"
 #include "vemx/common/nearest.hpp"
 #include "vemx/server/config.hpp"
-#include "vemx/sim/sim_robot.hpp"
+#include "vemx/sim_backend/sim_robot.hpp"
 
 namespace vemx::server {
 
@@ -128,10 +128,10 @@ explorer::HostedTrial WorldsFolderHost::open(const explorer::TrialConfig& config
   sim::World world = it->second;                                 // the trial's own copy: a SimRobot moves its actors
   explorer::HostedTrial hosted;
   hosted.world = world.name;
-  hosted.rooms = sim_trial::rooms_of(world);
+  hosted.rooms = sim_host::rooms_of(world);
   hosted.rooms_source = "world " + world.name;
-  hosted.baseline = sim_trial::baseline_clips(config, model);
-  hosted.robot = std::make_unique<sim::SimRobot>(std::move(world), sim_trial::sim_config(config, model));
+  hosted.baseline = sim_host::baseline_clips(config, model);
+  hosted.robot = std::make_unique<sim::SimRobot>(std::move(world), sim_host::sim_config(config, model));
   return hosted;
 }
 

@@ -10,8 +10,8 @@
 #include <string>
 
 #include "vemx/explorer/robot_host.hpp"
-#include "vemx/sim/world.hpp"
-#include "vemx/sim_trial/sim_trial.hpp"
+#include "vemx/sim_backend/world.hpp"
+#include "vemx/sim_host/sim_host.hpp"
 
 namespace vemx::server {
 
@@ -32,7 +32,7 @@ class WorldsFolderHost final : public explorer::RobotHost {
   explorer::HostedTrial open(const explorer::TrialConfig& config, const std::optional<explorer::ModelCheckpoint>& model) override;
 
  private:
-  sim_trial::SimHost shipped_;
+  sim_host::SimHost shipped_;
   const std::filesystem::path dir_;
   std::map<std::string, sim::World> worlds_;  ///< the folder's, read at start; never changed after
   explorer::HostInfo info_;

@@ -3,7 +3,7 @@
 // and forth. Stepped in robot time; a step can be proposed and then committed or dropped (the actor waits
 // when the robot is in its way), which keeps the motion deterministic.
 
-#include "vemx/sim/world.hpp"
+#include "vemx/sim_backend/world.hpp"
 
 namespace vemx::sim {
 

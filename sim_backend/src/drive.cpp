@@ -1,4 +1,4 @@
-#include "vemx/sim/drive.hpp"
+#include "vemx/sim_backend/drive.hpp"
 
 #include <stdexcept>
 

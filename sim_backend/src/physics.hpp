@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "vemx/robot/types.hpp"
-#include "vemx/sim/world.hpp"
+#include "vemx/sim_backend/world.hpp"
 
 namespace vemx::sim {
 

@@ -6,8 +6,8 @@
 #include <stdexcept>
 
 #include "vemx/robot/types.hpp"
-#include "vemx/sim/config.hpp"
-#include "vemx/sim/world.hpp"
+#include "vemx/sim_backend/config.hpp"
+#include "vemx/sim_backend/world.hpp"
 
 namespace vemx::sim {
 

@@ -5,7 +5,7 @@
 #include <array>
 #include <vector>
 
-#include "vemx/sim/world.hpp"
+#include "vemx/sim_backend/world.hpp"
 
 namespace vemx::sim {
 

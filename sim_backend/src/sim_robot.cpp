@@ -1,4 +1,4 @@
-#include "vemx/sim/sim_robot.hpp"
+#include "vemx/sim_backend/sim_robot.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -4,7 +4,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "vemx/sim/world.hpp"
+#include "vemx/sim_backend/world.hpp"
 
 namespace vemx::sim {
 

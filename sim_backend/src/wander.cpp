@@ -1,4 +1,4 @@
-#include "vemx/sim/wander.hpp"
+#include "vemx/sim_backend/wander.hpp"
 
 #include <algorithm>
 #include <cmath>

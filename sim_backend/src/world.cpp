@@ -1,4 +1,4 @@
-#include "vemx/sim/world.hpp"
+#include "vemx/sim_backend/world.hpp"
 
 #include <yaml-cpp/yaml.h>
 

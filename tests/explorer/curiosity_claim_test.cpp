@@ -11,7 +11,7 @@
 #include "../support/shipped_checkpoint.hpp"
 #include "vemx/explorer/trial.hpp"
 #include "vemx/model_store/store.hpp"
-#include "vemx/sim_trial/sim_trial.hpp"
+#include "vemx/sim_host/sim_host.hpp"
 
 using namespace vemx;
 
@@ -66,7 +66,7 @@ Outcome first_room(explorer::Condition condition) {
   if (condition != explorer::Condition::frontier) {
     model = test::shipped_checkpoint("baseline-convlstm.pt");
   }
-  sim_trial::SimHost host;
+  sim_host::SimHost host;
   explorer::HostedRun run(host, config, model);
   explorer::Trial& trial = run.trial();
   FirstRoom observer(trial);

@@ -14,8 +14,8 @@
 #include "vemx/memory/checkpoint.hpp"
 #include "vemx/memory/models.hpp"
 #include "vemx/memory/ssim.hpp"
-#include "vemx/sim/sim_robot.hpp"
-#include "vemx/sim_trial/sim_trial.hpp"
+#include "vemx/sim_backend/sim_robot.hpp"
+#include "vemx/sim_host/sim_host.hpp"
 
 #include <filesystem>
 #include <fstream>
@@ -25,7 +25,7 @@ using namespace vemx;
 
 namespace {
 
-using sim_trial::rooms_of;
+using sim_host::rooms_of;
 
 struct Recorder : explorer::TrialObserver {
   int poses = 0, goals = 0, coverage = 0, ends = 0;
@@ -250,7 +250,7 @@ TEST(MemoryTrial, ScoresEveryClipAttributesItAndRecordsAHotSwap) {
   config.memory.copy_every_frames = 20;
   config.memory.forgetting_clips = 2;
   const explorer::ModelCheckpoint first = convlstm_checkpoint(1, "first");
-  const explorer::BaselineClips baseline = sim_trial::baseline_clips(config, first);
+  const explorer::BaselineClips baseline = sim_host::baseline_clips(config, first);
   ASSERT_EQ(baseline.held_out.size(), 2u);
   EXPECT_TRUE(baseline.rehearsal.empty()) << "no rehearsal by default";
   explorer::TrialConfig too_many = config;
@@ -359,7 +359,7 @@ TEST(Trial, OnlyLstmLearningTakesBaselineClips) {
   baseline.held_out.resize(1);
   EXPECT_EQ(refusal([&] { explorer::Trial(config, robot, rooms_of(world), convlstm_checkpoint(1, "m"), baseline); }),
             "baseline: only lstm-learning takes baseline clips");
-  EXPECT_TRUE(sim_trial::baseline_clips(config, convlstm_checkpoint(1, "m")).held_out.empty());
+  EXPECT_TRUE(sim_host::baseline_clips(config, convlstm_checkpoint(1, "m")).held_out.empty());
   config.condition = explorer::Condition::lstm_learning;
   config.memory.forgetting_clips = 1;
   baseline.held_out[0] = memory::Clip(3, memory::GreyImage{64, 64, std::vector<float>(64 * 64, 0.5f)});
@@ -488,7 +488,7 @@ TEST(AttributeByDirection, AnObjectOnTheCamerasLeftLowersThePlacesOnTheLeftOnly)
 }
 
 TEST(SimHost, OffersTheShippedWorldsAndBuildsEachTrialsRobot) {
-  sim_trial::SimHost host;
+  sim_host::SimHost host;
   EXPECT_EQ(host.info().kind, "sim");
   EXPECT_EQ(host.info().worlds, sim::shipped_world_names());
   EXPECT_EQ(host.info().capabilities, std::vector<std::string>{"sim"});
@@ -532,9 +532,9 @@ TEST(SimHost, OffersTheShippedWorldsAndBuildsEachTrialsRobot) {
 TEST(SimHost, ReadsWorldFilesOnlyWhenAllowed) {
   const auto file = std::filesystem::temp_directory_path() / "vemx_sim_host_square_room.yaml";
   std::ofstream(file) << test::square_room_yaml();
-  sim_trial::SimHost server_host;
+  sim_host::SimHost server_host;
   EXPECT_THROW(server_host.check_world(file.string()), NotFound) << "a server must not read a client's files";
-  sim_trial::SimHost tool_host({.allow_world_files = true});
+  sim_host::SimHost tool_host({.allow_world_files = true});
   explorer::TrialConfig config;
   config.world = file.string();
   EXPECT_EQ(tool_host.open(config, std::nullopt).world, "square_room");

@@ -4,7 +4,7 @@
 #include <exception>
 #include <string>
 
-#include "vemx/sim/world.hpp"
+#include "vemx/sim_backend/world.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   try {

@@ -12,8 +12,8 @@
 #include "vemx/memory/novelty_model.hpp"
 #include "vemx/memory/novelty_score.hpp"
 #include "vemx/model_store/store.hpp"
-#include "vemx/sim/sim_robot.hpp"
-#include "vemx/sim/world.hpp"
+#include "vemx/sim_backend/sim_robot.hpp"
+#include "vemx/sim_backend/world.hpp"
 
 using namespace vemx;
 

@@ -8,7 +8,7 @@
 
 #include "../support/test_worlds.hpp"
 #include "vemx/planner/occupancy_map.hpp"
-#include "vemx/sim/sim_robot.hpp"
+#include "vemx/sim_backend/sim_robot.hpp"
 
 using namespace vemx;
 

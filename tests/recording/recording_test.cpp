@@ -23,9 +23,9 @@
 #include "vemx/mcap/mcap.hpp"
 #include "vemx/model_store/store.hpp"
 #include "vemx/recording/trial_recording.hpp"
-#include "vemx/ros2/bag.hpp"
-#include "vemx/ros2/recorder.hpp"
-#include "vemx/sim_trial/sim_trial.hpp"
+#include "vemx/ros2_backend/bag.hpp"
+#include "vemx/ros2_backend/recorder.hpp"
+#include "vemx/sim_host/sim_host.hpp"
 
 namespace vemx {
 namespace {
@@ -83,7 +83,7 @@ Recorded record_trial(const std::string& name, double seconds, recording::Record
   config.record = true;
   std::optional<explorer::ModelCheckpoint> model;
   if (condition != explorer::Condition::frontier) model = shipped_convlstm();
-  sim_trial::SimHost host;
+  sim_host::SimHost host;
   explorer::HostedRun run(host, config, model);
   explorer::Trial& trial = run.trial();
   recording::TrialRecording recording(out.file.string(), options);

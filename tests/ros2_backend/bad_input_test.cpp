@@ -22,7 +22,7 @@
 #include "../support/ros2_raw_peer.hpp"
 #include "dds.hpp"
 #include "messages.hpp"
-#include "vemx/ros2/ros2_robot.hpp"
+#include "vemx/ros2_backend/ros2_robot.hpp"
 
 namespace vemx::ros2 {
 namespace {

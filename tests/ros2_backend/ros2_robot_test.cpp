@@ -1,7 +1,7 @@
 // The ROS 2 robot against the emulator, both in this process on a loopback DDS domain of their own: the
 // robot hears the emulated TurtleBot3 and drives it; its faults stop it.
 
-#include "vemx/ros2/ros2_robot.hpp"
+#include "vemx/ros2_backend/ros2_robot.hpp"
 
 #include <gtest/gtest.h>
 
@@ -11,8 +11,8 @@
 #include <thread>
 
 #include "../support/dds_loopback.hpp"
-#include "vemx/ros2/emulator.hpp"
-#include "vemx/sim/sim_robot.hpp"
+#include "vemx/ros2_backend/emulator.hpp"
+#include "vemx/sim_backend/sim_robot.hpp"
 
 namespace vemx::ros2 {
 namespace {

@@ -53,7 +53,7 @@ wait_state() {  # wait_state ID STATE SECONDS
 "$sim" rooms --world eight_rooms --out "$work/rooms.yaml" >/dev/null
 # The robot starts in the hall, 1.4 m before the doorway of east_north and facing it: which rooms a
 # frontier explorer enters first is otherwise chaotic (a few ms of wall-clock timing change its goals).
-ros2_trial=(trial start --robot ros2 --domain "$domain" --rooms "$work/rooms.yaml" --condition frontier --seed 2 --set robot.use_sim_time=true)
+ros2_host=(trial start --robot ros2 --domain "$domain" --rooms "$work/rooms.yaml" --condition frontier --seed 2 --set robot.use_sim_time=true)
 
 # --- 1 and 2: a trial through the server; a second one on the same robot ------------------------------
 start_emulator "$domain"
@@ -61,10 +61,10 @@ start_server "$work/data" "$work/server.log"
 "$probe" "$domain" >"$work/cmd_vel_1.txt" &
 probe_pid=$!
 pids+=("$probe_pid")
-expect "a 3-minute ros2 trial starts" 0 "trial t000001 started" -- vemx "${ros2_trial[@]}" --minutes 3
+expect "a 3-minute ros2 trial starts" 0 "trial t000001 started" -- vemx "${ros2_host[@]}" --minutes 3
 wait_state t000001 running 20 || fail "t000001 never ran: $(tail -3 "$work/server.log")"
 expect "a second trial on the same robot is refused naming the first" 1 "FAILED_PRECONDITION.*ros2 domain $domain namespace / is taken by trial t000001" -- \
-  vemx "${ros2_trial[@]}" --minutes 1
+  vemx "${ros2_host[@]}" --minutes 1
 expect "the list names the robot" 0 "ros2 domain $domain namespace /" -- vemx trial list
 wait_state t000001 finished 120 || fail "t000001 did not finish: $(tail -5 "$work/server.log")"
 vemx report t000001 --png "$work/report" >/dev/null || fail "no report for t000001"
@@ -101,7 +101,7 @@ wait_state t000002 failed 20 || fail "a trial with no robot on its domain did no
 expect "a silent robot fails the trial, naming the topics" 0 "nothing heard on /scan" -- vemx --json trial list
 
 # --- 3: the emulator killed mid-trial -----------------------------------------------------------------
-expect "a trial to kill the robot under" 0 "started" -- vemx "${ros2_trial[@]}" --minutes 5
+expect "a trial to kill the robot under" 0 "started" -- vemx "${ros2_host[@]}" --minutes 5
 wait_state t000003 running 20 || fail "t000003 never ran"
 sleep 3
 heard_before=$(wc -l <"$work/cmd_vel_1.txt")
@@ -130,7 +130,7 @@ grep -q "sensor_timeout on domain $domain" "$work/server.log" || fail "the serve
 # --- 4: SIGTERM of the server mid-trial -----------------------------------------------------------------
 start_emulator "$domain"
 moving_before=$(awk '$2 != 0 || $3 != 0' "$work/cmd_vel_1.txt" | wc -l)
-expect "a trial to stop the server under" 0 "started" -- vemx "${ros2_trial[@]}" --minutes 5
+expect "a trial to stop the server under" 0 "started" -- vemx "${ros2_host[@]}" --minutes 5
 wait_state t000004 running 20 || fail "t000004 never ran"
 sleep 4
 kill -TERM "$server_pid"

@@ -4,7 +4,7 @@
 #include <numbers>
 
 #include "../support/test_worlds.hpp"
-#include "vemx/sim/sim_robot.hpp"
+#include "vemx/sim_backend/sim_robot.hpp"
 
 using namespace vemx;
 using robot::Pose2;

@@ -1,6 +1,6 @@
-#include "vemx/sim/sim_robot.hpp"
-#include "vemx/sim/drive.hpp"
-#include "vemx/sim/wander.hpp"
+#include "vemx/sim_backend/sim_robot.hpp"
+#include "vemx/sim_backend/drive.hpp"
+#include "vemx/sim_backend/wander.hpp"
 
 #include <gtest/gtest.h>
 

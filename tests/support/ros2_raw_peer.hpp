@@ -14,7 +14,7 @@
 #include "dds.hpp"
 #include "messages.hpp"
 #include "sample_arena.hpp"
-#include "vemx/ros2/ros2_robot.hpp"
+#include "vemx/ros2_backend/ros2_robot.hpp"
 
 namespace vemx::ros2::raw_peer {
 

@@ -1,6 +1,6 @@
 #pragma once
 // A shipped checkpoint (model_store/defaults) as a trial takes it: for tests whose target defines
-// VEMX_SHIPPED_MODELS_DIR and links vemx_store.
+// VEMX_SHIPPED_MODELS_DIR and links vemx_model_store.
 
 #include <string>
 #include <utility>

@@ -1,8 +1,8 @@
 #pragma once
 // Where a trial's robot comes from. The trial manager and vemx-explore ask a host for a trial's robot, the
 // rooms to report on and (lstm-learning) the baseline clips, and the host says what it offers; the trial loop
-// never names the robot's kind. The simulator (sim_trial::SimHost) is one host, a real robot over ROS 2
-// (ros2_trial::Ros2Host) another; a server holds the hosts its config allows (RobotHosts).
+// never names the robot's kind. The simulator (sim_host::SimHost) is one host, a real robot over ROS 2
+// (ros2_host::Ros2Host) another; a server holds the hosts its config allows (RobotHosts).
 
 #include <map>
 #include <memory>

@@ -12,7 +12,7 @@
 
 #include "vemx/explorer/robot_host.hpp"
 #include "vemx/recording/view_feed.hpp"
-#include "vemx/ros2/recorder.hpp"
+#include "vemx/ros2_backend/recorder.hpp"
 
 namespace vemx::recording {
 

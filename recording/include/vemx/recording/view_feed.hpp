@@ -8,7 +8,7 @@
 
 #include "vemx/explorer/events.hpp"
 #include "vemx/explorer/trial.hpp"
-#include "vemx/ros2/view.hpp"
+#include "vemx/ros2_backend/view.hpp"
 
 namespace vemx::recording {
 

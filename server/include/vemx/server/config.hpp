@@ -8,7 +8,7 @@
 #include <string>
 
 #include "vemx/explorer/trial.hpp"
-#include "vemx/ros2/config.hpp"
+#include "vemx/ros2_backend/config.hpp"
 
 namespace vemx::server {
 
