@@ -13,14 +13,8 @@ vemx="$1"
 server_bin="$2"
 shift 2
 tools=("$@")  # the other executables, for --version
-work=$(mktemp -d)
-server_pid=""
-cleanup() {
-  [ -n "$server_pid" ] && kill -KILL "$server_pid" 2>/dev/null
-  rm -rf "$work"
-}
-trap cleanup EXIT
-. "$(dirname "$0")/../support/expect.sh"
+server_exit_signal=KILL  # a server still running at exit is killed, not stopped
+. "$(dirname "$0")/../support/cli_test_lib.sh"
 # Waits for the child PID to exit, 10 s at most: rc is its exit code, or empty while it still runs.
 wait_up_to_10s() {
   rc=""
@@ -33,7 +27,23 @@ wait_up_to_10s() {
     sleep 0.1
   done
 }
-. "$(dirname "$0")/../support/server.sh"
+# kill_server_under NAME PID ERR PATTERN: kills the server (SIGKILL) under PID, a client of it, which must then
+# exit 3 within 10 s with PATTERN in its stderr, the file ERR.
+kill_server_under() {
+  local name=$1 pid=$2 err=$3 pattern=$4
+  kill -KILL "$server_pid"
+  wait "$server_pid" 2>/dev/null
+  server_pid=""
+  wait_up_to_10s "$pid"
+  if [ -z "$rc" ]; then
+    kill -KILL "$pid"
+    fail "$name: still running 10 s after its server was killed"
+  elif [ "$rc" -eq 3 ] && grep -q "$pattern" "$err"; then
+    echo "ok   $name: exit 3 once its server is killed ($(cat "$err"))"
+  else
+    fail "$name: exit $rc, $(cat "$err")"
+  fi
+}
 version=$(sed -n 's/^project(vemx VERSION \([0-9.]*\).*/\1/p' "$(dirname "$0")/../../CMakeLists.txt")
 
 # ---- --version ----
@@ -87,18 +97,7 @@ id=$(/usr/bin/python3 -c "import json,sys; print(json.loads(sys.argv[1])['trial_
 "$vemx" --server "$addr" trial watch "$id" >"$work/watch.out" 2>"$work/watch.err" &
 watch_pid=$!
 sleep 1
-kill -KILL "$server_pid"
-wait "$server_pid" 2>/dev/null
-server_pid=""
-wait_up_to_10s "$watch_pid"
-if [ -z "$rc" ]; then
-  kill -KILL "$watch_pid"
-  fail "watch: still running 10 s after its server was killed"
-elif [ "$rc" -eq 3 ] && grep -q "^vemx: connection lost while watching trial $id: " "$work/watch.err"; then
-  echo "ok   watch: exit 3 once its server is killed ($(cat "$work/watch.err"))"
-else
-  fail "watch: exit $rc, $(cat "$work/watch.err")"
-fi
+kill_server_under watch "$watch_pid" "$work/watch.err" "^vemx: connection lost while watching trial $id: "
 
 rm -rf "$work/data"
 start_server
@@ -108,18 +107,7 @@ for _ in $(seq 100); do
   "$vemx" --server "$addr" trial list 2>/dev/null | grep -q running && break
   sleep 0.1
 done
-kill -KILL "$server_pid"
-wait "$server_pid" 2>/dev/null
-server_pid=""
-wait_up_to_10s "$ex_pid"
-if [ -z "$rc" ]; then
-  kill -KILL "$ex_pid"
-  fail "experiment: still running 10 s after its server was killed"
-elif [ "$rc" -eq 3 ] && grep -q "^vemx: connection lost: " "$work/ex.err"; then
-  echo "ok   experiment: exit 3 once its server is killed"
-else
-  fail "experiment: exit $rc, $(cat "$work/ex.err")"
-fi
+kill_server_under experiment "$ex_pid" "$work/ex.err" "^vemx: connection lost: "
 
 # ---- resuming with other settings ----
 expect first-run 0 "| frontier | 2 |" -- "$vemx" experiment --conditions frontier,lstm-inference --seeds 1-2 --minutes 0.5 --out "$work/ex"

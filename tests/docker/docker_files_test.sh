@@ -14,9 +14,7 @@ compose="$root/docker/compose.yaml"
 packages="$root/scripts/packages.txt"
 tools="$root/scripts/packages-tools.txt"
 dlopen="$root/docker/dlopen-packages.txt"
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-. "$(dirname "$0")/../support/expect.sh"
+. "$(dirname "$0")/../support/cli_test_lib.sh"
 
 python=/usr/bin/python3
 if ! "$python" -c 'import yaml' 2>/dev/null; then

@@ -8,9 +8,7 @@ set -u
 vemx="$1"
 server="$2"
 shipped_convlstm="$3"
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-. "$(dirname "$0")/../support/expect.sh"
+. "$(dirname "$0")/../support/cli_test_lib.sh"
 
 expect small 0 "| lstm-inference | 2 |" -- "$vemx" experiment --conditions frontier,lstm-inference --trials 2 --minutes 2 \
   --set memory.score_every_ticks=5 --out "$work/e"
@@ -88,15 +86,8 @@ expect server-refuses 1 "NOT_FOUND" -- "$vemx" experiment --conditions frontier 
 expect no-server 3 "cannot connect" -- "$vemx" experiment --server 127.0.0.1:1 --conditions frontier --trials 1 --out "$work/x"
 
 # Interrupted midway: the finished reports stay, and it says how to resume.
-"$vemx" experiment --conditions frontier --trials 4 --minutes 4 --parallel 1 --out "$work/i" >"$work/i.log" 2>&1 &
-pid=$!
-for _ in $(seq 400); do
-  [ -s "$work/i/trials/frontier-seed1/report.json" ] && break
-  sleep 0.05
-done
-kill -INT "$pid"
-wait "$pid"
-rc=$?
+interrupt_when "$work/i/trials/frontier-seed1/report.json" 20 "$work/i.log" \
+  "$vemx" experiment --conditions frontier --trials 4 --minutes 4 --parallel 1 --out "$work/i"
 [ "$rc" -eq 1 ] && grep -q "run the same command again to resume" "$work/i.log" && echo "ok   interrupted: says how to resume" || { fail "interrupt: exit $rc"; cat "$work/i.log"; }
 [ -s "$work/i/trials/frontier-seed1/report.json" ] && [ ! -e "$work/i/trials/frontier-seed4/report.json" ] && echo "ok   interrupted: finished reports kept" || fail "interrupt: reports"
 expect resume-interrupted 0 "| frontier | 4 |" -- "$vemx" experiment --conditions frontier --trials 4 --minutes 4 --parallel 1 --out "$work/i"

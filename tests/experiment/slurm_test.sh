@@ -7,11 +7,10 @@
 # then is tried again. Exits 77 (skipped) where the cluster cannot start.
 set -u
 vemx="$1"
-work=$(mktemp -d)
+. "$(dirname "$0")/../support/cli_test_lib.sh"
 chmod 755 "$work"  # munged, as user munge, must reach its socket inside
-. "$(dirname "$0")/../support/expect.sh"
 . "$(dirname "$0")/../support/slurm_cluster.sh"
-trap 'stop_slurm_cluster; rm -rf "$work"' EXIT
+at_exit() { stop_slurm_cluster; }
 
 if ! start_slurm_cluster "$work/cluster"; then
   echo "SKIP: the one-node Slurm cluster could not start: $slurm_skip_reason"
@@ -77,15 +76,8 @@ expect nothing-left 0 "| frontier | 3 |" -- "$vemx" experiment --backend slurm "
   echo "ok   a complete experiment submits nothing" || fail "a complete experiment submitted a job"
 
 # Ctrl-C stops following, not the job; the same command again follows that job rather than submitting anew.
-"$vemx" experiment --backend slurm --conditions lstm-inference --seeds 4-5 --minutes 2 --out "$work/d" >"$work/d.log" 2>&1 &
-pid=$!
-for _ in $(seq 200); do
-  [ -s "$work/d/slurm/jobs.json" ] && break
-  sleep 0.05
-done
-kill -INT "$pid"
-wait "$pid"
-rc=$?
+interrupt_when "$work/d/slurm/jobs.json" 10 "$work/d.log" \
+  "$vemx" experiment --backend slurm --conditions lstm-inference --seeds 4-5 --minutes 2 --out "$work/d"
 [ "$rc" -eq 1 ] && grep -q "goes on running on the cluster" "$work/d.log" && echo "ok   interrupted: the job goes on" || { fail "detach: exit $rc"; cat "$work/d.log"; }
 expect follow-earlier-job 0 "| lstm-inference | 2 |" -- "$vemx" experiment --backend slurm --conditions lstm-inference --seeds 4-5 --minutes 2 --out "$work/d"
 /usr/bin/python3 -c 'import json,sys; assert len(json.load(open(sys.argv[1]))) == 1' "$work/d/slurm/jobs.json" &&

@@ -5,9 +5,7 @@ set -u
 explore="$1"
 schema="$2"
 defaults="$3"
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-. "$(dirname "$0")/../support/expect.sh"
+. "$(dirname "$0")/../support/cli_test_lib.sh"
 
 expect run 0 "frontier seed 2: 4.0 min, 1 rooms explored" -- "$explore" --world eight_rooms --condition frontier --seed 2 --minutes 4 --out "$work/trial"
 /usr/bin/python3 - "$schema" "$work/trial/report.json" <<'PY' && echo "ok   report.json matches its schema" || fail "report.json does not match its schema"

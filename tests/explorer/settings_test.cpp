@@ -27,11 +27,13 @@ TEST(TrialSettings, EveryTunableHasADottedNameAndItsDefault) {
   EXPECT_EQ(find("exploration.return_to_start").default_value, "false");
   EXPECT_EQ(find("room_rule.dwell_s").default_value, "5");
   EXPECT_EQ(find("record").default_value, "false") << "a trial is recorded only when asked";
-  EXPECT_EQ(find("tick_hz").default_value, "10");
-  EXPECT_EQ(find("tick_hz").unit, "Hz");
-  EXPECT_EQ(find("tick_hz").range, "[1, 1000]");
-  EXPECT_EQ(find("curiosity.mode").default_value, "paper");
-  EXPECT_EQ(find("curiosity.mode").type, "paper|reference");
+  const SettingInfo tick_hz = find("tick_hz");
+  EXPECT_EQ(tick_hz.default_value, "10");
+  EXPECT_EQ(tick_hz.unit, "Hz");
+  EXPECT_EQ(tick_hz.range, "[1, 1000]");
+  const SettingInfo curiosity_mode = find("curiosity.mode");
+  EXPECT_EQ(curiosity_mode.default_value, "paper");
+  EXPECT_EQ(curiosity_mode.type, "paper|reference");
   EXPECT_EQ(find("curiosity.place_statistic").type, "lowest|newest|mean");
   EXPECT_EQ(find("memory.ssim.mode").type, "gaussian|skimage");
   EXPECT_EQ(find("memory.copy_every_frames").default_value, "90") << "the paper's code";
@@ -157,12 +159,9 @@ const std::map<std::string, std::function<Value(const TrialConfig&)>>& fields_by
       {"exploration.follower.angular_gain", [](C c) -> Value { return c.exploration.follower.angular_gain; }},
       {"exploration.follower.stop_distance_m", [](C c) -> Value { return c.exploration.follower.stop_distance_m; }},
       {"exploration.follower.max_turn_radps", [](C c) -> Value { return c.exploration.follower.max_turn_radps; }},
-      {"memory.ssim.mode", [](C c) -> Value { return std::string(memory::to_string(c.memory.ssim.mode)); }},
-      {"memory.score.kind", [](C c) -> Value { return std::string(vemx::fields::name_of(memory::kScoreKinds, c.memory.score.kind)); }},
       {"memory.score.window_frames", [](C c) -> Value { return c.memory.score.window_frames; }},
       {"memory.score.lag_frames", [](C c) -> Value { return c.memory.score.lag_frames; }},
       {"memory.score.scored_frame", [](C c) -> Value { return c.memory.score.scored_frame; }},
-      {"memory.score.feed_order", [](C c) -> Value { return std::string(vemx::fields::name_of(memory::kFeedOrders, c.memory.score.feed_order)); }},
       {"memory.score.align_px", [](C c) -> Value { return c.memory.score.align_px; }},
       {"memory.copy_every_frames", [](C c) -> Value { return c.memory.copy_every_frames; }},
       {"memory.score_every_ticks", [](C c) -> Value { return c.memory.score_every_ticks; }},
@@ -172,7 +171,6 @@ const std::map<std::string, std::function<Value(const TrialConfig&)>>& fields_by
       {"memory.rehearsal_per_step", [](C c) -> Value { return c.memory.rehearsal_per_step; }},
       {"memory.checkpoint_threshold", [](C c) -> Value { return c.memory.checkpoint_threshold; }},
       {"memory.commit_every_steps", [](C c) -> Value { return c.memory.commit_every_steps; }},
-      {"curiosity.mode", [](C c) -> Value { return std::string(planner::to_string(c.curiosity.mode)); }},
       {"curiosity.ssim_threshold", [](C c) -> Value { return c.curiosity.ssim_threshold; }},
       {"curiosity.paper_gain", [](C c) -> Value { return c.curiosity.paper_gain; }},
       {"curiosity.reference_gain", [](C c) -> Value { return c.curiosity.reference_gain; }},
@@ -184,12 +182,17 @@ const std::map<std::string, std::function<Value(const TrialConfig&)>>& fields_by
       {"curiosity.front_half_angle_rad", [](C c) -> Value { return c.curiosity.front_half_angle_rad; }},
       {"curiosity.reach_m", [](C c) -> Value { return c.curiosity.reach_m; }},
       {"curiosity.sample_lifetime_s", [](C c) -> Value { return c.curiosity.sample_lifetime_s; }},
-      {"curiosity.place_statistic", [](C c) -> Value { return std::string(planner::to_string(c.curiosity.place_statistic)); }},
       {"curiosity.max_bonus", [](C c) -> Value { return c.curiosity.max_bonus; }},
       {"camera_forward_m", [](C c) -> Value { return c.camera_forward_m; }},
       {"attribute_each_frame", [](C c) -> Value { return c.attribute_each_frame; }},
       {"attribute_by_direction", [](C c) -> Value { return c.attribute_by_direction; }},
       {"record", [](C c) -> Value { return c.record; }},
+      // the enumerations, as their names
+      {"memory.ssim.mode", [](C c) -> Value { return std::string(memory::to_string(c.memory.ssim.mode)); }},
+      {"memory.score.kind", [](C c) -> Value { return std::string(vemx::fields::name_of(memory::kScoreKinds, c.memory.score.kind)); }},
+      {"memory.score.feed_order", [](C c) -> Value { return std::string(vemx::fields::name_of(memory::kFeedOrders, c.memory.score.feed_order)); }},
+      {"curiosity.mode", [](C c) -> Value { return std::string(planner::to_string(c.curiosity.mode)); }},
+      {"curiosity.place_statistic", [](C c) -> Value { return std::string(planner::to_string(c.curiosity.place_statistic)); }},
   };
   return by_hand;
 }

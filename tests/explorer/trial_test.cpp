@@ -20,6 +20,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <optional>
 
 using namespace vemx;
 
@@ -44,12 +45,18 @@ struct Recorder : explorer::TrialObserver {
   }
 };
 
+/// The simulated robot's config with its camera off, for trials that score no frames: of the seed given, or
+/// the default one.
+sim::SimConfig without_camera(std::optional<std::uint64_t> seed = std::nullopt) {
+  sim::SimConfig config;
+  if (seed) config.seed = *seed;
+  config.camera.enabled = false;
+  return config;
+}
+
 explorer::TrialReport run(std::uint64_t seed, double minutes, Recorder* recorder, const std::string& world_name = "eight_rooms") {
   const sim::World world = sim::load_world(world_name);
-  sim::SimConfig sim_config;
-  sim_config.seed = seed;
-  sim_config.camera.enabled = false;
-  sim::SimRobot robot(world, sim_config);
+  sim::SimRobot robot(world, without_camera(seed));
   explorer::TrialConfig config;
   config.world = world.name;
   config.seed = seed;
@@ -61,9 +68,7 @@ explorer::TrialReport run(std::uint64_t seed, double minutes, Recorder* recorder
 
 /// A trial without rooms or camera in a small world, from a seed-0 start in its spawn region.
 explorer::TrialReport run_blind(const sim::World& world, const explorer::TrialConfig& config) {
-  sim::SimConfig sim_config;
-  sim_config.camera.enabled = false;
-  sim::SimRobot robot(world, sim_config);
+  sim::SimRobot robot(world, without_camera());
   explorer::Trial trial(config, robot, {});
   return trial.run();
 }
@@ -95,10 +100,7 @@ TEST(Trial, RobotTimeTheTimeLimitAndTheReportFollowTickHz) {
   // clock stood still ("0.0 min ... path 0.0 m"); tick_hz 20 reported 0.8 min for a 1-minute trial.
   const sim::World world = sim::load_world("eight_rooms");
   for (const double hz : {5.0, 20.0, 100.0}) {
-    sim::SimConfig sim_config;
-    sim_config.seed = 3;
-    sim_config.camera.enabled = false;
-    sim::SimRobot robot(world, sim_config);
+    sim::SimRobot robot(world, without_camera(3));
     explorer::TrialConfig config;
     config.world = world.name;
     config.seed = 3;
@@ -156,9 +158,7 @@ TEST(Trial, ReturnsToTheStartWhenAsked) {
 
 TEST(Trial, StopRequestEndsItAsStopped) {
   const sim::World world = sim::load_world("eight_rooms");
-  sim::SimConfig sim_config;
-  sim_config.camera.enabled = false;
-  sim::SimRobot robot(world, sim_config);
+  sim::SimRobot robot(world, without_camera());
   explorer::Trial trial({}, robot, rooms_of(world));
   struct Stopper : explorer::TrialObserver {
     explorer::Trial* trial = nullptr;
@@ -177,9 +177,7 @@ TEST(Trial, AStopBeforeTheFirstTickEndsItStoppedWithAReportAndAMap) {
   // "A trial stopped at any tick ends stopped with its report, however empty" (it used to fail at tick 0
   // encoding the PNG of a map that had no cell yet).
   const sim::World world = sim::load_world("eight_rooms");
-  sim::SimConfig sim_config;
-  sim_config.camera.enabled = false;
-  sim::SimRobot robot(world, sim_config);
+  sim::SimRobot robot(world, without_camera());
   explorer::Trial trial({}, robot, rooms_of(world));
   trial.request_stop();
   const explorer::TrialReport report = trial.run();
@@ -369,10 +367,7 @@ TEST(Trial, OnlyLstmLearningTakesBaselineClips) {
 
 TEST(Exploration, AnInitialTurnLooksAroundBeforeTheFirstGoal) {
   const sim::World world = sim::load_world("eight_rooms");
-  sim::SimConfig sim_config;
-  sim_config.seed = 3;
-  sim_config.camera.enabled = false;
-  sim::SimRobot robot(world, sim_config);
+  sim::SimRobot robot(world, without_camera(3));
   explorer::TrialConfig config;
   config.duration_s = 15.0;
   config.exploration.initial_turn = true;

@@ -7,9 +7,7 @@ memory="$1"
 sim="$2"
 explore="$3"
 shipped="$4"
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-. "$(dirname "$0")/../support/expect.sh"
+. "$(dirname "$0")/../support/cli_test_lib.sh"
 
 # Prints the columns of dark pixels in the band of tick labels under the axis (900 x 380 image, the plot's
 # frame from x 60 to 870, its bottom at y 320), grouped into runs: one run per label.

@@ -8,9 +8,7 @@ memory="$2"
 sim="$3"
 shipped="$4"
 shipped_vae="$5"
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-. "$(dirname "$0")/../support/expect.sh"
+. "$(dirname "$0")/../support/cli_test_lib.sh"
 
 expect train 0 "3 steps" -- "$train" --model convlstm --max-steps 3 --eval-every 1 --held-out 1 --out "$work/c.pt" --store "$work/store" --tag baseline-convlstm
 [ -f "$work/c.pt.json" ] && grep -q '"architecture": "convlstm"' "$work/c.pt.json" && echo "ok   manifest" || fail "manifest"

@@ -285,6 +285,19 @@ TEST(Vae, ReconstructsAFrameAndLearns) {
 namespace {
 /// A ConvLSTM with the default configuration, for the memory.
 std::unique_ptr<NoveltyModel> convlstm(std::uint64_t seed = 0) { return std::make_unique<ConvLstmAutoencoder>(ConvLstmConfig{}, seed); }
+/// Loads another network's weights (seed 9) into the memory: both twins take them, so it scores the clip with them.
+void expect_takes_trained_weights(EpisodicMemory& memory, const Clip& clip) {
+  ConvLstmAutoencoder trained(ConvLstmConfig{}, 9);
+  memory.load_weights(trained.save_weights());
+  EXPECT_EQ(memory.score(clip).reconstruction[3].pixels, trained.reconstruct(clip)[3].pixels);
+}
+/// A learning memory's configuration, its learner in the caller's thread or in one of its own.
+EpisodicMemoryConfig learning(LearnerThread thread = LearnerThread::caller) {
+  EpisodicMemoryConfig config;
+  config.learning = true;
+  config.learner_thread = thread;
+  return config;
+}
 }  // namespace
 
 TEST(EpisodicMemory, ScoresAClipFrameByFrame) {
@@ -303,8 +316,7 @@ TEST(EpisodicMemory, ScoresAClipFrameByFrame) {
 }
 
 TEST(EpisodicMemory, TheInferenceTwinGetsTheLearnersWeightsEveryNFrames) {
-  EpisodicMemoryConfig config;
-  config.learning = true;
+  EpisodicMemoryConfig config = learning();
   config.copy_every_frames = 3;
   EpisodicMemory memory(convlstm(4), config);
   const Clip clip = moving_square(64, 10, 0);
@@ -326,16 +338,12 @@ TEST(EpisodicMemory, RefusedWeightsChangeNeitherTwin) {
   other.bottleneck_channels = 8;
   EXPECT_THROW(memory.load_weights(ConvLstmAutoencoder(other).save_weights()), std::invalid_argument);
   EXPECT_EQ(memory.score(clip).ssim, before);
-  ConvLstmAutoencoder trained(ConvLstmConfig{}, 9);
-  memory.load_weights(trained.save_weights());
-  EXPECT_EQ(memory.score(clip).reconstruction[3].pixels, trained.reconstruct(clip)[3].pixels);
+  expect_takes_trained_weights(memory, clip);
 }
 
 TEST(EpisodicMemory, ALearnerThreadPublishesWeightsOnlyEveryNFrames) {
-  EpisodicMemoryConfig config;
-  config.learning = true;
+  EpisodicMemoryConfig config = learning(LearnerThread::own);
   config.copy_every_frames = 3;
-  config.learner_thread = LearnerThread::own;
   EpisodicMemory memory(convlstm(4), config);
   const Clip clip = moving_square(64, 10, 0);
   const double before = memory.score(clip).ssim;
@@ -363,9 +371,7 @@ TEST(EpisodicMemory, ALearnerThreadPublishesWeightsOnlyEveryNFrames) {
 }
 
 TEST(EpisodicMemory, AFullLearnerQueueDropsTheOldestClips) {
-  EpisodicMemoryConfig config;
-  config.learning = true;
-  config.learner_thread = LearnerThread::own;
+  EpisodicMemoryConfig config = learning(LearnerThread::own);
   config.learner_queue = 2;
   EpisodicMemory memory(convlstm(4), config);
   const Clip clip = moving_square(64, 10, 0);
@@ -377,14 +383,11 @@ TEST(EpisodicMemory, AFullLearnerQueueDropsTheOldestClips) {
   EXPECT_GE(stats.dropped_clips, 1u) << "twelve clips arrive within one training step";
   // Replacing the weights while the learner runs is safe and lands in both twins.
   for (int i = 0; i < 3; ++i) memory.learn_async(clip);
-  ConvLstmAutoencoder trained(ConvLstmConfig{}, 9);
-  memory.load_weights(trained.save_weights());
-  EXPECT_EQ(memory.score(clip).reconstruction[3].pixels, trained.reconstruct(clip)[3].pixels);
+  expect_takes_trained_weights(memory, clip);
 }
 
 TEST(EpisodicMemory, RehearsalMixesTheStoredClipsRoundRobinIntoEachLearningStep) {
-  EpisodicMemoryConfig config;
-  config.learning = true;
+  EpisodicMemoryConfig config = learning();
   config.rehearsal_per_step = 1;
   EpisodicMemory memory(convlstm(7), config);
   const Clip learnt = moving_square(64, 10, 0);

@@ -246,8 +246,23 @@ using Arena = vemx::test::SampleArena;
 /// Strings of 0 to 4 bytes: each moves what follows it to another offset modulo 8.
 const char* const kLengths[] = {"", "m", "ma", "map", "odom"};
 
+// A sequence of n elements kept by the arena, element i being at(i).
+template <typename Seq, typename V, typename F>
+Seq filled(Arena& a, std::size_t n, F&& at) {
+  std::vector<V> v(n);
+  for (std::size_t i = 0; i < n; ++i) v[i] = at(i);
+  return a.seq<Seq>(std::move(v));
+}
+
 msg::Header header(Arena& a, const std::string& frame, std::int32_t sec = 1700000000, std::uint32_t nanosec = 123456789) {
   return {{sec, nanosec}, a.str(frame)};
+}
+// A sample of T with nothing set but its header.
+template <typename T, typename... HeaderArgs>
+T headed(Arena& a, HeaderArgs&&... header_args) {
+  T m{};
+  m.header = header(a, std::forward<HeaderArgs>(header_args)...);
+  return m;
 }
 
 /// Every sample of one type, each against the peer both ways.
@@ -310,13 +325,9 @@ void expect_same_as_peer(int domain, const char* ros_type, const dds_topic_descr
 
 TEST(CdrPeer, LaserScan) {
   Arena a;
-  std::vector<msg::LaserScan> samples;
-  msg::LaserScan empty{};
-  empty.header = header(a, "");
-  samples.push_back(empty);  // no ranges, no intensities, empty frame
+  std::vector<msg::LaserScan> samples{headed<msg::LaserScan>(a, "")};  // no ranges, no intensities, empty frame
   for (const char* frame : kLengths) {
-    msg::LaserScan s{};
-    s.header = header(a, frame);
+    auto s = headed<msg::LaserScan>(a, frame);
     s.angle_min = -3.14159274f;
     s.angle_max = 3.14159274f;
     s.angle_increment = 6.28318548f / 4;
@@ -335,34 +346,26 @@ TEST(CdrPeer, LaserScan) {
   lds.angle_increment = 0.0174532924f;
   lds.range_min = 0.12f;
   lds.range_max = 3.5f;
-  std::vector<float> ranges(360);
-  for (int i = 0; i < 360; ++i) ranges[i] = i % 7 == 0 ? kInf : 0.12f + 0.01f * float(i);
-  lds.ranges = a.seq<dds_sequence_float>(ranges);
+  lds.ranges = filled<dds_sequence_float, float>(a, 360, [](std::size_t i) { return i % 7 == 0 ? kInf : 0.12f + 0.01f * float(i); });
   samples.push_back(lds);
   expect_same_as_peer(60, "sensor_msgs/LaserScan", sensor_msgs_msg_dds__LaserScan__desc, samples);
 }
 
 TEST(CdrPeer, Image) {
   Arena a;
-  std::vector<msg::Image> samples;
-  msg::Image empty{};
-  empty.header = header(a, "");
-  empty.encoding = a.str("");
-  samples.push_back(empty);
+  std::vector<msg::Image> samples{headed<msg::Image>(a, "")};
+  samples[0].encoding = a.str("");
   // Encodings of 0 to 5 bytes before the uint8 is_bigendian and the uint32 step.
   const char* const encodings[] = {"", "8", "16", "mono8", "rgb8", "bgr8"};
   std::uint32_t width = 1;
   for (const char* encoding : encodings) {
-    msg::Image m{};
-    m.header = header(a, kLengths[width % 5]);
+    auto m = headed<msg::Image>(a, kLengths[width % 5]);
     m.height = 3;
     m.width = width;
     m.encoding = a.str(encoding);
     m.is_bigendian = std::uint8_t(width % 2);
-    m.step = width * 3 + 1;                             // a padded row
-    std::vector<std::uint8_t> data(m.step * m.height);  // odd lengths: 15, 21, 27, ...
-    for (std::size_t i = 0; i < data.size(); ++i) data[i] = std::uint8_t(i * 37 + 11);
-    m.data = a.seq<dds_sequence_uint8>(data);
+    m.step = width * 3 + 1;  // a padded row; odd lengths of data: 15, 21, 27, ...
+    m.data = filled<dds_sequence_uint8, std::uint8_t>(a, m.step * m.height, [](std::size_t i) { return std::uint8_t(i * 37 + 11); });
     samples.push_back(m);
     width += 2;
   }
@@ -374,12 +377,9 @@ TEST(CdrPeer, CompressedImage) {
   std::vector<msg::CompressedImage> samples;
   for (const char* format : {"", "p", "jpeg", "png", "rgb8; jpeg compressed bgr8"}) {
     for (std::size_t n : {0, 1, 3, 4, 7}) {
-      msg::CompressedImage m{};
-      m.header = header(a, "camera_link");
+      auto m = headed<msg::CompressedImage>(a, "camera_link");
       m.format = a.str(format);
-      std::vector<std::uint8_t> data(n);
-      for (std::size_t i = 0; i < n; ++i) data[i] = std::uint8_t(0xff - i);
-      m.data = a.seq<dds_sequence_uint8>(data);
+      m.data = filled<dds_sequence_uint8, std::uint8_t>(a, n, [](std::size_t i) { return std::uint8_t(0xff - i); });
       samples.push_back(m);
     }
   }
@@ -392,8 +392,7 @@ TEST(CdrPeer, Odometry) {
   int k = 0;
   for (const char* frame : kLengths)
     for (const char* child : kLengths) {  // both strings before the pose's doubles
-      msg::Odometry o{};
-      o.header = header(a, frame, -1 - k, std::uint32_t(999999999 - k));
+      auto o = headed<msg::Odometry>(a, frame, -1 - k, std::uint32_t(999999999 - k));
       o.child_frame_id = a.str(child);
       o.pose.pose = {{1.5 + k, -2.25, 0.0}, {0.0, 0.0, std::sin(0.1 * k), std::cos(0.1 * k)}};
       o.twist.twist = {{0.11, 0.0, 0.0}, {0.0, 0.0, -2.84}};
@@ -412,22 +411,16 @@ TEST(CdrPeer, Odometry) {
 
 TEST(CdrPeer, OccupancyGrid) {
   Arena a;
-  std::vector<msg::OccupancyGrid> samples;
-  msg::OccupancyGrid empty{};
-  empty.header = header(a, "");
-  empty.info.origin.orientation.w = 1.0;
-  samples.push_back(empty);
+  std::vector<msg::OccupancyGrid> samples{headed<msg::OccupancyGrid>(a, "")};
+  samples[0].info.origin.orientation.w = 1.0;
   for (std::uint32_t width : {1u, 3u, 7u, 33u}) {  // odd widths: data of odd length
-    msg::OccupancyGrid g{};
-    g.header = header(a, kLengths[width % 5]);
+    auto g = headed<msg::OccupancyGrid>(a, kLengths[width % 5]);
     g.info.map_load_time = {12, 5};
     g.info.resolution = 0.05f;
     g.info.width = width;
     g.info.height = 5;
     g.info.origin = to_pose_msg({-3.2, -1.6, 0.3});
-    std::vector<std::int8_t> cells(width * 5);
-    for (std::size_t i = 0; i < cells.size(); ++i) cells[i] = std::int8_t(i % 3 == 0 ? -1 : i % 3 == 1 ? 0 : 100);
-    g.data = a.seq<dds_sequence_int8>(cells);
+    g.data = filled<dds_sequence_int8, std::int8_t>(a, width * 5, [](std::size_t i) { return std::int8_t(i % 3 == 0 ? -1 : i % 3 == 1 ? 0 : 100); });
     samples.push_back(g);
   }
   expect_same_as_peer(64, "nav_msgs/OccupancyGrid", nav_msgs_msg_dds__OccupancyGrid__desc, samples);
@@ -435,14 +428,10 @@ TEST(CdrPeer, OccupancyGrid) {
 
 TEST(CdrPeer, Path) {
   Arena a;
-  std::vector<msg::Path> samples;
-  msg::Path empty{};
-  empty.header = header(a, "map");
-  samples.push_back(empty);
+  std::vector<msg::Path> samples{headed<msg::Path>(a, "map")};
   std::vector<msg::PoseStamped> poses;
   for (int i = 0; i < 5; ++i) poses.push_back({header(a, kLengths[i], i, std::uint32_t(i)), to_pose_msg({0.1 * i, -0.2 * i, 0.3 * i})});
-  msg::Path path{};
-  path.header = header(a, "odom");
+  auto path = headed<msg::Path>(a, "odom");
   path.poses = a.seq<dds_sequence_geometry_msgs_msg_dds__PoseStamped_>(poses);
   samples.push_back(path);
   expect_same_as_peer(65, "nav_msgs/Path", nav_msgs_msg_dds__Path__desc, samples);
@@ -456,8 +445,7 @@ TEST(CdrPeer, TFMessage) {
   const char* const parents[] = {"odom", "base_footprint", "base_link"};
   const char* const children[] = {"base_footprint", "base_link", "base_scan"};
   for (int i = 0; i < 3; ++i) {
-    msg::TransformStamped t{};
-    t.header = header(a, parents[i], 100 + i);
+    auto t = headed<msg::TransformStamped>(a, parents[i], 100 + i);
     t.child_frame_id = a.str(children[i]);
     t.transform = {{0.01 * i, -0.02, 0.172}, yaw_quaternion(0.7 * i)};
     three.push_back(t);
@@ -467,8 +455,7 @@ TEST(CdrPeer, TFMessage) {
   samples.push_back(m);
   std::vector<msg::TransformStamped> short_names;  // frame ids of 0..4 bytes before the doubles
   for (int i = 0; i < 5; ++i) {
-    msg::TransformStamped t{};
-    t.header = header(a, kLengths[i]);
+    auto t = headed<msg::TransformStamped>(a, kLengths[i]);
     t.child_frame_id = a.str(kLengths[4 - i]);
     t.transform = {{1.0, 2.0, 3.0}, {0.0, 0.0, 0.0, 1.0}};
     short_names.push_back(t);
@@ -588,8 +575,7 @@ TEST(Cdr, BytesThatAreNotTheTypeAreRefused) {
   dds::Participant participant(73);
   const cdr::Codec<msg::LaserScan> scans(participant, sensor_msgs_msg_dds__LaserScan__desc);
   Arena a;
-  msg::LaserScan s{};
-  s.header = header(a, "base_scan");
+  auto s = headed<msg::LaserScan>(a, "base_scan");
   s.ranges = a.seq<dds_sequence_float>(std::vector<float>{1.0f, 2.0f, 3.0f});
   std::vector<std::uint8_t> bytes = scans.to_cdr(s);
   EXPECT_EQ(scans.from_cdr(bytes)->ranges._length, 3u);

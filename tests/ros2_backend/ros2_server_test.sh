@@ -11,44 +11,31 @@
 # Usage: ros2_server_test.sh VEMX_SERVER VEMX VEMX_SIM CMD_VEL_PROBE REPORT_SCHEMA
 set -u
 server_bin=$1 cli=$2 sim=$3 probe=$4 schema=$5
-here=$(cd "$(dirname "$0")" && pwd)
-source "$here/../support/expect.sh"
-work=$(mktemp -d)
-pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill "$p" 2>/dev/null; done
-  wait 2>/dev/null
-  rm -rf "$work"
-}
-trap cleanup EXIT
+. "$(dirname "$0")/../support/cli_test_lib.sh"
 export CYCLONEDDS_URI='<CycloneDDS><Domain Id="any"><General><Interfaces><NetworkInterface name="lo"/></Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>60</MaxAutoParticipantIndex><Peers><Peer Address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>'
 # Domains of its own, from its process id, so that two suites running at once (two checkouts) do not meet.
 domain=$((100 + ($$ % 60) * 2)) other_domain=$((101 + ($$ % 60) * 2))
 
-start_server() {  # start_server DATA_DIR LOG: prints the port once it listens
-  "$server_bin" --listen 127.0.0.1:0 --data "$1" --robots sim,ros2 --workers 2 >"$2" 2>&1 &
-  server_pid=$!
-  pids+=("$server_pid")
-  for _ in $(seq 100); do
-    port=$(grep -o 'listening on 127.0.0.1:[0-9]*' "$2" | grep -o '[0-9]*$')
-    [ -n "$port" ] && return 0
-    sleep 0.1
-  done
-  fail "the server did not start: $(cat "$2")"
-  exit 1
-}
 start_emulator() {  # start_emulator DOMAIN [OPTION...]
   "$sim" ros2 --world eight_rooms --seed 2 --pose 3.6,2.5,0 --rate 4 --domain "$@" >"$work/emulator_$1.json" 2>"$work/emulator_$1.log" &
   emulator_pid=$!
-  pids+=("$emulator_pid")
+  bg_pids+=("$emulator_pid")
 }
-vemx() { "$cli" --server "127.0.0.1:$port" "$@"; }
+vemx() { "$cli" --server "$addr" "$@"; }
 wait_state() {  # wait_state ID STATE SECONDS
   for _ in $(seq $((10 * $3))); do
     vemx --json trial list | /usr/bin/python3 -c "import json,sys; sys.exit(0 if any(t['trial_id']=='$1' and t['state']=='$2' for t in json.load(sys.stdin)) else 1)" && return 0
     sleep 0.1
   done
   return 1
+}
+signal_mid_trial() {  # signal_mid_trial ID SIGNAL: 4 s into trial ID's run, SIGNAL to the server, which must stop in 10 s
+  wait_state "$1" running 20 || fail "$1 never ran"
+  sleep 4
+  kill "-$2" "$server_pid"
+  for _ in $(seq 100); do kill -0 "$server_pid" 2>/dev/null || break; sleep 0.1; done
+  kill -0 "$server_pid" 2>/dev/null && fail "the server did not stop on SIG$2"
+  sleep 0.5
 }
 "$sim" rooms --world eight_rooms --out "$work/rooms.yaml" >/dev/null
 # The robot starts in the hall, 1.4 m before the doorway of east_north and facing it: which rooms a
@@ -57,10 +44,10 @@ ros2_host=(trial start --robot ros2 --domain "$domain" --rooms "$work/rooms.yaml
 
 # --- 1 and 2: a trial through the server; a second one on the same robot ------------------------------
 start_emulator "$domain"
-start_server "$work/data" "$work/server.log"
+start_server --robots sim,ros2
 "$probe" "$domain" >"$work/cmd_vel_1.txt" &
 probe_pid=$!
-pids+=("$probe_pid")
+bg_pids+=("$probe_pid")
 expect "a 3-minute ros2 trial starts" 0 "trial t000001 started" -- vemx "${ros2_host[@]}" --minutes 3
 wait_state t000001 running 20 || fail "t000001 never ran: $(tail -3 "$work/server.log")"
 expect "a second trial on the same robot is refused naming the first" 1 "FAILED_PRECONDITION.*ros2 domain $domain namespace / is taken by trial t000001" -- \
@@ -131,12 +118,7 @@ grep -q "sensor_timeout on domain $domain" "$work/server.log" || fail "the serve
 start_emulator "$domain"
 moving_before=$(awk '$2 != 0 || $3 != 0' "$work/cmd_vel_1.txt" | wc -l)
 expect "a trial to stop the server under" 0 "started" -- vemx "${ros2_host[@]}" --minutes 5
-wait_state t000004 running 20 || fail "t000004 never ran"
-sleep 4
-kill -TERM "$server_pid"
-for _ in $(seq 100); do kill -0 "$server_pid" 2>/dev/null || break; sleep 0.1; done
-kill -0 "$server_pid" 2>/dev/null && fail "the server did not stop on SIGTERM"
-sleep 0.5
+signal_mid_trial t000004 TERM
 [ "$(awk '$2 != 0 || $3 != 0' "$work/cmd_vel_1.txt" | wc -l)" -gt "$moving_before" ] || fail "t000004 never drove the robot"
 tail -1 "$work/cmd_vel_1.txt" | awk '{ if ($2 != 0 || $3 != 0) exit 1 }' || fail "the last cmd_vel after SIGTERM was not zero: $(tail -1 "$work/cmd_vel_1.txt")"
 grep -q "trial t000004 interrupted" "$work/server.log" || fail "t000004 was not interrupted: $(tail -3 "$work/server.log")"
@@ -145,12 +127,12 @@ grep -q "trial t000004 interrupted" "$work/server.log" || fail "t000004 was not 
 kill -TERM "$emulator_pid"
 wait "$emulator_pid" 2>/dev/null
 start_emulator "$domain" --namespace tb3 --stamped
-start_server "$work/data" "$work/server_2.log"
+start_server --robots sim,ros2  # its log, server.log again, from the start
 "$probe" "$domain" stamped tb3 >"$work/cmd_vel_2.txt" &
-pids+=("$!")
+bg_pids+=("$!")
 jazzy_trial=(trial start --robot ros2 --domain "$domain" --namespace tb3 --condition frontier --seed 2 --set robot.use_sim_time=true --set robot.cmd_vel_stamped=true)
 expect "a 1-minute trial on the namespaced Jazzy robot starts" 0 "trial t000005 started" -- vemx "${jazzy_trial[@]}" --minutes 1
-wait_state t000005 finished 60 || fail "t000005 did not finish: $(tail -5 "$work/server_2.log")"
+wait_state t000005 finished 60 || fail "t000005 did not finish: $(tail -5 "$work/server.log")"
 vemx report t000005 --png "$work/report_5" >/dev/null || fail "no report for t000005"
 /usr/bin/python3 - "$work/report_5/report.json" <<'EOF' || fail "the report of the namespaced trial"
 import json, sys
@@ -174,14 +156,9 @@ EOF
 awk '$2 != 0 || $3 != 0' "$work/cmd_vel_2.txt" | grep -q . || fail "no moving TwistStamped heard on /tb3/cmd_vel"
 awk '$4 != "base_link"' "$work/cmd_vel_2.txt" | grep -q . && fail "a TwistStamped not in base_link: $(awk '$4 != "base_link"' "$work/cmd_vel_2.txt" | head -1)"
 expect "a trial to interrupt the server under" 0 "started" -- vemx "${jazzy_trial[@]}" --minutes 5
-wait_state t000006 running 20 || fail "t000006 never ran"
-sleep 4
-kill -INT "$server_pid"
-for _ in $(seq 100); do kill -0 "$server_pid" 2>/dev/null || break; sleep 0.1; done
-kill -0 "$server_pid" 2>/dev/null && fail "the server did not stop on SIGINT"
-sleep 0.5
+signal_mid_trial t000006 INT
 tail -1 "$work/cmd_vel_2.txt" | awk '{ if ($2 != 0 || $3 != 0) exit 1 }' || fail "the last TwistStamped after SIGINT was not zero: $(tail -1 "$work/cmd_vel_2.txt")"
-grep -q "trial t000006 interrupted" "$work/server_2.log" || fail "t000006 was not interrupted: $(tail -3 "$work/server_2.log")"
+grep -q "trial t000006 interrupted" "$work/server.log" || fail "t000006 was not interrupted: $(tail -3 "$work/server.log")"
 
 echo "$failures failure(s)"
 [ "$failures" -eq 0 ]

@@ -9,15 +9,7 @@ server_bin="$1"
 vemx="$2"
 pyclient="$3"
 pb2="$4"
-work=$(mktemp -d)
-server_pid=""
-cleanup() {
-  [ -n "$server_pid" ] && kill "$server_pid" 2>/dev/null && wait "$server_pid" 2>/dev/null
-  rm -rf "$work"
-}
-trap cleanup EXIT
-. "$(dirname "$0")/../support/expect.sh"
-. "$(dirname "$0")/../support/server.sh"
+. "$(dirname "$0")/../support/cli_test_lib.sh"
 py() { VEMX_PB2_DIR="$pb2" /usr/bin/python3 "$pyclient" --server "$addr" "$@"; }
 
 start_server

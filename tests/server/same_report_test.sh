@@ -6,15 +6,7 @@ set -u
 server_bin="$1"
 vemx="$2"
 explore="$3"
-work=$(mktemp -d)
-server_pid=""
-cleanup() {
-  [ -n "$server_pid" ] && kill "$server_pid" 2>/dev/null && wait "$server_pid" 2>/dev/null
-  rm -rf "$work"
-}
-trap cleanup EXIT
-. "$(dirname "$0")/../support/expect.sh"
-. "$(dirname "$0")/../support/server.sh"
+. "$(dirname "$0")/../support/cli_test_lib.sh"
 
 start_server
 n=0

@@ -11,15 +11,7 @@ pyclient="$4"
 pb2="$5"
 memory="$6"   # vemx-memory, which reads a recording as a bag
 models="$7"   # the shipped checkpoints
-work=$(mktemp -d)
-server_pid=""
-cleanup() {
-  [ -n "$server_pid" ] && kill "$server_pid" 2>/dev/null && wait "$server_pid" 2>/dev/null
-  rm -rf "$work"
-}
-trap cleanup EXIT
-. "$(dirname "$0")/../support/expect.sh"
-. "$(dirname "$0")/../support/server.sh"
+. "$(dirname "$0")/../support/cli_test_lib.sh"
 
 start_server
 expect status 0 "vemx-server 0.1.0" -- "$vemx" --server "$addr" status
@@ -247,20 +239,7 @@ stop_server
 # here), NAME.yaml is world NAME and trials run in it; a path is refused saying where a world file goes; a file
 # the server cannot take stops its start with FILE:LINE (exit 2, a bad config).
 mkdir -p "$work/data/worlds"
-cat >"$work/data/worlds/square_room.yaml" <<'YAML'
-name: square_room
-floor_surface: floor
-surfaces:
-  - {name: wall, shade: 0.78}
-  - {name: floor, shade: 0.5}
-walls:
-  - {from: [-2, -2], to: [2, -2]}
-  - {from: [2, -2], to: [2, 2]}
-  - {from: [2, 2], to: [-2, 2]}
-  - {from: [-2, 2], to: [-2, -2]}
-rooms: []
-spawn: [[-1, -1], [1, -1], [1, 1], [-1, 1], [-1, -1]]
-YAML
+square_world "$work/data/worlds/square_room.yaml" square_room 2 1 0.78
 start_server
 grep -q "worlds folder $work/data/worlds: square_room" "$work/server.log" && echo "ok   world file: listed at start" || fail "world file: not in the log"
 expect world-file-trial 0 "ended: explored (finished)" -- "$vemx" --server "$addr" trial start --world square_room --condition frontier --seed 1 --minutes 0.1 --watch

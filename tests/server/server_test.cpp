@@ -48,6 +48,13 @@ server::ServerConfig test_config(const fs::path& data) {
   c.workers = 2;
   return c;
 }
+/// test_config(data) as `change` leaves it.
+template <typename Change>
+server::ServerConfig test_config(const fs::path& data, Change&& change) {
+  server::ServerConfig c = test_config(data);
+  change(c);
+  return c;
+}
 
 /// A server on a free loopback port, served by a thread of its own.
 class RunningServer {
@@ -161,6 +168,13 @@ wire::TrialInfo wait_for_end(client::Client& c, const std::string& id, std::chro
     std::this_thread::sleep_for(50ms);
   }
   throw std::runtime_error("trial " + id + " did not end in time");
+}
+
+/// Waits until `done()`, 5 s at most.
+template <typename Done>
+void wait_up_to_5s(Done&& done) {
+  const auto deadline = std::chrono::steady_clock::now() + 5s;
+  while (!done() && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(10ms);
 }
 
 }  // namespace
@@ -362,8 +376,7 @@ TEST_F(Protocol, ClientsVanishingMidUploadAndMidStreamDisturbNobody) {
   }  // gone mid-stream
   EXPECT_EQ(c->list_models().size(), 2u) << "no half-uploaded model";
   EXPECT_TRUE(still_streaming());
-  const auto deadline = std::chrono::steady_clock::now() + 5s;
-  while (c->status().subscriptions() != subscriptions && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(10ms);
+  wait_up_to_5s([&] { return c->status().subscriptions() == subscriptions; });
   EXPECT_EQ(c->status().subscriptions(), subscriptions);
 }
 
@@ -383,8 +396,7 @@ TEST_F(Protocol, AHundredConnectionsOpenedAndDroppedAtOnce) {
     }
   }
   EXPECT_TRUE(still_streaming());
-  const auto deadline = std::chrono::steady_clock::now() + 5s;
-  while (c->status().connections() != connections && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(10ms);
+  wait_up_to_5s([&] { return c->status().connections() == connections; });
   EXPECT_EQ(c->status().connections(), connections);
 }
 
@@ -668,9 +680,7 @@ TEST(Trials, AHotSwapDuringARunningTrialShowsInItsReport) {
 TEST(Streams, ASlowSubscriberLosesItsOldestTelemetryWithoutSlowingTheTrial) {
   const fs::path dir = temporary_dir("slow");
   {
-    auto config = test_config(dir);
-    config.subscriber_queue = 8;
-    RunningServer server(config);
+    RunningServer server(test_config(dir, [](server::ServerConfig& c) { c.subscriber_queue = 8; }));
     Raw slow(server.port(), 2048);  // a tiny receive window, and it does not read
     slow.hello();
     wire::Envelope sub;
@@ -930,9 +940,7 @@ TEST(Limits, ConnectionsBeyondTheLimitsAreClosedAtOnceAndASilentOneIsClosedAfter
 TEST(Limits, AConnectionSilentBothWaysForTheIdleTimeoutIsClosed) {
   const fs::path dir = temporary_dir("idle");
   {
-    auto config = test_config(dir);
-    config.idle_timeout_s = 1;
-    RunningServer server(config);
+    RunningServer server(test_config(dir, [](server::ServerConfig& c) { c.idle_timeout_s = 1; }));
     Raw idle(server.port()), busy(server.port());
     ASSERT_TRUE(idle.hello().has_welcome());
     ASSERT_TRUE(busy.hello().has_welcome());
@@ -974,9 +982,7 @@ long rss_kib() {
 TEST(Limits, PipelinedDownloadsNeverReadHoldTheBoundNotTheirSumAndAllArriveWhenRead) {
   const fs::path dir = temporary_dir("outstanding");
   {
-    auto config = test_config(dir);
-    config.max_outstanding_answer_bytes = 1u << 20;
-    RunningServer server(config);
+    RunningServer server(test_config(dir, [](server::ServerConfig& c) { c.max_outstanding_answer_bytes = 1u << 20; }));
     const auto healthy = client::Client::connect(server.endpoint());
     const auto [info, weights] = healthy->download_model("baseline-vae");
     ASSERT_GT(weights.size(), 10u << 20);

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <string>
 
 #include "../support/test_worlds.hpp"
 #include "vemx/sim_backend/sim_robot.hpp"
@@ -22,6 +23,16 @@ sim::SimConfig camera(Pose2 start, int size = 64, int channels = 1) {
 }
 
 /// Mean absolute difference of horizontally adjacent pixels: texture and edges, not brightness.
+/// The message sim::validate refuses the config with (a sim::ConfigError), or "taken".
+std::string config_refusal(const sim::SimConfig& config) {
+  try {
+    sim::validate(config);
+  } catch (const sim::ConfigError& e) {
+    return e.what();
+  }
+  return "taken";
+}
+
 double gradient_energy(const robot::Image& image) {
   double sum = 0;
   for (int r = 0; r < image.height; ++r)
@@ -173,18 +184,8 @@ TEST(Camera, HeightPitchAndSensorAspectMoveTheWallAsAPinholeCameraWould) {
 TEST(Camera, PitchAndSensorAspectOutOfRangeAreRefusedByName) {
   sim::SimConfig config = camera({0, 0, 0});
   config.camera.pitch_rad = 1.5;
-  try {
-    sim::validate(config);
-    FAIL() << "a 1.5 rad pitch was taken";
-  } catch (const sim::ConfigError& e) {
-    EXPECT_STREQ(e.what(), "camera.pitch_rad: must be in (-1.5, 1.5) rad");
-  }
+  EXPECT_EQ(config_refusal(config), "camera.pitch_rad: must be in (-1.5, 1.5) rad") << "a 1.5 rad pitch";
   config.camera.pitch_rad = 0.0;
   config.camera.sensor_aspect = 0.2;
-  try {
-    sim::validate(config);
-    FAIL() << "a 0.2 sensor aspect was taken";
-  } catch (const sim::ConfigError& e) {
-    EXPECT_STREQ(e.what(), "camera.sensor_aspect: must be 0 (the frame's own) or in [0.25, 4]");
-  }
+  EXPECT_EQ(config_refusal(config), "camera.sensor_aspect: must be 0 (the frame's own) or in [0.25, 4]") << "a 0.2 sensor aspect";
 }

@@ -2,9 +2,7 @@
 # vemx-sim as a person uses it: each tool writes what it says, bad input gets a usage message and exit code 2.
 set -u
 sim="$1"
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-. "$(dirname "$0")/../support/expect.sh"
+. "$(dirname "$0")/../support/cli_test_lib.sh"
 
 is_png() { head -c 8 "$1" | od -An -tx1 | tr -d ' \n' | grep -q '^89504e470d0a1a0a$'; }
 check_png() {
@@ -22,18 +20,7 @@ check_png "$work/drive/trace.png"
 grep -q '"sim_time_s": 20' "$work/drive/drive.json" && echo "ok   drive.json" || fail "drive.json"
 
 # A world file given by path works like a shipped name.
-cat >"$work/tiny.yaml" <<'YAML'
-name: tiny
-floor_surface: floor
-surfaces: [{name: wall, shade: 0.8}, {name: floor, shade: 0.5}]
-walls:
-  - {from: [-1, -1], to: [1, -1]}
-  - {from: [1, -1], to: [1, 1]}
-  - {from: [1, 1], to: [-1, 1]}
-  - {from: [-1, 1], to: [-1, -1]}
-rooms: []
-spawn: [[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5], [-0.5, -0.5]]
-YAML
+square_world "$work/tiny.yaml" tiny 1 0.5 0.8
 expect world-file 0 "tiny: 0 rooms" -- "$sim" map --world "$work/tiny.yaml" --out "$work/tiny.png"
 
 # Bad input: usage errors and refused worlds exit 2 with the reason.
