@@ -21,6 +21,7 @@
 #include <thread>
 
 #include "vemx/common/atomic_file.hpp"
+#include "vemx/common/clock.hpp"
 
 extern char** environ;
 
@@ -30,15 +31,6 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
-
-std::string utc_now() {
-  const std::time_t t = std::time(nullptr);
-  std::tm tm{};
-  ::gmtime_r(&t, &tm);
-  char text[32];
-  std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return text;
-}
 
 /// Starts argv (looked up on PATH unless it holds a slash) with `actions`; returns the pid, or 0 with the
 /// error number in `error`.

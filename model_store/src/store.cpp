@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "vemx/common/atomic_file.hpp"
+#include "vemx/common/clock.hpp"
 #include "vemx/model_store/sha256.hpp"
 
 namespace vemx::model_store {
@@ -139,15 +140,6 @@ Manifest manifest_from_json(const json& j, const ArchitectureCheck& known) {
       throw StoreError("manifest: novelty_threshold.ssim " + std::to_string(m.novelty_threshold->ssim) + " is not in (0, 1]");
   }
   return m;
-}
-
-std::string utc_now() {
-  const std::time_t t = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buffer[32];
-  std::strftime(buffer, sizeof buffer, "%Y-%m-%dT%H:%M:%SZ", &tm);
-  return buffer;
 }
 
 struct ModelStore::Impl {

@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "sqlite_db.hpp"
+#include "vemx/common/clock.hpp"
 #include "vemx/common/errors.hpp"
 #include "vemx/server/errors.hpp"
 
@@ -118,7 +119,7 @@ MemoryInfo MemoryRegistry::create(const std::string& name, const std::string& fr
   const std::optional<HeldOutMeasure> measured = measure_ ? measure_(manifest, weights) : std::nullopt;
   std::lock_guard lock(mutex_);
   if (impl_->architecture_of(name)) throw AlreadyExists("name: a memory '" + name + "' exists already");
-  const std::string now = model_store::utc_now();
+  const std::string now = utc_now();
   impl_->db.transaction([&] {
     Statement(impl_->db, "INSERT INTO memories (name, architecture, created_utc) VALUES (?1, ?2, ?3)")
         .bind(1, name)
@@ -234,7 +235,7 @@ MemoryVersion MemoryRegistry::reset(const std::string& name, const std::string& 
     v.reason = "reset";
     v.clips_learned = clips_learned;
     v.held_out_ssim = held_out;
-    v.created_utc = model_store::utc_now();
+    v.created_utc = utc_now();
     impl_->db.transaction([&] { added = add_version(std::move(v)); });
   }
   spdlog::info("memory {} reset to model {} (version {})", name, added.model_id.substr(0, 12), added.version);
@@ -305,7 +306,7 @@ MemoryVersion MemoryRegistry::commit(const std::string& name, const std::string&
   model_store::Manifest manifest = models_.manifest(parent.model_id);
   manifest.parent = parent.model_id;
   manifest.steps += std::int64_t(steps);
-  manifest.created_utc = model_store::utc_now();
+  manifest.created_utc = utc_now();
   manifest.command = "vemx-server: memory " + name + ", learning trial " + trial_id;
   const std::optional<HeldOutMeasure> measured = measure_ ? measure_(manifest, weights) : std::nullopt;
   if (measured) {

@@ -11,6 +11,7 @@
 #include <set>
 #include <utility>
 
+#include "vemx/common/clock.hpp"
 #include "vemx/common/errors.hpp"
 #include "vemx/explorer/nav2_map.hpp"
 #include "vemx/explorer/rooms_file.hpp"
@@ -309,7 +310,7 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
   r.model_id = model_id;
   r.options_json = options.dump();
   r.robot = live->exclusive_robot.empty() ? request.robot : live->exclusive_robot;
-  r.created_utc = model_store::utc_now();
+  r.created_utc = utc_now();
   r.memory = request.memory;
   live->memory = request.memory;
   const bool learning = *condition == explorer::Condition::lstm_learning;
@@ -615,7 +616,7 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
     record.sim_time_s = s.sim_time_s;
     record.rooms_explored = s.rooms_explored;
     record.anomaly_rooms_explored = s.anomaly_rooms_explored;
-    record.finished_utc = model_store::utc_now();
+    record.finished_utc = utc_now();
     const bool mapped = report.final_map.width > 0 && report.final_map.height > 0;  // as vemx-explore writes them beside map.png
     stored = StoredReport{explorer::to_json(report).dump(2) + "\n", explorer::render_map_png(report),
                           mapped ? explorer::nav2_pgm(report.final_map) : "", mapped ? explorer::nav2_yaml(report.final_map, "map.pgm") : ""};
@@ -630,7 +631,7 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
     record.sim_time_s = live->sim_time_s.load();
     record.rooms_explored = live->rooms_explored.load();
     record.anomaly_rooms_explored = live->anomaly_rooms_explored.load();
-    record.finished_utc = model_store::utc_now();
+    record.finished_utc = utc_now();
     end_reason = "failed";
   }
   store_end(record, std::move(stored));
@@ -718,7 +719,7 @@ void TrialManager::cancel(Live& live, const std::string& why) {
   live.record.state = "cancelled";
   live.record.end_reason = "cancelled";
   live.record.error = why;
-  live.record.finished_utc = model_store::utc_now();
+  live.record.finished_utc = utc_now();
   store_end(live.record, std::nullopt);
 }
 

@@ -113,7 +113,4 @@ struct CheckpointFile {
 /// architecture unknown to `known`) or the weights do not hash to its id (corrupt or truncated).
 CheckpointFile read_checkpoint_file(const std::filesystem::path& file, const ArchitectureCheck& known = {});
 
-/// Current time as ISO 8601 UTC, for manifests.
-std::string utc_now();
-
 }  // namespace vemx::model_store
