@@ -20,8 +20,10 @@
 #include "dds.hpp"
 #include "messages.hpp"
 #include "percentile.hpp"
+#include "vemx/common/robot_kinds.hpp"
 #include "vemx/common/tool.hpp"
 #include "vemx/explorer/trial.hpp"
+#include "vemx/explorer/trial_request.hpp"
 #include "vemx/ros2_backend/emulator.hpp"
 #include "vemx/ros2_host/ros2_host.hpp"
 #include "vemx/sim_backend/sim_robot.hpp"
@@ -86,15 +88,12 @@ nlohmann::json latency(int domain, double rate, double seconds) {
       commands.take([&](const ros2::msg::Twist&, const dds_sample_info_t& info) { commands_seen.push_back({info.source_timestamp, now}); });
     }
   });
-  // The trial, as the server's worker runs it.
-  explorer::TrialConfig config;
-  config.world = "bench";
-  config.condition = explorer::Condition::frontier;
-  config.duration_s = seconds;
-  config.robot.kind = "ros2";
-  config.robot.domain_id = domain;
-  config.robot.options = {{"robot.use_sim_time", "true"}};
+  // The trial, resolved and run as the server's worker runs it.
+  explorer::TrialRequest request{"bench", "frontier", 0, seconds / 60.0, {{"robot.use_sim_time", "true"}}, {}};
+  request.robot.kind = kRos2Robot;
+  request.robot.domain_id = domain;
   ros2_host::Ros2Host host;
+  const explorer::TrialConfig config = explorer::resolve_trial({}, request, {}, [&](explorer::TrialConfig& c) { host.check_target(c.robot); });
   explorer::TrialReport report;
   {
     explorer::HostedRun run(host, config, std::nullopt);

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 #include <optional>
 #include <set>
 
@@ -19,6 +20,7 @@
 #include "vemx/common/tool.hpp"
 #include "vemx/explorer/settings.hpp"
 #include "vemx/explorer/trial.hpp"
+#include "vemx/explorer/trial_request.hpp"
 #include "vemx/memory/novelty_model.hpp"
 #include "vemx/model_store/store.hpp"
 #include "vemx/planner/path_search.hpp"
@@ -101,55 +103,51 @@ sim_host::SimHost& host() {
 }
 
 /// The condition's checkpoint: --model, or the shipped default of its architecture.
-std::optional<explorer::ModelCheckpoint> load_model(explorer::Condition condition, std::string file) {
-  const std::string architecture = explorer::architecture_for(condition);
-  if (architecture.empty()) {
-    if (!file.empty()) throw UsageError("--model: the frontier condition uses no model");
-    return std::nullopt;
-  }
+std::optional<explorer::ModelCheckpoint> load_model(const explorer::TrialConfig& config, std::string file) {
+  const std::string architecture = explorer::model_architecture(config, !file.empty());
+  if (architecture.empty()) return std::nullopt;
   if (file.empty()) file = std::string(VEMX_SHIPPED_MODELS_DIR) + "/" + explorer::role_tag(architecture) + ".pt";
   model_store::CheckpointFile checkpoint;
   try {
     checkpoint = model_store::read_checkpoint_file(file, &memory::is_architecture);
   } catch (const model_store::StoreError& e) {
-    throw UsageError(std::string("--model: ") + e.what());
+    throw InvalidArgument("model", e.what());
   }
-  if (checkpoint.manifest.architecture != architecture)
-    throw UsageError("--model: the " + std::string(explorer::to_string(condition)) + " condition needs a " + architecture + " checkpoint, not a " +
-                     checkpoint.manifest.architecture);
-  return explorer::ModelCheckpoint{checkpoint.manifest.id,
-                                   checkpoint.manifest.architecture,
-                                   checkpoint.manifest.hyperparameters,
-                                   std::move(checkpoint.weights),
-                                   model_store::novelty_threshold_of(checkpoint.manifest),
-                                   model_store::novelty_threshold_score_of(checkpoint.manifest)};
+  explorer::ModelCheckpoint model{checkpoint.manifest.id,
+                                  checkpoint.manifest.architecture,
+                                  checkpoint.manifest.hyperparameters,
+                                  std::move(checkpoint.weights),
+                                  model_store::novelty_threshold_of(checkpoint.manifest),
+                                  model_store::novelty_threshold_score_of(checkpoint.manifest)};
+  explorer::check_model(config, model);
+  return model;
 }
 
+/// The command line's trial, resolved as vemx-server resolves a StartTrial (explorer::resolve_trial); its
+/// refusals name the option: "--minutes: must be positive", "--model: ...", "--set NAME: ...".
 TrialSetup make_setup(const std::string& world_name, const std::string& condition, std::uint64_t seed, double minutes, bool return_to_start = false,
                       const std::string& model_file = "", const std::vector<std::string>& settings = {}) {
-  if (!(minutes > 0) || !std::isfinite(minutes)) throw UsageError("--minutes: must be a positive number of minutes");
+  explorer::TrialRequest request{world_name, condition, seed, minutes, {}, {}};
+  if (return_to_start) request.settings.emplace_back("exploration.return_to_start", "true");
+  for (const std::string& s : settings) {
+    const auto eq = s.find('=');
+    if (eq == std::string::npos || eq == 0) throw UsageError("--set: '" + s + "' is not NAME=VALUE");
+    request.settings.emplace_back(s.substr(0, eq), s.substr(eq + 1));
+  }
+  if (!(minutes > 0)) throw UsageError("--minutes: must be positive");  // 0 is no default here
   TrialSetup setup;
-  const auto parsed = explorer::condition_from_string(condition);
-  if (!parsed) throw UsageError("--condition: unknown condition '" + condition + "' (known: " + condition_names() + ")");
-  setup.config.world = world_name;
-  setup.config.condition = *parsed;
-  setup.config.seed = seed;
-  setup.config.duration_s = minutes * 60.0;
-  setup.config.exploration.return_to_start = return_to_start;
   try {
-    std::set<std::string> given;
-    for (const std::string& s : settings) {
-      const auto eq = s.find('=');
-      if (eq == std::string::npos || eq == 0) throw UsageError("--set: '" + s + "' is not NAME=VALUE");
-      explorer::apply_setting(setup.config, s.substr(0, eq), s.substr(eq + 1));
-      given.insert(s.substr(0, eq));
-    }
-    explorer::settle_coupled_settings(setup.config, given);
-    explorer::validate(setup.config);
-  } catch (const std::invalid_argument& e) {
+    setup.config =
+        explorer::resolve_trial({}, request, {12.0, std::numeric_limits<double>::infinity(), "--set "}, [&](explorer::TrialConfig& config) {
+          host().check_target(config.robot);
+          setup.model = load_model(config, model_file);
+        });
+  } catch (const InvalidArgument& e) {
+    const std::string& field = e.field();
+    if (field == "condition" || field == "minutes" || field == "model") throw UsageError("--" + std::string(e.what()));
+    if (field.rfind("options.", 0) == 0) throw UsageError("--set " + field.substr(8) + ": " + e.reason());  // the host's: options.robot.NAME
     throw UsageError(e.what());
   }
-  setup.model = load_model(*parsed, model_file);
   return setup;
 }
 
@@ -157,10 +155,7 @@ TrialSetup make_setup(const std::string& world_name, const std::string& conditio
 explorer::TrialReport run_trial(explorer::HostedRun& run, explorer::TrialObserver* observer, recording::TrialRecording* recording = nullptr) {
   explorer::Trial& trial = run.trial();
   if (observer) trial.add_observer(observer);
-  if (recording) {
-    recording->attach(trial);
-    trial.add_observer(recording);
-  }
+  if (recording) run.add_view(*recording);
   const StoppedBySignals stoppable(trial);
   return trial.run();
 }
@@ -190,10 +185,8 @@ int cmd_run(const std::string& world, const std::string& condition, std::uint64_
   check_writable(out);
   std::optional<recording::TrialRecording> recording;
   if (setup.config.record) {
-    recording::RecordingOptions options;
-    options.frames.camera_forward_m = setup.config.camera_forward_m;
     try {
-      recording.emplace(record_file.string(), options);
+      recording.emplace(record_file.string(), recording::recording_options(setup.config));
     } catch (const FailedPrecondition& e) {  // "record: cannot record: PATH: why"
       throw UsageError(std::string("--") + e.what());
     }

@@ -686,14 +686,14 @@ struct ExperimentArgs {
 };
 
 /// Before a Slurm submission: the plan's world and settings as vemx-explore, which each task runs, takes them,
-/// tried on a trial of 0.001 minutes here (about a second), so that a typo is a usage error now and not a
-/// failure of every task on the cluster. Its refusal (exit 2) becomes ours, with its message.
+/// tried on a trial of 0.02 minutes here (1.2 s of robot time: a tick at any tick_hz), so that a typo is a
+/// usage error now and not a failure of every task on the cluster. Its refusal (exit 2) becomes ours.
 void check_on_explore(const fs::path& explore, const experiment::ExperimentPlan& plan) {
   char pattern[] = "/tmp/vemx-check-XXXXXX";
   if (!::mkdtemp(pattern)) return;  // no scratch folder: the tasks will tell
   const fs::path scratch = pattern, log = scratch / "explore.log";
   std::vector<std::string> args = {
-      explore.string(), "--world", plan.world, "--condition", "frontier", "--seed", "0", "--minutes", "0.001", "--out", (scratch / "trial").string()};
+      explore.string(), "--world", plan.world, "--condition", "frontier", "--seed", "0", "--minutes", "0.02", "--out", (scratch / "trial").string()};
   for (const auto& [name, value] : plan.options) args.insert(args.end(), {"--set", name + "=" + value});
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());

@@ -52,10 +52,12 @@ HostedRun::HostedRun(RobotHost& host, TrialConfig config, std::optional<ModelChe
   config.world = hosted_.world;
   trial_ = std::make_unique<Trial>(std::move(config), *hosted_.robot, std::move(hosted_.rooms), std::move(model), std::move(hosted_.baseline));
   trial_->set_rooms_source(hosted_.rooms_source);
-  if (hosted_.view) {
-    hosted_.view->attach(*trial_);
-    trial_->add_observer(hosted_.view.get());
-  }
+  if (hosted_.view) add_view(*hosted_.view);
+}
+
+void HostedRun::add_view(HostedView& view) {
+  view.attach(*trial_);
+  trial_->add_observer(&view);
 }
 
 }  // namespace vemx::explorer

@@ -11,6 +11,7 @@
 #include "vemx/common/conditions.hpp"
 #include "vemx/common/errors.hpp"
 #include "vemx/explorer/settings.hpp"
+#include "vemx/explorer/trial_request.hpp"
 
 namespace vemx::explorer {
 
@@ -43,16 +44,12 @@ std::string architecture_for(Condition condition) { return std::string(spec_of(c
 
 Trial::Trial(TrialConfig config, robot::Robot& robot, std::vector<RoomInfo> rooms, std::optional<ModelCheckpoint> model, BaselineClips baseline)
     : config_((validate(config), std::move(config))), robot_(robot), rooms_(std::move(rooms)), controller_(config_.exploration, robot.limits()) {
-  const std::string architecture = architecture_for(config_.condition);
   const bool learning = config_.condition == Condition::lstm_learning;
   if (!learning) require(baseline.held_out.empty() && baseline.rehearsal.empty(), "baseline", "only lstm-learning takes baseline clips");
-  if (architecture.empty()) {
-    require(!model, "model", "the frontier condition uses no model");
-    return;
-  }
-  require(model.has_value(), "model", std::string("the ") + to_string(config_.condition) + " condition needs a " + architecture + " checkpoint");
-  require(model->architecture == architecture, "model",
-          std::string("the ") + to_string(config_.condition) + " condition needs a " + architecture + " checkpoint, not a " + model->architecture);
+  const std::string architecture = model_architecture(config_, model.has_value());
+  if (architecture.empty()) return;
+  require(model.has_value(), "model", std::string("the ") + to_string(config_.condition) + " condition needs a " + architecture + " model");
+  check_architecture(config_, *model);
   memory_ = std::make_unique<VisualMemory>(*model, learning, config_.memory);
   if (learning) {
     const std::size_t held_out = std::size_t(config_.memory.forgetting_clips), rehearsal = std::size_t(config_.memory.rehearsal_clips);

@@ -7,6 +7,12 @@
 
 namespace vemx::recording {
 
+RecordingOptions recording_options(const explorer::TrialConfig& config) {
+  RecordingOptions options;
+  options.frames.camera_forward_m = config.camera_forward_m;
+  return options;
+}
+
 namespace {
 std::unique_ptr<mcap::Writer> open_writer(const std::string& path, const mcap::WriterOptions& options) {
   try {

@@ -1,5 +1,4 @@
 #include "vemx/server/trial_manager.hpp"
-#include "vemx/common/conditions.hpp"
 
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
@@ -11,12 +10,15 @@
 #include <set>
 #include <utility>
 
+#include "trial_observers.hpp"
 #include "vemx/common/clock.hpp"
+#include "vemx/common/conditions.hpp"
 #include "vemx/common/errors.hpp"
 #include "vemx/explorer/nav2_map.hpp"
 #include "vemx/explorer/rooms_file.hpp"
 #include "vemx/explorer/settings.hpp"
 #include "vemx/explorer/trial.hpp"
+#include "vemx/explorer/trial_request.hpp"
 #include "vemx/memory/novelty_model.hpp"
 #include "vemx/proto/frame.hpp"
 #include "vemx/recording/trial_recording.hpp"
@@ -28,26 +30,12 @@ namespace vemx::server {
 namespace {
 
 constexpr std::size_t kMaxRoomsFileBytes = 1u << 20;
-/// How old a running trial's stored progress may get: what a crash leaves of it (PROTOCOL.md §5.3).
-constexpr auto kProgressStorePeriod = std::chrono::seconds(2);
-/// How often ends the store could not take are offered to it again.
-constexpr auto kStoreRetryPeriod = std::chrono::seconds(2);
 
 /// The stored state of a trial that ended for `reason`.
 std::string state_for(const std::string& end_reason) {
   if (end_reason == "stopped") return "stopped";
   if (end_reason == "interrupted") return "interrupted";
   return "finished";  // time_limit, explored, stuck; a robot's own stop: sensor_timeout, clock_jumped_back
-}
-
-/// A checkpoint that does not load into a model of its own architecture (memory's registry decides) is
-/// refused as INCOMPATIBLE_MODEL.
-void require_loadable(const explorer::ModelCheckpoint& c) {
-  try {
-    memory::novelty_models().check(c.architecture, c.hyperparameters, c.weights);
-  } catch (const std::exception& e) {
-    throw IncompatibleModel("model", e.what());
-  }
 }
 
 /// A queued trial keeps its checkpoint's id, architecture and settings but not its weights (up to
@@ -57,7 +45,7 @@ void drop_weights(explorer::ModelCheckpoint& c) { std::vector<char>().swap(c.wei
 
 }  // namespace
 
-struct TrialManager::Live {
+struct TrialManager::ManagedTrial {
   TrialRecord record;  // guarded by the manager's mutex
   explorer::TrialConfig config;
   std::optional<explorer::ModelCheckpoint> model;         // the curiosity conditions' checkpoint (no weights while queued)
@@ -69,235 +57,69 @@ struct TrialManager::Live {
   explorer::Trial::StopReason pending_stop = explorer::Trial::StopReason::none;
   std::string exclusive_robot;  // the physical robot it holds (RobotHost::exclusive_robot); empty for none
   std::string memory;           // the server memory it is attached to; empty for none
-  std::atomic<double> sim_time_s{0.0};
-  std::atomic<int> tick{0};
-  std::atomic<int> rooms_explored{0};
-  std::atomic<int> anomaly_rooms_explored{0};
+  ProgressCounts progress;      // while it runs: its TrialProgress's counts
 };
-
-namespace {
-
-/// Turns a trial's events into stream messages, building each only when someone subscribes to it.
-class Forwarder final : public explorer::TrialObserver {
- public:
-  Forwarder(const std::string& trial_id, StreamHub& hub, std::atomic<double>& sim_time, std::atomic<int>& tick, std::atomic<int>& rooms,
-            std::atomic<int>& anomalous)
-      : id_(trial_id), hub_(hub), sim_time_(sim_time), tick_(tick), rooms_(rooms), anomalous_(anomalous) {}
-  void set_trial(const explorer::Trial* trial) { trial_ = trial; }
-
-  void on_event(const explorer::TrialEvent& e) override {
-    sim_time_.store(e.t_s, std::memory_order_relaxed);
-    tick_.store(e.tick, std::memory_order_relaxed);
-    wire::TrialEvent out;
-    out.set_tick(std::uint32_t(e.tick));
-    out.set_t_s(e.t_s);
-    if (const auto* pose = std::get_if<explorer::PoseEvent>(&e.body)) {
-      if (hub_.wants(id_, wire::POSE)) {
-        auto* p = out.mutable_pose();
-        p->set_x(pose->pose.x_m);
-        p->set_y(pose->pose.y_m);
-        p->set_yaw(pose->pose.yaw_rad);
-        p->set_v(pose->twist.linear_mps);
-        p->set_w(pose->twist.angular_radps);
-        hub_.publish(id_, wire::POSE, out);
-      }
-      if (trial_ && trial_->controller().grid().width > 0 && hub_.wants(id_, wire::MAP)) publish_map(e);
-    } else if (const auto* ssim = std::get_if<explorer::SsimEvent>(&e.body)) {
-      out.mutable_ssim()->set_ssim(ssim->ssim);
-      for (double f : ssim->frame_ssim) out.mutable_ssim()->add_frame_ssim(f);
-      hub_.publish(id_, wire::SSIM, std::move(out));
-    } else if (const auto* frames = std::get_if<explorer::FramesEvent>(&e.body)) {
-      if (hub_.wants(id_, wire::FRAMES)) {
-        auto* f = out.mutable_frames();
-        f->set_width(std::uint32_t(frames->width));
-        f->set_height(std::uint32_t(frames->height));
-        f->set_frame(frames->frame.data(), frames->frame.size());
-        f->set_reconstruction(frames->reconstruction.data(), frames->reconstruction.size());
-        hub_.publish(id_, wire::FRAMES, std::move(out));
-      }
-    } else if (const auto* swap = std::get_if<explorer::ModelSwapEvent>(&e.body)) {
-      out.mutable_model_swap()->set_model_id(swap->model_id);
-      hub_.publish(id_, wire::EVENTS, std::move(out));
-    } else if (const auto* room = std::get_if<explorer::RoomEvent>(&e.body)) {
-      auto* r = out.mutable_room();
-      using What = explorer::RoomEvent::What;
-      r->set_what(room->what == What::entered ? wire::RoomChange::ENTERED
-                  : room->what == What::left  ? wire::RoomChange::LEFT
-                                              : wire::RoomChange::EXPLORED);
-      r->set_room_id(room->room_id);
-      r->set_kind(room->kind);
-      r->set_anomalous(room->anomalous);
-      if (room->what == What::explored) {
-        rooms_.fetch_add(1);
-        if (room->anomalous) anomalous_.fetch_add(1);
-      }
-      hub_.publish(id_, wire::EVENTS, std::move(out));
-    } else if (const auto* goal = std::get_if<explorer::GoalEvent>(&e.body)) {
-      auto* g = out.mutable_goal();
-      g->set_x(goal->goal.x);
-      g->set_y(goal->goal.y);
-      g->set_cost(goal->cost);
-      g->set_frontiers(std::uint32_t(goal->frontiers));
-      hub_.publish(id_, wire::EVENTS, std::move(out));
-    } else if (const auto* coverage = std::get_if<explorer::CoverageEvent>(&e.body)) {
-      out.mutable_coverage()->set_coverage_m2(coverage->coverage_m2);
-      hub_.publish(id_, wire::EVENTS, std::move(out));
-    } else if (const auto* bumps = std::get_if<explorer::BumpEvent>(&e.body)) {
-      out.mutable_bumps()->set_bumps(bumps->bumps);
-      hub_.publish(id_, wire::EVENTS, std::move(out));
-    }
-    // FrontiersEvent is not streamed; EndEvent is sent by the worker once the report is stored.
-  }
-
- private:
-  void publish_map(const explorer::TrialEvent& e) {
-    const planner::OccupancyGrid& grid = trial_->controller().grid();
-    wire::TrialEvent out;
-    out.set_tick(std::uint32_t(e.tick));
-    out.set_t_s(e.t_s);
-    auto* m = out.mutable_map();
-    m->set_width(std::uint32_t(grid.width));
-    m->set_height(std::uint32_t(grid.height));
-    m->set_resolution_m(grid.resolution_m);
-    m->set_origin_x(grid.origin.x);
-    m->set_origin_y(grid.origin.y);
-    m->set_cells_rle(proto::encode_cells_rle(grid.cells));
-    hub_.publish(id_, wire::MAP, std::move(out));
-  }
-
-  const std::string id_;
-  StreamHub& hub_;
-  std::atomic<double>& sim_time_;
-  std::atomic<int>& tick_;
-  std::atomic<int>& rooms_;
-  std::atomic<int>& anomalous_;
-  const explorer::Trial* trial_ = nullptr;
-};
-
-/// Stores a running trial's progress (robot time, rooms) every kProgressStorePeriod of wall time, so that a
-/// crash leaves the trial's progress until then, not zero. A store that fails is logged once per outage; the
-/// trial goes on.
-class ProgressRecorder final : public explorer::TrialObserver {
- public:
-  /// The counts are the Forwarder's, which sees each event first.
-  ProgressRecorder(TrialStore& store, TrialRecord record, const std::atomic<int>& rooms, const std::atomic<int>& anomalous)
-      : store_(store), record_(std::move(record)), rooms_(rooms), anomalous_(anomalous), last_(std::chrono::steady_clock::now()) {}
-
-  void on_event(const explorer::TrialEvent& e) override {
-    const auto now = std::chrono::steady_clock::now();
-    if (now - last_ < kProgressStorePeriod) return;
-    last_ = now;
-    record_.sim_time_s = e.t_s;
-    record_.rooms_explored = rooms_.load();
-    record_.anomaly_rooms_explored = anomalous_.load();
-    try {
-      store_.update(record_);
-      if (failing_) spdlog::info("trial {}: its progress is stored again", record_.id);
-      failing_ = false;
-    } catch (const std::exception& ex) {
-      if (!failing_) spdlog::error("trial {}: cannot store its progress (it runs on): {}", record_.id, ex.what());
-      failing_ = true;
-    }
-  }
-
- private:
-  TrialStore& store_;
-  TrialRecord record_;
-  const std::atomic<int>& rooms_;
-  const std::atomic<int>& anomalous_;
-  std::chrono::steady_clock::time_point last_;
-  bool failing_ = false;
-};
-
-}  // namespace
 
 TrialManager::TrialManager(const ServerConfig& config, TrialStore& trials, model_store::ModelStore& models, MemoryRegistry& memories, StreamHub& hub,
                            const explorer::RobotHosts& hosts)
-    : config_(config), trials_(trials), models_(models), memories_(memories), hub_(hub), hosts_(hosts) {
+    : config_(config), trials_(trials), models_(models), memories_(memories), hub_(hub), hosts_(hosts), ends_(trials) {
   memories_.set_version_listener([this](const MemoryVersion& v, const std::vector<std::string>& inference) { on_memory_version(v, inference); });
   const int n = resolved_workers(config);
   for (int i = 0; i < n; ++i) workers_.emplace_back([this] { work(); });
-  retrier_ = std::thread([this] { retry_unsaved_ends(); });
 }
 
 TrialManager::~TrialManager() { shutdown(); }
 
+MemoryInfo TrialManager::attachable_memory(const TrialRequest& request, const std::string& architecture) const {
+  if (!find_condition(request.condition)->takes_memory) {
+    std::string takers;
+    for (const ConditionSpec& c : kConditionSpecs)
+      if (c.takes_memory) takers += std::string(takers.empty() ? "" : " and ") + std::string(c.name);
+    throw InvalidArgument("memory", "a memory is for the " + takers + " conditions, not " + request.condition);
+  }
+  if (!request.model.empty()) throw InvalidArgument("model", "a trial on a memory starts from the memory's current version; give no model");
+  MemoryInfo memory;
+  try {
+    memory = memories_.get(request.memory);
+  } catch (const NotFound& e) {
+    throw NotFound("memory", "no memory '" + request.memory + "'");
+  }
+  if (memory.architecture != architecture)
+    throw IncompatibleModel("memory", "memory '" + memory.name + "' is a " + memory.architecture + " memory; the " + request.condition +
+                                          " condition needs a " + architecture + " one");
+  return memory;
+}
+
 std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& request) {
-  auto live = std::make_shared<Live>();
+  auto live = std::make_shared<ManagedTrial>();
   // The robot: a kind this server drives (FailedPrecondition otherwise); the world: one its host offers.
   explorer::RobotHost& host = hosts_.get(request.robot);
   host.check_world(request.world);
-  const auto condition = explorer::condition_from_string(request.condition);
-  if (!condition) throw InvalidArgument("condition", "unknown condition '" + request.condition + "' (known: " + condition_names() + ")");
-  const double minutes = request.minutes == 0.0 ? config_.default_minutes : request.minutes;
-  if (!(minutes > 0) || !std::isfinite(minutes) || minutes > config_.max_minutes)
-    throw InvalidArgument("minutes", fields::requirement(fields::open_closed(0, config_.max_minutes), ""));
-
-  explorer::TrialConfig tc = config_.trial;
-  tc.world = request.world;
-  tc.condition = *condition;
-  tc.seed = request.seed;
-  tc.duration_s = minutes * 60.0;
-  nlohmann::json options = nlohmann::json::object();
-  std::set<std::string> given;
-  for (const auto& [name, value] : request.options) {
-    if (name.rfind(explorer::kRobotOptionPrefix, 0) == 0) {  // the robot host's own settings, checked by it below
-      tc.robot.options[name] = value;
-      options[name] = value;
-      continue;
-    }
-    try {
-      explorer::apply_setting(tc, name, value);
-    } catch (const InvalidArgument& e) {  // the setting's own name and the reason
-      throw InvalidArgument("options." + e.field(), e.reason());
-    }
-    options[name] = value;
-    given.insert(name);
-  }
-  explorer::settle_coupled_settings(tc, given);
-  tc.robot.kind = request.robot;
-  tc.robot.domain_id = request.domain.value_or(-1);
-  tc.robot.ros_namespace = request.ros_namespace;
-  if (!request.rooms_yaml.empty()) {
-    if (request.rooms_yaml.size() > kMaxRoomsFileBytes)
-      throw InvalidArgument("rooms_yaml", "a rooms file of " + std::to_string(request.rooms_yaml.size()) + " bytes, more than 1 MiB");
-    tc.robot.rooms = explorer::parse_rooms_file(request.rooms_yaml);
-  }
-  host.check_target(tc.robot);
-  std::string model_id;
-  const std::string architecture = explorer::architecture_for(*condition);
-  if (architecture.empty() && !request.model.empty()) throw InvalidArgument("model", "the frontier condition uses no model");
+  explorer::TrialRequest asked{request.world, request.condition, request.seed, request.minutes, {request.options.begin(), request.options.end()}, {}};
+  asked.robot.kind = request.robot;
+  asked.robot.domain_id = request.domain.value_or(-1);
+  asked.robot.ros_namespace = request.ros_namespace;
   std::optional<MemoryInfo> memory;
-  if (!request.memory.empty()) {
-    if (!find_condition(request.condition)->takes_memory) {
-      std::string takers;
-      for (const ConditionSpec& c : kConditionSpecs)
-        if (c.takes_memory) takers += std::string(takers.empty() ? "" : " and ") + std::string(c.name);
-      throw InvalidArgument("memory", "a memory is for the " + takers + " conditions, not " + request.condition);
+  // PROTOCOL.md §5.2 steps 4b-5, between the settings and their ranges: the robot, then the model or memory.
+  auto check_robot_and_model = [&](explorer::TrialConfig& tc) {
+    if (!request.rooms_yaml.empty()) {
+      if (request.rooms_yaml.size() > kMaxRoomsFileBytes)
+        throw InvalidArgument("rooms_yaml", "a rooms file of " + std::to_string(request.rooms_yaml.size()) + " bytes, more than 1 MiB");
+      tc.robot.rooms = explorer::parse_rooms_file(request.rooms_yaml);
     }
-    if (!request.model.empty()) throw InvalidArgument("model", "a trial on a memory starts from the memory's current version; give no model");
-    try {
-      memory = memories_.get(request.memory);
-    } catch (const NotFound& e) {
-      throw NotFound("memory", "no memory '" + request.memory + "'");
-    }
-    if (memory->architecture != architecture)
-      throw IncompatibleModel("memory", "memory '" + memory->name + "' is a " + memory->architecture + " memory; the " + request.condition +
-                                            " condition needs a " + architecture + " one");
-  }
-  if (!architecture.empty()) {
+    host.check_target(tc.robot);
+    const std::string architecture = explorer::model_architecture(tc, !request.model.empty());
+    if (!request.memory.empty()) memory = attachable_memory(request, architecture);
+    if (architecture.empty()) return;
     // The memory's current version, the model asked for, or the condition's role tag.
     live->model = checkpoint(memory ? memory->current.model_id : request.model.empty() ? explorer::role_tag(architecture) : request.model);
-    if (live->model->architecture != architecture)
-      throw IncompatibleModel("model",
-                              "the " + request.condition + " condition needs a " + architecture + " model, not a " + live->model->architecture);
-    require_loadable(*live->model);
-    model_id = live->model->id;
-  }
-  explorer::validate(tc);                // InvalidArgument naming the setting
-  if (tc.duration_s * tc.tick_hz < 1.0)  // a trial of no tick has nothing to report
-    throw InvalidArgument("minutes", "must last at least one tick (" + fields::format_number(1.0 / tc.tick_hz) + " s of robot time at tick_hz " +
-                                         fields::format_number(tc.tick_hz) + ")");
+    explorer::check_model(tc, *live->model);
+  };
+  const explorer::TrialLimits limits{config_.default_minutes, config_.max_minutes, "options."};
+  const explorer::TrialConfig tc = explorer::resolve_trial(config_.trial, asked, limits, check_robot_and_model);
+  const double minutes = explorer::requested_minutes(asked, limits);
+  nlohmann::json options = nlohmann::json::object();
+  for (const auto& [name, value] : request.options) options[name] = value;
   live->config = tc;
   live->exclusive_robot = host.exclusive_robot(tc);
 
@@ -307,13 +129,13 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
   r.condition = explorer::to_string(tc.condition);
   r.seed = tc.seed;
   r.minutes = minutes;
-  r.model_id = model_id;
+  r.model_id = live->model ? live->model->id : "";
   r.options_json = options.dump();
   r.robot = live->exclusive_robot.empty() ? request.robot : live->exclusive_robot;
   r.created_utc = utc_now();
   r.memory = request.memory;
   live->memory = request.memory;
-  const bool learning = *condition == explorer::Condition::lstm_learning;
+  const bool learning = tc.condition == explorer::Condition::lstm_learning;
 
   std::lock_guard lock(mutex_);
   if (!live->exclusive_robot.empty())
@@ -369,12 +191,12 @@ std::string TrialManager::stop(const std::string& trial_id) {
   }
   const auto queued = std::find_if(queue_.begin(), queue_.end(), [&](const auto& l) { return l->record.id == trial_id; });
   if (queued != queue_.end()) {
-    const std::shared_ptr<Live> live = *queued;
+    const std::shared_ptr<ManagedTrial> live = *queued;
     queue_.erase(queued);
     robots_in_use_.erase(live->exclusive_robot);
     cancel(*live, "");
     lock.unlock();
-    publish_end(trial_id, 0, 0.0, "cancelled", "cancelled");
+    publish_end(hub_, trial_id, 0, 0.0, "cancelled", "cancelled");
     return "cancelled";
   }
   lock.unlock();
@@ -386,19 +208,17 @@ std::string TrialManager::stop(const std::string& trial_id) {
 std::vector<TrialRecord> TrialManager::list(std::size_t limit) const {
   std::vector<TrialRecord> records = trials_.list(limit);
   std::lock_guard lock(mutex_);
-  std::lock_guard unsaved_lock(unsaved_mutex_);
   for (TrialRecord& r : records) {
-    if (const auto kept = unsaved_.find(r.id); kept != unsaved_.end()) {
-      const std::optional<std::uint64_t> recording = r.recording_bytes;  // the file's, not the kept record's
-      r = kept->second.record;
-      r.recording_bytes = recording;
+    if (auto kept = ends_.kept_record(r.id)) {
+      kept->recording_bytes = r.recording_bytes;  // the file's, not the kept record's
+      r = std::move(*kept);
       continue;
     }
     const auto it = running_.find(r.id);
     if (it == running_.end()) continue;
-    r.sim_time_s = it->second->sim_time_s.load();
-    r.rooms_explored = it->second->rooms_explored.load();
-    r.anomaly_rooms_explored = it->second->anomaly_rooms_explored.load();
+    r.sim_time_s = it->second->progress.sim_time_s.load();
+    r.rooms_explored = it->second->progress.rooms_explored.load();
+    r.anomaly_rooms_explored = it->second->progress.anomaly_rooms_explored.load();
   }
   return records;
 }
@@ -407,31 +227,24 @@ std::optional<TrialRecord> TrialManager::get(const std::string& trial_id) const 
   auto record = trials_.get(trial_id);
   if (!record) return record;
   std::lock_guard lock(mutex_);
-  std::lock_guard unsaved_lock(unsaved_mutex_);
-  if (const auto kept = unsaved_.find(trial_id); kept != unsaved_.end()) {
-    const std::optional<std::uint64_t> recording = record->recording_bytes;  // the file's, not the kept record's
-    record = kept->second.record;
-    record->recording_bytes = recording;
+  if (auto kept = ends_.kept_record(trial_id)) {
+    kept->recording_bytes = record->recording_bytes;  // the file's, not the kept record's
+    record = std::move(kept);
   } else if (const auto it = running_.find(trial_id); it != running_.end()) {
-    record->sim_time_s = it->second->sim_time_s.load();
-    record->rooms_explored = it->second->rooms_explored.load();
-    record->anomaly_rooms_explored = it->second->anomaly_rooms_explored.load();
+    record->sim_time_s = it->second->progress.sim_time_s.load();
+    record->rooms_explored = it->second->progress.rooms_explored.load();
+    record->anomaly_rooms_explored = it->second->progress.anomaly_rooms_explored.load();
   }
   return record;
 }
 
 std::optional<StoredReport> TrialManager::report(const std::string& trial_id) const {
-  {
-    std::lock_guard lock(unsaved_mutex_);
-    if (const auto kept = unsaved_.find(trial_id); kept != unsaved_.end()) return kept->second.report;
-  }
+  if (auto kept = ends_.kept(trial_id)) return std::move(kept->report);
   return trials_.report(trial_id);
 }
 
 std::size_t TrialManager::ended_count() const {
-  const std::size_t stored = trials_.count_ended();
-  std::lock_guard lock(unsaved_mutex_);
-  return stored + unsaved_.size();  // their stored rows still read queued or running
+  return trials_.count_ended() + ends_.kept_count();  // the kept ends' stored rows still read queued or running
 }
 
 void TrialManager::swap_model(const std::string& trial_id, const std::string& model) { swap(trial_id, model, false); }
@@ -439,7 +252,7 @@ void TrialManager::swap_model(const std::string& trial_id, const std::string& mo
 void TrialManager::swap(const std::string& trial_id, const std::string& model, bool memory_version) {
   explorer::ModelCheckpoint replacement = checkpoint(model);
   std::lock_guard lock(mutex_);
-  std::shared_ptr<Live> live;
+  std::shared_ptr<ManagedTrial> live;
   bool taken = false;  // by a worker: the trial runs, or is about to
   if (const auto it = running_.find(trial_id); it != running_.end() && !it->second->ended) live = it->second, taken = true;
   for (const auto& q : queue_)
@@ -460,7 +273,7 @@ void TrialManager::swap(const std::string& trial_id, const std::string& model, b
       throw IncompatibleModel(e.field(), e.reason());
     }
   } else {
-    require_loadable(replacement);
+    explorer::check_model(live->config, replacement);
     if (taken) {
       live->pending_swap = std::move(replacement);  // handed to the trial as soon as it exists
     } else {                                        // still queued: it starts with this model, once the store has it
@@ -495,7 +308,7 @@ TrialCounts TrialManager::counts() const {
 }
 
 void TrialManager::work() {
-  std::shared_ptr<Live> live;
+  std::shared_ptr<ManagedTrial> live;
   for (;;) {
     {
       std::unique_lock lock(mutex_);
@@ -521,7 +334,7 @@ void TrialManager::work() {
   }
 }
 
-explorer::TrialReport TrialManager::run_trial(Live& live, const TrialRecord& record, std::optional<explorer::ModelCheckpoint> model) {
+explorer::TrialReport TrialManager::run_trial(ManagedTrial& live, const TrialRecord& record, std::optional<explorer::ModelCheckpoint> model) {
   const std::string& trial_id = record.id;
   explorer::HostedRun hosted(hosts_.get(live.config.robot.kind), live.config, std::move(model));
   explorer::Trial& trial = hosted.trial();
@@ -531,11 +344,8 @@ explorer::TrialReport TrialManager::run_trial(Live& live, const TrialRecord& rec
   if (live.config.record) {
     const std::filesystem::path path = trials_.recording_path(trial_id);
     std::filesystem::create_directories(path.parent_path());
-    recording::RecordingOptions options;
-    options.frames.camera_forward_m = live.config.camera_forward_m;
-    recording.emplace(path.string(), options);
-    recording->attach(trial);
-    trial.add_observer(&*recording);
+    recording.emplace(path.string(), recording::recording_options(live.config));
+    hosted.add_view(*recording);
   }
   if (!live.memory.empty() && live.config.condition == explorer::Condition::lstm_learning) {
     // Each commit is a version of the memory; a store that cannot take one is logged, and the trial goes on.
@@ -548,11 +358,10 @@ explorer::TrialReport TrialManager::run_trial(Live& live, const TrialRecord& rec
       }
     });
   }
-  Forwarder forwarder(trial_id, hub_, live.sim_time_s, live.tick, live.rooms_explored, live.anomaly_rooms_explored);
-  forwarder.set_trial(&trial);
-  trial.add_observer(&forwarder);
-  ProgressRecorder progress(trials_, record, live.rooms_explored, live.anomaly_rooms_explored);
+  TrialProgress progress(trials_, record, live.progress);
   trial.add_observer(&progress);
+  TrialStream stream(trial_id, hub_, trial);
+  trial.add_observer(&stream);
   {
     std::lock_guard lock(mutex_);
     live.trial = &trial;
@@ -582,12 +391,12 @@ explorer::TrialReport TrialManager::run_trial(Live& live, const TrialRecord& rec
   return report;
 }
 
-void TrialManager::release_robot(Live& live) {
+void TrialManager::release_robot(ManagedTrial& live) {
   std::lock_guard lock(mutex_);
   if (const auto it = robots_in_use_.find(live.exclusive_robot); it != robots_in_use_.end() && it->second == live.record.id) robots_in_use_.erase(it);
 }
 
-void TrialManager::run(const std::shared_ptr<Live>& live) {
+void TrialManager::run(const std::shared_ptr<ManagedTrial>& live) {
   TrialRecord record;
   {
     std::lock_guard lock(mutex_);
@@ -628,77 +437,19 @@ void TrialManager::run(const std::shared_ptr<Live>& live) {
     record.state = "failed";
     record.end_reason = "failed";
     record.error = e.what();
-    record.sim_time_s = live->sim_time_s.load();
-    record.rooms_explored = live->rooms_explored.load();
-    record.anomaly_rooms_explored = live->anomaly_rooms_explored.load();
+    record.sim_time_s = live->progress.sim_time_s.load();
+    record.rooms_explored = live->progress.rooms_explored.load();
+    record.anomaly_rooms_explored = live->progress.anomaly_rooms_explored.load();
     record.finished_utc = utc_now();
     end_reason = "failed";
   }
-  store_end(record, std::move(stored));
+  ends_.store(record, std::move(stored));
   if (!live->memory.empty()) memories_.detach(live->memory, record.id);  // its last version is committed: the next learner may start
   {
     std::lock_guard lock(mutex_);
     live->record = record;
   }
-  publish_end(record.id, live->tick.load(), record.sim_time_s, end_reason, record.state);
-}
-
-void TrialManager::write_end(const TrialRecord& record, const std::optional<StoredReport>& report) {
-  if (report)
-    trials_.finish(record, *report);  // the report with its final record, in one transaction
-  else
-    trials_.update(record);
-}
-
-void TrialManager::store_end(const TrialRecord& record, std::optional<StoredReport> report) {
-  try {
-    write_end(record, report);
-    return;
-  } catch (const std::exception& e) {
-    spdlog::error("trial {} {}: the store cannot take its end ({}); it is kept in memory and stored when the store takes writes again", record.id,
-                  record.state, e.what());
-  } catch (...) {
-    spdlog::error("trial {} {}: the store cannot take its end; it is kept in memory", record.id, record.state);
-  }
-  try {
-    std::lock_guard lock(unsaved_mutex_);
-    unsaved_.insert_or_assign(record.id, UnsavedEnd{record, std::move(report)});
-    retry_wake_.notify_one();
-  } catch (const std::exception& e) {  // out of memory
-    spdlog::error("trial {}: its end is lost: {}", record.id, e.what());
-  }
-}
-
-std::size_t TrialManager::store_unsaved_ends() {
-  std::map<std::string, UnsavedEnd> pending;
-  {
-    std::lock_guard lock(unsaved_mutex_);
-    pending = unsaved_;  // copied: list() and report() serve them while the store is written
-  }
-  std::vector<std::string> stored;
-  for (const auto& [id, end] : pending) {
-    try {
-      write_end(end.record, end.report);
-      stored.push_back(id);
-      spdlog::info("trial {}: its end is stored now", id);
-    } catch (const std::exception&) {
-      break;  // still failing: the next round tries again (its error was logged when the end was kept)
-    }
-  }
-  std::lock_guard lock(unsaved_mutex_);
-  for (const std::string& id : stored) unsaved_.erase(id);
-  return unsaved_.size();
-}
-
-void TrialManager::retry_unsaved_ends() {
-  std::unique_lock lock(unsaved_mutex_);
-  for (;;) {
-    retry_wake_.wait(lock, [&] { return retrier_stopping_ || !unsaved_.empty(); });
-    if (retry_wake_.wait_for(lock, kStoreRetryPeriod, [&] { return retrier_stopping_; })) return;
-    lock.unlock();
-    store_unsaved_ends();
-    lock.lock();
-  }
+  publish_end(hub_, record.id, live->progress.tick.load(), record.sim_time_s, end_reason, record.state);
 }
 
 void TrialManager::on_memory_version(const MemoryVersion& version, const std::vector<std::string>& inference_trials) {
@@ -714,26 +465,17 @@ void TrialManager::on_memory_version(const MemoryVersion& version, const std::ve
   hub_.publish_memory(version.memory, version.trial_id, std::move(event));
 }
 
-void TrialManager::cancel(Live& live, const std::string& why) {
+void TrialManager::cancel(ManagedTrial& live, const std::string& why) {
   if (!live.memory.empty()) memories_.detach(live.memory, live.record.id);
   live.record.state = "cancelled";
   live.record.end_reason = "cancelled";
   live.record.error = why;
   live.record.finished_utc = utc_now();
-  store_end(live.record, std::nullopt);
-}
-
-void TrialManager::publish_end(const std::string& trial_id, int tick, double t_s, const std::string& reason, const std::string& state) {
-  wire::TrialEvent end;
-  end.set_tick(std::uint32_t(tick));
-  end.set_t_s(t_s);
-  end.mutable_end()->set_reason(reason);
-  end.mutable_end()->set_state(state);
-  hub_.publish(trial_id, wire::EVENTS, std::move(end));
+  ends_.store(live.record, std::nullopt);
 }
 
 void TrialManager::shutdown() {
-  std::deque<std::shared_ptr<Live>> cancelled;
+  std::deque<std::shared_ptr<ManagedTrial>> cancelled;
   {
     std::lock_guard lock(mutex_);
     if (stopping_ && workers_.empty()) return;
@@ -750,22 +492,11 @@ void TrialManager::shutdown() {
   wake_.notify_all();
   for (auto& live : cancelled) {
     cancel(*live, "the server stopped before it started");
-    publish_end(live->record.id, 0, 0.0, "cancelled", "cancelled");
+    publish_end(hub_, live->record.id, 0, 0.0, "cancelled", "cancelled");
   }
   for (std::thread& t : workers_) t.join();
   workers_.clear();
-  {
-    std::lock_guard lock(unsaved_mutex_);
-    retrier_stopping_ = true;
-  }
-  retry_wake_.notify_all();
-  if (retrier_.joinable()) retrier_.join();
-  if (store_unsaved_ends() > 0) {  // a last try; what the store still refuses is gone with the process
-    std::lock_guard lock(unsaved_mutex_);
-    for (const auto& [id, end] : unsaved_)
-      spdlog::error("trial {} {}: its end{} could not be stored before the server stopped; the next start marks it interrupted", id, end.record.state,
-                    end.report ? " and report" : "");
-  }
+  ends_.stop();
 }
 
 }  // namespace vemx::server

@@ -77,7 +77,7 @@ rc=$?
 [ "$rc" -eq 2 ] && grep -qF "$typo_refusal" "$work/typo.err" && ! grep -q "options\.\|INVALID_ARGUMENT" "$work/typo.err" && [ -z "$out" ] &&
   echo "ok   experiment-typo: exit 2, before any progress bar" || fail "experiment-typo: exit $rc, stdout '$out', stderr $(cat "$work/typo.err")"
 # The Slurm backend has no server to ask: vemx-explore, which its tasks run, is asked before anything is submitted.
-expect slurm-typo 2 "vemx: vemx-explore, which each Slurm task runs, refuses this plan: exploration.frontier.gain_scal" -- \
+expect slurm-typo 2 "vemx: vemx-explore, which each Slurm task runs, refuses this plan: --set exploration.frontier.gain_scal: no such trial setting" -- \
   "$vemx" experiment --backend slurm --conditions frontier --seeds 1 --minutes 0.2 --set exploration.frontier.gain_scal=2 --out "$work/slurm-typo"
 [ ! -e "$work/slurm-typo/slurm" ] && echo "ok   slurm-typo: nothing submitted" || fail "slurm-typo: $work/slurm-typo/slurm was written"
 expect minutes-refusal 2 "^vemx: --minutes: must be in (0, 1440\]$" -- "$vemx" --server "$addr" trial start --minutes 5000

@@ -225,12 +225,12 @@ TEST(MemoryTrial, EachConditionTakesOnlyItsOwnKindOfModel) {
   sim::SimRobot robot(world, sim_config);
   explorer::TrialConfig config;
   config.condition = explorer::Condition::vae;
-  EXPECT_EQ(refusal([&] { explorer::Trial(config, robot, rooms_of(world)); }), "model: the vae condition needs a vae checkpoint");
+  EXPECT_EQ(refusal([&] { explorer::Trial(config, robot, rooms_of(world)); }), "model: the vae condition needs a vae model");
   config.condition = explorer::Condition::lstm_inference;
   const explorer::ModelCheckpoint vae{"v",          "vae", memory::hyperparameters_json(memory::VaeConfig{}), memory::VaeBaseline().save_weights(),
                                       std::nullopt, {}};
   EXPECT_EQ(refusal([&] { explorer::Trial(config, robot, rooms_of(world), vae); }),
-            "model: the lstm-inference condition needs a convlstm checkpoint, not a vae");
+            "model: the lstm-inference condition needs a convlstm model, not a vae");
   config.condition = explorer::Condition::frontier;
   EXPECT_EQ(refusal([&] { explorer::Trial(config, robot, rooms_of(world), vae); }), "model: the frontier condition uses no model");
   explorer::Trial blind(config, robot, rooms_of(world));

@@ -54,6 +54,9 @@ class HostedRun {
   HostedRun& operator=(const HostedRun&) = delete;
 
   Trial& trial() { return *trial_; }
+  /// Attaches `view` (a recording, a front door's own) to the trial and makes it observe it; it must outlive
+  /// the trial's run.
+  void add_view(HostedView& view);
   /// The world as the host names it (the report's).
   const std::string& world() const { return hosted_.world; }
 

@@ -23,6 +23,9 @@ struct RecordingOptions {
   mcap::WriterOptions mcap;
 };
 
+/// The options a trial of `config` is recorded with: the defaults, the camera where the trial puts it.
+RecordingOptions recording_options(const explorer::TrialConfig& config);
+
 /// What a finished recording holds.
 struct RecordingSummary {
   std::string path;

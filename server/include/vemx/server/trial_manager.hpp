@@ -18,6 +18,7 @@
 #include "vemx/server/config.hpp"
 #include "vemx/server/memory_registry.hpp"
 #include "vemx/server/stream_hub.hpp"
+#include "vemx/server/trial_ends.hpp"
 #include "vemx/server/trial_store.hpp"
 
 namespace vemx::server {
@@ -80,31 +81,23 @@ class TrialManager {
   void shutdown();
 
  private:
-  struct Live;
+  struct ManagedTrial;
   void work();
-  void run(const std::shared_ptr<Live>& live);
+  void run(const std::shared_ptr<ManagedTrial>& live);
   /// Opens the trial's robot on its host, runs the trial and drops the robot (stopped) before returning.
-  explorer::TrialReport run_trial(Live& live, const TrialRecord& record, std::optional<explorer::ModelCheckpoint> model);
+  explorer::TrialReport run_trial(ManagedTrial& live, const TrialRecord& record, std::optional<explorer::ModelCheckpoint> model);
   /// Lets other trials take the physical robot `live` held.
-  void release_robot(Live& live);
+  void release_robot(ManagedTrial& live);
+  /// The server memory `request` attaches to, checked against its condition and the `architecture` it needs.
+  /// Throws InvalidArgument (a condition that takes none, a model given too), NotFound, IncompatibleModel.
+  MemoryInfo attachable_memory(const TrialRequest& request, const std::string& architecture) const;
   /// A stored model as a trial takes it. Throws NotFound.
   explorer::ModelCheckpoint checkpoint(const std::string& reference) const;
-  void cancel(Live& live, const std::string& why);  ///< a queued trial that will not run; caller holds the mutex or owns it
-  void publish_end(const std::string& trial_id, int tick, double t_s, const std::string& reason, const std::string& state);
+  void cancel(ManagedTrial& live, const std::string& why);  ///< a queued trial that will not run; caller holds the mutex or owns it
   /// swap_model(); `memory_version`: the new version of the trial's memory.
   void swap(const std::string& trial_id, const std::string& model, bool memory_version);
   /// A memory's new version: swapped into its inference trials, announced on the MEMORY stream.
   void on_memory_version(const MemoryVersion& version, const std::vector<std::string>& inference_trials);
-  /// Stores a trial's end (with its report, if it has one). When the store fails (a full disk, a read-only
-  /// file system) the end is kept in memory, served by list(), get() and report(), and stored by the
-  /// retrier once the store takes writes again. Never throws.
-  void store_end(const TrialRecord& record, std::optional<StoredReport> report);
-  /// Writes a trial's end to the store (with its report, if it has one). Throws what the store throws.
-  void write_end(const TrialRecord& record, const std::optional<StoredReport>& report);
-  /// The retrier's thread: every kStoreRetryPeriod, the ends kept in memory are offered to the store again.
-  void retry_unsaved_ends();
-  /// Offers every kept end to the store once; returns how many are still kept.
-  std::size_t store_unsaved_ends();
 
   const ServerConfig config_;
   TrialStore& trials_;
@@ -115,24 +108,15 @@ class TrialManager {
 
   mutable std::mutex mutex_;
   std::condition_variable wake_;
-  std::deque<std::shared_ptr<Live>> queue_;  ///< waiting for a worker; never while one is idle
+  std::deque<std::shared_ptr<ManagedTrial>> queue_;  ///< waiting for a worker; never while one is idle
   /// Running: a worker has it, or start() gave it to an idle worker that has yet to wake (also in handed_).
-  std::map<std::string, std::shared_ptr<Live>> running_;
-  std::deque<std::shared_ptr<Live>> handed_;          ///< given to an idle worker by start(), running before the answer leaves
+  std::map<std::string, std::shared_ptr<ManagedTrial>> running_;
+  std::deque<std::shared_ptr<ManagedTrial>> handed_;  ///< given to an idle worker by start(), running before the answer leaves
   std::map<std::string, std::string> robots_in_use_;  ///< a physical robot -> the queued or running trial that has it
   bool stopping_ = false;
   std::vector<std::thread> workers_;
 
-  struct UnsavedEnd {
-    TrialRecord record;
-    std::optional<StoredReport> report;
-  };
-  /// Taken after mutex_ when both are held. Ends the store could not take, by trial id.
-  mutable std::mutex unsaved_mutex_;
-  std::condition_variable retry_wake_;
-  std::map<std::string, UnsavedEnd> unsaved_;
-  bool retrier_stopping_ = false;
-  std::thread retrier_;
+  TrialEnds ends_;  ///< ends go to the store through it; those the store could not take yet are kept there
 };
 
 }  // namespace vemx::server
