@@ -34,34 +34,34 @@ std::string components(std::initializer_list<double> values) {
 }
 }  // namespace
 
-std::optional<Unsound> check_quaternion(const msg::Quaternion& q, const std::string& field) {
+std::optional<Rejection> check_quaternion(const msg::Quaternion& q, const std::string& field) {
   if (!std::isfinite(q.x) || !std::isfinite(q.y) || !std::isfinite(q.z) || !std::isfinite(q.w))
-    return Unsound{field + ": a component is not finite", components({q.x, q.y, q.z, q.w})};
+    return Rejection{field + ": a component is not finite", components({q.x, q.y, q.z, q.w})};
   const double norm = std::sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w);
-  if (std::abs(norm - 1.0) > 1e-3) return Unsound{field + ": not a unit quaternion", "norm " + std::to_string(norm)};
+  if (std::abs(norm - 1.0) > 1e-3) return Rejection{field + ": not a unit quaternion", "norm " + std::to_string(norm)};
   return std::nullopt;
 }
 
-std::optional<Unsound> check_finite(const msg::Vector3& v, const std::string& field) {
+std::optional<Rejection> check_finite(const msg::Vector3& v, const std::string& field) {
   if (std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z)) return std::nullopt;
-  return Unsound{field + ": a component is not finite", components({v.x, v.y, v.z})};
+  return Rejection{field + ": a component is not finite", components({v.x, v.y, v.z})};
 }
 
-std::optional<Unsound> check_scan(const msg::LaserScan& scan) {
+std::optional<Rejection> check_scan(const msg::LaserScan& scan) {
   if (!std::isfinite(scan.angle_min) || !std::isfinite(scan.angle_max) || !std::isfinite(scan.angle_increment) || scan.angle_increment == 0.0f)
-    return Unsound{"angle_increment: the angles must be finite with a non-zero increment",
-                   "angle_min " + std::to_string(scan.angle_min) + ", angle_max " + std::to_string(scan.angle_max) + ", angle_increment " +
-                       std::to_string(scan.angle_increment)};
+    return Rejection{"angle_increment: the angles must be finite with a non-zero increment",
+                     "angle_min " + std::to_string(scan.angle_min) + ", angle_max " + std::to_string(scan.angle_max) + ", angle_increment " +
+                         std::to_string(scan.angle_increment)};
   const double beams = std::round(double(scan.angle_max - scan.angle_min) / double(scan.angle_increment)) + 1.0;
   if (beams < 1.0 || beams > 1e6 || double(scan.ranges._length) != beams)
-    return Unsound{"ranges: the count disagrees with angle_min, angle_max and angle_increment",
-                   std::to_string(scan.ranges._length) + " ranges where they give " + std::to_string(std::llround(beams))};
+    return Rejection{"ranges: the count disagrees with angle_min, angle_max and angle_increment",
+                     std::to_string(scan.ranges._length) + " ranges where they give " + std::to_string(std::llround(beams))};
   if (scan.intensities._length != 0 && scan.intensities._length != scan.ranges._length)
-    return Unsound{"intensities: neither none nor one per range",
-                   std::to_string(scan.intensities._length) + " intensities for " + std::to_string(scan.ranges._length) + " ranges"};
+    return Rejection{"intensities: neither none nor one per range",
+                     std::to_string(scan.intensities._length) + " intensities for " + std::to_string(scan.ranges._length) + " ranges"};
   if (!(scan.range_max > scan.range_min) || !(scan.range_min >= 0.0f))
-    return Unsound{"range_max: must exceed range_min >= 0",
-                   "range_min " + std::to_string(scan.range_min) + ", range_max " + std::to_string(scan.range_max)};
+    return Rejection{"range_max: must exceed range_min >= 0",
+                     "range_min " + std::to_string(scan.range_min) + ", range_max " + std::to_string(scan.range_max)};
   return std::nullopt;
 }
 
@@ -120,19 +120,19 @@ robot::Image to_frame(const cv::Mat& source, bool source_is_rgb, int width, int 
 
 }  // namespace
 
-std::optional<Unsound> check_image(const msg::Image& image) {
+std::optional<Rejection> check_image(const msg::Image& image) {
   const std::string encoding = text_of(image.encoding);
   const int channels = channels_of(encoding);
   const std::string size = std::to_string(image.width) + "x" + std::to_string(image.height);
-  if (channels == 0) return Unsound{"encoding: not rgb8, bgr8 or mono8", "'" + encoding + "'"};
-  if (image.width == 0 || image.height == 0) return Unsound{"width: an empty image", size};
-  if (image.width > 16384 || image.height > 16384) return Unsound{"width: larger than 16384 pixels", size};
+  if (channels == 0) return Rejection{"encoding: not rgb8, bgr8 or mono8", "'" + encoding + "'"};
+  if (image.width == 0 || image.height == 0) return Rejection{"width: an empty image", size};
+  if (image.width > 16384 || image.height > 16384) return Rejection{"width: larger than 16384 pixels", size};
   if (std::uint64_t(image.step) < std::uint64_t(image.width) * std::uint64_t(channels))
-    return Unsound{"step: shorter than a row of pixels",
-                   std::to_string(image.step) + " bytes per row for " + std::to_string(image.width) + " " + encoding + " pixels"};
+    return Rejection{"step: shorter than a row of pixels",
+                     std::to_string(image.step) + " bytes per row for " + std::to_string(image.width) + " " + encoding + " pixels"};
   if (std::uint64_t(image.data._length) != std::uint64_t(image.step) * std::uint64_t(image.height))
-    return Unsound{"data: not step x height bytes",
-                   std::to_string(image.data._length) + " bytes where step x height is " + std::to_string(std::uint64_t(image.step) * image.height)};
+    return Rejection{"data: not step x height bytes", std::to_string(image.data._length) + " bytes where step x height is " +
+                                                          std::to_string(std::uint64_t(image.step) * image.height)};
   return std::nullopt;
 }
 

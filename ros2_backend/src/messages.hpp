@@ -1,7 +1,7 @@
 #pragma once
 // The ROS 2 messages vemx speaks (idlc-generated C structs, named here as ROS names them) and their
 // conversions to and from vemx's robot types. Each check_* returns why a message cannot be used, naming the
-// field (Unsound: the reason it is counted by, the values for the log), or nothing when it is sound: a real
+// field (Rejection: the reason it is counted by, the values for the log), or nothing when it is sound: a real
 // robot's bad message is counted and dropped, never trusted.
 
 #include <Eigen/Geometry>
@@ -11,11 +11,11 @@
 #include "builtin_interfaces.h"
 #include "geometry_msgs.h"
 #include "nav_msgs.h"
+#include "rejection.hpp"
 #include "rosgraph_msgs.h"
 #include "sensor_msgs.h"
 #include "std_msgs.h"
 #include "tf2_msgs.h"
-#include "unsound.hpp"
 #include "vemx/robot/types.hpp"
 #include "visualization_msgs.h"
 
@@ -67,21 +67,21 @@ msg::Pose to_pose_msg(const robot::Pose2& p);
 msg::Quaternion yaw_quaternion(double yaw_rad);
 
 /// Why a quaternion cannot be a rotation (a component not finite, a norm off 1 by more than 1e-3), or nothing.
-std::optional<Unsound> check_quaternion(const msg::Quaternion& q, const std::string& field);
+std::optional<Rejection> check_quaternion(const msg::Quaternion& q, const std::string& field);
 /// Why a vector cannot be a translation (a component not finite), or nothing.
-std::optional<Unsound> check_finite(const msg::Vector3& v, const std::string& field);
+std::optional<Rejection> check_finite(const msg::Vector3& v, const std::string& field);
 
 /// A LaserScan is sound when its angles are finite with a non-zero increment, its range count equals
 /// round((angle_max - angle_min) / angle_increment) + 1 (ROS's convention: both ends included) and its
 /// intensities are empty or as many as the ranges. NaN and inf ranges are fine: they are "no return".
-std::optional<Unsound> check_scan(const msg::LaserScan& scan);
+std::optional<Rejection> check_scan(const msg::LaserScan& scan);
 /// The scan in the robot frame: its bearings turned by `yaw_offset_rad` (the laser's mounting yaw on the
 /// base); NaN, and returns outside [range_min, range_max], become no_return.
 robot::LaserScan to_scan(const msg::LaserScan& scan, double yaw_offset_rad, double stamp_s);
 
 /// An Image is sound when its encoding is rgb8, bgr8 or mono8, it is little-endian or one byte per channel,
 /// step >= width * channels and data holds exactly step * height bytes.
-std::optional<Unsound> check_image(const msg::Image& image);
+std::optional<Rejection> check_image(const msg::Image& image);
 /// The frame at `width` x `height` with `channels` (1 grey, 3 RGB), converted and resized with OpenCV
 /// (area interpolation); the received size where width or height is 0.
 robot::Image to_image(const msg::Image& image, int width, int height, int channels, double stamp_s);

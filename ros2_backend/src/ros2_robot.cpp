@@ -130,7 +130,7 @@ struct Ros2Robot::Impl {
     const std::uint64_t n = ++rejected[reason];
     if (n == 1 || n % 100 == 0) spdlog::warn("ros2: dropped a message ({} so far): {}{}", n, reason, detail.empty() ? "" : " (" + detail + ")");
   }
-  void reject(const std::string& topic, const Unsound& u) { reject(topic + ": " + u.reason, u.detail); }
+  void reject(const std::string& topic, const Rejection& u) { reject(topic + ": " + u.reason, u.detail); }
 
   void on_clock(const msg::Clock& m) {
     const double t = dds::to_seconds(m.clock);
@@ -160,7 +160,7 @@ struct Ros2Robot::Impl {
     const char* const what = is_static ? "tf_static" : "tf";
     for (std::uint32_t i = 0; i < m.transforms._length; ++i) {
       const msg::TransformStamped& t = m.transforms._buffer[i];
-      std::optional<Unsound> bad = check_finite(t.transform.translation, "transforms.translation");
+      std::optional<Rejection> bad = check_finite(t.transform.translation, "transforms.translation");
       if (!bad) bad = check_quaternion(t.transform.rotation, "transforms.rotation");
       if (!bad) bad = tf.set(text_of(t.header.frame_id), text_of(t.child_frame_id), to_isometry(t.transform), is_static);
       if (bad) reject(what, *bad);

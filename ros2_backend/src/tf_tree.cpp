@@ -2,14 +2,15 @@
 
 namespace vemx::ros2 {
 
-std::optional<Unsound> TfTree::set(const std::string& parent, const std::string& child, const Eigen::Isometry3d& parent_from_child, bool is_static) {
-  if (parent.empty() || child.empty()) return Unsound{"transforms: a frame id is empty", "'" + parent + "' -> '" + child + "'"};
-  if (parent == child) return Unsound{"transforms: a frame that is its own parent", child + " -> " + child};
+std::optional<Rejection> TfTree::set(const std::string& parent, const std::string& child, const Eigen::Isometry3d& parent_from_child,
+                                     bool is_static) {
+  if (parent.empty() || child.empty()) return Rejection{"transforms: a frame id is empty", "'" + parent + "' -> '" + child + "'"};
+  if (parent == child) return Rejection{"transforms: a frame that is its own parent", child + " -> " + child};
   // Walking up from the new parent must not reach the child.
   std::string frame = parent;
   for (int depth = 0; depth < kMaxDepth; ++depth) {
     if (frame == child)
-      return Unsound{"transforms: a transform that makes a loop", parent + " -> " + child + " (" + child + " is an ancestor of " + parent + ")"};
+      return Rejection{"transforms: a transform that makes a loop", parent + " -> " + child + " (" + child + " is an ancestor of " + parent + ")"};
     const auto it = edges_.find(frame);
     if (it == edges_.end()) break;
     frame = it->second.parent;

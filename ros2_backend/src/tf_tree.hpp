@@ -7,7 +7,7 @@
 #include <optional>
 #include <string>
 
-#include "unsound.hpp"
+#include "rejection.hpp"
 
 namespace vemx::ros2 {
 
@@ -15,7 +15,7 @@ class TfTree {
  public:
   /// Sets parent -> child (a frame's latest parent wins, as in tf2). Refused with the reason, changing
   /// nothing, where it would make a loop: the child is the parent or one of its ancestors.
-  std::optional<Unsound> set(const std::string& parent, const std::string& child, const Eigen::Isometry3d& parent_from_child, bool is_static);
+  std::optional<Rejection> set(const std::string& parent, const std::string& child, const Eigen::Isometry3d& parent_from_child, bool is_static);
   /// The pose of `frame` in `root` (root_from_frame), walking up from `frame`; nothing if `root` is not one
   /// of its ancestors.
   std::optional<Eigen::Isometry3d> lookup(const std::string& root, const std::string& frame) const;

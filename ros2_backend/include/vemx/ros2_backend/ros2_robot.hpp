@@ -5,7 +5,7 @@
 //
 // Safety, as a real robot needs: commands are clamped to the limits; a zero velocity goes out when the
 // robot faults and when this object is destroyed; no scan or odometry for sensor_timeout_s, or a clock
-// that jumps backwards, is a fault that stops it. Unsound messages are counted by reason, logged and
+// that jumps backwards, is a fault that stops it. Messages it cannot use are counted by reason, logged and
 // dropped (describe()). A receive thread takes the samples; the trial's thread reads the latest state.
 
 #include <memory>

@@ -9,7 +9,7 @@
 
 namespace vemx::ros2 {
 
-struct Unsound {
+struct Rejection {
   std::string reason;  ///< "ranges: the count disagrees with angle_min, angle_max and angle_increment"
   std::string detail;  ///< "359 ranges where they give 360"
 };
