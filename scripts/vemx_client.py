@@ -244,6 +244,7 @@ def main():
     run.add_argument("--seed", type=int, default=1)
     run.add_argument("--minutes", type=float, default=2.0)
     run.add_argument("--out", required=True, help="folder for report.json, map.png, and map.pgm + map.yaml (Nav2's map_server)")
+    # The robot kinds of common/include/vemx/common/robot_kinds.hpp (kRobotKinds), written again: Python cannot include it.
     run.add_argument("--robot", default="sim", choices=["sim", "ros2"], help="sim (default) or ros2: a ROS 2 robot over DDS")
     run.add_argument("--domain", type=int, help="ros2: the robot's DDS domain (default: the server's)")
     run.add_argument("--namespace", default="", help="ros2: the robot's namespace")

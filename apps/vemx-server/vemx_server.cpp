@@ -6,6 +6,7 @@
 #include <iostream>
 #include <thread>
 
+#include "vemx/common/robot_kinds.hpp"
 #include "vemx/common/tool.hpp"
 #include "vemx/server/server.hpp"
 
@@ -29,10 +30,11 @@ int main(int argc, char** argv) {
   app.add_option("--tls-key", tls_key, "PEM private key of --tls-cert, private (chmod 600)");
   app.add_flag("--insecure", insecure, "allow a non-loopback --listen without TLS (the token then crosses the network in clear)");
   app.add_option("--workers", workers, "trial worker threads (default: one per core)")->check(CLI::Range(0, 256));
-  std::vector<std::string> robots;
-  app.add_option("--robots", robots, "the robots it may drive: sim, ros2 (default sim; e.g. --robots sim,ros2)")
+  std::vector<std::string> robots, robot_kinds;
+  for (const RobotKindSpec& kind : kRobotKinds) robot_kinds.emplace_back(kind.name);
+  app.add_option("--robots", robots, "the robots it may drive: " + robot_kind_names() + " (default sim; e.g. --robots sim,ros2)")
       ->delimiter(',')
-      ->check(CLI::IsMember({"sim", "ros2"}));
+      ->check(CLI::IsMember(robot_kinds));
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")->check(CLI::IsMember({"trace", "debug", "info", "warn", "error"}));
   app.add_flag("--print-config", print_config, "print the effective config as YAML and exit");
   app.footer(

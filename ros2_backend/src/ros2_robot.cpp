@@ -15,6 +15,7 @@
 #include "messages.hpp"
 #include "tf_tree.hpp"
 #include "vemx/common/errors.hpp"
+#include "vemx/common/robot_kinds.hpp"
 #include "view_publisher.hpp"
 
 namespace vemx::ros2 {
@@ -433,7 +434,7 @@ robot::RobotDescription Ros2Robot::describe() const {
   const Impl& s = *impl_;
   std::lock_guard lock(s.mutex);
   robot::RobotDescription d;
-  d.kind = "ros2";
+  d.kind = kRos2Robot;
   d.details = {{"domain", std::to_string(s.participant.domain())},
                {"namespace", s.config.ros_namespace},
                {"clock", s.config.use_sim_time ? "/clock" : "wall"},

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "vemx/common/errors.hpp"
+#include "vemx/common/robot_kinds.hpp"
 #include "vemx/explorer/trial.hpp"
 #include "vemx/explorer/visual_memory.hpp"
 #include "vemx/recording/view_feed.hpp"
@@ -54,8 +55,8 @@ std::string trimmed_namespace(std::string ns) {
 
 Ros2Host::Ros2Host(ros2::Ros2Config defaults) : defaults_(std::move(defaults)) {
   ros2::validate(defaults_);
-  info_.kind = "ros2";
-  info_.capabilities = {"robot:ros2"};
+  info_.kind = kRos2Robot;
+  info_.capabilities = {"robot:" + std::string(kRos2Robot)};
   info_.clock = robot::ClockMode::wall;
 }
 
@@ -65,7 +66,7 @@ void Ros2Host::check_world(const std::string& world) const {
 }
 
 ros2::Ros2Config Ros2Host::effective_config(const explorer::RobotTarget& target) const {
-  require(target.kind == "ros2", "robot", "the ros2 host drives 'ros2' robots, not '" + target.kind + "'");
+  require(target.kind == kRos2Robot, "robot", "the ros2 host drives '" + std::string(kRos2Robot) + "' robots, not '" + target.kind + "'");
   ros2::Ros2Config c = defaults_;
   static const auto settings = fields::flatten<ros2::Ros2Config>();  // built once: it is asked at every start
   for (const auto& [name, value] : target.options) {

@@ -9,7 +9,9 @@
 #include <sstream>
 #include <thread>
 
+#include "vemx/common/robot_kinds.hpp"
 #include "vemx/explorer/settings.hpp"
+#include "vemx/fields/fields.hpp"
 #include "vemx/ros2_backend/ros2_robot.hpp"
 
 namespace vemx::server {
@@ -26,6 +28,34 @@ T scalar(const std::filesystem::path& file, const std::string& field, const YAML
   } catch (const YAML::Exception&) {
     throw ConfigError(where(file, node) + ": " + field + ": '" + node.Scalar() + "' has the wrong type");
   }
+}
+
+/// A field of ServerConfig::fields() under its YAML key: sets it from `node` (a single value of the field's
+/// type, read as yaml-cpp reads it) and says true; false for a key no field has.
+bool read_field(const std::filesystem::path& file, const std::string& key, const YAML::Node& node, ServerConfig& config) {
+  bool found = false;
+  fields::for_each<ServerConfig>([&](const auto& d) {
+    using T = typename fields::remove_cvref_t<decltype(d)>::Type;
+    if (found || key != d.name) return;
+    if constexpr (std::is_same_v<T, std::filesystem::path>)
+      config.*d.member = scalar<std::string>(file, key, node);
+    else
+      config.*d.member = scalar<T>(file, key, node);
+    found = true;
+  });
+  return found;
+}
+
+/// Throws ConfigError "NAME: REQUIREMENT" of the field of `member` (its name and text from fields()) unless
+/// `ok`: a rule between fields, told as the field's own range is.
+template <typename T>
+void require_field(bool ok, T ServerConfig::*member) {
+  if (ok) return;
+  fields::for_each<ServerConfig>([&](const auto& d) {
+    if constexpr (std::is_same_v<typename fields::remove_cvref_t<decltype(d)>::Type, T>)
+      if (d.member == member) throw ConfigError(fields::join(d.name, ": ", fields::requirement(d)));
+  });
+  throw std::logic_error("require_field: a member that is not in ServerConfig::fields()");
 }
 
 /// trial: nested maps -> dotted settings of explorer::TrialConfig.
@@ -154,54 +184,14 @@ ServerConfig load_server_config(const std::filesystem::path& file) {
       } catch (const ConfigError& e) {
         throw ConfigError(where(file, v) + ": " + e.what());
       }
-    } else if (key == "data") {
-      config.data_dir = scalar<std::string>(file, key, v);
-    } else if (key == "worlds_dir") {
-      config.worlds_dir = scalar<std::string>(file, key, v);
-    } else if (key == "default_models") {
-      config.default_models_dir = scalar<std::string>(file, key, v);
-    } else if (key == "token_file") {
-      config.token_file = scalar<std::string>(file, key, v);
-    } else if (key == "tls_cert_file") {
-      config.tls_cert_file = scalar<std::string>(file, key, v);
-    } else if (key == "tls_key_file") {
-      config.tls_key_file = scalar<std::string>(file, key, v);
-    } else if (key == "insecure") {
-      config.insecure = scalar<bool>(file, key, v);
-    } else if (key == "workers") {
-      config.workers = scalar<int>(file, key, v);
-    } else if (key == "io_threads") {
-      config.io_threads = scalar<int>(file, key, v);
-    } else if (key == "queue_capacity") {
-      config.queue_capacity = scalar<int>(file, key, v);
-    } else if (key == "max_frame_bytes") {
-      config.max_frame_bytes = scalar<std::uint32_t>(file, key, v);
-    } else if (key == "chunk_bytes") {
-      config.chunk_bytes = scalar<std::uint32_t>(file, key, v);
-    } else if (key == "subscriber_queue") {
-      config.subscriber_queue = scalar<int>(file, key, v);
-    } else if (key == "max_outstanding_answer_bytes") {
-      config.max_outstanding_answer_bytes = scalar<std::uint64_t>(file, key, v);
-    } else if (key == "max_upload_spool_bytes") {
-      config.max_upload_spool_bytes = scalar<std::uint64_t>(file, key, v);
-    } else if (key == "reads_need_token") {
-      config.reads_need_token = scalar<bool>(file, key, v);
-    } else if (key == "max_connections") {
-      config.max_connections = scalar<int>(file, key, v);
-    } else if (key == "max_connections_before_hello") {
-      config.max_connections_before_hello = scalar<int>(file, key, v);
-    } else if (key == "hello_timeout_s") {
-      config.hello_timeout_s = scalar<double>(file, key, v);
-    } else if (key == "idle_timeout_s") {
-      config.idle_timeout_s = scalar<double>(file, key, v);
-    } else if (key == "max_minutes") {
-      config.max_minutes = scalar<double>(file, key, v);
+    } else if (read_field(file, key, v, config)) {
+      // a plain field, of ServerConfig::fields()
     } else if (key == "trial") {
       std::set<std::string> given;
       apply_trial(file, "", v, config, given);
       explorer::settle_coupled_settings(config.trial, given);
     } else if (key == "robots") {
-      if (!v.IsSequence()) throw ConfigError(where(file, v) + ": robots: must be a list, e.g. [sim, ros2]");
+      if (!v.IsSequence()) throw ConfigError(where(file, v) + ": robots: must be a list, e.g. [" + robot_kind_names() + "]");
       config.robots.clear();
       for (const auto& item : v) config.robots.push_back(scalar<std::string>(file, "robots", item));
     } else if (key == "robot") {
@@ -222,28 +212,20 @@ void validate(const ServerConfig& c) {
   auto require = [](bool ok, const std::string& message) {
     if (!ok) throw ConfigError(message);
   };
-  require(c.workers >= 0 && c.workers <= 256, "workers: must be in [0, 256] (0: one per core)");
-  require(c.io_threads >= 1 && c.io_threads <= 64, "io_threads: must be in [1, 64]");
-  require(c.queue_capacity >= 0 && c.queue_capacity <= 100000, "queue_capacity: must be in [0, 100000]");
-  require(c.max_frame_bytes >= 4096 && c.max_frame_bytes <= (1u << 30), "max_frame_bytes: must be in [4096, 1 GiB]");
-  require(c.chunk_bytes >= 1024 && c.chunk_bytes + 1024 <= c.max_frame_bytes, "chunk_bytes: must be at least 1024 and leave 1 KiB of a frame");
-  require(c.subscriber_queue >= 1 && c.subscriber_queue <= 1000000, "subscriber_queue: must be in [1, 1000000]");
-  require(c.max_outstanding_answer_bytes >= (1u << 20) && c.max_outstanding_answer_bytes <= (1ull << 34),
-          "max_outstanding_answer_bytes: must be in [1 MiB, 16 GiB]");
-  require(c.max_upload_spool_bytes >= (1u << 20) && c.max_upload_spool_bytes <= (1ull << 40), "max_upload_spool_bytes: must be in [1 MiB, 1 TiB]");
-  require(c.max_connections >= 1 && c.max_connections <= 100000, "max_connections: must be in [1, 100000]");
-  require(c.max_connections_before_hello >= 1 && c.max_connections_before_hello <= c.max_connections,
-          "max_connections_before_hello: must be in [1, max_connections]");
-  require(c.hello_timeout_s >= 0.05 && c.hello_timeout_s <= 3600, "hello_timeout_s: must be in [0.05, 3600]");
-  require(c.idle_timeout_s == 0 || (c.idle_timeout_s >= 1 && c.idle_timeout_s <= 7 * 24 * 3600),
-          "idle_timeout_s: must be 0 (never) or in [1, one week]");
+  // trial.minutes first: its bound max_minutes is told through it (a max_minutes of 0 refuses every length).
+  require(c.default_minutes > 0 && c.default_minutes <= c.max_minutes, "trial.minutes: must be in (0, max_minutes]");
+  try {
+    fields::check(c);  // every range of ServerConfig::fields(), in list order
+  } catch (const InvalidArgument& e) {
+    throw ConfigError(e.what());
+  }
+  require_field(c.chunk_bytes + 1024 <= c.max_frame_bytes, &ServerConfig::chunk_bytes);
+  require_field(c.max_connections_before_hello <= c.max_connections, &ServerConfig::max_connections_before_hello);
   require(c.tls_cert_file.empty() == c.tls_key_file.empty(),
           c.tls_cert_file.empty() ? "tls_cert_file: tls_key_file is given without it" : "tls_key_file: tls_cert_file is given without it");
-  require(c.default_minutes > 0 && c.default_minutes <= c.max_minutes, "trial.minutes: must be in (0, max_minutes]");
-  require(c.max_minutes > 0 && c.max_minutes <= 7 * 24 * 60, "max_minutes: must be in (0, one week]");
-  require(!c.robots.empty(), "robots: must name at least one of sim, ros2");
+  require(!c.robots.empty(), "robots: must name at least one of " + robot_kind_names());
   for (std::size_t i = 0; i < c.robots.size(); ++i) {
-    require(c.robots[i] == "sim" || c.robots[i] == "ros2", "robots: '" + c.robots[i] + "' is not sim or ros2");
+    require(is_robot_kind(c.robots[i]), "robots: '" + c.robots[i] + "' is not " + robot_kind_names(", ", " or "));
     require(std::find(c.robots.begin(), c.robots.begin() + std::ptrdiff_t(i), c.robots[i]) == c.robots.begin() + std::ptrdiff_t(i),
             "robots: '" + c.robots[i] + "' appears twice");
   }
@@ -266,30 +248,15 @@ std::string to_yaml(const ServerConfig& c) {
   const bool v6 = c.listen_host.find(':') != std::string::npos;
   out << "# vemx-server configuration: every tunable with its value. Flags override this file.\n"
       << "# Each trial setting's comment gives its type (double unless named), unit and valid range.\n"
-      << "listen: \"" << (v6 ? "[" + c.listen_host + "]" : c.listen_host) << ":" << c.listen_port << "\"\n"
-      << "data: \"" << c.data_dir.string() << "\"\n"
-      << "token_file: \"" << c.token_file.string() << "\"   # private (chmod 600); a non-loopback listen needs one\n"
-      << "tls_cert_file: \"" << c.tls_cert_file.string() << "\"   # with tls_key_file: the port speaks TLS only\n"
-      << "tls_key_file: \"" << c.tls_key_file.string() << "\"\n"
-      << "insecure: " << (c.insecure ? "true" : "false") << "   # true: a non-loopback listen without TLS is allowed\n"
-      << "worlds_dir: \"" << c.worlds_dir.string() << "\"   # world files (NAME.yaml: world NAME) beside the shipped worlds; empty: DATA/worlds\n"
-      << "default_models: \"" << c.default_models_dir.string() << "\"\n"
-      << "workers: " << c.workers << "   # 0: one per core\n"
-      << "io_threads: " << c.io_threads << "\n"
-      << "queue_capacity: " << c.queue_capacity << "\n"
-      << "max_frame_bytes: " << c.max_frame_bytes << "\n"
-      << "chunk_bytes: " << c.chunk_bytes << "\n"
-      << "subscriber_queue: " << c.subscriber_queue << "\n"
-      << "max_outstanding_answer_bytes: " << c.max_outstanding_answer_bytes
-      << "   # unwritten answer bytes before a connection's next request is read\n"
-      << "max_upload_spool_bytes: " << c.max_upload_spool_bytes << "   # the sizes of all open uploads together\n"
-      << "reads_need_token: " << (c.reads_need_token ? "true" : "false") << "\n"
-      << "max_connections: " << c.max_connections << "   # one more is closed at once\n"
-      << "max_connections_before_hello: " << c.max_connections_before_hello << "\n"
-      << "hello_timeout_s: " << c.hello_timeout_s << "   # without Hello this long: closed with HELLO_REQUIRED\n"
-      << "idle_timeout_s: " << c.idle_timeout_s << "   # nothing either way this long: closed with IDLE_TIMEOUT; 0: never\n"
-      << "max_minutes: " << c.max_minutes << "\n"
-      << "trial:   # each setting by the one name that --set, StartTrial's options and a report's settings use\n"
+      << "listen: \"" << (v6 ? "[" + c.listen_host + "]" : c.listen_host) << ":" << c.listen_port << "\"\n";
+  fields::for_each<ServerConfig>([&](const auto& d) {
+    using T = typename fields::remove_cvref_t<decltype(d)>::Type;
+    const std::string v = fields::to_text(d, c);
+    out << d.name << ": " << (std::is_same_v<T, std::filesystem::path> ? fields::join("\"", v, "\"") : v);  // a path quoted, even empty
+    if (*d.doc) out << "   # " << d.doc;
+    out << "\n";
+  });
+  out << "trial:   # each setting by the one name that --set, StartTrial's options and a report's settings use\n"
       << "  minutes: " << c.default_minutes << "   # a trial's length when its request gives none (--minutes); not a setting\n";
   for (const explorer::SettingInfo& s : explorer::trial_settings()) {
     const std::string v = explorer::setting_value(c.trial, s.name);
@@ -297,7 +264,7 @@ std::string to_yaml(const ServerConfig& c) {
   }
   out << "robots: [";
   for (std::size_t i = 0; i < c.robots.size(); ++i) out << (i ? ", " : "") << c.robots[i];
-  out << "]   # the robots this server may drive: sim, ros2\n"
+  out << "]   # the robots this server may drive: " << robot_kind_names() << "\n"
       << "robot:   # a ros2 robot's settings (TurtleBot3's defaults); a StartTrial option robot.NAME overrides one\n";
   static const auto ros2_settings = fields::flatten<ros2::Ros2Config>();
   write_nested(out, 1, ros2_settings, [&](const std::string& name) {

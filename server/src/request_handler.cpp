@@ -1,5 +1,6 @@
 #include "vemx/server/request_handler.hpp"
 #include "vemx/common/conditions.hpp"
+#include "vemx/common/robot_kinds.hpp"
 
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
@@ -8,6 +9,7 @@
 #include <cctype>
 #include <cmath>
 #include <fstream>
+#include <type_traits>
 
 #include "vemx/explorer/trial.hpp"
 #include "vemx/memory/novelty_model.hpp"
@@ -130,8 +132,8 @@ namespace {
 explorer::RobotHosts make_hosts(const ServerConfig& config, std::unique_ptr<explorer::RobotHost> extra) {
   explorer::RobotHosts hosts;
   for (const std::string& kind : config.robots) {
-    if (kind == "sim") hosts.add(std::make_unique<WorldsFolderHost>(resolved_worlds_dir(config), config.worlds_dir.empty()));
-    if (kind == "ros2") hosts.add(std::make_unique<ros2_host::Ros2Host>(config.ros2_robot));
+    if (kind == kSimRobot) hosts.add(std::make_unique<WorldsFolderHost>(resolved_worlds_dir(config), config.worlds_dir.empty()));
+    if (kind == kRos2Robot) hosts.add(std::make_unique<ros2_host::Ros2Host>(config.ros2_robot));
   }
   if (extra) hosts.add(std::move(extra));
   return hosts;
@@ -195,39 +197,53 @@ int ServerState::seed_default_models() {
 // ---- framing of answers --------------------------------------------------------------------------------
 
 namespace {
-/// The bodies a client may send (the others, and an unknown one, are refused with UNKNOWN_MESSAGE, §2).
-bool is_request(wire::Envelope::BodyCase body) {
-  using B = wire::Envelope::BodyCase;
-  return body == B::kHello || body == B::kUnsubscribe || access_of(body) != Access::open;
+/// A request table row's handler: `Handler` given the request's id, its body (read with `Body`, the
+/// Envelope's accessor; none for the requests without fields) and the connection.
+template <auto Handler, auto Body = nullptr>
+void call(const RequestHandler& handler, const wire::Envelope& request, ConnectionState& c) {
+  if constexpr (std::is_null_pointer_v<decltype(Body)>)
+    (handler.*Handler)(request.request_id(), c);
+  else
+    (handler.*Handler)(request.request_id(), (request.*Body)(), c);
 }
 }  // namespace
 
-Access access_of(wire::Envelope::BodyCase body) {
+const RequestHandler::Request* RequestHandler::request_of(wire::Envelope::BodyCase body) {
   using B = wire::Envelope::BodyCase;
-  switch (body) {
-    case B::kStartTrial:
-    case B::kStopTrial:
-    case B::kUploadModel:
-    case B::kUploadChunk:
-    case B::kTagModel:
-    case B::kSwapModel:
-    case B::kCreateMemory:
-    case B::kSnapshotMemory:
-    case B::kResetMemory:
-    case B::kDeleteMemory:
-      return Access::mutating;
-    case B::kStatusRequest:
-    case B::kListTrials:
-    case B::kSubscribe:
-    case B::kGetReport:
-    case B::kListModels:
-    case B::kDownloadModel:
-    case B::kListMemories:
-    case B::kGetMemoryHistory:
-      return Access::read;
-    default:
-      return Access::open;  // Hello, Unsubscribe (only the connection's own subscriptions), and what is refused anyway
-  }
+  using E = wire::Envelope;
+  using H = RequestHandler;
+  // The bodies a client may send, each once (PROTOCOL.md §4 for the access); the others, and an unknown one,
+  // are refused with UNKNOWN_MESSAGE (§2).
+  static constexpr Request kRequests[] = {
+      {B::kHello, Access::open, &call<&H::hello, &E::hello>},  // it brings the token
+      {B::kStatusRequest, Access::read, &call<&H::status>},
+      {B::kStartTrial, Access::mutating, &call<&H::start_trial, &E::start_trial>},
+      {B::kStopTrial, Access::mutating, &call<&H::stop_trial, &E::stop_trial>},
+      {B::kListTrials, Access::read, &call<&H::list_trials, &E::list_trials>},
+      {B::kSubscribe, Access::read, &call<&H::subscribe, &E::subscribe>},
+      {B::kUnsubscribe, Access::open, &call<&H::unsubscribe, &E::unsubscribe>},  // only the connection's own subscriptions
+      {B::kGetReport, Access::read, &call<&H::get_report, &E::get_report>},
+      {B::kListModels, Access::read, &call<&H::list_models>},
+      {B::kUploadModel, Access::mutating, &call<&H::upload_model, &E::upload_model>},
+      {B::kUploadChunk, Access::mutating, &call<&H::upload_chunk, &E::upload_chunk>},
+      {B::kDownloadModel, Access::read, &call<&H::download_model, &E::download_model>},
+      {B::kTagModel, Access::mutating, &call<&H::tag_model, &E::tag_model>},
+      {B::kSwapModel, Access::mutating, &call<&H::swap_model, &E::swap_model>},
+      {B::kCreateMemory, Access::mutating, &call<&H::create_memory, &E::create_memory>},
+      {B::kListMemories, Access::read, &call<&H::list_memories>},
+      {B::kGetMemoryHistory, Access::read, &call<&H::memory_history, &E::get_memory_history>},
+      {B::kSnapshotMemory, Access::mutating, &call<&H::snapshot_memory, &E::snapshot_memory>},
+      {B::kResetMemory, Access::mutating, &call<&H::reset_memory, &E::reset_memory>},
+      {B::kDeleteMemory, Access::mutating, &call<&H::delete_memory, &E::delete_memory>},
+  };
+  for (const Request& r : kRequests)
+    if (r.body == body) return &r;
+  return nullptr;
+}
+
+Access access_of(wire::Envelope::BodyCase body) {
+  const RequestHandler::Request* r = RequestHandler::request_of(body);
+  return r != nullptr ? r->access : Access::open;  // what is no request is refused anyway
 }
 
 void RequestHandler::send(ConnectionState& c, std::uint64_t request_id, wire::Envelope& answer) const {
@@ -293,54 +309,12 @@ void RequestHandler::dispatch(const wire::Envelope& request, ConnectionState& c)
   using B = wire::Envelope::BodyCase;
   const B body = request.body_case();
   if (body == B::BODY_NOT_SET) throw UnknownMessage("envelope: no message in it (or one this server does not know)");
-  if (!is_request(body)) throw UnknownMessage(proto::body_name(request) + ": a message only a server sends");
-  if (body == B::kHello) return hello(request.request_id(), request.hello(), c);
-  if (!c.hello_done) throw HelloRequired(proto::body_name(request) + ": send Hello first");
-  const bool needs_token = access_of(body) == Access::mutating || (access_of(body) == Access::read && server_.config.reads_need_token);
+  const Request* r = request_of(body);
+  if (r == nullptr) throw UnknownMessage(proto::body_name(request) + ": a message only a server sends");
+  if (body != B::kHello && !c.hello_done) throw HelloRequired(proto::body_name(request) + ": send Hello first");
+  const bool needs_token = r->access == Access::mutating || (r->access == Access::read && server_.config.reads_need_token);
   if (needs_token && !c.authenticated) throw Unauthenticated(token_refusal(proto::body_name(request), c.token_given));
-  const std::uint64_t id = request.request_id();
-  switch (body) {
-    case B::kStatusRequest:
-      return status(id, c);
-    case B::kStartTrial:
-      return start_trial(id, request.start_trial(), c);
-    case B::kStopTrial:
-      return stop_trial(id, request.stop_trial(), c);
-    case B::kListTrials:
-      return list_trials(id, request.list_trials(), c);
-    case B::kSubscribe:
-      return subscribe(id, request.subscribe(), c);
-    case B::kUnsubscribe:
-      return unsubscribe(id, request.unsubscribe(), c);
-    case B::kGetReport:
-      return get_report(id, request.get_report(), c);
-    case B::kListModels:
-      return list_models(id, c);
-    case B::kUploadModel:
-      return upload_model(id, request.upload_model(), c);
-    case B::kUploadChunk:
-      return upload_chunk(id, request.upload_chunk(), c);
-    case B::kDownloadModel:
-      return download_model(id, request.download_model(), c);
-    case B::kTagModel:
-      return tag_model(id, request.tag_model(), c);
-    case B::kSwapModel:
-      return swap_model(id, request.swap_model(), c);
-    case B::kCreateMemory:
-      return create_memory(id, request.create_memory(), c);
-    case B::kListMemories:
-      return list_memories(id, c);
-    case B::kGetMemoryHistory:
-      return memory_history(id, request.get_memory_history(), c);
-    case B::kSnapshotMemory:
-      return snapshot_memory(id, request.snapshot_memory(), c);
-    case B::kResetMemory:
-      return reset_memory(id, request.reset_memory(), c);
-    case B::kDeleteMemory:
-      return delete_memory(id, request.delete_memory(), c);
-    default:
-      throw UnknownMessage(proto::body_name(request) + ": a message only a server sends");
-  }
+  r->handle(*this, request, c);
 }
 
 void RequestHandler::hello(std::uint64_t id, const wire::Hello& r, ConnectionState& c) const {
@@ -359,7 +333,7 @@ void RequestHandler::hello(std::uint64_t id, const wire::Hello& r, ConnectionSta
   w->set_version(proto::kProtocolVersion);
   w->set_server_version(kServerVersion);
   for (const char* capability : {"trials", "streams", "reports", "models", "memories"}) w->add_capabilities(capability);
-  for (const auto& capability : server_.hosts.capabilities()) w->add_capabilities(capability);  // "sim", "robot:ros2"
+  for (const auto& capability : server_.hosts.capabilities()) w->add_capabilities(capability);  // sim, robot:ros2
   for (const ConditionSpec& condition : kConditionSpecs) w->add_capabilities("condition:" + std::string(condition.name));
   w->add_capabilities("hot-swap");
   w->set_authenticated(c.authenticated);
@@ -396,7 +370,7 @@ void RequestHandler::start_trial(std::uint64_t id, const wire::StartTrial& r, Co
   request.minutes = r.minutes();
   request.model = r.model();
   request.options = {r.options().begin(), r.options().end()};
-  request.robot = r.robot().empty() ? "sim" : r.robot();
+  request.robot = r.robot().empty() ? std::string(kSimRobot) : r.robot();
   if (r.has_domain()) request.domain = r.domain();
   request.ros_namespace = r.ros_namespace();
   request.rooms_yaml = r.rooms_yaml();

@@ -9,6 +9,7 @@
 #include "physics.hpp"
 #include "random.hpp"
 #include "renderer.hpp"
+#include "vemx/common/robot_kinds.hpp"
 
 namespace vemx::sim {
 
@@ -243,7 +244,7 @@ robot::MotionLimits SimRobot::limits() const { return impl_->config.drive.limits
 
 robot::RobotDescription SimRobot::describe() const {
   robot::RobotDescription d;
-  d.kind = "sim";
+  d.kind = kSimRobot;
   d.details = {{"world", impl_->world.name}, {"seed", std::to_string(impl_->config.seed)}};
   return d;
 }

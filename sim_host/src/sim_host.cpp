@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "vemx/common/errors.hpp"
+#include "vemx/common/robot_kinds.hpp"
 #include "vemx/sim_backend/drive.hpp"
 
 namespace vemx::sim_host {
@@ -49,9 +50,9 @@ explorer::BaselineClips baseline_clips(const explorer::TrialConfig& config, cons
 std::vector<memory::Clip> held_out_clips(int count, int size) { return grey_clips(sim::load_world(kBaselineWorld), kHeldOutDriveSeed, count, size); }
 
 SimHost::SimHost(SimHostConfig config) : config_(config) {
-  info_.kind = "sim";
+  info_.kind = kSimRobot;
   info_.worlds = sim::shipped_world_names();
-  info_.capabilities = {"sim"};
+  info_.capabilities = {std::string(kSimRobot)};
   info_.clock = robot::ClockMode::lockstep;
 }
 
@@ -63,7 +64,7 @@ void SimHost::check_world(const std::string& world) const {
 }
 
 void SimHost::check_target(const explorer::RobotTarget& target) const {
-  require(target.kind == "sim", "robot", "the simulator host drives 'sim' robots, not '" + target.kind + "'");
+  require(target.kind == kSimRobot, "robot", "the simulator host drives '" + std::string(kSimRobot) + "' robots, not '" + target.kind + "'");
   require(target.domain_id < 0, "robot.domain", "the simulator has no DDS domain (that is for a ros2 robot)");
   require(target.ros_namespace.empty(), "robot.namespace", "the simulator has no ROS namespace (that is for a ros2 robot)");
   require(!target.rooms, "robot.rooms", "the simulator knows its world's rooms; a rooms file is for a ros2 robot");

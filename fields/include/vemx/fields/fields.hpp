@@ -19,6 +19,8 @@
 #include <charconv>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <limits>
 #include <optional>
@@ -46,9 +48,15 @@ struct Range {
   bool finite = false;
   const char* shown = nullptr;  ///< the interval as messages write it, where plain numbers would not say it
   const char* note = nullptr;   ///< appended to the message in parentheses, e.g. "0: no cap"
+  /// The whole message for a value out of range, where the interval's words would not say it (a rule that
+  /// names another field, a value admitted outside the interval): "must be 0 (never) or in [1, one week]".
+  const char* said = nullptr;
+  bool has_extra = false;  ///< `extra` is admitted too, outside the interval (or_value)
+  double extra = 0;
 
   constexpr bool contains(double v) const {
     if (v != v) return false;  // NaN
+    if (has_extra && v == extra) return true;
     if (finite && (v == inf || v == -inf)) return false;
     if (lo_open ? !(v > lo) : !(v >= lo)) return false;
     if (hi_open ? !(v < hi) : !(v <= hi)) return false;
@@ -68,6 +76,18 @@ struct Range {
   constexpr Range with_note(const char* text) const {
     Range r = *this;
     r.note = text;
+    return r;
+  }
+  constexpr Range said_as(const char* text) const {
+    Range r = *this;
+    r.said = text;
+    return r;
+  }
+  /// `v` is valid too, outside the interval (e.g. 0 for "off"); the message should say so (said_as).
+  constexpr Range or_value(double v) const {
+    Range r = *this;
+    r.has_extra = true;
+    r.extra = v;
     return r;
   }
 };
@@ -107,7 +127,9 @@ inline std::string interval(const Range& r) {
 /// "must be in (0, 100] Hz".
 inline std::string requirement(const Range& r, std::string_view unit) {
   std::string text;
-  if (!r.bounded() && !r.shown) {
+  if (r.said) {
+    text = r.said;
+  } else if (!r.bounded() && !r.shown) {
     text = r.finite ? "must be a finite number" : "may be any number";
   } else if (r.hi == inf && !r.shown && r.lo == 0) {
     text = r.lo_open ? "must be positive" : "must not be negative";
@@ -153,7 +175,14 @@ inline bool is_name(std::string_view text, bool may_be_empty) {
   return true;
 }
 
-/// A member of struct S of type T (double, int, bool, std::string holding a name, or an enum with choices).
+/// The member types number() takes: double and the integers.
+template <typename T>
+inline constexpr bool is_integer_v = std::is_same_v<T, int> || std::is_same_v<T, std::uint32_t> || std::is_same_v<T, std::uint64_t>;
+template <typename T>
+inline constexpr bool is_number_v = std::is_same_v<T, double> || is_integer_v<T>;
+
+/// A member of struct S of type T (double, int, std::uint32_t, std::uint64_t, bool, std::string holding a
+/// name, std::filesystem::path, or an enum with choices).
 template <typename S, typename T>
 struct Field {
   using Struct = S;
@@ -180,7 +209,7 @@ struct Section {
 
 template <typename S, typename T>
 constexpr Field<S, T> number(const char* name, T S::*member, const char* unit, Range range, const char* doc) {
-  static_assert(std::is_same_v<T, double> || std::is_same_v<T, int>, "number() is for double and int members");
+  static_assert(is_number_v<T>, "number() is for double, int, std::uint32_t and std::uint64_t members");
   return {name, member, unit, doc, range};
 }
 template <typename S>
@@ -196,6 +225,11 @@ constexpr Field<S, E> choice(const char* name, E S::*member, const Choice<E> (&c
 template <typename S>
 constexpr Field<S, std::string> name(const char* name, std::string S::*member, const char* doc, bool may_be_empty = false) {
   return {name, member, "", doc, {}, nullptr, 0, may_be_empty};
+}
+/// A std::filesystem::path member: any text, empty included (what empty means is the member's to say).
+template <typename S>
+constexpr Field<S, std::filesystem::path> path(const char* name, std::filesystem::path S::*member, const char* doc) {
+  return {name, member, "", doc};
 }
 template <typename S, typename C>
 constexpr Section<S, C> section(const char* name, C S::*member, const char* doc) {
@@ -228,17 +262,19 @@ const char* choice_name(const Field<S, E>& field, E value) {
   return "?";
 }
 
-/// "double", "int", "bool", or the choices: "paper|reference".
+/// "double", "int" (any integer), "bool", "name", "path", or the choices: "paper|reference".
 template <typename S, typename T>
 std::string type_name(const Field<S, T>& field) {
   if constexpr (std::is_same_v<T, double>)
     return "double";
-  else if constexpr (std::is_same_v<T, int>)
+  else if constexpr (is_integer_v<T>)
     return "int";
   else if constexpr (std::is_same_v<T, bool>)
     return "bool";
   else if constexpr (std::is_same_v<T, std::string>)
     return "name";
+  else if constexpr (std::is_same_v<T, std::filesystem::path>)
+    return "path";
   else {
     std::string out;
     for (std::size_t i = 0; i < field.choice_count; ++i) out.append(i ? "|" : "").append(field.choices[i].name);
@@ -246,18 +282,20 @@ std::string type_name(const Field<S, T>& field) {
   }
 }
 
-/// The value as text: "0.5", "12", "true", "paper".
+/// The value as text: "0.5", "12", "true", "paper", a path as it is.
 template <typename S, typename T>
 std::string to_text(const Field<S, T>& field, const S& s) {
   const T& v = s.*field.member;
   if constexpr (std::is_same_v<T, double>)
     return format_number(v);
-  else if constexpr (std::is_same_v<T, int>)
+  else if constexpr (is_integer_v<T>)
     return std::to_string(v);
   else if constexpr (std::is_same_v<T, bool>)
     return v ? "true" : "false";
   else if constexpr (std::is_same_v<T, std::string>)
     return v;
+  else if constexpr (std::is_same_v<T, std::filesystem::path>)
+    return v.string();
   else
     return choice_name(field, v);
 }
@@ -269,10 +307,11 @@ void from_text(const Field<S, T>& field, S& s, std::string_view text, const std:
   auto refuse = [&](const std::string& expected) { throw InvalidArgument(name, join("'", text, "' is not ", expected)); };
   const char* first = text.data();
   const char* last = text.data() + text.size();
-  if constexpr (std::is_same_v<T, double> || std::is_same_v<T, int>) {
+  if constexpr (is_number_v<T>) {
     T parsed{};
     const auto r = std::from_chars(first, last, parsed);
-    if (r.ec != std::errc() || r.ptr != last) refuse(std::is_same_v<T, double> ? "a number" : "an integer");
+    if (r.ec != std::errc() || r.ptr != last)
+      refuse(std::is_same_v<T, double> ? "a number" : std::is_same_v<T, int> ? "an integer" : "a non-negative integer");
     s.*field.member = parsed;
   } else if constexpr (std::is_same_v<T, bool>) {
     if (text != "true" && text != "false") refuse("true or false");
@@ -281,6 +320,8 @@ void from_text(const Field<S, T>& field, S& s, std::string_view text, const std:
     if (!is_name(text, field.may_be_empty))
       refuse(field.may_be_empty ? "a name (letters, digits, '_' and '/')" : "a name (letters, digits, '_' and '/'; not empty)");
     s.*field.member = std::string(text);
+  } else if constexpr (std::is_same_v<T, std::filesystem::path>) {
+    s.*field.member = std::filesystem::path(text);
   } else {
     for (std::size_t i = 0; i < field.choice_count; ++i)
       if (text == field.choices[i].name) {
@@ -294,12 +335,12 @@ void from_text(const Field<S, T>& field, S& s, std::string_view text, const std:
   }
 }
 
-/// Whether the value is valid: in its range (numbers) or one of its choices (enums).
+/// Whether the value is valid: in its range (numbers) or one of its choices (enums); any bool or path is.
 template <typename S, typename T>
 bool in_range(const Field<S, T>& field, const S& s) {
-  if constexpr (std::is_same_v<T, double> || std::is_same_v<T, int>)
-    return field.range.contains(double(s.*field.member));
-  else if constexpr (std::is_same_v<T, bool>)
+  if constexpr (is_number_v<T>)
+    return field.range.contains(double(s.*field.member));  // a std::uint64_t beyond 2^53 rounds, far past any finite bound
+  else if constexpr (std::is_same_v<T, bool> || std::is_same_v<T, std::filesystem::path>)
     return true;
   else if constexpr (std::is_same_v<T, std::string>)
     return is_name(s.*field.member, field.may_be_empty);
@@ -307,11 +348,13 @@ bool in_range(const Field<S, T>& field, const S& s) {
     return std::string_view(choice_name(field, s.*field.member)) != "?";
 }
 
-/// The message for a value out of range, without the name: "must be in (0, 1]".
+/// The message for a value out of range, without the name: "must be in (0, 1]"; "" for a bool or a path.
 template <typename S, typename T>
 std::string requirement(const Field<S, T>& field) {
-  if constexpr (std::is_same_v<T, double> || std::is_same_v<T, int>)
+  if constexpr (is_number_v<T>)
     return requirement(field.range, field.unit);
+  else if constexpr (std::is_same_v<T, bool> || std::is_same_v<T, std::filesystem::path>)
+    return "";
   else if constexpr (std::is_same_v<T, std::string>)
     return field.may_be_empty ? "must be a name (letters, digits, '_' and '/')" : "must be a name (letters, digits, '_' and '/'; not empty)";
   else
@@ -339,8 +382,8 @@ struct Setting {
   std::string unit;
   std::string doc;
   std::string range;        ///< "(0, 1]" for a bounded number, "" otherwise
-  std::string requirement;  ///< "must be in (0, 1]"; "" for a bool
-  Range bounds;             ///< a number's valid range; any() for a bool or a choice
+  std::string requirement;  ///< "must be in (0, 1]"; "" for a bool or a path
+  Range bounds;             ///< a number's valid range; any() for a bool, a name, a path or a choice
   std::function<std::string(const R&)> get;
   std::function<void(R&, std::string_view)> set;  ///< throws as from_text, naming the dotted name
   std::function<bool(const R&)> valid;
@@ -362,7 +405,7 @@ void flatten_into(std::vector<Setting<R>>& out, const std::string& prefix, Acces
       s.type = type_name(field);
       s.unit = field.unit;
       s.doc = field.doc;
-      if constexpr (std::is_same_v<T, double> || std::is_same_v<T, int>) {
+      if constexpr (is_number_v<T>) {
         if (field.range.bounded()) s.range = interval(field.range);
         s.requirement = requirement(field);
         s.bounds = field.range;

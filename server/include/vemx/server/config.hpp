@@ -6,8 +6,12 @@
 #include <filesystem>
 #include <stdexcept>
 #include <string>
+#include <tuple>
+#include <vector>
 
+#include "vemx/common/robot_kinds.hpp"
 #include "vemx/explorer/trial.hpp"
+#include "vemx/fields/fields.hpp"
 #include "vemx/ros2_backend/config.hpp"
 
 namespace vemx::server {
@@ -49,11 +53,47 @@ struct ServerConfig {
   double default_minutes = 12.0;     ///< a trial's robot time when StartTrial leaves it 0 (the paper's 12)
   double max_minutes = 24.0 * 60.0;  ///< longest trial accepted
   explorer::TrialConfig trial;       ///< defaults of every trial (StartTrial options override them)
-  /// The robots this server may drive: "sim" (the simulator) and "ros2" (a real robot over ROS 2 DDS). A
-  /// server moves a real robot only where its config says so.
-  std::vector<std::string> robots = {"sim"};
+  /// The robots this server may drive, of vemx::kRobotKinds: sim (the simulator) and ros2 (a real robot over
+  /// ROS 2 DDS). A server moves a real robot only where its config says so.
+  std::vector<std::string> robots = {std::string(kSimRobot)};
   /// A ros2 robot's settings, the YAML's `robot:` section (StartTrial options "robot.NAME" override them).
   ros2::Ros2Config ros2_robot;
+
+  /// The plain fields, each once, in the order --print-config writes them: their YAML keys, valid ranges and
+  /// the comments --print-config gives them (empty: none). Reading the YAML, validate() and to_yaml() are
+  /// derived from it. Not in it: `listen` (host and port in one "HOST:PORT"), `trial` (its own settings, with
+  /// default_minutes as trial.minutes), `robots` (a list) and `robot` (ros2_robot's settings); the rules
+  /// between fields are in validate(). The units are left out: the names say them, and the messages name none.
+  static constexpr auto fields() {
+    using S = ServerConfig;
+    using namespace vemx::fields;
+    return std::tuple{
+        path("data", &S::data_dir, ""),
+        path("token_file", &S::token_file, "private (chmod 600); a non-loopback listen needs one"),
+        path("tls_cert_file", &S::tls_cert_file, "with tls_key_file: the port speaks TLS only"),
+        path("tls_key_file", &S::tls_key_file, ""),
+        flag("insecure", &S::insecure, "true: a non-loopback listen without TLS is allowed"),
+        path("worlds_dir", &S::worlds_dir, "world files (NAME.yaml: world NAME) beside the shipped worlds; empty: DATA/worlds"),
+        path("default_models", &S::default_models_dir, ""),
+        number("workers", &S::workers, "", closed(0, 256).with_note("0: one per core"), "0: one per core"),
+        number("io_threads", &S::io_threads, "", closed(1, 64), ""),
+        number("queue_capacity", &S::queue_capacity, "", closed(0, 100000).shown_as("[0, 100000]"), ""),
+        number("max_frame_bytes", &S::max_frame_bytes, "", closed(4096, 1u << 30).shown_as("[4096, 1 GiB]"), ""),
+        number("chunk_bytes", &S::chunk_bytes, "", at_least(1024).said_as("must be at least 1024 and leave 1 KiB of a frame"), ""),
+        number("subscriber_queue", &S::subscriber_queue, "", closed(1, 1000000).shown_as("[1, 1000000]"), ""),
+        number("max_outstanding_answer_bytes", &S::max_outstanding_answer_bytes, "", closed(1u << 20, 1ull << 34).shown_as("[1 MiB, 16 GiB]"),
+               "unwritten answer bytes before a connection's next request is read"),
+        number("max_upload_spool_bytes", &S::max_upload_spool_bytes, "", closed(1u << 20, 1ull << 40).shown_as("[1 MiB, 1 TiB]"),
+               "the sizes of all open uploads together"),
+        flag("reads_need_token", &S::reads_need_token, ""),
+        number("max_connections", &S::max_connections, "", closed(1, 100000).shown_as("[1, 100000]"), "one more is closed at once"),
+        number("max_connections_before_hello", &S::max_connections_before_hello, "", at_least(1).shown_as("[1, max_connections]"), ""),
+        number("hello_timeout_s", &S::hello_timeout_s, "", closed(0.05, 3600), "without Hello this long: closed with HELLO_REQUIRED"),
+        number("idle_timeout_s", &S::idle_timeout_s, "", closed(1, 7 * 24 * 3600).or_value(0).said_as("must be 0 (never) or in [1, one week]"),
+               "nothing either way this long: closed with IDLE_TIMEOUT; 0: never"),
+        number("max_minutes", &S::max_minutes, "", open_closed(0, 7 * 24 * 60).shown_as("(0, one week]"), ""),
+    };
+  }
 };
 
 class ConfigError : public std::runtime_error {
@@ -66,7 +106,8 @@ class ConfigError : public std::runtime_error {
 ServerConfig load_server_config(const std::filesystem::path& file);
 /// "HOST:PORT" into the config; throws ConfigError naming `field` on a malformed address.
 void set_listen(ServerConfig& config, const std::string& address, const std::string& field = "listen");
-/// Range checks of every field (ConfigError naming the field).
+/// Range checks of every field (ConfigError naming the field): those of fields(), then the rules between
+/// fields, the robots, the robot's and the trial's settings.
 void validate(const ServerConfig& config);
 /// Whether the server's port speaks TLS (both files given).
 inline bool uses_tls(const ServerConfig& config) { return !config.tls_cert_file.empty(); }

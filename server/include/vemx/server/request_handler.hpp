@@ -101,6 +101,10 @@ struct ConnectionState {
   std::uint64_t next_upload = 1;
 };
 
+/// Which requests need the token (PROTOCOL.md §4): `mutating` always (when the server has one), `read` only
+/// with `reads_need_token`, `open` never (Hello, Unsubscribe, and bodies that are refused anyway).
+enum class Access { open, read, mutating };
+
 class RequestHandler {
  public:
   static constexpr std::uint64_t kMaxUploadBytes = 1ull << 30;
@@ -122,6 +126,17 @@ class RequestHandler {
   void error(ConnectionState& connection, std::uint64_t request_id, wire::ErrorCode code, std::string_view message) const;
 
  private:
+  /// One request a client may send: its Envelope body, its access and its handler (the request table,
+  /// request_handler.cpp: the one list that dispatch() and access_of() read).
+  struct Request {
+    wire::Envelope::BodyCase body;
+    Access access;
+    void (*handle)(const RequestHandler& handler, const wire::Envelope& request, ConnectionState& c);
+  };
+  /// The request table's row of `body`, or nullptr for a body no client may send (an answer, telemetry).
+  static const Request* request_of(wire::Envelope::BodyCase body);
+  friend Access access_of(wire::Envelope::BodyCase body);
+
   void dispatch(const wire::Envelope& request, ConnectionState& c) const;
   void send(ConnectionState& c, std::uint64_t request_id, wire::Envelope& answer) const;
   /// A file answer's FileChunks, framed as the connection's writer takes them (Outbox::push_file).
@@ -153,9 +168,7 @@ class RequestHandler {
   ServerState& server_;
 };
 
-/// Which requests need the token (PROTOCOL.md §4): `mutating` always (when the server has one), `read` only
-/// with `reads_need_token`, `open` never (Hello, Unsubscribe, and bodies that are refused anyway).
-enum class Access { open, read, mutating };
+/// A body's access, from the request table (open for a body that is no request).
 Access access_of(wire::Envelope::BodyCase body);
 
 }  // namespace vemx::server
