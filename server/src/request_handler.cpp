@@ -364,15 +364,17 @@ void RequestHandler::status(std::uint64_t id, ConnectionState& c) const {
 
 void RequestHandler::start_trial(std::uint64_t id, const wire::StartTrial& r, ConnectionState& c) const {
   TrialRequest request;
-  request.world = r.world();
-  request.condition = r.condition();
-  request.seed = r.seed();
-  request.minutes = r.minutes();
+  explorer::TrialRequest& trial = request.trial;
+  trial.world = r.world();
+  trial.condition = r.condition();
+  trial.seed = r.seed();
+  trial.minutes = r.minutes();
+  const std::map<std::string, std::string> options(r.options().begin(), r.options().end());  // by name, as the record keeps them
+  trial.settings.assign(options.begin(), options.end());
+  trial.robot.kind = r.robot().empty() ? std::string(kSimRobot) : r.robot();
+  trial.robot.domain_id = r.has_domain() ? int(r.domain()) : -1;
+  trial.robot.ros_namespace = r.ros_namespace();
   request.model = r.model();
-  request.options = {r.options().begin(), r.options().end()};
-  request.robot = r.robot().empty() ? std::string(kSimRobot) : r.robot();
-  if (r.has_domain()) request.domain = r.domain();
-  request.ros_namespace = r.ros_namespace();
   request.rooms_yaml = r.rooms_yaml();
   request.memory = r.memory();
   const auto [trial_id, position] = server_.manager.start(request);

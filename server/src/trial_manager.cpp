@@ -71,11 +71,11 @@ TrialManager::TrialManager(const ServerConfig& config, TrialStore& trials, model
 TrialManager::~TrialManager() { shutdown(); }
 
 MemoryInfo TrialManager::attachable_memory(const TrialRequest& request, const std::string& architecture) const {
-  if (!find_condition(request.condition)->takes_memory) {
+  if (!find_condition(request.trial.condition)->takes_memory) {
     std::string takers;
     for (const ConditionSpec& c : kConditionSpecs)
       if (c.takes_memory) takers += std::string(takers.empty() ? "" : " and ") + std::string(c.name);
-    throw InvalidArgument("memory", "a memory is for the " + takers + " conditions, not " + request.condition);
+    throw InvalidArgument("memory", "a memory is for the " + takers + " conditions, not " + request.trial.condition);
   }
   if (!request.model.empty()) throw InvalidArgument("model", "a trial on a memory starts from the memory's current version; give no model");
   MemoryInfo memory;
@@ -85,7 +85,7 @@ MemoryInfo TrialManager::attachable_memory(const TrialRequest& request, const st
     throw NotFound("memory", "no memory '" + request.memory + "'");
   }
   if (memory.architecture != architecture)
-    throw IncompatibleModel("memory", "memory '" + memory.name + "' is a " + memory.architecture + " memory; the " + request.condition +
+    throw IncompatibleModel("memory", "memory '" + memory.name + "' is a " + memory.architecture + " memory; the " + request.trial.condition +
                                           " condition needs a " + architecture + " one");
   return memory;
 }
@@ -93,12 +93,9 @@ MemoryInfo TrialManager::attachable_memory(const TrialRequest& request, const st
 std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& request) {
   auto live = std::make_shared<ManagedTrial>();
   // The robot: a kind this server drives (FailedPrecondition otherwise); the world: one its host offers.
-  explorer::RobotHost& host = hosts_.get(request.robot);
-  host.check_world(request.world);
-  explorer::TrialRequest asked{request.world, request.condition, request.seed, request.minutes, {request.options.begin(), request.options.end()}, {}};
-  asked.robot.kind = request.robot;
-  asked.robot.domain_id = request.domain.value_or(-1);
-  asked.robot.ros_namespace = request.ros_namespace;
+  const explorer::TrialRequest& asked = request.trial;
+  explorer::RobotHost& host = hosts_.get(asked.robot.kind);
+  host.check_world(asked.world);
   std::optional<MemoryInfo> memory;
   // PROTOCOL.md §5.2 steps 4b-5, between the settings and their ranges: the robot, then the model or memory.
   auto check_robot_and_model = [&](explorer::TrialConfig& tc) {
@@ -119,7 +116,7 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
   const explorer::TrialConfig tc = explorer::resolve_trial(config_.trial, asked, limits, check_robot_and_model);
   const double minutes = explorer::requested_minutes(asked, limits);
   nlohmann::json options = nlohmann::json::object();
-  for (const auto& [name, value] : request.options) options[name] = value;
+  for (const auto& [name, value] : asked.settings) options[name] = value;
   live->config = tc;
   live->exclusive_robot = host.exclusive_robot(tc);
 
@@ -131,7 +128,7 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
   r.minutes = minutes;
   r.model_id = live->model ? live->model->id : "";
   r.options_json = options.dump();
-  r.robot = live->exclusive_robot.empty() ? request.robot : live->exclusive_robot;
+  r.robot = live->exclusive_robot.empty() ? asked.robot.kind : live->exclusive_robot;
   r.created_utc = utc_now();
   r.memory = request.memory;
   live->memory = request.memory;

@@ -19,9 +19,9 @@ namespace vemx::explorer {
 
 /// What a host offers: what a server advertises and checks requests against.
 struct HostInfo {
-  std::string kind;                                     ///< "sim": the simulated robot
+  std::string kind;                                     ///< one of vemx::kRobotKinds
   std::vector<std::string> worlds;                      ///< the names a trial may give as its world
-  std::vector<std::string> capabilities;                ///< words for the protocol's Welcome (e.g. "sim")
+  std::vector<std::string> capabilities;                ///< words for the protocol's Welcome ("sim", "robot:ros2")
   robot::ClockMode clock = robot::ClockMode::lockstep;  ///< how its robots' time moves
 };
 

@@ -15,6 +15,7 @@
 #include <tuple>
 #include <vector>
 
+#include "vemx/common/robot_kinds.hpp"
 #include "vemx/explorer/events.hpp"
 #include "vemx/explorer/report.hpp"
 #include "vemx/explorer/rooms.hpp"
@@ -35,9 +36,9 @@ std::optional<Condition> condition_from_string(const std::string& name);
 /// Which robot a trial drives: a host's kind and, for a real robot, where it is and what the building's
 /// rooms are. Not settings: a trial's request names them, as it names the world.
 struct RobotTarget {
-  std::string kind = "sim";   ///< "sim" (the simulator) or "ros2"
-  int domain_id = -1;         ///< ros2: the DDS domain; -1: the host's default
-  std::string ros_namespace;  ///< ros2: the robot's namespace
+  std::string kind{kSimRobot};  ///< one of vemx::kRobotKinds
+  int domain_id = -1;           ///< ros2: the DDS domain; -1: the host's default
+  std::string ros_namespace;    ///< ros2: the robot's namespace
   /// ros2: the rooms of a rooms file (rooms_file.hpp); none: the report has no rooms and says so.
   std::optional<std::vector<RoomInfo>> rooms;
   /// The host's own settings for this trial ("robot.sensor_timeout_s" -> "2"), checked by the host.

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "vemx/explorer/robot_host.hpp"
+#include "vemx/explorer/trial_request.hpp"
 #include "vemx/model_store/store.hpp"
 #include "vemx/server/config.hpp"
 #include "vemx/server/memory_registry.hpp"
@@ -23,17 +24,12 @@
 
 namespace vemx::server {
 
+/// A StartTrial as the trial manager takes it: the trial itself, as every front door asks for one
+/// (explorer::resolve_trial resolves it), and what only a server's trial has.
 struct TrialRequest {
-  std::string world;
-  std::string condition;
-  std::uint64_t seed = 0;
-  double minutes = 0.0;                        ///< 0: the server's default
-  std::string model;                           ///< tag or id; empty: the condition's default
-  std::map<std::string, std::string> options;  ///< dotted trial settings; "robot.NAME": the robot host's
-  std::string robot = "sim";                   ///< the kind of robot: sim, ros2
-  std::optional<int> domain;                   ///< ros2: the DDS domain; none: the server's default
-  std::string ros_namespace;                   ///< ros2
-  std::string rooms_yaml;                      ///< ros2: a rooms file's text; empty: no rooms
+  explorer::TrialRequest trial;  ///< world, condition, seed, minutes (0: the server's default), options, robot
+  std::string model;             ///< tag or id; empty: the condition's default
+  std::string rooms_yaml;        ///< ros2: a rooms file's text; empty: no rooms
   /// A server memory to attach to (lstm-learning learns into it, lstm-inference scores with its newest
   /// version); empty: the model's private copy.
   std::string memory;

@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "vemx/common/robot_kinds.hpp"
+
 namespace vemx::server {
 
 struct TrialRecord {
@@ -29,8 +31,8 @@ struct TrialRecord {
   double sim_time_s = 0.0;
   int rooms_explored = 0;
   int anomaly_rooms_explored = 0;
-  std::string robot = "sim";  ///< the robot driven: "sim", or "ros2 domain D namespace /NS"
-  std::string memory;         ///< the server memory it attached to; empty for none
+  std::string robot{kSimRobot};  ///< the robot driven: its kind, or its exclusive name ("ros2 domain D namespace /NS")
+  std::string memory;            ///< the server memory it attached to; empty for none
   /// The size of its recording on disk (growing while it runs), when it has one; read from the file, not stored.
   std::optional<std::uint64_t> recording_bytes;
 };
