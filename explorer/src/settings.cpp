@@ -53,7 +53,7 @@ const std::vector<SettingInfo>& trial_settings() {
 
 void apply_setting(TrialConfig& config, const std::string& name, const std::string& value) { find(name).set(config, value); }
 
-void settle_coupled_settings(TrialConfig& config, const std::set<std::string>& given) {
+void apply_threshold_override(TrialConfig& config, const std::set<std::string>& given) {
   if (given.count("curiosity.ssim_threshold") && !given.count("memory.checkpoint_threshold")) config.memory.checkpoint_threshold = false;
 }
 

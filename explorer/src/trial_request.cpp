@@ -36,7 +36,7 @@ TrialConfig resolve_trial(const TrialConfig& defaults, const TrialRequest& reque
     }
     given.insert(name);
   }
-  settle_coupled_settings(config, given);
+  apply_threshold_override(config, given);
   if (checks) checks(config);
   validate(config);                              // InvalidArgument naming the setting
   if (config.duration_s * config.tick_hz < 1.0)  // a trial of no tick has nothing to report

@@ -189,7 +189,7 @@ ServerConfig load_server_config(const std::filesystem::path& file) {
     } else if (key == "trial") {
       std::set<std::string> given;
       apply_trial(file, "", v, config, given);
-      explorer::settle_coupled_settings(config.trial, given);
+      explorer::apply_threshold_override(config.trial, given);
     } else if (key == "robots") {
       if (!v.IsSequence()) throw ConfigError(where(file, v) + ": robots: must be a list, e.g. [" + robot_kind_names() + "]");
       config.robots.clear();

@@ -265,17 +265,17 @@ TEST(TrialSettings, AThresholdGivenWithoutTheChoiceOverridesTheCheckpointsOwn) {
   EXPECT_TRUE(c.memory.checkpoint_threshold) << "by default the checkpoint's own threshold";
   apply_setting(c, "curiosity.ssim_threshold", "0.9");
   EXPECT_TRUE(c.memory.checkpoint_threshold) << "one setting reaches its own field only";
-  settle_coupled_settings(c, {"curiosity.ssim_threshold"});
+  apply_threshold_override(c, {"curiosity.ssim_threshold"});
   EXPECT_FALSE(c.memory.checkpoint_threshold);
   EXPECT_EQ(c.curiosity.ssim_threshold, 0.9);
   // Both given (as --print-config writes them): each as given, whatever the order.
   TrialConfig both;
   apply_setting(both, "memory.checkpoint_threshold", "true");
   apply_setting(both, "curiosity.ssim_threshold", "0.9");
-  settle_coupled_settings(both, {"curiosity.ssim_threshold", "memory.checkpoint_threshold"});
+  apply_threshold_override(both, {"curiosity.ssim_threshold", "memory.checkpoint_threshold"});
   EXPECT_TRUE(both.memory.checkpoint_threshold);
   TrialConfig other;
-  settle_coupled_settings(other, {"curiosity.paper_gain"});
+  apply_threshold_override(other, {"curiosity.paper_gain"});
   EXPECT_TRUE(other.memory.checkpoint_threshold) << "no other setting turns it off";
 }
 

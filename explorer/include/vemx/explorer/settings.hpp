@@ -32,7 +32,7 @@ void apply_setting(TrialConfig& config, const std::string& name, const std::stri
 /// options, a --set list, a config file's trial section) are applied: a curiosity.ssim_threshold given
 /// without memory.checkpoint_threshold overrides the checkpoint's own threshold. Both given: each as given,
 /// so that --print-config's output read back means what it printed.
-void settle_coupled_settings(TrialConfig& config, const std::set<std::string>& given);
+void apply_threshold_override(TrialConfig& config, const std::set<std::string>& given);
 
 /// Why `name` is no trial setting: "no such trial setting; did you mean NEAREST? (vemx-server --print-config
 /// lists every trial setting under trial:)", the nearest names by edit distance where some are close; for a
