@@ -212,14 +212,13 @@ void validate(const ServerConfig& c) {
   auto require = [](bool ok, const std::string& message) {
     if (!ok) throw ConfigError(message);
   };
-  // trial.minutes first: its bound max_minutes is told through it (a max_minutes of 0 refuses every length).
-  require(c.default_minutes > 0 && c.default_minutes <= c.max_minutes, "trial.minutes: must be in (0, max_minutes]");
   try {
     fields::check(c);  // every range of ServerConfig::fields(), in list order
   } catch (const InvalidArgument& e) {
     throw ConfigError(e.what());
   }
-  require_field(c.chunk_bytes + 1024 <= c.max_frame_bytes, &ServerConfig::chunk_bytes);
+  require(c.default_minutes > 0 && c.default_minutes <= c.max_minutes, "trial.minutes: must be in (0, max_minutes]");
+  require_field(std::uint64_t(c.chunk_bytes) + 1024 <= c.max_frame_bytes, &ServerConfig::chunk_bytes);  // no wrap near 4 GiB
   require_field(c.max_connections_before_hello <= c.max_connections, &ServerConfig::max_connections_before_hello);
   require(c.tls_cert_file.empty() == c.tls_key_file.empty(),
           c.tls_cert_file.empty() ? "tls_cert_file: tls_key_file is given without it" : "tls_key_file: tls_cert_file is given without it");

@@ -11,6 +11,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -21,6 +22,7 @@
 
 #include "vemx/client/client.hpp"
 #include "vemx/explorer/settings.hpp"
+#include "vemx/fields/fields.hpp"
 #include "vemx/memory/checkpoint.hpp"
 #include "vemx/memory/models.hpp"
 #include "vemx/model_store/sha256.hpp"
@@ -1221,6 +1223,54 @@ TEST(Config, YamlSetsEveryLevelAndNamesTheBadField) {
   EXPECT_NE(message("trial:\n  tick_hz: -1\n").find("trial.tick_hz"), std::string::npos);
   EXPECT_NE(message("listen: nowhere\n").find("listen"), std::string::npos);
   EXPECT_NE(message("workers: [1, 2]\n").find("workers: must be a single value"), std::string::npos);
+  // Near 4 GiB a chunk size plus the frame's 1 KiB must not wrap around to a small number.
+  EXPECT_NE(message("chunk_bytes: 4294967000\n").find("chunk_bytes: must be at least 1024 and leave 1 KiB of a frame"), std::string::npos)
+      << message("chunk_bytes: 4294967000\n");
+  fs::remove_all(dir);
+}
+
+// Each number ServerConfig::fields() lists, one step outside its range at either end, is refused with the
+// field's name and the requirement its entry states; the value at a closed end is never refused for its own
+// range. Through the YAML file a user writes, not through validate() alone.
+TEST(Config, EveryNumberOneStepOutsideItsRangeIsRefusedNamingTheField) {
+  const fs::path dir = temporary_dir("config-ranges");
+  auto message = [&](const std::string& key, const std::string& value) {
+    std::ofstream(dir / "c.yaml") << key << ": " << value << "\n";
+    try {
+      server::load_server_config(dir / "c.yaml");
+    } catch (const server::ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  int checked = 0;
+  fields::for_each<server::ServerConfig>([&](const auto& field) {
+    using T = typename std::remove_cvref_t<decltype(field)>::Type;
+    if constexpr (fields::is_number_v<T>) {
+      const fields::Range& r = field.range;
+      const std::string refusal = std::string(field.name) + ": " + fields::requirement(r, field.unit);
+      auto text = [](double v) { return std::is_same_v<T, double> ? fields::format_number(v) : std::to_string(std::int64_t(v)); };
+      auto step_below = [&](double v) { return std::is_same_v<T, double> ? std::nextafter(v, -fields::inf) : v - 1; };
+      auto step_above = [&](double v) { return std::is_same_v<T, double> ? std::nextafter(v, fields::inf) : v + 1; };
+      if (r.lo != -fields::inf && !(std::is_unsigned_v<T> && r.lo == 0)) {
+        const double outside = r.lo_open ? r.lo : step_below(r.lo);
+        if (!(r.has_extra && r.extra == outside)) {
+          EXPECT_NE(message(field.name, text(outside)).find(refusal), std::string::npos)
+              << field.name << " = " << text(outside) << ": " << message(field.name, text(outside));
+          ++checked;
+        }
+        if (!r.lo_open) EXPECT_EQ(message(field.name, text(r.lo)).find(refusal), std::string::npos) << field.name << " = " << text(r.lo);
+      }
+      if (r.hi != fields::inf) {
+        const double outside = r.hi_open ? r.hi : step_above(r.hi);
+        EXPECT_NE(message(field.name, text(outside)).find(refusal), std::string::npos)
+            << field.name << " = " << text(outside) << ": " << message(field.name, text(outside));
+        ++checked;
+        if (!r.hi_open) EXPECT_EQ(message(field.name, text(r.hi)).find(refusal), std::string::npos) << field.name << " = " << text(r.hi);
+      }
+    }
+  });
+  EXPECT_GE(checked, 20) << "the bounds of ServerConfig's numbers";
   fs::remove_all(dir);
 }
 
