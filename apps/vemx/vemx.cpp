@@ -13,6 +13,7 @@
 #include <fstream>
 #include <iostream>
 #include <mutex>
+#include <optional>
 #include <sstream>
 
 #include <sys/wait.h>
@@ -21,6 +22,7 @@
 #include "vemx/client/client.hpp"
 #include "vemx/common/atomic_file.hpp"
 #include "vemx/common/conditions.hpp"
+#include "vemx/common/robot_kinds.hpp"
 #include "vemx/common/tool.hpp"
 #include "vemx/experiment/experiment.hpp"
 #include "vemx/experiment/slurm.hpp"
@@ -109,6 +111,15 @@ json model_json(const wire::ModelInfo& m) {
             {"created_utc", m.created_utc()}};
   j["final_ssim"] = std::isnan(m.final_ssim()) ? json(nullptr) : json(m.final_ssim());
   return j;
+}
+
+/// Prints `items` as one JSON array, each item as `to_json` writes it.
+template <typename Items, typename ToJson>
+int print_json_array(const Items& items, ToJson to_json) {
+  json list = json::array();
+  for (const auto& item : items) list.push_back(to_json(item));
+  std::cout << list.dump() << "\n";
+  return kOk;
 }
 
 // ---- status ----
@@ -385,12 +396,7 @@ int cmd_trial_start(const Options& o, const wire::StartTrial& start, bool watch_
 int cmd_trial_list(const Options& o, std::uint32_t limit) {
   const auto c = connect(o);
   const auto trials = c->list_trials(limit);
-  if (o.json_output) {
-    json list = json::array();
-    for (const auto& t : trials) list.push_back(trial_json(t));
-    std::cout << list.dump() << "\n";
-    return kOk;
-  }
+  if (o.json_output) return print_json_array(trials, trial_json);
   std::printf("%-9s %-11s %-18s %-15s %6s %7s %7s %-9s %-9s %-9s %s\n", "trial", "state", "world", "condition", "seed", "minutes", "rooms",
               "anomalous", "robot", "recording", "memory");
   for (const auto& t : trials) {
@@ -498,12 +504,7 @@ int print_model(const Options& o, const wire::ModelInfo& m, const char* verb) {
 int cmd_model_list(const Options& o) {
   const auto c = connect(o);
   const auto models = c->list_models();
-  if (o.json_output) {
-    json list = json::array();
-    for (const auto& m : models) list.push_back(model_json(m));
-    std::cout << list.dump() << "\n";
-    return kOk;
-  }
+  if (o.json_output) return print_json_array(models, model_json);
   std::printf("%-14s %-9s %6s %8s %s\n", "id", "arch", "steps", "ssim", "tags");
   for (const auto& m : models) {
     std::string tags;
@@ -556,12 +557,7 @@ int print_version(const Options& o, const wire::MemoryVersion& v, const std::str
 int cmd_memory_list(const Options& o) {
   const auto c = connect(o);
   const auto memories = c->list_memories();
-  if (o.json_output) {
-    json list = json::array();
-    for (const auto& m : memories) list.push_back(memory_json(m));
-    std::cout << list.dump() << "\n";
-    return kOk;
-  }
+  if (o.json_output) return print_json_array(memories, memory_json);
   std::printf("%-20s %-9s %7s %-14s %9s %8s %s\n", "name", "arch", "version", "model", "clips", "held-out", "trials");
   for (const auto& m : memories) {
     std::string trials = m.learning_trial().empty() ? "" : m.learning_trial() + " (learning)";
@@ -894,136 +890,234 @@ int cmd_slurm_task(const fs::path& submission, std::size_t index) {
   }
 }
 
-}  // namespace
+// ---- the command line ----
 
-int main(int argc, char** argv) {
-  CLI::App app{"vemx: drive a vemx-server from the command line"};
-  app.require_subcommand(1);
-  app.fallthrough();  // the common options work before or after the subcommand
-  app.footer(
-      "Exit codes: 0 ok; 1 the server refused (its error code is printed), or a watched trial failed (with why); 2 usage or input error\n"
-      "(a --set the server refuses included); 3 connection failed or lost (also under a watch or an experiment).\n"
-      "Examples:\n  vemx status\n  vemx trial start --world eight_rooms --condition frontier --seed 1 --minutes 12 --watch\n"
-      "  vemx report t000001 --png out/\n  vemx model upload baseline-convlstm.pt --tag baseline-convlstm");
-  Options o;
-  app.add_option("--server", o.server, "HOST:PORT of vemx-server (default 127.0.0.1:7878)");
-  app.add_option("--token-file", o.token_file, "file whose first line is the server's token");
-  app.add_flag("--tls", o.tls.enabled, "speak TLS to a server started with --tls-cert (its certificate is verified)");
-  app.add_option("--ca", o.tls.ca_file, "PEM file of the CA certificates that TLS trusts (implies --tls; default: the system's)")
-      ->check(CLI::ExistingFile);
-  app.add_flag("--json", o.json_output, "machine-readable output on stdout");
+/// A subcommand of `parent` whose first argument, `name`, is required.
+CLI::App* add_command(CLI::App* parent, const char* command, const char* about, const char* name, std::string& value, const char* help) {
+  CLI::App* c = parent->add_subcommand(command, about);
+  c->add_option(name, value, help)->required();
+  return c;
+}
 
-  auto* status = app.add_subcommand("status", "the server's uptime, trials, workers and models");
-
-  auto* trial = app.add_subcommand("trial", "start, list, stop and watch trials");
-  trial->require_subcommand(1);
-  wire::StartTrial start;
-  std::string world = "eight_rooms", condition = "frontier", model;
+/// `vemx trial ...`: its subcommands and what their options read.
+struct TrialCommands {
+  CLI::App *start = nullptr, *list = nullptr, *stop = nullptr, *watch = nullptr;
+  std::string world = "eight_rooms", condition = "frontier", model, memory;
   std::string seed_text = "0";  // text, checked: CLI11 reads "-1" into a std::uint64_t as its largest value
   double minutes = 0.0;
   std::vector<std::string> settings;
-  bool watch_it = false;
-  auto* trial_start = trial->add_subcommand("start", "queue a trial");
-  trial_start->add_option("--world", world, "a shipped world (default eight_rooms); for --robot ros2 a label for the building (default building)");
-  trial_start->add_option("--condition", condition, condition_names(", ", " or ") + " (default frontier)");
-  trial_start->add_option("--seed", seed_text, "start pose and sensor noise derive from it (default 0)")->check(tool::unsigned_integer());
-  trial_start->add_option("--minutes", minutes, "robot time (default: the server's, 12)");
-  trial_start->add_option("--model", model, "tag or id of the model (default: the condition's)");
-  std::string trial_memory;
-  trial_start->add_option("--memory", trial_memory,
-                          "attach to a server memory: lstm-learning learns into it, lstm-inference scores with its newest version");
-  trial_start->add_option("--set", settings, "override a trial setting, NAME=VALUE (e.g. exploration.frontier.gain_scale=2)");
-  trial_start->add_flag("--watch", watch_it, "watch it until it ends");
-  bool record = false;
-  trial_start->add_flag("--record", record, "record it as an MCAP file of ROS 2 topics (the setting record=true; `vemx report ID --mcap FILE`)");
-  std::string robot_kind = "sim", ros_namespace, rooms_file;
+  bool watch_it = false, record = false;
+  std::string robot_kind{kSimRobot}, ros_namespace, rooms_file;
   int domain = -1;
-  trial_start->add_option("--robot", robot_kind, "sim (the simulator, default) or ros2 (a ROS 2 robot over DDS; the server must allow it)")
-      ->check(CLI::IsMember({"sim", "ros2"}));
-  trial_start->add_option("--domain", domain, "ros2: the robot's DDS domain (default: the server's ROS_DOMAIN_ID)")->check(CLI::Range(0, 232));
-  trial_start->add_option("--namespace", ros_namespace, "ros2: the robot's ROS 2 namespace");
-  trial_start->add_option("--rooms", rooms_file, "ros2: a rooms file (YAML, `vemx-sim rooms` writes one) for the report's rooms");
   std::uint32_t limit = 0;
-  auto* trial_list = trial->add_subcommand("list", "trials, newest first");
-  trial_list->add_option("--limit", limit, "at most this many (default 100)");
   std::string trial_id;
-  auto* trial_stop = trial->add_subcommand("stop", "cancel a queued trial or end a running one");
-  trial_stop->add_option("ID", trial_id, "trial id")->required();
-  auto* trial_watch = trial->add_subcommand("watch", "SSIM, robot time and rooms of a trial, live");
-  trial_watch->add_option("ID", trial_id, "trial id")->required();
+};
 
-  auto* report = app.add_subcommand("report", "a finished trial's report");
+std::vector<std::string> robot_kind_list() {
+  std::vector<std::string> kinds;
+  for (const RobotKindSpec& k : kRobotKinds) kinds.emplace_back(k.name);
+  return kinds;
+}
+
+void add_trial_commands(CLI::App& app, TrialCommands& t) {
+  auto* trial = app.add_subcommand("trial", "start, list, stop and watch trials");
+  trial->require_subcommand(1);
+  t.start = trial->add_subcommand("start", "queue a trial");
+  t.start->add_option("--world", t.world, "a shipped world (default eight_rooms); for --robot ros2 a label for the building (default building)");
+  t.start->add_option("--condition", t.condition, condition_names(", ", " or ") + " (default frontier)");
+  t.start->add_option("--seed", t.seed_text, "start pose and sensor noise derive from it (default 0)")->check(tool::unsigned_integer());
+  t.start->add_option("--minutes", t.minutes, "robot time (default: the server's, 12)");
+  t.start->add_option("--model", t.model, "tag or id of the model (default: the condition's)");
+  t.start->add_option("--memory", t.memory, "attach to a server memory: lstm-learning learns into it, lstm-inference scores with its newest version");
+  t.start->add_option("--set", t.settings, "override a trial setting, NAME=VALUE (e.g. exploration.frontier.gain_scale=2)");
+  t.start->add_flag("--watch", t.watch_it, "watch it until it ends");
+  t.start->add_flag("--record", t.record, "record it as an MCAP file of ROS 2 topics (the setting record=true; `vemx report ID --mcap FILE`)");
+  t.start->add_option("--robot", t.robot_kind, "sim (the simulator, default) or ros2 (a ROS 2 robot over DDS; the server must allow it)")
+      ->check(CLI::IsMember(robot_kind_list()));
+  t.start->add_option("--domain", t.domain, "ros2: the robot's DDS domain (default: the server's ROS_DOMAIN_ID)")->check(CLI::Range(0, 232));
+  t.start->add_option("--namespace", t.ros_namespace, "ros2: the robot's ROS 2 namespace");
+  t.start->add_option("--rooms", t.rooms_file, "ros2: a rooms file (YAML, `vemx-sim rooms` writes one) for the report's rooms");
+  t.list = trial->add_subcommand("list", "trials, newest first");
+  t.list->add_option("--limit", t.limit, "at most this many (default 100)");
+  t.stop = add_command(trial, "stop", "cancel a queued trial or end a running one", "ID", t.trial_id, "trial id");
+  t.watch = add_command(trial, "watch", "SSIM, robot time and rooms of a trial, live", "ID", t.trial_id, "trial id");
+}
+
+/// The StartTrial that `vemx trial start`'s options ask for.
+wire::StartTrial start_request(const TrialCommands& t) {
+  wire::StartTrial start;
+  start.set_world(t.world);
+  start.set_condition(t.condition);
+  start.set_seed(tool::to_unsigned(t.seed_text));
+  start.set_minutes(t.minutes);
+  start.set_model(t.model);
+  start.set_memory(t.memory);
+  start.set_robot(t.robot_kind);
+  if (t.domain >= 0) start.set_domain(t.domain);
+  start.set_ros_namespace(t.ros_namespace);
+  if (!t.rooms_file.empty()) {
+    std::ifstream in(t.rooms_file);
+    if (!in) throw UsageError("--rooms: cannot read " + t.rooms_file);
+    start.set_rooms_yaml(std::string(std::istreambuf_iterator<char>(in), {}));
+  }
+  if (t.robot_kind == kRos2Robot && t.start->get_option("--world")->count() == 0) start.set_world("building");  // a label for a real building
+  for (const auto& s : t.settings) {
+    const auto eq = s.find('=');
+    if (eq == std::string::npos || eq == 0) throw UsageError("--set: '" + s + "' is not NAME=VALUE");
+    (*start.mutable_options())[s.substr(0, eq)] = s.substr(eq + 1);
+  }
+  if (t.record) (*start.mutable_options())["record"] = "true";
+  return start;
+}
+
+/// Runs the parsed `trial` subcommand; nothing when another was parsed.
+std::optional<int> run_trial_commands(const Options& o, const TrialCommands& t) {
+  if (t.start->parsed()) return cmd_trial_start(o, start_request(t), t.watch_it);
+  if (t.list->parsed()) return cmd_trial_list(o, t.limit);
+  if (t.stop->parsed()) return cmd_trial_stop(o, t.trial_id);
+  if (t.watch->parsed()) {
+    const auto c = connect(o);
+    return watch(*c, t.trial_id, o);
+  }
+  return std::nullopt;
+}
+
+/// `vemx report` and `vemx map`.
+struct ReportCommands {
+  CLI::App *report = nullptr, *map = nullptr;
+  std::string trial_id, png_dir, mcap_file, png_file;
   bool as_json = false, as_csv = false;
-  std::string png_dir;
-  report->add_option("ID", trial_id, "trial id")->required();
-  report->add_flag("--json", as_json, "the report.json of vemx-explore");
-  report->add_flag("--csv", as_csv, "the time series as CSV");
-  report->add_option("--png", png_dir, "write map.png, report.json and the map as Nav2's map_saver writes it (map.pgm, map.yaml) into this folder");
-  std::string mcap_file;
-  report->add_option("--mcap", mcap_file, "write the trial's MCAP recording (ROS 2 topics; Foxglove, ros2 bag) to this file");
+};
 
-  auto* map = app.add_subcommand("map", "a trial's final map as PNG");
-  std::string png_file;
-  map->add_option("ID", trial_id, "trial id")->required();
-  map->add_option("--png", png_file, "file to write")->required();
+void add_report_commands(CLI::App& app, ReportCommands& r) {
+  r.report = add_command(&app, "report", "a finished trial's report", "ID", r.trial_id, "trial id");
+  r.report->add_flag("--json", r.as_json, "the report.json of vemx-explore");
+  r.report->add_flag("--csv", r.as_csv, "the time series as CSV");
+  r.report->add_option("--png", r.png_dir,
+                       "write map.png, report.json and the map as Nav2's map_saver writes it (map.pgm, map.yaml) into this folder");
+  r.report->add_option("--mcap", r.mcap_file, "write the trial's MCAP recording (ROS 2 topics; Foxglove, ros2 bag) to this file");
 
+  r.map = add_command(&app, "map", "a trial's final map as PNG", "ID", r.trial_id, "trial id");
+  r.map->add_option("--png", r.png_file, "file to write")->required();
+}
+
+std::optional<int> run_report_commands(const Options& o, const ReportCommands& r) {
+  if (r.report->parsed()) return cmd_report(o, r.trial_id, r.as_json, r.as_csv, r.png_dir, r.mcap_file);
+  if (r.map->parsed()) return cmd_map(o, r.trial_id, r.png_file);
+  return std::nullopt;
+}
+
+/// `vemx model ...`.
+struct ModelCommands {
+  CLI::App *list = nullptr, *upload = nullptr, *download = nullptr, *tag_it = nullptr, *swap = nullptr;
+  std::string file, tag, role, reference, trial_id;
+};
+
+void add_model_commands(CLI::App& app, ModelCommands& m) {
   auto* models = app.add_subcommand("model", "list, upload, download, tag and swap checkpoints");
   models->require_subcommand(1);
-  auto* model_list = models->add_subcommand("list", "every stored model with its tags");
-  std::string file, tag, role, reference;
-  auto* model_upload = models->add_subcommand("upload", "upload FILE (its manifest FILE.json beside it)");
-  model_upload->add_option("FILE", file, "checkpoint")->required();
-  model_upload->add_option("--tag", tag, "tag it once stored");
-  auto* model_download = models->add_subcommand("download", "download a model to FILE (and FILE.json)");
-  model_download->add_option("MODEL", reference, "tag or id")->required();
-  model_download->add_option("FILE", file, "file to write")->required();
-  auto* model_tag = models->add_subcommand("tag", "point TAG at a model");
-  model_tag->add_option("MODEL", reference, "tag or id")->required();
-  model_tag->add_option("TAG", tag, "tag")->required();
-  auto* model_swap = models->add_subcommand("swap", "make a model a role's default, or the model of a running trial");
-  model_swap->add_option("MODEL", reference, "tag or id")->required();
-  auto* swap_role = model_swap->add_option("--role", role, "baseline-convlstm or baseline-vae");
-  auto* swap_trial = model_swap->add_option("--trial", trial_id, "a running trial");
+  m.list = models->add_subcommand("list", "every stored model with its tags");
+  m.upload = add_command(models, "upload", "upload FILE (its manifest FILE.json beside it)", "FILE", m.file, "checkpoint");
+  m.upload->add_option("--tag", m.tag, "tag it once stored");
+  m.download = add_command(models, "download", "download a model to FILE (and FILE.json)", "MODEL", m.reference, "tag or id");
+  m.download->add_option("FILE", m.file, "file to write")->required();
+  m.tag_it = add_command(models, "tag", "point TAG at a model", "MODEL", m.reference, "tag or id");
+  m.tag_it->add_option("TAG", m.tag, "tag")->required();
+  m.swap = add_command(models, "swap", "make a model a role's default, or the model of a running trial", "MODEL", m.reference, "tag or id");
+  auto* swap_role = m.swap->add_option("--role", m.role, "baseline-convlstm or baseline-vae");
+  auto* swap_trial = m.swap->add_option("--trial", m.trial_id, "a running trial");
   swap_role->excludes(swap_trial);
+}
 
+std::optional<int> run_model_commands(const Options& o, const ModelCommands& m) {
+  if (m.list->parsed()) return cmd_model_list(o);
+  if (m.upload->parsed()) return cmd_model_upload(o, m.file, m.tag);
+  if (m.download->parsed()) return cmd_model_download(o, m.reference, m.file);
+  if (m.tag_it->parsed()) {
+    const auto c = connect(o);
+    return print_model(o, c->tag_model(m.reference, m.tag), ("tagged " + m.tag + ":").c_str());
+  }
+  if (m.swap->parsed()) {
+    const auto c = connect(o);
+    const auto swapped = c->swap_model(m.reference, m.role, m.trial_id);
+    if (o.json_output)
+      std::cout << json{{"model_id", swapped.model_id()}, {"role", swapped.role()}, {"trial_id", swapped.trial_id()}}.dump() << "\n";
+    else
+      std::printf("swapped in %s for %s\n", swapped.model_id().c_str(),
+                  swapped.trial_id().empty() ? swapped.role().c_str() : swapped.trial_id().c_str());
+    return kOk;
+  }
+  return std::nullopt;
+}
+
+/// `vemx memory ...`.
+struct MemoryCommands {
+  CLI::App *create = nullptr, *list = nullptr, *history = nullptr, *snapshot = nullptr, *reset = nullptr, *remove = nullptr;
+  std::string name, from, to, tag;
+};
+
+void add_memory_commands(CLI::App& app, MemoryCommands& m) {
   auto* memories = app.add_subcommand("memory", "the server's named episodic memories: create, list, history, snapshot, reset, delete");
   memories->require_subcommand(1);
-  std::string memory_name, memory_from, memory_to;
-  auto* memory_create = memories->add_subcommand("create", "a memory whose first version is a model");
-  memory_create->add_option("NAME", memory_name, "1-64 characters of a-z, 0-9, '-', '_', '.'")->required();
-  memory_create->add_option("--from", memory_from, "the model's tag or id (e.g. baseline-convlstm)")->required();
-  auto* memory_list = memories->add_subcommand("list", "every memory: its version, model, clips learnt, held-out SSIM, trials attached");
-  auto* memory_history = memories->add_subcommand("history", "a memory's versions, oldest first, with their parents");
-  memory_history->add_option("NAME", memory_name, "memory")->required();
-  auto* memory_snapshot = memories->add_subcommand("snapshot", "tag the current version's model in the model store");
-  memory_snapshot->add_option("NAME", memory_name, "memory")->required();
-  memory_snapshot->add_option("--tag", tag, "tag")->required();
-  auto* memory_reset = memories->add_subcommand("reset", "a new version with an older version's model (or a model of its lineage)");
-  memory_reset->add_option("NAME", memory_name, "memory")->required();
-  memory_reset->add_option("--to", memory_to, "a version (3 or v3) or a model's tag or id")->required();
-  auto* memory_delete = memories->add_subcommand("delete", "forget a memory and its history (its models stay in the store)");
-  memory_delete->add_option("NAME", memory_name, "memory")->required();
+  m.create = add_command(memories, "create", "a memory whose first version is a model", "NAME", m.name, "1-64 characters of a-z, 0-9, '-', '_', '.'");
+  m.create->add_option("--from", m.from, "the model's tag or id (e.g. baseline-convlstm)")->required();
+  m.list = memories->add_subcommand("list", "every memory: its version, model, clips learnt, held-out SSIM, trials attached");
+  m.history = add_command(memories, "history", "a memory's versions, oldest first, with their parents", "NAME", m.name, "memory");
+  m.snapshot = add_command(memories, "snapshot", "tag the current version's model in the model store", "NAME", m.name, "memory");
+  m.snapshot->add_option("--tag", m.tag, "tag")->required();
+  m.reset = add_command(memories, "reset", "a new version with an older version's model (or a model of its lineage)", "NAME", m.name, "memory");
+  m.reset->add_option("--to", m.to, "a version (3 or v3) or a model's tag or id")->required();
+  m.remove = add_command(memories, "delete", "forget a memory and its history (its models stay in the store)", "NAME", m.name, "memory");
+}
 
-  auto* experiment_cmd = app.add_subcommand("experiment", "the paper's experiment: every condition on the same seeds, the summary and its figures");
-  ExperimentArgs ex;
-  experiment_cmd->add_option("--conditions", ex.conditions, "comma-separated (default " + condition_names(",", ",") + ")");
-  auto* trials_option = experiment_cmd->add_option("--trials", ex.trials, "trials per condition, seeds 1..N unless --seeds (default 10)");
-  experiment_cmd->add_option("--seeds", ex.seeds, "seeds, e.g. 1-10 or 101-110 or 1,5,9");
-  experiment_cmd->add_option("--minutes", ex.minutes, "robot time per trial (default 12)");
-  experiment_cmd->add_option("--world", ex.world, "a shipped world (default eight_rooms)");
-  experiment_cmd->add_option("--parallel", ex.parallel, "trials at once (default 2; the server it starts gets as many workers)");
-  experiment_cmd->add_option("--set", ex.settings, "a trial setting for every trial, NAME=VALUE");
-  experiment_cmd->add_option("--memory", ex.memory,
-                             "a server memory the lstm-learning trials learn into one after another (created from baseline-convlstm if new)");
-  experiment_cmd->add_option("--out", ex.out, "folder for plan.json, summary.md, summary.json, the figures and every report");
-  experiment_cmd->add_option("--backend", ex.backend, "server (default: a vemx-server, --server's or one of its own) or slurm (a job array)");
-  experiment_cmd->add_option("--partition", ex.slurm.partition, "slurm: the partition (default: the cluster's)");
-  experiment_cmd->add_option("--array-limit", ex.slurm.array_limit, "slurm: at most N trials at once (default: no limit of vemx's)");
-  experiment_cmd->add_option("--sbatch-arg", ex.slurm.sbatch_args, "slurm: one more sbatch option, e.g. --sbatch-arg=--time=30 (repeatable)")
+std::optional<int> run_memory_commands(const Options& o, const MemoryCommands& m) {
+  if (m.list->parsed()) return cmd_memory_list(o);
+  if (m.history->parsed()) return cmd_memory_history(o, m.name);
+  if (m.create->parsed()) return print_memory(o, connect(o)->create_memory(m.name, m.from));
+  if (m.snapshot->parsed()) return print_version(o, connect(o)->snapshot_memory(m.name, m.tag), "tagged " + m.tag);
+  if (m.reset->parsed()) return print_version(o, connect(o)->reset_memory(m.name, m.to), "reset");
+  if (m.remove->parsed()) {
+    connect(o)->delete_memory(m.name);
+    if (o.json_output)
+      std::cout << json{{"deleted", m.name}}.dump() << "\n";
+    else
+      std::printf("deleted memory %s\n", m.name.c_str());
+    return kOk;
+  }
+  return std::nullopt;
+}
+
+/// `vemx experiment` and `vemx slurm-task`.
+struct ExperimentCommands {
+  CLI::App *experiment = nullptr, *slurm_task = nullptr;
+  CLI::Option *trials_option = nullptr, *collect_option = nullptr;
+  ExperimentArgs args;
+  std::string task_plan;
+  std::string task_index = "0";
+};
+
+void add_experiment_commands(CLI::App& app, ExperimentCommands& e) {
+  e.experiment = app.add_subcommand("experiment", "the paper's experiment: every condition on the same seeds, the summary and its figures");
+  ExperimentArgs& ex = e.args;
+  CLI::App& cmd = *e.experiment;
+  cmd.add_option("--conditions", ex.conditions, "comma-separated (default " + condition_names(",", ",") + ")");
+  e.trials_option = cmd.add_option("--trials", ex.trials, "trials per condition, seeds 1..N unless --seeds (default 10)");
+  cmd.add_option("--seeds", ex.seeds, "seeds, e.g. 1-10 or 101-110 or 1,5,9");
+  cmd.add_option("--minutes", ex.minutes, "robot time per trial (default 12)");
+  cmd.add_option("--world", ex.world, "a shipped world (default eight_rooms)");
+  cmd.add_option("--parallel", ex.parallel, "trials at once (default 2; the server it starts gets as many workers)");
+  cmd.add_option("--set", ex.settings, "a trial setting for every trial, NAME=VALUE");
+  cmd.add_option("--memory", ex.memory,
+                 "a server memory the lstm-learning trials learn into one after another (created from baseline-convlstm if new)");
+  cmd.add_option("--out", ex.out, "folder for plan.json, summary.md, summary.json, the figures and every report");
+  cmd.add_option("--backend", ex.backend, "server (default: a vemx-server, --server's or one of its own) or slurm (a job array)");
+  cmd.add_option("--partition", ex.slurm.partition, "slurm: the partition (default: the cluster's)");
+  cmd.add_option("--array-limit", ex.slurm.array_limit, "slurm: at most N trials at once (default: no limit of vemx's)");
+  cmd.add_option("--sbatch-arg", ex.slurm.sbatch_args, "slurm: one more sbatch option, e.g. --sbatch-arg=--time=30 (repeatable)")
       ->allow_extra_args(false);
-  auto* collect_option =
-      experiment_cmd->add_option("--collect", ex.collect, "the summary and figures of whatever reports DIR holds, naming the trials still missing");
-  experiment_cmd->footer(
+  e.collect_option =
+      cmd.add_option("--collect", ex.collect, "the summary and figures of whatever reports DIR holds, naming the trials still missing");
+  cmd.footer(
       "Without --server it starts a vemx-server of its own (data in OUT/server). An interrupted experiment keeps the\n"
       "reports it finished in OUT/trials: the same command again resumes it. With another --world, --minutes, --set or\n"
       "--memory it is refused (exit 2, naming each), since its summary would label those reports with settings they did\n"
@@ -1031,90 +1125,68 @@ int main(int argc, char** argv) {
       "--backend slurm submits the trials without a report as one Slurm job array (sbatch) and follows it with squeue;\n"
       "each task runs one trial with vemx-explore on its node. OUT must be on storage every node shares, at the same path.");
 
-  std::string task_plan;
-  std::string task_index = "0";
-  auto* slurm_task = app.add_subcommand("slurm-task", "one trial of a Slurm experiment's submission (what each array task runs)");
-  slurm_task->add_option("--plan", task_plan, "OUT/slurm/submission-K.json")->required();
-  slurm_task->add_option("--index", task_index, "the array task id: which trial of it")->required()->check(tool::unsigned_integer());
+  e.slurm_task = app.add_subcommand("slurm-task", "one trial of a Slurm experiment's submission (what each array task runs)");
+  e.slurm_task->add_option("--plan", e.task_plan, "OUT/slurm/submission-K.json")->required();
+  e.slurm_task->add_option("--index", e.task_index, "the array task id: which trial of it")->required()->check(tool::unsigned_integer());
+}
+
+std::optional<int> run_experiment_commands(const Options& o, ExperimentCommands& e, bool server_named) {
+  if (e.slurm_task->parsed()) return cmd_slurm_task(e.task_plan, tool::to_unsigned(e.task_index));
+  if (!e.experiment->parsed()) return std::nullopt;
+  e.args.trials_given = e.trials_option->count() > 0;
+  if (e.collect_option->count() > 0)
+    for (const char* name : {"--conditions", "--trials", "--seeds", "--minutes", "--world", "--parallel", "--set", "--memory", "--out", "--backend",
+                             "--partition", "--array-limit", "--sbatch-arg"})
+      if (e.experiment->get_option(name)->count() > 0)
+        throw UsageError(std::string("--collect: the plan comes from DIR/plan.json; give --collect alone, without ") + name);
+  return cmd_experiment(o, e.args, server_named);
+}
+
+void add_common_options(CLI::App& app, Options& o) {
+  app.require_subcommand(1);
+  app.fallthrough();  // the common options work before or after the subcommand
+  app.footer(
+      "Exit codes: 0 ok; 1 the server refused (its error code is printed), or a watched trial failed (with why); 2 usage or input error\n"
+      "(a --set the server refuses included); 3 connection failed or lost (also under a watch or an experiment).\n"
+      "Examples:\n  vemx status\n  vemx trial start --world eight_rooms --condition frontier --seed 1 --minutes 12 --watch\n"
+      "  vemx report t000001 --png out/\n  vemx model upload baseline-convlstm.pt --tag baseline-convlstm");
+  app.add_option("--server", o.server, "HOST:PORT of vemx-server (default 127.0.0.1:7878)");
+  app.add_option("--token-file", o.token_file, "file whose first line is the server's token");
+  app.add_flag("--tls", o.tls.enabled, "speak TLS to a server started with --tls-cert (its certificate is verified)");
+  app.add_option("--ca", o.tls.ca_file, "PEM file of the CA certificates that TLS trusts (implies --tls; default: the system's)")
+      ->check(CLI::ExistingFile);
+  app.add_flag("--json", o.json_output, "machine-readable output on stdout");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"vemx: drive a vemx-server from the command line"};
+  Options o;
+  add_common_options(app, o);
+  auto* status = app.add_subcommand("status", "the server's uptime, trials, workers and models");
+  TrialCommands trial;
+  add_trial_commands(app, trial);
+  ReportCommands report;
+  add_report_commands(app, report);
+  ModelCommands model;
+  add_model_commands(app, model);
+  MemoryCommands memory;
+  add_memory_commands(app, memory);
+  ExperimentCommands experiment;
+  add_experiment_commands(app, experiment);
 
   return tool::run(
       "vemx", app, argc, argv,
       [&] {
-    if (model_swap->parsed() && role.empty() && trial_id.empty()) throw UsageError("model swap: give --role or --trial");
+    if (model.swap->parsed() && model.role.empty() && model.trial_id.empty()) throw UsageError("model swap: give --role or --trial");
     if (status->parsed()) return cmd_status(o);
-    if (slurm_task->parsed()) return cmd_slurm_task(task_plan, tool::to_unsigned(task_index));
-    if (experiment_cmd->parsed()) {
-      ex.trials_given = trials_option->count() > 0;
-      if (collect_option->count() > 0)
-        for (const char* name : {"--conditions", "--trials", "--seeds", "--minutes", "--world", "--parallel", "--set", "--memory", "--out",
-                                 "--backend", "--partition", "--array-limit", "--sbatch-arg"})
-          if (experiment_cmd->get_option(name)->count() > 0)
-            throw UsageError(std::string("--collect: the plan comes from DIR/plan.json; give --collect alone, without ") + name);
-      return cmd_experiment(o, ex, app.get_option("--server")->count() > 0);
-    }
-    if (trial_start->parsed()) {
-      start.set_world(world);
-      start.set_condition(condition);
-      start.set_seed(tool::to_unsigned(seed_text));
-      start.set_minutes(minutes);
-      start.set_model(model);
-      start.set_memory(trial_memory);
-      start.set_robot(robot_kind);
-      if (domain >= 0) start.set_domain(domain);
-      start.set_ros_namespace(ros_namespace);
-      if (!rooms_file.empty()) {
-        std::ifstream in(rooms_file);
-        if (!in) throw UsageError("--rooms: cannot read " + rooms_file);
-        start.set_rooms_yaml(std::string(std::istreambuf_iterator<char>(in), {}));
-      }
-      if (robot_kind == "ros2" && trial_start->get_option("--world")->count() == 0) start.set_world("building");  // a label for a real building
-      for (const auto& s : settings) {
-        const auto eq = s.find('=');
-        if (eq == std::string::npos || eq == 0) throw UsageError("--set: '" + s + "' is not NAME=VALUE");
-        (*start.mutable_options())[s.substr(0, eq)] = s.substr(eq + 1);
-      }
-      if (record) (*start.mutable_options())["record"] = "true";
-      return cmd_trial_start(o, start, watch_it);
-    }
-    if (trial_list->parsed()) return cmd_trial_list(o, limit);
-    if (trial_stop->parsed()) return cmd_trial_stop(o, trial_id);
-    if (trial_watch->parsed()) {
-      const auto c = connect(o);
-      return watch(*c, trial_id, o);
-    }
-    if (report->parsed()) return cmd_report(o, trial_id, as_json, as_csv, png_dir, mcap_file);
-    if (map->parsed()) return cmd_map(o, trial_id, png_file);
-    if (model_list->parsed()) return cmd_model_list(o);
-    if (model_upload->parsed()) return cmd_model_upload(o, file, tag);
-    if (model_download->parsed()) return cmd_model_download(o, reference, file);
-    if (model_tag->parsed()) {
-      const auto c = connect(o);
-      return print_model(o, c->tag_model(reference, tag), ("tagged " + tag + ":").c_str());
-    }
-    if (memory_list->parsed()) return cmd_memory_list(o);
-    if (memory_history->parsed()) return cmd_memory_history(o, memory_name);
-    if (memory_create->parsed()) return print_memory(o, connect(o)->create_memory(memory_name, memory_from));
-    if (memory_snapshot->parsed()) return print_version(o, connect(o)->snapshot_memory(memory_name, tag), "tagged " + tag);
-    if (memory_reset->parsed()) return print_version(o, connect(o)->reset_memory(memory_name, memory_to), "reset");
-    if (memory_delete->parsed()) {
-      connect(o)->delete_memory(memory_name);
-      if (o.json_output)
-        std::cout << json{{"deleted", memory_name}}.dump() << "\n";
-      else
-        std::printf("deleted memory %s\n", memory_name.c_str());
-      return kOk;
-    }
-    if (model_swap->parsed()) {
-      const auto c = connect(o);
-      const auto swapped = c->swap_model(reference, role, trial_id);
-      if (o.json_output)
-        std::cout << json{{"model_id", swapped.model_id()}, {"role", swapped.role()}, {"trial_id", swapped.trial_id()}}.dump() << "\n";
-      else
-        std::printf("swapped in %s for %s\n", swapped.model_id().c_str(),
-                    swapped.trial_id().empty() ? swapped.role().c_str() : swapped.trial_id().c_str());
-      return kOk;
-    }
-    return kUsage;
+    std::optional<int> code = run_experiment_commands(o, experiment, app.get_option("--server")->count() > 0);
+    if (!code) code = run_trial_commands(o, trial);
+    if (!code) code = run_report_commands(o, report);
+    if (!code) code = run_model_commands(o, model);
+    if (!code) code = run_memory_commands(o, memory);
+    return code.value_or(kUsage);
       },
       {tool::exit_rule<client::RemoteError>(kRefused, "the server refused: "), tool::exit_rule<client::ConnectionError>(kConnection),
        tool::exit_rule<std::runtime_error>(kRefused)},  // e.g. a trial of an experiment that failed

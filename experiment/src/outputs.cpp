@@ -165,20 +165,17 @@ std::vector<fs::path> draw_figures(const fs::path& out) {
   return written;
 }
 
-}  // namespace
-
-std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vector<TrialResult>& results, const json& summary) {
-  std::vector<fs::path> written;
-  fs::create_directories(plan.out);
+/// Removes what an earlier run wrote of kFigureFiles.
+void remove_earlier_outputs(const fs::path& out) {
   for (const char* name : kFigureFiles) {
     std::error_code ec;
-    fs::remove(plan.out / name, ec);
-    if (ec) throw std::runtime_error("figures: cannot remove the earlier " + (plan.out / name).string() + ": " + ec.message());
+    fs::remove(out / name, ec);
+    if (ec) throw std::runtime_error("figures: cannot remove the earlier " + (out / name).string() + ": " + ec.message());
   }
-  write_text(plan.out / "summary.json", summary.dump(2) + "\n");
-  written.push_back(plan.out / "summary.json");
+}
 
-  std::ostringstream md;
+/// summary.md's title, where the trials ran (Slurm) and which are missing.
+void md_heading(std::ostream& md, const ExperimentPlan& plan, const json& summary) {
   md << "# vemx experiment: " << plan.world << ", " << plan.minutes << " min per trial, seeds";
   for (auto s : plan.seeds) md << " " << s;
   md << "\n\n";
@@ -197,6 +194,10 @@ std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vecto
     for (const json& m : summary.at("missing")) md << " " << m.get<std::string>();
     md << ".\n\n";
   }
+}
+
+/// The rooms explored per condition, with Fisher's p.
+void md_rooms_table(std::ostream& md, const json& summary) {
   md << "| condition | trials | anomaly rooms | plain rooms | anomalous share | first room anomalous | p vs frontier | p vs lstm-inference | "
         "wall time |\n"
      << "| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
@@ -207,6 +208,10 @@ std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vecto
        << p_text(c.at("p_vs_lstm_inference")) << " | " << fixed(c.at("wall_time_s").get<double>(), 0) << " s |\n";
   }
   md << "\np: Fisher's exact test (two-sided) of anomaly vs plain rooms explored, against the named condition.\n";
+}
+
+/// Coverage and the time in rooms of each kind, per condition.
+void md_time_in_rooms_table(std::ostream& md, const json& summary) {
   std::set<std::string> kinds;
   for (const auto& c : summary.at("conditions"))
     for (const auto& [kind, seconds] : c.at("time_in_rooms_by_kind_s").items()) kinds.insert(kind);
@@ -225,33 +230,43 @@ std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vecto
     md << "\n";
   }
   md << "\nTimes are means per trial of the robot time spent inside rooms of each kind.\n";
+}
+
+/// The learners' held-out SSIM at the start and after rooms, where a condition measured forgetting.
+void md_forgetting_table(std::ostream& md, const json& summary) {
   bool any_forgetting = false;
   for (const auto& c : summary.at("conditions")) any_forgetting |= !c.at("forgetting").is_null();
-  if (any_forgetting) {
-    auto ssim_text = [](const json& v) { return v.is_null() ? std::string("-") : fixed(v.get<double>(), 3); };
-    md << "\n| condition | held-out SSIM at the start | after an anomalous room | after a plain room |\n| --- | --- | --- | --- |\n";
-    for (const auto& c : summary.at("conditions")) {
-      const json& f = c.at("forgetting");
-      if (f.is_null()) continue;
-      md << "| " << c.at("condition").get<std::string>() << " | " << ssim_text(f.at("held_out_ssim_start")) << " | "
-         << ssim_text(f.at("held_out_ssim_after_anomalous_room")) << " (" << f.at("rooms_left_anomalous") << " rooms left) | "
-         << ssim_text(f.at("held_out_ssim_after_plain_room")) << " (" << f.at("rooms_left_plain") << " rooms left) |\n";
-    }
-    md << "\nForgetting: the learner's mean SSIM on held-out empty-world clips, at the start and each time the robot left a room.\n";
+  if (!any_forgetting) return;
+  auto ssim_text = [](const json& v) { return v.is_null() ? std::string("-") : fixed(v.get<double>(), 3); };
+  md << "\n| condition | held-out SSIM at the start | after an anomalous room | after a plain room |\n| --- | --- | --- | --- |\n";
+  for (const auto& c : summary.at("conditions")) {
+    const json& f = c.at("forgetting");
+    if (f.is_null()) continue;
+    md << "| " << c.at("condition").get<std::string>() << " | " << ssim_text(f.at("held_out_ssim_start")) << " | "
+       << ssim_text(f.at("held_out_ssim_after_anomalous_room")) << " (" << f.at("rooms_left_anomalous") << " rooms left) | "
+       << ssim_text(f.at("held_out_ssim_after_plain_room")) << " (" << f.at("rooms_left_plain") << " rooms left) |\n";
   }
-  if (summary.contains("memory")) {
-    md << "\n## Memory `" << summary.at("memory").at("name").get<std::string>()
-       << "`\n\nIts versions, oldest first: the lstm-learning trials learnt into it one after another.\n\n"
-          "| version | reason | trial | seed | steps | clips learnt | held-out SSIM | rooms explored (anomalous / plain) |\n"
-          "| --- | --- | --- | --- | --- | --- | --- | --- |\n";
-    for (const json& v : summary.at("memory").at("versions")) {
-      md << "| " << v.at("version") << " | " << v.at("reason").get<std::string>() << " | "
-         << (v.at("trial_id").get<std::string>().empty() ? "-" : v.at("trial_id").get<std::string>()) << " | "
-         << (v.at("seed").is_null() ? "-" : v.at("seed").dump()) << " | " << v.at("steps") << " | " << v.at("clips_learned") << " | "
-         << (v.at("held_out_ssim").is_null() ? "-" : fixed(v.at("held_out_ssim").get<double>(), 4)) << " | "
-         << (v.at("anomaly_rooms").is_null() ? "-" : v.at("anomaly_rooms").dump() + " / " + v.at("plain_rooms").dump()) << " |\n";
-    }
+  md << "\nForgetting: the learner's mean SSIM on held-out empty-world clips, at the start and each time the robot left a room.\n";
+}
+
+/// The shared memory's versions, where the experiment had one.
+void md_memory_section(std::ostream& md, const json& summary) {
+  if (!summary.contains("memory")) return;
+  md << "\n## Memory `" << summary.at("memory").at("name").get<std::string>()
+     << "`\n\nIts versions, oldest first: the lstm-learning trials learnt into it one after another.\n\n"
+        "| version | reason | trial | seed | steps | clips learnt | held-out SSIM | rooms explored (anomalous / plain) |\n"
+        "| --- | --- | --- | --- | --- | --- | --- | --- |\n";
+  for (const json& v : summary.at("memory").at("versions")) {
+    md << "| " << v.at("version") << " | " << v.at("reason").get<std::string>() << " | "
+       << (v.at("trial_id").get<std::string>().empty() ? "-" : v.at("trial_id").get<std::string>()) << " | "
+       << (v.at("seed").is_null() ? "-" : v.at("seed").dump()) << " | " << v.at("steps") << " | " << v.at("clips_learned") << " | "
+       << (v.at("held_out_ssim").is_null() ? "-" : fixed(v.at("held_out_ssim").get<double>(), 4)) << " | "
+       << (v.at("anomaly_rooms").is_null() ? "-" : v.at("anomaly_rooms").dump() + " / " + v.at("plain_rooms").dump()) << " |\n";
   }
+}
+
+/// Each condition's checkpoints and curiosity thresholds.
+void md_checkpoints_section(std::ostream& md, const json& summary) {
   md << "\n## Checkpoints\n\n| condition | sha256 at the start of its trials | curiosity threshold |\n| --- | --- | --- |\n";
   for (const auto& c : summary.at("conditions")) {
     std::string ids, thresholds;
@@ -260,6 +275,10 @@ std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vecto
     md << "| " << c.at("condition").get<std::string>() << " | " << (ids.empty() ? "none" : ids) << " | " << (thresholds.empty() ? "-" : thresholds)
        << " |\n";
   }
+}
+
+/// The settings overridden (--set) and every effective one.
+void md_settings_section(std::ostream& md, const ExperimentPlan& plan, const json& summary) {
   md << "\n## Settings\n\nOverridden by this experiment (`--set`):";
   if (plan.options.empty()) md << " none";
   for (const auto& [k, v] : plan.options) md << " `" << k << "=" << v << "`";
@@ -270,6 +289,10 @@ std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vecto
     for (const auto& v : values) list += (list.empty() ? "" : " / ") + v.get<std::string>();
     md << "| `" << name << "` | differed between trials: " << list << " |\n";
   }
+}
+
+/// Every trial: its rooms and where it ran.
+void md_trials_section(std::ostream& md, const json& summary) {
   md << "\n## Trials\n\n| condition | seed | rooms explored | anomalous | ran on |\n| --- | --- | --- | --- | --- |\n";
   for (const json& t : summary.at("trials")) {
     std::string where = t.at("trial_id").is_string() ? "server, trial " + t.at("trial_id").get<std::string>() : "-";
@@ -279,62 +302,87 @@ std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vecto
     md << "| " << t.at("condition").get<std::string>() << " | " << t.at("seed") << " | " << t.at("rooms_explored") << " | " << t.at("anomaly_rooms")
        << " | " << where << " |\n";
   }
-  write_text(plan.out / "summary.md", md.str());
-  written.push_back(plan.out / "summary.md");
-  write_text(plan.out / "rooms.csv", rooms_csv(summary));
-  written.push_back(plan.out / "rooms.csv");
+}
+
+/// summary.md: the summary for people.
+std::string summary_md(const ExperimentPlan& plan, const json& summary) {
+  std::ostringstream md;
+  md_heading(md, plan, summary);
+  md_rooms_table(md, summary);
+  md_time_in_rooms_table(md, summary);
+  md_forgetting_table(md, summary);
+  md_memory_section(md, summary);
+  md_checkpoints_section(md, summary);
+  md_settings_section(md, plan, summary);
+  md_trials_section(md, summary);
+  return md.str();
+}
+
+/// Figure 9 across trials: the shared memory's held-out SSIM per version, with the rooms of the trial behind each.
+std::string memory_versions_csv(const json& memory) {
+  std::ostringstream csv;
+  csv << "version,reason,trial_id,seed,steps,clips_learned,held_out_ssim,anomaly_rooms,plain_rooms,model_id\n";
+  for (const json& v : memory.at("versions"))
+    csv << v.at("version") << "," << v.at("reason").get<std::string>() << "," << v.at("trial_id").get<std::string>() << ","
+        << (v.at("seed").is_null() ? "" : std::to_string(v.at("seed").get<std::uint64_t>())) << "," << v.at("steps") << "," << v.at("clips_learned")
+        << "," << csv_number(v.at("held_out_ssim")) << "," << (v.at("anomaly_rooms").is_null() ? "" : v.at("anomaly_rooms").dump()) << ","
+        << (v.at("plain_rooms").is_null() ? "" : v.at("plain_rooms").dump()) << "," << v.at("model_id").get<std::string>() << "\n";
+  return csv.str();
+}
+
+/// Whether a CSV has more than its header line.
+bool has_rows(const std::string& csv) { return csv.find('\n') + 1 < csv.size(); }
+
+/// Figure 6's data: the last streamed map of one trial as a grey image (black walls, white free, grey
+/// unknown; north up), where it lies, and that trial's path with its SSIM. Returns the files written.
+std::vector<fs::path> write_ssim_map(const fs::path& out, const TrialResult& mapped) {
+  const wire::MapSnapshot& map = *mapped.map;
+  const auto cells = proto::decode_cells_rle(map.cells_rle(), std::size_t(map.width()) * map.height());
+  cv::Mat grid(int(map.height()), int(map.width()), CV_8UC1);
+  for (int y = 0; y < int(map.height()); ++y)
+    for (int x = 0; x < int(map.width()); ++x) {
+      const std::int8_t v = cells[std::size_t(y) * map.width() + std::size_t(x)];
+      grid.at<std::uint8_t>(int(map.height()) - 1 - y, x) = v < 0 ? 190 : v >= 50 ? 0 : 255;
+    }
+  std::vector<unsigned char> png;
+  cv::imencode(".png", grid, png);
+  write_file_atomically(out / "ssim_map_grid.png", std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+  const json meta = {{"condition", mapped.condition},      {"seed", mapped.seed},  {"origin_x", map.origin_x()}, {"origin_y", map.origin_y()},
+                     {"resolution_m", map.resolution_m()}, {"width", map.width()}, {"height", map.height()}};
+  write_text(out / "ssim_map.json", meta.dump(2) + "\n");
+  std::ostringstream csv;
+  csv << "t_s,x,y,yaw,ssim\n";
+  for (const json& s : mapped.report.at("time_series"))
+    csv << csv_number(s.at("t_s")) << "," << csv_number(s.at("x")) << "," << csv_number(s.at("y")) << "," << csv_number(s.at("yaw")) << ","
+        << csv_number(s.at("ssim")) << "\n";
+  write_text(out / "ssim_map.csv", csv.str());
+  return {out / "ssim_map_grid.png", out / "ssim_map.json", out / "ssim_map.csv"};
+}
+
+}  // namespace
+
+std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vector<TrialResult>& results, const json& summary) {
+  std::vector<fs::path> written;
+  auto write = [&](const char* name, const std::string& data) {
+    write_text(plan.out / name, data);
+    written.push_back(plan.out / name);
+  };
+  fs::create_directories(plan.out);
+  remove_earlier_outputs(plan.out);
+  write("summary.json", summary.dump(2) + "\n");
+  write("summary.md", summary_md(plan, summary));
+  write("rooms.csv", rooms_csv(summary));
   const TrialResult* source = ssim_source(results);
   if (source) {
     const std::string by_kind = ssim_by_kind_csv(*source, results);
-    if (by_kind.find('\n') + 1 < by_kind.size()) {  // more than the header: a room with SSIM
-      write_text(plan.out / "ssim_by_kind.csv", by_kind);
-      written.push_back(plan.out / "ssim_by_kind.csv");
-    }
-    write_text(plan.out / "ssim_trace.csv", ssim_trace_csv(*source));
-    written.push_back(plan.out / "ssim_trace.csv");
+    if (has_rows(by_kind)) write("ssim_by_kind.csv", by_kind);  // a room with SSIM
+    write("ssim_trace.csv", ssim_trace_csv(*source));
   }
   const std::string forgetting = forgetting_csv(results);
-  if (forgetting.find('\n') + 1 < forgetting.size()) {  // more than the header
-    write_text(plan.out / "forgetting.csv", forgetting);
-    written.push_back(plan.out / "forgetting.csv");
-  }
-  // Figure 9 across trials: the shared memory's held-out SSIM per version, with the rooms of the trial behind each.
-  if (summary.contains("memory")) {
-    std::ostringstream csv;
-    csv << "version,reason,trial_id,seed,steps,clips_learned,held_out_ssim,anomaly_rooms,plain_rooms,model_id\n";
-    for (const json& v : summary.at("memory").at("versions"))
-      csv << v.at("version") << "," << v.at("reason").get<std::string>() << "," << v.at("trial_id").get<std::string>() << ","
-          << (v.at("seed").is_null() ? "" : std::to_string(v.at("seed").get<std::uint64_t>())) << "," << v.at("steps") << "," << v.at("clips_learned")
-          << "," << csv_number(v.at("held_out_ssim")) << "," << (v.at("anomaly_rooms").is_null() ? "" : v.at("anomaly_rooms").dump()) << ","
-          << (v.at("plain_rooms").is_null() ? "" : v.at("plain_rooms").dump()) << "," << v.at("model_id").get<std::string>() << "\n";
-    write_text(plan.out / "memory_versions.csv", csv.str());
-    written.push_back(plan.out / "memory_versions.csv");
-  }
-  // Figure 6's data: the last streamed map of one trial as a grey image (black walls, white free, grey
-  // unknown; north up), where it lies, and that trial's path with its SSIM.
-  if (const TrialResult* mapped = source && source->map ? source : nullptr) {
-    const wire::MapSnapshot& map = *mapped->map;
-    const auto cells = proto::decode_cells_rle(map.cells_rle(), std::size_t(map.width()) * map.height());
-    cv::Mat grid(int(map.height()), int(map.width()), CV_8UC1);
-    for (int y = 0; y < int(map.height()); ++y)
-      for (int x = 0; x < int(map.width()); ++x) {
-        const std::int8_t v = cells[std::size_t(y) * map.width() + std::size_t(x)];
-        grid.at<std::uint8_t>(int(map.height()) - 1 - y, x) = v < 0 ? 190 : v >= 50 ? 0 : 255;
-      }
-    std::vector<unsigned char> png;
-    cv::imencode(".png", grid, png);
-    write_file_atomically(plan.out / "ssim_map_grid.png", std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
-    const json meta = {{"condition", mapped->condition},     {"seed", mapped->seed}, {"origin_x", map.origin_x()}, {"origin_y", map.origin_y()},
-                       {"resolution_m", map.resolution_m()}, {"width", map.width()}, {"height", map.height()}};
-    write_text(plan.out / "ssim_map.json", meta.dump(2) + "\n");
-    std::ostringstream csv;
-    csv << "t_s,x,y,yaw,ssim\n";
-    for (const json& s : mapped->report.at("time_series"))
-      csv << csv_number(s.at("t_s")) << "," << csv_number(s.at("x")) << "," << csv_number(s.at("y")) << "," << csv_number(s.at("yaw")) << ","
-          << csv_number(s.at("ssim")) << "\n";
-    write_text(plan.out / "ssim_map.csv", csv.str());
-    for (const char* f : {"ssim_map_grid.png", "ssim_map.json", "ssim_map.csv"}) written.push_back(plan.out / f);
-  }
+  if (has_rows(forgetting)) write("forgetting.csv", forgetting);
+  if (summary.contains("memory")) write("memory_versions.csv", memory_versions_csv(summary.at("memory")));
+  if (source && source->map)
+    for (fs::path& file : write_ssim_map(plan.out, *source)) written.push_back(std::move(file));
   for (fs::path& figure : draw_figures(plan.out)) written.push_back(std::move(figure));
   return written;
 }
