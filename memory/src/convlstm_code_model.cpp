@@ -102,16 +102,9 @@ TORCH_MODULE(CodeNetwork);
 
 }  // namespace
 
-struct CodeConvLstmAutoencoder::Impl {
+struct CodeConvLstmAutoencoder::Impl : detail::ModelState<CodeConvLstmConfig, CodeNetwork> {
   Impl(const CodeConvLstmConfig& c, std::uint64_t s)
-      : config((validate(c), c)),
-        seed(s),
-        network((torch::manual_seed(s), CodeNetwork(c))),
-        optimizer(network->parameters(), torch::optim::AdamOptions(c.learning_rate).eps(c.adam_epsilon)) {}
-  CodeConvLstmConfig config;
-  std::uint64_t seed;  ///< the initial weights', kept for clone()
-  CodeNetwork network;
-  torch::optim::Adam optimizer;
+      : ModelState((validate(c), c), s, torch::optim::AdamOptions(c.learning_rate).eps(c.adam_epsilon)) {}
   std::int64_t steps = 0;  ///< this model's Adam steps, for the decay (a loaded model starts again at 0)
 
   /// Clips as [N, T, 1, S, S].
@@ -160,17 +153,13 @@ std::vector<TensorShape> CodeConvLstmAutoencoder::tensors() const { return detai
 std::vector<char> CodeConvLstmAutoencoder::save_weights() const { return detail::save_state(*impl_->network); }
 void CodeConvLstmAutoencoder::load_weights(const std::vector<char>& archive) { detail::load_state(*impl_->network, archive, kArchitecture); }
 
-std::unique_ptr<NoveltyModel> CodeConvLstmAutoencoder::clone() const {
-  auto copy = std::make_unique<CodeConvLstmAutoencoder>(impl_->config, impl_->seed);
-  copy->copy_weights_from(*this);
-  return copy;
-}
+std::unique_ptr<NoveltyModel> CodeConvLstmAutoencoder::clone() const { return detail::clone_model(*this, *impl_); }
 
 void CodeConvLstmAutoencoder::copy_weights_from(const NoveltyModel& from) {
-  const auto* other = dynamic_cast<const CodeConvLstmAutoencoder*>(&from);
-  if (other == nullptr || other->impl_->config.size != impl_->config.size || other->impl_->config.frames != impl_->config.frames)
-    throw IncompatibleModel("copy_weights_from", "the two models have different architectures");
-  detail::copy_state(*impl_->network, *other->impl_->network);
+  const auto& other = detail::same_architecture<CodeConvLstmAutoencoder>(from, [this](const CodeConvLstmAutoencoder& o) {
+    return o.impl_->config.size == impl_->config.size && o.impl_->config.frames == impl_->config.frames;
+  });
+  detail::copy_state(*impl_->network, *other.impl_->network);
 }
 
 }  // namespace vemx::memory

@@ -301,16 +301,8 @@ void fused_adam_step(torch::optim::Adam& adam) {
   }
 }
 
-struct ConvLstmAutoencoder::Impl {
-  explicit Impl(const ConvLstmConfig& c, std::uint64_t s)
-      : config((validate(c), c)),
-        seed(s),
-        network((torch::manual_seed(s), Network(c))),
-        optimizer(network->parameters(), torch::optim::AdamOptions(c.learning_rate)) {}
-  ConvLstmConfig config;
-  std::uint64_t seed;  ///< the initial weights', kept for clone()
-  Network network;
-  torch::optim::Adam optimizer;
+struct ConvLstmAutoencoder::Impl : detail::ModelState<ConvLstmConfig, Network> {
+  explicit Impl(const ConvLstmConfig& c, std::uint64_t s) : ModelState((validate(c), c), s, torch::optim::AdamOptions(c.learning_rate)) {}
 
   /// A frame of the last clip reconstructed and its first_gates() row. A trial scores overlapping clips
   /// (the newest frames every score_every_ticks ticks), so most of a clip's frames were in the last one and
@@ -399,21 +391,16 @@ std::vector<std::vector<float>> ConvLstmAutoencoder::loss_gradients(const Clip& 
 }
 
 void ConvLstmAutoencoder::copy_weights_from(const NoveltyModel& from) {
-  const auto* other = dynamic_cast<const ConvLstmAutoencoder*>(&from);
-  if (other == nullptr) throw IncompatibleModel("copy_weights_from", "the two models have different architectures");
-  const ConvLstmConfig &a = impl_->config, &b = other->impl_->config;
-  if (a.size != b.size || a.frames != b.frames || a.layer_norm != b.layer_norm || a.encoder_channels != b.encoder_channels ||
-      a.lstm_channels != b.lstm_channels || a.bottleneck_channels != b.bottleneck_channels)
-    throw IncompatibleModel("copy_weights_from", "the two models have different architectures");
+  const auto& other = detail::same_architecture<ConvLstmAutoencoder>(from, [this](const ConvLstmAutoencoder& o) {
+    const ConvLstmConfig &a = impl_->config, &b = o.impl_->config;
+    return a.size == b.size && a.frames == b.frames && a.layer_norm == b.layer_norm && a.encoder_channels == b.encoder_channels &&
+           a.lstm_channels == b.lstm_channels && a.bottleneck_channels == b.bottleneck_channels;
+  });
   impl_->encoded.clear();
-  detail::copy_state(*impl_->network, *other->impl_->network);
+  detail::copy_state(*impl_->network, *other.impl_->network);
 }
 
-std::unique_ptr<NoveltyModel> ConvLstmAutoencoder::clone() const {
-  auto copy = std::make_unique<ConvLstmAutoencoder>(impl_->config, impl_->seed);
-  copy->copy_weights_from(*this);
-  return copy;
-}
+std::unique_ptr<NoveltyModel> ConvLstmAutoencoder::clone() const { return detail::clone_model(*this, *impl_); }
 
 int ConvLstmAutoencoder::frames_per_clip() const { return impl_->config.frames; }
 int ConvLstmAutoencoder::frame_width() const { return impl_->config.size; }

@@ -3,6 +3,7 @@
 
 #include <torch/torch.h>
 
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -26,6 +27,36 @@ std::vector<TensorShape> state_shapes(const torch::nn::Module& module);
 void load_state(torch::nn::Module& module, const std::vector<char>& archive, std::string_view model_name);
 void copy_state(torch::nn::Module& to, const torch::nn::Module& from);
 std::size_t count_parameters(const torch::nn::Module& module);
+
+/// What each model's Impl starts with: its configuration (validated by the caller), the seed of its initial
+/// weights (kept for clone()), the network those weights are and its Adam optimizer.
+template <typename Config, typename Network>
+struct ModelState {
+  ModelState(const Config& c, std::uint64_t s, const torch::optim::AdamOptions& adam)
+      : config(c), seed(s), network((torch::manual_seed(s), Network(c))), optimizer(network->parameters(), adam) {}
+  Config config;
+  std::uint64_t seed;
+  Network network;
+  torch::optim::Adam optimizer;
+};
+
+/// A model's clone(): a new Model of the configuration and seed its Impl `impl` was made with, the weights
+/// copied from `model`.
+template <typename Model, typename Impl>
+std::unique_ptr<NoveltyModel> clone_model(const Model& model, const Impl& impl) {
+  auto copy = std::make_unique<Model>(impl.config, impl.seed);
+  copy->copy_weights_from(model);
+  return copy;
+}
+
+/// copy_weights_from()'s check: `from` as a Model whose configuration `same` accepts, else
+/// vemx::IncompatibleModel.
+template <typename Model, typename Same>
+const Model& same_architecture(const NoveltyModel& from, Same same) {
+  const auto* other = dynamic_cast<const Model*>(&from);
+  if (other == nullptr || !same(*other)) throw IncompatibleModel("copy_weights_from", "the two models have different architectures");
+  return *other;
+}
 
 /// Layer normalisation over channels at each position (Keras' LayerNormalization(axis=-1) on NHWC).
 struct ChannelNormImpl : torch::nn::Module {

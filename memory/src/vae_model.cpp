@@ -51,16 +51,8 @@ TORCH_MODULE(VaeNetwork);
 
 }  // namespace
 
-struct VaeBaseline::Impl {
-  Impl(const VaeConfig& c, std::uint64_t s)
-      : config((validate(c), c)),
-        seed(s),
-        network((torch::manual_seed(s), VaeNetwork(c))),
-        optimizer(network->parameters(), torch::optim::AdamOptions(c.learning_rate)) {}
-  VaeConfig config;
-  std::uint64_t seed;  ///< the initial weights', kept for clone()
-  VaeNetwork network;
-  torch::optim::Adam optimizer;
+struct VaeBaseline::Impl : detail::ModelState<VaeConfig, VaeNetwork> {
+  Impl(const VaeConfig& c, std::uint64_t s) : ModelState((validate(c), c), s, torch::optim::AdamOptions(c.learning_rate)) {}
 };
 
 VaeBaseline::VaeBaseline(VaeConfig config, std::uint64_t seed) : impl_(std::make_unique<Impl>(config, seed)) { configure_torch_runtime(); }
@@ -123,17 +115,12 @@ double VaeBaseline::learn(const std::vector<Clip>& clips) {
 nlohmann::json VaeBaseline::hyperparameters() const { return hyperparameters_json(impl_->config); }
 std::vector<TensorShape> VaeBaseline::tensors() const { return detail::state_shapes(*impl_->network); }
 
-std::unique_ptr<NoveltyModel> VaeBaseline::clone() const {
-  auto copy = std::make_unique<VaeBaseline>(impl_->config, impl_->seed);
-  copy->copy_weights_from(*this);
-  return copy;
-}
+std::unique_ptr<NoveltyModel> VaeBaseline::clone() const { return detail::clone_model(*this, *impl_); }
 
 void VaeBaseline::copy_weights_from(const NoveltyModel& from) {
-  const auto* other = dynamic_cast<const VaeBaseline*>(&from);
-  if (other == nullptr || other->impl_->config.size != impl_->config.size || other->impl_->config.latent != impl_->config.latent)
-    throw IncompatibleModel("copy_weights_from", "the two models have different architectures");
-  detail::copy_state(*impl_->network, *other->impl_->network);
+  const auto& other = detail::same_architecture<VaeBaseline>(
+      from, [this](const VaeBaseline& o) { return o.impl_->config.size == impl_->config.size && o.impl_->config.latent == impl_->config.latent; });
+  detail::copy_state(*impl_->network, *other.impl_->network);
 }
 
 }  // namespace vemx::memory
