@@ -15,65 +15,47 @@
 
 namespace vemx::server {
 
+/// A failure of the protocol's own: it carries its wire code. Throw one of the types below.
+class ProtocolError : public std::runtime_error {
+ public:
+  ProtocolError(wire::ErrorCode code, const std::string& what) : std::runtime_error(what), code_(code) {}
+  wire::ErrorCode code() const noexcept { return code_; }
+
+ private:
+  wire::ErrorCode code_;
+};
+
+/// One type per wire code, so that a handler can catch one of them; what() is the message the client gets.
+template <wire::ErrorCode Code>
+class ServerError : public ProtocolError {
+ public:
+  explicit ServerError(const std::string& what) : ProtocolError(Code, what) {}
+};
+
 /// A request before Hello, or a second Hello.
-class HelloRequired : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
+using HelloRequired = ServerError<wire::HELLO_REQUIRED>;
 /// A Hello that offers no protocol version this server speaks (the connection closes after the answer).
-class VersionMismatch : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
+using VersionMismatch = ServerError<wire::VERSION_MISMATCH>;
 /// An Envelope with no body, a body this server does not know, or one only a server sends.
-class UnknownMessage : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
+using UnknownMessage = ServerError<wire::UNKNOWN_MESSAGE>;
 /// An operation that needs the server's token, on a connection whose Hello did not give it.
-class Unauthenticated : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
+using Unauthenticated = ServerError<wire::UNAUTHENTICATED>;
 /// Uploaded bytes that do not hash to the sha256 their UploadModel declared.
-class ChecksumMismatch : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
+using ChecksumMismatch = ServerError<wire::CHECKSUM_MISMATCH>;
 /// A trial refused because the queue of trials waiting for a worker is at its bound.
-class QueueFull : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
+using QueueFull = ServerError<wire::QUEUE_FULL>;
 /// A trial refused because the server is stopping.
-class ShuttingDown : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
+using ShuttingDown = ServerError<wire::SHUTTING_DOWN>;
 /// A name that is already taken (a memory's): what() is "field: reason".
-class AlreadyExists : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
-
+using AlreadyExists = ServerError<wire::ALREADY_EXISTS>;
 /// A server fault whose message the client should see (a valid upload the store failed to keep, a stored
 /// file that no longer matches its hash). Any failure not typed at all is a server fault too.
-class Internal : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+using Internal = ServerError<wire::INTERNAL>;
 
 /// The protocol's code for a failure (PROTOCOL.md §9), by its type:
 ///   proto::FrameError                   its own code (TRUNCATED_FRAME, FRAME_TOO_LARGE, NOT_AN_ENVELOPE)
-///   UnknownMessage, VersionMismatch, HelloRequired, Unauthenticated, ChecksumMismatch, QueueFull,
-///   ShuttingDown, AlreadyExists, Internal the code of the same name
+///   a ProtocolError (UnknownMessage, VersionMismatch, HelloRequired, Unauthenticated, ChecksumMismatch,
+///   QueueFull, ShuttingDown, AlreadyExists, Internal) its code
 ///   IncompatibleModel                   INCOMPATIBLE_MODEL
 ///   InvalidArgument, std::invalid_argument (the libraries' convention for a refused value) INVALID_ARGUMENT
 ///   NotFound                            NOT_FOUND
