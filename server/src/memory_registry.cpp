@@ -15,6 +15,20 @@ namespace {
 
 using sqlite::Statement;
 
+/// A new version of `memory` with the weights `model_id`, after the version whose model is `parent_model_id`
+/// (empty for a memory's first), made at `created_utc` for `reason`; its number is add_version()'s to give.
+MemoryVersion new_version(const std::string& memory, const std::string& model_id, const std::string& parent_model_id, const char* reason,
+                          std::optional<double> held_out_ssim, const std::string& created_utc) {
+  MemoryVersion v;
+  v.memory = memory;
+  v.model_id = model_id;
+  v.parent_model_id = parent_model_id;
+  v.reason = reason;
+  v.held_out_ssim = held_out_ssim;
+  v.created_utc = created_utc;
+  return v;
+}
+
 constexpr const char* kVersionColumns =
     "memory, version, model_id, parent_model_id, reason, trial_id, steps, clips_learned, held_out_ssim, created_utc";
 
@@ -126,13 +140,7 @@ MemoryInfo MemoryRegistry::create(const std::string& name, const std::string& fr
         .bind(2, manifest.architecture)
         .bind(3, now)
         .step();
-    MemoryVersion v;
-    v.memory = name;
-    v.model_id = manifest.id;
-    v.reason = "created";
-    if (measured) v.held_out_ssim = measured->mean;
-    v.created_utc = now;
-    add_version(std::move(v));
+    add_version(new_version(name, manifest.id, "", "created", measured ? std::optional<double>(measured->mean) : std::nullopt, now));
   });
   spdlog::info("memory {} created from model {}", name, manifest.id.substr(0, 12));
   return info_locked(name);
@@ -228,14 +236,8 @@ MemoryVersion MemoryRegistry::reset(const std::string& name, const std::string& 
       clips_learned = ancestor->clips_learned + std::uint64_t(std::max<std::int64_t>(0, since));
     }
     const MemoryVersion current = versions.back();
-    MemoryVersion v;
-    v.memory = name;
-    v.model_id = model_id;
-    v.parent_model_id = current.model_id;
-    v.reason = "reset";
+    MemoryVersion v = new_version(name, model_id, current.model_id, "reset", held_out, utc_now());
     v.clips_learned = clips_learned;
-    v.held_out_ssim = held_out;
-    v.created_utc = utc_now();
     impl_->db.transaction([&] { added = add_version(std::move(v)); });
   }
   spdlog::info("memory {} reset to model {} (version {})", name, added.model_id.substr(0, 12), added.version);
@@ -317,16 +319,11 @@ MemoryVersion MemoryRegistry::commit(const std::string& name, const std::string&
   MemoryVersion added;
   {
     std::lock_guard lock(mutex_);
-    MemoryVersion v;
-    v.memory = name;
-    v.model_id = model_id;
-    v.parent_model_id = parent.model_id;
-    v.reason = "learnt";
+    MemoryVersion v =
+        new_version(name, model_id, parent.model_id, "learnt", measured ? std::optional<double>(measured->mean) : std::nullopt, manifest.created_utc);
     v.trial_id = trial_id;
     v.steps = steps;
     v.clips_learned = parent.clips_learned + steps;
-    if (measured) v.held_out_ssim = measured->mean;
-    v.created_utc = manifest.created_utc;
     impl_->db.transaction([&] { added = add_version(std::move(v)); });
   }
   spdlog::info("memory {} version {}: model {} from trial {} ({} steps)", name, added.version, model_id.substr(0, 12), trial_id, steps);
