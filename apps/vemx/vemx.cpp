@@ -23,6 +23,7 @@
 #include "vemx/common/atomic_file.hpp"
 #include "vemx/common/conditions.hpp"
 #include "vemx/common/robot_kinds.hpp"
+#include "vemx/common/token_file.hpp"
 #include "vemx/common/tool.hpp"
 #include "vemx/experiment/experiment.hpp"
 #include "vemx/experiment/slurm.hpp"
@@ -45,12 +46,9 @@ struct Options {
 
 std::string read_token(const std::string& file) {
   if (file.empty()) return "";
-  std::ifstream in(file);
-  if (!in) throw UsageError("--token-file: cannot read '" + file + "'");
-  std::string token;
-  std::getline(in, token);
-  while (!token.empty() && std::isspace(static_cast<unsigned char>(token.back()))) token.pop_back();
-  return token;
+  std::optional<std::string> token = read_token_file(file);
+  if (!token) throw UsageError("--token-file: cannot read '" + file + "'");
+  return *token;
 }
 
 std::unique_ptr<client::Client> connect(const Options& o) {

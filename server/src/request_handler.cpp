@@ -1,6 +1,4 @@
 #include "vemx/server/request_handler.hpp"
-#include "vemx/common/conditions.hpp"
-#include "vemx/common/robot_kinds.hpp"
 
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
@@ -11,6 +9,9 @@
 #include <fstream>
 #include <type_traits>
 
+#include "vemx/common/conditions.hpp"
+#include "vemx/common/robot_kinds.hpp"
+#include "vemx/common/token_file.hpp"
 #include "vemx/explorer/trial.hpp"
 #include "vemx/memory/novelty_model.hpp"
 #include "vemx/model_store/sha256.hpp"
@@ -51,13 +52,10 @@ std::string role_list() {
 std::string read_token(const std::filesystem::path& file) {
   if (file.empty()) return {};
   require_private_file(file, "token_file");
-  std::ifstream in(file);
-  if (!in) throw ConfigError("token_file: cannot read '" + file.string() + "'");
-  std::string token;
-  std::getline(in, token);
-  while (!token.empty() && std::isspace(static_cast<unsigned char>(token.back()))) token.pop_back();
-  if (token.empty()) throw ConfigError("token_file: '" + file.string() + "' holds no token on its first line");
-  return token;
+  const std::optional<std::string> token = read_token_file(file);
+  if (!token) throw ConfigError("token_file: cannot read '" + file.string() + "'");
+  if (token->empty()) throw ConfigError("token_file: '" + file.string() + "' holds no token on its first line");
+  return *token;
 }
 
 /// Compares without an early exit, so the time taken does not tell how much of a guess was right.
