@@ -12,6 +12,7 @@ runs it so too): a pyenv or conda `python3` first on PATH may have no matplotlib
 """
 import argparse
 import csv
+import functools
 import json
 import os
 
@@ -43,11 +44,25 @@ def save(fig, out, name, written):
     plt.close(fig)
 
 
-def rooms_figure(out, written):
+def csv_figure(name):
+    """A figure drawn from DIR/NAME.csv's rows, saved as DIR/NAME.png and .pdf; none when the CSV has no rows.
+    The decorated function takes the rows and returns the figure."""
+
+    def wrap(draw):
+        @functools.wraps(draw)
+        def figure(out, written):
+            data = rows(os.path.join(out, f"{name}.csv"))
+            if data:
+                save(draw(data), out, name, written)
+
+        return figure
+
+    return wrap
+
+
+@csv_figure("rooms")
+def rooms_figure(data):
     """Figure 5: anomaly and plain rooms explored per condition, summed over the trials."""
-    data = rows(os.path.join(out, "rooms.csv"))
-    if not data:
-        return
     names = [r["condition"] for r in data]
     anomaly = [int(r["anomaly_rooms"]) for r in data]
     plain = [int(r["plain_rooms"]) for r in data]
@@ -63,14 +78,12 @@ def rooms_figure(out, written):
     ax.set_ylim(0, max(anomaly + plain + [1]) * 1.2)
     ax.yaxis.set_major_locator(matplotlib.ticker.MaxNLocator(integer=True))
     ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)
-    save(fig, out, "rooms", written)
+    return fig
 
 
-def ssim_by_kind_figure(out, written):
+@csv_figure("ssim_by_kind")
+def ssim_by_kind_figure(data):
     """Figure 8: SSIM per room kind, mean and standard deviation over the clips scored inside."""
-    data = rows(os.path.join(out, "ssim_by_kind.csv"))
-    if not data:
-        return
     kinds = [r["kind"] for r in data]
     mean = [float(r["mean"]) for r in data]
     std = [float(r["std"]) for r in data]
@@ -85,14 +98,12 @@ def ssim_by_kind_figure(out, written):
     ax.set_ylabel("SSIM (clip vs. reconstruction)")
     ax.set_xlabel("room kind (orange: plain)")
     ax.set_title(f"SSIM per room kind, {data[0]['condition']} (mean ± s.d.)")
-    save(fig, out, "ssim_by_kind", written)
+    return fig
 
 
-def ssim_trace_figure(out, written):
+@csv_figure("ssim_trace")
+def ssim_trace_figure(data):
     """Figure 7: one trial's SSIM over time, the rooms it was in as bands."""
-    data = rows(os.path.join(out, "ssim_trace.csv"))
-    if not data:
-        return
     t = np.array([float(r["t_s"]) for r in data])
     ssim = np.array([float(r["ssim"]) if r["ssim"] else np.nan for r in data])
     fig, ax = plt.subplots(figsize=(9, 3.6))
@@ -114,7 +125,7 @@ def ssim_trace_figure(out, written):
     ax.set_xlabel("robot time (s)")
     ax.set_ylabel("SSIM")
     ax.set_title(f"SSIM over time, {data[0]['condition']} seed {data[0]['seed']} (bands: blue anomalous rooms, orange plain)", pad=34)
-    save(fig, out, "ssim_trace", written)
+    return fig
 
 
 def ssim_map_figure(out, written):
@@ -145,11 +156,9 @@ def ssim_map_figure(out, written):
     save(fig, out, "ssim_map", written)
 
 
-def forgetting_figure(out, written):
+@csv_figure("forgetting")
+def forgetting_figure(data):
     """Figure 9: the learner's held-out SSIM over a trial, marked after anomalous and plain rooms."""
-    data = rows(os.path.join(out, "forgetting.csv"))
-    if not data:
-        return
     fig, ax = plt.subplots(figsize=(8, 3.8))
     seeds = sorted({r["seed"] for r in data}, key=int)
     for seed in seeds:
@@ -165,15 +174,13 @@ def forgetting_figure(out, written):
     ax.set_ylabel("held-out SSIM (empty world)")
     ax.set_title(f"Forgetting: the learner on held-out baseline clips ({len(seeds)} trials)")
     ax.legend(loc="lower left", fontsize=8, frameon=False)
-    save(fig, out, "forgetting", written)
+    return fig
 
 
-def memory_versions_figure(out, written):
+@csv_figure("memory_versions")
+def memory_versions_figure(data):
     """Figure 9 across trials: a shared memory's held-out SSIM at each version, the trials that learnt it
     shaded with the rooms each explored."""
-    data = rows(os.path.join(out, "memory_versions.csv"))
-    if not data:
-        return
     fig, ax = plt.subplots(figsize=(8, 3.8))
     measured = [r for r in data if r["held_out_ssim"]]
     ax.plot([int(r["version"]) for r in measured], [float(r["held_out_ssim"]) for r in measured], color="#444444", lw=1.0, marker="o",
@@ -200,7 +207,7 @@ def memory_versions_figure(out, written):
     ax.set_title(f"The shared memory over {len(trials)} learning trials: held-out SSIM per version", pad=28)
     if resets:
         ax.legend(loc="lower left", fontsize=8, frameon=False)
-    save(fig, out, "memory_versions", written)
+    return fig
 
 
 def main():

@@ -11,9 +11,10 @@ std::string join(std::string_view field, std::string_view reason) {
 }
 }  // namespace
 
-InvalidArgument::InvalidArgument(std::string_view field, std::string_view reason)
-    : std::invalid_argument(join(field, reason)), field_(field), reason_(reason) {}
+template <typename Base>
+FieldError<Base>::FieldError(std::string_view field, std::string_view reason) : Base(join(field, reason)), field_(field), reason_(reason) {}
 
-NotFound::NotFound(std::string_view field, std::string_view reason) : std::runtime_error(join(field, reason)), field_(field), reason_(reason) {}
+template class FieldError<std::invalid_argument>;
+template class FieldError<std::runtime_error>;
 
 }  // namespace vemx

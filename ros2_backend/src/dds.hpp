@@ -101,16 +101,23 @@ class Participant {
 /// A new QoS object for `qos`, with XCDR1 as the only data representation (what ROS 2 speaks).
 dds_qos_t* make_qos(const Qos& qos);
 
+/// A reader or writer of `topic` with `qos`, made by `create` (dds_create_reader or dds_create_writer,
+/// named `call` in a DdsError).
+template <typename Create>
+Entity endpoint(Create create, const char* call, Participant& participant, const dds_topic_descriptor_t& descriptor, const std::string& topic,
+                const Qos& qos) {
+  dds_qos_t* q = make_qos(qos);
+  const dds_entity_t e = create(participant.id(), participant.topic(descriptor, topic), q, nullptr);
+  dds_delete_qos(q);
+  return Entity(checked(e, call));
+}
+
 /// A writer of T (an idlc-generated struct) on one topic.
 template <typename T>
 class Writer {
  public:
-  Writer(Participant& participant, const dds_topic_descriptor_t& descriptor, const std::string& topic, const Qos& qos) : topic_(topic) {
-    dds_qos_t* q = make_qos(qos);
-    const dds_entity_t w = dds_create_writer(participant.id(), participant.topic(descriptor, topic), q, nullptr);
-    dds_delete_qos(q);
-    writer_ = Entity(checked(w, "dds_create_writer"));
-  }
+  Writer(Participant& participant, const dds_topic_descriptor_t& descriptor, const std::string& topic, const Qos& qos)
+      : topic_(topic), writer_(endpoint(dds_create_writer, "dds_create_writer", participant, descriptor, topic, qos)) {}
   void write(const T& sample) const {
     if (const dds_return_t rc = dds_write(writer_.id(), &sample); rc < 0) throw DdsError("dds_write " + topic_, rc);
   }
@@ -135,12 +142,8 @@ class Writer {
 template <typename T>
 class Reader {
  public:
-  Reader(Participant& participant, const dds_topic_descriptor_t& descriptor, const std::string& topic, const Qos& qos) : topic_(topic) {
-    dds_qos_t* q = make_qos(qos);
-    const dds_entity_t r = dds_create_reader(participant.id(), participant.topic(descriptor, topic), q, nullptr);
-    dds_delete_qos(q);
-    reader_ = Entity(checked(r, "dds_create_reader"));
-  }
+  Reader(Participant& participant, const dds_topic_descriptor_t& descriptor, const std::string& topic, const Qos& qos)
+      : topic_(topic), reader_(endpoint(dds_create_reader, "dds_create_reader", participant, descriptor, topic, qos)) {}
   dds_entity_t id() const { return reader_.id(); }
   const std::string& topic() const { return topic_; }
   /// Takes every sample waiting and calls f(const T&) (or f(const T&, const dds_sample_info_t&)) for each

@@ -9,15 +9,24 @@
 
 namespace vemx {
 
-/// A value that is not acceptable, named by its field: what() is "field: reason".
-class InvalidArgument : public std::invalid_argument {
+/// A failure of `Base` (a standard exception) that names its field: what() is "field: reason".
+template <typename Base>
+class FieldError : public Base {
  public:
-  InvalidArgument(std::string_view field, std::string_view reason);
+  FieldError(std::string_view field, std::string_view reason);
   const std::string& field() const noexcept { return field_; }
   const std::string& reason() const noexcept { return reason_; }
 
  private:
   std::string field_, reason_;
+};
+extern template class FieldError<std::invalid_argument>;  // both in errors.cpp
+extern template class FieldError<std::runtime_error>;
+
+/// A value that is not acceptable, named by its field: what() is "field: reason".
+class InvalidArgument : public FieldError<std::invalid_argument> {
+ public:
+  using FieldError::FieldError;
 };
 
 /// A model whose architecture, hyperparameters or weights do not fit where it is asked for.
@@ -27,14 +36,9 @@ class IncompatibleModel : public InvalidArgument {
 };
 
 /// Something named that does not exist (a trial, a model, a tag, a world): what() is "field: reason".
-class NotFound : public std::runtime_error {
+class NotFound : public FieldError<std::runtime_error> {
  public:
-  NotFound(std::string_view field, std::string_view reason);
-  const std::string& field() const noexcept { return field_; }
-  const std::string& reason() const noexcept { return reason_; }
-
- private:
-  std::string field_, reason_;
+  using FieldError::FieldError;
 };
 
 /// An operation the current state does not allow (the report of a trial that is still running).
