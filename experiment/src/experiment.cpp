@@ -239,7 +239,7 @@ std::vector<TrialResult> run_experiment(client::Client& client, const Experiment
       client.create_memory(plan.memory, "baseline-convlstm");
     }
   }
-  auto on_memory = [&](const Job& job) { return !plan.memory.empty() && job.condition == "lstm-learning"; };
+  auto on_memory = [&](const Job& job) { return !plan.memory.empty() && find_condition(job.condition)->learning; };  // the learning trials
 
   // Every end and the maps of every trial, streamed from before the first start so none is missed.
   std::mutex mutex;
