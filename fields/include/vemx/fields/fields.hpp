@@ -63,31 +63,19 @@ struct Range {
     return true;
   }
   constexpr bool bounded() const { return lo != -inf || hi != inf; }
-  constexpr Range finite_only() const {
-    Range r = *this;
-    r.finite = true;
-    return r;
-  }
-  constexpr Range shown_as(const char* text) const {
-    Range r = *this;
-    r.shown = text;
-    return r;
-  }
-  constexpr Range with_note(const char* text) const {
-    Range r = *this;
-    r.note = text;
-    return r;
-  }
-  constexpr Range said_as(const char* text) const {
-    Range r = *this;
-    r.said = text;
-    return r;
-  }
+  constexpr Range finite_only() const { return with(&Range::finite, true); }
+  constexpr Range shown_as(const char* text) const { return with(&Range::shown, text); }
+  constexpr Range with_note(const char* text) const { return with(&Range::note, text); }
+  constexpr Range said_as(const char* text) const { return with(&Range::said, text); }
   /// `v` is valid too, outside the interval (e.g. 0 for "off"); the message should say so (said_as).
-  constexpr Range or_value(double v) const {
+  constexpr Range or_value(double v) const { return with(&Range::has_extra, true).with(&Range::extra, v); }
+
+ private:
+  /// A copy with one member changed: the builders above.
+  template <typename M>
+  constexpr Range with(M Range::*member, M value) const {
     Range r = *this;
-    r.has_extra = true;
-    r.extra = v;
+    r.*member = value;
     return r;
   }
 };
