@@ -39,12 +39,12 @@ const std::vector<RecordedTopic>& recorded_topics() {
 struct McapRecorder::Impl {
   mcap::Writer& writer;
   RecordingFrames frames;
-  std::vector<std::uint16_t> channels;  // by Topic
+  std::vector<std::uint16_t> channels{};  // by Topic
   msg::Time stamp{};
   std::uint64_t log_time_ns = 0;
   std::size_t frontier_markers = 0;
-  cdr::Encoder encoder;                      // its buffers kept from message to message
-  std::vector<msg::PoseStamped> path_poses;  // likewise the path's
+  cdr::Encoder encoder{};                      // its buffers kept from message to message
+  std::vector<msg::PoseStamped> path_poses{};  // likewise the path's
 
   msg::Header header(const std::string& frame) const { return {stamp, const_cast<char*>(frame.c_str())}; }
 

@@ -1259,14 +1259,18 @@ TEST(Config, EveryNumberOneStepOutsideItsRangeIsRefusedNamingTheField) {
               << field.name << " = " << text(outside) << ": " << message(field.name, text(outside));
           ++checked;
         }
-        if (!r.lo_open) EXPECT_EQ(message(field.name, text(r.lo)).find(refusal), std::string::npos) << field.name << " = " << text(r.lo);
+        if (!r.lo_open) {
+          EXPECT_EQ(message(field.name, text(r.lo)).find(refusal), std::string::npos) << field.name << " = " << text(r.lo);
+        }
       }
       if (r.hi != fields::inf) {
         const double outside = r.hi_open ? r.hi : step_above(r.hi);
         EXPECT_NE(message(field.name, text(outside)).find(refusal), std::string::npos)
             << field.name << " = " << text(outside) << ": " << message(field.name, text(outside));
         ++checked;
-        if (!r.hi_open) EXPECT_EQ(message(field.name, text(r.hi)).find(refusal), std::string::npos) << field.name << " = " << text(r.hi);
+        if (!r.hi_open) {
+          EXPECT_EQ(message(field.name, text(r.hi)).find(refusal), std::string::npos) << field.name << " = " << text(r.hi);
+        }
       }
     }
   });
