@@ -269,13 +269,21 @@ std::vector<unsigned char> render_map_png(const TrialReport& report) {
   return encode_png(draw_map_figure(figure));
 }
 
+ReportFiles report_files(const TrialReport& report) {
+  const bool mapped = report.final_map.width > 0 && report.final_map.height > 0;
+  return {to_json(report).dump(2) + "\n", render_map_png(report), mapped ? nav2_pgm(report.final_map) : "",
+          mapped ? nav2_yaml(report.final_map, "map.pgm") : ""};
+}
+
 void write_report(const TrialReport& report, const std::filesystem::path& dir) {
+  const ReportFiles files = report_files(report);
   std::filesystem::create_directories(dir);
-  const std::string text = to_json(report).dump(2) + "\n";
-  const std::vector<unsigned char> png = render_map_png(report);
-  write_file_atomically(dir / "map.png", std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
-  if (report.final_map.width > 0 && report.final_map.height > 0) write_nav2_map(report.final_map, dir / "map.pgm");
-  write_file_atomically(dir / "report.json", text);  // last: a folder with report.json holds the others
+  write_file_atomically(dir / "map.png", std::string_view(reinterpret_cast<const char*>(files.png.data()), files.png.size()));
+  if (!files.pgm.empty()) {
+    write_file_atomically(dir / "map.pgm", files.pgm);
+    write_file_atomically(dir / "map.yaml", files.yaml);
+  }
+  write_file_atomically(dir / "report.json", files.json);  // last: a folder with report.json holds the others
 }
 
 }  // namespace vemx::explorer

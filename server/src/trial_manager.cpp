@@ -14,7 +14,6 @@
 #include "vemx/common/clock.hpp"
 #include "vemx/common/conditions.hpp"
 #include "vemx/common/errors.hpp"
-#include "vemx/explorer/nav2_map.hpp"
 #include "vemx/explorer/rooms_file.hpp"
 #include "vemx/explorer/settings.hpp"
 #include "vemx/explorer/trial.hpp"
@@ -423,9 +422,7 @@ void TrialManager::run(const std::shared_ptr<ManagedTrial>& live) {
     record.rooms_explored = s.rooms_explored;
     record.anomaly_rooms_explored = s.anomaly_rooms_explored;
     record.finished_utc = utc_now();
-    const bool mapped = report.final_map.width > 0 && report.final_map.height > 0;  // as vemx-explore writes them beside map.png
-    stored = StoredReport{explorer::to_json(report).dump(2) + "\n", explorer::render_map_png(report),
-                          mapped ? explorer::nav2_pgm(report.final_map) : "", mapped ? explorer::nav2_yaml(report.final_map, "map.pgm") : ""};
+    stored = explorer::report_files(report);  // as vemx-explore writes them
     spdlog::info("trial {} {}: {} rooms ({} anomalous) in {:.0f} s of robot time, {:.1f} s wall", record.id, record.state, s.rooms_explored,
                  s.anomaly_rooms_explored, s.sim_time_s, s.wall_time_s);
   } catch (const std::exception& e) {

@@ -103,9 +103,20 @@ nlohmann::json to_json(const TrialReport& report);
 /// Reads the JSON part back; throws std::runtime_error naming the field that is missing or wrong.
 TrialReport report_from_json(const nlohmann::json& json);
 
-/// Writes DIR/map.png, DIR/map.pgm and DIR/map.yaml (the final grid as Nav2's map_saver writes it, see
-/// nav2_map.hpp; left out for a trial that ended before its first map), then DIR/report.json, each to a
-/// temporary name first and then renamed, so that a reader never sees a half-written file.
+/// A finished trial's files: what vemx-explore writes into its --out folder and vemx-server stores with the
+/// trial, byte for byte the same.
+struct ReportFiles {
+  std::string json;                ///< report.json: to_json(report), indented by 2, with a final newline
+  std::vector<unsigned char> png;  ///< map.png: render_map_png(report)
+  /// map.pgm and map.yaml, the final grid as Nav2's map_saver writes it (nav2_map.hpp; the YAML names
+  /// map.pgm); both empty for a trial that ended before its first map.
+  std::string pgm, yaml;
+};
+ReportFiles report_files(const TrialReport& report);
+
+/// Writes report_files() into DIR: map.png, map.pgm and map.yaml (where the trial has a map), then
+/// report.json, each to a temporary name first and then renamed, so that a reader never sees a half-written
+/// file.
 void write_report(const TrialReport& report, const std::filesystem::path& dir);
 /// The final occupancy map (free, occupied, unknown) with the path coloured by time (blue to red), start and
 /// end marked and the rooms outlined and labelled by kind, drawn as a figure (map_figure.hpp): axes in

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "vemx/common/robot_kinds.hpp"
+#include "vemx/explorer/report.hpp"
 
 namespace vemx::server {
 
@@ -37,13 +38,9 @@ struct TrialRecord {
   std::optional<std::uint64_t> recording_bytes;
 };
 
-struct StoredReport {
-  std::string json;                ///< report.json
-  std::vector<unsigned char> png;  ///< map.png
-  /// The final map as Nav2's map_saver writes it (explorer/nav2_map.hpp): map.pgm and map.yaml; both empty for
-  /// a trial that ended before its first map, or stored before the server kept them.
-  std::string pgm, yaml;
-};
+/// A finished trial's report.json, map.png, map.pgm and map.yaml, as vemx-explore writes them; pgm and yaml
+/// are also empty for a trial stored before the server kept them.
+using StoredReport = explorer::ReportFiles;
 
 class TrialStore {
  public:
