@@ -1248,7 +1248,7 @@ TEST(Config, EveryNumberOneStepOutsideItsRangeIsRefusedNamingTheField) {
     using T = typename std::remove_cvref_t<decltype(field)>::Type;
     if constexpr (fields::is_number_v<T>) {
       const fields::Range& r = field.range;
-      const std::string refusal = std::string(field.name) + ": " + fields::requirement(r, field.unit);
+      const std::string refusal = fields::join(field.name, ": ", fields::requirement(r, field.unit));  // appended: GCC 12 -Wrestrict
       auto text = [](double v) { return std::is_same_v<T, double> ? fields::format_number(v) : std::to_string(std::int64_t(v)); };
       auto step_below = [&](double v) { return std::is_same_v<T, double> ? std::nextafter(v, -fields::inf) : v - 1; };
       auto step_above = [&](double v) { return std::is_same_v<T, double> ? std::nextafter(v, fields::inf) : v + 1; };
