@@ -141,12 +141,16 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
   // Every attachment is made under this mutex, so the check holds until attach() below.
   if (memory && learning) memories_.require_no_learner(memory->name);
   if (stopping_) throw ShuttingDown("the server is stopping");
-  const std::size_t idle = workers_.size() > running_.size() ? workers_.size() - running_.size() : 0;
+  // A worker whose trial has ended is only storing that end: it takes a handed trial next, so it counts as
+  // idle. A client that saw the end and starts the next trial at once gets queue_position 0 (§5.2).
+  std::size_t busy = 0;
+  for (const auto& [id, running] : running_) busy += running->ended ? 0 : 1;
+  const std::size_t idle = workers_.size() > busy ? workers_.size() - busy : 0;
   if (queue_.size() >= idle + std::size_t(config_.queue_capacity))
     throw QueueFull("queue: " + std::to_string(config_.queue_capacity) + " trials already wait for a worker");
   // A worker is idle: the trial is running before the answer leaves (queue_position 0, PROTOCOL.md §5.2),
   // so a StopTrial right after it stops it with its report rather than cancelling it.
-  const bool at_once = idle > 0;
+  const bool at_once = idle > queue_.size();  // the queued ones go first
   if (at_once) r.state = "running";
   r.id = trials_.insert(r);
   if (memory) {
@@ -308,9 +312,8 @@ void TrialManager::work() {
   for (;;) {
     {
       std::unique_lock lock(mutex_);
-      if (live) {                         // the last trial is done; the next queued one is taken without letting go of the lock, so
-        running_.erase(live->record.id);  // no idle worker is seen while a trial waits
-        robots_in_use_.erase(live->exclusive_robot);
+      if (live) {                         // the last trial is done (its robot released in run()); the next queued one is taken
+        running_.erase(live->record.id);  // without letting go of the lock, so no idle worker is seen while a trial waits
         live.reset();
       }
       wake_.wait(lock, [&] { return stopping_ || !handed_.empty() || !queue_.empty(); });

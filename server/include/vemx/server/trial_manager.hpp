@@ -104,7 +104,7 @@ class TrialManager {
 
   mutable std::mutex mutex_;
   std::condition_variable wake_;
-  std::deque<std::shared_ptr<ManagedTrial>> queue_;  ///< waiting for a worker; never while one is idle
+  std::deque<std::shared_ptr<ManagedTrial>> queue_;  ///< waiting for a worker; never while one is idle, but for one storing its last end
   /// Running: a worker has it, or start() gave it to an idle worker that has yet to wake (also in handed_).
   std::map<std::string, std::shared_ptr<ManagedTrial>> running_;
   std::deque<std::shared_ptr<ManagedTrial>> handed_;  ///< given to an idle worker by start(), running before the answer leaves
