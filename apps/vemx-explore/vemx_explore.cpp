@@ -13,12 +13,10 @@
 #include <iostream>
 #include <limits>
 #include <optional>
-#include <set>
 
 #include "vemx/common/conditions.hpp"
 #include "vemx/common/errors.hpp"
 #include "vemx/common/tool.hpp"
-#include "vemx/explorer/settings.hpp"
 #include "vemx/explorer/trial.hpp"
 #include "vemx/explorer/trial_request.hpp"
 #include "vemx/memory/novelty_model.hpp"

@@ -4,10 +4,6 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
-#include <atomic>
-#include <chrono>
-#include <cmath>
-#include <set>
 #include <utility>
 
 #include "trial_observers.hpp"
@@ -15,11 +11,8 @@
 #include "vemx/common/conditions.hpp"
 #include "vemx/common/errors.hpp"
 #include "vemx/explorer/rooms_file.hpp"
-#include "vemx/explorer/settings.hpp"
 #include "vemx/explorer/trial.hpp"
 #include "vemx/explorer/trial_request.hpp"
-#include "vemx/memory/novelty_model.hpp"
-#include "vemx/proto/frame.hpp"
 #include "vemx/recording/trial_recording.hpp"
 #include "vemx/server/errors.hpp"
 #include "wire_mapping.hpp"
