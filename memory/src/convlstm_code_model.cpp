@@ -103,8 +103,7 @@ TORCH_MODULE(CodeNetwork);
 }  // namespace
 
 struct CodeConvLstmAutoencoder::Impl : detail::ModelState<CodeConvLstmConfig, CodeNetwork> {
-  Impl(const CodeConvLstmConfig& c, std::uint64_t s)
-      : ModelState((validate(c), c), s, torch::optim::AdamOptions(c.learning_rate).eps(c.adam_epsilon)) {}
+  Impl(const CodeConvLstmConfig& c, std::uint64_t s) : ModelState(c, s, torch::optim::AdamOptions(c.learning_rate).eps(c.adam_epsilon)) {}
   std::int64_t steps = 0;  ///< this model's Adam steps, for the decay (a loaded model starts again at 0)
 
   /// Clips as [N, T, 1, S, S].
@@ -115,13 +114,9 @@ struct CodeConvLstmAutoencoder::Impl : detail::ModelState<CodeConvLstmConfig, Co
   }
 };
 
-CodeConvLstmAutoencoder::CodeConvLstmAutoencoder(CodeConvLstmConfig config, std::uint64_t seed) : impl_(std::make_unique<Impl>(config, seed)) {
-  configure_torch_runtime();
-}
+CodeConvLstmAutoencoder::CodeConvLstmAutoencoder(CodeConvLstmConfig config, std::uint64_t seed)
+    : TorchModelOf(kArchitecture, config, seed), impl_(std::make_unique<Impl>(this->config(), seed)) {}
 CodeConvLstmAutoencoder::~CodeConvLstmAutoencoder() = default;
-CodeConvLstmAutoencoder::CodeConvLstmAutoencoder(CodeConvLstmAutoencoder&&) noexcept = default;
-CodeConvLstmAutoencoder& CodeConvLstmAutoencoder::operator=(CodeConvLstmAutoencoder&&) noexcept = default;
-const CodeConvLstmConfig& CodeConvLstmAutoencoder::config() const { return impl_->config; }
 
 Clip CodeConvLstmAutoencoder::reconstruct(const Clip& clip) {
   const torch::Tensor x = impl_->input({clip});
@@ -142,24 +137,8 @@ double CodeConvLstmAutoencoder::learn(const std::vector<Clip>& clips) {
   return loss.item<double>();
 }
 
-std::size_t CodeConvLstmAutoencoder::parameter_count() const { return detail::count_parameters(*impl_->network); }
 double CodeConvLstmAutoencoder::forward_gflop() const { return 2.0 * impl_->network->mac_per_frame() * impl_->config.frames / 1e9; }
-int CodeConvLstmAutoencoder::frames_per_clip() const { return impl_->config.frames; }
-int CodeConvLstmAutoencoder::frame_width() const { return impl_->config.size; }
-int CodeConvLstmAutoencoder::frame_height() const { return impl_->config.size; }
 ClipScore CodeConvLstmAutoencoder::score(const Clip& clip, const SsimConfig& ssim) { return score_reconstruction(clip, reconstruct(clip), ssim); }
-nlohmann::json CodeConvLstmAutoencoder::hyperparameters() const { return hyperparameters_json(impl_->config); }
-std::vector<TensorShape> CodeConvLstmAutoencoder::tensors() const { return detail::state_shapes(*impl_->network); }
-std::vector<char> CodeConvLstmAutoencoder::save_weights() const { return detail::save_state(*impl_->network); }
-void CodeConvLstmAutoencoder::load_weights(const std::vector<char>& archive) { detail::load_state(*impl_->network, archive, kArchitecture); }
-
-std::unique_ptr<NoveltyModel> CodeConvLstmAutoencoder::clone() const { return detail::clone_model(*this, *impl_); }
-
-void CodeConvLstmAutoencoder::copy_weights_from(const NoveltyModel& from) {
-  const auto& other = detail::same_architecture<CodeConvLstmAutoencoder>(from, [this](const CodeConvLstmAutoencoder& o) {
-    return o.impl_->config.size == impl_->config.size && o.impl_->config.frames == impl_->config.frames;
-  });
-  detail::copy_state(*impl_->network, *other.impl_->network);
-}
+torch::nn::Module& CodeConvLstmAutoencoder::module() const { return *impl_->network; }
 
 }  // namespace vemx::memory

@@ -302,7 +302,7 @@ void fused_adam_step(torch::optim::Adam& adam) {
 }
 
 struct ConvLstmAutoencoder::Impl : detail::ModelState<ConvLstmConfig, Network> {
-  explicit Impl(const ConvLstmConfig& c, std::uint64_t s) : ModelState((validate(c), c), s, torch::optim::AdamOptions(c.learning_rate)) {}
+  explicit Impl(const ConvLstmConfig& c, std::uint64_t s) : ModelState(c, s, torch::optim::AdamOptions(c.learning_rate)) {}
 
   /// A frame of the last clip reconstructed and its first_gates() row. A trial scores overlapping clips
   /// (the newest frames every score_every_ticks ticks), so most of a clip's frames were in the last one and
@@ -339,13 +339,9 @@ struct ConvLstmAutoencoder::Impl : detail::ModelState<ConvLstmConfig, Network> {
   torch::Tensor input(const Clip& clip) const { return detail::clip_to_tensor(clip, config.frames, config.size); }
 };
 
-ConvLstmAutoencoder::ConvLstmAutoencoder(ConvLstmConfig config, std::uint64_t seed) : impl_(std::make_unique<Impl>(config, seed)) {
-  configure_torch_runtime();
-}
+ConvLstmAutoencoder::ConvLstmAutoencoder(ConvLstmConfig config, std::uint64_t seed)
+    : TorchModelOf(kArchitecture, config, seed), impl_(std::make_unique<Impl>(this->config(), seed)) {}
 ConvLstmAutoencoder::~ConvLstmAutoencoder() = default;
-ConvLstmAutoencoder::ConvLstmAutoencoder(ConvLstmAutoencoder&&) noexcept = default;
-ConvLstmAutoencoder& ConvLstmAutoencoder::operator=(ConvLstmAutoencoder&&) noexcept = default;
-const ConvLstmConfig& ConvLstmAutoencoder::config() const { return impl_->config; }
 
 Clip ConvLstmAutoencoder::reconstruct(const Clip& clip) {
   const torch::Tensor x = impl_->input(clip);
@@ -390,26 +386,9 @@ std::vector<std::vector<float>> ConvLstmAutoencoder::loss_gradients(const Clip& 
   return gradients;
 }
 
-void ConvLstmAutoencoder::copy_weights_from(const NoveltyModel& from) {
-  const auto& other = detail::same_architecture<ConvLstmAutoencoder>(from, [this](const ConvLstmAutoencoder& o) {
-    const ConvLstmConfig &a = impl_->config, &b = o.impl_->config;
-    return a.size == b.size && a.frames == b.frames && a.layer_norm == b.layer_norm && a.encoder_channels == b.encoder_channels &&
-           a.lstm_channels == b.lstm_channels && a.bottleneck_channels == b.bottleneck_channels;
-  });
-  impl_->encoded.clear();
-  detail::copy_state(*impl_->network, *other.impl_->network);
-}
-
-std::unique_ptr<NoveltyModel> ConvLstmAutoencoder::clone() const { return detail::clone_model(*this, *impl_); }
-
-int ConvLstmAutoencoder::frames_per_clip() const { return impl_->config.frames; }
-int ConvLstmAutoencoder::frame_width() const { return impl_->config.size; }
-int ConvLstmAutoencoder::frame_height() const { return impl_->config.size; }
 ClipScore ConvLstmAutoencoder::score(const Clip& clip, const SsimConfig& ssim) { return score_reconstruction(clip, reconstruct(clip), ssim); }
-nlohmann::json ConvLstmAutoencoder::hyperparameters() const { return hyperparameters_json(impl_->config); }
-std::vector<TensorShape> ConvLstmAutoencoder::tensors() const { return detail::state_shapes(*impl_->network); }
-
-std::size_t ConvLstmAutoencoder::parameter_count() const { return detail::count_parameters(*impl_->network); }
+torch::nn::Module& ConvLstmAutoencoder::module() const { return *impl_->network; }
+void ConvLstmAutoencoder::weights_changed() { impl_->encoded.clear(); }
 
 double ConvLstmAutoencoder::forward_gflop() const {
   double mac = 0;
@@ -433,12 +412,6 @@ std::vector<LayerTime> ConvLstmAutoencoder::layer_times() const {
   for (std::size_t i = 0; i < net.layers.size(); ++i)
     times.push_back({net.layers[i].name, net.seconds[i], 2.0 * net.layers[i].mac_per_frame * impl_->config.frames / 1e9});
   return times;
-}
-
-std::vector<char> ConvLstmAutoencoder::save_weights() const { return detail::save_state(*impl_->network); }
-void ConvLstmAutoencoder::load_weights(const std::vector<char>& archive) {
-  detail::load_state(*impl_->network, archive, kArchitecture);
-  impl_->encoded.clear();
 }
 
 }  // namespace vemx::memory

@@ -52,7 +52,7 @@ Architecture architecture_of(std::string summary, std::string rules, bool learns
   a.rules = std::move(rules);
   a.learns_online = learns_online;
   a.hyperparameters = hyperparameters_of<Config>();
-  a.clip_shape = [](const nlohmann::json& j) { return Model::clip_shape_of(config_from_json<Config>(j)); };
+  a.clip_shape = [](const nlohmann::json& j) { return clip_shape_of(config_from_json<Config>(j)); };
   a.create = [](const nlohmann::json& j, std::uint64_t seed) -> std::unique_ptr<NoveltyModel> {
     return std::make_unique<Model>(config_from_json<Config>(j), seed);
   };
@@ -107,7 +107,7 @@ void NoveltyModelRegistry::check(std::string_view architecture, const nlohmann::
 std::vector<TensorShape> NoveltyModelRegistry::default_tensors(std::string_view architecture) const { return create(architecture)->tensors(); }
 
 // The architectures, in the order the protocol lists them. A new one is a NoveltyModel class with
-// kArchitecture, Config (with fields()) and clip_shape_of(), and its line here.
+// kArchitecture, Config (with fields()), clip_shape_of(Config), and its line here.
 const NoveltyModelRegistry& novelty_models() {
   static const NoveltyModelRegistry registry({
       architecture_of<ConvLstmAutoencoder>("the paper's ConvLSTM autoencoder: a clip of `frames` frames through a convolutional encoder to "

@@ -22,6 +22,34 @@ void configure_torch_runtime() {
   });
 }
 
+TorchModel::TorchModel(std::string_view architecture, ClipShape clip, nlohmann::json hyperparameters, std::uint64_t seed)
+    : architecture_(architecture), clip_(clip), hyperparameters_(std::move(hyperparameters)), seed_(seed) {
+  configure_torch_runtime();
+}
+
+std::vector<TensorShape> TorchModel::tensors() const { return detail::state_shapes(module()); }
+std::vector<char> TorchModel::save_weights() const { return detail::save_state(module()); }
+std::size_t TorchModel::parameter_count() const { return detail::count_parameters(module()); }
+
+void TorchModel::load_weights(const std::vector<char>& archive) {
+  detail::load_state(module(), archive, architecture_);
+  weights_changed();
+}
+
+void TorchModel::copy_weights_from(const NoveltyModel& from) {
+  const auto* other = dynamic_cast<const TorchModel*>(&from);
+  const bool same = other != nullptr && other->architecture_ == architecture_ && other->clip_shape() == clip_shape() && other->tensors() == tensors();
+  if (!same) throw IncompatibleModel("copy_weights_from", "the two models have different architectures");
+  detail::copy_state(module(), other->module());
+  weights_changed();
+}
+
+std::unique_ptr<NoveltyModel> TorchModel::clone() const {
+  auto copy = novelty_models().create(architecture_, hyperparameters_, seed_);
+  copy->copy_weights_from(*this);
+  return copy;
+}
+
 namespace detail {
 
 torch::Tensor frames_to_tensor(const std::vector<GreyImage>& frames, int size, const char* what) {

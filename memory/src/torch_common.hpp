@@ -8,7 +8,16 @@
 #include <string_view>
 #include <vector>
 
+#include "vemx/memory/checkpoint.hpp"
 #include "vemx/memory/models.hpp"
+
+namespace vemx::memory {
+
+template <typename C>
+TorchModelOf<C>::TorchModelOf(std::string_view architecture, const C& config, std::uint64_t seed)
+    : TorchModel(architecture, (validate(config), clip_shape_of(config)), hyperparameters_json(config), seed), config_(config) {}
+
+}  // namespace vemx::memory
 
 namespace vemx::memory::detail {
 
@@ -28,35 +37,16 @@ void load_state(torch::nn::Module& module, const std::vector<char>& archive, std
 void copy_state(torch::nn::Module& to, const torch::nn::Module& from);
 std::size_t count_parameters(const torch::nn::Module& module);
 
-/// What each model's Impl starts with: its configuration (validated by the caller), the seed of its initial
-/// weights (kept for clone()), the network those weights are and its Adam optimizer.
+/// What each model's Impl starts with: its model's configuration (validated, and outliving it), the network
+/// (its initial weights from `seed`) and its Adam optimizer.
 template <typename Config, typename Network>
 struct ModelState {
-  ModelState(const Config& c, std::uint64_t s, const torch::optim::AdamOptions& adam)
-      : config(c), seed(s), network((torch::manual_seed(s), Network(c))), optimizer(network->parameters(), adam) {}
-  Config config;
-  std::uint64_t seed;
+  ModelState(const Config& c, std::uint64_t seed, const torch::optim::AdamOptions& adam)
+      : config(c), network((torch::manual_seed(seed), Network(c))), optimizer(network->parameters(), adam) {}
+  const Config& config;
   Network network;
   torch::optim::Adam optimizer;
 };
-
-/// A model's clone(): a new Model of the configuration and seed its Impl `impl` was made with, the weights
-/// copied from `model`.
-template <typename Model, typename Impl>
-std::unique_ptr<NoveltyModel> clone_model(const Model& model, const Impl& impl) {
-  auto copy = std::make_unique<Model>(impl.config, impl.seed);
-  copy->copy_weights_from(model);
-  return copy;
-}
-
-/// copy_weights_from()'s check: `from` as a Model whose configuration `same` accepts, else
-/// vemx::IncompatibleModel.
-template <typename Model, typename Same>
-const Model& same_architecture(const NoveltyModel& from, Same same) {
-  const auto* other = dynamic_cast<const Model*>(&from);
-  if (other == nullptr || !same(*other)) throw IncompatibleModel("copy_weights_from", "the two models have different architectures");
-  return *other;
-}
 
 /// Layer normalisation over channels at each position (Keras' LayerNormalization(axis=-1) on NHWC).
 struct ChannelNormImpl : torch::nn::Module {

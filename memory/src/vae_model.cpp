@@ -52,14 +52,12 @@ TORCH_MODULE(VaeNetwork);
 }  // namespace
 
 struct VaeBaseline::Impl : detail::ModelState<VaeConfig, VaeNetwork> {
-  Impl(const VaeConfig& c, std::uint64_t s) : ModelState((validate(c), c), s, torch::optim::AdamOptions(c.learning_rate)) {}
+  Impl(const VaeConfig& c, std::uint64_t s) : ModelState(c, s, torch::optim::AdamOptions(c.learning_rate)) {}
 };
 
-VaeBaseline::VaeBaseline(VaeConfig config, std::uint64_t seed) : impl_(std::make_unique<Impl>(config, seed)) { configure_torch_runtime(); }
+VaeBaseline::VaeBaseline(VaeConfig config, std::uint64_t seed)
+    : TorchModelOf(kArchitecture, config, seed), impl_(std::make_unique<Impl>(this->config(), seed)) {}
 VaeBaseline::~VaeBaseline() = default;
-VaeBaseline::VaeBaseline(VaeBaseline&&) noexcept = default;
-VaeBaseline& VaeBaseline::operator=(VaeBaseline&&) noexcept = default;
-const VaeConfig& VaeBaseline::config() const { return impl_->config; }
 
 GreyImage VaeBaseline::reconstruct(const GreyImage& frame) {
   const torch::Tensor x = detail::frames_to_tensor({frame}, impl_->config.size, "frame");
@@ -83,13 +81,8 @@ double VaeBaseline::train_step(const std::vector<GreyImage>& frames) {
   return loss.item<double>();
 }
 
-std::size_t VaeBaseline::parameter_count() const { return detail::count_parameters(*impl_->network); }
 double VaeBaseline::forward_gflop() const { return 2.0 * impl_->network->mac() / 1e9; }
-std::vector<char> VaeBaseline::save_weights() const { return detail::save_state(*impl_->network); }
-void VaeBaseline::load_weights(const std::vector<char>& archive) { detail::load_state(*impl_->network, archive, kArchitecture); }
-
-int VaeBaseline::frame_width() const { return impl_->config.size; }
-int VaeBaseline::frame_height() const { return impl_->config.size; }
+torch::nn::Module& VaeBaseline::module() const { return *impl_->network; }
 
 namespace {
 void check_one_frame(const Clip& clip) {
@@ -110,17 +103,6 @@ double VaeBaseline::learn(const std::vector<Clip>& clips) {
     frames.push_back(clip.front());
   }
   return train_step(frames);
-}
-
-nlohmann::json VaeBaseline::hyperparameters() const { return hyperparameters_json(impl_->config); }
-std::vector<TensorShape> VaeBaseline::tensors() const { return detail::state_shapes(*impl_->network); }
-
-std::unique_ptr<NoveltyModel> VaeBaseline::clone() const { return detail::clone_model(*this, *impl_); }
-
-void VaeBaseline::copy_weights_from(const NoveltyModel& from) {
-  const auto& other = detail::same_architecture<VaeBaseline>(
-      from, [this](const VaeBaseline& o) { return o.impl_->config.size == impl_->config.size && o.impl_->config.latent == impl_->config.latent; });
-  detail::copy_state(*impl_->network, *other.impl_->network);
 }
 
 }  // namespace vemx::memory

@@ -24,6 +24,10 @@
 #include "vemx/memory/novelty_model.hpp"
 #include "vemx/memory/ssim.hpp"
 
+namespace torch::nn {
+class Module;
+}  // namespace torch::nn
+
 namespace vemx::memory {
 
 struct ConvLstmConfig {
@@ -99,6 +103,11 @@ void validate(const ConvLstmConfig& config);
 void validate(const VaeConfig& config);
 void validate(const CodeConvLstmConfig& config);
 
+/// The clip a model of the configuration takes: T frames of size x size; the VAE's newest frame alone.
+inline ClipShape clip_shape_of(const ConvLstmConfig& c) { return {c.frames, c.size, c.size}; }
+inline ClipShape clip_shape_of(const CodeConvLstmConfig& c) { return {c.frames, c.size, c.size}; }
+inline ClipShape clip_shape_of(const VaeConfig& c) { return {1, c.size, c.size}; }
+
 /// Time spent per layer by the last forward passes, for the benchmark's split.
 struct LayerTime {
   std::string layer;
@@ -106,18 +115,62 @@ struct LayerTime {
   double gflop = 0.0;  ///< per call, multiply-adds counted as two
 };
 
-class ConvLstmAutoencoder final : public NoveltyModel {
+/// What the LibTorch models share: their architecture, clip and hyperparameters, fixed at construction, and
+/// their weights as one torch module, saved, loaded, listed, counted, copied and cloned alike.
+/// copy_weights_from() takes a model of the same architecture, clip and tensors (so of the same
+/// configuration but for the optimizer's settings), leaving this model's optimizer state alone; clone() is
+/// the registry's model of the same hyperparameters and seed with these weights.
+class TorchModel : public NoveltyModel {
+ public:
+  std::string_view architecture() const final { return architecture_; }
+  int frames_per_clip() const final { return clip_.frames; }
+  int frame_width() const final { return clip_.width; }
+  int frame_height() const final { return clip_.height; }
+  nlohmann::json hyperparameters() const final { return hyperparameters_; }
+  std::vector<TensorShape> tensors() const final;
+  std::vector<char> save_weights() const final;
+  void load_weights(const std::vector<char>& archive) final;
+  std::unique_ptr<NoveltyModel> clone() const final;
+  void copy_weights_from(const NoveltyModel& other) final;
+  std::size_t parameter_count() const;
+
+ protected:
+  TorchModel(std::string_view architecture, ClipShape clip, nlohmann::json hyperparameters, std::uint64_t seed);
+  /// The network whose parameters and buffers are the weights (torch modules are handles: const here
+  /// still lets the caller change the weights).
+  virtual torch::nn::Module& module() const = 0;
+  /// After the weights were loaded or copied: what a model caches of its old weights goes.
+  virtual void weights_changed() {}
+
+ private:
+  std::string_view architecture_;
+  ClipShape clip_;
+  nlohmann::json hyperparameters_;
+  std::uint64_t seed_;
+};
+
+/// A TorchModel of configuration C: the configuration it was made with (validated before its network is
+/// built), its clip and hyperparameters derived from it.
+template <typename C>
+class TorchModelOf : public TorchModel {
+ public:
+  using Config = C;
+  const Config& config() const { return config_; }
+
+ protected:
+  TorchModelOf(std::string_view architecture, const C& config, std::uint64_t seed);
+
+ private:
+  C config_;
+};
+
+class ConvLstmAutoencoder final : public TorchModelOf<ConvLstmConfig> {
  public:
   static constexpr std::string_view kArchitecture = "convlstm";
-  using Config = ConvLstmConfig;
-  static ClipShape clip_shape_of(const ConvLstmConfig& c) { return {c.frames, c.size, c.size}; }
 
   explicit ConvLstmAutoencoder(ConvLstmConfig config = {}, std::uint64_t seed = 0);
   ~ConvLstmAutoencoder() override;
-  ConvLstmAutoencoder(ConvLstmAutoencoder&&) noexcept;
-  ConvLstmAutoencoder& operator=(ConvLstmAutoencoder&&) noexcept;
 
-  const ConvLstmConfig& config() const;
   /// The reconstruction of all T frames, in clip order. Throws vemx::InvalidArgument on a wrong clip.
   Clip reconstruct(const Clip& clip);
   /// One Adam step on the clip; returns the MSE before the step.
@@ -125,7 +178,6 @@ class ConvLstmAutoencoder final : public NoveltyModel {
   /// One Adam step on the mean MSE of several clips (their gradients summed before the step, as a batch
   /// would); returns that mean before the step. Throws vemx::InvalidArgument when `clips` is empty.
   double train_step(const std::vector<Clip>& clips);
-  std::size_t parameter_count() const;
   /// The gradient of the clip's MSE on every tensor of tensors(), in that order and flattened, without a
   /// step: to check the default path's hand-written backward passes against the reference path's.
   std::vector<std::vector<float>> loss_gradients(const Clip& clip);
@@ -144,75 +196,45 @@ class ConvLstmAutoencoder final : public NoveltyModel {
 
   // NoveltyModel: a clip of config().frames frames of size x size; score() is the SSIM of every frame
   // against reconstruct(); learn() is train_step(clips).
-  std::string_view architecture() const override { return kArchitecture; }
-  int frames_per_clip() const override;
-  int frame_width() const override;
-  int frame_height() const override;
   ClipScore score(const Clip& clip, const SsimConfig& ssim = {}) override;
   double learn(const std::vector<Clip>& clips) override { return train_step(clips); }
-  nlohmann::json hyperparameters() const override;
-  std::vector<TensorShape> tensors() const override;
-  std::vector<char> save_weights() const override;
-  void load_weights(const std::vector<char>& archive) override;
-  std::unique_ptr<NoveltyModel> clone() const override;
-  /// Copies every weight from `other` (a ConvLstmAutoencoder of the same configuration but for its learning
-  /// rate), leaving its optimizer state alone.
-  void copy_weights_from(const NoveltyModel& other) override;
 
  private:
+  torch::nn::Module& module() const override;
+  void weights_changed() override;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 
-class CodeConvLstmAutoencoder final : public NoveltyModel {
+class CodeConvLstmAutoencoder final : public TorchModelOf<CodeConvLstmConfig> {
  public:
   static constexpr std::string_view kArchitecture = "convlstm_code";
-  using Config = CodeConvLstmConfig;
-  static ClipShape clip_shape_of(const CodeConvLstmConfig& c) { return {c.frames, c.size, c.size}; }
 
   explicit CodeConvLstmAutoencoder(CodeConvLstmConfig config = {}, std::uint64_t seed = 0);
   ~CodeConvLstmAutoencoder() override;
-  CodeConvLstmAutoencoder(CodeConvLstmAutoencoder&&) noexcept;
-  CodeConvLstmAutoencoder& operator=(CodeConvLstmAutoencoder&&) noexcept;
 
-  const CodeConvLstmConfig& config() const;
   /// The reconstruction of all T frames, in clip order. Throws vemx::InvalidArgument on a wrong clip.
   Clip reconstruct(const Clip& clip);
-  std::size_t parameter_count() const;
   /// Multiply-adds of one clip's forward pass, as FLOPs (x2).
   double forward_gflop() const;
 
   // NoveltyModel: as ConvLstmAutoencoder's; learn() is one Adam step on the clips' mean MSE.
-  std::string_view architecture() const override { return kArchitecture; }
-  int frames_per_clip() const override;
-  int frame_width() const override;
-  int frame_height() const override;
   ClipScore score(const Clip& clip, const SsimConfig& ssim = {}) override;
   double learn(const std::vector<Clip>& clips) override;
-  nlohmann::json hyperparameters() const override;
-  std::vector<TensorShape> tensors() const override;
-  std::vector<char> save_weights() const override;
-  void load_weights(const std::vector<char>& archive) override;
-  std::unique_ptr<NoveltyModel> clone() const override;
-  void copy_weights_from(const NoveltyModel& other) override;
 
  private:
+  torch::nn::Module& module() const override;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 
-class VaeBaseline final : public NoveltyModel {
+class VaeBaseline final : public TorchModelOf<VaeConfig> {
  public:
   static constexpr std::string_view kArchitecture = "vae";
-  using Config = VaeConfig;
-  static ClipShape clip_shape_of(const VaeConfig& c) { return {1, c.size, c.size}; }
 
   explicit VaeBaseline(VaeConfig config = {}, std::uint64_t seed = 0);
   ~VaeBaseline() override;
-  VaeBaseline(VaeBaseline&&) noexcept;
-  VaeBaseline& operator=(VaeBaseline&&) noexcept;
 
-  const VaeConfig& config() const;
   /// The reconstruction of one frame from the latent mean (deterministic).
   GreyImage reconstruct(const GreyImage& frame);
   /// One Adam step; returns the loss (mse_weight * MSE + KL) before the step.
@@ -220,25 +242,15 @@ class VaeBaseline final : public NoveltyModel {
   /// One Adam step on the frames as one batch (MSE over all of them, KL averaged over them); returns the
   /// loss before the step. Throws vemx::InvalidArgument when `frames` is empty.
   double train_step(const std::vector<GreyImage>& frames);
-  std::size_t parameter_count() const;
   double forward_gflop() const;
 
   // NoveltyModel: a clip of one frame (the newest camera frame); score() is its SSIM against reconstruct();
   // learn() is train_step() on the clips' frames as one batch.
-  std::string_view architecture() const override { return kArchitecture; }
-  int frames_per_clip() const override { return 1; }
-  int frame_width() const override;
-  int frame_height() const override;
   ClipScore score(const Clip& clip, const SsimConfig& ssim = {}) override;
   double learn(const std::vector<Clip>& clips) override;
-  nlohmann::json hyperparameters() const override;
-  std::vector<TensorShape> tensors() const override;
-  std::vector<char> save_weights() const override;
-  void load_weights(const std::vector<char>& archive) override;
-  std::unique_ptr<NoveltyModel> clone() const override;
-  void copy_weights_from(const NoveltyModel& other) override;
 
  private:
+  torch::nn::Module& module() const override;
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -48,6 +48,7 @@ struct ClipShape {
   int frames = 0;
   int width = 0;
   int height = 0;
+  bool operator==(const ClipShape&) const = default;
 };
 
 /// A network that scores clips by how well it reconstructs them. One model belongs to one thread at a time,
