@@ -3,5 +3,5 @@ add_library(vemx_explorer src/rooms.cpp src/rooms_file.cpp src/robot_host.cpp sr
 target_include_directories(vemx_explorer PUBLIC include)
 target_include_directories(vemx_explorer SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(vemx_explorer
-  PUBLIC vemx_common vemx_robot vemx_fields vemx_planner vemx_memory nlohmann_json::nlohmann_json
+  PUBLIC vemx_common vemx_robot vemx_fields vemx_model_store vemx_planner vemx_memory nlohmann_json::nlohmann_json
   PRIVATE yaml-cpp opencv_core opencv_imgproc opencv_imgcodecs)

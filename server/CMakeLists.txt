@@ -4,7 +4,7 @@
 # Its trials run on the explorer::RobotHosts its config allows: the simulator's (sim_host), a ROS 2 robot's (ros2_host).
 find_package(Boost 1.74 REQUIRED)
 find_package(SQLite3 REQUIRED)
-add_library(vemx_server src/config.cpp src/sqlite_db.cpp src/trial_store.cpp src/memory_registry.cpp src/held_out.cpp src/stream_hub.cpp src/trial_manager.cpp src/trial_observers.cpp src/trial_ends.cpp src/errors.cpp
+add_library(vemx_server src/config.cpp src/sqlite_db.cpp src/trial_store.cpp src/memory_registry.cpp src/held_out.cpp src/stream_hub.cpp src/trial_manager.cpp src/trial_observers.cpp src/trial_run.cpp src/trial_ends.cpp src/errors.cpp
   src/wire_mapping.cpp src/request_handler.cpp src/session.cpp src/server.cpp src/data_lock.cpp src/worlds_folder.cpp)
 target_include_directories(vemx_server PUBLIC include)
 # clang 14's UBSan cannot compile C++20 coroutines ("Cannot represent a difference across sections"): the

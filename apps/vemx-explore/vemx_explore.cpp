@@ -111,12 +111,7 @@ std::optional<explorer::ModelCheckpoint> load_model(const explorer::TrialConfig&
   } catch (const model_store::StoreError& e) {
     throw InvalidArgument("model", e.what());
   }
-  explorer::ModelCheckpoint model{checkpoint.manifest.id,
-                                  checkpoint.manifest.architecture,
-                                  checkpoint.manifest.hyperparameters,
-                                  std::move(checkpoint.weights),
-                                  model_store::novelty_threshold_of(checkpoint.manifest),
-                                  model_store::novelty_threshold_score_of(checkpoint.manifest)};
+  explorer::ModelCheckpoint model = explorer::checkpoint_of(checkpoint.manifest, std::move(checkpoint.weights));
   explorer::check_model(config, model);
   return model;
 }

@@ -59,6 +59,15 @@ void check_architecture(const TrialConfig& config, const ModelCheckpoint& model)
         "model", std::string("the ") + to_string(config.condition) + " condition needs a " + architecture + " model, not a " + model.architecture);
 }
 
+ModelCheckpoint checkpoint_of(const model_store::Manifest& manifest, std::vector<char> weights) {
+  return {manifest.id,
+          manifest.architecture,
+          manifest.hyperparameters,
+          std::move(weights),
+          model_store::novelty_threshold_of(manifest),
+          model_store::novelty_threshold_score_of(manifest)};
+}
+
 void check_model(const TrialConfig& config, const ModelCheckpoint& model) {
   check_architecture(config, model);
   try {

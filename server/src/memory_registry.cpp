@@ -6,6 +6,7 @@
 
 #include "sqlite_db.hpp"
 #include "vemx/common/clock.hpp"
+#include "vemx/common/conditions.hpp"
 #include "vemx/common/errors.hpp"
 #include "vemx/server/errors.hpp"
 
@@ -158,6 +159,27 @@ std::vector<MemoryInfo> MemoryRegistry::list() const {
 MemoryInfo MemoryRegistry::get(const std::string& name) const {
   std::lock_guard lock(mutex_);
   return info_locked(name);
+}
+
+MemoryInfo MemoryRegistry::attachable(const std::string& name, const std::string& condition, bool model_given,
+                                      const std::string& architecture) const {
+  if (!find_condition(condition)->takes_memory) {
+    std::string takers;
+    for (const ConditionSpec& c : kConditionSpecs)
+      if (c.takes_memory) takers += std::string(takers.empty() ? "" : " and ") + std::string(c.name);
+    throw InvalidArgument("memory", "a memory is for the " + takers + " conditions, not " + condition);
+  }
+  if (model_given) throw InvalidArgument("model", "a trial on a memory starts from the memory's current version; give no model");
+  MemoryInfo memory;
+  try {
+    memory = get(name);
+  } catch (const NotFound& e) {
+    throw NotFound("memory", "no memory '" + name + "'");
+  }
+  if (memory.architecture != architecture)
+    throw IncompatibleModel("memory", "memory '" + memory.name + "' is a " + memory.architecture + " memory; the " + condition +
+                                          " condition needs a " + architecture + " one");
+  return memory;
 }
 
 std::vector<MemoryVersion> MemoryRegistry::history(const std::string& name) const {

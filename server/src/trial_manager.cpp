@@ -7,13 +7,13 @@
 #include <utility>
 
 #include "trial_observers.hpp"
+#include "trial_run.hpp"
 #include "vemx/common/clock.hpp"
 #include "vemx/common/conditions.hpp"
 #include "vemx/common/errors.hpp"
 #include "vemx/explorer/rooms_file.hpp"
 #include "vemx/explorer/trial.hpp"
 #include "vemx/explorer/trial_request.hpp"
-#include "vemx/recording/trial_recording.hpp"
 #include "vemx/server/errors.hpp"
 #include "wire_mapping.hpp"
 
@@ -22,13 +22,6 @@ namespace vemx::server {
 namespace {
 
 constexpr std::size_t kMaxRoomsFileBytes = 1u << 20;
-
-/// The stored state of a trial that ended for `reason`.
-std::string state_for(const std::string& end_reason) {
-  if (end_reason == "stopped") return "stopped";
-  if (end_reason == "interrupted") return "interrupted";
-  return "finished";  // time_limit, explored, stuck; a robot's own stop: sensor_timeout, clock_jumped_back
-}
 
 /// A queued trial keeps its checkpoint's id, architecture and settings but not its weights (up to
 /// queue_capacity trials wait, each with a model of megabytes): a worker reads them from the store, which the id
@@ -62,26 +55,6 @@ TrialManager::TrialManager(const ServerConfig& config, TrialStore& trials, model
 
 TrialManager::~TrialManager() { shutdown(); }
 
-MemoryInfo TrialManager::attachable_memory(const TrialRequest& request, const std::string& architecture) const {
-  if (!find_condition(request.trial.condition)->takes_memory) {
-    std::string takers;
-    for (const ConditionSpec& c : kConditionSpecs)
-      if (c.takes_memory) takers += std::string(takers.empty() ? "" : " and ") + std::string(c.name);
-    throw InvalidArgument("memory", "a memory is for the " + takers + " conditions, not " + request.trial.condition);
-  }
-  if (!request.model.empty()) throw InvalidArgument("model", "a trial on a memory starts from the memory's current version; give no model");
-  MemoryInfo memory;
-  try {
-    memory = memories_.get(request.memory);
-  } catch (const NotFound& e) {
-    throw NotFound("memory", "no memory '" + request.memory + "'");
-  }
-  if (memory.architecture != architecture)
-    throw IncompatibleModel("memory", "memory '" + memory.name + "' is a " + memory.architecture + " memory; the " + request.trial.condition +
-                                          " condition needs a " + architecture + " one");
-  return memory;
-}
-
 std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& request) {
   auto live = std::make_shared<ManagedTrial>();
   // The robot: a kind this server drives (FailedPrecondition otherwise); the world: one its host offers.
@@ -98,7 +71,7 @@ std::pair<std::string, std::size_t> TrialManager::start(const TrialRequest& requ
     }
     host.check_target(tc.robot);
     const std::string architecture = explorer::model_architecture(tc, !request.model.empty());
-    if (!request.memory.empty()) memory = attachable_memory(request, architecture);
+    if (!request.memory.empty()) memory = memories_.attachable(request.memory, asked.condition, !request.model.empty(), architecture);
     if (architecture.empty()) return;
     // The memory's current version, the model asked for, or the condition's role tag.
     live->model = checkpoint(memory ? memory->current.model_id : request.model.empty() ? explorer::role_tag(architecture) : request.model);
@@ -207,11 +180,7 @@ std::vector<TrialRecord> TrialManager::list(std::size_t limit) const {
       r = std::move(*kept);
       continue;
     }
-    const auto it = running_.find(r.id);
-    if (it == running_.end()) continue;
-    r.sim_time_s = it->second->progress.sim_time_s.load();
-    r.rooms_explored = it->second->progress.rooms_explored.load();
-    r.anomaly_rooms_explored = it->second->progress.anomaly_rooms_explored.load();
+    if (const auto it = running_.find(r.id); it != running_.end()) it->second->progress.copy_to(r);
   }
   return records;
 }
@@ -224,9 +193,7 @@ std::optional<TrialRecord> TrialManager::get(const std::string& trial_id) const 
     kept->recording_bytes = record->recording_bytes;  // the file's, not the kept record's
     record = std::move(kept);
   } else if (const auto it = running_.find(trial_id); it != running_.end()) {
-    record->sim_time_s = it->second->progress.sim_time_s.load();
-    record->rooms_explored = it->second->progress.rooms_explored.load();
-    record->anomaly_rooms_explored = it->second->progress.anomaly_rooms_explored.load();
+    it->second->progress.copy_to(*record);
   }
   return record;
 }
@@ -284,12 +251,7 @@ void TrialManager::swap(const std::string& trial_id, const std::string& model, b
 explorer::ModelCheckpoint TrialManager::checkpoint(const std::string& reference) const {
   try {
     const model_store::Manifest m = models_.manifest(reference);
-    return {m.id,
-            m.architecture,
-            m.hyperparameters,
-            models_.weights(m.id),
-            model_store::novelty_threshold_of(m),
-            model_store::novelty_threshold_score_of(m)};
+    return explorer::checkpoint_of(m, models_.weights(m.id));
   } catch (const model_store::StoreError& e) {
     throw NotFound("model", e.what());
   }
@@ -326,63 +288,6 @@ void TrialManager::work() {
   }
 }
 
-explorer::TrialReport TrialManager::run_trial(ManagedTrial& live, const TrialRecord& record, std::optional<explorer::ModelCheckpoint> model) {
-  const std::string& trial_id = record.id;
-  explorer::HostedRun hosted(hosts_.get(live.config.robot.kind), live.config, std::move(model));
-  explorer::Trial& trial = hosted.trial();
-  // Asked for: the trial as an MCAP file in the trial store, written as it runs (readable up to its last
-  // complete chunk if the server dies) and closed with its index when the trial ends, however it ends.
-  std::optional<recording::TrialRecording> recording;
-  if (live.config.record) {
-    const std::filesystem::path path = trials_.recording_path(trial_id);
-    std::filesystem::create_directories(path.parent_path());
-    recording.emplace(path.string(), recording::recording_options(live.config));
-    hosted.add_view(*recording);
-  }
-  if (!live.memory.empty() && live.config.condition == explorer::Condition::lstm_learning) {
-    // Each commit is a version of the memory; a store that cannot take one is logged, and the trial goes on.
-    trial.set_learner_sink([this, &live, trial_id, committed = std::uint64_t(0)](const explorer::LearnerCommit& c) mutable {
-      try {
-        memories_.commit(live.memory, trial_id, c.weights, c.steps - committed);
-        committed = c.steps;
-      } catch (const std::exception& e) {
-        spdlog::error("trial {}: memory {}: cannot commit the learner's weights at {:.0f} s: {}", trial_id, live.memory, c.t_s, e.what());
-      }
-    });
-  }
-  TrialProgress progress(trials_, record, live.progress);
-  trial.add_observer(&progress);
-  TrialStream stream(trial_id, hub_, trial);
-  trial.add_observer(&stream);
-  {
-    std::lock_guard lock(mutex_);
-    live.trial = &trial;
-    if (live.pending_stop != explorer::Trial::StopReason::none) trial.request_stop(live.pending_stop);
-    if (live.pending_swap) trial.swap_model(*std::exchange(live.pending_swap, std::nullopt));  // checked when asked for
-  }
-  spdlog::info("trial {} running", trial_id);
-  explorer::TrialReport report;
-  try {
-    report = trial.run();
-  } catch (...) {
-    if (recording) recording->finish();
-    std::lock_guard lock(mutex_);
-    live.trial = nullptr;
-    live.ended = true;
-    throw;
-  }
-  if (recording) {
-    const recording::RecordingSummary r = recording->finish();
-    if (!r.error.empty()) spdlog::error("trial {}: its recording stopped early: {}", trial_id, r.error);
-  }
-  {
-    std::lock_guard lock(mutex_);
-    live.trial = nullptr;
-    live.ended = true;
-  }
-  return report;
-}
-
 void TrialManager::release_robot(ManagedTrial& live) {
   std::lock_guard lock(mutex_);
   if (const auto it = robots_in_use_.find(live.exclusive_robot); it != robots_in_use_.end() && it->second == live.record.id) robots_in_use_.erase(it);
@@ -399,7 +304,6 @@ void TrialManager::run(const std::shared_ptr<ManagedTrial>& live) {
   } catch (const std::exception& e) {  // it runs all the same: its end is kept until the store takes it
     spdlog::error("trial {}: cannot store that it runs: {}", record.id, e.what());
   }
-  std::string end_reason;
   std::optional<StoredReport> stored;
   try {
     std::optional<explorer::ModelCheckpoint> model;
@@ -408,30 +312,29 @@ void TrialManager::run(const std::shared_ptr<ManagedTrial>& live) {
       model = live->model;
     }
     if (model && model->weights.empty()) model->weights = models_.weights(model->id);  // dropped while it was queued
-    explorer::TrialReport report = run_trial(*live, record, std::move(model));
+    const auto started = [&](explorer::Trial& trial) {
+      std::lock_guard lock(mutex_);
+      live->trial = &trial;
+      if (live->pending_stop != explorer::Trial::StopReason::none) trial.request_stop(live->pending_stop);
+      if (live->pending_swap) trial.swap_model(*std::exchange(live->pending_swap, std::nullopt));  // checked when asked for
+    };
+    const auto ended = [&] {
+      std::lock_guard lock(mutex_);
+      live->trial = nullptr;
+      live->ended = true;
+    };
+    explorer::TrialReport report = run_server_trial({trials_, memories_, hub_}, hosts_.get(live->config.robot.kind), live->config, record,
+                                                    std::move(model), live->memory, live->progress, started, ended);
     release_robot(*live);  // its robot has been stopped and dropped: another trial may take it
     const auto& s = report.summary;
-    end_reason = s.end_reason;
-    record.state = state_for(s.end_reason);
-    record.end_reason = s.end_reason;
-    record.sim_time_s = s.sim_time_s;
-    record.rooms_explored = s.rooms_explored;
-    record.anomaly_rooms_explored = s.anomaly_rooms_explored;
-    record.finished_utc = utc_now();
+    record = ended_record(std::move(record), s);
     stored = explorer::report_files(report);  // as vemx-explore writes them
     spdlog::info("trial {} {}: {} rooms ({} anomalous) in {:.0f} s of robot time, {:.1f} s wall", record.id, record.state, s.rooms_explored,
                  s.anomaly_rooms_explored, s.sim_time_s, s.wall_time_s);
   } catch (const std::exception& e) {
     release_robot(*live);
     spdlog::error("trial {} failed: {}", record.id, e.what());
-    record.state = "failed";
-    record.end_reason = "failed";
-    record.error = e.what();
-    record.sim_time_s = live->progress.sim_time_s.load();
-    record.rooms_explored = live->progress.rooms_explored.load();
-    record.anomaly_rooms_explored = live->progress.anomaly_rooms_explored.load();
-    record.finished_utc = utc_now();
-    end_reason = "failed";
+    record = failed_record(std::move(record), e.what(), live->progress);
   }
   ends_.store(record, std::move(stored));
   if (!live->memory.empty()) memories_.detach(live->memory, record.id);  // its last version is committed: the next learner may start
@@ -439,7 +342,7 @@ void TrialManager::run(const std::shared_ptr<ManagedTrial>& live) {
     std::lock_guard lock(mutex_);
     live->record = record;
   }
-  publish_end(hub_, record.id, live->progress.tick.load(), record.sim_time_s, end_reason, record.state);
+  publish_end(hub_, record.id, live->progress.tick.load(), record.sim_time_s, record.end_reason, record.state);
 }
 
 void TrialManager::on_memory_version(const MemoryVersion& version, const std::vector<std::string>& inference_trials) {

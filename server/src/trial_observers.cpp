@@ -19,9 +19,7 @@ void TrialProgress::on_event(const explorer::TrialEvent& e) {
   const auto now = std::chrono::steady_clock::now();
   if (now - last_stored_ < kProgressStorePeriod) return;
   last_stored_ = now;
-  record_.sim_time_s = e.t_s;
-  record_.rooms_explored = counts_.rooms_explored.load();
-  record_.anomaly_rooms_explored = counts_.anomaly_rooms_explored.load();
+  counts_.copy_to(record_);
   try {
     store_.update(record_);
     if (failing_) spdlog::info("trial {}: its progress is stored again", record_.id);

@@ -18,6 +18,12 @@ struct ProgressCounts {
   std::atomic<int> tick{0};
   std::atomic<int> rooms_explored{0};
   std::atomic<int> anomaly_rooms_explored{0};
+  /// Writes the robot time and rooms counted so far into `record`.
+  void copy_to(TrialRecord& record) const {
+    record.sim_time_s = sim_time_s.load();
+    record.rooms_explored = rooms_explored.load();
+    record.anomaly_rooms_explored = anomaly_rooms_explored.load();
+  }
 };
 
 /// Counts a running trial's robot time, ticks and rooms into `counts`, and stores them with its record every

@@ -12,6 +12,7 @@
 
 #include "vemx/explorer/trial.hpp"
 #include "vemx/explorer/visual_memory.hpp"
+#include "vemx/model_store/store.hpp"
 
 namespace vemx::explorer {
 
@@ -60,6 +61,9 @@ std::string model_architecture(const TrialConfig& config, bool model_given);
 /// Throws vemx::IncompatibleModel ("model": "the lstm-inference condition needs a convlstm model, not a
 /// vae") unless `model` is of the architecture the trial's condition needs.
 void check_architecture(const TrialConfig& config, const ModelCheckpoint& model);
+
+/// A stored checkpoint (its manifest and weights, from a model store or a checkpoint file) as a trial takes it.
+ModelCheckpoint checkpoint_of(const model_store::Manifest& manifest, std::vector<char> weights);
 
 /// check_architecture(), and throws vemx::IncompatibleModel ("model") unless `model` loads into a model of
 /// its architecture (memory's registry decides).

@@ -81,6 +81,10 @@ class MemoryRegistry {
   /// attached (FailedPrecondition).
   void remove(const std::string& name);
 
+  /// The memory `name` as a trial of `condition` would attach to it, needing a memory of `architecture`.
+  /// Throws InvalidArgument ("memory": a condition that takes none; "model": a model given as well),
+  /// NotFound ("memory"), IncompatibleModel ("memory": of another architecture).
+  MemoryInfo attachable(const std::string& name, const std::string& condition, bool model_given, const std::string& architecture) const;
   /// Attaches a trial; a learning one is refused (FailedPrecondition "memory") while another is attached.
   /// Returns the current version, whose model the trial starts with. Throws NotFound ("memory").
   MemoryVersion attach(const std::string& name, const std::string& trial_id, bool learning);

@@ -80,13 +80,8 @@ class TrialManager {
   struct ManagedTrial;
   void work();
   void run(const std::shared_ptr<ManagedTrial>& live);
-  /// Opens the trial's robot on its host, runs the trial and drops the robot (stopped) before returning.
-  explorer::TrialReport run_trial(ManagedTrial& live, const TrialRecord& record, std::optional<explorer::ModelCheckpoint> model);
   /// Lets other trials take the physical robot `live` held.
   void release_robot(ManagedTrial& live);
-  /// The server memory `request` attaches to, checked against its condition and the `architecture` it needs.
-  /// Throws InvalidArgument (a condition that takes none, a model given too), NotFound, IncompatibleModel.
-  MemoryInfo attachable_memory(const TrialRequest& request, const std::string& architecture) const;
   /// A stored model as a trial takes it. Throws NotFound.
   explorer::ModelCheckpoint checkpoint(const std::string& reference) const;
   void cancel(ManagedTrial& live, const std::string& why);  ///< a queued trial that will not run; caller holds the mutex or owns it
