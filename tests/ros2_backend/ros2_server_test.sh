@@ -2,7 +2,8 @@
 # vemx-server driving a ROS 2 robot over DDS, every program a process of its own as on a real network
 # (loopback only): the emulated TurtleBot3 (vemx-sim ros2 at 4x real time on /clock), the server allowed to
 # drive it, the vemx CLI, and a cmd_vel subscriber (cmd_vel_probe) standing for the robot's base.
-#  1. a 3-minute trial maps the building and enters rooms; its report names the robot and what it heard;
+#  1. a 3-minute trial maps the building from the room it starts in; its report places the robot in that
+#     room of the rooms file and names the robot and what it heard;
 #  2. a second trial on the same robot is refused naming the first; one on another domain is not;
 #  3. the emulator killed mid-trial: the trial ends as sensor_timeout and a zero cmd_vel is on the wire;
 #  4. SIGTERM of the server mid-trial: a zero cmd_vel is the last command the robot hears;
@@ -17,7 +18,7 @@ export CYCLONEDDS_URI='<CycloneDDS><Domain Id="any"><General><Interfaces><Networ
 domain=$((100 + ($$ % 60) * 2)) other_domain=$((101 + ($$ % 60) * 2))
 
 start_emulator() {  # start_emulator DOMAIN [OPTION...]
-  "$sim" ros2 --world eight_rooms --seed 2 --pose 3.6,2.5,0 --rate 4 --domain "$@" >"$work/emulator_$1.json" 2>"$work/emulator_$1.log" &
+  "$sim" ros2 --world eight_rooms --seed 2 --pose 6.5,2.5,0 --rate 4 --domain "$@" >"$work/emulator_$1.json" 2>"$work/emulator_$1.log" &
   emulator_pid=$!
   bg_pids+=("$emulator_pid")
 }
@@ -38,8 +39,9 @@ signal_mid_trial() {  # signal_mid_trial ID SIGNAL: 4 s into trial ID's run, SIG
   sleep 0.5
 }
 "$sim" rooms --world eight_rooms --out "$work/rooms.yaml" >/dev/null
-# The robot starts in the hall, 1.4 m before the doorway of east_north and facing it: which rooms a
-# frontier explorer enters first is otherwise chaotic (a few ms of wall-clock timing change its goals).
+# The robot starts inside east_north, 1.5 m past its doorway: which rooms a frontier explorer enters in 3
+# minutes is chaotic on the wall clock (a few ms of timing change its goals: from the hall, 1.4 m before
+# this doorway and facing it, 1 of 5 trials entered no room), the room it starts in is not.
 ros2_host=(trial start --robot ros2 --domain "$domain" --rooms "$work/rooms.yaml" --condition frontier --seed 2 --set robot.use_sim_time=true)
 
 # --- 1 and 2: a trial through the server; a second one on the same robot ------------------------------
@@ -69,7 +71,9 @@ check(179.9 <= s["sim_time_s"] <= 181.0, f"sim_time_s {s['sim_time_s']} is not t
 check(s["wall_time_s"] < 100, f"wall_time_s {s['wall_time_s']}: 4x real time should take about 45 s")
 check(s["coverage_m2"] > 40, f"coverage {s['coverage_m2']} m2: the building was not mapped")
 check(s["path_length_m"] > 8, f"path {s['path_length_m']} m")
-check("east_north" in [r["id"] for r in report["rooms"]], f"east_north, through the doorway ahead, not entered: {report['rooms']}")
+rooms = {r["id"]: r for r in report["rooms"]}
+check("east_north" in rooms and rooms["east_north"]["entered_s"] < 0.5 and rooms["east_north"]["explored"],
+      f"east_north, where the robot starts, not entered at the start and explored: {report['rooms']}")
 check(report["rooms_source"] == "rooms file", str(report["rooms_source"]))
 check(robot["kind"] == "ros2" and robot["details"]["domain"] == sys.argv[3] and robot["details"]["clock"] == "/clock", str(robot["details"]))
 rates = {t["name"]: t["rate_hz"] for t in robot["topics"]}
