@@ -432,13 +432,15 @@ TEST(Robots, AServerAllowedToDriveROS2AdvertisesItAndChecksTheRobotFields) {
             "INVALID_ARGUMENT rooms_yaml: a rooms file of 1048577 bytes, more than 1 MiB");
   EXPECT_EQ(error_of(peer.one(start_robot_trial("lab", ros2([](wire::StartTrial& s) { s.set_ros_namespace("tb3 0"); })))),
             "INVALID_ARGUMENT robot.namespace: must be a ROS 2 namespace (letters, digits, '_' and '/')");
-  EXPECT_EQ(error_of(peer.one(start_robot_trial("lab", ros2([](wire::StartTrial& s) { (*s.mutable_options())["robot.sensor_timeout_s"] = "0"; })))),
+  EXPECT_EQ(error_of(peer.one(
+                start_robot_trial("lab", ros2([](wire::StartTrial& s) { (*s.mutable_options())["robot.sensor_timeout_s"] = std::string("0"); })))),
             "INVALID_ARGUMENT options.robot.sensor_timeout_s: must be positive");
   EXPECT_EQ(error_of(peer.one(start_robot_trial("lab", ros2([](wire::StartTrial& s) { (*s.mutable_options())["robot.colour"] = "red"; })))),
             "INVALID_ARGUMENT options.robot.colour: no such robot setting (vemx-server --print-config lists them)");
   EXPECT_EQ(peer.code(start_robot_trial("lab", ros2([](wire::StartTrial& s) { s.set_domain(233); }))), wire::INVALID_ARGUMENT);
   // Step 6b: "one trial at a time per physical robot ... refused naming it".
-  const auto first = peer.one(start_robot_trial("lab", ros2([](wire::StartTrial& s) { (*s.mutable_options())["robot.connect_timeout_s"] = "3"; })));
+  const auto first =
+      peer.one(start_robot_trial("lab", ros2([](wire::StartTrial& s) { (*s.mutable_options())["robot.connect_timeout_s"] = std::string("3"); })));
   ASSERT_TRUE(first.has_trial_started()) << first.DebugString();
   EXPECT_EQ(error_of(peer.one(start_robot_trial("lab", ros2()))), "FAILED_PRECONDITION robot: ros2 domain 59 namespace / is taken by trial " +
                                                                       first.trial_started().trial_id() +
