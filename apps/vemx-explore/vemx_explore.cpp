@@ -16,6 +16,7 @@
 
 #include "vemx/common/conditions.hpp"
 #include "vemx/common/errors.hpp"
+#include "vemx/common/shipped_data.hpp"
 #include "vemx/common/tool.hpp"
 #include "vemx/explorer/trial.hpp"
 #include "vemx/explorer/trial_request.hpp"
@@ -104,7 +105,7 @@ sim_host::SimHost& host() {
 std::optional<explorer::ModelCheckpoint> load_model(const explorer::TrialConfig& config, std::string file) {
   const std::string architecture = explorer::model_architecture(config, !file.empty());
   if (architecture.empty()) return std::nullopt;
-  if (file.empty()) file = std::string(VEMX_SHIPPED_MODELS_DIR) + "/" + explorer::role_tag(architecture) + ".pt";
+  if (file.empty()) file = (shipped_data("models", VEMX_SHIPPED_MODELS_DIR) / (explorer::role_tag(architecture) + ".pt")).string();
   model_store::CheckpointFile checkpoint;
   try {
     checkpoint = model_store::read_checkpoint_file(file, &memory::is_architecture);

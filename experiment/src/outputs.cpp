@@ -10,6 +10,7 @@
 
 #include "vemx/common/atomic_file.hpp"
 #include "vemx/experiment/experiment.hpp"
+#include "vemx/common/shipped_data.hpp"
 #include "vemx/proto/frame.hpp"
 
 namespace vemx::experiment {
@@ -150,14 +151,15 @@ std::string forgetting_csv(const std::vector<TrialResult>& results) {
 
 /// Runs the plotting script on OUT; returns the files it wrote (it prints one per line).
 std::vector<fs::path> draw_figures(const fs::path& out) {
-  const std::string command = "/usr/bin/python3 '" + std::string(VEMX_PLOT_SCRIPT) + "' '" + out.string() + "' 2>&1";
+  const std::string script = shipped_data("plot_experiment.py", VEMX_PLOT_SCRIPT).string();
+  const std::string command = "/usr/bin/python3 '" + script + "' '" + out.string() + "' 2>&1";
   std::FILE* pipe = ::popen(command.c_str(), "r");
-  if (!pipe) throw std::runtime_error("figures: cannot run " + std::string(VEMX_PLOT_SCRIPT));
+  if (!pipe) throw std::runtime_error("figures: cannot run " + script);
   std::string output;
   char buffer[512];
   while (std::fgets(buffer, sizeof buffer, pipe)) output += buffer;
   const int status = ::pclose(pipe);
-  if (status != 0) throw std::runtime_error("figures: " + std::string(VEMX_PLOT_SCRIPT) + " failed (python3-matplotlib installed?):\n" + output);
+  if (status != 0) throw std::runtime_error("figures: " + script + " failed (python3-matplotlib installed?):\n" + output);
   std::vector<fs::path> written;
   std::istringstream lines(output);
   for (std::string line; std::getline(lines, line);)

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "vemx/common/robot_kinds.hpp"
+#include "vemx/common/shipped_data.hpp"
 #include "vemx/explorer/settings.hpp"
 #include "vemx/fields/fields.hpp"
 #include "vemx/ros2_backend/ros2_robot.hpp"
@@ -145,7 +146,7 @@ void write_nested(std::ostream& out, std::size_t depth, const Settings& settings
 
 }  // namespace
 
-std::filesystem::path shipped_models_dir() { return VEMX_SHIPPED_MODELS_DIR; }
+std::filesystem::path shipped_models_dir() { return shipped_data("models", VEMX_SHIPPED_MODELS_DIR); }
 
 void set_listen(ServerConfig& config, const std::string& address, const std::string& field) {
   const auto colon = address.rfind(':');
