@@ -87,6 +87,9 @@ add_test(NAME vemx_server_cli
           ${PROJECT_SOURCE_DIR}/explorer/report.schema.json ${PROJECT_SOURCE_DIR}/scripts/vemx_client.py ${VEMX_PROTO_PYTHON_DIR}
           $<TARGET_FILE:vemx-memory> ${PROJECT_SOURCE_DIR}/model_store/defaults)
 set_tests_properties(vemx_server_cli PROPERTIES TIMEOUT 300)
+# systemd's Type=notify, as packaging/vemx-server.service.in uses it.
+add_test(NAME vemx_service_notify COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/server/service_notify_test.py $<TARGET_FILE:vemx-server>)
+set_tests_properties(vemx_service_notify PROPERTIES TIMEOUT 120)
 add_test(NAME vemx_same_report
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/server/same_report_test.sh $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx> $<TARGET_FILE:vemx-explore>)
 set_tests_properties(vemx_same_report PROPERTIES TIMEOUT 300)

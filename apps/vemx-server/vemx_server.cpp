@@ -6,6 +6,7 @@
 #include <iostream>
 #include <thread>
 
+#include "service_notify.hpp"
 #include "vemx/common/robot_kinds.hpp"
 #include "vemx/common/tool.hpp"
 #include "vemx/server/server.hpp"
@@ -70,11 +71,13 @@ int main(int argc, char** argv) {
     sigaddset(&signals, SIGTERM);
     pthread_sigmask(SIG_BLOCK, &signals, nullptr);
     spdlog::info("vemx-server {}", tool::version());
-    server::Server server(config);
+    server::Server server(config);  // listening from here on: connections wait in the backlog until run()
+    notify_service_manager("READY=1\nSTATUS=listening on " + config.listen_host + ":" + std::to_string(server.port()));
     std::thread waiter([&] {
       int signal = 0;
       sigwait(&signals, &signal);
       if (signal == SIGINT || signal == SIGTERM) spdlog::info("signal {}: shutting down", signal == SIGINT ? "SIGINT" : "SIGTERM");
+      notify_service_manager("STOPPING=1");
       server.stop();
     });
     server.run();
