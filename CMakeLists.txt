@@ -66,3 +66,5 @@ add_subdirectory(experiment)
 add_subdirectory(apps)
 add_subdirectory(bench)
 add_subdirectory(tests)
+
+include(packaging/packaging.cmake)

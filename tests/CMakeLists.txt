@@ -87,6 +87,9 @@ add_test(NAME vemx_server_cli
           ${PROJECT_SOURCE_DIR}/explorer/report.schema.json ${PROJECT_SOURCE_DIR}/scripts/vemx_client.py ${VEMX_PROTO_PYTHON_DIR}
           $<TARGET_FILE:vemx-memory> ${PROJECT_SOURCE_DIR}/model_store/defaults)
 set_tests_properties(vemx_server_cli PROPERTIES TIMEOUT 300)
+# `cmake --install` into a staging folder: the package's files, found where they are installed.
+add_test(NAME vemx_install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/packaging/install_test.sh ${PROJECT_BINARY_DIR})
+set_tests_properties(vemx_install PROPERTIES TIMEOUT 300)
 # systemd's Type=notify, as packaging/vemx-server.service.in uses it.
 add_test(NAME vemx_service_notify COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/server/service_notify_test.py $<TARGET_FILE:vemx-server>)
 set_tests_properties(vemx_service_notify PROPERTIES TIMEOUT 120)
