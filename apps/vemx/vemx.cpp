@@ -773,6 +773,8 @@ int cmd_experiment_collect(const Options& o, const fs::path& dir) {
 }
 
 int cmd_experiment(Options o, const ExperimentArgs& a, bool server_named) {
+  // Said before any trial runs, not after hours of them.
+  if (const auto why = experiment::figures_unavailable()) std::fprintf(stderr, "vemx experiment: %s\n", why->c_str());
   if (!a.collect.empty()) return cmd_experiment_collect(o, a.collect);
   if (a.out.empty()) throw UsageError("--out: required (the experiment's folder), or --collect DIR");
   experiment::ExperimentPlan plan;

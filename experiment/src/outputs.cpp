@@ -4,13 +4,14 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <set>
 #include <sstream>
 
 #include "vemx/common/atomic_file.hpp"
-#include "vemx/experiment/experiment.hpp"
 #include "vemx/common/shipped_data.hpp"
+#include "vemx/experiment/experiment.hpp"
 #include "vemx/proto/frame.hpp"
 
 namespace vemx::experiment {
@@ -148,6 +149,16 @@ std::string forgetting_csv(const std::vector<TrialResult>& results) {
           << (f.at("anomalous").get<bool>() ? "true" : "false") << "," << csv_number(f.at("held_out_ssim")) << "\n";
   return csv.str();
 }
+
+}  // namespace
+
+std::optional<std::string> figures_unavailable() {
+  if (std::system("/usr/bin/python3 -c 'import matplotlib, numpy' >/dev/null 2>&1") == 0) return std::nullopt;
+  return "the figures need Python 3 with matplotlib and numpy, which are not installed (apt install python3-matplotlib); the summary and "
+         "the figures' CSVs are written, and `vemx experiment --collect DIR` draws the figures once they are";
+}
+
+namespace {
 
 /// Runs the plotting script on OUT; returns the files it wrote (it prints one per line).
 std::vector<fs::path> draw_figures(const fs::path& out) {
@@ -385,7 +396,8 @@ std::vector<fs::path> write_outputs(const ExperimentPlan& plan, const std::vecto
   if (summary.contains("memory")) write("memory_versions.csv", memory_versions_csv(summary.at("memory")));
   if (source && source->map)
     for (fs::path& file : write_ssim_map(plan.out, *source)) written.push_back(std::move(file));
-  for (fs::path& figure : draw_figures(plan.out)) written.push_back(std::move(figure));
+  if (!figures_unavailable())
+    for (fs::path& figure : draw_figures(plan.out)) written.push_back(std::move(figure));
   return written;
 }
 

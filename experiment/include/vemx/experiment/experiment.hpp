@@ -113,11 +113,15 @@ std::vector<TrialResult> run_experiment(client::Client& client, const Experiment
 nlohmann::json summarize(const ExperimentPlan& plan, const std::vector<TrialResult>& results,
                          const std::vector<wire::MemoryVersion>& memory_versions = {}, const std::vector<std::string>& missing = {});
 
+/// Why the figures cannot be drawn here (no Python 3 with matplotlib and numpy: the Docker image has none), or
+/// none when they can. write_outputs() then writes everything but the figures.
+std::optional<std::string> figures_unavailable();
+
 /// In OUT: summary.md and summary.json; the figures' data as CSV (rooms.csv, ssim_by_kind.csv, ssim_trace.csv,
 /// forgetting.csv with lstm-learning, memory_versions.csv with a memory, ssim_map.csv + ssim_map.json + ssim_map_grid.png with a streamed map);
 /// and the figures drawn from them by scripts/plot_experiment.py (matplotlib) as PNG and PDF: rooms,
-/// ssim_by_kind, ssim_trace, ssim_map, forgetting, memory_versions. Returns the files written; throws std::runtime_error when a
-/// file cannot be written or the plotting fails.
+/// ssim_by_kind, ssim_trace, ssim_map, forgetting, memory_versions, where figures_unavailable() says none. Returns the files
+/// written; throws std::runtime_error when a file cannot be written or the plotting fails.
 std::vector<std::filesystem::path> write_outputs(const ExperimentPlan& plan, const std::vector<TrialResult>& results, const nlohmann::json& summary);
 
 }  // namespace vemx::experiment
