@@ -1,23 +1,22 @@
 # vemx-server image, two stages on Debian 12:
 #   build    the packages of scripts/packages.txt (installed by scripts/setup, the same script and list as on a
-#            bare machine), a Release build of vemx-server and vemx only, and the list of the Debian packages
-#            that own their shared libraries (docker/runtime-packages.sh);
-#   runtime  exactly those packages, the two executables and the shipped default models: no compiler, no -dev
-#            package. The server runs as the non-root user vemx.
+#            bare machine), a Release build of the executables and the Debian package, vemx_VERSION_amd64.deb
+#            (packaging/packaging.cmake: its Depends computed from the executables' shared libraries);
+#   runtime  that package, installed as on a robot's computer (apt resolves its dependencies: no compiler, no
+#            -dev package). The server runs as the non-root user vemx.
 #
 # Build from the repository root (docker/compose.yaml does this for you):
 #   docker build -f docker/Dockerfile -t vemx .
 # Run by hand (the token file's first line is the token; it must be readable by the image's user, uid VEMX_UID):
 #   docker run -d -p 127.0.0.1:7878:7878 -v vemx-data:/var/lib/vemx \
 #     -v "$PWD/docker/vemx_token.txt:/run/secrets/vemx_token:ro" vemx
-# tests/docker/docker_image_test.sh builds this image and runs a trial and the health check in it.
+# tests/docker/docker_image_test.sh builds this image and runs a trial and the health check in it, and installs,
+# runs and purges the package in a clean debian:12 container.
 
 FROM debian:12 AS build
 ARG VEMX_JOBS=2
 SHELL ["/bin/bash", "-o", "pipefail", "-c"]
 
-# The source tree is built here: vemx-server bakes in <source>/model_store/defaults as its default_models folder,
-# so the runtime stage puts that folder at the same path.
 WORKDIR /opt/vemx/src
 
 # Packages first, in their own layer (rebuilt only when the list or the script changes). VEMX_SETUP_NO_BUILD=1
@@ -29,15 +28,13 @@ RUN VEMX_SETUP_NO_BUILD=1 VEMX_SETUP_TOOLS=0 bash scripts/setup \
  && rm -rf /var/lib/apt/lists/*
 
 # The whole source (.dockerignore leaves out the build trees, vemx-data/, demo-out/, .git and the token file);
-# only the three executables the image ships are built (vemx-explore: what each task of a Slurm experiment runs,
-# README "Experiments on a Slurm cluster"). Then the runtime stage's package list: the owners of every library
-# ldd resolves for them, and the dlopen'ed ones of docker/dlopen-packages.txt.
+# only the executables the package ships are built, for the prefix /usr, and packed.
 COPY . .
-RUN cmake -S . -B build -DCMAKE_BUILD_TYPE=Release \
- && cmake --build build -j"${VEMX_JOBS}" --target vemx-server vemx vemx-explore \
- && install -d /opt/vemx/bin \
- && install -m 0755 build/bin/vemx-server build/bin/vemx build/bin/vemx-explore /opt/vemx/bin/ \
- && bash docker/runtime-packages.sh /opt/vemx/bin/vemx-server /opt/vemx/bin/vemx /opt/vemx/bin/vemx-explore > /opt/vemx/runtime-packages.txt
+RUN cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX=/usr \
+ && cmake --build build -j"${VEMX_JOBS}" --target vemx-server vemx vemx-explore vemx-sim vemx-memory vemx-train vemx_packaging_files \
+ && (cd build && cpack -G DEB) \
+ && install -d /opt/vemx/deb \
+ && install -m 0644 build/vemx_*_amd64.deb /opt/vemx/deb/
 
 FROM debian:12 AS runtime
 
@@ -47,14 +44,7 @@ ARG VEMX_UID=10001
 ARG VEMX_GID=10001
 SHELL ["/bin/bash", "-o", "pipefail", "-c"]
 
-# Only the runtime libraries: the packages of the build stage's list, their dependencies and nothing recommended.
-COPY --from=build /opt/vemx/runtime-packages.txt /opt/vemx/runtime-packages.txt
-RUN apt-get update -q --error-on=any \
- && DEBIAN_FRONTEND=noninteractive xargs -a /opt/vemx/runtime-packages.txt \
-      apt-get install -y -q --no-install-recommends \
- && apt-get clean \
- && rm -rf /var/lib/apt/lists/*
-
+# The image's user before the package, so that the package's postinst keeps it (and its uid) rather than making one.
 RUN if [ "${VEMX_UID}" = 0 ] || [ "${VEMX_GID}" = 0 ]; then \
       echo "VEMX_UID/VEMX_GID 0: vemx-server must not run as root (as root, keep 10001 and chown the token file)" >&2; \
       exit 1; \
@@ -64,9 +54,15 @@ RUN if [ "${VEMX_UID}" = 0 ] || [ "${VEMX_GID}" = 0 ]; then \
       --shell /usr/sbin/nologin vemx \
  && install -d -o vemx -g vemx -m 0750 /var/lib/vemx
 
-# The shipped checkpoints, where vemx-server (stored and tagged at its first start) and vemx-explore look for them.
-COPY --from=build /opt/vemx/src/model_store/defaults /opt/vemx/src/model_store/defaults
-COPY --from=build /opt/vemx/bin/vemx-server /opt/vemx/bin/vemx /opt/vemx/bin/vemx-explore /usr/local/bin/
+# The package and what it depends on, nothing recommended (so no Python: `vemx experiment` here writes the
+# figures' CSVs and says at once that drawing them needs python3-matplotlib). The image takes its token as a
+# secret (/run/secrets/vemx_token), so the token the package made for a system service is removed.
+COPY --from=build /opt/vemx/deb/ /tmp/vemx-deb/
+RUN apt-get update -q --error-on=any \
+ && DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends /tmp/vemx-deb/vemx_*_amd64.deb \
+ && rm -rf /tmp/vemx-deb /etc/vemx/token \
+ && apt-get clean \
+ && rm -rf /var/lib/apt/lists/*
 
 USER vemx
 WORKDIR /var/lib/vemx

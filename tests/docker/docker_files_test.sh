@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # docker/Dockerfile and docker/compose.yaml, checked without a Docker engine: scripts/setup installs exactly
 # its package lists (scripts/packages.txt, the build's, and scripts/packages-tools.txt, the tests' and scripts'),
-# the image's build stage installs exactly the build's list (through scripts/setup itself) and its runtime stage
-# only the packages the build stage found its executables need (docker/runtime-packages.sh, no compiler), as a
+# the image's build stage installs exactly the build's list (through scripts/setup itself) and makes the Debian
+# package, and its runtime stage installs only that package (apt resolves what it depends on, no compiler), as a
 # non-root user; compose.yaml parses (docker-compose 1.29's `config`), and it runs vemx-server with a health
 # check, a restart policy, a data volume and the token as a secret, consistently with the Dockerfile.
 # tests/docker/docker_image_test.sh builds and runs the image where an engine can start.
@@ -13,7 +13,7 @@ dockerfile="$root/docker/Dockerfile"
 compose="$root/docker/compose.yaml"
 packages="$root/scripts/packages.txt"
 tools="$root/scripts/packages-tools.txt"
-dlopen="$root/docker/dlopen-packages.txt"
+packaging="$root/packaging/packaging.cmake"
 . "$(dirname "$0")/../support/cli_test_lib.sh"
 
 python=/usr/bin/python3
@@ -70,19 +70,20 @@ test_only=$(grep -x -E 'docker-compose|docker\.io|mmdebstrap|python3(-.*)?|clang
   "$work/build-listed")
 [ -z "$test_only" ] && echo "ok   scripts/packages.txt lists no test-only tool" ||
   fail "scripts/packages.txt lists test-only tools (they belong in scripts/packages-tools.txt): $(echo $test_only)"
-# The dlopen'ed libraries the runtime stage adds are built against in the build stage, and are no -dev package.
-listed "$dlopen" >"$work/dlopen-listed"
-outside=$(comm -23 "$work/dlopen-listed" "$work/build-listed")
-if [ -s "$work/dlopen-listed" ] && [ -z "$outside" ] && ! grep -q -E -- '-dev$' "$work/dlopen-listed"; then
-  echo "ok   docker/dlopen-packages.txt ($(echo $(cat "$work/dlopen-listed"))) is in scripts/packages.txt, no -dev package"
+# The package's Depends beyond its shared libraries (packaging/packaging.cmake: adduser, and the libraries libEGL
+# loads with dlopen) are runtime packages the build stage has too, and no -dev package.
+sed -n 's/^set(CPACK_DEBIAN_PACKAGE_DEPENDS "\(.*\)")$/\1/p' "$packaging" | tr ',' '\n' | sed 's/^ *//; s/ .*//' | grep -v -x adduser | sort >"$work/depends"
+outside=$(comm -23 "$work/depends" "$work/build-listed")
+if [ -s "$work/depends" ] && [ -z "$outside" ] && ! grep -q -E -- '-dev$' "$work/depends"; then
+  echo "ok   the package's own Depends ($(echo $(cat "$work/depends"))) are in scripts/packages.txt, no -dev package"
 else
-  fail "docker/dlopen-packages.txt must be non-empty runtime packages of scripts/packages.txt: $(echo $(cat "$work/dlopen-listed"))"
+  fail "packaging/packaging.cmake's CPACK_DEBIAN_PACKAGE_DEPENDS must be runtime packages of scripts/packages.txt: $(echo $(cat "$work/depends"))"
 fi
 
 # The Dockerfile: two stages on debian:12. The build stage copies scripts/packages.txt and scripts/setup,
 # installs by running scripts/setup with VEMX_SETUP_NO_BUILD=1 VEMX_SETUP_TOOLS=0 (or by reading packages.txt),
-# builds, and lists the runtime packages with docker/runtime-packages.sh; the runtime stage installs only the
-# packages of that list (copied from the build stage), builds nothing, and runs as a non-root user. No stage
+# builds, and makes the Debian package (cpack -G DEB); the runtime stage installs only that package (copied
+# from the build stage), builds nothing, and runs as a non-root user. No stage
 # installs anything by any other means.
 "$python" - "$dockerfile" <<'PY'
 import re, shlex, sys
@@ -199,15 +200,15 @@ if builds:
     ok("Dockerfile: builds (%s)" % builds[0])
 else:
     fail("Dockerfile: does not build (scripts/setup or cmake --build)")
-listing = [c for c in commands(build) if re.search(r"docker/runtime-packages\.sh\b.*>\s*(\S+)", c)]
-runtime_list = re.search(r">\s*(\S+)", listing[0]).group(1) if listing else None
-if runtime_list:
-    ok("Dockerfile: the build stage lists the runtime packages with docker/runtime-packages.sh into " + runtime_list)
+if any(re.search(r"\bcpack\s+(?:-\S+\s+)*-G\s+DEB\b", c) for c in commands(build)):
+    ok("Dockerfile: the build stage makes the Debian package (cpack -G DEB)")
 else:
-    fail("Dockerfile: the build stage does not write the runtime package list (docker/runtime-packages.sh > FILE)")
+    fail("Dockerfile: the build stage does not make the Debian package (cpack -G DEB)")
 
-# The runtime stage: installs exactly the build stage's list, copies files from the build stage only.
+# The runtime stage: installs the package copied from the build stage and nothing else, copies from the build
+# stage only.
 runtime_installs = 0
+copied = [shlex.split(rest)[-1] for word, rest in runtime["instructions"] if word == "COPY" and rest.startswith("--from")]
 for word, rest in runtime["instructions"]:
     if word in ("COPY", "ADD"):
         m = re.match(r"--from=(\S+)\s", rest)
@@ -218,34 +219,25 @@ for word, rest in runtime["instructions"]:
     for command in re.split(r"&&|\|\||;", rest):
         literal = install_literals(command)
         if literal is not None:
-            from_list = runtime_list is not None and (
-                re.search(r"\bxargs\s+(?:-\S+\s+)*-a\s+" + re.escape(runtime_list) + r"\b", command)
-                or "$(cat " + runtime_list + ")" in command)
-            if from_list and not literal and "--no-install-recommends" in command:
+            debs = [t for t in literal if t.endswith(".deb")]
+            from_build = len(debs) == 1 and len(literal) == 1 and any(debs[0].startswith(c) for c in copied)
+            if from_build and "--no-install-recommends" in command:
                 runtime_installs += 1
             else:
-                fail("Dockerfile runtime stage: installs other than the runtime list with --no-install-recommends: " +
+                fail("Dockerfile runtime stage: installs other than the build stage's package with --no-install-recommends: " +
                      command.strip())
         elif other_re.search(command):
             fail("Dockerfile runtime stage: fetches or installs software: " + command.strip())
         if compiler_re.search(command):
             fail("Dockerfile runtime stage: builds or runs a build tool: " + command.strip())
-copied_list = any(word == "COPY" and runtime_list and runtime_list in rest.split()[1:-1] + [rest.split()[-1]]
-                  for word, rest in runtime["instructions"])
-if runtime_installs == 1 and copied_list:
-    ok("Dockerfile runtime stage: installs only the build stage's %s (--no-install-recommends)" % runtime_list)
+if runtime_installs == 1:
+    ok("Dockerfile runtime stage: installs only the build stage's package (--no-install-recommends)")
 else:
-    fail("Dockerfile runtime stage: wants one apt-get install of the build stage's list %s copied from it (has %d)" %
-         (runtime_list, runtime_installs))
+    fail("Dockerfile runtime stage: wants one apt-get install of the package copied from the build stage (has %d)" % runtime_installs)
 if any(re.search(r"\brm\s+-\w*\s+/var/lib/apt/lists", c) for c in commands(runtime)):
     ok("Dockerfile: cleans the apt lists (runtime stage)")
 else:
     fail("Dockerfile: does not remove /var/lib/apt/lists (runtime stage)")
-binaries = [rest for word, rest in runtime["instructions"] if word == "COPY" and "vemx-server" in rest and re.search(r"\bvemx\b", rest.replace("vemx-server", ""))]
-if binaries:
-    ok("Dockerfile runtime stage: copies the two executables from the build stage")
-else:
-    fail("Dockerfile runtime stage: does not copy vemx-server and vemx from the build stage")
 
 users = [rest for word, rest in runtime["instructions"] if word == "USER"]
 if users and users[-1].split(":")[0] not in ("root", "0"):

@@ -2,7 +2,9 @@
 # Builds docker/Dockerfile and runs the image: the server answers `vemx status` with the shipped models, a short
 # simulated lstm-inference trial (camera through EGL/Mesa, the ConvLSTM through LibTorch) runs to its end and its
 # report holds its values, the image's own health check turns the container healthy, the image runs as vemx and
-# holds no compiler and no -dev package, and it is at most VEMX_IMAGE_MAX_BYTES (1.4e9) bytes.
+# holds no compiler and no -dev package, and it is at most VEMX_IMAGE_MAX_BYTES (1.4e9) bytes. Then the Debian
+# package the build stage made: lintian finds no error, and in a clean debian:12 container it installs, its
+# unit's command line runs a trial, and purging it leaves only the data.
 #
 # Needs a Docker engine: the one that answers, else one it starts (as root) with VEMX_DOCKERD_ARGS (default
 # `--storage-driver=vfs --iptables=false --bridge=none`, which runs without kernel overlay or netfilter support)
@@ -31,7 +33,7 @@ skip() { echo "skipped: $*"; exit "$skip_code"; }
 elapsed() { local s=$(($(date +%s) - $1)); printf '%dm%02ds' $((s / 60)) $((s % 60)); }
 cleanup() {
   if docker info >/dev/null 2>&1; then
-    docker rm -f -v "$container" >/dev/null 2>&1
+    docker rm -f -v "$container" "vemx-test-deb-$tag" >/dev/null 2>&1
     if [ "${VEMX_DOCKER_KEEP:-0}" != 1 ]; then
       # rmi also removes the untagged intermediate layers below each tag that no other image uses.
       docker rmi "$image" "$build_image" >/dev/null 2>&1
@@ -204,6 +206,19 @@ else
   fail "vemx trial start --watch failed: $(tail -n 3 "$work/watch.err") $(tail -n 1 "$work/watch.jsonl")"
 fi
 
+# The image has no Python: `vemx experiment` says so before its first trial, and writes the figures' CSVs.
+docker exec "$container" vemx --server 127.0.0.1:7878 --token-file /run/secrets/vemx_token experiment --conditions frontier --seeds 1 --minutes 0.1 --out /tmp/experiment \
+  >"$work/experiment.out" 2>"$work/experiment.err"
+experiment_rc=$?
+first_line=$(head -n 1 "$work/experiment.err")
+outputs=$(docker exec "$container" ls /tmp/experiment 2>/dev/null | tr '\n' ' ')
+if [ "$experiment_rc" -eq 0 ] && grep -q "^vemx experiment: the figures need Python 3 with matplotlib" <<<"$first_line" &&
+   grep -q "rooms.csv" <<<"$outputs" && ! grep -q "rooms.png" <<<"$outputs"; then
+  echo "ok   vemx experiment in the image says at once: ${first_line:0:90}...; wrote $outputs"
+else
+  fail "vemx experiment in the image (exit $experiment_rc): first line '$first_line', wrote: $outputs $(tail -n 3 "$work/experiment.err")"
+fi
+
 # (6) The image's health check turns the container healthy (every 2 s here).
 health=""
 for _ in $(seq 60); do
@@ -214,6 +229,107 @@ done
 [ "$health" = healthy ] && echo "ok   the container's health check says healthy" ||
   fail "the container's health is '$health': $(docker inspect -f '{{json .State.Health}}' "$container" 2>/dev/null)"
 echo "     container checks took $(elapsed "$started")"
+
+# (7) The Debian package the build stage made (packaging/packaging.cmake), as a robot's computer takes it:
+# lintian finds no error in it; installed with apt into a clean debian:12 container (--network host: apt fetches
+# its dependencies from the Debian archive), the unit's own command line runs as the unit's user (systemd cannot
+# run in the container), a trial runs through the installed CLI, and purging leaves nothing but the data.
+started=$(date +%s)
+deb_container=$(docker create "$build_image" true)
+docker cp "$deb_container:/opt/vemx/deb/." "$work/deb" >/dev/null 2>&1
+docker rm "$deb_container" >/dev/null
+deb=$(ls "$work"/deb/vemx_*_amd64.deb 2>/dev/null | head -n 1)
+if [ -z "$deb" ]; then
+  fail "the build stage made no vemx_*_amd64.deb"
+else
+  echo "ok   the package: $(basename "$deb"), $(stat -c %s "$deb") bytes, $(dpkg-deb -c "$deb" | grep -vc '/$') files"
+  dpkg-deb -c "$deb" | awk '{ print "       " $1, $3, $6 }' | grep -v '/$'
+  dpkg-deb -f "$deb" Depends | fold -s -w 110 | sed 's/^/     Depends: /'
+  if command -v lintian >/dev/null; then
+    lintian --tag-display-limit 0 "$deb" >"$work/lintian.txt" 2>&1
+    errors=$(grep -c '^E: ' "$work/lintian.txt")
+    if [ "$errors" -eq 0 ]; then
+      echo "ok   lintian: no error ($(grep -c '^W: ' "$work/lintian.txt") warnings, $(grep -c '^I: ' "$work/lintian.txt") notes)"
+      sed 's/^/       /' "$work/lintian.txt"
+    else
+      fail "lintian: $errors errors"
+      sed 's/^/    /' "$work/lintian.txt"
+    fi
+  else
+    fail "no lintian (scripts/packages-tools.txt: run scripts/setup)"
+  fi
+  # What the container does, as root: install, run, purge; each check prints ok or FAIL.
+  cat >"$work/deb/install_run_purge.sh" <<'SCRIPT'
+set -u
+failures=0
+ok() { echo "ok   $*"; }
+bad() { echo "FAIL $*"; failures=$((failures + 1)); }
+export DEBIAN_FRONTEND=noninteractive
+apt-get update -q >/tmp/apt.log 2>&1 && apt-get install -y -q --no-install-recommends /deb/vemx_*_amd64.deb >>/tmp/apt.log 2>&1 ||
+  { tail -n 20 /tmp/apt.log; echo "FAIL apt-get install of the package"; exit 1; }
+ok "apt-get install ./$(basename /deb/vemx_*_amd64.deb): $(grep -c '^Setting up' /tmp/apt.log) packages set up"
+for f in /usr/bin/vemx /usr/bin/vemx-server /usr/bin/vemx-explore /usr/share/vemx/models/baseline-convlstm.pt /usr/share/vemx/plot_experiment.py \
+         /etc/vemx/server.yaml /lib/systemd/system/vemx-server.service /usr/share/doc/vemx/copyright; do
+  [ -e "$f" ] || bad "$f is not installed"
+done
+getent passwd vemx >/dev/null && ok "the system user vemx: $(getent passwd vemx)" || bad "no user vemx"
+[ "$(stat -c '%U %a' /var/lib/vemx)" = "vemx 750" ] && ok "/var/lib/vemx is vemx's, mode 750" || bad "/var/lib/vemx: $(stat -c '%U %a' /var/lib/vemx)"
+[ "$(stat -c '%U:%G %a' /etc/vemx/token)" = "root:vemx 640" ] && ok "/etc/vemx/token: root:vemx 640" || bad "/etc/vemx/token: $(stat -c '%U:%G %a' /etc/vemx/token)"
+# The conffile is the defaults: what the installed server prints with the data in /var/lib/vemx.
+if diff <(vemx-server --data /var/lib/vemx --print-config) /etc/vemx/server.yaml >/tmp/conf.diff; then
+  ok "/etc/vemx/server.yaml is what vemx-server --print-config prints (default_models $(grep '^default_models' /etc/vemx/server.yaml))"
+else
+  bad "/etc/vemx/server.yaml differs from the defaults: $(head -5 /tmp/conf.diff)"
+fi
+# The unit's command line as systemd would run it: its credential (the token, private to the service) in %d.
+exec_start=$(sed -n 's/^ExecStart=//p' /lib/systemd/system/vemx-server.service)
+credentials=/run/credentials/vemx-server.service
+install -d -o vemx -m 0500 "$credentials" && install -o vemx -m 0400 /etc/vemx/token "$credentials/token"
+sed -i 's/^listen: .*/listen: "127.0.0.1:0"/' /etc/vemx/server.yaml  # an admin's change: any free port of the host's loopback
+command=${exec_start//%d/$credentials}
+ok "the unit runs: $command (as $(sed -n 's/^User=//p' /lib/systemd/system/vemx-server.service))"
+cd /var/lib/vemx
+setpriv --reuid vemx --regid vemx --init-groups $command >/tmp/server.log 2>&1 &  # setpriv execs: $! is the server
+server=$!
+port=""
+for _ in $(seq 200); do
+  port=$(sed -n 's/.*listening on 127\.0\.0\.1:\([0-9]*\).*/\1/p' /tmp/server.log)
+  [ -n "$port" ] && break
+  sleep 0.1
+done
+[ -n "$port" ] || { cat /tmp/server.log; bad "the unit's server did not start"; exit 1; }
+vemx() { /usr/bin/vemx --server "127.0.0.1:$port" --token-file /etc/vemx/token "$@"; }
+vemx status | grep -q baseline-convlstm && ok "the installed server stored the shipped models" || bad "vemx status: $(vemx status 2>&1 | tail -3)"
+if vemx --json trial start --world eight_rooms --condition lstm-inference --seed 1 --minutes 0.5 --watch >/tmp/watch.jsonl 2>/tmp/watch.err &&
+   tail -n 1 /tmp/watch.jsonl | grep -q '"state":"finished"'; then
+  ok "a trial through the installed CLI: $(tail -n 1 /tmp/watch.jsonl)"
+else
+  bad "the trial: $(tail -n 2 /tmp/watch.err) $(tail -n 1 /tmp/watch.jsonl)"
+fi
+ls /var/lib/vemx/trials.sqlite >/dev/null && ok "the data is in /var/lib/vemx: $(ls /var/lib/vemx | tr '\n' ' ')" || bad "no trials.sqlite in /var/lib/vemx"
+kill -TERM "$server"
+wait "$server"
+server_rc=$?
+[ "$server_rc" -eq 0 ] && ok "SIGTERM stops the unit's server cleanly" || bad "the server exited $server_rc on SIGTERM"
+rm -rf "$credentials"  # as systemd does when the service stops
+# Purge: the executables, shared data, documentation, unit, configuration, token and user go; the data stays.
+apt-get purge -y -q vemx >/tmp/purge.log 2>&1 || { cat /tmp/purge.log; bad "apt-get purge vemx"; }
+grep -q "/var/lib/vemx .* is kept" /tmp/purge.log && ok "purging says: $(grep 'is kept' /tmp/purge.log)" || bad "purging did not say that the data is kept"
+left=$(find / -xdev \( -path /proc -o -path /sys -o -path /deb -o -path /var/lib/dpkg -o -path /var/cache -o -path /var/log -o -path /tmp \) -prune \
+         -o -name '*vemx*' -print | grep -v '^/var/lib/vemx' | sort)
+[ -z "$left" ] && ok "after purging nothing named vemx is left but /var/lib/vemx ($(ls /var/lib/vemx | wc -l) entries)" || bad "left after purging: $left"
+getent passwd vemx >/dev/null && bad "the user vemx is still there" || ok "the user vemx is gone"
+[ -s /var/lib/vemx/trials.sqlite ] && ok "the trials' data is kept" || bad "the data in /var/lib/vemx is gone"
+exit "$failures"
+SCRIPT
+  deb_run="vemx-test-deb-$tag"
+  docker run --name "$deb_run" --network host -v "$work/deb:/deb:ro" debian:12 bash /deb/install_run_purge.sh >"$work/deb.log" 2>&1
+  deb_rc=$?
+  docker rm -f -v "$deb_run" >/dev/null 2>&1
+  sed 's/^/  /' "$work/deb.log"
+  [ "$deb_rc" -eq 0 ] && echo "ok   the package installs, runs and purges in a clean debian:12 container in $(elapsed "$started")" ||
+    fail "the package's install-run-purge in a clean debian:12 container ($deb_rc failures)"
+fi
 
 if [ "$failures" -ne 0 ]; then
   echo "the server's last log lines:"
