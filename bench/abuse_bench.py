@@ -10,7 +10,7 @@ prehello  32 connections, each sending a 16 MiB - 1 frame before Hello, all but 
 fds       the server at 256 open files; connections opened until the server takes no more, held open;
           then a new client must connect once they close
 
-Prints one JSON object. Uses build/proto/python's vemx_pb2 (or --pb2-dir) and scripts/vemx_client.py.
+Prints one JSON object. Uses the Python package (python/, `import vemx`).
 """
 import argparse
 import hashlib
@@ -27,8 +27,8 @@ import threading
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.join(HERE, "..", "scripts"))
-import vemx_client  # noqa: E402
+sys.path.insert(0, os.path.join(HERE, "..", "python"))
+import vemx  # noqa: E402
 
 
 def rss_mib(pid):
@@ -56,7 +56,7 @@ class Healthy(threading.Thread):
 
     def __init__(self, pb2, port):
         super().__init__(daemon=True)
-        self.client = vemx_client.Client(pb2, "127.0.0.1", port, timeout=60)
+        self.client = vemx.Client(f"127.0.0.1:{port}", timeout=60)
         self.pb2 = pb2
         self.phase = "before"
         self.times = {"before": [], "during": []}
@@ -69,7 +69,7 @@ class Healthy(threading.Thread):
             request.status_request.SetInParent()
             start = time.perf_counter()
             try:
-                self.client.call(request)
+                self.client.request(request)
                 self.times[self.phase].append((time.perf_counter() - start) * 1000)
             except Exception:
                 self.errors += 1
@@ -96,13 +96,13 @@ def abuse_uploads(pb2, port, manifest_json):
     size = 256 << 20
     chunk = os.urandom(1 << 20)
     for _ in range(4):
-        c = vemx_client.Client(pb2, "127.0.0.1", port, timeout=120)
+        c = vemx.Client(f"127.0.0.1:{port}", timeout=120)
         for k in range(4):
             up = pb2.Envelope()
             up.upload_model.size = size
             up.upload_model.sha256 = hashlib.sha256(str(k).encode()).hexdigest()
             up.upload_model.manifest_json = manifest_json
-            upload_id = c.call(up).upload_ready.upload_id
+            upload_id = c.request(up).upload_ready.upload_id
             for offset in range(0, size - len(chunk), len(chunk)):  # all but the last chunk
                 piece = pb2.Envelope()
                 piece.upload_chunk.upload_id = upload_id
@@ -148,10 +148,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--server-bin", required=True)
     ap.add_argument("--abuse", required=True, choices=["uploads", "downloads", "prehello", "fds"])
-    ap.add_argument("--pb2-dir", default=os.path.join(HERE, "..", "build", "proto", "python"))
     ap.add_argument("--hold-s", type=float, default=20.0, help="how long the abuse is held (default 20)")
     args = ap.parse_args()
-    pb2 = vemx_client.load_pb2(args.pb2_dir)
+    pb2 = vemx.wire
     work = tempfile.mkdtemp(prefix="vemx-abuse-")
     log = open(os.path.join(work, "server.log"), "w")
 
@@ -195,16 +194,16 @@ def main():
     time.sleep(args.hold_s)
     rss_held, cpu_held = rss_mib(server.pid), cpu_s(server.pid)
     for h in held:
-        (h.sock if hasattr(h, "sock") else h).close()
+        (h.socket if isinstance(h, vemx.Client) else h).close()
     time.sleep(2)
     healthy.running = False
     sampling = False
     after = {}
     try:
-        c = vemx_client.Client(pb2, "127.0.0.1", port, timeout=10)
+        c = vemx.Client(f"127.0.0.1:{port}", timeout=10)
         request = pb2.Envelope()
         request.status_request.SetInParent()
-        after["status_connections"] = c.call(request).status.connections
+        after["status_connections"] = c.request(request).status.connections
         after["new_client_connects"] = True
     except Exception as e:
         after["new_client_connects"] = str(e)

@@ -7,7 +7,7 @@ target_link_libraries(vemx_proto PUBLIC protobuf::libprotobuf)
 # Generated code is not ours to warn about.
 set_source_files_properties(${VEMX_PROTO_SRCS} PROPERTIES COMPILE_OPTIONS "-Wno-pedantic;-Wno-shadow;-Wno-unused-parameter")
 
-# The Python module of the same .proto, for scripts/vemx_client.py and the protocol tests.
+# The Python module of the same .proto, for the protocol tests and the check that python/vemx/vemx_pb2.py matches it.
 set(VEMX_PROTO_PYTHON_DIR ${CMAKE_CURRENT_BINARY_DIR}/python CACHE INTERNAL "vemx_pb2.py lives here")
 add_custom_command(
   OUTPUT ${VEMX_PROTO_PYTHON_DIR}/vemx_pb2.py

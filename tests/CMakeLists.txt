@@ -84,12 +84,16 @@ add_test(NAME vemx_docker_image COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/docker/docke
 set_tests_properties(vemx_docker_image PROPERTIES LABELS docker_image SKIP_RETURN_CODE 77 TIMEOUT 3600 RUN_SERIAL TRUE)
 add_test(NAME vemx_server_cli
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/server/server_cli_test.sh $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx>
-          ${PROJECT_SOURCE_DIR}/explorer/report.schema.json ${PROJECT_SOURCE_DIR}/scripts/vemx_client.py ${VEMX_PROTO_PYTHON_DIR}
+          ${PROJECT_SOURCE_DIR}/explorer/report.schema.json ${PROJECT_SOURCE_DIR}/python
           $<TARGET_FILE:vemx-memory> ${PROJECT_SOURCE_DIR}/model_store/defaults)
 set_tests_properties(vemx_server_cli PROPERTIES TIMEOUT 300)
 # `cmake --install` into a staging folder: the package's files, found where they are installed.
 add_test(NAME vemx_install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/packaging/install_test.sh ${PROJECT_BINARY_DIR})
 set_tests_properties(vemx_install PROPERTIES TIMEOUT 300)
+# The Python package, pip-installed, its pytest suite against a real server.
+add_test(NAME vemx_python COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/python/python_package_test.sh ${PROJECT_SOURCE_DIR} $<TARGET_FILE:vemx-server>
+                                  ${VEMX_PROTO_PYTHON_DIR})
+set_tests_properties(vemx_python PROPERTIES TIMEOUT 600)
 # systemd's Type=notify, as packaging/vemx-server.service.in uses it.
 add_test(NAME vemx_service_notify COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/server/service_notify_test.py $<TARGET_FILE:vemx-server>)
 set_tests_properties(vemx_service_notify PROPERTIES TIMEOUT 120)
@@ -176,8 +180,7 @@ add_executable(vemx_storage_fault_tests server/storage_fault_test.cpp)
 target_link_libraries(vemx_storage_fault_tests PRIVATE vemx_server vemx_model_store SQLite::SQLite3 GTest::gtest_main nlohmann_json::nlohmann_json)
 gtest_discover_tests(vemx_storage_fault_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 add_test(NAME vemx_memory_server_cli
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/server/memory_cli_test.sh $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx>
-          ${PROJECT_SOURCE_DIR}/scripts/vemx_client.py ${VEMX_PROTO_PYTHON_DIR})
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/server/memory_cli_test.sh $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx> ${PROJECT_SOURCE_DIR}/python)
 set_tests_properties(vemx_memory_server_cli PROPERTIES TIMEOUT 300)
 
 # Fuzz targets (tests/fuzz/README.md), in a clang VEMX_SANITIZE build (build-fuzz/): libFuzzer, for the

@@ -57,7 +57,7 @@ asio::awaitable<void> Session::handshake(std::shared_ptr<Session> self) {
     if (first != 0x16) {
       wire::Envelope e;
       e.mutable_error()->set_code(wire::TLS_REQUIRED);
-      e.mutable_error()->set_message("this port speaks TLS: connect with TLS (vemx --tls, vemx_client.py --tls)");
+      e.mutable_error()->set_message("this port speaks TLS: connect with TLS (vemx --tls, python3 -m vemx --tls)");
       const std::string frame = proto::encode_frame(e, config_.max_frame_bytes);
       co_await asio::async_write(socket_, asio::buffer(frame), asio::redirect_error(asio::use_awaitable, ec));
       // Hang up only once the client has: closing with its Hello unread would reset the connection, and a

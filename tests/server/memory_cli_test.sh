@@ -1,16 +1,15 @@
 #!/usr/bin/env bash
 # The server's memories as a researcher uses them, vemx-server and the clients as separate processes: `vemx
-# memory` and `scripts/vemx_client.py memory` (PROTOCOL.md §5.7), and a server killed with SIGKILL while a
+# memory` and `python3 -m vemx memory` (the Python package, PROTOCOL.md §5.7), and a server killed with SIGKILL while a
 # learning trial commits a version every step: after the restart the previous version (or the one that was
 # being written, whole) is current, every model the store lists reads back with its sha256, no temporary
 # file is left, the trial is marked interrupted and the memory takes a new learner.
 set -u
 server_bin="$1"
 vemx="$2"
-pyclient="$3"
-pb2="$4"
+python_dir="$3"  # the Python package (python/)
 . "$(dirname "$0")/../support/cli_test_lib.sh"
-py() { VEMX_PB2_DIR="$pb2" /usr/bin/python3 "$pyclient" --server "$addr" "$@"; }
+py() { PYTHONPATH="$python_dir" /usr/bin/python3 -m vemx --server "$addr" "$@"; }
 
 start_server
 expect create 0 "memory lab (convlstm): version 1, model" -- "$vemx" --server "$addr" memory create lab --from baseline-convlstm
@@ -40,7 +39,7 @@ assert all(isinstance(v["held_out_ssim"], float) for v in h), h
 PY
 py memory create two --from baseline-convlstm | grep -q '"name": "two"' && echo "ok   python memory create" || fail "python memory create"
 py memory delete two | grep -q '"deleted": "two"' && echo "ok   python memory delete" || fail "python memory delete"
-VEMX_PB2_DIR="$pb2" /usr/bin/python3 "$pyclient" --server "$addr" memory history two >/dev/null 2>"$work/err"
+py memory history two >/dev/null 2>"$work/err"
 [ $? -eq 1 ] && grep -q "NOT_FOUND" "$work/err" && echo "ok   python: a deleted memory is NOT_FOUND" || fail "python deleted memory"
 
 # SIGKILL while a learning trial commits a version at every learning step.

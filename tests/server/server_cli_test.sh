@@ -7,11 +7,11 @@ set -u
 server_bin="$1"
 vemx="$2"
 schema="$3"
-pyclient="$4"
-pb2="$5"
-memory="$6"   # vemx-memory, which reads a recording as a bag
-models="$7"   # the shipped checkpoints
+python_dir="$4"  # the Python package (python/), run as `python3 -m vemx`
+memory="$5"   # vemx-memory, which reads a recording as a bag
+models="$6"   # the shipped checkpoints
 . "$(dirname "$0")/../support/cli_test_lib.sh"
+pyvemx() { PYTHONPATH="$python_dir" /usr/bin/python3 -m vemx "$@"; }
 
 start_server
 expect status 0 "vemx-server 0.1.0" -- "$vemx" --server "$addr" status
@@ -87,9 +87,9 @@ expect no-subcommand 2 "" -- "$vemx" --server "$addr"
 expect swap-needs-target 2 "give --role or --trial" -- "$vemx" --server "$addr" model swap mine
 expect help-exit-codes 0 "3 connection failed" -- "$vemx" --help
 
-expect python-run 0 "report: .* rooms explored" -- /usr/bin/python3 "$pyclient" --server "$addr" --pb2-dir "$pb2" run --seed 4 --minutes 1 --out "$work/py"
+expect python-run 0 "report: .* rooms explored" -- pyvemx --server "$addr" run --seed 4 --minutes 1 --out "$work/py"
 [ -s "$work/py/report.json" ] && [ -s "$work/py/map.png" ] && echo "ok   python client wrote the report" || fail "python client files"
-expect python-status 0 '"workers": 2' -- /usr/bin/python3 "$pyclient" --server "$addr" --pb2-dir "$pb2" status
+expect python-status 0 '"workers": 2' -- pyvemx --server "$addr" status
 # A recorded trial: listed with its recording, fetched with the report, the same bytes through either client.
 expect record-start 0 "ended: time_limit (finished)" -- "$vemx" --server "$addr" trial start --condition lstm-inference --seed 5 --minutes 0.2 --record --watch
 rec=$("$vemx" --server "$addr" --json trial list | /usr/bin/python3 -c "import json,sys; t=[t for t in json.load(sys.stdin) if t['recorded']]; assert len(t)==1 and t[0]['recording_bytes']>0, t; print(t[0]['trial_id'])") \
@@ -98,10 +98,10 @@ expect trial-list-recording 0 "$rec .* MB" -- "$vemx" --server "$addr" trial lis
 expect report-mcap 0 "wrote $work/rec.mcap" -- "$vemx" --server "$addr" report "$rec" --mcap "$work/rec.mcap"
 expect report-mcap-none 1 "FAILED_PRECONDITION: get_report.include_recording: trial t000001 was not recorded" -- "$vemx" --server "$addr" report t000001 --mcap "$work/none.mcap"
 expect eval-recording 0 "windows of 121 frames" -- "$memory" eval --model "$models/baseline-convlstm.pt" --mcap "$work/rec.mcap" --csv "$work/rec.csv"
-expect python-record 0 "recording.mcap" -- /usr/bin/python3 "$pyclient" --server "$addr" --pb2-dir "$pb2" run --seed 5 --minutes 0.2 --condition lstm-inference --record --out "$work/pyrec"
+expect python-record 0 "recording.mcap" -- pyvemx --server "$addr" run --seed 5 --minutes 0.2 --condition lstm-inference --record --out "$work/pyrec"
 # Same seed and settings: the same trial, the same recording but for the report's wall time, which it does not hold.
 cmp -s "$work/rec.mcap" "$work/pyrec/recording.mcap" && echo "ok   the same trial twice records the same bytes" || fail "recordings differ"
-expect python-refused 1 "NOT_FOUND" -- /usr/bin/python3 "$pyclient" --server "$addr" --pb2-dir "$pb2" run --world atlantis --out "$work/x"
+expect python-refused 1 "NOT_FOUND" -- pyvemx --server "$addr" run --world atlantis --out "$work/x"
 
 # A 10-hour trial, once it runs: its id. Arguments go to trial start.
 start_long_trial() {
@@ -153,26 +153,16 @@ expect killed-recording 0 "cut short: .*read up to the last complete chunk" -- "
 [ "$(wc -l <"$work/killed.csv")" -gt 100 ] && echo "ok   the killed trial's recording scores its frames" || fail "killed recording: too few windows"
 # What the server kept is fetchable (PROTOCOL.md §7): GetReport with include_recording sends the killed trial's
 # recording, which has no report, byte for byte as it lies in DATA/recordings, under its sha256.
-/usr/bin/python3 - "$pyclient" "$pb2" "$addr" "$crashed" "$work/data/recordings/$crashed.mcap" <<'PY' && echo "ok   SIGKILL: its recording is served as kept" || fail "SIGKILL: recording not served"
-import hashlib, importlib.util, sys
-spec = importlib.util.spec_from_file_location("vemx_client", sys.argv[1])
-vemx_client = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(vemx_client)
-pb2 = vemx_client.load_pb2(sys.argv[2])
-host, port = sys.argv[3].rsplit(":", 1)
-client = vemx_client.Client(pb2, host, int(port))
-get = pb2.Envelope()
-get.get_report.trial_id = sys.argv[4]
-get.get_report.include_files = True
-get.get_report.include_recording = True
-request_id = client.send(get)
-header = client.answer(request_id).report_header
+PYTHONPATH="$python_dir" /usr/bin/python3 - "$addr" "$crashed" "$work/data/recordings/$crashed.mcap" "$work/kept" <<'PY' && echo "ok   SIGKILL: its recording is served as kept" || fail "SIGKILL: recording not served"
+import sys
+import vemx
+with vemx.Client(sys.argv[1]) as client:
+    files = client.download_report(sys.argv[2], sys.argv[4], recording=True)  # each file's size and SHA-256 checked
+header = files.header
 assert header.trial.state == "interrupted", header.trial
 assert [f.name for f in header.files] == ["recording.mcap"], header.files
-got = client.receive_files(request_id, ["recording.mcap"])["recording.mcap"]
-kept = open(sys.argv[5], "rb").read()
-assert len(got) == len(kept) == header.files[0].size > 0, (len(got), len(kept), header.files[0].size)
-assert got == kept and hashlib.sha256(got).hexdigest() == header.files[0].sha256
+got, kept = files.paths["recording.mcap"].read_bytes(), open(sys.argv[3], "rb").read()
+assert len(got) == len(kept) == header.files[0].size > 0 and got == kept, (len(got), len(kept), header.files[0].size)
 PY
 expect killed-report-mcap 0 "trial $crashed has no report (interrupted: the server stopped while it ran); only its recording was written" -- \
   "$vemx" --server "$addr" report "$crashed" --mcap "$work/killed.mcap"
@@ -223,16 +213,16 @@ expect tls-token 0 "started" -- "$vemx" --server "$addr" --ca "$work/cert.pem" -
 expect tls-untrusted 3 "TLS handshake with $addr failed: certificate verify failed (the server's certificate is not signed by a trusted CA, or not issued for 127.0.0.1)" -- "$vemx" --server "$addr" --tls status
 expect tls-wrong-ca 3 "certificate verify failed" -- "$vemx" --server "$addr" --ca "$work/other.pem" status
 expect tls-plain-client 3 "TLS_REQUIRED: this port speaks TLS" -- "$vemx" --server "$addr" status
-expect tls-python 0 '"workers": 2' -- /usr/bin/python3 "$pyclient" --server "$addr" --ca "$work/cert.pem" --pb2-dir "$pb2" status
-expect tls-python-plain 1 "TLS_REQUIRED" -- /usr/bin/python3 "$pyclient" --server "$addr" --pb2-dir "$pb2" status
-expect tls-python-untrusted 3 "CERTIFICATE_VERIFY_FAILED" -- /usr/bin/python3 "$pyclient" --server "$addr" --tls --pb2-dir "$pb2" status
+expect tls-python 0 '"workers": 2' -- pyvemx --server "$addr" --ca "$work/cert.pem" status
+expect tls-python-plain 1 "TLS_REQUIRED" -- pyvemx --server "$addr" status
+expect tls-python-untrusted 3 "CERTIFICATE_VERIFY_FAILED" -- pyvemx --server "$addr" --tls status
 stop_server
 start_server --tls-cert "$work/other.pem" --tls-key "$work/other-key.pem"
 expect tls-not-issued-for-host 3 "certificate verify failed" -- "$vemx" --server "$addr" --ca "$work/other.pem" status
 stop_server
 start_server
 expect tls-to-plain-port 3 "the server's port speaks plain TCP, not TLS" -- "$vemx" --server "$addr" --ca "$work/cert.pem" status
-expect tls-python-to-plain-port 3 "the server's port speaks plain TCP, not TLS" -- /usr/bin/python3 "$pyclient" --server "$addr" --ca "$work/cert.pem" --pb2-dir "$pb2" status
+expect tls-python-to-plain-port 3 "the server's port speaks plain TCP, not TLS" -- pyvemx --server "$addr" --ca "$work/cert.pem" status
 stop_server
 
 # A world file of one's own, through the server (PROTOCOL.md §5.2): in the server's worlds folder (DATA/worlds
