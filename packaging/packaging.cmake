@@ -30,6 +30,7 @@ install(FILES ${PROJECT_SOURCE_DIR}/scripts/plot_experiment.py DESTINATION ${VEM
 set(VEMX_MODELS_DIR ${CMAKE_INSTALL_FULL_DATADIR}/vemx/models)
 set(VEMX_BIN_DIR ${CMAKE_INSTALL_FULL_BINDIR})
 set(VEMX_DOC_DIR ${CMAKE_INSTALL_FULL_DOCDIR})
+set(VEMX_CONFIG_DIR ${CMAKE_INSTALL_FULL_SYSCONFDIR}/vemx)
 configure_file(${VEMX_PACKAGING_DIR}/server-overrides.yaml ${VEMX_PACKAGING_BUILD_DIR}/server-overrides.yaml @ONLY)
 configure_file(${VEMX_PACKAGING_DIR}/vemx-server.service.in ${VEMX_PACKAGING_BUILD_DIR}/vemx-server.service @ONLY)
 add_custom_command(
@@ -44,9 +45,9 @@ add_custom_command(
   DEPENDS ${VEMX_PACKAGING_DIR}/debian/changelog
   VERBATIM)
 add_custom_target(vemx_packaging_files ALL DEPENDS ${VEMX_PACKAGING_BUILD_DIR}/server.yaml ${VEMX_PACKAGING_BUILD_DIR}/changelog.gz)
-file(WRITE ${VEMX_PACKAGING_BUILD_DIR}/conffiles "${CMAKE_INSTALL_FULL_SYSCONFDIR}/vemx/server.yaml\n")
+file(WRITE ${VEMX_PACKAGING_BUILD_DIR}/conffiles "${VEMX_CONFIG_DIR}/server.yaml\n")
 
-install(FILES ${VEMX_PACKAGING_BUILD_DIR}/server.yaml DESTINATION ${CMAKE_INSTALL_FULL_SYSCONFDIR}/vemx)
+install(FILES ${VEMX_PACKAGING_BUILD_DIR}/server.yaml DESTINATION ${VEMX_CONFIG_DIR})
 install(FILES ${VEMX_PACKAGING_BUILD_DIR}/vemx-server.service DESTINATION ${VEMX_UNIT_DIR})
 install(FILES ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/proto/PROTOCOL.md ${PROJECT_SOURCE_DIR}/explorer/report.schema.json
               ${VEMX_PACKAGING_DIR}/debian/copyright ${VEMX_PACKAGING_BUILD_DIR}/changelog.gz

@@ -64,9 +64,12 @@ if diff "$work/defaults.yaml" "$stage$etc/vemx/server.yaml" >"$work/conf.diff"; 
 else
   fail "$etc/vemx/server.yaml is not the installed server's defaults:"; sed 's/^/    /' "$work/conf.diff"
 fi
-grep -q "^ExecStart=$prefix/bin/vemx-server --config $etc/vemx/server.yaml --token-file %d/token$" "$stage$unit_dir/vemx-server.service" &&
-  echo "ok   the unit runs $prefix/bin/vemx-server with $etc/vemx/server.yaml and its token credential" ||
-  fail "the unit's ExecStart: $(grep ^ExecStart "$stage$unit_dir/vemx-server.service")"
+unit=$stage$unit_dir/vemx-server.service
+grep -q "^ExecStart=$prefix/bin/vemx-server --config $etc/vemx/server.yaml --token-file %d/token$" "$unit" &&
+  grep -q "^LoadCredential=token:$etc/vemx/token$" "$unit" &&
+  echo "ok   the unit runs $prefix/bin/vemx-server with $etc/vemx/server.yaml and the token $etc/vemx/token as its credential" ||
+  fail "the unit's ExecStart and LoadCredential: $(grep -E '^(ExecStart|LoadCredential)' "$unit" | tr '\n' ' ')"
+grep -q "@" "$unit" && fail "the unit holds an unreplaced @VARIABLE@: $(grep '@' "$unit")"
 
 # The moved vemx-explore, on the default model it finds beside itself (the shipped convlstm's id in its report).
 shipped_id=$(/usr/bin/python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['id'])" "$work/moved/share/vemx/models/baseline-convlstm.pt.json")
