@@ -1,5 +1,6 @@
 # What every library and tool shares: typed failures and require(), the atomic file write, the UTC clock, where
-# the shipped data is, and the tools' error-to-exit-code scaffolding. The bottom of the dependency graph: it depends on nothing of vemx.
+# the shipped data is, and the tools' error-to-exit-code scaffolding. The bottom of the dependency graph: it
+# depends on nothing of vemx.
 add_library(vemx_common src/errors.cpp src/atomic_file.cpp src/clock.cpp src/token_file.cpp src/shipped_data.cpp)
 target_include_directories(vemx_common PUBLIC include)
 

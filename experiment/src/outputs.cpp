@@ -153,9 +153,14 @@ std::string forgetting_csv(const std::vector<TrialResult>& results) {
 }  // namespace
 
 std::optional<std::string> figures_unavailable() {
-  if (std::system("/usr/bin/python3 -c 'import matplotlib, numpy' >/dev/null 2>&1") == 0) return std::nullopt;
-  return "the figures need Python 3 with matplotlib and numpy, which are not installed (apt install python3-matplotlib); the summary and "
-         "the figures' CSVs are written, and `vemx experiment --collect DIR` draws the figures once they are";
+  // Asked once per process (a Python start-up importing matplotlib, 0.25 s here): the CLI asks before
+  // the first trial, write_outputs() again at the end.
+  static const std::optional<std::string> why = []() -> std::optional<std::string> {
+    if (std::system("/usr/bin/python3 -c 'import matplotlib, numpy' >/dev/null 2>&1") == 0) return std::nullopt;
+    return "the figures need Python 3 with matplotlib and numpy, which are not installed (apt install python3-matplotlib); the summary "
+           "and the figures' CSVs are written, and `vemx experiment --collect DIR` draws the figures once they are";
+  }();
+  return why;
 }
 
 namespace {
