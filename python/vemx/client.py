@@ -266,12 +266,12 @@ class Client:
         """The events of one trial, to its TrialEnd (the last one yielded), of the streams asked for:
         `for event in client.watch(trial_id, ssim=True, maps=True): ...`. A trial that has already ended yields
         nothing (nothing is replayed, §6.1). To follow a trial from its first tick, use start_and_watch()."""
-        streams = [name for name, on in (("ssim", ssim), ("pose", pose), ("maps", maps), ("frames", frames)) if on] + ["events"]
+        streams = self._watched_streams(ssim, pose, maps, frames)
         subscription = self.subscribe(trial_id, streams, map_period_s)
         try:
             if self.trial(trial_id).state in _ENDED:  # subscribed after its end: no End will come
                 return
-            yield from self._until_end(self.events(subscription), trial_id, events)
+            yield from self._until_end(self.events(subscription), events)
         finally:
             self.unsubscribe(subscription)
 
@@ -279,7 +279,7 @@ class Client:
                         map_period_s: float = 0.0, **start) -> Tuple["wire.TrialStarted", Iterator["wire.TrialEvent"]]:
         """start_trial(**start) with a subscription made before it (§6.1: so that not even a short trial's first
         events are missed): the TrialStarted, and the trial's events to its TrialEnd as watch() yields them."""
-        streams = [name for name, on in (("ssim", ssim), ("pose", pose), ("maps", maps), ("frames", frames)) if on] + ["events"]
+        streams = self._watched_streams(ssim, pose, maps, frames)
         subscription = self.subscribe("", streams, map_period_s)
         try:
             started = self.start_trial(**start)
@@ -290,14 +290,19 @@ class Client:
         def follow():
             try:
                 mine = (e for e in self.events(subscription) if e.trial_id == started.trial_id)
-                yield from self._until_end(mine, started.trial_id, events)
+                yield from self._until_end(mine, events)
             finally:
                 self.unsubscribe(subscription)
 
         return started, follow()
 
     @staticmethod
-    def _until_end(stream: Iterator["wire.TrialEvent"], trial_id: str, events: bool) -> Iterator["wire.TrialEvent"]:
+    def _watched_streams(ssim: bool, pose: bool, maps: bool, frames: bool) -> List[str]:
+        """The streams watch() subscribes to: those asked for, and EVENTS, which carries the TrialEnd."""
+        return [name for name, on in (("ssim", ssim), ("pose", pose), ("maps", maps), ("frames", frames)) if on] + ["events"]
+
+    @staticmethod
+    def _until_end(stream: Iterator["wire.TrialEvent"], events: bool) -> Iterator["wire.TrialEvent"]:
         for event in stream:
             body = event.WhichOneof("body")
             if body == "end":
