@@ -96,13 +96,17 @@ ExplorationConfig for_robot(ExplorationConfig config, const robot::MotionLimits&
 
 }  // namespace
 
-ExplorationController::ExplorationController(ExplorationConfig config, robot::MotionLimits limits)
+ExplorationController::ExplorationController(ExplorationConfig config, robot::MotionLimits limits, GoalDriver driver)
     : config_(for_robot(std::move(config), limits)),
       limits_(limits),
+      driver_(driver),
       map_(config_.map),
       follower_(config_.follower, limits),
       blacklist_(config_.blacklist_radius_m, config_.blacklist_duration_s),
-      phase_(config_.initial_turn ? ExplorationPhase::initial_turn : ExplorationPhase::exploring) {}
+      phase_(config_.initial_turn ? ExplorationPhase::initial_turn : ExplorationPhase::exploring) {
+  require(!(config_.initial_turn && driver_ == GoalDriver::navigator), "exploration.initial_turn",
+          "a turn on the spot is a velocity command; with a navigator (robot.drive nav2) the navigator drives");
+}
 
 ExplorationStep ExplorationController::update(const robot::Observation& obs) { return control(obs, false); }
 
@@ -139,9 +143,19 @@ ExplorationStep ExplorationController::control(const robot::Observation& obs, bo
     stall_anchor_s_ = now;
     bumps_seen_ = obs.bumps;
   }
+  // The robot's own map, when it has one, replaces the scans mapped here (converted once per new map).
+  if (obs.map && obs.map != external_source_) {
+    external_source_ = obs.map;
+    const robot::MapGrid& m = *obs.map;
+    if (m.width <= 0 || m.height <= 0 || m.cells.size() != std::size_t(m.width) * std::size_t(m.height))
+      throw std::invalid_argument("observation.map: " + std::to_string(m.cells.size()) + " cells for " + std::to_string(m.width) + " x " +
+                                  std::to_string(m.height));
+    external_map_.emplace(m.resolution_m, m.origin, m.width, m.height, OccupancyGrid::unknown);
+    external_map_->cells = m.cells;
+  }
   // A scan is mapped once: a robot whose ticks outpace its laser shows the same scan again.
   const bool scan_new = !last_mapped_scan_s_ || obs.scan.stamp_s != *last_mapped_scan_s_;
-  if (scan_new && now - last_map_update_s_ >= 1.0 / config_.map_update_frequency - 1e-6) {
+  if (!external_map_ && scan_new && now - last_map_update_s_ >= 1.0 / config_.map_update_frequency - 1e-6) {
     last_mapped_scan_s_ = obs.scan.stamp_s;
     if (deferring_)
       map_due_ = true;
@@ -172,6 +186,9 @@ ExplorationStep ExplorationController::control(const robot::Observation& obs, bo
       break;
   }
 
+  const bool navigator = driver_ == GoalDriver::navigator;
+  const bool navigator_reached = navigator && take_navigation(now, step);
+  if (obs.bumps > bumps_seen_ && navigator) bumps_seen_ = obs.bumps;  // the navigator recovers on its own
   if (obs.bumps > bumps_seen_) {
     bumps_seen_ = obs.bumps;
     start_recovery(obs, step);
@@ -182,7 +199,10 @@ ExplorationStep ExplorationController::control(const robot::Observation& obs, bo
   if (goal_) {
     // Progress is measured along the planned path (refreshed at every replan), not in a straight line: a
     // path that first leads away from the goal, out of a room, still counts as getting closer.
-    const double d = follower_.has_path() ? follower_.path().length_m : distance(*goal_, obs.odom_pose);
+    // A navigator's own measure, along its own path, once its feedback has given one.
+    const double d = navigator_distance_m_  ? *navigator_distance_m_
+                     : follower_.has_path() ? follower_.path().length_m
+                                            : distance(*goal_, obs.odom_pose);
     const bool mapped_more = known_area_m2_ >= progress_.area_mark_m2 + config_.progress_area_m2;
     if (std::isinf(progress_.best_distance_m) || mapped_more) {
       // The first measure towards a new goal is where its progress counts from, not progress: a goal given up
@@ -198,7 +218,8 @@ ExplorationStep ExplorationController::control(const robot::Observation& obs, bo
       blacklist_goal(now, step);
     }
   }
-  if (std::hypot(obs.odom_pose.x_m - stall_anchor_.x_m, obs.odom_pose.y_m - stall_anchor_.y_m) > config_.stall_distance_m || !follower_.has_path()) {
+  if (navigator || std::hypot(obs.odom_pose.x_m - stall_anchor_.x_m, obs.odom_pose.y_m - stall_anchor_.y_m) > config_.stall_distance_m ||
+      !follower_.has_path()) {
     stall_anchor_ = obs.odom_pose;
     stall_anchor_s_ = now;
   } else if (now - stall_anchor_s_ > config_.stall_timeout_s) {
@@ -207,7 +228,7 @@ ExplorationStep ExplorationController::control(const robot::Observation& obs, bo
     return step;
   }
 
-  if (follower_.reached(obs.odom_pose)) {
+  if (navigator ? navigator_reached : follower_.reached(obs.odom_pose)) {
     if (phase_ == ExplorationPhase::returning) {
       set_phase(ExplorationPhase::finished, now);
       follower_.clear();
@@ -229,8 +250,43 @@ ExplorationStep ExplorationController::control(const robot::Observation& obs, bo
     step.command = turn_command(obs, dt);
     return step;
   }
-  step.command = follower_.compute(obs.odom_pose, obs.scan, dt);
+  step.command = navigator ? robot::Twist{} : follower_.compute(obs.odom_pose, obs.scan, dt);
   return step;
+}
+
+void ExplorationController::resume(const robot::Observation& obs) {
+  progress_ = {std::numeric_limits<double>::infinity(), obs.stamp_s, known_area_m2_};
+  left_goals_.clear();
+  stall_anchor_ = obs.odom_pose;
+  stall_anchor_s_ = obs.stamp_s;
+  replan_now_ = true;
+}
+
+bool ExplorationController::take_navigation(double now_s, ExplorationStep& step) {
+  if (!navigation_) return false;
+  const robot::GoalProgress p = *navigation_;
+  navigation_.reset();
+  if (!goal_) return false;
+  switch (p.state) {
+    case robot::GoalState::succeeded:
+      return true;
+    case robot::GoalState::aborted:
+    case robot::GoalState::rejected:
+      spdlog::debug("t={:.1f} the navigator gave up on goal ({:.2f}, {:.2f}): {}", now_s, goal_->x, goal_->y, robot::to_string(p.state));
+      blacklist_goal(now_s, step);
+      return false;
+    case robot::GoalState::canceled:  // not by vemx (its own cancels come with a new goal): choose again
+      goal_.reset();
+      follower_.clear();
+      replan_now_ = true;
+      return false;
+    case robot::GoalState::none:
+    case robot::GoalState::sent:
+    case robot::GoalState::active:
+      if (p.distance_remaining_m) navigator_distance_m_ = *p.distance_remaining_m;
+      return false;
+  }
+  return false;
 }
 
 void ExplorationController::replan(const robot::Observation& obs, ExplorationStep& step) {
@@ -239,7 +295,7 @@ void ExplorationController::replan(const robot::Observation& obs, ExplorationSte
   replan_now_ = false;
   step.replanned = true;
   blacklist_.expire(now);
-  grid_ = map_.project();
+  grid_ = map_grid();
   known_area_m2_ = grid_.known_area_m2();
   const Costmap costmap(grid_, config_.costmap);
   const Cell robot_cell = grid_.cell_at({obs.odom_pose.x_m, obs.odom_pose.y_m});
@@ -278,7 +334,7 @@ void ExplorationController::replan(const robot::Observation& obs, ExplorationSte
   }
   follower_.clear();
   goal_.reset();
-  if (!finish_looked_around_) {
+  if (!finish_looked_around_ && driver_ == GoalDriver::follower) {
     // Before finishing, look around once: a full turn maps what the last scans missed.
     finish_looked_around_ = true;
     start_turn(obs, ExplorationPhase::confirming_finish);
@@ -288,6 +344,7 @@ void ExplorationController::replan(const robot::Observation& obs, ExplorationSte
     set_phase(ExplorationPhase::returning, now);
     if (auto path = astar(costmap, robot_cell, grid_.cell_at({start_pose_->x_m, start_pose_->y_m}))) {
       goal_ = path->points.back();
+      navigator_distance_m_.reset();
       follower_.set_path(std::move(*path));
       step.goal_changed = true;
       return;
@@ -352,6 +409,7 @@ void ExplorationController::set_goal(Point2 goal, double now_s, ExplorationStep&
   if (!same) {
     spdlog::debug("t={:.1f} goal ({:.2f}, {:.2f})", now_s, goal.x, goal.y);
     step.goal_changed = true;
+    navigator_distance_m_.reset();
     // A goal switched back to soon after it was left takes up its progress where it was: a robot turning
     // between two goals (frontiers that flicker, bonuses that come and go) makes progress towards neither,
     // and each must still time out.
@@ -376,6 +434,7 @@ void ExplorationController::blacklist_goal(double now_s, ExplorationStep& step) 
   blacklist_.add(*goal_, now_s);
   step.goal_blacklisted = true;
   goal_.reset();
+  navigator_distance_m_.reset();
   follower_.clear();
   replan_now_ = true;
 }

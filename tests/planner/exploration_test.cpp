@@ -540,3 +540,109 @@ TEST(ExplorationController, AScanSeenAgainIsNotMappedAgain) {
   loop.controller.update(again);
   EXPECT_NE(loop.controller.map().grid().cells, mapped);
 }
+
+// --- with a navigator (Nav2): the controller chooses, the navigator drives ------------------------------
+
+namespace {
+/// The loop with the robot's navigator driving: the controller's command is never sent; a test tells the
+/// controller what the navigator said of the current goal before the next tick.
+struct NavigatorLoop : Loop {
+  explicit NavigatorLoop(planner::OccupancyGrid world, robot::Pose2 start, planner::ExplorationConfig config = {}) : Loop(std::move(world), start) {
+    controller = planner::ExplorationController(config, robot.limits(), planner::GoalDriver::navigator);
+  }
+  void tick_with(robot::GoalState state, std::optional<double> distance_m = std::nullopt, int recoveries = 0) {
+    controller.on_navigation({1, state, distance_m, recoveries});
+    tick();
+  }
+};
+}  // namespace
+
+TEST(ExplorationControllerWithNavigator, AnAbortedGoalIsBlacklistedAndAnotherChosenAtOnce) {
+  NavigatorLoop loop(long_hall(), {5.0, 0.75, 0.0});
+  loop.tick();
+  ASSERT_TRUE(loop.controller.goal().has_value());
+  const planner::Point2 first = *loop.controller.goal();
+  loop.tick_with(robot::GoalState::active, 4.0);
+  EXPECT_FALSE(loop.step.goal_blacklisted);
+  loop.tick_with(robot::GoalState::aborted);
+  EXPECT_TRUE(loop.step.goal_blacklisted);
+  EXPECT_TRUE(loop.step.goal_changed);
+  ASSERT_TRUE(loop.controller.goal().has_value());
+  EXPECT_LT((loop.controller.goal()->x - 5.0) * (first.x - 5.0), 0.0) << "the other end of the hall";
+  EXPECT_EQ(loop.step.command.linear_mps, 0.0);
+  EXPECT_EQ(loop.step.command.angular_radps, 0.0);
+}
+
+TEST(ExplorationControllerWithNavigator, ARejectedGoalIsBlacklistedToo) {
+  NavigatorLoop loop(long_hall(), {5.0, 0.75, 0.0});
+  loop.tick();
+  loop.tick_with(robot::GoalState::rejected);
+  EXPECT_TRUE(loop.step.goal_blacklisted);
+}
+
+TEST(ExplorationControllerWithNavigator, SucceededIsTheGoalReached) {
+  NavigatorLoop loop(long_hall(), {5.0, 0.75, 0.0});
+  loop.tick();
+  const planner::Point2 first = *loop.controller.goal();
+  loop.tick_with(robot::GoalState::succeeded);
+  EXPECT_FALSE(loop.step.goal_blacklisted) << "reached, not failed";
+  EXPECT_TRUE(loop.step.replanned);
+  ASSERT_TRUE(loop.controller.goal().has_value());
+  EXPECT_LT((loop.controller.goal()->x - 5.0) * (first.x - 5.0), 0.0) << "the goal reached is done with";
+}
+
+TEST(ExplorationControllerWithNavigator, TheFeedbacksDistanceIsTheProgress) {
+  planner::ExplorationConfig config;
+  NavigatorLoop loop(long_hall(), {5.0, 0.75, 0.0}, config);
+  loop.robot.freeze(true);  // the robot stands: only the feedback can show progress
+  loop.tick();
+  double d = 4.0;
+  // The navigator getting closer, 0.2 m a second, for longer than progress_timeout: no blacklisting.
+  for (int i = 0; i < 10 * int(config.progress_timeout + 10); ++i) {
+    if (i % 10 == 0) d -= 0.2;
+    loop.tick_with(robot::GoalState::active, d);
+    ASSERT_FALSE(loop.step.goal_blacklisted) << "at " << loop.t() << " s, " << d << " m left";
+  }
+  // Then no closer: blacklisted once progress_timeout has passed since the last step closer (at most 1 s
+  // before this), not before.
+  const double stalled_at = loop.t();
+  ASSERT_TRUE(loop.run_until(
+      [&] {
+    loop.controller.on_navigation({1, robot::GoalState::active, d, 3});
+    return loop.step.goal_blacklisted;
+      },
+      config.progress_timeout + 5.0));
+  EXPECT_GT(loop.t() - stalled_at, config.progress_timeout - 1.0);
+  EXPECT_LT(loop.t() - stalled_at, config.progress_timeout + 0.5);
+}
+
+TEST(ExplorationControllerWithNavigator, ABumpStartsNoRecoveryAndNoCommandIsGiven) {
+  NavigatorLoop loop(long_hall(), {5.0, 0.75, 0.0});
+  loop.tick();
+  loop.robot.bump();
+  for (int i = 0; i < 20; ++i) {
+    loop.tick_with(robot::GoalState::active, 4.0);
+    EXPECT_EQ(loop.step.command.linear_mps, 0.0);
+    EXPECT_EQ(loop.step.command.angular_radps, 0.0);
+  }
+  EXPECT_EQ(loop.recoveries_started, 0) << "the navigator recovers on its own";
+  EXPECT_EQ(loop.controller.phase(), ExplorationPhase::exploring);
+}
+
+TEST(ExplorationControllerWithNavigator, WithNothingLeftItFinishesWithoutTheLookAroundTurn) {
+  NavigatorLoop loop(small_room(), {1.0, 0.75, 0.0});
+  loop.tick();
+  EXPECT_EQ(loop.controller.phase(), ExplorationPhase::finished) << "a turn on the spot is not a goal";
+}
+
+TEST(ExplorationControllerWithNavigator, AnInitialTurnIsRefused) {
+  planner::ExplorationConfig config;
+  config.initial_turn = true;
+  try {
+    planner::ExplorationController controller(config, robot::MotionLimits{}, planner::GoalDriver::navigator);
+    FAIL() << "accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(),
+                 "exploration.initial_turn: a turn on the spot is a velocity command; with a navigator (robot.drive nav2) the navigator drives");
+  }
+}

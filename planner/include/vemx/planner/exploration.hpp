@@ -3,6 +3,7 @@
 // then A* to the chosen frontier), follow the path, recover when stuck, blacklist goals that make no
 // progress, and finish when no reachable frontier is left (optionally back at the start).
 
+#include <memory>
 #include <optional>
 #include <string>
 #include <tuple>
@@ -126,9 +127,15 @@ struct ExplorationStep {
   bool recovery_started = false;  ///< a recovery (recovery_backing or recovery_turning) began this tick
 };
 
+/// Who drives to the chosen goals: vemx's own path follower and recoveries (velocity commands), or the
+/// robot's navigator (Nav2's NavigateToPose), which plans, drives and recovers on its own.
+enum class GoalDriver { follower, navigator };
+
 class ExplorationController {
  public:
-  ExplorationController(ExplorationConfig config, robot::MotionLimits limits);
+  /// Throws vemx::InvalidArgument for a bad config, and for exploration.initial_turn with a navigator (the
+  /// turn is a velocity command, which a navigator's robot does not take).
+  ExplorationController(ExplorationConfig config, robot::MotionLimits limits, GoalDriver driver = GoalDriver::follower);
 
   /// One control tick: insert the scan, replan when due, and return the command to send (lockstep: the
   /// command follows this tick's map and plan).
@@ -140,12 +147,23 @@ class ExplorationController {
   ExplorationStep steer(const robot::Observation& observation);
   void plan(const robot::Observation& observation, ExplorationStep& step);
   void set_bonus(const FrontierBonus* bonus) { bonus_ = bonus; }
+  /// With GoalDriver::navigator, before a tick: the navigator's latest word on the current goal. Its
+  /// feedback's distance remaining measures progress (progress_timeout); succeeded is the goal reached;
+  /// aborted or rejected blacklists the goal, as an unreachable one; a goal cancelled by someone else is
+  /// left, and another chosen.
+  void on_navigation(const robot::GoalProgress& progress) { navigation_ = progress; }
+  GoalDriver driver() const { return driver_; }
+  /// After a pause from outside the trial: the time paused is no goal's failure, so the goal's progress and
+  /// the stall measure start again from here, and a replan follows at once.
+  void resume(const robot::Observation& observation);
 
   ExplorationStatus status() const { return status_of(phase_); }
   ExplorationPhase phase() const { return phase_; }
   /// Recoveries since the last progress towards a goal (or a goal reached); one more than max_recoveries is stuck.
   int recoveries_in_a_row() const { return recoveries_in_a_row_; }
   const OccupancyMap& map() const { return map_; }
+  /// The map explored on: the robot's own (Observation::map), once one has come, else the scans mapped here.
+  const OccupancyGrid& map_grid() const { return external_map_ ? *external_map_ : map_.grid(); }
   /// The grid of the last replan.
   const OccupancyGrid& grid() const { return grid_; }
   const std::vector<Frontier>& frontiers() const { return frontiers_; }
@@ -172,9 +190,18 @@ class ExplorationController {
   void set_phase(ExplorationPhase phase, double now_s);
   void set_goal(Point2 goal, double now_s, ExplorationStep& step);
 
+  /// The navigator's word, consumed by the tick (navigator only): whether the goal was reached, and the
+  /// distance its feedback last gave.
+  bool take_navigation(double now_s, ExplorationStep& step);
+
   ExplorationConfig config_;
   robot::MotionLimits limits_;
+  GoalDriver driver_;
+  std::optional<robot::GoalProgress> navigation_;
+  std::optional<double> navigator_distance_m_;  ///< the current goal's distance remaining, from the navigator
   OccupancyMap map_;
+  std::optional<OccupancyGrid> external_map_;              ///< the robot's latest map, converted
+  std::shared_ptr<const robot::MapGrid> external_source_;  ///< what external_map_ was converted from
   OccupancyGrid grid_;
   std::vector<Frontier> frontiers_;
   PathFollower follower_;

@@ -8,6 +8,7 @@
 #include <utility>
 #include <vector>
 
+#include "vemx/robot/navigator.hpp"
 #include "vemx/robot/types.hpp"
 
 namespace vemx::robot {
@@ -59,6 +60,12 @@ class Robot {
   /// that sees one ends with it as its reason.
   virtual std::optional<std::string> fault() const { return std::nullopt; }
   virtual RobotDescription describe() const { return {}; }
+  /// The robot's own navigator, when it drives itself to goals (Nav2); then command() is not used and the
+  /// explorer hands it goals instead. Null for a robot driven by velocity commands.
+  virtual Navigator* navigator() { return nullptr; }
+  /// True while exploration is paused from outside the trial (ROS 2: vemx/explore/resume false); the
+  /// explorer then holds the robot still and sends no goal until it is resumed.
+  virtual bool paused() const { return false; }
 };
 
 }  // namespace vemx::robot

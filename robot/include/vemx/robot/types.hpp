@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -61,6 +62,17 @@ struct Image {
   }
 };
 
+/// An occupancy grid from the robot's own mapper (a SLAM node's map), in the frame of the robot's pose:
+/// cells row by row from the origin's corner (the lower left, the grid not rotated), -1 unknown, 0 free,
+/// 100 occupied (the robot has thresholded its mapper's 0-100 values).
+struct MapGrid {
+  double stamp_s = 0.0;
+  double resolution_m = 0.05;
+  Point2 origin;
+  int width = 0, height = 0;
+  std::vector<std::int8_t> cells;
+};
+
 /// Everything the robot sensed at one instant.
 struct Observation {
   double stamp_s = 0.0;
@@ -72,6 +84,9 @@ struct Observation {
   std::optional<Pose2> scan_pose;
   Image image;
   std::uint32_t bumps = 0;  ///< collisions since start (bumper events)
+  /// The robot's own map, for a robot whose mapper the explorer maps with (ROS 2: robot.map_source topic);
+  /// null otherwise, and the explorer maps the scans itself.
+  std::shared_ptr<const MapGrid> map;
 };
 
 /// Normalises an angle to (-pi, pi].
