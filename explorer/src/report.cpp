@@ -77,6 +77,9 @@ json to_json(const TrialReport& r) {
   for (const auto& t : r.robot.topics) robot_topics.push_back({{"name", t.name}, {"type", t.type}, {"messages", t.messages}, {"rate_hz", t.rate_hz}});
   json robot_details = json::object();
   for (const auto& [key, value] : r.robot.details) robot_details[key] = value;
+  const robot::NavigationCounts& n = r.navigation.counts;
+  json pauses = json::array();
+  for (const NavigationRecord::Pause& p : r.navigation.pauses) pauses.push_back({{"start_s", p.start_s}, {"end_s", p.end_s}});
   return {{"schema_version", r.schema_version},
           {"summary",
            {{"condition", s.condition},
@@ -99,6 +102,17 @@ json to_json(const TrialReport& r) {
           {"settings", r.settings},
           {"robot", {{"kind", r.robot.kind}, {"details", robot_details}, {"topics", robot_topics}, {"rejected", r.robot.rejected}}},
           {"rooms_source", r.rooms_source},
+          {"navigation",
+           {{"drive", r.navigation.drive},
+            {"goals_sent", n.goals_sent},
+            {"succeeded", n.succeeded},
+            {"aborted", n.aborted},
+            {"rejected", n.rejected},
+            {"canceled", n.canceled},
+            {"cancels_sent", n.cancels_sent},
+            {"recoveries", n.recoveries},
+            {"first_feedback_s", optional_value(n.first_feedback_s)},
+            {"pauses", pauses}}},
           {"time_series", series}};
 }
 
@@ -158,6 +172,20 @@ TrialReport report_from_json(const json& j) {
     r.robot.rejected[reason] = count.get<std::uint64_t>();
   }
   r.rooms_source = field<std::string>(j, "rooms_source", "");
+  const json& navigation = field<json>(j, "navigation", "");
+  const std::string nw = "navigation.";
+  r.navigation.drive = field<std::string>(navigation, "drive", nw);
+  robot::NavigationCounts& n = r.navigation.counts;
+  n.goals_sent = field<std::uint64_t>(navigation, "goals_sent", nw);
+  n.succeeded = field<std::uint64_t>(navigation, "succeeded", nw);
+  n.aborted = field<std::uint64_t>(navigation, "aborted", nw);
+  n.rejected = field<std::uint64_t>(navigation, "rejected", nw);
+  n.canceled = field<std::uint64_t>(navigation, "canceled", nw);
+  n.cancels_sent = field<std::uint64_t>(navigation, "cancels_sent", nw);
+  n.recoveries = field<std::uint64_t>(navigation, "recoveries", nw);
+  n.first_feedback_s = optional_number(navigation, "first_feedback_s", nw);
+  for (const json& p : field<json>(navigation, "pauses", nw))
+    r.navigation.pauses.push_back({field<double>(p, "start_s", nw + "pauses[]."), field<double>(p, "end_s", nw + "pauses[].")});
   const json& settings = field<json>(j, "settings", "");
   if (!settings.is_object()) throw std::runtime_error("report: field 'settings' has the wrong type");
   for (const auto& [name, value] : settings.items()) {

@@ -43,7 +43,10 @@ void validate(const TrialConfig& c) {
 std::string architecture_for(Condition condition) { return std::string(spec_of(condition).architecture); }
 
 Trial::Trial(TrialConfig config, robot::Robot& robot, std::vector<RoomInfo> rooms, std::optional<ModelCheckpoint> model, BaselineClips baseline)
-    : config_((validate(config), std::move(config))), robot_(robot), rooms_(std::move(rooms)), controller_(config_.exploration, robot.limits()) {
+    : config_((validate(config), std::move(config))),
+      robot_(robot),
+      rooms_(std::move(rooms)),
+      controller_(config_.exploration, robot.limits(), robot.navigator() ? planner::GoalDriver::navigator : planner::GoalDriver::follower) {
   const bool learning = config_.condition == Condition::lstm_learning;
   if (!learning) require(baseline.held_out.empty() && baseline.rehearsal.empty(), "baseline", "only lstm-learning takes baseline clips");
   const std::string architecture = model_architecture(config_, model.has_value());
@@ -190,6 +193,10 @@ struct Trial::Run {
   double t = 0.0;   ///< robot time since the start
   double dt = 0.0;  ///< robot time since the last tick
   std::int64_t samples_taken = 0;
+  // A navigator's goal.
+  std::optional<std::uint64_t> sent_goal;  ///< the number of the goal sent last, until it is cancelled
+  bool sent_goal_over = false;             ///< the navigator has reported it over (and the controller was told)
+  std::optional<double> paused_since;      ///< robot time the current pause began
 };
 
 TrialReport Trial::run() {
@@ -216,7 +223,7 @@ TrialReport Trial::run() {
     if (!control(run)) break;
     robot_.advance(run.period);
   }
-  robot_.command({});
+  stop_robot(run);
   scorer_.reset();  // a clip still being scored is not waited for by the robot, only by the report
   commit_learner(run, true);
   finish_report(run);
@@ -286,10 +293,10 @@ void Trial::use_score(Run& run, const MemoryScore& score, const std::deque<robot
   run.last_ssim = score.ssim;
   const std::deque<robot::Pose2> camera_poses = scored_poses(window_poses, config_.memory.score);
   if (config_.attribute_by_direction)
-    attribute_by_direction(*curiosity_, score.frame_columns, score.frame.width, camera_poses, controller_.map().grid(), run.t,
+    attribute_by_direction(*curiosity_, score.frame_columns, score.frame.width, camera_poses, controller_.map_grid(), run.t,
                            config_.attribute_each_frame);
   else
-    attribute(*curiosity_, score.ssim, score.frame_ssim, camera_poses, controller_.map().grid(), run.t, config_.attribute_each_frame);
+    attribute(*curiosity_, score.ssim, score.frame_ssim, camera_poses, controller_.map_grid(), run.t, config_.attribute_each_frame);
   if (const RoomInfo* room = run.tracker.current()) run.room_ssim[room->id].values.push_back(score.ssim);
   emit(run.tick, run.t, SsimEvent{score.ssim, score.frame_ssim});
   emit(run.tick, run.t, FramesEvent{score.frame.width, score.frame.height, to_bytes(score.frame), to_bytes(score.reconstruction)});
@@ -337,13 +344,59 @@ bool Trial::should_stop(Run& run) {
   return false;
 }
 
+void Trial::stop_robot(Run& run) {
+  if (robot::Navigator* navigator = robot_.navigator()) {
+    if (run.sent_goal && !run.sent_goal_over) navigator->cancel_goal();
+    run.sent_goal.reset();
+  } else {
+    robot_.command({});
+  }
+}
+
+bool Trial::hold_while_paused(Run& run) {
+  const bool paused = robot_.paused();
+  if (paused && !run.paused_since) {
+    run.paused_since = run.t;
+    stop_robot(run);
+  } else if (!paused && run.paused_since) {
+    run.report.navigation.pauses.push_back({*run.paused_since, run.t});
+    run.paused_since.reset();
+    controller_.resume(run.obs);
+  }
+  return paused;
+}
+
+void Trial::drive_navigator(Run& run, robot::Navigator& navigator, const planner::ExplorationStep& step) {
+  const std::optional<planner::Point2> goal = exploration_over() ? std::nullopt : controller_.goal();
+  if (!goal) return stop_robot(run);
+  if (run.sent_goal && !run.sent_goal_over && !step.goal_changed) return;
+  // Facing the way the path arrives (explore_lite sends yaw 0, and Nav2 then turns on the spot at the goal).
+  const planner::Path& path = controller_.path();
+  const planner::Point2 from =
+      path.points.size() >= 2 ? path.points[path.points.size() - 2] : planner::Point2{run.obs.odom_pose.x_m, run.obs.odom_pose.y_m};
+  run.sent_goal = navigator.send_goal({goal->x, goal->y, std::atan2(goal->y - from.y, goal->x - from.x)});
+  run.sent_goal_over = false;
+}
+
 bool Trial::control(Run& run) {
+  if (hold_while_paused(run)) return true;
+  robot::Navigator* navigator = robot_.navigator();
+  if (navigator && run.sent_goal && !run.sent_goal_over) {
+    const robot::GoalProgress progress = navigator->progress();
+    if (progress.goal == *run.sent_goal) {
+      controller_.on_navigation(progress);
+      run.sent_goal_over = robot::is_final(progress.state);
+    }
+  }
   // A wall-clock robot moves while we think: its command goes out first, the scan is mapped and the plan
-  // redone after.
-  const bool wall = robot_.clock_mode() == robot::ClockMode::wall;
-  planner::ExplorationStep step = wall ? controller_.steer(run.obs) : controller_.update(run.obs);
-  if (!exploration_over()) robot_.command(step.command);
-  if (wall) controller_.plan(run.obs, step);
+  // redone after. A navigator drives on its own: its goal follows the plan.
+  const bool steer_first = robot_.clock_mode() == robot::ClockMode::wall && !navigator;
+  planner::ExplorationStep step = steer_first ? controller_.steer(run.obs) : controller_.update(run.obs);
+  if (navigator)
+    drive_navigator(run, *navigator, step);
+  else if (!exploration_over())
+    robot_.command(step.command);
+  if (steer_first) controller_.plan(run.obs, step);
   if (step.replanned) {
     run.coverage = controller_.grid().free_area_m2();
     emit(run.tick, run.t, CoverageEvent{run.coverage});
@@ -371,7 +424,7 @@ bool Trial::exploration_over() const {
 
 void Trial::finish_report(Run& run) {
   TrialReport& report = run.report;
-  report.final_map = controller_.map().project();
+  report.final_map = controller_.map_grid();
   TrialSummary& s = report.summary;
   s.sim_time_s = run.obs.stamp_s - run.t0;
   s.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - run.wall_start).count();
@@ -383,6 +436,11 @@ void Trial::finish_report(Run& run) {
   s.end_reason = run.end_reason;
   report.robot = robot_.describe();
   report.rooms_source = rooms_source_;
+  if (const robot::Navigator* navigator = robot_.navigator()) {
+    report.navigation.drive = "navigator";
+    report.navigation.counts = navigator->counts();
+  }
+  if (run.paused_since) report.navigation.pauses.push_back({*run.paused_since, s.sim_time_s});
   for (const RoomVisit& v : run.tracker.visits()) {
     RoomRecord r{v.id, v.kind, v.anomalous, v.explored_s.has_value(), v.entered_s, v.explored_s, v.time_inside_s, 0, std::nullopt, std::nullopt};
     if (const auto it = run.room_ssim.find(v.id); it != run.room_ssim.end() && !it->second.values.empty()) {

@@ -286,7 +286,7 @@ def test_the_report_and_recording_download_with_their_sha256(client, finished_tr
         data = files.paths[f.name].read_bytes()
         assert len(data) == f.size and hashlib.sha256(data).hexdigest() == f.sha256
     report = files.report()
-    assert report["schema_version"] == 5 and report["summary"]["sim_time_s"] == files.header.sim_time_s
+    assert report["schema_version"] == 6 and report["summary"]["sim_time_s"] == files.header.sim_time_s
     assert files.paths["map.png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert files.paths["map.pgm"].read_bytes()[:2] == b"P5"
     mcap = files.paths["recording.mcap"].read_bytes()

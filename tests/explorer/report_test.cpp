@@ -36,7 +36,7 @@ explorer::TrialReport sample_report() {
 TEST(Report, JsonRoundTrips) {
   const explorer::TrialReport original = sample_report();
   const nlohmann::json j = explorer::to_json(original);
-  EXPECT_EQ(j["schema_version"], 5);
+  EXPECT_EQ(j["schema_version"], 6);
   EXPECT_EQ(j["settings"]["curiosity.ssim_threshold"], "0.92");
   EXPECT_EQ(j["summary"]["model_id"], "ab12");
   EXPECT_EQ(j["rooms"][0]["ssim_samples"], 274);

@@ -17,8 +17,9 @@
 
 namespace vemx::explorer {
 
-// 2: model_id, model_swaps and per-room SSIM; 3: forgetting; 4: settings; 5: robot, rooms_source, clips_skipped
-constexpr int kReportSchemaVersion = 5;
+// 2: model_id, model_swaps and per-room SSIM; 3: forgetting; 4: settings; 5: robot, rooms_source, clips_skipped;
+// 6: navigation
+constexpr int kReportSchemaVersion = 6;
 
 struct TrialSummary {
   std::string condition;
@@ -71,6 +72,19 @@ struct ForgettingSample {
   double held_out_ssim = 0.0;
 };
 
+/// How the robot was driven to its goals, and when exploration was paused from outside the trial.
+struct NavigationRecord {
+  /// "follower": vemx's own path follower sent velocity commands; "navigator": the robot's navigator (Nav2)
+  /// drove to the goals vemx sent it.
+  std::string drive = "follower";
+  robot::NavigationCounts counts;  ///< the navigator's goals; all 0 with the follower
+  struct Pause {
+    double start_s = 0.0;
+    double end_s = 0.0;  ///< the trial's end, for a pause the trial ended in
+  };
+  std::vector<Pause> pauses;
+};
+
 struct TimeSample {
   double t_s = 0.0;
   double x = 0.0, y = 0.0, yaw = 0.0;
@@ -92,6 +106,7 @@ struct TrialReport {
   robot::RobotDescription robot;
   /// Where the rooms came from: "world NAME", "rooms file", or "none: ..." (a report without rooms says why).
   std::string rooms_source;
+  NavigationRecord navigation;
 
   // Not in the JSON: what map.png is drawn from.
   planner::OccupancyGrid final_map;

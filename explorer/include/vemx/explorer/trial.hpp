@@ -202,6 +202,14 @@ class Trial {
   bool control(Run& run);
   /// Explored or stuck: nothing more to command.
   bool exploration_over() const;
+  /// The robot held still: the navigator's running goal cancelled, or a zero velocity.
+  void stop_robot(Run& run);
+  /// True while the robot says exploration is paused: the robot is held still at the pause's first tick,
+  /// and the pause recorded; the controller takes up its goal again at the first tick after.
+  bool hold_while_paused(Run& run);
+  /// A navigator's robot: the controller's goal sent when it changed or the last one is over, the running
+  /// goal cancelled when there is none.
+  void drive_navigator(Run& run, robot::Navigator& navigator, const planner::ExplorationStep& step);
   /// lstm-learning with a sink: the learner's weights to it when a commit is due (`final`: at the end, when
   /// it learnt since the last).
   void commit_learner(Run& run, bool final);
