@@ -5,7 +5,8 @@ enable_language(C)
 
 set(VEMX_ROS2_IDL
   idl/builtin_interfaces.idl idl/std_msgs.idl idl/geometry_msgs.idl idl/sensor_msgs.idl idl/nav_msgs.idl
-  idl/tf2_msgs.idl idl/rosgraph_msgs.idl idl/visualization_msgs.idl)
+  idl/tf2_msgs.idl idl/rosgraph_msgs.idl idl/visualization_msgs.idl idl/unique_identifier_msgs.idl idl/rmw_request_header.idl
+  idl/action_msgs.idl idl/nav2_msgs.idl)
 idlc_generate(TARGET vemx_ros2_idl FILES ${VEMX_ROS2_IDL} INCLUDES ${CMAKE_CURRENT_SOURCE_DIR}/idl
   DEFAULT_EXTENSIBILITY final NO_TYPE_INFO)
 

@@ -8,14 +8,18 @@
 #include <optional>
 #include <string>
 
+#include "action_msgs.h"
 #include "builtin_interfaces.h"
 #include "geometry_msgs.h"
+#include "nav2_msgs.h"
 #include "nav_msgs.h"
 #include "rejection.hpp"
+#include "rmw_request_header.h"
 #include "rosgraph_msgs.h"
 #include "sensor_msgs.h"
 #include "std_msgs.h"
 #include "tf2_msgs.h"
+#include "unique_identifier_msgs.h"
 #include "vemx/robot/types.hpp"
 #include "visualization_msgs.h"
 
@@ -26,6 +30,8 @@ using Duration = builtin_interfaces_msg_dds__Duration_;
 using Header = std_msgs_msg_dds__Header_;
 using Float32 = std_msgs_msg_dds__Float32_;
 using String = std_msgs_msg_dds__String_;
+using Bool = std_msgs_msg_dds__Bool_;
+using Empty = std_msgs_msg_dds__Empty_;
 using ColorRGBA = std_msgs_msg_dds__ColorRGBA_;
 using Vector3 = geometry_msgs_msg_dds__Vector3_;
 using Point = geometry_msgs_msg_dds__Point_;
@@ -51,6 +57,23 @@ using UVCoordinate = visualization_msgs_msg_dds__UVCoordinate_;
 using MeshFile = visualization_msgs_msg_dds__MeshFile_;
 using Marker = visualization_msgs_msg_dds__Marker_;
 using MarkerArray = visualization_msgs_msg_dds__MarkerArray_;
+// An action's types (action_msgs, and nav2_msgs/action/NavigateToPose as rosidl makes them), each request
+// and reply after rmw_cyclonedds_cpp's header.
+using RequestHeader = rmw_cyclonedds_RequestHeader_;
+using UUID = unique_identifier_msgs_msg_dds__UUID_;
+using GoalInfo = action_msgs_msg_dds__GoalInfo_;
+using GoalStatus = action_msgs_msg_dds__GoalStatus_;
+using GoalStatusArray = action_msgs_msg_dds__GoalStatusArray_;
+using CancelGoalRequest = action_msgs_srv_dds__CancelGoal_Request_;
+using CancelGoalResponse = action_msgs_srv_dds__CancelGoal_Response_;
+using NavigateToPoseGoal = nav2_msgs_action_dds__NavigateToPose_Goal_;
+using NavigateToPoseResult = nav2_msgs_action_dds__NavigateToPose_Result_;
+using NavigateToPoseFeedback = nav2_msgs_action_dds__NavigateToPose_Feedback_;
+using NavigateToPoseSendGoalRequest = nav2_msgs_action_dds__NavigateToPose_SendGoal_Request_;
+using NavigateToPoseSendGoalResponse = nav2_msgs_action_dds__NavigateToPose_SendGoal_Response_;
+using NavigateToPoseGetResultRequest = nav2_msgs_action_dds__NavigateToPose_GetResult_Request_;
+using NavigateToPoseGetResultResponse = nav2_msgs_action_dds__NavigateToPose_GetResult_Response_;
+using NavigateToPoseFeedbackMessage = nav2_msgs_action_dds__NavigateToPose_FeedbackMessage_;
 
 }  // namespace vemx::ros2::msg
 

@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <deque>
 #include <fstream>
 #include <limits>
@@ -147,6 +148,42 @@ json to_json(const msg::Marker& m) {
 json to_json(const msg::MarkerArray& m) {
   return {{"markers", seq(m.markers, [](const msg::Marker& x) { return to_json(x); })}};
 }
+
+json to_json(const msg::Bool& m) { return {{"data", m.data}}; }
+json to_json(const msg::UUID& u) { return {{"uuid", std::vector<int>(u.uuid, u.uuid + 16)}}; }
+json to_json(const msg::GoalInfo& g) { return {{"goal_id", to_json(g.goal_id)}, {"stamp", to_json(g.stamp)}}; }
+json to_json(const msg::GoalStatus& g) { return {{"goal_info", to_json(g.goal_info)}, {"status", g.status}}; }
+json to_json(const msg::GoalStatusArray& m) {
+  return {{"status_list", seq(m.status_list, [](const msg::GoalStatus& g) { return to_json(g); })}};
+}
+/// rmw_cyclonedds_cpp's request header, as the peer takes it: 64-bit numbers as decimal strings.
+json to_json(const msg::RequestHeader& h) { return {{"guid", std::to_string(h.guid)}, {"seq", std::to_string(h.seq)}}; }
+json to_json(const msg::CancelGoalRequest& m) { return {{"rmw_header", to_json(m.rmw_header)}, {"goal_info", to_json(m.goal_info)}}; }
+json to_json(const msg::CancelGoalResponse& m) {
+  return {{"rmw_header", to_json(m.rmw_header)},
+          {"return_code", m.return_code},
+          {"goals_canceling", seq(m.goals_canceling, [](const msg::GoalInfo& g) { return to_json(g); })}};
+}
+json to_json(const msg::NavigateToPoseGoal& g) { return {{"pose", to_json(g.pose)}, {"behavior_tree", text(g.behavior_tree)}}; }
+json to_json(const msg::NavigateToPoseSendGoalRequest& m) {
+  return {{"rmw_header", to_json(m.rmw_header)}, {"goal_id", to_json(m.goal_id)}, {"goal", to_json(m.goal)}};
+}
+json to_json(const msg::NavigateToPoseSendGoalResponse& m) {
+  return {{"rmw_header", to_json(m.rmw_header)}, {"accepted", m.accepted}, {"stamp", to_json(m.stamp)}};
+}
+json to_json(const msg::NavigateToPoseGetResultRequest& m) { return {{"rmw_header", to_json(m.rmw_header)}, {"goal_id", to_json(m.goal_id)}}; }
+// std_msgs/Empty has no field in its definition; rosidl's one byte is the struct's only member.
+json to_json(const msg::NavigateToPoseGetResultResponse& m) {
+  return {{"rmw_header", to_json(m.rmw_header)}, {"status", m.status}, {"result", {{"result", json::object()}}}};
+}
+json to_json(const msg::NavigateToPoseFeedback& f) {
+  return {{"current_pose", to_json(f.current_pose)},
+          {"navigation_time", to_json(f.navigation_time)},
+          {"estimated_time_remaining", to_json(f.estimated_time_remaining)},
+          {"number_of_recoveries", f.number_of_recoveries},
+          {"distance_remaining", real32(f.distance_remaining)}};
+}
+json to_json(const msg::NavigateToPoseFeedbackMessage& m) { return {{"goal_id", to_json(m.goal_id)}, {"feedback", to_json(m.feedback)}}; }
 
 /// The path of the first value that differs ("" when none): numbers compare by value (JSON prints 1.0 as 1).
 std::string first_difference(const json& want, const json& got, const std::string& at = "") {
@@ -544,17 +581,146 @@ TEST(CdrPeer, MarkerArray) {
   expect_same_as_peer(72, "visualization_msgs/MarkerArray", visualization_msgs_msg_dds__MarkerArray__desc, samples);
 }
 
+// --- the action's types: NavigateToPose's services (each after the request header), feedback and status -----
+
+msg::UUID goal_id(std::uint8_t first) {
+  msg::UUID u{};
+  for (std::uint8_t i = 0; i < 16; ++i) u.uuid[i] = std::uint8_t(first + 17 * i);
+  return u;
+}
+/// Headers with every byte of the guid and the sequence number in use: a swapped or truncated field shows.
+const msg::RequestHeader kHeaders[] = {
+    {0, 0}, {0x0102030405060708ull, 1}, {0xfedcba9876543210ull, -2}, {~0ull, std::numeric_limits<std::int64_t>::max()}};
+
+TEST(CdrPeer, Bool) {
+  std::vector<msg::Bool> samples = {{false}, {true}};
+  expect_same_as_peer(75, "std_msgs/Bool", std_msgs_msg_dds__Bool__desc, samples);
+}
+
+TEST(CdrPeer, GoalStatusArray) {
+  Arena a;
+  std::vector<msg::GoalStatusArray> samples{msg::GoalStatusArray{}};
+  std::vector<msg::GoalStatus> list;
+  for (std::int8_t status = 0; status <= 6; ++status) {
+    msg::GoalStatus g{};  // value-initialised: the padding after `status` is zero, as every sample's here
+    g.goal_info = {goal_id(std::uint8_t(status)), {1700000000 + status, 999999999u}};
+    g.status = status;
+    list.push_back(g);
+  }
+  samples.push_back({a.seq<dds_sequence_action_msgs_msg_dds__GoalStatus_>(list)});
+  expect_same_as_peer(76, "action_msgs/GoalStatusArray", action_msgs_msg_dds__GoalStatusArray__desc, samples);
+}
+
+TEST(CdrPeer, CancelGoal) {
+  Arena a;
+  std::vector<msg::CancelGoalRequest> requests;
+  std::vector<msg::CancelGoalResponse> responses;
+  for (std::size_t i = 0; i < std::size(kHeaders); ++i) {
+    msg::CancelGoalRequest request{};
+    request.rmw_header = kHeaders[i];
+    request.goal_info = {i == 0 ? msg::UUID{} : goal_id(std::uint8_t(i)), {std::int32_t(i), std::uint32_t(i * 7)}};
+    requests.push_back(request);
+    std::vector<msg::GoalInfo> canceling(i, msg::GoalInfo{goal_id(std::uint8_t(40 + i)), {5, 6}});
+    msg::CancelGoalResponse response{};
+    response.rmw_header = kHeaders[i];
+    response.return_code = std::int8_t(i);
+    response.goals_canceling = a.seq<dds_sequence_action_msgs_msg_dds__GoalInfo_>(canceling);
+    responses.push_back(response);
+  }
+  expect_same_as_peer(77, "action_msgs/CancelGoal_Request", action_msgs_srv_dds__CancelGoal_Request__desc, requests);
+  expect_same_as_peer(77, "action_msgs/CancelGoal_Response", action_msgs_srv_dds__CancelGoal_Response__desc, responses);
+}
+
+TEST(CdrPeer, NavigateToPoseSendGoal) {
+  Arena a;
+  std::vector<msg::NavigateToPoseSendGoalRequest> requests;
+  std::vector<msg::NavigateToPoseSendGoalResponse> responses;
+  for (std::size_t i = 0; i < std::size(kLengths); ++i) {
+    msg::NavigateToPoseSendGoalRequest r{};
+    r.rmw_header = kHeaders[i % std::size(kHeaders)];
+    r.goal_id = goal_id(std::uint8_t(i));
+    r.goal.pose = {header(a, kLengths[i]), to_pose_msg({1.5 * double(i), -2.25, 0.5 - double(i)})};
+    r.goal.behavior_tree = a.str(kLengths[(i + 2) % std::size(kLengths)]);
+    requests.push_back(r);
+    msg::NavigateToPoseSendGoalResponse response{};  // value-initialised: the padding after `accepted` is zero
+    response.rmw_header = kHeaders[i % std::size(kHeaders)];
+    response.accepted = i % 2 == 1;
+    response.stamp = {std::int32_t(i), std::uint32_t(999999999 - i)};
+    responses.push_back(response);
+  }
+  expect_same_as_peer(78, "nav2_msgs/NavigateToPose_SendGoal_Request", nav2_msgs_action_dds__NavigateToPose_SendGoal_Request__desc, requests);
+  expect_same_as_peer(78, "nav2_msgs/NavigateToPose_SendGoal_Response", nav2_msgs_action_dds__NavigateToPose_SendGoal_Response__desc, responses);
+}
+
+TEST(CdrPeer, NavigateToPoseGetResult) {
+  std::vector<msg::NavigateToPoseGetResultRequest> requests;
+  std::vector<msg::NavigateToPoseGetResultResponse> responses;
+  for (std::size_t i = 0; i < std::size(kHeaders); ++i) {
+    requests.push_back({kHeaders[i], goal_id(std::uint8_t(3 * i))});
+    msg::NavigateToPoseGetResultResponse response{};
+    response.rmw_header = kHeaders[i];
+    response.status = std::int8_t(i + 3);  // CANCELING .. ABORTED
+    responses.push_back(response);
+  }
+  expect_same_as_peer(79, "nav2_msgs/NavigateToPose_GetResult_Request", nav2_msgs_action_dds__NavigateToPose_GetResult_Request__desc, requests);
+  expect_same_as_peer(79, "nav2_msgs/NavigateToPose_GetResult_Response", nav2_msgs_action_dds__NavigateToPose_GetResult_Response__desc, responses);
+}
+
+TEST(CdrPeer, NavigateToPoseFeedbackMessage) {
+  Arena a;
+  std::vector<msg::NavigateToPoseFeedbackMessage> samples;
+  const float distances[] = {0.0f, 3.25f, kInf, kNaN, 1e-45f};
+  for (std::size_t i = 0; i < std::size(kLengths); ++i) {
+    msg::NavigateToPoseFeedbackMessage m{};
+    m.goal_id = goal_id(std::uint8_t(9 * i));
+    m.feedback.current_pose = {header(a, kLengths[i]), to_pose_msg({0.25, double(i), -1.0})};
+    m.feedback.navigation_time = {std::int32_t(i), 500000000u};
+    m.feedback.estimated_time_remaining = {-std::int32_t(i), 1u};
+    m.feedback.number_of_recoveries = std::int16_t(i == 4 ? -32768 : std::int16_t(i));
+    m.feedback.distance_remaining = distances[i];
+    samples.push_back(m);
+  }
+  expect_same_as_peer(80, "nav2_msgs/NavigateToPose_FeedbackMessage", nav2_msgs_action_dds__NavigateToPose_FeedbackMessage__desc, samples);
+}
+
+TEST(CdrPeer, TheRequestHeaderIsTheFirstSixteenBytesAfterTheEncapsulation) {
+  // Read the other way round: a request the peer wrote, taken apart by hand as rmw_cyclonedds_cpp reads it.
+  Peer peer;
+  const msg::RequestHeader h = kHeaders[2];
+  peer.encode("nav2_msgs/NavigateToPose_GetResult_Request", {{"rmw_header", to_json(h)}, {"goal_id", to_json(goal_id(1))}});
+  const std::vector<json> answers = peer.run();
+  ASSERT_TRUE(answers[0].contains("hex")) << answers[0].dump();
+  const std::vector<std::uint8_t> b = unhex(answers[0].at("hex").get<std::string>());
+  ASSERT_EQ(b.size(), 4u + 16u + 16u);
+  std::uint64_t guid = 0;
+  std::int64_t seq_number = 0;
+  std::memcpy(&guid, b.data() + 4, 8);
+  std::memcpy(&seq_number, b.data() + 12, 8);
+  EXPECT_EQ(guid, h.guid);
+  EXPECT_EQ(seq_number, h.seq);
+  EXPECT_EQ(b[20], 1) << "the goal's id follows the header";
+}
+
 // --- the definitions and the codec's refusals ------------------------------------------------------------
 
 TEST(CdrPeer, TheTypesUsedAreTheSameInHumbleAndJazzy) {
   Peer peer;
-  const json types = {"sensor_msgs/LaserScan",       "sensor_msgs/Image",
-                      "sensor_msgs/CompressedImage", "nav_msgs/Odometry",
-                      "nav_msgs/OccupancyGrid",      "nav_msgs/Path",
-                      "tf2_msgs/TFMessage",          "rosgraph_msgs/Clock",
-                      "geometry_msgs/Twist",         "geometry_msgs/TwistStamped",
-                      "geometry_msgs/PoseStamped",   "std_msgs/Float32",
-                      "visualization_msgs/Marker",   "visualization_msgs/MarkerArray"};
+  const json types = {"sensor_msgs/LaserScan",
+                      "sensor_msgs/Image",
+                      "sensor_msgs/CompressedImage",
+                      "nav_msgs/Odometry",
+                      "nav_msgs/OccupancyGrid",
+                      "nav_msgs/Path",
+                      "tf2_msgs/TFMessage",
+                      "rosgraph_msgs/Clock",
+                      "geometry_msgs/Twist",
+                      "geometry_msgs/TwistStamped",
+                      "geometry_msgs/PoseStamped",
+                      "std_msgs/Float32",
+                      "visualization_msgs/Marker",
+                      "visualization_msgs/MarkerArray",
+                      "std_msgs/Bool",
+                      "action_msgs/GoalStatusArray"};
   peer.add({{"distro_diff", types}});
   const std::vector<json> answers = peer.run();
   ASSERT_TRUE(answers[0].contains("differ")) << answers[0].dump();
