@@ -1,6 +1,7 @@
 #include "dds.hpp"
 
 #include <charconv>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 
@@ -34,8 +35,25 @@ dds_entity_t Participant::topic(const dds_topic_descriptor_t& descriptor, const 
   return t;
 }
 
-dds_qos_t* make_qos(const Qos& qos) {
+std::string Participant::next_service_id(const char* role) {
+  dds_guid_t guid{};
+  checked(dds_get_guid(participant_.id(), &guid), "dds_get_guid");
+  std::uint8_t id[16];
+  std::memcpy(id, guid.v, 12);
+  const std::uint32_t n = ++service_ids_;
+  for (int i = 0; i < 4; ++i) id[12 + i] = std::uint8_t(n >> (24 - 8 * i));  // big-endian, as rmw writes it
+  std::string text = std::string(role) + "=";
+  char byte[4];
+  for (int i = 0; i < 16; ++i) {
+    std::snprintf(byte, sizeof byte, i == 0 ? "%2x" : ".%x", id[i]);
+    text += byte;
+  }
+  return text + ";";
+}
+
+dds_qos_t* make_qos(const Qos& qos, const std::string& user_data) {
   dds_qos_t* q = dds_create_qos();
+  if (!user_data.empty()) dds_qset_userdata(q, user_data.data(), user_data.size());
   dds_qset_reliability(q, qos.reliable ? DDS_RELIABILITY_RELIABLE : DDS_RELIABILITY_BEST_EFFORT, DDS_MSECS(100));
   dds_qset_durability(q, qos.transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
   dds_qset_history(q, DDS_HISTORY_KEEP_LAST, qos.depth);

@@ -83,30 +83,45 @@ inline std::string topic_name(const std::string& ros_namespace, const std::strin
   return "rt/" + (ns.empty() ? "" : ns + "/") + trim(name);
 }
 
+/// The DDS name of a ROS 2 service's request or reply topic: "rq/" + name + "Request", "rr/" + name + "Reply"
+/// (topic_name's rules for the namespace and a leading '/').
+inline std::string request_topic_name(const std::string& ros_namespace, const std::string& service) {
+  return "rq/" + topic_name(ros_namespace, service).substr(3) + "Request";
+}
+inline std::string reply_topic_name(const std::string& ros_namespace, const std::string& service) {
+  return "rr/" + topic_name(ros_namespace, service).substr(3) + "Reply";
+}
+
 /// One DDS participant and the topics it has created, one per name.
 class Participant {
  public:
   explicit Participant(int domain_id);
   dds_entity_t id() const { return participant_.id(); }
   int domain() const { return domain_; }
+  /// "clientid=...;" or "serviceid=...;" (`role`): the user data rmw_cyclonedds_cpp puts on both endpoints of
+  /// a service client or server, so that a server can tell when the client's reply reader is there. The id
+  /// is the participant's GUID prefix and a counter of this participant's, dotted hex as rmw writes it.
+  std::string next_service_id(const char* role);
   /// The topic `name` of type `descriptor` (created once).
   dds_entity_t topic(const dds_topic_descriptor_t& descriptor, const std::string& name);
 
  private:
   int domain_;
   Entity participant_;
+  std::uint32_t service_ids_ = 0;
   std::map<std::string, dds_entity_t> topics_;  // children of participant_
 };
 
-/// A new QoS object for `qos`, with XCDR1 as the only data representation (what ROS 2 speaks).
-dds_qos_t* make_qos(const Qos& qos);
+/// A new QoS object for `qos`, with XCDR1 as the only data representation (what ROS 2 speaks), and
+/// `user_data` as the endpoint's user data where it is not empty (rmw_cyclonedds_cpp's "clientid=...;").
+dds_qos_t* make_qos(const Qos& qos, const std::string& user_data = {});
 
 /// A reader or writer of `topic` with `qos`, made by `create` (dds_create_reader or dds_create_writer,
 /// named `call` in a DdsError).
 template <typename Create>
 Entity endpoint(Create create, const char* call, Participant& participant, const dds_topic_descriptor_t& descriptor, const std::string& topic,
-                const Qos& qos) {
-  dds_qos_t* q = make_qos(qos);
+                const Qos& qos, const std::string& user_data = {}) {
+  dds_qos_t* q = make_qos(qos, user_data);
   const dds_entity_t e = create(participant.id(), participant.topic(descriptor, topic), q, nullptr);
   dds_delete_qos(q);
   return Entity(checked(e, call));
@@ -116,8 +131,9 @@ Entity endpoint(Create create, const char* call, Participant& participant, const
 template <typename T>
 class Writer {
  public:
-  Writer(Participant& participant, const dds_topic_descriptor_t& descriptor, const std::string& topic, const Qos& qos)
-      : topic_(topic), writer_(endpoint(dds_create_writer, "dds_create_writer", participant, descriptor, topic, qos)) {}
+  Writer(Participant& participant, const dds_topic_descriptor_t& descriptor, const std::string& topic, const Qos& qos,
+         const std::string& user_data = {})
+      : topic_(topic), writer_(endpoint(dds_create_writer, "dds_create_writer", participant, descriptor, topic, qos, user_data)) {}
   void write(const T& sample) const {
     if (const dds_return_t rc = dds_write(writer_.id(), &sample); rc < 0) throw DdsError("dds_write " + topic_, rc);
   }
@@ -132,6 +148,7 @@ class Writer {
     return s.current_count;
   }
   const std::string& topic() const { return topic_; }
+  dds_entity_t id() const { return writer_.id(); }
 
  private:
   std::string topic_;
@@ -142,8 +159,9 @@ class Writer {
 template <typename T>
 class Reader {
  public:
-  Reader(Participant& participant, const dds_topic_descriptor_t& descriptor, const std::string& topic, const Qos& qos)
-      : topic_(topic), reader_(endpoint(dds_create_reader, "dds_create_reader", participant, descriptor, topic, qos)) {}
+  Reader(Participant& participant, const dds_topic_descriptor_t& descriptor, const std::string& topic, const Qos& qos,
+         const std::string& user_data = {})
+      : topic_(topic), reader_(endpoint(dds_create_reader, "dds_create_reader", participant, descriptor, topic, qos, user_data)) {}
   dds_entity_t id() const { return reader_.id(); }
   const std::string& topic() const { return topic_; }
   /// Takes every sample waiting and calls f(const T&) (or f(const T&, const dds_sample_info_t&)) for each

@@ -65,6 +65,36 @@ std::optional<Rejection> check_scan(const msg::LaserScan& scan) {
   return std::nullopt;
 }
 
+std::optional<Rejection> check_map(const msg::OccupancyGrid& map) {
+  const msg::MapMetaData& info = map.info;
+  if (!(std::isfinite(info.resolution) && info.resolution > 0.0f))
+    return Rejection{"info.resolution: not a positive size", std::to_string(info.resolution)};
+  if (!std::isfinite(info.origin.position.x) || !std::isfinite(info.origin.position.y))
+    return Rejection{"info.origin.position: not finite", std::to_string(info.origin.position.x) + ", " + std::to_string(info.origin.position.y)};
+  if (auto bad = check_quaternion(info.origin.orientation, "info.origin.orientation")) return bad;
+  if (const double yaw = to_pose2(to_isometry(info.origin)).yaw_rad; std::abs(yaw) > 1e-6)
+    return Rejection{"info.origin.orientation: a rotated map is not supported", "yaw " + std::to_string(yaw)};
+  if (std::uint64_t(info.width) * info.height != map.data._length || info.width > 100000 || info.height > 100000)
+    return Rejection{"data: not width * height cells",
+                     std::to_string(map.data._length) + " cells for " + std::to_string(info.width) + " x " + std::to_string(info.height)};
+  return std::nullopt;
+}
+
+robot::MapGrid to_map(const msg::OccupancyGrid& map, int free_max, int occupied_min, double stamp_s) {
+  robot::MapGrid g;
+  g.stamp_s = stamp_s;
+  g.resolution_m = double(map.info.resolution);
+  g.origin = {map.info.origin.position.x, map.info.origin.position.y};
+  g.width = int(map.info.width);
+  g.height = int(map.info.height);
+  g.cells.resize(map.data._length);
+  for (std::uint32_t i = 0; i < map.data._length; ++i) {
+    const int v = map.data._buffer[i];
+    g.cells[i] = std::int8_t(v < 0 || v > 100 ? -1 : v <= free_max ? 0 : v >= occupied_min ? 100 : -1);
+  }
+  return g;
+}
+
 robot::LaserScan to_scan(const msg::LaserScan& scan, double yaw_offset_rad, double stamp_s) {
   robot::LaserScan out;
   out.stamp_s = stamp_s;

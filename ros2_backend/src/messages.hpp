@@ -102,6 +102,13 @@ std::optional<Rejection> check_scan(const msg::LaserScan& scan);
 /// base); NaN, and returns outside [range_min, range_max], become no_return.
 robot::LaserScan to_scan(const msg::LaserScan& scan, double yaw_offset_rad, double stamp_s);
 
+/// An OccupancyGrid is sound when its resolution is positive and finite, its origin finite and not rotated
+/// about z (vemx's grids are axis-aligned), and data holds width * height cells.
+std::optional<Rejection> check_map(const msg::OccupancyGrid& map);
+/// The grid with its cells thresholded: -1 (and any value outside [0, 100]) unknown, up to `free_max` free
+/// (0), from `occupied_min` occupied (100), unknown between.
+robot::MapGrid to_map(const msg::OccupancyGrid& map, int free_max, int occupied_min, double stamp_s);
+
 /// An Image is sound when its encoding is rgb8, bgr8 or mono8, it is little-endian or one byte per channel,
 /// step >= width * channels and data holds exactly step * height bytes.
 std::optional<Rejection> check_image(const msg::Image& image);

@@ -13,6 +13,7 @@
 
 #include "dds.hpp"
 #include "messages.hpp"
+#include "nav2_client.hpp"
 #include "tf_tree.hpp"
 #include "vemx/common/errors.hpp"
 #include "vemx/common/robot_kinds.hpp"
@@ -20,7 +21,10 @@
 
 namespace vemx::ros2 {
 
-void validate(const Ros2Config& config) { fields::check(config); }
+void validate(const Ros2Config& config) {
+  fields::check(config);
+  require(config.map_occupied_min > config.map_free_max, "map_occupied_min", "must exceed map_free_max");
+}
 
 namespace {
 
@@ -46,18 +50,25 @@ struct Ros2Robot::Impl {
         scan_reader(participant, sensor_msgs_msg_dds__LaserScan__desc, topic(config.topics.scan), dds::kSensorQos),
         odom_reader(participant, nav_msgs_msg_dds__Odometry__desc, topic(config.topics.odom), dds::kSensorQos),
         tf_reader(participant, tf2_msgs_msg_dds__TFMessage__desc, dds::topic_name("", "/tf"), dds::Qos{true, false, 100}),
-        tf_static_reader(participant, tf2_msgs_msg_dds__TFMessage__desc, dds::topic_name("", "/tf_static"), dds::kStaticListenerQos) {
+        tf_static_reader(participant, tf2_msgs_msg_dds__TFMessage__desc, dds::topic_name("", "/tf_static"), dds::kStaticListenerQos),
+        resume_reader(participant, std_msgs_msg_dds__Bool__desc, topic(config.topics.resume), dds::kDefaultQos) {
     if (camera.enabled && config.compressed_image)
       compressed_reader.emplace(participant, sensor_msgs_msg_dds__CompressedImage__desc, topic(config.topics.compressed_image), dds::kSensorQos);
     else if (camera.enabled)
       image_reader.emplace(participant, sensor_msgs_msg_dds__Image__desc, topic(config.topics.image), dds::kSensorQos);
+    if (config.map_source == MapSource::topic)
+      map_reader.emplace(participant, nav_msgs_msg_dds__OccupancyGrid__desc, topic(config.topics.slam_map), dds::kLatchedQos);
     if (config.use_sim_time) clock_reader.emplace(participant, rosgraph_msgs_msg_dds__Clock__desc, dds::topic_name("", "/clock"), dds::kSensorQos);
-    if (config.cmd_vel_stamped)
+    if (config.drive == Drive::nav2)  // Nav2 drives: no cmd_vel leaves vemx
+      nav2.emplace(
+          participant, config, [this](const std::string& reason, const std::string& detail) { reject(reason, detail); },
+          [this](const std::string& name, const char* type) { heard_named(name, type, robot_now_s()); });
+    else if (config.cmd_vel_stamped)
       twist_stamped_writer.emplace(participant, geometry_msgs_msg_dds__TwistStamped__desc, topic(config.topics.cmd_vel), dds::kDefaultQos);
     else
       twist_writer.emplace(participant, geometry_msgs_msg_dds__Twist__desc, topic(config.topics.cmd_vel), dds::kDefaultQos);
     view = std::make_unique<DdsViewPublisher>(
-        participant, config,
+        participant, view_config(config),
         [this] {
       std::lock_guard lock(mutex);
       return pose_frame;
@@ -71,6 +82,10 @@ struct Ros2Robot::Impl {
     if (image_reader) attach(image_reader->id());
     if (compressed_reader) attach(compressed_reader->id());
     if (clock_reader) attach(clock_reader->id());
+    if (map_reader) attach(map_reader->id());
+    attach(resume_reader.id());
+    if (nav2)
+      for (const dds_entity_t reader : nav2->readers()) attach(reader);
     receiver = std::thread([this] { receive_loop(); });
   }
 
@@ -86,6 +101,12 @@ struct Ros2Robot::Impl {
   }
 
   std::string topic(const std::string& name) const { return dds::topic_name(config.ros_namespace, name); }
+  /// vemx's view never competes with the SLAM node's map: on vemx/map when its own topic is the one read.
+  static Ros2Config view_config(Ros2Config c) {
+    if (c.map_source == MapSource::topic && dds::topic_name(c.ros_namespace, c.topics.map) == dds::topic_name(c.ros_namespace, c.topics.slam_map))
+      c.topics.map = "vemx/map";
+    return c;
+  }
   /// "/scan", "/tb3_0/scan": the ROS 2 name of a DDS topic.
   static std::string ros_name(const std::string& dds_topic) { return dds_topic.substr(2); }
 
@@ -114,13 +135,21 @@ struct Ros2Robot::Impl {
       scan_reader.take([&](const msg::LaserScan& m) { on_scan(m); });
       if (image_reader) image_reader->take([&](const msg::Image& m) { on_image(m); });
       if (compressed_reader) compressed_reader->take([&](const msg::CompressedImage& m) { on_compressed_image(m); });
+      resume_reader.take([&](const msg::Bool& m) { on_resume(m); });
+      if (map_reader) map_reader->take([&](const msg::OccupancyGrid& m) { on_map(m); });
+      if (nav2) {
+        std::lock_guard lock(mutex);
+        nav2->take(SteadyClock::now());
+      }
       check_watchdog();
     }
   }
 
   /// Counts a message on `topic` (under the lock).
-  void heard(const std::string& dds_topic, const char* type, double t_s) {
-    TopicCount& c = topics[ros_name(dds_topic)];
+  void heard(const std::string& dds_topic, const char* type, double t_s) { heard_named(ros_name(dds_topic), type, t_s); }
+  /// The same by the topic's (or service's) ROS 2 name.
+  void heard_named(const std::string& name, const char* type, double t_s) {
+    TopicCount& c = topics[name];
     c.type = type;
     if (c.messages++ == 0) c.first_s = t_s;
     c.last_s = t_s;
@@ -166,6 +195,24 @@ struct Ros2Robot::Impl {
       if (!bad) bad = tf.set(text_of(t.header.frame_id), text_of(t.child_frame_id), to_isometry(t.transform), is_static);
       if (bad) reject(what, *bad);
     }
+  }
+
+  void on_map(const msg::OccupancyGrid& m) {
+    std::lock_guard lock(mutex);
+    const double now = robot_now_s();
+    heard(topic(config.topics.slam_map), "nav_msgs/msg/OccupancyGrid", now);
+    if (auto bad = check_map(m)) return reject("slam_map", *bad);
+    const std::string frame = text_of(m.header.frame_id);
+    if (frame != config.frames.map) return reject("slam_map: header.frame_id is not '" + config.frames.map + "'", "'" + frame + "'");
+    map = std::make_shared<const robot::MapGrid>(to_map(m, config.map_free_max, config.map_occupied_min, now));
+  }
+
+  void on_resume(const msg::Bool& m) {
+    std::lock_guard lock(mutex);
+    heard(topic(config.topics.resume), "std_msgs/msg/Bool", robot_now_s());
+    if (paused == !m.data) return;
+    paused = !m.data;
+    spdlog::info("ros2: exploration {} ({})", paused ? "paused" : "resumed", ros_name(topic(config.topics.resume)));
   }
 
   void on_odom(const msg::Odometry& m) {
@@ -260,7 +307,10 @@ struct Ros2Robot::Impl {
     if (fault) return;
     fault = reason;
     spdlog::error("ros2: {} on domain {} namespace '{}': {}; stopping the robot", reason, participant.domain(), config.ros_namespace, why);
-    publish_twist({});
+    if (nav2)
+      nav2->cancel_goal();
+    else
+      publish_twist({});
     changed.notify_all();
   }
 
@@ -282,6 +332,7 @@ struct Ros2Robot::Impl {
   }
 
   void publish_twist(const robot::Twist& t) {  // under the lock
+    if (nav2) return;                          // Nav2 drives
     const msg::Twist twist_msg{{t.linear_mps, 0.0, 0.0}, {0.0, 0.0, t.angular_radps}};
     static constexpr char kBaseFrame[] = "";
     if (twist_stamped_writer) {
@@ -303,8 +354,11 @@ struct Ros2Robot::Impl {
   std::optional<dds::Reader<msg::Image>> image_reader;
   std::optional<dds::Reader<msg::CompressedImage>> compressed_reader;
   std::optional<dds::Reader<msg::Clock>> clock_reader;
+  std::optional<dds::Reader<msg::OccupancyGrid>> map_reader;  // map_source topic
   std::optional<dds::Writer<msg::Twist>> twist_writer;
   std::optional<dds::Writer<msg::TwistStamped>> twist_stamped_writer;
+  dds::Reader<msg::Bool> resume_reader;
+  std::optional<Nav2Client> nav2;  // drive nav2
   std::unique_ptr<DdsViewPublisher> view;
   const SteadyClock::time_point wall_start = SteadyClock::now();
 
@@ -328,6 +382,8 @@ struct Ros2Robot::Impl {
   double last_scan_robot_s = 0.0, last_odom_robot_s = 0.0;
   SteadyClock::time_point last_scan_wall, last_odom_wall, last_clock_wall = SteadyClock::now();
   bool armed = false;
+  bool paused = false;                        ///< vemx/explore/resume's last word was false
+  std::shared_ptr<const robot::MapGrid> map;  ///< map_source topic: the SLAM node's latest
   std::optional<std::string> fault;
   std::map<std::string, TopicCount> topics;
   std::map<std::string, std::uint64_t> rejected;
@@ -338,18 +394,53 @@ struct Ros2Robot::Impl {
   std::thread receiver;  // last: it starts once everything above exists
 };
 
+/// The robot's Nav2 as the explorer sees it: goals in the frame the robot's pose is in, under the robot's lock.
+class Ros2Robot::Nav2Navigator final : public robot::Navigator {
+ public:
+  explicit Nav2Navigator(Impl& robot) : robot_(robot) {}
+  std::uint64_t send_goal(const robot::Pose2& goal) override {
+    std::lock_guard lock(robot_.mutex);
+    if (robot_.fault) return robot_.nav2->progress().goal;  // a faulted robot takes no goal
+    return robot_.nav2->send_goal(goal, robot_.pose_frame.empty() ? robot_.config.frames.odom : robot_.pose_frame, dds::to_time(robot_.ros_now_s()));
+  }
+  void cancel_goal() override {
+    std::lock_guard lock(robot_.mutex);
+    robot_.nav2->cancel_goal();
+  }
+  robot::GoalProgress progress() const override {
+    std::lock_guard lock(robot_.mutex);
+    return robot_.nav2->progress();
+  }
+  robot::NavigationCounts counts() const override {
+    std::lock_guard lock(robot_.mutex);
+    return robot_.nav2->counts();
+  }
+
+ private:
+  Impl& robot_;
+};
+
 Ros2Robot::Ros2Robot(Ros2Config config, CameraRequest camera) : impl_(std::make_unique<Impl>(std::move(config), camera)) {
-  spdlog::info("ros2: joined DDS domain {} (namespace '{}'), {} on {}", impl_->participant.domain(), impl_->config.ros_namespace,
-               impl_->config.cmd_vel_stamped ? "TwistStamped" : "Twist", impl_->topic(impl_->config.topics.cmd_vel));
+  if (impl_->nav2) navigator_ = std::make_unique<Nav2Navigator>(*impl_);
+  if (impl_->nav2)
+    spdlog::info("ros2: joined DDS domain {} (namespace '{}'), goals to the NavigateToPose action {}", impl_->participant.domain(),
+                 impl_->config.ros_namespace, impl_->nav2->action_name());
+  else
+    spdlog::info("ros2: joined DDS domain {} (namespace '{}'), {} on {}", impl_->participant.domain(), impl_->config.ros_namespace,
+                 impl_->config.cmd_vel_stamped ? "TwistStamped" : "Twist", impl_->topic(impl_->config.topics.cmd_vel));
 }
 
 Ros2Robot::~Ros2Robot() {
   try {
     std::lock_guard lock(impl_->mutex);
-    impl_->publish_twist({});
+    if (impl_->nav2)
+      impl_->nav2->cancel_goal();  // the running goal ends with the trial
+    else
+      impl_->publish_twist({});
   } catch (const std::exception& e) {
-    spdlog::error("ros2: could not send the final zero velocity: {}", e.what());
+    spdlog::error("ros2: could not stop the robot: {}", e.what());
   }
+  if (impl_->nav2) impl_->nav2->flush(std::chrono::milliseconds(500));
   if (impl_->twist_writer) impl_->twist_writer->wait_for_acks(std::chrono::milliseconds(500));
   if (impl_->twist_stamped_writer) impl_->twist_stamped_writer->wait_for_acks(std::chrono::milliseconds(500));
 }
@@ -361,11 +452,15 @@ void Ros2Robot::wait_for_sensors() {
   std::unique_lock lock(s.mutex);
   auto missing = [&] {
     std::string m;
-    auto add = [&](const std::string& what) { m += (m.empty() ? "" : ", ") + what; };
+    auto add = [&](const std::string& what) {
+      if (!what.empty()) m += (m.empty() ? "" : ", ") + what;
+    };
     if (!s.scan) add(s.ros_name(s.topic(s.config.topics.scan)));
     if (!s.pose_now()) add(s.ros_name(s.topic(s.config.topics.odom)) + " or tf to " + s.config.frames.base);
     if (s.camera.enabled && !s.image) add(s.ros_name(s.topic(s.config.compressed_image ? s.config.topics.compressed_image : s.config.topics.image)));
     if (s.config.use_sim_time && !s.clock_s) add("/clock");
+    if (s.nav2) add(s.nav2->missing());
+    if (s.map_reader && !s.map) add(s.ros_name(s.topic(s.config.topics.slam_map)) + " (the SLAM map)");
     return m;
   };
   for (std::string m = missing(); !m.empty(); m = missing()) {
@@ -390,6 +485,7 @@ robot::Observation Ros2Robot::observe() {
   obs.twist = s.twist;
   if (s.scan) obs.scan = *s.scan;
   obs.scan_pose = s.scan_pose;
+  obs.map = s.map;
   s.observed_scan_seq = s.scan_seq;
   if (s.image && s.image_new) {
     obs.image = *s.image;  // each frame once: a tick without a new frame gives the memory nothing
@@ -435,17 +531,26 @@ robot::RobotDescription Ros2Robot::describe() const {
   std::lock_guard lock(s.mutex);
   robot::RobotDescription d;
   d.kind = kRos2Robot;
-  d.details = {{"domain", std::to_string(s.participant.domain())},
-               {"namespace", s.config.ros_namespace},
-               {"clock", s.config.use_sim_time ? "/clock" : "wall"},
-               {"pose_frame", s.pose_frame},
-               {"cmd_vel", s.twist_stamped_writer ? "geometry_msgs/msg/TwistStamped" : "geometry_msgs/msg/Twist"}};
+  d.details = {{"domain", std::to_string(s.participant.domain())},   {"namespace", s.config.ros_namespace},
+               {"clock", s.config.use_sim_time ? "/clock" : "wall"}, {"pose_frame", s.pose_frame},
+               {"drive", fields::name_of(kDrives, s.config.drive)},  {"map_source", fields::name_of(kMapSources, s.config.map_source)}};
+  if (s.nav2)
+    d.details.emplace_back("nav2_action", s.nav2->action_name());
+  else
+    d.details.emplace_back("cmd_vel", s.twist_stamped_writer ? "geometry_msgs/msg/TwistStamped" : "geometry_msgs/msg/Twist");
   for (const auto& [name, c] : s.topics) {
     const double span = c.last_s - c.first_s;
     d.topics.push_back({name, c.type, c.messages, c.messages > 1 && span > 0 ? double(c.messages - 1) / span : 0.0});
   }
   d.rejected = s.rejected;
   return d;
+}
+
+robot::Navigator* Ros2Robot::navigator() { return navigator_.get(); }
+
+bool Ros2Robot::paused() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->paused;
 }
 
 ViewPublisher& Ros2Robot::view() { return *impl_->view; }

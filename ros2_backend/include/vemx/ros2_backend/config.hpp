@@ -18,11 +18,13 @@ struct TopicNames {
   std::string image = "camera/image_raw";                        ///< sensor_msgs/Image (rgb8, bgr8, mono8)
   std::string compressed_image = "camera/image_raw/compressed";  ///< sensor_msgs/CompressedImage (jpeg, png)
   std::string cmd_vel = "cmd_vel";                               ///< geometry_msgs/Twist or TwistStamped
-  std::string map = "map";                                       ///< nav_msgs/OccupancyGrid, reliable + transient local
+  std::string map = "map";                                       ///< nav_msgs/OccupancyGrid out, reliable + transient local
+  std::string slam_map = "map";                                  ///< nav_msgs/OccupancyGrid in (robot.map_source topic)
   std::string path = "vemx/path";                                ///< nav_msgs/Path: where the robot has been
   std::string frontiers = "vemx/frontiers";                      ///< visualization_msgs/MarkerArray, coloured by bonus
   std::string goal = "vemx/goal";                                ///< geometry_msgs/PoseStamped
   std::string ssim = "vemx/ssim";                                ///< std_msgs/Float32
+  std::string resume = "vemx/explore/resume";                    ///< std_msgs/Bool in: false pauses, true resumes (explore_lite's)
   // tf, tf_static and clock keep ROS 2's absolute names: /tf, /tf_static, /clock.
 
   static constexpr auto fields() {
@@ -34,11 +36,13 @@ struct TopicNames {
         name("image", &S::image, "sensor_msgs/Image in"),
         name("compressed_image", &S::compressed_image, "sensor_msgs/CompressedImage in (with robot.compressed_image)"),
         name("cmd_vel", &S::cmd_vel, "geometry_msgs/Twist (or TwistStamped) out"),
-        name("map", &S::map, "nav_msgs/OccupancyGrid out"),
+        name("map", &S::map, "nav_msgs/OccupancyGrid out (vemx/map when it is slam_map and map_source is topic)"),
+        name("slam_map", &S::slam_map, "nav_msgs/OccupancyGrid in, the SLAM node's map (with robot.map_source topic)"),
         name("path", &S::path, "nav_msgs/Path out"),
         name("frontiers", &S::frontiers, "visualization_msgs/MarkerArray out"),
         name("goal", &S::goal, "geometry_msgs/PoseStamped out"),
         name("ssim", &S::ssim, "std_msgs/Float32 out"),
+        name("resume", &S::resume, "std_msgs/Bool in: false pauses exploration, true resumes it"),
     };
   }
 };
@@ -61,6 +65,20 @@ struct FrameNames {
   }
 };
 
+/// How the robot is driven to the goals vemx chooses.
+enum class Drive {
+  cmd_vel,  ///< vemx's own path follower sends velocity commands on cmd_vel
+  nav2,     ///< each goal goes to Nav2's NavigateToPose action, which plans, drives and recovers; no cmd_vel
+};
+inline constexpr fields::Choice<Drive> kDrives[] = {{Drive::cmd_vel, "cmd_vel"}, {Drive::nav2, "nav2"}};
+
+/// Which map frontiers are searched on.
+enum class MapSource {
+  own,    ///< vemx's own OctoMap of the scans
+  topic,  ///< the SLAM node's nav_msgs/OccupancyGrid (slam_toolbox, Cartographer) on topics.slam_map
+};
+inline constexpr fields::Choice<MapSource> kMapSources[] = {{MapSource::own, "own"}, {MapSource::topic, "topic"}};
+
 struct Ros2Config {
   /// The DDS domain; -1: ROS_DOMAIN_ID from the environment, 0 without one (as ROS 2 does).
   int domain_id = -1;
@@ -74,6 +92,17 @@ struct Ros2Config {
   bool compressed_image = false;
   /// Robot time from /clock (a simulator or a bag) instead of the wall clock.
   bool use_sim_time = false;
+  Drive drive = Drive::cmd_vel;
+  /// drive nav2: the NavigateToPose action server (Nav2's bt_navigator), relative to the namespace.
+  std::string nav2_action = "navigate_to_pose";
+  /// drive nav2: a goal not accepted or refused this long after it was sent counts as rejected.
+  double nav2_answer_timeout_s = 5.0;
+  MapSource map_source = MapSource::own;
+  /// map_source topic: a SLAM map's cell (0-100; -1 unknown) is free up to map_free_max and occupied from
+  /// map_occupied_min, unknown between: map_server's free_thresh 0.25 and occupied_thresh 0.65, which
+  /// Cartographer's probabilities (free cells well above 0) need where slam_toolbox's are 0 or 100.
+  int map_free_max = 25;
+  int map_occupied_min = 65;
   /// No scan or no odometry for this long (robot time, or wall time while the clock stands still) stops the
   /// robot and ends the trial as sensor_timeout.
   double sensor_timeout_s = 1.0;
@@ -102,6 +131,12 @@ struct Ros2Config {
         flag("cmd_vel_stamped", &S::cmd_vel_stamped, "TwistStamped on cmd_vel (Jazzy); false: Twist (Humble)"),
         flag("compressed_image", &S::compressed_image, "the camera as sensor_msgs/CompressedImage"),
         flag("use_sim_time", &S::use_sim_time, "robot time from /clock"),
+        choice("drive", &S::drive, kDrives, "cmd_vel: vemx's follower drives; nav2: goals to Nav2's NavigateToPose"),
+        name("nav2_action", &S::nav2_action, "drive nav2: the NavigateToPose action server"),
+        number("nav2_answer_timeout_s", &S::nav2_answer_timeout_s, "s", positive(), "drive nav2: a goal unanswered this long is rejected"),
+        choice("map_source", &S::map_source, kMapSources, "own: vemx maps the scans; topic: frontiers on the SLAM map (topics.slam_map)"),
+        number("map_free_max", &S::map_free_max, "", closed(0, 100), "map_source topic: a cell up to this is free"),
+        number("map_occupied_min", &S::map_occupied_min, "", closed(0, 100), "map_source topic: a cell from this is occupied"),
         number("sensor_timeout_s", &S::sensor_timeout_s, "s", positive(), "no scan or odometry this long ends the trial"),
         number("connect_timeout_s", &S::connect_timeout_s, "s", positive(), "wait this long for the first sensor data"),
         number("max_linear_mps", &S::max_linear_mps, "m/s", positive(), "cmd_vel's forward speed is clamped to this"),

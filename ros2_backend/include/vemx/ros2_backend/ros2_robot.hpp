@@ -53,6 +53,10 @@ class Ros2Robot final : public robot::Robot {
   robot::MotionLimits limits() const override;
   std::optional<std::string> fault() const override;
   robot::RobotDescription describe() const override;
+  /// With drive nav2, the robot's Nav2 (NavigateToPose); null with drive cmd_vel.
+  robot::Navigator* navigator() override;
+  /// vemx/explore/resume's last word was false.
+  bool paused() const override;
 
   ViewPublisher& view();
   const Ros2Config& config() const;
@@ -60,7 +64,9 @@ class Ros2Robot final : public robot::Robot {
 
  private:
   struct Impl;
+  class Nav2Navigator;
   std::unique_ptr<Impl> impl_;
+  std::unique_ptr<Nav2Navigator> navigator_;
 };
 
 /// Checks every field (Ros2Config::fields()); throws vemx::InvalidArgument naming it.

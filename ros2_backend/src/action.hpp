@@ -1,0 +1,86 @@
+#pragma once
+// A ROS 2 action on plain DDS, as rcl_action names it and rmw_cyclonedds_cpp puts it on the wire: three
+// services (send_goal, get_result, cancel_goal: request and reply topics, each sample after the request
+// header) and two topics (feedback; status, transient local). Shared by vemx's NavigateToPose client and the
+// emulator's server. Internal to ros2_backend.
+
+#include <array>
+#include <cstdint>
+#include <cstring>
+#include <random>
+#include <string>
+
+#include "dds.hpp"
+#include "messages.hpp"
+
+namespace vemx::ros2::action {
+
+/// action_msgs/GoalStatus's values.
+enum Status : std::int8_t { kUnknown = 0, kAccepted = 1, kExecuting = 2, kCanceling = 3, kSucceeded = 4, kCanceled = 5, kAborted = 6 };
+/// action_msgs/srv/CancelGoal's return codes.
+enum CancelCode : std::int8_t { kCancelNone = 0, kCancelRejected = 1, kCancelUnknownGoal = 2, kCancelGoalTerminated = 3 };
+
+/// rclcpp's QoS: the services' (rmw_qos_profile_services_default) and feedback's (rmw_qos_profile_default):
+/// reliable, volatile, keep last 10; status (rcl_action_qos_profile_status_default): reliable, transient
+/// local, keep last 1.
+inline constexpr dds::Qos kServiceQos{true, false, 10};
+inline constexpr dds::Qos kFeedbackQos{true, false, 10};
+inline constexpr dds::Qos kStatusQos{true, true, 1};
+
+/// The DDS topics of action `name` (relative to `ros_namespace`, or absolute with a leading '/').
+struct Topics {
+  Topics(const std::string& ros_namespace, const std::string& name)
+      : send_goal_request(dds::request_topic_name(ros_namespace, name + "/_action/send_goal")),
+        send_goal_reply(dds::reply_topic_name(ros_namespace, name + "/_action/send_goal")),
+        get_result_request(dds::request_topic_name(ros_namespace, name + "/_action/get_result")),
+        get_result_reply(dds::reply_topic_name(ros_namespace, name + "/_action/get_result")),
+        cancel_request(dds::request_topic_name(ros_namespace, name + "/_action/cancel_goal")),
+        cancel_reply(dds::reply_topic_name(ros_namespace, name + "/_action/cancel_goal")),
+        feedback(dds::topic_name(ros_namespace, name + "/_action/feedback")),
+        status(dds::topic_name(ros_namespace, name + "/_action/status")) {}
+  std::string send_goal_request, send_goal_reply, get_result_request, get_result_reply, cancel_request, cancel_reply, feedback, status;
+};
+
+using GoalId = std::array<std::uint8_t, 16>;
+inline GoalId id_of(const msg::UUID& u) {
+  GoalId id;
+  std::memcpy(id.data(), u.uuid, id.size());
+  return id;
+}
+inline msg::UUID uuid_of(const GoalId& id) {
+  msg::UUID u;
+  std::memcpy(u.uuid, id.data(), id.size());
+  return u;
+}
+/// A random (version 4) UUID, as rclcpp_action makes a goal's id.
+inline GoalId random_goal_id(std::mt19937_64& rng) {
+  GoalId id;
+  for (std::size_t i = 0; i < id.size(); i += 8) {
+    const std::uint64_t r = rng();
+    std::memcpy(id.data() + i, &r, 8);
+  }
+  id[6] = std::uint8_t((id[6] & 0x0f) | 0x40);
+  id[8] = std::uint8_t((id[8] & 0x3f) | 0x80);
+  return id;
+}
+inline bool is_zero(const GoalId& id) {
+  for (std::uint8_t b : id)
+    if (b != 0) return false;
+  return true;
+}
+/// The first 8 hex digits of a goal's id, for logs.
+inline std::string short_id(const GoalId& id) {
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string s;
+  for (int i = 0; i < 4; ++i) (s += kHex[id[std::size_t(i)] >> 4]) += kHex[id[std::size_t(i)] & 15];
+  return s;
+}
+
+/// The request header's client id: the request writer's instance handle, as rmw_cyclonedds_cpp takes it.
+inline std::uint64_t client_guid(dds_entity_t request_writer) {
+  dds_instance_handle_t handle = 0;
+  dds::checked(dds_get_instance_handle(request_writer, &handle), "dds_get_instance_handle");
+  return handle;
+}
+
+}  // namespace vemx::ros2::action

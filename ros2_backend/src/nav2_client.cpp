@@ -1,0 +1,259 @@
+#include "nav2_client.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace vemx::ros2 {
+
+namespace {
+
+constexpr std::size_t kGoalsKept = 4096;  // a trial's goals: late replies and status of older goals are still recognised
+
+double seconds_between(Nav2Client::SteadyClock::time_point a, Nav2Client::SteadyClock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+/// The ROS 2 name of a DDS topic ("rt/a/b" -> "/a/b"), or of a service from its request topic
+/// ("rq/a/_action/send_goalRequest" -> "/a/_action/send_goal").
+std::string ros_name_of(const std::string& dds_topic) {
+  std::string name = dds_topic.substr(2);
+  if (dds_topic.rfind("rq/", 0) == 0) name.resize(name.size() - std::char_traits<char>::length("Request"));
+  return name;
+}
+
+}  // namespace
+
+Nav2Client::Nav2Client(dds::Participant& p, const Ros2Config& config, Reject reject, Heard heard)
+    : action_name_(ros_name_of(dds::topic_name(config.ros_namespace, config.nav2_action))),
+      topics_(config.ros_namespace, config.nav2_action),
+      answer_timeout_s_(config.nav2_answer_timeout_s),
+      reject_(std::move(reject)),
+      heard_(std::move(heard)),
+      send_goal_client_(p.next_service_id("clientid")),
+      get_result_client_(p.next_service_id("clientid")),
+      cancel_client_(p.next_service_id("clientid")),
+      send_goal_request_(p, nav2_msgs_action_dds__NavigateToPose_SendGoal_Request__desc, topics_.send_goal_request, action::kServiceQos,
+                         send_goal_client_),
+      send_goal_reply_(p, nav2_msgs_action_dds__NavigateToPose_SendGoal_Response__desc, topics_.send_goal_reply, action::kServiceQos,
+                       send_goal_client_),
+      get_result_request_(p, nav2_msgs_action_dds__NavigateToPose_GetResult_Request__desc, topics_.get_result_request, action::kServiceQos,
+                          get_result_client_),
+      get_result_reply_(p, nav2_msgs_action_dds__NavigateToPose_GetResult_Response__desc, topics_.get_result_reply, action::kServiceQos,
+                        get_result_client_),
+      cancel_request_(p, action_msgs_srv_dds__CancelGoal_Request__desc, topics_.cancel_request, action::kServiceQos, cancel_client_),
+      cancel_reply_(p, action_msgs_srv_dds__CancelGoal_Response__desc, topics_.cancel_reply, action::kServiceQos, cancel_client_),
+      feedback_(p, nav2_msgs_action_dds__NavigateToPose_FeedbackMessage__desc, topics_.feedback, action::kFeedbackQos),
+      status_(p, action_msgs_msg_dds__GoalStatusArray__desc, topics_.status, action::kStatusQos),
+      send_goal_guid_(action::client_guid(send_goal_request_.id())),
+      get_result_guid_(action::client_guid(get_result_request_.id())),
+      cancel_guid_(action::client_guid(cancel_request_.id())),
+      rng_(std::random_device{}()) {}
+
+std::vector<dds_entity_t> Nav2Client::readers() const {
+  return {send_goal_reply_.id(), get_result_reply_.id(), cancel_reply_.id(), feedback_.id(), status_.id()};
+}
+
+std::string Nav2Client::missing() const {
+  const bool requests =
+      send_goal_request_.matched_readers() > 0 && get_result_request_.matched_readers() > 0 && cancel_request_.matched_readers() > 0;
+  const bool replies = send_goal_reply_.matched_writers() > 0 && get_result_reply_.matched_writers() > 0 && cancel_reply_.matched_writers() > 0;
+  if (requests && replies && feedback_.matched_writers() > 0 && status_.matched_writers() > 0) return "";
+  return "the NavigateToPose action server " + action_name_;
+}
+
+Nav2Client::Goal* Nav2Client::goal_with(const action::GoalId& id) {
+  for (Goal& g : goals_)
+    if (g.id == id) return &g;
+  return nullptr;
+}
+
+Nav2Client::Goal* Nav2Client::goal_numbered(std::uint64_t number) {
+  for (Goal& g : goals_)
+    if (g.number == number) return &g;
+  return nullptr;
+}
+
+std::uint64_t Nav2Client::send_goal(const robot::Pose2& pose, const std::string& frame, const msg::Time& stamp) {
+  cancel_goal();
+  Goal goal;
+  goal.number = ++goals_sent_;
+  goal.id = action::random_goal_id(rng_);
+  goal.sent_at = SteadyClock::now();
+  if (!first_goal_sent_) first_goal_sent_ = goal.sent_at;
+  msg::NavigateToPoseSendGoalRequest m{};
+  m.rmw_header = {send_goal_guid_, ++next_seq_};
+  m.goal_id = action::uuid_of(goal.id);
+  m.goal.pose.header = {stamp, const_cast<char*>(frame.c_str())};
+  m.goal.pose.pose = to_pose_msg(pose);
+  static char kDefaultTree[] = "";  // the navigator's default behaviour tree
+  m.goal.behavior_tree = kDefaultTree;
+  send_goal_request_.write(m);
+  heard_(ros_name_of(topics_.send_goal_request), "nav2_msgs/action/NavigateToPose_SendGoal_Request");
+  waiting_accept_[m.rmw_header.seq] = goal.number;
+  ++counts_.goals_sent;
+  spdlog::debug("ros2: goal {} ({}) to {}: ({:.2f}, {:.2f}, {:.2f}) in {}", goal.number, action::short_id(goal.id), action_name_, pose.x_m, pose.y_m,
+                pose.yaw_rad, frame);
+  goals_.push_back(goal);
+  if (goals_.size() > kGoalsKept) goals_.erase(goals_.begin());
+  return goal.number;
+}
+
+void Nav2Client::cancel_goal() {
+  if (goals_.empty()) return;
+  Goal& g = goals_.back();
+  if (robot::is_final(g.state) || g.cancel_when_accepted) return;
+  if (g.state == robot::GoalState::sent)
+    g.cancel_when_accepted = true;  // a goal not yet accepted is cancelled as soon as it is
+  else
+    request_cancel(g);
+}
+
+void Nav2Client::request_cancel(Goal& g) {
+  g.cancel_when_accepted = true;  // asked once
+  msg::CancelGoalRequest m{};
+  m.rmw_header = {cancel_guid_, ++next_seq_};
+  m.goal_info.goal_id = action::uuid_of(g.id);
+  m.goal_info.stamp = {0, 0};  // this goal only, whenever it was accepted
+  cancel_request_.write(m);
+  heard_(ros_name_of(topics_.cancel_request), "action_msgs/srv/CancelGoal_Request");
+  waiting_cancel_[m.rmw_header.seq] = g.number;
+  ++counts_.cancels_sent;
+}
+
+void Nav2Client::request_result(Goal& g) {
+  msg::NavigateToPoseGetResultRequest m{};
+  m.rmw_header = {get_result_guid_, ++next_seq_};
+  m.goal_id = action::uuid_of(g.id);
+  get_result_request_.write(m);
+  heard_(ros_name_of(topics_.get_result_request), "nav2_msgs/action/NavigateToPose_GetResult_Request");
+  waiting_result_[m.rmw_header.seq] = g.number;
+}
+
+void Nav2Client::finish(Goal& g, robot::GoalState state) {
+  if (robot::is_final(g.state)) return;
+  g.state = state;
+  switch (state) {
+    case robot::GoalState::succeeded:
+      ++counts_.succeeded;
+      break;
+    case robot::GoalState::aborted:
+      ++counts_.aborted;
+      break;
+    case robot::GoalState::rejected:
+      ++counts_.rejected;
+      break;
+    case robot::GoalState::canceled:
+      ++counts_.canceled;
+      break;
+    default:
+      break;
+  }
+  counts_.recoveries += std::uint64_t(g.recoveries);
+  spdlog::debug("ros2: goal {} ({}) {}", g.number, action::short_id(g.id), robot::to_string(state));
+}
+
+bool Nav2Client::ours(const msg::RequestHeader& header, std::uint64_t guid, std::map<std::int64_t, std::uint64_t>& waiting, const char* service,
+                      std::uint64_t& goal_number) {
+  if (header.guid != guid) return false;  // another client's
+  const auto it = waiting.find(header.seq);
+  if (it == waiting.end()) {
+    reject_(std::string(service) + " reply: answers no request vemx is waiting on", "sequence number " + std::to_string(header.seq));
+    return false;
+  }
+  goal_number = it->second;
+  waiting.erase(it);
+  return true;
+}
+
+void Nav2Client::on_send_goal_reply(const msg::NavigateToPoseSendGoalResponse& m) {
+  std::uint64_t number = 0;
+  if (!ours(m.rmw_header, send_goal_guid_, waiting_accept_, "send_goal", number)) return;
+  Goal* g = goal_numbered(number);
+  if (!g || g->state != robot::GoalState::sent) return;  // long gone, or timed out already
+  if (!m.accepted) return finish(*g, robot::GoalState::rejected);
+  g->state = robot::GoalState::active;
+  request_result(*g);
+  if (g->cancel_when_accepted) request_cancel(*g);
+}
+
+void Nav2Client::on_result_reply(const msg::NavigateToPoseGetResultResponse& m) {
+  std::uint64_t number = 0;
+  if (!ours(m.rmw_header, get_result_guid_, waiting_result_, "get_result", number)) return;
+  Goal* g = goal_numbered(number);
+  if (!g) return;
+  switch (m.status) {
+    case action::kSucceeded:
+      return finish(*g, robot::GoalState::succeeded);
+    case action::kCanceled:
+      return finish(*g, robot::GoalState::canceled);
+    case action::kAborted:
+      return finish(*g, robot::GoalState::aborted);
+    default:  // STATUS_UNKNOWN: the server does not know the goal (restarted, or its result expired)
+      reject_("get_result reply: status " + std::to_string(int(m.status)) + " is no goal's end", "goal " + action::short_id(g->id));
+      return finish(*g, robot::GoalState::aborted);
+  }
+}
+
+void Nav2Client::on_cancel_reply(const msg::CancelGoalResponse& m) {
+  std::uint64_t number = 0;
+  if (!ours(m.rmw_header, cancel_guid_, waiting_cancel_, "cancel_goal", number)) return;
+  if (m.return_code != action::kCancelNone && m.return_code != action::kCancelGoalTerminated)
+    reject_("cancel_goal reply: refused with return_code " + std::to_string(int(m.return_code)), "goal number " + std::to_string(number));
+}
+
+void Nav2Client::on_feedback(const msg::NavigateToPoseFeedbackMessage& m) {
+  heard_(ros_name_of(topics_.feedback), "nav2_msgs/action/NavigateToPose_FeedbackMessage");
+  Goal* g = goal_with(action::id_of(m.goal_id));
+  if (!g) return reject_("feedback: for a goal vemx never sent", "goal " + action::short_id(action::id_of(m.goal_id)));
+  if (robot::is_final(g->state)) return;
+  const float d = m.feedback.distance_remaining;
+  if (!std::isfinite(d) || d < 0) return reject_("feedback: distance_remaining is not a distance", std::to_string(d));
+  if (!g->distance_remaining_m && g->number == 1 && first_goal_sent_)
+    counts_.first_feedback_s = seconds_between(*first_goal_sent_, SteadyClock::now());
+  g->distance_remaining_m = double(d);
+  g->recoveries = std::max(g->recoveries, int(m.feedback.number_of_recoveries));
+  if (g->state == robot::GoalState::sent) g->state = robot::GoalState::active;
+}
+
+void Nav2Client::on_status(const msg::GoalStatusArray& m) {
+  heard_(ros_name_of(topics_.status), "action_msgs/msg/GoalStatusArray");
+  for (std::uint32_t i = 0; i < m.status_list._length; ++i) {
+    const msg::GoalStatus& s = m.status_list._buffer[i];
+    const action::GoalId id = action::id_of(s.goal_info.goal_id);
+    Goal* g = goal_with(id);
+    if (!g) {  // each such goal counted once: every status array lists every goal the server still keeps
+      if (foreign_goals_.insert(id).second)
+        reject_("status: a goal vemx never sent", "goal " + action::short_id(id) + ", status " + std::to_string(int(s.status)));
+      continue;
+    }
+    // The result's reply is what ends a goal; the status only says it runs.
+    if ((s.status == action::kAccepted || s.status == action::kExecuting) && g->state == robot::GoalState::sent) g->state = robot::GoalState::active;
+  }
+}
+
+void Nav2Client::take(SteadyClock::time_point now) {
+  send_goal_reply_.take([&](const msg::NavigateToPoseSendGoalResponse& m) { on_send_goal_reply(m); });
+  get_result_reply_.take([&](const msg::NavigateToPoseGetResultResponse& m) { on_result_reply(m); });
+  cancel_reply_.take([&](const msg::CancelGoalResponse& m) { on_cancel_reply(m); });
+  feedback_.take([&](const msg::NavigateToPoseFeedbackMessage& m) { on_feedback(m); });
+  status_.take([&](const msg::GoalStatusArray& m) { on_status(m); });
+  for (Goal& g : goals_)
+    if (g.state == robot::GoalState::sent && seconds_between(g.sent_at, now) > answer_timeout_s_) {
+      reject_("send_goal: no answer from " + action_name_ + " within " + fields::format_number(answer_timeout_s_) + " s",
+              "goal " + action::short_id(g.id));
+      std::erase_if(waiting_accept_, [&](const auto& w) { return w.second == g.number; });
+      finish(g, robot::GoalState::rejected);
+    }
+}
+
+robot::GoalProgress Nav2Client::progress() const {
+  if (goals_.empty()) return {};
+  const Goal& g = goals_.back();
+  return {g.number, g.state, g.distance_remaining_m, g.recoveries};
+}
+
+void Nav2Client::flush(std::chrono::milliseconds timeout) const { cancel_request_.wait_for_acks(timeout); }
+
+}  // namespace vemx::ros2
