@@ -27,7 +27,8 @@ add_library(vemx_ros2_backend
   src/schemas.cpp
   src/recorder.cpp
   src/bag.cpp
-  src/nav2_client.cpp)
+  src/nav2_client.cpp
+  src/nav2_server.cpp)
 target_include_directories(vemx_ros2_backend PUBLIC include PRIVATE src)
 target_link_libraries(vemx_ros2_backend
   PUBLIC vemx_robot vemx_fields vemx_common vemx_mcap

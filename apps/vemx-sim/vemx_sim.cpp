@@ -1,5 +1,6 @@
 // vemx-sim: look at simulated worlds (render, map, drive) and measure the simulator (bench).
 
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -14,8 +15,11 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 
 #include "drawing.hpp"
+#include "grid_navigator.hpp"
+#include "scan_mapper.hpp"
 #include "vemx/common/tool.hpp"
 #include "vemx/explorer/map_figure.hpp"
 #include "vemx/explorer/nav2_map.hpp"
@@ -86,58 +90,6 @@ int cmd_render(const std::string& world_name, const std::string& pose_text, int 
   return 0;
 }
 
-/// The world as an occupancy grid of `resolution` m cells over the map's bounds: occupied where a wall or a
-/// static object's part lower than the robot stands (what it would bump into; actors move and are left out),
-/// free where the robot could roll to from the spawn region, unknown elsewhere (outside the building).
-planner::OccupancyGrid world_grid(const sim::World& world, const sim::Bounds& bounds, double resolution) {
-  const int w = int(std::ceil((bounds.max.x - bounds.min.x) / resolution - 1e-9));
-  const int h = int(std::ceil((bounds.max.y - bounds.min.y) / resolution - 1e-9));
-  planner::OccupancyGrid grid(resolution, bounds.min, w, h, planner::OccupancyGrid::unknown);
-  const double robot_height_m = sim::SimConfig{}.drive.robot_height_m, half_cell = resolution / 2;
-  auto blocked = [&](sim::Vec2 p) {
-    for (const sim::Wall& wall : world.walls) {
-      const double dx = wall.to.x - wall.from.x, dy = wall.to.y - wall.from.y, len2 = dx * dx + dy * dy;
-      const double t = len2 > 0 ? std::clamp(((p.x - wall.from.x) * dx + (p.y - wall.from.y) * dy) / len2, 0.0, 1.0) : 0.0;
-      if (std::hypot(p.x - wall.from.x - t * dx, p.y - wall.from.y - t * dy) <= std::max(wall.thickness_m / 2, half_cell)) return true;
-    }
-    for (const sim::StaticObject& object : world.objects) {
-      for (const sim::Part& part : object.parts) {
-        if (part.elevation_m >= robot_height_m) continue;  // a tree's crown, a screen on its stand
-        const double dx = p.x - part.center.x, dy = p.y - part.center.y;
-        if (part.shape == sim::ShapeKind::cylinder) {
-          if (std::hypot(dx, dy) <= std::max(part.size_m[0] / 2, half_cell)) return true;
-        } else {
-          const double c = std::cos(part.yaw_rad), s = std::sin(part.yaw_rad);
-          if (std::abs(c * dx + s * dy) <= std::max(part.size_m[0] / 2, half_cell) &&
-              std::abs(-s * dx + c * dy) <= std::max(part.size_m[1] / 2, half_cell))
-            return true;
-        }
-      }
-    }
-    return false;
-  };
-  std::vector<bool> wall(grid.cells.size());
-  for (std::size_t i = 0; i < grid.cells.size(); ++i)
-    if (blocked(grid.center(grid.cell_of(i)))) {
-      wall[i] = true;
-      grid.cells[i] = planner::OccupancyGrid::occupied;
-    }
-  sim::Vec2 spawn{0, 0};
-  for (const sim::Vec2& v : world.spawn_polygon)
-    spawn = {spawn.x + v.x / double(world.spawn_polygon.size()), spawn.y + v.y / double(world.spawn_polygon.size())};
-  std::vector<planner::Cell> todo;
-  if (const planner::Cell start = grid.cell_at(spawn); grid.contains(start) && !wall[grid.index(start)]) todo.push_back(start);
-  while (!todo.empty()) {
-    const planner::Cell c = todo.back();
-    todo.pop_back();
-    if (grid.at(c) == planner::OccupancyGrid::free) continue;
-    grid.at(c) = planner::OccupancyGrid::free;
-    for (const planner::Cell n : {planner::Cell{c.x + 1, c.y}, planner::Cell{c.x - 1, c.y}, planner::Cell{c.x, c.y + 1}, planner::Cell{c.x, c.y - 1}})
-      if (grid.contains(n) && !wall[grid.index(n)] && grid.at(n) != planner::OccupancyGrid::free) todo.push_back(n);
-  }
-  return grid;
-}
-
 int cmd_map(const std::string& world_name, const fs::path& out, double px_per_m, const std::string& pgm, double resolution) {
   if (!pgm.empty() && fs::path(pgm).extension() != ".pgm")
     throw UsageError("--pgm: expected a file name ending in .pgm (its YAML is written beside it), got '" + pgm + "'");
@@ -158,7 +110,7 @@ int cmd_map(const std::string& world_name, const fs::path& out, double px_per_m,
   write_png(out, explorer::draw_map_figure(figure));
   std::cout << "wrote " << out.string() << " (" << world.name << ": " << world.rooms.size() << " rooms, " << world.actors.size() << " actors)\n";
   if (!pgm.empty()) {
-    const planner::OccupancyGrid grid = world_grid(world, canvas.bounds, resolution);
+    const planner::OccupancyGrid grid = sim::tools::world_grid(world, canvas.bounds, resolution);
     if (fs::path(pgm).has_parent_path()) fs::create_directories(fs::path(pgm).parent_path());
     explorer::write_nav2_map(grid, pgm);
     std::cout << "wrote " << pgm << " and " << fs::path(pgm).replace_extension(".yaml").string() << " (" << grid.width << "x" << grid.height
@@ -270,11 +222,14 @@ struct Ros2Options {
   int domain = -1, size = 64;
   std::string ros_namespace, pose;
   bool stamped = false, rgb = false, blind = false, json = false;
+  bool nav2 = false, slam = false;
+  int nav2_abort = 0;
 };
 
 int cmd_ros2(const std::string& world_name, std::uint64_t seed, const Ros2Options& o) {
   if (!(o.rate > 0) || o.rate > 1000) throw UsageError("--rate: must be in (0, 1000] (robot seconds per wall second)");
   if (o.seconds < 0) throw UsageError("--seconds: must be >= 0 (0: until SIGINT or SIGTERM)");
+  if (o.nav2_abort > 0 && !o.nav2) throw UsageError("--nav2-abort: needs --nav2");
   // The robot a trial of this seed would get in lockstep (sim_host), with the camera the models take.
   sim::SimConfig config = camera_config(o.size, o.rgb);
   config.seed = seed;
@@ -289,24 +244,43 @@ int cmd_ros2(const std::string& world_name, std::uint64_t seed, const Ros2Option
   emulator_config.camera_forward_m = config.camera.mount_forward_m;
   emulator_config.camera_height_m = config.camera.mount_height_m;
   emulator_config.laser_height_m = config.laser.mount_height_m;
-  ros2::RobotEmulator emulator(robot, emulator_config);
+  // --nav2: Nav2's NavigateToPose, planned on the world's own grid (5 cm, as a trial's map).
+  std::optional<sim::tools::GridNavigator> navigator;
+  if (o.nav2) {
+    sim::tools::GridNavigatorConfig nav;
+    nav.abort_first_goals = o.nav2_abort;
+    navigator.emplace(sim::tools::world_grid(robot.world(), robot.world().bounds, 0.05), robot.limits(), nav);
+    spdlog::set_level(spdlog::level::info);  // each goal's acceptance and end, on stderr
+  }
+  // --slam: /map and map -> odom, the odometry drifting by errors drawn from the seed.
+  std::optional<sim::tools::ScanMapper> mapper;
+  if (o.slam) mapper.emplace();
+  emulator_config.slam_seed = seed;
+  ros2::RobotEmulator emulator(robot, emulator_config, navigator ? &*navigator : nullptr, mapper ? &*mapper : nullptr);
   std::signal(SIGINT, on_stop_signal);
   std::signal(SIGTERM, on_stop_signal);
   const robot::Pose2 start = robot.true_pose();
   std::cerr << "vemx-sim ros2: " << robot.world().name << " seed " << seed << " as a TurtleBot3 on DDS domain " << emulator.domain()
             << (o.ros_namespace.empty() ? "" : ", namespace " + o.ros_namespace) << ", " << o.rate << "x real time, start " << start.x_m << ","
-            << start.y_m << "," << start.yaw_rad << "; cmd_vel as " << (o.stamped ? "TwistStamped" : "Twist") << std::endl;
+            << start.y_m << "," << start.yaw_rad << "; cmd_vel as " << (o.stamped ? "TwistStamped" : "Twist")
+            << (o.nav2 ? ", serving Nav2's NavigateToPose on " + emulator_config.nav2_action : std::string())
+            << (o.slam ? ", playing SLAM (/map, map -> odom)" : "") << std::endl;
   const ros2::EmulatorStats stats = emulator.run(g_stop, o.seconds > 0 ? o.seconds : std::numeric_limits<double>::infinity());
-  const nlohmann::json result = {{"world", robot.world().name},
-                                 {"seed", seed},
-                                 {"rate_asked", o.rate},
-                                 {"rate_sustained", stats.achieved_rate()},
-                                 {"robot_time_s", stats.robot_time_s},
-                                 {"wall_time_s", stats.wall_time_s},
-                                 {"scans", stats.scans},
-                                 {"images", stats.images},
-                                 {"commands", stats.commands},
-                                 {"bumps", robot.bumps()}};
+  nlohmann::json result = {{"world", robot.world().name},
+                           {"seed", seed},
+                           {"rate_asked", o.rate},
+                           {"rate_sustained", stats.achieved_rate()},
+                           {"robot_time_s", stats.robot_time_s},
+                           {"wall_time_s", stats.wall_time_s},
+                           {"scans", stats.scans},
+                           {"images", stats.images},
+                           {"commands", stats.commands},
+                           {"bumps", robot.bumps()}};
+  if (o.slam) result["slam"] = {{"maps", stats.maps}, {"odom_error_m", stats.odom_error_m}};
+  if (o.nav2)
+    result["nav2"] = {{"goals", stats.goals},           {"rejected", stats.goals_rejected}, {"succeeded", stats.goals_succeeded},
+                      {"aborted", stats.goals_aborted}, {"canceled", stats.goals_canceled}, {"preempted", stats.goals_preempted},
+                      {"feedback", stats.feedback}};
   if (!o.json)
     std::cerr << "vemx-sim ros2: " << stats.robot_time_s << " s of robot time in " << stats.wall_time_s << " s (" << stats.achieved_rate() << "x), "
               << stats.scans << " scans, " << stats.images << " images, " << stats.commands << " commands heard" << std::endl;
@@ -333,6 +307,7 @@ int cmd_rooms(const std::string& world_name, const std::string& out) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  spdlog::set_default_logger(spdlog::stderr_color_mt("vemx-sim"));  // stdout carries the tools' results (ros2's JSON)
   spdlog::set_level(spdlog::level::warn);
   CLI::App app{"vemx-sim: render, map and drive the simulated worlds, and benchmark the simulator"};
   app.require_subcommand(1);
@@ -397,6 +372,11 @@ int main(int argc, char** argv) {
   ros2->add_flag("--rgb", ros2_options.rgb, "rgb8 frames instead of mono8");
   ros2->add_flag("--blind", ros2_options.blind, "no camera");
   ros2->add_flag("--json", ros2_options.json, "print only the JSON summary");
+  ros2->add_flag("--nav2", ros2_options.nav2, "play Nav2 too: serve the NavigateToPose action (navigate_to_pose), planning on the world's own grid");
+  ros2->add_option("--nav2-abort", ros2_options.nav2_abort, "with --nav2: abort the first N goals after a second of driving (tests, rehearsals)")
+      ->check(CLI::Range(0, 1000000));
+  ros2->add_flag("--slam", ros2_options.slam,
+                 "play SLAM too: odometry drifts (errors drawn from the seed), map -> odom on /tf corrects it, /map once a second");
 
   auto* rooms = app.add_subcommand("rooms", "write a world's rooms as a rooms file (YAML) for trials on a ROS 2 robot");
   rooms->add_option("--world", world, world_help)->required();
