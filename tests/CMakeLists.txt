@@ -135,11 +135,25 @@ gtest_discover_tests(vemx_ros2_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120
 add_executable(cmd_vel_probe ros2_backend/cmd_vel_probe.cpp)
 target_link_libraries(cmd_vel_probe PRIVATE vemx_ros2_backend vemx_ros2_msgs Eigen3::Eigen)
 target_include_directories(cmd_vel_probe PRIVATE ${PROJECT_SOURCE_DIR}/ros2_backend/src)
+add_executable(vemx_nav2_action_tests ros2_backend/nav2_action_test.cpp)
+target_link_libraries(vemx_nav2_action_tests PRIVATE vemx_ros2_backend vemx_ros2_msgs Eigen3::Eigen spdlog::spdlog GTest::gtest_main)
+target_include_directories(vemx_nav2_action_tests PRIVATE ${PROJECT_SOURCE_DIR}/ros2_backend/src)
+gtest_discover_tests(vemx_nav2_action_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 60)
+add_executable(resume_pub ros2_backend/resume_pub.cpp)
+target_link_libraries(resume_pub PRIVATE vemx_ros2_backend vemx_ros2_msgs Eigen3::Eigen)
+target_include_directories(resume_pub PRIVATE ${PROJECT_SOURCE_DIR}/ros2_backend/src)
+# A DDS graph view from Cyclone's own discovery topics: what a graph tool lists of vemx's endpoints.
+add_executable(dds_graph ros2_backend/dds_graph.cpp)
+target_link_libraries(dds_graph PRIVATE CycloneDDS::ddsc nlohmann_json::nlohmann_json)
 add_test(NAME vemx_ros2_server
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ros2_backend/ros2_server_test.sh $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx> $<TARGET_FILE:vemx-sim>
           $<TARGET_FILE:cmd_vel_probe> ${PROJECT_SOURCE_DIR}/explorer/report.schema.json)
 # Alone: it runs on the wall clock at 4x real time, and other tests taking the CPU would slow its control loop.
 set_tests_properties(vemx_ros2_server PROPERTIES TIMEOUT 400 RUN_SERIAL TRUE)
+add_test(NAME vemx_nav2_server
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ros2_backend/nav2_server_test.sh $<TARGET_FILE:vemx-server> $<TARGET_FILE:vemx> $<TARGET_FILE:vemx-sim>
+          $<TARGET_FILE:cmd_vel_probe> $<TARGET_FILE:dds_graph> $<TARGET_FILE:resume_pub> ${PROJECT_SOURCE_DIR}/explorer/report.schema.json)
+set_tests_properties(vemx_nav2_server PROPERTIES TIMEOUT 400 RUN_SERIAL TRUE)
 
 # The ROS 2 messages' CDR against an independent serializer (Node's @foxglove/rosmsg2-serialization, pinned in
 # ros2_backend/cdr_peer/package-lock.json and installed into the build tree once by the fixture), and bad
