@@ -9,6 +9,7 @@
 #include <cstring>
 #include <random>
 #include <string>
+#include <type_traits>
 
 #include "dds.hpp"
 #include "messages.hpp"
@@ -27,19 +28,65 @@ inline constexpr dds::Qos kServiceQos{true, false, 10};
 inline constexpr dds::Qos kFeedbackQos{true, false, 10};
 inline constexpr dds::Qos kStatusQos{true, true, 1};
 
-/// The DDS topics of action `name` (relative to `ros_namespace`, or absolute with a leading '/').
-struct Topics {
-  Topics(const std::string& ros_namespace, const std::string& name)
-      : send_goal_request(dds::request_topic_name(ros_namespace, name + "/_action/send_goal")),
-        send_goal_reply(dds::reply_topic_name(ros_namespace, name + "/_action/send_goal")),
-        get_result_request(dds::request_topic_name(ros_namespace, name + "/_action/get_result")),
-        get_result_reply(dds::reply_topic_name(ros_namespace, name + "/_action/get_result")),
-        cancel_request(dds::request_topic_name(ros_namespace, name + "/_action/cancel_goal")),
-        cancel_reply(dds::reply_topic_name(ros_namespace, name + "/_action/cancel_goal")),
-        feedback(dds::topic_name(ros_namespace, name + "/_action/feedback")),
-        status(dds::topic_name(ros_namespace, name + "/_action/status")) {}
-  std::string send_goal_request, send_goal_reply, get_result_request, get_result_reply, cancel_request, cancel_reply, feedback, status;
+/// One of the action's services: its name under ACTION/_action/ and its request and reply types.
+template <typename RequestT, typename ReplyT>
+struct Service {
+  using Request = RequestT;
+  using Reply = ReplyT;
+  const char* name;
+  const dds_topic_descriptor_t& request_type;
+  const dds_topic_descriptor_t& reply_type;
 };
+using SendGoal = Service<msg::NavigateToPoseSendGoalRequest, msg::NavigateToPoseSendGoalResponse>;
+using GetResult = Service<msg::NavigateToPoseGetResultRequest, msg::NavigateToPoseGetResultResponse>;
+using CancelGoal = Service<msg::CancelGoalRequest, msg::CancelGoalResponse>;
+inline const SendGoal kSendGoal{"send_goal", nav2_msgs_action_dds__NavigateToPose_SendGoal_Request__desc,
+                                nav2_msgs_action_dds__NavigateToPose_SendGoal_Response__desc};
+inline const GetResult kGetResult{"get_result", nav2_msgs_action_dds__NavigateToPose_GetResult_Request__desc,
+                                  nav2_msgs_action_dds__NavigateToPose_GetResult_Response__desc};
+inline const CancelGoal kCancelGoal{"cancel_goal", action_msgs_srv_dds__CancelGoal_Request__desc, action_msgs_srv_dds__CancelGoal_Response__desc};
+
+/// The DDS topic of the action's topic `what` ("feedback", "status"), and the ROS 2 name of one of its
+/// services ("/navigate_to_pose/_action/send_goal"), for action `name` in `ros_namespace`.
+inline std::string action_topic(const std::string& ros_namespace, const std::string& name, const char* what) {
+  return dds::topic_name(ros_namespace, name + "/_action/" + what);
+}
+inline std::string service_ros_name(const std::string& ros_namespace, const std::string& name, const char* service) {
+  return action_topic(ros_namespace, name, service).substr(2);
+}
+
+/// The request header's client id: the request writer's instance handle, as rmw_cyclonedds_cpp takes it.
+inline std::uint64_t client_guid(dds_entity_t request_writer) {
+  dds_instance_handle_t handle = 0;
+  dds::checked(dds_get_instance_handle(request_writer, &handle), "dds_get_instance_handle");
+  return handle;
+}
+
+/// A service's two endpoints with the one id rmw_cyclonedds_cpp gives both ("clientid=...;" or
+/// "serviceid=...;"): a client (`kClient`) writes requests and reads replies, a server the other way round.
+template <typename S, bool kClient>
+struct ServiceEndpoints {
+  template <typename T>
+  using Out = dds::Writer<T>;
+  template <typename T>
+  using In = dds::Reader<T>;
+  using RequestEnd = std::conditional_t<kClient, Out<typename S::Request>, In<typename S::Request>>;
+  using ReplyEnd = std::conditional_t<kClient, In<typename S::Reply>, Out<typename S::Reply>>;
+
+  ServiceEndpoints(dds::Participant& p, const std::string& ros_namespace, const std::string& action, const S& service)
+      : ros_name(service_ros_name(ros_namespace, action, service.name)),
+        id(p.next_service_id(kClient ? "clientid" : "serviceid")),
+        request(p, service.request_type, dds::request_topic_name(ros_namespace, action + "/_action/" + service.name), kServiceQos, id),
+        reply(p, service.reply_type, dds::reply_topic_name(ros_namespace, action + "/_action/" + service.name), kServiceQos, id) {}
+  const std::string ros_name;  ///< "/navigate_to_pose/_action/send_goal"
+  const std::string id;
+  RequestEnd request;
+  ReplyEnd reply;
+};
+template <typename S>
+using ServiceClient = ServiceEndpoints<S, true>;
+template <typename S>
+using ServiceServer = ServiceEndpoints<S, false>;
 
 using GoalId = std::array<std::uint8_t, 16>;
 inline GoalId id_of(const msg::UUID& u) {
@@ -74,13 +121,6 @@ inline std::string short_id(const GoalId& id) {
   std::string s;
   for (int i = 0; i < 4; ++i) (s += kHex[id[std::size_t(i)] >> 4]) += kHex[id[std::size_t(i)] & 15];
   return s;
-}
-
-/// The request header's client id: the request writer's instance handle, as rmw_cyclonedds_cpp takes it.
-inline std::uint64_t client_guid(dds_entity_t request_writer) {
-  dds_instance_handle_t handle = 0;
-  dds::checked(dds_get_instance_handle(request_writer, &handle), "dds_get_instance_handle");
-  return handle;
 }
 
 }  // namespace vemx::ros2::action

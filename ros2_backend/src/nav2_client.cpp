@@ -15,50 +15,35 @@ double seconds_between(Nav2Client::SteadyClock::time_point a, Nav2Client::Steady
   return std::chrono::duration<double>(b - a).count();
 }
 
-/// The ROS 2 name of a DDS topic ("rt/a/b" -> "/a/b"), or of a service from its request topic
-/// ("rq/a/_action/send_goalRequest" -> "/a/_action/send_goal").
-std::string ros_name_of(const std::string& dds_topic) {
-  std::string name = dds_topic.substr(2);
-  if (dds_topic.rfind("rq/", 0) == 0) name.resize(name.size() - std::char_traits<char>::length("Request"));
-  return name;
-}
-
 }  // namespace
 
 Nav2Client::Nav2Client(dds::Participant& p, const Ros2Config& config, Reject reject, Heard heard)
-    : action_name_(ros_name_of(dds::topic_name(config.ros_namespace, config.nav2_action))),
-      topics_(config.ros_namespace, config.nav2_action),
+    : action_name_(dds::topic_name(config.ros_namespace, config.nav2_action).substr(2)),
       answer_timeout_s_(config.nav2_answer_timeout_s),
       reject_(std::move(reject)),
       heard_(std::move(heard)),
-      send_goal_client_(p.next_service_id("clientid")),
-      get_result_client_(p.next_service_id("clientid")),
-      cancel_client_(p.next_service_id("clientid")),
-      send_goal_request_(p, nav2_msgs_action_dds__NavigateToPose_SendGoal_Request__desc, topics_.send_goal_request, action::kServiceQos,
-                         send_goal_client_),
-      send_goal_reply_(p, nav2_msgs_action_dds__NavigateToPose_SendGoal_Response__desc, topics_.send_goal_reply, action::kServiceQos,
-                       send_goal_client_),
-      get_result_request_(p, nav2_msgs_action_dds__NavigateToPose_GetResult_Request__desc, topics_.get_result_request, action::kServiceQos,
-                          get_result_client_),
-      get_result_reply_(p, nav2_msgs_action_dds__NavigateToPose_GetResult_Response__desc, topics_.get_result_reply, action::kServiceQos,
-                        get_result_client_),
-      cancel_request_(p, action_msgs_srv_dds__CancelGoal_Request__desc, topics_.cancel_request, action::kServiceQos, cancel_client_),
-      cancel_reply_(p, action_msgs_srv_dds__CancelGoal_Response__desc, topics_.cancel_reply, action::kServiceQos, cancel_client_),
-      feedback_(p, nav2_msgs_action_dds__NavigateToPose_FeedbackMessage__desc, topics_.feedback, action::kFeedbackQos),
-      status_(p, action_msgs_msg_dds__GoalStatusArray__desc, topics_.status, action::kStatusQos),
-      send_goal_guid_(action::client_guid(send_goal_request_.id())),
-      get_result_guid_(action::client_guid(get_result_request_.id())),
-      cancel_guid_(action::client_guid(cancel_request_.id())),
+      send_goal_(p, config.ros_namespace, config.nav2_action, action::kSendGoal),
+      get_result_(p, config.ros_namespace, config.nav2_action, action::kGetResult),
+      cancel_(p, config.ros_namespace, config.nav2_action, action::kCancelGoal),
+      feedback_name_(action::service_ros_name(config.ros_namespace, config.nav2_action, "feedback")),
+      status_name_(action::service_ros_name(config.ros_namespace, config.nav2_action, "status")),
+      feedback_(p, nav2_msgs_action_dds__NavigateToPose_FeedbackMessage__desc,
+                action::action_topic(config.ros_namespace, config.nav2_action, "feedback"), action::kFeedbackQos),
+      status_(p, action_msgs_msg_dds__GoalStatusArray__desc, action::action_topic(config.ros_namespace, config.nav2_action, "status"),
+              action::kStatusQos),
+      send_goal_guid_(action::client_guid(send_goal_.request.id())),
+      get_result_guid_(action::client_guid(get_result_.request.id())),
+      cancel_guid_(action::client_guid(cancel_.request.id())),
       rng_(std::random_device{}()) {}
 
 std::vector<dds_entity_t> Nav2Client::readers() const {
-  return {send_goal_reply_.id(), get_result_reply_.id(), cancel_reply_.id(), feedback_.id(), status_.id()};
+  return {send_goal_.reply.id(), get_result_.reply.id(), cancel_.reply.id(), feedback_.id(), status_.id()};
 }
 
 std::string Nav2Client::missing() const {
   const bool requests =
-      send_goal_request_.matched_readers() > 0 && get_result_request_.matched_readers() > 0 && cancel_request_.matched_readers() > 0;
-  const bool replies = send_goal_reply_.matched_writers() > 0 && get_result_reply_.matched_writers() > 0 && cancel_reply_.matched_writers() > 0;
+      send_goal_.request.matched_readers() > 0 && get_result_.request.matched_readers() > 0 && cancel_.request.matched_readers() > 0;
+  const bool replies = send_goal_.reply.matched_writers() > 0 && get_result_.reply.matched_writers() > 0 && cancel_.reply.matched_writers() > 0;
   if (requests && replies && feedback_.matched_writers() > 0 && status_.matched_writers() > 0) return "";
   return "the NavigateToPose action server " + action_name_;
 }
@@ -89,8 +74,8 @@ std::uint64_t Nav2Client::send_goal(const robot::Pose2& pose, const std::string&
   m.goal.pose.pose = to_pose_msg(pose);
   static char kDefaultTree[] = "";  // the navigator's default behaviour tree
   m.goal.behavior_tree = kDefaultTree;
-  send_goal_request_.write(m);
-  heard_(ros_name_of(topics_.send_goal_request), "nav2_msgs/action/NavigateToPose_SendGoal_Request");
+  send_goal_.request.write(m);
+  heard_(send_goal_.ros_name, "nav2_msgs/action/NavigateToPose_SendGoal_Request");
   waiting_accept_[m.rmw_header.seq] = goal.number;
   ++counts_.goals_sent;
   spdlog::debug("ros2: goal {} ({}) to {}: ({:.2f}, {:.2f}, {:.2f}) in {}", goal.number, action::short_id(goal.id), action_name_, pose.x_m, pose.y_m,
@@ -116,8 +101,8 @@ void Nav2Client::request_cancel(Goal& g) {
   m.rmw_header = {cancel_guid_, ++next_seq_};
   m.goal_info.goal_id = action::uuid_of(g.id);
   m.goal_info.stamp = {0, 0};  // this goal only, whenever it was accepted
-  cancel_request_.write(m);
-  heard_(ros_name_of(topics_.cancel_request), "action_msgs/srv/CancelGoal_Request");
+  cancel_.request.write(m);
+  heard_(cancel_.ros_name, "action_msgs/srv/CancelGoal_Request");
   waiting_cancel_[m.rmw_header.seq] = g.number;
   ++counts_.cancels_sent;
 }
@@ -126,8 +111,8 @@ void Nav2Client::request_result(Goal& g) {
   msg::NavigateToPoseGetResultRequest m{};
   m.rmw_header = {get_result_guid_, ++next_seq_};
   m.goal_id = action::uuid_of(g.id);
-  get_result_request_.write(m);
-  heard_(ros_name_of(topics_.get_result_request), "nav2_msgs/action/NavigateToPose_GetResult_Request");
+  get_result_.request.write(m);
+  heard_(get_result_.ros_name, "nav2_msgs/action/NavigateToPose_GetResult_Request");
   waiting_result_[m.rmw_header.seq] = g.number;
 }
 
@@ -204,7 +189,7 @@ void Nav2Client::on_cancel_reply(const msg::CancelGoalResponse& m) {
 }
 
 void Nav2Client::on_feedback(const msg::NavigateToPoseFeedbackMessage& m) {
-  heard_(ros_name_of(topics_.feedback), "nav2_msgs/action/NavigateToPose_FeedbackMessage");
+  heard_(feedback_name_, "nav2_msgs/action/NavigateToPose_FeedbackMessage");
   Goal* g = goal_with(action::id_of(m.goal_id));
   if (!g) return reject_("feedback: for a goal vemx never sent", "goal " + action::short_id(action::id_of(m.goal_id)));
   if (robot::is_final(g->state)) return;
@@ -218,7 +203,7 @@ void Nav2Client::on_feedback(const msg::NavigateToPoseFeedbackMessage& m) {
 }
 
 void Nav2Client::on_status(const msg::GoalStatusArray& m) {
-  heard_(ros_name_of(topics_.status), "action_msgs/msg/GoalStatusArray");
+  heard_(status_name_, "action_msgs/msg/GoalStatusArray");
   for (std::uint32_t i = 0; i < m.status_list._length; ++i) {
     const msg::GoalStatus& s = m.status_list._buffer[i];
     const action::GoalId id = action::id_of(s.goal_info.goal_id);
@@ -234,9 +219,9 @@ void Nav2Client::on_status(const msg::GoalStatusArray& m) {
 }
 
 void Nav2Client::take(SteadyClock::time_point now) {
-  send_goal_reply_.take([&](const msg::NavigateToPoseSendGoalResponse& m) { on_send_goal_reply(m); });
-  get_result_reply_.take([&](const msg::NavigateToPoseGetResultResponse& m) { on_result_reply(m); });
-  cancel_reply_.take([&](const msg::CancelGoalResponse& m) { on_cancel_reply(m); });
+  send_goal_.reply.take([&](const msg::NavigateToPoseSendGoalResponse& m) { on_send_goal_reply(m); });
+  get_result_.reply.take([&](const msg::NavigateToPoseGetResultResponse& m) { on_result_reply(m); });
+  cancel_.reply.take([&](const msg::CancelGoalResponse& m) { on_cancel_reply(m); });
   feedback_.take([&](const msg::NavigateToPoseFeedbackMessage& m) { on_feedback(m); });
   status_.take([&](const msg::GoalStatusArray& m) { on_status(m); });
   for (Goal& g : goals_)
@@ -254,6 +239,6 @@ robot::GoalProgress Nav2Client::progress() const {
   return {g.number, g.state, g.distance_remaining_m, g.recoveries};
 }
 
-void Nav2Client::flush(std::chrono::milliseconds timeout) const { cancel_request_.wait_for_acks(timeout); }
+void Nav2Client::flush(std::chrono::milliseconds timeout) const { cancel_.request.wait_for_acks(timeout); }
 
 }  // namespace vemx::ros2

@@ -81,18 +81,13 @@ class Nav2Client {
             std::uint64_t& goal_number);
 
   const std::string action_name_;  ///< its ROS 2 name, for messages
-  const action::Topics topics_;
   const double answer_timeout_s_;
   Reject reject_;
   Heard heard_;
-  // The clients' endpoints: each service's request writer and reply reader carry the same clientid.
-  const std::string send_goal_client_, get_result_client_, cancel_client_;
-  dds::Writer<msg::NavigateToPoseSendGoalRequest> send_goal_request_;
-  dds::Reader<msg::NavigateToPoseSendGoalResponse> send_goal_reply_;
-  dds::Writer<msg::NavigateToPoseGetResultRequest> get_result_request_;
-  dds::Reader<msg::NavigateToPoseGetResultResponse> get_result_reply_;
-  dds::Writer<msg::CancelGoalRequest> cancel_request_;
-  dds::Reader<msg::CancelGoalResponse> cancel_reply_;
+  action::ServiceClient<action::SendGoal> send_goal_;
+  action::ServiceClient<action::GetResult> get_result_;
+  action::ServiceClient<action::CancelGoal> cancel_;
+  const std::string feedback_name_, status_name_;  ///< the topics' ROS 2 names
   dds::Reader<msg::NavigateToPoseFeedbackMessage> feedback_;
   dds::Reader<msg::GoalStatusArray> status_;
   const std::uint64_t send_goal_guid_, get_result_guid_, cancel_guid_;

@@ -11,23 +11,13 @@ constexpr std::size_t kGoalsKept = 64;  // rclcpp keeps results 15 minutes; the 
 }
 
 Nav2Server::Nav2Server(dds::Participant& p, const std::string& ros_namespace, const std::string& name, std::string frame)
-    : topics_(ros_namespace, name),
-      frame_(std::move(frame)),
-      send_goal_service_(p.next_service_id("serviceid")),
-      get_result_service_(p.next_service_id("serviceid")),
-      cancel_service_(p.next_service_id("serviceid")),
-      send_goal_request_(p, nav2_msgs_action_dds__NavigateToPose_SendGoal_Request__desc, topics_.send_goal_request, action::kServiceQos,
-                         send_goal_service_),
-      send_goal_reply_(p, nav2_msgs_action_dds__NavigateToPose_SendGoal_Response__desc, topics_.send_goal_reply, action::kServiceQos,
-                       send_goal_service_),
-      get_result_request_(p, nav2_msgs_action_dds__NavigateToPose_GetResult_Request__desc, topics_.get_result_request, action::kServiceQos,
-                          get_result_service_),
-      get_result_reply_(p, nav2_msgs_action_dds__NavigateToPose_GetResult_Response__desc, topics_.get_result_reply, action::kServiceQos,
-                        get_result_service_),
-      cancel_request_(p, action_msgs_srv_dds__CancelGoal_Request__desc, topics_.cancel_request, action::kServiceQos, cancel_service_),
-      cancel_reply_(p, action_msgs_srv_dds__CancelGoal_Response__desc, topics_.cancel_reply, action::kServiceQos, cancel_service_),
-      feedback_(p, nav2_msgs_action_dds__NavigateToPose_FeedbackMessage__desc, topics_.feedback, action::kFeedbackQos),
-      status_(p, action_msgs_msg_dds__GoalStatusArray__desc, topics_.status, action::kStatusQos) {}
+    : frame_(std::move(frame)),
+      send_goal_(p, ros_namespace, name, action::kSendGoal),
+      get_result_(p, ros_namespace, name, action::kGetResult),
+      cancel_(p, ros_namespace, name, action::kCancelGoal),
+      feedback_(p, nav2_msgs_action_dds__NavigateToPose_FeedbackMessage__desc, action::action_topic(ros_namespace, name, "feedback"),
+                action::kFeedbackQos),
+      status_(p, action_msgs_msg_dds__GoalStatusArray__desc, action::action_topic(ros_namespace, name, "status"), action::kStatusQos) {}
 
 Nav2Server::Goal* Nav2Server::find(const action::GoalId& id) {
   for (Goal& g : goals_)
@@ -49,7 +39,7 @@ void Nav2Server::answer_result(const msg::RequestHeader& header, std::int8_t sta
   r.rmw_header = header;
   r.status = status;
   r.result.result.structure_needs_at_least_one_member = 0;
-  get_result_reply_.write(r);
+  get_result_.reply.write(r);
 }
 
 namespace {
@@ -69,7 +59,7 @@ const char* status_name(std::int8_t status) {
 
 void Nav2Server::end(Goal& g, std::int8_t status) {
   g.status = status;
-  spdlog::info("vemx-sim nav2: goal {} {}", action::short_id(g.id), status_name(status));
+  spdlog::info("nav2 emulator: goal {} {}", action::short_id(g.id), status_name(status));
   for (const msg::RequestHeader& h : g.results_waiting) answer_result(h, status);  // the result first, then the status, as rclcpp
   g.results_waiting.clear();
 }
@@ -96,10 +86,10 @@ void Nav2Server::on_goal(const msg::NavigateToPoseSendGoalRequest& m, const msg:
   reply.rmw_header = m.rmw_header;
   reply.accepted = sound;
   reply.stamp = {0, 0};  // rclcpp_action leaves it unset: the status array carries the time of acceptance
-  send_goal_reply_.write(reply);
+  send_goal_.reply.write(reply);
   if (!sound) {
     ++counts_.rejected;
-    spdlog::warn("vemx-sim nav2: goal {} rejected (frame '{}', the server's is '{}'{})", action::short_id(id), frame, frame_,
+    spdlog::warn("nav2 emulator: goal {} rejected (frame '{}', the server's is '{}'{})", action::short_id(id), frame, frame_,
                  find(id) ? "; its id is taken" : "");
     return;
   }
@@ -113,7 +103,7 @@ void Nav2Server::on_goal(const msg::NavigateToPoseSendGoalRequest& m, const msg:
   goals_.push_back(g);
   if (goals_.size() > kGoalsKept) goals_.erase(goals_.begin());
   accepted = AcceptedGoal{to_pose2(to_isometry(pose)), frame};
-  spdlog::info("vemx-sim nav2: goal {} accepted: ({:.2f}, {:.2f}, {:.2f}) in {}", action::short_id(id), accepted->pose.x_m, accepted->pose.y_m,
+  spdlog::info("nav2 emulator: goal {} accepted: ({:.2f}, {:.2f}, {:.2f}) in {}", action::short_id(id), accepted->pose.x_m, accepted->pose.y_m,
                accepted->pose.yaw_rad, frame);
 }
 
@@ -134,7 +124,7 @@ void Nav2Server::on_cancel(const msg::CancelGoalRequest& m) {
     reply.return_code = find(id) ? action::kCancelGoalTerminated : action::kCancelUnknownGoal;
   }
   reply.goals_canceling = dds::sequence_of<dds_sequence_action_msgs_msg_dds__GoalInfo_>(canceling);
-  cancel_reply_.write(reply);
+  cancel_.reply.write(reply);
 }
 
 void Nav2Server::on_result(const msg::NavigateToPoseGetResultRequest& m) {
@@ -149,9 +139,9 @@ std::optional<Nav2Server::AcceptedGoal> Nav2Server::serve(const msg::Time& now) 
   const std::size_t before = goals_.size();
   std::int8_t last_status = goals_.empty() ? -1 : goals_.back().status;
   // Cancels first: a client replacing its goal cancels the old one, then sends the new.
-  cancel_request_.take([&](const msg::CancelGoalRequest& m) { on_cancel(m); });
-  send_goal_request_.take([&](const msg::NavigateToPoseSendGoalRequest& m) { on_goal(m, now, accepted); });
-  get_result_request_.take([&](const msg::NavigateToPoseGetResultRequest& m) { on_result(m); });
+  cancel_.request.take([&](const msg::CancelGoalRequest& m) { on_cancel(m); });
+  send_goal_.request.take([&](const msg::NavigateToPoseSendGoalRequest& m) { on_goal(m, now, accepted); });
+  get_result_.request.take([&](const msg::NavigateToPoseGetResultRequest& m) { on_result(m); });
   if (goals_.size() != before || (!goals_.empty() && goals_.back().status != last_status)) publish_status();
   return accepted;
 }

@@ -58,15 +58,10 @@ class Nav2Server {
   void on_cancel(const msg::CancelGoalRequest& m);
   void on_result(const msg::NavigateToPoseGetResultRequest& m);
 
-  const action::Topics topics_;
   const std::string frame_;
-  const std::string send_goal_service_, get_result_service_, cancel_service_;  ///< each service's serviceid
-  dds::Reader<msg::NavigateToPoseSendGoalRequest> send_goal_request_;
-  dds::Writer<msg::NavigateToPoseSendGoalResponse> send_goal_reply_;
-  dds::Reader<msg::NavigateToPoseGetResultRequest> get_result_request_;
-  dds::Writer<msg::NavigateToPoseGetResultResponse> get_result_reply_;
-  dds::Reader<msg::CancelGoalRequest> cancel_request_;
-  dds::Writer<msg::CancelGoalResponse> cancel_reply_;
+  action::ServiceServer<action::SendGoal> send_goal_;
+  action::ServiceServer<action::GetResult> get_result_;
+  action::ServiceServer<action::CancelGoal> cancel_;
   dds::Writer<msg::NavigateToPoseFeedbackMessage> feedback_;
   dds::Writer<msg::GoalStatusArray> status_;
   std::vector<Goal> goals_;  ///< the latest, oldest first; the running one, if any, last

@@ -140,14 +140,13 @@ TEST(Nav2Action, MessagesThatMatchNothingVemxSentAreCountedByReasonAndSurvived) 
   Rig rig(86);
   // A rogue peer: it reads the client's requests to learn its id, and answers and reports what vemx never asked.
   dds::Participant rogue(86);
-  const action::Topics t("", "navigate_to_pose");
-  dds::Reader<msg::NavigateToPoseSendGoalRequest> requests(rogue, nav2_msgs_action_dds__NavigateToPose_SendGoal_Request__desc, t.send_goal_request,
-                                                           action::kServiceQos);
-  dds::Writer<msg::NavigateToPoseSendGoalResponse> replies(rogue, nav2_msgs_action_dds__NavigateToPose_SendGoal_Response__desc, t.send_goal_reply,
-                                                           action::kServiceQos);
-  dds::Writer<msg::NavigateToPoseFeedbackMessage> feedback(rogue, nav2_msgs_action_dds__NavigateToPose_FeedbackMessage__desc, t.feedback,
-                                                           action::kFeedbackQos);
-  dds::Writer<msg::GoalStatusArray> status(rogue, action_msgs_msg_dds__GoalStatusArray__desc, t.status, action::kStatusQos);
+  action::ServiceServer<action::SendGoal> send_goal(rogue, "", "navigate_to_pose", action::kSendGoal);
+  dds::Reader<msg::NavigateToPoseSendGoalRequest>& requests = send_goal.request;
+  dds::Writer<msg::NavigateToPoseSendGoalResponse>& replies = send_goal.reply;
+  dds::Writer<msg::NavigateToPoseFeedbackMessage> feedback(rogue, nav2_msgs_action_dds__NavigateToPose_FeedbackMessage__desc,
+                                                           action::action_topic("", "navigate_to_pose", "feedback"), action::kFeedbackQos);
+  dds::Writer<msg::GoalStatusArray> status(rogue, action_msgs_msg_dds__GoalStatusArray__desc, action::action_topic("", "navigate_to_pose", "status"),
+                                           action::kStatusQos);
   ASSERT_TRUE(rig.matched());
   ASSERT_TRUE(rig.pump([&] { return replies.matched_readers() > 0 && feedback.matched_readers() > 0 && status.matched_readers() > 0; }));
   rig.client->send_goal({1, 1, 0}, "odom", {1, 0});
