@@ -3,7 +3,13 @@
 // /cmd_vel. A scan's latency runs from its source timestamp (when the emulator wrote it) to the arrival at the
 // listener of the first cmd_vel vemx wrote after it (by the command's source timestamp): both legs through
 // DDS and vemx's tick between. The writers share this machine's clock; the listener's own wake-up only adds.
-// Then the emulator alone, camera on, at the rates asked: the real-time factor it sustains. Prints JSON.
+// Then the emulator alone, camera on, at the rates asked: the real-time factor it sustains. Then NavigateToPose
+// on the wire: vemx's client and the emulator's Nav2 server, each on a participant of its own, the server
+// giving a goal's first feedback as soon as it accepts it (as bt_navigator does on its first loop): the time
+// from a goal sent to its first feedback taken, each goal cancelling the one before. Prints JSON.
+
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
@@ -19,6 +25,8 @@
 
 #include "dds.hpp"
 #include "messages.hpp"
+#include "nav2_client.hpp"
+#include "nav2_server.hpp"
 #include "percentile.hpp"
 #include "vemx/common/robot_kinds.hpp"
 #include "vemx/common/tool.hpp"
@@ -133,26 +141,67 @@ nlohmann::json sustained(int domain, double rate, double seconds) {
   return {{"rate_asked", rate}, {"rate_sustained", stats.achieved_rate()}, {"robot_time_s", stats.robot_time_s}, {"images", stats.images}};
 }
 
+nlohmann::json goal_to_feedback(int domain, int goals) {
+  ros2::dds::Participant client_side(domain), server_side(domain);
+  std::uint64_t refused = 0;
+  ros2::Nav2Client client(
+      client_side, ros2::Ros2Config{}, [&](const std::string&, const std::string&) { ++refused; }, [](const std::string&, const char*) {});
+  ros2::Nav2Server server(server_side, "", "navigate_to_pose", "odom");
+  std::atomic<bool> serving{true};
+  std::thread serve([&] {  // the server polls every 0.2 ms
+    while (serving) {
+      if (const auto goal = server.serve({0, 0})) server.feedback(goal->pose, 1.0, 0, 0.0, {0, 0});
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+  });
+  for (const auto until = Clock::now() + std::chrono::seconds(10); !client.missing().empty() && Clock::now() < until;)
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  std::vector<double> ms;
+  for (int i = 0; i < goals; ++i) {
+    const auto sent = Clock::now();
+    const std::uint64_t goal = client.send_goal({double(i % 7), 1.0, 0.0}, "odom", {0, 0});
+    while (Clock::now() - sent < std::chrono::seconds(2)) {
+      client.take(Clock::now());
+      const robot::GoalProgress p = client.progress();
+      if (p.goal == goal && p.distance_remaining_m) {
+        ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - sent).count());
+        break;
+      }
+    }
+  }
+  serving = false;
+  serve.join();
+  return {{"goals", goals},
+          {"answered", ms.size()},
+          {"refused", refused},
+          {"goal_to_first_feedback_ms_p50", percentile(ms, 0.5)},
+          {"goal_to_first_feedback_ms_p99", percentile(ms, 0.99)},
+          {"goal_to_first_feedback_ms_max", percentile(ms, 1.0)}};
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"vemx-bench-ros2: scan -> cmd_vel latency of a trial over DDS on loopback, and the emulator's sustained rate"};
   double rate = 4.0, seconds = 60.0, emulator_seconds = 30.0;
   std::vector<double> emulator_rates = {10.0, 20.0};
-  int domain = 90;
+  int domain = 90, goals = 200;
   app.add_option("--rate", rate, "the trial's real-time factor (default 4)");
   app.add_option("--seconds", seconds, "the trial's robot time (default 60)");
   app.add_option("--emulator-rates", emulator_rates, "real-time factors the emulator alone is run at (default 10 20)");
   app.add_option("--emulator-seconds", emulator_seconds, "robot time of each emulator run (default 30)");
   app.add_option("--domain", domain, "the first DDS domain used (default 90)");
+  app.add_option("--goals", goals, "NavigateToPose goals sent (default 200)")->check(CLI::Range(1, 100000));
   app.set_version_flag("--version", "vemx-bench-ros2 " + vemx::tool::version(), "print the version and exit");
   CLI11_PARSE(app, argc, argv);
+  spdlog::set_default_logger(spdlog::stderr_color_mt("vemx-bench-ros2"));                  // stdout is the JSON
   if (std::getenv("CYCLONEDDS_URI") == nullptr) ::setenv("CYCLONEDDS_URI", kLoopback, 1);  // loopback unless told otherwise
   nlohmann::json out;
   out["trial"] = latency(domain, rate, seconds);
   out["emulator"] = nlohmann::json::array();
   for (std::size_t i = 0; i < emulator_rates.size(); ++i)
     out["emulator"].push_back(sustained(domain + 1 + int(i), emulator_rates[i], emulator_seconds));
+  out["nav2"] = goal_to_feedback(domain + 1 + int(emulator_rates.size()), goals);
   std::cout << out.dump(2) << std::endl;
   return 0;
 }
