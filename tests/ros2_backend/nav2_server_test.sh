@@ -16,7 +16,7 @@
 set -u
 server_bin=$1 cli=$2 sim=$3 probe=$4 graph=$5 resume=$6 schema=$7
 . "$(dirname "$0")/../support/cli_test_lib.sh"
-export CYCLONEDDS_URI='<CycloneDDS><Domain Id="any"><General><Interfaces><NetworkInterface name="lo"/></Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>60</MaxAutoParticipantIndex><Peers><Peer Address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>'
+. "$(dirname "$0")/../support/ros2_test_lib.sh"
 # A domain of its own, from its process id, so that two suites running at once (two checkouts) do not meet.
 domain=$((160 + $$ % 60))
 
@@ -29,14 +29,6 @@ start_emulator() {  # start_emulator LOG_NAME [OPTION...]
 stop_emulator() {
   kill -TERM "$emulator_pid"
   wait "$emulator_pid" 2>/dev/null
-}
-vemx() { "$cli" --server "$addr" "$@"; }
-wait_state() {  # wait_state ID STATE SECONDS
-  for _ in $(seq $((10 * $3))); do
-    vemx --json trial list | /usr/bin/python3 -c "import json,sys; sys.exit(0 if any(t['trial_id']=='$1' and t['state']=='$2' for t in json.load(sys.stdin)) else 1)" && return 0
-    sleep 0.1
-  done
-  return 1
 }
 "$sim" rooms --world eight_rooms --out "$work/rooms.yaml" >/dev/null
 nav2_trial=(trial start --robot ros2 --domain "$domain" --rooms "$work/rooms.yaml" --condition frontier --seed 2

@@ -13,7 +13,7 @@
 set -u
 server_bin=$1 cli=$2 sim=$3 probe=$4 schema=$5
 . "$(dirname "$0")/../support/cli_test_lib.sh"
-export CYCLONEDDS_URI='<CycloneDDS><Domain Id="any"><General><Interfaces><NetworkInterface name="lo"/></Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><MaxAutoParticipantIndex>60</MaxAutoParticipantIndex><Peers><Peer Address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>'
+. "$(dirname "$0")/../support/ros2_test_lib.sh"
 # Domains of its own, from its process id, so that two suites running at once (two checkouts) do not meet.
 domain=$((100 + ($$ % 60) * 2)) other_domain=$((101 + ($$ % 60) * 2))
 
@@ -21,14 +21,6 @@ start_emulator() {  # start_emulator DOMAIN [OPTION...]
   "$sim" ros2 --world eight_rooms --seed 2 --pose 6.5,2.5,0 --rate 4 --domain "$@" >"$work/emulator_$1.json" 2>"$work/emulator_$1.log" &
   emulator_pid=$!
   bg_pids+=("$emulator_pid")
-}
-vemx() { "$cli" --server "$addr" "$@"; }
-wait_state() {  # wait_state ID STATE SECONDS
-  for _ in $(seq $((10 * $3))); do
-    vemx --json trial list | /usr/bin/python3 -c "import json,sys; sys.exit(0 if any(t['trial_id']=='$1' and t['state']=='$2' for t in json.load(sys.stdin)) else 1)" && return 0
-    sleep 0.1
-  done
-  return 1
 }
 signal_mid_trial() {  # signal_mid_trial ID SIGNAL: 4 s into trial ID's run, SIGNAL to the server, which must stop in 10 s
   wait_state "$1" running 20 || fail "$1 never ran"
