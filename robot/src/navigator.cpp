@@ -3,23 +3,8 @@
 namespace vemx::robot {
 
 const char* to_string(GoalState state) {
-  switch (state) {
-    case GoalState::none:
-      return "none";
-    case GoalState::sent:
-      return "sent";
-    case GoalState::active:
-      return "active";
-    case GoalState::succeeded:
-      return "succeeded";
-    case GoalState::canceled:
-      return "canceled";
-    case GoalState::aborted:
-      return "aborted";
-    case GoalState::rejected:
-      return "rejected";
-  }
-  return "none";
+  static constexpr const char* kNames[] = {"none", "sent", "active", "succeeded", "canceled", "aborted", "rejected"};  // GoalState's order
+  return kNames[static_cast<int>(state)];
 }
 
 bool is_final(GoalState state) {

@@ -16,8 +16,12 @@
 
 namespace vemx::ros2::action {
 
-/// action_msgs/GoalStatus's values.
+/// action_msgs/GoalStatus's values, and their names (for logs).
 enum Status : std::int8_t { kUnknown = 0, kAccepted = 1, kExecuting = 2, kCanceling = 3, kSucceeded = 4, kCanceled = 5, kAborted = 6 };
+inline const char* status_name(std::int8_t status) {
+  static constexpr const char* kNames[] = {"unknown", "accepted", "executing", "canceling", "succeeded", "canceled", "aborted"};
+  return status >= 0 && status <= kAborted ? kNames[status] : "unknown";
+}
 /// action_msgs/srv/CancelGoal's return codes.
 enum CancelCode : std::int8_t { kCancelNone = 0, kCancelRejected = 1, kCancelUnknownGoal = 2, kCancelGoalTerminated = 3 };
 
@@ -34,17 +38,21 @@ struct Service {
   using Request = RequestT;
   using Reply = ReplyT;
   const char* name;
+  const char* request_ros_type;  ///< as a robot's report names it: "nav2_msgs/action/NavigateToPose_SendGoal_Request"
   const dds_topic_descriptor_t& request_type;
   const dds_topic_descriptor_t& reply_type;
 };
 using SendGoal = Service<msg::NavigateToPoseSendGoalRequest, msg::NavigateToPoseSendGoalResponse>;
 using GetResult = Service<msg::NavigateToPoseGetResultRequest, msg::NavigateToPoseGetResultResponse>;
 using CancelGoal = Service<msg::CancelGoalRequest, msg::CancelGoalResponse>;
-inline const SendGoal kSendGoal{"send_goal", nav2_msgs_action_dds__NavigateToPose_SendGoal_Request__desc,
+inline const SendGoal kSendGoal{"send_goal", "nav2_msgs/action/NavigateToPose_SendGoal_Request",
+                                nav2_msgs_action_dds__NavigateToPose_SendGoal_Request__desc,
                                 nav2_msgs_action_dds__NavigateToPose_SendGoal_Response__desc};
-inline const GetResult kGetResult{"get_result", nav2_msgs_action_dds__NavigateToPose_GetResult_Request__desc,
+inline const GetResult kGetResult{"get_result", "nav2_msgs/action/NavigateToPose_GetResult_Request",
+                                  nav2_msgs_action_dds__NavigateToPose_GetResult_Request__desc,
                                   nav2_msgs_action_dds__NavigateToPose_GetResult_Response__desc};
-inline const CancelGoal kCancelGoal{"cancel_goal", action_msgs_srv_dds__CancelGoal_Request__desc, action_msgs_srv_dds__CancelGoal_Response__desc};
+inline const CancelGoal kCancelGoal{"cancel_goal", "action_msgs/srv/CancelGoal_Request", action_msgs_srv_dds__CancelGoal_Request__desc,
+                                    action_msgs_srv_dds__CancelGoal_Response__desc};
 
 /// The DDS topic of the action's topic `what` ("feedback", "status"), and the ROS 2 name of one of its
 /// services ("/navigate_to_pose/_action/send_goal"), for action `name` in `ros_namespace`.
@@ -75,13 +83,17 @@ struct ServiceEndpoints {
 
   ServiceEndpoints(dds::Participant& p, const std::string& ros_namespace, const std::string& action, const S& service)
       : ros_name(service_ros_name(ros_namespace, action, service.name)),
+        ros_type(service.request_ros_type),
         id(p.next_service_id(kClient ? "clientid" : "serviceid")),
         request(p, service.request_type, dds::request_topic_name(ros_namespace, action + "/_action/" + service.name), kServiceQos, id),
-        reply(p, service.reply_type, dds::reply_topic_name(ros_namespace, action + "/_action/" + service.name), kServiceQos, id) {}
+        reply(p, service.reply_type, dds::reply_topic_name(ros_namespace, action + "/_action/" + service.name), kServiceQos, id),
+        guid(kClient ? client_guid(request.id()) : 0) {}
   const std::string ros_name;  ///< "/navigate_to_pose/_action/send_goal"
+  const char* const ros_type;  ///< the request's
   const std::string id;
   RequestEnd request;
   ReplyEnd reply;
+  const std::uint64_t guid;  ///< a client's: the request header's id, which the server's replies carry back
 };
 template <typename S>
 using ServiceClient = ServiceEndpoints<S, true>;

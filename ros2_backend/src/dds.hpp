@@ -116,54 +116,56 @@ class Participant {
 /// `user_data` as the endpoint's user data where it is not empty (rmw_cyclonedds_cpp's "clientid=...;").
 dds_qos_t* make_qos(const Qos& qos, const std::string& user_data = {});
 
-/// A reader or writer of `topic` with `qos`, made by `create` (dds_create_reader or dds_create_writer,
-/// named `call` in a DdsError).
-template <typename Create>
-Entity endpoint(Create create, const char* call, Participant& participant, const dds_topic_descriptor_t& descriptor, const std::string& topic,
-                const Qos& qos, const std::string& user_data = {}) {
-  dds_qos_t* q = make_qos(qos, user_data);
-  const dds_entity_t e = create(participant.id(), participant.topic(descriptor, topic), q, nullptr);
-  dds_delete_qos(q);
-  return Entity(checked(e, call));
-}
-
-/// A writer of T (an idlc-generated struct) on one topic.
-template <typename T>
-class Writer {
+/// What a reader and a writer share: the topic's name, and the entity, a reader or writer of `topic` with
+/// `qos` made by `create` (dds_create_reader or dds_create_writer, named `call` in a DdsError).
+class Endpoint {
  public:
-  Writer(Participant& participant, const dds_topic_descriptor_t& descriptor, const std::string& topic, const Qos& qos,
-         const std::string& user_data = {})
-      : topic_(topic), writer_(endpoint(dds_create_writer, "dds_create_writer", participant, descriptor, topic, qos, user_data)) {}
-  void write(const T& sample) const {
-    if (const dds_return_t rc = dds_write(writer_.id(), &sample); rc < 0) throw DdsError("dds_write " + topic_, rc);
-  }
-  /// Waits until every matched reliable reader has acknowledged what was written (false on timeout).
-  bool wait_for_acks(std::chrono::milliseconds timeout) const {
-    return dds_wait_for_acks(writer_.id(), DDS_MSECS(timeout.count())) == DDS_RETCODE_OK;
-  }
-  /// How many readers match this writer now.
-  std::uint32_t matched_readers() const {
-    dds_publication_matched_status_t s{};
-    dds_get_publication_matched_status(writer_.id(), &s);
-    return s.current_count;
-  }
+  dds_entity_t id() const { return entity_.id(); }
   const std::string& topic() const { return topic_; }
-  dds_entity_t id() const { return writer_.id(); }
+
+ protected:
+  template <typename Create>
+  Endpoint(Create create, const char* call, Participant& participant, const dds_topic_descriptor_t& descriptor, const std::string& topic,
+           const Qos& qos, const std::string& user_data)
+      : topic_(topic) {
+    dds_qos_t* q = make_qos(qos, user_data);
+    const dds_entity_t e = create(participant.id(), participant.topic(descriptor, topic), q, nullptr);
+    dds_delete_qos(q);
+    entity_ = Entity(checked(e, call));
+  }
 
  private:
   std::string topic_;
-  Entity writer_;
+  Entity entity_;
+};
+
+/// A writer of T (an idlc-generated struct) on one topic.
+template <typename T>
+class Writer : public Endpoint {
+ public:
+  Writer(Participant& participant, const dds_topic_descriptor_t& descriptor, const std::string& topic, const Qos& qos,
+         const std::string& user_data = {})
+      : Endpoint(dds_create_writer, "dds_create_writer", participant, descriptor, topic, qos, user_data) {}
+  void write(const T& sample) const {
+    if (const dds_return_t rc = dds_write(id(), &sample); rc < 0) throw DdsError("dds_write " + topic(), rc);
+  }
+  /// Waits until every matched reliable reader has acknowledged what was written (false on timeout).
+  bool wait_for_acks(std::chrono::milliseconds timeout) const { return dds_wait_for_acks(id(), DDS_MSECS(timeout.count())) == DDS_RETCODE_OK; }
+  /// How many readers match this writer now.
+  std::uint32_t matched_readers() const {
+    dds_publication_matched_status_t s{};
+    dds_get_publication_matched_status(id(), &s);
+    return s.current_count;
+  }
 };
 
 /// A reader of T on one topic; take() hands each valid sample to a callback, on loaned memory.
 template <typename T>
-class Reader {
+class Reader : public Endpoint {
  public:
   Reader(Participant& participant, const dds_topic_descriptor_t& descriptor, const std::string& topic, const Qos& qos,
          const std::string& user_data = {})
-      : topic_(topic), reader_(endpoint(dds_create_reader, "dds_create_reader", participant, descriptor, topic, qos, user_data)) {}
-  dds_entity_t id() const { return reader_.id(); }
-  const std::string& topic() const { return topic_; }
+      : Endpoint(dds_create_reader, "dds_create_reader", participant, descriptor, topic, qos, user_data) {}
   /// Takes every sample waiting and calls f(const T&) (or f(const T&, const dds_sample_info_t&)) for each
   /// valid one, oldest first; returns how many.
   template <typename F>
@@ -173,14 +175,14 @@ class Reader {
       constexpr int kBatch = 16;
       void* samples[kBatch] = {};
       dds_sample_info_t infos[kBatch];
-      const dds_return_t n = dds_take(reader_.id(), samples, infos, kBatch, kBatch);
+      const dds_return_t n = dds_take(id(), samples, infos, kBatch, kBatch);
       if (n <= 0) break;
       struct Loan {  // returned even if f throws
         dds_entity_t reader;
         void** samples;
         dds_return_t n;
         ~Loan() { dds_return_loan(reader, samples, n); }
-      } loan{reader_.id(), samples, n};
+      } loan{id(), samples, n};
       for (dds_return_t i = 0; i < n; ++i)
         if (infos[i].valid_data) {
           ++total;
@@ -196,13 +198,9 @@ class Reader {
   /// How many writers match this reader now.
   std::uint32_t matched_writers() const {
     dds_subscription_matched_status_t s{};
-    dds_get_subscription_matched_status(reader_.id(), &s);
+    dds_get_subscription_matched_status(id(), &s);
     return s.current_count;
   }
-
- private:
-  std::string topic_;
-  Entity reader_;
 };
 
 /// builtin_interfaces/Time from seconds, and back.

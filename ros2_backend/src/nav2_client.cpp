@@ -31,9 +31,6 @@ Nav2Client::Nav2Client(dds::Participant& p, const Ros2Config& config, Reject rej
                 action::action_topic(config.ros_namespace, config.nav2_action, "feedback"), action::kFeedbackQos),
       status_(p, action_msgs_msg_dds__GoalStatusArray__desc, action::action_topic(config.ros_namespace, config.nav2_action, "status"),
               action::kStatusQos),
-      send_goal_guid_(action::client_guid(send_goal_.request.id())),
-      get_result_guid_(action::client_guid(get_result_.request.id())),
-      cancel_guid_(action::client_guid(cancel_.request.id())),
       rng_(std::random_device{}()) {}
 
 std::vector<dds_entity_t> Nav2Client::readers() const {
@@ -68,15 +65,12 @@ std::uint64_t Nav2Client::send_goal(const robot::Pose2& pose, const std::string&
   goal.sent_at = SteadyClock::now();
   if (!first_goal_sent_) first_goal_sent_ = goal.sent_at;
   msg::NavigateToPoseSendGoalRequest m{};
-  m.rmw_header = {send_goal_guid_, ++next_seq_};
   m.goal_id = action::uuid_of(goal.id);
   m.goal.pose.header = {stamp, const_cast<char*>(frame.c_str())};
   m.goal.pose.pose = to_pose_msg(pose);
   static char kDefaultTree[] = "";  // the navigator's default behaviour tree
   m.goal.behavior_tree = kDefaultTree;
-  send_goal_.request.write(m);
-  heard_(send_goal_.ros_name, "nav2_msgs/action/NavigateToPose_SendGoal_Request");
-  waiting_accept_[m.rmw_header.seq] = goal.number;
+  request(send_goal_, m, waiting_accept_, goal.number);
   ++counts_.goals_sent;
   spdlog::debug("ros2: goal {} ({}) to {}: ({:.2f}, {:.2f}, {:.2f}) in {}", goal.number, action::short_id(goal.id), action_name_, pose.x_m, pose.y_m,
                 pose.yaw_rad, frame);
@@ -95,46 +89,37 @@ void Nav2Client::cancel_goal() {
     request_cancel(g);
 }
 
+template <typename S>
+void Nav2Client::request(action::ServiceClient<S>& service, typename S::Request& m, std::map<std::int64_t, std::uint64_t>& waiting,
+                         std::uint64_t goal_number) {
+  m.rmw_header = {service.guid, ++next_seq_};
+  service.request.write(m);
+  heard_(service.ros_name, service.ros_type);
+  waiting[m.rmw_header.seq] = goal_number;
+}
+
 void Nav2Client::request_cancel(Goal& g) {
   g.cancel_when_accepted = true;  // asked once
   msg::CancelGoalRequest m{};
-  m.rmw_header = {cancel_guid_, ++next_seq_};
-  m.goal_info.goal_id = action::uuid_of(g.id);
-  m.goal_info.stamp = {0, 0};  // this goal only, whenever it was accepted
-  cancel_.request.write(m);
-  heard_(cancel_.ros_name, "action_msgs/srv/CancelGoal_Request");
-  waiting_cancel_[m.rmw_header.seq] = g.number;
+  m.goal_info = {action::uuid_of(g.id), {0, 0}};  // this goal only, whenever it was accepted
+  request(cancel_, m, waiting_cancel_, g.number);
   ++counts_.cancels_sent;
 }
 
 void Nav2Client::request_result(Goal& g) {
   msg::NavigateToPoseGetResultRequest m{};
-  m.rmw_header = {get_result_guid_, ++next_seq_};
   m.goal_id = action::uuid_of(g.id);
-  get_result_.request.write(m);
-  heard_(get_result_.ros_name, "nav2_msgs/action/NavigateToPose_GetResult_Request");
-  waiting_result_[m.rmw_header.seq] = g.number;
+  request(get_result_, m, waiting_result_, g.number);
 }
 
 void Nav2Client::finish(Goal& g, robot::GoalState state) {
   if (robot::is_final(g.state)) return;
   g.state = state;
-  switch (state) {
-    case robot::GoalState::succeeded:
-      ++counts_.succeeded;
-      break;
-    case robot::GoalState::aborted:
-      ++counts_.aborted;
-      break;
-    case robot::GoalState::rejected:
-      ++counts_.rejected;
-      break;
-    case robot::GoalState::canceled:
-      ++counts_.canceled;
-      break;
-    default:
-      break;
-  }
+  std::uint64_t* const ends = state == robot::GoalState::succeeded  ? &counts_.succeeded
+                              : state == robot::GoalState::aborted  ? &counts_.aborted
+                              : state == robot::GoalState::rejected ? &counts_.rejected
+                                                                    : &counts_.canceled;
+  ++*ends;
   counts_.recoveries += std::uint64_t(g.recoveries);
   spdlog::debug("ros2: goal {} ({}) {}", g.number, action::short_id(g.id), robot::to_string(state));
 }
@@ -154,7 +139,7 @@ bool Nav2Client::ours(const msg::RequestHeader& header, std::uint64_t guid, std:
 
 void Nav2Client::on_send_goal_reply(const msg::NavigateToPoseSendGoalResponse& m) {
   std::uint64_t number = 0;
-  if (!ours(m.rmw_header, send_goal_guid_, waiting_accept_, "send_goal", number)) return;
+  if (!ours(m.rmw_header, send_goal_.guid, waiting_accept_, "send_goal", number)) return;
   Goal* g = goal_numbered(number);
   if (!g || g->state != robot::GoalState::sent) return;  // long gone, or timed out already
   if (!m.accepted) return finish(*g, robot::GoalState::rejected);
@@ -165,7 +150,7 @@ void Nav2Client::on_send_goal_reply(const msg::NavigateToPoseSendGoalResponse& m
 
 void Nav2Client::on_result_reply(const msg::NavigateToPoseGetResultResponse& m) {
   std::uint64_t number = 0;
-  if (!ours(m.rmw_header, get_result_guid_, waiting_result_, "get_result", number)) return;
+  if (!ours(m.rmw_header, get_result_.guid, waiting_result_, "get_result", number)) return;
   Goal* g = goal_numbered(number);
   if (!g) return;
   switch (m.status) {
@@ -183,7 +168,7 @@ void Nav2Client::on_result_reply(const msg::NavigateToPoseGetResultResponse& m) 
 
 void Nav2Client::on_cancel_reply(const msg::CancelGoalResponse& m) {
   std::uint64_t number = 0;
-  if (!ours(m.rmw_header, cancel_guid_, waiting_cancel_, "cancel_goal", number)) return;
+  if (!ours(m.rmw_header, cancel_.guid, waiting_cancel_, "cancel_goal", number)) return;
   if (m.return_code != action::kCancelNone && m.return_code != action::kCancelGoalTerminated)
     reject_("cancel_goal reply: refused with return_code " + std::to_string(int(m.return_code)), "goal number " + std::to_string(number));
 }

@@ -66,8 +66,12 @@ class Nav2Client {
   };
   Goal* goal_with(const action::GoalId& id);
   Goal* goal_numbered(std::uint64_t number);
-  /// The goal's end: its state and the counts, once.
+  /// The goal's end (succeeded, aborted, rejected or canceled): its state and the counts, once.
   void finish(Goal& goal, robot::GoalState state);
+  /// Writes `m` after the request header (the service's client id, the next sequence number) and keeps the
+  /// request waiting for its reply, on behalf of goal `goal_number`.
+  template <typename S>
+  void request(action::ServiceClient<S>& service, typename S::Request& m, std::map<std::int64_t, std::uint64_t>& waiting, std::uint64_t goal_number);
   void request_result(Goal& goal);
   void request_cancel(Goal& goal);
   void on_send_goal_reply(const msg::NavigateToPoseSendGoalResponse& m);
@@ -90,7 +94,6 @@ class Nav2Client {
   const std::string feedback_name_, status_name_;  ///< the topics' ROS 2 names
   dds::Reader<msg::NavigateToPoseFeedbackMessage> feedback_;
   dds::Reader<msg::GoalStatusArray> status_;
-  const std::uint64_t send_goal_guid_, get_result_guid_, cancel_guid_;
 
   std::mt19937_64 rng_;
   std::int64_t next_seq_ = 0;

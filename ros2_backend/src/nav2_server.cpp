@@ -42,24 +42,9 @@ void Nav2Server::answer_result(const msg::RequestHeader& header, std::int8_t sta
   get_result_.reply.write(r);
 }
 
-namespace {
-const char* status_name(std::int8_t status) {
-  switch (status) {
-    case action::kSucceeded:
-      return "succeeded";
-    case action::kCanceled:
-      return "canceled";
-    case action::kAborted:
-      return "aborted";
-    default:
-      return "executing";
-  }
-}
-}  // namespace
-
 void Nav2Server::end(Goal& g, std::int8_t status) {
   g.status = status;
-  spdlog::info("nav2 emulator: goal {} {}", action::short_id(g.id), status_name(status));
+  spdlog::info("nav2 emulator: goal {} {}", action::short_id(g.id), action::status_name(status));
   for (const msg::RequestHeader& h : g.results_waiting) answer_result(h, status);  // the result first, then the status, as rclcpp
   g.results_waiting.clear();
 }

@@ -199,12 +199,12 @@ struct Ros2Robot::Impl {
 
   void on_map(const msg::OccupancyGrid& m) {
     std::lock_guard lock(mutex);
-    const double now = robot_now_s();
-    heard(topic(config.topics.slam_map), "nav_msgs/msg/OccupancyGrid", now);
-    if (auto bad = check_map(m)) return reject("slam_map", *bad);
-    const std::string frame = text_of(m.header.frame_id);
-    if (frame != config.frames.map) return reject("slam_map: header.frame_id is not '" + config.frames.map + "'", "'" + frame + "'");
-    map = std::make_shared<const robot::MapGrid>(to_map(m, config.map_free_max, config.map_occupied_min, now));
+    heard(topic(config.topics.slam_map), "nav_msgs/msg/OccupancyGrid", robot_now_s());
+    std::optional<Rejection> bad = check_map(m);
+    if (const std::string frame = text_of(m.header.frame_id); !bad && frame != config.frames.map)
+      bad = Rejection{"header.frame_id: not '" + config.frames.map + "'", "'" + frame + "'"};
+    if (bad) return reject("slam_map", *bad);
+    map = std::make_shared<const robot::MapGrid>(to_map(m, config.map_free_max, config.map_occupied_min, robot_now_s()));
   }
 
   void on_resume(const msg::Bool& m) {

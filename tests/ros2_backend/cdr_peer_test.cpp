@@ -26,6 +26,7 @@
 
 #include "../support/dds_loopback.hpp"
 #include "../support/sample_arena.hpp"
+#include "action.hpp"
 #include "messages.hpp"
 
 namespace vemx::ros2 {
@@ -588,6 +589,23 @@ msg::UUID goal_id(std::uint8_t first) {
   for (std::uint8_t i = 0; i < 16; ++i) u.uuid[i] = std::uint8_t(first + 17 * i);
   return u;
 }
+/// A service's requests and replies, each against the peer both ways: `ros_service` is the type's ROS name
+/// before "_Request" and "_Response".
+template <typename S>
+void expect_service_same_as_peer(int domain, const std::string& ros_service, const S& service, const std::vector<typename S::Request>& requests,
+                                 const std::vector<typename S::Reply>& replies) {
+  expect_same_as_peer(domain, (ros_service + "_Request").c_str(), service.request_type, requests);
+  expect_same_as_peer(domain, (ros_service + "_Response").c_str(), service.reply_type, replies);
+}
+
+/// A service sample with nothing set but its request header, value-initialised (Cyclone puts a struct's
+/// padding on the wire: it must be zero for the bytes to compare).
+template <typename T>
+T with_header(const msg::RequestHeader& h) {
+  T m{};
+  m.rmw_header = h;
+  return m;
+}
 /// Headers with every byte of the guid and the sequence number in use: a swapped or truncated field shows.
 const msg::RequestHeader kHeaders[] = {
     {0, 0}, {0x0102030405060708ull, 1}, {0xfedcba9876543210ull, -2}, {~0ull, std::numeric_limits<std::int64_t>::max()}};
@@ -616,19 +634,16 @@ TEST(CdrPeer, CancelGoal) {
   std::vector<msg::CancelGoalRequest> requests;
   std::vector<msg::CancelGoalResponse> responses;
   for (std::size_t i = 0; i < std::size(kHeaders); ++i) {
-    msg::CancelGoalRequest request{};
-    request.rmw_header = kHeaders[i];
+    auto request = with_header<msg::CancelGoalRequest>(kHeaders[i]);
     request.goal_info = {i == 0 ? msg::UUID{} : goal_id(std::uint8_t(i)), {std::int32_t(i), std::uint32_t(i * 7)}};
     requests.push_back(request);
     std::vector<msg::GoalInfo> canceling(i, msg::GoalInfo{goal_id(std::uint8_t(40 + i)), {5, 6}});
-    msg::CancelGoalResponse response{};
-    response.rmw_header = kHeaders[i];
+    auto response = with_header<msg::CancelGoalResponse>(kHeaders[i]);
     response.return_code = std::int8_t(i);
     response.goals_canceling = a.seq<dds_sequence_action_msgs_msg_dds__GoalInfo_>(canceling);
     responses.push_back(response);
   }
-  expect_same_as_peer(77, "action_msgs/CancelGoal_Request", action_msgs_srv_dds__CancelGoal_Request__desc, requests);
-  expect_same_as_peer(77, "action_msgs/CancelGoal_Response", action_msgs_srv_dds__CancelGoal_Response__desc, responses);
+  expect_service_same_as_peer(77, "action_msgs/CancelGoal", action::kCancelGoal, requests, responses);
 }
 
 TEST(CdrPeer, NavigateToPoseSendGoal) {
@@ -636,20 +651,17 @@ TEST(CdrPeer, NavigateToPoseSendGoal) {
   std::vector<msg::NavigateToPoseSendGoalRequest> requests;
   std::vector<msg::NavigateToPoseSendGoalResponse> responses;
   for (std::size_t i = 0; i < std::size(kLengths); ++i) {
-    msg::NavigateToPoseSendGoalRequest r{};
-    r.rmw_header = kHeaders[i % std::size(kHeaders)];
+    auto r = with_header<msg::NavigateToPoseSendGoalRequest>(kHeaders[i % std::size(kHeaders)]);
     r.goal_id = goal_id(std::uint8_t(i));
     r.goal.pose = {header(a, kLengths[i]), to_pose_msg({1.5 * double(i), -2.25, 0.5 - double(i)})};
     r.goal.behavior_tree = a.str(kLengths[(i + 2) % std::size(kLengths)]);
     requests.push_back(r);
-    msg::NavigateToPoseSendGoalResponse response{};  // value-initialised: the padding after `accepted` is zero
-    response.rmw_header = kHeaders[i % std::size(kHeaders)];
+    auto response = with_header<msg::NavigateToPoseSendGoalResponse>(kHeaders[i % std::size(kHeaders)]);
     response.accepted = i % 2 == 1;
     response.stamp = {std::int32_t(i), std::uint32_t(999999999 - i)};
     responses.push_back(response);
   }
-  expect_same_as_peer(78, "nav2_msgs/NavigateToPose_SendGoal_Request", nav2_msgs_action_dds__NavigateToPose_SendGoal_Request__desc, requests);
-  expect_same_as_peer(78, "nav2_msgs/NavigateToPose_SendGoal_Response", nav2_msgs_action_dds__NavigateToPose_SendGoal_Response__desc, responses);
+  expect_service_same_as_peer(78, "nav2_msgs/NavigateToPose_SendGoal", action::kSendGoal, requests, responses);
 }
 
 TEST(CdrPeer, NavigateToPoseGetResult) {
@@ -657,13 +669,11 @@ TEST(CdrPeer, NavigateToPoseGetResult) {
   std::vector<msg::NavigateToPoseGetResultResponse> responses;
   for (std::size_t i = 0; i < std::size(kHeaders); ++i) {
     requests.push_back({kHeaders[i], goal_id(std::uint8_t(3 * i))});
-    msg::NavigateToPoseGetResultResponse response{};
-    response.rmw_header = kHeaders[i];
+    auto response = with_header<msg::NavigateToPoseGetResultResponse>(kHeaders[i]);
     response.status = std::int8_t(i + 3);  // CANCELING .. ABORTED
     responses.push_back(response);
   }
-  expect_same_as_peer(79, "nav2_msgs/NavigateToPose_GetResult_Request", nav2_msgs_action_dds__NavigateToPose_GetResult_Request__desc, requests);
-  expect_same_as_peer(79, "nav2_msgs/NavigateToPose_GetResult_Response", nav2_msgs_action_dds__NavigateToPose_GetResult_Response__desc, responses);
+  expect_service_same_as_peer(79, "nav2_msgs/NavigateToPose_GetResult", action::kGetResult, requests, responses);
 }
 
 TEST(CdrPeer, NavigateToPoseFeedbackMessage) {

@@ -10,7 +10,8 @@
 
 namespace vemx::robot {
 
-/// Where the latest goal stands (Nav2's GoalStatus values, and what comes before an answer).
+/// Where the latest goal stands (Nav2's GoalStatus values, and what comes before an answer). to_string()
+/// names them in this order.
 enum class GoalState {
   none,       ///< no goal sent yet
   sent,       ///< sent, not yet answered
