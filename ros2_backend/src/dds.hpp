@@ -116,23 +116,22 @@ class Participant {
 /// `user_data` as the endpoint's user data where it is not empty (rmw_cyclonedds_cpp's "clientid=...;").
 dds_qos_t* make_qos(const Qos& qos, const std::string& user_data = {});
 
-/// What a reader and a writer share: the topic's name, and the entity, a reader or writer of `topic` with
-/// `qos` made by `create` (dds_create_reader or dds_create_writer, named `call` in a DdsError).
+/// What a reader and a writer share: the topic's name, and the entity, a writer (`kWriter`) or reader of
+/// `topic` with `qos` and `user_data`.
+template <bool kWriter>
 class Endpoint {
  public:
-  dds_entity_t id() const { return entity_.id(); }
-  const std::string& topic() const { return topic_; }
-
- protected:
-  template <typename Create>
-  Endpoint(Create create, const char* call, Participant& participant, const dds_topic_descriptor_t& descriptor, const std::string& topic,
-           const Qos& qos, const std::string& user_data)
+  Endpoint(Participant& participant, const dds_topic_descriptor_t& descriptor, const std::string& topic, const Qos& qos,
+           const std::string& user_data = {})
       : topic_(topic) {
     dds_qos_t* q = make_qos(qos, user_data);
-    const dds_entity_t e = create(participant.id(), participant.topic(descriptor, topic), q, nullptr);
+    const dds_entity_t t = participant.topic(descriptor, topic);
+    const dds_entity_t e = kWriter ? dds_create_writer(participant.id(), t, q, nullptr) : dds_create_reader(participant.id(), t, q, nullptr);
     dds_delete_qos(q);
-    entity_ = Entity(checked(e, call));
+    entity_ = Entity(checked(e, kWriter ? "dds_create_writer" : "dds_create_reader"));
   }
+  dds_entity_t id() const { return entity_.id(); }
+  const std::string& topic() const { return topic_; }
 
  private:
   std::string topic_;
@@ -141,11 +140,9 @@ class Endpoint {
 
 /// A writer of T (an idlc-generated struct) on one topic.
 template <typename T>
-class Writer : public Endpoint {
+class Writer : public Endpoint<true> {
  public:
-  Writer(Participant& participant, const dds_topic_descriptor_t& descriptor, const std::string& topic, const Qos& qos,
-         const std::string& user_data = {})
-      : Endpoint(dds_create_writer, "dds_create_writer", participant, descriptor, topic, qos, user_data) {}
+  using Endpoint::Endpoint;
   void write(const T& sample) const {
     if (const dds_return_t rc = dds_write(id(), &sample); rc < 0) throw DdsError("dds_write " + topic(), rc);
   }
@@ -161,11 +158,9 @@ class Writer : public Endpoint {
 
 /// A reader of T on one topic; take() hands each valid sample to a callback, on loaned memory.
 template <typename T>
-class Reader : public Endpoint {
+class Reader : public Endpoint<false> {
  public:
-  Reader(Participant& participant, const dds_topic_descriptor_t& descriptor, const std::string& topic, const Qos& qos,
-         const std::string& user_data = {})
-      : Endpoint(dds_create_reader, "dds_create_reader", participant, descriptor, topic, qos, user_data) {}
+  using Endpoint::Endpoint;
   /// Takes every sample waiting and calls f(const T&) (or f(const T&, const dds_sample_info_t&)) for each
   /// valid one, oldest first; returns how many.
   template <typename F>
