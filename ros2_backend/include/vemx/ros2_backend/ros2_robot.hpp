@@ -1,11 +1,13 @@
 #pragma once
 // A ROS 2 robot (a TurtleBot3 with rmw_cyclonedds_cpp, or anything that speaks the same topics) driven over
-// Cyclone DDS, with no ROS installation: scan, odom, tf, tf_static, the camera and (on simulated time) clock
-// in; cmd_vel and vemx's view out. Its clock is the robot's: the wall clock, or /clock with use_sim_time.
+// Cyclone DDS, with no ROS installation: scan, odom, tf, tf_static, the camera, vemx/explore/resume, (on
+// simulated time) clock and (map_source topic) the SLAM map in; cmd_vel, or with drive nav2 goals to Nav2's
+// NavigateToPose instead (navigator()), and vemx's view out. Its clock is the robot's: the wall clock, or
+// /clock with use_sim_time.
 //
-// Safety, as a real robot needs: commands are clamped to the limits; a zero velocity goes out when the
-// robot faults and when this object is destroyed; no scan or odometry for sensor_timeout_s, or a clock
-// that jumps backwards, is a fault that stops it. Messages it cannot use are counted by reason, logged and
+// Safety, as a real robot needs: commands are clamped to the limits; a zero velocity goes out (with nav2:
+// the running goal is cancelled) when the robot faults and when this object is destroyed; no scan or
+// odometry for sensor_timeout_s, or a clock that jumps backwards, is a fault that stops it. Messages it cannot use are counted by reason, logged and
 // dropped (describe()). A receive thread takes the samples; the trial's thread reads the latest state.
 
 #include <memory>
