@@ -44,12 +44,14 @@ void Nav2Server::answer_result(const msg::RequestHeader& header, std::int8_t sta
 
 void Nav2Server::end(Goal& g, std::int8_t status) {
   g.status = status;
+  status_changed_ = true;
   spdlog::info("nav2 emulator: goal {} {}", action::short_id(g.id), action::status_name(status));
   for (const msg::RequestHeader& h : g.results_waiting) answer_result(h, status);  // the result first, then the status, as rclcpp
   g.results_waiting.clear();
 }
 
 void Nav2Server::publish_status() {
+  status_changed_ = false;
   std::vector<msg::GoalStatus> list;
   for (const Goal& g : goals_) {
     msg::GoalStatus status{};  // value-initialised: Cyclone copies the padding after `status` onto the wire
@@ -87,6 +89,7 @@ void Nav2Server::on_goal(const msg::NavigateToPoseSendGoalRequest& m, const msg:
   g.stamp = now;
   goals_.push_back(g);
   if (goals_.size() > kGoalsKept) goals_.erase(goals_.begin());
+  status_changed_ = true;
   accepted = AcceptedGoal{to_pose2(to_isometry(pose)), frame};
   spdlog::info("nav2 emulator: goal {} accepted: ({:.2f}, {:.2f}, {:.2f}) in {}", action::short_id(id), accepted->pose.x_m, accepted->pose.y_m,
                accepted->pose.yaw_rad, frame);
@@ -121,13 +124,11 @@ void Nav2Server::on_result(const msg::NavigateToPoseGetResultRequest& m) {
 
 std::optional<Nav2Server::AcceptedGoal> Nav2Server::serve(const msg::Time& now) {
   std::optional<AcceptedGoal> accepted;
-  const std::size_t before = goals_.size();
-  std::int8_t last_status = goals_.empty() ? -1 : goals_.back().status;
   // Cancels first: a client replacing its goal cancels the old one, then sends the new.
   cancel_.request.take([&](const msg::CancelGoalRequest& m) { on_cancel(m); });
   send_goal_.request.take([&](const msg::NavigateToPoseSendGoalRequest& m) { on_goal(m, now, accepted); });
   get_result_.request.take([&](const msg::NavigateToPoseGetResultRequest& m) { on_result(m); });
-  if (goals_.size() != before || (!goals_.empty() && goals_.back().status != last_status)) publish_status();
+  if (status_changed_) publish_status();
   return accepted;
 }
 
@@ -139,7 +140,8 @@ void Nav2Server::feedback(const robot::Pose2& current_pose, double distance_rema
   m.goal_id = action::uuid_of(g->id);
   m.feedback.current_pose.header = {now, const_cast<char*>(frame_.c_str())};
   m.feedback.current_pose.pose = to_pose_msg(current_pose);
-  m.feedback.navigation_time = {std::int32_t(navigation_time_s), std::uint32_t(std::fmod(navigation_time_s, 1.0) * 1e9)};
+  const msg::Time navigation_time = dds::to_time(navigation_time_s);
+  m.feedback.navigation_time = {navigation_time.sec, navigation_time.nanosec};
   m.feedback.estimated_time_remaining = {0, 0};
   m.feedback.number_of_recoveries = std::int16_t(recoveries);
   m.feedback.distance_remaining = float(distance_remaining_m);

@@ -66,6 +66,7 @@ class Nav2Server {
   dds::Writer<msg::GoalStatusArray> status_;
   std::vector<Goal> goals_;  ///< the latest, oldest first; the running one, if any, last
   bool canceled_ = false;
+  bool status_changed_ = false;  ///< a goal was accepted or ended since the status was last published
   Counts counts_;
 };
 

@@ -177,5 +177,26 @@ TEST(Nav2Action, MessagesThatMatchNothingVemxSentAreCountedByReasonAndSurvived) 
   EXPECT_EQ(rig.client->counts().aborted, 1u);
 }
 
+TEST(Nav2Action, EveryGoalAcceptedIsInAStatusArrayAlsoPastTheGoalsTheServerKeeps) {
+  Rig rig(87);
+  dds::Reader<msg::GoalStatusArray> status(rig.client_side, action_msgs_msg_dds__GoalStatusArray__desc,
+                                           action::action_topic("", "navigate_to_pose", "status"), action::kStatusQos);
+  ASSERT_TRUE(rig.matched());
+  ASSERT_TRUE(rig.pump([&] { return status.matched_writers() > 0; }));
+  // The server keeps its latest 64 goals: from the 65th on, each new goal replaces its oldest.
+  for (int i = 0; i < 70; ++i) {
+    rig.client->send_goal({double(i), 0.0, 0.0}, "odom", {1, 0});
+    bool listed = false;  // a status array ending with the new goal executing
+    ASSERT_TRUE(rig.pump([&] {
+      status.take([&](const msg::GoalStatusArray& m) {
+        listed = listed || (m.status_list._length > 0 && m.status_list._buffer[m.status_list._length - 1].status == action::kExecuting &&
+                            rig.accepted.size() == std::size_t(i + 1));
+      });
+      return listed;
+    })) << "no status array listed goal "
+        << i + 1 << " as executing";
+  }
+}
+
 }  // namespace
 }  // namespace vemx::ros2
