@@ -11,6 +11,7 @@
 #include "messages.hpp"
 #include "nav2_server.hpp"
 #include "vemx/common/errors.hpp"
+#include "view_publisher.hpp"
 
 namespace vemx::ros2 {
 
@@ -103,40 +104,31 @@ struct RobotEmulator::Impl {
 
   void publish_map(const msg::Time& stamp) {
     const robot::MapGrid g = slam->map();
-    msg::OccupancyGrid m{};
-    m.header = {stamp, c_text(kMapFrame)};
-    m.info.map_load_time = stamp;
-    m.info.resolution = float(g.resolution_m);
-    m.info.width = std::uint32_t(g.width);
-    m.info.height = std::uint32_t(g.height);
-    m.info.origin = to_pose_msg({g.origin.x, g.origin.y, 0.0});
-    m.data = dds::sequence_of<dds_sequence_int8>(g.cells);
-    map_writer->write(m);
+    map_writer->write(grid_message({g.resolution_m, g.width, g.height, g.origin.x, g.origin.y, g.cells}, {stamp, c_text(kMapFrame)}));
   }
 
   /// Nav2's step: requests answered, a new goal started, the running one driven to (and its feedback), its
-  /// end. True while a goal runs (cmd_vel is not obeyed then).
-  bool drive_goal(const msg::Time& stamp, const robot::Observation& obs, double t) {
+  /// end.
+  void drive_goal(const msg::Time& stamp, const robot::Observation& obs, double t) {
     if (const std::optional<Nav2Server::AcceptedGoal> goal = nav2_server->serve(stamp)) {
       nav2_behaviour->start(goal->pose, obs);
       goal_started_s = last_goal_step_s = t;
       next_feedback_s = t;
     }
     if (nav2_server->take_canceled()) robot.command({});
-    if (!nav2_server->running()) return false;
+    if (!nav2_server->running()) return;
     const GoalBehaviour::Step step = nav2_behaviour->step(obs, std::max(1e-3, t - last_goal_step_s));
     last_goal_step_s = t;
     if (step.state != GoalBehaviour::State::driving) {
       robot.command({});
       nav2_server->finish(step.state == GoalBehaviour::State::succeeded ? action::kSucceeded : action::kAborted);
-      return false;
+      return;
     }
     robot.command(step.command);
     if (t >= next_feedback_s - 1e-9) {
       nav2_server->feedback(obs.odom_pose, step.distance_remaining_m, step.recoveries, t - goal_started_s, stamp);
       next_feedback_s += 1.0 / config.nav2_feedback_hz;
     }
-    return true;
   }
 
   void publish_static(const msg::Time& stamp) {
@@ -219,7 +211,6 @@ struct RobotEmulator::Impl {
   std::optional<robot::Pose2> last_truth;
   robot::Pose2 odom_pose;
   std::optional<dds::Writer<msg::OccupancyGrid>> map_writer;
-  bool goal_running = false;
   double goal_started_s = 0.0, last_goal_step_s = 0.0, next_feedback_s = 0.0;
 };
 
@@ -236,11 +227,11 @@ EmulatorStats RobotEmulator::run(const std::atomic<bool>& stop, double duration_
   s.publish_static(dds::to_time(t_start));
   double next_scan = t_start, next_image = t_start, next_map = t_start;
   while (!stop) {
-    s.take_commands(stats, !s.goal_running);
+    s.take_commands(stats, !(s.nav2_server && s.nav2_server->running()));  // Nav2's goal before cmd_vel
     const robot::Observation obs = s.robot.observe();
     const double t = obs.stamp_s;
     const msg::Time stamp = dds::to_time(t);
-    if (s.nav2_server) s.goal_running = s.drive_goal(stamp, obs, t);
+    if (s.nav2_server) s.drive_goal(stamp, obs, t);
     s.clock.write(msg::Clock{stamp});
     s.publish_pose(stamp, obs);
     if (t >= next_scan - 1e-9) {

@@ -60,10 +60,9 @@ Nav2Client::Goal* Nav2Client::goal_numbered(std::uint64_t number) {
 std::uint64_t Nav2Client::send_goal(const robot::Pose2& pose, const std::string& frame, const msg::Time& stamp) {
   cancel_goal();
   Goal goal;
-  goal.number = ++goals_sent_;
+  goal.number = ++counts_.goals_sent;
   goal.id = action::random_goal_id(rng_);
   goal.sent_at = SteadyClock::now();
-  if (!first_goal_sent_) first_goal_sent_ = goal.sent_at;
   msg::NavigateToPoseSendGoalRequest m{};
   m.goal_id = action::uuid_of(goal.id);
   m.goal.pose.header = {stamp, const_cast<char*>(frame.c_str())};
@@ -71,7 +70,6 @@ std::uint64_t Nav2Client::send_goal(const robot::Pose2& pose, const std::string&
   static char kDefaultTree[] = "";  // the navigator's default behaviour tree
   m.goal.behavior_tree = kDefaultTree;
   request(send_goal_, m, waiting_accept_, goal.number);
-  ++counts_.goals_sent;
   spdlog::debug("ros2: goal {} ({}) to {}: ({:.2f}, {:.2f}, {:.2f}) in {}", goal.number, action::short_id(goal.id), action_name_, pose.x_m, pose.y_m,
                 pose.yaw_rad, frame);
   goals_.push_back(goal);
@@ -180,8 +178,7 @@ void Nav2Client::on_feedback(const msg::NavigateToPoseFeedbackMessage& m) {
   if (robot::is_final(g->state)) return;
   const float d = m.feedback.distance_remaining;
   if (!std::isfinite(d) || d < 0) return reject_("feedback: distance_remaining is not a distance", std::to_string(d));
-  if (!g->distance_remaining_m && g->number == 1 && first_goal_sent_)
-    counts_.first_feedback_s = seconds_between(*first_goal_sent_, SteadyClock::now());
+  if (!g->distance_remaining_m && g->number == 1) counts_.first_feedback_s = seconds_between(g->sent_at, SteadyClock::now());
   g->distance_remaining_m = double(d);
   g->recoveries = std::max(g->recoveries, int(m.feedback.number_of_recoveries));
   if (g->state == robot::GoalState::sent) g->state = robot::GoalState::active;

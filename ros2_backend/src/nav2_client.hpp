@@ -99,9 +99,7 @@ class Nav2Client {
   std::int64_t next_seq_ = 0;
   std::map<std::int64_t, std::uint64_t> waiting_accept_, waiting_result_, waiting_cancel_;  ///< request seq -> goal number
   std::vector<Goal> goals_;  ///< the latest goals, oldest first (kept for their late replies)
-  std::uint64_t goals_sent_ = 0;
   robot::NavigationCounts counts_;
-  std::optional<SteadyClock::time_point> first_goal_sent_;
   std::set<action::GoalId> foreign_goals_;  ///< goals in the status that vemx did not send, counted once each
 };
 
